@@ -1,0 +1,8 @@
+"""mm_casadi: input-output decoupling control of nonholonomic mobile manipulators on CasADi."""
+from .parameters import *  # noqa: F401,F403
+from .bodies import *  # noqa: F401,F403
+from .platforms import *  # noqa: F401,F403
+from .arms import *  # noqa: F401,F403
+from .model import *  # noqa: F401,F403
+
+__version__ = "0.1.0"

@@ -1,0 +1,87 @@
+"""Onboard manipulators: joint coordinates q_r, bodies on the platform, end-effector kinematics."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .bodies import RigidBody, rot_y, rot_z
+
+__all__ = ["Arm", "RTRArm"]
+
+
+class Arm:
+    """Interface of an onboard arm; a new arm is a sibling subclass.
+
+    A subclass sets ``joint_names`` and ``input_names`` and implements the methods below as
+    SX expressions of the joint coordinates ``q_r``.
+    """
+
+    joint_names: tuple = ()
+    input_names: tuple = ()
+
+    def end_effector_local(self, q_r: ca.SX) -> ca.SX:
+        """End-effector position ``(x_p, y_p, z_p)`` in the platform frame [m]."""
+        raise NotImplementedError
+
+    def bodies(self, q_r: ca.SX, origin: ca.SX, rotation: ca.SX) -> list:
+        """The arm's rigid bodies, given the platform frame's world pose."""
+        raise NotImplementedError
+
+    def end_effector_world(self, q_r, origin, rotation) -> ca.SX:
+        """End-effector position in the world frame [m]: ``origin + R p_local``."""
+        return origin + ca.mtimes(rotation, self.end_effector_local(q_r))
+
+
+@dataclass(frozen=True)
+class RTRArm(Arm):
+    """The paper's RTR arm (Section 5), its base at ``(a, 0)`` in the platform frame.
+
+    θ1 revolves link 1 about the vertical; θ2 [m] slides link 2 (horizontal, length l2)
+    vertically; θ3 revolves link 3 (length l3) about a horizontal axis at the tip of link 2,
+    so that ``x_p = a + (l2 + l3 cos θ3) cos θ1``, ``y_p = (l2 + l3 cos θ3) sin θ1``,
+    ``z_p = θ2 + l3 sin θ3``. Heights are measured from the arm's zero height, which is a
+    constant offset and does not enter the dynamics.
+
+    Parameters
+    ----------
+    a, l2, l3 : float
+        Base offset and link lengths [m].
+    m1, I1, m2, I2, m3, I3 : float
+        Link masses [kg] and inertias [kg m^2] (see :class:`RobotParameters`).
+    """
+
+    a: float
+    l2: float
+    l3: float
+    m1: float
+    I1: float
+    m2: float
+    I2: float
+    m3: float
+    I3: float
+
+    joint_names = ("theta1", "theta2", "theta3")
+    input_names = ("tau_1", "f_2", "tau_3")
+
+    def end_effector_local(self, q_r):
+        theta1, theta2, theta3 = q_r[0], q_r[1], q_r[2]
+        reach = self.l2 + self.l3 * ca.cos(theta3)
+        return ca.vertcat(self.a + reach * ca.cos(theta1), reach * ca.sin(theta1),
+                          theta2 + self.l3 * ca.sin(theta3))
+
+    def bodies(self, q_r, origin, rotation):
+        theta1, theta2, theta3 = q_r[0], q_r[1], q_r[2]
+        base = origin + ca.mtimes(rotation, ca.vertcat(self.a, 0, 0))
+        R1 = ca.mtimes(rotation, rot_z(theta1))  # links 1 and 2 yaw with θ1
+        R3 = ca.mtimes(R1, rot_y(-theta3))        # link 3 pitches up by θ3
+        rod = lambda inertia: np.diag([0.0, inertia, inertia])  # slender rod along body x
+        return [
+            RigidBody("link1", self.m1, np.diag([self.I1, self.I1, self.I1]), base, R1),
+            RigidBody("link2", self.m2, rod(self.I2),
+                      base + ca.mtimes(R1, ca.vertcat(self.l2 / 2, 0, theta2)), R1),
+            RigidBody("link3", self.m3, rod(self.I3),
+                      base + ca.mtimes(R1, ca.vertcat(self.l2 + self.l3 / 2 * ca.cos(theta3), 0,
+                                                      theta2 + self.l3 / 2 * ca.sin(theta3))), R3),
+        ]

@@ -1,0 +1,259 @@
+"""The mobile manipulator: Lagrange–d'Alembert dynamics (4–5), reduced model (6–7), Properties 1–2."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+
+import casadi as ca
+
+from .arms import Arm, RTRArm
+from .bodies import kinetic_energy, potential_energy
+from .parameters import RobotParameters
+from .platforms import Platform, UnicyclePlatform
+
+__all__ = ["MobileManipulator", "Dynamics", "build_model", "paper_robot",
+           "coriolis_matrix", "correction_C_K", "time_derivative"]
+
+
+def time_derivative(matrix: ca.SX, q: ca.SX, qdot) -> ca.SX:
+    """``d/dt matrix(q)`` along ``q̇ = qdot`` (directional derivative, same shape)."""
+    rows, cols = matrix.shape
+    return ca.reshape(ca.jtimes(ca.vec(matrix), q, qdot), rows, cols)
+
+
+def coriolis_matrix(M: ca.SX, q: ca.SX, qdot: ca.SX, factorisation: str = "christoffel") -> ca.SX:
+    """A matrix ``C(q, q̇)`` with ``C q̇`` the Coriolis/centrifugal vector of inertia ``M(q)``.
+
+    Parameters
+    ----------
+    factorisation : {"christoffel", "jacobian"}
+        ``"christoffel"`` (the package's choice): ``C = ½(Ṁ + J − Jᵀ)`` with
+        ``J = ∂(M q̇)/∂q``, for which ``Ṁ − 2C`` is skew-symmetric. ``"jacobian"``:
+        ``C = Ṁ − ½ Jᵀ``, the same vector ``C q̇`` but no skew-symmetry; it exists to show
+        that Property 2 depends on the factorisation.
+    """
+    M_dot = time_derivative(M, q, qdot)
+    J = ca.jacobian(ca.mtimes(M, qdot), q)
+    if factorisation == "christoffel":
+        return 0.5 * (M_dot + J - J.T)
+    if factorisation == "jacobian":
+        return M_dot - 0.5 * J.T
+    raise ValueError(f"factorisation must be 'christoffel' or 'jacobian', got {factorisation!r}")
+
+
+def correction_C_K(Q_star: ca.SX, C_star: ca.SX, q: ca.SX, qdot) -> ca.SX:
+    """Property 2's correction: ``C_K = ½ dQ*/dt − ½ (C* + C*ᵀ)``, so that (8) holds.
+
+    With it ``(C* + C_K) + (C* + C_K)ᵀ = dQ*/dt`` for any factorisation ``C*``; for the
+    Christoffel factorisation it is zero.
+    """
+    return 0.5 * time_derivative(Q_star, q, qdot) - 0.5 * (C_star + C_star.T)
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """CasADi Functions of the model (names ``<model>_<key>``).
+
+    ``A(q)`` 3×n constraint matrix on q̇, ``G(q)`` n×nz with ``q̇ = G z``, ``M(q)``, ``C(q, qdot)``
+    (Christoffel), ``D(q)``, ``B(q)`` of the full model (4–5); ``Q_star(q)``, ``C_star(q, z)``,
+    ``D_star(q)``, ``B_star(q)``, ``C_K(q, z)`` of the reduced model (7); ``forward(q, z, u) ->
+    (qdot, zdot)``; ``energy(q, z)`` [J]; ``inverse(q, z, zdot) -> u``, the torques that
+    produce ``zdot``, from the Lagrangian without forming ``M`` (the fast form).
+    """
+
+    A: ca.Function
+    G: ca.Function
+    M: ca.Function
+    C: ca.Function
+    D: ca.Function
+    B: ca.Function
+    Q_star: ca.Function
+    C_star: ca.Function
+    D_star: ca.Function
+    B_star: ca.Function
+    C_K: ca.Function
+    forward: ca.Function
+    energy: ca.Function
+    inverse: ca.Function
+
+
+@dataclass(frozen=True)
+class MobileManipulator:
+    """A nonholonomic mobile manipulator as SX graphs; build it with :func:`build_model`.
+
+    Attributes
+    ----------
+    name : str
+        Model name, prefix of every generated symbol and file.
+    params : RobotParameters or None
+        The parameter object it was built from (``None`` for a hand-assembled model).
+    platform, arm : Platform, Arm
+        The two subsystems.
+    q, z, u : casadi.SX
+        Symbols: generalised coordinates (nq), auxiliary velocities ``z = (η, q̇_r)`` (nz),
+        inputs (nz).
+    G_f : casadi.SX
+        ``diag(G(q_m), I)`` as an expression of ``q``: ``q̇ = G_f z``.
+    expr : SimpleNamespace
+        The SX expressions behind :attr:`dynamics` (``M``, ``Q_star``, ``C_star``, ...).
+    dynamics : Dynamics
+        CasADi Functions of the model.
+    """
+
+    name: str
+    params: RobotParameters | None
+    platform: Platform
+    arm: Arm
+    q: ca.SX
+    z: ca.SX
+    u: ca.SX
+    G_f: ca.SX
+    expr: SimpleNamespace = field(repr=False)
+    dynamics: Dynamics = field(repr=False)
+
+    @property
+    def nq(self) -> int:
+        return self.q.numel()
+
+    @property
+    def nz(self) -> int:
+        return self.z.numel()
+
+    @property
+    def n_platform(self) -> int:
+        """Number of platform coordinates n (q_m = q[:n])."""
+        return len(self.platform.coordinate_names)
+
+    @property
+    def q_names(self) -> tuple:
+        return tuple(self.platform.coordinate_names) + tuple(self.arm.joint_names)
+
+    @property
+    def z_names(self) -> tuple:
+        return tuple(self.platform.auxiliary_names) + tuple("d" + n for n in self.arm.joint_names)
+
+    @property
+    def u_names(self) -> tuple:
+        return tuple(self.platform.input_names) + tuple(self.arm.input_names)
+
+    @property
+    def q_m(self) -> ca.SX:
+        return self.q[: self.n_platform]
+
+    @property
+    def q_r(self) -> ca.SX:
+        return self.q[self.n_platform:]
+
+    def end_effector_local(self) -> ca.SX:
+        """End-effector ``(x_p, y_p, z_p)`` in the platform frame [m], an SX of ``q``."""
+        return self.arm.end_effector_local(self.q_r)
+
+    def end_effector_world(self) -> ca.SX:
+        """End-effector ``(X, Y, Z)`` in the world frame [m], an SX of ``q``."""
+        return self.arm.end_effector_world(self.q_r, *self.platform.frame(self.q_m))
+
+
+def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
+                params: RobotParameters | None = None) -> MobileManipulator:
+    """Derive the full and reduced dynamics of ``arm`` on ``platform`` from the Lagrangian.
+
+    ``M = ∂²T/∂q̇²``, ``C`` Christoffel, ``D = ∂V/∂q``; the reduced model (7) is
+    ``Q* = G_fᵀ M G_f``, ``C* = G_fᵀ (C G_f + M Ġ_f)``, ``D* = G_fᵀ D``, ``B* = G_fᵀ B`` with
+    ``G_f = diag(G, I)``. This keeps the term ``Q21 Ġ η`` that eq. (6) as printed drops.
+
+    Parameters
+    ----------
+    name : str
+        A C identifier; generated code is prefixed with it.
+    gravity : float
+        Gravitational acceleration [m/s^2].
+    """
+    if not name.isidentifier():
+        raise ValueError(f"model name must be a C identifier, got {name!r}")
+    n, p = len(platform.coordinate_names), len(arm.joint_names)
+    m = len(platform.auxiliary_names)
+    q = ca.SX.sym("q", n + p)
+    qdot = ca.SX.sym("qdot", n + p)
+    qddot = ca.SX.sym("qddot", n + p)
+    z = ca.SX.sym("z", m + p)
+    zdot = ca.SX.sym("zdot", m + p)
+    u = ca.SX.sym("u", m + p)
+    q_m, q_r = q[:n], q[n:]
+
+    A = ca.horzcat(platform.constraint_matrix(q_m), ca.SX.zeros(n - m, p))
+    G_f = ca.diagcat(platform.kinematics_matrix(q_m), ca.SX.eye(p))
+    B = ca.diagcat(platform.input_matrix(q_m), ca.SX.eye(p))
+
+    bodies = platform.bodies(q_m) + arm.bodies(q_r, *platform.frame(q_m))
+    T = kinetic_energy(bodies, q, qdot)
+    V = potential_energy(bodies, gravity)
+    M = ca.hessian(T, qdot)[0]
+    C = coriolis_matrix(M, q, qdot)
+    D = ca.gradient(V, q)
+
+    qdot_z = ca.mtimes(G_f, z)
+    G_f_dot = time_derivative(G_f, q, qdot_z)
+    Q_star = ca.mtimes([G_f.T, M, G_f])
+    C_star = ca.mtimes(G_f.T, ca.mtimes(ca.substitute(C, qdot, qdot_z), G_f) + ca.mtimes(M, G_f_dot))
+    D_star = ca.mtimes(G_f.T, D)
+    B_star = ca.mtimes(G_f.T, B)
+    C_K = correction_C_K(Q_star, C_star, q, qdot_z)
+    zdot_forward = ca.solve(Q_star, ca.mtimes(B_star, u) - ca.mtimes(C_star, z) - D_star)
+    energy = ca.substitute(T, qdot, qdot_z) + V
+
+    # Inverse dynamics τ = d/dt(∂T/∂q̇) − ∂T/∂q + ∂V/∂q by AD, then u = (B*)⁻¹ G_fᵀ τ.
+    dT_dqdot = ca.gradient(T, qdot)
+    tau = (ca.jtimes(dT_dqdot, q, qdot) + ca.jtimes(dT_dqdot, qdot, qddot)
+           - ca.gradient(T, q) + D)
+    qddot_z = ca.mtimes(G_f, zdot) + ca.mtimes(G_f_dot, z)
+    tau_z = ca.substitute(ca.substitute(tau, qddot, qddot_z), qdot, qdot_z)
+    u_inverse = ca.solve(B_star, ca.mtimes(G_f.T, tau_z))
+
+    def fn(key, inputs, outputs, in_names, out_names):
+        return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names)
+
+    dynamics = Dynamics(
+        A=fn("A", [q], [A], ["q"], ["A"]),
+        G=fn("G", [q], [G_f], ["q"], ["G"]),
+        M=fn("M", [q], [M], ["q"], ["M"]),
+        C=fn("C", [q, qdot], [C], ["q", "qdot"], ["C"]),
+        D=fn("D", [q], [D], ["q"], ["D"]),
+        B=fn("B", [q], [B], ["q"], ["B"]),
+        Q_star=fn("Q_star", [q], [Q_star], ["q"], ["Q_star"]),
+        C_star=fn("C_star", [q, z], [C_star], ["q", "z"], ["C_star"]),
+        D_star=fn("D_star", [q], [D_star], ["q"], ["D_star"]),
+        B_star=fn("B_star", [q], [B_star], ["q"], ["B_star"]),
+        C_K=fn("C_K", [q, z], [C_K], ["q", "z"], ["C_K"]),
+        forward=fn("forward", [q, z, u], [qdot_z, zdot_forward], ["q", "z", "u"], ["qdot", "zdot"]),
+        energy=fn("energy", [q, z], [energy], ["q", "z"], ["energy"]),
+        inverse=fn("inverse", [q, z, zdot], [u_inverse], ["q", "z", "zdot"], ["u"]),
+    )
+    expr = SimpleNamespace(qdot=qdot, A=A, B=B, M=M, C=C, D=D, T=T, V=V, Q_star=Q_star,
+                           C_star=C_star, D_star=D_star, B_star=B_star, C_K=C_K,
+                           zdot_forward=zdot_forward, G_f_dot=G_f_dot, energy=energy)
+    return MobileManipulator(name=name, params=params, platform=platform, arm=arm, q=q, z=z,
+                             u=u, G_f=G_f, expr=expr, dynamics=dynamics)
+
+
+def paper_robot(**overrides) -> MobileManipulator:
+    """The paper's robot (Section 5): an RTR arm on a unicycle, named ``rtr_unicycle``.
+
+    Parameters
+    ----------
+    **overrides
+        Any :class:`RobotParameters` field by name, e.g. ``paper_robot(a=0.25, l2=0.35)``;
+        a single ``params=RobotParameters(...)`` is accepted too.
+
+    Raises
+    ------
+    ValueError
+        A non-physical parameter value (named in the message).
+    TypeError
+        An unknown parameter name.
+    """
+    params = overrides.pop("params", None) or RobotParameters()
+    params = params.replace(**overrides) if overrides else params
+    P = params
+    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd)
+    arm = RTRArm(a=P.a, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3)
+    return build_model("rtr_unicycle", platform, arm, P.g, params)

@@ -1,0 +1,204 @@
+"""Model: constraints, Properties 1–2, energy, holding torques, inertia vs an independent closed form."""
+import casadi as ca
+import numpy as np
+import pytest
+
+import mm_casadi as mm
+from conftest import random_state
+
+
+def num(x):
+    return np.array(x, dtype=float)
+
+
+def hand_kinetic_energy(q, qd, P):
+    """Kinetic energy of the RTR unicycle typed from first principles, body by body."""
+    x, y, th, phR, phL, t1, t2, t3 = q
+    dx, dy, dth, dphR, dphL, dt1, dt2, dt3 = qd
+    c, s = np.cos(th), np.sin(th)
+    T = 0.5 * P.m_p * (dx**2 + dy**2) + 0.5 * P.I_p * dth**2
+    for sign, dph in ((+1, dphR), (-1, dphL)):  # right wheel at y_p = -b
+        vx, vy = dx + sign * P.b * c * dth, dy + sign * P.b * s * dth
+        T += 0.5 * P.m_w * (vx**2 + vy**2) + 0.5 * P.I_w * dph**2 + 0.5 * P.I_wd * dth**2
+    psi, dpsi = th + t1, dth + dt1
+    vb = np.array([dx - P.a * s * dth, dy + P.a * c * dth])
+    er, et = np.array([np.cos(psi), np.sin(psi)]), np.array([-np.sin(psi), np.cos(psi)])
+    T += 0.5 * P.m1 * vb @ vb + 0.5 * P.I1 * dpsi**2
+    v2 = vb + P.l2 / 2 * dpsi * et
+    T += 0.5 * P.m2 * (v2 @ v2 + dt2**2) + 0.5 * P.I2 * dpsi**2
+    rho, drho = P.l2 + P.l3 / 2 * np.cos(t3), -P.l3 / 2 * np.sin(t3) * dt3
+    v3 = vb + drho * er + rho * dpsi * et
+    dh3 = dt2 + P.l3 / 2 * np.cos(t3) * dt3
+    T += 0.5 * P.m3 * (v3 @ v3 + dh3**2) + 0.5 * P.I3 * (dpsi**2 * np.cos(t3) ** 2 + dt3**2)
+    return T
+
+
+def test_constraints_annihilate_kinematics(robot, rng):
+    for _ in range(50):
+        q, _ = random_state(rng, robot)
+        A, G = num(robot.dynamics.A(q)), num(robot.dynamics.G(q))
+        assert A.shape == (3, 8) and G.shape == (8, 5)
+        np.testing.assert_allclose(A @ G, 0, atol=1e-14)
+        assert np.linalg.matrix_rank(A) == 3 and np.linalg.matrix_rank(G) == 5
+
+
+@pytest.mark.parametrize("overrides", [{}, {"a": -0.1, "m3": 2.0, "b": 0.35}])
+def test_inertia_matches_hand_derived_kinetic_energy(rng, overrides):
+    robot = mm.paper_robot(**overrides)
+    for _ in range(30):
+        q, _ = random_state(rng, robot)
+        qd = rng.normal(size=8)
+        M = num(robot.dynamics.M(q))
+        np.testing.assert_allclose(0.5 * qd @ M @ qd, hand_kinetic_energy(q, qd, robot.params),
+                                   rtol=1e-12)
+
+
+def test_property_1_Q_star_symmetric_positive_definite(robot, rng):
+    for _ in range(100):
+        q, _ = random_state(rng, robot)
+        Q = num(robot.dynamics.Q_star(q))
+        np.testing.assert_allclose(Q, Q.T, atol=1e-13)
+        assert np.linalg.eigvalsh(Q).min() > 1e-4
+
+
+def dQ_star_dt(robot, q, z, h=1e-6):
+    """Central finite difference of Q* along q̇ = G(q) z (independent of the SX derivative)."""
+    qdot = num(robot.dynamics.G(q)) @ z
+    return (num(robot.dynamics.Q_star(q + h * qdot)) - num(robot.dynamics.Q_star(q - h * qdot))) / (2 * h)
+
+
+def test_property_2_skew_symmetry_with_correction(robot, rng):
+    for _ in range(30):
+        q, z = random_state(rng, robot)
+        S = dQ_star_dt(robot, q, z) - 2 * (num(robot.dynamics.C_star(q, z)) + num(robot.dynamics.C_K(q, z)))
+        np.testing.assert_allclose(S + S.T, 0, atol=1e-7)
+
+
+def test_christoffel_factorisation_needs_no_correction(robot, rng):
+    for _ in range(30):
+        q, z = random_state(rng, robot)
+        np.testing.assert_allclose(num(robot.dynamics.C_K(q, z)), 0, atol=1e-12)
+
+
+def printed_eq6_C_star(robot, factorisation):
+    """C* assembled block by block as eq. (6) prints it (arm rows: C21 G, no Q21 Ġ)."""
+    q, z, n, m = robot.q, robot.z, robot.n_platform, 2
+    G = robot.G_f[:n, :m]
+    qdot = ca.mtimes(robot.G_f, z)
+    C = ca.substitute(mm.coriolis_matrix(robot.expr.M, q, robot.expr.qdot, factorisation),
+                      robot.expr.qdot, qdot)
+    M, G_dot = robot.expr.M, robot.expr.G_f_dot[:n, :m]
+    top = ca.horzcat(ca.mtimes(G.T, ca.mtimes(C[:n, :n], G) + ca.mtimes(M[:n, :n], G_dot)),
+                     ca.mtimes(G.T, C[:n, n:]))
+    bottom = ca.horzcat(ca.mtimes(C[n:, :n], G), C[n:, n:])
+    return ca.vertcat(top, bottom), qdot
+
+
+@pytest.mark.parametrize("factorisation", ["christoffel", "jacobian"])
+def test_printed_eq6_misses_a_term_and_breaks_skew_symmetry(robot, rng, factorisation):
+    C_printed, qdot = printed_eq6_C_star(robot, factorisation)
+    C_K = mm.correction_C_K(robot.expr.Q_star, C_printed, robot.q, qdot)
+    f = ca.Function("f", [robot.q, robot.z], [C_printed, C_K])
+    worst_term, worst_skew = 0.0, 0.0
+    for _ in range(20):
+        q, z = random_state(rng, robot)
+        Cp, CK = (num(x) for x in f(q, z))
+        missing = num(robot.dynamics.C_star(q, z)) @ z - Cp @ z  # = Q21 Ġ η in the arm rows
+        worst_term = max(worst_term, np.abs(missing).max())
+        S = dQ_star_dt(robot, q, z) - 2 * Cp
+        worst_skew = max(worst_skew, np.abs(S + S.T).max())
+        S_fixed = dQ_star_dt(robot, q, z) - 2 * (Cp + CK)
+        np.testing.assert_allclose(S_fixed + S_fixed.T, 0, atol=1e-7)
+    assert worst_term > 0.1 and worst_skew > 0.1
+
+
+def test_jacobian_factorisation_same_vector_needs_correction(robot, rng):
+    q_s, qd_s = robot.q, robot.expr.qdot
+    C_j = mm.coriolis_matrix(robot.expr.M, q_s, qd_s, "jacobian")
+    f = ca.Function("f", [q_s, qd_s], [C_j])
+    for _ in range(20):
+        q, _ = random_state(rng, robot)
+        qd = rng.normal(size=8)
+        Cj, Cc = num(f(q, qd)), num(robot.dynamics.C(q, qd))
+        np.testing.assert_allclose(Cj @ qd, Cc @ qd, atol=1e-12)
+        assert np.abs(Cj - Cc).max() > 1e-3
+    with pytest.raises(ValueError, match="factorisation"):
+        mm.coriolis_matrix(robot.expr.M, q_s, qd_s, "bogus")
+
+
+def integrate_free_motion(robot, q0, z0, t_grid):
+    x = ca.vertcat(robot.q, robot.z)
+    qdot, zdot = robot.dynamics.forward(robot.q, robot.z, np.zeros(robot.nz))
+    F = ca.integrator("free", "cvodes", {"x": x, "ode": ca.vertcat(qdot, zdot)}, 0.0, t_grid,
+                      {"abstol": 1e-12, "reltol": 1e-12})
+    return num(F(x0=np.concatenate([q0, z0]))["xf"]).T
+
+
+def test_free_motion_conserves_energy_and_respects_constraints(robot, rng):
+    q0, _ = random_state(rng, robot)
+    z0 = np.array([0.4, -0.3, 1.5, 0.2, -2.0])
+    t = np.linspace(0, 3, 3001)[1:]
+    X = np.vstack([np.concatenate([q0, z0]), integrate_free_motion(robot, q0, z0, t)])
+    E = np.array([float(robot.dynamics.energy(xk[:8], xk[8:])) for xk in X])
+    assert np.ptp(E) < 1e-8 * abs(E[0]) + 1e-9
+    assert np.ptp(X[:, 6]) > 0.05  # gravity moved the prismatic joint: not a trivial motion
+    h = t[1] - t[0]
+    qdot_fd = (X[2:, :8] - X[:-2, :8]) / (2 * h)
+    residual = [num(robot.dynamics.A(qk)) @ v for qk, v in zip(X[1:-1, :8], qdot_fd)]
+    assert np.abs(residual).max() < 1e-4  # O(h^2) of the finite difference
+
+
+def test_holding_torques_keep_robot_at_rest(robot, rng):
+    for _ in range(20):
+        q, _ = random_state(rng, robot)
+        u_hold = np.linalg.solve(num(robot.dynamics.B_star(q)), num(robot.dynamics.D_star(q)).ravel())
+        qdot, zdot = robot.dynamics.forward(q, np.zeros(5), u_hold)
+        np.testing.assert_allclose(num(zdot), 0, atol=1e-12)
+        np.testing.assert_allclose(num(qdot), 0, atol=0)
+        assert abs(u_hold[3]) > 1.0  # the prismatic joint does carry weight
+
+
+def test_inverse_dynamics_inverts_forward_dynamics(robot, rng):
+    for _ in range(50):
+        q, z = random_state(rng, robot)
+        u = rng.normal(0, 5, 5)
+        _, zdot = robot.dynamics.forward(q, z, u)
+        np.testing.assert_allclose(num(robot.dynamics.inverse(q, z, zdot)).ravel(), u, atol=1e-9)
+
+
+def test_reduced_model_is_projection_of_full_model(robot, rng):
+    for _ in range(20):
+        q, z = random_state(rng, robot)
+        G = num(robot.dynamics.G(q))
+        np.testing.assert_allclose(num(robot.dynamics.Q_star(q)), G.T @ num(robot.dynamics.M(q)) @ G,
+                                   atol=1e-12)
+        np.testing.assert_allclose(num(robot.dynamics.D_star(q)).ravel(),
+                                   G.T @ num(robot.dynamics.D(q)).ravel(), atol=1e-12)
+        np.testing.assert_allclose(num(robot.dynamics.B_star(q)), G.T @ num(robot.dynamics.B(q)))
+
+
+def test_paper_robot_api_and_overrides():
+    robot = mm.paper_robot(a=0.25, l2=0.35)
+    assert robot.name == "rtr_unicycle" and robot.nq == 8 and robot.nz == 5
+    assert robot.q_names == ("x", "y", "theta", "phi_R", "phi_L", "theta1", "theta2", "theta3")
+    assert robot.params.a == 0.25 and robot.params.l2 == 0.35
+    ee = ca.Function("ee", [robot.q], [robot.end_effector_local()])
+    np.testing.assert_allclose(num(ee([0, 0, 0, 0, 0, 0, 0.1, 0])).ravel(), [0.25 + 0.35 + 0.2, 0, 0.1])
+    with pytest.raises(TypeError, match="wheelbase"):
+        mm.paper_robot(wheelbase=1.0)
+
+
+@pytest.mark.parametrize("field", ["l2", "l3", "b", "r", "m_p", "I_p", "m_w", "I_w", "I_wd",
+                                   "m1", "I1", "m2", "I2", "m3", "I3"])
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+def test_non_physical_parameters_are_refused_by_name(field, value):
+    with pytest.raises(ValueError, match=field):
+        mm.RobotParameters(**{field: value})
+
+
+def test_parameter_types_and_gravity():
+    with pytest.raises(TypeError, match="l2"):
+        mm.RobotParameters(l2="0.3")
+    with pytest.raises(ValueError, match="g"):
+        mm.RobotParameters(g=-9.81)
+    assert mm.RobotParameters(g=0.0).g == 0.0
