@@ -4,5 +4,13 @@ from .bodies import *  # noqa: F401,F403
 from .platforms import *  # noqa: F401,F403
 from .arms import *  # noqa: F401,F403
 from .model import *  # noqa: F401,F403
+from .errors import *  # noqa: F401,F403
+from .validation import *  # noqa: F401,F403
+from .outputs import *  # noqa: F401,F403
+from .control import *  # noqa: F401,F403
+from .trajectories import *  # noqa: F401,F403
+from .lie import *  # noqa: F401,F403
+from .simulate import *  # noqa: F401,F403
+from .paper import *  # noqa: F401,F403
 
 __version__ = "0.1.0"

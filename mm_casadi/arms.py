@@ -85,3 +85,33 @@ class RTRArm(Arm):
                       base + ca.mtimes(R1, ca.vertcat(self.l2 + self.l3 / 2 * ca.cos(theta3), 0,
                                                       theta2 + self.l3 / 2 * ca.sin(theta3))), R3),
         ]
+
+    def inverse_kinematics(self, points, branch: int = -1):
+        """Joint values reaching platform-frame points ``(x_p, y_p, z_p)`` (reach ``ρ ≥ 0``).
+
+        Parameters
+        ----------
+        points : array_like, shape (3,) or (N, 3)
+            Targets in the platform frame [m].
+        branch : {-1, +1}
+            Sign of θ3 (the paper starts on ``θ3 = −π/2``, the −1 branch).
+
+        Returns
+        -------
+        joints : numpy.ndarray, shape (3,) or (N, 3)
+            ``(θ1, θ2, θ3)``; NaN where the point is out of reach.
+        reachable : numpy.ndarray of bool, shape () or (N,)
+        """
+        if branch not in (-1, 1):
+            raise ValueError(f"branch must be -1 or +1, got {branch!r}")
+        P = np.asarray(points, dtype=float)
+        if P.shape[-1] != 3 or P.ndim > 2:
+            raise ValueError(f"points must have shape (3,) or (N, 3), got {P.shape}")
+        dx, dy, zp = P[..., 0] - self.a, P[..., 1], P[..., 2]
+        reach = np.hypot(dx, dy)
+        cos3 = (reach - self.l2) / self.l3
+        reachable = np.abs(cos3) <= 1.0
+        theta3 = branch * np.arccos(np.where(reachable, cos3, np.nan))
+        theta1 = np.where(reachable, np.arctan2(dy, dx), np.nan)
+        joints = np.stack([theta1, zp - self.l3 * np.sin(theta3), theta3], axis=-1)
+        return joints, reachable

@@ -1,0 +1,62 @@
+"""Argument checks shared by the public entry points: shapes, dtypes, finiteness, signs."""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["as_vector", "as_batch", "as_gains", "as_positive"]
+
+
+def _as_float_array(name: str, value) -> np.ndarray:
+    if isinstance(value, (str, bytes)) or value is None:
+        raise ValueError(f"{name} must be numeric, got {type(value).__name__}")
+    try:
+        array = np.asarray(value)
+    except Exception as exc:  # ragged lists and the like
+        raise ValueError(f"{name} must be a numeric array: {exc}") from None
+    if array.dtype == object or not (np.issubdtype(array.dtype, np.number) or array.dtype == bool):
+        raise ValueError(f"{name} must be numeric, got dtype {array.dtype}")
+    if np.iscomplexobj(array):
+        raise ValueError(f"{name} must be real, got complex values")
+    return array.astype(float)
+
+
+def as_vector(name: str, value, size: int) -> np.ndarray:
+    """``value`` as a finite float vector of length ``size``; ``ValueError`` naming ``name``."""
+    array = _as_float_array(name, value)
+    if array.shape not in ((size,), (size, 1)):
+        raise ValueError(f"{name} must have shape ({size},), got {array.shape}")
+    array = array.reshape(size)
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got {array}")
+    return array
+
+
+def as_batch(name: str, value, columns: int, rows: int | None = None) -> np.ndarray:
+    """``value`` as a finite C-contiguous float array of shape (N, columns)."""
+    array = _as_float_array(name, value)
+    if array.ndim != 2 or array.shape[1] != columns or (rows is not None and array.shape[0] != rows):
+        want = f"({rows if rows is not None else 'N'}, {columns})"
+        raise ValueError(f"{name} must have shape {want}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        bad = np.argwhere(~np.isfinite(array))[0]
+        raise ValueError(f"{name} must be finite: row {bad[0]}, column {bad[1]} is {array[tuple(bad)]}")
+    return np.ascontiguousarray(array)
+
+
+def as_gains(name: str, value, size: int) -> np.ndarray:
+    """A scalar or per-output gain as a positive finite vector of length ``size``."""
+    array = _as_float_array(name, value)
+    if array.ndim == 0:
+        array = np.full(size, float(array))
+    array = as_vector(name, array, size)
+    if np.any(array <= 0):
+        raise ValueError(f"{name} must be > 0 for every output, got {array}")
+    return array
+
+
+def as_positive(name: str, value) -> float:
+    """A positive finite scalar."""
+    array = _as_float_array(name, value)
+    if array.ndim != 0 or not np.isfinite(array) or array <= 0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return float(array)

@@ -1,0 +1,165 @@
+"""Closed loop: errors against the closed form of ë + K_d ė + K_p e = 0, zero dynamics, events."""
+import csv
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import mm_casadi as mm
+
+ISSUE_HEADER = ("t,x,y,theta,phi_R,phi_L,theta1,theta2,theta3,eta1,eta2,dtheta1,dtheta2,dtheta3,"
+                "y1,y2,y3,y4,y5,yd1,yd2,yd3,yd4,yd5,e1,e2,e3,e4,e5,u1,u2,u3,u4,u5,det_Phi_m,det_Phi_r")
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return mm.paper_scenario().run()
+
+
+def closed_form_deviation(result, Kp, Kd):
+    ref = mm.closed_form_error(result.e[0], result.e_dot[0], Kp, Kd, result.t)
+    return np.abs(result.e - ref).max()
+
+
+def test_paper_errors_follow_closed_form(paper_run):
+    assert paper_run.completed and paper_run.t[-1] == pytest.approx(10.0)
+    assert closed_form_deviation(paper_run, 100, 100) < 1e-8
+    np.testing.assert_allclose(paper_run.e[0], [0.2, 0.3, -0.3, 0.6, 0.0], atol=1e-15)
+    assert np.all(np.isfinite(paper_run.u)) and np.abs(paper_run.e[-1]).max() < 1e-4
+
+
+def wavy_trajectory():
+    t = ca.SX.sym("t")
+    return mm.DesiredTrajectory(t, ca.vertcat(0.5 * t + 0.2 * ca.sin(t), 0.4 * ca.sin(0.5 * t),
+                                              0.45 + 0.05 * ca.cos(3 * t), 0.2 * ca.sin(t), 0.05 * ca.sin(2 * t)))
+
+
+@pytest.mark.parametrize("Kp, Kd", [(25.0, 10.0), ([4.0, 9.0, 16.0, 25.0, 36.0], [4.0, 6.0, 8.0, 10.0, 12.0])])
+def test_other_gains_and_trajectory_follow_closed_form(Kp, Kd):
+    robot = mm.paper_robot()
+    controller = mm.DecouplingController(robot, mm.mazur_outputs(robot), Kp, Kd)
+    q0 = mm.paper_scenario().q0
+    result = mm.simulate(robot, controller, wavy_trajectory(), 6.0, q0, np.zeros(5))
+    assert result.completed
+    assert closed_form_deviation(result, controller.Kp, controller.Kd) < 1e-8
+
+
+def test_rk4_agrees_with_cvodes(paper_run):
+    rk4 = mm.paper_scenario(t_final=2.0).run(method="rk4", dt=1e-3)
+    n = rk4.t.size
+    np.testing.assert_allclose(rk4.q, paper_run.q[:n], atol=1e-7)
+    assert closed_form_deviation(rk4, 100, 100) < 1e-7
+
+
+def test_heading_obeys_zero_dynamics_identity(paper_run):
+    """θ̇ = (−sin θ Ẋ + cos θ Ẏ − ẏ_p)/x_p holds at every sample of any motion."""
+    b = mm.paper_robot().params.b
+    theta, dtheta = paper_run.q[:, 2], (paper_run.z[:, 0] - paper_run.z[:, 1]) / b
+    Xd, Yd, yp_dot, xp = paper_run.y_dot[:, 0], paper_run.y_dot[:, 1], paper_run.y_dot[:, 3], paper_run.y[:, 2]
+    np.testing.assert_allclose(dtheta, (-np.sin(theta) * Xd + np.cos(theta) * Yd - yp_dot) / xp, atol=1e-9)
+
+
+def test_heading_on_the_trajectory_is_the_zero_dynamics_solution():
+    """Start exactly on y_d: then θ(t) solves θ̇ = (−2 sin θ − ẏ_pd)/x_pd, integrated apart."""
+    scenario = mm.paper_scenario(t_final=4.0)
+    robot, P = scenario.robot, scenario.robot.params
+    yd, yd_dot, _ = scenario.trajectory(0.0)
+    joints, ok = robot.arm.inverse_kinematics(yd[2:])
+    assert ok
+    q0 = np.r_[yd[0] - yd[2], yd[1] - yd[3], 0.0, 0.0, 0.0, joints]
+    Phi = np.array(scenario.controller.outputs.functions["Phi"](q0))
+    z0 = np.linalg.solve(Phi, yd_dot)
+    result = mm.simulate(robot, scenario.controller, scenario.trajectory, 4.0, q0, z0)
+    assert np.abs(result.e).max() < 1e-9
+    t, th = ca.SX.sym("t"), ca.SX.sym("th")
+    rhs = (-ca.sin(th) * 2.0 - 0.6 * ca.sin(2 * t)) / 0.5
+    F = ca.integrator("zd", "cvodes", {"t": t, "x": th, "ode": rhs}, 0.0, result.t[1:],
+                      {"abstol": 1e-12, "reltol": 1e-12})
+    theta_zd = np.r_[0.0, np.array(F(x0=0.0)["xf"]).ravel()]
+    np.testing.assert_allclose(result.q[:, 2], theta_zd, atol=1e-8)
+    assert np.ptp(theta_zd) > 0.1
+
+
+def test_singular_motion_stops_with_event_and_partial_result():
+    robot = mm.paper_robot()
+    controller = mm.DecouplingController(robot, mm.mazur_outputs(robot), 100, 100)
+    t = ca.SX.sym("t")
+    towards_axle = mm.DesiredTrajectory(t, ca.vertcat(0.2 - 0.1 * t, 0.3, 0.2 - 0.1 * t, 0.3, 0.0))
+    result = mm.simulate(robot, controller, towards_axle, 5.0, mm.paper_scenario().q0, np.zeros(5))
+    assert not result.completed and result.event.condition == "det_Phi_m"
+    assert 1.5 < result.event.time < 2.5  # x_p = 0.2 − 0.1 t reaches 0 at t = 2 s
+    assert "det_Phi_m" in result.event.message and "t = " in result.event.message
+    assert np.all(np.abs(result.det_Phi_m) >= controller.singularity_threshold)
+    for array in (result.q, result.z, result.u, result.e):
+        assert np.all(np.isfinite(array)) and array.shape[0] == result.t.size
+
+
+def test_model_mismatch_breaks_the_closed_form_but_stays_bounded():
+    scenario = mm.paper_scenario(t_final=5.0)
+    plant = mm.paper_robot(m_p=24.0, m3=0.6, I_p=0.72)
+    result = scenario.run(plant=plant)
+    assert result.completed
+    deviation = closed_form_deviation(result, 100, 100)
+    assert 1e-6 < deviation < 0.05
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(t_final=0.0), "t_final"), (dict(t_final=-1.0), "t_final"), (dict(q0=np.zeros(7)), "q0"),
+    (dict(z0=[0, 0, 0, 0, np.nan]), "z0"), (dict(method="euler"), "method"), (dict(dt=0.0), "dt"),
+    (dict(t_final=0.0105), "multiple"),
+])
+def test_simulate_validates_arguments(kwargs, name):
+    s = mm.paper_scenario()
+    args = dict(t_final=1.0, q0=s.q0, z0=s.z0) | kwargs
+    with pytest.raises(ValueError, match=name):
+        mm.simulate(s.robot, s.controller, s.trajectory, **args)
+
+
+def test_simulate_refuses_a_singular_start():
+    s = mm.paper_scenario()
+    q0 = s.q0.copy()
+    q0[7] = 0.0
+    with pytest.raises(mm.SingularConfigurationError, match="det_Phi_r"):
+        mm.simulate(s.robot, s.controller, s.trajectory, 1.0, q0, s.z0)
+
+
+def test_csv_has_the_documented_header_and_the_data(paper_run, tmp_path):
+    path = tmp_path / "trajectory.csv"
+    paper_run.to_csv(path)
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    assert ",".join(rows[0]) == ISSUE_HEADER
+    assert len(rows) == paper_run.t.size + 1
+    last = np.array(rows[-1], dtype=float)
+    np.testing.assert_allclose(last[1:9], paper_run.q[-1], rtol=1e-15)
+    np.testing.assert_allclose(last[24:29], paper_run.e[-1], rtol=1e-15)
+
+
+def test_trajectory_derivatives_by_ad():
+    traj = mm.paper_trajectory()
+    t = np.array([0.0, 0.7, 3.1])
+    yd, yd_dot, yd_ddot = traj(t)
+    np.testing.assert_allclose(yd[:, 3], -0.3 * np.cos(2 * t))
+    np.testing.assert_allclose(yd_dot[:, 3], 0.6 * np.sin(2 * t))
+    np.testing.assert_allclose(yd_ddot[:, 3], 1.2 * np.cos(2 * t))
+    np.testing.assert_allclose(yd_dot[:, 0], 2.0)
+    assert traj(0.5)[0].shape == (5,)
+    s = ca.SX.sym("s")
+    with pytest.raises(ValueError, match="other than t"):
+        mm.DesiredTrajectory(ca.SX.sym("t"), ca.vertcat(s, 1))
+    with pytest.raises(ValueError, match="scalar"):
+        mm.DesiredTrajectory(ca.SX.sym("t", 2), ca.SX.zeros(2))
+    with pytest.raises(ValueError, match="finite"):
+        traj([0.0, np.nan])
+
+
+def test_inverse_kinematics_round_trip(robot, rng):
+    targets = rng.uniform([-0.3, -0.5, -0.3], [0.7, 0.5, 0.3], (200, 3))
+    for branch in (-1, 1):
+        joints, ok = robot.arm.inverse_kinematics(targets, branch=branch)
+        assert 0 < ok.sum() < len(targets)
+        f = ca.Function("fk", [robot.q], [robot.end_effector_local()])
+        for p, j in zip(targets[ok][:30], joints[ok][:30]):
+            np.testing.assert_allclose(np.array(f(np.r_[np.zeros(5), j])).ravel(), p, atol=1e-12)
+            assert np.sign(j[2]) in (branch, 0)
+        assert np.all(np.isnan(joints[~ok]))
