@@ -4,11 +4,10 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test run bench codegen clean
+.PHONY: install test run readme-figures bench codegen clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[test,bench]"
 	touch $(STAMP)
 
@@ -19,6 +18,10 @@ test: $(STAMP)
 
 run: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out results/paper
+
+readme-figures: $(STAMP)
+	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out notebooks/figures
+	rm -f notebooks/figures/trajectory.csv notebooks/figures/summary.json
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py --out benchmarks/results.json

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .control import closed_form_error
 from .errors import SingularConfigurationError
 from .validation import as_positive, as_vector
 
@@ -68,6 +69,27 @@ class SimulationResult:
     @property
     def completed(self) -> bool:
         return self.event is None
+
+    def closed_form(self, Kp, Kd) -> np.ndarray:
+        """The errors an exact model must show: ``ë + K_d ė + K_p e = 0`` from ``e(0)``, ``ė(0)``."""
+        return closed_form_error(self.e[0], self.e_dot[0], Kp, Kd, self.t - self.t[0])
+
+    def summary(self, Kp, Kd) -> dict:
+        """Plain-number digest: final and peak errors, deviation from the closed form, margins."""
+        theta = self.q[:, self.q_names.index("theta")] if "theta" in self.q_names else None
+        return {
+            "method": self.method,
+            "t_final": float(self.t[-1]),
+            "completed": self.completed,
+            "event": None if self.event is None else self.event.__dict__,
+            "final_abs_error": np.abs(self.e[-1]).tolist(),
+            "max_abs_error": np.abs(self.e).max(axis=0).tolist(),
+            "max_deviation_from_closed_form": float(np.abs(self.e - self.closed_form(Kp, Kd)).max()),
+            "min_abs_det_Phi_m": float(np.abs(self.det_Phi_m).min()),
+            "min_abs_det_Phi_r": float(np.abs(self.det_Phi_r).min()),
+            "heading_range": None if theta is None else [float(theta.min()), float(theta.max())],
+            "max_abs_u": np.abs(self.u).max(axis=0).tolist(),
+        }
 
     def csv_header(self) -> list:
         ny = self.y.shape[1]

@@ -1,0 +1,72 @@
+"""Command line: ``mm-casadi simulate | codegen | sweep``."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main"]
+
+
+def _gains(text: str):
+    """``"100"`` or ``"100,50,20,10,5"`` -> float or list of floats."""
+    values = [float(v) for v in text.split(",")]
+    return values[0] if len(values) == 1 else values
+
+
+def _simulate(args) -> int:
+    from . import plots
+    from .paper import paper_scenario
+
+    scenario = paper_scenario(Kp=args.kp, Kd=args.kd, t_final=args.t_final)
+    result = scenario.run(method=args.method, dt=args.dt)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result.to_csv(out / "trajectory.csv")
+    Kp, Kd = scenario.controller.Kp, scenario.controller.Kd
+    if not args.no_figures:
+        plots.save_figures(plots.paper_figures(result, scenario.robot, Kp, Kd), out)
+    summary = result.summary(Kp, Kd) | {"Kp": Kp.tolist(), "Kd": Kd.tolist(),
+                                        "parameters": scenario.robot.params.as_dict()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    print(f"wrote {out}/trajectory.csv, summary.json" + ("" if args.no_figures else ", fig2.png … fig8.png"))
+    print("final |e| per output [m]: " + ", ".join(f"{v:.2e}" for v in summary["final_abs_error"]))
+    print(f"max deviation from the closed form: {summary['max_deviation_from_closed_form']:.2e} m")
+    if not result.completed:
+        print(f"stopped early: {result.event.message}", file=sys.stderr)
+        return 3
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mm-casadi", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("simulate", help="run the paper's Section 5 scenario, write CSV, figures, summary")
+    sim.add_argument("--out", required=True, help="output directory")
+    sim.add_argument("--t-final", type=float, default=10.0, help="horizon [s] (default 10)")
+    sim.add_argument("--kp", type=_gains, default=100.0, help="K_p, one value or five comma-separated")
+    sim.add_argument("--kd", type=_gains, default=100.0, help="K_d, one value or five comma-separated")
+    sim.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes")
+    sim.add_argument("--dt", type=float, default=1e-3, help="sample time and RK4 step [s]")
+    sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sim.set_defaults(run=_simulate)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``mm-casadi`` console script; returns the exit status."""
+    from .errors import MMCasadiError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (ValueError, MMCasadiError) as exc:
+        print(f"mm-casadi {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

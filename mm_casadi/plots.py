@@ -1,0 +1,125 @@
+"""Figures of a closed-loop run in the paper's numbering: errors (Figs. 2–6), XY (Fig. 7), XZ (Fig. 8)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import matplotlib.pyplot as plt
+import numpy as np
+
+__all__ = ["error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures",
+           "save_figures"]
+
+
+def error_figure(result, index: int, Kp, Kd, label: str | None = None):
+    """Tracking error ``e_y{index+1}(t)`` [m] with the closed-form curve overlaid."""
+    fig, ax = plt.subplots(figsize=(6, 3.4), constrained_layout=True)
+    ref = result.closed_form(Kp, Kd)[:, index]
+    ax.plot(result.t, result.e[:, index], lw=2.2, label="simulated")
+    ax.plot(result.t, ref, "--", color="k", lw=1.0, label=r"closed form of $\ddot e + K_d \dot e + K_p e = 0$")
+    deviation = np.abs(result.e[:, index] - ref).max()
+    ax.set(xlabel="t [s]", ylabel=f"$e_{{y{index + 1}}}$ [m]",
+           title=f"Tracking error of output {index + 1}" + (f" ({label})" if label else "")
+           + f" — max |sim − closed form| = {deviation:.1e} m")
+    ax.title.set_fontsize(9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _kinematics(robot):
+    """Functions of q: platform pose, arm base, link-2 tip and end-effector in the world."""
+    q = robot.q
+    origin, R = robot.platform.frame(robot.q_m)
+    a, l2 = robot.arm.a, robot.arm.l2
+    base = origin + ca.mtimes(R, ca.vertcat(a, 0, 0))
+    psi = q[2] + q[5]
+    elbow = base + ca.vertcat(l2 * ca.cos(psi), l2 * ca.sin(psi), q[6])
+    return ca.Function("posture", [q], [origin, base, elbow, robot.end_effector_world()])
+
+
+def _snapshot_indices(result, n):
+    return np.unique(np.linspace(0, result.t.size - 1, n).round().astype(int))
+
+
+def _draw_postures(ax, result, robot, indices):
+    posture, b = _kinematics(robot), robot.platform.b
+    for k in indices:
+        q = result.q[k]
+        origin, base, elbow, ee = (np.asarray(v).ravel() for v in posture(q))
+        c, s = np.cos(q[2]), np.sin(q[2])
+        body = np.array([[-0.15, -b], [0.3, -b], [0.3, b], [-0.15, b], [-0.15, -b]])  # outline
+        world = origin[:2] + body @ np.array([[c, s], [-s, c]])
+        ax.plot(world[:, 0], world[:, 1], color="0.4", lw=0.8)
+        ax.plot([origin[0] - b * s, origin[0] + b * s], [origin[1] + b * c, origin[1] - b * c],
+                color="0.2", lw=2.5, solid_capstyle="butt")  # wheel axle
+        ax.plot([base[0], elbow[0], ee[0]], [base[1], elbow[1], ee[1]], "o-", color="C3", lw=1.2, ms=3)
+
+
+def posture_xy_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0):
+    """Fig. 7: desired line, end-effector and platform paths, platform and arm snapshots (XY).
+
+    Top: the whole run (Y stretched); bottom: the first ``zoom_time`` seconds to scale.
+    """
+    fig, (whole, zoom) = plt.subplots(2, 1, figsize=(8, 6.5), constrained_layout=True,
+                                      gridspec_kw={"height_ratios": [1, 1.6]})
+    early = result.t <= zoom_time
+    for ax, mask in ((whole, slice(None)), (zoom, early)):
+        ax.plot(result.yd[mask, 0], result.yd[mask, 1], "k--", lw=1, label="desired end-effector path")
+        ax.plot(result.y[mask, 0], result.y[mask, 1], lw=2, label="end-effector")
+        ax.plot(result.q[mask, 0], result.q[mask, 1], lw=1.5, label="platform mass centre")
+        ax.grid(alpha=0.3)
+    _draw_postures(whole, result, robot, _snapshot_indices(result, snapshots))
+    _draw_postures(zoom, result, robot, np.flatnonzero(early)[:: max(1, early.sum() // 5)])
+    whole.set(xlabel="X [m]", ylabel="Y [m]", title="Fig. 7 — posture on the XY plane (Y stretched)")
+    zoom.set(xlabel="X [m]", ylabel="Y [m]", aspect="equal",
+             title=f"first {zoom_time:g} s to scale: platform outline, wheel axle, arm (red)")
+    whole.legend(fontsize=8, loc="lower right")
+    return fig
+
+
+def posture_xz_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0):
+    """Fig. 8: vertical projection on the XZ plane: end-effector path and arm snapshots.
+
+    Top: the whole run; bottom: the first ``zoom_time`` seconds to scale.
+    """
+    fig, (whole, zoom) = plt.subplots(2, 1, figsize=(8, 4.8), constrained_layout=True,
+                                      gridspec_kw={"height_ratios": [1.5, 1]})
+    posture = _kinematics(robot)
+    ee_path = np.asarray(posture.map(result.t.size)(result.q.T)[3]).T
+    early = result.t <= zoom_time
+    for ax, mask, indices in ((whole, slice(None), _snapshot_indices(result, snapshots)),
+                              (zoom, early, np.flatnonzero(early)[:: max(1, early.sum() // 4)])):
+        ax.plot(result.yd[mask, 0], result.yd[mask, 4], "k--", lw=1, label="desired")
+        ax.plot(ee_path[mask, 0], ee_path[mask, 2], lw=2, label="end-effector")
+        for k in indices:
+            _, base, elbow, ee = (np.asarray(v).ravel() for v in posture(result.q[k]))
+            ax.plot([base[0], base[0], elbow[0], ee[0]], [0.0, elbow[2], elbow[2], ee[2]], "o-",
+                    color="C3", lw=1.2, ms=3)
+        ax.set(xlabel="X [m]", ylabel="Z [m]")
+        ax.grid(alpha=0.3)
+    whole.set_title("Fig. 8 — vertical projection on the XZ plane (heights from the arm's zero)")
+    zoom.set(aspect="equal", title=f"first {zoom_time:g} s to scale: column, link 2, link 3 (red)")
+    whole.legend(fontsize=8)
+    return fig
+
+
+def paper_figures(result, robot, Kp, Kd) -> dict:
+    """Figures ``fig2`` … ``fig8`` of a run, keyed by the paper's numbering."""
+    figures = {f"fig{i + 2}": error_figure(result, i, Kp, Kd) for i in range(result.e.shape[1])}
+    figures["fig7"] = posture_xy_figure(result, robot)
+    figures["fig8"] = posture_xz_figure(result, robot)
+    return figures
+
+
+def save_figures(figures: dict, out_dir, dpi: int = 110) -> list:
+    """Save ``{name: Figure}`` as ``out_dir/<name>.png``, close them, return the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, fig in figures.items():
+        path = out / f"{name}.png"
+        fig.savefig(path, dpi=dpi)
+        plt.close(fig)
+        paths.append(path)
+    return paths

@@ -1,0 +1,43 @@
+"""The command line and the notebooks, run as a user would run them."""
+import json
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+from nbclient import NotebookClient
+
+import mm_casadi as mm
+from mm_casadi.cli import main
+
+NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+
+
+def test_cli_simulate_writes_csv_figures_summary(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path), "--t-final", "2", "--kp", "100", "--kd", "100"]) == 0
+    for i in range(2, 9):
+        assert (tmp_path / f"fig{i}.png").stat().st_size > 10_000
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["max_deviation_from_closed_form"] < 1e-8 and summary["completed"]
+    data = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
+    assert data.size == 2001 and data["det_Phi_m"].min() < 0
+    ref = mm.closed_form_error([0.2, 0.3, -0.3, 0.6, 0.0], [-2.0, 0, 0, 0, 0], 100, 100, data["t"])
+    np.testing.assert_allclose(data["e1"], ref[:, 0], atol=1e-8)
+    assert "closed form" in capsys.readouterr().out
+
+
+def test_cli_rejects_bad_options_with_a_message(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path), "--kd", "1,2"]) == 2
+    assert "Kd" in capsys.readouterr().err
+    assert main(["simulate", "--out", str(tmp_path), "--t-final", "-1", "--no-figures"]) == 2
+    with pytest.raises(SystemExit):
+        main(["simulate", "--out", str(tmp_path), "--kp", "abc"])
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")))
+def test_notebook_executes(name, monkeypatch):
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(NOTEBOOKS / name, as_version=4)
+    NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
+    assert not errors
