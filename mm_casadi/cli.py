@@ -1,4 +1,4 @@
-"""Command line: ``mm-casadi simulate | codegen | sweep``."""
+"""Command line: ``mm-casadi simulate | codegen``."""
 from __future__ import annotations
 
 import argparse
@@ -41,6 +41,16 @@ def _simulate(args) -> int:
     return 0
 
 
+def _codegen(args) -> int:
+    from .codegen import generate
+    from .paper import paper_scenario
+
+    scenario = paper_scenario()
+    generated = generate(scenario.controller, scenario.trajectory, args.out, t_final=args.t_final, dt=args.dt)
+    print(f"wrote {', '.join(str(generated.directory / f) for f in generated.files)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mm-casadi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -53,6 +63,11 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--dt", type=float, default=1e-3, help="sample time and RK4 step [s]")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     sim.set_defaults(run=_simulate)
+    gen = sub.add_parser("codegen", help="write the C code of the paper's controller")
+    gen.add_argument("--out", required=True, help="output directory (codegen/ in the repository)")
+    gen.add_argument("--t-final", type=float, default=10.0, help="horizon of <model>_traj [s]")
+    gen.add_argument("--dt", type=float, default=1e-3, help="RK4 step of <model>_traj [s]")
+    gen.set_defaults(run=_codegen)
     return parser
 
 

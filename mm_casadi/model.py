@@ -210,7 +210,7 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     u_inverse = ca.solve(B_star, ca.mtimes(G_f.T, tau_z))
 
     def fn(key, inputs, outputs, in_names, out_names):
-        return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names)
+        return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names, {"cse": True})
 
     dynamics = Dynamics(
         A=fn("A", [q], [A], ["q"], ["A"]),

@@ -127,17 +127,18 @@ def output_map(robot: MobileManipulator, y1: ca.SX, y2: ca.SX, name: str, labels
         raise ValueError(f"outputs {name!r}: need {m + p} labels, got {len(labels)}")
     q, z = robot.q, robot.z
     y = ca.vertcat(y1, y2)
-    Phi = ca.mtimes(ca.jacobian(y, q), robot.G_f)
+    Phi = ca.densify(ca.mtimes(ca.jacobian(y, q), robot.G_f))  # dense: C callers pass plain arrays
     Phi_dot_z = ca.jtimes(ca.mtimes(Phi, z), q, ca.mtimes(robot.G_f, z))
     _, det_m = solve_block(Phi[:m, :m], ca.SX.zeros(m))
     _, det_r = solve_block(Phi[m:, m:], ca.SX.zeros(p))
-    prefix = f"{robot.name}_{name}"
+    prefix, cse = robot.name, {"cse": True}  # names as generated C expects: <model>_<key>
     functions = {
-        "y": ca.Function(f"{prefix}_y", [q], [y], ["q"], ["y"]),
-        "Phi": ca.Function(f"{prefix}_Phi", [q], [Phi], ["q"], ["Phi"]),
-        "Phi_dot_z": ca.Function(f"{prefix}_Phi_dot_z", [q, z], [Phi_dot_z], ["q", "z"], ["Phi_dot_z"]),
+        "y": ca.Function(f"{prefix}_y", [q], [y], ["q"], ["y"], cse),
+        "Phi": ca.Function(f"{prefix}_Phi", [q], [Phi], ["q"], ["Phi"], cse),
+        "Phi_dot_z": ca.Function(f"{prefix}_Phi_dot_z", [q, z], [Phi_dot_z], ["q", "z"],
+                                 ["Phi_dot_z"], cse),
         "margins": ca.Function(f"{prefix}_margins", [q], [det_m, det_r, Phi], ["q"],
-                               ["det_Phi_m", "det_Phi_r", "Phi"]),
+                               ["det_Phi_m", "det_Phi_r", "Phi"], cse),
     }
     return OutputMap(name=name, robot=robot, labels=tuple(labels), n_platform_outputs=m, y=y,
                      Phi=Phi, Phi_dot_z=Phi_dot_z, det_Phi_m=det_m, det_Phi_r=det_r,

@@ -11,7 +11,8 @@ from .control import closed_form_error
 from .errors import SingularConfigurationError
 from .validation import as_positive, as_vector
 
-__all__ = ["SimulationResult", "SingularityEvent", "simulate", "closed_loop", "rk4_step"]
+__all__ = ["SimulationResult", "SingularityEvent", "simulate", "closed_loop", "rk4_step",
+           "result_from_states"]
 
 
 @dataclass(frozen=True)
@@ -108,23 +109,30 @@ class SimulationResult:
 
 
 def closed_loop(plant, controller, trajectory) -> ca.Function:
-    """``(t, x) -> ẋ`` of ``plant`` under ``controller`` tracking ``trajectory``, ``x = (q, z)``."""
+    """``(t, x) -> ẋ`` of ``plant`` under ``controller`` tracking ``trajectory``, ``x = (q, z)``.
+
+    An MX Function that *calls* the controller's law, the plant's forward dynamics and the
+    desired trajectory, so generated C holds each of them once; ``.expand()`` inlines them into
+    one SX graph for fast evaluation in Python.
+    """
     if trajectory.ny != controller.outputs.ny:
         raise ValueError(f"trajectory has {trajectory.ny} outputs, controller expects "
                          f"{controller.outputs.ny}")
     if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
         raise ValueError("plant and controller model have different state sizes")
-    t = ca.SX.sym("t")
-    x = ca.vertcat(plant.q, plant.z)
-    u = controller.law(plant.q, plant.z, *trajectory.function(t))
-    qdot, zdot = plant.dynamics.forward(plant.q, plant.z, u)
+    t = ca.MX.sym("t")
+    x = ca.MX.sym("x", plant.nq + plant.nz)
+    q, z = x[:plant.nq], x[plant.nq:]
+    gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
+    u = controller.law_with_gains(q, z, *trajectory.function(t), *gains)[0]
+    qdot, zdot = plant.dynamics.forward(q, z, u)
     return ca.Function(f"{plant.name}_closed_loop", [t, x], [ca.vertcat(qdot, zdot)], ["t", "x"], ["xdot"])
 
 
 def rk4_step(ode: ca.Function, dt: float, name: str) -> ca.Function:
-    """One classical RK4 step ``(x, t) -> x(t + dt)`` of ``ode(t, x)``."""
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", ode.size1_in(1))
+    """One classical RK4 step ``(x, t) -> x(t + dt)`` of ``ode(t, x)`` (SX or MX like ``ode``)."""
+    sym = ca.MX.sym if ode.is_a("MXFunction") else ca.SX.sym
+    t, x = sym("t"), sym("x", ode.size1_in(1))
     k1 = ode(t, x)
     k2 = ode(t + dt / 2, x + dt / 2 * k1)
     k3 = ode(t + dt / 2, x + dt / 2 * k2)
@@ -184,7 +192,7 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     n_steps = int(round(t_final / dt))
     if n_steps < 1 or abs(n_steps * dt - t_final) > 1e-9 * max(1.0, t_final):
         raise ValueError(f"t_final ({t_final}) must be a positive multiple of dt ({dt})")
-    ode = closed_loop(plant, controller, trajectory)
+    ode = closed_loop(plant, controller, trajectory).expand()
     margins = controller.outputs.functions["margins"]
     advancers = {}
 
@@ -227,11 +235,11 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         states.append(X)
         done += k
     X = np.hstack(states).T
-    return _result(plant, controller, trajectory, dt * np.arange(X.shape[0]), X, method, event)
+    return result_from_states(plant, controller, trajectory, dt * np.arange(X.shape[0]), X, method, event)
 
 
-def _result(plant, controller, trajectory, t, X, method, event) -> SimulationResult:
-    """Evaluate outputs, errors, inputs and margins along the sampled states."""
+def result_from_states(plant, controller, trajectory, t, X, method, event=None) -> SimulationResult:
+    """Evaluate outputs, errors, inputs and margins along sampled states ``X`` (N, nq + nz)."""
     n = X.shape[0]
     q, z = X[:, :plant.nq], X[:, plant.nq:]
     outputs = controller.outputs

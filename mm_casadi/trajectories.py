@@ -42,8 +42,9 @@ class DesiredTrajectory:
         free = [s for s in ca.symvar(expr) if not ca.is_equal(s, self.t)]
         if free:
             raise ValueError(f"expr depends on symbols other than t: {[str(s) for s in free]}")
-        d1 = ca.jacobian(expr, self.t)
-        d2 = ca.jacobian(d1, self.t)
+        expr = ca.densify(expr)  # dense outputs: generated C fills plain arrays
+        d1 = ca.densify(ca.jacobian(expr, self.t))
+        d2 = ca.densify(ca.jacobian(d1, self.t))
         object.__setattr__(self, "expr", expr)
         object.__setattr__(self, "function", ca.Function(
             self.name, [self.t], [expr, d1, d2], ["t"], ["yd", "yd_dot", "yd_ddot"]))

@@ -1,0 +1,36 @@
+# Build the shared library and the plain-C example from the committed sources in ../codegen.
+#   make -C c_build            -> out/librtr_unicycle.so, out/example
+#   make -C c_build run        -> runs the paper's scenario in plain C, prints the final errors
+#   make -C c_build sanitize   -> the same, built with -fsanitize=address,undefined
+MODEL   ?= rtr_unicycle
+SRC     ?= ../codegen
+OUT     ?= out
+CC      ?= cc
+CFLAGS  ?= -O3 -Wall -Werror -fno-math-errno
+SANFLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -Wall -Werror
+SOURCES  = $(SRC)/$(MODEL).c $(SRC)/$(MODEL)_api.c
+
+.PHONY: all run sanitize clean
+
+all: $(OUT)/lib$(MODEL).so $(OUT)/example
+
+$(OUT):
+	mkdir -p $(OUT)
+
+$(OUT)/lib$(MODEL).so: $(SOURCES) | $(OUT)
+	$(CC) $(CFLAGS) -fPIC -shared -o $@ $(SOURCES) -lm
+
+$(OUT)/example: $(SRC)/example_main.c $(SOURCES) | $(OUT)
+	$(CC) $(CFLAGS) -I$(SRC) -o $@ $(SRC)/example_main.c $(SOURCES) -lm
+
+$(OUT)/example_sanitized: $(SRC)/example_main.c $(SOURCES) | $(OUT)
+	$(CC) $(SANFLAGS) -I$(SRC) -o $@ $(SRC)/example_main.c $(SOURCES) -lm
+
+run: $(OUT)/example
+	$(OUT)/example
+
+sanitize: $(OUT)/example_sanitized
+	$(OUT)/example_sanitized
+
+clean:
+	rm -rf $(OUT)

@@ -1,0 +1,121 @@
+/* rtr_unicycle_api.c — C API of the decoupling controller "rtr_unicycle" (mm_casadi). See rtr_unicycle_api.h. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "rtr_unicycle.h"
+#include "rtr_unicycle_api.h"
+
+static int all_finite(const double* x, long n) {
+  for (long i = 0; i < n; ++i)
+    if (!isfinite(x[i])) return 0;
+  return 1;
+}
+
+static int regular(double det_m, double det_r, double threshold) {
+  if (!(fabs(det_m) >= threshold)) return RTR_UNICYCLE_SINGULAR_PHI_M;
+  if (!(fabs(det_r) >= threshold)) return RTR_UNICYCLE_SINGULAR_PHI_R;
+  return RTR_UNICYCLE_OK;
+}
+
+int rtr_unicycle_control(const double* q, const double* z, const double* yd, const double* yd_dot,
+                    const double* yd_ddot, const double* Kp, const double* Kd, double threshold,
+                    double* u, double* margins) {
+  const casadi_real* arg[rtr_unicycle_law_SZ_ARG];
+  casadi_real* res[rtr_unicycle_law_SZ_RES];
+  casadi_int iw[rtr_unicycle_law_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_law_SZ_W + 1];
+  double u_local[RTR_UNICYCLE_NZ], det_m, det_r;
+  int status;
+  if (!q || !z || !yd || !yd_dot || !yd_ddot || !Kp || !Kd || !u || !(threshold > 0))
+    return RTR_UNICYCLE_BAD_ARGUMENT;
+  if (!all_finite(q, RTR_UNICYCLE_NQ) || !all_finite(z, RTR_UNICYCLE_NZ) || !all_finite(yd, RTR_UNICYCLE_NY)
+      || !all_finite(yd_dot, RTR_UNICYCLE_NY) || !all_finite(yd_ddot, RTR_UNICYCLE_NY)
+      || !all_finite(Kp, RTR_UNICYCLE_NY) || !all_finite(Kd, RTR_UNICYCLE_NY))
+    return RTR_UNICYCLE_NONFINITE_INPUT;
+  arg[0] = q; arg[1] = z; arg[2] = yd; arg[3] = yd_dot; arg[4] = yd_ddot; arg[5] = Kp; arg[6] = Kd;
+  res[0] = u_local; res[1] = &det_m; res[2] = &det_r;
+  if (rtr_unicycle_law(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+  if (margins) { margins[0] = det_m; margins[1] = det_r; }
+  status = regular(det_m, det_r, threshold);
+  if (status != RTR_UNICYCLE_OK) return status;
+  if (!all_finite(u_local, RTR_UNICYCLE_NZ)) return RTR_UNICYCLE_NONFINITE_OUTPUT;
+  memcpy(u, u_local, sizeof u_local);
+  return RTR_UNICYCLE_OK;
+}
+
+long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const double* YD,
+                       const double* YD_DOT, const double* YD_DDOT, const double* Kp,
+                       const double* Kd, double threshold, double* U, double* margins,
+                       int* status) {
+  long failed = 0;
+  if (n < 0 || (n > 0 && (!Q || !Z || !YD || !YD_DOT || !YD_DDOT || !U || !status)))
+    return -RTR_UNICYCLE_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    const long y = i * RTR_UNICYCLE_NY;
+    status[i] = rtr_unicycle_control(Q + i * RTR_UNICYCLE_NQ, Z + i * RTR_UNICYCLE_NZ, YD + y, YD_DOT + y,
+                                YD_DDOT + y, Kp, Kd, threshold, U + i * RTR_UNICYCLE_NZ,
+                                margins ? margins + 2 * i : NULL);
+    if (status[i] != RTR_UNICYCLE_OK) {
+      for (int k = 0; k < RTR_UNICYCLE_NZ; ++k) U[i * RTR_UNICYCLE_NZ + k] = NAN;
+      ++failed;
+    }
+  }
+  return failed;
+}
+
+int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* det_r, double* Phi) {
+  const casadi_real* arg[rtr_unicycle_margins_SZ_ARG];
+  casadi_real* res[rtr_unicycle_margins_SZ_RES];
+  casadi_int iw[rtr_unicycle_margins_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_margins_SZ_W + 1];
+  if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return RTR_UNICYCLE_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    arg[0] = Q + i * RTR_UNICYCLE_NQ;
+    res[0] = det_m + i; res[1] = det_r + i;
+    res[2] = Phi ? Phi + i * RTR_UNICYCLE_NY * RTR_UNICYCLE_NY : NULL;
+    if (rtr_unicycle_margins(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+  }
+  return RTR_UNICYCLE_OK;
+}
+
+int rtr_unicycle_outputs(const double* q, double* y) {
+  const casadi_real* arg[rtr_unicycle_y_SZ_ARG];
+  casadi_real* res[rtr_unicycle_y_SZ_RES];
+  casadi_int iw[rtr_unicycle_y_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_y_SZ_W + 1];
+  if (!q || !y) return RTR_UNICYCLE_BAD_ARGUMENT;
+  arg[0] = q; res[0] = y;
+  return rtr_unicycle_y(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
+}
+
+int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,
+                     double* det_r, long* n_valid) {
+  const casadi_real* arg[rtr_unicycle_traj_SZ_ARG];
+  casadi_real* res[rtr_unicycle_traj_SZ_RES];
+  casadi_int* iw;
+  casadi_real* w;
+  double xt0[RTR_UNICYCLE_NX + 1];
+  int status = RTR_UNICYCLE_OK, failed;
+  if (!x0 || !XT || !det_m || !det_r || !n_valid || !(threshold > 0)) return RTR_UNICYCLE_BAD_ARGUMENT;
+  *n_valid = 0;
+  if (!all_finite(x0, RTR_UNICYCLE_NX) || !isfinite(t0)) return RTR_UNICYCLE_NONFINITE_INPUT;
+  memcpy(xt0, x0, RTR_UNICYCLE_NX * sizeof(double));
+  xt0[RTR_UNICYCLE_NX] = t0;
+  /* One trajectory is not the control hot path: its work memory may come from the heap. */
+  iw = malloc((rtr_unicycle_traj_SZ_IW + 1) * sizeof(casadi_int));
+  w = malloc((rtr_unicycle_traj_SZ_W + 1) * sizeof(casadi_real));
+  if (!iw || !w) { free(iw); free(w); return RTR_UNICYCLE_EVAL_FAILED; }
+  arg[0] = xt0; res[0] = XT; res[1] = det_m; res[2] = det_r;
+  failed = rtr_unicycle_traj(arg, res, iw, w, 0);
+  free(iw);
+  free(w);
+  if (failed) return RTR_UNICYCLE_EVAL_FAILED;
+  for (long k = 0; k < RTR_UNICYCLE_TRAJ_STEPS; ++k) {
+    if (!all_finite(XT + k * (RTR_UNICYCLE_NX + 1), RTR_UNICYCLE_NX + 1)) { status = RTR_UNICYCLE_NONFINITE_OUTPUT; break; }
+    status = regular(det_m[k], det_r[k], threshold);
+    if (status != RTR_UNICYCLE_OK) break;
+    *n_valid = k + 1;
+  }
+  return status;
+}

@@ -1,0 +1,55 @@
+/* rtr_unicycle_api.h — C API of the decoupling controller "rtr_unicycle" (mm_casadi).
+ * Hand-written template filled in by mm_casadi.codegen; sizes are those of the generated code.
+ * Arrays are double, states row-major (one state per row); every call is reentrant: work
+ * memory lives on the caller's stack, nothing is allocated on the heap in the control path. */
+#ifndef RTR_UNICYCLE_API_H
+#define RTR_UNICYCLE_API_H
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define RTR_UNICYCLE_NQ 8          /* generalised coordinates q */
+#define RTR_UNICYCLE_NZ 5          /* auxiliary velocities z = inputs u */
+#define RTR_UNICYCLE_NY 5          /* outputs y */
+#define RTR_UNICYCLE_NX 13          /* closed-loop state x = (q, z) */
+#define RTR_UNICYCLE_TRAJ_STEPS 10000 /* RK4 steps of rtr_unicycle_simulate */
+#define RTR_UNICYCLE_TRAJ_DT 0.001     /* its step [s] */
+
+#define RTR_UNICYCLE_OK 0
+#define RTR_UNICYCLE_SINGULAR_PHI_M 1
+#define RTR_UNICYCLE_SINGULAR_PHI_R 2
+#define RTR_UNICYCLE_NONFINITE_INPUT 3
+#define RTR_UNICYCLE_NONFINITE_OUTPUT 4
+#define RTR_UNICYCLE_BAD_ARGUMENT 5
+#define RTR_UNICYCLE_EVAL_FAILED 6
+
+/* u = law (14)+(18)+(19) at (q, z) for desired (yd, yd_dot, yd_ddot) and gains Kp, Kd (NY each).
+ * Writes u (NZ) only when the status is OK; margins (2: det_Phi_m, det_Phi_r) when not NULL. */
+int rtr_unicycle_control(const double* q, const double* z, const double* yd, const double* yd_dot,
+                    const double* yd_ddot, const double* Kp, const double* Kd, double threshold,
+                    double* u, double* margins);
+
+/* The same for n rows; status[i] per row, U rows that are not OK are set to NaN.
+ * Returns the number of rows whose status is not OK, or -BAD_ARGUMENT. */
+long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const double* YD,
+                       const double* YD_DOT, const double* YD_DDOT, const double* Kp,
+                       const double* Kd, double threshold, double* U, double* margins,
+                       int* status);
+
+/* det_Phi_m, det_Phi_r (n each) and, when Phi is not NULL, Phi (n × NY·NY, column-major per row). */
+int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* det_r, double* Phi);
+
+/* The outputs y(q) (NY) of one configuration. */
+int rtr_unicycle_outputs(const double* q, double* y);
+
+/* Closed loop of the generated trajectory from x0 = (q, z) at t0: TRAJ_STEPS RK4 steps of
+ * TRAJ_DT. XT is TRAJ_STEPS × (NX + 1) (state then time, per row), det_m and det_r TRAJ_STEPS.
+ * *n_valid is the number of leading rows that are regular and finite; the status says why it
+ * stopped (OK when all are). */
+int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,
+                     double* det_r, long* n_valid);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

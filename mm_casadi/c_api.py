@@ -1,0 +1,236 @@
+"""The hand-written C API over the CasADi-generated code: its C text and its ctypes signatures."""
+from __future__ import annotations
+
+import ctypes
+from string import Template
+
+__all__ = ["STATUS", "api_header", "api_source", "bind"]
+
+#: Status codes returned by every ``<model>_*`` API call (``<MODEL>_<KEY>`` in C).
+STATUS = {
+    "OK": 0,
+    "SINGULAR_PHI_M": 1,     # |det Φ_m| < threshold
+    "SINGULAR_PHI_R": 2,     # |det Φ_r| < threshold
+    "NONFINITE_INPUT": 3,    # NaN or Inf in an input
+    "NONFINITE_OUTPUT": 4,   # the law produced NaN or Inf
+    "BAD_ARGUMENT": 5,       # NULL pointer, n < 0, threshold not > 0
+    "EVAL_FAILED": 6,        # a generated function returned non-zero
+}
+
+_HEADER = Template(r"""/* ${name}_api.h — C API of the decoupling controller "${name}" (mm_casadi).
+ * Hand-written template filled in by mm_casadi.codegen; sizes are those of the generated code.
+ * Arrays are double, states row-major (one state per row); every call is reentrant: work
+ * memory lives on the caller's stack, nothing is allocated on the heap in the control path. */
+#ifndef ${NAME}_API_H
+#define ${NAME}_API_H
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define ${NAME}_NQ ${nq}          /* generalised coordinates q */
+#define ${NAME}_NZ ${nz}          /* auxiliary velocities z = inputs u */
+#define ${NAME}_NY ${ny}          /* outputs y */
+#define ${NAME}_NX ${nx}          /* closed-loop state x = (q, z) */
+#define ${NAME}_TRAJ_STEPS ${steps} /* RK4 steps of ${name}_simulate */
+#define ${NAME}_TRAJ_DT ${dt}     /* its step [s] */
+
+${status}
+
+/* u = law (14)+(18)+(19) at (q, z) for desired (yd, yd_dot, yd_ddot) and gains Kp, Kd (NY each).
+ * Writes u (NZ) only when the status is OK; margins (2: det_Phi_m, det_Phi_r) when not NULL. */
+int ${name}_control(const double* q, const double* z, const double* yd, const double* yd_dot,
+                    const double* yd_ddot, const double* Kp, const double* Kd, double threshold,
+                    double* u, double* margins);
+
+/* The same for n rows; status[i] per row, U rows that are not OK are set to NaN.
+ * Returns the number of rows whose status is not OK, or -BAD_ARGUMENT. */
+long ${name}_law_batch(long n, const double* Q, const double* Z, const double* YD,
+                       const double* YD_DOT, const double* YD_DDOT, const double* Kp,
+                       const double* Kd, double threshold, double* U, double* margins,
+                       int* status);
+
+/* det_Phi_m, det_Phi_r (n each) and, when Phi is not NULL, Phi (n × NY·NY, column-major per row). */
+int ${name}_margins_batch(long n, const double* Q, double* det_m, double* det_r, double* Phi);
+
+/* The outputs y(q) (NY) of one configuration. */
+int ${name}_outputs(const double* q, double* y);
+
+/* Closed loop of the generated trajectory from x0 = (q, z) at t0: TRAJ_STEPS RK4 steps of
+ * TRAJ_DT. XT is TRAJ_STEPS × (NX + 1) (state then time, per row), det_m and det_r TRAJ_STEPS.
+ * *n_valid is the number of leading rows that are regular and finite; the status says why it
+ * stopped (OK when all are). */
+int ${name}_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,
+                     double* det_r, long* n_valid);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
+""")
+
+_SOURCE = Template(r"""/* ${name}_api.c — C API of the decoupling controller "${name}" (mm_casadi). See ${name}_api.h. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "${name}.h"
+#include "${name}_api.h"
+
+static int all_finite(const double* x, long n) {
+  for (long i = 0; i < n; ++i)
+    if (!isfinite(x[i])) return 0;
+  return 1;
+}
+
+static int regular(double det_m, double det_r, double threshold) {
+  if (!(fabs(det_m) >= threshold)) return ${NAME}_SINGULAR_PHI_M;
+  if (!(fabs(det_r) >= threshold)) return ${NAME}_SINGULAR_PHI_R;
+  return ${NAME}_OK;
+}
+
+int ${name}_control(const double* q, const double* z, const double* yd, const double* yd_dot,
+                    const double* yd_ddot, const double* Kp, const double* Kd, double threshold,
+                    double* u, double* margins) {
+  const casadi_real* arg[${name}_law_SZ_ARG];
+  casadi_real* res[${name}_law_SZ_RES];
+  casadi_int iw[${name}_law_SZ_IW + 1];
+  casadi_real w[${name}_law_SZ_W + 1];
+  double u_local[${NAME}_NZ], det_m, det_r;
+  int status;
+  if (!q || !z || !yd || !yd_dot || !yd_ddot || !Kp || !Kd || !u || !(threshold > 0))
+    return ${NAME}_BAD_ARGUMENT;
+  if (!all_finite(q, ${NAME}_NQ) || !all_finite(z, ${NAME}_NZ) || !all_finite(yd, ${NAME}_NY)
+      || !all_finite(yd_dot, ${NAME}_NY) || !all_finite(yd_ddot, ${NAME}_NY)
+      || !all_finite(Kp, ${NAME}_NY) || !all_finite(Kd, ${NAME}_NY))
+    return ${NAME}_NONFINITE_INPUT;
+  arg[0] = q; arg[1] = z; arg[2] = yd; arg[3] = yd_dot; arg[4] = yd_ddot; arg[5] = Kp; arg[6] = Kd;
+  res[0] = u_local; res[1] = &det_m; res[2] = &det_r;
+  if (${name}_law(arg, res, iw, w, 0)) return ${NAME}_EVAL_FAILED;
+  if (margins) { margins[0] = det_m; margins[1] = det_r; }
+  status = regular(det_m, det_r, threshold);
+  if (status != ${NAME}_OK) return status;
+  if (!all_finite(u_local, ${NAME}_NZ)) return ${NAME}_NONFINITE_OUTPUT;
+  memcpy(u, u_local, sizeof u_local);
+  return ${NAME}_OK;
+}
+
+long ${name}_law_batch(long n, const double* Q, const double* Z, const double* YD,
+                       const double* YD_DOT, const double* YD_DDOT, const double* Kp,
+                       const double* Kd, double threshold, double* U, double* margins,
+                       int* status) {
+  long failed = 0;
+  if (n < 0 || (n > 0 && (!Q || !Z || !YD || !YD_DOT || !YD_DDOT || !U || !status)))
+    return -${NAME}_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    const long y = i * ${NAME}_NY;
+    status[i] = ${name}_control(Q + i * ${NAME}_NQ, Z + i * ${NAME}_NZ, YD + y, YD_DOT + y,
+                                YD_DDOT + y, Kp, Kd, threshold, U + i * ${NAME}_NZ,
+                                margins ? margins + 2 * i : NULL);
+    if (status[i] != ${NAME}_OK) {
+      for (int k = 0; k < ${NAME}_NZ; ++k) U[i * ${NAME}_NZ + k] = NAN;
+      ++failed;
+    }
+  }
+  return failed;
+}
+
+int ${name}_margins_batch(long n, const double* Q, double* det_m, double* det_r, double* Phi) {
+  const casadi_real* arg[${name}_margins_SZ_ARG];
+  casadi_real* res[${name}_margins_SZ_RES];
+  casadi_int iw[${name}_margins_SZ_IW + 1];
+  casadi_real w[${name}_margins_SZ_W + 1];
+  if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return ${NAME}_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    arg[0] = Q + i * ${NAME}_NQ;
+    res[0] = det_m + i; res[1] = det_r + i;
+    res[2] = Phi ? Phi + i * ${NAME}_NY * ${NAME}_NY : NULL;
+    if (${name}_margins(arg, res, iw, w, 0)) return ${NAME}_EVAL_FAILED;
+  }
+  return ${NAME}_OK;
+}
+
+int ${name}_outputs(const double* q, double* y) {
+  const casadi_real* arg[${name}_y_SZ_ARG];
+  casadi_real* res[${name}_y_SZ_RES];
+  casadi_int iw[${name}_y_SZ_IW + 1];
+  casadi_real w[${name}_y_SZ_W + 1];
+  if (!q || !y) return ${NAME}_BAD_ARGUMENT;
+  arg[0] = q; res[0] = y;
+  return ${name}_y(arg, res, iw, w, 0) ? ${NAME}_EVAL_FAILED : ${NAME}_OK;
+}
+
+int ${name}_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,
+                     double* det_r, long* n_valid) {
+  const casadi_real* arg[${name}_traj_SZ_ARG];
+  casadi_real* res[${name}_traj_SZ_RES];
+  casadi_int* iw;
+  casadi_real* w;
+  double xt0[${NAME}_NX + 1];
+  int status = ${NAME}_OK, failed;
+  if (!x0 || !XT || !det_m || !det_r || !n_valid || !(threshold > 0)) return ${NAME}_BAD_ARGUMENT;
+  *n_valid = 0;
+  if (!all_finite(x0, ${NAME}_NX) || !isfinite(t0)) return ${NAME}_NONFINITE_INPUT;
+  memcpy(xt0, x0, ${NAME}_NX * sizeof(double));
+  xt0[${NAME}_NX] = t0;
+  /* One trajectory is not the control hot path: its work memory may come from the heap. */
+  iw = malloc((${name}_traj_SZ_IW + 1) * sizeof(casadi_int));
+  w = malloc((${name}_traj_SZ_W + 1) * sizeof(casadi_real));
+  if (!iw || !w) { free(iw); free(w); return ${NAME}_EVAL_FAILED; }
+  arg[0] = xt0; res[0] = XT; res[1] = det_m; res[2] = det_r;
+  failed = ${name}_traj(arg, res, iw, w, 0);
+  free(iw);
+  free(w);
+  if (failed) return ${NAME}_EVAL_FAILED;
+  for (long k = 0; k < ${NAME}_TRAJ_STEPS; ++k) {
+    if (!all_finite(XT + k * (${NAME}_NX + 1), ${NAME}_NX + 1)) { status = ${NAME}_NONFINITE_OUTPUT; break; }
+    status = regular(det_m[k], det_r[k], threshold);
+    if (status != ${NAME}_OK) break;
+    *n_valid = k + 1;
+  }
+  return status;
+}
+""")
+
+
+def _fill(template: Template, name: str, sizes: dict) -> str:
+    status = "\n".join(f"#define {name.upper()}_{key} {value}" for key, value in STATUS.items())
+    return template.substitute(name=name, NAME=name.upper(), status=status, **sizes)
+
+
+def api_header(name: str, sizes: dict) -> str:
+    """Text of ``<name>_api.h``; ``sizes`` has nq, nz, ny, nx, steps, dt."""
+    return _fill(_HEADER, name, sizes)
+
+
+def api_source(name: str, sizes: dict) -> str:
+    """Text of ``<name>_api.c``."""
+    return _fill(_SOURCE, name, sizes)
+
+
+_dp = ctypes.POINTER(ctypes.c_double)
+_ip = ctypes.POINTER(ctypes.c_int)
+_lp = ctypes.POINTER(ctypes.c_long)
+_llp = ctypes.POINTER(ctypes.c_longlong)
+
+_SIGNATURES = {
+    "control": (ctypes.c_int, [_dp] * 7 + [ctypes.c_double, _dp, _dp]),
+    "law_batch": (ctypes.c_long, [ctypes.c_long] + [_dp] * 7 + [ctypes.c_double, _dp, _dp, _ip]),
+    "margins_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp]),
+    "outputs": (ctypes.c_int, [_dp, _dp]),
+    "simulate": (ctypes.c_int, [_dp, ctypes.c_double, ctypes.c_double, _dp, _dp, _dp, _lp]),
+    "law_work": (ctypes.c_int, [_llp] * 4),
+    "traj_work": (ctypes.c_int, [_llp] * 4),
+    "casadi_int_size": (ctypes.c_int, []),
+    "casadi_real_size": (ctypes.c_int, []),
+    "casadi_version": (None, [_ip] * 3),
+}
+
+
+def bind(library: ctypes.CDLL, name: str) -> dict:
+    """Declare ``argtypes``/``restype`` of every ``<name>_*`` entry point once; return them by key."""
+    functions = {}
+    for key, (restype, argtypes) in _SIGNATURES.items():
+        function = getattr(library, f"{name}_{key}")
+        function.restype, function.argtypes = restype, argtypes
+        functions[key] = function
+    return functions

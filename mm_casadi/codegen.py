@@ -1,0 +1,240 @@
+"""C code generation as three steps: generate the C, build a shared library, load it (by content hash)."""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+
+from . import c_api
+from .errors import LibraryError
+from .simulate import closed_loop, rk4_step
+
+__all__ = ["GeneratedCode", "Library", "generate", "build", "load", "build_key",
+           "DEFAULT_FLAGS", "default_build_dir"]
+
+#: Compiler flags of :func:`build`. -fno-math-errno lets gcc inline and pair sin/cos without
+#: changing any result; no -ffast-math (it would fold the API's NaN checks away).
+DEFAULT_FLAGS = ("-O3", "-fPIC", "-shared", "-Wall", "-Werror", "-fno-math-errno")
+_CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": "long long int"}
+
+
+@dataclass(frozen=True)
+class GeneratedCode:
+    """C sources of one controller, as written by :func:`generate`.
+
+    Attributes
+    ----------
+    name : str
+        Model name: every symbol is ``<name>_*``.
+    directory : pathlib.Path
+        Where the files are.
+    files : tuple of str
+        ``<name>.c``, ``<name>.h`` (CasADi), ``<name>_api.c``, ``<name>_api.h`` (C API).
+    functions : dict of casadi.Function
+        The generated Functions by suffix: ``law``, ``margins``, ``y``, ``forward``,
+        ``desired``, ``traj``.
+    traj_steps : int
+        RK4 steps of ``<name>_traj``; ``dt`` their length [s].
+    """
+
+    name: str
+    directory: Path
+    files: tuple
+    functions: dict
+    traj_steps: int
+    dt: float
+
+    @property
+    def sources(self) -> list:
+        return [self.directory / f for f in self.files if f.endswith(".c")]
+
+    def digest(self) -> str:
+        """SHA-256 of the generated text, file by file."""
+        h = hashlib.sha256()
+        for f in self.files:
+            h.update(f.encode() + b"\0" + (self.directory / f).read_bytes() + b"\0")
+        return h.hexdigest()
+
+
+def _functions(controller, trajectory, dt: float, steps: int) -> dict:
+    robot, out = controller.robot, controller.outputs
+    name = robot.name
+    step = rk4_step(closed_loop(robot, controller, trajectory), dt, f"{name}_rk4_step")
+    margins = out.functions["margins"]
+    nx = robot.nq + robot.nz
+    xt = ca.MX.sym("xt", nx + 1)
+    x_next = step(xt[:nx], xt[nx])
+    det_m, det_r, _ = margins(x_next[:robot.nq])
+    traj_step = ca.Function(f"{name}_traj_step", [xt], [ca.vertcat(x_next, xt[nx] + dt), det_m, det_r],
+                            ["xt"], ["xt_next", "det_Phi_m", "det_Phi_r"])
+    functions = {"law": controller.law_with_gains, "margins": margins, "y": out.functions["y"],
+                 "forward": robot.dynamics.forward, "desired": trajectory.function,
+                 "traj": traj_step.mapaccum(f"{name}_traj_steps", steps)}
+    return {key: _named(f, f"{name}_{key}") for key, f in functions.items()}
+
+
+def _named(f: ca.Function, name: str) -> ca.Function:
+    """``f`` as C expects it: under the exact ``name`` (mapaccum and map append suffixes) and
+    with dense inputs and outputs (C callers pass plain arrays, not compressed columns)."""
+    dense = all(f.sparsity_in(i).is_dense() for i in range(f.n_in())) and \
+        all(f.sparsity_out(i).is_dense() for i in range(f.n_out()))
+    if f.name() == name and dense:
+        return f
+    args = [ca.MX.sym(f.name_in(i), *f.sparsity_in(i).shape) for i in range(f.n_in())]
+    outs = [ca.densify(o) for o in f.call(args)]
+    return ca.Function(name, args, outs, f.name_in(), f.name_out())
+
+
+def generate(controller, trajectory, out_dir, t_final: float = 10.0, dt: float = 1e-3) -> GeneratedCode:
+    """Write the C code of ``controller`` (and of a closed-loop run along ``trajectory``).
+
+    Parameters
+    ----------
+    controller : DecouplingController
+    trajectory : DesiredTrajectory
+        Compiled into ``<name>_desired`` and ``<name>_traj``.
+    out_dir : path
+        Created if missing; files are overwritten.
+    t_final, dt : float
+        Horizon and RK4 step of ``<name>_traj`` [s].
+    """
+    name = controller.robot.name
+    steps = int(round(t_final / dt))
+    if steps < 1 or abs(steps * dt - t_final) > 1e-9 * max(1.0, t_final):
+        raise ValueError(f"t_final ({t_final}) must be a positive multiple of dt ({dt})")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    functions = _functions(controller, trajectory, dt, steps)
+    cg = ca.CodeGenerator(f"{name}.c", _CODEGEN_OPTIONS)
+    for f in functions.values():
+        cg.add(f)
+    cg.generate(str(out) + os.sep)
+    sizes = dict(nq=controller.robot.nq, nz=controller.robot.nz, ny=controller.outputs.ny,
+                 nx=controller.robot.nq + controller.robot.nz, steps=steps, dt=repr(float(dt)))
+    (out / f"{name}_api.h").write_text(c_api.api_header(name, sizes))
+    (out / f"{name}_api.c").write_text(c_api.api_source(name, sizes))
+    files = (f"{name}.c", f"{name}.h", f"{name}_api.c", f"{name}_api.h")
+    return GeneratedCode(name, out, files, functions, steps, float(dt))
+
+
+def _compiler_version(cc: str) -> str:
+    try:
+        return subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout.splitlines()[0]
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise LibraryError(f"C compiler {cc!r} not usable: {exc}") from None
+
+
+def build_key(generated: GeneratedCode, cc: str = "cc", flags=DEFAULT_FLAGS) -> str:
+    """Content hash of a build: generated C + CasADi version + compiler version + flags."""
+    h = hashlib.sha256()
+    for part in (generated.digest(), ca.__version__, _compiler_version(cc), " ".join(flags)):
+        h.update(part.encode() + b"\0")
+    return h.hexdigest()
+
+
+def default_build_dir() -> Path:
+    """``$MM_CASADI_BUILD_DIR``, else ``$XDG_CACHE_HOME/mm_casadi``, else ``~/.cache/mm_casadi``."""
+    if os.environ.get("MM_CASADI_BUILD_DIR"):
+        return Path(os.environ["MM_CASADI_BUILD_DIR"])
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "mm_casadi"
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def build(generated: GeneratedCode, build_dir=None, cc: str = "cc", flags=DEFAULT_FLAGS) -> Path:
+    """Compile ``generated`` into ``<build_dir>/<name>-<key>/lib<name>.so`` with a manifest.
+
+    An existing build with the same key is reused when its manifest and library check out
+    (see :func:`load`); otherwise it is rebuilt. Returns the build's directory.
+    """
+    key = build_key(generated, cc, flags)
+    target = Path(build_dir or default_build_dir()) / f"{generated.name}-{key[:20]}"
+    try:
+        load(target, expected_key=key).close()
+        return target
+    except LibraryError:
+        pass
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{generated.name}-", dir=target.parent))
+    try:
+        for f in generated.files:
+            shutil.copy2(generated.directory / f, staging / f)
+        library = staging / f"lib{generated.name}.so"
+        command = [cc, *flags, "-o", str(library), *[str(staging / f) for f in generated.files if f.endswith(".c")], "-lm"]
+        run = subprocess.run(command, capture_output=True, text=True)
+        if run.returncode != 0:
+            raise LibraryError(f"{generated.name}: compiling failed ({' '.join(command)}):\n{run.stderr[-4000:]}")
+        manifest = {"model": generated.name, "key": key, "casadi_version": ca.__version__,
+                    "compiler": _compiler_version(cc), "flags": list(flags),
+                    "sources": {f: _sha256(staging / f) for f in generated.files},
+                    "library": library.name, "library_sha256": _sha256(library),
+                    "traj_steps": generated.traj_steps, "dt": generated.dt}
+        (staging / "manifest.json").write_text(json.dumps(manifest, indent=2))
+        if target.exists():
+            shutil.rmtree(target)
+        os.replace(staging, target)  # atomic: a half-written build is never visible
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return target
+
+
+@dataclass
+class Library:
+    """A loaded, verified shared library of one controller."""
+
+    name: str
+    path: Path
+    manifest: dict
+    cdll: ctypes.CDLL
+    functions: dict
+
+    def close(self) -> None:
+        """Forget the handle (the OS keeps the file mapped while ctypes objects live)."""
+        self.functions, self.cdll = {}, None
+
+
+def load(build_path, expected_key: str | None = None, expected_name: str | None = None) -> Library:
+    """Verify and load a build directory made by :func:`build`.
+
+    Raises
+    ------
+    LibraryError
+        Missing or unreadable manifest; library missing, truncated or modified (SHA-256);
+        built with another CasADi version; another model or parameter set than expected
+        (key mismatch); a binary whose integer/real sizes differ from ctypes' declarations.
+    """
+    directory = Path(build_path)
+    try:
+        manifest = json.loads((directory / "manifest.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise LibraryError(f"{directory}: no readable manifest.json ({exc})") from None
+    name = manifest.get("model", "?")
+    if expected_name is not None and name != expected_name:
+        raise LibraryError(f"{directory}: library of model {name!r}, expected {expected_name!r}")
+    if expected_key is not None and manifest.get("key") != expected_key:
+        raise LibraryError(f"{name}: stale library in {directory}: built from other code or "
+                           "parameters (content hash differs)")
+    if manifest.get("casadi_version") != ca.__version__:
+        raise LibraryError(f"{name}: library built with CasADi {manifest.get('casadi_version')}, "
+                           f"this is {ca.__version__}")
+    library = directory / manifest.get("library", f"lib{name}.so")
+    if not library.is_file() or _sha256(library) != manifest.get("library_sha256"):
+        raise LibraryError(f"{name}: {library} is missing, truncated or modified (SHA-256 mismatch)")
+    try:
+        cdll = ctypes.CDLL(str(library))
+        functions = c_api.bind(cdll, name)
+    except (OSError, AttributeError) as exc:
+        raise LibraryError(f"{name}: cannot load {library}: {exc}") from None
+    if functions["casadi_int_size"]() != 8 or functions["casadi_real_size"]() != 8:
+        raise LibraryError(f"{name}: {library} was built with other casadi_int/casadi_real sizes")
+    return Library(name, directory, manifest, cdll, functions)

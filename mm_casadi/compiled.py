@@ -1,0 +1,186 @@
+"""The decoupling law as a compiled shared library, called through ctypes."""
+from __future__ import annotations
+
+import ctypes
+import tempfile
+
+import numpy as np
+
+from . import codegen
+from .c_api import STATUS
+from .errors import LibraryError, SingularConfigurationError
+from .simulate import SingularityEvent, result_from_states
+from .trajectories import paper_trajectory
+from .validation import as_batch, as_vector
+
+__all__ = ["CompiledController", "compile_controller"]
+
+_CODE_NAMES = {v: k for k, v in STATUS.items()}
+_CONDITION = {STATUS["SINGULAR_PHI_M"]: "det_Phi_m", STATUS["SINGULAR_PHI_R"]: "det_Phi_r"}
+
+
+def _ptr(array: np.ndarray):
+    return array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+class CompiledController:
+    """A :class:`DecouplingController` compiled to C; same law, same arguments, no Python in the loop.
+
+    Build it with :func:`compile_controller`. Every method validates its arguments (shapes,
+    dtypes, finiteness) before any pointer reaches C, and turns the C status codes into
+    :class:`SingularConfigurationError` or :class:`LibraryError`. Calls are reentrant: one
+    instance may be used from many threads at once (ctypes releases the GIL during the call).
+
+    Attributes
+    ----------
+    controller : DecouplingController
+    trajectory : DesiredTrajectory
+        The trajectory compiled into :meth:`simulate`.
+    library : codegen.Library
+        The loaded library and its manifest.
+    """
+
+    def __init__(self, controller, trajectory, library: codegen.Library):
+        self.controller, self.trajectory, self.library = controller, trajectory, library
+        self._f = library.functions
+        self._Kp = np.ascontiguousarray(controller.Kp, dtype=float)
+        self._Kd = np.ascontiguousarray(controller.Kd, dtype=float)
+        self._threshold = float(controller.singularity_threshold)
+        self.nq, self.nz, self.ny = controller.robot.nq, controller.robot.nz, controller.outputs.ny
+        self.traj_steps, self.dt = int(library.manifest["traj_steps"]), float(library.manifest["dt"])
+
+    @property
+    def name(self) -> str:
+        return self.library.name
+
+    def _raise(self, status: int, margins, row=None, time=None):
+        where = "" if row is None else f" (row {row})"
+        if status in _CONDITION:
+            condition = _CONDITION[status]
+            value = margins[0] if condition == "det_Phi_m" else margins[1]
+            error = SingularConfigurationError(condition, float(value), self._threshold, time, self.name)
+            error.row = row
+            error.args = (error.args[0] + where,)
+            raise error
+        if status == STATUS["NONFINITE_INPUT"]:
+            raise ValueError(f"{self.name}: non-finite input{where}")
+        raise LibraryError(f"{self.name}: C call failed with status {status} "
+                           f"({_CODE_NAMES.get(status, 'unknown')}){where}")
+
+    def torque(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
+        """``u`` (nz,) for one state, as :meth:`DecouplingController.torque`."""
+        args = [as_vector("q", q, self.nq), as_vector("z", z, self.nz), as_vector("yd", yd, self.ny),
+                as_vector("yd_dot", yd_dot, self.ny), as_vector("yd_ddot", yd_ddot, self.ny)]
+        u, margins = np.empty(self.nz), np.empty(2)
+        status = self._f["control"](*(_ptr(a) for a in args), _ptr(self._Kp), _ptr(self._Kd),
+                                    self._threshold, _ptr(u), _ptr(margins))
+        if status != STATUS["OK"]:
+            self._raise(status, margins)
+        return u
+
+    def torque_batch(self, Q, Z, YD, YD_DOT, YD_DDOT) -> np.ndarray:
+        """``U`` (N, nz) for N states in one C call; inputs are arrays with N rows.
+
+        Raises
+        ------
+        SingularConfigurationError
+            For the first singular row (its index in ``.row``).
+        """
+        Q = as_batch("Q", Q, self.nq)
+        n = Q.shape[0]
+        Z = as_batch("Z", Z, self.nz, n)
+        desired = [as_batch(k, v, self.ny, n) for k, v in (("YD", YD), ("YD_DOT", YD_DOT), ("YD_DDOT", YD_DDOT))]
+        U, margins, status = np.empty((n, self.nz)), np.empty((n, 2)), np.empty(n, dtype=np.intc)
+        failed = self._f["law_batch"](n, _ptr(Q), _ptr(Z), *(_ptr(d) for d in desired), _ptr(self._Kp),
+                                      _ptr(self._Kd), self._threshold, _ptr(U), _ptr(margins),
+                                      status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        if failed < 0:
+            raise LibraryError(f"{self.name}: law_batch refused its arguments (status {-failed})")
+        if failed:
+            row = int(np.flatnonzero(status)[0])
+            self._raise(int(status[row]), margins[row], row=row)
+        return U
+
+    def margins_batch(self, Q, with_Phi: bool = True) -> dict:
+        """Regularity margins of N configurations in one C call.
+
+        Returns
+        -------
+        dict
+            ``det_Phi_m``, ``det_Phi_r`` (N,), and with ``with_Phi`` also ``Phi`` (N, ny, ny)
+            and ``sigma_min`` (N,) from it.
+        """
+        Q = as_batch("Q", Q, self.nq)
+        n = Q.shape[0]
+        det_m, det_r = np.empty(n), np.empty(n)
+        Phi = np.empty((n, self.ny, self.ny)) if with_Phi else None
+        status = self._f["margins_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r),
+                                          _ptr(Phi) if with_Phi else None)
+        if status != STATUS["OK"]:
+            self._raise(status, (np.nan, np.nan))
+        out = {"det_Phi_m": det_m, "det_Phi_r": det_r}
+        if with_Phi:
+            Phi = Phi.transpose(0, 2, 1)  # C writes each Φ column-major
+            out |= {"Phi": Phi, "sigma_min": np.linalg.svd(Phi, compute_uv=False)[:, -1]}
+        return out
+
+    def simulate(self, q0, z0, t0: float = 0.0):
+        """The compiled RK4 closed loop from ``(q0, z0)`` at ``t0`` (``traj_steps`` steps of ``dt``).
+
+        Returns
+        -------
+        SimulationResult
+            ``method == "compiled_rk4"``; stops at the first singular or non-finite step with
+            ``event`` set, like :func:`mm_casadi.simulate`.
+        """
+        x0 = np.concatenate([as_vector("q0", q0, self.nq), as_vector("z0", z0, self.nz)])
+        t0 = float(as_vector("t0", [t0], 1)[0])
+        nx = self.nq + self.nz
+        XT, det_m, det_r = np.empty((self.traj_steps, nx + 1)), np.empty(self.traj_steps), np.empty(self.traj_steps)
+        n_valid = ctypes.c_long(0)
+        status = self._f["simulate"](_ptr(x0), t0, self._threshold, _ptr(XT), _ptr(det_m), _ptr(det_r),
+                                     ctypes.byref(n_valid))
+        k = n_valid.value
+        event = None
+        if status in _CONDITION:
+            condition = _CONDITION[status]
+            value = det_m[k] if condition == "det_Phi_m" else det_r[k]
+            error = SingularConfigurationError(condition, float(value), self._threshold, float(XT[k, nx]), self.name)
+            event = SingularityEvent(condition, float(XT[k, nx]), float(value), str(error))
+        elif status == STATUS["NONFINITE_OUTPUT"]:
+            event = SingularityEvent("integrator_failure", float(t0 + (k + 1) * self.dt), float("nan"),
+                                     f"{self.name}: non-finite state after t = {t0 + k * self.dt:.6g} s")
+        elif status != STATUS["OK"]:
+            self._raise(status, (np.nan, np.nan))
+        X = np.vstack([x0, XT[:k, :nx]])
+        t = np.r_[t0, XT[:k, nx]]
+        return result_from_states(self.controller.robot, self.controller, self.trajectory, t, X,
+                                  "compiled_rk4", event)
+
+
+def compile_controller(controller, trajectory=None, build_dir=None, t_final: float = 10.0,
+                       dt: float = 1e-3, cc: str = "cc", flags=codegen.DEFAULT_FLAGS) -> CompiledController:
+    """Generate, build (or reuse by content hash) and load ``controller`` as C.
+
+    Parameters
+    ----------
+    controller : DecouplingController
+    trajectory : DesiredTrajectory, optional
+        Compiled into :meth:`CompiledController.simulate`; the paper's by default.
+    build_dir : path, optional
+        Root of the keyed builds; :func:`codegen.default_build_dir` by default.
+    t_final, dt : float
+        Horizon and RK4 step of the compiled trajectory [s].
+
+    Raises
+    ------
+    LibraryError
+        The compiler failed, or the build cannot be verified.
+    """
+    trajectory = trajectory or paper_trajectory()
+    with tempfile.TemporaryDirectory(prefix="mm_casadi_gen_") as tmp:
+        generated = codegen.generate(controller, trajectory, tmp, t_final=t_final, dt=dt)
+        key = codegen.build_key(generated, cc, flags)
+        directory = codegen.build(generated, build_dir, cc, flags)
+    library = codegen.load(directory, expected_key=key, expected_name=controller.robot.name)
+    return CompiledController(controller, trajectory, library)
