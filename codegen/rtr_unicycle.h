@@ -124,7 +124,7 @@ int rtr_unicycle_traj_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_
 #define rtr_unicycle_traj_SZ_ARG 30
 #define rtr_unicycle_traj_SZ_RES 23
 #define rtr_unicycle_traj_SZ_IW 0
-#define rtr_unicycle_traj_SZ_W 213809
+#define rtr_unicycle_traj_SZ_W 213651
 void rtr_unicycle_casadi_version(int* major, int* minor, int* patch);
 int rtr_unicycle_casadi_int_size(void);
 int rtr_unicycle_casadi_real_size(void);

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .bodies import RigidBody, rot_y, rot_z
+from .bodies import RigidBody, rotation_matrix
 
 __all__ = ["Arm", "RTRArm"]
 
@@ -25,13 +25,13 @@ class Arm:
         """End-effector position ``(x_p, y_p, z_p)`` in the platform frame [m]."""
         raise NotImplementedError
 
-    def bodies(self, q_r: ca.SX, origin: ca.SX, rotation: ca.SX) -> list:
-        """The arm's rigid bodies, given the platform frame's world pose."""
+    def bodies(self, q_r: ca.SX, origin: ca.SX, chain: tuple) -> list:
+        """The arm's rigid bodies, given the platform frame's world pose (origin, rotation chain)."""
         raise NotImplementedError
 
-    def end_effector_world(self, q_r, origin, rotation) -> ca.SX:
+    def end_effector_world(self, q_r, origin, chain) -> ca.SX:
         """End-effector position in the world frame [m]: ``origin + R p_local``."""
-        return origin + ca.mtimes(rotation, self.end_effector_local(q_r))
+        return origin + ca.mtimes(rotation_matrix(chain), self.end_effector_local(q_r))
 
 
 @dataclass(frozen=True)
@@ -71,19 +71,20 @@ class RTRArm(Arm):
         return ca.vertcat(self.a + reach * ca.cos(theta1), reach * ca.sin(theta1),
                           theta2 + self.l3 * ca.sin(theta3))
 
-    def bodies(self, q_r, origin, rotation):
+    def bodies(self, q_r, origin, chain):
         theta1, theta2, theta3 = q_r[0], q_r[1], q_r[2]
-        base = origin + ca.mtimes(rotation, ca.vertcat(self.a, 0, 0))
-        R1 = ca.mtimes(rotation, rot_z(theta1))  # links 1 and 2 yaw with θ1
-        R3 = ca.mtimes(R1, rot_y(-theta3))        # link 3 pitches up by θ3
+        base = origin + ca.mtimes(rotation_matrix(chain), ca.vertcat(self.a, 0, 0))
+        yaw = chain + (("z", theta1),)    # links 1 and 2 yaw with θ1
+        pitch = yaw + (("y", -theta3),)   # link 3 pitches up by θ3
+        R1 = rotation_matrix(yaw)
         rod = lambda inertia: np.diag([0.0, inertia, inertia])  # slender rod along body x
         return [
-            RigidBody("link1", self.m1, np.diag([self.I1, self.I1, self.I1]), base, R1),
+            RigidBody("link1", self.m1, np.diag([self.I1, self.I1, self.I1]), base, yaw),
             RigidBody("link2", self.m2, rod(self.I2),
-                      base + ca.mtimes(R1, ca.vertcat(self.l2 / 2, 0, theta2)), R1),
+                      base + ca.mtimes(R1, ca.vertcat(self.l2 / 2, 0, theta2)), yaw),
             RigidBody("link3", self.m3, rod(self.I3),
                       base + ca.mtimes(R1, ca.vertcat(self.l2 + self.l3 / 2 * ca.cos(theta3), 0,
-                                                      theta2 + self.l3 / 2 * ca.sin(theta3))), R3),
+                                                      theta2 + self.l3 / 2 * ca.sin(theta3))), pitch),
         ]
 
     def inverse_kinematics(self, points, branch: int = -1):

@@ -6,7 +6,14 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["RigidBody", "rot_z", "rot_y", "kinetic_energy", "potential_energy"]
+__all__ = ["RigidBody", "rot_x", "rot_y", "rot_z", "rotation_matrix", "kinetic_energy",
+           "potential_energy"]
+
+
+def rot_x(angle) -> ca.SX:
+    """Rotation matrix about the (body) x axis by ``angle`` [rad]."""
+    c, s = ca.cos(angle), ca.sin(angle)
+    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
 
 
 def rot_z(angle) -> ca.SX:
@@ -19,6 +26,40 @@ def rot_y(angle) -> ca.SX:
     """Rotation matrix about the (body) y axis by ``angle`` [rad]."""
     c, s = ca.cos(angle), ca.sin(angle)
     return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+
+
+_ELEMENTARY = {"x": rot_x, "y": rot_y, "z": rot_z}
+_AXIS = {"x": 0, "y": 1, "z": 2}
+
+
+def rotation_matrix(chain) -> ca.SX:
+    """World-from-body rotation of a chain ``((axis, angle), ...)`` of elementary rotations,
+    ``R = R_axis1(angle1) R_axis2(angle2) ...`` (each about the current body axis)."""
+    R = ca.SX.eye(3)
+    for axis, angle in chain:
+        R = ca.mtimes(R, _ELEMENTARY[axis](angle))
+    return R
+
+
+def _body_angular_velocity(chain, inertia, q, qdot) -> ca.SX:
+    """Body-frame angular velocity of ``chain`` along ``qdot``, by the recursion
+    ``ω_k = R_kᵀ ω_{k−1} + e_k α̇_k``.
+
+    When the inertia is symmetric about the last axis, the last ``R_nᵀ`` is skipped: it leaves
+    ``ωᵀ I ω`` unchanged and keeps e.g. a wheel's spin angle out of the dynamics' graph.
+    """
+    omega = ca.SX.zeros(3)
+    for k, (axis, angle) in enumerate(chain):
+        i = _AXIS[axis]
+        others = [j for j in range(3) if j != i]
+        symmetric = (inertia[others[0], others[0]] == inertia[others[1], others[1]]
+                     and not np.any(inertia - np.diag(np.diag(inertia))))
+        if not (k == len(chain) - 1 and symmetric):
+            omega = ca.mtimes(_ELEMENTARY[axis](angle).T, omega)
+        e = ca.SX.zeros(3)
+        e[i] = ca.jtimes(angle, q, qdot)
+        omega = omega + e
+    return omega
 
 
 @dataclass(frozen=True)
@@ -35,30 +76,33 @@ class RigidBody:
         3×3 inertia tensor about the mass centre, in body axes [kg m^2].
     position : casadi.SX
         3-vector: world position of the mass centre [m], an expression of ``q``.
-    rotation : casadi.SX
-        3×3 world-from-body rotation, an expression of ``q``.
+    rotations : tuple
+        World-from-body orientation as a chain ``((axis, angle), ...)`` of elementary
+        rotations (axis ``"x"``, ``"y"`` or ``"z"``, angle an expression of ``q``).
     """
 
     name: str
     mass: float
     inertia: np.ndarray
     position: ca.SX
-    rotation: ca.SX
+    rotations: tuple
+
+    @property
+    def rotation(self) -> ca.SX:
+        """3×3 world-from-body rotation matrix."""
+        return rotation_matrix(self.rotations)
 
 
 def kinetic_energy(bodies, q: ca.SX, qdot: ca.SX) -> ca.SX:
     """Total kinetic energy ``Σ ½ m |ṗ|² + ½ ω_bᵀ I ω_b`` [J] of ``bodies`` at velocity ``qdot``.
 
-    The body angular velocity comes from ``[ω_b]× = Rᵀ Ṙ``, with ``Ṙ`` the directional
-    derivative of the rotation along ``qdot``.
+    The body angular velocity comes from the rotation chain (see :class:`RigidBody`), which
+    gives compact graphs: no ``Rᵀ Ṙ`` products whose ``cos² + sin²`` never simplify.
     """
     energy = 0
     for body in bodies:
         p_dot = ca.jtimes(body.position, q, qdot)
-        R = body.rotation
-        R_dot = ca.reshape(ca.jtimes(ca.vec(R), q, qdot), 3, 3)
-        W = ca.mtimes(R.T, R_dot)
-        omega = ca.vertcat(W[2, 1], W[0, 2], W[1, 0])
+        omega = _body_angular_velocity(body.rotations, np.asarray(body.inertia), q, qdot)
         energy += 0.5 * body.mass * ca.dot(p_dot, p_dot)
         energy += 0.5 * ca.mtimes([omega.T, ca.DM(body.inertia), omega])
     return energy

@@ -198,7 +198,6 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     D_star = ca.mtimes(G_f.T, D)
     B_star = ca.mtimes(G_f.T, B)
     C_K = correction_C_K(Q_star, C_star, q, qdot_z)
-    zdot_forward = ca.solve(Q_star, ca.mtimes(B_star, u) - ca.mtimes(C_star, z) - D_star)
     energy = ca.substitute(T, qdot, qdot_z) + V
 
     # Inverse dynamics τ = d/dt(∂T/∂q̇) − ∂T/∂q + ∂V/∂q by AD, then u = (B*)⁻¹ G_fᵀ τ.
@@ -208,6 +207,14 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     qddot_z = ca.mtimes(G_f, zdot) + ca.mtimes(G_f_dot, z)
     tau_z = ca.substitute(ca.substitute(tau, qddot, qddot_z), qdot, qdot_z)
     u_inverse = ca.solve(B_star, ca.mtimes(G_f.T, tau_z))
+
+    # The reduced model does not depend on the platform's invariant coordinates: evaluate it
+    # there at 0, which folds their sin/cos away (tests compare with the full model at random q).
+    invariant = [q[i] for i in platform.invariant_coordinates]
+    if invariant:
+        Q_star, C_star, D_star, B_star, C_K, u_inverse = ca.substitute(
+            [Q_star, C_star, D_star, B_star, C_K, u_inverse], invariant, [ca.SX(0)] * len(invariant))
+    zdot_forward = ca.solve(Q_star, ca.mtimes(B_star, u) - ca.mtimes(C_star, z) - D_star)
 
     def fn(key, inputs, outputs, in_names, out_names):
         return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names, {"cse": True})

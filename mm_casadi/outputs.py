@@ -8,6 +8,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from .bodies import rotation_matrix
 from .model import MobileManipulator
 
 __all__ = ["OutputMap", "output_map", "mazur_outputs", "yamamoto_yun_outputs", "solve_block"]
@@ -177,8 +178,8 @@ def yamamoto_yun_outputs(robot: MobileManipulator, q_r_ref=None) -> OutputMap:
     if q_r_ref.shape != (p,) or not np.all(np.isfinite(q_r_ref)):
         raise ValueError(f"q_r_ref must be {p} finite joint values, got {q_r_ref!r}")
     local = robot.arm.end_effector_local(ca.DM(q_r_ref))
-    origin, R = robot.platform.frame(robot.q_m)
-    y1 = (origin + ca.mtimes(R, local))[:2]
+    origin, chain = robot.platform.frame(robot.q_m)
+    y1 = (origin + ca.mtimes(rotation_matrix(chain), local))[:2]
     return output_map(robot, y1, robot.q_r, "yamamoto_yun",
                       ("X_ref", "Y_ref", *robot.arm.joint_names),
                       partial(yamamoto_yun_outputs, q_r_ref=q_r_ref))

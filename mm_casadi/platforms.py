@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .bodies import RigidBody, rot_y, rot_z
+from .bodies import RigidBody, rot_z
 
 __all__ = ["Platform", "UnicyclePlatform"]
 
@@ -21,6 +21,9 @@ class Platform:
     coordinate_names: tuple = ()
     auxiliary_names: tuple = ()
     input_names: tuple = ()
+    #: Indices of q_m that the reduced dynamics (7) cannot depend on (symmetries of the
+    #: Lagrangian, e.g. position and heading on level ground, the spin of axisymmetric wheels).
+    invariant_coordinates: tuple = ()
 
     def constraint_matrix(self, q_m: ca.SX) -> ca.SX:
         """Pfaff matrix ``A(q_m)`` (l × n) of ``A q̇_m = 0`` (eq. 1)."""
@@ -39,7 +42,8 @@ class Platform:
         raise NotImplementedError
 
     def frame(self, q_m: ca.SX):
-        """World pose ``(origin 3-vector, rotation 3×3)`` of the platform frame X_p Y_p."""
+        """World pose ``(origin 3-vector, rotation chain)`` of the platform frame X_p Y_p
+        (chain as in :class:`RigidBody`)."""
         raise NotImplementedError
 
 
@@ -72,6 +76,7 @@ class UnicyclePlatform(Platform):
     coordinate_names = ("x", "y", "theta", "phi_R", "phi_L")
     auxiliary_names = ("eta1", "eta2")
     input_names = ("tau_R", "tau_L")
+    invariant_coordinates = (0, 1, 2, 3, 4)  # level ground, vertical gravity, round wheels
 
     def constraint_matrix(self, q_m):
         theta = q_m[2]
@@ -100,16 +105,16 @@ class UnicyclePlatform(Platform):
         return B
 
     def frame(self, q_m):
-        return ca.vertcat(q_m[0], q_m[1], 0), rot_z(q_m[2])
+        return ca.vertcat(q_m[0], q_m[1], 0), (("z", q_m[2]),)
 
     def bodies(self, q_m):
-        origin, R = self.frame(q_m)
-        chassis = RigidBody("chassis", self.m_p, np.diag([self.I_p, self.I_p, self.I_p]), origin, R)
-        wheel_inertia = np.diag([self.I_wd, self.I_w, self.I_wd])
+        origin, chain = self.frame(q_m)
+        R = rot_z(q_m[2])
+        chassis = RigidBody("chassis", self.m_p, np.diag([self.I_p, self.I_p, self.I_p]), origin, chain)
+        wheel_inertia = np.diag([self.I_wd, self.I_w, self.I_wd])  # spins about its y axis
         wheels = [
             RigidBody(f"wheel_{side}", self.m_w, wheel_inertia,
-                      origin + ca.mtimes(R, ca.vertcat(0, lateral, 0)),
-                      ca.mtimes(R, rot_y(q_m[index])))
+                      origin + ca.mtimes(R, ca.vertcat(0, lateral, 0)), chain + (("y", q_m[index]),))
             for side, lateral, index in (("R", -self.b, 3), ("L", self.b, 4))
         ]
         return [chassis, *wheels]

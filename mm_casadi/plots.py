@@ -7,6 +7,8 @@ import casadi as ca
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .bodies import rotation_matrix
+
 __all__ = ["error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures",
            "save_figures"]
 
@@ -30,9 +32,9 @@ def error_figure(result, index: int, Kp, Kd, label: str | None = None):
 def _kinematics(robot):
     """Functions of q: platform pose, arm base, link-2 tip and end-effector in the world."""
     q = robot.q
-    origin, R = robot.platform.frame(robot.q_m)
+    origin, chain = robot.platform.frame(robot.q_m)
     a, l2 = robot.arm.a, robot.arm.l2
-    base = origin + ca.mtimes(R, ca.vertcat(a, 0, 0))
+    base = origin + ca.mtimes(rotation_matrix(chain), ca.vertcat(a, 0, 0))
     psi = q[2] + q[5]
     elbow = base + ca.vertcat(l2 * ca.cos(psi), l2 * ca.sin(psi), q[6])
     return ca.Function("posture", [q], [origin, base, elbow, robot.end_effector_world()])

@@ -177,6 +177,19 @@ def test_reduced_model_is_projection_of_full_model(robot, rng):
         np.testing.assert_allclose(num(robot.dynamics.B_star(q)), G.T @ num(robot.dynamics.B(q)))
 
 
+def test_reduced_coriolis_is_projection_of_full_model(robot, rng):
+    """C* z = G_fᵀ (C(q, G z) G z + M Ġ z), Ġ by finite differences, at random headings too:
+    checks that evaluating the reduced model at the invariant coordinates = 0 is exact."""
+    for _ in range(20):
+        q, z = random_state(rng, robot)
+        G = num(robot.dynamics.G(q))
+        qdot = G @ z
+        h = 1e-6
+        G_dot = (num(robot.dynamics.G(q + h * qdot)) - num(robot.dynamics.G(q - h * qdot))) / (2 * h)
+        full = G.T @ (num(robot.dynamics.C(q, qdot)) @ qdot + num(robot.dynamics.M(q)) @ G_dot @ z)
+        np.testing.assert_allclose(num(robot.dynamics.C_star(q, z)) @ z, full, atol=1e-8)
+
+
 def test_paper_robot_api_and_overrides():
     robot = mm.paper_robot(a=0.25, l2=0.35)
     assert robot.name == "rtr_unicycle" and robot.nq == 8 and robot.nz == 5
