@@ -13,5 +13,6 @@ from .lie import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
+from .regularity import *  # noqa: F401,F403
 
 __version__ = "0.1.0"

@@ -111,8 +111,11 @@ class RTRArm(Arm):
         dx, dy, zp = P[..., 0] - self.a, P[..., 1], P[..., 2]
         reach = np.hypot(dx, dy)
         cos3 = (reach - self.l2) / self.l3
-        reachable = np.abs(cos3) <= 1.0
-        theta3 = branch * np.arccos(np.where(reachable, cos3, np.nan))
+        reachable = np.abs(cos3) <= 1.0 + 1e-12  # points on the boundary stay reachable
+        cos3 = np.where(reachable, np.clip(cos3, -1.0, 1.0), np.nan)
+        # sin θ3 from cos θ3 directly: arccos then sin loses digits near the reach boundary
+        sin3 = branch * np.sqrt((1.0 - cos3) * (1.0 + cos3))
+        theta3 = np.arctan2(sin3, cos3)
         theta1 = np.where(reachable, np.arctan2(dy, dx), np.nan)
-        joints = np.stack([theta1, zp - self.l3 * np.sin(theta3), theta3], axis=-1)
+        joints = np.stack([theta1, zp - self.l3 * sin3, theta3], axis=-1)
         return joints, reachable

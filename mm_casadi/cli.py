@@ -1,4 +1,4 @@
-"""Command line: ``mm-casadi simulate | codegen``."""
+"""Command line: ``mm-casadi simulate | codegen | sweep``."""
 from __future__ import annotations
 
 import argparse
@@ -51,6 +51,32 @@ def _codegen(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from . import plots
+    from .model import paper_robot
+    from .outputs import mazur_outputs
+    from .regularity import sweep_joint_space, sweep_platform_frame
+
+    if args.resolution < 2:
+        raise ValueError(f"--resolution must be >= 2, got {args.resolution}")
+    robot = paper_robot()
+    outputs, P = mazur_outputs(robot), robot.params
+    n, reach = args.resolution, 1.1 * (P.l2 + P.l3)
+    angles = np.linspace(-np.pi, np.pi, n)
+    xs, ys = np.linspace(P.a - reach, P.a + reach, n), np.linspace(-reach, reach, n)
+    common = dict(threshold=args.threshold, progress=args.progress)
+    joint = sweep_joint_space(outputs, angles, angles, **common)
+    plane = sweep_platform_frame(outputs, xs, ys, 0.0, **common)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **plane.to_arrays("platform_"))
+    plots.save_figures(plots.sweep_figures(joint, plane), out)
+    print(f"wrote {out / 'sweep.npz'}, sweep_joint.png, sweep_platform.png: regular fraction "
+          f"{joint.fraction_regular:.3f} of the joint grid, {plane.fraction_regular:.3f} of the "
+          f"reachable platform grid (threshold {args.threshold:g})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mm-casadi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -68,6 +94,15 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--t-final", type=float, default=10.0, help="horizon of <model>_traj [s]")
     gen.add_argument("--dt", type=float, default=1e-3, help="RK4 step of <model>_traj [s]")
     gen.set_defaults(run=_codegen)
+    from .control import DEFAULT_SINGULARITY_THRESHOLD
+
+    swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps")
+    swp.add_argument("--out", required=True, help="output directory")
+    swp.add_argument("--resolution", type=int, default=181, help="grid points per axis (default 181)")
+    swp.add_argument("--threshold", type=float, default=DEFAULT_SINGULARITY_THRESHOLD,
+                     help="threshold on |det Phi_m| and |det Phi_r|")
+    swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
+    swp.set_defaults(run=_sweep)
     return parser
 
 

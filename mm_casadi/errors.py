@@ -1,6 +1,6 @@
 """Typed errors of the package: every failure names the model and the condition."""
 
-__all__ = ["MMCasadiError", "SingularConfigurationError", "LibraryError"]
+__all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError", "LibraryError"]
 
 
 class MMCasadiError(Exception):
@@ -24,10 +24,34 @@ class SingularConfigurationError(MMCasadiError, ValueError):
         self.condition, self.value, self.threshold, self.time = condition, value, threshold, time
         where = f" at t = {time:.6g} s" if time is not None else ""
         who = f"{model}: " if model else ""
-        meaning = {"det_Phi_m": "end-effector on the wheel axis (x_p = 0)",
-                   "det_Phi_r": "arm singular (sin θ3 = 0 or l2 + l3 cos θ3 = 0)"}.get(condition, "")
+        meaning = {"det_Phi_m": "platform block Φ_m singular; for the paper's outputs the "
+                                "end-effector is on the wheel axis, x_p = 0",
+                   "det_Phi_r": "arm block Φ_r singular; for the RTR arm sin θ3 = 0 or "
+                                "l2 + l3 cos θ3 = 0"}.get(condition, "")
         super().__init__(f"{who}singular configuration{where}: |{condition}| = {abs(value):.3e} "
                          f"< {threshold:.3e}" + (f" ({meaning})" if meaning else ""))
+
+
+class UnreachableTargetError(MMCasadiError, ValueError):
+    """A desired end-effector position is out of the arm's reach: no joint solution exists.
+
+    Attributes
+    ----------
+    condition : str
+        Always ``"unreachable"`` (as :class:`SingularConfigurationError`'s ``condition``).
+    time : float
+        First sampled time [s] at which the target is out of reach.
+    point : numpy.ndarray
+        The target ``(x_p, y_p, z_p)`` in the platform frame [m].
+    """
+
+    def __init__(self, time: float, point, model: str = ""):
+        import numpy as np
+
+        self.condition, self.time, self.point = "unreachable", float(time), np.asarray(point, float)
+        who = f"{model}: " if model else ""
+        super().__init__(f"{who}desired end-effector {np.round(self.point, 6).tolist()} m is out "
+                         f"of the arm's reach at t = {time:.6g} s")
 
 
 class LibraryError(MMCasadiError, RuntimeError):

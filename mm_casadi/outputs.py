@@ -11,7 +11,8 @@ import numpy as np
 from .bodies import rotation_matrix
 from .model import MobileManipulator
 
-__all__ = ["OutputMap", "output_map", "mazur_outputs", "yamamoto_yun_outputs", "solve_block"]
+__all__ = ["OutputMap", "MarginsEvaluator", "output_map", "mazur_outputs", "yamamoto_yun_outputs",
+           "solve_block"]
 
 
 def solve_block(A: ca.SX, b: ca.SX):
@@ -83,6 +84,11 @@ class OutputMap:
         v_m, _ = solve_block(Phi[:k, :k], rhs[:k] - ca.mtimes(Phi[:k, k:], v_r))
         return ca.vertcat(v_m, v_r)
 
+    @property
+    def margins_evaluator(self) -> "MarginsEvaluator":
+        """A small picklable batch evaluator of the margins (for executors that pickle tasks)."""
+        return MarginsEvaluator(self.functions["margins"])
+
     def margins(self, q) -> dict:
         """Regularity margins at configurations ``q`` (shape (nq,) or (N, nq)).
 
@@ -92,18 +98,32 @@ class OutputMap:
             ``det_Phi_m``, ``det_Phi_r``, ``sigma_min`` (smallest singular value of Φ) and
             ``cond`` (its condition number), each of shape () or (N,).
         """
-        Q = np.atleast_2d(np.asarray(q, dtype=float))
-        if Q.shape[-1] != self.robot.nq:
-            raise ValueError(f"q must have {self.robot.nq} columns, got shape {np.shape(q)}")
-        f = self.functions["margins"].map(Q.shape[0])
-        det_m, det_r, Phi = (np.asarray(x) for x in f(Q.T))
-        Phis = Phi.reshape(self.ny, Q.shape[0], self.ny).transpose(1, 0, 2)  # [Φ_0 Φ_1 ...]
+        out = self.margins_evaluator(np.atleast_2d(q))
+        return {k: v[0] for k, v in out.items()} if np.ndim(q) == 1 else out
+
+
+@dataclass(frozen=True)
+class MarginsEvaluator:
+    """``Q (N, nq) -> {det_Phi_m, det_Phi_r, sigma_min, cond}`` from the margins Function alone.
+
+    It holds only a CasADi Function (a few kB when pickled), so it travels cheaply to process
+    pools and cluster workers.
+    """
+
+    function: ca.Function
+
+    def __call__(self, Q) -> dict:
+        Q = np.asarray(Q, dtype=float)
+        nq, ny = self.function.size1_in(0), self.function.size1_out(2)
+        if Q.ndim != 2 or Q.shape[1] != nq:
+            raise ValueError(f"q must have {nq} columns, got shape {Q.shape}")
+        det_m, det_r, Phi = (np.asarray(x) for x in self.function.map(Q.shape[0])(Q.T))
+        Phis = Phi.reshape(ny, Q.shape[0], ny).transpose(1, 0, 2)  # [Φ_0 Φ_1 ...]
         s = np.linalg.svd(Phis, compute_uv=False)
         with np.errstate(divide="ignore"):  # σ_min = 0 exactly: cond = inf
             cond = s[:, 0] / s[:, -1]
-        out = {"det_Phi_m": det_m.ravel(), "det_Phi_r": det_r.ravel(),
-               "sigma_min": s[:, -1], "cond": cond}
-        return {k: v[0] for k, v in out.items()} if np.ndim(q) == 1 else out
+        return {"det_Phi_m": det_m.ravel(), "det_Phi_r": det_r.ravel(), "sigma_min": s[:, -1],
+                "cond": cond}
 
 
 def output_map(robot: MobileManipulator, y1: ca.SX, y2: ca.SX, name: str, labels,

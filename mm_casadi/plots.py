@@ -10,7 +10,7 @@ import numpy as np
 from .bodies import rotation_matrix
 
 __all__ = ["error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures",
-           "save_figures"]
+           "heatmap", "sweep_figures", "save_figures"]
 
 
 def error_figure(result, index: int, Kp, Kd, label: str | None = None):
@@ -111,6 +111,39 @@ def paper_figures(result, robot, Kp, Kd) -> dict:
     figures = {f"fig{i + 2}": error_figure(result, i, Kp, Kd) for i in range(result.e.shape[1])}
     figures["fig7"] = posture_xy_figure(result, robot)
     figures["fig8"] = posture_xz_figure(result, robot)
+    return figures
+
+
+def heatmap(ax, x, y, values, title: str, xlabel: str, ylabel: str):
+    """Signed heat map of ``values[i, j]`` on ``x[i] × y[j]`` with its zero level drawn."""
+    lim = np.nanmax(np.abs(values)) if np.any(np.isfinite(values)) else 1.0
+    mesh = ax.pcolormesh(x, y, values.T, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="auto")
+    if np.nanmin(values) < 0 < np.nanmax(values):
+        ax.contour(x, y, values.T, levels=[0.0], colors="k", linewidths=1)
+    ax.set(title=title, xlabel=xlabel, ylabel=ylabel)
+    ax.figure.colorbar(mesh, ax=ax)
+    return mesh
+
+
+def sweep_figures(joint, plane=None) -> dict:
+    """Heat maps of a joint-space sweep (``sweep_joint``) and of a platform-frame sweep at its
+    first z_p (``sweep_platform``), as made by :mod:`mm_casadi.regularity`."""
+    figures = {}
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    t1, t3 = joint.axes["theta1"], joint.axes["theta3"]
+    for ax, name in zip(axes, ("det_Phi_m", "det_Phi_r")):
+        heatmap(ax, t1, t3, getattr(joint, name), f"{name} ({joint.outputs})", "θ1 [rad]", "θ3 [rad]")
+    figures["sweep_joint"] = fig
+    if plane is not None:
+        xs, ys = plane.axes["x_p"], plane.axes["y_p"]
+        fig, axes = plt.subplots(1, 3, figsize=(16, 4.5), constrained_layout=True)
+        heatmap(axes[0], xs, ys, plane.det_Phi_m[0, :, :, 0], "det_Phi_m: x_p = 0 splits front/back",
+                "x_p [m]", "y_p [m]")
+        for ax, b, label in zip(axes[1:], (0, 1), ("θ3 ≤ 0", "θ3 ≥ 0")):
+            heatmap(ax, xs, ys, plane.det_Phi_r[b, :, :, 0], f"det_Phi_r, {label}", "x_p [m]", "y_p [m]")
+        for ax in axes:
+            ax.set_aspect("equal")
+        figures["sweep_platform"] = fig
     return figures
 
 

@@ -21,7 +21,7 @@ def rng():
 
 
 def random_state(rng, robot, n=None):
-    """Random (q, z) with θ1, θ3 kept away from the paper's singular sets."""
+    """Random (q, z): angles uniform on [−π, π], the prismatic θ2 within ±0.3 m, z ~ N(0, 1)."""
     shape = (robot.nq,) if n is None else (n, robot.nq)
     q = rng.uniform(-np.pi, np.pi, shape)
     q[..., 6] = rng.uniform(-0.3, 0.3, shape[:-1])  # prismatic θ2 [m]

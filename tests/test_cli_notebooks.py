@@ -34,6 +34,24 @@ def test_cli_rejects_bad_options_with_a_message(tmp_path, capsys):
         main(["simulate", "--out", str(tmp_path), "--kp", "abc"])
 
 
+def test_cli_sweep_writes_npz_and_heat_maps(tmp_path, capsys):
+    assert main(["sweep", "--out", str(tmp_path), "--resolution", "41"]) == 0
+    sweep = mm.SweepResult.load(tmp_path / "sweep.npz")
+    plane = mm.SweepResult.load(tmp_path / "sweep.npz", prefix="platform_")
+    with np.load(tmp_path / "sweep.npz") as data:
+        assert {"theta1", "theta3", "det_Phi_m", "det_Phi_r", "platform_x_p"} <= set(data.files)
+    P = mm.RobotParameters()
+    T1, T3 = np.meshgrid(sweep.axes["theta1"], sweep.axes["theta3"], indexing="ij")
+    np.testing.assert_allclose(sweep.det_Phi_m, -(2 / P.b) * ((P.l2 + P.l3 * np.cos(T3)) * np.cos(T1) + P.a),
+                               atol=1e-12)
+    signs = np.sign(plane.det_Phi_m[plane.reachable])
+    assert (signs > 0).any() and (signs < 0).any()  # front and back halves of the workspace
+    assert (tmp_path / "sweep_joint.png").stat().st_size > 10_000
+    assert (tmp_path / "sweep_platform.png").stat().st_size > 10_000
+    assert main(["sweep", "--out", str(tmp_path), "--resolution", "1"]) == 2
+    assert "resolution" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("name", sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")))
 def test_notebook_executes(name, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
