@@ -29,6 +29,7 @@ extern "C" {
 #endif
 
 /* Add prefix to internal symbols */
+#define casadi_clear CASADI_PREFIX(clear)
 #define casadi_copy CASADI_PREFIX(copy)
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
@@ -87,6 +88,13 @@ void casadi_fill(casadi_real* x, casadi_int n, casadi_real alpha) {
   casadi_int i;
   if (x) {
     for (i=0; i<n; ++i) *x++ = alpha;
+  }
+}
+
+void casadi_clear(casadi_real* x, casadi_int n) {
+  casadi_int i;
+  if (x) {
+    for (i=0; i<n; ++i) *x++ = 0;
   }
 }
 
@@ -2278,137 +2286,158 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_desired_work_bytes(casadi_int *sz_arg, cas
   return 0;
 }
 
-/* rtr_unicycle_closed_loop:(t,x[13])->(xdot[13]) */
+/* rtr_unicycle_closed_loop:(t,x[13],noise[13])->(xdot[13],u[5]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, w03, *w04=w+100, *w05=w+105, *w06=w+110, *w07=w+115, *w08=w+120, *w09=w+125, *w10=w+130;
-  const casadi_real **arg1=arg+2, *wr00, *wr01, *wr02;
+  casadi_int i;
+  casadi_real **res1=res+2, *rr, *w00=w+100, *w04=w+113, *w05=w+121, w06, *w07=w+126, *w08=w+131, *w09=w+136, *w10=w+141, *w11=w+146, *w12=w+151;
+  const casadi_real **arg1=arg+3, *cr, *cs, *wr00, *wr01, *wr02, *wr03;
   /* #0: @0 = input[1][0] */
   wr00 = arg[1] ? arg[1] : casadi_zeros;
   /* #1: @1 = @0[:8] */
   wr01 = wr00+0;
   /* #2: @2 = @0[8:13] */
   wr02 = wr00+8;
-  /* #3: @3 = input[0][0] */
-  w03 = arg[0] ? arg[0][0] : 0;
-  /* #4: {@4, @5, @6} = paper_desired(@3) */
-  arg1[0]=(&w03);
-  res1[0]=w04;
-  res1[1]=w05;
-  res1[2]=w06;
+  /* #3: @3 = input[2][0] */
+  wr03 = arg[2] ? arg[2] : casadi_zeros;
+  /* #4: @0 = (@0+@3) */
+  for (i=0, rr=w00, cr=wr00, cs=wr03; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  /* #5: @4 = @0[:8] */
+  for (rr=w04, cs=w00+0; cs!=w00+8; cs+=1) *rr++ = *cs;
+  /* #6: @5 = @0[8:13] */
+  for (rr=w05, cs=w00+8; cs!=w00+13; cs+=1) *rr++ = *cs;
+  /* #7: @6 = input[0][0] */
+  w06 = arg[0] ? arg[0][0] : 0;
+  /* #8: {@7, @8, @9} = paper_desired(@6) */
+  arg1[0]=(&w06);
+  res1[0]=w07;
+  res1[1]=w08;
+  res1[2]=w09;
   if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
-  /* #5: @7 = all_100(5x1) */
-  casadi_fill(w07, 5, 100.);
-  /* #6: @8 = all_100(5x1) */
-  casadi_fill(w08, 5, 100.);
-  /* #7: {@9, NULL, NULL} = rtr_unicycle_law(@1, @2, @4, @5, @6, @7, @8) */
-  arg1[0]=wr01;
-  arg1[1]=wr02;
-  arg1[2]=w04;
-  arg1[3]=w05;
-  arg1[4]=w06;
-  arg1[5]=w07;
-  arg1[6]=w08;
-  res1[0]=w09;
+  /* #9: @10 = all_100(5x1) */
+  casadi_fill(w10, 5, 100.);
+  /* #10: @11 = all_100(5x1) */
+  casadi_fill(w11, 5, 100.);
+  /* #11: {@12, NULL, NULL} = rtr_unicycle_law(@4, @5, @7, @8, @9, @10, @11) */
+  arg1[0]=w04;
+  arg1[1]=w05;
+  arg1[2]=w07;
+  arg1[3]=w08;
+  arg1[4]=w09;
+  arg1[5]=w10;
+  arg1[6]=w11;
+  res1[0]=w12;
   res1[1]=0;
   res1[2]=0;
   if (casadi_f0(arg1, res1, iw, w, 0)) return 1;
-  /* #8: {@10, @4} = rtr_unicycle_forward(@1, @2, @9) */
+  /* #12: {@4, @5} = rtr_unicycle_forward(@1, @2, @12) */
   arg1[0]=wr01;
   arg1[1]=wr02;
-  arg1[2]=w09;
-  res1[0]=w10;
-  res1[1]=w04;
+  arg1[2]=w12;
+  res1[0]=w04;
+  res1[1]=w05;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
-  /* #9: output[0][0] = @10 */
-  casadi_copy(w10, 8, res[0]);
-  /* #10: output[0][1] = @4 */
-  if (res[0]) casadi_copy(w04, 5, res[0]+8);
+  /* #13: output[0][0] = @4 */
+  casadi_copy(w04, 8, res[0]);
+  /* #14: output[0][1] = @5 */
+  if (res[0]) casadi_copy(w05, 5, res[0]+8);
+  /* #15: output[1][0] = @12 */
+  casadi_copy(w12, 5, res[1]);
   return 0;
 }
 
-/* rtr_unicycle_rk4_step:(x[13],t)->(x_next[13]) */
+/* rtr_unicycle_rk4_step:(x[13],t,noise[13])->(x_next[13]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+1, *rr, *w0=w+165, w1, w2, *w3=w+178, w4, w5, *w6=w+191, *w7=w+204;
-  const casadi_real **arg1=arg+2, *cr, *cs, *wr0;
+  casadi_real **res1=res+1, *rr, *w0=w+183, w1, w2, *w4=w+196, w5, w6, *w7=w+209, *w8=w+222;
+  const casadi_real **arg1=arg+3, *cr, *cs, *wr0, *wr3;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = 0.000166667 */
   w1 = 1.6666666666666666e-04;
   /* #2: @2 = input[1][0] */
   w2 = arg[1] ? arg[1][0] : 0;
-  /* #3: @3 = rtr_unicycle_closed_loop(@2, @0) */
+  /* #3: @3 = input[2][0] */
+  wr3 = arg[2] ? arg[2] : casadi_zeros;
+  /* #4: {@4, NULL} = rtr_unicycle_closed_loop(@2, @0, @3) */
   arg1[0]=(&w2);
   arg1[1]=wr0;
-  res1[0]=w3;
+  arg1[2]=wr3;
+  res1[0]=w4;
+  res1[1]=0;
   if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #4: @4 = 0.0005 */
-  w4 = 5.0000000000000001e-04;
-  /* #5: @4 = (@4+@2) */
-  w4 += w2;
-  /* #6: @5 = 0.0005 */
+  /* #5: @5 = 0.0005 */
   w5 = 5.0000000000000001e-04;
-  /* #7: @6 = (@5*@3) */
-  for (i=0, rr=w6, cs=w3; i<13; ++i) (*rr++)  = (w5*(*cs++));
-  /* #8: @6 = (@0+@6) */
-  for (i=0, rr=w6, cr=wr0, cs=w6; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #9: @7 = rtr_unicycle_closed_loop(@4, @6) */
-  arg1[0]=(&w4);
-  arg1[1]=w6;
-  res1[0]=w7;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @6 = (2.*@7) */
-  for (i=0, rr=w6, cs=w7; i<13; ++i) *rr++ = (2.* *cs++ );
-  /* #11: @3 = (@3+@6) */
-  for (i=0, rr=w3, cs=w6; i<13; ++i) (*rr++) += (*cs++);
-  /* #12: @4 = 0.0005 */
-  w4 = 5.0000000000000001e-04;
-  /* #13: @4 = (@4+@2) */
-  w4 += w2;
-  /* #14: @5 = 0.0005 */
-  w5 = 5.0000000000000001e-04;
-  /* #15: @7 = (@5*@7) */
-  for (i=0, rr=w7, cs=w7; i<13; ++i) (*rr++)  = (w5*(*cs++));
-  /* #16: @7 = (@0+@7) */
+  /* #6: @5 = (@5+@2) */
+  w5 += w2;
+  /* #7: @6 = 0.0005 */
+  w6 = 5.0000000000000001e-04;
+  /* #8: @7 = (@6*@4) */
+  for (i=0, rr=w7, cs=w4; i<13; ++i) (*rr++)  = (w6*(*cs++));
+  /* #9: @7 = (@0+@7) */
   for (i=0, rr=w7, cr=wr0, cs=w7; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #17: @6 = rtr_unicycle_closed_loop(@4, @7) */
-  arg1[0]=(&w4);
+  /* #10: {@8, NULL} = rtr_unicycle_closed_loop(@5, @7, @3) */
+  arg1[0]=(&w5);
   arg1[1]=w7;
-  res1[0]=w6;
+  arg1[2]=wr3;
+  res1[0]=w8;
+  res1[1]=0;
   if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #18: @7 = (2.*@6) */
-  for (i=0, rr=w7, cs=w6; i<13; ++i) *rr++ = (2.* *cs++ );
-  /* #19: @3 = (@3+@7) */
-  for (i=0, rr=w3, cs=w7; i<13; ++i) (*rr++) += (*cs++);
-  /* #20: @4 = 0.001 */
-  w4 = 1.0000000000000000e-03;
-  /* #21: @4 = (@4+@2) */
-  w4 += w2;
-  /* #22: @2 = 0.001 */
-  w2 = 1.0000000000000000e-03;
-  /* #23: @6 = (@2*@6) */
-  for (i=0, rr=w6, cs=w6; i<13; ++i) (*rr++)  = (w2*(*cs++));
-  /* #24: @6 = (@0+@6) */
-  for (i=0, rr=w6, cr=wr0, cs=w6; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #25: @7 = rtr_unicycle_closed_loop(@4, @6) */
-  arg1[0]=(&w4);
-  arg1[1]=w6;
+  /* #11: @7 = (2.*@8) */
+  for (i=0, rr=w7, cs=w8; i<13; ++i) *rr++ = (2.* *cs++ );
+  /* #12: @4 = (@4+@7) */
+  for (i=0, rr=w4, cs=w7; i<13; ++i) (*rr++) += (*cs++);
+  /* #13: @5 = 0.0005 */
+  w5 = 5.0000000000000001e-04;
+  /* #14: @5 = (@5+@2) */
+  w5 += w2;
+  /* #15: @6 = 0.0005 */
+  w6 = 5.0000000000000001e-04;
+  /* #16: @8 = (@6*@8) */
+  for (i=0, rr=w8, cs=w8; i<13; ++i) (*rr++)  = (w6*(*cs++));
+  /* #17: @8 = (@0+@8) */
+  for (i=0, rr=w8, cr=wr0, cs=w8; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  /* #18: {@7, NULL} = rtr_unicycle_closed_loop(@5, @8, @3) */
+  arg1[0]=(&w5);
+  arg1[1]=w8;
+  arg1[2]=wr3;
   res1[0]=w7;
+  res1[1]=0;
   if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #26: @3 = (@3+@7) */
-  for (i=0, rr=w3, cs=w7; i<13; ++i) (*rr++) += (*cs++);
-  /* #27: @3 = (@1*@3) */
-  for (i=0, rr=w3, cs=w3; i<13; ++i) (*rr++)  = (w1*(*cs++));
-  /* #28: @0 = (@0+@3) */
-  for (i=0, rr=w0, cr=wr0, cs=w3; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #29: output[0][0] = @0 */
+  /* #19: @8 = (2.*@7) */
+  for (i=0, rr=w8, cs=w7; i<13; ++i) *rr++ = (2.* *cs++ );
+  /* #20: @4 = (@4+@8) */
+  for (i=0, rr=w4, cs=w8; i<13; ++i) (*rr++) += (*cs++);
+  /* #21: @5 = 0.001 */
+  w5 = 1.0000000000000000e-03;
+  /* #22: @5 = (@5+@2) */
+  w5 += w2;
+  /* #23: @2 = 0.001 */
+  w2 = 1.0000000000000000e-03;
+  /* #24: @7 = (@2*@7) */
+  for (i=0, rr=w7, cs=w7; i<13; ++i) (*rr++)  = (w2*(*cs++));
+  /* #25: @7 = (@0+@7) */
+  for (i=0, rr=w7, cr=wr0, cs=w7; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  /* #26: {@8, NULL} = rtr_unicycle_closed_loop(@5, @7, @3) */
+  arg1[0]=(&w5);
+  arg1[1]=w7;
+  arg1[2]=wr3;
+  res1[0]=w8;
+  res1[1]=0;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #27: @4 = (@4+@8) */
+  for (i=0, rr=w4, cs=w8; i<13; ++i) (*rr++) += (*cs++);
+  /* #28: @4 = (@1*@4) */
+  for (i=0, rr=w4, cs=w4; i<13; ++i) (*rr++)  = (w1*(*cs++));
+  /* #29: @0 = (@0+@4) */
+  for (i=0, rr=w0, cr=wr0, cs=w4; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  /* #30: output[0][0] = @0 */
   casadi_copy(w0, 13, res[0]);
   return 0;
 }
 
 /* rtr_unicycle_traj_step:(xt[14])->(xt_next[14],det_Phi_m,det_Phi_r) */
 static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *rr, w2, *w3=w+221, w4, *w5=w+234;
+  casadi_real **res1=res+3, *rr, w2, *w3=w+252, *w4=w+265, w5, *w6=w+278;
   const casadi_real **arg1=arg+1, *cs, *wr0, *wr1;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -2416,42 +2445,45 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr1 = wr0+0;
   /* #2: @2 = @0[13] */
   w2 = wr0[13];
-  /* #3: @3 = rtr_unicycle_rk4_step(@1, @2) */
+  /* #3: @3 = zeros(13x1) */
+  casadi_clear(w3, 13);
+  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
   arg1[0]=wr1;
   arg1[1]=(&w2);
-  res1[0]=w3;
+  arg1[2]=w3;
+  res1[0]=w4;
   if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
-  /* #4: output[0][0] = @3 */
-  casadi_copy(w3, 13, res[0]);
-  /* #5: @2 = 0.001 */
+  /* #5: output[0][0] = @4 */
+  casadi_copy(w4, 13, res[0]);
+  /* #6: @2 = 0.001 */
   w2 = 1.0000000000000000e-03;
-  /* #6: @4 = @0[13] */
-  w4 = wr0[13];
-  /* #7: @2 = (@2+@4) */
-  w2 += w4;
-  /* #8: output[0][1] = @2 */
+  /* #7: @5 = @0[13] */
+  w5 = wr0[13];
+  /* #8: @2 = (@2+@5) */
+  w2 += w5;
+  /* #9: output[0][1] = @2 */
   if (res[0]) res[0][13] = w2;
-  /* #9: @5 = @3[:8] */
-  for (rr=w5, cs=w3+0; cs!=w3+8; cs+=1) *rr++ = *cs;
-  /* #10: {@2, @4, NULL} = rtr_unicycle_margins(@5) */
-  arg1[0]=w5;
+  /* #10: @6 = @4[:8] */
+  for (rr=w6, cs=w4+0; cs!=w4+8; cs+=1) *rr++ = *cs;
+  /* #11: {@2, @5, NULL} = rtr_unicycle_margins(@6) */
+  arg1[0]=w6;
   res1[0]=(&w2);
-  res1[1]=(&w4);
+  res1[1]=(&w5);
   res1[2]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #11: output[1][0] = @2 */
+  /* #12: output[1][0] = @2 */
   if (res[1]) res[1][0] = w2;
-  /* #12: output[2][0] = @4 */
-  if (res[2]) res[2][0] = w4;
+  /* #13: output[2][0] = @5 */
+  if (res[2]) res[2][0] = w5;
   return 0;
 }
 
 /* rtr_unicycle_traj_step_acc10:(xt[14])->(xt_next[14x10],det_Phi_m[1x10],det_Phi_r[1x10]) */
 static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+3, *rr, *w00=w+271, w02, *w03=w+285, w04, *w05=w+298, w06, w07, w08, w09, w10;
-  casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, *w22=w+312;
-  casadi_real w23, w24;
+  casadi_real **res1=res+3, *rr, *w00=w+315, w02, *w03=w+329, *w04=w+342, w05, *w06=w+355, w07, w08, w09, w10;
+  casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
+  casadi_real *w23=w+369, w24, w25;
   const casadi_real **arg1=arg+1, *cs, *wr00, *wr01;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -2459,155 +2491,158 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr01 = wr00+0;
   /* #2: @2 = @0[13] */
   w02 = wr00[13];
-  /* #3: @3 = rtr_unicycle_rk4_step(@1, @2) */
+  /* #3: @3 = zeros(13x1) */
+  casadi_clear(w03, 13);
+  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
   arg1[0]=wr01;
   arg1[1]=(&w02);
-  res1[0]=w03;
+  arg1[2]=w03;
+  res1[0]=w04;
   if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
-  /* #4: output[0][0] = @3 */
-  casadi_copy(w03, 13, res[0]);
-  /* #5: @2 = 0.001 */
+  /* #5: output[0][0] = @4 */
+  casadi_copy(w04, 13, res[0]);
+  /* #6: @2 = 0.001 */
   w02 = 1.0000000000000000e-03;
-  /* #6: @4 = @0[13] */
-  w04 = wr00[13];
-  /* #7: @2 = (@2+@4) */
-  w02 += w04;
-  /* #8: output[0][1] = @2 */
+  /* #7: @5 = @0[13] */
+  w05 = wr00[13];
+  /* #8: @2 = (@2+@5) */
+  w02 += w05;
+  /* #9: output[0][1] = @2 */
   if (res[0]) res[0][13] = w02;
-  /* #9: @0 = vertcat(@3, @2) */
+  /* #10: @0 = vertcat(@4, @2) */
   rr=w00;
-  for (i=0, cs=w03; i<13; ++i) *rr++ = *cs++;
+  for (i=0, cs=w04; i<13; ++i) *rr++ = *cs++;
   *rr++ = w02;
-  /* #10: {@5, @2, @4} = rtr_unicycle_traj_step(@0) */
+  /* #11: {@6, @2, @5} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
+  res1[0]=w06;
   res1[1]=(&w02);
-  res1[2]=(&w04);
+  res1[2]=(&w05);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #11: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+14);
-  /* #12: {@0, @6, @7} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w05;
+  /* #12: output[0][2] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+14);
+  /* #13: {@0, @7, @8} = rtr_unicycle_traj_step(@6) */
+  arg1[0]=w06;
   res1[0]=w00;
-  res1[1]=(&w06);
-  res1[2]=(&w07);
+  res1[1]=(&w07);
+  res1[2]=(&w08);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #13: output[0][3] = @0 */
+  /* #14: output[0][3] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+28);
-  /* #14: {@5, @8, @9} = rtr_unicycle_traj_step(@0) */
+  /* #15: {@6, @9, @10} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
-  res1[1]=(&w08);
-  res1[2]=(&w09);
+  res1[0]=w06;
+  res1[1]=(&w09);
+  res1[2]=(&w10);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #15: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+42);
-  /* #16: {@0, @10, @11} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w05;
+  /* #16: output[0][4] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+42);
+  /* #17: {@0, @11, @12} = rtr_unicycle_traj_step(@6) */
+  arg1[0]=w06;
   res1[0]=w00;
-  res1[1]=(&w10);
-  res1[2]=(&w11);
+  res1[1]=(&w11);
+  res1[2]=(&w12);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #17: output[0][5] = @0 */
+  /* #18: output[0][5] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+56);
-  /* #18: {@5, @12, @13} = rtr_unicycle_traj_step(@0) */
+  /* #19: {@6, @13, @14} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
-  res1[1]=(&w12);
-  res1[2]=(&w13);
+  res1[0]=w06;
+  res1[1]=(&w13);
+  res1[2]=(&w14);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #19: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+70);
-  /* #20: {@0, @14, @15} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w05;
+  /* #20: output[0][6] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+70);
+  /* #21: {@0, @15, @16} = rtr_unicycle_traj_step(@6) */
+  arg1[0]=w06;
   res1[0]=w00;
-  res1[1]=(&w14);
-  res1[2]=(&w15);
+  res1[1]=(&w15);
+  res1[2]=(&w16);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #21: output[0][7] = @0 */
+  /* #22: output[0][7] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+84);
-  /* #22: {@5, @16, @17} = rtr_unicycle_traj_step(@0) */
+  /* #23: {@6, @17, @18} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
-  res1[1]=(&w16);
-  res1[2]=(&w17);
+  res1[0]=w06;
+  res1[1]=(&w17);
+  res1[2]=(&w18);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #23: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+98);
-  /* #24: {@0, @18, @19} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w05;
+  /* #24: output[0][8] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+98);
+  /* #25: {@0, @19, @20} = rtr_unicycle_traj_step(@6) */
+  arg1[0]=w06;
   res1[0]=w00;
-  res1[1]=(&w18);
-  res1[2]=(&w19);
+  res1[1]=(&w19);
+  res1[2]=(&w20);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #25: output[0][9] = @0 */
+  /* #26: output[0][9] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+112);
-  /* #26: {@5, @20, @21} = rtr_unicycle_traj_step(@0) */
+  /* #27: {@6, @21, @22} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
-  res1[1]=(&w20);
-  res1[2]=(&w21);
+  res1[0]=w06;
+  res1[1]=(&w21);
+  res1[2]=(&w22);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #27: output[0][10] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+126);
-  /* #28: @22 = @3[:8] */
-  for (rr=w22, cs=w03+0; cs!=w03+8; cs+=1) *rr++ = *cs;
-  /* #29: {@23, @24, NULL} = rtr_unicycle_margins(@22) */
-  arg1[0]=w22;
-  res1[0]=(&w23);
-  res1[1]=(&w24);
+  /* #28: output[0][10] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+126);
+  /* #29: @23 = @4[:8] */
+  for (rr=w23, cs=w04+0; cs!=w04+8; cs+=1) *rr++ = *cs;
+  /* #30: {@24, @25, NULL} = rtr_unicycle_margins(@23) */
+  arg1[0]=w23;
+  res1[0]=(&w24);
+  res1[1]=(&w25);
   res1[2]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #30: output[1][0] = @23 */
-  if (res[1]) res[1][0] = w23;
-  /* #31: output[1][1] = @2 */
+  /* #31: output[1][0] = @24 */
+  if (res[1]) res[1][0] = w24;
+  /* #32: output[1][1] = @2 */
   if (res[1]) res[1][1] = w02;
-  /* #32: output[1][2] = @6 */
-  if (res[1]) res[1][2] = w06;
-  /* #33: output[1][3] = @8 */
-  if (res[1]) res[1][3] = w08;
-  /* #34: output[1][4] = @10 */
-  if (res[1]) res[1][4] = w10;
-  /* #35: output[1][5] = @12 */
-  if (res[1]) res[1][5] = w12;
-  /* #36: output[1][6] = @14 */
-  if (res[1]) res[1][6] = w14;
-  /* #37: output[1][7] = @16 */
-  if (res[1]) res[1][7] = w16;
-  /* #38: output[1][8] = @18 */
-  if (res[1]) res[1][8] = w18;
-  /* #39: output[1][9] = @20 */
-  if (res[1]) res[1][9] = w20;
-  /* #40: output[2][0] = @24 */
-  if (res[2]) res[2][0] = w24;
-  /* #41: output[2][1] = @4 */
-  if (res[2]) res[2][1] = w04;
-  /* #42: output[2][2] = @7 */
-  if (res[2]) res[2][2] = w07;
-  /* #43: output[2][3] = @9 */
-  if (res[2]) res[2][3] = w09;
-  /* #44: output[2][4] = @11 */
-  if (res[2]) res[2][4] = w11;
-  /* #45: output[2][5] = @13 */
-  if (res[2]) res[2][5] = w13;
-  /* #46: output[2][6] = @15 */
-  if (res[2]) res[2][6] = w15;
-  /* #47: output[2][7] = @17 */
-  if (res[2]) res[2][7] = w17;
-  /* #48: output[2][8] = @19 */
-  if (res[2]) res[2][8] = w19;
-  /* #49: output[2][9] = @21 */
-  if (res[2]) res[2][9] = w21;
+  /* #33: output[1][2] = @7 */
+  if (res[1]) res[1][2] = w07;
+  /* #34: output[1][3] = @9 */
+  if (res[1]) res[1][3] = w09;
+  /* #35: output[1][4] = @11 */
+  if (res[1]) res[1][4] = w11;
+  /* #36: output[1][5] = @13 */
+  if (res[1]) res[1][5] = w13;
+  /* #37: output[1][6] = @15 */
+  if (res[1]) res[1][6] = w15;
+  /* #38: output[1][7] = @17 */
+  if (res[1]) res[1][7] = w17;
+  /* #39: output[1][8] = @19 */
+  if (res[1]) res[1][8] = w19;
+  /* #40: output[1][9] = @21 */
+  if (res[1]) res[1][9] = w21;
+  /* #41: output[2][0] = @25 */
+  if (res[2]) res[2][0] = w25;
+  /* #42: output[2][1] = @5 */
+  if (res[2]) res[2][1] = w05;
+  /* #43: output[2][2] = @8 */
+  if (res[2]) res[2][2] = w08;
+  /* #44: output[2][3] = @10 */
+  if (res[2]) res[2][3] = w10;
+  /* #45: output[2][4] = @12 */
+  if (res[2]) res[2][4] = w12;
+  /* #46: output[2][5] = @14 */
+  if (res[2]) res[2][5] = w14;
+  /* #47: output[2][6] = @16 */
+  if (res[2]) res[2][6] = w16;
+  /* #48: output[2][7] = @18 */
+  if (res[2]) res[2][7] = w18;
+  /* #49: output[2][8] = @20 */
+  if (res[2]) res[2][8] = w20;
+  /* #50: output[2][9] = @22 */
+  if (res[2]) res[2][9] = w22;
   return 0;
 }
 
 /* rtr_unicycle_traj_step_acc10_acc10:(xt[14])->(xt_next[14x100],det_Phi_m[1x100],det_Phi_r[1x100]) */
 static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+3, *rr, *w00=w+353, w02, *w03=w+367, w04, *w05=w+380, w06, w07, w08, w09, w10;
-  casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, *w22=w+394;
-  casadi_real *w23=w+534, *w24=w+544, *w25=w+554, *w26=w+564, *w27=w+574, *w28=w+584, *w29=w+594, *w30=w+604, *w31=w+614, *w32=w+624, *w33=w+634, *w34=w+644;
-  casadi_real *w35=w+654, *w36=w+664, *w37=w+674, *w38=w+684, *w39=w+694, *w40=w+704, *w41=w+714, w42, w43;
+  casadi_real **res1=res+3, *rr, *w00=w+410, w02, *w03=w+424, *w04=w+437, w05, *w06=w+450, w07, w08, w09, w10;
+  casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
+  casadi_real *w23=w+464, *w24=w+604, *w25=w+614, *w26=w+624, *w27=w+634, *w28=w+644, *w29=w+654, *w30=w+664, *w31=w+674, *w32=w+684, *w33=w+694, *w34=w+704;
+  casadi_real *w35=w+714, *w36=w+724, *w37=w+734, *w38=w+744, *w39=w+754, *w40=w+764, *w41=w+774, *w42=w+784, w43, w44;
   const casadi_real **arg1=arg+1, *cs, *wr00, *wr01;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -2615,282 +2650,285 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr01 = wr00+0;
   /* #2: @2 = @0[13] */
   w02 = wr00[13];
-  /* #3: @3 = rtr_unicycle_rk4_step(@1, @2) */
+  /* #3: @3 = zeros(13x1) */
+  casadi_clear(w03, 13);
+  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
   arg1[0]=wr01;
   arg1[1]=(&w02);
-  res1[0]=w03;
+  arg1[2]=w03;
+  res1[0]=w04;
   if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
-  /* #4: output[0][0] = @3 */
-  casadi_copy(w03, 13, res[0]);
-  /* #5: @2 = 0.001 */
+  /* #5: output[0][0] = @4 */
+  casadi_copy(w04, 13, res[0]);
+  /* #6: @2 = 0.001 */
   w02 = 1.0000000000000000e-03;
-  /* #6: @4 = @0[13] */
-  w04 = wr00[13];
-  /* #7: @2 = (@2+@4) */
-  w02 += w04;
-  /* #8: output[0][1] = @2 */
+  /* #7: @5 = @0[13] */
+  w05 = wr00[13];
+  /* #8: @2 = (@2+@5) */
+  w02 += w05;
+  /* #9: output[0][1] = @2 */
   if (res[0]) res[0][13] = w02;
-  /* #9: @0 = vertcat(@3, @2) */
+  /* #10: @0 = vertcat(@4, @2) */
   rr=w00;
-  for (i=0, cs=w03; i<13; ++i) *rr++ = *cs++;
+  for (i=0, cs=w04; i<13; ++i) *rr++ = *cs++;
   *rr++ = w02;
-  /* #10: {@5, @2, @4} = rtr_unicycle_traj_step(@0) */
+  /* #11: {@6, @2, @5} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
+  res1[0]=w06;
   res1[1]=(&w02);
-  res1[2]=(&w04);
+  res1[2]=(&w05);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #11: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+14);
-  /* #12: {@0, @6, @7} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w05;
+  /* #12: output[0][2] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+14);
+  /* #13: {@0, @7, @8} = rtr_unicycle_traj_step(@6) */
+  arg1[0]=w06;
   res1[0]=w00;
-  res1[1]=(&w06);
-  res1[2]=(&w07);
+  res1[1]=(&w07);
+  res1[2]=(&w08);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #13: output[0][3] = @0 */
+  /* #14: output[0][3] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+28);
-  /* #14: {@5, @8, @9} = rtr_unicycle_traj_step(@0) */
+  /* #15: {@6, @9, @10} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
-  res1[1]=(&w08);
-  res1[2]=(&w09);
+  res1[0]=w06;
+  res1[1]=(&w09);
+  res1[2]=(&w10);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #15: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+42);
-  /* #16: {@0, @10, @11} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w05;
+  /* #16: output[0][4] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+42);
+  /* #17: {@0, @11, @12} = rtr_unicycle_traj_step(@6) */
+  arg1[0]=w06;
   res1[0]=w00;
-  res1[1]=(&w10);
-  res1[2]=(&w11);
+  res1[1]=(&w11);
+  res1[2]=(&w12);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #17: output[0][5] = @0 */
+  /* #18: output[0][5] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+56);
-  /* #18: {@5, @12, @13} = rtr_unicycle_traj_step(@0) */
+  /* #19: {@6, @13, @14} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
-  res1[1]=(&w12);
-  res1[2]=(&w13);
+  res1[0]=w06;
+  res1[1]=(&w13);
+  res1[2]=(&w14);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #19: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+70);
-  /* #20: {@0, @14, @15} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w05;
+  /* #20: output[0][6] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+70);
+  /* #21: {@0, @15, @16} = rtr_unicycle_traj_step(@6) */
+  arg1[0]=w06;
   res1[0]=w00;
-  res1[1]=(&w14);
-  res1[2]=(&w15);
+  res1[1]=(&w15);
+  res1[2]=(&w16);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #21: output[0][7] = @0 */
+  /* #22: output[0][7] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+84);
-  /* #22: {@5, @16, @17} = rtr_unicycle_traj_step(@0) */
+  /* #23: {@6, @17, @18} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
-  res1[1]=(&w16);
-  res1[2]=(&w17);
+  res1[0]=w06;
+  res1[1]=(&w17);
+  res1[2]=(&w18);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #23: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+98);
-  /* #24: {@0, @18, @19} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w05;
+  /* #24: output[0][8] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+98);
+  /* #25: {@0, @19, @20} = rtr_unicycle_traj_step(@6) */
+  arg1[0]=w06;
   res1[0]=w00;
-  res1[1]=(&w18);
-  res1[2]=(&w19);
+  res1[1]=(&w19);
+  res1[2]=(&w20);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #25: output[0][9] = @0 */
+  /* #26: output[0][9] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+112);
-  /* #26: {@5, @20, @21} = rtr_unicycle_traj_step(@0) */
+  /* #27: {@6, @21, @22} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
-  res1[1]=(&w20);
-  res1[2]=(&w21);
+  res1[0]=w06;
+  res1[1]=(&w21);
+  res1[2]=(&w22);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #27: output[0][10] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+126);
-  /* #28: {@22, @23, @24} = rtr_unicycle_traj_step_acc10(@5) */
-  arg1[0]=w05;
-  res1[0]=w22;
-  res1[1]=w23;
-  res1[2]=w24;
+  /* #28: output[0][10] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+126);
+  /* #29: {@23, @24, @25} = rtr_unicycle_traj_step_acc10(@6) */
+  arg1[0]=w06;
+  res1[0]=w23;
+  res1[1]=w24;
+  res1[2]=w25;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #29: output[0][11] = @22 */
-  if (res[0]) casadi_copy(w22, 140, res[0]+140);
-  /* #30: {NULL, @5} = horzsplit(@22) */
-  casadi_copy(w22+126, 14, w05);
-  /* #31: {@22, @25, @26} = rtr_unicycle_traj_step_acc10(@5) */
-  arg1[0]=w05;
-  res1[0]=w22;
-  res1[1]=w25;
-  res1[2]=w26;
+  /* #30: output[0][11] = @23 */
+  if (res[0]) casadi_copy(w23, 140, res[0]+140);
+  /* #31: {NULL, @6} = horzsplit(@23) */
+  casadi_copy(w23+126, 14, w06);
+  /* #32: {@23, @26, @27} = rtr_unicycle_traj_step_acc10(@6) */
+  arg1[0]=w06;
+  res1[0]=w23;
+  res1[1]=w26;
+  res1[2]=w27;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #32: output[0][12] = @22 */
-  if (res[0]) casadi_copy(w22, 140, res[0]+280);
-  /* #33: {NULL, @5} = horzsplit(@22) */
-  casadi_copy(w22+126, 14, w05);
-  /* #34: {@22, @27, @28} = rtr_unicycle_traj_step_acc10(@5) */
-  arg1[0]=w05;
-  res1[0]=w22;
-  res1[1]=w27;
-  res1[2]=w28;
+  /* #33: output[0][12] = @23 */
+  if (res[0]) casadi_copy(w23, 140, res[0]+280);
+  /* #34: {NULL, @6} = horzsplit(@23) */
+  casadi_copy(w23+126, 14, w06);
+  /* #35: {@23, @28, @29} = rtr_unicycle_traj_step_acc10(@6) */
+  arg1[0]=w06;
+  res1[0]=w23;
+  res1[1]=w28;
+  res1[2]=w29;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][13] = @22 */
-  if (res[0]) casadi_copy(w22, 140, res[0]+420);
-  /* #36: {NULL, @5} = horzsplit(@22) */
-  casadi_copy(w22+126, 14, w05);
-  /* #37: {@22, @29, @30} = rtr_unicycle_traj_step_acc10(@5) */
-  arg1[0]=w05;
-  res1[0]=w22;
-  res1[1]=w29;
-  res1[2]=w30;
+  /* #36: output[0][13] = @23 */
+  if (res[0]) casadi_copy(w23, 140, res[0]+420);
+  /* #37: {NULL, @6} = horzsplit(@23) */
+  casadi_copy(w23+126, 14, w06);
+  /* #38: {@23, @30, @31} = rtr_unicycle_traj_step_acc10(@6) */
+  arg1[0]=w06;
+  res1[0]=w23;
+  res1[1]=w30;
+  res1[2]=w31;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #38: output[0][14] = @22 */
-  if (res[0]) casadi_copy(w22, 140, res[0]+560);
-  /* #39: {NULL, @5} = horzsplit(@22) */
-  casadi_copy(w22+126, 14, w05);
-  /* #40: {@22, @31, @32} = rtr_unicycle_traj_step_acc10(@5) */
-  arg1[0]=w05;
-  res1[0]=w22;
-  res1[1]=w31;
-  res1[2]=w32;
+  /* #39: output[0][14] = @23 */
+  if (res[0]) casadi_copy(w23, 140, res[0]+560);
+  /* #40: {NULL, @6} = horzsplit(@23) */
+  casadi_copy(w23+126, 14, w06);
+  /* #41: {@23, @32, @33} = rtr_unicycle_traj_step_acc10(@6) */
+  arg1[0]=w06;
+  res1[0]=w23;
+  res1[1]=w32;
+  res1[2]=w33;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #41: output[0][15] = @22 */
-  if (res[0]) casadi_copy(w22, 140, res[0]+700);
-  /* #42: {NULL, @5} = horzsplit(@22) */
-  casadi_copy(w22+126, 14, w05);
-  /* #43: {@22, @33, @34} = rtr_unicycle_traj_step_acc10(@5) */
-  arg1[0]=w05;
-  res1[0]=w22;
-  res1[1]=w33;
-  res1[2]=w34;
+  /* #42: output[0][15] = @23 */
+  if (res[0]) casadi_copy(w23, 140, res[0]+700);
+  /* #43: {NULL, @6} = horzsplit(@23) */
+  casadi_copy(w23+126, 14, w06);
+  /* #44: {@23, @34, @35} = rtr_unicycle_traj_step_acc10(@6) */
+  arg1[0]=w06;
+  res1[0]=w23;
+  res1[1]=w34;
+  res1[2]=w35;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #44: output[0][16] = @22 */
-  if (res[0]) casadi_copy(w22, 140, res[0]+840);
-  /* #45: {NULL, @5} = horzsplit(@22) */
-  casadi_copy(w22+126, 14, w05);
-  /* #46: {@22, @35, @36} = rtr_unicycle_traj_step_acc10(@5) */
-  arg1[0]=w05;
-  res1[0]=w22;
-  res1[1]=w35;
-  res1[2]=w36;
+  /* #45: output[0][16] = @23 */
+  if (res[0]) casadi_copy(w23, 140, res[0]+840);
+  /* #46: {NULL, @6} = horzsplit(@23) */
+  casadi_copy(w23+126, 14, w06);
+  /* #47: {@23, @36, @37} = rtr_unicycle_traj_step_acc10(@6) */
+  arg1[0]=w06;
+  res1[0]=w23;
+  res1[1]=w36;
+  res1[2]=w37;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #47: output[0][17] = @22 */
-  if (res[0]) casadi_copy(w22, 140, res[0]+980);
-  /* #48: {NULL, @5} = horzsplit(@22) */
-  casadi_copy(w22+126, 14, w05);
-  /* #49: {@22, @37, @38} = rtr_unicycle_traj_step_acc10(@5) */
-  arg1[0]=w05;
-  res1[0]=w22;
-  res1[1]=w37;
-  res1[2]=w38;
+  /* #48: output[0][17] = @23 */
+  if (res[0]) casadi_copy(w23, 140, res[0]+980);
+  /* #49: {NULL, @6} = horzsplit(@23) */
+  casadi_copy(w23+126, 14, w06);
+  /* #50: {@23, @38, @39} = rtr_unicycle_traj_step_acc10(@6) */
+  arg1[0]=w06;
+  res1[0]=w23;
+  res1[1]=w38;
+  res1[2]=w39;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #50: output[0][18] = @22 */
-  if (res[0]) casadi_copy(w22, 140, res[0]+1120);
-  /* #51: {NULL, @5} = horzsplit(@22) */
-  casadi_copy(w22+126, 14, w05);
-  /* #52: {@22, @39, @40} = rtr_unicycle_traj_step_acc10(@5) */
-  arg1[0]=w05;
-  res1[0]=w22;
-  res1[1]=w39;
-  res1[2]=w40;
+  /* #51: output[0][18] = @23 */
+  if (res[0]) casadi_copy(w23, 140, res[0]+1120);
+  /* #52: {NULL, @6} = horzsplit(@23) */
+  casadi_copy(w23+126, 14, w06);
+  /* #53: {@23, @40, @41} = rtr_unicycle_traj_step_acc10(@6) */
+  arg1[0]=w06;
+  res1[0]=w23;
+  res1[1]=w40;
+  res1[2]=w41;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #53: output[0][19] = @22 */
-  if (res[0]) casadi_copy(w22, 140, res[0]+1260);
-  /* #54: @41 = @3[:8] */
-  for (rr=w41, cs=w03+0; cs!=w03+8; cs+=1) *rr++ = *cs;
-  /* #55: {@42, @43, NULL} = rtr_unicycle_margins(@41) */
-  arg1[0]=w41;
-  res1[0]=(&w42);
-  res1[1]=(&w43);
+  /* #54: output[0][19] = @23 */
+  if (res[0]) casadi_copy(w23, 140, res[0]+1260);
+  /* #55: @42 = @4[:8] */
+  for (rr=w42, cs=w04+0; cs!=w04+8; cs+=1) *rr++ = *cs;
+  /* #56: {@43, @44, NULL} = rtr_unicycle_margins(@42) */
+  arg1[0]=w42;
+  res1[0]=(&w43);
+  res1[1]=(&w44);
   res1[2]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #56: output[1][0] = @42 */
-  if (res[1]) res[1][0] = w42;
-  /* #57: output[1][1] = @2 */
+  /* #57: output[1][0] = @43 */
+  if (res[1]) res[1][0] = w43;
+  /* #58: output[1][1] = @2 */
   if (res[1]) res[1][1] = w02;
-  /* #58: output[1][2] = @6 */
-  if (res[1]) res[1][2] = w06;
-  /* #59: output[1][3] = @8 */
-  if (res[1]) res[1][3] = w08;
-  /* #60: output[1][4] = @10 */
-  if (res[1]) res[1][4] = w10;
-  /* #61: output[1][5] = @12 */
-  if (res[1]) res[1][5] = w12;
-  /* #62: output[1][6] = @14 */
-  if (res[1]) res[1][6] = w14;
-  /* #63: output[1][7] = @16 */
-  if (res[1]) res[1][7] = w16;
-  /* #64: output[1][8] = @18 */
-  if (res[1]) res[1][8] = w18;
-  /* #65: output[1][9] = @20 */
-  if (res[1]) res[1][9] = w20;
-  /* #66: output[1][10] = @23 */
-  if (res[1]) casadi_copy(w23, 10, res[1]+10);
-  /* #67: output[1][11] = @25 */
-  if (res[1]) casadi_copy(w25, 10, res[1]+20);
-  /* #68: output[1][12] = @27 */
-  if (res[1]) casadi_copy(w27, 10, res[1]+30);
-  /* #69: output[1][13] = @29 */
-  if (res[1]) casadi_copy(w29, 10, res[1]+40);
-  /* #70: output[1][14] = @31 */
-  if (res[1]) casadi_copy(w31, 10, res[1]+50);
-  /* #71: output[1][15] = @33 */
-  if (res[1]) casadi_copy(w33, 10, res[1]+60);
-  /* #72: output[1][16] = @35 */
-  if (res[1]) casadi_copy(w35, 10, res[1]+70);
-  /* #73: output[1][17] = @37 */
-  if (res[1]) casadi_copy(w37, 10, res[1]+80);
-  /* #74: output[1][18] = @39 */
-  if (res[1]) casadi_copy(w39, 10, res[1]+90);
-  /* #75: output[2][0] = @43 */
-  if (res[2]) res[2][0] = w43;
-  /* #76: output[2][1] = @4 */
-  if (res[2]) res[2][1] = w04;
-  /* #77: output[2][2] = @7 */
-  if (res[2]) res[2][2] = w07;
-  /* #78: output[2][3] = @9 */
-  if (res[2]) res[2][3] = w09;
-  /* #79: output[2][4] = @11 */
-  if (res[2]) res[2][4] = w11;
-  /* #80: output[2][5] = @13 */
-  if (res[2]) res[2][5] = w13;
-  /* #81: output[2][6] = @15 */
-  if (res[2]) res[2][6] = w15;
-  /* #82: output[2][7] = @17 */
-  if (res[2]) res[2][7] = w17;
-  /* #83: output[2][8] = @19 */
-  if (res[2]) res[2][8] = w19;
-  /* #84: output[2][9] = @21 */
-  if (res[2]) res[2][9] = w21;
-  /* #85: output[2][10] = @24 */
-  if (res[2]) casadi_copy(w24, 10, res[2]+10);
-  /* #86: output[2][11] = @26 */
-  if (res[2]) casadi_copy(w26, 10, res[2]+20);
-  /* #87: output[2][12] = @28 */
-  if (res[2]) casadi_copy(w28, 10, res[2]+30);
-  /* #88: output[2][13] = @30 */
-  if (res[2]) casadi_copy(w30, 10, res[2]+40);
-  /* #89: output[2][14] = @32 */
-  if (res[2]) casadi_copy(w32, 10, res[2]+50);
-  /* #90: output[2][15] = @34 */
-  if (res[2]) casadi_copy(w34, 10, res[2]+60);
-  /* #91: output[2][16] = @36 */
-  if (res[2]) casadi_copy(w36, 10, res[2]+70);
-  /* #92: output[2][17] = @38 */
-  if (res[2]) casadi_copy(w38, 10, res[2]+80);
-  /* #93: output[2][18] = @40 */
-  if (res[2]) casadi_copy(w40, 10, res[2]+90);
+  /* #59: output[1][2] = @7 */
+  if (res[1]) res[1][2] = w07;
+  /* #60: output[1][3] = @9 */
+  if (res[1]) res[1][3] = w09;
+  /* #61: output[1][4] = @11 */
+  if (res[1]) res[1][4] = w11;
+  /* #62: output[1][5] = @13 */
+  if (res[1]) res[1][5] = w13;
+  /* #63: output[1][6] = @15 */
+  if (res[1]) res[1][6] = w15;
+  /* #64: output[1][7] = @17 */
+  if (res[1]) res[1][7] = w17;
+  /* #65: output[1][8] = @19 */
+  if (res[1]) res[1][8] = w19;
+  /* #66: output[1][9] = @21 */
+  if (res[1]) res[1][9] = w21;
+  /* #67: output[1][10] = @24 */
+  if (res[1]) casadi_copy(w24, 10, res[1]+10);
+  /* #68: output[1][11] = @26 */
+  if (res[1]) casadi_copy(w26, 10, res[1]+20);
+  /* #69: output[1][12] = @28 */
+  if (res[1]) casadi_copy(w28, 10, res[1]+30);
+  /* #70: output[1][13] = @30 */
+  if (res[1]) casadi_copy(w30, 10, res[1]+40);
+  /* #71: output[1][14] = @32 */
+  if (res[1]) casadi_copy(w32, 10, res[1]+50);
+  /* #72: output[1][15] = @34 */
+  if (res[1]) casadi_copy(w34, 10, res[1]+60);
+  /* #73: output[1][16] = @36 */
+  if (res[1]) casadi_copy(w36, 10, res[1]+70);
+  /* #74: output[1][17] = @38 */
+  if (res[1]) casadi_copy(w38, 10, res[1]+80);
+  /* #75: output[1][18] = @40 */
+  if (res[1]) casadi_copy(w40, 10, res[1]+90);
+  /* #76: output[2][0] = @44 */
+  if (res[2]) res[2][0] = w44;
+  /* #77: output[2][1] = @5 */
+  if (res[2]) res[2][1] = w05;
+  /* #78: output[2][2] = @8 */
+  if (res[2]) res[2][2] = w08;
+  /* #79: output[2][3] = @10 */
+  if (res[2]) res[2][3] = w10;
+  /* #80: output[2][4] = @12 */
+  if (res[2]) res[2][4] = w12;
+  /* #81: output[2][5] = @14 */
+  if (res[2]) res[2][5] = w14;
+  /* #82: output[2][6] = @16 */
+  if (res[2]) res[2][6] = w16;
+  /* #83: output[2][7] = @18 */
+  if (res[2]) res[2][7] = w18;
+  /* #84: output[2][8] = @20 */
+  if (res[2]) res[2][8] = w20;
+  /* #85: output[2][9] = @22 */
+  if (res[2]) res[2][9] = w22;
+  /* #86: output[2][10] = @25 */
+  if (res[2]) casadi_copy(w25, 10, res[2]+10);
+  /* #87: output[2][11] = @27 */
+  if (res[2]) casadi_copy(w27, 10, res[2]+20);
+  /* #88: output[2][12] = @29 */
+  if (res[2]) casadi_copy(w29, 10, res[2]+30);
+  /* #89: output[2][13] = @31 */
+  if (res[2]) casadi_copy(w31, 10, res[2]+40);
+  /* #90: output[2][14] = @33 */
+  if (res[2]) casadi_copy(w33, 10, res[2]+50);
+  /* #91: output[2][15] = @35 */
+  if (res[2]) casadi_copy(w35, 10, res[2]+60);
+  /* #92: output[2][16] = @37 */
+  if (res[2]) casadi_copy(w37, 10, res[2]+70);
+  /* #93: output[2][17] = @39 */
+  if (res[2]) casadi_copy(w39, 10, res[2]+80);
+  /* #94: output[2][18] = @41 */
+  if (res[2]) casadi_copy(w41, 10, res[2]+90);
   return 0;
 }
 
 /* rtr_unicycle_traj_step_acc10_acc10_acc10:(xt[14])->(xt_next[14x1000],det_Phi_m[1x1000],det_Phi_r[1x1000]) */
 static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+3, *rr, *w00=w+755, w02, *w03=w+769, w04, *w05=w+782, *w06=w+796, w07, w08, *w09=w+810, w10;
-  casadi_real w11, *w12=w+824, w13, w14, *w15=w+838, w16, w17, *w18=w+852, w19, w20, *w21=w+866, w22;
-  casadi_real w23, *w24=w+880, w25, w26, *w27=w+894, w28, w29, *w30=w+908, *w31=w+1048, *w32=w+1058, *w33=w+1068, *w34=w+1082;
-  casadi_real *w35=w+1222, *w36=w+1232, *w37=w+1242, *w38=w+1382, *w39=w+1392, *w40=w+1402, *w41=w+1542, *w42=w+1552, *w43=w+1562, *w44=w+1702, *w45=w+1712, *w46=w+1722;
-  casadi_real *w47=w+1862, *w48=w+1872, *w49=w+1882, *w50=w+2022, *w51=w+2032, *w52=w+2042, *w53=w+2182, *w54=w+2192, *w55=w+2202, *w56=w+2342, *w57=w+2352, *w58=w+2362;
-  casadi_real *w59=w+3762, *w60=w+3862, *w61=w+3962, *w62=w+4062, *w63=w+4162, *w64=w+4262, *w65=w+4362, *w66=w+4462, *w67=w+4562, *w68=w+4662, *w69=w+4762, *w70=w+4862;
-  casadi_real *w71=w+4962, *w72=w+5062, *w73=w+5162, *w74=w+5262, *w75=w+5362, *w76=w+5462, *w77=w+5562, w78, w79;
+  casadi_real **res1=res+3, *rr, *w00=w+825, w02, *w03=w+839, *w04=w+852, w05, *w06=w+865, *w07=w+879, w08, w09, *w10=w+893;
+  casadi_real w11, w12, *w13=w+907, w14, w15, *w16=w+921, w17, w18, *w19=w+935, w20, w21, *w22=w+949;
+  casadi_real w23, w24, *w25=w+963, w26, w27, *w28=w+977, w29, w30, *w31=w+991, *w32=w+1131, *w33=w+1141, *w34=w+1151;
+  casadi_real *w35=w+1165, *w36=w+1305, *w37=w+1315, *w38=w+1325, *w39=w+1465, *w40=w+1475, *w41=w+1485, *w42=w+1625, *w43=w+1635, *w44=w+1645, *w45=w+1785, *w46=w+1795;
+  casadi_real *w47=w+1805, *w48=w+1945, *w49=w+1955, *w50=w+1965, *w51=w+2105, *w52=w+2115, *w53=w+2125, *w54=w+2265, *w55=w+2275, *w56=w+2285, *w57=w+2425, *w58=w+2435;
+  casadi_real *w59=w+2445, *w60=w+3845, *w61=w+3945, *w62=w+4045, *w63=w+4145, *w64=w+4245, *w65=w+4345, *w66=w+4445, *w67=w+4545, *w68=w+4645, *w69=w+4745, *w70=w+4845;
+  casadi_real *w71=w+4945, *w72=w+5045, *w73=w+5145, *w74=w+5245, *w75=w+5345, *w76=w+5445, *w77=w+5545, *w78=w+5645, w79, w80;
   const casadi_real **arg1=arg+1, *cs, *wr00, *wr01;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -2898,431 +2936,435 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   wr01 = wr00+0;
   /* #2: @2 = @0[13] */
   w02 = wr00[13];
-  /* #3: @3 = rtr_unicycle_rk4_step(@1, @2) */
+  /* #3: @3 = zeros(13x1) */
+  casadi_clear(w03, 13);
+  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
   arg1[0]=wr01;
   arg1[1]=(&w02);
-  res1[0]=w03;
+  arg1[2]=w03;
+  res1[0]=w04;
   if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
-  /* #4: output[0][0] = @3 */
-  casadi_copy(w03, 13, res[0]);
-  /* #5: @2 = 0.001 */
+  /* #5: output[0][0] = @4 */
+  casadi_copy(w04, 13, res[0]);
+  /* #6: @2 = 0.001 */
   w02 = 1.0000000000000000e-03;
-  /* #6: @4 = @0[13] */
-  w04 = wr00[13];
-  /* #7: @2 = (@2+@4) */
-  w02 += w04;
-  /* #8: output[0][1] = @2 */
+  /* #7: @5 = @0[13] */
+  w05 = wr00[13];
+  /* #8: @2 = (@2+@5) */
+  w02 += w05;
+  /* #9: output[0][1] = @2 */
   if (res[0]) res[0][13] = w02;
-  /* #9: @0 = vertcat(@3, @2) */
+  /* #10: @0 = vertcat(@4, @2) */
   rr=w00;
-  for (i=0, cs=w03; i<13; ++i) *rr++ = *cs++;
+  for (i=0, cs=w04; i<13; ++i) *rr++ = *cs++;
   *rr++ = w02;
-  /* #10: {@5, @2, @4} = rtr_unicycle_traj_step(@0) */
+  /* #11: {@6, @2, @5} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w00;
-  res1[0]=w05;
-  res1[1]=(&w02);
-  res1[2]=(&w04);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #11: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 14, res[0]+14);
-  /* #12: {@6, @7, @8} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w05;
   res1[0]=w06;
-  res1[1]=(&w07);
-  res1[2]=(&w08);
+  res1[1]=(&w02);
+  res1[2]=(&w05);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #13: output[0][3] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+28);
-  /* #14: {@9, @10, @11} = rtr_unicycle_traj_step(@6) */
+  /* #12: output[0][2] = @6 */
+  if (res[0]) casadi_copy(w06, 14, res[0]+14);
+  /* #13: {@7, @8, @9} = rtr_unicycle_traj_step(@6) */
   arg1[0]=w06;
-  res1[0]=w09;
-  res1[1]=(&w10);
-  res1[2]=(&w11);
+  res1[0]=w07;
+  res1[1]=(&w08);
+  res1[2]=(&w09);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #15: output[0][4] = @9 */
-  if (res[0]) casadi_copy(w09, 14, res[0]+42);
-  /* #16: {@12, @13, @14} = rtr_unicycle_traj_step(@9) */
-  arg1[0]=w09;
-  res1[0]=w12;
-  res1[1]=(&w13);
-  res1[2]=(&w14);
+  /* #14: output[0][3] = @7 */
+  if (res[0]) casadi_copy(w07, 14, res[0]+28);
+  /* #15: {@10, @11, @12} = rtr_unicycle_traj_step(@7) */
+  arg1[0]=w07;
+  res1[0]=w10;
+  res1[1]=(&w11);
+  res1[2]=(&w12);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #17: output[0][5] = @12 */
-  if (res[0]) casadi_copy(w12, 14, res[0]+56);
-  /* #18: {@15, @16, @17} = rtr_unicycle_traj_step(@12) */
-  arg1[0]=w12;
-  res1[0]=w15;
-  res1[1]=(&w16);
-  res1[2]=(&w17);
+  /* #16: output[0][4] = @10 */
+  if (res[0]) casadi_copy(w10, 14, res[0]+42);
+  /* #17: {@13, @14, @15} = rtr_unicycle_traj_step(@10) */
+  arg1[0]=w10;
+  res1[0]=w13;
+  res1[1]=(&w14);
+  res1[2]=(&w15);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #19: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 14, res[0]+70);
-  /* #20: {@18, @19, @20} = rtr_unicycle_traj_step(@15) */
-  arg1[0]=w15;
-  res1[0]=w18;
-  res1[1]=(&w19);
-  res1[2]=(&w20);
+  /* #18: output[0][5] = @13 */
+  if (res[0]) casadi_copy(w13, 14, res[0]+56);
+  /* #19: {@16, @17, @18} = rtr_unicycle_traj_step(@13) */
+  arg1[0]=w13;
+  res1[0]=w16;
+  res1[1]=(&w17);
+  res1[2]=(&w18);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #21: output[0][7] = @18 */
-  if (res[0]) casadi_copy(w18, 14, res[0]+84);
-  /* #22: {@21, @22, @23} = rtr_unicycle_traj_step(@18) */
-  arg1[0]=w18;
-  res1[0]=w21;
-  res1[1]=(&w22);
-  res1[2]=(&w23);
+  /* #20: output[0][6] = @16 */
+  if (res[0]) casadi_copy(w16, 14, res[0]+70);
+  /* #21: {@19, @20, @21} = rtr_unicycle_traj_step(@16) */
+  arg1[0]=w16;
+  res1[0]=w19;
+  res1[1]=(&w20);
+  res1[2]=(&w21);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #23: output[0][8] = @21 */
-  if (res[0]) casadi_copy(w21, 14, res[0]+98);
-  /* #24: {@24, @25, @26} = rtr_unicycle_traj_step(@21) */
-  arg1[0]=w21;
-  res1[0]=w24;
-  res1[1]=(&w25);
-  res1[2]=(&w26);
+  /* #22: output[0][7] = @19 */
+  if (res[0]) casadi_copy(w19, 14, res[0]+84);
+  /* #23: {@22, @23, @24} = rtr_unicycle_traj_step(@19) */
+  arg1[0]=w19;
+  res1[0]=w22;
+  res1[1]=(&w23);
+  res1[2]=(&w24);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #25: output[0][9] = @24 */
-  if (res[0]) casadi_copy(w24, 14, res[0]+112);
-  /* #26: {@27, @28, @29} = rtr_unicycle_traj_step(@24) */
-  arg1[0]=w24;
-  res1[0]=w27;
-  res1[1]=(&w28);
-  res1[2]=(&w29);
+  /* #24: output[0][8] = @22 */
+  if (res[0]) casadi_copy(w22, 14, res[0]+98);
+  /* #25: {@25, @26, @27} = rtr_unicycle_traj_step(@22) */
+  arg1[0]=w22;
+  res1[0]=w25;
+  res1[1]=(&w26);
+  res1[2]=(&w27);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #27: output[0][10] = @27 */
-  if (res[0]) casadi_copy(w27, 14, res[0]+126);
-  /* #28: {@30, @31, @32} = rtr_unicycle_traj_step_acc10(@27) */
-  arg1[0]=w27;
-  res1[0]=w30;
-  res1[1]=w31;
-  res1[2]=w32;
+  /* #26: output[0][9] = @25 */
+  if (res[0]) casadi_copy(w25, 14, res[0]+112);
+  /* #27: {@28, @29, @30} = rtr_unicycle_traj_step(@25) */
+  arg1[0]=w25;
+  res1[0]=w28;
+  res1[1]=(&w29);
+  res1[2]=(&w30);
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #28: output[0][10] = @28 */
+  if (res[0]) casadi_copy(w28, 14, res[0]+126);
+  /* #29: {@31, @32, @33} = rtr_unicycle_traj_step_acc10(@28) */
+  arg1[0]=w28;
+  res1[0]=w31;
+  res1[1]=w32;
+  res1[2]=w33;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #29: output[0][11] = @30 */
-  if (res[0]) casadi_copy(w30, 140, res[0]+140);
-  /* #30: {NULL, @33} = horzsplit(@30) */
-  casadi_copy(w30+126, 14, w33);
-  /* #31: {@34, @35, @36} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w33;
-  res1[0]=w34;
-  res1[1]=w35;
-  res1[2]=w36;
+  /* #30: output[0][11] = @31 */
+  if (res[0]) casadi_copy(w31, 140, res[0]+140);
+  /* #31: {NULL, @34} = horzsplit(@31) */
+  casadi_copy(w31+126, 14, w34);
+  /* #32: {@35, @36, @37} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w34;
+  res1[0]=w35;
+  res1[1]=w36;
+  res1[2]=w37;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #32: output[0][12] = @34 */
-  if (res[0]) casadi_copy(w34, 140, res[0]+280);
-  /* #33: {NULL, @33} = horzsplit(@34) */
-  casadi_copy(w34+126, 14, w33);
-  /* #34: {@37, @38, @39} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w33;
-  res1[0]=w37;
-  res1[1]=w38;
-  res1[2]=w39;
+  /* #33: output[0][12] = @35 */
+  if (res[0]) casadi_copy(w35, 140, res[0]+280);
+  /* #34: {NULL, @34} = horzsplit(@35) */
+  casadi_copy(w35+126, 14, w34);
+  /* #35: {@38, @39, @40} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w34;
+  res1[0]=w38;
+  res1[1]=w39;
+  res1[2]=w40;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][13] = @37 */
-  if (res[0]) casadi_copy(w37, 140, res[0]+420);
-  /* #36: {NULL, @33} = horzsplit(@37) */
-  casadi_copy(w37+126, 14, w33);
-  /* #37: {@40, @41, @42} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w33;
-  res1[0]=w40;
-  res1[1]=w41;
-  res1[2]=w42;
+  /* #36: output[0][13] = @38 */
+  if (res[0]) casadi_copy(w38, 140, res[0]+420);
+  /* #37: {NULL, @34} = horzsplit(@38) */
+  casadi_copy(w38+126, 14, w34);
+  /* #38: {@41, @42, @43} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w34;
+  res1[0]=w41;
+  res1[1]=w42;
+  res1[2]=w43;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #38: output[0][14] = @40 */
-  if (res[0]) casadi_copy(w40, 140, res[0]+560);
-  /* #39: {NULL, @33} = horzsplit(@40) */
-  casadi_copy(w40+126, 14, w33);
-  /* #40: {@43, @44, @45} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w33;
-  res1[0]=w43;
-  res1[1]=w44;
-  res1[2]=w45;
+  /* #39: output[0][14] = @41 */
+  if (res[0]) casadi_copy(w41, 140, res[0]+560);
+  /* #40: {NULL, @34} = horzsplit(@41) */
+  casadi_copy(w41+126, 14, w34);
+  /* #41: {@44, @45, @46} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w34;
+  res1[0]=w44;
+  res1[1]=w45;
+  res1[2]=w46;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #41: output[0][15] = @43 */
-  if (res[0]) casadi_copy(w43, 140, res[0]+700);
-  /* #42: {NULL, @33} = horzsplit(@43) */
-  casadi_copy(w43+126, 14, w33);
-  /* #43: {@46, @47, @48} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w33;
-  res1[0]=w46;
-  res1[1]=w47;
-  res1[2]=w48;
+  /* #42: output[0][15] = @44 */
+  if (res[0]) casadi_copy(w44, 140, res[0]+700);
+  /* #43: {NULL, @34} = horzsplit(@44) */
+  casadi_copy(w44+126, 14, w34);
+  /* #44: {@47, @48, @49} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w34;
+  res1[0]=w47;
+  res1[1]=w48;
+  res1[2]=w49;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #44: output[0][16] = @46 */
-  if (res[0]) casadi_copy(w46, 140, res[0]+840);
-  /* #45: {NULL, @33} = horzsplit(@46) */
-  casadi_copy(w46+126, 14, w33);
-  /* #46: {@49, @50, @51} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w33;
-  res1[0]=w49;
-  res1[1]=w50;
-  res1[2]=w51;
+  /* #45: output[0][16] = @47 */
+  if (res[0]) casadi_copy(w47, 140, res[0]+840);
+  /* #46: {NULL, @34} = horzsplit(@47) */
+  casadi_copy(w47+126, 14, w34);
+  /* #47: {@50, @51, @52} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w34;
+  res1[0]=w50;
+  res1[1]=w51;
+  res1[2]=w52;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #47: output[0][17] = @49 */
-  if (res[0]) casadi_copy(w49, 140, res[0]+980);
-  /* #48: {NULL, @33} = horzsplit(@49) */
-  casadi_copy(w49+126, 14, w33);
-  /* #49: {@52, @53, @54} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w33;
-  res1[0]=w52;
-  res1[1]=w53;
-  res1[2]=w54;
+  /* #48: output[0][17] = @50 */
+  if (res[0]) casadi_copy(w50, 140, res[0]+980);
+  /* #49: {NULL, @34} = horzsplit(@50) */
+  casadi_copy(w50+126, 14, w34);
+  /* #50: {@53, @54, @55} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w34;
+  res1[0]=w53;
+  res1[1]=w54;
+  res1[2]=w55;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #50: output[0][18] = @52 */
-  if (res[0]) casadi_copy(w52, 140, res[0]+1120);
-  /* #51: {NULL, @33} = horzsplit(@52) */
-  casadi_copy(w52+126, 14, w33);
-  /* #52: {@55, @56, @57} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w33;
-  res1[0]=w55;
-  res1[1]=w56;
-  res1[2]=w57;
+  /* #51: output[0][18] = @53 */
+  if (res[0]) casadi_copy(w53, 140, res[0]+1120);
+  /* #52: {NULL, @34} = horzsplit(@53) */
+  casadi_copy(w53+126, 14, w34);
+  /* #53: {@56, @57, @58} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w34;
+  res1[0]=w56;
+  res1[1]=w57;
+  res1[2]=w58;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #53: output[0][19] = @55 */
-  if (res[0]) casadi_copy(w55, 140, res[0]+1260);
-  /* #54: @58 = horzcat(@0, @5, @6, @9, @12, @15, @18, @21, @24, @27, @30, @34, @37, @40, @43, @46, @49, @52, @55) */
-  rr=w58;
+  /* #54: output[0][19] = @56 */
+  if (res[0]) casadi_copy(w56, 140, res[0]+1260);
+  /* #55: @59 = horzcat(@0, @6, @7, @10, @13, @16, @19, @22, @25, @28, @31, @35, @38, @41, @44, @47, @50, @53, @56) */
+  rr=w59;
   for (i=0, cs=w00; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w05; i<14; ++i) *rr++ = *cs++;
   for (i=0, cs=w06; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w09; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w12; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w15; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w18; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w21; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w24; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w27; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w30; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w34; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w37; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w40; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w43; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w46; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w49; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w52; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w55; i<140; ++i) *rr++ = *cs++;
-  /* #55: {NULL, @0} = horzsplit(@58) */
-  casadi_copy(w58+1386, 14, w00);
-  /* #56: {@58, @59, @60} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  for (i=0, cs=w07; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w10; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w13; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w16; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w19; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w22; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w25; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w28; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w31; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w35; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w38; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w41; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w44; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w47; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w50; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w53; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w56; i<140; ++i) *rr++ = *cs++;
+  /* #56: {NULL, @0} = horzsplit(@59) */
+  casadi_copy(w59+1386, 14, w00);
+  /* #57: {@59, @60, @61} = rtr_unicycle_traj_step_acc10_acc10(@0) */
   arg1[0]=w00;
-  res1[0]=w58;
-  res1[1]=w59;
-  res1[2]=w60;
+  res1[0]=w59;
+  res1[1]=w60;
+  res1[2]=w61;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #57: output[0][20] = @58 */
-  if (res[0]) casadi_copy(w58, 1400, res[0]+1400);
-  /* #58: {NULL, @0} = horzsplit(@58) */
-  casadi_copy(w58+1386, 14, w00);
-  /* #59: {@58, @61, @62} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  /* #58: output[0][20] = @59 */
+  if (res[0]) casadi_copy(w59, 1400, res[0]+1400);
+  /* #59: {NULL, @0} = horzsplit(@59) */
+  casadi_copy(w59+1386, 14, w00);
+  /* #60: {@59, @62, @63} = rtr_unicycle_traj_step_acc10_acc10(@0) */
   arg1[0]=w00;
-  res1[0]=w58;
-  res1[1]=w61;
-  res1[2]=w62;
+  res1[0]=w59;
+  res1[1]=w62;
+  res1[2]=w63;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #60: output[0][21] = @58 */
-  if (res[0]) casadi_copy(w58, 1400, res[0]+2800);
-  /* #61: {NULL, @0} = horzsplit(@58) */
-  casadi_copy(w58+1386, 14, w00);
-  /* #62: {@58, @63, @64} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  /* #61: output[0][21] = @59 */
+  if (res[0]) casadi_copy(w59, 1400, res[0]+2800);
+  /* #62: {NULL, @0} = horzsplit(@59) */
+  casadi_copy(w59+1386, 14, w00);
+  /* #63: {@59, @64, @65} = rtr_unicycle_traj_step_acc10_acc10(@0) */
   arg1[0]=w00;
-  res1[0]=w58;
-  res1[1]=w63;
-  res1[2]=w64;
+  res1[0]=w59;
+  res1[1]=w64;
+  res1[2]=w65;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #63: output[0][22] = @58 */
-  if (res[0]) casadi_copy(w58, 1400, res[0]+4200);
-  /* #64: {NULL, @0} = horzsplit(@58) */
-  casadi_copy(w58+1386, 14, w00);
-  /* #65: {@58, @65, @66} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  /* #64: output[0][22] = @59 */
+  if (res[0]) casadi_copy(w59, 1400, res[0]+4200);
+  /* #65: {NULL, @0} = horzsplit(@59) */
+  casadi_copy(w59+1386, 14, w00);
+  /* #66: {@59, @66, @67} = rtr_unicycle_traj_step_acc10_acc10(@0) */
   arg1[0]=w00;
-  res1[0]=w58;
-  res1[1]=w65;
-  res1[2]=w66;
+  res1[0]=w59;
+  res1[1]=w66;
+  res1[2]=w67;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #66: output[0][23] = @58 */
-  if (res[0]) casadi_copy(w58, 1400, res[0]+5600);
-  /* #67: {NULL, @0} = horzsplit(@58) */
-  casadi_copy(w58+1386, 14, w00);
-  /* #68: {@58, @67, @68} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  /* #67: output[0][23] = @59 */
+  if (res[0]) casadi_copy(w59, 1400, res[0]+5600);
+  /* #68: {NULL, @0} = horzsplit(@59) */
+  casadi_copy(w59+1386, 14, w00);
+  /* #69: {@59, @68, @69} = rtr_unicycle_traj_step_acc10_acc10(@0) */
   arg1[0]=w00;
-  res1[0]=w58;
-  res1[1]=w67;
-  res1[2]=w68;
+  res1[0]=w59;
+  res1[1]=w68;
+  res1[2]=w69;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #69: output[0][24] = @58 */
-  if (res[0]) casadi_copy(w58, 1400, res[0]+7000);
-  /* #70: {NULL, @0} = horzsplit(@58) */
-  casadi_copy(w58+1386, 14, w00);
-  /* #71: {@58, @69, @70} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  /* #70: output[0][24] = @59 */
+  if (res[0]) casadi_copy(w59, 1400, res[0]+7000);
+  /* #71: {NULL, @0} = horzsplit(@59) */
+  casadi_copy(w59+1386, 14, w00);
+  /* #72: {@59, @70, @71} = rtr_unicycle_traj_step_acc10_acc10(@0) */
   arg1[0]=w00;
-  res1[0]=w58;
-  res1[1]=w69;
-  res1[2]=w70;
+  res1[0]=w59;
+  res1[1]=w70;
+  res1[2]=w71;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #72: output[0][25] = @58 */
-  if (res[0]) casadi_copy(w58, 1400, res[0]+8400);
-  /* #73: {NULL, @0} = horzsplit(@58) */
-  casadi_copy(w58+1386, 14, w00);
-  /* #74: {@58, @71, @72} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  /* #73: output[0][25] = @59 */
+  if (res[0]) casadi_copy(w59, 1400, res[0]+8400);
+  /* #74: {NULL, @0} = horzsplit(@59) */
+  casadi_copy(w59+1386, 14, w00);
+  /* #75: {@59, @72, @73} = rtr_unicycle_traj_step_acc10_acc10(@0) */
   arg1[0]=w00;
-  res1[0]=w58;
-  res1[1]=w71;
-  res1[2]=w72;
+  res1[0]=w59;
+  res1[1]=w72;
+  res1[2]=w73;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #75: output[0][26] = @58 */
-  if (res[0]) casadi_copy(w58, 1400, res[0]+9800);
-  /* #76: {NULL, @0} = horzsplit(@58) */
-  casadi_copy(w58+1386, 14, w00);
-  /* #77: {@58, @73, @74} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  /* #76: output[0][26] = @59 */
+  if (res[0]) casadi_copy(w59, 1400, res[0]+9800);
+  /* #77: {NULL, @0} = horzsplit(@59) */
+  casadi_copy(w59+1386, 14, w00);
+  /* #78: {@59, @74, @75} = rtr_unicycle_traj_step_acc10_acc10(@0) */
   arg1[0]=w00;
-  res1[0]=w58;
-  res1[1]=w73;
-  res1[2]=w74;
+  res1[0]=w59;
+  res1[1]=w74;
+  res1[2]=w75;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #78: output[0][27] = @58 */
-  if (res[0]) casadi_copy(w58, 1400, res[0]+11200);
-  /* #79: {NULL, @0} = horzsplit(@58) */
-  casadi_copy(w58+1386, 14, w00);
-  /* #80: {@58, @75, @76} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  /* #79: output[0][27] = @59 */
+  if (res[0]) casadi_copy(w59, 1400, res[0]+11200);
+  /* #80: {NULL, @0} = horzsplit(@59) */
+  casadi_copy(w59+1386, 14, w00);
+  /* #81: {@59, @76, @77} = rtr_unicycle_traj_step_acc10_acc10(@0) */
   arg1[0]=w00;
-  res1[0]=w58;
-  res1[1]=w75;
-  res1[2]=w76;
+  res1[0]=w59;
+  res1[1]=w76;
+  res1[2]=w77;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #81: output[0][28] = @58 */
-  if (res[0]) casadi_copy(w58, 1400, res[0]+12600);
-  /* #82: @77 = @3[:8] */
-  for (rr=w77, cs=w03+0; cs!=w03+8; cs+=1) *rr++ = *cs;
-  /* #83: {@78, @79, NULL} = rtr_unicycle_margins(@77) */
-  arg1[0]=w77;
-  res1[0]=(&w78);
-  res1[1]=(&w79);
+  /* #82: output[0][28] = @59 */
+  if (res[0]) casadi_copy(w59, 1400, res[0]+12600);
+  /* #83: @78 = @4[:8] */
+  for (rr=w78, cs=w04+0; cs!=w04+8; cs+=1) *rr++ = *cs;
+  /* #84: {@79, @80, NULL} = rtr_unicycle_margins(@78) */
+  arg1[0]=w78;
+  res1[0]=(&w79);
+  res1[1]=(&w80);
   res1[2]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #84: output[1][0] = @78 */
-  if (res[1]) res[1][0] = w78;
-  /* #85: output[1][1] = @2 */
+  /* #85: output[1][0] = @79 */
+  if (res[1]) res[1][0] = w79;
+  /* #86: output[1][1] = @2 */
   if (res[1]) res[1][1] = w02;
-  /* #86: output[1][2] = @7 */
-  if (res[1]) res[1][2] = w07;
-  /* #87: output[1][3] = @10 */
-  if (res[1]) res[1][3] = w10;
-  /* #88: output[1][4] = @13 */
-  if (res[1]) res[1][4] = w13;
-  /* #89: output[1][5] = @16 */
-  if (res[1]) res[1][5] = w16;
-  /* #90: output[1][6] = @19 */
-  if (res[1]) res[1][6] = w19;
-  /* #91: output[1][7] = @22 */
-  if (res[1]) res[1][7] = w22;
-  /* #92: output[1][8] = @25 */
-  if (res[1]) res[1][8] = w25;
-  /* #93: output[1][9] = @28 */
-  if (res[1]) res[1][9] = w28;
-  /* #94: output[1][10] = @31 */
-  if (res[1]) casadi_copy(w31, 10, res[1]+10);
-  /* #95: output[1][11] = @35 */
-  if (res[1]) casadi_copy(w35, 10, res[1]+20);
-  /* #96: output[1][12] = @38 */
-  if (res[1]) casadi_copy(w38, 10, res[1]+30);
-  /* #97: output[1][13] = @41 */
-  if (res[1]) casadi_copy(w41, 10, res[1]+40);
-  /* #98: output[1][14] = @44 */
-  if (res[1]) casadi_copy(w44, 10, res[1]+50);
-  /* #99: output[1][15] = @47 */
-  if (res[1]) casadi_copy(w47, 10, res[1]+60);
-  /* #100: output[1][16] = @50 */
-  if (res[1]) casadi_copy(w50, 10, res[1]+70);
-  /* #101: output[1][17] = @53 */
-  if (res[1]) casadi_copy(w53, 10, res[1]+80);
-  /* #102: output[1][18] = @56 */
-  if (res[1]) casadi_copy(w56, 10, res[1]+90);
-  /* #103: output[1][19] = @59 */
-  if (res[1]) casadi_copy(w59, 100, res[1]+100);
-  /* #104: output[1][20] = @61 */
-  if (res[1]) casadi_copy(w61, 100, res[1]+200);
-  /* #105: output[1][21] = @63 */
-  if (res[1]) casadi_copy(w63, 100, res[1]+300);
-  /* #106: output[1][22] = @65 */
-  if (res[1]) casadi_copy(w65, 100, res[1]+400);
-  /* #107: output[1][23] = @67 */
-  if (res[1]) casadi_copy(w67, 100, res[1]+500);
-  /* #108: output[1][24] = @69 */
-  if (res[1]) casadi_copy(w69, 100, res[1]+600);
-  /* #109: output[1][25] = @71 */
-  if (res[1]) casadi_copy(w71, 100, res[1]+700);
-  /* #110: output[1][26] = @73 */
-  if (res[1]) casadi_copy(w73, 100, res[1]+800);
-  /* #111: output[1][27] = @75 */
-  if (res[1]) casadi_copy(w75, 100, res[1]+900);
-  /* #112: output[2][0] = @79 */
-  if (res[2]) res[2][0] = w79;
-  /* #113: output[2][1] = @4 */
-  if (res[2]) res[2][1] = w04;
-  /* #114: output[2][2] = @8 */
-  if (res[2]) res[2][2] = w08;
-  /* #115: output[2][3] = @11 */
-  if (res[2]) res[2][3] = w11;
-  /* #116: output[2][4] = @14 */
-  if (res[2]) res[2][4] = w14;
-  /* #117: output[2][5] = @17 */
-  if (res[2]) res[2][5] = w17;
-  /* #118: output[2][6] = @20 */
-  if (res[2]) res[2][6] = w20;
-  /* #119: output[2][7] = @23 */
-  if (res[2]) res[2][7] = w23;
-  /* #120: output[2][8] = @26 */
-  if (res[2]) res[2][8] = w26;
-  /* #121: output[2][9] = @29 */
-  if (res[2]) res[2][9] = w29;
-  /* #122: output[2][10] = @32 */
-  if (res[2]) casadi_copy(w32, 10, res[2]+10);
-  /* #123: output[2][11] = @36 */
-  if (res[2]) casadi_copy(w36, 10, res[2]+20);
-  /* #124: output[2][12] = @39 */
-  if (res[2]) casadi_copy(w39, 10, res[2]+30);
-  /* #125: output[2][13] = @42 */
-  if (res[2]) casadi_copy(w42, 10, res[2]+40);
-  /* #126: output[2][14] = @45 */
-  if (res[2]) casadi_copy(w45, 10, res[2]+50);
-  /* #127: output[2][15] = @48 */
-  if (res[2]) casadi_copy(w48, 10, res[2]+60);
-  /* #128: output[2][16] = @51 */
-  if (res[2]) casadi_copy(w51, 10, res[2]+70);
-  /* #129: output[2][17] = @54 */
-  if (res[2]) casadi_copy(w54, 10, res[2]+80);
-  /* #130: output[2][18] = @57 */
-  if (res[2]) casadi_copy(w57, 10, res[2]+90);
-  /* #131: output[2][19] = @60 */
-  if (res[2]) casadi_copy(w60, 100, res[2]+100);
-  /* #132: output[2][20] = @62 */
-  if (res[2]) casadi_copy(w62, 100, res[2]+200);
-  /* #133: output[2][21] = @64 */
-  if (res[2]) casadi_copy(w64, 100, res[2]+300);
-  /* #134: output[2][22] = @66 */
-  if (res[2]) casadi_copy(w66, 100, res[2]+400);
-  /* #135: output[2][23] = @68 */
-  if (res[2]) casadi_copy(w68, 100, res[2]+500);
-  /* #136: output[2][24] = @70 */
-  if (res[2]) casadi_copy(w70, 100, res[2]+600);
-  /* #137: output[2][25] = @72 */
-  if (res[2]) casadi_copy(w72, 100, res[2]+700);
-  /* #138: output[2][26] = @74 */
-  if (res[2]) casadi_copy(w74, 100, res[2]+800);
-  /* #139: output[2][27] = @76 */
-  if (res[2]) casadi_copy(w76, 100, res[2]+900);
+  /* #87: output[1][2] = @8 */
+  if (res[1]) res[1][2] = w08;
+  /* #88: output[1][3] = @11 */
+  if (res[1]) res[1][3] = w11;
+  /* #89: output[1][4] = @14 */
+  if (res[1]) res[1][4] = w14;
+  /* #90: output[1][5] = @17 */
+  if (res[1]) res[1][5] = w17;
+  /* #91: output[1][6] = @20 */
+  if (res[1]) res[1][6] = w20;
+  /* #92: output[1][7] = @23 */
+  if (res[1]) res[1][7] = w23;
+  /* #93: output[1][8] = @26 */
+  if (res[1]) res[1][8] = w26;
+  /* #94: output[1][9] = @29 */
+  if (res[1]) res[1][9] = w29;
+  /* #95: output[1][10] = @32 */
+  if (res[1]) casadi_copy(w32, 10, res[1]+10);
+  /* #96: output[1][11] = @36 */
+  if (res[1]) casadi_copy(w36, 10, res[1]+20);
+  /* #97: output[1][12] = @39 */
+  if (res[1]) casadi_copy(w39, 10, res[1]+30);
+  /* #98: output[1][13] = @42 */
+  if (res[1]) casadi_copy(w42, 10, res[1]+40);
+  /* #99: output[1][14] = @45 */
+  if (res[1]) casadi_copy(w45, 10, res[1]+50);
+  /* #100: output[1][15] = @48 */
+  if (res[1]) casadi_copy(w48, 10, res[1]+60);
+  /* #101: output[1][16] = @51 */
+  if (res[1]) casadi_copy(w51, 10, res[1]+70);
+  /* #102: output[1][17] = @54 */
+  if (res[1]) casadi_copy(w54, 10, res[1]+80);
+  /* #103: output[1][18] = @57 */
+  if (res[1]) casadi_copy(w57, 10, res[1]+90);
+  /* #104: output[1][19] = @60 */
+  if (res[1]) casadi_copy(w60, 100, res[1]+100);
+  /* #105: output[1][20] = @62 */
+  if (res[1]) casadi_copy(w62, 100, res[1]+200);
+  /* #106: output[1][21] = @64 */
+  if (res[1]) casadi_copy(w64, 100, res[1]+300);
+  /* #107: output[1][22] = @66 */
+  if (res[1]) casadi_copy(w66, 100, res[1]+400);
+  /* #108: output[1][23] = @68 */
+  if (res[1]) casadi_copy(w68, 100, res[1]+500);
+  /* #109: output[1][24] = @70 */
+  if (res[1]) casadi_copy(w70, 100, res[1]+600);
+  /* #110: output[1][25] = @72 */
+  if (res[1]) casadi_copy(w72, 100, res[1]+700);
+  /* #111: output[1][26] = @74 */
+  if (res[1]) casadi_copy(w74, 100, res[1]+800);
+  /* #112: output[1][27] = @76 */
+  if (res[1]) casadi_copy(w76, 100, res[1]+900);
+  /* #113: output[2][0] = @80 */
+  if (res[2]) res[2][0] = w80;
+  /* #114: output[2][1] = @5 */
+  if (res[2]) res[2][1] = w05;
+  /* #115: output[2][2] = @9 */
+  if (res[2]) res[2][2] = w09;
+  /* #116: output[2][3] = @12 */
+  if (res[2]) res[2][3] = w12;
+  /* #117: output[2][4] = @15 */
+  if (res[2]) res[2][4] = w15;
+  /* #118: output[2][5] = @18 */
+  if (res[2]) res[2][5] = w18;
+  /* #119: output[2][6] = @21 */
+  if (res[2]) res[2][6] = w21;
+  /* #120: output[2][7] = @24 */
+  if (res[2]) res[2][7] = w24;
+  /* #121: output[2][8] = @27 */
+  if (res[2]) res[2][8] = w27;
+  /* #122: output[2][9] = @30 */
+  if (res[2]) res[2][9] = w30;
+  /* #123: output[2][10] = @33 */
+  if (res[2]) casadi_copy(w33, 10, res[2]+10);
+  /* #124: output[2][11] = @37 */
+  if (res[2]) casadi_copy(w37, 10, res[2]+20);
+  /* #125: output[2][12] = @40 */
+  if (res[2]) casadi_copy(w40, 10, res[2]+30);
+  /* #126: output[2][13] = @43 */
+  if (res[2]) casadi_copy(w43, 10, res[2]+40);
+  /* #127: output[2][14] = @46 */
+  if (res[2]) casadi_copy(w46, 10, res[2]+50);
+  /* #128: output[2][15] = @49 */
+  if (res[2]) casadi_copy(w49, 10, res[2]+60);
+  /* #129: output[2][16] = @52 */
+  if (res[2]) casadi_copy(w52, 10, res[2]+70);
+  /* #130: output[2][17] = @55 */
+  if (res[2]) casadi_copy(w55, 10, res[2]+80);
+  /* #131: output[2][18] = @58 */
+  if (res[2]) casadi_copy(w58, 10, res[2]+90);
+  /* #132: output[2][19] = @61 */
+  if (res[2]) casadi_copy(w61, 100, res[2]+100);
+  /* #133: output[2][20] = @63 */
+  if (res[2]) casadi_copy(w63, 100, res[2]+200);
+  /* #134: output[2][21] = @65 */
+  if (res[2]) casadi_copy(w65, 100, res[2]+300);
+  /* #135: output[2][22] = @67 */
+  if (res[2]) casadi_copy(w67, 100, res[2]+400);
+  /* #136: output[2][23] = @69 */
+  if (res[2]) casadi_copy(w69, 100, res[2]+500);
+  /* #137: output[2][24] = @71 */
+  if (res[2]) casadi_copy(w71, 100, res[2]+600);
+  /* #138: output[2][25] = @73 */
+  if (res[2]) casadi_copy(w73, 100, res[2]+700);
+  /* #139: output[2][26] = @75 */
+  if (res[2]) casadi_copy(w75, 100, res[2]+800);
+  /* #140: output[2][27] = @77 */
+  if (res[2]) casadi_copy(w77, 100, res[2]+900);
   return 0;
 }
 
 /* rtr_unicycle_traj_step_acc10_acc10_acc10_acc10:(xt[14])->(xt_next[14x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+3, *rr, *w000=w+5603, w002, *w003=w+5617, w004, *w005=w+5630, *w006=w+5644, w007, w008, *w009=w+5658, w010;
-  casadi_real w011, *w012=w+5672, w013, w014, *w015=w+5686, w016, w017, *w018=w+5700, w019, w020, *w021=w+5714, w022;
-  casadi_real w023, *w024=w+5728, w025, w026, *w027=w+5742, w028, w029, *w030=w+5756, *w031=w+5896, *w032=w+5906, *w033=w+5916, *w034=w+5930;
-  casadi_real *w035=w+6070, *w036=w+6080, *w037=w+6090, *w038=w+6230, *w039=w+6240, *w040=w+6250, *w041=w+6390, *w042=w+6400, *w043=w+6410, *w044=w+6550, *w045=w+6560, *w046=w+6570;
-  casadi_real *w047=w+6710, *w048=w+6720, *w049=w+6730, *w050=w+6870, *w051=w+6880, *w052=w+6890, *w053=w+7030, *w054=w+7040, *w055=w+7050, *w056=w+7190, *w057=w+7200, *w058=w+7210;
-  casadi_real *w059=w+8610, *w060=w+8710, *w061=w+8810, *w062=w+10210, *w063=w+10310, *w064=w+10410, *w065=w+11810, *w066=w+11910, *w067=w+12010, *w068=w+13410, *w069=w+13510, *w070=w+13610;
-  casadi_real *w071=w+15010, *w072=w+15110, *w073=w+15210, *w074=w+16610, *w075=w+16710, *w076=w+16810, *w077=w+18210, *w078=w+18310, *w079=w+18410, *w080=w+19810, *w081=w+19910, *w082=w+20010;
-  casadi_real *w083=w+21410, *w084=w+21510, *w085=w+21610, *w086=w+35610, *w087=w+36610, *w088=w+37610, *w089=w+38610, *w090=w+39610, *w091=w+40610, *w092=w+41610, *w093=w+42610, *w094=w+43610;
-  casadi_real *w095=w+44610, *w096=w+45610, *w097=w+46610, *w098=w+47610, *w099=w+48610, *w100=w+49610, *w101=w+50610, *w102=w+51610, *w103=w+52610, *w104=w+53610, w105, w106;
+  casadi_real **res1=res+3, *rr, *w000=w+5686, w002, *w003=w+5700, *w004=w+5713, w005, *w006=w+5726, *w007=w+5740, w008, w009, *w010=w+5754;
+  casadi_real w011, w012, *w013=w+5768, w014, w015, *w016=w+5782, w017, w018, *w019=w+5796, w020, w021, *w022=w+5810;
+  casadi_real w023, w024, *w025=w+5824, w026, w027, *w028=w+5838, w029, w030, *w031=w+5852, *w032=w+5992, *w033=w+6002, *w034=w+6012;
+  casadi_real *w035=w+6026, *w036=w+6166, *w037=w+6176, *w038=w+6186, *w039=w+6326, *w040=w+6336, *w041=w+6346, *w042=w+6486, *w043=w+6496, *w044=w+6506, *w045=w+6646, *w046=w+6656;
+  casadi_real *w047=w+6666, *w048=w+6806, *w049=w+6816, *w050=w+6826, *w051=w+6966, *w052=w+6976, *w053=w+6986, *w054=w+7126, *w055=w+7136, *w056=w+7146, *w057=w+7286, *w058=w+7296;
+  casadi_real *w059=w+7306, *w060=w+8706, *w061=w+8806, *w062=w+8906, *w063=w+10306, *w064=w+10406, *w065=w+10506, *w066=w+11906, *w067=w+12006, *w068=w+12106, *w069=w+13506, *w070=w+13606;
+  casadi_real *w071=w+13706, *w072=w+15106, *w073=w+15206, *w074=w+15306, *w075=w+16706, *w076=w+16806, *w077=w+16906, *w078=w+18306, *w079=w+18406, *w080=w+18506, *w081=w+19906, *w082=w+20006;
+  casadi_real *w083=w+20106, *w084=w+21506, *w085=w+21606, *w086=w+21706, *w087=w+35706, *w088=w+36706, *w089=w+37706, *w090=w+38706, *w091=w+39706, *w092=w+40706, *w093=w+41706, *w094=w+42706;
+  casadi_real *w095=w+43706, *w096=w+44706, *w097=w+45706, *w098=w+46706, *w099=w+47706, *w100=w+48706, *w101=w+49706, *w102=w+50706, *w103=w+51706, *w104=w+52706, *w105=w+53706, w106;
+  casadi_real w107;
   const casadi_real **arg1=arg+1, *cs, *wr000, *wr001;
   /* #0: @0 = input[0][0] */
   wr000 = arg[0] ? arg[0] : casadi_zeros;
@@ -3330,578 +3372,581 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   wr001 = wr000+0;
   /* #2: @2 = @0[13] */
   w002 = wr000[13];
-  /* #3: @3 = rtr_unicycle_rk4_step(@1, @2) */
+  /* #3: @3 = zeros(13x1) */
+  casadi_clear(w003, 13);
+  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
   arg1[0]=wr001;
   arg1[1]=(&w002);
-  res1[0]=w003;
+  arg1[2]=w003;
+  res1[0]=w004;
   if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
-  /* #4: output[0][0] = @3 */
-  casadi_copy(w003, 13, res[0]);
-  /* #5: @2 = 0.001 */
+  /* #5: output[0][0] = @4 */
+  casadi_copy(w004, 13, res[0]);
+  /* #6: @2 = 0.001 */
   w002 = 1.0000000000000000e-03;
-  /* #6: @4 = @0[13] */
-  w004 = wr000[13];
-  /* #7: @2 = (@2+@4) */
-  w002 += w004;
-  /* #8: output[0][1] = @2 */
+  /* #7: @5 = @0[13] */
+  w005 = wr000[13];
+  /* #8: @2 = (@2+@5) */
+  w002 += w005;
+  /* #9: output[0][1] = @2 */
   if (res[0]) res[0][13] = w002;
-  /* #9: @0 = vertcat(@3, @2) */
+  /* #10: @0 = vertcat(@4, @2) */
   rr=w000;
-  for (i=0, cs=w003; i<13; ++i) *rr++ = *cs++;
+  for (i=0, cs=w004; i<13; ++i) *rr++ = *cs++;
   *rr++ = w002;
-  /* #10: {@5, @2, @4} = rtr_unicycle_traj_step(@0) */
+  /* #11: {@6, @2, @5} = rtr_unicycle_traj_step(@0) */
   arg1[0]=w000;
-  res1[0]=w005;
-  res1[1]=(&w002);
-  res1[2]=(&w004);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #11: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w005, 14, res[0]+14);
-  /* #12: {@6, @7, @8} = rtr_unicycle_traj_step(@5) */
-  arg1[0]=w005;
   res1[0]=w006;
-  res1[1]=(&w007);
-  res1[2]=(&w008);
+  res1[1]=(&w002);
+  res1[2]=(&w005);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #13: output[0][3] = @6 */
-  if (res[0]) casadi_copy(w006, 14, res[0]+28);
-  /* #14: {@9, @10, @11} = rtr_unicycle_traj_step(@6) */
+  /* #12: output[0][2] = @6 */
+  if (res[0]) casadi_copy(w006, 14, res[0]+14);
+  /* #13: {@7, @8, @9} = rtr_unicycle_traj_step(@6) */
   arg1[0]=w006;
-  res1[0]=w009;
-  res1[1]=(&w010);
-  res1[2]=(&w011);
+  res1[0]=w007;
+  res1[1]=(&w008);
+  res1[2]=(&w009);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #15: output[0][4] = @9 */
-  if (res[0]) casadi_copy(w009, 14, res[0]+42);
-  /* #16: {@12, @13, @14} = rtr_unicycle_traj_step(@9) */
-  arg1[0]=w009;
-  res1[0]=w012;
-  res1[1]=(&w013);
-  res1[2]=(&w014);
+  /* #14: output[0][3] = @7 */
+  if (res[0]) casadi_copy(w007, 14, res[0]+28);
+  /* #15: {@10, @11, @12} = rtr_unicycle_traj_step(@7) */
+  arg1[0]=w007;
+  res1[0]=w010;
+  res1[1]=(&w011);
+  res1[2]=(&w012);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #17: output[0][5] = @12 */
-  if (res[0]) casadi_copy(w012, 14, res[0]+56);
-  /* #18: {@15, @16, @17} = rtr_unicycle_traj_step(@12) */
-  arg1[0]=w012;
-  res1[0]=w015;
-  res1[1]=(&w016);
-  res1[2]=(&w017);
+  /* #16: output[0][4] = @10 */
+  if (res[0]) casadi_copy(w010, 14, res[0]+42);
+  /* #17: {@13, @14, @15} = rtr_unicycle_traj_step(@10) */
+  arg1[0]=w010;
+  res1[0]=w013;
+  res1[1]=(&w014);
+  res1[2]=(&w015);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #19: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w015, 14, res[0]+70);
-  /* #20: {@18, @19, @20} = rtr_unicycle_traj_step(@15) */
-  arg1[0]=w015;
-  res1[0]=w018;
-  res1[1]=(&w019);
-  res1[2]=(&w020);
+  /* #18: output[0][5] = @13 */
+  if (res[0]) casadi_copy(w013, 14, res[0]+56);
+  /* #19: {@16, @17, @18} = rtr_unicycle_traj_step(@13) */
+  arg1[0]=w013;
+  res1[0]=w016;
+  res1[1]=(&w017);
+  res1[2]=(&w018);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #21: output[0][7] = @18 */
-  if (res[0]) casadi_copy(w018, 14, res[0]+84);
-  /* #22: {@21, @22, @23} = rtr_unicycle_traj_step(@18) */
-  arg1[0]=w018;
-  res1[0]=w021;
-  res1[1]=(&w022);
-  res1[2]=(&w023);
+  /* #20: output[0][6] = @16 */
+  if (res[0]) casadi_copy(w016, 14, res[0]+70);
+  /* #21: {@19, @20, @21} = rtr_unicycle_traj_step(@16) */
+  arg1[0]=w016;
+  res1[0]=w019;
+  res1[1]=(&w020);
+  res1[2]=(&w021);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #23: output[0][8] = @21 */
-  if (res[0]) casadi_copy(w021, 14, res[0]+98);
-  /* #24: {@24, @25, @26} = rtr_unicycle_traj_step(@21) */
-  arg1[0]=w021;
-  res1[0]=w024;
-  res1[1]=(&w025);
-  res1[2]=(&w026);
+  /* #22: output[0][7] = @19 */
+  if (res[0]) casadi_copy(w019, 14, res[0]+84);
+  /* #23: {@22, @23, @24} = rtr_unicycle_traj_step(@19) */
+  arg1[0]=w019;
+  res1[0]=w022;
+  res1[1]=(&w023);
+  res1[2]=(&w024);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #25: output[0][9] = @24 */
-  if (res[0]) casadi_copy(w024, 14, res[0]+112);
-  /* #26: {@27, @28, @29} = rtr_unicycle_traj_step(@24) */
-  arg1[0]=w024;
-  res1[0]=w027;
-  res1[1]=(&w028);
-  res1[2]=(&w029);
+  /* #24: output[0][8] = @22 */
+  if (res[0]) casadi_copy(w022, 14, res[0]+98);
+  /* #25: {@25, @26, @27} = rtr_unicycle_traj_step(@22) */
+  arg1[0]=w022;
+  res1[0]=w025;
+  res1[1]=(&w026);
+  res1[2]=(&w027);
   if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #27: output[0][10] = @27 */
-  if (res[0]) casadi_copy(w027, 14, res[0]+126);
-  /* #28: {@30, @31, @32} = rtr_unicycle_traj_step_acc10(@27) */
-  arg1[0]=w027;
-  res1[0]=w030;
-  res1[1]=w031;
-  res1[2]=w032;
+  /* #26: output[0][9] = @25 */
+  if (res[0]) casadi_copy(w025, 14, res[0]+112);
+  /* #27: {@28, @29, @30} = rtr_unicycle_traj_step(@25) */
+  arg1[0]=w025;
+  res1[0]=w028;
+  res1[1]=(&w029);
+  res1[2]=(&w030);
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #28: output[0][10] = @28 */
+  if (res[0]) casadi_copy(w028, 14, res[0]+126);
+  /* #29: {@31, @32, @33} = rtr_unicycle_traj_step_acc10(@28) */
+  arg1[0]=w028;
+  res1[0]=w031;
+  res1[1]=w032;
+  res1[2]=w033;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #29: output[0][11] = @30 */
-  if (res[0]) casadi_copy(w030, 140, res[0]+140);
-  /* #30: {NULL, @33} = horzsplit(@30) */
-  casadi_copy(w030+126, 14, w033);
-  /* #31: {@34, @35, @36} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w034;
-  res1[1]=w035;
-  res1[2]=w036;
+  /* #30: output[0][11] = @31 */
+  if (res[0]) casadi_copy(w031, 140, res[0]+140);
+  /* #31: {NULL, @34} = horzsplit(@31) */
+  casadi_copy(w031+126, 14, w034);
+  /* #32: {@35, @36, @37} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w035;
+  res1[1]=w036;
+  res1[2]=w037;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #32: output[0][12] = @34 */
-  if (res[0]) casadi_copy(w034, 140, res[0]+280);
-  /* #33: {NULL, @33} = horzsplit(@34) */
-  casadi_copy(w034+126, 14, w033);
-  /* #34: {@37, @38, @39} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w037;
-  res1[1]=w038;
-  res1[2]=w039;
+  /* #33: output[0][12] = @35 */
+  if (res[0]) casadi_copy(w035, 140, res[0]+280);
+  /* #34: {NULL, @34} = horzsplit(@35) */
+  casadi_copy(w035+126, 14, w034);
+  /* #35: {@38, @39, @40} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w038;
+  res1[1]=w039;
+  res1[2]=w040;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][13] = @37 */
-  if (res[0]) casadi_copy(w037, 140, res[0]+420);
-  /* #36: {NULL, @33} = horzsplit(@37) */
-  casadi_copy(w037+126, 14, w033);
-  /* #37: {@40, @41, @42} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w040;
-  res1[1]=w041;
-  res1[2]=w042;
+  /* #36: output[0][13] = @38 */
+  if (res[0]) casadi_copy(w038, 140, res[0]+420);
+  /* #37: {NULL, @34} = horzsplit(@38) */
+  casadi_copy(w038+126, 14, w034);
+  /* #38: {@41, @42, @43} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w041;
+  res1[1]=w042;
+  res1[2]=w043;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #38: output[0][14] = @40 */
-  if (res[0]) casadi_copy(w040, 140, res[0]+560);
-  /* #39: {NULL, @33} = horzsplit(@40) */
-  casadi_copy(w040+126, 14, w033);
-  /* #40: {@43, @44, @45} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w043;
-  res1[1]=w044;
-  res1[2]=w045;
+  /* #39: output[0][14] = @41 */
+  if (res[0]) casadi_copy(w041, 140, res[0]+560);
+  /* #40: {NULL, @34} = horzsplit(@41) */
+  casadi_copy(w041+126, 14, w034);
+  /* #41: {@44, @45, @46} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w044;
+  res1[1]=w045;
+  res1[2]=w046;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #41: output[0][15] = @43 */
-  if (res[0]) casadi_copy(w043, 140, res[0]+700);
-  /* #42: {NULL, @33} = horzsplit(@43) */
-  casadi_copy(w043+126, 14, w033);
-  /* #43: {@46, @47, @48} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w046;
-  res1[1]=w047;
-  res1[2]=w048;
+  /* #42: output[0][15] = @44 */
+  if (res[0]) casadi_copy(w044, 140, res[0]+700);
+  /* #43: {NULL, @34} = horzsplit(@44) */
+  casadi_copy(w044+126, 14, w034);
+  /* #44: {@47, @48, @49} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w047;
+  res1[1]=w048;
+  res1[2]=w049;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #44: output[0][16] = @46 */
-  if (res[0]) casadi_copy(w046, 140, res[0]+840);
-  /* #45: {NULL, @33} = horzsplit(@46) */
-  casadi_copy(w046+126, 14, w033);
-  /* #46: {@49, @50, @51} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w049;
-  res1[1]=w050;
-  res1[2]=w051;
+  /* #45: output[0][16] = @47 */
+  if (res[0]) casadi_copy(w047, 140, res[0]+840);
+  /* #46: {NULL, @34} = horzsplit(@47) */
+  casadi_copy(w047+126, 14, w034);
+  /* #47: {@50, @51, @52} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w050;
+  res1[1]=w051;
+  res1[2]=w052;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #47: output[0][17] = @49 */
-  if (res[0]) casadi_copy(w049, 140, res[0]+980);
-  /* #48: {NULL, @33} = horzsplit(@49) */
-  casadi_copy(w049+126, 14, w033);
-  /* #49: {@52, @53, @54} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w052;
-  res1[1]=w053;
-  res1[2]=w054;
+  /* #48: output[0][17] = @50 */
+  if (res[0]) casadi_copy(w050, 140, res[0]+980);
+  /* #49: {NULL, @34} = horzsplit(@50) */
+  casadi_copy(w050+126, 14, w034);
+  /* #50: {@53, @54, @55} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w053;
+  res1[1]=w054;
+  res1[2]=w055;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #50: output[0][18] = @52 */
-  if (res[0]) casadi_copy(w052, 140, res[0]+1120);
-  /* #51: {NULL, @33} = horzsplit(@52) */
-  casadi_copy(w052+126, 14, w033);
-  /* #52: {@55, @56, @57} = rtr_unicycle_traj_step_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w055;
-  res1[1]=w056;
-  res1[2]=w057;
+  /* #51: output[0][18] = @53 */
+  if (res[0]) casadi_copy(w053, 140, res[0]+1120);
+  /* #52: {NULL, @34} = horzsplit(@53) */
+  casadi_copy(w053+126, 14, w034);
+  /* #53: {@56, @57, @58} = rtr_unicycle_traj_step_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w056;
+  res1[1]=w057;
+  res1[2]=w058;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #53: output[0][19] = @55 */
-  if (res[0]) casadi_copy(w055, 140, res[0]+1260);
-  /* #54: @58 = horzcat(@0, @5, @6, @9, @12, @15, @18, @21, @24, @27, @30, @34, @37, @40, @43, @46, @49, @52, @55) */
-  rr=w058;
+  /* #54: output[0][19] = @56 */
+  if (res[0]) casadi_copy(w056, 140, res[0]+1260);
+  /* #55: @59 = horzcat(@0, @6, @7, @10, @13, @16, @19, @22, @25, @28, @31, @35, @38, @41, @44, @47, @50, @53, @56) */
+  rr=w059;
   for (i=0, cs=w000; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w005; i<14; ++i) *rr++ = *cs++;
   for (i=0, cs=w006; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w009; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w012; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w015; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w018; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w021; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w024; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w027; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w030; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w034; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w037; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w040; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w043; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w046; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w049; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w052; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w055; i<140; ++i) *rr++ = *cs++;
-  /* #55: {NULL, @33} = horzsplit(@58) */
-  casadi_copy(w058+1386, 14, w033);
-  /* #56: {@58, @59, @60} = rtr_unicycle_traj_step_acc10_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w058;
-  res1[1]=w059;
-  res1[2]=w060;
+  for (i=0, cs=w007; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w010; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w013; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w016; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w019; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w022; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w025; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w028; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w031; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w035; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w038; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w041; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w044; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w047; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w050; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w053; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w056; i<140; ++i) *rr++ = *cs++;
+  /* #56: {NULL, @34} = horzsplit(@59) */
+  casadi_copy(w059+1386, 14, w034);
+  /* #57: {@59, @60, @61} = rtr_unicycle_traj_step_acc10_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w059;
+  res1[1]=w060;
+  res1[2]=w061;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #57: output[0][20] = @58 */
-  if (res[0]) casadi_copy(w058, 1400, res[0]+1400);
-  /* #58: {NULL, @33} = horzsplit(@58) */
-  casadi_copy(w058+1386, 14, w033);
-  /* #59: {@61, @62, @63} = rtr_unicycle_traj_step_acc10_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w061;
-  res1[1]=w062;
-  res1[2]=w063;
+  /* #58: output[0][20] = @59 */
+  if (res[0]) casadi_copy(w059, 1400, res[0]+1400);
+  /* #59: {NULL, @34} = horzsplit(@59) */
+  casadi_copy(w059+1386, 14, w034);
+  /* #60: {@62, @63, @64} = rtr_unicycle_traj_step_acc10_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w062;
+  res1[1]=w063;
+  res1[2]=w064;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #60: output[0][21] = @61 */
-  if (res[0]) casadi_copy(w061, 1400, res[0]+2800);
-  /* #61: {NULL, @33} = horzsplit(@61) */
-  casadi_copy(w061+1386, 14, w033);
-  /* #62: {@64, @65, @66} = rtr_unicycle_traj_step_acc10_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w064;
-  res1[1]=w065;
-  res1[2]=w066;
+  /* #61: output[0][21] = @62 */
+  if (res[0]) casadi_copy(w062, 1400, res[0]+2800);
+  /* #62: {NULL, @34} = horzsplit(@62) */
+  casadi_copy(w062+1386, 14, w034);
+  /* #63: {@65, @66, @67} = rtr_unicycle_traj_step_acc10_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w065;
+  res1[1]=w066;
+  res1[2]=w067;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #63: output[0][22] = @64 */
-  if (res[0]) casadi_copy(w064, 1400, res[0]+4200);
-  /* #64: {NULL, @33} = horzsplit(@64) */
-  casadi_copy(w064+1386, 14, w033);
-  /* #65: {@67, @68, @69} = rtr_unicycle_traj_step_acc10_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w067;
-  res1[1]=w068;
-  res1[2]=w069;
+  /* #64: output[0][22] = @65 */
+  if (res[0]) casadi_copy(w065, 1400, res[0]+4200);
+  /* #65: {NULL, @34} = horzsplit(@65) */
+  casadi_copy(w065+1386, 14, w034);
+  /* #66: {@68, @69, @70} = rtr_unicycle_traj_step_acc10_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w068;
+  res1[1]=w069;
+  res1[2]=w070;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #66: output[0][23] = @67 */
-  if (res[0]) casadi_copy(w067, 1400, res[0]+5600);
-  /* #67: {NULL, @33} = horzsplit(@67) */
-  casadi_copy(w067+1386, 14, w033);
-  /* #68: {@70, @71, @72} = rtr_unicycle_traj_step_acc10_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w070;
-  res1[1]=w071;
-  res1[2]=w072;
+  /* #67: output[0][23] = @68 */
+  if (res[0]) casadi_copy(w068, 1400, res[0]+5600);
+  /* #68: {NULL, @34} = horzsplit(@68) */
+  casadi_copy(w068+1386, 14, w034);
+  /* #69: {@71, @72, @73} = rtr_unicycle_traj_step_acc10_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w071;
+  res1[1]=w072;
+  res1[2]=w073;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #69: output[0][24] = @70 */
-  if (res[0]) casadi_copy(w070, 1400, res[0]+7000);
-  /* #70: {NULL, @33} = horzsplit(@70) */
-  casadi_copy(w070+1386, 14, w033);
-  /* #71: {@73, @74, @75} = rtr_unicycle_traj_step_acc10_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w073;
-  res1[1]=w074;
-  res1[2]=w075;
+  /* #70: output[0][24] = @71 */
+  if (res[0]) casadi_copy(w071, 1400, res[0]+7000);
+  /* #71: {NULL, @34} = horzsplit(@71) */
+  casadi_copy(w071+1386, 14, w034);
+  /* #72: {@74, @75, @76} = rtr_unicycle_traj_step_acc10_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w074;
+  res1[1]=w075;
+  res1[2]=w076;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #72: output[0][25] = @73 */
-  if (res[0]) casadi_copy(w073, 1400, res[0]+8400);
-  /* #73: {NULL, @33} = horzsplit(@73) */
-  casadi_copy(w073+1386, 14, w033);
-  /* #74: {@76, @77, @78} = rtr_unicycle_traj_step_acc10_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w076;
-  res1[1]=w077;
-  res1[2]=w078;
+  /* #73: output[0][25] = @74 */
+  if (res[0]) casadi_copy(w074, 1400, res[0]+8400);
+  /* #74: {NULL, @34} = horzsplit(@74) */
+  casadi_copy(w074+1386, 14, w034);
+  /* #75: {@77, @78, @79} = rtr_unicycle_traj_step_acc10_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w077;
+  res1[1]=w078;
+  res1[2]=w079;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #75: output[0][26] = @76 */
-  if (res[0]) casadi_copy(w076, 1400, res[0]+9800);
-  /* #76: {NULL, @33} = horzsplit(@76) */
-  casadi_copy(w076+1386, 14, w033);
-  /* #77: {@79, @80, @81} = rtr_unicycle_traj_step_acc10_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w079;
-  res1[1]=w080;
-  res1[2]=w081;
+  /* #76: output[0][26] = @77 */
+  if (res[0]) casadi_copy(w077, 1400, res[0]+9800);
+  /* #77: {NULL, @34} = horzsplit(@77) */
+  casadi_copy(w077+1386, 14, w034);
+  /* #78: {@80, @81, @82} = rtr_unicycle_traj_step_acc10_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w080;
+  res1[1]=w081;
+  res1[2]=w082;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #78: output[0][27] = @79 */
-  if (res[0]) casadi_copy(w079, 1400, res[0]+11200);
-  /* #79: {NULL, @33} = horzsplit(@79) */
-  casadi_copy(w079+1386, 14, w033);
-  /* #80: {@82, @83, @84} = rtr_unicycle_traj_step_acc10_acc10(@33) */
-  arg1[0]=w033;
-  res1[0]=w082;
-  res1[1]=w083;
-  res1[2]=w084;
+  /* #79: output[0][27] = @80 */
+  if (res[0]) casadi_copy(w080, 1400, res[0]+11200);
+  /* #80: {NULL, @34} = horzsplit(@80) */
+  casadi_copy(w080+1386, 14, w034);
+  /* #81: {@83, @84, @85} = rtr_unicycle_traj_step_acc10_acc10(@34) */
+  arg1[0]=w034;
+  res1[0]=w083;
+  res1[1]=w084;
+  res1[2]=w085;
   if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #81: output[0][28] = @82 */
-  if (res[0]) casadi_copy(w082, 1400, res[0]+12600);
-  /* #82: @85 = horzcat(@0, @5, @6, @9, @12, @15, @18, @21, @24, @27, @30, @34, @37, @40, @43, @46, @49, @52, @55, @58, @61, @64, @67, @70, @73, @76, @79, @82) */
-  rr=w085;
+  /* #82: output[0][28] = @83 */
+  if (res[0]) casadi_copy(w083, 1400, res[0]+12600);
+  /* #83: @86 = horzcat(@0, @6, @7, @10, @13, @16, @19, @22, @25, @28, @31, @35, @38, @41, @44, @47, @50, @53, @56, @59, @62, @65, @68, @71, @74, @77, @80, @83) */
+  rr=w086;
   for (i=0, cs=w000; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w005; i<14; ++i) *rr++ = *cs++;
   for (i=0, cs=w006; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w009; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w012; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w015; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w018; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w021; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w024; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w027; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w030; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w034; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w037; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w040; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w043; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w046; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w049; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w052; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w055; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w058; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w061; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w064; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w067; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w070; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w073; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w076; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w079; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w082; i<1400; ++i) *rr++ = *cs++;
-  /* #83: {NULL, @0} = horzsplit(@85) */
-  casadi_copy(w085+13986, 14, w000);
-  /* #84: {@85, @86, @87} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
+  for (i=0, cs=w007; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w010; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w013; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w016; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w019; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w022; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w025; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w028; i<14; ++i) *rr++ = *cs++;
+  for (i=0, cs=w031; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w035; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w038; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w041; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w044; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w047; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w050; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w053; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w056; i<140; ++i) *rr++ = *cs++;
+  for (i=0, cs=w059; i<1400; ++i) *rr++ = *cs++;
+  for (i=0, cs=w062; i<1400; ++i) *rr++ = *cs++;
+  for (i=0, cs=w065; i<1400; ++i) *rr++ = *cs++;
+  for (i=0, cs=w068; i<1400; ++i) *rr++ = *cs++;
+  for (i=0, cs=w071; i<1400; ++i) *rr++ = *cs++;
+  for (i=0, cs=w074; i<1400; ++i) *rr++ = *cs++;
+  for (i=0, cs=w077; i<1400; ++i) *rr++ = *cs++;
+  for (i=0, cs=w080; i<1400; ++i) *rr++ = *cs++;
+  for (i=0, cs=w083; i<1400; ++i) *rr++ = *cs++;
+  /* #84: {NULL, @0} = horzsplit(@86) */
+  casadi_copy(w086+13986, 14, w000);
+  /* #85: {@86, @87, @88} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
   arg1[0]=w000;
-  res1[0]=w085;
-  res1[1]=w086;
-  res1[2]=w087;
+  res1[0]=w086;
+  res1[1]=w087;
+  res1[2]=w088;
   if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #85: output[0][29] = @85 */
-  if (res[0]) casadi_copy(w085, 14000, res[0]+14000);
-  /* #86: {NULL, @0} = horzsplit(@85) */
-  casadi_copy(w085+13986, 14, w000);
-  /* #87: {@85, @88, @89} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
+  /* #86: output[0][29] = @86 */
+  if (res[0]) casadi_copy(w086, 14000, res[0]+14000);
+  /* #87: {NULL, @0} = horzsplit(@86) */
+  casadi_copy(w086+13986, 14, w000);
+  /* #88: {@86, @89, @90} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
   arg1[0]=w000;
-  res1[0]=w085;
-  res1[1]=w088;
-  res1[2]=w089;
+  res1[0]=w086;
+  res1[1]=w089;
+  res1[2]=w090;
   if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #88: output[0][30] = @85 */
-  if (res[0]) casadi_copy(w085, 14000, res[0]+28000);
-  /* #89: {NULL, @0} = horzsplit(@85) */
-  casadi_copy(w085+13986, 14, w000);
-  /* #90: {@85, @90, @91} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
+  /* #89: output[0][30] = @86 */
+  if (res[0]) casadi_copy(w086, 14000, res[0]+28000);
+  /* #90: {NULL, @0} = horzsplit(@86) */
+  casadi_copy(w086+13986, 14, w000);
+  /* #91: {@86, @91, @92} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
   arg1[0]=w000;
-  res1[0]=w085;
-  res1[1]=w090;
-  res1[2]=w091;
+  res1[0]=w086;
+  res1[1]=w091;
+  res1[2]=w092;
   if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #91: output[0][31] = @85 */
-  if (res[0]) casadi_copy(w085, 14000, res[0]+42000);
-  /* #92: {NULL, @0} = horzsplit(@85) */
-  casadi_copy(w085+13986, 14, w000);
-  /* #93: {@85, @92, @93} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
+  /* #92: output[0][31] = @86 */
+  if (res[0]) casadi_copy(w086, 14000, res[0]+42000);
+  /* #93: {NULL, @0} = horzsplit(@86) */
+  casadi_copy(w086+13986, 14, w000);
+  /* #94: {@86, @93, @94} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
   arg1[0]=w000;
-  res1[0]=w085;
-  res1[1]=w092;
-  res1[2]=w093;
+  res1[0]=w086;
+  res1[1]=w093;
+  res1[2]=w094;
   if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #94: output[0][32] = @85 */
-  if (res[0]) casadi_copy(w085, 14000, res[0]+56000);
-  /* #95: {NULL, @0} = horzsplit(@85) */
-  casadi_copy(w085+13986, 14, w000);
-  /* #96: {@85, @94, @95} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
+  /* #95: output[0][32] = @86 */
+  if (res[0]) casadi_copy(w086, 14000, res[0]+56000);
+  /* #96: {NULL, @0} = horzsplit(@86) */
+  casadi_copy(w086+13986, 14, w000);
+  /* #97: {@86, @95, @96} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
   arg1[0]=w000;
-  res1[0]=w085;
-  res1[1]=w094;
-  res1[2]=w095;
+  res1[0]=w086;
+  res1[1]=w095;
+  res1[2]=w096;
   if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #97: output[0][33] = @85 */
-  if (res[0]) casadi_copy(w085, 14000, res[0]+70000);
-  /* #98: {NULL, @0} = horzsplit(@85) */
-  casadi_copy(w085+13986, 14, w000);
-  /* #99: {@85, @96, @97} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
+  /* #98: output[0][33] = @86 */
+  if (res[0]) casadi_copy(w086, 14000, res[0]+70000);
+  /* #99: {NULL, @0} = horzsplit(@86) */
+  casadi_copy(w086+13986, 14, w000);
+  /* #100: {@86, @97, @98} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
   arg1[0]=w000;
-  res1[0]=w085;
-  res1[1]=w096;
-  res1[2]=w097;
+  res1[0]=w086;
+  res1[1]=w097;
+  res1[2]=w098;
   if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #100: output[0][34] = @85 */
-  if (res[0]) casadi_copy(w085, 14000, res[0]+84000);
-  /* #101: {NULL, @0} = horzsplit(@85) */
-  casadi_copy(w085+13986, 14, w000);
-  /* #102: {@85, @98, @99} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
+  /* #101: output[0][34] = @86 */
+  if (res[0]) casadi_copy(w086, 14000, res[0]+84000);
+  /* #102: {NULL, @0} = horzsplit(@86) */
+  casadi_copy(w086+13986, 14, w000);
+  /* #103: {@86, @99, @100} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
   arg1[0]=w000;
-  res1[0]=w085;
-  res1[1]=w098;
-  res1[2]=w099;
+  res1[0]=w086;
+  res1[1]=w099;
+  res1[2]=w100;
   if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #103: output[0][35] = @85 */
-  if (res[0]) casadi_copy(w085, 14000, res[0]+98000);
-  /* #104: {NULL, @0} = horzsplit(@85) */
-  casadi_copy(w085+13986, 14, w000);
-  /* #105: {@85, @100, @101} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
+  /* #104: output[0][35] = @86 */
+  if (res[0]) casadi_copy(w086, 14000, res[0]+98000);
+  /* #105: {NULL, @0} = horzsplit(@86) */
+  casadi_copy(w086+13986, 14, w000);
+  /* #106: {@86, @101, @102} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
   arg1[0]=w000;
-  res1[0]=w085;
-  res1[1]=w100;
-  res1[2]=w101;
+  res1[0]=w086;
+  res1[1]=w101;
+  res1[2]=w102;
   if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #106: output[0][36] = @85 */
-  if (res[0]) casadi_copy(w085, 14000, res[0]+112000);
-  /* #107: {NULL, @0} = horzsplit(@85) */
-  casadi_copy(w085+13986, 14, w000);
-  /* #108: {@85, @102, @103} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
+  /* #107: output[0][36] = @86 */
+  if (res[0]) casadi_copy(w086, 14000, res[0]+112000);
+  /* #108: {NULL, @0} = horzsplit(@86) */
+  casadi_copy(w086+13986, 14, w000);
+  /* #109: {@86, @103, @104} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
   arg1[0]=w000;
-  res1[0]=w085;
-  res1[1]=w102;
-  res1[2]=w103;
+  res1[0]=w086;
+  res1[1]=w103;
+  res1[2]=w104;
   if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #109: output[0][37] = @85 */
-  if (res[0]) casadi_copy(w085, 14000, res[0]+126000);
-  /* #110: @104 = @3[:8] */
-  for (rr=w104, cs=w003+0; cs!=w003+8; cs+=1) *rr++ = *cs;
-  /* #111: {@105, @106, NULL} = rtr_unicycle_margins(@104) */
-  arg1[0]=w104;
-  res1[0]=(&w105);
-  res1[1]=(&w106);
+  /* #110: output[0][37] = @86 */
+  if (res[0]) casadi_copy(w086, 14000, res[0]+126000);
+  /* #111: @105 = @4[:8] */
+  for (rr=w105, cs=w004+0; cs!=w004+8; cs+=1) *rr++ = *cs;
+  /* #112: {@106, @107, NULL} = rtr_unicycle_margins(@105) */
+  arg1[0]=w105;
+  res1[0]=(&w106);
+  res1[1]=(&w107);
   res1[2]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #112: output[1][0] = @105 */
-  if (res[1]) res[1][0] = w105;
-  /* #113: output[1][1] = @2 */
+  /* #113: output[1][0] = @106 */
+  if (res[1]) res[1][0] = w106;
+  /* #114: output[1][1] = @2 */
   if (res[1]) res[1][1] = w002;
-  /* #114: output[1][2] = @7 */
-  if (res[1]) res[1][2] = w007;
-  /* #115: output[1][3] = @10 */
-  if (res[1]) res[1][3] = w010;
-  /* #116: output[1][4] = @13 */
-  if (res[1]) res[1][4] = w013;
-  /* #117: output[1][5] = @16 */
-  if (res[1]) res[1][5] = w016;
-  /* #118: output[1][6] = @19 */
-  if (res[1]) res[1][6] = w019;
-  /* #119: output[1][7] = @22 */
-  if (res[1]) res[1][7] = w022;
-  /* #120: output[1][8] = @25 */
-  if (res[1]) res[1][8] = w025;
-  /* #121: output[1][9] = @28 */
-  if (res[1]) res[1][9] = w028;
-  /* #122: output[1][10] = @31 */
-  if (res[1]) casadi_copy(w031, 10, res[1]+10);
-  /* #123: output[1][11] = @35 */
-  if (res[1]) casadi_copy(w035, 10, res[1]+20);
-  /* #124: output[1][12] = @38 */
-  if (res[1]) casadi_copy(w038, 10, res[1]+30);
-  /* #125: output[1][13] = @41 */
-  if (res[1]) casadi_copy(w041, 10, res[1]+40);
-  /* #126: output[1][14] = @44 */
-  if (res[1]) casadi_copy(w044, 10, res[1]+50);
-  /* #127: output[1][15] = @47 */
-  if (res[1]) casadi_copy(w047, 10, res[1]+60);
-  /* #128: output[1][16] = @50 */
-  if (res[1]) casadi_copy(w050, 10, res[1]+70);
-  /* #129: output[1][17] = @53 */
-  if (res[1]) casadi_copy(w053, 10, res[1]+80);
-  /* #130: output[1][18] = @56 */
-  if (res[1]) casadi_copy(w056, 10, res[1]+90);
-  /* #131: output[1][19] = @59 */
-  if (res[1]) casadi_copy(w059, 100, res[1]+100);
-  /* #132: output[1][20] = @62 */
-  if (res[1]) casadi_copy(w062, 100, res[1]+200);
-  /* #133: output[1][21] = @65 */
-  if (res[1]) casadi_copy(w065, 100, res[1]+300);
-  /* #134: output[1][22] = @68 */
-  if (res[1]) casadi_copy(w068, 100, res[1]+400);
-  /* #135: output[1][23] = @71 */
-  if (res[1]) casadi_copy(w071, 100, res[1]+500);
-  /* #136: output[1][24] = @74 */
-  if (res[1]) casadi_copy(w074, 100, res[1]+600);
-  /* #137: output[1][25] = @77 */
-  if (res[1]) casadi_copy(w077, 100, res[1]+700);
-  /* #138: output[1][26] = @80 */
-  if (res[1]) casadi_copy(w080, 100, res[1]+800);
-  /* #139: output[1][27] = @83 */
-  if (res[1]) casadi_copy(w083, 100, res[1]+900);
-  /* #140: output[1][28] = @86 */
-  if (res[1]) casadi_copy(w086, 1000, res[1]+1000);
-  /* #141: output[1][29] = @88 */
-  if (res[1]) casadi_copy(w088, 1000, res[1]+2000);
-  /* #142: output[1][30] = @90 */
-  if (res[1]) casadi_copy(w090, 1000, res[1]+3000);
-  /* #143: output[1][31] = @92 */
-  if (res[1]) casadi_copy(w092, 1000, res[1]+4000);
-  /* #144: output[1][32] = @94 */
-  if (res[1]) casadi_copy(w094, 1000, res[1]+5000);
-  /* #145: output[1][33] = @96 */
-  if (res[1]) casadi_copy(w096, 1000, res[1]+6000);
-  /* #146: output[1][34] = @98 */
-  if (res[1]) casadi_copy(w098, 1000, res[1]+7000);
-  /* #147: output[1][35] = @100 */
-  if (res[1]) casadi_copy(w100, 1000, res[1]+8000);
-  /* #148: output[1][36] = @102 */
-  if (res[1]) casadi_copy(w102, 1000, res[1]+9000);
-  /* #149: output[2][0] = @106 */
-  if (res[2]) res[2][0] = w106;
-  /* #150: output[2][1] = @4 */
-  if (res[2]) res[2][1] = w004;
-  /* #151: output[2][2] = @8 */
-  if (res[2]) res[2][2] = w008;
-  /* #152: output[2][3] = @11 */
-  if (res[2]) res[2][3] = w011;
-  /* #153: output[2][4] = @14 */
-  if (res[2]) res[2][4] = w014;
-  /* #154: output[2][5] = @17 */
-  if (res[2]) res[2][5] = w017;
-  /* #155: output[2][6] = @20 */
-  if (res[2]) res[2][6] = w020;
-  /* #156: output[2][7] = @23 */
-  if (res[2]) res[2][7] = w023;
-  /* #157: output[2][8] = @26 */
-  if (res[2]) res[2][8] = w026;
-  /* #158: output[2][9] = @29 */
-  if (res[2]) res[2][9] = w029;
-  /* #159: output[2][10] = @32 */
-  if (res[2]) casadi_copy(w032, 10, res[2]+10);
-  /* #160: output[2][11] = @36 */
-  if (res[2]) casadi_copy(w036, 10, res[2]+20);
-  /* #161: output[2][12] = @39 */
-  if (res[2]) casadi_copy(w039, 10, res[2]+30);
-  /* #162: output[2][13] = @42 */
-  if (res[2]) casadi_copy(w042, 10, res[2]+40);
-  /* #163: output[2][14] = @45 */
-  if (res[2]) casadi_copy(w045, 10, res[2]+50);
-  /* #164: output[2][15] = @48 */
-  if (res[2]) casadi_copy(w048, 10, res[2]+60);
-  /* #165: output[2][16] = @51 */
-  if (res[2]) casadi_copy(w051, 10, res[2]+70);
-  /* #166: output[2][17] = @54 */
-  if (res[2]) casadi_copy(w054, 10, res[2]+80);
-  /* #167: output[2][18] = @57 */
-  if (res[2]) casadi_copy(w057, 10, res[2]+90);
-  /* #168: output[2][19] = @60 */
-  if (res[2]) casadi_copy(w060, 100, res[2]+100);
-  /* #169: output[2][20] = @63 */
-  if (res[2]) casadi_copy(w063, 100, res[2]+200);
-  /* #170: output[2][21] = @66 */
-  if (res[2]) casadi_copy(w066, 100, res[2]+300);
-  /* #171: output[2][22] = @69 */
-  if (res[2]) casadi_copy(w069, 100, res[2]+400);
-  /* #172: output[2][23] = @72 */
-  if (res[2]) casadi_copy(w072, 100, res[2]+500);
-  /* #173: output[2][24] = @75 */
-  if (res[2]) casadi_copy(w075, 100, res[2]+600);
-  /* #174: output[2][25] = @78 */
-  if (res[2]) casadi_copy(w078, 100, res[2]+700);
-  /* #175: output[2][26] = @81 */
-  if (res[2]) casadi_copy(w081, 100, res[2]+800);
-  /* #176: output[2][27] = @84 */
-  if (res[2]) casadi_copy(w084, 100, res[2]+900);
-  /* #177: output[2][28] = @87 */
-  if (res[2]) casadi_copy(w087, 1000, res[2]+1000);
-  /* #178: output[2][29] = @89 */
-  if (res[2]) casadi_copy(w089, 1000, res[2]+2000);
-  /* #179: output[2][30] = @91 */
-  if (res[2]) casadi_copy(w091, 1000, res[2]+3000);
-  /* #180: output[2][31] = @93 */
-  if (res[2]) casadi_copy(w093, 1000, res[2]+4000);
-  /* #181: output[2][32] = @95 */
-  if (res[2]) casadi_copy(w095, 1000, res[2]+5000);
-  /* #182: output[2][33] = @97 */
-  if (res[2]) casadi_copy(w097, 1000, res[2]+6000);
-  /* #183: output[2][34] = @99 */
-  if (res[2]) casadi_copy(w099, 1000, res[2]+7000);
-  /* #184: output[2][35] = @101 */
-  if (res[2]) casadi_copy(w101, 1000, res[2]+8000);
-  /* #185: output[2][36] = @103 */
-  if (res[2]) casadi_copy(w103, 1000, res[2]+9000);
+  /* #115: output[1][2] = @8 */
+  if (res[1]) res[1][2] = w008;
+  /* #116: output[1][3] = @11 */
+  if (res[1]) res[1][3] = w011;
+  /* #117: output[1][4] = @14 */
+  if (res[1]) res[1][4] = w014;
+  /* #118: output[1][5] = @17 */
+  if (res[1]) res[1][5] = w017;
+  /* #119: output[1][6] = @20 */
+  if (res[1]) res[1][6] = w020;
+  /* #120: output[1][7] = @23 */
+  if (res[1]) res[1][7] = w023;
+  /* #121: output[1][8] = @26 */
+  if (res[1]) res[1][8] = w026;
+  /* #122: output[1][9] = @29 */
+  if (res[1]) res[1][9] = w029;
+  /* #123: output[1][10] = @32 */
+  if (res[1]) casadi_copy(w032, 10, res[1]+10);
+  /* #124: output[1][11] = @36 */
+  if (res[1]) casadi_copy(w036, 10, res[1]+20);
+  /* #125: output[1][12] = @39 */
+  if (res[1]) casadi_copy(w039, 10, res[1]+30);
+  /* #126: output[1][13] = @42 */
+  if (res[1]) casadi_copy(w042, 10, res[1]+40);
+  /* #127: output[1][14] = @45 */
+  if (res[1]) casadi_copy(w045, 10, res[1]+50);
+  /* #128: output[1][15] = @48 */
+  if (res[1]) casadi_copy(w048, 10, res[1]+60);
+  /* #129: output[1][16] = @51 */
+  if (res[1]) casadi_copy(w051, 10, res[1]+70);
+  /* #130: output[1][17] = @54 */
+  if (res[1]) casadi_copy(w054, 10, res[1]+80);
+  /* #131: output[1][18] = @57 */
+  if (res[1]) casadi_copy(w057, 10, res[1]+90);
+  /* #132: output[1][19] = @60 */
+  if (res[1]) casadi_copy(w060, 100, res[1]+100);
+  /* #133: output[1][20] = @63 */
+  if (res[1]) casadi_copy(w063, 100, res[1]+200);
+  /* #134: output[1][21] = @66 */
+  if (res[1]) casadi_copy(w066, 100, res[1]+300);
+  /* #135: output[1][22] = @69 */
+  if (res[1]) casadi_copy(w069, 100, res[1]+400);
+  /* #136: output[1][23] = @72 */
+  if (res[1]) casadi_copy(w072, 100, res[1]+500);
+  /* #137: output[1][24] = @75 */
+  if (res[1]) casadi_copy(w075, 100, res[1]+600);
+  /* #138: output[1][25] = @78 */
+  if (res[1]) casadi_copy(w078, 100, res[1]+700);
+  /* #139: output[1][26] = @81 */
+  if (res[1]) casadi_copy(w081, 100, res[1]+800);
+  /* #140: output[1][27] = @84 */
+  if (res[1]) casadi_copy(w084, 100, res[1]+900);
+  /* #141: output[1][28] = @87 */
+  if (res[1]) casadi_copy(w087, 1000, res[1]+1000);
+  /* #142: output[1][29] = @89 */
+  if (res[1]) casadi_copy(w089, 1000, res[1]+2000);
+  /* #143: output[1][30] = @91 */
+  if (res[1]) casadi_copy(w091, 1000, res[1]+3000);
+  /* #144: output[1][31] = @93 */
+  if (res[1]) casadi_copy(w093, 1000, res[1]+4000);
+  /* #145: output[1][32] = @95 */
+  if (res[1]) casadi_copy(w095, 1000, res[1]+5000);
+  /* #146: output[1][33] = @97 */
+  if (res[1]) casadi_copy(w097, 1000, res[1]+6000);
+  /* #147: output[1][34] = @99 */
+  if (res[1]) casadi_copy(w099, 1000, res[1]+7000);
+  /* #148: output[1][35] = @101 */
+  if (res[1]) casadi_copy(w101, 1000, res[1]+8000);
+  /* #149: output[1][36] = @103 */
+  if (res[1]) casadi_copy(w103, 1000, res[1]+9000);
+  /* #150: output[2][0] = @107 */
+  if (res[2]) res[2][0] = w107;
+  /* #151: output[2][1] = @5 */
+  if (res[2]) res[2][1] = w005;
+  /* #152: output[2][2] = @9 */
+  if (res[2]) res[2][2] = w009;
+  /* #153: output[2][3] = @12 */
+  if (res[2]) res[2][3] = w012;
+  /* #154: output[2][4] = @15 */
+  if (res[2]) res[2][4] = w015;
+  /* #155: output[2][5] = @18 */
+  if (res[2]) res[2][5] = w018;
+  /* #156: output[2][6] = @21 */
+  if (res[2]) res[2][6] = w021;
+  /* #157: output[2][7] = @24 */
+  if (res[2]) res[2][7] = w024;
+  /* #158: output[2][8] = @27 */
+  if (res[2]) res[2][8] = w027;
+  /* #159: output[2][9] = @30 */
+  if (res[2]) res[2][9] = w030;
+  /* #160: output[2][10] = @33 */
+  if (res[2]) casadi_copy(w033, 10, res[2]+10);
+  /* #161: output[2][11] = @37 */
+  if (res[2]) casadi_copy(w037, 10, res[2]+20);
+  /* #162: output[2][12] = @40 */
+  if (res[2]) casadi_copy(w040, 10, res[2]+30);
+  /* #163: output[2][13] = @43 */
+  if (res[2]) casadi_copy(w043, 10, res[2]+40);
+  /* #164: output[2][14] = @46 */
+  if (res[2]) casadi_copy(w046, 10, res[2]+50);
+  /* #165: output[2][15] = @49 */
+  if (res[2]) casadi_copy(w049, 10, res[2]+60);
+  /* #166: output[2][16] = @52 */
+  if (res[2]) casadi_copy(w052, 10, res[2]+70);
+  /* #167: output[2][17] = @55 */
+  if (res[2]) casadi_copy(w055, 10, res[2]+80);
+  /* #168: output[2][18] = @58 */
+  if (res[2]) casadi_copy(w058, 10, res[2]+90);
+  /* #169: output[2][19] = @61 */
+  if (res[2]) casadi_copy(w061, 100, res[2]+100);
+  /* #170: output[2][20] = @64 */
+  if (res[2]) casadi_copy(w064, 100, res[2]+200);
+  /* #171: output[2][21] = @67 */
+  if (res[2]) casadi_copy(w067, 100, res[2]+300);
+  /* #172: output[2][22] = @70 */
+  if (res[2]) casadi_copy(w070, 100, res[2]+400);
+  /* #173: output[2][23] = @73 */
+  if (res[2]) casadi_copy(w073, 100, res[2]+500);
+  /* #174: output[2][24] = @76 */
+  if (res[2]) casadi_copy(w076, 100, res[2]+600);
+  /* #175: output[2][25] = @79 */
+  if (res[2]) casadi_copy(w079, 100, res[2]+700);
+  /* #176: output[2][26] = @82 */
+  if (res[2]) casadi_copy(w082, 100, res[2]+800);
+  /* #177: output[2][27] = @85 */
+  if (res[2]) casadi_copy(w085, 100, res[2]+900);
+  /* #178: output[2][28] = @88 */
+  if (res[2]) casadi_copy(w088, 1000, res[2]+1000);
+  /* #179: output[2][29] = @90 */
+  if (res[2]) casadi_copy(w090, 1000, res[2]+2000);
+  /* #180: output[2][30] = @92 */
+  if (res[2]) casadi_copy(w092, 1000, res[2]+3000);
+  /* #181: output[2][31] = @94 */
+  if (res[2]) casadi_copy(w094, 1000, res[2]+4000);
+  /* #182: output[2][32] = @96 */
+  if (res[2]) casadi_copy(w096, 1000, res[2]+5000);
+  /* #183: output[2][33] = @98 */
+  if (res[2]) casadi_copy(w098, 1000, res[2]+6000);
+  /* #184: output[2][34] = @100 */
+  if (res[2]) casadi_copy(w100, 1000, res[2]+7000);
+  /* #185: output[2][35] = @102 */
+  if (res[2]) casadi_copy(w102, 1000, res[2]+8000);
+  /* #186: output[2][36] = @104 */
+  if (res[2]) casadi_copy(w104, 1000, res[2]+9000);
   return 0;
 }
 
 /* rtr_unicycle_traj:(xt[14])->(xt_next[14x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w1=w+53651, *w2=w+193651, *w3=w+203651;
+  casadi_real **res1=res+3, *w1=w+53747, *w2=w+193747, *w3=w+203747;
   const casadi_real **arg1=arg+1, *wr0;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -3981,17 +4026,17 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_traj_sparsity_out(casadi_int
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 30;
-  if (sz_res) *sz_res = 23;
+  if (sz_res) *sz_res = 24;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 213651;
+  if (sz_w) *sz_w = 213747;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 30*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 23*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 24*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 213651*sizeof(casadi_real);
+  if (sz_w) *sz_w = 213747*sizeof(casadi_real);
   return 0;
 }
 

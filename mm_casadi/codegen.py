@@ -71,7 +71,7 @@ def _functions(controller, trajectory, dt: float, steps: int) -> dict:
     margins = out.functions["margins"]
     nx = robot.nq + robot.nz
     xt = ca.MX.sym("xt", nx + 1)
-    x_next = step(xt[:nx], xt[nx])
+    x_next = step(xt[:nx], xt[nx], ca.DM.zeros(nx))  # no measurement noise in C
     det_m, det_r, _ = margins(x_next[:robot.nq])
     traj_step = ca.Function(f"{name}_traj_step", [xt], [ca.vertcat(x_next, xt[nx] + dt), det_m, det_r],
                             ["xt"], ["xt_next", "det_Phi_m", "det_Phi_r"])

@@ -9,7 +9,7 @@ import numpy as np
 
 from .control import closed_form_error
 from .errors import SingularConfigurationError
-from .validation import as_positive, as_vector
+from .validation import as_gains, as_positive, as_vector
 
 __all__ = ["SimulationResult", "SingularityEvent", "simulate", "closed_loop", "rk4_step",
            "result_from_states"]
@@ -108,56 +108,80 @@ class SimulationResult:
             writer.writerows(table.tolist())
 
 
-def closed_loop(plant, controller, trajectory) -> ca.Function:
-    """``(t, x) -> ẋ`` of ``plant`` under ``controller`` tracking ``trajectory``, ``x = (q, z)``.
+def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
+    """``(t, x, noise) -> (ẋ, u)``: ``plant`` under ``controller`` tracking ``trajectory``.
 
-    An MX Function that *calls* the controller's law, the plant's forward dynamics and the
-    desired trajectory, so generated C holds each of them once; ``.expand()`` inlines them into
-    one SX graph for fast evaluation in Python.
+    ``x = (q, z)`` is the plant's state; the controller sees ``x + noise`` (measurement
+    noise) and its input is clipped to ``±u_max`` when given (torque saturation). An MX
+    Function that *calls* the controller's law, the plant's forward dynamics and the desired
+    trajectory, so generated C holds each of them once; ``.expand()`` inlines them into one SX
+    graph for fast evaluation in Python.
     """
     if trajectory.ny != controller.outputs.ny:
         raise ValueError(f"trajectory has {trajectory.ny} outputs, controller expects "
                          f"{controller.outputs.ny}")
     if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
         raise ValueError("plant and controller model have different state sizes")
-    t = ca.MX.sym("t")
-    x = ca.MX.sym("x", plant.nq + plant.nz)
-    q, z = x[:plant.nq], x[plant.nq:]
+    nx = plant.nq + plant.nz
+    t, x, noise = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("noise", nx)
+    measured = x + noise
     gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
-    u = controller.law_with_gains(q, z, *trajectory.function(t), *gains)[0]
-    qdot, zdot = plant.dynamics.forward(q, z, u)
-    return ca.Function(f"{plant.name}_closed_loop", [t, x], [ca.vertcat(qdot, zdot)], ["t", "x"], ["xdot"])
+    u = controller.law_with_gains(measured[:plant.nq], measured[plant.nq:], *trajectory.function(t), *gains)[0]
+    if u_max is not None:
+        u = ca.fmin(ca.fmax(u, -ca.DM(u_max)), ca.DM(u_max))
+    qdot, zdot = plant.dynamics.forward(x[:plant.nq], x[plant.nq:], u)
+    return ca.Function(f"{plant.name}_closed_loop", [t, x, noise], [ca.vertcat(qdot, zdot), u],
+                       ["t", "x", "noise"], ["xdot", "u"])
 
 
 def rk4_step(ode: ca.Function, dt: float, name: str) -> ca.Function:
-    """One classical RK4 step ``(x, t) -> x(t + dt)`` of ``ode(t, x)`` (SX or MX like ``ode``)."""
+    """One classical RK4 step ``(x, t, *held) -> x(t + dt)`` of ``ode(t, x, *held)``.
+
+    Inputs of ``ode`` after ``(t, x)`` are held constant over the step; its first output is
+    ``ẋ``. SX or MX like ``ode``.
+    """
     sym = ca.MX.sym if ode.is_a("MXFunction") else ca.SX.sym
     t, x = sym("t"), sym("x", ode.size1_in(1))
-    k1 = ode(t, x)
-    k2 = ode(t + dt / 2, x + dt / 2 * k1)
-    k3 = ode(t + dt / 2, x + dt / 2 * k2)
-    k4 = ode(t + dt, x + dt * k3)
-    return ca.Function(name, [x, t], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)], ["x", "t"], ["x_next"])
+    held = [sym(ode.name_in(i), ode.sparsity_in(i).shape[0]) for i in range(2, ode.n_in())]
+    f = lambda tk, xk: ode.call([tk, xk, *held])[0]  # noqa: E731
+    k1 = f(t, x)
+    k2 = f(t + dt / 2, x + dt / 2 * k1)
+    k3 = f(t + dt / 2, x + dt / 2 * k2)
+    k4 = f(t + dt, x + dt * k3)
+    return ca.Function(name, [x, t, *held], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
+                       ["x", "t"] + [ode.name_in(i) for i in range(2, ode.n_in())], ["x_next"])
 
 
 def _advance_cvodes(ode, dt, k, rtol, atol):
-    """``(x0, t0) -> X (nx × k)`` on the grid ``t0 + dt·(1..k)`` with CVODES."""
-    t, x, t0 = ca.SX.sym("t"), ca.SX.sym("x", ode.size1_in(1)), ca.SX.sym("t0")
-    dae = {"t": t, "x": x, "p": t0, "ode": ode(t + t0, x)}
+    """``(x0, t0, noise nx × k) -> X (nx × k)`` on the grid ``t0 + dt·(1..k)`` with CVODES;
+    the noise is held piecewise constant between grid points."""
+    nx = ode.size1_in(1)
+    t, x, t0, n = ca.SX.sym("t"), ca.SX.sym("x", nx), ca.SX.sym("t0"), ca.SX.sym("noise", nx)
+    dae = {"t": t, "x": x, "p": t0, "u": n, "ode": ode(t + t0, x, n)[0]}
     F = ca.integrator("closed_loop_cvodes", "cvodes", dae, 0.0, dt * np.arange(1, k + 1),
                       {"abstol": atol, "reltol": rtol, "max_num_steps": 100000})
-    return lambda x0, t_start: np.asarray(F(x0=x0, p=t_start)["xf"])
+    return lambda x0, t_start, noise: np.asarray(F(x0=x0, p=t_start, u=noise)["xf"])
 
 
 def _advance_rk4(ode, dt, k):
     step = rk4_step(ode, dt, "closed_loop_rk4_step")
     F = step.mapaccum("closed_loop_rk4", k)
-    return lambda x0, t_start: np.asarray(F(x0, t_start + dt * np.arange(k)[None, :]))
+    return lambda x0, t_start, noise: np.asarray(F(x0, t_start + dt * np.arange(k)[None, :], noise))
+
+
+def _noise_std(noise_std, nx):
+    if noise_std is None:
+        return np.zeros(nx)
+    sigma = np.broadcast_to(np.asarray(noise_std, dtype=float), (nx,)) if np.ndim(noise_std) == 0 \
+        else as_vector("noise_std", noise_std, nx)
+    if not np.all(np.isfinite(sigma)) or np.any(sigma < 0):
+        raise ValueError(f"noise_std must be finite and >= 0, got {noise_std!r}")
+    return sigma
 
 
 def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvodes",
              dt: float = 1e-3, rtol: float = 1e-12, atol: float = 1e-12,
-             chunk: int = 250) -> SimulationResult:
+             chunk: int = 250, u_max=None, noise_std=None, seed=0) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory`` from ``(q0, z0)``.
 
     Parameters
@@ -173,73 +197,100 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     method : {"cvodes", "rk4"}
         Variable-step BDF (tolerances ``rtol``/``atol``) or fixed-step RK4 (step ``dt``).
     dt : float
-        Output sample time [s] (and the RK4 step).
+        Output sample time [s] (and the RK4 step); noise is sampled and held at this rate.
     chunk : int
         Samples integrated per call between regularity checks.
+    u_max : float or array_like (nz), optional
+        Actuator limits: the applied input is clipped to ``±u_max`` [N m, N].
+    noise_std : float or array_like (nq + nz), optional
+        Standard deviation of Gaussian measurement noise on ``(q, z)`` seen by the controller
+        (drawn once per sample, held in between; SI units of each coordinate). A sampled
+        signal: needs ``method="rk4"`` (CVODES stalls on its jumps at tight tolerances).
+    seed : int
+        Seed of the noise generator (results are reproducible).
 
     Returns
     -------
     SimulationResult
-        Stops early, with ``event`` set, at the first sample where ``|det Φ_m|`` or
-        ``|det Φ_r|`` of the controller's model falls below its threshold, or where the
-        integrator fails; no NaN/Inf reaches the result.
+        ``u`` is the input actually applied (after noise and saturation). Stops early, with
+        ``event`` set, at the first sample where ``|det Φ_m|`` or ``|det Φ_r|`` of the
+        controller's model falls below its threshold, or where the integrator fails; no
+        NaN/Inf reaches the result.
     """
     t_final = as_positive("t_final", t_final)
     dt = as_positive("dt", dt)
     if method not in ("cvodes", "rk4"):
         raise ValueError(f"method must be 'cvodes' or 'rk4', got {method!r}")
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
     x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz)])
     n_steps = int(round(t_final / dt))
     if n_steps < 1 or abs(n_steps * dt - t_final) > 1e-9 * max(1.0, t_final):
         raise ValueError(f"t_final ({t_final}) must be a positive multiple of dt ({dt})")
-    ode = closed_loop(plant, controller, trajectory).expand()
+    u_max = None if u_max is None else as_gains("u_max", u_max, plant.nz)
+    if noise_std is not None and method != "rk4":
+        raise ValueError("noise_std needs method='rk4': the noise is a sampled, piecewise-constant signal")
+    nx = plant.nq + plant.nz
+    noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx)) * _noise_std(noise_std, nx)
+    loop = closed_loop(plant, controller, trajectory, u_max).expand()
     margins = controller.outputs.functions["margins"]
+    threshold = controller.singularity_threshold
     advancers = {}
 
     def advance(k):
         if k not in advancers:
-            advancers[k] = (_advance_cvodes(ode, dt, k, rtol, atol) if method == "cvodes"
-                            else _advance_rk4(ode, dt, k))
+            advancers[k] = (_advance_cvodes(loop, dt, k, rtol, atol) if method == "cvodes"
+                            else _advance_rk4(loop, dt, k))
         return advancers[k]
 
-    def first_singular(X, times):
-        det_m, det_r, _ = margins.map(X.shape[1])(X[:plant.nq, :])
+    def first_event(X, times):
+        """Index and event of the first non-finite or singular sample of ``X``, if any."""
+        finite = np.all(np.isfinite(X), axis=0)
+        det_m, det_r, _ = margins.map(X.shape[1])(np.where(finite, X, 0.0)[:plant.nq, :])
+        events = []
+        if not finite.all():
+            i = int(np.argmin(finite))
+            events.append((i, SingularityEvent("integrator_failure", float(times[i]), float("nan"),
+                                               f"{plant.name}: non-finite state at t = {times[i]:.6g} s")))
         for name, d in (("det_Phi_m", np.asarray(det_m).ravel()), ("det_Phi_r", np.asarray(det_r).ravel())):
-            bad = ~(np.abs(d) >= controller.singularity_threshold) | ~np.all(np.isfinite(X), axis=0)
-            if bad.any():
-                i = int(np.argmax(bad))
-                yield i, SingularityEvent(name, float(times[i]), float(d[i]), str(
-                    SingularConfigurationError(name, float(d[i]), controller.singularity_threshold,
-                                               float(times[i]), plant.name)))
+            low = finite & ~(np.abs(d) >= threshold)
+            if low.any():
+                i = int(np.argmax(low))
+                message = str(SingularConfigurationError(name, float(d[i]), threshold, float(times[i]), plant.name))
+                events.append((i, SingularityEvent(name, float(times[i]), float(d[i]), message)))
+        return min(events, key=lambda e: e[0]) if events else None
 
-    states, event, done = [x0[:, None]], None, 0
     try:
         controller.check_regular(*(float(v) for v in margins(x0[:plant.nq])[:2]), time=0.0)
     except SingularConfigurationError as exc:
         raise SingularConfigurationError(exc.condition, exc.value, exc.threshold, 0.0,
                                          plant.name) from None
+    states, event, done = [x0[:, None]], None, 0
     while done < n_steps and event is None:
         k = min(chunk, n_steps - done)
         times = dt * np.arange(done + 1, done + k + 1)
         try:
-            X = advance(k)(states[-1][:, -1], dt * done)
+            X = advance(k)(states[-1][:, -1], dt * done, noise[done:done + k].T)
         except RuntimeError as exc:
             event = SingularityEvent("integrator_failure", float(times[0]), float("nan"),
                                      f"{plant.name}: integrator failed after t = {dt * done:.6g} s: "
                                      f"{str(exc).splitlines()[0]}")
             break
-        hits = sorted(first_singular(X, times), key=lambda hit: hit[0])
-        if hits:
-            i, event = hits[0]
+        hit = first_event(X, times)
+        if hit:
+            i, event = hit
             X = X[:, :i]
         states.append(X)
         done += k
     X = np.hstack(states).T
-    return result_from_states(plant, controller, trajectory, dt * np.arange(X.shape[0]), X, method, event)
+    t = dt * np.arange(X.shape[0])
+    u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[:t.size].T)[1]).T
+    return result_from_states(plant, controller, trajectory, t, X, method, event, u)
 
 
-def result_from_states(plant, controller, trajectory, t, X, method, event=None) -> SimulationResult:
-    """Evaluate outputs, errors, inputs and margins along sampled states ``X`` (N, nq + nz)."""
+def result_from_states(plant, controller, trajectory, t, X, method, event=None, u=None) -> SimulationResult:
+    """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz); the
+    inputs ``u`` (N, nz) default to the controller's law at the exact states."""
     n = X.shape[0]
     q, z = X[:, :plant.nq], X[:, plant.nq:]
     outputs = controller.outputs
@@ -248,7 +299,8 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None) 
     y = np.asarray(plant_outputs.functions["y"].map(n)(q.T)).T
     Phi = np.asarray(plant_outputs.functions["Phi"].map(n)(q.T))
     y_dot = np.einsum("inj,jn->ni", Phi.reshape(outputs.ny, n, plant.nz), z.T)
-    u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
+    if u is None:
+        u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
     det_m, det_r, _ = outputs.functions["margins"].map(n)(q.T)
     return SimulationResult(t=t, q=q, z=z, y=y, yd=yd, e=y - yd, y_dot=y_dot, yd_dot=yd_dot,
                             e_dot=y_dot - yd_dot, u=u, det_Phi_m=np.asarray(det_m).ravel(),

@@ -1,0 +1,71 @@
+"""Beyond the paper: parameter mismatch, measurement noise and torque saturation degrade gracefully."""
+import numpy as np
+import pytest
+
+import mm_casadi as mm
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return mm.paper_scenario(t_final=5.0)
+
+
+@pytest.fixture(scope="module")
+def nominal(scenario):
+    return scenario.run(method="rk4")
+
+
+def scaled_plant(factor, names=("m_p", "I_p", "m_w", "I_w", "I_wd", "m1", "I1", "m2", "I2", "m3", "I3")):
+    P = mm.RobotParameters()
+    return mm.paper_robot(**{k: getattr(P, k) * factor for k in names})
+
+
+def deviation(result):
+    return np.abs(result.e - result.closed_form(100, 100)).max()
+
+
+@pytest.mark.parametrize("factor", [0.8, 1.2])
+def test_inertial_mismatch_gives_bounded_errors(scenario, factor):
+    result = scenario.run(plant=scaled_plant(factor))
+    assert result.completed
+    assert 1e-4 < deviation(result) < 0.05  # visibly off the closed form, but bounded
+    # the wrong weight leaves a steady z_p offset ≈ Δ(m g)/K_p; the other outputs converge
+    assert np.abs(result.e[-1, :4]).max() < 0.05
+    assert np.abs(result.e[-1, 4]) < 0.05 and np.all(np.isfinite(result.u))
+
+
+def test_wheel_radius_mismatch_is_tolerated(scenario):
+    result = scenario.run(plant=mm.paper_robot(r=0.08 * 1.2))
+    assert result.completed and deviation(result) < 0.2
+
+
+def test_zero_noise_is_no_noise_and_noise_is_reproducible(scenario, nominal):
+    quiet = scenario.run(method="rk4", noise_std=0.0)
+    np.testing.assert_array_equal(quiet.q, nominal.q)
+    a = scenario.run(method="rk4", noise_std=1e-3, seed=7)
+    b = scenario.run(method="rk4", noise_std=1e-3, seed=7)
+    c = scenario.run(method="rk4", noise_std=1e-3, seed=8)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert np.abs(a.q - c.q).max() > 0
+    assert 1e-5 < deviation(a) < 0.02  # noise shows, the loop stays near the closed form
+    assert np.abs(a.u - nominal.u).max() > 0.1  # the recorded u is the noisy one applied
+
+
+def test_saturation_bounds_the_applied_torque(scenario, nominal):
+    limits = np.array([60.0, 60.0, 20.0, 20.0, 3.0])
+    result = scenario.run(method="rk4", u_max=limits)
+    assert result.completed
+    assert np.all(np.abs(result.u) <= limits + 1e-12)
+    assert np.abs(nominal.u).max(axis=0)[0] > limits[0]  # it was active
+    assert deviation(result) > 1e-4 and np.abs(result.e[-1]).max() < 0.01
+    loose = scenario.run(method="rk4", u_max=1e6)
+    np.testing.assert_allclose(loose.q, nominal.q, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(noise_std=1e-3, method="cvodes"), "rk4"), (dict(noise_std=-1.0, method="rk4"), "noise_std"),
+    (dict(u_max=-5.0), "u_max"), (dict(u_max=[1, 2]), "u_max"), (dict(chunk=0), "chunk"),
+])
+def test_robustness_options_are_validated(scenario, kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        scenario.run(**kwargs)
