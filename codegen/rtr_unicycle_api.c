@@ -7,9 +7,9 @@
 #include "rtr_unicycle_api.h"
 
 static int all_finite(const double* x, long n) {
-  for (long i = 0; i < n; ++i)
-    if (!isfinite(x[i])) return 0;
-  return 1;
+  double acc = 0.0;
+  for (long i = 0; i < n; ++i) acc += x[i] * 0.0; /* NaN iff some x[i] is NaN or +-Inf */
+  return acc == 0.0;
 }
 
 static int regular(double det_m, double det_r, double threshold) {
@@ -42,6 +42,13 @@ int rtr_unicycle_control(const double* q, const double* z, const double* yd, con
   if (!all_finite(u_local, RTR_UNICYCLE_NZ)) return RTR_UNICYCLE_NONFINITE_OUTPUT;
   memcpy(u, u_local, sizeof u_local);
   return RTR_UNICYCLE_OK;
+}
+
+int rtr_unicycle_control_packed(const double* in, const double* gains, double threshold, double* out) {
+  const double* yd = in + RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ;
+  if (!in || !gains || !out) return RTR_UNICYCLE_BAD_ARGUMENT;
+  return rtr_unicycle_control(in, in + RTR_UNICYCLE_NQ, yd, yd + RTR_UNICYCLE_NY, yd + 2 * RTR_UNICYCLE_NY, gains,
+                         gains + RTR_UNICYCLE_NY, threshold, out, out + RTR_UNICYCLE_NZ);
 }
 
 long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const double* YD,

@@ -29,6 +29,10 @@ int rtr_unicycle_control(const double* q, const double* z, const double* yd, con
                     const double* yd_ddot, const double* Kp, const double* Kd, double threshold,
                     double* u, double* margins);
 
+/* The same with the inputs packed: in = (q, z, yd, yd_dot, yd_ddot) (NQ + NZ + 3 NY),
+ * gains = (Kp, Kd) (2 NY), out = (u, det_Phi_m, det_Phi_r) (NZ + 2; u written only when OK). */
+int rtr_unicycle_control_packed(const double* in, const double* gains, double threshold, double* out);
+
 /* The same for n rows; status[i] per row, U rows that are not OK are set to NaN.
  * Returns the number of rows whose status is not OK, or -BAD_ARGUMENT. */
 long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const double* YD,

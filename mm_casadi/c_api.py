@@ -42,6 +42,10 @@ int ${name}_control(const double* q, const double* z, const double* yd, const do
                     const double* yd_ddot, const double* Kp, const double* Kd, double threshold,
                     double* u, double* margins);
 
+/* The same with the inputs packed: in = (q, z, yd, yd_dot, yd_ddot) (NQ + NZ + 3 NY),
+ * gains = (Kp, Kd) (2 NY), out = (u, det_Phi_m, det_Phi_r) (NZ + 2; u written only when OK). */
+int ${name}_control_packed(const double* in, const double* gains, double threshold, double* out);
+
 /* The same for n rows; status[i] per row, U rows that are not OK are set to NaN.
  * Returns the number of rows whose status is not OK, or -BAD_ARGUMENT. */
 long ${name}_law_batch(long n, const double* Q, const double* Z, const double* YD,
@@ -77,9 +81,9 @@ _SOURCE = Template(r"""/* ${name}_api.c — C API of the decoupling controller "
 #include "${name}_api.h"
 
 static int all_finite(const double* x, long n) {
-  for (long i = 0; i < n; ++i)
-    if (!isfinite(x[i])) return 0;
-  return 1;
+  double acc = 0.0;
+  for (long i = 0; i < n; ++i) acc += x[i] * 0.0; /* NaN iff some x[i] is NaN or +-Inf */
+  return acc == 0.0;
 }
 
 static int regular(double det_m, double det_r, double threshold) {
@@ -112,6 +116,13 @@ int ${name}_control(const double* q, const double* z, const double* yd, const do
   if (!all_finite(u_local, ${NAME}_NZ)) return ${NAME}_NONFINITE_OUTPUT;
   memcpy(u, u_local, sizeof u_local);
   return ${NAME}_OK;
+}
+
+int ${name}_control_packed(const double* in, const double* gains, double threshold, double* out) {
+  const double* yd = in + ${NAME}_NQ + ${NAME}_NZ;
+  if (!in || !gains || !out) return ${NAME}_BAD_ARGUMENT;
+  return ${name}_control(in, in + ${NAME}_NQ, yd, yd + ${NAME}_NY, yd + 2 * ${NAME}_NY, gains,
+                         gains + ${NAME}_NY, threshold, out, out + ${NAME}_NZ);
 }
 
 long ${name}_law_batch(long n, const double* Q, const double* Z, const double* YD,
@@ -214,6 +225,8 @@ _llp = ctypes.POINTER(ctypes.c_longlong)
 
 _SIGNATURES = {
     "control": (ctypes.c_int, [_dp] * 7 + [ctypes.c_double, _dp, _dp]),
+    # addresses as plain integers: the fast path of CompiledController.torque
+    "control_packed": (ctypes.c_int, [ctypes.c_void_p] * 2 + [ctypes.c_double, ctypes.c_void_p]),
     "law_batch": (ctypes.c_long, [ctypes.c_long] + [_dp] * 7 + [ctypes.c_double, _dp, _dp, _ip]),
     "margins_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp]),
     "outputs": (ctypes.c_int, [_dp, _dp]),

@@ -67,7 +67,12 @@ class GeneratedCode:
 def _functions(controller, trajectory, dt: float, steps: int) -> dict:
     robot, out = controller.robot, controller.outputs
     name = robot.name
-    step = rk4_step(closed_loop(robot, controller, trajectory), dt, f"{name}_rk4_step")
+    # One SX graph of the right-hand side (cse shares the sin/cos and Lagrangian terms of law and
+    # plant), called four times per RK4 step: compact C, no duplicated work.
+    ode = closed_loop(robot, controller, trajectory).expand()
+    ode = ca.Function(f"{name}_closed_loop", ode.sx_in(), ode.call(ode.sx_in()), ode.name_in(), ode.name_out(),
+                      {"cse": True})
+    step = rk4_step(ode, dt, f"{name}_rk4_step", symbolic=ca.MX)
     margins = out.functions["margins"]
     nx = robot.nq + robot.nz
     xt = ca.MX.sym("xt", nx + 1)

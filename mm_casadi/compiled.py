@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import ctypes
 import tempfile
+import threading
 
 import numpy as np
 
@@ -45,6 +46,9 @@ class CompiledController:
         self._f = library.functions
         self._Kp = np.ascontiguousarray(controller.Kp, dtype=float)
         self._Kd = np.ascontiguousarray(controller.Kd, dtype=float)
+        self._gains = np.concatenate([self._Kp, self._Kd])
+        self._gains_address = self._gains.ctypes.data
+        self._local = threading.local()  # per-thread buffers of the fast path
         self._threshold = float(controller.singularity_threshold)
         self.nq, self.nz, self.ny = controller.robot.nq, controller.robot.nz, controller.outputs.ny
         self.traj_steps, self.dt = int(library.manifest["traj_steps"]), float(library.manifest["dt"])
@@ -67,8 +71,34 @@ class CompiledController:
         raise LibraryError(f"{self.name}: C call failed with status {status} "
                            f"({_CODE_NAMES.get(status, 'unknown')}){where}")
 
+    def _buffers(self):
+        try:
+            return self._local.buffers
+        except AttributeError:
+            packed, out = np.empty(self.nq + self.nz + 3 * self.ny), np.empty(self.nz + 2)
+            self._local.buffers = (packed, out, packed.ctypes.data, out.ctypes.data)
+            return self._local.buffers
+
     def torque(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
-        """``u`` (nz,) for one state, as :meth:`DecouplingController.torque`."""
+        """``u`` (nz,) for one state, as :meth:`DecouplingController.torque`.
+
+        The fast path packs 1-D inputs of the right lengths into a per-thread buffer for one C
+        call, which checks finiteness and regularity itself; anything else, and any non-OK
+        status, goes through the fully validated path for a precise error.
+        """
+        packed, out, packed_address, out_address = self._buffers()
+        try:
+            if (len(q) != self.nq or len(z) != self.nz or len(yd) != self.ny
+                    or len(yd_dot) != self.ny or len(yd_ddot) != self.ny):
+                raise ValueError
+            np.concatenate((q, z, yd, yd_dot, yd_ddot), out=packed)
+        except (TypeError, ValueError):
+            return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
+        if self._f["control_packed"](packed_address, self._gains_address, self._threshold, out_address):
+            return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
+        return out[:self.nz].copy()
+
+    def _torque_checked(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
         args = [as_vector("q", q, self.nq), as_vector("z", z, self.nz), as_vector("yd", yd, self.ny),
                 as_vector("yd_dot", yd_dot, self.ny), as_vector("yd_ddot", yd_ddot, self.ny)]
         u, margins = np.empty(self.nz), np.empty(2)

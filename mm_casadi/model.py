@@ -12,13 +12,37 @@ from .parameters import RobotParameters
 from .platforms import Platform, UnicyclePlatform
 
 __all__ = ["MobileManipulator", "Dynamics", "build_model", "paper_robot",
-           "coriolis_matrix", "correction_C_K", "time_derivative"]
+           "coriolis_matrix", "correction_C_K", "time_derivative", "spd_solve"]
 
 
 def time_derivative(matrix: ca.SX, q: ca.SX, qdot) -> ca.SX:
     """``d/dt matrix(q)`` along ``q̇ = qdot`` (directional derivative, same shape)."""
     rows, cols = matrix.shape
     return ca.reshape(ca.jtimes(ca.vec(matrix), q, qdot), rows, cols)
+
+
+def spd_solve(A: ca.SX, b: ca.SX) -> ca.SX:
+    """``A⁻¹ b`` for a symmetric positive definite SX matrix by LDLᵀ without pivoting.
+
+    Stable for SPD matrices (Property 1: ``Q*`` is one), exploits structural zeros and needs
+    no square roots: far fewer operations than a symbolic QR ``solve``.
+    """
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    D, inv_D = [None] * n, [None] * n
+    dot = lambda i, j, upto: sum((L[i][k] * L[j][k] * D[k] for k in range(upto)), ca.SX(0))  # noqa: E731
+    for j in range(n):
+        D[j] = A[j, j] - dot(j, j, j)
+        inv_D[j] = 1 / D[j]
+        for i in range(j + 1, n):
+            L[i][j] = (A[i, j] - dot(i, j, j)) * inv_D[j]
+    y = [None] * n
+    for i in range(n):  # L y = b
+        y[i] = b[i] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0))
+    x = [None] * n
+    for i in reversed(range(n)):  # D Lᵀ x = y
+        x[i] = y[i] * inv_D[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
+    return ca.vertcat(*x)
 
 
 def coriolis_matrix(M: ca.SX, q: ca.SX, qdot: ca.SX, factorisation: str = "christoffel") -> ca.SX:
@@ -193,12 +217,13 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
 
     qdot_z = ca.mtimes(G_f, z)
     G_f_dot = time_derivative(G_f, q, qdot_z)
-    Q_star = ca.mtimes([G_f.T, M, G_f])
+    T_z = ca.substitute(T, qdot, qdot_z)
+    Q_star = ca.hessian(T_z, z)[0]  # = G_fᵀ M G_f, without forming M
     C_star = ca.mtimes(G_f.T, ca.mtimes(ca.substitute(C, qdot, qdot_z), G_f) + ca.mtimes(M, G_f_dot))
     D_star = ca.mtimes(G_f.T, D)
     B_star = ca.mtimes(G_f.T, B)
     C_K = correction_C_K(Q_star, C_star, q, qdot_z)
-    energy = ca.substitute(T, qdot, qdot_z) + V
+    energy = T_z + V
 
     # Inverse dynamics τ = d/dt(∂T/∂q̇) − ∂T/∂q + ∂V/∂q by AD, then u = (B*)⁻¹ G_fᵀ τ.
     dT_dqdot = ca.gradient(T, qdot)
@@ -214,7 +239,9 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     if invariant:
         Q_star, C_star, D_star, B_star, C_K, u_inverse = ca.substitute(
             [Q_star, C_star, D_star, B_star, C_K, u_inverse], invariant, [ca.SX(0)] * len(invariant))
-    zdot_forward = ca.solve(Q_star, ca.mtimes(B_star, u) - ca.mtimes(C_star, z) - D_star)
+    # Forward dynamics: the bias C* z + D* is B* u_inverse(q, z, ż = 0), by the same AD.
+    bias = ca.mtimes(B_star, ca.substitute(u_inverse, zdot, ca.SX.zeros(zdot.shape)))
+    zdot_forward = spd_solve(Q_star, ca.mtimes(B_star, u) - bias)
 
     def fn(key, inputs, outputs, in_names, out_names):
         return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names, {"cse": True})

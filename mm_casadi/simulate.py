@@ -134,13 +134,15 @@ def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
                        ["t", "x", "noise"], ["xdot", "u"])
 
 
-def rk4_step(ode: ca.Function, dt: float, name: str) -> ca.Function:
+def rk4_step(ode: ca.Function, dt: float, name: str, symbolic=None) -> ca.Function:
     """One classical RK4 step ``(x, t, *held) -> x(t + dt)`` of ``ode(t, x, *held)``.
 
     Inputs of ``ode`` after ``(t, x)`` are held constant over the step; its first output is
-    ``ẋ``. SX or MX like ``ode``.
+    ``ẋ``. The step is built with ``symbolic`` (``ca.SX`` inlines ``ode`` four times,
+    ``ca.MX`` calls it); by default the type of ``ode``.
     """
-    sym = ca.MX.sym if ode.is_a("MXFunction") else ca.SX.sym
+    symbolic = symbolic or (ca.MX if ode.is_a("MXFunction") else ca.SX)
+    sym = symbolic.sym
     t, x = sym("t"), sym("x", ode.size1_in(1))
     held = [sym(ode.name_in(i), ode.sparsity_in(i).shape[0]) for i in range(2, ode.n_in())]
     f = lambda tk, xk: ode.call([tk, xk, *held])[0]  # noqa: E731
