@@ -37,6 +37,7 @@ extern "C" {
 #define casadi_f11 CASADI_PREFIX(f11)
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
+#define casadi_f14 CASADI_PREFIX(f14)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -1022,8 +1023,121 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_margins_work_bytes(casadi_int *sz_arg, cas
   return 0;
 }
 
-/* rtr_unicycle_y:(q[8])->(y[5]) */
+/* rtr_unicycle_dets:(q[8])->(det_Phi_m,det_Phi_r) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=1.;
+  a01=5.;
+  a02=2.9999999999999999e-01;
+  a03=2.0000000000000001e-01;
+  a04=arg[0]? arg[0][7] : 0;
+  a05=cos(a04);
+  a05=(a03*a05);
+  a02=(a02+a05);
+  a05=arg[0]? arg[0][5] : 0;
+  a06=sin(a05);
+  a07=(a02*a06);
+  a08=(a01*a07);
+  a08=(a00-a08);
+  a09=-5.;
+  a05=cos(a05);
+  a02=(a02*a05);
+  a10=(a03+a02);
+  a11=(a09*a10);
+  a08=(a08*a11);
+  a09=(a09*a07);
+  a00=(a00-a09);
+  a01=(a01*a10);
+  a00=(a00*a01);
+  a08=(a08-a00);
+  if (res[0]!=0) res[0][0]=a08;
+  a04=sin(a04);
+  a03=(a03*a04);
+  a06=(a06*a03);
+  a07=(a07*a06);
+  a05=(a05*a03);
+  a02=(a02*a05);
+  a07=(a07+a02);
+  a07=(-a07);
+  if (res[1]!=0) res[1][0]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_dets(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_dets_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_dets_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_dets_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_dets_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_dets_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_dets_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_dets_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_dets_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "det_Phi_m";
+    case 1: return "det_Phi_r";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* rtr_unicycle_y:(q[8])->(y[5]) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=arg[0]? arg[0][0] : 0;
   a1=arg[0]? arg[0][2] : 0;
@@ -1063,7 +1177,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_y(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f2(arg, res, iw, w, mem);
+  return casadi_f3(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_y_checkout(void) {
@@ -1134,7 +1248,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_y_work_bytes(casadi_int *sz_arg, casadi_in
 }
 
 /* rtr_unicycle_forward:(q[8],z[5],u[5])->(qdot[8],zdot[5]) */
-static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -1732,7 +1846,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_forward(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f3(arg, res, iw, w, mem);
+  return casadi_f4(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_forward_checkout(void) {
@@ -1809,7 +1923,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_forward_work_bytes(casadi_int *sz_arg, cas
 }
 
 /* paper_desired:(t)->(yd[5],yd_dot[5],yd_ddot[5]) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][0] : 0;
   a1=(2.*a0);
@@ -1847,7 +1961,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 /* rtr_unicycle_desired:(t)->(yd[5],yd_dot[5],yd_ddot[5]) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+3, w0, *w1=w+4, *w2=w+9, *w3=w+14;
   const casadi_real **arg1=arg+1;
   /* #0: @0 = input[0][0] */
@@ -1857,7 +1971,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w1;
   res1[1]=w2;
   res1[2]=w3;
-  if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
   /* #2: output[0][0] = @1 */
   casadi_copy(w1, 5, res[0]);
   /* #3: output[1][0] = @2 */
@@ -1868,7 +1982,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_desired(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f4(arg, res, iw, w, mem);
+  return casadi_f5(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_desired_checkout(void) {
@@ -1943,7 +2057,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_desired_work_bytes(casadi_int *sz_arg, cas
 }
 
 /* rtr_unicycle_closed_loop:(t,x[13],noise[13])->(xdot[13],u[5]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -3152,7 +3266,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 /* rtr_unicycle_rk4_step:(x[13],t,noise[13])->(x_next[13]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w0=w+123, w1, w2, *w4=w+136, w5, w6, *w7=w+149, *w8=w+162;
   const casadi_real **arg1=arg+3, *cr, *cs, *wr0, *wr3;
@@ -3170,7 +3284,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=wr3;
   res1[0]=w4;
   res1[1]=0;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #5: @5 = 0.0005 */
   w5 = 5.0000000000000001e-04;
   /* #6: @5 = (@5+@2) */
@@ -3187,7 +3301,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=wr3;
   res1[0]=w8;
   res1[1]=0;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #11: @7 = (2.*@8) */
   for (i=0, rr=w7, cs=w8; i<13; ++i) *rr++ = (2.* *cs++ );
   /* #12: @4 = (@4+@7) */
@@ -3208,7 +3322,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=wr3;
   res1[0]=w7;
   res1[1]=0;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #19: @8 = (2.*@7) */
   for (i=0, rr=w8, cs=w7; i<13; ++i) *rr++ = (2.* *cs++ );
   /* #20: @4 = (@4+@8) */
@@ -3229,7 +3343,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=wr3;
   res1[0]=w8;
   res1[1]=0;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #27: @4 = (@4+@8) */
   for (i=0, rr=w4, cs=w8; i<13; ++i) (*rr++) += (*cs++);
   /* #28: @4 = (@1*@4) */
@@ -3242,7 +3356,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 /* rtr_unicycle_traj_step:(xt[14])->(xt_next[14],det_Phi_m,det_Phi_r) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+3, *rr, w2, *w3=w+192, *w4=w+205, w5, *w6=w+218;
   const casadi_real **arg1=arg+1, *cs, *wr0, *wr1;
   /* #0: @0 = input[0][0] */
@@ -3258,7 +3372,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=(&w2);
   arg1[2]=w3;
   res1[0]=w4;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
   /* #5: output[0][0] = @4 */
   casadi_copy(w4, 13, res[0]);
   /* #6: @2 = 0.001 */
@@ -3285,7 +3399,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* rtr_unicycle_traj_step_acc10:(xt[14])->(xt_next[14x10],det_Phi_m[1x10],det_Phi_r[1x10]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+3, *rr, *w00=w+255, w02, *w03=w+269, *w04=w+282, w05, *w06=w+295, w07, w08, w09, w10;
   casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
@@ -3304,7 +3418,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=(&w02);
   arg1[2]=w03;
   res1[0]=w04;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
   /* #5: output[0][0] = @4 */
   casadi_copy(w04, 13, res[0]);
   /* #6: @2 = 0.001 */
@@ -3324,7 +3438,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w02);
   res1[2]=(&w05);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][2] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+14);
   /* #13: {@0, @7, @8} = rtr_unicycle_traj_step(@6) */
@@ -3332,7 +3446,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w00;
   res1[1]=(&w07);
   res1[2]=(&w08);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #14: output[0][3] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+28);
   /* #15: {@6, @9, @10} = rtr_unicycle_traj_step(@0) */
@@ -3340,7 +3454,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w09);
   res1[2]=(&w10);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #16: output[0][4] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+42);
   /* #17: {@0, @11, @12} = rtr_unicycle_traj_step(@6) */
@@ -3348,7 +3462,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w00;
   res1[1]=(&w11);
   res1[2]=(&w12);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][5] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+56);
   /* #19: {@6, @13, @14} = rtr_unicycle_traj_step(@0) */
@@ -3356,7 +3470,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w13);
   res1[2]=(&w14);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][6] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+70);
   /* #21: {@0, @15, @16} = rtr_unicycle_traj_step(@6) */
@@ -3364,7 +3478,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w00;
   res1[1]=(&w15);
   res1[2]=(&w16);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #22: output[0][7] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+84);
   /* #23: {@6, @17, @18} = rtr_unicycle_traj_step(@0) */
@@ -3372,7 +3486,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w17);
   res1[2]=(&w18);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][8] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+98);
   /* #25: {@0, @19, @20} = rtr_unicycle_traj_step(@6) */
@@ -3380,7 +3494,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w00;
   res1[1]=(&w19);
   res1[2]=(&w20);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #26: output[0][9] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+112);
   /* #27: {@6, @21, @22} = rtr_unicycle_traj_step(@0) */
@@ -3388,7 +3502,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w21);
   res1[2]=(&w22);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #28: output[0][10] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+126);
   /* #29: @23 = @4[:8] */
@@ -3443,7 +3557,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* rtr_unicycle_traj_step_acc10_acc10:(xt[14])->(xt_next[14x100],det_Phi_m[1x100],det_Phi_r[1x100]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+3, *rr, *w00=w+350, w02, *w03=w+364, *w04=w+377, w05, *w06=w+390, w07, w08, w09, w10;
   casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
@@ -3463,7 +3577,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=(&w02);
   arg1[2]=w03;
   res1[0]=w04;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
   /* #5: output[0][0] = @4 */
   casadi_copy(w04, 13, res[0]);
   /* #6: @2 = 0.001 */
@@ -3483,7 +3597,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w02);
   res1[2]=(&w05);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][2] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+14);
   /* #13: {@0, @7, @8} = rtr_unicycle_traj_step(@6) */
@@ -3491,7 +3605,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w00;
   res1[1]=(&w07);
   res1[2]=(&w08);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #14: output[0][3] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+28);
   /* #15: {@6, @9, @10} = rtr_unicycle_traj_step(@0) */
@@ -3499,7 +3613,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w09);
   res1[2]=(&w10);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #16: output[0][4] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+42);
   /* #17: {@0, @11, @12} = rtr_unicycle_traj_step(@6) */
@@ -3507,7 +3621,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w00;
   res1[1]=(&w11);
   res1[2]=(&w12);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][5] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+56);
   /* #19: {@6, @13, @14} = rtr_unicycle_traj_step(@0) */
@@ -3515,7 +3629,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w13);
   res1[2]=(&w14);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][6] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+70);
   /* #21: {@0, @15, @16} = rtr_unicycle_traj_step(@6) */
@@ -3523,7 +3637,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w00;
   res1[1]=(&w15);
   res1[2]=(&w16);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #22: output[0][7] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+84);
   /* #23: {@6, @17, @18} = rtr_unicycle_traj_step(@0) */
@@ -3531,7 +3645,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w17);
   res1[2]=(&w18);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][8] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+98);
   /* #25: {@0, @19, @20} = rtr_unicycle_traj_step(@6) */
@@ -3539,7 +3653,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w00;
   res1[1]=(&w19);
   res1[2]=(&w20);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #26: output[0][9] = @0 */
   if (res[0]) casadi_copy(w00, 14, res[0]+112);
   /* #27: {@6, @21, @22} = rtr_unicycle_traj_step(@0) */
@@ -3547,7 +3661,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w21);
   res1[2]=(&w22);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #28: output[0][10] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+126);
   /* #29: {@23, @24, @25} = rtr_unicycle_traj_step_acc10(@6) */
@@ -3555,7 +3669,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w23;
   res1[1]=w24;
   res1[2]=w25;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][11] = @23 */
   if (res[0]) casadi_copy(w23, 140, res[0]+140);
   /* #31: {NULL, @6} = horzsplit(@23) */
@@ -3565,7 +3679,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w23;
   res1[1]=w26;
   res1[2]=w27;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #33: output[0][12] = @23 */
   if (res[0]) casadi_copy(w23, 140, res[0]+280);
   /* #34: {NULL, @6} = horzsplit(@23) */
@@ -3575,7 +3689,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w23;
   res1[1]=w28;
   res1[2]=w29;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][13] = @23 */
   if (res[0]) casadi_copy(w23, 140, res[0]+420);
   /* #37: {NULL, @6} = horzsplit(@23) */
@@ -3585,7 +3699,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w23;
   res1[1]=w30;
   res1[2]=w31;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #39: output[0][14] = @23 */
   if (res[0]) casadi_copy(w23, 140, res[0]+560);
   /* #40: {NULL, @6} = horzsplit(@23) */
@@ -3595,7 +3709,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w23;
   res1[1]=w32;
   res1[2]=w33;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][15] = @23 */
   if (res[0]) casadi_copy(w23, 140, res[0]+700);
   /* #43: {NULL, @6} = horzsplit(@23) */
@@ -3605,7 +3719,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w23;
   res1[1]=w34;
   res1[2]=w35;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #45: output[0][16] = @23 */
   if (res[0]) casadi_copy(w23, 140, res[0]+840);
   /* #46: {NULL, @6} = horzsplit(@23) */
@@ -3615,7 +3729,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w23;
   res1[1]=w36;
   res1[2]=w37;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][17] = @23 */
   if (res[0]) casadi_copy(w23, 140, res[0]+980);
   /* #49: {NULL, @6} = horzsplit(@23) */
@@ -3625,7 +3739,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w23;
   res1[1]=w38;
   res1[2]=w39;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #51: output[0][18] = @23 */
   if (res[0]) casadi_copy(w23, 140, res[0]+1120);
   /* #52: {NULL, @6} = horzsplit(@23) */
@@ -3635,7 +3749,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w23;
   res1[1]=w40;
   res1[2]=w41;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][19] = @23 */
   if (res[0]) casadi_copy(w23, 140, res[0]+1260);
   /* #55: @42 = @4[:8] */
@@ -3726,7 +3840,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* rtr_unicycle_traj_step_acc10_acc10_acc10:(xt[14])->(xt_next[14x1000],det_Phi_m[1x1000],det_Phi_r[1x1000]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+3, *rr, *w00=w+765, w02, *w03=w+779, *w04=w+792, w05, *w06=w+805, *w07=w+819, w08, w09, *w10=w+833;
   casadi_real w11, w12, *w13=w+847, w14, w15, *w16=w+861, w17, w18, *w19=w+875, w20, w21, *w22=w+889;
@@ -3749,7 +3863,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=(&w02);
   arg1[2]=w03;
   res1[0]=w04;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
   /* #5: output[0][0] = @4 */
   casadi_copy(w04, 13, res[0]);
   /* #6: @2 = 0.001 */
@@ -3769,7 +3883,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w06;
   res1[1]=(&w02);
   res1[2]=(&w05);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][2] = @6 */
   if (res[0]) casadi_copy(w06, 14, res[0]+14);
   /* #13: {@7, @8, @9} = rtr_unicycle_traj_step(@6) */
@@ -3777,7 +3891,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w07;
   res1[1]=(&w08);
   res1[2]=(&w09);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #14: output[0][3] = @7 */
   if (res[0]) casadi_copy(w07, 14, res[0]+28);
   /* #15: {@10, @11, @12} = rtr_unicycle_traj_step(@7) */
@@ -3785,7 +3899,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w10;
   res1[1]=(&w11);
   res1[2]=(&w12);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #16: output[0][4] = @10 */
   if (res[0]) casadi_copy(w10, 14, res[0]+42);
   /* #17: {@13, @14, @15} = rtr_unicycle_traj_step(@10) */
@@ -3793,7 +3907,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w13;
   res1[1]=(&w14);
   res1[2]=(&w15);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][5] = @13 */
   if (res[0]) casadi_copy(w13, 14, res[0]+56);
   /* #19: {@16, @17, @18} = rtr_unicycle_traj_step(@13) */
@@ -3801,7 +3915,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w16;
   res1[1]=(&w17);
   res1[2]=(&w18);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][6] = @16 */
   if (res[0]) casadi_copy(w16, 14, res[0]+70);
   /* #21: {@19, @20, @21} = rtr_unicycle_traj_step(@16) */
@@ -3809,7 +3923,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w19;
   res1[1]=(&w20);
   res1[2]=(&w21);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #22: output[0][7] = @19 */
   if (res[0]) casadi_copy(w19, 14, res[0]+84);
   /* #23: {@22, @23, @24} = rtr_unicycle_traj_step(@19) */
@@ -3817,7 +3931,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w22;
   res1[1]=(&w23);
   res1[2]=(&w24);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][8] = @22 */
   if (res[0]) casadi_copy(w22, 14, res[0]+98);
   /* #25: {@25, @26, @27} = rtr_unicycle_traj_step(@22) */
@@ -3825,7 +3939,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w25;
   res1[1]=(&w26);
   res1[2]=(&w27);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #26: output[0][9] = @25 */
   if (res[0]) casadi_copy(w25, 14, res[0]+112);
   /* #27: {@28, @29, @30} = rtr_unicycle_traj_step(@25) */
@@ -3833,7 +3947,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w28;
   res1[1]=(&w29);
   res1[2]=(&w30);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #28: output[0][10] = @28 */
   if (res[0]) casadi_copy(w28, 14, res[0]+126);
   /* #29: {@31, @32, @33} = rtr_unicycle_traj_step_acc10(@28) */
@@ -3841,7 +3955,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w31;
   res1[1]=w32;
   res1[2]=w33;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][11] = @31 */
   if (res[0]) casadi_copy(w31, 140, res[0]+140);
   /* #31: {NULL, @34} = horzsplit(@31) */
@@ -3851,7 +3965,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w35;
   res1[1]=w36;
   res1[2]=w37;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #33: output[0][12] = @35 */
   if (res[0]) casadi_copy(w35, 140, res[0]+280);
   /* #34: {NULL, @34} = horzsplit(@35) */
@@ -3861,7 +3975,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w38;
   res1[1]=w39;
   res1[2]=w40;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][13] = @38 */
   if (res[0]) casadi_copy(w38, 140, res[0]+420);
   /* #37: {NULL, @34} = horzsplit(@38) */
@@ -3871,7 +3985,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w41;
   res1[1]=w42;
   res1[2]=w43;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #39: output[0][14] = @41 */
   if (res[0]) casadi_copy(w41, 140, res[0]+560);
   /* #40: {NULL, @34} = horzsplit(@41) */
@@ -3881,7 +3995,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w44;
   res1[1]=w45;
   res1[2]=w46;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][15] = @44 */
   if (res[0]) casadi_copy(w44, 140, res[0]+700);
   /* #43: {NULL, @34} = horzsplit(@44) */
@@ -3891,7 +4005,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w47;
   res1[1]=w48;
   res1[2]=w49;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #45: output[0][16] = @47 */
   if (res[0]) casadi_copy(w47, 140, res[0]+840);
   /* #46: {NULL, @34} = horzsplit(@47) */
@@ -3901,7 +4015,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w50;
   res1[1]=w51;
   res1[2]=w52;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][17] = @50 */
   if (res[0]) casadi_copy(w50, 140, res[0]+980);
   /* #49: {NULL, @34} = horzsplit(@50) */
@@ -3911,7 +4025,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w53;
   res1[1]=w54;
   res1[2]=w55;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #51: output[0][18] = @53 */
   if (res[0]) casadi_copy(w53, 140, res[0]+1120);
   /* #52: {NULL, @34} = horzsplit(@53) */
@@ -3921,7 +4035,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w56;
   res1[1]=w57;
   res1[2]=w58;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][19] = @56 */
   if (res[0]) casadi_copy(w56, 140, res[0]+1260);
   /* #55: @59 = horzcat(@0, @6, @7, @10, @13, @16, @19, @22, @25, @28, @31, @35, @38, @41, @44, @47, @50, @53, @56) */
@@ -3952,7 +4066,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w59;
   res1[1]=w60;
   res1[2]=w61;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #58: output[0][20] = @59 */
   if (res[0]) casadi_copy(w59, 1400, res[0]+1400);
   /* #59: {NULL, @0} = horzsplit(@59) */
@@ -3962,7 +4076,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w59;
   res1[1]=w62;
   res1[2]=w63;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #61: output[0][21] = @59 */
   if (res[0]) casadi_copy(w59, 1400, res[0]+2800);
   /* #62: {NULL, @0} = horzsplit(@59) */
@@ -3972,7 +4086,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w59;
   res1[1]=w64;
   res1[2]=w65;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #64: output[0][22] = @59 */
   if (res[0]) casadi_copy(w59, 1400, res[0]+4200);
   /* #65: {NULL, @0} = horzsplit(@59) */
@@ -3982,7 +4096,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w59;
   res1[1]=w66;
   res1[2]=w67;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #67: output[0][23] = @59 */
   if (res[0]) casadi_copy(w59, 1400, res[0]+5600);
   /* #68: {NULL, @0} = horzsplit(@59) */
@@ -3992,7 +4106,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w59;
   res1[1]=w68;
   res1[2]=w69;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #70: output[0][24] = @59 */
   if (res[0]) casadi_copy(w59, 1400, res[0]+7000);
   /* #71: {NULL, @0} = horzsplit(@59) */
@@ -4002,7 +4116,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w59;
   res1[1]=w70;
   res1[2]=w71;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #73: output[0][25] = @59 */
   if (res[0]) casadi_copy(w59, 1400, res[0]+8400);
   /* #74: {NULL, @0} = horzsplit(@59) */
@@ -4012,7 +4126,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w59;
   res1[1]=w72;
   res1[2]=w73;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #76: output[0][26] = @59 */
   if (res[0]) casadi_copy(w59, 1400, res[0]+9800);
   /* #77: {NULL, @0} = horzsplit(@59) */
@@ -4022,7 +4136,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w59;
   res1[1]=w74;
   res1[2]=w75;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #79: output[0][27] = @59 */
   if (res[0]) casadi_copy(w59, 1400, res[0]+11200);
   /* #80: {NULL, @0} = horzsplit(@59) */
@@ -4032,7 +4146,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w59;
   res1[1]=w76;
   res1[2]=w77;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #82: output[0][28] = @59 */
   if (res[0]) casadi_copy(w59, 1400, res[0]+12600);
   /* #83: @78 = @4[:8] */
@@ -4159,7 +4273,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* rtr_unicycle_traj_step_acc10_acc10_acc10_acc10:(xt[14])->(xt_next[14x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+3, *rr, *w000=w+5626, w002, *w003=w+5640, *w004=w+5653, w005, *w006=w+5666, *w007=w+5680, w008, w009, *w010=w+5694;
   casadi_real w011, w012, *w013=w+5708, w014, w015, *w016=w+5722, w017, w018, *w019=w+5736, w020, w021, *w022=w+5750;
@@ -4185,7 +4299,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[1]=(&w002);
   arg1[2]=w003;
   res1[0]=w004;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
   /* #5: output[0][0] = @4 */
   casadi_copy(w004, 13, res[0]);
   /* #6: @2 = 0.001 */
@@ -4205,7 +4319,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w006;
   res1[1]=(&w002);
   res1[2]=(&w005);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][2] = @6 */
   if (res[0]) casadi_copy(w006, 14, res[0]+14);
   /* #13: {@7, @8, @9} = rtr_unicycle_traj_step(@6) */
@@ -4213,7 +4327,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w007;
   res1[1]=(&w008);
   res1[2]=(&w009);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #14: output[0][3] = @7 */
   if (res[0]) casadi_copy(w007, 14, res[0]+28);
   /* #15: {@10, @11, @12} = rtr_unicycle_traj_step(@7) */
@@ -4221,7 +4335,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w010;
   res1[1]=(&w011);
   res1[2]=(&w012);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #16: output[0][4] = @10 */
   if (res[0]) casadi_copy(w010, 14, res[0]+42);
   /* #17: {@13, @14, @15} = rtr_unicycle_traj_step(@10) */
@@ -4229,7 +4343,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w013;
   res1[1]=(&w014);
   res1[2]=(&w015);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][5] = @13 */
   if (res[0]) casadi_copy(w013, 14, res[0]+56);
   /* #19: {@16, @17, @18} = rtr_unicycle_traj_step(@13) */
@@ -4237,7 +4351,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w016;
   res1[1]=(&w017);
   res1[2]=(&w018);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][6] = @16 */
   if (res[0]) casadi_copy(w016, 14, res[0]+70);
   /* #21: {@19, @20, @21} = rtr_unicycle_traj_step(@16) */
@@ -4245,7 +4359,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w019;
   res1[1]=(&w020);
   res1[2]=(&w021);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #22: output[0][7] = @19 */
   if (res[0]) casadi_copy(w019, 14, res[0]+84);
   /* #23: {@22, @23, @24} = rtr_unicycle_traj_step(@19) */
@@ -4253,7 +4367,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w022;
   res1[1]=(&w023);
   res1[2]=(&w024);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][8] = @22 */
   if (res[0]) casadi_copy(w022, 14, res[0]+98);
   /* #25: {@25, @26, @27} = rtr_unicycle_traj_step(@22) */
@@ -4261,7 +4375,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w025;
   res1[1]=(&w026);
   res1[2]=(&w027);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #26: output[0][9] = @25 */
   if (res[0]) casadi_copy(w025, 14, res[0]+112);
   /* #27: {@28, @29, @30} = rtr_unicycle_traj_step(@25) */
@@ -4269,7 +4383,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w028;
   res1[1]=(&w029);
   res1[2]=(&w030);
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #28: output[0][10] = @28 */
   if (res[0]) casadi_copy(w028, 14, res[0]+126);
   /* #29: {@31, @32, @33} = rtr_unicycle_traj_step_acc10(@28) */
@@ -4277,7 +4391,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w031;
   res1[1]=w032;
   res1[2]=w033;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][11] = @31 */
   if (res[0]) casadi_copy(w031, 140, res[0]+140);
   /* #31: {NULL, @34} = horzsplit(@31) */
@@ -4287,7 +4401,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w035;
   res1[1]=w036;
   res1[2]=w037;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #33: output[0][12] = @35 */
   if (res[0]) casadi_copy(w035, 140, res[0]+280);
   /* #34: {NULL, @34} = horzsplit(@35) */
@@ -4297,7 +4411,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w038;
   res1[1]=w039;
   res1[2]=w040;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][13] = @38 */
   if (res[0]) casadi_copy(w038, 140, res[0]+420);
   /* #37: {NULL, @34} = horzsplit(@38) */
@@ -4307,7 +4421,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w041;
   res1[1]=w042;
   res1[2]=w043;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #39: output[0][14] = @41 */
   if (res[0]) casadi_copy(w041, 140, res[0]+560);
   /* #40: {NULL, @34} = horzsplit(@41) */
@@ -4317,7 +4431,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w044;
   res1[1]=w045;
   res1[2]=w046;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][15] = @44 */
   if (res[0]) casadi_copy(w044, 140, res[0]+700);
   /* #43: {NULL, @34} = horzsplit(@44) */
@@ -4327,7 +4441,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w047;
   res1[1]=w048;
   res1[2]=w049;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #45: output[0][16] = @47 */
   if (res[0]) casadi_copy(w047, 140, res[0]+840);
   /* #46: {NULL, @34} = horzsplit(@47) */
@@ -4337,7 +4451,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w050;
   res1[1]=w051;
   res1[2]=w052;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][17] = @50 */
   if (res[0]) casadi_copy(w050, 140, res[0]+980);
   /* #49: {NULL, @34} = horzsplit(@50) */
@@ -4347,7 +4461,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w053;
   res1[1]=w054;
   res1[2]=w055;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #51: output[0][18] = @53 */
   if (res[0]) casadi_copy(w053, 140, res[0]+1120);
   /* #52: {NULL, @34} = horzsplit(@53) */
@@ -4357,7 +4471,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w056;
   res1[1]=w057;
   res1[2]=w058;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][19] = @56 */
   if (res[0]) casadi_copy(w056, 140, res[0]+1260);
   /* #55: @59 = horzcat(@0, @6, @7, @10, @13, @16, @19, @22, @25, @28, @31, @35, @38, @41, @44, @47, @50, @53, @56) */
@@ -4388,7 +4502,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w059;
   res1[1]=w060;
   res1[2]=w061;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #58: output[0][20] = @59 */
   if (res[0]) casadi_copy(w059, 1400, res[0]+1400);
   /* #59: {NULL, @34} = horzsplit(@59) */
@@ -4398,7 +4512,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w062;
   res1[1]=w063;
   res1[2]=w064;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #61: output[0][21] = @62 */
   if (res[0]) casadi_copy(w062, 1400, res[0]+2800);
   /* #62: {NULL, @34} = horzsplit(@62) */
@@ -4408,7 +4522,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w065;
   res1[1]=w066;
   res1[2]=w067;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #64: output[0][22] = @65 */
   if (res[0]) casadi_copy(w065, 1400, res[0]+4200);
   /* #65: {NULL, @34} = horzsplit(@65) */
@@ -4418,7 +4532,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w068;
   res1[1]=w069;
   res1[2]=w070;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #67: output[0][23] = @68 */
   if (res[0]) casadi_copy(w068, 1400, res[0]+5600);
   /* #68: {NULL, @34} = horzsplit(@68) */
@@ -4428,7 +4542,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w071;
   res1[1]=w072;
   res1[2]=w073;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #70: output[0][24] = @71 */
   if (res[0]) casadi_copy(w071, 1400, res[0]+7000);
   /* #71: {NULL, @34} = horzsplit(@71) */
@@ -4438,7 +4552,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w074;
   res1[1]=w075;
   res1[2]=w076;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #73: output[0][25] = @74 */
   if (res[0]) casadi_copy(w074, 1400, res[0]+8400);
   /* #74: {NULL, @34} = horzsplit(@74) */
@@ -4448,7 +4562,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w077;
   res1[1]=w078;
   res1[2]=w079;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #76: output[0][26] = @77 */
   if (res[0]) casadi_copy(w077, 1400, res[0]+9800);
   /* #77: {NULL, @34} = horzsplit(@77) */
@@ -4458,7 +4572,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w080;
   res1[1]=w081;
   res1[2]=w082;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #79: output[0][27] = @80 */
   if (res[0]) casadi_copy(w080, 1400, res[0]+11200);
   /* #80: {NULL, @34} = horzsplit(@80) */
@@ -4468,7 +4582,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w083;
   res1[1]=w084;
   res1[2]=w085;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #82: output[0][28] = @83 */
   if (res[0]) casadi_copy(w083, 1400, res[0]+12600);
   /* #83: @86 = horzcat(@0, @6, @7, @10, @13, @16, @19, @22, @25, @28, @31, @35, @38, @41, @44, @47, @50, @53, @56, @59, @62, @65, @68, @71, @74, @77, @80, @83) */
@@ -4508,7 +4622,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w086;
   res1[1]=w087;
   res1[2]=w088;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #86: output[0][29] = @86 */
   if (res[0]) casadi_copy(w086, 14000, res[0]+14000);
   /* #87: {NULL, @0} = horzsplit(@86) */
@@ -4518,7 +4632,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w086;
   res1[1]=w089;
   res1[2]=w090;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #89: output[0][30] = @86 */
   if (res[0]) casadi_copy(w086, 14000, res[0]+28000);
   /* #90: {NULL, @0} = horzsplit(@86) */
@@ -4528,7 +4642,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w086;
   res1[1]=w091;
   res1[2]=w092;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #92: output[0][31] = @86 */
   if (res[0]) casadi_copy(w086, 14000, res[0]+42000);
   /* #93: {NULL, @0} = horzsplit(@86) */
@@ -4538,7 +4652,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w086;
   res1[1]=w093;
   res1[2]=w094;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #95: output[0][32] = @86 */
   if (res[0]) casadi_copy(w086, 14000, res[0]+56000);
   /* #96: {NULL, @0} = horzsplit(@86) */
@@ -4548,7 +4662,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w086;
   res1[1]=w095;
   res1[2]=w096;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #98: output[0][33] = @86 */
   if (res[0]) casadi_copy(w086, 14000, res[0]+70000);
   /* #99: {NULL, @0} = horzsplit(@86) */
@@ -4558,7 +4672,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w086;
   res1[1]=w097;
   res1[2]=w098;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #101: output[0][34] = @86 */
   if (res[0]) casadi_copy(w086, 14000, res[0]+84000);
   /* #102: {NULL, @0} = horzsplit(@86) */
@@ -4568,7 +4682,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w086;
   res1[1]=w099;
   res1[2]=w100;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #104: output[0][35] = @86 */
   if (res[0]) casadi_copy(w086, 14000, res[0]+98000);
   /* #105: {NULL, @0} = horzsplit(@86) */
@@ -4578,7 +4692,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w086;
   res1[1]=w101;
   res1[2]=w102;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #107: output[0][36] = @86 */
   if (res[0]) casadi_copy(w086, 14000, res[0]+112000);
   /* #108: {NULL, @0} = horzsplit(@86) */
@@ -4588,7 +4702,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w086;
   res1[1]=w103;
   res1[2]=w104;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #110: output[0][37] = @86 */
   if (res[0]) casadi_copy(w086, 14000, res[0]+126000);
   /* #111: @105 = @4[:8] */
@@ -4751,7 +4865,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 /* rtr_unicycle_traj:(xt[14])->(xt_next[14x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
-static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+3, *w1=w+53687, *w2=w+193687, *w3=w+203687;
   const casadi_real **arg1=arg+1, *wr0;
   /* #0: @0 = input[0][0] */
@@ -4761,7 +4875,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w1;
   res1[1]=w2;
   res1[2]=w3;
-  if (casadi_f7(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   /* #2: output[0][0] = @1 */
   casadi_copy(w1, 140000, res[0]);
   /* #3: output[1][0] = @2 */
@@ -4772,7 +4886,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f6(arg, res, iw, w, mem);
+  return casadi_f7(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_checkout(void) {

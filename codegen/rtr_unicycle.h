@@ -53,6 +53,24 @@ int rtr_unicycle_margins_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casa
 #define rtr_unicycle_margins_SZ_RES 3
 #define rtr_unicycle_margins_SZ_IW 0
 #define rtr_unicycle_margins_SZ_W 0
+int rtr_unicycle_dets(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int rtr_unicycle_dets_checkout(void);
+void rtr_unicycle_dets_release(int mem);
+void rtr_unicycle_dets_incref(void);
+void rtr_unicycle_dets_decref(void);
+casadi_int rtr_unicycle_dets_n_in(void);
+casadi_int rtr_unicycle_dets_n_out(void);
+casadi_real rtr_unicycle_dets_default_in(casadi_int i);
+const char* rtr_unicycle_dets_name_in(casadi_int i);
+const char* rtr_unicycle_dets_name_out(casadi_int i);
+const casadi_int* rtr_unicycle_dets_sparsity_in(casadi_int i);
+const casadi_int* rtr_unicycle_dets_sparsity_out(casadi_int i);
+int rtr_unicycle_dets_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int rtr_unicycle_dets_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define rtr_unicycle_dets_SZ_ARG 1
+#define rtr_unicycle_dets_SZ_RES 2
+#define rtr_unicycle_dets_SZ_IW 0
+#define rtr_unicycle_dets_SZ_W 0
 int rtr_unicycle_y(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int rtr_unicycle_y_checkout(void);
 void rtr_unicycle_y_release(int mem);

@@ -71,17 +71,73 @@ long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const doub
   return failed;
 }
 
-int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* det_r, double* Phi) {
-  const casadi_real* arg[rtr_unicycle_margins_SZ_ARG];
-  casadi_real* res[rtr_unicycle_margins_SZ_RES];
-  casadi_int iw[rtr_unicycle_margins_SZ_IW + 1];
-  casadi_real w[rtr_unicycle_margins_SZ_W + 1];
+int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_r) {
+  const casadi_real* arg[rtr_unicycle_dets_SZ_ARG];
+  casadi_real* res[rtr_unicycle_dets_SZ_RES];
+  casadi_int iw[rtr_unicycle_dets_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_dets_SZ_W + 1];
   if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return RTR_UNICYCLE_BAD_ARGUMENT;
   for (long i = 0; i < n; ++i) {
     arg[0] = Q + i * RTR_UNICYCLE_NQ;
     res[0] = det_m + i; res[1] = det_r + i;
-    res[2] = Phi ? Phi + i * RTR_UNICYCLE_NY * RTR_UNICYCLE_NY : NULL;
+    if (rtr_unicycle_dets(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+  }
+  return RTR_UNICYCLE_OK;
+}
+
+/* Smallest singular value of the NY × NY column-major A (overwritten): one-sided Jacobi
+ * (Hestenes) rotations orthogonalise the columns; their norms are the singular values. */
+static double sigma_min_jacobi(double* A) {
+  const int n = RTR_UNICYCLE_NY;
+  double smallest = INFINITY;
+  for (int sweep = 0; sweep < 60; ++sweep) {
+    int rotated = 0;
+    for (int p = 0; p < n - 1; ++p)
+      for (int q = p + 1; q < n; ++q) {
+        double alpha = 0, beta = 0, gamma = 0;
+        for (int i = 0; i < n; ++i) {
+          alpha += A[p * n + i] * A[p * n + i];
+          beta += A[q * n + i] * A[q * n + i];
+          gamma += A[p * n + i] * A[q * n + i];
+        }
+        if (!(fabs(gamma) > 1e-15 * sqrt(alpha * beta))) continue;
+        double zeta = (beta - alpha) / (2 * gamma);
+        double t = (zeta >= 0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1 + zeta * zeta));
+        double c = 1 / sqrt(1 + t * t), s = c * t;
+        for (int i = 0; i < n; ++i) {
+          double ap = A[p * n + i], aq = A[q * n + i];
+          A[p * n + i] = c * ap - s * aq;
+          A[q * n + i] = s * ap + c * aq;
+        }
+        rotated = 1;
+      }
+    if (!rotated) break;
+  }
+  for (int p = 0; p < n; ++p) {
+    double norm2 = 0;
+    for (int i = 0; i < n; ++i) norm2 += A[p * n + i] * A[p * n + i];
+    if (norm2 < smallest) smallest = norm2;
+  }
+  return sqrt(smallest);
+}
+
+int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* det_r,
+                          double* sigma_min, double* Phi) {
+  const casadi_real* arg[rtr_unicycle_margins_SZ_ARG];
+  casadi_real* res[rtr_unicycle_margins_SZ_RES];
+  casadi_int iw[rtr_unicycle_margins_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_margins_SZ_W + 1];
+  double local[RTR_UNICYCLE_NY * RTR_UNICYCLE_NY];
+  if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return RTR_UNICYCLE_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    double* phi = Phi ? Phi + i * RTR_UNICYCLE_NY * RTR_UNICYCLE_NY : local;
+    arg[0] = Q + i * RTR_UNICYCLE_NQ;
+    res[0] = det_m + i; res[1] = det_r + i; res[2] = phi;
     if (rtr_unicycle_margins(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+    if (sigma_min) {
+      if (phi != local) memcpy(local, phi, sizeof local);
+      sigma_min[i] = sigma_min_jacobi(local);
+    }
   }
   return RTR_UNICYCLE_OK;
 }

@@ -40,8 +40,13 @@ long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const doub
                        const double* Kd, double threshold, double* U, double* margins,
                        int* status);
 
-/* det_Phi_m, det_Phi_r (n each) and, when Phi is not NULL, Phi (n × NY·NY, column-major per row). */
-int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* det_r, double* Phi);
+/* det_Phi_m, det_Phi_r (n each) of n configurations, from the cheapest graph (rtr_unicycle_dets). */
+int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_r);
+
+/* det_Phi_m, det_Phi_r, and when not NULL sigma_min(Phi) (one-sided Jacobi SVD, accurate near
+ * singularities) and Phi itself (n × NY·NY, column-major per row), of n configurations. */
+int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* det_r,
+                          double* sigma_min, double* Phi);
 
 /* The outputs y(q) (NY) of one configuration. */
 int rtr_unicycle_outputs(const double* q, double* y);

@@ -53,8 +53,13 @@ long ${name}_law_batch(long n, const double* Q, const double* Z, const double* Y
                        const double* Kd, double threshold, double* U, double* margins,
                        int* status);
 
-/* det_Phi_m, det_Phi_r (n each) and, when Phi is not NULL, Phi (n × NY·NY, column-major per row). */
-int ${name}_margins_batch(long n, const double* Q, double* det_m, double* det_r, double* Phi);
+/* det_Phi_m, det_Phi_r (n each) of n configurations, from the cheapest graph (${name}_dets). */
+int ${name}_dets_batch(long n, const double* Q, double* det_m, double* det_r);
+
+/* det_Phi_m, det_Phi_r, and when not NULL sigma_min(Phi) (one-sided Jacobi SVD, accurate near
+ * singularities) and Phi itself (n × NY·NY, column-major per row), of n configurations. */
+int ${name}_margins_batch(long n, const double* Q, double* det_m, double* det_r,
+                          double* sigma_min, double* Phi);
 
 /* The outputs y(q) (NY) of one configuration. */
 int ${name}_outputs(const double* q, double* y);
@@ -145,17 +150,73 @@ long ${name}_law_batch(long n, const double* Q, const double* Z, const double* Y
   return failed;
 }
 
-int ${name}_margins_batch(long n, const double* Q, double* det_m, double* det_r, double* Phi) {
-  const casadi_real* arg[${name}_margins_SZ_ARG];
-  casadi_real* res[${name}_margins_SZ_RES];
-  casadi_int iw[${name}_margins_SZ_IW + 1];
-  casadi_real w[${name}_margins_SZ_W + 1];
+int ${name}_dets_batch(long n, const double* Q, double* det_m, double* det_r) {
+  const casadi_real* arg[${name}_dets_SZ_ARG];
+  casadi_real* res[${name}_dets_SZ_RES];
+  casadi_int iw[${name}_dets_SZ_IW + 1];
+  casadi_real w[${name}_dets_SZ_W + 1];
   if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return ${NAME}_BAD_ARGUMENT;
   for (long i = 0; i < n; ++i) {
     arg[0] = Q + i * ${NAME}_NQ;
     res[0] = det_m + i; res[1] = det_r + i;
-    res[2] = Phi ? Phi + i * ${NAME}_NY * ${NAME}_NY : NULL;
+    if (${name}_dets(arg, res, iw, w, 0)) return ${NAME}_EVAL_FAILED;
+  }
+  return ${NAME}_OK;
+}
+
+/* Smallest singular value of the NY × NY column-major A (overwritten): one-sided Jacobi
+ * (Hestenes) rotations orthogonalise the columns; their norms are the singular values. */
+static double sigma_min_jacobi(double* A) {
+  const int n = ${NAME}_NY;
+  double smallest = INFINITY;
+  for (int sweep = 0; sweep < 60; ++sweep) {
+    int rotated = 0;
+    for (int p = 0; p < n - 1; ++p)
+      for (int q = p + 1; q < n; ++q) {
+        double alpha = 0, beta = 0, gamma = 0;
+        for (int i = 0; i < n; ++i) {
+          alpha += A[p * n + i] * A[p * n + i];
+          beta += A[q * n + i] * A[q * n + i];
+          gamma += A[p * n + i] * A[q * n + i];
+        }
+        if (!(fabs(gamma) > 1e-15 * sqrt(alpha * beta))) continue;
+        double zeta = (beta - alpha) / (2 * gamma);
+        double t = (zeta >= 0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1 + zeta * zeta));
+        double c = 1 / sqrt(1 + t * t), s = c * t;
+        for (int i = 0; i < n; ++i) {
+          double ap = A[p * n + i], aq = A[q * n + i];
+          A[p * n + i] = c * ap - s * aq;
+          A[q * n + i] = s * ap + c * aq;
+        }
+        rotated = 1;
+      }
+    if (!rotated) break;
+  }
+  for (int p = 0; p < n; ++p) {
+    double norm2 = 0;
+    for (int i = 0; i < n; ++i) norm2 += A[p * n + i] * A[p * n + i];
+    if (norm2 < smallest) smallest = norm2;
+  }
+  return sqrt(smallest);
+}
+
+int ${name}_margins_batch(long n, const double* Q, double* det_m, double* det_r,
+                          double* sigma_min, double* Phi) {
+  const casadi_real* arg[${name}_margins_SZ_ARG];
+  casadi_real* res[${name}_margins_SZ_RES];
+  casadi_int iw[${name}_margins_SZ_IW + 1];
+  casadi_real w[${name}_margins_SZ_W + 1];
+  double local[${NAME}_NY * ${NAME}_NY];
+  if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return ${NAME}_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    double* phi = Phi ? Phi + i * ${NAME}_NY * ${NAME}_NY : local;
+    arg[0] = Q + i * ${NAME}_NQ;
+    res[0] = det_m + i; res[1] = det_r + i; res[2] = phi;
     if (${name}_margins(arg, res, iw, w, 0)) return ${NAME}_EVAL_FAILED;
+    if (sigma_min) {
+      if (phi != local) memcpy(local, phi, sizeof local);
+      sigma_min[i] = sigma_min_jacobi(local);
+    }
   }
   return ${NAME}_OK;
 }
@@ -228,7 +289,8 @@ _SIGNATURES = {
     # addresses as plain integers: the fast path of CompiledController.torque
     "control_packed": (ctypes.c_int, [ctypes.c_void_p] * 2 + [ctypes.c_double, ctypes.c_void_p]),
     "law_batch": (ctypes.c_long, [ctypes.c_long] + [_dp] * 7 + [ctypes.c_double, _dp, _dp, _ip]),
-    "margins_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp]),
+    "dets_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp]),
+    "margins_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp, _dp]),
     "outputs": (ctypes.c_int, [_dp, _dp]),
     "simulate": (ctypes.c_int, [_dp, ctypes.c_double, ctypes.c_double, _dp, _dp, _dp, _lp]),
     "law_work": (ctypes.c_int, [_llp] * 4),

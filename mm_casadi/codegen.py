@@ -39,7 +39,7 @@ class GeneratedCode:
     files : tuple of str
         ``<name>.c``, ``<name>.h`` (CasADi), ``<name>_api.c``, ``<name>_api.h`` (C API).
     functions : dict of casadi.Function
-        The generated Functions by suffix: ``law``, ``margins``, ``y``, ``forward``,
+        The generated Functions by suffix: ``law``, ``margins``, ``dets``, ``y``, ``forward``,
         ``desired``, ``traj``.
     traj_steps : int
         RK4 steps of ``<name>_traj``; ``dt`` their length [s].
@@ -80,7 +80,8 @@ def _functions(controller, trajectory, dt: float, steps: int) -> dict:
     det_m, det_r, _ = margins(x_next[:robot.nq])
     traj_step = ca.Function(f"{name}_traj_step", [xt], [ca.vertcat(x_next, xt[nx] + dt), det_m, det_r],
                             ["xt"], ["xt_next", "det_Phi_m", "det_Phi_r"])
-    functions = {"law": controller.law_with_gains, "margins": margins, "y": out.functions["y"],
+    functions = {"law": controller.law_with_gains, "margins": margins, "dets": out.functions["dets"],
+                 "y": out.functions["y"],
                  "forward": robot.dynamics.forward, "desired": trajectory.function,
                  "traj": traj_step.mapaccum(f"{name}_traj_steps", steps)}
     return {key: _named(f, f"{name}_{key}") for key, f in functions.items()}

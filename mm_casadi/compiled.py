@@ -131,27 +131,43 @@ class CompiledController:
             self._raise(int(status[row]), margins[row], row=row)
         return U
 
-    def margins_batch(self, Q, with_Phi: bool = True) -> dict:
+    def margins_batch(self, Q, sigma_min: bool = True, with_Phi: bool = False) -> dict:
         """Regularity margins of N configurations in one C call.
+
+        Parameters
+        ----------
+        Q : array_like, shape (N, nq)
+        sigma_min : bool
+            Also σ_min(Φ), by a one-sided Jacobi SVD in C. Without it only the determinants
+            are evaluated, from their cheapest graph (``<model>_dets``).
+        with_Phi : bool
+            Also return Φ itself.
 
         Returns
         -------
         dict
-            ``det_Phi_m``, ``det_Phi_r`` (N,), and with ``with_Phi`` also ``Phi`` (N, ny, ny)
-            and ``sigma_min`` (N,) from it.
+            ``det_Phi_m``, ``det_Phi_r`` (N,), and as asked ``sigma_min`` (N,), ``Phi`` (N, ny, ny).
         """
         Q = as_batch("Q", Q, self.nq)
         n = Q.shape[0]
         det_m, det_r = np.empty(n), np.empty(n)
+        if not (sigma_min or with_Phi):
+            status = self._f["dets_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r))
+            if status != STATUS["OK"]:
+                self._raise(status, (np.nan, np.nan))
+            return {"det_Phi_m": det_m, "det_Phi_r": det_r}
+        sigma = np.empty(n) if sigma_min else None
         Phi = np.empty((n, self.ny, self.ny)) if with_Phi else None
         status = self._f["margins_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r),
+                                          _ptr(sigma) if sigma_min else None,
                                           _ptr(Phi) if with_Phi else None)
         if status != STATUS["OK"]:
             self._raise(status, (np.nan, np.nan))
         out = {"det_Phi_m": det_m, "det_Phi_r": det_r}
+        if sigma_min:
+            out["sigma_min"] = sigma
         if with_Phi:
-            Phi = Phi.transpose(0, 2, 1)  # C writes each Φ column-major
-            out |= {"Phi": Phi, "sigma_min": np.linalg.svd(Phi, compute_uv=False)[:, -1]}
+            out["Phi"] = Phi.transpose(0, 2, 1)  # C writes each Φ column-major
         return out
 
     def simulate(self, q0, z0, t0: float = 0.0):

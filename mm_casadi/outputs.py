@@ -54,7 +54,8 @@ class OutputMap:
         ``y(q)``; ``Φ(q)`` with ``ẏ = Φ z``; ``Φ̇ z`` as an expression of ``(q, z)``; the
         determinants of the diagonal blocks (``det Φ = det Φ_m · det Φ_r``).
     functions : dict of casadi.Function
-        ``y(q)``, ``Phi(q)``, ``Phi_dot_z(q, z)``, ``margins(q) -> (det_Phi_m, det_Phi_r, Phi)``.
+        ``y(q)``, ``Phi(q)``, ``Phi_dot_z(q, z)``, ``margins(q) -> (det_Phi_m, det_Phi_r, Phi)``,
+        ``dets(q) -> (det_Phi_m, det_Phi_r)`` (the cheapest graph of the two margins).
     rebuild : callable
         ``robot -> OutputMap``: the same output choice on another robot (e.g. a plant whose
         parameters differ from the controller's model).
@@ -127,8 +128,13 @@ class MarginsEvaluator:
 
 
 def output_map(robot: MobileManipulator, y1: ca.SX, y2: ca.SX, name: str, labels,
-               rebuild: Callable) -> OutputMap:
+               rebuild: Callable, pose_invariant: bool = False) -> OutputMap:
     """Build an :class:`OutputMap` from ``y1(q)`` (m outputs) and ``y2(q_r)`` (p outputs).
+
+    With ``pose_invariant`` (true when ``y1`` is the world position of a point fixed to the
+    platform frame or carried by the arm: then ``Φ = diag(R(θ), I) Φ|_{pose=0}``), the
+    function ``dets`` evaluates ``det Φ_m``, ``det Φ_r`` with the platform's invariant
+    coordinates set to 0, which drops their sin/cos from the graph.
 
     Raises
     ------
@@ -153,6 +159,9 @@ def output_map(robot: MobileManipulator, y1: ca.SX, y2: ca.SX, name: str, labels
     _, det_m = solve_block(Phi[:m, :m], ca.SX.zeros(m))
     _, det_r = solve_block(Phi[m:, m:], ca.SX.zeros(p))
     prefix, cse = robot.name, {"cse": True}  # names as generated C expects: <model>_<key>
+    invariant = [q[i] for i in robot.platform.invariant_coordinates] if pose_invariant else []
+    dets = ca.substitute([det_m, det_r], invariant, [ca.SX(0)] * len(invariant)) if invariant \
+        else [det_m, det_r]
     functions = {
         "y": ca.Function(f"{prefix}_y", [q], [y], ["q"], ["y"], cse),
         "Phi": ca.Function(f"{prefix}_Phi", [q], [Phi], ["q"], ["Phi"], cse),
@@ -160,6 +169,7 @@ def output_map(robot: MobileManipulator, y1: ca.SX, y2: ca.SX, name: str, labels
                                  ["Phi_dot_z"], cse),
         "margins": ca.Function(f"{prefix}_margins", [q], [det_m, det_r, Phi], ["q"],
                                ["det_Phi_m", "det_Phi_r", "Phi"], cse),
+        "dets": ca.Function(f"{prefix}_dets", [q], dets, ["q"], ["det_Phi_m", "det_Phi_r"], cse),
     }
     return OutputMap(name=name, robot=robot, labels=tuple(labels), n_platform_outputs=m, y=y,
                      Phi=Phi, Phi_dot_z=Phi_dot_z, det_Phi_m=det_m, det_Phi_r=det_r,
@@ -174,7 +184,7 @@ def mazur_outputs(robot: MobileManipulator) -> OutputMap:
     """
     world = robot.end_effector_world()
     return output_map(robot, world[:2], robot.end_effector_local(), "mazur",
-                      ("X", "Y", "x_p", "y_p", "z_p"), mazur_outputs)
+                      ("X", "Y", "x_p", "y_p", "z_p"), mazur_outputs, pose_invariant=True)
 
 
 def yamamoto_yun_outputs(robot: MobileManipulator, q_r_ref=None) -> OutputMap:
@@ -202,4 +212,4 @@ def yamamoto_yun_outputs(robot: MobileManipulator, q_r_ref=None) -> OutputMap:
     y1 = (origin + ca.mtimes(rotation_matrix(chain), local))[:2]
     return output_map(robot, y1, robot.q_r, "yamamoto_yun",
                       ("X_ref", "Y_ref", *robot.arm.joint_names),
-                      partial(yamamoto_yun_outputs, q_r_ref=q_r_ref))
+                      partial(yamamoto_yun_outputs, q_r_ref=q_r_ref), pose_invariant=True)

@@ -17,7 +17,7 @@ def _as_float_array(name: str, value) -> np.ndarray:
         raise ValueError(f"{name} must be numeric, got dtype {array.dtype}")
     if np.iscomplexobj(array):
         raise ValueError(f"{name} must be real, got complex values")
-    return array.astype(float)
+    return array.astype(float, copy=False)  # no copy when it is float64 already
 
 
 def as_vector(name: str, value, size: int) -> np.ndarray:

@@ -61,13 +61,26 @@ def test_law_parity_on_random_states(compiled, scenario, rng):
 def test_margins_parity_on_random_states(compiled, scenario, rng):
     Q, _ = random_state(rng, scenario.robot, 1200)
     want = scenario.controller.outputs.margins(Q)
-    got = compiled.margins_batch(Q)
+    got = compiled.margins_batch(Q, with_Phi=True)
     for key in ("det_Phi_m", "det_Phi_r", "sigma_min"):
         assert relative_difference(got[key], want[key]) <= 1e-10
     Phi = np.array(scenario.controller.outputs.functions["Phi"](Q[7]))
     np.testing.assert_allclose(got["Phi"][7], Phi, rtol=1e-12, atol=1e-15)
-    dets = compiled.margins_batch(Q, with_Phi=False)
-    np.testing.assert_array_equal(dets["det_Phi_m"], got["det_Phi_m"])
+    dets = compiled.margins_batch(Q, sigma_min=False)
+    assert set(dets) == {"det_Phi_m", "det_Phi_r"}
+    for key in dets:
+        assert relative_difference(dets[key], want[key]) <= 1e-10
+
+
+def test_compiled_sigma_min_is_accurate_near_singularities(compiled, scenario):
+    """At θ3 → 0 the Jacobi SVD keeps relative accuracy on tiny σ_min, where ΦᵀΦ would not."""
+    for theta3 in (1e-3, 1e-6, 1e-9):
+        q = scenario.q0.copy()
+        q[7] = theta3
+        Phi = np.array(scenario.controller.outputs.functions["Phi"](q))
+        want = np.linalg.svd(Phi, compute_uv=False)[-1]
+        got = compiled.margins_batch(q[None, :])["sigma_min"][0]
+        assert got == pytest.approx(want, rel=1e-9)
 
 
 def test_compiled_trajectory_matches_variable_step(compiled, scenario):
@@ -154,6 +167,8 @@ def test_singular_and_bad_input_through_ctypes(compiled, scenario):
     fortran = np.asfortranarray(np.tile(scenario.q0, (5, 1)))
     np.testing.assert_array_equal(compiled.margins_batch(fortran)["det_Phi_m"],
                                   compiled.margins_batch(np.ascontiguousarray(fortran))["det_Phi_m"])
+    with pytest.raises(ValueError, match="Q"):
+        compiled.margins_batch(np.full((3, 8), np.inf))
 
 
 def test_c_api_status_codes(compiled):
@@ -165,7 +180,8 @@ def test_c_api_status_codes(compiled):
     status = f["control"](nan.ctypes.data_as(dp), buf(5), buf(5), buf(5), buf(5), buf(5), buf(5), 1e-3, buf(5), None)
     assert status == mm.c_api.STATUS["NONFINITE_INPUT"]
     assert f["law_batch"](-1, *([None] * 7), 1e-3, None, None, None) == -mm.c_api.STATUS["BAD_ARGUMENT"]
-    assert f["margins_batch"](0, None, None, None, None) == 0
+    assert f["margins_batch"](0, None, None, None, None, None) == 0
+    assert f["dets_batch"](-1, None, None, None) == mm.c_api.STATUS["BAD_ARGUMENT"]
 
 
 def test_threads_give_sequential_results(compiled, scenario, rng):

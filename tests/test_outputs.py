@@ -98,3 +98,14 @@ def test_output_map_refuses_non_triangular_choices(robot):
         mm.output_map(robot, robot.q[:2], robot.q[2:5], "bad", "abcde", mm.mazur_outputs)
     with pytest.raises(ValueError, match="entries"):
         mm.output_map(robot, robot.q[:3], robot.q[5:8], "bad", "abcdef", mm.mazur_outputs)
+
+
+@pytest.mark.parametrize("choice", [mm.mazur_outputs, mm.yamamoto_yun_outputs])
+def test_pose_invariant_determinants_equal_the_full_ones(robot, rng, choice):
+    out = choice(robot)
+    for _ in range(30):
+        q, _ = random_state(rng, robot)
+        q[:5] = rng.uniform(-10, 10, 5)  # any pose, any wheel angles
+        full = [float(v) for v in out.functions["margins"](q)[:2]]
+        np.testing.assert_allclose([float(v) for v in out.functions["dets"](q)], full, rtol=1e-12, atol=1e-14)
+    assert out.functions["dets"].n_instructions() < out.functions["margins"].n_instructions()
