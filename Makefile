@@ -4,11 +4,11 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test run readme-figures bench codegen clean
+.PHONY: install test run readme-figures bench c-example codegen clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet -e ".[test,bench]"
+	$(PY) -m pip install --quiet -e ".[test,bench,cluster]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -21,10 +21,14 @@ run: $(STAMP)
 
 readme-figures: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out notebooks/figures
-	rm -f notebooks/figures/trajectory.csv notebooks/figures/summary.json
+	MPLBACKEND=Agg $(VENV)/bin/mm-casadi sweep --out notebooks/figures
+	rm -f notebooks/figures/trajectory.csv notebooks/figures/summary.json notebooks/figures/sweep.npz
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py --out benchmarks/results.json
+
+c-example:
+	$(MAKE) -C c_build run
 
 codegen: $(STAMP)
 	$(VENV)/bin/mm-casadi codegen --out codegen

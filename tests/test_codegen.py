@@ -243,3 +243,19 @@ def test_plain_c_example_clean_under_sanitizers(tmp_path):
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr[-3000:]
     assert "final_error 5" in run.stdout and "runtime error" not in run.stderr
+
+
+def test_control_hot_path_allocates_nothing(tmp_path):
+    src = REPO / "codegen"
+    binary = tmp_path / "no_heap"
+    build = subprocess.run(["cc", "-O2", "-Wall", "-Werror", f"-I{src}", "-o", str(binary),
+                            str(REPO / "tests" / "c" / "no_heap.c"), str(src / "rtr_unicycle.c"),
+                            str(src / "rtr_unicycle_api.c"), "-lm",
+                            "-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc"], capture_output=True, text=True)
+    if build.returncode != 0 and "wrap" in build.stderr:
+        pytest.skip("linker without --wrap")
+    assert build.returncode == 0, build.stderr
+    run = subprocess.run([str(binary)], capture_output=True, text=True, check=True)
+    counts = dict(line.split() for line in run.stdout.splitlines())
+    assert counts["allocations"] == "0"
+    assert int(counts["simulate_allocations"]) >= 2  # the counter does see allocations
