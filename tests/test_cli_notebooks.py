@@ -59,3 +59,19 @@ def test_notebook_executes(name, monkeypatch):
     NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
     assert not errors
+
+
+def test_readme_python_examples_run(tmp_path, monkeypatch):
+    """The README's Python blocks, in order, in one namespace (builds into a temporary dir)."""
+    import re
+
+    monkeypatch.setenv("MM_CASADI_BUILD_DIR", str(tmp_path))
+    readme = (NOTEBOOKS.parent / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+    assert len(blocks) >= 3
+    namespace = {}
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), namespace)
+    assert np.abs(namespace["result"].e - namespace["result"].closed_form(100, 100)).max() < 1e-8
+    assert namespace["U"].shape == (namespace["run"].t.size, 5)
+    assert namespace["report"].regular
