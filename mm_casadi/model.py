@@ -12,7 +12,8 @@ from .parameters import RobotParameters
 from .platforms import Platform, UnicyclePlatform
 
 __all__ = ["MobileManipulator", "Dynamics", "build_model", "paper_robot",
-           "coriolis_matrix", "correction_C_K", "time_derivative", "spd_solve"]
+           "coriolis_matrix", "correction_C_K", "preliminary_feedback", "time_derivative",
+           "spd_solve"]
 
 
 def time_derivative(matrix: ca.SX, q: ca.SX, qdot) -> ca.SX:
@@ -74,13 +75,23 @@ def correction_C_K(Q_star: ca.SX, C_star: ca.SX, q: ca.SX, qdot) -> ca.SX:
     return 0.5 * time_derivative(Q_star, q, qdot) - 0.5 * (C_star + C_star.T)
 
 
+def preliminary_feedback(B_star, C_K, z, v):
+    """Property 2's preliminary feedback ``u = −(B*)⁻¹ C_K z + v``.
+
+    Substituted into (7) it gives ``Q* ż + (C* + C_K) z + D* = B* v``: a model in the new
+    input ``v`` whose Coriolis matrix ``C* + C_K`` satisfies (8).
+    """
+    return v - ca.solve(B_star, ca.mtimes(C_K, z))
+
+
 @dataclass(frozen=True)
 class Dynamics:
     """CasADi Functions of the model (names ``<model>_<key>``).
 
     ``A(q)`` 3×n constraint matrix on q̇, ``G(q)`` n×nz with ``q̇ = G z``, ``M(q)``, ``C(q, qdot)``
     (Christoffel), ``D(q)``, ``B(q)`` of the full model (4–5); ``Q_star(q)``, ``C_star(q, z)``,
-    ``D_star(q)``, ``B_star(q)``, ``C_K(q, z)`` of the reduced model (7); ``forward(q, z, u) ->
+    ``D_star(q)``, ``B_star(q)``, ``C_K(q, z)`` of the reduced model (7);
+    ``preliminary_feedback(q, z, v) -> u`` of Property 2; ``forward(q, z, u) ->
     (qdot, zdot)``; ``energy(q, z)`` [J]; ``inverse(q, z, zdot) -> u``, the torques that
     produce ``zdot``, from the Lagrangian without forming ``M`` (the fast form).
     """
@@ -96,6 +107,7 @@ class Dynamics:
     D_star: ca.Function
     B_star: ca.Function
     C_K: ca.Function
+    preliminary_feedback: ca.Function
     forward: ca.Function
     energy: ca.Function
     inverse: ca.Function
@@ -258,6 +270,8 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
         D_star=fn("D_star", [q], [D_star], ["q"], ["D_star"]),
         B_star=fn("B_star", [q], [B_star], ["q"], ["B_star"]),
         C_K=fn("C_K", [q, z], [C_K], ["q", "z"], ["C_K"]),
+        preliminary_feedback=fn("preliminary_feedback", [q, z, u], [preliminary_feedback(B_star, C_K, z, u)],
+                                ["q", "z", "v"], ["u"]),
         forward=fn("forward", [q, z, u], [qdot_z, zdot_forward], ["q", "z", "u"], ["qdot", "zdot"]),
         energy=fn("energy", [q, z], [energy], ["q", "z"], ["energy"]),
         inverse=fn("inverse", [q, z, zdot], [u_inverse], ["q", "z", "zdot"], ["u"]),

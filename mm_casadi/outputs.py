@@ -10,6 +10,7 @@ import numpy as np
 
 from .bodies import rotation_matrix
 from .model import MobileManipulator
+from .validation import as_batch
 
 __all__ = ["OutputMap", "MarginsEvaluator", "output_map", "mazur_outputs", "yamamoto_yun_outputs",
            "solve_block"]
@@ -114,10 +115,8 @@ class MarginsEvaluator:
     function: ca.Function
 
     def __call__(self, Q) -> dict:
-        Q = np.asarray(Q, dtype=float)
         nq, ny = self.function.size1_in(0), self.function.size1_out(2)
-        if Q.ndim != 2 or Q.shape[1] != nq:
-            raise ValueError(f"q must have {nq} columns, got shape {Q.shape}")
+        Q = as_batch("q", Q, nq)
         det_m, det_r, Phi = (np.asarray(x) for x in self.function.map(Q.shape[0])(Q.T))
         Phis = Phi.reshape(ny, Q.shape[0], ny).transpose(1, 0, 2)  # [Φ_0 Φ_1 ...]
         s = np.linalg.svd(Phis, compute_uv=False)

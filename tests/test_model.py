@@ -112,6 +112,29 @@ def test_printed_eq6_misses_a_term_and_breaks_skew_symmetry(robot, rng, factoris
     assert worst_term > 0.1 and worst_skew > 0.1
 
 
+def test_preliminary_feedback_restores_property_2_for_any_factorisation(robot, rng):
+    """With the printed (6) and its C_K, u = −(B*)⁻¹ C_K z + v turns (7) into a model in v whose
+    Coriolis matrix C* + C_K satisfies (8); for the package's own model the feedback is u = v."""
+    C_printed, qdot = printed_eq6_C_star(robot, "christoffel")
+    C_K = mm.correction_C_K(robot.expr.Q_star, C_printed, robot.q, qdot)
+    v = ca.SX.sym("v", 5)
+    u = mm.preliminary_feedback(robot.expr.B_star, C_K, robot.z, v)
+    # residual of (7) with the printed C* under the feedback, minus the corrected model's
+    zdot = ca.SX.sym("zdot", 5)
+    lhs = ca.mtimes(robot.expr.Q_star, zdot) + ca.mtimes(C_printed, robot.z) + robot.expr.D_star \
+        - ca.mtimes(robot.expr.B_star, u)
+    rhs = ca.mtimes(robot.expr.Q_star, zdot) + ca.mtimes(C_printed + C_K, robot.z) + robot.expr.D_star \
+        - ca.mtimes(robot.expr.B_star, v)
+    f = ca.Function("f", [robot.q, robot.z, v, zdot], [lhs - rhs, u - v])
+    for _ in range(10):
+        q, z = random_state(rng, robot)
+        diff, du = (num(x) for x in f(q, z, rng.normal(size=5), rng.normal(size=5)))
+        np.testing.assert_allclose(diff, 0, atol=1e-10)
+        assert np.abs(du).max() > 1e-3  # the correction is not zero for the printed model
+        v0 = rng.normal(size=5)
+        np.testing.assert_allclose(num(robot.dynamics.preliminary_feedback(q, z, v0)).ravel(), v0, atol=1e-12)
+
+
 def test_jacobian_factorisation_same_vector_needs_correction(robot, rng):
     q_s, qd_s = robot.q, robot.expr.qdot
     C_j = mm.coriolis_matrix(robot.expr.M, q_s, qd_s, "jacobian")

@@ -89,8 +89,10 @@ def test_margins_batch_matches_numpy_svd(robot, rng):
         assert m["det_Phi_m"][k] == pytest.approx(paper_dets(Q[k], robot.params)[0], rel=1e-12)
     single = out.margins(Q[3])
     assert np.ndim(single["sigma_min"]) == 0
-    with pytest.raises(ValueError, match="columns"):
+    with pytest.raises(ValueError, match="shape"):
         out.margins(np.zeros((3, 7)))
+    with pytest.raises(ValueError, match="finite"):
+        out.margins(np.full(8, np.nan))
 
 
 def test_output_map_refuses_non_triangular_choices(robot):
