@@ -9,6 +9,7 @@ CC      ?= cc
 CFLAGS  ?= -O3 -Wall -Werror -fno-math-errno
 SANFLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -Wall -Werror
 SOURCES  = $(SRC)/$(MODEL).c $(SRC)/$(MODEL)_api.c
+HEADERS  = $(SRC)/$(MODEL).h $(SRC)/$(MODEL)_api.h
 
 .PHONY: all run sanitize clean
 
@@ -17,13 +18,13 @@ all: $(OUT)/lib$(MODEL).so $(OUT)/example
 $(OUT):
 	mkdir -p $(OUT)
 
-$(OUT)/lib$(MODEL).so: $(SOURCES) | $(OUT)
+$(OUT)/lib$(MODEL).so: $(SOURCES) $(HEADERS) | $(OUT)
 	$(CC) $(CFLAGS) -fPIC -shared -o $@ $(SOURCES) -lm
 
-$(OUT)/example: $(SRC)/example_main.c $(SOURCES) | $(OUT)
+$(OUT)/example: $(SRC)/example_main.c $(SOURCES) $(HEADERS) | $(OUT)
 	$(CC) $(CFLAGS) -I$(SRC) -o $@ $(SRC)/example_main.c $(SOURCES) -lm
 
-$(OUT)/example_sanitized: $(SRC)/example_main.c $(SOURCES) | $(OUT)
+$(OUT)/example_sanitized: $(SRC)/example_main.c $(SOURCES) $(HEADERS) | $(OUT)
 	$(CC) $(SANFLAGS) -I$(SRC) -o $@ $(SRC)/example_main.c $(SOURCES) -lm
 
 run: $(OUT)/example

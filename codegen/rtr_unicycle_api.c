@@ -6,6 +6,10 @@
 #include "rtr_unicycle.h"
 #include "rtr_unicycle_api.h"
 
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "the NaN/Inf checks of this API need IEEE arithmetic: do not build it with -ffast-math"
+#endif
+
 static int all_finite(const double* x, long n) {
   double acc = 0.0;
   for (long i = 0; i < n; ++i) acc += x[i] * 0.0; /* NaN iff some x[i] is NaN or +-Inf */
@@ -45,8 +49,9 @@ int rtr_unicycle_control(const double* q, const double* z, const double* yd, con
 }
 
 int rtr_unicycle_control_packed(const double* in, const double* gains, double threshold, double* out) {
-  const double* yd = in + RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ;
+  const double* yd;
   if (!in || !gains || !out) return RTR_UNICYCLE_BAD_ARGUMENT;
+  yd = in + RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ;
   return rtr_unicycle_control(in, in + RTR_UNICYCLE_NQ, yd, yd + RTR_UNICYCLE_NY, yd + 2 * RTR_UNICYCLE_NY, gains,
                          gains + RTR_UNICYCLE_NY, threshold, out, out + RTR_UNICYCLE_NZ);
 }
@@ -163,6 +168,15 @@ int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double*
   if (!x0 || !XT || !det_m || !det_r || !n_valid || !(threshold > 0)) return RTR_UNICYCLE_BAD_ARGUMENT;
   *n_valid = 0;
   if (!all_finite(x0, RTR_UNICYCLE_NX) || !isfinite(t0)) return RTR_UNICYCLE_NONFINITE_INPUT;
+  {
+    const casadi_real* darg[rtr_unicycle_dets_SZ_ARG] = {x0};
+    casadi_real* dres[rtr_unicycle_dets_SZ_RES] = {det_m, det_r};
+    casadi_int diw[rtr_unicycle_dets_SZ_IW + 1];
+    casadi_real dw[rtr_unicycle_dets_SZ_W + 1];
+    if (rtr_unicycle_dets(darg, dres, diw, dw, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+    status = regular(det_m[0], det_r[0], threshold); /* a singular start: no step is taken */
+    if (status != RTR_UNICYCLE_OK) return status;
+  }
   memcpy(xt0, x0, RTR_UNICYCLE_NX * sizeof(double));
   xt0[RTR_UNICYCLE_NX] = t0;
   /* One trajectory is not the control hot path: its work memory may come from the heap. */

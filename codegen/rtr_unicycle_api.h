@@ -54,7 +54,8 @@ int rtr_unicycle_outputs(const double* q, double* y);
 /* Closed loop of the generated trajectory from x0 = (q, z) at t0: TRAJ_STEPS RK4 steps of
  * TRAJ_DT. XT is TRAJ_STEPS × (NX + 1) (state then time, per row), det_m and det_r TRAJ_STEPS.
  * *n_valid is the number of leading rows that are regular and finite; the status says why it
- * stopped (OK when all are). */
+ * stopped (OK when all are). A singular x0 returns its status at once with *n_valid = 0 and
+ * its determinants in det_m[0], det_r[0]. Build without -ffast-math (checked at compile time). */
 int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,
                      double* det_r, long* n_valid);
 

@@ -67,7 +67,8 @@ int ${name}_outputs(const double* q, double* y);
 /* Closed loop of the generated trajectory from x0 = (q, z) at t0: TRAJ_STEPS RK4 steps of
  * TRAJ_DT. XT is TRAJ_STEPS × (NX + 1) (state then time, per row), det_m and det_r TRAJ_STEPS.
  * *n_valid is the number of leading rows that are regular and finite; the status says why it
- * stopped (OK when all are). */
+ * stopped (OK when all are). A singular x0 returns its status at once with *n_valid = 0 and
+ * its determinants in det_m[0], det_r[0]. Build without -ffast-math (checked at compile time). */
 int ${name}_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,
                      double* det_r, long* n_valid);
 
@@ -84,6 +85,10 @@ _SOURCE = Template(r"""/* ${name}_api.c — C API of the decoupling controller "
 
 #include "${name}.h"
 #include "${name}_api.h"
+
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "the NaN/Inf checks of this API need IEEE arithmetic: do not build it with -ffast-math"
+#endif
 
 static int all_finite(const double* x, long n) {
   double acc = 0.0;
@@ -124,8 +129,9 @@ int ${name}_control(const double* q, const double* z, const double* yd, const do
 }
 
 int ${name}_control_packed(const double* in, const double* gains, double threshold, double* out) {
-  const double* yd = in + ${NAME}_NQ + ${NAME}_NZ;
+  const double* yd;
   if (!in || !gains || !out) return ${NAME}_BAD_ARGUMENT;
+  yd = in + ${NAME}_NQ + ${NAME}_NZ;
   return ${name}_control(in, in + ${NAME}_NQ, yd, yd + ${NAME}_NY, yd + 2 * ${NAME}_NY, gains,
                          gains + ${NAME}_NY, threshold, out, out + ${NAME}_NZ);
 }
@@ -242,6 +248,15 @@ int ${name}_simulate(const double* x0, double t0, double threshold, double* XT, 
   if (!x0 || !XT || !det_m || !det_r || !n_valid || !(threshold > 0)) return ${NAME}_BAD_ARGUMENT;
   *n_valid = 0;
   if (!all_finite(x0, ${NAME}_NX) || !isfinite(t0)) return ${NAME}_NONFINITE_INPUT;
+  {
+    const casadi_real* darg[${name}_dets_SZ_ARG] = {x0};
+    casadi_real* dres[${name}_dets_SZ_RES] = {det_m, det_r};
+    casadi_int diw[${name}_dets_SZ_IW + 1];
+    casadi_real dw[${name}_dets_SZ_W + 1];
+    if (${name}_dets(darg, dres, diw, dw, 0)) return ${NAME}_EVAL_FAILED;
+    status = regular(det_m[0], det_r[0], threshold); /* a singular start: no step is taken */
+    if (status != ${NAME}_OK) return status;
+  }
   memcpy(xt0, x0, ${NAME}_NX * sizeof(double));
   xt0[${NAME}_NX] = t0;
   /* One trajectory is not the control hot path: its work memory may come from the heap. */

@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import json
 import os
+import secrets
 import shutil
 import subprocess
 import tempfile
@@ -16,8 +18,9 @@ import casadi as ca
 from . import c_api
 from .errors import LibraryError
 from .simulate import closed_loop, rk4_step
+from .validation import as_steps
 
-__all__ = ["GeneratedCode", "Library", "generate", "build", "load", "build_key",
+__all__ = ["GeneratedCode", "Library", "generate", "build", "verify", "load", "build_key",
            "DEFAULT_FLAGS", "default_build_dir"]
 
 #: Compiler flags of :func:`build`. -fno-math-errno lets gcc inline and pair sin/cos without
@@ -113,9 +116,7 @@ def generate(controller, trajectory, out_dir, t_final: float = 10.0, dt: float =
         Horizon and RK4 step of ``<name>_traj`` [s].
     """
     name = controller.robot.name
-    steps = int(round(t_final / dt))
-    if steps < 1 or abs(steps * dt - t_final) > 1e-9 * max(1.0, t_final):
-        raise ValueError(f"t_final ({t_final}) must be a positive multiple of dt ({dt})")
+    t_final, dt, steps = as_steps(t_final, dt)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     functions = _functions(controller, trajectory, dt, steps)
@@ -131,6 +132,7 @@ def generate(controller, trajectory, out_dir, t_final: float = 10.0, dt: float =
     return GeneratedCode(name, out, files, functions, steps, float(dt))
 
 
+@functools.lru_cache(maxsize=8)
 def _compiler_version(cc: str) -> str:
     try:
         return subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout.splitlines()[0]
@@ -158,15 +160,19 @@ def _sha256(path: Path) -> str:
 
 
 def build(generated: GeneratedCode, build_dir=None, cc: str = "cc", flags=DEFAULT_FLAGS) -> Path:
-    """Compile ``generated`` into ``<build_dir>/<name>-<key>/lib<name>.so`` with a manifest.
+    """Compile ``generated`` into ``<build_dir>/<name>-<key>/`` with a manifest beside the library.
 
-    An existing build with the same key is reused when its manifest and library check out
-    (see :func:`load`); otherwise it is rebuilt. Returns the build's directory.
+    An existing build with the same key is reused when it verifies (see :func:`verify`);
+    otherwise it is compiled in a private staging directory and moved into place atomically.
+    Safe when several processes build the same key at once: the first complete build wins, a
+    broken one is moved aside, never deleted under a reader. Each library file has a unique
+    name, so a process never gets an older copy back from the dynamic loader's cache.
+    Returns the build's directory.
     """
     key = build_key(generated, cc, flags)
     target = Path(build_dir or default_build_dir()) / f"{generated.name}-{key[:20]}"
     try:
-        load(target, expected_key=key).close()
+        verify(target, expected_key=key)
         return target
     except LibraryError:
         pass
@@ -175,7 +181,7 @@ def build(generated: GeneratedCode, build_dir=None, cc: str = "cc", flags=DEFAUL
     try:
         for f in generated.files:
             shutil.copy2(generated.directory / f, staging / f)
-        library = staging / f"lib{generated.name}.so"
+        library = staging / f"lib{generated.name}-{secrets.token_hex(6)}.so"
         command = [cc, *flags, "-o", str(library), *[str(staging / f) for f in generated.files if f.endswith(".c")], "-lm"]
         run = subprocess.run(command, capture_output=True, text=True)
         if run.returncode != 0:
@@ -186,12 +192,31 @@ def build(generated: GeneratedCode, build_dir=None, cc: str = "cc", flags=DEFAUL
                     "library": library.name, "library_sha256": _sha256(library),
                     "traj_steps": generated.traj_steps, "dt": generated.dt}
         (staging / "manifest.json").write_text(json.dumps(manifest, indent=2))
-        if target.exists():
-            shutil.rmtree(target)
-        os.replace(staging, target)  # atomic: a half-written build is never visible
+        _install(staging, target, key)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return target
+
+
+def _install(staging: Path, target: Path, key: str) -> None:
+    """Move a finished build into place, or keep the one another process put there first."""
+    for _ in range(5):
+        try:
+            os.rename(staging, target)  # atomic; fails when target exists
+            return
+        except OSError:
+            pass
+        try:
+            verify(target, expected_key=key)
+            return  # another process won the race with a good build
+        except LibraryError:
+            aside = target.with_name(f".{target.name}.broken-{secrets.token_hex(4)}")
+            try:
+                os.rename(target, aside)  # out of the way atomically, then delete
+            except OSError:
+                continue
+            shutil.rmtree(aside, ignore_errors=True)
+    raise LibraryError(f"{target}: could not install the build (concurrent builders kept failing)")
 
 
 @dataclass
@@ -209,15 +234,15 @@ class Library:
         self.functions, self.cdll = {}, None
 
 
-def load(build_path, expected_key: str | None = None, expected_name: str | None = None) -> Library:
-    """Verify and load a build directory made by :func:`build`.
+def verify(build_path, expected_key: str | None = None, expected_name: str | None = None) -> dict:
+    """Check a build directory without loading it; return its manifest.
 
     Raises
     ------
     LibraryError
-        Missing or unreadable manifest; library missing, truncated or modified (SHA-256);
-        built with another CasADi version; another model or parameter set than expected
-        (key mismatch); a binary whose integer/real sizes differ from ctypes' declarations.
+        Missing or unreadable manifest; another model or parameter set than expected (key
+        mismatch); built with another CasADi version; sources or library missing, truncated
+        or modified (SHA-256 against the manifest).
     """
     directory = Path(build_path)
     try:
@@ -233,9 +258,26 @@ def load(build_path, expected_key: str | None = None, expected_name: str | None 
     if manifest.get("casadi_version") != ca.__version__:
         raise LibraryError(f"{name}: library built with CasADi {manifest.get('casadi_version')}, "
                            f"this is {ca.__version__}")
-    library = directory / manifest.get("library", f"lib{name}.so")
-    if not library.is_file() or _sha256(library) != manifest.get("library_sha256"):
-        raise LibraryError(f"{name}: {library} is missing, truncated or modified (SHA-256 mismatch)")
+    files = dict(manifest.get("sources", {}), **{manifest.get("library", ""): manifest.get("library_sha256")})
+    for file, digest in files.items():
+        path = directory / file
+        if not file or not path.is_file() or _sha256(path) != digest:
+            raise LibraryError(f"{name}: {path} is missing, truncated or modified (SHA-256 mismatch)")
+    return manifest
+
+
+def load(build_path, expected_key: str | None = None, expected_name: str | None = None) -> Library:
+    """Verify (:func:`verify`) and load a build directory made by :func:`build`.
+
+    Raises
+    ------
+    LibraryError
+        As :func:`verify`; or a binary that cannot be loaded, or whose integer/real sizes
+        differ from ctypes' declarations.
+    """
+    manifest = verify(build_path, expected_key, expected_name)
+    directory, name = Path(build_path), manifest["model"]
+    library = directory / manifest["library"]
     try:
         cdll = ctypes.CDLL(str(library))
         functions = c_api.bind(cdll, name)

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import codegen
 from .c_api import STATUS
-from .errors import LibraryError, SingularConfigurationError
+from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError
 from .simulate import SingularityEvent, result_from_states
 from .trajectories import paper_trajectory
 from .validation import as_batch, as_vector
@@ -68,6 +68,9 @@ class CompiledController:
             raise error
         if status == STATUS["NONFINITE_INPUT"]:
             raise ValueError(f"{self.name}: non-finite input{where}")
+        if status == STATUS["NONFINITE_OUTPUT"]:
+            raise NonFiniteResultError(f"{self.name}: the law gave a non-finite torque from finite "
+                                       f"inputs (values too large?){where}")
         raise LibraryError(f"{self.name}: C call failed with status {status} "
                            f"({_CODE_NAMES.get(status, 'unknown')}){where}")
 
@@ -178,10 +181,17 @@ class CompiledController:
         SimulationResult
             ``method == "compiled_rk4"``; stops at the first singular or non-finite step with
             ``event`` set, like :func:`mm_casadi.simulate`.
+
+        Raises
+        ------
+        SingularConfigurationError
+            The initial state is already singular.
         """
         x0 = np.concatenate([as_vector("q0", q0, self.nq), as_vector("z0", z0, self.nz)])
         t0 = float(as_vector("t0", [t0], 1)[0])
         nx = self.nq + self.nz
+        start = self.margins_batch(x0[None, :self.nq], sigma_min=False)
+        self.controller.check_regular(start["det_Phi_m"][0], start["det_Phi_r"][0], time=t0)
         XT, det_m, det_r = np.empty((self.traj_steps, nx + 1)), np.empty(self.traj_steps), np.empty(self.traj_steps)
         n_valid = ctypes.c_long(0)
         status = self._f["simulate"](_ptr(x0), t0, self._threshold, _ptr(XT), _ptr(det_m), _ptr(det_r),
@@ -191,8 +201,7 @@ class CompiledController:
         if status in _CONDITION:
             condition = _CONDITION[status]
             value = det_m[k] if condition == "det_Phi_m" else det_r[k]
-            error = SingularConfigurationError(condition, float(value), self._threshold, float(XT[k, nx]), self.name)
-            event = SingularityEvent(condition, float(XT[k, nx]), float(value), str(error))
+            event = SingularityEvent.singular(condition, XT[k, nx], value, self._threshold, self.name)
         elif status == STATUS["NONFINITE_OUTPUT"]:
             event = SingularityEvent("integrator_failure", float(t0 + (k + 1) * self.dt), float("nan"),
                                      f"{self.name}: non-finite state after t = {t0 + k * self.dt:.6g} s")

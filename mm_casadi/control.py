@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .errors import SingularConfigurationError
+from .errors import NonFiniteResultError, SingularConfigurationError
 from .outputs import OutputMap
 from .validation import as_gains, as_positive, as_vector
 
@@ -58,8 +58,10 @@ class DecouplingController:
             raise ValueError("outputs must be built on the controller's robot")
         ny = self.outputs.ny
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
-        set_("Kp", as_gains("Kp", self.Kp, ny))
-        set_("Kd", as_gains("Kd", self.Kd, ny))
+        for gain in ("Kp", "Kd"):  # read-only: the compiled graphs hold these values
+            value = as_gains(gain, getattr(self, gain), ny)
+            value.flags.writeable = False
+            set_(gain, value)
         set_("singularity_threshold", as_positive("singularity_threshold", self.singularity_threshold))
         robot, out = self.robot, self.outputs
         q, z = robot.q, robot.z
@@ -96,6 +98,8 @@ class DecouplingController:
         ------
         ValueError
             A wrong shape or a non-finite entry (the argument is named).
+        NonFiniteResultError
+            Finite inputs so large that the torque overflows.
         SingularConfigurationError
             ``|det Φ_m|`` or ``|det Φ_r|`` below :attr:`singularity_threshold`.
         """
@@ -104,7 +108,11 @@ class DecouplingController:
                 as_vector("yd_dot", yd_dot, ny), as_vector("yd_ddot", yd_ddot, ny)]
         u, det_m, det_r = self.law_with_gains(*args, self.Kp, self.Kd)
         self.check_regular(float(det_m), float(det_r))
-        return np.asarray(u, dtype=float).ravel()
+        u = np.asarray(u, dtype=float).ravel()
+        if not np.all(np.isfinite(u)):
+            raise NonFiniteResultError(f"{self.robot.name}: the law gave a non-finite torque {u} "
+                                       "from finite inputs (values too large?)")
+        return u
 
 
 def closed_form_error(e0, e_dot0, Kp, Kd, t) -> np.ndarray:

@@ -1,6 +1,7 @@
 """Typed errors of the package: every failure names the model and the condition."""
 
-__all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError", "LibraryError"]
+__all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
+           "NonFiniteResultError", "LibraryError"]
 
 
 class MMCasadiError(Exception):
@@ -52,6 +53,10 @@ class UnreachableTargetError(MMCasadiError, ValueError):
         who = f"{model}: " if model else ""
         super().__init__(f"{who}desired end-effector {np.round(self.point, 6).tolist()} m is out "
                          f"of the arm's reach at t = {time:.6g} s")
+
+
+class NonFiniteResultError(MMCasadiError, ValueError):
+    """Finite inputs gave a NaN or Inf result (e.g. values so large that the law overflows)."""
 
 
 class LibraryError(MMCasadiError, RuntimeError):

@@ -117,6 +117,8 @@ class MarginsEvaluator:
     def __call__(self, Q) -> dict:
         nq, ny = self.function.size1_in(0), self.function.size1_out(2)
         Q = as_batch("q", Q, nq)
+        if Q.shape[0] == 0:
+            return {k: np.empty(0) for k in ("det_Phi_m", "det_Phi_r", "sigma_min", "cond")}
         det_m, det_r, Phi = (np.asarray(x) for x in self.function.map(Q.shape[0])(Q.T))
         Phis = Phi.reshape(ny, Q.shape[0], ny).transpose(1, 0, 2)  # [Φ_0 Φ_1 ...]
         s = np.linalg.svd(Phis, compute_uv=False)

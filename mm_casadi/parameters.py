@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields, replace
 
 __all__ = ["RobotParameters", "PAPER_VALUES"]
@@ -67,18 +68,17 @@ class RobotParameters:
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise TypeError(f"RobotParameters.{f.name} must be a real number, got {value!r}")
+            value = float(value)
             if not math.isfinite(value):
                 raise ValueError(f"RobotParameters.{f.name} must be finite, got {value!r}")
-            if f.name == "g":
-                if value < 0:
-                    raise ValueError(f"RobotParameters.g must be >= 0 [m/s^2], got {value!r}")
-            elif f.name == "a":
-                continue  # the arm base may sit anywhere along X_p, behind the axle too
-            elif value <= 0:
+            if f.name == "g" and value < 0:
+                raise ValueError(f"RobotParameters.g must be >= 0 [m/s^2], got {value!r}")
+            # the arm base may sit anywhere along X_p (a, behind the axle too); g may be 0
+            if f.name not in ("a", "g") and value <= 0:
                 raise ValueError(f"RobotParameters.{f.name} must be > 0, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
+            object.__setattr__(self, f.name, value)
 
     def replace(self, **overrides) -> "RobotParameters":
         """Return a copy with the named fields changed (validated again).

@@ -17,7 +17,7 @@ from .control import DEFAULT_SINGULARITY_THRESHOLD
 from .errors import SingularConfigurationError, UnreachableTargetError
 from .outputs import OutputMap
 from .trajectories import DesiredTrajectory
-from .validation import as_positive
+from .validation import as_positive, as_vector
 
 __all__ = ["SweepResult", "sweep_joint_space", "sweep_platform_frame", "PreflightReport",
            "Violation", "preflight", "ZeroDynamics", "zero_dynamics",
@@ -442,6 +442,7 @@ def zero_dynamics(trajectory: DesiredTrajectory, t_final: float, theta0: float =
     if trajectory.ny != 5:
         raise ValueError(f"zero_dynamics needs outputs (X, Y, x_p, y_p, z_p), got {trajectory.ny}")
     t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
+    theta0 = float(as_vector("theta0", [theta0], 1)[0])
     t = np.linspace(0.0, t_final, int(np.ceil(t_final / dt - 1e-9)) + 1)
     x_pd = trajectory(t)[0][:, 2]
     if np.any(x_pd == 0) or np.any(np.sign(x_pd) != np.sign(x_pd[0])):

@@ -9,7 +9,7 @@ import numpy as np
 
 from .control import closed_form_error
 from .errors import SingularConfigurationError
-from .validation import as_gains, as_positive, as_vector
+from .validation import as_gains, as_positive, as_steps, as_vector
 
 __all__ = ["SimulationResult", "SingularityEvent", "simulate", "closed_loop", "rk4_step",
            "result_from_states"]
@@ -35,6 +35,13 @@ class SingularityEvent:
     time: float
     margin: float
     message: str
+
+    @classmethod
+    def singular(cls, condition: str, time: float, value: float, threshold: float,
+                 model: str) -> "SingularityEvent":
+        """The event of a determinant ``condition`` below ``threshold`` at ``time``."""
+        error = SingularConfigurationError(condition, float(value), threshold, float(time), model)
+        return cls(condition, float(time), float(value), str(error))
 
 
 @dataclass(frozen=True)
@@ -161,7 +168,8 @@ def _advance_cvodes(ode, dt, k, rtol, atol):
     t, x, t0, n = ca.SX.sym("t"), ca.SX.sym("x", nx), ca.SX.sym("t0"), ca.SX.sym("noise", nx)
     dae = {"t": t, "x": x, "p": t0, "u": n, "ode": ode(t + t0, x, n)[0]}
     F = ca.integrator("closed_loop_cvodes", "cvodes", dae, 0.0, dt * np.arange(1, k + 1),
-                      {"abstol": atol, "reltol": rtol, "max_num_steps": 100000})
+                      {"abstol": atol, "reltol": rtol, "max_num_steps": 20000,
+                       "disable_internal_warnings": True})  # failures become events instead
     return lambda x0, t_start, noise: np.asarray(F(x0=x0, p=t_start, u=noise)["xf"])
 
 
@@ -219,16 +227,13 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         controller's model falls below its threshold, or where the integrator fails; no
         NaN/Inf reaches the result.
     """
-    t_final = as_positive("t_final", t_final)
-    dt = as_positive("dt", dt)
+    t_final, dt, n_steps = as_steps(t_final, dt)
+    rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
     if method not in ("cvodes", "rk4"):
         raise ValueError(f"method must be 'cvodes' or 'rk4', got {method!r}")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
     x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz)])
-    n_steps = int(round(t_final / dt))
-    if n_steps < 1 or abs(n_steps * dt - t_final) > 1e-9 * max(1.0, t_final):
-        raise ValueError(f"t_final ({t_final}) must be a positive multiple of dt ({dt})")
     u_max = None if u_max is None else as_gains("u_max", u_max, plant.nz)
     if noise_std is not None and method != "rk4":
         raise ValueError("noise_std needs method='rk4': the noise is a sampled, piecewise-constant signal")
@@ -258,9 +263,35 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
             low = finite & ~(np.abs(d) >= threshold)
             if low.any():
                 i = int(np.argmax(low))
-                message = str(SingularConfigurationError(name, float(d[i]), threshold, float(times[i]), plant.name))
-                events.append((i, SingularityEvent(name, float(times[i]), float(d[i]), message)))
+                events.append((i, SingularityEvent.singular(name, times[i], d[i], threshold, plant.name)))
         return min(events, key=lambda e: e[0]) if events else None
+
+    def integrate(k):
+        """The next ``k`` samples; on an integrator failure, the samples before it and the event."""
+        x_start, t_start = states[-1][:, -1], dt * done
+        try:
+            return advance(k)(x_start, t_start, noise[done:done + k].T), None
+        except RuntimeError as exc:
+            if k > 1:  # find the failing sample: integrate this chunk one sample at a time
+                samples = []
+                for j in range(k):
+                    try:
+                        x_start = advance(1)(x_start, t_start + j * dt, noise[done + j:done + j + 1].T)[:, 0]
+                    except RuntimeError as exc_j:
+                        exc, k = exc_j, j
+                        break
+                    samples.append(x_start)
+                X = np.array(samples).T.reshape(nx, -1)
+            else:
+                X = np.empty((nx, 0))
+            t_fail = dt * (done + X.shape[1] + 1)
+            last = X[:, -1] if X.shape[1] else x_start
+            det_m, det_r, _ = margins(last[:plant.nq])
+            return X, SingularityEvent(
+                "integrator_failure", float(t_fail), float("nan"),
+                f"{plant.name}: integrator failed before t = {t_fail:.6g} s (last margins "
+                f"|det_Phi_m| = {abs(float(det_m)):.3g}, |det_Phi_r| = {abs(float(det_r)):.3g}; "
+                f"the motion may pass a singular set between samples): {str(exc).splitlines()[0]}")
 
     try:
         controller.check_regular(*(float(v) for v in margins(x0[:plant.nq])[:2]), time=0.0)
@@ -270,20 +301,13 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     states, event, done = [x0[:, None]], None, 0
     while done < n_steps and event is None:
         k = min(chunk, n_steps - done)
-        times = dt * np.arange(done + 1, done + k + 1)
-        try:
-            X = advance(k)(states[-1][:, -1], dt * done, noise[done:done + k].T)
-        except RuntimeError as exc:
-            event = SingularityEvent("integrator_failure", float(times[0]), float("nan"),
-                                     f"{plant.name}: integrator failed after t = {dt * done:.6g} s: "
-                                     f"{str(exc).splitlines()[0]}")
-            break
-        hit = first_event(X, times)
+        X, event = integrate(k)
+        hit = first_event(X, dt * np.arange(done + 1, done + X.shape[1] + 1)) if X.shape[1] else None
         if hit:
             i, event = hit
             X = X[:, :i]
         states.append(X)
-        done += k
+        done += X.shape[1]
     X = np.hstack(states).T
     t = dt * np.arange(X.shape[0])
     u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[:t.size].T)[1]).T

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["as_vector", "as_batch", "as_gains", "as_positive"]
+__all__ = ["as_vector", "as_batch", "as_gains", "as_positive", "as_steps"]
 
 
 def _as_float_array(name: str, value) -> np.ndarray:
@@ -60,3 +60,12 @@ def as_positive(name: str, value) -> float:
     if array.ndim != 0 or not np.isfinite(array) or array <= 0:
         raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     return float(array)
+
+
+def as_steps(t_final, dt) -> tuple:
+    """``(t_final, dt, n)`` with ``n = t_final / dt`` a positive whole number of steps."""
+    t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
+    n = int(round(t_final / dt))
+    if n < 1 or abs(n * dt - t_final) > 1e-9 * max(1.0, t_final):
+        raise ValueError(f"t_final ({t_final}) must be a positive multiple of dt ({dt})")
+    return t_final, dt, n

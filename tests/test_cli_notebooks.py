@@ -34,6 +34,25 @@ def test_cli_rejects_bad_options_with_a_message(tmp_path, capsys):
         main(["simulate", "--out", str(tmp_path), "--kp", "abc"])
 
 
+def test_cli_codegen_writes_current_sources_and_refuses_bad_steps(tmp_path, capsys):
+    assert main(["codegen", "--out", str(tmp_path)]) == 0
+    committed = NOTEBOOKS.parent / "codegen" / "rtr_unicycle.c"
+    assert (tmp_path / "rtr_unicycle.c").read_bytes() == committed.read_bytes()
+    assert main(["codegen", "--out", str(tmp_path), "--dt", "0"]) == 2
+    assert "dt" in capsys.readouterr().err
+
+
+def test_cli_simulate_exits_3_on_a_singular_motion_after_writing_it(tmp_path, capsys):
+    # gains so weak that the arm reaches θ3 = 0: the run stops early, the CSV has what it did
+    assert main(["simulate", "--out", str(tmp_path), "--kp", "1", "--kd", "0.1", "--t-final", "3",
+                 "--no-figures"]) == 3
+    assert "stopped early" in capsys.readouterr().err
+    data = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert not summary["completed"] and 1 < data.size < 3001
+    assert abs(data["t"][-1] + 1e-3 - summary["event"]["time"]) < 1e-9
+
+
 def test_cli_sweep_writes_npz_and_heat_maps(tmp_path, capsys):
     assert main(["sweep", "--out", str(tmp_path), "--resolution", "41"]) == 0
     sweep = mm.SweepResult.load(tmp_path / "sweep.npz")

@@ -134,10 +134,33 @@ def test_corrupt_foreign_and_version_mismatch_are_refused(compiled, scenario, tm
 def test_build_repairs_a_corrupt_library(scenario, tmp_path):
     generated = codegen.generate(scenario.controller, scenario.trajectory, tmp_path / "src")
     target = codegen.build(generated, tmp_path / "builds")
-    library = target / f"lib{generated.name}.so"
-    library.write_bytes(b"\0" * 100)
+    old_library = codegen.verify(target)["library"]
+    (target / old_library).write_bytes(b"\0" * 100)
     assert codegen.build(generated, tmp_path / "builds") == target
-    codegen.load(target, expected_key=codegen.build_key(generated))  # verified again
+    manifest = codegen.verify(target, expected_key=codegen.build_key(generated))  # verified again
+    assert manifest["library"] != old_library  # a new file name: the loader cannot serve the old one
+    (target / f"{generated.name}_api.c").write_text("/* edited */")
+    with pytest.raises(mm.LibraryError, match="api.c is missing, truncated or modified"):
+        codegen.verify(target)
+
+
+_BUILD_IN_CHILD = """
+import sys, numpy as np, mm_casadi as mm
+s = mm.paper_scenario()
+cc = mm.compile_controller(s.controller, s.trajectory, build_dir=sys.argv[1], t_final=0.5)
+print(repr(cc.torque(s.q0, s.z0, *s.trajectory(0.1)).tolist()))
+"""
+
+
+def test_concurrent_processes_building_one_key_all_succeed(tmp_path):
+    import sys
+    children = [subprocess.Popen([sys.executable, "-c", _BUILD_IN_CHILD, str(tmp_path)],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(4)]
+    results = [child.communicate(timeout=300) for child in children]
+    assert all(child.returncode == 0 for child in children), [err[-2000:] for _, err in results]
+    assert len({out for out, _ in results}) == 1
+    builds = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]
+    assert len(builds) == 1 and not any(p.name.startswith(".") for p in tmp_path.iterdir())
 
 
 def test_committed_codegen_is_current(scenario, tmp_path):
@@ -169,6 +192,35 @@ def test_singular_and_bad_input_through_ctypes(compiled, scenario):
                                   compiled.margins_batch(np.ascontiguousarray(fortran))["det_Phi_m"])
     with pytest.raises(ValueError, match="Q"):
         compiled.margins_batch(np.full((3, 8), np.inf))
+
+
+def test_compiled_simulation_refuses_a_singular_start(compiled, scenario):
+    for theta3 in (-0.002, 0.0):  # |det Φ_r| = 2e-4 and 0, below the threshold 1e-3
+        q = scenario.q0.copy()
+        q[7] = theta3
+        with pytest.raises(mm.SingularConfigurationError, match="det_Phi_r") as info:
+            compiled.simulate(q, scenario.z0)
+        assert info.value.time == 0.0
+
+
+def test_overflowing_inputs_raise_through_ctypes(compiled, scenario):
+    yd = scenario.trajectory(0.0)
+    with pytest.raises(mm.NonFiniteResultError):
+        compiled.torque(scenario.q0, scenario.z0 + 1e200, *yd)
+    with pytest.raises(mm.NonFiniteResultError, match="row 0"):
+        compiled.torque_batch(scenario.q0[None], scenario.z0[None] + 1e200, *(v[None] for v in yd))
+
+
+def test_api_refuses_fast_math(tmp_path):
+    run = subprocess.run(["cc", "-ffast-math", "-c", f"-I{REPO / 'codegen'}", "-o", str(tmp_path / "api.o"),
+                          str(REPO / "codegen" / "rtr_unicycle_api.c")], capture_output=True, text=True)
+    assert run.returncode != 0 and "-ffast-math" in run.stderr
+
+
+def test_generate_validates_its_horizon(scenario, tmp_path):
+    for t_final, dt, name in ((1.0, 0.0, "dt"), (-0.01, -1e-3, "t_final"), (1.0, float("nan"), "dt")):
+        with pytest.raises(ValueError, match=name):
+            codegen.generate(scenario.controller, scenario.trajectory, tmp_path, t_final=t_final, dt=dt)
 
 
 def test_c_api_status_codes(compiled):

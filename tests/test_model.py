@@ -172,13 +172,17 @@ def test_free_motion_conserves_energy_and_respects_constraints(robot, rng):
 
 
 def test_holding_torques_keep_robot_at_rest(robot, rng):
+    """u = (B*)⁻¹ D* are the statics by hand: the prismatic joint carries (m2 + m3) g, joint 3
+    the moment m3 g (l3/2) cos θ3; the wheels and θ1 nothing; and the robot stays at rest."""
+    P = robot.params
     for _ in range(20):
         q, _ = random_state(rng, robot)
         u_hold = np.linalg.solve(num(robot.dynamics.B_star(q)), num(robot.dynamics.D_star(q)).ravel())
+        statics = [0, 0, 0, (P.m2 + P.m3) * P.g, P.m3 * P.g * P.l3 / 2 * np.cos(q[7])]
+        np.testing.assert_allclose(u_hold, statics, atol=1e-12)
         qdot, zdot = robot.dynamics.forward(q, np.zeros(5), u_hold)
         np.testing.assert_allclose(num(zdot), 0, atol=1e-12)
         np.testing.assert_allclose(num(qdot), 0, atol=0)
-        assert abs(u_hold[3]) > 1.0  # the prismatic joint does carry weight
 
 
 def test_inverse_dynamics_inverts_forward_dynamics(robot, rng):
@@ -230,6 +234,12 @@ def test_paper_robot_api_and_overrides():
 def test_non_physical_parameters_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         mm.RobotParameters(**{field: value})
+
+
+def test_parameters_accept_any_real_number_and_store_floats():
+    P = mm.RobotParameters(l2=np.float32(0.25), a=1, m1=np.int64(3))
+    assert all(type(v) is float for v in P.as_dict().values())
+    assert P.a == 1.0 and P.l2 == pytest.approx(0.25)
 
 
 def test_parameter_types_and_gravity():

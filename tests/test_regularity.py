@@ -237,9 +237,9 @@ def test_checkpoint_resumes_an_interrupted_sweep(mazur, tmp_path):
     n_chunks = 600 // 50
     reference = sweep_joint_space(mazur, t1, t3, chunk_size=50)
     broken = CountingMargins(mazur, fail_after=5)
-    with pytest.raises(RuntimeError, match="interrupted"):
+    with ThreadPoolExecutor(2) as pool, pytest.raises(RuntimeError, match="interrupted"):
         sweep_joint_space(mazur, t1, t3, chunk_size=50, checkpoint=tmp_path, margins=broken,
-                          executor=ThreadPoolExecutor(2))
+                          executor=pool)
     (store,) = tmp_path.iterdir()
     stored = sorted(store.glob("chunk_*.npz"))
     assert len(stored) == 5  # every chunk that finished is on disk, nothing else
@@ -401,3 +401,10 @@ def test_zero_dynamics_refuse_the_wheel_axis():
     crossing = trajectory(lambda t: 2 * t, 0, lambda t: 0.3 - 0.1 * t, 0.3, 0)
     with pytest.raises(ValueError, match="wheel axis"):
         zero_dynamics(crossing, 5.0)
+
+
+def test_empty_batches_and_bad_heading_are_handled(mazur):
+    empty = mazur.margins(np.zeros((0, 8)))
+    assert all(v.shape == (0,) for v in empty.values())
+    with pytest.raises(ValueError, match="theta0"):
+        zero_dynamics(paper_trajectory(), 1.0, theta0=float("nan"))

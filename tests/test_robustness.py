@@ -29,9 +29,11 @@ def test_inertial_mismatch_gives_bounded_errors(scenario, factor):
     result = scenario.run(plant=scaled_plant(factor))
     assert result.completed
     assert 1e-4 < deviation(result) < 0.05  # visibly off the closed form, but bounded
-    # the wrong weight leaves a steady z_p offset ≈ Δ(m g)/K_p; the other outputs converge
+    # every inertia ×f: the plant gets ż = v/f + (1/f − 1)·g on the prismatic joint, so z_p
+    # settles at e = (1 − f)·g/K_p; the other outputs converge
     assert np.abs(result.e[-1, :4]).max() < 0.05
-    assert np.abs(result.e[-1, 4]) < 0.05 and np.all(np.isfinite(result.u))
+    assert result.e[-1, 4] == pytest.approx((1 - factor) * 9.81 / 100, rel=0.02)
+    assert np.all(np.isfinite(result.u))
 
 
 def test_wheel_radius_mismatch_is_tolerated(scenario):

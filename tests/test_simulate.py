@@ -163,3 +163,33 @@ def test_inverse_kinematics_round_trip(robot, rng):
             np.testing.assert_allclose(np.array(f(np.r_[np.zeros(5), j])).ravel(), p, atol=1e-12)
             assert np.sign(j[2]) in (branch, 0)
         assert np.all(np.isnan(joints[~ok]))
+
+
+def test_integrator_failure_keeps_every_good_sample():
+    """Weak gains let the arm run into θ3 = 0 between samples; CVODES fails there. The result
+    keeps all samples before the failure, whatever the chunk size, and names the margins."""
+    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
+    coarse, fine = scenario.run(), scenario.run(chunk=7)
+    assert coarse.event.condition == fine.event.condition == "integrator_failure"
+    assert coarse.event.time == fine.event.time and coarse.t.size == fine.t.size
+    assert coarse.t[-1] == pytest.approx(coarse.event.time - 1e-3)
+    assert "det_Phi_r" in coarse.event.message
+    assert np.all(np.isfinite(coarse.q)) and np.all(np.isfinite(coarse.u))
+
+
+@pytest.mark.parametrize("kwargs, name", [(dict(rtol=-1.0), "rtol"), (dict(atol=0.0), "atol")])
+def test_tolerances_are_validated(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        mm.paper_scenario(t_final=0.1).run(**kwargs)
+
+
+def test_gains_cannot_change_behind_the_compiled_graphs():
+    controller = mm.paper_scenario().controller
+    with pytest.raises(ValueError):
+        controller.Kp[0] = 1.0
+
+
+def test_overflowing_inputs_raise_instead_of_returning_nan():
+    s = mm.paper_scenario()
+    with pytest.raises(mm.NonFiniteResultError, match="non-finite"):
+        s.controller.torque(s.q0, s.z0 + 1e200, *s.trajectory(0.0))
