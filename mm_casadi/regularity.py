@@ -368,7 +368,7 @@ def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
     if trajectory.ny != outputs.ny:
         raise ValueError(f"trajectory has {trajectory.ny} outputs, {outputs.name!r} has {outputs.ny}")
     robot, k = outputs.robot, outputs.n_platform_outputs
-    t = np.linspace(0.0, t_final, int(np.ceil(t_final / dt - 1e-9)) + 1)
+    t = _sample_times(t_final, dt)
     targets = trajectory(t)[0][:, k:]
     if outputs.labels[k:] == ("x_p", "y_p", "z_p"):
         joints, reachable = robot.arm.inverse_kinematics(targets, branch=branch)
@@ -377,8 +377,7 @@ def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
     else:
         raise ValueError(f"preflight needs y2 = (x_p, y_p, z_p) or the arm joints, "
                          f"got {outputs.labels[k:]}")
-    Q = np.zeros((np.count_nonzero(reachable), robot.nq))  # platform pose zero: see module comment
-    Q[:, robot.n_platform:] = joints[reachable]
+    Q = _configurations(robot, joints[reachable])
     values = _chunk_margins(margins or outputs.margins_evaluator, Q)
     report = PreflightReport(t=t, targets=targets, joints=joints, reachable=reachable,
                              threshold=threshold, branch=branch, model=robot.name,
@@ -443,7 +442,7 @@ def zero_dynamics(trajectory: DesiredTrajectory, t_final: float, theta0: float =
         raise ValueError(f"zero_dynamics needs outputs (X, Y, x_p, y_p, z_p), got {trajectory.ny}")
     t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
     theta0 = float(as_vector("theta0", [theta0], 1)[0])
-    t = np.linspace(0.0, t_final, int(np.ceil(t_final / dt - 1e-9)) + 1)
+    t = _sample_times(t_final, dt)
     x_pd = trajectory(t)[0][:, 2]
     if np.any(x_pd == 0) or np.any(np.sign(x_pd) != np.sign(x_pd[0])):
         i = int(np.argmax((x_pd == 0) | (np.sign(x_pd) != np.sign(x_pd[0]))))
@@ -478,6 +477,18 @@ def mirrored_trajectory(trajectory: DesiredTrajectory) -> DesiredTrajectory:
 
 # --- the chunked evaluation engine ------------------------------------------------------
 
+def _sample_times(t_final: float, dt: float) -> np.ndarray:
+    """``ceil(t_final/dt) + 1`` equally spaced times on ``[0, t_final]`` (steps ≤ dt)."""
+    return np.linspace(0.0, t_final, int(np.ceil(t_final / dt - 1e-9)) + 1)
+
+
+def _configurations(robot, joints: np.ndarray) -> np.ndarray:
+    """Rows ``q`` with the given arm joints and the platform pose zero (see the module comment)."""
+    Q = np.zeros((len(joints), robot.nq))
+    Q[:, robot.n_platform:] = joints
+    return Q
+
+
 def _axis(name: str, values) -> np.ndarray:
     axis = np.atleast_1d(np.asarray(values, dtype=float))
     if axis.ndim != 1 or axis.size == 0 or not np.all(np.isfinite(axis)):
@@ -494,8 +505,7 @@ def _sweep(outputs, axes, joints, threshold, executor, chunk_size, progress, che
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
     robot = outputs.robot
     reachable = np.all(np.isfinite(joints), axis=-1)
-    Q = np.zeros((np.count_nonzero(reachable), robot.nq))  # platform pose zero: see module comment
-    Q[:, robot.n_platform:] = joints[reachable]
+    Q = _configurations(robot, joints[reachable])
     store = None
     if checkpoint is not None:
         digest = hashlib.sha256(outputs.functions["margins"].serialize().encode())
