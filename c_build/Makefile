@@ -6,7 +6,7 @@ MODEL   ?= rtr_unicycle
 SRC     ?= ../codegen
 OUT     ?= out
 CC      ?= cc
-CFLAGS  ?= -O3 -Wall -Werror -fno-math-errno
+CFLAGS  ?= -O3 -Wall -Werror -fno-math-errno -flto -fno-semantic-interposition
 SANFLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -Wall -Werror
 SOURCES  = $(SRC)/$(MODEL).c $(SRC)/$(MODEL)_api.c
 HEADERS  = $(SRC)/$(MODEL).h $(SRC)/$(MODEL)_api.h

@@ -84,6 +84,7 @@ int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_
   if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return RTR_UNICYCLE_BAD_ARGUMENT;
   for (long i = 0; i < n; ++i) {
     arg[0] = Q + i * RTR_UNICYCLE_NQ;
+    if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
     res[0] = det_m + i; res[1] = det_r + i;
     if (rtr_unicycle_dets(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
   }
@@ -137,6 +138,7 @@ int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* d
   for (long i = 0; i < n; ++i) {
     double* phi = Phi ? Phi + i * RTR_UNICYCLE_NY * RTR_UNICYCLE_NY : local;
     arg[0] = Q + i * RTR_UNICYCLE_NQ;
+    if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
     res[0] = det_m + i; res[1] = det_r + i; res[2] = phi;
     if (rtr_unicycle_margins(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
     if (sigma_min) {

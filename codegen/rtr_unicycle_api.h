@@ -40,7 +40,8 @@ long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const doub
                        const double* Kd, double threshold, double* U, double* margins,
                        int* status);
 
-/* det_Phi_m, det_Phi_r (n each) of n configurations, from the cheapest graph (rtr_unicycle_dets). */
+/* det_Phi_m, det_Phi_r (n each) of n configurations, from the cheapest graph (rtr_unicycle_dets).
+ * NONFINITE_INPUT at the first row with a NaN or Inf. */
 int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_r);
 
 /* det_Phi_m, det_Phi_r, and when not NULL sigma_min(Phi) (one-sided Jacobi SVD, accurate near

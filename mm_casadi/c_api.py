@@ -53,7 +53,8 @@ long ${name}_law_batch(long n, const double* Q, const double* Z, const double* Y
                        const double* Kd, double threshold, double* U, double* margins,
                        int* status);
 
-/* det_Phi_m, det_Phi_r (n each) of n configurations, from the cheapest graph (${name}_dets). */
+/* det_Phi_m, det_Phi_r (n each) of n configurations, from the cheapest graph (${name}_dets).
+ * NONFINITE_INPUT at the first row with a NaN or Inf. */
 int ${name}_dets_batch(long n, const double* Q, double* det_m, double* det_r);
 
 /* det_Phi_m, det_Phi_r, and when not NULL sigma_min(Phi) (one-sided Jacobi SVD, accurate near
@@ -164,6 +165,7 @@ int ${name}_dets_batch(long n, const double* Q, double* det_m, double* det_r) {
   if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return ${NAME}_BAD_ARGUMENT;
   for (long i = 0; i < n; ++i) {
     arg[0] = Q + i * ${NAME}_NQ;
+    if (!all_finite(arg[0], ${NAME}_NQ)) return ${NAME}_NONFINITE_INPUT;
     res[0] = det_m + i; res[1] = det_r + i;
     if (${name}_dets(arg, res, iw, w, 0)) return ${NAME}_EVAL_FAILED;
   }
@@ -217,6 +219,7 @@ int ${name}_margins_batch(long n, const double* Q, double* det_m, double* det_r,
   for (long i = 0; i < n; ++i) {
     double* phi = Phi ? Phi + i * ${NAME}_NY * ${NAME}_NY : local;
     arg[0] = Q + i * ${NAME}_NQ;
+    if (!all_finite(arg[0], ${NAME}_NQ)) return ${NAME}_NONFINITE_INPUT;
     res[0] = det_m + i; res[1] = det_r + i; res[2] = phi;
     if (${name}_margins(arg, res, iw, w, 0)) return ${NAME}_EVAL_FAILED;
     if (sigma_min) {

@@ -23,9 +23,12 @@ from .validation import as_steps
 __all__ = ["GeneratedCode", "Library", "generate", "build", "verify", "load", "build_key",
            "DEFAULT_FLAGS", "default_build_dir"]
 
-#: Compiler flags of :func:`build`. -fno-math-errno lets gcc inline and pair sin/cos without
-#: changing any result; no -ffast-math (it would fold the API's NaN checks away).
-DEFAULT_FLAGS = ("-O3", "-fPIC", "-shared", "-Wall", "-Werror", "-fno-math-errno")
+#: Compiler flags of :func:`build`. None changes a result: -fno-math-errno lets gcc pair sin
+#: and cos into sincos; -flto inlines the generated functions into the API's loops, where their
+#: inputs are known non-NULL (so every pair merges); no -ffast-math (it would fold the API's
+#: NaN checks away, and the API refuses to compile under it).
+DEFAULT_FLAGS = ("-O3", "-fPIC", "-shared", "-Wall", "-Werror", "-fno-math-errno", "-flto",
+                 "-fno-semantic-interposition")
 _CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": "long long int"}
 
 

@@ -119,10 +119,11 @@ class CompiledController:
         SingularConfigurationError
             For the first singular row (its index in ``.row``).
         """
-        Q = as_batch("Q", Q, self.nq)
-        n = Q.shape[0]
-        Z = as_batch("Z", Z, self.nz, n)
-        desired = [as_batch(k, v, self.ny, n) for k, v in (("YD", YD), ("YD_DOT", YD_DOT), ("YD_DDOT", YD_DDOT))]
+        named = (("Q", Q, self.nq), ("Z", Z, self.nz), ("YD", YD, self.ny), ("YD_DOT", YD_DOT, self.ny),
+                 ("YD_DDOT", YD_DDOT, self.ny))
+        n = as_batch("Q", Q, self.nq, check_finite=False).shape[0]
+        # finiteness is checked row by row in C; the precise message comes from Python on failure
+        Q, Z, *desired = (as_batch(k, v, c, n, check_finite=False) for k, v, c in named)
         U, margins, status = np.empty((n, self.nz)), np.empty((n, 2)), np.empty(n, dtype=np.intc)
         failed = self._f["law_batch"](n, _ptr(Q), _ptr(Z), *(_ptr(d) for d in desired), _ptr(self._Kp),
                                       _ptr(self._Kd), self._threshold, _ptr(U), _ptr(margins),
@@ -131,6 +132,9 @@ class CompiledController:
             raise LibraryError(f"{self.name}: law_batch refused its arguments (status {-failed})")
         if failed:
             row = int(np.flatnonzero(status)[0])
+            if status[row] == STATUS["NONFINITE_INPUT"]:
+                for k, v, c in named:
+                    as_batch(k, v, c, n)  # raises, naming the argument, row and column
             self._raise(int(status[row]), margins[row], row=row)
         return U
 
@@ -151,13 +155,19 @@ class CompiledController:
         dict
             ``det_Phi_m``, ``det_Phi_r`` (N,), and as asked ``sigma_min`` (N,), ``Phi`` (N, ny, ny).
         """
-        Q = as_batch("Q", Q, self.nq)
+        given = Q
+        Q = as_batch("Q", Q, self.nq, check_finite=False)  # C checks every row
         n = Q.shape[0]
         det_m, det_r = np.empty(n), np.empty(n)
+
+        def failed(status):
+            if status == STATUS["NONFINITE_INPUT"]:
+                as_batch("Q", given, self.nq)  # raises, naming the row and column
+            self._raise(status, (np.nan, np.nan))
         if not (sigma_min or with_Phi):
             status = self._f["dets_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r))
             if status != STATUS["OK"]:
-                self._raise(status, (np.nan, np.nan))
+                failed(status)
             return {"det_Phi_m": det_m, "det_Phi_r": det_r}
         sigma = np.empty(n) if sigma_min else None
         Phi = np.empty((n, self.ny, self.ny)) if with_Phi else None
@@ -165,7 +175,7 @@ class CompiledController:
                                           _ptr(sigma) if sigma_min else None,
                                           _ptr(Phi) if with_Phi else None)
         if status != STATUS["OK"]:
-            self._raise(status, (np.nan, np.nan))
+            failed(status)
         out = {"det_Phi_m": det_m, "det_Phi_r": det_r}
         if sigma_min:
             out["sigma_min"] = sigma

@@ -31,13 +31,15 @@ def as_vector(name: str, value, size: int) -> np.ndarray:
     return array
 
 
-def as_batch(name: str, value, columns: int, rows: int | None = None) -> np.ndarray:
-    """``value`` as a finite C-contiguous float array of shape (N, columns)."""
+def as_batch(name: str, value, columns: int, rows: int | None = None,
+             check_finite: bool = True) -> np.ndarray:
+    """``value`` as a C-contiguous float array of shape (N, columns), finite unless
+    ``check_finite`` is off (for callers whose C code checks every row itself)."""
     array = _as_float_array(name, value)
     if array.ndim != 2 or array.shape[1] != columns or (rows is not None and array.shape[0] != rows):
         want = f"({rows if rows is not None else 'N'}, {columns})"
         raise ValueError(f"{name} must have shape {want}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if check_finite and not np.all(np.isfinite(array)):
         bad = np.argwhere(~np.isfinite(array))[0]
         raise ValueError(f"{name} must be finite: row {bad[0]}, column {bad[1]} is {array[tuple(bad)]}")
     return np.ascontiguousarray(array)

@@ -187,6 +187,14 @@ def test_singular_and_bad_input_through_ctypes(compiled, scenario):
             compiled.torque(bad, scenario.z0, *yd)
     with pytest.raises(ValueError, match="Z"):
         compiled.torque_batch(Q, np.zeros((3, 5)), *(np.tile(v, (4, 1)) for v in yd))
+    Z = np.zeros((4, 5))
+    Z[1, 3] = np.nan  # checked in C; the message still names the argument, row and column
+    with pytest.raises(ValueError, match="Z must be finite: row 1, column 3"):
+        compiled.torque_batch(np.tile(scenario.q0, (4, 1)), Z, *(np.tile(v, (4, 1)) for v in yd))
+    Qbad = np.tile(scenario.q0, (6, 1))
+    Qbad[4, 0] = -np.inf
+    with pytest.raises(ValueError, match="Q must be finite: row 4, column 0"):
+        compiled.margins_batch(Qbad, sigma_min=False)
     fortran = np.asfortranarray(np.tile(scenario.q0, (5, 1)))
     np.testing.assert_array_equal(compiled.margins_batch(fortran)["det_Phi_m"],
                                   compiled.margins_batch(np.ascontiguousarray(fortran))["det_Phi_m"])
