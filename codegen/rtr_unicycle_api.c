@@ -150,13 +150,37 @@ int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* d
 }
 
 int rtr_unicycle_outputs(const double* q, double* y) {
+  return rtr_unicycle_outputs_batch(1, q, y);
+}
+
+int rtr_unicycle_outputs_batch(long n, const double* Q, double* Y) {
   const casadi_real* arg[rtr_unicycle_y_SZ_ARG];
   casadi_real* res[rtr_unicycle_y_SZ_RES];
   casadi_int iw[rtr_unicycle_y_SZ_IW + 1];
   casadi_real w[rtr_unicycle_y_SZ_W + 1];
-  if (!q || !y) return RTR_UNICYCLE_BAD_ARGUMENT;
-  arg[0] = q; res[0] = y;
-  return rtr_unicycle_y(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
+  if (n < 0 || (n > 0 && (!Q || !Y))) return RTR_UNICYCLE_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    arg[0] = Q + i * RTR_UNICYCLE_NQ;
+    res[0] = Y + i * RTR_UNICYCLE_NY;
+    if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
+    if (rtr_unicycle_y(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+  }
+  return RTR_UNICYCLE_OK;
+}
+
+int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT) {
+  const casadi_real* arg[rtr_unicycle_desired_SZ_ARG];
+  casadi_real* res[rtr_unicycle_desired_SZ_RES];
+  casadi_int iw[rtr_unicycle_desired_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_desired_SZ_W + 1];
+  if (n < 0 || (n > 0 && (!t || !YD || !YD_DOT || !YD_DDOT))) return RTR_UNICYCLE_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    arg[0] = t + i;
+    res[0] = YD + i * RTR_UNICYCLE_NY; res[1] = YD_DOT + i * RTR_UNICYCLE_NY; res[2] = YD_DDOT + i * RTR_UNICYCLE_NY;
+    if (!isfinite(t[i])) return RTR_UNICYCLE_NONFINITE_INPUT;
+    if (rtr_unicycle_desired(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+  }
+  return RTR_UNICYCLE_OK;
 }
 
 int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,

@@ -52,6 +52,12 @@ int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* d
 /* The outputs y(q) (NY) of one configuration. */
 int rtr_unicycle_outputs(const double* q, double* y);
 
+/* The outputs of n configurations: Y is n × NY. */
+int rtr_unicycle_outputs_batch(long n, const double* Q, double* Y);
+
+/* The compiled desired trajectory at n times: YD, YD_DOT, YD_DDOT are n × NY. */
+int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT);
+
 /* Closed loop of the generated trajectory from x0 = (q, z) at t0: TRAJ_STEPS RK4 steps of
  * TRAJ_DT. XT is TRAJ_STEPS × (NX + 1) (state then time, per row), det_m and det_r TRAJ_STEPS.
  * *n_valid is the number of leading rows that are regular and finite; the status says why it

@@ -65,6 +65,12 @@ int ${name}_margins_batch(long n, const double* Q, double* det_m, double* det_r,
 /* The outputs y(q) (NY) of one configuration. */
 int ${name}_outputs(const double* q, double* y);
 
+/* The outputs of n configurations: Y is n × NY. */
+int ${name}_outputs_batch(long n, const double* Q, double* Y);
+
+/* The compiled desired trajectory at n times: YD, YD_DOT, YD_DDOT are n × NY. */
+int ${name}_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT);
+
 /* Closed loop of the generated trajectory from x0 = (q, z) at t0: TRAJ_STEPS RK4 steps of
  * TRAJ_DT. XT is TRAJ_STEPS × (NX + 1) (state then time, per row), det_m and det_r TRAJ_STEPS.
  * *n_valid is the number of leading rows that are regular and finite; the status says why it
@@ -231,13 +237,37 @@ int ${name}_margins_batch(long n, const double* Q, double* det_m, double* det_r,
 }
 
 int ${name}_outputs(const double* q, double* y) {
+  return ${name}_outputs_batch(1, q, y);
+}
+
+int ${name}_outputs_batch(long n, const double* Q, double* Y) {
   const casadi_real* arg[${name}_y_SZ_ARG];
   casadi_real* res[${name}_y_SZ_RES];
   casadi_int iw[${name}_y_SZ_IW + 1];
   casadi_real w[${name}_y_SZ_W + 1];
-  if (!q || !y) return ${NAME}_BAD_ARGUMENT;
-  arg[0] = q; res[0] = y;
-  return ${name}_y(arg, res, iw, w, 0) ? ${NAME}_EVAL_FAILED : ${NAME}_OK;
+  if (n < 0 || (n > 0 && (!Q || !Y))) return ${NAME}_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    arg[0] = Q + i * ${NAME}_NQ;
+    res[0] = Y + i * ${NAME}_NY;
+    if (!all_finite(arg[0], ${NAME}_NQ)) return ${NAME}_NONFINITE_INPUT;
+    if (${name}_y(arg, res, iw, w, 0)) return ${NAME}_EVAL_FAILED;
+  }
+  return ${NAME}_OK;
+}
+
+int ${name}_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT) {
+  const casadi_real* arg[${name}_desired_SZ_ARG];
+  casadi_real* res[${name}_desired_SZ_RES];
+  casadi_int iw[${name}_desired_SZ_IW + 1];
+  casadi_real w[${name}_desired_SZ_W + 1];
+  if (n < 0 || (n > 0 && (!t || !YD || !YD_DOT || !YD_DDOT))) return ${NAME}_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    arg[0] = t + i;
+    res[0] = YD + i * ${NAME}_NY; res[1] = YD_DOT + i * ${NAME}_NY; res[2] = YD_DDOT + i * ${NAME}_NY;
+    if (!isfinite(t[i])) return ${NAME}_NONFINITE_INPUT;
+    if (${name}_desired(arg, res, iw, w, 0)) return ${NAME}_EVAL_FAILED;
+  }
+  return ${NAME}_OK;
 }
 
 int ${name}_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,
@@ -310,6 +340,8 @@ _SIGNATURES = {
     "dets_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp]),
     "margins_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp, _dp]),
     "outputs": (ctypes.c_int, [_dp, _dp]),
+    "outputs_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp]),
+    "desired_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp]),
     "simulate": (ctypes.c_int, [_dp, ctypes.c_double, ctypes.c_double, _dp, _dp, _dp, _lp]),
     "law_work": (ctypes.c_int, [_llp] * 4),
     "traj_work": (ctypes.c_int, [_llp] * 4),

@@ -10,7 +10,7 @@ import numpy as np
 from . import codegen
 from .c_api import STATUS
 from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError
-from .simulate import SingularityEvent, result_from_states
+from .simulate import SimulationResult, SingularityEvent
 from .trajectories import paper_trajectory
 from .validation import as_batch, as_vector
 
@@ -219,8 +219,21 @@ class CompiledController:
             self._raise(status, (np.nan, np.nan))
         X = np.vstack([x0, XT[:k, :nx]])
         t = np.r_[t0, XT[:k, nx]]
-        return result_from_states(self.controller.robot, self.controller, self.trajectory, t, X,
-                                  "compiled_rk4", event)
+        return self._result(t, X, event)
+
+    def _result(self, t, X, event):
+        """The :class:`SimulationResult` of sampled states, every quantity evaluated in C."""
+        n, Q, Z = t.size, np.ascontiguousarray(X[:, :self.nq]), np.ascontiguousarray(X[:, self.nq:])
+        Y, desired = np.empty((n, self.ny)), [np.empty((n, self.ny)) for _ in range(3)]
+        for status in (self._f["outputs_batch"](n, _ptr(Q), _ptr(Y)),
+                       self._f["desired_batch"](n, _ptr(np.ascontiguousarray(t)), *(_ptr(d) for d in desired))):
+            if status != STATUS["OK"]:
+                self._raise(status, (np.nan, np.nan))
+        margins = self.margins_batch(Q, sigma_min=False, with_Phi=True)
+        U = self.torque_batch(Q, Z, *desired)  # every kept state is regular
+        y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)
+        return SimulationResult.assemble(self.controller.robot, t, X, Y, y_dot, desired[0], desired[1], U,
+                                         margins["det_Phi_m"], margins["det_Phi_r"], "compiled_rk4", event)
 
 
 def compile_controller(controller, trajectory=None, build_dir=None, t_final: float = 10.0,

@@ -74,6 +74,15 @@ class SimulationResult:
     method: str
     event: SingularityEvent | None = None
 
+    @classmethod
+    def assemble(cls, plant, t, X, y, y_dot, yd, yd_dot, u, det_Phi_m, det_Phi_r, method,
+                 event=None) -> "SimulationResult":
+        """A result from sampled arrays (errors are formed here)."""
+        return cls(t=t, q=X[:, :plant.nq], z=X[:, plant.nq:], y=y, yd=yd, e=y - yd, y_dot=y_dot,
+                   yd_dot=yd_dot, e_dot=y_dot - yd_dot, u=u, det_Phi_m=np.asarray(det_Phi_m).ravel(),
+                   det_Phi_r=np.asarray(det_Phi_r).ravel(), q_names=plant.q_names,
+                   z_names=plant.z_names, method=method, event=event)
+
     @property
     def completed(self) -> bool:
         return self.event is None
@@ -323,12 +332,10 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
     plant_outputs = outputs if plant is controller.robot else outputs.rebuild(plant)
     yd, yd_dot, yd_ddot = trajectory(t)
     y = np.asarray(plant_outputs.functions["y"].map(n)(q.T)).T
-    Phi = np.asarray(plant_outputs.functions["Phi"].map(n)(q.T))
-    y_dot = np.einsum("inj,jn->ni", Phi.reshape(outputs.ny, n, plant.nz), z.T)
+    det_m, det_r, Phi = plant_outputs.functions["margins"].map(n)(q.T)
+    y_dot = np.einsum("inj,nj->ni", np.asarray(Phi).reshape(outputs.ny, n, plant.nz), z)
+    if plant is not controller.robot:  # margins of the controller's model, which decide the law
+        det_m, det_r = outputs.functions["dets"].map(n)(q.T)
     if u is None:
         u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
-    det_m, det_r, _ = outputs.functions["margins"].map(n)(q.T)
-    return SimulationResult(t=t, q=q, z=z, y=y, yd=yd, e=y - yd, y_dot=y_dot, yd_dot=yd_dot,
-                            e_dot=y_dot - yd_dot, u=u, det_Phi_m=np.asarray(det_m).ravel(),
-                            det_Phi_r=np.asarray(det_r).ravel(), q_names=plant.q_names,
-                            z_names=plant.z_names, method=method, event=event)
+    return SimulationResult.assemble(plant, t, X, y, y_dot, yd, yd_dot, u, det_m, det_r, method, event)
