@@ -208,6 +208,24 @@ def plain_c_bench(example: Path, n: int, repeat: int) -> dict:
 _ANNOTATE_LINE = re.compile(r"^\s*([\d,]+)\s+\(\s*[\d.]+%\)\s+(.+?)\s*$")
 
 
+def _annotate(out_file: Path, key) -> tuple:
+    """(PROGRAM TOTALS, {key(function): Ir}) from ``callgrind_annotate`` of ``out_file``;
+    object paths are dropped from the function names before ``key``."""
+    ann = run_cmd(["callgrind_annotate", "--threshold=100", out_file])
+    total, functions = None, {}
+    for line in ann.stdout.splitlines() if ann.returncode == 0 else []:
+        hit = _ANNOTATE_LINE.match(line)
+        if not hit:
+            continue
+        count, what = int(hit.group(1).replace(",", "")), hit.group(2)
+        if "PROGRAM TOTALS" in what:
+            total = count
+            continue
+        name = key(re.sub(r"\s+\[[^\]]*\]$", "", what))
+        functions[name] = functions.get(name, 0) + count
+    return total, functions
+
+
 def _callgrind_run(example: Path, n: int, work: Path) -> tuple[int, dict]:
     out_file = work / f"callgrind.out.{n}"
     res = run_cmd(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out_file}", example, "--bench", n],
@@ -216,18 +234,8 @@ def _callgrind_run(example: Path, n: int, work: Path) -> tuple[int, dict]:
         raise RuntimeError(f"valgrind failed: {res.stderr[-2000:]}")
     m = re.search(r"Collected\s*:\s*(\d+)", res.stderr)
     functions, total = {}, None
-    ann = run_cmd(["callgrind_annotate", "--threshold=100", out_file]) if shutil.which("callgrind_annotate") else None
-    if ann is not None and ann.returncode == 0:
-        for line in ann.stdout.splitlines():
-            hit = _ANNOTATE_LINE.match(line)
-            if not hit:
-                continue
-            count, what = int(hit.group(1).replace(",", "")), hit.group(2)
-            if "PROGRAM TOTALS" in what:
-                total = count
-                continue
-            what = re.sub(r"\s+\[[^\]]*\]$", "", what)  # drop the object path
-            functions[what] = functions.get(what, 0) + count
+    if shutil.which("callgrind_annotate"):
+        total, functions = _annotate(out_file, lambda what: what)
     if m:
         total = int(m.group(1))
     if total is None:
@@ -580,18 +588,7 @@ _HARNESS_ENTRY = {"dets": "{name}_dets_batch", "margins": "{name}_margins_batch"
 
 def _callgrind_counts(out_file: Path) -> tuple[int, dict, dict]:
     """(total Ir, Ir by function name, calls by callee name) of one callgrind output file."""
-    ann = run_cmd(["callgrind_annotate", "--threshold=100", out_file])
-    total, functions = None, {}
-    for line in ann.stdout.splitlines():
-        hit = _ANNOTATE_LINE.match(line)
-        if not hit:
-            continue
-        count, what = int(hit.group(1).replace(",", "")), hit.group(2)
-        if "PROGRAM TOTALS" in what:
-            total = count
-            continue
-        name = re.sub(r"\s+\[[^\]]*\]$", "", what).split(":")[-1]  # function name, file and object dropped
-        functions[name] = functions.get(name, 0) + count
+    total, functions = _annotate(out_file, lambda what: what.split(":")[-1])  # file dropped too
     names, calls, callee = {}, {}, None
     for line in out_file.read_text(errors="replace").splitlines():
         m = re.match(r"^(c?)fn=\((\d+)\)(?: (.+))?$", line)
