@@ -104,11 +104,11 @@ static const casadi_int casadi_s0[3] = {8, 1, 1};
 static const casadi_int casadi_s1[3] = {5, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
 static const casadi_int casadi_s3[3] = {5, 5, 1};
-static const casadi_int casadi_s4[3] = {14, 1, 1};
-static const casadi_int casadi_s5[3] = {14, 10000, 1};
-static const casadi_int casadi_s6[3] = {1, 10000, 1};
+static const casadi_int casadi_s4[3] = {13, 1, 1};
+static const casadi_int casadi_s5[3] = {1, 10000, 1};
+static const casadi_int casadi_s6[3] = {13, 10000, 1};
 
-static const casadi_real casadi_zeros[14] = 
+static const casadi_real casadi_zeros[10000] = 
   {0.};
 
 /* rtr_unicycle_law:(q[8],z[5],yd[5],yd_dot[5],yd_ddot[5],Kp[5],Kd[5])->(u[5],det_Phi_m,det_Phi_r) */
@@ -2057,7 +2057,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_desired_work_bytes(casadi_int *sz_arg, cas
 }
 
 /* rtr_unicycle_closed_loop:(t,x[13],noise[13])->(xdot[13],u[5]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -3266,7 +3266,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* rtr_unicycle_rk4_step:(x[13],t,noise[13])->(x_next[13]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w0=w+123, w1, w2, *w4=w+136, w5, w6, *w7=w+149, *w8=w+162;
   const casadi_real **arg1=arg+3, *cr, *cs, *wr0, *wr3;
@@ -3284,7 +3284,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=wr3;
   res1[0]=w4;
   res1[1]=0;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #5: @5 = 0.0005 */
   w5 = 5.0000000000000001e-04;
   /* #6: @5 = (@5+@2) */
@@ -3301,7 +3301,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=wr3;
   res1[0]=w8;
   res1[1]=0;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #11: @7 = (2.*@8) */
   for (i=0, rr=w7, cs=w8; i<13; ++i) *rr++ = (2.* *cs++ );
   /* #12: @4 = (@4+@7) */
@@ -3322,7 +3322,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=wr3;
   res1[0]=w7;
   res1[1]=0;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #19: @8 = (2.*@7) */
   for (i=0, rr=w8, cs=w7; i<13; ++i) *rr++ = (2.* *cs++ );
   /* #20: @4 = (@4+@8) */
@@ -3343,7 +3343,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=wr3;
   res1[0]=w8;
   res1[1]=0;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #27: @4 = (@4+@8) */
   for (i=0, rr=w4, cs=w8; i<13; ++i) (*rr++) += (*cs++);
   /* #28: @4 = (@1*@4) */
@@ -3355,168 +3355,160 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rtr_unicycle_traj_step:(xt[14])->(xt_next[14],det_Phi_m,det_Phi_r) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *rr, w2, *w3=w+192, *w4=w+205, w5, *w6=w+218;
-  const casadi_real **arg1=arg+1, *cs, *wr0, *wr1;
+/* rtr_unicycle_traj_step:(x[13],t)->(x_next[13],det_Phi_m,det_Phi_r) */
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *rr, w1, *w2=w+192, *w3=w+205, *w4=w+218, w5;
+  const casadi_real **arg1=arg+2, *cs, *wr0;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = @0[:13] */
-  wr1 = wr0+0;
-  /* #2: @2 = @0[13] */
-  w2 = wr0[13];
-  /* #3: @3 = zeros(13x1) */
-  casadi_clear(w3, 13);
-  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
-  arg1[0]=wr1;
-  arg1[1]=(&w2);
-  arg1[2]=w3;
-  res1[0]=w4;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #5: output[0][0] = @4 */
-  casadi_copy(w4, 13, res[0]);
-  /* #6: @2 = 0.001 */
-  w2 = 1.0000000000000000e-03;
-  /* #7: @5 = @0[13] */
-  w5 = wr0[13];
-  /* #8: @2 = (@2+@5) */
-  w2 += w5;
-  /* #9: output[0][1] = @2 */
-  if (res[0]) res[0][13] = w2;
-  /* #10: @6 = @4[:8] */
-  for (rr=w6, cs=w4+0; cs!=w4+8; cs+=1) *rr++ = *cs;
-  /* #11: {@2, @5, NULL} = rtr_unicycle_margins(@6) */
-  arg1[0]=w6;
-  res1[0]=(&w2);
+  /* #1: @1 = input[1][0] */
+  w1 = arg[1] ? arg[1][0] : 0;
+  /* #2: @2 = zeros(13x1) */
+  casadi_clear(w2, 13);
+  /* #3: @3 = rtr_unicycle_rk4_step(@0, @1, @2) */
+  arg1[0]=wr0;
+  arg1[1]=(&w1);
+  arg1[2]=w2;
+  res1[0]=w3;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  /* #4: output[0][0] = @3 */
+  casadi_copy(w3, 13, res[0]);
+  /* #5: @4 = @3[:8] */
+  for (rr=w4, cs=w3+0; cs!=w3+8; cs+=1) *rr++ = *cs;
+  /* #6: {@1, @5, NULL} = rtr_unicycle_margins(@4) */
+  arg1[0]=w4;
+  res1[0]=(&w1);
   res1[1]=(&w5);
   res1[2]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #12: output[1][0] = @2 */
-  if (res[1]) res[1][0] = w2;
-  /* #13: output[2][0] = @5 */
+  /* #7: output[1][0] = @1 */
+  if (res[1]) res[1][0] = w1;
+  /* #8: output[2][0] = @5 */
   if (res[2]) res[2][0] = w5;
   return 0;
 }
 
-/* rtr_unicycle_traj_step_acc10:(xt[14])->(xt_next[14x10],det_Phi_m[1x10],det_Phi_r[1x10]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_int i;
-  casadi_real **res1=res+3, *rr, *w00=w+255, w02, *w03=w+269, *w04=w+282, w05, *w06=w+295, w07, w08, w09, w10;
+/* rtr_unicycle_traj_step_acc10:(x[13],t[1x10])->(x_next[13x10],det_Phi_m[1x10],det_Phi_r[1x10]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *w00=w+241, w01, *w02=w+254, w03, w04, w05, w06, w07, w08, w09, w10;
   casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
-  casadi_real *w23=w+309, w24, w25;
-  const casadi_real **arg1=arg+1, *cs, *wr00, *wr01;
+  const casadi_real **arg1=arg+2, *wr00;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = @0[:13] */
-  wr01 = wr00+0;
-  /* #2: @2 = @0[13] */
-  w02 = wr00[13];
-  /* #3: @3 = zeros(13x1) */
-  casadi_clear(w03, 13);
-  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
-  arg1[0]=wr01;
-  arg1[1]=(&w02);
-  arg1[2]=w03;
-  res1[0]=w04;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #5: output[0][0] = @4 */
-  casadi_copy(w04, 13, res[0]);
-  /* #6: @2 = 0.001 */
-  w02 = 1.0000000000000000e-03;
-  /* #7: @5 = @0[13] */
-  w05 = wr00[13];
-  /* #8: @2 = (@2+@5) */
-  w02 += w05;
-  /* #9: output[0][1] = @2 */
-  if (res[0]) res[0][13] = w02;
-  /* #10: @0 = vertcat(@4, @2) */
-  rr=w00;
-  for (i=0, cs=w04; i<13; ++i) *rr++ = *cs++;
-  *rr++ = w02;
-  /* #11: {@6, @2, @5} = rtr_unicycle_traj_step(@0) */
-  arg1[0]=w00;
-  res1[0]=w06;
-  res1[1]=(&w02);
-  res1[2]=(&w05);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #12: output[0][2] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+14);
-  /* #13: {@0, @7, @8} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w06;
+  /* #1: @1 = input[1][0] */
+  w01 = arg[1] ? arg[1][0] : 0;
+  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step(@0, @1) */
+  arg1[0]=wr00;
+  arg1[1]=(&w01);
+  res1[0]=w02;
+  res1[1]=(&w03);
+  res1[2]=(&w04);
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #3: output[0][0] = @2 */
+  casadi_copy(w02, 13, res[0]);
+  /* #4: @1 = input[1][1] */
+  w01 = arg[1] ? arg[1][1] : 0;
+  /* #5: {@0, @5, @6} = rtr_unicycle_traj_step(@2, @1) */
+  arg1[0]=w02;
+  arg1[1]=(&w01);
   res1[0]=w00;
+  res1[1]=(&w05);
+  res1[2]=(&w06);
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #6: output[0][1] = @0 */
+  if (res[0]) casadi_copy(w00, 13, res[0]+13);
+  /* #7: @1 = input[1][2] */
+  w01 = arg[1] ? arg[1][2] : 0;
+  /* #8: {@2, @7, @8} = rtr_unicycle_traj_step(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=(&w01);
+  res1[0]=w02;
   res1[1]=(&w07);
   res1[2]=(&w08);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #14: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 14, res[0]+28);
-  /* #15: {@6, @9, @10} = rtr_unicycle_traj_step(@0) */
-  arg1[0]=w00;
-  res1[0]=w06;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #9: output[0][2] = @2 */
+  if (res[0]) casadi_copy(w02, 13, res[0]+26);
+  /* #10: @1 = input[1][3] */
+  w01 = arg[1] ? arg[1][3] : 0;
+  /* #11: {@0, @9, @10} = rtr_unicycle_traj_step(@2, @1) */
+  arg1[0]=w02;
+  arg1[1]=(&w01);
+  res1[0]=w00;
   res1[1]=(&w09);
   res1[2]=(&w10);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #16: output[0][4] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+42);
-  /* #17: {@0, @11, @12} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w06;
-  res1[0]=w00;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #12: output[0][3] = @0 */
+  if (res[0]) casadi_copy(w00, 13, res[0]+39);
+  /* #13: @1 = input[1][4] */
+  w01 = arg[1] ? arg[1][4] : 0;
+  /* #14: {@2, @11, @12} = rtr_unicycle_traj_step(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=(&w01);
+  res1[0]=w02;
   res1[1]=(&w11);
   res1[2]=(&w12);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #18: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 14, res[0]+56);
-  /* #19: {@6, @13, @14} = rtr_unicycle_traj_step(@0) */
-  arg1[0]=w00;
-  res1[0]=w06;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #15: output[0][4] = @2 */
+  if (res[0]) casadi_copy(w02, 13, res[0]+52);
+  /* #16: @1 = input[1][5] */
+  w01 = arg[1] ? arg[1][5] : 0;
+  /* #17: {@0, @13, @14} = rtr_unicycle_traj_step(@2, @1) */
+  arg1[0]=w02;
+  arg1[1]=(&w01);
+  res1[0]=w00;
   res1[1]=(&w13);
   res1[2]=(&w14);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #20: output[0][6] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+70);
-  /* #21: {@0, @15, @16} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w06;
-  res1[0]=w00;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #18: output[0][5] = @0 */
+  if (res[0]) casadi_copy(w00, 13, res[0]+65);
+  /* #19: @1 = input[1][6] */
+  w01 = arg[1] ? arg[1][6] : 0;
+  /* #20: {@2, @15, @16} = rtr_unicycle_traj_step(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=(&w01);
+  res1[0]=w02;
   res1[1]=(&w15);
   res1[2]=(&w16);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #22: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 14, res[0]+84);
-  /* #23: {@6, @17, @18} = rtr_unicycle_traj_step(@0) */
-  arg1[0]=w00;
-  res1[0]=w06;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #21: output[0][6] = @2 */
+  if (res[0]) casadi_copy(w02, 13, res[0]+78);
+  /* #22: @1 = input[1][7] */
+  w01 = arg[1] ? arg[1][7] : 0;
+  /* #23: {@0, @17, @18} = rtr_unicycle_traj_step(@2, @1) */
+  arg1[0]=w02;
+  arg1[1]=(&w01);
+  res1[0]=w00;
   res1[1]=(&w17);
   res1[2]=(&w18);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #24: output[0][8] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+98);
-  /* #25: {@0, @19, @20} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w06;
-  res1[0]=w00;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #24: output[0][7] = @0 */
+  if (res[0]) casadi_copy(w00, 13, res[0]+91);
+  /* #25: @1 = input[1][8] */
+  w01 = arg[1] ? arg[1][8] : 0;
+  /* #26: {@2, @19, @20} = rtr_unicycle_traj_step(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=(&w01);
+  res1[0]=w02;
   res1[1]=(&w19);
   res1[2]=(&w20);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #26: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 14, res[0]+112);
-  /* #27: {@6, @21, @22} = rtr_unicycle_traj_step(@0) */
-  arg1[0]=w00;
-  res1[0]=w06;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #27: output[0][8] = @2 */
+  if (res[0]) casadi_copy(w02, 13, res[0]+104);
+  /* #28: @1 = input[1][9] */
+  w01 = arg[1] ? arg[1][9] : 0;
+  /* #29: {@0, @21, @22} = rtr_unicycle_traj_step(@2, @1) */
+  arg1[0]=w02;
+  arg1[1]=(&w01);
+  res1[0]=w00;
   res1[1]=(&w21);
   res1[2]=(&w22);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #28: output[0][10] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+126);
-  /* #29: @23 = @4[:8] */
-  for (rr=w23, cs=w04+0; cs!=w04+8; cs+=1) *rr++ = *cs;
-  /* #30: {@24, @25, NULL} = rtr_unicycle_margins(@23) */
-  arg1[0]=w23;
-  res1[0]=(&w24);
-  res1[1]=(&w25);
-  res1[2]=0;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #31: output[1][0] = @24 */
-  if (res[1]) res[1][0] = w24;
-  /* #32: output[1][1] = @2 */
-  if (res[1]) res[1][1] = w02;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  /* #30: output[0][9] = @0 */
+  if (res[0]) casadi_copy(w00, 13, res[0]+117);
+  /* #31: output[1][0] = @3 */
+  if (res[1]) res[1][0] = w03;
+  /* #32: output[1][1] = @5 */
+  if (res[1]) res[1][1] = w05;
   /* #33: output[1][2] = @7 */
   if (res[1]) res[1][2] = w07;
   /* #34: output[1][3] = @9 */
@@ -3533,10 +3525,10 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   if (res[1]) res[1][8] = w19;
   /* #40: output[1][9] = @21 */
   if (res[1]) res[1][9] = w21;
-  /* #41: output[2][0] = @25 */
-  if (res[2]) res[2][0] = w25;
-  /* #42: output[2][1] = @5 */
-  if (res[2]) res[2][1] = w05;
+  /* #41: output[2][0] = @4 */
+  if (res[2]) res[2][0] = w04;
+  /* #42: output[2][1] = @6 */
+  if (res[2]) res[2][1] = w06;
   /* #43: output[2][2] = @8 */
   if (res[2]) res[2][2] = w08;
   /* #44: output[2][3] = @10 */
@@ -3556,1332 +3548,561 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* rtr_unicycle_traj_step_acc10_acc10:(xt[14])->(xt_next[14x100],det_Phi_m[1x100],det_Phi_r[1x100]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_int i;
-  casadi_real **res1=res+3, *rr, *w00=w+350, w02, *w03=w+364, *w04=w+377, w05, *w06=w+390, w07, w08, w09, w10;
-  casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
-  casadi_real *w23=w+404, *w24=w+544, *w25=w+554, *w26=w+564, *w27=w+574, *w28=w+584, *w29=w+594, *w30=w+604, *w31=w+614, *w32=w+624, *w33=w+634, *w34=w+644;
-  casadi_real *w35=w+654, *w36=w+664, *w37=w+674, *w38=w+684, *w39=w+694, *w40=w+704, *w41=w+714, *w42=w+724, w43, w44;
-  const casadi_real **arg1=arg+1, *cs, *wr00, *wr01;
+/* rtr_unicycle_traj_step_acc10_acc10:(x[13],t[1x100])->(x_next[13x100],det_Phi_m[1x100],det_Phi_r[1x100]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *w00=w+288, *w02=w+301, *w03=w+431, *w04=w+441, *w05=w+451, *w06=w+461, *w07=w+471, *w08=w+481, *w09=w+491, *w10=w+501, *w11=w+511;
+  casadi_real *w12=w+521, *w13=w+531, *w14=w+541, *w15=w+551, *w16=w+561, *w17=w+571, *w18=w+581, *w19=w+591, *w20=w+601, *w21=w+611, *w22=w+621;
+  const casadi_real **arg1=arg+2, *wr00, *wr01;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = @0[:13] */
-  wr01 = wr00+0;
-  /* #2: @2 = @0[13] */
-  w02 = wr00[13];
-  /* #3: @3 = zeros(13x1) */
-  casadi_clear(w03, 13);
-  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
-  arg1[0]=wr01;
-  arg1[1]=(&w02);
-  arg1[2]=w03;
-  res1[0]=w04;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #5: output[0][0] = @4 */
-  casadi_copy(w04, 13, res[0]);
-  /* #6: @2 = 0.001 */
-  w02 = 1.0000000000000000e-03;
-  /* #7: @5 = @0[13] */
-  w05 = wr00[13];
-  /* #8: @2 = (@2+@5) */
-  w02 += w05;
-  /* #9: output[0][1] = @2 */
-  if (res[0]) res[0][13] = w02;
-  /* #10: @0 = vertcat(@4, @2) */
-  rr=w00;
-  for (i=0, cs=w04; i<13; ++i) *rr++ = *cs++;
-  *rr++ = w02;
-  /* #11: {@6, @2, @5} = rtr_unicycle_traj_step(@0) */
+  /* #1: @1 = input[1][0] */
+  wr01 = arg[1] ? arg[1] : casadi_zeros;
+  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  arg1[0]=wr00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w03;
+  res1[2]=w04;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  /* #3: output[0][0] = @2 */
+  casadi_copy(w02, 130, res[0]);
+  /* #4: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+117, 13, w00);
+  /* #5: @1 = input[1][1] */
+  wr01 = arg[1] ? arg[1]+10 : casadi_zeros;
+  /* #6: {@2, @5, @6} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w06;
-  res1[1]=(&w02);
-  res1[2]=(&w05);
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w05;
+  res1[2]=w06;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #12: output[0][2] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+14);
-  /* #13: {@0, @7, @8} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w06;
-  res1[0]=w00;
-  res1[1]=(&w07);
-  res1[2]=(&w08);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #14: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 14, res[0]+28);
-  /* #15: {@6, @9, @10} = rtr_unicycle_traj_step(@0) */
+  /* #7: output[0][1] = @2 */
+  if (res[0]) casadi_copy(w02, 130, res[0]+130);
+  /* #8: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+117, 13, w00);
+  /* #9: @1 = input[1][2] */
+  wr01 = arg[1] ? arg[1]+20 : casadi_zeros;
+  /* #10: {@2, @7, @8} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w06;
-  res1[1]=(&w09);
-  res1[2]=(&w10);
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w07;
+  res1[2]=w08;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #16: output[0][4] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+42);
-  /* #17: {@0, @11, @12} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w06;
-  res1[0]=w00;
-  res1[1]=(&w11);
-  res1[2]=(&w12);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #18: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 14, res[0]+56);
-  /* #19: {@6, @13, @14} = rtr_unicycle_traj_step(@0) */
+  /* #11: output[0][2] = @2 */
+  if (res[0]) casadi_copy(w02, 130, res[0]+260);
+  /* #12: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+117, 13, w00);
+  /* #13: @1 = input[1][3] */
+  wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
+  /* #14: {@2, @9, @10} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w06;
-  res1[1]=(&w13);
-  res1[2]=(&w14);
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w09;
+  res1[2]=w10;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #20: output[0][6] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+70);
-  /* #21: {@0, @15, @16} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w06;
-  res1[0]=w00;
-  res1[1]=(&w15);
-  res1[2]=(&w16);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #22: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 14, res[0]+84);
-  /* #23: {@6, @17, @18} = rtr_unicycle_traj_step(@0) */
+  /* #15: output[0][3] = @2 */
+  if (res[0]) casadi_copy(w02, 130, res[0]+390);
+  /* #16: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+117, 13, w00);
+  /* #17: @1 = input[1][4] */
+  wr01 = arg[1] ? arg[1]+40 : casadi_zeros;
+  /* #18: {@2, @11, @12} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w06;
-  res1[1]=(&w17);
-  res1[2]=(&w18);
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w11;
+  res1[2]=w12;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #24: output[0][8] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+98);
-  /* #25: {@0, @19, @20} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w06;
-  res1[0]=w00;
-  res1[1]=(&w19);
-  res1[2]=(&w20);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #26: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 14, res[0]+112);
-  /* #27: {@6, @21, @22} = rtr_unicycle_traj_step(@0) */
+  /* #19: output[0][4] = @2 */
+  if (res[0]) casadi_copy(w02, 130, res[0]+520);
+  /* #20: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+117, 13, w00);
+  /* #21: @1 = input[1][5] */
+  wr01 = arg[1] ? arg[1]+50 : casadi_zeros;
+  /* #22: {@2, @13, @14} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w06;
-  res1[1]=(&w21);
-  res1[2]=(&w22);
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w13;
+  res1[2]=w14;
   if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #28: output[0][10] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+126);
-  /* #29: {@23, @24, @25} = rtr_unicycle_traj_step_acc10(@6) */
-  arg1[0]=w06;
-  res1[0]=w23;
-  res1[1]=w24;
-  res1[2]=w25;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #30: output[0][11] = @23 */
-  if (res[0]) casadi_copy(w23, 140, res[0]+140);
-  /* #31: {NULL, @6} = horzsplit(@23) */
-  casadi_copy(w23+126, 14, w06);
-  /* #32: {@23, @26, @27} = rtr_unicycle_traj_step_acc10(@6) */
-  arg1[0]=w06;
-  res1[0]=w23;
-  res1[1]=w26;
-  res1[2]=w27;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #33: output[0][12] = @23 */
-  if (res[0]) casadi_copy(w23, 140, res[0]+280);
-  /* #34: {NULL, @6} = horzsplit(@23) */
-  casadi_copy(w23+126, 14, w06);
-  /* #35: {@23, @28, @29} = rtr_unicycle_traj_step_acc10(@6) */
-  arg1[0]=w06;
-  res1[0]=w23;
-  res1[1]=w28;
-  res1[2]=w29;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #36: output[0][13] = @23 */
-  if (res[0]) casadi_copy(w23, 140, res[0]+420);
-  /* #37: {NULL, @6} = horzsplit(@23) */
-  casadi_copy(w23+126, 14, w06);
-  /* #38: {@23, @30, @31} = rtr_unicycle_traj_step_acc10(@6) */
-  arg1[0]=w06;
-  res1[0]=w23;
-  res1[1]=w30;
-  res1[2]=w31;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #39: output[0][14] = @23 */
-  if (res[0]) casadi_copy(w23, 140, res[0]+560);
-  /* #40: {NULL, @6} = horzsplit(@23) */
-  casadi_copy(w23+126, 14, w06);
-  /* #41: {@23, @32, @33} = rtr_unicycle_traj_step_acc10(@6) */
-  arg1[0]=w06;
-  res1[0]=w23;
-  res1[1]=w32;
-  res1[2]=w33;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #42: output[0][15] = @23 */
-  if (res[0]) casadi_copy(w23, 140, res[0]+700);
-  /* #43: {NULL, @6} = horzsplit(@23) */
-  casadi_copy(w23+126, 14, w06);
-  /* #44: {@23, @34, @35} = rtr_unicycle_traj_step_acc10(@6) */
-  arg1[0]=w06;
-  res1[0]=w23;
-  res1[1]=w34;
-  res1[2]=w35;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #45: output[0][16] = @23 */
-  if (res[0]) casadi_copy(w23, 140, res[0]+840);
-  /* #46: {NULL, @6} = horzsplit(@23) */
-  casadi_copy(w23+126, 14, w06);
-  /* #47: {@23, @36, @37} = rtr_unicycle_traj_step_acc10(@6) */
-  arg1[0]=w06;
-  res1[0]=w23;
-  res1[1]=w36;
-  res1[2]=w37;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #48: output[0][17] = @23 */
-  if (res[0]) casadi_copy(w23, 140, res[0]+980);
-  /* #49: {NULL, @6} = horzsplit(@23) */
-  casadi_copy(w23+126, 14, w06);
-  /* #50: {@23, @38, @39} = rtr_unicycle_traj_step_acc10(@6) */
-  arg1[0]=w06;
-  res1[0]=w23;
-  res1[1]=w38;
-  res1[2]=w39;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #51: output[0][18] = @23 */
-  if (res[0]) casadi_copy(w23, 140, res[0]+1120);
-  /* #52: {NULL, @6} = horzsplit(@23) */
-  casadi_copy(w23+126, 14, w06);
-  /* #53: {@23, @40, @41} = rtr_unicycle_traj_step_acc10(@6) */
-  arg1[0]=w06;
-  res1[0]=w23;
-  res1[1]=w40;
-  res1[2]=w41;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #54: output[0][19] = @23 */
-  if (res[0]) casadi_copy(w23, 140, res[0]+1260);
-  /* #55: @42 = @4[:8] */
-  for (rr=w42, cs=w04+0; cs!=w04+8; cs+=1) *rr++ = *cs;
-  /* #56: {@43, @44, NULL} = rtr_unicycle_margins(@42) */
-  arg1[0]=w42;
-  res1[0]=(&w43);
-  res1[1]=(&w44);
-  res1[2]=0;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #57: output[1][0] = @43 */
-  if (res[1]) res[1][0] = w43;
-  /* #58: output[1][1] = @2 */
-  if (res[1]) res[1][1] = w02;
-  /* #59: output[1][2] = @7 */
-  if (res[1]) res[1][2] = w07;
-  /* #60: output[1][3] = @9 */
-  if (res[1]) res[1][3] = w09;
-  /* #61: output[1][4] = @11 */
-  if (res[1]) res[1][4] = w11;
-  /* #62: output[1][5] = @13 */
-  if (res[1]) res[1][5] = w13;
-  /* #63: output[1][6] = @15 */
-  if (res[1]) res[1][6] = w15;
-  /* #64: output[1][7] = @17 */
-  if (res[1]) res[1][7] = w17;
-  /* #65: output[1][8] = @19 */
-  if (res[1]) res[1][8] = w19;
-  /* #66: output[1][9] = @21 */
-  if (res[1]) res[1][9] = w21;
-  /* #67: output[1][10] = @24 */
-  if (res[1]) casadi_copy(w24, 10, res[1]+10);
-  /* #68: output[1][11] = @26 */
-  if (res[1]) casadi_copy(w26, 10, res[1]+20);
-  /* #69: output[1][12] = @28 */
-  if (res[1]) casadi_copy(w28, 10, res[1]+30);
-  /* #70: output[1][13] = @30 */
-  if (res[1]) casadi_copy(w30, 10, res[1]+40);
-  /* #71: output[1][14] = @32 */
-  if (res[1]) casadi_copy(w32, 10, res[1]+50);
-  /* #72: output[1][15] = @34 */
-  if (res[1]) casadi_copy(w34, 10, res[1]+60);
-  /* #73: output[1][16] = @36 */
-  if (res[1]) casadi_copy(w36, 10, res[1]+70);
-  /* #74: output[1][17] = @38 */
-  if (res[1]) casadi_copy(w38, 10, res[1]+80);
-  /* #75: output[1][18] = @40 */
-  if (res[1]) casadi_copy(w40, 10, res[1]+90);
-  /* #76: output[2][0] = @44 */
-  if (res[2]) res[2][0] = w44;
-  /* #77: output[2][1] = @5 */
-  if (res[2]) res[2][1] = w05;
-  /* #78: output[2][2] = @8 */
-  if (res[2]) res[2][2] = w08;
-  /* #79: output[2][3] = @10 */
-  if (res[2]) res[2][3] = w10;
-  /* #80: output[2][4] = @12 */
-  if (res[2]) res[2][4] = w12;
-  /* #81: output[2][5] = @14 */
-  if (res[2]) res[2][5] = w14;
-  /* #82: output[2][6] = @16 */
-  if (res[2]) res[2][6] = w16;
-  /* #83: output[2][7] = @18 */
-  if (res[2]) res[2][7] = w18;
-  /* #84: output[2][8] = @20 */
-  if (res[2]) res[2][8] = w20;
-  /* #85: output[2][9] = @22 */
-  if (res[2]) res[2][9] = w22;
-  /* #86: output[2][10] = @25 */
-  if (res[2]) casadi_copy(w25, 10, res[2]+10);
-  /* #87: output[2][11] = @27 */
-  if (res[2]) casadi_copy(w27, 10, res[2]+20);
-  /* #88: output[2][12] = @29 */
-  if (res[2]) casadi_copy(w29, 10, res[2]+30);
-  /* #89: output[2][13] = @31 */
-  if (res[2]) casadi_copy(w31, 10, res[2]+40);
-  /* #90: output[2][14] = @33 */
-  if (res[2]) casadi_copy(w33, 10, res[2]+50);
-  /* #91: output[2][15] = @35 */
-  if (res[2]) casadi_copy(w35, 10, res[2]+60);
-  /* #92: output[2][16] = @37 */
-  if (res[2]) casadi_copy(w37, 10, res[2]+70);
-  /* #93: output[2][17] = @39 */
-  if (res[2]) casadi_copy(w39, 10, res[2]+80);
-  /* #94: output[2][18] = @41 */
-  if (res[2]) casadi_copy(w41, 10, res[2]+90);
+  /* #23: output[0][5] = @2 */
+  if (res[0]) casadi_copy(w02, 130, res[0]+650);
+  /* #24: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+117, 13, w00);
+  /* #25: @1 = input[1][6] */
+  wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
+  /* #26: {@2, @15, @16} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w15;
+  res1[2]=w16;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  /* #27: output[0][6] = @2 */
+  if (res[0]) casadi_copy(w02, 130, res[0]+780);
+  /* #28: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+117, 13, w00);
+  /* #29: @1 = input[1][7] */
+  wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
+  /* #30: {@2, @17, @18} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w17;
+  res1[2]=w18;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  /* #31: output[0][7] = @2 */
+  if (res[0]) casadi_copy(w02, 130, res[0]+910);
+  /* #32: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+117, 13, w00);
+  /* #33: @1 = input[1][8] */
+  wr01 = arg[1] ? arg[1]+80 : casadi_zeros;
+  /* #34: {@2, @19, @20} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w19;
+  res1[2]=w20;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  /* #35: output[0][8] = @2 */
+  if (res[0]) casadi_copy(w02, 130, res[0]+1040);
+  /* #36: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+117, 13, w00);
+  /* #37: @1 = input[1][9] */
+  wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
+  /* #38: {@2, @21, @22} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w21;
+  res1[2]=w22;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  /* #39: output[0][9] = @2 */
+  if (res[0]) casadi_copy(w02, 130, res[0]+1170);
+  /* #40: output[1][0] = @3 */
+  casadi_copy(w03, 10, res[1]);
+  /* #41: output[1][1] = @5 */
+  if (res[1]) casadi_copy(w05, 10, res[1]+10);
+  /* #42: output[1][2] = @7 */
+  if (res[1]) casadi_copy(w07, 10, res[1]+20);
+  /* #43: output[1][3] = @9 */
+  if (res[1]) casadi_copy(w09, 10, res[1]+30);
+  /* #44: output[1][4] = @11 */
+  if (res[1]) casadi_copy(w11, 10, res[1]+40);
+  /* #45: output[1][5] = @13 */
+  if (res[1]) casadi_copy(w13, 10, res[1]+50);
+  /* #46: output[1][6] = @15 */
+  if (res[1]) casadi_copy(w15, 10, res[1]+60);
+  /* #47: output[1][7] = @17 */
+  if (res[1]) casadi_copy(w17, 10, res[1]+70);
+  /* #48: output[1][8] = @19 */
+  if (res[1]) casadi_copy(w19, 10, res[1]+80);
+  /* #49: output[1][9] = @21 */
+  if (res[1]) casadi_copy(w21, 10, res[1]+90);
+  /* #50: output[2][0] = @4 */
+  casadi_copy(w04, 10, res[2]);
+  /* #51: output[2][1] = @6 */
+  if (res[2]) casadi_copy(w06, 10, res[2]+10);
+  /* #52: output[2][2] = @8 */
+  if (res[2]) casadi_copy(w08, 10, res[2]+20);
+  /* #53: output[2][3] = @10 */
+  if (res[2]) casadi_copy(w10, 10, res[2]+30);
+  /* #54: output[2][4] = @12 */
+  if (res[2]) casadi_copy(w12, 10, res[2]+40);
+  /* #55: output[2][5] = @14 */
+  if (res[2]) casadi_copy(w14, 10, res[2]+50);
+  /* #56: output[2][6] = @16 */
+  if (res[2]) casadi_copy(w16, 10, res[2]+60);
+  /* #57: output[2][7] = @18 */
+  if (res[2]) casadi_copy(w18, 10, res[2]+70);
+  /* #58: output[2][8] = @20 */
+  if (res[2]) casadi_copy(w20, 10, res[2]+80);
+  /* #59: output[2][9] = @22 */
+  if (res[2]) casadi_copy(w22, 10, res[2]+90);
   return 0;
 }
 
-/* rtr_unicycle_traj_step_acc10_acc10_acc10:(xt[14])->(xt_next[14x1000],det_Phi_m[1x1000],det_Phi_r[1x1000]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_int i;
-  casadi_real **res1=res+3, *rr, *w00=w+765, w02, *w03=w+779, *w04=w+792, w05, *w06=w+805, *w07=w+819, w08, w09, *w10=w+833;
-  casadi_real w11, w12, *w13=w+847, w14, w15, *w16=w+861, w17, w18, *w19=w+875, w20, w21, *w22=w+889;
-  casadi_real w23, w24, *w25=w+903, w26, w27, *w28=w+917, w29, w30, *w31=w+931, *w32=w+1071, *w33=w+1081, *w34=w+1091;
-  casadi_real *w35=w+1105, *w36=w+1245, *w37=w+1255, *w38=w+1265, *w39=w+1405, *w40=w+1415, *w41=w+1425, *w42=w+1565, *w43=w+1575, *w44=w+1585, *w45=w+1725, *w46=w+1735;
-  casadi_real *w47=w+1745, *w48=w+1885, *w49=w+1895, *w50=w+1905, *w51=w+2045, *w52=w+2055, *w53=w+2065, *w54=w+2205, *w55=w+2215, *w56=w+2225, *w57=w+2365, *w58=w+2375;
-  casadi_real *w59=w+2385, *w60=w+3785, *w61=w+3885, *w62=w+3985, *w63=w+4085, *w64=w+4185, *w65=w+4285, *w66=w+4385, *w67=w+4485, *w68=w+4585, *w69=w+4685, *w70=w+4785;
-  casadi_real *w71=w+4885, *w72=w+4985, *w73=w+5085, *w74=w+5185, *w75=w+5285, *w76=w+5385, *w77=w+5485, *w78=w+5585, w79, w80;
-  const casadi_real **arg1=arg+1, *cs, *wr00, *wr01;
+/* rtr_unicycle_traj_step_acc10_acc10_acc10:(x[13],t[1x1000])->(x_next[13x1000],det_Phi_m[1x1000],det_Phi_r[1x1000]) */
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+3, *w00=w+641, *w02=w+654, *w03=w+1954, *w04=w+2054, *w05=w+2154, *w06=w+2254, *w07=w+2354, *w08=w+2454, *w09=w+2554, *w10=w+2654, *w11=w+2754;
+  casadi_real *w12=w+2854, *w13=w+2954, *w14=w+3054, *w15=w+3154, *w16=w+3254, *w17=w+3354, *w18=w+3454, *w19=w+3554, *w20=w+3654, *w21=w+3754, *w22=w+3854;
+  const casadi_real **arg1=arg+2, *wr00, *wr01;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = @0[:13] */
-  wr01 = wr00+0;
-  /* #2: @2 = @0[13] */
-  w02 = wr00[13];
-  /* #3: @3 = zeros(13x1) */
-  casadi_clear(w03, 13);
-  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
-  arg1[0]=wr01;
-  arg1[1]=(&w02);
-  arg1[2]=w03;
-  res1[0]=w04;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #5: output[0][0] = @4 */
-  casadi_copy(w04, 13, res[0]);
-  /* #6: @2 = 0.001 */
-  w02 = 1.0000000000000000e-03;
-  /* #7: @5 = @0[13] */
-  w05 = wr00[13];
-  /* #8: @2 = (@2+@5) */
-  w02 += w05;
-  /* #9: output[0][1] = @2 */
-  if (res[0]) res[0][13] = w02;
-  /* #10: @0 = vertcat(@4, @2) */
-  rr=w00;
-  for (i=0, cs=w04; i<13; ++i) *rr++ = *cs++;
-  *rr++ = w02;
-  /* #11: {@6, @2, @5} = rtr_unicycle_traj_step(@0) */
+  /* #1: @1 = input[1][0] */
+  wr01 = arg[1] ? arg[1] : casadi_zeros;
+  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  arg1[0]=wr00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w03;
+  res1[2]=w04;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #3: output[0][0] = @2 */
+  casadi_copy(w02, 1300, res[0]);
+  /* #4: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+1287, 13, w00);
+  /* #5: @1 = input[1][1] */
+  wr01 = arg[1] ? arg[1]+100 : casadi_zeros;
+  /* #6: {@2, @5, @6} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w06;
-  res1[1]=(&w02);
-  res1[2]=(&w05);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #12: output[0][2] = @6 */
-  if (res[0]) casadi_copy(w06, 14, res[0]+14);
-  /* #13: {@7, @8, @9} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w06;
-  res1[0]=w07;
-  res1[1]=(&w08);
-  res1[2]=(&w09);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #14: output[0][3] = @7 */
-  if (res[0]) casadi_copy(w07, 14, res[0]+28);
-  /* #15: {@10, @11, @12} = rtr_unicycle_traj_step(@7) */
-  arg1[0]=w07;
-  res1[0]=w10;
-  res1[1]=(&w11);
-  res1[2]=(&w12);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #16: output[0][4] = @10 */
-  if (res[0]) casadi_copy(w10, 14, res[0]+42);
-  /* #17: {@13, @14, @15} = rtr_unicycle_traj_step(@10) */
-  arg1[0]=w10;
-  res1[0]=w13;
-  res1[1]=(&w14);
-  res1[2]=(&w15);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #18: output[0][5] = @13 */
-  if (res[0]) casadi_copy(w13, 14, res[0]+56);
-  /* #19: {@16, @17, @18} = rtr_unicycle_traj_step(@13) */
-  arg1[0]=w13;
-  res1[0]=w16;
-  res1[1]=(&w17);
-  res1[2]=(&w18);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #20: output[0][6] = @16 */
-  if (res[0]) casadi_copy(w16, 14, res[0]+70);
-  /* #21: {@19, @20, @21} = rtr_unicycle_traj_step(@16) */
-  arg1[0]=w16;
-  res1[0]=w19;
-  res1[1]=(&w20);
-  res1[2]=(&w21);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #22: output[0][7] = @19 */
-  if (res[0]) casadi_copy(w19, 14, res[0]+84);
-  /* #23: {@22, @23, @24} = rtr_unicycle_traj_step(@19) */
-  arg1[0]=w19;
-  res1[0]=w22;
-  res1[1]=(&w23);
-  res1[2]=(&w24);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #24: output[0][8] = @22 */
-  if (res[0]) casadi_copy(w22, 14, res[0]+98);
-  /* #25: {@25, @26, @27} = rtr_unicycle_traj_step(@22) */
-  arg1[0]=w22;
-  res1[0]=w25;
-  res1[1]=(&w26);
-  res1[2]=(&w27);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #26: output[0][9] = @25 */
-  if (res[0]) casadi_copy(w25, 14, res[0]+112);
-  /* #27: {@28, @29, @30} = rtr_unicycle_traj_step(@25) */
-  arg1[0]=w25;
-  res1[0]=w28;
-  res1[1]=(&w29);
-  res1[2]=(&w30);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #28: output[0][10] = @28 */
-  if (res[0]) casadi_copy(w28, 14, res[0]+126);
-  /* #29: {@31, @32, @33} = rtr_unicycle_traj_step_acc10(@28) */
-  arg1[0]=w28;
-  res1[0]=w31;
-  res1[1]=w32;
-  res1[2]=w33;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #30: output[0][11] = @31 */
-  if (res[0]) casadi_copy(w31, 140, res[0]+140);
-  /* #31: {NULL, @34} = horzsplit(@31) */
-  casadi_copy(w31+126, 14, w34);
-  /* #32: {@35, @36, @37} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w34;
-  res1[0]=w35;
-  res1[1]=w36;
-  res1[2]=w37;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #33: output[0][12] = @35 */
-  if (res[0]) casadi_copy(w35, 140, res[0]+280);
-  /* #34: {NULL, @34} = horzsplit(@35) */
-  casadi_copy(w35+126, 14, w34);
-  /* #35: {@38, @39, @40} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w34;
-  res1[0]=w38;
-  res1[1]=w39;
-  res1[2]=w40;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #36: output[0][13] = @38 */
-  if (res[0]) casadi_copy(w38, 140, res[0]+420);
-  /* #37: {NULL, @34} = horzsplit(@38) */
-  casadi_copy(w38+126, 14, w34);
-  /* #38: {@41, @42, @43} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w34;
-  res1[0]=w41;
-  res1[1]=w42;
-  res1[2]=w43;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #39: output[0][14] = @41 */
-  if (res[0]) casadi_copy(w41, 140, res[0]+560);
-  /* #40: {NULL, @34} = horzsplit(@41) */
-  casadi_copy(w41+126, 14, w34);
-  /* #41: {@44, @45, @46} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w34;
-  res1[0]=w44;
-  res1[1]=w45;
-  res1[2]=w46;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #42: output[0][15] = @44 */
-  if (res[0]) casadi_copy(w44, 140, res[0]+700);
-  /* #43: {NULL, @34} = horzsplit(@44) */
-  casadi_copy(w44+126, 14, w34);
-  /* #44: {@47, @48, @49} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w34;
-  res1[0]=w47;
-  res1[1]=w48;
-  res1[2]=w49;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #45: output[0][16] = @47 */
-  if (res[0]) casadi_copy(w47, 140, res[0]+840);
-  /* #46: {NULL, @34} = horzsplit(@47) */
-  casadi_copy(w47+126, 14, w34);
-  /* #47: {@50, @51, @52} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w34;
-  res1[0]=w50;
-  res1[1]=w51;
-  res1[2]=w52;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #48: output[0][17] = @50 */
-  if (res[0]) casadi_copy(w50, 140, res[0]+980);
-  /* #49: {NULL, @34} = horzsplit(@50) */
-  casadi_copy(w50+126, 14, w34);
-  /* #50: {@53, @54, @55} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w34;
-  res1[0]=w53;
-  res1[1]=w54;
-  res1[2]=w55;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #51: output[0][18] = @53 */
-  if (res[0]) casadi_copy(w53, 140, res[0]+1120);
-  /* #52: {NULL, @34} = horzsplit(@53) */
-  casadi_copy(w53+126, 14, w34);
-  /* #53: {@56, @57, @58} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w34;
-  res1[0]=w56;
-  res1[1]=w57;
-  res1[2]=w58;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #54: output[0][19] = @56 */
-  if (res[0]) casadi_copy(w56, 140, res[0]+1260);
-  /* #55: @59 = horzcat(@0, @6, @7, @10, @13, @16, @19, @22, @25, @28, @31, @35, @38, @41, @44, @47, @50, @53, @56) */
-  rr=w59;
-  for (i=0, cs=w00; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w06; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w07; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w10; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w13; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w16; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w19; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w22; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w25; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w28; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w31; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w35; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w38; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w41; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w44; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w47; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w50; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w53; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w56; i<140; ++i) *rr++ = *cs++;
-  /* #56: {NULL, @0} = horzsplit(@59) */
-  casadi_copy(w59+1386, 14, w00);
-  /* #57: {@59, @60, @61} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w05;
+  res1[2]=w06;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #7: output[0][1] = @2 */
+  if (res[0]) casadi_copy(w02, 1300, res[0]+1300);
+  /* #8: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+1287, 13, w00);
+  /* #9: @1 = input[1][2] */
+  wr01 = arg[1] ? arg[1]+200 : casadi_zeros;
+  /* #10: {@2, @7, @8} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w59;
-  res1[1]=w60;
-  res1[2]=w61;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #58: output[0][20] = @59 */
-  if (res[0]) casadi_copy(w59, 1400, res[0]+1400);
-  /* #59: {NULL, @0} = horzsplit(@59) */
-  casadi_copy(w59+1386, 14, w00);
-  /* #60: {@59, @62, @63} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w07;
+  res1[2]=w08;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #11: output[0][2] = @2 */
+  if (res[0]) casadi_copy(w02, 1300, res[0]+2600);
+  /* #12: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+1287, 13, w00);
+  /* #13: @1 = input[1][3] */
+  wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
+  /* #14: {@2, @9, @10} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w59;
-  res1[1]=w62;
-  res1[2]=w63;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #61: output[0][21] = @59 */
-  if (res[0]) casadi_copy(w59, 1400, res[0]+2800);
-  /* #62: {NULL, @0} = horzsplit(@59) */
-  casadi_copy(w59+1386, 14, w00);
-  /* #63: {@59, @64, @65} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w09;
+  res1[2]=w10;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #15: output[0][3] = @2 */
+  if (res[0]) casadi_copy(w02, 1300, res[0]+3900);
+  /* #16: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+1287, 13, w00);
+  /* #17: @1 = input[1][4] */
+  wr01 = arg[1] ? arg[1]+400 : casadi_zeros;
+  /* #18: {@2, @11, @12} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w59;
-  res1[1]=w64;
-  res1[2]=w65;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #64: output[0][22] = @59 */
-  if (res[0]) casadi_copy(w59, 1400, res[0]+4200);
-  /* #65: {NULL, @0} = horzsplit(@59) */
-  casadi_copy(w59+1386, 14, w00);
-  /* #66: {@59, @66, @67} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w11;
+  res1[2]=w12;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #19: output[0][4] = @2 */
+  if (res[0]) casadi_copy(w02, 1300, res[0]+5200);
+  /* #20: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+1287, 13, w00);
+  /* #21: @1 = input[1][5] */
+  wr01 = arg[1] ? arg[1]+500 : casadi_zeros;
+  /* #22: {@2, @13, @14} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w59;
-  res1[1]=w66;
-  res1[2]=w67;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #67: output[0][23] = @59 */
-  if (res[0]) casadi_copy(w59, 1400, res[0]+5600);
-  /* #68: {NULL, @0} = horzsplit(@59) */
-  casadi_copy(w59+1386, 14, w00);
-  /* #69: {@59, @68, @69} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w13;
+  res1[2]=w14;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #23: output[0][5] = @2 */
+  if (res[0]) casadi_copy(w02, 1300, res[0]+6500);
+  /* #24: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+1287, 13, w00);
+  /* #25: @1 = input[1][6] */
+  wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
+  /* #26: {@2, @15, @16} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w59;
-  res1[1]=w68;
-  res1[2]=w69;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #70: output[0][24] = @59 */
-  if (res[0]) casadi_copy(w59, 1400, res[0]+7000);
-  /* #71: {NULL, @0} = horzsplit(@59) */
-  casadi_copy(w59+1386, 14, w00);
-  /* #72: {@59, @70, @71} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w15;
+  res1[2]=w16;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #27: output[0][6] = @2 */
+  if (res[0]) casadi_copy(w02, 1300, res[0]+7800);
+  /* #28: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+1287, 13, w00);
+  /* #29: @1 = input[1][7] */
+  wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
+  /* #30: {@2, @17, @18} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w59;
-  res1[1]=w70;
-  res1[2]=w71;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #73: output[0][25] = @59 */
-  if (res[0]) casadi_copy(w59, 1400, res[0]+8400);
-  /* #74: {NULL, @0} = horzsplit(@59) */
-  casadi_copy(w59+1386, 14, w00);
-  /* #75: {@59, @72, @73} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w17;
+  res1[2]=w18;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #31: output[0][7] = @2 */
+  if (res[0]) casadi_copy(w02, 1300, res[0]+9100);
+  /* #32: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+1287, 13, w00);
+  /* #33: @1 = input[1][8] */
+  wr01 = arg[1] ? arg[1]+800 : casadi_zeros;
+  /* #34: {@2, @19, @20} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w59;
-  res1[1]=w72;
-  res1[2]=w73;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #76: output[0][26] = @59 */
-  if (res[0]) casadi_copy(w59, 1400, res[0]+9800);
-  /* #77: {NULL, @0} = horzsplit(@59) */
-  casadi_copy(w59+1386, 14, w00);
-  /* #78: {@59, @74, @75} = rtr_unicycle_traj_step_acc10_acc10(@0) */
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w19;
+  res1[2]=w20;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #35: output[0][8] = @2 */
+  if (res[0]) casadi_copy(w02, 1300, res[0]+10400);
+  /* #36: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+1287, 13, w00);
+  /* #37: @1 = input[1][9] */
+  wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
+  /* #38: {@2, @21, @22} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
-  res1[0]=w59;
-  res1[1]=w74;
-  res1[2]=w75;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #79: output[0][27] = @59 */
-  if (res[0]) casadi_copy(w59, 1400, res[0]+11200);
-  /* #80: {NULL, @0} = horzsplit(@59) */
-  casadi_copy(w59+1386, 14, w00);
-  /* #81: {@59, @76, @77} = rtr_unicycle_traj_step_acc10_acc10(@0) */
-  arg1[0]=w00;
-  res1[0]=w59;
-  res1[1]=w76;
-  res1[2]=w77;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #82: output[0][28] = @59 */
-  if (res[0]) casadi_copy(w59, 1400, res[0]+12600);
-  /* #83: @78 = @4[:8] */
-  for (rr=w78, cs=w04+0; cs!=w04+8; cs+=1) *rr++ = *cs;
-  /* #84: {@79, @80, NULL} = rtr_unicycle_margins(@78) */
-  arg1[0]=w78;
-  res1[0]=(&w79);
-  res1[1]=(&w80);
-  res1[2]=0;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #85: output[1][0] = @79 */
-  if (res[1]) res[1][0] = w79;
-  /* #86: output[1][1] = @2 */
-  if (res[1]) res[1][1] = w02;
-  /* #87: output[1][2] = @8 */
-  if (res[1]) res[1][2] = w08;
-  /* #88: output[1][3] = @11 */
-  if (res[1]) res[1][3] = w11;
-  /* #89: output[1][4] = @14 */
-  if (res[1]) res[1][4] = w14;
-  /* #90: output[1][5] = @17 */
-  if (res[1]) res[1][5] = w17;
-  /* #91: output[1][6] = @20 */
-  if (res[1]) res[1][6] = w20;
-  /* #92: output[1][7] = @23 */
-  if (res[1]) res[1][7] = w23;
-  /* #93: output[1][8] = @26 */
-  if (res[1]) res[1][8] = w26;
-  /* #94: output[1][9] = @29 */
-  if (res[1]) res[1][9] = w29;
-  /* #95: output[1][10] = @32 */
-  if (res[1]) casadi_copy(w32, 10, res[1]+10);
-  /* #96: output[1][11] = @36 */
-  if (res[1]) casadi_copy(w36, 10, res[1]+20);
-  /* #97: output[1][12] = @39 */
-  if (res[1]) casadi_copy(w39, 10, res[1]+30);
-  /* #98: output[1][13] = @42 */
-  if (res[1]) casadi_copy(w42, 10, res[1]+40);
-  /* #99: output[1][14] = @45 */
-  if (res[1]) casadi_copy(w45, 10, res[1]+50);
-  /* #100: output[1][15] = @48 */
-  if (res[1]) casadi_copy(w48, 10, res[1]+60);
-  /* #101: output[1][16] = @51 */
-  if (res[1]) casadi_copy(w51, 10, res[1]+70);
-  /* #102: output[1][17] = @54 */
-  if (res[1]) casadi_copy(w54, 10, res[1]+80);
-  /* #103: output[1][18] = @57 */
-  if (res[1]) casadi_copy(w57, 10, res[1]+90);
-  /* #104: output[1][19] = @60 */
-  if (res[1]) casadi_copy(w60, 100, res[1]+100);
-  /* #105: output[1][20] = @62 */
-  if (res[1]) casadi_copy(w62, 100, res[1]+200);
-  /* #106: output[1][21] = @64 */
-  if (res[1]) casadi_copy(w64, 100, res[1]+300);
-  /* #107: output[1][22] = @66 */
-  if (res[1]) casadi_copy(w66, 100, res[1]+400);
-  /* #108: output[1][23] = @68 */
-  if (res[1]) casadi_copy(w68, 100, res[1]+500);
-  /* #109: output[1][24] = @70 */
-  if (res[1]) casadi_copy(w70, 100, res[1]+600);
-  /* #110: output[1][25] = @72 */
-  if (res[1]) casadi_copy(w72, 100, res[1]+700);
-  /* #111: output[1][26] = @74 */
-  if (res[1]) casadi_copy(w74, 100, res[1]+800);
-  /* #112: output[1][27] = @76 */
-  if (res[1]) casadi_copy(w76, 100, res[1]+900);
-  /* #113: output[2][0] = @80 */
-  if (res[2]) res[2][0] = w80;
-  /* #114: output[2][1] = @5 */
-  if (res[2]) res[2][1] = w05;
-  /* #115: output[2][2] = @9 */
-  if (res[2]) res[2][2] = w09;
-  /* #116: output[2][3] = @12 */
-  if (res[2]) res[2][3] = w12;
-  /* #117: output[2][4] = @15 */
-  if (res[2]) res[2][4] = w15;
-  /* #118: output[2][5] = @18 */
-  if (res[2]) res[2][5] = w18;
-  /* #119: output[2][6] = @21 */
-  if (res[2]) res[2][6] = w21;
-  /* #120: output[2][7] = @24 */
-  if (res[2]) res[2][7] = w24;
-  /* #121: output[2][8] = @27 */
-  if (res[2]) res[2][8] = w27;
-  /* #122: output[2][9] = @30 */
-  if (res[2]) res[2][9] = w30;
-  /* #123: output[2][10] = @33 */
-  if (res[2]) casadi_copy(w33, 10, res[2]+10);
-  /* #124: output[2][11] = @37 */
-  if (res[2]) casadi_copy(w37, 10, res[2]+20);
-  /* #125: output[2][12] = @40 */
-  if (res[2]) casadi_copy(w40, 10, res[2]+30);
-  /* #126: output[2][13] = @43 */
-  if (res[2]) casadi_copy(w43, 10, res[2]+40);
-  /* #127: output[2][14] = @46 */
-  if (res[2]) casadi_copy(w46, 10, res[2]+50);
-  /* #128: output[2][15] = @49 */
-  if (res[2]) casadi_copy(w49, 10, res[2]+60);
-  /* #129: output[2][16] = @52 */
-  if (res[2]) casadi_copy(w52, 10, res[2]+70);
-  /* #130: output[2][17] = @55 */
-  if (res[2]) casadi_copy(w55, 10, res[2]+80);
-  /* #131: output[2][18] = @58 */
-  if (res[2]) casadi_copy(w58, 10, res[2]+90);
-  /* #132: output[2][19] = @61 */
-  if (res[2]) casadi_copy(w61, 100, res[2]+100);
-  /* #133: output[2][20] = @63 */
-  if (res[2]) casadi_copy(w63, 100, res[2]+200);
-  /* #134: output[2][21] = @65 */
-  if (res[2]) casadi_copy(w65, 100, res[2]+300);
-  /* #135: output[2][22] = @67 */
-  if (res[2]) casadi_copy(w67, 100, res[2]+400);
-  /* #136: output[2][23] = @69 */
-  if (res[2]) casadi_copy(w69, 100, res[2]+500);
-  /* #137: output[2][24] = @71 */
-  if (res[2]) casadi_copy(w71, 100, res[2]+600);
-  /* #138: output[2][25] = @73 */
-  if (res[2]) casadi_copy(w73, 100, res[2]+700);
-  /* #139: output[2][26] = @75 */
-  if (res[2]) casadi_copy(w75, 100, res[2]+800);
-  /* #140: output[2][27] = @77 */
-  if (res[2]) casadi_copy(w77, 100, res[2]+900);
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w21;
+  res1[2]=w22;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  /* #39: output[0][9] = @2 */
+  if (res[0]) casadi_copy(w02, 1300, res[0]+11700);
+  /* #40: output[1][0] = @3 */
+  casadi_copy(w03, 100, res[1]);
+  /* #41: output[1][1] = @5 */
+  if (res[1]) casadi_copy(w05, 100, res[1]+100);
+  /* #42: output[1][2] = @7 */
+  if (res[1]) casadi_copy(w07, 100, res[1]+200);
+  /* #43: output[1][3] = @9 */
+  if (res[1]) casadi_copy(w09, 100, res[1]+300);
+  /* #44: output[1][4] = @11 */
+  if (res[1]) casadi_copy(w11, 100, res[1]+400);
+  /* #45: output[1][5] = @13 */
+  if (res[1]) casadi_copy(w13, 100, res[1]+500);
+  /* #46: output[1][6] = @15 */
+  if (res[1]) casadi_copy(w15, 100, res[1]+600);
+  /* #47: output[1][7] = @17 */
+  if (res[1]) casadi_copy(w17, 100, res[1]+700);
+  /* #48: output[1][8] = @19 */
+  if (res[1]) casadi_copy(w19, 100, res[1]+800);
+  /* #49: output[1][9] = @21 */
+  if (res[1]) casadi_copy(w21, 100, res[1]+900);
+  /* #50: output[2][0] = @4 */
+  casadi_copy(w04, 100, res[2]);
+  /* #51: output[2][1] = @6 */
+  if (res[2]) casadi_copy(w06, 100, res[2]+100);
+  /* #52: output[2][2] = @8 */
+  if (res[2]) casadi_copy(w08, 100, res[2]+200);
+  /* #53: output[2][3] = @10 */
+  if (res[2]) casadi_copy(w10, 100, res[2]+300);
+  /* #54: output[2][4] = @12 */
+  if (res[2]) casadi_copy(w12, 100, res[2]+400);
+  /* #55: output[2][5] = @14 */
+  if (res[2]) casadi_copy(w14, 100, res[2]+500);
+  /* #56: output[2][6] = @16 */
+  if (res[2]) casadi_copy(w16, 100, res[2]+600);
+  /* #57: output[2][7] = @18 */
+  if (res[2]) casadi_copy(w18, 100, res[2]+700);
+  /* #58: output[2][8] = @20 */
+  if (res[2]) casadi_copy(w20, 100, res[2]+800);
+  /* #59: output[2][9] = @22 */
+  if (res[2]) casadi_copy(w22, 100, res[2]+900);
   return 0;
 }
 
-/* rtr_unicycle_traj_step_acc10_acc10_acc10_acc10:(xt[14])->(xt_next[14x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
+/* rtr_unicycle_traj_step_acc10_acc10_acc10_acc10:(x[13],t[1x10000])->(x_next[13x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_int i;
-  casadi_real **res1=res+3, *rr, *w000=w+5626, w002, *w003=w+5640, *w004=w+5653, w005, *w006=w+5666, *w007=w+5680, w008, w009, *w010=w+5694;
-  casadi_real w011, w012, *w013=w+5708, w014, w015, *w016=w+5722, w017, w018, *w019=w+5736, w020, w021, *w022=w+5750;
-  casadi_real w023, w024, *w025=w+5764, w026, w027, *w028=w+5778, w029, w030, *w031=w+5792, *w032=w+5932, *w033=w+5942, *w034=w+5952;
-  casadi_real *w035=w+5966, *w036=w+6106, *w037=w+6116, *w038=w+6126, *w039=w+6266, *w040=w+6276, *w041=w+6286, *w042=w+6426, *w043=w+6436, *w044=w+6446, *w045=w+6586, *w046=w+6596;
-  casadi_real *w047=w+6606, *w048=w+6746, *w049=w+6756, *w050=w+6766, *w051=w+6906, *w052=w+6916, *w053=w+6926, *w054=w+7066, *w055=w+7076, *w056=w+7086, *w057=w+7226, *w058=w+7236;
-  casadi_real *w059=w+7246, *w060=w+8646, *w061=w+8746, *w062=w+8846, *w063=w+10246, *w064=w+10346, *w065=w+10446, *w066=w+11846, *w067=w+11946, *w068=w+12046, *w069=w+13446, *w070=w+13546;
-  casadi_real *w071=w+13646, *w072=w+15046, *w073=w+15146, *w074=w+15246, *w075=w+16646, *w076=w+16746, *w077=w+16846, *w078=w+18246, *w079=w+18346, *w080=w+18446, *w081=w+19846, *w082=w+19946;
-  casadi_real *w083=w+20046, *w084=w+21446, *w085=w+21546, *w086=w+21646, *w087=w+35646, *w088=w+36646, *w089=w+37646, *w090=w+38646, *w091=w+39646, *w092=w+40646, *w093=w+41646, *w094=w+42646;
-  casadi_real *w095=w+43646, *w096=w+44646, *w097=w+45646, *w098=w+46646, *w099=w+47646, *w100=w+48646, *w101=w+49646, *w102=w+50646, *w103=w+51646, *w104=w+52646, *w105=w+53646, w106;
-  casadi_real w107;
-  const casadi_real **arg1=arg+1, *cs, *wr000, *wr001;
+  casadi_real **res1=res+3, *w00=w+4054, *w02=w+4067, *w03=w+17067, *w04=w+18067, *w05=w+19067, *w06=w+20067, *w07=w+21067, *w08=w+22067, *w09=w+23067, *w10=w+24067, *w11=w+25067;
+  casadi_real *w12=w+26067, *w13=w+27067, *w14=w+28067, *w15=w+29067, *w16=w+30067, *w17=w+31067, *w18=w+32067, *w19=w+33067, *w20=w+34067, *w21=w+35067, *w22=w+36067;
+  const casadi_real **arg1=arg+2, *wr00, *wr01;
   /* #0: @0 = input[0][0] */
-  wr000 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = @0[:13] */
-  wr001 = wr000+0;
-  /* #2: @2 = @0[13] */
-  w002 = wr000[13];
-  /* #3: @3 = zeros(13x1) */
-  casadi_clear(w003, 13);
-  /* #4: @4 = rtr_unicycle_rk4_step(@1, @2, @3) */
-  arg1[0]=wr001;
-  arg1[1]=(&w002);
-  arg1[2]=w003;
-  res1[0]=w004;
+  wr00 = arg[0] ? arg[0] : casadi_zeros;
+  /* #1: @1 = input[1][0] */
+  wr01 = arg[1] ? arg[1] : casadi_zeros;
+  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=wr00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w03;
+  res1[2]=w04;
   if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #5: output[0][0] = @4 */
-  casadi_copy(w004, 13, res[0]);
-  /* #6: @2 = 0.001 */
-  w002 = 1.0000000000000000e-03;
-  /* #7: @5 = @0[13] */
-  w005 = wr000[13];
-  /* #8: @2 = (@2+@5) */
-  w002 += w005;
-  /* #9: output[0][1] = @2 */
-  if (res[0]) res[0][13] = w002;
-  /* #10: @0 = vertcat(@4, @2) */
-  rr=w000;
-  for (i=0, cs=w004; i<13; ++i) *rr++ = *cs++;
-  *rr++ = w002;
-  /* #11: {@6, @2, @5} = rtr_unicycle_traj_step(@0) */
-  arg1[0]=w000;
-  res1[0]=w006;
-  res1[1]=(&w002);
-  res1[2]=(&w005);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #12: output[0][2] = @6 */
-  if (res[0]) casadi_copy(w006, 14, res[0]+14);
-  /* #13: {@7, @8, @9} = rtr_unicycle_traj_step(@6) */
-  arg1[0]=w006;
-  res1[0]=w007;
-  res1[1]=(&w008);
-  res1[2]=(&w009);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #14: output[0][3] = @7 */
-  if (res[0]) casadi_copy(w007, 14, res[0]+28);
-  /* #15: {@10, @11, @12} = rtr_unicycle_traj_step(@7) */
-  arg1[0]=w007;
-  res1[0]=w010;
-  res1[1]=(&w011);
-  res1[2]=(&w012);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #16: output[0][4] = @10 */
-  if (res[0]) casadi_copy(w010, 14, res[0]+42);
-  /* #17: {@13, @14, @15} = rtr_unicycle_traj_step(@10) */
-  arg1[0]=w010;
-  res1[0]=w013;
-  res1[1]=(&w014);
-  res1[2]=(&w015);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #18: output[0][5] = @13 */
-  if (res[0]) casadi_copy(w013, 14, res[0]+56);
-  /* #19: {@16, @17, @18} = rtr_unicycle_traj_step(@13) */
-  arg1[0]=w013;
-  res1[0]=w016;
-  res1[1]=(&w017);
-  res1[2]=(&w018);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #20: output[0][6] = @16 */
-  if (res[0]) casadi_copy(w016, 14, res[0]+70);
-  /* #21: {@19, @20, @21} = rtr_unicycle_traj_step(@16) */
-  arg1[0]=w016;
-  res1[0]=w019;
-  res1[1]=(&w020);
-  res1[2]=(&w021);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #22: output[0][7] = @19 */
-  if (res[0]) casadi_copy(w019, 14, res[0]+84);
-  /* #23: {@22, @23, @24} = rtr_unicycle_traj_step(@19) */
-  arg1[0]=w019;
-  res1[0]=w022;
-  res1[1]=(&w023);
-  res1[2]=(&w024);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #24: output[0][8] = @22 */
-  if (res[0]) casadi_copy(w022, 14, res[0]+98);
-  /* #25: {@25, @26, @27} = rtr_unicycle_traj_step(@22) */
-  arg1[0]=w022;
-  res1[0]=w025;
-  res1[1]=(&w026);
-  res1[2]=(&w027);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #26: output[0][9] = @25 */
-  if (res[0]) casadi_copy(w025, 14, res[0]+112);
-  /* #27: {@28, @29, @30} = rtr_unicycle_traj_step(@25) */
-  arg1[0]=w025;
-  res1[0]=w028;
-  res1[1]=(&w029);
-  res1[2]=(&w030);
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #28: output[0][10] = @28 */
-  if (res[0]) casadi_copy(w028, 14, res[0]+126);
-  /* #29: {@31, @32, @33} = rtr_unicycle_traj_step_acc10(@28) */
-  arg1[0]=w028;
-  res1[0]=w031;
-  res1[1]=w032;
-  res1[2]=w033;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #30: output[0][11] = @31 */
-  if (res[0]) casadi_copy(w031, 140, res[0]+140);
-  /* #31: {NULL, @34} = horzsplit(@31) */
-  casadi_copy(w031+126, 14, w034);
-  /* #32: {@35, @36, @37} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w035;
-  res1[1]=w036;
-  res1[2]=w037;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #33: output[0][12] = @35 */
-  if (res[0]) casadi_copy(w035, 140, res[0]+280);
-  /* #34: {NULL, @34} = horzsplit(@35) */
-  casadi_copy(w035+126, 14, w034);
-  /* #35: {@38, @39, @40} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w038;
-  res1[1]=w039;
-  res1[2]=w040;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #36: output[0][13] = @38 */
-  if (res[0]) casadi_copy(w038, 140, res[0]+420);
-  /* #37: {NULL, @34} = horzsplit(@38) */
-  casadi_copy(w038+126, 14, w034);
-  /* #38: {@41, @42, @43} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w041;
-  res1[1]=w042;
-  res1[2]=w043;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #39: output[0][14] = @41 */
-  if (res[0]) casadi_copy(w041, 140, res[0]+560);
-  /* #40: {NULL, @34} = horzsplit(@41) */
-  casadi_copy(w041+126, 14, w034);
-  /* #41: {@44, @45, @46} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w044;
-  res1[1]=w045;
-  res1[2]=w046;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #42: output[0][15] = @44 */
-  if (res[0]) casadi_copy(w044, 140, res[0]+700);
-  /* #43: {NULL, @34} = horzsplit(@44) */
-  casadi_copy(w044+126, 14, w034);
-  /* #44: {@47, @48, @49} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w047;
-  res1[1]=w048;
-  res1[2]=w049;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #45: output[0][16] = @47 */
-  if (res[0]) casadi_copy(w047, 140, res[0]+840);
-  /* #46: {NULL, @34} = horzsplit(@47) */
-  casadi_copy(w047+126, 14, w034);
-  /* #47: {@50, @51, @52} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w050;
-  res1[1]=w051;
-  res1[2]=w052;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #48: output[0][17] = @50 */
-  if (res[0]) casadi_copy(w050, 140, res[0]+980);
-  /* #49: {NULL, @34} = horzsplit(@50) */
-  casadi_copy(w050+126, 14, w034);
-  /* #50: {@53, @54, @55} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w053;
-  res1[1]=w054;
-  res1[2]=w055;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #51: output[0][18] = @53 */
-  if (res[0]) casadi_copy(w053, 140, res[0]+1120);
-  /* #52: {NULL, @34} = horzsplit(@53) */
-  casadi_copy(w053+126, 14, w034);
-  /* #53: {@56, @57, @58} = rtr_unicycle_traj_step_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w056;
-  res1[1]=w057;
-  res1[2]=w058;
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #54: output[0][19] = @56 */
-  if (res[0]) casadi_copy(w056, 140, res[0]+1260);
-  /* #55: @59 = horzcat(@0, @6, @7, @10, @13, @16, @19, @22, @25, @28, @31, @35, @38, @41, @44, @47, @50, @53, @56) */
-  rr=w059;
-  for (i=0, cs=w000; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w006; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w007; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w010; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w013; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w016; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w019; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w022; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w025; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w028; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w031; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w035; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w038; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w041; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w044; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w047; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w050; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w053; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w056; i<140; ++i) *rr++ = *cs++;
-  /* #56: {NULL, @34} = horzsplit(@59) */
-  casadi_copy(w059+1386, 14, w034);
-  /* #57: {@59, @60, @61} = rtr_unicycle_traj_step_acc10_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w059;
-  res1[1]=w060;
-  res1[2]=w061;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #58: output[0][20] = @59 */
-  if (res[0]) casadi_copy(w059, 1400, res[0]+1400);
-  /* #59: {NULL, @34} = horzsplit(@59) */
-  casadi_copy(w059+1386, 14, w034);
-  /* #60: {@62, @63, @64} = rtr_unicycle_traj_step_acc10_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w062;
-  res1[1]=w063;
-  res1[2]=w064;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #61: output[0][21] = @62 */
-  if (res[0]) casadi_copy(w062, 1400, res[0]+2800);
-  /* #62: {NULL, @34} = horzsplit(@62) */
-  casadi_copy(w062+1386, 14, w034);
-  /* #63: {@65, @66, @67} = rtr_unicycle_traj_step_acc10_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w065;
-  res1[1]=w066;
-  res1[2]=w067;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #64: output[0][22] = @65 */
-  if (res[0]) casadi_copy(w065, 1400, res[0]+4200);
-  /* #65: {NULL, @34} = horzsplit(@65) */
-  casadi_copy(w065+1386, 14, w034);
-  /* #66: {@68, @69, @70} = rtr_unicycle_traj_step_acc10_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w068;
-  res1[1]=w069;
-  res1[2]=w070;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #67: output[0][23] = @68 */
-  if (res[0]) casadi_copy(w068, 1400, res[0]+5600);
-  /* #68: {NULL, @34} = horzsplit(@68) */
-  casadi_copy(w068+1386, 14, w034);
-  /* #69: {@71, @72, @73} = rtr_unicycle_traj_step_acc10_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w071;
-  res1[1]=w072;
-  res1[2]=w073;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #70: output[0][24] = @71 */
-  if (res[0]) casadi_copy(w071, 1400, res[0]+7000);
-  /* #71: {NULL, @34} = horzsplit(@71) */
-  casadi_copy(w071+1386, 14, w034);
-  /* #72: {@74, @75, @76} = rtr_unicycle_traj_step_acc10_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w074;
-  res1[1]=w075;
-  res1[2]=w076;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #73: output[0][25] = @74 */
-  if (res[0]) casadi_copy(w074, 1400, res[0]+8400);
-  /* #74: {NULL, @34} = horzsplit(@74) */
-  casadi_copy(w074+1386, 14, w034);
-  /* #75: {@77, @78, @79} = rtr_unicycle_traj_step_acc10_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w077;
-  res1[1]=w078;
-  res1[2]=w079;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #76: output[0][26] = @77 */
-  if (res[0]) casadi_copy(w077, 1400, res[0]+9800);
-  /* #77: {NULL, @34} = horzsplit(@77) */
-  casadi_copy(w077+1386, 14, w034);
-  /* #78: {@80, @81, @82} = rtr_unicycle_traj_step_acc10_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w080;
-  res1[1]=w081;
-  res1[2]=w082;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #79: output[0][27] = @80 */
-  if (res[0]) casadi_copy(w080, 1400, res[0]+11200);
-  /* #80: {NULL, @34} = horzsplit(@80) */
-  casadi_copy(w080+1386, 14, w034);
-  /* #81: {@83, @84, @85} = rtr_unicycle_traj_step_acc10_acc10(@34) */
-  arg1[0]=w034;
-  res1[0]=w083;
-  res1[1]=w084;
-  res1[2]=w085;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #82: output[0][28] = @83 */
-  if (res[0]) casadi_copy(w083, 1400, res[0]+12600);
-  /* #83: @86 = horzcat(@0, @6, @7, @10, @13, @16, @19, @22, @25, @28, @31, @35, @38, @41, @44, @47, @50, @53, @56, @59, @62, @65, @68, @71, @74, @77, @80, @83) */
-  rr=w086;
-  for (i=0, cs=w000; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w006; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w007; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w010; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w013; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w016; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w019; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w022; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w025; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w028; i<14; ++i) *rr++ = *cs++;
-  for (i=0, cs=w031; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w035; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w038; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w041; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w044; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w047; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w050; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w053; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w056; i<140; ++i) *rr++ = *cs++;
-  for (i=0, cs=w059; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w062; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w065; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w068; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w071; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w074; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w077; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w080; i<1400; ++i) *rr++ = *cs++;
-  for (i=0, cs=w083; i<1400; ++i) *rr++ = *cs++;
-  /* #84: {NULL, @0} = horzsplit(@86) */
-  casadi_copy(w086+13986, 14, w000);
-  /* #85: {@86, @87, @88} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
-  arg1[0]=w000;
-  res1[0]=w086;
-  res1[1]=w087;
-  res1[2]=w088;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #86: output[0][29] = @86 */
-  if (res[0]) casadi_copy(w086, 14000, res[0]+14000);
-  /* #87: {NULL, @0} = horzsplit(@86) */
-  casadi_copy(w086+13986, 14, w000);
-  /* #88: {@86, @89, @90} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
-  arg1[0]=w000;
-  res1[0]=w086;
-  res1[1]=w089;
-  res1[2]=w090;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #89: output[0][30] = @86 */
-  if (res[0]) casadi_copy(w086, 14000, res[0]+28000);
-  /* #90: {NULL, @0} = horzsplit(@86) */
-  casadi_copy(w086+13986, 14, w000);
-  /* #91: {@86, @91, @92} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
-  arg1[0]=w000;
-  res1[0]=w086;
-  res1[1]=w091;
-  res1[2]=w092;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #92: output[0][31] = @86 */
-  if (res[0]) casadi_copy(w086, 14000, res[0]+42000);
-  /* #93: {NULL, @0} = horzsplit(@86) */
-  casadi_copy(w086+13986, 14, w000);
-  /* #94: {@86, @93, @94} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
-  arg1[0]=w000;
-  res1[0]=w086;
-  res1[1]=w093;
-  res1[2]=w094;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #95: output[0][32] = @86 */
-  if (res[0]) casadi_copy(w086, 14000, res[0]+56000);
-  /* #96: {NULL, @0} = horzsplit(@86) */
-  casadi_copy(w086+13986, 14, w000);
-  /* #97: {@86, @95, @96} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
-  arg1[0]=w000;
-  res1[0]=w086;
-  res1[1]=w095;
-  res1[2]=w096;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #98: output[0][33] = @86 */
-  if (res[0]) casadi_copy(w086, 14000, res[0]+70000);
-  /* #99: {NULL, @0} = horzsplit(@86) */
-  casadi_copy(w086+13986, 14, w000);
-  /* #100: {@86, @97, @98} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
-  arg1[0]=w000;
-  res1[0]=w086;
-  res1[1]=w097;
-  res1[2]=w098;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #101: output[0][34] = @86 */
-  if (res[0]) casadi_copy(w086, 14000, res[0]+84000);
-  /* #102: {NULL, @0} = horzsplit(@86) */
-  casadi_copy(w086+13986, 14, w000);
-  /* #103: {@86, @99, @100} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
-  arg1[0]=w000;
-  res1[0]=w086;
-  res1[1]=w099;
-  res1[2]=w100;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #104: output[0][35] = @86 */
-  if (res[0]) casadi_copy(w086, 14000, res[0]+98000);
-  /* #105: {NULL, @0} = horzsplit(@86) */
-  casadi_copy(w086+13986, 14, w000);
-  /* #106: {@86, @101, @102} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
-  arg1[0]=w000;
-  res1[0]=w086;
-  res1[1]=w101;
-  res1[2]=w102;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #107: output[0][36] = @86 */
-  if (res[0]) casadi_copy(w086, 14000, res[0]+112000);
-  /* #108: {NULL, @0} = horzsplit(@86) */
-  casadi_copy(w086+13986, 14, w000);
-  /* #109: {@86, @103, @104} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0) */
-  arg1[0]=w000;
-  res1[0]=w086;
-  res1[1]=w103;
-  res1[2]=w104;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #110: output[0][37] = @86 */
-  if (res[0]) casadi_copy(w086, 14000, res[0]+126000);
-  /* #111: @105 = @4[:8] */
-  for (rr=w105, cs=w004+0; cs!=w004+8; cs+=1) *rr++ = *cs;
-  /* #112: {@106, @107, NULL} = rtr_unicycle_margins(@105) */
-  arg1[0]=w105;
-  res1[0]=(&w106);
-  res1[1]=(&w107);
-  res1[2]=0;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #113: output[1][0] = @106 */
-  if (res[1]) res[1][0] = w106;
-  /* #114: output[1][1] = @2 */
-  if (res[1]) res[1][1] = w002;
-  /* #115: output[1][2] = @8 */
-  if (res[1]) res[1][2] = w008;
-  /* #116: output[1][3] = @11 */
-  if (res[1]) res[1][3] = w011;
-  /* #117: output[1][4] = @14 */
-  if (res[1]) res[1][4] = w014;
-  /* #118: output[1][5] = @17 */
-  if (res[1]) res[1][5] = w017;
-  /* #119: output[1][6] = @20 */
-  if (res[1]) res[1][6] = w020;
-  /* #120: output[1][7] = @23 */
-  if (res[1]) res[1][7] = w023;
-  /* #121: output[1][8] = @26 */
-  if (res[1]) res[1][8] = w026;
-  /* #122: output[1][9] = @29 */
-  if (res[1]) res[1][9] = w029;
-  /* #123: output[1][10] = @32 */
-  if (res[1]) casadi_copy(w032, 10, res[1]+10);
-  /* #124: output[1][11] = @36 */
-  if (res[1]) casadi_copy(w036, 10, res[1]+20);
-  /* #125: output[1][12] = @39 */
-  if (res[1]) casadi_copy(w039, 10, res[1]+30);
-  /* #126: output[1][13] = @42 */
-  if (res[1]) casadi_copy(w042, 10, res[1]+40);
-  /* #127: output[1][14] = @45 */
-  if (res[1]) casadi_copy(w045, 10, res[1]+50);
-  /* #128: output[1][15] = @48 */
-  if (res[1]) casadi_copy(w048, 10, res[1]+60);
-  /* #129: output[1][16] = @51 */
-  if (res[1]) casadi_copy(w051, 10, res[1]+70);
-  /* #130: output[1][17] = @54 */
-  if (res[1]) casadi_copy(w054, 10, res[1]+80);
-  /* #131: output[1][18] = @57 */
-  if (res[1]) casadi_copy(w057, 10, res[1]+90);
-  /* #132: output[1][19] = @60 */
-  if (res[1]) casadi_copy(w060, 100, res[1]+100);
-  /* #133: output[1][20] = @63 */
-  if (res[1]) casadi_copy(w063, 100, res[1]+200);
-  /* #134: output[1][21] = @66 */
-  if (res[1]) casadi_copy(w066, 100, res[1]+300);
-  /* #135: output[1][22] = @69 */
-  if (res[1]) casadi_copy(w069, 100, res[1]+400);
-  /* #136: output[1][23] = @72 */
-  if (res[1]) casadi_copy(w072, 100, res[1]+500);
-  /* #137: output[1][24] = @75 */
-  if (res[1]) casadi_copy(w075, 100, res[1]+600);
-  /* #138: output[1][25] = @78 */
-  if (res[1]) casadi_copy(w078, 100, res[1]+700);
-  /* #139: output[1][26] = @81 */
-  if (res[1]) casadi_copy(w081, 100, res[1]+800);
-  /* #140: output[1][27] = @84 */
-  if (res[1]) casadi_copy(w084, 100, res[1]+900);
-  /* #141: output[1][28] = @87 */
-  if (res[1]) casadi_copy(w087, 1000, res[1]+1000);
-  /* #142: output[1][29] = @89 */
-  if (res[1]) casadi_copy(w089, 1000, res[1]+2000);
-  /* #143: output[1][30] = @91 */
-  if (res[1]) casadi_copy(w091, 1000, res[1]+3000);
-  /* #144: output[1][31] = @93 */
-  if (res[1]) casadi_copy(w093, 1000, res[1]+4000);
-  /* #145: output[1][32] = @95 */
-  if (res[1]) casadi_copy(w095, 1000, res[1]+5000);
-  /* #146: output[1][33] = @97 */
-  if (res[1]) casadi_copy(w097, 1000, res[1]+6000);
-  /* #147: output[1][34] = @99 */
-  if (res[1]) casadi_copy(w099, 1000, res[1]+7000);
-  /* #148: output[1][35] = @101 */
-  if (res[1]) casadi_copy(w101, 1000, res[1]+8000);
-  /* #149: output[1][36] = @103 */
-  if (res[1]) casadi_copy(w103, 1000, res[1]+9000);
-  /* #150: output[2][0] = @107 */
-  if (res[2]) res[2][0] = w107;
-  /* #151: output[2][1] = @5 */
-  if (res[2]) res[2][1] = w005;
-  /* #152: output[2][2] = @9 */
-  if (res[2]) res[2][2] = w009;
-  /* #153: output[2][3] = @12 */
-  if (res[2]) res[2][3] = w012;
-  /* #154: output[2][4] = @15 */
-  if (res[2]) res[2][4] = w015;
-  /* #155: output[2][5] = @18 */
-  if (res[2]) res[2][5] = w018;
-  /* #156: output[2][6] = @21 */
-  if (res[2]) res[2][6] = w021;
-  /* #157: output[2][7] = @24 */
-  if (res[2]) res[2][7] = w024;
-  /* #158: output[2][8] = @27 */
-  if (res[2]) res[2][8] = w027;
-  /* #159: output[2][9] = @30 */
-  if (res[2]) res[2][9] = w030;
-  /* #160: output[2][10] = @33 */
-  if (res[2]) casadi_copy(w033, 10, res[2]+10);
-  /* #161: output[2][11] = @37 */
-  if (res[2]) casadi_copy(w037, 10, res[2]+20);
-  /* #162: output[2][12] = @40 */
-  if (res[2]) casadi_copy(w040, 10, res[2]+30);
-  /* #163: output[2][13] = @43 */
-  if (res[2]) casadi_copy(w043, 10, res[2]+40);
-  /* #164: output[2][14] = @46 */
-  if (res[2]) casadi_copy(w046, 10, res[2]+50);
-  /* #165: output[2][15] = @49 */
-  if (res[2]) casadi_copy(w049, 10, res[2]+60);
-  /* #166: output[2][16] = @52 */
-  if (res[2]) casadi_copy(w052, 10, res[2]+70);
-  /* #167: output[2][17] = @55 */
-  if (res[2]) casadi_copy(w055, 10, res[2]+80);
-  /* #168: output[2][18] = @58 */
-  if (res[2]) casadi_copy(w058, 10, res[2]+90);
-  /* #169: output[2][19] = @61 */
-  if (res[2]) casadi_copy(w061, 100, res[2]+100);
-  /* #170: output[2][20] = @64 */
-  if (res[2]) casadi_copy(w064, 100, res[2]+200);
-  /* #171: output[2][21] = @67 */
-  if (res[2]) casadi_copy(w067, 100, res[2]+300);
-  /* #172: output[2][22] = @70 */
-  if (res[2]) casadi_copy(w070, 100, res[2]+400);
-  /* #173: output[2][23] = @73 */
-  if (res[2]) casadi_copy(w073, 100, res[2]+500);
-  /* #174: output[2][24] = @76 */
-  if (res[2]) casadi_copy(w076, 100, res[2]+600);
-  /* #175: output[2][25] = @79 */
-  if (res[2]) casadi_copy(w079, 100, res[2]+700);
-  /* #176: output[2][26] = @82 */
-  if (res[2]) casadi_copy(w082, 100, res[2]+800);
-  /* #177: output[2][27] = @85 */
-  if (res[2]) casadi_copy(w085, 100, res[2]+900);
-  /* #178: output[2][28] = @88 */
-  if (res[2]) casadi_copy(w088, 1000, res[2]+1000);
-  /* #179: output[2][29] = @90 */
-  if (res[2]) casadi_copy(w090, 1000, res[2]+2000);
-  /* #180: output[2][30] = @92 */
-  if (res[2]) casadi_copy(w092, 1000, res[2]+3000);
-  /* #181: output[2][31] = @94 */
-  if (res[2]) casadi_copy(w094, 1000, res[2]+4000);
-  /* #182: output[2][32] = @96 */
-  if (res[2]) casadi_copy(w096, 1000, res[2]+5000);
-  /* #183: output[2][33] = @98 */
-  if (res[2]) casadi_copy(w098, 1000, res[2]+6000);
-  /* #184: output[2][34] = @100 */
-  if (res[2]) casadi_copy(w100, 1000, res[2]+7000);
-  /* #185: output[2][35] = @102 */
-  if (res[2]) casadi_copy(w102, 1000, res[2]+8000);
-  /* #186: output[2][36] = @104 */
-  if (res[2]) casadi_copy(w104, 1000, res[2]+9000);
+  /* #3: output[0][0] = @2 */
+  casadi_copy(w02, 13000, res[0]);
+  /* #4: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+12987, 13, w00);
+  /* #5: @1 = input[1][1] */
+  wr01 = arg[1] ? arg[1]+1000 : casadi_zeros;
+  /* #6: {@2, @5, @6} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w05;
+  res1[2]=w06;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #7: output[0][1] = @2 */
+  if (res[0]) casadi_copy(w02, 13000, res[0]+13000);
+  /* #8: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+12987, 13, w00);
+  /* #9: @1 = input[1][2] */
+  wr01 = arg[1] ? arg[1]+2000 : casadi_zeros;
+  /* #10: {@2, @7, @8} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w07;
+  res1[2]=w08;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #11: output[0][2] = @2 */
+  if (res[0]) casadi_copy(w02, 13000, res[0]+26000);
+  /* #12: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+12987, 13, w00);
+  /* #13: @1 = input[1][3] */
+  wr01 = arg[1] ? arg[1]+3000 : casadi_zeros;
+  /* #14: {@2, @9, @10} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w09;
+  res1[2]=w10;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #15: output[0][3] = @2 */
+  if (res[0]) casadi_copy(w02, 13000, res[0]+39000);
+  /* #16: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+12987, 13, w00);
+  /* #17: @1 = input[1][4] */
+  wr01 = arg[1] ? arg[1]+4000 : casadi_zeros;
+  /* #18: {@2, @11, @12} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w11;
+  res1[2]=w12;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #19: output[0][4] = @2 */
+  if (res[0]) casadi_copy(w02, 13000, res[0]+52000);
+  /* #20: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+12987, 13, w00);
+  /* #21: @1 = input[1][5] */
+  wr01 = arg[1] ? arg[1]+5000 : casadi_zeros;
+  /* #22: {@2, @13, @14} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w13;
+  res1[2]=w14;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #23: output[0][5] = @2 */
+  if (res[0]) casadi_copy(w02, 13000, res[0]+65000);
+  /* #24: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+12987, 13, w00);
+  /* #25: @1 = input[1][6] */
+  wr01 = arg[1] ? arg[1]+6000 : casadi_zeros;
+  /* #26: {@2, @15, @16} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w15;
+  res1[2]=w16;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #27: output[0][6] = @2 */
+  if (res[0]) casadi_copy(w02, 13000, res[0]+78000);
+  /* #28: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+12987, 13, w00);
+  /* #29: @1 = input[1][7] */
+  wr01 = arg[1] ? arg[1]+7000 : casadi_zeros;
+  /* #30: {@2, @17, @18} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w17;
+  res1[2]=w18;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #31: output[0][7] = @2 */
+  if (res[0]) casadi_copy(w02, 13000, res[0]+91000);
+  /* #32: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+12987, 13, w00);
+  /* #33: @1 = input[1][8] */
+  wr01 = arg[1] ? arg[1]+8000 : casadi_zeros;
+  /* #34: {@2, @19, @20} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w19;
+  res1[2]=w20;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #35: output[0][8] = @2 */
+  if (res[0]) casadi_copy(w02, 13000, res[0]+104000);
+  /* #36: {NULL, @0} = horzsplit(@2) */
+  casadi_copy(w02+12987, 13, w00);
+  /* #37: @1 = input[1][9] */
+  wr01 = arg[1] ? arg[1]+9000 : casadi_zeros;
+  /* #38: {@2, @21, @22} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  arg1[0]=w00;
+  arg1[1]=wr01;
+  res1[0]=w02;
+  res1[1]=w21;
+  res1[2]=w22;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  /* #39: output[0][9] = @2 */
+  if (res[0]) casadi_copy(w02, 13000, res[0]+117000);
+  /* #40: output[1][0] = @3 */
+  casadi_copy(w03, 1000, res[1]);
+  /* #41: output[1][1] = @5 */
+  if (res[1]) casadi_copy(w05, 1000, res[1]+1000);
+  /* #42: output[1][2] = @7 */
+  if (res[1]) casadi_copy(w07, 1000, res[1]+2000);
+  /* #43: output[1][3] = @9 */
+  if (res[1]) casadi_copy(w09, 1000, res[1]+3000);
+  /* #44: output[1][4] = @11 */
+  if (res[1]) casadi_copy(w11, 1000, res[1]+4000);
+  /* #45: output[1][5] = @13 */
+  if (res[1]) casadi_copy(w13, 1000, res[1]+5000);
+  /* #46: output[1][6] = @15 */
+  if (res[1]) casadi_copy(w15, 1000, res[1]+6000);
+  /* #47: output[1][7] = @17 */
+  if (res[1]) casadi_copy(w17, 1000, res[1]+7000);
+  /* #48: output[1][8] = @19 */
+  if (res[1]) casadi_copy(w19, 1000, res[1]+8000);
+  /* #49: output[1][9] = @21 */
+  if (res[1]) casadi_copy(w21, 1000, res[1]+9000);
+  /* #50: output[2][0] = @4 */
+  casadi_copy(w04, 1000, res[2]);
+  /* #51: output[2][1] = @6 */
+  if (res[2]) casadi_copy(w06, 1000, res[2]+1000);
+  /* #52: output[2][2] = @8 */
+  if (res[2]) casadi_copy(w08, 1000, res[2]+2000);
+  /* #53: output[2][3] = @10 */
+  if (res[2]) casadi_copy(w10, 1000, res[2]+3000);
+  /* #54: output[2][4] = @12 */
+  if (res[2]) casadi_copy(w12, 1000, res[2]+4000);
+  /* #55: output[2][5] = @14 */
+  if (res[2]) casadi_copy(w14, 1000, res[2]+5000);
+  /* #56: output[2][6] = @16 */
+  if (res[2]) casadi_copy(w16, 1000, res[2]+6000);
+  /* #57: output[2][7] = @18 */
+  if (res[2]) casadi_copy(w18, 1000, res[2]+7000);
+  /* #58: output[2][8] = @20 */
+  if (res[2]) casadi_copy(w20, 1000, res[2]+8000);
+  /* #59: output[2][9] = @22 */
+  if (res[2]) casadi_copy(w22, 1000, res[2]+9000);
   return 0;
 }
 
-/* rtr_unicycle_traj:(xt[14])->(xt_next[14x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
+/* rtr_unicycle_traj:(x[13],t[1x10000])->(x_next[13x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w1=w+53687, *w2=w+193687, *w3=w+203687;
-  const casadi_real **arg1=arg+1, *wr0;
+  casadi_real **res1=res+3, *w2=w+38067, *w3=w+168067, *w4=w+178067;
+  const casadi_real **arg1=arg+2, *wr0, *wr1;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: {@1, @2, @3} = rtr_unicycle_traj_step_acc10_acc10_acc10_acc10(@0) */
+  /* #1: @1 = input[1][0] */
+  wr1 = arg[1] ? arg[1] : casadi_zeros;
+  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10_acc10_acc10_acc10(@0, @1) */
   arg1[0]=wr0;
-  res1[0]=w1;
-  res1[1]=w2;
-  res1[2]=w3;
+  arg1[1]=wr1;
+  res1[0]=w2;
+  res1[1]=w3;
+  res1[2]=w4;
   if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
-  /* #2: output[0][0] = @1 */
-  casadi_copy(w1, 140000, res[0]);
-  /* #3: output[1][0] = @2 */
-  casadi_copy(w2, 10000, res[1]);
-  /* #4: output[2][0] = @3 */
-  casadi_copy(w3, 10000, res[2]);
+  /* #3: output[0][0] = @2 */
+  casadi_copy(w2, 130000, res[0]);
+  /* #4: output[1][0] = @3 */
+  casadi_copy(w3, 10000, res[1]);
+  /* #5: output[2][0] = @4 */
+  casadi_copy(w4, 10000, res[2]);
   return 0;
 }
 
@@ -4902,7 +4123,7 @@ CASADI_SYMBOL_EXPORT void rtr_unicycle_traj_incref(void) {
 CASADI_SYMBOL_EXPORT void rtr_unicycle_traj_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_traj_n_in(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_traj_n_in(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_traj_n_out(void) { return 3;}
 
@@ -4914,14 +4135,15 @@ CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_traj_default_in(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const char* rtr_unicycle_traj_name_in(casadi_int i) {
   switch (i) {
-    case 0: return "xt";
+    case 0: return "x";
+    case 1: return "t";
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const char* rtr_unicycle_traj_name_out(casadi_int i) {
   switch (i) {
-    case 0: return "xt_next";
+    case 0: return "x_next";
     case 1: return "det_Phi_m";
     case 2: return "det_Phi_r";
     default: return 0;
@@ -4931,32 +4153,33 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_traj_name_out(casadi_int i) {
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_traj_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s4;
+    case 1: return casadi_s5;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_traj_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
-    case 1: return casadi_s6;
-    case 2: return casadi_s6;
+    case 0: return casadi_s6;
+    case 1: return casadi_s5;
+    case 2: return casadi_s5;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 30;
+  if (sz_arg) *sz_arg = 18;
   if (sz_res) *sz_res = 21;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 213687;
+  if (sz_w) *sz_w = 188067;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 30*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 18*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 21*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 213687*sizeof(casadi_real);
+  if (sz_w) *sz_w = 188067*sizeof(casadi_real);
   return 0;
 }
 

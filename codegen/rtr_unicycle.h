@@ -139,10 +139,10 @@ const casadi_int* rtr_unicycle_traj_sparsity_in(casadi_int i);
 const casadi_int* rtr_unicycle_traj_sparsity_out(casadi_int i);
 int rtr_unicycle_traj_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rtr_unicycle_traj_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rtr_unicycle_traj_SZ_ARG 30
+#define rtr_unicycle_traj_SZ_ARG 18
 #define rtr_unicycle_traj_SZ_RES 21
 #define rtr_unicycle_traj_SZ_IW 0
-#define rtr_unicycle_traj_SZ_W 213687
+#define rtr_unicycle_traj_SZ_W 188067
 void rtr_unicycle_casadi_version(int* major, int* minor, int* patch);
 int rtr_unicycle_casadi_int_size(void);
 int rtr_unicycle_casadi_real_size(void);

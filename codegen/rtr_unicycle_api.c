@@ -189,7 +189,7 @@ int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double*
   casadi_real* res[rtr_unicycle_traj_SZ_RES];
   casadi_int* iw;
   casadi_real* w;
-  double xt0[RTR_UNICYCLE_NX + 1];
+  double *T, *X;
   int status = RTR_UNICYCLE_OK, failed;
   if (!x0 || !XT || !det_m || !det_r || !n_valid || !(threshold > 0)) return RTR_UNICYCLE_BAD_ARGUMENT;
   *n_valid = 0;
@@ -203,16 +203,25 @@ int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double*
     status = regular(det_m[0], det_r[0], threshold); /* a singular start: no step is taken */
     if (status != RTR_UNICYCLE_OK) return status;
   }
-  memcpy(xt0, x0, RTR_UNICYCLE_NX * sizeof(double));
-  xt0[RTR_UNICYCLE_NX] = t0;
   /* One trajectory is not the control hot path: its work memory may come from the heap. */
   iw = malloc((rtr_unicycle_traj_SZ_IW + 1) * sizeof(casadi_int));
   w = malloc((rtr_unicycle_traj_SZ_W + 1) * sizeof(casadi_real));
-  if (!iw || !w) { free(iw); free(w); return RTR_UNICYCLE_EVAL_FAILED; }
-  arg[0] = xt0; res[0] = XT; res[1] = det_m; res[2] = det_r;
-  failed = rtr_unicycle_traj(arg, res, iw, w, 0);
+  T = malloc(RTR_UNICYCLE_TRAJ_STEPS * sizeof(double));
+  X = malloc(RTR_UNICYCLE_TRAJ_STEPS * RTR_UNICYCLE_NX * sizeof(double));
+  failed = !iw || !w || !T || !X;
+  if (!failed) {
+    for (long k = 0; k < RTR_UNICYCLE_TRAJ_STEPS; ++k) T[k] = t0 + k * RTR_UNICYCLE_TRAJ_DT; /* exact grid */
+    arg[0] = x0; arg[1] = T; res[0] = X; res[1] = det_m; res[2] = det_r;
+    failed = rtr_unicycle_traj(arg, res, iw, w, 0);
+    for (long k = 0; k < RTR_UNICYCLE_TRAJ_STEPS && !failed; ++k) {
+      memcpy(XT + k * (RTR_UNICYCLE_NX + 1), X + k * RTR_UNICYCLE_NX, RTR_UNICYCLE_NX * sizeof(double));
+      XT[k * (RTR_UNICYCLE_NX + 1) + RTR_UNICYCLE_NX] = t0 + (k + 1) * RTR_UNICYCLE_TRAJ_DT;
+    }
+  }
   free(iw);
   free(w);
+  free(T);
+  free(X);
   if (failed) return RTR_UNICYCLE_EVAL_FAILED;
   for (long k = 0; k < RTR_UNICYCLE_TRAJ_STEPS; ++k) {
     if (!all_finite(XT + k * (RTR_UNICYCLE_NX + 1), RTR_UNICYCLE_NX + 1)) { status = RTR_UNICYCLE_NONFINITE_OUTPUT; break; }

@@ -276,7 +276,7 @@ int ${name}_simulate(const double* x0, double t0, double threshold, double* XT, 
   casadi_real* res[${name}_traj_SZ_RES];
   casadi_int* iw;
   casadi_real* w;
-  double xt0[${NAME}_NX + 1];
+  double *T, *X;
   int status = ${NAME}_OK, failed;
   if (!x0 || !XT || !det_m || !det_r || !n_valid || !(threshold > 0)) return ${NAME}_BAD_ARGUMENT;
   *n_valid = 0;
@@ -290,16 +290,25 @@ int ${name}_simulate(const double* x0, double t0, double threshold, double* XT, 
     status = regular(det_m[0], det_r[0], threshold); /* a singular start: no step is taken */
     if (status != ${NAME}_OK) return status;
   }
-  memcpy(xt0, x0, ${NAME}_NX * sizeof(double));
-  xt0[${NAME}_NX] = t0;
   /* One trajectory is not the control hot path: its work memory may come from the heap. */
   iw = malloc((${name}_traj_SZ_IW + 1) * sizeof(casadi_int));
   w = malloc((${name}_traj_SZ_W + 1) * sizeof(casadi_real));
-  if (!iw || !w) { free(iw); free(w); return ${NAME}_EVAL_FAILED; }
-  arg[0] = xt0; res[0] = XT; res[1] = det_m; res[2] = det_r;
-  failed = ${name}_traj(arg, res, iw, w, 0);
+  T = malloc(${NAME}_TRAJ_STEPS * sizeof(double));
+  X = malloc(${NAME}_TRAJ_STEPS * ${NAME}_NX * sizeof(double));
+  failed = !iw || !w || !T || !X;
+  if (!failed) {
+    for (long k = 0; k < ${NAME}_TRAJ_STEPS; ++k) T[k] = t0 + k * ${NAME}_TRAJ_DT; /* exact grid */
+    arg[0] = x0; arg[1] = T; res[0] = X; res[1] = det_m; res[2] = det_r;
+    failed = ${name}_traj(arg, res, iw, w, 0);
+    for (long k = 0; k < ${NAME}_TRAJ_STEPS && !failed; ++k) {
+      memcpy(XT + k * (${NAME}_NX + 1), X + k * ${NAME}_NX, ${NAME}_NX * sizeof(double));
+      XT[k * (${NAME}_NX + 1) + ${NAME}_NX] = t0 + (k + 1) * ${NAME}_TRAJ_DT;
+    }
+  }
   free(iw);
   free(w);
+  free(T);
+  free(X);
   if (failed) return ${NAME}_EVAL_FAILED;
   for (long k = 0; k < ${NAME}_TRAJ_STEPS; ++k) {
     if (!all_finite(XT + k * (${NAME}_NX + 1), ${NAME}_NX + 1)) { status = ${NAME}_NONFINITE_OUTPUT; break; }

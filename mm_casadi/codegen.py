@@ -81,11 +81,12 @@ def _functions(controller, trajectory, dt: float, steps: int) -> dict:
     step = rk4_step(ode, dt, f"{name}_rk4_step", symbolic=ca.MX)
     margins = out.functions["margins"]
     nx = robot.nq + robot.nz
-    xt = ca.MX.sym("xt", nx + 1)
-    x_next = step(xt[:nx], xt[nx], ca.DM.zeros(nx))  # no measurement noise in C
+    x, t = ca.MX.sym("x", nx), ca.MX.sym("t")
+    x_next = step(x, t, ca.DM.zeros(nx))  # no measurement noise in C
     det_m, det_r, _ = margins(x_next[:robot.nq])
-    traj_step = ca.Function(f"{name}_traj_step", [xt], [ca.vertcat(x_next, xt[nx] + dt), det_m, det_r],
-                            ["xt"], ["xt_next", "det_Phi_m", "det_Phi_r"])
+    # the step's start time comes from a row of times (t0 + k·dt), not from accumulating dt
+    traj_step = ca.Function(f"{name}_traj_step", [x, t], [x_next, det_m, det_r],
+                            ["x", "t"], ["x_next", "det_Phi_m", "det_Phi_r"])
     functions = {"law": controller.law_with_gains, "margins": margins, "dets": out.functions["dets"],
                  "y": out.functions["y"],
                  "forward": robot.dynamics.forward, "desired": trajectory.function,

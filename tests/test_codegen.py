@@ -94,6 +94,14 @@ def test_compiled_trajectory_matches_variable_step(compiled, scenario):
     assert np.abs(result.e - result.closed_form(100, 100)).max() < 1e-6
 
 
+def test_compiled_trajectory_is_the_python_rk4_on_an_exact_time_grid(compiled, scenario):
+    result = compiled.simulate(scenario.q0, scenario.z0)
+    python = scenario.run(method="rk4", dt=1e-3)
+    np.testing.assert_array_equal(result.t, 1e-3 * np.arange(10001))  # t0 + k dt, not summed
+    np.testing.assert_allclose(result.q, python.q, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(result.u, python.u, rtol=1e-10, atol=1e-9)
+
+
 def test_reuse_is_keyed_by_content(compiled, scenario, build_dir):
     builds = sorted(p.name for p in build_dir.iterdir() if not p.name.startswith("."))
     library = compiled.library.path / compiled.library.manifest["library"]
