@@ -16,25 +16,29 @@ __all__ = ["OutputMap", "MarginsEvaluator", "output_map", "mazur_outputs", "yama
            "solve_block"]
 
 
+def _adjugate(A: ca.SX):
+    """``(adj A, det A)`` of a small square SX matrix by cofactors (``adj`` None above 3×3)."""
+    n = A.shape[0]
+    if n == 1:
+        return ca.SX.ones(1, 1), A[0, 0]
+    if n == 2:
+        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+        return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])), det
+    if n == 3:
+        c0, c1, c2 = A[:, 0], A[:, 1], A[:, 2]
+        adj = ca.horzcat(ca.cross(c1, c2), ca.cross(c2, c0), ca.cross(c0, c1)).T
+        return adj, ca.dot(c0, ca.cross(c1, c2))
+    return None, ca.det(A)
+
+
 def solve_block(A: ca.SX, b: ca.SX):
     """Solve ``A x = b`` for a small square SX matrix by cofactors; returns ``(x, det A)``.
 
     Cheaper than a symbolic QR for the 2×2 and 3×3 blocks of Φ, and the determinant it needs
     is the regularity margin we report anyway.
     """
-    n = A.shape[0]
-    if n == 1:
-        return b / A[0, 0], A[0, 0]
-    if n == 2:
-        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-        adj = ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0]))
-    elif n == 3:
-        c0, c1, c2 = A[:, 0], A[:, 1], A[:, 2]
-        adj = ca.horzcat(ca.cross(c1, c2), ca.cross(c2, c0), ca.cross(c0, c1)).T
-        det = ca.dot(c0, ca.cross(c1, c2))
-    else:
-        return ca.solve(A, b), ca.det(A)
-    return ca.mtimes(adj, b) / det, det
+    adj, det = _adjugate(A)
+    return (ca.solve(A, b) if adj is None else ca.mtimes(adj, b) / det), det
 
 
 @dataclass(frozen=True)
@@ -157,8 +161,7 @@ def output_map(robot: MobileManipulator, y1: ca.SX, y2: ca.SX, name: str, labels
     y = ca.vertcat(y1, y2)
     Phi = ca.densify(ca.mtimes(ca.jacobian(y, q), robot.G_f))  # dense: C callers pass plain arrays
     Phi_dot_z = ca.jtimes(ca.mtimes(Phi, z), q, ca.mtimes(robot.G_f, z))
-    _, det_m = solve_block(Phi[:m, :m], ca.SX.zeros(m))
-    _, det_r = solve_block(Phi[m:, m:], ca.SX.zeros(p))
+    det_m, det_r = _adjugate(Phi[:m, :m])[1], _adjugate(Phi[m:, m:])[1]
     prefix, cse = robot.name, {"cse": True}  # names as generated C expects: <model>_<key>
     invariant = [q[i] for i in robot.platform.invariant_coordinates] if pose_invariant else []
     dets = ca.substitute([det_m, det_r], invariant, [ca.SX(0)] * len(invariant)) if invariant \

@@ -1,5 +1,4 @@
 """Outputs: Φ, Φ̇ z and the paper's closed-form determinants, for any parameters."""
-import casadi as ca
 import numpy as np
 import pytest
 

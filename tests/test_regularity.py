@@ -3,7 +3,6 @@ import json
 import pickle
 import threading
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
-from pathlib import Path
 
 import casadi as ca
 import numpy as np

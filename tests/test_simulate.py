@@ -62,7 +62,7 @@ def test_heading_obeys_zero_dynamics_identity(paper_run):
 def test_heading_on_the_trajectory_is_the_zero_dynamics_solution():
     """Start exactly on y_d: then θ(t) solves θ̇ = (−2 sin θ − ẏ_pd)/x_pd, integrated apart."""
     scenario = mm.paper_scenario(t_final=4.0)
-    robot, P = scenario.robot, scenario.robot.params
+    robot = scenario.robot
     yd, yd_dot, _ = scenario.trajectory(0.0)
     joints, ok = robot.arm.inverse_kinematics(yd[2:])
     assert ok
