@@ -10,6 +10,7 @@ from .outputs import *  # noqa: F401,F403
 from .control import *  # noqa: F401,F403
 from .trajectories import *  # noqa: F401,F403
 from .lie import *  # noqa: F401,F403
+from .results import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403

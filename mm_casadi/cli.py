@@ -53,7 +53,7 @@ def _codegen(args) -> int:
 
 def _sweep(args) -> int:
     from . import plots
-    from .model import paper_robot
+    from .paper import paper_robot
     from .outputs import mazur_outputs
     from .regularity import sweep_joint_space, sweep_platform_frame
 

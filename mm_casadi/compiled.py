@@ -10,7 +10,7 @@ import numpy as np
 from . import codegen
 from .c_api import STATUS
 from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError
-from .simulate import SimulationResult, SingularityEvent
+from .results import SimulationResult, SingularityEvent
 from .trajectories import paper_trajectory
 from .validation import as_batch, as_vector
 

@@ -6,12 +6,12 @@ from types import SimpleNamespace
 
 import casadi as ca
 
-from .arms import Arm, RTRArm
+from .arms import Arm
 from .bodies import kinetic_energy, potential_energy
 from .parameters import RobotParameters
-from .platforms import Platform, UnicyclePlatform
+from .platforms import Platform
 
-__all__ = ["MobileManipulator", "Dynamics", "build_model", "paper_robot",
+__all__ = ["MobileManipulator", "Dynamics", "build_model",
            "coriolis_matrix", "correction_C_K", "preliminary_feedback", "time_derivative",
            "spd_solve"]
 
@@ -281,27 +281,3 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
                            zdot_forward=zdot_forward, G_f_dot=G_f_dot, energy=energy)
     return MobileManipulator(name=name, params=params, platform=platform, arm=arm, q=q, z=z,
                              u=u, G_f=G_f, expr=expr, dynamics=dynamics)
-
-
-def paper_robot(**overrides) -> MobileManipulator:
-    """The paper's robot (Section 5): an RTR arm on a unicycle, named ``rtr_unicycle``.
-
-    Parameters
-    ----------
-    **overrides
-        Any :class:`RobotParameters` field by name, e.g. ``paper_robot(a=0.25, l2=0.35)``;
-        a single ``params=RobotParameters(...)`` is accepted too.
-
-    Raises
-    ------
-    ValueError
-        A non-physical parameter value (named in the message).
-    TypeError
-        An unknown parameter name.
-    """
-    params = overrides.pop("params", None) or RobotParameters()
-    params = params.replace(**overrides) if overrides else params
-    P = params
-    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd)
-    arm = RTRArm(a=P.a, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3)
-    return build_model("rtr_unicycle", platform, arm, P.g, params)

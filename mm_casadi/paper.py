@@ -1,17 +1,45 @@
-"""The paper's Section 5 scenario: robot, initial state, gains, horizon and desired outputs."""
+"""The paper's presets (Section 5): its robot, and its scenario (initial state, gains, horizon, desired outputs)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from .arms import RTRArm
 from .control import DecouplingController
-from .model import MobileManipulator, paper_robot
+from .model import MobileManipulator, build_model
 from .outputs import mazur_outputs
-from .simulate import SimulationResult, simulate
+from .parameters import RobotParameters
+from .platforms import UnicyclePlatform
+from .results import SimulationResult
+from .simulate import simulate
 from .trajectories import DesiredTrajectory, paper_trajectory
 
-__all__ = ["Scenario", "paper_scenario"]
+__all__ = ["Scenario", "paper_robot", "paper_scenario"]
+
+
+def paper_robot(**overrides) -> MobileManipulator:
+    """The paper's robot (Section 5): an RTR arm on a unicycle, named ``rtr_unicycle``.
+
+    Parameters
+    ----------
+    **overrides
+        Any :class:`RobotParameters` field by name, e.g. ``paper_robot(a=0.25, l2=0.35)``;
+        a single ``params=RobotParameters(...)`` is accepted too.
+
+    Raises
+    ------
+    ValueError
+        A non-physical parameter value (named in the message).
+    TypeError
+        An unknown parameter name.
+    """
+    params = overrides.pop("params", None) or RobotParameters()
+    params = params.replace(**overrides) if overrides else params
+    P = params
+    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd)
+    arm = RTRArm(a=P.a, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3)
+    return build_model("rtr_unicycle", platform, arm, P.g, params)
 
 
 @dataclass(frozen=True)

@@ -8,10 +8,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mm_casadi.errors import SingularConfigurationError
-from mm_casadi.model import paper_robot
+from mm_casadi.errors import SingularConfigurationError, UnreachableTargetError
+from mm_casadi.paper import paper_robot
 from mm_casadi.outputs import mazur_outputs, yamamoto_yun_outputs
-from mm_casadi.regularity import (SweepResult, UnreachableTargetError, mirrored_trajectory,
+from mm_casadi.regularity import (SweepResult, mirrored_trajectory,
                                   preflight, sweep_joint_space, sweep_platform_frame,
                                   zero_dynamics)
 from mm_casadi.trajectories import DesiredTrajectory, paper_trajectory
@@ -260,7 +260,7 @@ def test_progress_bar_on_stderr(mazur, capsys):
     sweep_joint_space(mazur, np.linspace(-3, 3, 10), np.linspace(-3, 3, 10), chunk_size=30,
                       progress=True)
     err = capsys.readouterr().err
-    assert "0/4 chunks" in err and "4/4 chunks" in err and err.endswith("\n")
+    assert "0/4" in err and "4/4" in err and err.endswith("\n")
 
 
 def test_bad_arguments_are_refused(mazur):

@@ -1,0 +1,5 @@
+"""Onboard arms, each a subclass of :class:`Arm`."""
+from .base import Arm
+from .rtr import RTRArm
+
+__all__ = ["Arm", "RTRArm"]

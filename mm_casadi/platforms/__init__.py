@@ -1,0 +1,5 @@
+"""Wheeled mobile platforms, one class per file, each a subclass of :class:`Platform`."""
+from .base import Platform
+from .unicycle import UnicyclePlatform
+
+__all__ = ["Platform", "UnicyclePlatform"]

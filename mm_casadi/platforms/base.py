@@ -1,0 +1,42 @@
+"""The platform interface: Pfaff constraints A(q_m), kinematics G(q_m), inputs B(q_m), bodies (eqs. 1–3)."""
+from __future__ import annotations
+
+import casadi as ca
+
+__all__ = ["Platform"]
+
+
+class Platform:
+    """Interface of a nonholonomic platform; a new platform class is a sibling subclass.
+
+    A subclass sets ``coordinate_names`` (q_m, length n), ``auxiliary_names`` (η, length m),
+    ``input_names`` (length m) and implements the methods below as SX expressions of q_m.
+    """
+
+    coordinate_names: tuple = ()
+    auxiliary_names: tuple = ()
+    input_names: tuple = ()
+    #: Indices of q_m that the reduced dynamics (7) cannot depend on (symmetries of the
+    #: Lagrangian, e.g. position and heading on level ground, the spin of axisymmetric wheels).
+    invariant_coordinates: tuple = ()
+
+    def constraint_matrix(self, q_m: ca.SX) -> ca.SX:
+        """Pfaff matrix ``A(q_m)`` (l × n) of ``A q̇_m = 0`` (eq. 1)."""
+        raise NotImplementedError
+
+    def kinematics_matrix(self, q_m: ca.SX) -> ca.SX:
+        """``G(q_m)`` (n × m) of ``q̇_m = G η`` with ``A G = 0`` (eqs. 2–3)."""
+        raise NotImplementedError
+
+    def input_matrix(self, q_m: ca.SX) -> ca.SX:
+        """``B(q_m)`` (n × m): generalised forces of the platform actuators."""
+        raise NotImplementedError
+
+    def bodies(self, q_m: ca.SX) -> list:
+        """The platform's rigid bodies (:class:`RigidBody`) posed by ``q_m``."""
+        raise NotImplementedError
+
+    def frame(self, q_m: ca.SX):
+        """World pose ``(origin 3-vector, rotation chain)`` of the platform frame X_p Y_p
+        (chain as in :class:`RigidBody`)."""
+        raise NotImplementedError
