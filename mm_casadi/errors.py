@@ -1,7 +1,8 @@
 """Typed errors of the package: every failure names the model and the condition."""
 
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
-           "NonFiniteResultError", "LibraryError"]
+           "NonFiniteResultError", "LibraryError", "StructurallySingularError", "ModelError",
+           "OutputSpecificationError"]
 
 
 class MMCasadiError(Exception):
@@ -61,3 +62,29 @@ class NonFiniteResultError(MMCasadiError, ValueError):
 
 class LibraryError(MMCasadiError, RuntimeError):
     """A compiled library is missing, stale, foreign or corrupt, or a C call failed."""
+
+
+class ModelError(MMCasadiError, ValueError):
+    """A robot description that cannot give valid dynamics: a wrong invariant-coordinate
+    declaration, a singular inertia matrix, an unknown joint type, a broken URDF chain."""
+
+
+class OutputSpecificationError(MMCasadiError, ValueError):
+    """An output choice that does not fit the robot: wrong counts, unknown frames or joints,
+    ``y2`` depending on the platform coordinates."""
+
+
+class StructurallySingularError(MMCasadiError, ValueError):
+    """Φ is rank-deficient at every state: no static decoupling law exists for this output choice.
+
+    Attributes
+    ----------
+    rank, size : int
+        Generic rank of Φ and its size.
+    unseen : tuple of str
+        Inputs (auxiliary velocities) that no output sees at first order, e.g. a steering rate.
+    """
+
+    def __init__(self, message: str, rank: int, size: int, unseen=()):
+        self.rank, self.size, self.unseen = rank, size, tuple(unseen)
+        super().__init__(message)
