@@ -15,5 +15,6 @@ from .simulate import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403
+from . import optimize  # noqa: F401  (mm.optimize.plan_free_outputs, ...)
 
 __version__ = "0.1.0"

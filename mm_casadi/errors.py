@@ -2,7 +2,7 @@
 
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
            "NonFiniteResultError", "LibraryError", "StructurallySingularError", "ModelError",
-           "OutputSpecificationError"]
+           "OutputSpecificationError", "OptimizationError", "UnreachableStartError"]
 
 
 class MMCasadiError(Exception):
@@ -88,3 +88,48 @@ class StructurallySingularError(MMCasadiError, ValueError):
     def __init__(self, message: str, rank: int, size: int, unseen=()):
         self.rank, self.size, self.unseen = rank, size, tuple(unseen)
         super().__init__(message)
+
+
+class OptimizationError(MMCasadiError, RuntimeError):
+    """IPOPT did not return a usable solution: the plan, start, gains or design is not made.
+
+    Attributes
+    ----------
+    problem : str
+        Which optimisation failed (``"plan"``, ``"start"``, ``"gains"``, ``"design"``, ...).
+    status : str
+        IPOPT's return status, e.g. ``"Infeasible_Problem_Detected"``,
+        ``"Maximum_Iterations_Exceeded"``.
+    """
+
+    def __init__(self, problem: str, status: str, detail: str = "", model: str = ""):
+        self.problem, self.status = problem, str(status)
+        who = f"{model}: " if model else ""
+        super().__init__(f"{who}{problem} optimisation failed: IPOPT returned {self.status}"
+                         + (f" ({detail})" if detail else ""))
+
+
+class UnreachableStartError(UnreachableTargetError):
+    """No arm configuration reaches the desired arm outputs at the start, ``y2_d(0)``.
+
+    Attributes
+    ----------
+    labels : tuple of str
+        Names of the arm outputs (e.g. ``("x_p", "y_p", "z_p")``).
+    point, closest : numpy.ndarray
+        The target ``y2_d(0)`` and the nearest reachable value of the arm outputs.
+    distance : float
+        ``|point − closest|``, how far the target lies outside the reach (output units).
+    """
+
+    def __init__(self, labels, point, closest, model: str = ""):
+        import numpy as np
+
+        super().__init__(0.0, point, model)
+        self.labels, self.closest = tuple(labels), np.asarray(closest, float)
+        self.distance = float(np.linalg.norm(self.point - self.closest))
+        who = f"{model}: " if model else ""
+        names = ", ".join(self.labels)
+        self.args = (f"{who}start target ({names}) = {np.round(self.point, 6).tolist()} is out of "
+                     f"the arm's reach: the nearest reachable ({names}) is "
+                     f"{np.round(self.closest, 6).tolist()}, {self.distance:.4g} away",)

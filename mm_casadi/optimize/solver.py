@@ -1,0 +1,32 @@
+"""IPOPT through ``casadi.Opti``, quiet, with failures raised as :class:`OptimizationError`."""
+from __future__ import annotations
+
+import casadi as ca
+
+from ..errors import OptimizationError
+
+__all__ = ["IPOPT_OPTIONS", "solve"]
+
+#: Options every formulation of :mod:`mm_casadi.optimize` passes to IPOPT (quiet, exact Hessian).
+IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-8}
+
+
+def solve(opti: ca.Opti, problem: str, model: str = "", ipopt: dict | None = None):
+    """Solve ``opti`` with IPOPT; return the solution, or raise with IPOPT's return status.
+
+    Raises
+    ------
+    OptimizationError
+        IPOPT did not report success (infeasible, diverging, iteration limit, evaluation
+        errors); ``status`` is its return status.
+    """
+    opti.solver("ipopt", {"print_time": False, "expand": True},
+                IPOPT_OPTIONS | (ipopt or {}))
+    try:
+        solution = opti.solve()
+    except RuntimeError as exc:  # Opti raises on any unsuccessful return
+        stats = opti.stats()
+        raise OptimizationError(problem, stats.get("return_status", "unknown"),
+                                f"after {stats.get('iter_count', '?')} iterations; "
+                                + str(exc).strip().splitlines()[-1][:200], model) from None
+    return solution

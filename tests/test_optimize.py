@@ -1,0 +1,98 @@
+"""mm_casadi.optimize: every claim measured outside the NLP (closed forms, simulation)."""
+import casadi as ca
+import numpy as np
+import pytest
+
+import mm_casadi as mm
+from mm_casadi import optimize as opt
+
+
+@pytest.fixture(scope="module")
+def outputs(robot):
+    return mm.mazur_outputs(robot)
+
+
+def _start_on(outputs, trajectory, theta0=0.0, branch=0):
+    q0 = opt.start_configurations(outputs, trajectory(0.0)[0], {"theta": theta0})[branch]
+    z0 = np.linalg.solve(np.asarray(outputs.functions["Phi"](q0)), trajectory(0.0)[1])
+    return q0, z0
+
+
+def test_start_configurations_are_the_closed_form_ik_branches(robot, outputs):
+    y0 = np.array([0.1, 0.2, 0.5, -0.3, 0.05])
+    Q = opt.start_configurations(outputs, y0, {"theta": 0.4})
+    closed = np.array([robot.arm.inverse_kinematics(y0[2:], b)[0] for b in (-1, 1)])
+    np.testing.assert_allclose(np.sort(Q[:, 5:], axis=0), np.sort(closed, axis=0), atol=1e-9)
+    assert np.all(Q[:, 2] == 0.4) and np.all(Q[:, 3:5] == 0)  # heading pinned, wheels at 0
+    c, s = np.cos(0.4), np.sin(0.4)
+    xy = y0[:2] - np.array([[c, -s], [s, c]]) @ y0[2:4]  # platform origin by hand
+    np.testing.assert_allclose(Q[:, :2], np.tile(xy, (2, 1)), atol=1e-9)
+
+
+def test_unreachable_start_names_the_outputs_and_the_reach(outputs):
+    with pytest.raises(mm.UnreachableStartError) as info:
+        opt.start_configurations(outputs, [0, 0, 0.9, -0.3, 0.0], {"theta": 0.0})
+    err = info.value
+    assert isinstance(err, mm.UnreachableTargetError) and "x_p, y_p, z_p" in str(err)
+    # the reach of the RTR arm is the disc of radius l2 + l3 = 0.5 m about its base (0.2, 0)
+    d = np.hypot(0.9 - 0.2, 0.3)
+    assert err.distance == pytest.approx(d - 0.5, abs=1e-6)
+    np.testing.assert_allclose(err.closest[:2], [0.2, 0] + 0.5 * np.array([0.7, -0.3]) / d, atol=1e-6)
+
+
+def test_perfect_tracking_rate_is_the_headings_zero_dynamics(robot, outputs):
+    tracking = opt.PerfectTracking(outputs)
+    traj = mm.paper_trajectory()
+    heading = mm.regularity.zero_dynamics(traj, 2.0, theta0=0.3, dt=0.1)
+    q0, _ = _start_on(outputs, traj, 0.3, branch=0)
+    Q = tracking.integrate(traj, q0, heading.t, 4)
+    np.testing.assert_allclose(Q[:, 2], heading.theta, atol=1e-6)
+    rates = [float(tracking.rates(Q[k], traj(heading.t[k])[1])[1]) for k in range(len(Q))]
+    np.testing.assert_allclose(rates, heading.dtheta_dot_dtheta, atol=1e-6)
+
+
+def test_perfect_tracking_inputs_are_what_the_controller_applies(robot, outputs):
+    traj = mm.paper_trajectory()
+    q0, z0 = _start_on(outputs, traj, 0.0)
+    result = mm.simulate(robot, mm.DecouplingController(robot, outputs, 100, 100), traj, 1.0, q0, z0,
+                         dt=0.05)
+    tracking = opt.PerfectTracking(outputs)
+    _, yd_dot, yd_ddot = traj(result.t)
+    U = np.asarray(tracking.inputs.map(result.t.size)(result.q.T, yd_dot.T, yd_ddot.T)[2]).T
+    np.testing.assert_allclose(U, result.u, atol=1e-6)
+
+
+def test_cubic_spline_reproduces_a_cubic_and_its_derivatives():
+    spline = opt.CubicSpline(3.0, 5)
+    t = np.linspace(0, 3, 31)
+    C = spline.fit(t, (t**3 - 2 * t)[:, None])
+    B, dB, ddB = spline.matrices(np.array([0.3, 1.7, 2.9]))
+    s = np.array([0.3, 1.7, 2.9])
+    np.testing.assert_allclose((B @ C).ravel(), s**3 - 2 * s, atol=1e-10)
+    np.testing.assert_allclose((dB @ C).ravel(), 3 * s**2 - 2, atol=1e-9)
+    np.testing.assert_allclose((ddB @ C).ravel(), 6 * s, atol=1e-8)
+    np.testing.assert_allclose(B.sum(axis=1), 1.0, atol=1e-12)  # partition of unity
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["backward", "u_turn", "paper_a_minus"])
+def test_plan_is_regular_in_simulation_where_the_naive_reference_stops(name):
+    robot, task = opt.demo(name)
+    outputs = mm.mazur_outputs(robot)
+    controller = mm.DecouplingController(robot, outputs, 100, 100)
+    naive = task.naive()
+    if task.naive_q0 is None:
+        q0, z0 = _start_on(outputs, naive, 0.0)
+    else:
+        q0, z0 = task.naive_q0, np.zeros(robot.nz)
+    assert not mm.simulate(robot, controller, naive, task.t_final, q0, z0).completed
+
+    plan = opt.plan_free_outputs(outputs, task, opt.EPSILON, u_max=opt.TORQUE_LIMITS)
+    result = mm.simulate(robot, controller, plan.trajectory, task.t_final, plan.q0, plan.z0)
+    assert result.completed
+    assert np.abs(result.det_Phi_m).min() >= opt.EPSILON[0]
+    assert np.abs(result.det_Phi_r).min() >= opt.EPSILON[1]
+    # exact tracking of the world task from an error-free start: the closed form is e = 0
+    np.testing.assert_allclose(result.e, result.closed_form(100, 100), atol=1e-8)
+    np.testing.assert_allclose(result.y[:, :2], task.world(result.t)[0], atol=1e-8)
+    assert np.all(np.abs(result.u) <= opt.TORQUE_LIMITS * (1 + 1e-3))
