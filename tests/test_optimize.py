@@ -96,3 +96,41 @@ def test_plan_is_regular_in_simulation_where_the_naive_reference_stops(name):
     np.testing.assert_allclose(result.e, result.closed_form(100, 100), atol=1e-8)
     np.testing.assert_allclose(result.y[:, :2], task.world(result.t)[0], atol=1e-8)
     assert np.all(np.abs(result.u) <= opt.TORQUE_LIMITS * (1 + 1e-3))
+
+
+def test_error_response_is_the_closed_form_including_critical_damping():
+    t = np.linspace(0, 2, 9)
+    for lam1, lam2 in ((2.0, 7.0), (3.0, 3.0), (3.0, 3.0 + 1e-9)):
+        ours = [float(opt.error_response(0.3, -1.2, lam1, lam2, s)) for s in t]
+        ref = mm.closed_form_error([0.3], [-1.2], lam1 * lam2, lam1 + lam2, t)[:, 0]
+        np.testing.assert_allclose(ours, ref, atol=1e-9)
+
+
+def _transient(robot, outputs, scenario, Kp, Kd, t_final=4.0, tol=1e-3):
+    """Simulated: completed, overshoot per output, settling time (|e_i| <= tol after it), peak |u|/u_max."""
+    controller = mm.DecouplingController(robot, outputs, Kp, Kd)
+    r = mm.simulate(robot, controller, scenario.trajectory, t_final, scenario.q0, scenario.z0)
+    e0 = r.e[0]
+    overshoot = [bool(np.any(np.sign(e0[i]) * r.e[:, i] < -1e-9)) for i in range(outputs.ny) if e0[i] != 0]
+    late = np.abs(r.e) > tol
+    settle = max((r.t[min(np.nonzero(late[:, i])[0][-1] + 1, r.t.size - 1)] if late[:, i].any() else 0.0)
+                 for i in range(outputs.ny))
+    return r.completed, any(overshoot), settle, (np.abs(r.u) / opt.TORQUE_LIMITS).max()
+
+
+@pytest.mark.slow
+def test_chosen_gains_meet_the_limits_without_overshoot_and_beat_uniform_critical_damping():
+    scenario = mm.paper_scenario()
+    robot, outputs = scenario.robot, scenario.controller.outputs
+    gains = opt.choose_gains(outputs, scenario.trajectory, scenario.q0, scenario.z0, opt.TORQUE_LIMITS)
+    completed, overshoot, settle, peak = _transient(robot, outputs, scenario, gains.Kp, gains.Kd)
+    assert completed and not overshoot and peak <= 1.0
+    # the fastest uniform K_p = k², K_d = 2k meeting the same limits in simulation (bisection)
+    meets = lambda k: (lambda r: r[0] and r[3] <= 1.0)(_transient(robot, outputs, scenario, k * k, 2 * k))  # noqa: E731
+    lo, hi = 2.0, 10.0
+    assert meets(lo) and not meets(hi)
+    while hi - lo > 0.02:
+        lo, hi = ((lo + hi) / 2, hi) if meets((lo + hi) / 2) else (lo, (lo + hi) / 2)
+    baseline = _transient(robot, outputs, scenario, lo * lo, 2 * lo)[2]
+    assert settle <= baseline
+    assert settle == pytest.approx(gains.settling_time, abs=0.01)  # the plan's own figure holds

@@ -1,0 +1,151 @@
+"""Gain selection: fastest settling with no overshoot, torque limits and margins along the closed-form transient."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..outputs import OutputMap
+from ..trajectories import DesiredTrajectory
+from ..validation import as_positive, as_vector
+from .solver import solve
+from .tracking import PerfectTracking
+
+__all__ = ["GainChoice", "error_response", "choose_gains"]
+
+#: The torque limits hold at the nodes with this factor, so that they hold between them too.
+TORQUE_GUARD = 0.95
+
+
+def error_response(e0, e_dot0, lam1, lam2, t):
+    """``e(t)`` of ``ë + K_d ė + K_p e = 0`` with real roots ``−λ1 ≥ −λ2`` (SX or numbers).
+
+    ``e = e0 e^{−λ2 t} + (ė0 + λ2 e0) t e^{−λ1 t} φ((λ2 − λ1) t)``, ``φ(x) = (1 − e^{−x})/x``,
+    which is the usual ``c1 e^{s1 t} + c2 e^{s2 t}`` and stays smooth at critical damping
+    ``λ1 = λ2`` (``K_p = λ1 λ2``, ``K_d = λ1 + λ2``).
+    """
+    x = (lam2 - lam1) * t
+    phi = ca.if_else(ca.fabs(x) < 1e-6, 1 - x / 2 + x**2 / 6, (1 - ca.exp(-x)) / ca.if_else(x == 0, 1, x))
+    return e0 * ca.exp(-lam2 * t) + (e_dot0 + lam2 * e0) * t * ca.exp(-lam1 * t) * phi
+
+
+@dataclass(frozen=True, eq=False)
+class GainChoice:
+    """Per-output gains with the transient they were chosen on.
+
+    Attributes
+    ----------
+    Kp, Kd : numpy.ndarray
+        Gains of (19) [1/s², 1/s]; ``lam1, lam2`` the error dynamics' root magnitudes
+        (``K_p = λ1 λ2``, ``K_d = λ1 + λ2``, ``λ1 ≤ λ2``).
+    settling_time : float
+        Planned time [s] after which every ``|e_i| ≤ tol``.
+    t, u : numpy.ndarray
+        Nodes and the planned inputs there under the exact model.
+    """
+
+    Kp: np.ndarray
+    Kd: np.ndarray
+    lam1: np.ndarray
+    lam2: np.ndarray
+    settling_time: float
+    t: np.ndarray
+    u: np.ndarray
+
+
+def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_max,
+                 epsilon=1e-3, tol: float = 1e-3, horizon: float = 4.0, lam_max: float = 200.0,
+                 nodes: int = 60, substeps: int = 2, guess: float = 3.0) -> GainChoice:
+    """Per-output ``K_p``, ``K_d`` of least settling time, without overshoot, within the limits.
+
+    With an exact model each error follows its closed form (:func:`error_response`), so
+    ``y(t) = y_d(t) + e(t)`` is known from the gains; the robot's motion along it (the
+    heading's zero dynamics included) is collocated by multiple shooting as in
+    :func:`~mm_casadi.optimize.plan_free_outputs`, and the inputs are its inverse dynamics.
+    IPOPT minimises ``max_i T_i`` (plus 1 % of their sum) subject to, per output,
+    ``e_i(T_i)² ≤ tol²``; no overshoot, ``e0 ė0 + λ2 e0² ≥ 0`` (the issue's ``−c2/c1 ≤ 1``
+    with ``c1 = (ė0 − s2 e0)/(s1 − s2)``, ``c2 = e0 − c1``: ``e`` does not cross zero iff
+    ``c1 e0 ≥ 0``); ``|u| ≤ TORQUE_GUARD · u_max`` and ``sign · margins ≥ ε`` at the nodes (squared time
+    spacing over ``horizon``, dense where the transient is fast); ``λ1 ≤ λ2 ≤ lam_max``.
+    Outputs that start on target keep the initial guess ``λ1 = λ2 = guess``.
+
+    Raises
+    ------
+    OptimizationError
+        IPOPT failed (e.g. limits that no gain meets from this start).
+    """
+    robot = outputs.robot
+    ny = outputs.ny
+    q0, z0 = as_vector("q0", q0, robot.nq), as_vector("z0", z0, robot.nz)
+    u_max = as_vector("u_max", u_max, robot.nz)
+    horizon = as_positive("horizon", horizon)
+    tracking = PerfectTracking(outputs)
+    kept = list(tracking.kept)
+    yd0, yd_dot0, _ = trajectory(0.0)
+    e0 = np.asarray(outputs.functions["y"](q0)).ravel() - yd0
+    e_dot0 = np.asarray(outputs.functions["Phi"](q0)).dot(z0) - yd_dot0
+    moving = np.abs(e0) + np.abs(e_dot0) > 0
+    t_nodes = horizon * np.linspace(0, 1, nodes + 1) ** 2
+    t_stages = (t_nodes[:-1, None] + np.diff(t_nodes)[:, None]
+                * np.arange(2 * substeps + 1)[None, :] / (2 * substeps)).ravel()
+
+    t = ca.SX.sym("t")
+    l1, l2 = ca.SX.sym("l1", ny), ca.SX.sym("l2", ny)
+    e = ca.vertcat(*[error_response(e0[i], e_dot0[i], l1[i], l2[i], t) for i in range(ny)])
+    e_dot = ca.jacobian(e, t)
+    E = ca.Function("error", [t, l1, l2], [e, e_dot, ca.jacobian(e_dot, t)])
+    _, Yd_dot, Yd_ddot = trajectory(t_nodes)
+    Yd_dot_stages = trajectory(t_stages)[1]
+
+    opti = ca.Opti()
+    lam1, lam2 = opti.variable(ny), opti.variable(ny)
+    T_i, T = opti.variable(ny), opti.variable()
+    X = opti.variable(len(kept), nodes + 1)
+    Q = tracking.embed(X)
+    _, Ed_n, Edd_n = E.map(nodes + 1)(ca.DM(t_nodes).T, lam1, lam2)
+    Ed_s = E.map(t_stages.size)(ca.DM(t_stages).T, lam1, lam2)[1]
+    Y_dot, Y_ddot = ca.DM(Yd_dot.T) + Ed_n, ca.DM(Yd_ddot.T) + Edd_n
+    stages = ca.DM(Yd_dot_stages.T) + Ed_s
+    step = tracking.rk4(substeps, kept_only=True)
+    width = 2 * substeps + 1
+    for k in range(nodes):
+        opti.subject_to(X[:, k + 1] == step(X[:, k], t_nodes[k + 1] - t_nodes[k],
+                                            stages[:, k * width:(k + 1) * width])[0])
+    opti.subject_to(X[:, 0] == ca.DM(q0[kept]))
+    U = tracking.inputs.map(nodes + 1)(Q, Y_dot, Y_ddot)[2]
+    limit = ca.vec(ca.repmat(ca.DM(TORQUE_GUARD * u_max), 1, nodes + 1))
+    opti.subject_to(opti.bounded(-limit, ca.vec(U), limit))
+    signs = np.sign(np.asarray(tracking.margins(q0)).ravel())
+    eps = np.broadcast_to(np.asarray(epsilon, float), signs.shape)
+    opti.subject_to(ca.vec(ca.DM(signs) * tracking.margins.map(nodes + 1)(Q) - ca.DM(eps)) >= 0)
+    opti.subject_to(opti.bounded(0.05, lam1, lam2))
+    opti.subject_to(lam2 <= lam_max)
+    for i in range(ny):
+        if not moving[i]:
+            opti.subject_to(lam1[i] == guess)
+            opti.subject_to(lam2[i] == guess)
+            opti.subject_to(T_i[i] == 0)
+            continue
+        opti.subject_to(e0[i] * e_dot0[i] + lam2[i] * e0[i] ** 2 >= 0)  # no overshoot
+        e_T = error_response(e0[i], e_dot0[i], lam1[i], lam2[i], T_i[i])
+        opti.subject_to(e_T**2 <= tol**2)
+        opti.subject_to(opti.bounded(0, T_i[i], horizon))
+    opti.subject_to(T >= T_i)
+    opti.minimize(T + 0.01 * ca.sum1(T_i))
+    # initial guess: critically damped at `guess`, fast enough on the outputs that need it
+    lam2_guess = np.maximum(guess, np.where(moving & (e0 != 0), -e_dot0 / np.where(e0 == 0, 1, e0), 0) * 1.1)
+    lam1_guess = np.where(moving, guess, guess)
+    lam2_guess = np.where(moving, lam2_guess, guess)
+    opti.set_initial(lam1, lam1_guess)
+    opti.set_initial(lam2, lam2_guess)
+    opti.set_initial(T_i, np.where(moving, min(horizon, 10.0 / guess), 0.0))
+    opti.set_initial(T, min(horizon, 10.0 / guess))
+    guess_traj = DesiredTrajectory(t, ca.substitute(trajectory.expr, trajectory.t, t)
+                                   + ca.substitute(e, ca.vertcat(l1, l2), ca.DM(np.r_[lam1_guess, lam2_guess])),
+                                   "gains_guess")
+    opti.set_initial(X, tracking.integrate(guess_traj, q0, t_nodes, substeps)[:, kept].T)
+    sol = solve(opti, "gains", robot.name)
+    a, b = np.asarray(sol.value(lam1)).ravel(), np.asarray(sol.value(lam2)).ravel()
+    return GainChoice(Kp=a * b, Kd=a + b, lam1=a, lam2=b, settling_time=float(sol.value(T)),
+                      t=t_nodes, u=np.asarray(sol.value(U)).reshape(robot.nz, -1).T)
