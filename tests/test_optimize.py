@@ -134,3 +134,36 @@ def test_chosen_gains_meet_the_limits_without_overshoot_and_beat_uniform_critica
     baseline = _transient(robot, outputs, scenario, lo * lo, 2 * lo)[2]
     assert settle <= baseline
     assert settle == pytest.approx(gains.settling_time, abs=0.01)  # the plan's own figure holds
+
+
+@pytest.mark.slow
+def test_chosen_start_beats_every_enumerated_branch_and_heading(robot, outputs):
+    traj, t_final, wheels = mm.paper_trajectory(), 3.0, [0, 1]
+    choice = opt.choose_start(outputs, traj, t_final, opt.TORQUE_LIMITS, actuators=wheels)
+    np.testing.assert_allclose(outputs.functions["y"](choice.q0).full().ravel(), traj(0.0)[0], atol=1e-9)
+    controller = mm.DecouplingController(robot, outputs, 100, 100)
+
+    def peak(q0):  # the criterion measured in simulation from an error-free start
+        z0 = np.linalg.solve(np.asarray(outputs.functions["Phi"](q0)), traj(0.0)[1])
+        r = mm.simulate(robot, controller, traj, t_final, q0, z0, dt=1e-2)
+        assert r.completed and np.abs(r.e).max() < 1e-8
+        return (np.abs(r.u[:, wheels]) / opt.TORQUE_LIMITS[wheels]).max()
+
+    chosen = peak(choice.q0)
+    assert chosen == pytest.approx(choice.peak, rel=1e-3)
+    alternatives = [peak(q) for theta in np.linspace(-np.pi, np.pi, 24, endpoint=False)
+                    for q in opt.start_configurations(outputs, traj(0.0)[0], {"theta": theta})]
+    assert len(alternatives) == 48  # two branches at every heading
+    assert chosen <= min(alternatives) * (1 + 1e-6)
+    assert max(alternatives) > 1.5 * chosen  # the choice matters
+
+
+def test_ipopt_failure_raises_with_the_status(outputs):
+    task = opt.backward_task(t_final=2.0)
+    weak = opt.TORQUE_LIMITS * [1, 1, 1, 0.5, 1]  # 10 N cannot hold the arm's 14.7 N weight
+    with pytest.raises(mm.OptimizationError) as info:
+        opt.plan_free_outputs(outputs, task, opt.EPSILON, u_max=weak, nodes=8, knots=4,
+                              fixed={"theta": 0.0})
+    assert info.value.status in ("Infeasible_Problem_Detected", "Restoration_Failed",
+                                 "Local_Infeasibility") and info.value.problem == "plan"
+    assert isinstance(info.value, mm.MMCasadiError) and info.value.status in str(info.value)

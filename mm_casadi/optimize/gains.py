@@ -95,7 +95,7 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
     e = ca.vertcat(*[error_response(e0[i], e_dot0[i], l1[i], l2[i], t) for i in range(ny)])
     e_dot = ca.jacobian(e, t)
     E = ca.Function("error", [t, l1, l2], [e, e_dot, ca.jacobian(e_dot, t)])
-    _, Yd_dot, Yd_ddot = trajectory(t_nodes)
+    Yd, Yd_dot, Yd_ddot = trajectory(t_nodes)
     Yd_dot_stages = trajectory(t_stages)[1]
 
     opti = ca.Opti()
@@ -103,15 +103,11 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
     T_i, T = opti.variable(ny), opti.variable()
     X = opti.variable(len(kept), nodes + 1)
     Q = tracking.embed(X)
-    _, Ed_n, Edd_n = E.map(nodes + 1)(ca.DM(t_nodes).T, lam1, lam2)
+    E_n, Ed_n, Edd_n = E.map(nodes + 1)(ca.DM(t_nodes).T, lam1, lam2)
     Ed_s = E.map(t_stages.size)(ca.DM(t_stages).T, lam1, lam2)[1]
     Y_dot, Y_ddot = ca.DM(Yd_dot.T) + Ed_n, ca.DM(Yd_ddot.T) + Edd_n
     stages = ca.DM(Yd_dot_stages.T) + Ed_s
-    step = tracking.rk4(substeps, kept_only=True)
-    width = 2 * substeps + 1
-    for k in range(nodes):
-        opti.subject_to(X[:, k + 1] == step(X[:, k], t_nodes[k + 1] - t_nodes[k],
-                                            stages[:, k * width:(k + 1) * width])[0])
+    tracking.shoot(opti, X, ca.DM(Yd.T) + E_n, np.diff(t_nodes), stages, substeps)
     opti.subject_to(X[:, 0] == ca.DM(q0[kept]))
     U = tracking.inputs.map(nodes + 1)(Q, Y_dot, Y_ddot)[2]
     limit = ca.vec(ca.repmat(ca.DM(TORQUE_GUARD * u_max), 1, nodes + 1))

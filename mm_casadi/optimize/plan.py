@@ -113,7 +113,7 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
                       start_guess: dict | None = None) -> Plan:
     """Choose ``y2_d(t)`` and the start so that perfect tracking stays regular and within limits.
 
-    Direct multiple shooting of the perfect-tracking motion ``q̇ = G_f Φ⁻¹ ẏ_d(t)``
+    Consistent multiple shooting (:meth:`PerfectTracking.shoot`) of the perfect-tracking motion ``q̇ = G_f Φ⁻¹ ẏ_d(t)``
     (:class:`PerfectTracking`; its unobserved part is the heading's zero dynamics) on
     ``nodes`` intervals, ``substeps`` RK4 steps each; ``y2_d`` is a cubic B-spline with
     ``knots`` intervals. Constraints at every node: ``sign · margin ≥ GUARD · ε`` (the sign of
@@ -170,7 +170,6 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
     w_dot_stages = task.world(t_stages)[1]
     nominal = task.nominal(t_nodes)[0]
     lower, upper = np.asarray(task.lower, float), np.asarray(task.upper, float)
-    step = tracking.rk4(substeps, kept_only=True).map(nodes)
     inputs, margins = tracking.inputs.map(nodes + 1), tracking.margins.map(nodes + 1)
     rates, kept = tracking.rates.map(nodes + 1), list(tracking.kept)
     quad = np.full(nodes + 1, h / T)
@@ -192,10 +191,8 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
         y2, y2_dot, y2_ddot = ca.mtimes(B, C), ca.mtimes(dB, C), ca.mtimes(ddB, C)
         Y_dot = ca.vertcat(ca.DM(w_dot.T), y2_dot.T)
         Y_dot_stages = ca.vertcat(ca.DM(w_dot_stages.T), ca.mtimes(dB_stages, C).T)
-        X_next, X_mid = step(X[:, :-1], h, Y_dot_stages)
-        opti.subject_to(X[:, 1:] == X_next)
-        y_q0 = outputs.functions["y"](Q[:, 0])
-        opti.subject_to(y_q0 == ca.vertcat(ca.DM(w_nodes[0]), y2[0, :].T))
+        X_mid = tracking.shoot(opti, X, ca.vertcat(ca.DM(w_nodes.T), y2.T), np.full(nodes, h),
+                               Y_dot_stages, substeps)
         for name in (fixed or {}):
             opti.subject_to(Q[robot.q_names.index(name), 0] == fixed[name])
         M = margins(Q)

@@ -8,7 +8,7 @@ from ..errors import OptimizationError
 __all__ = ["IPOPT_OPTIONS", "solve"]
 
 #: Options every formulation of :mod:`mm_casadi.optimize` passes to IPOPT (quiet, exact Hessian).
-IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 3000, "tol": 1e-8}
+IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8}
 
 
 def solve(opti: ca.Opti, problem: str, model: str = "", ipopt: dict | None = None):

@@ -183,9 +183,8 @@ def choose_start(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: flo
     t_nodes = np.linspace(0.0, T, nodes + 1)
     h = T / nodes
     t_stages = (t_nodes[:-1, None] + h * np.arange(2 * substeps + 1)[None, :] / (2 * substeps)).ravel()
-    _, Y_dot, Y_ddot = trajectory(t_nodes)
+    Y, Y_dot, Y_ddot = trajectory(t_nodes)
     Y_dot_stages = trajectory(t_stages)[1]
-    step = tracking.rk4(substeps, kept_only=True).map(nodes)
     inputs, margins = tracking.inputs.map(nodes + 1), tracking.margins.map(nodes + 1)
     best, tried, last_error = None, [], None
     for b, q_branch in enumerate(branches):
@@ -198,8 +197,7 @@ def choose_start(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: flo
             X = opti.variable(len(kept), nodes + 1)
             s = opti.variable()
             Q = tracking.embed(X)
-            opti.subject_to(X[:, 1:] == step(X[:, :-1], h, ca.DM(Y_dot_stages.T))[0])
-            opti.subject_to(outputs.functions["y"](Q[:, 0]) == ca.DM(yd0[0]))
+            tracking.shoot(opti, X, ca.DM(Y.T), np.full(nodes, h), ca.DM(Y_dot_stages.T), substeps)
             opti.subject_to(ca.vec(ca.DM(signs) * margins(Q) - epsilon) >= 0)
             U = (inputs(Q, ca.DM(Y_dot.T), ca.DM(Y_ddot.T))[2] / ca.DM(u_max))[selected, :]
             opti.subject_to(opti.bounded(-s, ca.vec(U), s))

@@ -12,8 +12,8 @@ __all__ = ["TORQUE_LIMITS", "EPSILON", "backward_task", "u_turn_task", "paper_ta
 
 #: Per-actuator limits |u| [N m, N m, N m, N, N m] (the README's saturation set).
 TORQUE_LIMITS = np.array([60.0, 60.0, 20.0, 20.0, 3.0])
-#: Bounds on (|det Φ_m|, |det Φ_r|) for the paper's robot: |x_p| ≥ 2 cm, l3 ρ |sin θ3| ≥ 0.01 m².
-EPSILON = np.array([0.2, 0.01])
+#: Bounds on (|det Φ_m|, |det Φ_r|) for the paper's robot: |x_p| ≥ 2 cm, l3 ρ |sin θ3| ≥ 0.02 m².
+EPSILON = np.array([0.2, 0.02])
 _LOWER, _UPPER = np.array([-0.7, -0.5, -0.1]), np.array([0.7, 0.5, 0.1])
 
 

@@ -144,6 +144,28 @@ class PerfectTracking:
         return ca.Function(f"{self.robot.name}_tracking_rk4", [q, h, Y], [x, ca.horzcat(*states)],
                            ["q", "h", "Y_dot"], ["q_next", "q_steps"], {"cse": True})
 
+    def shoot(self, opti: ca.Opti, X, Y, h, Y_dot_stages, substeps: int):
+        """Constrain ``X`` (kept coordinates × (N + 1) nodes) to the motion along outputs ``Y``.
+
+        Consistent multiple shooting: ``y(q_k) = Y_k`` at every node (the outputs, exactly)
+        and one RK4 interval of ``substeps`` steps for the internal coordinate ξ,
+        ``ξ_{k+1} = RK4(q_k)_ξ`` (the zero dynamics), so integration errors never reach the
+        arm's configuration. ``h`` (N) are the interval lengths and ``Y_dot_stages``
+        (ny × N(2·substeps + 1)) holds ``ẏ`` at each interval's RK4 stage times.
+
+        Returns
+        -------
+        casadi.MX
+            The states after every RK4 substep (kept × N·substeps), for path constraints
+            between the nodes.
+        """
+        n = X.shape[1] - 1
+        xi = self.kept.index(self.robot.q_names.index(self.internal))
+        x_next, x_steps = self.rk4(substeps, kept_only=True).map(n)(X[:, :-1], ca.DM(h).T, Y_dot_stages)
+        opti.subject_to(X[xi, 1:] == x_next[xi, :])
+        opti.subject_to(ca.vec(self.outputs.functions["y"].map(n + 1)(self.embed(X)) - Y) == 0)
+        return x_steps
+
     def integrate(self, trajectory, q0, times, substeps: int = 4) -> np.ndarray:
         """Configurations ``q(t_k)`` (N, nq) along ``trajectory`` from ``q0`` by RK4 (numeric).
 
