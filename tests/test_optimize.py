@@ -167,3 +167,36 @@ def test_ipopt_failure_raises_with_the_status(outputs):
     assert info.value.status in ("Infeasible_Problem_Detected", "Restoration_Failed",
                                  "Local_Infeasibility") and info.value.problem == "plan"
     assert isinstance(info.value, mm.MMCasadiError) and info.value.status in str(info.value)
+
+
+def test_design_maximises_the_soft_min_of_the_closed_form_margins():
+    P = mm.RobotParameters()
+    t = np.linspace(0, np.pi, 41)
+    targets = np.c_[np.full_like(t, 0.5), -0.3 * np.cos(2 * t), np.zeros_like(t)]
+    robot = mm.paper_robot()
+    design = opt.choose_design(lambda a: mm.paper_robot(a=a), mm.mazur_outputs(robot), (0.0, 0.45),
+                               targets, scale=opt.EPSILON)
+
+    def soft(a, kappa=20.0):  # the paper's closed forms along the task, no IK solver
+        rho = np.hypot(targets[:, 0] - a, targets[:, 1])
+        cos3 = (rho - P.l2) / P.l3
+        det_r = P.l3 * np.sqrt(1 - cos3**2) * rho
+        det_m = 2 / P.b * targets[:, 0]
+        v = np.r_[det_m / opt.EPSILON[0], det_r / opt.EPSILON[1]]
+        return v.min() - np.log(np.exp(-kappa * (v - v.min())).sum()) / kappa
+
+    grid = np.linspace(0.12, 0.26, 141)
+    values = np.array([soft(a) for a in grid])
+    assert soft(design.value) >= values.max() - 1e-9
+    assert abs(design.value - grid[values.argmax()]) <= grid[1] - grid[0]
+    assert design.objective == pytest.approx(soft(design.value), abs=1e-9)
+    h = 1e-3
+    curvature = (soft(design.value + h) - 2 * soft(design.value) + soft(design.value - h)) / h**2
+    assert design.curvature == pytest.approx(curvature, rel=2e-2)
+    assert abs(design.gradient) < 1e-6 and design.measure(design.value) == pytest.approx(design.objective)
+
+
+def test_design_rejects_a_parameter_that_enters_phi_nonlinearly(robot):
+    with pytest.raises(ValueError, match="affinely"):
+        opt.choose_design(lambda b: mm.paper_robot(b=b), mm.mazur_outputs(robot), (0.15, 0.25),
+                          [[0.5, 0.0, 0.0]])

@@ -8,7 +8,13 @@ import numpy as np
 
 from ..outputs import OutputMap
 
-__all__ = ["PerfectTracking", "regularity_margins"]
+__all__ = ["PerfectTracking", "regularity_margins", "margins_of_Phi"]
+
+
+def margins_of_Phi(Phi, n_platform_outputs: int):
+    """``(det Φ_m, det Φ_r)`` of a block-triangular ``Φ`` (SX/MX): the margins ε bounds."""
+    m = n_platform_outputs
+    return ca.vertcat(ca.det(Phi[:m, :m]), ca.det(Phi[m:, m:]))
 
 
 def regularity_margins(outputs: OutputMap) -> tuple:
@@ -23,7 +29,7 @@ def regularity_margins(outputs: OutputMap) -> tuple:
     q = outputs.robot.q
     return (("det_Phi_m", "det_Phi_r"),
             ca.Function(f"{outputs.robot.name}_opt_margins", [q],
-                        [ca.vertcat(outputs.det_Phi_m, outputs.det_Phi_r)], ["q"], ["margins"]))
+                        [margins_of_Phi(outputs.Phi, outputs.n_platform_outputs)], ["q"], ["margins"]))
 
 
 @dataclass(frozen=True, eq=False)
