@@ -1,4 +1,4 @@
-"""Command line: ``mm-casadi simulate | codegen | sweep``."""
+"""Command line: ``mm-casadi simulate | codegen | sweep | plan``."""
 from __future__ import annotations
 
 import argparse
@@ -77,6 +77,39 @@ def _sweep(args) -> int:
     return 0
 
 
+def _plan(args) -> int:
+    from .optimize import DEMOS, run_demo
+    from .optimize.figures import plan_figure
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    status = 0
+    for name in DEMOS if args.task == "all" else (args.task,):
+        run = run_demo(name)
+        t = run.planned.t[::10]
+        yd, yd_dot, _ = run.plan.trajectory(t)
+        labels = ",".join(["t"] + [f"yd_{k}" for k in range(yd.shape[1])] + [f"yd_dot_{k}" for k in range(yd.shape[1])])
+        np.savetxt(out / f"plan_{name}.csv", np.column_stack([t, yd, yd_dot]), delimiter=",",
+                   header=labels, comments="")
+        p = run.planned
+        summary = {"task": name, "q0": run.plan.q0.tolist(), "z0": run.plan.z0.tolist(),
+                   "cost": run.plan.cost, "epsilon": run.plan.epsilon.tolist(),
+                   "planned_completed": p.completed,
+                   "planned_min_abs_det_Phi_m": float(np.abs(p.det_Phi_m).min()),
+                   "planned_min_abs_det_Phi_r": float(np.abs(p.det_Phi_r).min()),
+                   "planned_max_abs_error": float(np.abs(p.e).max()),
+                   "planned_max_abs_u": np.abs(p.u).max(axis=0).tolist(),
+                   "naive_event": None if run.naive.completed else run.naive.event.__dict__}
+        (out / f"plan_{name}.json").write_text(json.dumps(summary, indent=2))
+        plan_figure(run.task, run.naive, run.planned, run.plan.epsilon).savefig(out / f"plan_{name}.png", dpi=110)
+        naive = "completes" if run.naive.completed else f"stops at {run.naive.event.time:.3g} s ({run.naive.event.condition})"
+        print(f"{name}: naive {naive}; planned min |det Phi_m| {summary['planned_min_abs_det_Phi_m']:.3g}, "
+              f"min |det Phi_r| {summary['planned_min_abs_det_Phi_r']:.3g}, max |e| {summary['planned_max_abs_error']:.1e}"
+              f" -> {out}/plan_{name}.csv, .json, .png")
+        status = status if p.completed else 3
+    return status
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mm-casadi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -103,6 +136,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="threshold on |det Phi_m| and |det Phi_r|")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
     swp.set_defaults(run=_sweep)
+    pln = sub.add_parser("plan", help="plan the free outputs and start of the demonstration tasks (IPOPT)")
+    pln.add_argument("--out", required=True, help="output directory")
+    pln.add_argument("--task", choices=("all", "backward", "u_turn", "paper_a_minus"), default="all")
+    pln.set_defaults(run=_plan)
     return parser
 
 

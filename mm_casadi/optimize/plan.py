@@ -12,7 +12,7 @@ from ..trajectories import DesiredTrajectory
 from ..validation import as_positive
 from .solver import solve
 from .splines import CubicSpline
-from .start import start_configurations
+from .start import polish_start, start_configurations
 from .tracking import PerfectTracking
 
 __all__ = ["Task", "Plan", "plan_free_outputs", "full_trajectory"]
@@ -237,7 +237,8 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
     cost, coefficients, Q_opt, U_opt, M_opt = best
     trajectory = full_trajectory(task.world, spline.expression(coefficients, spline.t), spline.t,
                                  f"{task.name}_plan")
-    Q_opt = tracking.integrate(trajectory, Q_opt[0], t_nodes, 4 * substeps)  # with the wheel angles
+    q0 = polish_start(outputs, trajectory(0.0)[0], Q_opt[0])
+    Q_opt = tracking.integrate(trajectory, q0, t_nodes, 4 * substeps)  # with the wheel angles
     yd_dot0 = trajectory(0.0)[1]
     z0 = np.asarray(tracking.inputs(Q_opt[0], yd_dot0, trajectory(0.0)[2])[0]).ravel()
     return Plan(trajectory=trajectory, q0=Q_opt[0], z0=z0, t=t_nodes, q=Q_opt, u=U_opt,

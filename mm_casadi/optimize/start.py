@@ -14,7 +14,7 @@ from ..validation import as_positive, as_vector
 from .solver import solve
 from .tracking import PerfectTracking
 
-__all__ = ["start_configurations", "StartChoice", "choose_start"]
+__all__ = ["start_configurations", "polish_start", "StartChoice", "choose_start"]
 
 _SEEDS = (-0.75 * np.pi, -0.25 * np.pi, 0.25 * np.pi, 0.75 * np.pi)
 
@@ -126,6 +126,17 @@ def start_configurations(outputs: OutputMap, y0, fixed: dict | None = None,
     return Q[np.lexsort(Q.T[::-1])]
 
 
+def polish_start(outputs: OutputMap, y0, q_approx, internal: str = "theta") -> np.ndarray:
+    """The configuration on ``y(q) = y0`` nearest ``q_approx`` (an IPOPT solution) at its
+    internal coordinate, solved to machine precision by :func:`start_configurations`."""
+    q_approx = np.asarray(q_approx, float)
+    xi = outputs.robot.q_names.index(internal)
+    theta = np.pi - np.mod(np.pi - q_approx[xi], 2 * np.pi)
+    candidates = start_configurations(outputs, y0, {internal: theta})
+    wrap = lambda d: np.abs(np.pi - np.mod(np.pi - d, 2 * np.pi))  # noqa: E731
+    return candidates[np.argmin(wrap(candidates - q_approx).sum(axis=1))]
+
+
 @dataclass(frozen=True, eq=False)
 class StartChoice:
     """The chosen start on ``y_d(0)`` and every alternative the optimiser tried.
@@ -176,7 +187,7 @@ def choose_start(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: flo
     T = as_positive("t_final", t_final)
     u_max = as_vector("u_max", u_max, robot.nz)
     tracking = PerfectTracking(outputs, internal)
-    kept, xi = list(tracking.kept), robot.q_names.index(internal)
+    kept = list(tracking.kept)
     selected = list(range(robot.nz)) if actuators is None else [int(j) for j in actuators]
     yd0 = trajectory(0.0)
     branches = start_configurations(outputs, yd0[0], {internal: 0.0})
@@ -217,6 +228,6 @@ def choose_start(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: flo
     if best is None:
         raise last_error
     b, q0, peak = best
-    q0[xi] = np.pi - np.mod(np.pi - q0[xi], 2 * np.pi)
+    q0 = polish_start(outputs, yd0[0], q0, internal)
     z0 = np.asarray(tracking.inputs(q0, yd0[1], yd0[2])[0]).ravel()
     return StartChoice(q0=q0, z0=z0, branch=b, peak=peak, tried=tried)

@@ -4,11 +4,22 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..paper import paper_robot
-from ..trajectories import DesiredTrajectory, paper_trajectory
-from .plan import Task
+from dataclasses import dataclass
 
-__all__ = ["TORQUE_LIMITS", "EPSILON", "backward_task", "u_turn_task", "paper_task", "demo"]
+from ..control import DecouplingController
+from ..outputs import mazur_outputs
+from ..paper import paper_robot
+from ..results import SimulationResult
+from ..simulate import simulate
+from ..trajectories import DesiredTrajectory, paper_trajectory
+from .plan import Plan, Task, plan_free_outputs
+from .start import start_configurations
+
+__all__ = ["TORQUE_LIMITS", "EPSILON", "backward_task", "u_turn_task", "paper_task", "demo",
+           "DEMOS", "DemoRun", "run_demo"]
+
+#: Names accepted by :func:`demo` and :func:`run_demo`.
+DEMOS = ("backward", "u_turn", "paper_a_minus")
 
 #: Per-actuator limits |u| [N m, N m, N m, N, N m] (the README's saturation set).
 TORQUE_LIMITS = np.array([60.0, 60.0, 20.0, 20.0, 3.0])
@@ -70,7 +81,7 @@ def paper_task(t_final: float = 10.0) -> Task:
     nominal = DesiredTrajectory(yd.t, yd.expr[2:], "paper_nominal")
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, np.pi / 2, 0.2, -np.pi / 2])
     return Task("paper", world, nominal, t_final, np.array([-0.7, -0.5, -0.1]),
-                np.array([0.7, 0.5, 0.1]), np.array([0.2, 0.0, 0.0]), naive_q0=q0)
+                np.array([0.7, 0.5, 0.1]), np.array([0.2, -0.1, 0.0]), naive_q0=q0)
 
 
 def demo(name: str):
@@ -83,3 +94,38 @@ def demo(name: str):
     if name == "paper_a_minus":
         return paper_robot(a=-0.2), paper_task()
     raise ValueError(f"unknown demonstration {name!r}: 'backward', 'u_turn' or 'paper_a_minus'")
+
+
+@dataclass(frozen=True, eq=False)
+class DemoRun:
+    """A demonstration planned and simulated: ``naive`` and ``planned`` closed-loop runs
+    (``K_p = K_d = 100``, CVODES), the :class:`Plan` and the robot."""
+
+    robot: object
+    task: Task
+    plan: Plan
+    naive: SimulationResult
+    planned: SimulationResult
+
+
+def run_demo(name: str, **options) -> DemoRun:
+    """Plan demonstration ``name`` (options as :func:`plan_free_outputs`; defaults
+    :data:`EPSILON`, :data:`TORQUE_LIMITS`) and simulate the naive and the planned reference.
+
+    The naive run starts on its own ``y_d(0)`` (heading 0, first branch) or at ``task.naive_q0``
+    from rest; the planned run at the plan's start, without initial error.
+    """
+    robot, task = demo(name)
+    outputs = mazur_outputs(robot)
+    controller = DecouplingController(robot, outputs, 100.0, 100.0)
+    naive = task.naive()
+    if task.naive_q0 is None:
+        q0 = start_configurations(outputs, naive(0.0)[0], {"theta": 0.0})[0]
+        z0 = np.linalg.solve(np.asarray(outputs.functions["Phi"](q0)), naive(0.0)[1])
+    else:
+        q0, z0 = task.naive_q0, np.zeros(robot.nz)
+    naive_run = simulate(robot, controller, naive, task.t_final, q0, z0)
+    plan = plan_free_outputs(outputs, task, options.pop("epsilon", EPSILON),
+                             u_max=options.pop("u_max", TORQUE_LIMITS), **options)
+    planned = simulate(robot, controller, plan.trajectory, task.t_final, plan.q0, plan.z0)
+    return DemoRun(robot, task, plan, naive_run, planned)
