@@ -22,7 +22,10 @@ run: $(STAMP)
 readme-figures: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out notebooks/figures
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi sweep --out notebooks/figures
+	MPLBACKEND=Agg $(VENV)/bin/mm-casadi plan --out notebooks/figures
+	MPLBACKEND=Agg $(PY) -m mm_casadi.optimize.figures notebooks/figures
 	rm -f notebooks/figures/trajectory.csv notebooks/figures/summary.json notebooks/figures/sweep.npz
+	rm -f notebooks/figures/plan_*.csv notebooks/figures/plan_*.json
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py --out benchmarks/results.json

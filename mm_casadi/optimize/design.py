@@ -125,7 +125,7 @@ def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=
                                  {internal: 0.0})[branch]
     target = ca.SX.sym("target", targets.shape[1])
     residual = ca.Function("residual", [qr, ca.vertcat(p, target)], [y2(qr, p) - target])
-    newton = ca.rootfinder("ik", "newton", residual, {"abstol": 1e-12})
+    newton = ca.rootfinder("ik", "newton", residual, {"abstol": 1e-12, "error_on_fail": False})
     guess = [first[n0:]]
     for tk in targets[1:]:
         guess.append(np.asarray(newton(guess[-1], np.r_[p0, tk])).ravel())
@@ -155,11 +155,13 @@ def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=
     hard = float(np.min(np.asarray(sol.value(values))))
     tolerance = float(np.sqrt(0.2 * abs(value) / abs(H))) if H != 0 else float("inf")
 
+    reached = ca.Function("reached", [pm], [ca.mmax(ca.fabs(ca.vertcat(*[
+        y2(qj, pm) - ca.DM(tk) for qj, tk in zip(qs, targets)])))])
+
     def measure(v):
-        try:
-            return float(derivatives(v)[0])
-        except RuntimeError:  # a target out of reach at this design
+        if not float(reached(v)) < 1e-9:  # a target out of reach at this design
             return float("nan")
+        return float(derivatives(v)[0])
 
     return DesignChoice(value=best, objective=value, worst=hard, gradient=g, curvature=H,
                         tolerance=tolerance, measure=measure)

@@ -24,8 +24,11 @@ def plan_figure(task, naive, planned, epsilon):
         ax.plot(r.q[:, 0], r.q[:, 1], "--", color=c, lw=1, label=f"axle midpoint, {label}")
         if not r.completed:
             ax.plot(r.q[-1, 0], r.q[-1, 1], "x", color=c, ms=9, mew=2)
-    ax.set(xlabel="X [m]", ylabel="Y [m]", title=f"{task.name}: paths", aspect="equal")
-    ax.legend(fontsize=7)
+    ax.set(xlabel="X [m]", ylabel="Y [m]", title=f"{task.name}: paths")
+    span = np.ptp(np.r_[planned.q[:, :2], planned.y[:, :2]], axis=0)
+    if span.max() < 4 * max(span.min(), 0.25):  # equal axes unless the path is long and flat
+        ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=6, loc="best")
     ax = axes[1]
     for label, r, c in runs:
         ax.semilogy(r.t, np.abs(r.det_Phi_m), color=c, lw=1.5, label=rf"$|\det\Phi_m|$ {label}")
