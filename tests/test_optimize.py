@@ -200,3 +200,20 @@ def test_design_rejects_a_parameter_that_enters_phi_nonlinearly(robot):
     with pytest.raises(ValueError, match="affinely"):
         opt.choose_design(lambda b: mm.paper_robot(b=b), mm.mazur_outputs(robot), (0.15, 0.25),
                           [[0.5, 0.0, 0.0]])
+
+
+@pytest.mark.slow
+def test_cli_plan_writes_the_plan_and_its_figure(tmp_path, capsys):
+    import json
+
+    from mm_casadi.cli import main
+
+    assert main(["plan", "--out", str(tmp_path), "--task", "u_turn"]) == 0
+    summary = json.loads((tmp_path / "plan_u_turn.json").read_text())
+    assert summary["planned_completed"] and summary["naive_event"]["condition"] == "det_Phi_m"
+    assert summary["planned_min_abs_det_Phi_m"] >= opt.EPSILON[0]
+    data = np.genfromtxt(tmp_path / "plan_u_turn.csv", delimiter=",", names=True)
+    np.testing.assert_allclose(np.c_[data["yd_0"], data["yd_1"]], opt.u_turn_task().world(data["t"])[0],
+                               atol=1e-12)  # the world task is kept exactly
+    assert (tmp_path / "plan_u_turn.png").stat().st_size > 10_000
+    assert "u_turn: naive stops" in capsys.readouterr().out

@@ -155,13 +155,18 @@ def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=
     hard = float(np.min(np.asarray(sol.value(values))))
     tolerance = float(np.sqrt(0.2 * abs(value) / abs(H))) if H != 0 else float("inf")
 
-    reached = ca.Function("reached", [pm], [ca.mmax(ca.fabs(ca.vertcat(*[
-        y2(qj, pm) - ca.DM(tk) for qj, tk in zip(qs, targets)])))])
+    Qm = ca.MX.sym("Q", nr, len(targets))
+    J_of = ca.Function("J_of", [Qm, pm], [soft_min(ca.horzcat(*[
+        ca.DM(signs) * margins(Qm[:, j], pm) for j in range(len(targets))]), sharpness)])
 
     def measure(v):
-        if not float(reached(v)) < 1e-9:  # a target out of reach at this design
-            return float("nan")
-        return float(derivatives(v)[0])
+        """J at design ``v`` by continuation of the joints from the optimum (stays on the branch)."""
+        Q = joints.copy()
+        for pv in np.linspace(best, float(v), 2 + int(abs(float(v) - best) / (0.01 * (hi - lo)))):
+            Q = np.column_stack([np.asarray(newton(Q[:, j], np.r_[pv, tk])).ravel()
+                                 for j, tk in enumerate(targets)])
+        miss = max(np.abs(np.asarray(y2(Q[:, j], v)).ravel() - tk).max() for j, tk in enumerate(targets))
+        return float(J_of(Q, v)) if np.isfinite(miss) and miss < 1e-9 else float("nan")
 
     return DesignChoice(value=best, objective=value, worst=hard, gradient=g, curvature=H,
                         tolerance=tolerance, measure=measure)
