@@ -87,7 +87,8 @@ def _noise_std(noise_std, nx):
 
 def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvodes",
              dt: float = 1e-3, rtol: float = 1e-12, atol: float = 1e-12,
-             chunk: int = 250, u_max=None, noise_std=None, seed=0) -> SimulationResult:
+             chunk: int = 250, u_max=None, noise_std=None, seed=0, control_period=None,
+             delay: int = 0, predictor=None) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory`` from ``(q0, z0)``.
 
     Parameters
@@ -114,6 +115,10 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         signal: needs ``method="rk4"`` (CVODES stalls on its jumps at tight tolerances).
     seed : int
         Seed of the noise generator (results are reproducible).
+    control_period, delay, predictor : optional
+        Sampled-data control: the law once per ``control_period`` [s], held, acting
+        ``delay`` samples late, optionally at a predicted state
+        (:func:`mm_casadi.sampled.simulate_sampled`). Without it the law is continuous.
 
     Returns
     -------
@@ -123,6 +128,12 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         controller's model falls below its threshold, or where the integrator fails; no
         NaN/Inf reaches the result.
     """
+    if control_period is not None:
+        from .sampled import simulate_sampled
+        return simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_period, delay,
+                                predictor, method, dt, rtol, atol, chunk, u_max, noise_std, seed)
+    if delay or predictor is not None:
+        raise ValueError("delay and predictor need a control_period")
     t_final, dt, n_steps = as_steps(t_final, dt)
     rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
     if method not in ("cvodes", "rk4"):
