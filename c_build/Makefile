@@ -1,11 +1,13 @@
 # Build the shared library and the plain-C example from the committed sources in ../codegen.
 #   make -C c_build            -> out/librtr_unicycle.so, out/example
-#   make -C c_build run        -> runs the paper's scenario in plain C, prints the final errors
+#   make -C c_build run        -> the paper's scenario as a sampled control loop in plain C
 #   make -C c_build sanitize   -> the same, built with -fsanitize=address,undefined
+# (codegen/CMakeLists.txt builds and installs the library for find_package/pkg-config users.)
 MODEL   ?= rtr_unicycle
 SRC     ?= ../codegen
 OUT     ?= out
 CC      ?= cc
+STD     ?= -std=c99
 CFLAGS  ?= -O3 -Wall -Werror -fno-math-errno -flto -fno-semantic-interposition
 SANFLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -Wall -Werror
 SOURCES  = $(SRC)/$(MODEL).c $(SRC)/$(MODEL)_api.c
@@ -19,13 +21,13 @@ $(OUT):
 	mkdir -p $(OUT)
 
 $(OUT)/lib$(MODEL).so: $(SOURCES) $(HEADERS) | $(OUT)
-	$(CC) $(CFLAGS) -fPIC -shared -o $@ $(SOURCES) -lm
+	$(CC) $(STD) $(CFLAGS) -fPIC -shared -o $@ $(SOURCES) -lm
 
 $(OUT)/example: $(SRC)/example_main.c $(SOURCES) $(HEADERS) | $(OUT)
-	$(CC) $(CFLAGS) -I$(SRC) -o $@ $(SRC)/example_main.c $(SOURCES) -lm
+	$(CC) $(STD) $(CFLAGS) -I$(SRC) -o $@ $(SRC)/example_main.c $(SOURCES) -lm
 
 $(OUT)/example_sanitized: $(SRC)/example_main.c $(SOURCES) $(HEADERS) | $(OUT)
-	$(CC) $(SANFLAGS) -I$(SRC) -o $@ $(SRC)/example_main.c $(SOURCES) -lm
+	$(CC) $(STD) $(SANFLAGS) -I$(SRC) -o $@ $(SRC)/example_main.c $(SOURCES) -lm
 
 run: $(OUT)/example
 	$(OUT)/example

@@ -1,65 +1,57 @@
-/* example_main.c — the paper's scenario closed-loop in plain C, no Python.
+/* example_main.c — the paper's scenario as a sampled-data control loop in plain C, no Python.
  *
- * RK4 at 1 kHz for 10 s of the RTR mobile manipulator under the decoupling law, through the
- * C API (rtr_unicycle_api.h) and two generated functions called directly (the plant's forward
- * dynamics and the desired trajectory). Prints the final tracking errors, one per line:
+ * Once per control period the controller samples the state, evaluates the decoupling law
+ * through the C API (rtr_unicycle_control) and holds u, which acts from then on or a number
+ * of periods later; between samples the plant is integrated on its own
+ * (rtr_unicycle_plant_step: classical RK4 in steps of min(period, 1 ms)). At the end it prints
+ * the final tracking errors, one per line:
  *     final_error <i> <e_i>
- * With "--bench N" it instead times N evaluations of the law and prints ns per evaluation.
- * Build: make -C c_build (see c_build/Makefile). */
+ * Options:
+ *     --period S    control period [s] (default 0.001); when longer than 1 ms, a multiple of it
+ *     --delay N     the input computed at a sample acts N periods later (default 0)
+ *     --t-final S   duration [s] (default 10), a multiple of the period
+ *     --bench N     instead, time N evaluations of the law and print ns per evaluation
+ * Build: make -C c_build (see c_build/Makefile); plain C99 (POSIX clock_gettime for --bench). */
+#define _POSIX_C_SOURCE 199309L
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
-#include "rtr_unicycle.h"
 #include "rtr_unicycle_api.h"
 
 #define NQ RTR_UNICYCLE_NQ
 #define NZ RTR_UNICYCLE_NZ
 #define NY RTR_UNICYCLE_NY
 #define NX RTR_UNICYCLE_NX
+#define NP RTR_UNICYCLE_NP
 
-static const double KP[NY] = {100, 100, 100, 100, 100}, KD[NY] = {100, 100, 100, 100, 100};
-static const double THRESHOLD = 1e-3;
+static const double PI = 3.14159265358979323846;
 
-/* yd, yd_dot, yd_ddot at time t from the generated rtr_unicycle_desired. */
-static void desired(double t, double* yd, double* yd_dot, double* yd_ddot) {
-  const casadi_real* arg[rtr_unicycle_desired_SZ_ARG] = {&t};
-  casadi_real* res[rtr_unicycle_desired_SZ_RES] = {yd, yd_dot, yd_ddot};
-  casadi_int iw[rtr_unicycle_desired_SZ_IW + 1];
-  casadi_real w[rtr_unicycle_desired_SZ_W + 1];
-  rtr_unicycle_desired(arg, res, iw, w, 0);
+static int usage(const char* problem) {
+  fprintf(stderr, "example: %s\nusage: example [--period S] [--delay N] [--t-final S] | --bench N\n", problem);
+  return 2;
 }
 
-/* Closed-loop right-hand side: x = (q, z). Returns the API status of the law. */
-static int closed_loop(double t, const double* x, double* xdot) {
-  double yd[NY], yd_dot[NY], yd_ddot[NY], u[NZ];
-  int status;
-  desired(t, yd, yd_dot, yd_ddot);
-  status = rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, KP, KD, THRESHOLD, u, NULL);
-  if (status != RTR_UNICYCLE_OK) return status;
-  {
-    const casadi_real* arg[rtr_unicycle_forward_SZ_ARG] = {x, x + NQ, u};
-    casadi_real* res[rtr_unicycle_forward_SZ_RES] = {xdot, xdot + NQ};
-    casadi_int iw[rtr_unicycle_forward_SZ_IW + 1];
-    casadi_real w[rtr_unicycle_forward_SZ_W + 1];
-    return rtr_unicycle_forward(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
-  }
+/* Whole-string, finite conversions; 0 on any junk. */
+static int parse_double(const char* text, double* value) {
+  char* end;
+  errno = 0;
+  *value = strtod(text, &end);
+  return errno == 0 && end != text && *end == '\0' && isfinite(*value);
 }
 
-static int rk4(double t, double h, double* x) {
-  double k[4][NX], tmp[NX];
-  int status;
-  if ((status = closed_loop(t, x, k[0]))) return status;
-  for (int i = 0; i < NX; ++i) tmp[i] = x[i] + h / 2 * k[0][i];
-  if ((status = closed_loop(t + h / 2, tmp, k[1]))) return status;
-  for (int i = 0; i < NX; ++i) tmp[i] = x[i] + h / 2 * k[1][i];
-  if ((status = closed_loop(t + h / 2, tmp, k[2]))) return status;
-  for (int i = 0; i < NX; ++i) tmp[i] = x[i] + h * k[2][i];
-  if ((status = closed_loop(t + h, tmp, k[3]))) return status;
-  for (int i = 0; i < NX; ++i) x[i] += h / 6 * (k[0][i] + 2 * k[1][i] + 2 * k[2][i] + k[3][i]);
-  return RTR_UNICYCLE_OK;
+static int parse_long(const char* text, long* value) {
+  char* end;
+  errno = 0;
+  *value = strtol(text, &end, 10);
+  return errno == 0 && end != text && *end == '\0';
+}
+
+static int desired(double t, double* yd, double* yd_dot, double* yd_ddot) {
+  return rtr_unicycle_desired_batch(1, &t, yd, yd_dot, yd_ddot);
 }
 
 static double now(void) {
@@ -68,14 +60,14 @@ static double now(void) {
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-static int bench(long n) {
-  double x[NX] = {0, 0, 0, 0, 0, M_PI / 2, 0.2, -M_PI / 2, 0, 0, 0, 0, 0};
+static int bench(long n, const double* p) {
+  double x[NX] = {0, 0, 0, 0, 0, PI / 2, 0.2, -PI / 2, 0, 0, 0, 0, 0};
   double yd[NY], yd_dot[NY], yd_ddot[NY], u[NZ], checksum = 0, start;
   desired(0.3, yd, yd_dot, yd_ddot);
   start = now();
   for (long i = 0; i < n; ++i) {
     x[8] = 1e-9 * (double)(i & 1023); /* vary the input so nothing is hoisted */
-    if (rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, KP, KD, THRESHOLD, u, NULL)) return 3;
+    if (rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, p, u, NULL)) return 3;
     checksum += u[0];
   }
   printf("ns_per_law %.3f\nchecksum %.17g\n", 1e9 * (now() - start) / (double)n, checksum);
@@ -84,21 +76,59 @@ static int bench(long n) {
 
 int main(int argc, char** argv) {
   /* The paper's q(0): platform (0, 0, 0), arm (pi/2, l3, -pi/2) with l3 = 0.2 m; z(0) = 0. */
-  double x[NX] = {0, 0, 0, 0, 0, M_PI / 2, 0.2, -M_PI / 2, 0, 0, 0, 0, 0};
-  double y[NY], yd[NY], yd_dot[NY], yd_ddot[NY];
-  const double h = 1e-3, t_final = 10.0;
-  const long steps = (long)(t_final / h + 0.5);
-  if (argc == 3 && strcmp(argv[1], "--bench") == 0) return bench(atol(argv[2]));
-  for (long k = 0; k < steps; ++k) {
-    int status = rk4(k * h, h, x);
+  double x[NX] = {0, 0, 0, 0, 0, PI / 2, 0.2, -PI / 2, 0, 0, 0, 0, 0};
+  double p[NP], y[NY], yd[NY], yd_dot[NY], yd_ddot[NY], u[NZ], u_new[NZ];
+  double pending[RTR_UNICYCLE_MAX_DELAY * NZ], period = 1e-3, t_final = 10.0, h;
+  long delay = 0, n_bench = 0, substeps, periods;
+  for (int i = 1; i < argc; ++i) {
+    const char* option = argv[i];
+    const char* value = i + 1 < argc ? argv[i + 1] : NULL;
+    int ok;
+    if (strcmp(option, "--period") == 0) ok = value && parse_double(value, &period) && period > 0;
+    else if (strcmp(option, "--t-final") == 0) ok = value && parse_double(value, &t_final) && t_final > 0;
+    else if (strcmp(option, "--delay") == 0)
+      ok = value && parse_long(value, &delay) && delay >= 0 && delay <= RTR_UNICYCLE_MAX_DELAY;
+    else if (strcmp(option, "--bench") == 0) ok = value && parse_long(value, &n_bench) && n_bench > 0;
+    else return usage("unknown argument");
+    if (!ok) return usage("an option needs a value in range: --period, --t-final > 0; "
+                          "0 <= --delay <= RTR_UNICYCLE_MAX_DELAY; --bench >= 1");
+    ++i;
+  }
+  rtr_unicycle_default_parameters(p); /* the gains and thresholds the code was generated with */
+  if (n_bench > 0) return bench(n_bench, p);
+  h = period < 1e-3 ? period : 1e-3;
+  substeps = lround(period / h);
+  periods = lround(t_final / period);
+  if (fabs(substeps * h - period) > 1e-9 * period)
+    return usage("--period longer than 1 ms must be a multiple of 1 ms");
+  if (periods < 1 || fabs(periods * period - t_final) > 1e-9 * t_final)
+    return usage("--t-final must be a multiple of --period");
+  for (long k = 0; k < periods; ++k) {
+    const double t = k * period;
+    int status = desired(t, yd, yd_dot, yd_ddot);
+    if (status == RTR_UNICYCLE_OK) status = rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, p, u_new, NULL);
     if (status != RTR_UNICYCLE_OK) {
-      fprintf(stderr, "stopped at t = %.3f s: status %d (1: det Phi_m, 2: det Phi_r below %g)\n",
-              k * h, status, THRESHOLD);
+      fprintf(stderr, "stopped at t = %.4f s: the law refused with status %d\n", t, status);
       return 3;
+    }
+    if (k == 0) /* until the first computed input acts, the first one is held */
+      for (long j = 0; j < delay; ++j) memcpy(pending + j * NZ, u_new, sizeof u_new);
+    if (delay > 0) { /* u is the input computed delay periods ago */
+      memcpy(u, pending, sizeof u);
+      memmove(pending, pending + NZ, (size_t)(delay - 1) * sizeof u);
+      memcpy(pending + (delay - 1) * NZ, u_new, sizeof u);
+    } else {
+      memcpy(u, u_new, sizeof u);
+    }
+    for (long i = 0; i < substeps; ++i) {
+      if ((status = rtr_unicycle_plant_step(x, u, p, h, x)) != RTR_UNICYCLE_OK) {
+        fprintf(stderr, "stopped at t = %.4f s: the plant step failed with status %d\n", t + i * h, status);
+        return 3;
+      }
     }
   }
   rtr_unicycle_outputs(x, y);
-  desired(t_final, yd, yd_dot, yd_ddot);
+  desired(periods * period, yd, yd_dot, yd_ddot);
   for (int i = 0; i < NY; ++i) printf("final_error %d %.12e\n", i + 1, y[i] - yd[i]);
   return 0;
 }

@@ -29,15 +29,9 @@ extern "C" {
 #endif
 
 /* Add prefix to internal symbols */
-#define casadi_clear CASADI_PREFIX(clear)
 #define casadi_copy CASADI_PREFIX(copy)
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
-#define casadi_f10 CASADI_PREFIX(f10)
-#define casadi_f11 CASADI_PREFIX(f11)
-#define casadi_f12 CASADI_PREFIX(f12)
-#define casadi_f13 CASADI_PREFIX(f13)
-#define casadi_f14 CASADI_PREFIX(f14)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -45,16 +39,13 @@ extern "C" {
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
-#define casadi_f9 CASADI_PREFIX(f9)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
-#define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_sq CASADI_PREFIX(sq)
-#define casadi_zeros CASADI_PREFIX(zeros)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -84,13 +75,6 @@ void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
   }
 }
 
-void casadi_clear(casadi_real* x, casadi_int n) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = 0;
-  }
-}
-
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void rtr_unicycle_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -102,16 +86,12 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_casadi_real_size(void) { return (int) size
 
 static const casadi_int casadi_s0[3] = {8, 1, 1};
 static const casadi_int casadi_s1[3] = {5, 1, 1};
-static const casadi_int casadi_s2[3] = {1, 1, 1};
-static const casadi_int casadi_s3[3] = {5, 5, 1};
-static const casadi_int casadi_s4[3] = {13, 1, 1};
-static const casadi_int casadi_s5[3] = {1, 10000, 1};
-static const casadi_int casadi_s6[3] = {13, 10000, 1};
+static const casadi_int casadi_s2[3] = {12, 1, 1};
+static const casadi_int casadi_s3[3] = {2, 1, 1};
+static const casadi_int casadi_s4[3] = {1, 1, 1};
+static const casadi_int casadi_s5[3] = {5, 5, 1};
 
-static const casadi_real casadi_zeros[10000] = 
-  {0.};
-
-/* rtr_unicycle_law:(q[8],z[5],yd[5],yd_dot[5],yd_ddot[5],Kp[5],Kd[5])->(u[5],det_Phi_m,det_Phi_r) */
+/* rtr_unicycle_law:(q[8],z[5],yd[5],yd_dot[5],yd_ddot[5],p[12])->(u[5],margins[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -187,7 +167,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=(a04*a34);
   a36=(a29+a36);
   a37=arg[4]? arg[4][0] : 0;
-  a38=arg[6]? arg[6][0] : 0;
+  a38=arg[5]? arg[5][5] : 0;
   a39=(a33*a29);
   a40=(a35*a17);
   a39=(a39+a40);
@@ -271,7 +251,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a41=(a41-a57);
   a37=(a37-a41);
   a41=arg[4]? arg[4][2] : 0;
-  a57=arg[6]? arg[6][2] : 0;
+  a57=arg[5]? arg[5][7] : 0;
   a56=(a35*a18);
   a51=(a47*a23);
   a56=(a56+a51);
@@ -290,7 +270,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a41=(a41+a57);
   a57=(a45*a41);
   a56=arg[4]? arg[4][3] : 0;
-  a51=arg[6]? arg[6][3] : 0;
+  a51=arg[5]? arg[5][8] : 0;
   a55=(a32*a18);
   a58=(a45*a23);
   a55=(a55-a58);
@@ -323,7 +303,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a37=(a37-a43);
   a43=(a36*a37);
   a46=arg[4]? arg[4][1] : 0;
-  a58=arg[6]? arg[6][1] : 0;
+  a58=arg[5]? arg[5][6] : 0;
   a34=(a01*a34);
   a34=(a29+a34);
   a59=(a34*a02);
@@ -674,7 +654,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a45=(a45*a35);
   a47=(a47+a45);
   a45=arg[4]? arg[4][4] : 0;
-  a35=arg[6]? arg[6][4] : 0;
+  a35=arg[5]? arg[5][9] : 0;
   a32=arg[1]? arg[1][3] : 0;
   a30=(a30*a23);
   a30=(a32+a30);
@@ -762,7 +742,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][4]=a47;
   if (res[1]!=0) res[1][0]=a36;
   a51=(-a51);
-  if (res[2]!=0) res[2][0]=a51;
+  if (res[1]!=0) res[1][1]=a51;
   return 0;
 }
 
@@ -783,9 +763,9 @@ CASADI_SYMBOL_EXPORT void rtr_unicycle_law_incref(void) {
 CASADI_SYMBOL_EXPORT void rtr_unicycle_law_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_law_n_in(void) { return 7;}
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_law_n_in(void) { return 6;}
 
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_law_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_law_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_law_default_in(casadi_int i) {
   switch (i) {
@@ -800,8 +780,7 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_law_name_in(casadi_int i) {
     case 2: return "yd";
     case 3: return "yd_dot";
     case 4: return "yd_ddot";
-    case 5: return "Kp";
-    case 6: return "Kd";
+    case 5: return "p";
     default: return 0;
   }
 }
@@ -809,8 +788,7 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_law_name_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const char* rtr_unicycle_law_name_out(casadi_int i) {
   switch (i) {
     case 0: return "u";
-    case 1: return "det_Phi_m";
-    case 2: return "det_Phi_r";
+    case 1: return "margins";
     default: return 0;
   }
 }
@@ -822,8 +800,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_law_sparsity_in(casadi_int i
     case 2: return casadi_s1;
     case 3: return casadi_s1;
     case 4: return casadi_s1;
-    case 5: return casadi_s1;
-    case 6: return casadi_s1;
+    case 5: return casadi_s2;
     default: return 0;
   }
 }
@@ -831,424 +808,29 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_law_sparsity_in(casadi_int i
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_law_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s1;
-    case 1: return casadi_s2;
-    case 2: return casadi_s2;
+    case 1: return casadi_s3;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_law_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 7;
-  if (sz_res) *sz_res = 3;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_law_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
-  return 0;
-}
-
-/* rtr_unicycle_margins:(q[8])->(det_Phi_m,det_Phi_r,Phi[5x5]) */
-static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15;
-  a00=arg[0]? arg[0][2] : 0;
-  a01=cos(a00);
-  a02=5.;
-  a03=2.0000000000000001e-01;
-  a04=2.9999999999999999e-01;
-  a05=arg[0]? arg[0][7] : 0;
-  a06=cos(a05);
-  a06=(a03*a06);
-  a04=(a04+a06);
-  a07=arg[0]? arg[0][5] : 0;
-  a08=cos(a07);
-  a09=(a04*a08);
-  a10=(a03+a09);
-  a00=sin(a00);
-  a11=(a10*a00);
-  a07=sin(a07);
-  a04=(a04*a07);
-  a12=(a04*a01);
-  a11=(a11+a12);
-  a12=(a02*a11);
-  a12=(a01-a12);
-  a13=-5.;
-  a10=(a10*a01);
-  a14=(a04*a00);
-  a10=(a10-a14);
-  a14=(a13*a10);
-  a14=(a00+a14);
-  a15=(a12*a14);
-  a13=(a13*a11);
-  a13=(a01-a13);
-  a02=(a02*a10);
-  a02=(a00+a02);
-  a10=(a13*a02);
-  a15=(a15-a10);
-  if (res[0]!=0) res[0][0]=a15;
-  a05=sin(a05);
-  a03=(a03*a05);
-  a07=(a07*a03);
-  a05=(a04*a07);
-  a08=(a08*a03);
-  a03=(a09*a08);
-  a05=(a05+a03);
-  a05=(-a05);
-  if (res[1]!=0) res[1][0]=a05;
-  if (res[2]!=0) res[2][0]=a12;
-  if (res[2]!=0) res[2][1]=a02;
-  a02=0.;
-  if (res[2]!=0) res[2][2]=a02;
-  if (res[2]!=0) res[2][3]=a02;
-  if (res[2]!=0) res[2][4]=a02;
-  if (res[2]!=0) res[2][5]=a13;
-  if (res[2]!=0) res[2][6]=a14;
-  if (res[2]!=0) res[2][7]=a02;
-  if (res[2]!=0) res[2][8]=a02;
-  if (res[2]!=0) res[2][9]=a02;
-  a14=(a01*a04);
-  a13=(a00*a09);
-  a14=(a14+a13);
-  a14=(-a14);
-  if (res[2]!=0) res[2][10]=a14;
-  a14=(a01*a09);
-  a13=(a00*a04);
-  a14=(a14-a13);
-  if (res[2]!=0) res[2][11]=a14;
-  a04=(-a04);
-  if (res[2]!=0) res[2][12]=a04;
-  if (res[2]!=0) res[2][13]=a09;
-  if (res[2]!=0) res[2][14]=a02;
-  if (res[2]!=0) res[2][15]=a02;
-  if (res[2]!=0) res[2][16]=a02;
-  if (res[2]!=0) res[2][17]=a02;
-  if (res[2]!=0) res[2][18]=a02;
-  a02=1.;
-  if (res[2]!=0) res[2][19]=a02;
-  a02=(a00*a07);
-  a09=(a01*a08);
-  a02=(a02-a09);
-  if (res[2]!=0) res[2][20]=a02;
-  a00=(a00*a08);
-  a01=(a01*a07);
-  a00=(a00+a01);
-  a00=(-a00);
-  if (res[2]!=0) res[2][21]=a00;
-  a08=(-a08);
-  if (res[2]!=0) res[2][22]=a08;
-  a07=(-a07);
-  if (res[2]!=0) res[2][23]=a07;
-  if (res[2]!=0) res[2][24]=a06;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_margins(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_margins_checkout(void) {
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_margins_release(int mem) {
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_margins_incref(void) {
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_margins_decref(void) {
-}
-
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_margins_n_in(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_margins_n_out(void) { return 3;}
-
-CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_margins_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* rtr_unicycle_margins_name_in(casadi_int i) {
-  switch (i) {
-    case 0: return "q";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* rtr_unicycle_margins_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "det_Phi_m";
-    case 1: return "det_Phi_r";
-    case 2: return "Phi";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_margins_sparsity_in(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_margins_sparsity_out(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s2;
-    case 1: return casadi_s2;
-    case 2: return casadi_s3;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_margins_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 3;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_margins_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
-  return 0;
-}
-
-/* rtr_unicycle_dets:(q[8])->(det_Phi_m,det_Phi_r) */
-static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  a00=1.;
-  a01=5.;
-  a02=2.9999999999999999e-01;
-  a03=2.0000000000000001e-01;
-  a04=arg[0]? arg[0][7] : 0;
-  a05=cos(a04);
-  a05=(a03*a05);
-  a02=(a02+a05);
-  a05=arg[0]? arg[0][5] : 0;
-  a06=sin(a05);
-  a07=(a02*a06);
-  a08=(a01*a07);
-  a08=(a00-a08);
-  a09=-5.;
-  a05=cos(a05);
-  a02=(a02*a05);
-  a10=(a03+a02);
-  a11=(a09*a10);
-  a08=(a08*a11);
-  a09=(a09*a07);
-  a00=(a00-a09);
-  a01=(a01*a10);
-  a00=(a00*a01);
-  a08=(a08-a00);
-  if (res[0]!=0) res[0][0]=a08;
-  a04=sin(a04);
-  a03=(a03*a04);
-  a06=(a06*a03);
-  a07=(a07*a06);
-  a05=(a05*a03);
-  a02=(a02*a05);
-  a07=(a07+a02);
-  a07=(-a07);
-  if (res[1]!=0) res[1][0]=a07;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_dets(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f2(arg, res, iw, w, mem);
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_checkout(void) {
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_dets_release(int mem) {
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_dets_incref(void) {
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_dets_decref(void) {
-}
-
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_dets_n_in(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_dets_n_out(void) { return 2;}
-
-CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_dets_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* rtr_unicycle_dets_name_in(casadi_int i) {
-  switch (i) {
-    case 0: return "q";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* rtr_unicycle_dets_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "det_Phi_m";
-    case 1: return "det_Phi_r";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_in(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_out(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s2;
-    case 1: return casadi_s2;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
+  if (sz_arg) *sz_arg = 6;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
 }
 
-CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+CASADI_SYMBOL_EXPORT int rtr_unicycle_law_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-/* rtr_unicycle_y:(q[8])->(y[5]) */
-static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=arg[0]? arg[0][2] : 0;
-  a2=cos(a1);
-  a3=2.0000000000000001e-01;
-  a4=2.9999999999999999e-01;
-  a5=arg[0]? arg[0][7] : 0;
-  a6=cos(a5);
-  a6=(a3*a6);
-  a4=(a4+a6);
-  a6=arg[0]? arg[0][5] : 0;
-  a7=cos(a6);
-  a7=(a4*a7);
-  a7=(a3+a7);
-  a8=(a2*a7);
-  a1=sin(a1);
-  a6=sin(a6);
-  a4=(a4*a6);
-  a6=(a1*a4);
-  a8=(a8-a6);
-  a0=(a0+a8);
-  if (res[0]!=0) res[0][0]=a0;
-  a0=arg[0]? arg[0][1] : 0;
-  a1=(a1*a7);
-  a2=(a2*a4);
-  a1=(a1+a2);
-  a0=(a0+a1);
-  if (res[0]!=0) res[0][1]=a0;
-  if (res[0]!=0) res[0][2]=a7;
-  if (res[0]!=0) res[0][3]=a4;
-  a4=arg[0]? arg[0][6] : 0;
-  a5=sin(a5);
-  a3=(a3*a5);
-  a4=(a4+a3);
-  if (res[0]!=0) res[0][4]=a4;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_y(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f3(arg, res, iw, w, mem);
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_y_checkout(void) {
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_y_release(int mem) {
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_y_incref(void) {
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_y_decref(void) {
-}
-
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_y_n_in(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_y_n_out(void) { return 1;}
-
-CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_y_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* rtr_unicycle_y_name_in(casadi_int i) {
-  switch (i) {
-    case 0: return "q";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* rtr_unicycle_y_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "y";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_y_sparsity_in(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_y_sparsity_out(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_y_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_y_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
-  return 0;
-}
-
-/* rtr_unicycle_forward:(q[8],z[5],u[5])->(qdot[8],zdot[5]) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* rtr_unicycle_forward:(q[8],z[5],u[5],p[12])->(qdot[8],zdot[5]) */
+static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -1846,7 +1428,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_forward(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f4(arg, res, iw, w, mem);
+  return casadi_f1(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_forward_checkout(void) {
@@ -1862,7 +1444,7 @@ CASADI_SYMBOL_EXPORT void rtr_unicycle_forward_incref(void) {
 CASADI_SYMBOL_EXPORT void rtr_unicycle_forward_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_forward_n_in(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_forward_n_in(void) { return 4;}
 
 CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_forward_n_out(void) { return 2;}
 
@@ -1877,6 +1459,7 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_forward_name_in(casadi_int i) {
     case 0: return "q";
     case 1: return "z";
     case 2: return "u";
+    case 3: return "p";
     default: return 0;
   }
 }
@@ -1894,6 +1477,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_forward_sparsity_in(casadi_i
     case 0: return casadi_s0;
     case 1: return casadi_s1;
     case 2: return casadi_s1;
+    case 3: return casadi_s2;
     default: return 0;
   }
 }
@@ -1907,7 +1491,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_forward_sparsity_out(casadi_
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_forward_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3;
+  if (sz_arg) *sz_arg = 4;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -1915,15 +1499,1573 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_forward_work(casadi_int *sz_arg, casadi_in
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_forward_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-/* paper_desired:(t)->(yd[5],yd_dot[5],yd_ddot[5]) */
+/* rtr_unicycle_closed_loop:(q[8],z[5],yd[5],yd_dot[5],yd_ddot[5],p[12])->(qdot[8],zdot[5]) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
+  casadi_real a84, a85, a86, a87;
+  a00=arg[0]? arg[0][2] : 0;
+  a01=cos(a00);
+  a02=arg[1]? arg[1][0] : 0;
+  a03=(a01*a02);
+  a04=arg[1]? arg[1][1] : 0;
+  a05=(a01*a04);
+  a03=(a03+a05);
+  if (res[0]!=0) res[0][0]=a03;
+  a00=sin(a00);
+  a03=(a00*a02);
+  a05=(a00*a04);
+  a03=(a03+a05);
+  if (res[0]!=0) res[0][1]=a03;
+  a03=5.;
+  a05=(a03*a02);
+  a06=-5.;
+  a07=(a06*a04);
+  a05=(a05+a07);
+  if (res[0]!=0) res[0][2]=a05;
+  a07=25.;
+  a08=(a07*a02);
+  if (res[0]!=0) res[0][3]=a08;
+  a07=(a07*a04);
+  if (res[0]!=0) res[0][4]=a07;
+  a07=arg[1]? arg[1][2] : 0;
+  if (res[0]!=0) res[0][5]=a07;
+  a08=arg[1]? arg[1][3] : 0;
+  if (res[0]!=0) res[0][6]=a08;
+  a09=arg[1]? arg[1][4] : 0;
+  if (res[0]!=0) res[0][7]=a09;
+  a10=2.0000000000000001e-01;
+  a11=casadi_sq(a05);
+  a12=(a10*a11);
+  a13=(-a12);
+  a13=(2.*a13);
+  a14=5.0000000000000000e-01;
+  a15=2.9999999999999999e-01;
+  a16=1.0000000000000001e-01;
+  a17=arg[0]? arg[0][7] : 0;
+  a18=cos(a17);
+  a19=(a16*a18);
+  a19=(a15+a19);
+  a20=arg[0]? arg[0][5] : 0;
+  a21=cos(a20);
+  a22=(a21*a11);
+  a23=(a21*a07);
+  a24=(a07*a23);
+  a22=(a22+a24);
+  a24=(a05*a23);
+  a24=(2.*a24);
+  a22=(a22+a24);
+  a24=(a19*a22);
+  a20=sin(a20);
+  a25=(a20*a07);
+  a26=(a20*a05);
+  a26=(a25+a26);
+  a17=sin(a17);
+  a27=(a17*a09);
+  a28=(a16*a27);
+  a29=(a26*a28);
+  a24=(a24-a29);
+  a29=(a18*a09);
+  a30=(a09*a29);
+  a30=(a16*a30);
+  a31=(a21*a30);
+  a32=(a28*a26);
+  a31=(a31-a32);
+  a24=(a24+a31);
+  a24=(a12+a24);
+  a24=(a14*a24);
+  a31=1.4999999999999999e-01;
+  a22=(a31*a22);
+  a12=(a12+a22);
+  a22=(a24+a12);
+  a13=(a13-a22);
+  a22=(a10*a18);
+  a32=(a15+a22);
+  a33=(a32*a21);
+  a34=(a10+a33);
+  a35=(a34*a01);
+  a36=(a32*a20);
+  a37=(a36*a00);
+  a35=(a35-a37);
+  a37=(a06*a35);
+  a37=(a00+a37);
+  a38=arg[4]? arg[4][0] : 0;
+  a39=arg[5]? arg[5][5] : 0;
+  a40=(a34*a00);
+  a41=(a36*a01);
+  a40=(a40+a41);
+  a41=(a03*a40);
+  a41=(a01-a41);
+  a42=(a41*a02);
+  a40=(a06*a40);
+  a40=(a01-a40);
+  a43=(a40*a04);
+  a42=(a42+a43);
+  a43=(a01*a36);
+  a44=(a00*a33);
+  a44=(a43+a44);
+  a45=(a44*a07);
+  a42=(a42-a45);
+  a45=(a10*a17);
+  a46=(a20*a45);
+  a47=(a00*a46);
+  a48=(a21*a45);
+  a49=(a01*a48);
+  a47=(a47-a49);
+  a49=(a47*a09);
+  a42=(a42+a49);
+  a49=arg[3]? arg[3][0] : 0;
+  a42=(a42-a49);
+  a39=(a39*a42);
+  a38=(a38-a39);
+  a39=arg[5]? arg[5][0] : 0;
+  a42=arg[0]? arg[0][0] : 0;
+  a49=(a01*a34);
+  a50=(a00*a36);
+  a49=(a49-a50);
+  a42=(a42+a49);
+  a49=arg[2]? arg[2][0] : 0;
+  a42=(a42-a49);
+  a39=(a39*a42);
+  a38=(a38-a39);
+  a39=(a01*a05);
+  a42=(a46*a39);
+  a49=(a45*a23);
+  a51=(a10*a29);
+  a52=(a20*a51);
+  a49=(a49+a52);
+  a52=(a00*a49);
+  a42=(a42+a52);
+  a51=(a21*a51);
+  a52=(a45*a25);
+  a51=(a51-a52);
+  a52=(a01*a51);
+  a53=(a00*a05);
+  a54=(a48*a53);
+  a52=(a52-a54);
+  a42=(a42-a52);
+  a42=(a09*a42);
+  a52=(a34*a39);
+  a54=(a10*a27);
+  a55=(a21*a54);
+  a56=(a32*a25);
+  a55=(a55+a56);
+  a56=(a00*a55);
+  a52=(a52-a56);
+  a32=(a32*a23);
+  a57=(a20*a54);
+  a32=(a32-a57);
+  a57=(a01*a32);
+  a58=(a36*a53);
+  a57=(a57-a58);
+  a52=(a52+a57);
+  a58=(a03*a52);
+  a58=(a53+a58);
+  a58=(a02*a58);
+  a52=(a06*a52);
+  a52=(a53+a52);
+  a52=(a04*a52);
+  a58=(a58+a52);
+  a52=(a33*a39);
+  a52=(a52-a56);
+  a57=(a57+a52);
+  a57=(a07*a57);
+  a58=(a58+a57);
+  a42=(a42-a58);
+  a38=(a38-a42);
+  a42=arg[4]? arg[4][2] : 0;
+  a58=arg[5]? arg[5][7] : 0;
+  a57=(a36*a07);
+  a52=(a48*a09);
+  a57=(a57+a52);
+  a52=arg[3]? arg[3][2] : 0;
+  a57=(a57+a52);
+  a58=(a58*a57);
+  a42=(a42+a58);
+  a58=arg[5]? arg[5][2] : 0;
+  a57=arg[2]? arg[2][2] : 0;
+  a57=(a34-a57);
+  a58=(a58*a57);
+  a42=(a42-a58);
+  a58=(a07*a32);
+  a57=(a09*a51);
+  a58=(a58+a57);
+  a42=(a42+a58);
+  a58=(a46*a42);
+  a57=arg[4]? arg[4][3] : 0;
+  a52=arg[5]? arg[5][8] : 0;
+  a56=(a33*a07);
+  a59=(a46*a09);
+  a56=(a56-a59);
+  a59=arg[3]? arg[3][3] : 0;
+  a56=(a56-a59);
+  a52=(a52*a56);
+  a57=(a57-a52);
+  a52=arg[5]? arg[5][3] : 0;
+  a56=arg[2]? arg[2][3] : 0;
+  a56=(a36-a56);
+  a52=(a52*a56);
+  a57=(a57-a52);
+  a52=(a07*a55);
+  a56=(a09*a49);
+  a52=(a52+a56);
+  a57=(a57+a52);
+  a52=(a48*a57);
+  a58=(a58-a52);
+  a52=(a36*a46);
+  a56=(a33*a48);
+  a52=(a52+a56);
+  a58=(a58/a52);
+  a44=(a44*a58);
+  a56=(a33*a42);
+  a59=(a36*a57);
+  a56=(a56+a59);
+  a56=(a56/a52);
+  a47=(a47*a56);
+  a44=(a44-a47);
+  a38=(a38-a44);
+  a44=(a37*a38);
+  a47=arg[4]? arg[4][1] : 0;
+  a59=arg[5]? arg[5][6] : 0;
+  a35=(a03*a35);
+  a35=(a00+a35);
+  a60=(a35*a02);
+  a61=(a37*a04);
+  a60=(a60+a61);
+  a61=(a01*a33);
+  a61=(a61-a50);
+  a50=(a61*a07);
+  a60=(a60+a50);
+  a50=(a00*a48);
+  a62=(a01*a46);
+  a50=(a50+a62);
+  a62=(a50*a09);
+  a60=(a60-a62);
+  a62=arg[3]? arg[3][1] : 0;
+  a60=(a60-a62);
+  a59=(a59*a60);
+  a47=(a47-a59);
+  a59=arg[5]? arg[5][1] : 0;
+  a60=arg[0]? arg[0][1] : 0;
+  a62=(a00*a34);
+  a62=(a62+a43);
+  a60=(a60+a62);
+  a62=arg[2]? arg[2][1] : 0;
+  a60=(a60-a62);
+  a59=(a59*a60);
+  a47=(a47-a59);
+  a55=(a01*a55);
+  a34=(a34*a53);
+  a34=(a55+a34);
+  a32=(a00*a32);
+  a59=(a36*a39);
+  a60=(a32+a59);
+  a34=(a34+a60);
+  a60=(a03*a34);
+  a60=(a39-a60);
+  a60=(a02*a60);
+  a34=(a06*a34);
+  a34=(a39-a34);
+  a34=(a04*a34);
+  a60=(a60+a34);
+  a34=(a33*a53);
+  a34=(a34+a55);
+  a59=(a59+a32);
+  a34=(a34+a59);
+  a34=(a07*a34);
+  a60=(a60-a34);
+  a39=(a48*a39);
+  a00=(a00*a51);
+  a39=(a39+a00);
+  a01=(a01*a49);
+  a53=(a46*a53);
+  a01=(a01-a53);
+  a39=(a39+a01);
+  a39=(a09*a39);
+  a60=(a60-a39);
+  a47=(a47-a60);
+  a50=(a50*a56);
+  a61=(a61*a58);
+  a50=(a50-a61);
+  a47=(a47-a50);
+  a50=(a40*a47);
+  a44=(a44-a50);
+  a37=(a41*a37);
+  a40=(a40*a35);
+  a37=(a37-a40);
+  a44=(a44/a37);
+  a41=(a41*a47);
+  a35=(a35*a38);
+  a41=(a41-a35);
+  a41=(a41/a37);
+  a37=(a44+a41);
+  a35=(a03*a44);
+  a38=(a06*a41);
+  a35=(a35+a38);
+  a38=(a20*a35);
+  a47=(a20*a58);
+  a38=(a38-a47);
+  a47=(a19*a38);
+  a40=(a17*a56);
+  a40=(a16*a40);
+  a50=(a21*a40);
+  a47=(a47-a50);
+  a47=(a37-a47);
+  a47=(a14*a47);
+  a38=(a31*a38);
+  a38=(a37-a38);
+  a50=(a47+a38);
+  a61=(2.*a37);
+  a50=(a50+a61);
+  a61=(a10*a35);
+  a60=(a37-a61);
+  a50=(a50+a60);
+  a39=-2.0000000000000001e-01;
+  a01=(a39*a35);
+  a01=(a37-a01);
+  a50=(a50+a01);
+  a53=20.;
+  a37=(a53*a37);
+  a50=(a50+a37);
+  a50=(a13+a50);
+  a37=1.6999999999999999e-03;
+  a49=(a35-a58);
+  a00=(a18*a49);
+  a00=(a37*a00);
+  a00=(a18*a00);
+  a51=(a05*a02);
+  a34=(a05*a04);
+  a51=(a51+a34);
+  a61=(a51+a61);
+  a34=(a21*a35);
+  a58=(a21*a58);
+  a34=(a34-a58);
+  a58=(a19*a34);
+  a40=(a20*a40);
+  a58=(a58+a40);
+  a58=(a61+a58);
+  a40=(a16*a58);
+  a40=(a00+a40);
+  a58=(a14*a58);
+  a59=(a19*a58);
+  a59=(a21*a59);
+  a32=(a19*a47);
+  a32=(a20*a32);
+  a55=(a59-a32);
+  a40=(a40+a55);
+  a55=7.4999999999999997e-03;
+  a62=(a55*a49);
+  a40=(a40+a62);
+  a34=(a31*a34);
+  a34=(a61+a34);
+  a43=(a10*a34);
+  a40=(a40+a43);
+  a34=(a31*a34);
+  a34=(a21*a34);
+  a38=(a31*a38);
+  a38=(a20*a38);
+  a43=(a34-a38);
+  a40=(a40+a43);
+  a43=2.5000000000000001e-03;
+  a49=(a43*a49);
+  a40=(a40+a49);
+  a63=4.0000000000000002e-01;
+  a61=(a63*a61);
+  a40=(a40+a61);
+  a61=8.0000000000000004e-04;
+  a61=(a61*a35);
+  a40=(a40+a61);
+  a40=(a40+a61);
+  a60=(a10*a60);
+  a40=(a40-a60);
+  a40=(a40+a61);
+  a40=(a40+a61);
+  a39=(a39*a01);
+  a40=(a40-a39);
+  a15=(a15*a35);
+  a40=(a40+a15);
+  a40=(a40+a15);
+  a15=(a05+a07);
+  a35=(a18*a15);
+  a35=(a37*a35);
+  a39=(a35*a27);
+  a01=(a15*a27);
+  a01=(a37*a01);
+  a01=(a18*a01);
+  a39=(a39+a01);
+  a01=(a21*a05);
+  a01=(a01+a23);
+  a61=(a01*a28);
+  a60=(a05*a25);
+  a60=(2.*a60);
+  a64=(a07*a25);
+  a11=(a20*a11);
+  a64=(a64+a11);
+  a60=(a60+a64);
+  a64=(a19*a60);
+  a61=(a61+a64);
+  a64=(a28*a01);
+  a30=(a20*a30);
+  a64=(a64+a30);
+  a61=(a61+a64);
+  a64=(a16*a61);
+  a64=(a39+a64);
+  a30=(a10*a05);
+  a11=(a19*a01);
+  a65=(a20*a28);
+  a11=(a11-a65);
+  a11=(a30+a11);
+  a11=(a14*a11);
+  a65=(a19*a11);
+  a66=(a65*a25);
+  a67=(a11*a28);
+  a61=(a14*a61);
+  a68=(a19*a61);
+  a67=(a67+a68);
+  a68=(a21*a67);
+  a68=(a66+a68);
+  a02=(a02+a04);
+  a04=(a19*a26);
+  a69=(a21*a28);
+  a04=(a04+a69);
+  a04=(a02-a04);
+  a69=(a14*a04);
+  a70=(a19*a69);
+  a71=(a70*a23);
+  a72=(a69*a28);
+  a73=(a19*a24);
+  a72=(a72+a73);
+  a73=(a20*a72);
+  a73=(a71-a73);
+  a68=(a68+a73);
+  a64=(a64+a68);
+  a68=(a20*a65);
+  a73=(a21*a70);
+  a68=(a68+a73);
+  a73=(a68*a05);
+  a64=(a64+a73);
+  a04=(a16*a04);
+  a73=(a04*a05);
+  a64=(a64+a73);
+  a73=2.9999999999999999e-02;
+  a74=(a73*a60);
+  a64=(a64+a74);
+  a74=(a31*a01);
+  a30=(a30+a74);
+  a30=(a31*a30);
+  a74=(a30*a25);
+  a75=2.2499999999999999e-02;
+  a60=(a75*a60);
+  a76=(a21*a60);
+  a76=(a74+a76);
+  a77=(a31*a26);
+  a77=(a02-a77);
+  a78=(a31*a77);
+  a79=(a78*a23);
+  a12=(a31*a12);
+  a80=(a20*a12);
+  a80=(a79-a80);
+  a76=(a76+a80);
+  a64=(a64+a76);
+  a76=(a20*a30);
+  a80=(a21*a78);
+  a76=(a76+a80);
+  a80=(a76*a05);
+  a64=(a64+a80);
+  a77=(a10*a77);
+  a80=(a77*a05);
+  a64=(a64+a80);
+  a02=(a63*a02);
+  a80=(a02*a05);
+  a64=(a64+a80);
+  a40=(a40-a64);
+  a80=(a28*a69);
+  a81=(a20*a80);
+  a28=(a28*a11);
+  a82=(a21*a28);
+  a83=(a25*a65);
+  a82=(a82+a83);
+  a81=(a81-a82);
+  a82=(a23*a70);
+  a81=(a81-a82);
+  a25=(a25*a30);
+  a81=(a81-a25);
+  a23=(a23*a78);
+  a81=(a81-a23);
+  a68=(a05*a68);
+  a04=(a05*a04);
+  a68=(a68+a04);
+  a81=(a81-a68);
+  a76=(a05*a76);
+  a81=(a81-a76);
+  a77=(a05*a77);
+  a81=(a81-a77);
+  a02=(a05*a02);
+  a81=(a81-a02);
+  a40=(a40-a81);
+  a02=(a03*a40);
+  a02=(a50+a02);
+  a44=(2.*a44);
+  a02=(a02+a44);
+  a44=(a16*a51);
+  a77=(a14*a51);
+  a76=(a19*a77);
+  a76=(a21*a76);
+  a44=(a44+a76);
+  a68=(a10*a51);
+  a44=(a44+a68);
+  a68=(a31*a51);
+  a68=(a21*a68);
+  a44=(a44+a68);
+  a51=(a63*a51);
+  a44=(a44+a51);
+  a44=(a44-a64);
+  a44=(a44-a81);
+  a81=(a03*a44);
+  a81=(a13+a81);
+  a02=(a02-a81);
+  a81=2.;
+  a64=8.4999999999999989e-03;
+  a64=(a64*a18);
+  a64=(a18*a64);
+  a51=1.;
+  a04=(a03*a21);
+  a04=(a19*a04);
+  a04=(a51+a04);
+  a23=(a16*a04);
+  a64=(a64+a23);
+  a04=(a14*a04);
+  a04=(a19*a04);
+  a04=(a21*a04);
+  a23=(a03*a20);
+  a23=(a19*a23);
+  a23=(a51-a23);
+  a23=(a14*a23);
+  a25=(a19*a23);
+  a25=(a20*a25);
+  a04=(a04-a25);
+  a64=(a64+a04);
+  a04=3.7499999999999999e-02;
+  a64=(a64+a04);
+  a04=7.5000000000000000e-01;
+  a25=(a04*a21);
+  a25=(a51+a25);
+  a82=(a10*a25);
+  a64=(a64+a82);
+  a25=(a31*a25);
+  a25=(a21*a25);
+  a04=(a04*a20);
+  a04=(a51-a04);
+  a82=(a31*a04);
+  a82=(a20*a82);
+  a25=(a25-a82);
+  a64=(a64+a25);
+  a25=1.2500000000000001e-02;
+  a64=(a64+a25);
+  a64=(a64+a63);
+  a25=4.0000000000000001e-03;
+  a64=(a64+a25);
+  a64=(a64+a25);
+  a64=(a64+a25);
+  a64=(a64+a25);
+  a25=-4.0000000000000002e-01;
+  a64=(a64-a25);
+  a82=1.5000000000000000e+00;
+  a64=(a64+a82);
+  a64=(a64+a82);
+  a64=(a03*a64);
+  a64=(a81+a64);
+  a23=(a23+a04);
+  a23=(a23+a81);
+  a23=(a23+a81);
+  a23=(a23+a53);
+  a64=(a64+a23);
+  a23=(a02/a64);
+  a04=-8.4999999999999989e-03;
+  a04=(a04*a18);
+  a04=(a18*a04);
+  a83=-1.;
+  a84=(a06*a21);
+  a84=(a19*a84);
+  a84=(a83+a84);
+  a85=(a16*a84);
+  a04=(a04+a85);
+  a84=(a14*a84);
+  a85=(a19*a84);
+  a85=(a21*a85);
+  a86=(a06*a20);
+  a86=(a19*a86);
+  a86=(a51-a86);
+  a86=(a14*a86);
+  a87=(a19*a86);
+  a87=(a20*a87);
+  a85=(a85-a87);
+  a04=(a04+a85);
+  a85=-3.7499999999999999e-02;
+  a04=(a04+a85);
+  a85=-7.5000000000000000e-01;
+  a87=(a85*a21);
+  a83=(a83+a87);
+  a10=(a10*a83);
+  a04=(a04+a10);
+  a83=(a31*a83);
+  a83=(a21*a83);
+  a85=(a85*a20);
+  a51=(a51-a85);
+  a85=(a31*a51);
+  a85=(a20*a85);
+  a83=(a83-a85);
+  a04=(a04+a83);
+  a83=-1.2500000000000001e-02;
+  a04=(a04+a83);
+  a04=(a04+a25);
+  a25=-4.0000000000000001e-03;
+  a04=(a04+a25);
+  a04=(a04+a25);
+  a04=(a04-a63);
+  a04=(a04+a25);
+  a04=(a04+a25);
+  a25=-1.5000000000000000e+00;
+  a04=(a04+a25);
+  a04=(a04+a25);
+  a25=(a03*a04);
+  a51=(a86+a51);
+  a51=(a51+a81);
+  a51=(a51+a81);
+  a51=(a51+a53);
+  a25=(a25+a51);
+  a25=(a25/a64);
+  a40=(a06*a40);
+  a50=(a50+a40);
+  a41=(2.*a41);
+  a50=(a50+a41);
+  a44=(a06*a44);
+  a13=(a13+a44);
+  a50=(a50-a13);
+  a13=(a25*a02);
+  a50=(a50-a13);
+  a04=(a06*a04);
+  a81=(a81+a04);
+  a81=(a81+a51);
+  a51=casadi_sq(a25);
+  a51=(a51*a64);
+  a81=(a81-a51);
+  a51=(a50/a81);
+  a04=(a37*a18);
+  a04=(a18*a04);
+  a13=(a19*a21);
+  a44=(a16*a13);
+  a44=(a04+a44);
+  a13=(a14*a13);
+  a41=(a19*a13);
+  a41=(a21*a41);
+  a40=(a19*a20);
+  a40=(a14*a40);
+  a53=(a19*a40);
+  a53=(a20*a53);
+  a63=(a41+a53);
+  a44=(a44+a63);
+  a44=(a44+a55);
+  a73=(a73*a21);
+  a44=(a44+a73);
+  a73=(a75*a21);
+  a73=(a21*a73);
+  a75=(a75*a20);
+  a75=(a20*a75);
+  a63=(a73+a75);
+  a44=(a44+a63);
+  a44=(a44+a43);
+  a06=(a06*a44);
+  a31=(a31*a20);
+  a31=(a40+a31);
+  a06=(a06-a31);
+  a44=(a03*a44);
+  a44=(a44-a31);
+  a44=(a44/a64);
+  a31=(a44*a25);
+  a31=(a31*a64);
+  a06=(a06-a31);
+  a06=(a06/a81);
+  a00=(a00+a59);
+  a00=(a00-a32);
+  a00=(a00+a62);
+  a00=(a00+a34);
+  a00=(a00-a38);
+  a00=(a00+a49);
+  a49=(a70*a05);
+  a67=(a67+a49);
+  a67=(a21*a67);
+  a66=(a66+a67);
+  a39=(a39+a66);
+  a66=(a65*a05);
+  a66=(a66-a72);
+  a66=(a20*a66);
+  a71=(a71+a66);
+  a39=(a39+a71);
+  a71=(a78*a05);
+  a60=(a60+a71);
+  a60=(a21*a60);
+  a74=(a74+a60);
+  a39=(a39+a74);
+  a74=(a30*a05);
+  a74=(a74-a12);
+  a74=(a20*a74);
+  a79=(a79+a74);
+  a39=(a39+a79);
+  a00=(a00-a39);
+  a79=(a05*a70);
+  a28=(a28+a79);
+  a79=(a05*a78);
+  a28=(a28+a79);
+  a28=(a21*a28);
+  a79=(a07*a65);
+  a79=(a20*a79);
+  a70=(a07*a70);
+  a70=(a21*a70);
+  a79=(a79+a70);
+  a70=(a07*a30);
+  a70=(a20*a70);
+  a79=(a79+a70);
+  a28=(a28+a79);
+  a07=(a07*a78);
+  a07=(a21*a07);
+  a28=(a28+a07);
+  a65=(a05*a65);
+  a65=(a65-a80);
+  a05=(a05*a30);
+  a65=(a65+a05);
+  a65=(a20*a65);
+  a28=(a28+a65);
+  a00=(a00+a28);
+  a76=(a76+a68);
+  a76=(a76-a39);
+  a76=(a76+a28);
+  a00=(a00-a76);
+  a76=(a44*a02);
+  a28=(a06*a50);
+  a76=(a76+a28);
+  a00=(a00-a76);
+  a04=(a04+a41);
+  a04=(a04+a53);
+  a04=(a04+a55);
+  a04=(a04+a73);
+  a04=(a04+a75);
+  a04=(a04+a43);
+  a43=casadi_sq(a44);
+  a43=(a43*a64);
+  a75=casadi_sq(a06);
+  a75=(a75*a81);
+  a43=(a43+a75);
+  a04=(a04-a43);
+  a43=(a00/a04);
+  a13=(a20*a13);
+  a40=(a21*a40);
+  a13=(a13-a40);
+  a13=(a16*a13);
+  a13=(a17*a13);
+  a40=(a16*a17);
+  a75=(a21*a40);
+  a75=(a14*a75);
+  a73=(a19*a75);
+  a73=(a20*a73);
+  a40=(a20*a40);
+  a55=(a14*a40);
+  a19=(a19*a55);
+  a19=(a21*a19);
+  a73=(a73-a19);
+  a40=(a16*a40);
+  a73=(a73-a40);
+  a03=(a03*a73);
+  a03=(a03-a75);
+  a03=(a03/a64);
+  a73=(a03*a44);
+  a73=(a73*a64);
+  a84=(a20*a84);
+  a86=(a21*a86);
+  a84=(a84+a86);
+  a84=(a16*a84);
+  a84=(a17*a84);
+  a86=(a03*a25);
+  a86=(a86*a64);
+  a84=(a84+a86);
+  a84=(a84/a81);
+  a86=(a84*a06);
+  a86=(a86*a81);
+  a73=(a73-a86);
+  a13=(a13+a73);
+  a13=(a13/a04);
+  a73=5.0000000000000003e-02;
+  a86=(a22*a33);
+  a86=(a86*a42);
+  a42=(a22*a36);
+  a42=(a42*a57);
+  a86=(a86+a42);
+  a48=(a48*a33);
+  a46=(a46*a36);
+  a48=(a48+a46);
+  a46=arg[4]? arg[4][4] : 0;
+  a36=arg[5]? arg[5][9] : 0;
+  a22=(a22*a09);
+  a22=(a08+a22);
+  a33=arg[3]? arg[3][4] : 0;
+  a22=(a22-a33);
+  a36=(a36*a22);
+  a46=(a46-a36);
+  a36=arg[5]? arg[5][4] : 0;
+  a22=arg[0]? arg[0][6] : 0;
+  a22=(a22+a45);
+  a45=arg[2]? arg[2][4] : 0;
+  a22=(a22-a45);
+  a36=(a36*a22);
+  a46=(a46-a36);
+  a54=(a09*a54);
+  a46=(a46+a54);
+  a48=(a48*a46);
+  a86=(a86+a48);
+  a86=(a86/a52);
+  a52=(a18*a56);
+  a52=(a16*a52);
+  a52=(a86-a52);
+  a48=(a73*a52);
+  a48=(a18*a48);
+  a56=(a37*a56);
+  a48=(a48-a56);
+  a58=(a20*a58);
+  a47=(a21*a47);
+  a58=(a58+a47);
+  a58=(a16*a58);
+  a58=(a17*a58);
+  a48=(a48-a58);
+  a58=(a16*a29);
+  a08=(a08+a58);
+  a08=(a73*a08);
+  a58=(a08*a27);
+  a47=5.0000000000000010e-03;
+  a27=(a09*a27);
+  a56=(a47*a27);
+  a56=(a18*a56);
+  a58=(a58+a56);
+  a56=(a20*a11);
+  a46=(a21*a69);
+  a56=(a56+a46);
+  a56=(a16*a56);
+  a29=(a56*a29);
+  a46=(a11*a01);
+  a61=(a20*a61);
+  a46=(a46-a61);
+  a61=(a69*a26);
+  a24=(a21*a24);
+  a61=(a61+a24);
+  a46=(a46-a61);
+  a46=(a16*a46);
+  a46=(a17*a46);
+  a29=(a29+a46);
+  a58=(a58+a29);
+  a48=(a48-a58);
+  a15=(a15*a35);
+  a15=(a17*a15);
+  a08=(a09*a08);
+  a08=(a17*a08);
+  a15=(a15+a08);
+  a09=(a09*a56);
+  a09=(a18*a09);
+  a15=(a15+a09);
+  a01=(a01*a11);
+  a26=(a26*a69);
+  a01=(a01-a26);
+  a01=(a16*a01);
+  a01=(a17*a01);
+  a15=(a15+a01);
+  a48=(a48+a15);
+  a01=4.9050000000000005e-01;
+  a01=(a01*a18);
+  a48=(a48+a01);
+  a77=(a20*a77);
+  a77=(a16*a77);
+  a77=(a17*a77);
+  a77=(a77+a58);
+  a15=(a15-a77);
+  a15=(a15+a01);
+  a48=(a48-a15);
+  a02=(a03*a02);
+  a50=(a84*a50);
+  a02=(a02-a50);
+  a00=(a13*a00);
+  a02=(a02-a00);
+  a00=3.3333333333333333e-02;
+  a00=(a00*a18);
+  a14=(a14*a52);
+  a14=(a14+a86);
+  a73=(a73*a27);
+  a14=(a14-a73);
+  a27=1.4715000000000000e+01;
+  a14=(a14+a27);
+  a27=(a27-a73);
+  a14=(a14-a27);
+  a27=(a00*a14);
+  a02=(a02+a27);
+  a48=(a48-a02);
+  a47=(a47*a18);
+  a18=(a18*a47);
+  a37=(a37+a18);
+  a20=(a20*a55);
+  a21=(a21*a75);
+  a20=(a20+a21);
+  a16=(a16*a20);
+  a17=(a17*a16);
+  a37=(a37+a17);
+  a17=casadi_sq(a03);
+  a17=(a17*a64);
+  a64=casadi_sq(a84);
+  a64=(a64*a81);
+  a17=(a17+a64);
+  a64=casadi_sq(a13);
+  a64=(a64*a04);
+  a17=(a17+a64);
+  a64=casadi_sq(a00);
+  a82=(a82*a64);
+  a17=(a17+a82);
+  a37=(a37-a17);
+  a48=(a48/a37);
+  a13=(a13*a48);
+  a43=(a43+a13);
+  a06=(a06*a43);
+  a84=(a84*a48);
+  a06=(a06-a84);
+  a51=(a51-a06);
+  a25=(a25*a51);
+  a44=(a44*a43);
+  a25=(a25+a44);
+  a03=(a03*a48);
+  a25=(a25+a03);
+  a23=(a23-a25);
+  if (res[1]!=0) res[1][0]=a23;
+  if (res[1]!=0) res[1][1]=a51;
+  if (res[1]!=0) res[1][2]=a43;
+  a43=6.6666666666666663e-01;
+  a43=(a43*a14);
+  a00=(a00*a48);
+  a43=(a43-a00);
+  if (res[1]!=0) res[1][3]=a43;
+  if (res[1]!=0) res[1][4]=a48;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_closed_loop(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_closed_loop_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_closed_loop_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_closed_loop_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_closed_loop_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_closed_loop_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_closed_loop_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_closed_loop_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_closed_loop_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "z";
+    case 2: return "yd";
+    case 3: return "yd_dot";
+    case 4: return "yd_ddot";
+    case 5: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_closed_loop_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "qdot";
+    case 1: return "zdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_closed_loop_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    case 3: return casadi_s1;
+    case 4: return casadi_s1;
+    case 5: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_closed_loop_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_closed_loop_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_closed_loop_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* rtr_unicycle_conditions:(q[8],z[5])->(margins[2]) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13;
+  a00=arg[0]? arg[0][2] : 0;
+  a01=cos(a00);
+  a02=5.;
+  a03=2.0000000000000001e-01;
+  a04=2.9999999999999999e-01;
+  a05=arg[0]? arg[0][7] : 0;
+  a06=cos(a05);
+  a06=(a03*a06);
+  a04=(a04+a06);
+  a06=arg[0]? arg[0][5] : 0;
+  a07=cos(a06);
+  a08=(a04*a07);
+  a09=(a03+a08);
+  a00=sin(a00);
+  a10=(a09*a00);
+  a06=sin(a06);
+  a04=(a04*a06);
+  a11=(a04*a01);
+  a10=(a10+a11);
+  a11=(a02*a10);
+  a11=(a01-a11);
+  a12=-5.;
+  a09=(a09*a01);
+  a13=(a04*a00);
+  a09=(a09-a13);
+  a13=(a12*a09);
+  a13=(a00+a13);
+  a11=(a11*a13);
+  a12=(a12*a10);
+  a01=(a01-a12);
+  a02=(a02*a09);
+  a00=(a00+a02);
+  a01=(a01*a00);
+  a11=(a11-a01);
+  if (res[0]!=0) res[0][0]=a11;
+  a05=sin(a05);
+  a03=(a03*a05);
+  a06=(a06*a03);
+  a04=(a04*a06);
+  a07=(a07*a03);
+  a08=(a08*a07);
+  a04=(a04+a08);
+  a04=(-a04);
+  if (res[0]!=0) res[0][1]=a04;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_conditions(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_conditions_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_conditions_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_conditions_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_conditions_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_conditions_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_conditions_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_conditions_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_conditions_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "z";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_conditions_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "margins";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_conditions_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_conditions_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_conditions_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_conditions_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* rtr_unicycle_margins:(q[8])->(det_Phi_m,det_Phi_r,Phi[5x5]) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15;
+  a00=arg[0]? arg[0][2] : 0;
+  a01=cos(a00);
+  a02=5.;
+  a03=2.0000000000000001e-01;
+  a04=2.9999999999999999e-01;
+  a05=arg[0]? arg[0][7] : 0;
+  a06=cos(a05);
+  a06=(a03*a06);
+  a04=(a04+a06);
+  a07=arg[0]? arg[0][5] : 0;
+  a08=cos(a07);
+  a09=(a04*a08);
+  a10=(a03+a09);
+  a00=sin(a00);
+  a11=(a10*a00);
+  a07=sin(a07);
+  a04=(a04*a07);
+  a12=(a04*a01);
+  a11=(a11+a12);
+  a12=(a02*a11);
+  a12=(a01-a12);
+  a13=-5.;
+  a10=(a10*a01);
+  a14=(a04*a00);
+  a10=(a10-a14);
+  a14=(a13*a10);
+  a14=(a00+a14);
+  a15=(a12*a14);
+  a13=(a13*a11);
+  a13=(a01-a13);
+  a02=(a02*a10);
+  a02=(a00+a02);
+  a10=(a13*a02);
+  a15=(a15-a10);
+  if (res[0]!=0) res[0][0]=a15;
+  a05=sin(a05);
+  a03=(a03*a05);
+  a07=(a07*a03);
+  a05=(a04*a07);
+  a08=(a08*a03);
+  a03=(a09*a08);
+  a05=(a05+a03);
+  a05=(-a05);
+  if (res[1]!=0) res[1][0]=a05;
+  if (res[2]!=0) res[2][0]=a12;
+  if (res[2]!=0) res[2][1]=a02;
+  a02=0.;
+  if (res[2]!=0) res[2][2]=a02;
+  if (res[2]!=0) res[2][3]=a02;
+  if (res[2]!=0) res[2][4]=a02;
+  if (res[2]!=0) res[2][5]=a13;
+  if (res[2]!=0) res[2][6]=a14;
+  if (res[2]!=0) res[2][7]=a02;
+  if (res[2]!=0) res[2][8]=a02;
+  if (res[2]!=0) res[2][9]=a02;
+  a14=(a01*a04);
+  a13=(a00*a09);
+  a14=(a14+a13);
+  a14=(-a14);
+  if (res[2]!=0) res[2][10]=a14;
+  a14=(a01*a09);
+  a13=(a00*a04);
+  a14=(a14-a13);
+  if (res[2]!=0) res[2][11]=a14;
+  a04=(-a04);
+  if (res[2]!=0) res[2][12]=a04;
+  if (res[2]!=0) res[2][13]=a09;
+  if (res[2]!=0) res[2][14]=a02;
+  if (res[2]!=0) res[2][15]=a02;
+  if (res[2]!=0) res[2][16]=a02;
+  if (res[2]!=0) res[2][17]=a02;
+  if (res[2]!=0) res[2][18]=a02;
+  a02=1.;
+  if (res[2]!=0) res[2][19]=a02;
+  a02=(a00*a07);
+  a09=(a01*a08);
+  a02=(a02-a09);
+  if (res[2]!=0) res[2][20]=a02;
+  a00=(a00*a08);
+  a01=(a01*a07);
+  a00=(a00+a01);
+  a00=(-a00);
+  if (res[2]!=0) res[2][21]=a00;
+  a08=(-a08);
+  if (res[2]!=0) res[2][22]=a08;
+  a07=(-a07);
+  if (res[2]!=0) res[2][23]=a07;
+  if (res[2]!=0) res[2][24]=a06;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_margins(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f4(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_margins_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_margins_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_margins_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_margins_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_margins_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_margins_n_out(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_margins_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_margins_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_margins_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "det_Phi_m";
+    case 1: return "det_Phi_r";
+    case 2: return "Phi";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_margins_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_margins_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s4;
+    case 2: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_margins_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 3;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_margins_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* rtr_unicycle_dets:(q[8])->(det_Phi_m,det_Phi_r) */
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=1.;
+  a01=5.;
+  a02=2.9999999999999999e-01;
+  a03=2.0000000000000001e-01;
+  a04=arg[0]? arg[0][7] : 0;
+  a05=cos(a04);
+  a05=(a03*a05);
+  a02=(a02+a05);
+  a05=arg[0]? arg[0][5] : 0;
+  a06=sin(a05);
+  a07=(a02*a06);
+  a08=(a01*a07);
+  a08=(a00-a08);
+  a09=-5.;
+  a05=cos(a05);
+  a02=(a02*a05);
+  a10=(a03+a02);
+  a11=(a09*a10);
+  a08=(a08*a11);
+  a09=(a09*a07);
+  a00=(a00-a09);
+  a01=(a01*a10);
+  a00=(a00*a01);
+  a08=(a08-a00);
+  if (res[0]!=0) res[0][0]=a08;
+  a04=sin(a04);
+  a03=(a03*a04);
+  a06=(a06*a03);
+  a07=(a07*a06);
+  a05=(a05*a03);
+  a02=(a02*a05);
+  a07=(a07+a02);
+  a07=(-a07);
+  if (res[1]!=0) res[1][0]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_dets(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f5(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_dets_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_dets_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_dets_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_dets_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_dets_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_dets_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_dets_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_dets_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "det_Phi_m";
+    case 1: return "det_Phi_r";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    case 1: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* rtr_unicycle_y:(q[8])->(y[5]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
+  a0=arg[0]? arg[0][0] : 0;
+  a1=arg[0]? arg[0][2] : 0;
+  a2=cos(a1);
+  a3=2.0000000000000001e-01;
+  a4=2.9999999999999999e-01;
+  a5=arg[0]? arg[0][7] : 0;
+  a6=cos(a5);
+  a6=(a3*a6);
+  a4=(a4+a6);
+  a6=arg[0]? arg[0][5] : 0;
+  a7=cos(a6);
+  a7=(a4*a7);
+  a7=(a3+a7);
+  a8=(a2*a7);
+  a1=sin(a1);
+  a6=sin(a6);
+  a4=(a4*a6);
+  a6=(a1*a4);
+  a8=(a8-a6);
+  a0=(a0+a8);
+  if (res[0]!=0) res[0][0]=a0;
+  a0=arg[0]? arg[0][1] : 0;
+  a1=(a1*a7);
+  a2=(a2*a4);
+  a1=(a1+a2);
+  a0=(a0+a1);
+  if (res[0]!=0) res[0][1]=a0;
+  if (res[0]!=0) res[0][2]=a7;
+  if (res[0]!=0) res[0][3]=a4;
+  a4=arg[0]? arg[0][6] : 0;
+  a5=sin(a5);
+  a3=(a3*a5);
+  a4=(a4+a3);
+  if (res[0]!=0) res[0][4]=a4;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_y(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_y_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_y_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_y_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_y_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_y_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_y_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_y_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_y_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_y_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "y";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_y_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_y_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_y_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_y_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* paper_desired:(t)->(yd[5],yd_dot[5],yd_ddot[5]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][0] : 0;
   a1=(2.*a0);
@@ -1961,7 +3103,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 /* rtr_unicycle_desired:(t)->(yd[5],yd_dot[5],yd_ddot[5]) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+3, w0, *w1=w+4, *w2=w+9, *w3=w+14;
   const casadi_real **arg1=arg+1;
   /* #0: @0 = input[0][0] */
@@ -1971,7 +3113,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w1;
   res1[1]=w2;
   res1[2]=w3;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   /* #2: output[0][0] = @1 */
   casadi_copy(w1, 5, res[0]);
   /* #3: output[1][0] = @2 */
@@ -1982,7 +3124,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_desired(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f5(arg, res, iw, w, mem);
+  return casadi_f7(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_desired_checkout(void) {
@@ -2026,7 +3168,7 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_desired_name_out(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_desired_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s2;
+    case 0: return casadi_s4;
     default: return 0;
   }
 }
@@ -2053,2133 +3195,6 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_desired_work_bytes(casadi_int *sz_arg, cas
   if (sz_res) *sz_res = 6*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 19*sizeof(casadi_real);
-  return 0;
-}
-
-/* rtr_unicycle_closed_loop:(t,x[13],noise[13])->(xdot[13],u[5]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
-  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
-  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
-  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
-  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
-  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
-  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
-  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
-  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
-  casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
-  casadi_real a120, a121, a122;
-  a000=arg[1]? arg[1][2] : 0;
-  a001=cos(a000);
-  a002=arg[1]? arg[1][8] : 0;
-  a003=(a001*a002);
-  a004=arg[1]? arg[1][9] : 0;
-  a001=(a001*a004);
-  a003=(a003+a001);
-  if (res[0]!=0) res[0][0]=a003;
-  a003=sin(a000);
-  a001=(a003*a002);
-  a003=(a003*a004);
-  a001=(a001+a003);
-  if (res[0]!=0) res[0][1]=a001;
-  a001=5.;
-  a003=(a001*a002);
-  a005=-5.;
-  a006=(a005*a004);
-  a003=(a003+a006);
-  if (res[0]!=0) res[0][2]=a003;
-  a006=25.;
-  a007=(a006*a002);
-  if (res[0]!=0) res[0][3]=a007;
-  a007=(a006*a004);
-  if (res[0]!=0) res[0][4]=a007;
-  a007=arg[1]? arg[1][10] : 0;
-  if (res[0]!=0) res[0][5]=a007;
-  a008=arg[1]? arg[1][11] : 0;
-  if (res[0]!=0) res[0][6]=a008;
-  a009=arg[1]? arg[1][12] : 0;
-  if (res[0]!=0) res[0][7]=a009;
-  a010=2.0000000000000001e-01;
-  a011=arg[2]? arg[2][8] : 0;
-  a011=(a002+a011);
-  a012=(a001*a011);
-  a013=arg[2]? arg[2][9] : 0;
-  a013=(a004+a013);
-  a014=(a005*a013);
-  a012=(a012+a014);
-  a014=casadi_sq(a012);
-  a015=(a010*a014);
-  a016=(-a015);
-  a016=(2.*a016);
-  a017=5.0000000000000000e-01;
-  a018=2.9999999999999999e-01;
-  a019=1.0000000000000001e-01;
-  a020=arg[1]? arg[1][7] : 0;
-  a021=arg[2]? arg[2][7] : 0;
-  a021=(a020+a021);
-  a022=cos(a021);
-  a023=(a019*a022);
-  a023=(a018+a023);
-  a024=arg[1]? arg[1][5] : 0;
-  a025=arg[2]? arg[2][5] : 0;
-  a025=(a024+a025);
-  a026=cos(a025);
-  a027=(a026*a014);
-  a028=arg[2]? arg[2][10] : 0;
-  a028=(a007+a028);
-  a029=(a026*a028);
-  a030=(a028*a029);
-  a027=(a027+a030);
-  a030=(a012*a029);
-  a030=(2.*a030);
-  a027=(a027+a030);
-  a030=(a023*a027);
-  a025=sin(a025);
-  a031=(a025*a028);
-  a032=(a025*a012);
-  a032=(a031+a032);
-  a021=sin(a021);
-  a033=arg[2]? arg[2][12] : 0;
-  a033=(a009+a033);
-  a034=(a021*a033);
-  a035=(a019*a034);
-  a036=(a032*a035);
-  a030=(a030-a036);
-  a036=(a022*a033);
-  a037=(a033*a036);
-  a037=(a019*a037);
-  a038=(a026*a037);
-  a039=(a035*a032);
-  a038=(a038-a039);
-  a030=(a030+a038);
-  a030=(a015+a030);
-  a030=(a017*a030);
-  a038=1.4999999999999999e-01;
-  a027=(a038*a027);
-  a015=(a015+a027);
-  a027=(a030+a015);
-  a016=(a016-a027);
-  a027=arg[2]? arg[2][2] : 0;
-  a000=(a000+a027);
-  a027=cos(a000);
-  a039=(a010*a022);
-  a040=(a018+a039);
-  a041=(a040*a026);
-  a042=(a010+a041);
-  a000=sin(a000);
-  a043=(a042*a000);
-  a044=(a040*a025);
-  a045=(a044*a027);
-  a043=(a043+a045);
-  a045=(a005*a043);
-  a045=(a027-a045);
-  a046=100.;
-  a047=(a042*a027);
-  a048=(a044*a000);
-  a047=(a047-a048);
-  a048=(a001*a047);
-  a048=(a000+a048);
-  a049=(a048*a011);
-  a047=(a005*a047);
-  a047=(a000+a047);
-  a050=(a047*a013);
-  a049=(a049+a050);
-  a050=(a027*a041);
-  a051=(a000*a044);
-  a050=(a050-a051);
-  a052=(a050*a028);
-  a049=(a049+a052);
-  a052=(a010*a021);
-  a053=(a026*a052);
-  a054=(a000*a053);
-  a055=(a025*a052);
-  a056=(a027*a055);
-  a054=(a054+a056);
-  a056=(a054*a033);
-  a049=(a049-a056);
-  a049=(a046*a049);
-  a056=arg[1]? arg[1][1] : 0;
-  a057=arg[2]? arg[2][1] : 0;
-  a056=(a056+a057);
-  a057=(a000*a042);
-  a058=(a027*a044);
-  a057=(a057+a058);
-  a056=(a056+a057);
-  a056=(a046*a056);
-  a049=(a049+a056);
-  a056=(a027*a012);
-  a057=(a010*a034);
-  a059=(a026*a057);
-  a060=(a040*a031);
-  a059=(a059+a060);
-  a060=(a027*a059);
-  a061=(a000*a012);
-  a062=(a042*a061);
-  a062=(a060+a062);
-  a040=(a040*a029);
-  a063=(a025*a057);
-  a040=(a040-a063);
-  a063=(a000*a040);
-  a064=(a044*a056);
-  a065=(a063+a064);
-  a062=(a062+a065);
-  a065=(a001*a062);
-  a065=(a056-a065);
-  a065=(a011*a065);
-  a062=(a005*a062);
-  a062=(a056-a062);
-  a062=(a013*a062);
-  a065=(a065+a062);
-  a062=(a041*a061);
-  a062=(a062+a060);
-  a064=(a064+a063);
-  a062=(a062+a064);
-  a062=(a028*a062);
-  a065=(a065-a062);
-  a062=(a053*a056);
-  a064=(a010*a036);
-  a063=(a026*a064);
-  a060=(a052*a031);
-  a063=(a063-a060);
-  a060=(a000*a063);
-  a062=(a062+a060);
-  a060=(a052*a029);
-  a064=(a025*a064);
-  a060=(a060+a064);
-  a064=(a027*a060);
-  a066=(a055*a061);
-  a064=(a064-a066);
-  a062=(a062+a064);
-  a062=(a033*a062);
-  a065=(a065-a062);
-  a049=(a049+a065);
-  a065=(a044*a028);
-  a062=(a053*a033);
-  a065=(a065+a062);
-  a065=(a046*a065);
-  a062=(a042-a017);
-  a062=(a046*a062);
-  a065=(a065-a062);
-  a062=(a028*a040);
-  a064=(a033*a063);
-  a062=(a062+a064);
-  a065=(a065+a062);
-  a062=(a041*a065);
-  a064=(a028*a059);
-  a066=(a033*a060);
-  a064=(a064+a066);
-  a066=-1.2000000000000000e+00;
-  a067=arg[0]? arg[0][0] : 0;
-  a067=(2.*a067);
-  a068=cos(a067);
-  a066=(a066*a068);
-  a069=(a041*a028);
-  a070=(a055*a033);
-  a069=(a069-a070);
-  a070=-5.9999999999999998e-01;
-  a071=sin(a067);
-  a070=(a070*a071);
-  a069=(a069+a070);
-  a069=(a046*a069);
-  a066=(a066+a069);
-  a069=-2.9999999999999999e-01;
-  a069=(a069*a068);
-  a069=(a044-a069);
-  a069=(a046*a069);
-  a066=(a066+a069);
-  a064=(a064-a066);
-  a066=(a044*a064);
-  a062=(a062+a066);
-  a066=(a044*a055);
-  a069=(a041*a053);
-  a066=(a066+a069);
-  a062=(a062/a066);
-  a054=(a054*a062);
-  a069=(a055*a065);
-  a068=(a053*a064);
-  a069=(a069-a068);
-  a069=(a069/a066);
-  a050=(a050*a069);
-  a054=(a054-a050);
-  a049=(a049+a054);
-  a054=(a045*a049);
-  a043=(a001*a043);
-  a043=(a027-a043);
-  a050=(a043*a011);
-  a068=(a045*a013);
-  a050=(a050+a068);
-  a068=(a000*a041);
-  a058=(a058+a068);
-  a068=(a058*a028);
-  a050=(a050-a068);
-  a068=(a000*a055);
-  a070=(a027*a053);
-  a068=(a068-a070);
-  a070=(a068*a033);
-  a050=(a050+a070);
-  a070=2.;
-  a050=(a050-a070);
-  a050=(a046*a050);
-  a071=arg[1]? arg[1][0] : 0;
-  a072=arg[2]? arg[2][0] : 0;
-  a071=(a071+a072);
-  a072=(a027*a042);
-  a072=(a072-a051);
-  a071=(a071+a072);
-  a071=(a071-a067);
-  a071=(a046*a071);
-  a050=(a050+a071);
-  a071=(a055*a056);
-  a060=(a000*a060);
-  a071=(a071+a060);
-  a063=(a027*a063);
-  a060=(a053*a061);
-  a063=(a063-a060);
-  a071=(a071-a063);
-  a071=(a033*a071);
-  a042=(a042*a056);
-  a000=(a000*a059);
-  a042=(a042-a000);
-  a027=(a027*a040);
-  a040=(a044*a061);
-  a027=(a027-a040);
-  a042=(a042+a027);
-  a040=(a001*a042);
-  a040=(a061+a040);
-  a040=(a011*a040);
-  a042=(a005*a042);
-  a061=(a061+a042);
-  a061=(a013*a061);
-  a040=(a040+a061);
-  a056=(a041*a056);
-  a056=(a056-a000);
-  a027=(a027+a056);
-  a027=(a028*a027);
-  a040=(a040+a027);
-  a071=(a071-a040);
-  a050=(a050+a071);
-  a058=(a058*a069);
-  a068=(a068*a062);
-  a058=(a058-a068);
-  a050=(a050+a058);
-  a058=(a047*a050);
-  a054=(a054-a058);
-  a047=(a043*a047);
-  a045=(a045*a048);
-  a047=(a047-a045);
-  a054=(a054/a047);
-  a048=(a048*a050);
-  a043=(a043*a049);
-  a048=(a048-a043);
-  a048=(a048/a047);
-  a047=(a054+a048);
-  a043=(a001*a054);
-  a049=(a005*a048);
-  a043=(a043+a049);
-  a049=(a025*a043);
-  a050=(a025*a069);
-  a049=(a049-a050);
-  a050=(a023*a049);
-  a045=(a021*a062);
-  a045=(a019*a045);
-  a058=(a026*a045);
-  a050=(a050-a058);
-  a050=(a047-a050);
-  a050=(a017*a050);
-  a049=(a038*a049);
-  a049=(a047-a049);
-  a058=(a050+a049);
-  a068=(2.*a047);
-  a058=(a058+a068);
-  a068=(a010*a043);
-  a071=(a047-a068);
-  a058=(a058+a071);
-  a040=-2.0000000000000001e-01;
-  a027=(a040*a043);
-  a027=(a047-a027);
-  a058=(a058+a027);
-  a056=20.;
-  a047=(a056*a047);
-  a058=(a058+a047);
-  a016=(a016+a058);
-  a058=1.6999999999999999e-03;
-  a047=(a043-a069);
-  a000=(a022*a047);
-  a000=(a058*a000);
-  a000=(a022*a000);
-  a061=(a012*a011);
-  a042=(a012*a013);
-  a061=(a061+a042);
-  a061=(a061+a068);
-  a068=(a026*a043);
-  a069=(a026*a069);
-  a068=(a068-a069);
-  a069=(a023*a068);
-  a045=(a025*a045);
-  a069=(a069+a045);
-  a069=(a061+a069);
-  a045=(a019*a069);
-  a045=(a000+a045);
-  a069=(a017*a069);
-  a042=(a023*a069);
-  a042=(a026*a042);
-  a059=(a023*a050);
-  a059=(a025*a059);
-  a063=(a042-a059);
-  a045=(a045+a063);
-  a063=7.4999999999999997e-03;
-  a060=(a063*a047);
-  a045=(a045+a060);
-  a068=(a038*a068);
-  a068=(a061+a068);
-  a067=(a010*a068);
-  a045=(a045+a067);
-  a068=(a038*a068);
-  a068=(a026*a068);
-  a049=(a038*a049);
-  a049=(a025*a049);
-  a067=(a068-a049);
-  a045=(a045+a067);
-  a067=2.5000000000000001e-03;
-  a047=(a067*a047);
-  a045=(a045+a047);
-  a072=4.0000000000000002e-01;
-  a061=(a072*a061);
-  a045=(a045+a061);
-  a061=8.0000000000000004e-04;
-  a061=(a061*a043);
-  a045=(a045+a061);
-  a045=(a045+a061);
-  a071=(a010*a071);
-  a045=(a045-a071);
-  a045=(a045+a061);
-  a045=(a045+a061);
-  a040=(a040*a027);
-  a045=(a045-a040);
-  a043=(a018*a043);
-  a045=(a045+a043);
-  a045=(a045+a043);
-  a043=(a012+a028);
-  a040=(a022*a043);
-  a040=(a058*a040);
-  a027=(a040*a034);
-  a061=(a043*a034);
-  a061=(a058*a061);
-  a061=(a022*a061);
-  a027=(a027+a061);
-  a061=(a026*a012);
-  a061=(a061+a029);
-  a071=(a061*a035);
-  a051=(a012*a031);
-  a051=(2.*a051);
-  a073=(a028*a031);
-  a014=(a025*a014);
-  a073=(a073+a014);
-  a051=(a051+a073);
-  a073=(a023*a051);
-  a071=(a071+a073);
-  a073=(a035*a061);
-  a037=(a025*a037);
-  a073=(a073+a037);
-  a071=(a071+a073);
-  a073=(a019*a071);
-  a073=(a027+a073);
-  a037=(a010*a012);
-  a014=(a023*a061);
-  a074=(a025*a035);
-  a014=(a014-a074);
-  a014=(a037+a014);
-  a014=(a017*a014);
-  a074=(a023*a014);
-  a075=(a074*a031);
-  a076=(a014*a035);
-  a071=(a017*a071);
-  a077=(a023*a071);
-  a076=(a076+a077);
-  a077=(a026*a076);
-  a077=(a075+a077);
-  a011=(a011+a013);
-  a013=(a023*a032);
-  a078=(a026*a035);
-  a013=(a013+a078);
-  a013=(a011-a013);
-  a078=(a017*a013);
-  a079=(a023*a078);
-  a080=(a079*a029);
-  a081=(a078*a035);
-  a023=(a023*a030);
-  a081=(a081+a023);
-  a023=(a025*a081);
-  a023=(a080-a023);
-  a077=(a077+a023);
-  a073=(a073+a077);
-  a077=(a025*a074);
-  a023=(a026*a079);
-  a077=(a077+a023);
-  a023=(a077*a012);
-  a073=(a073+a023);
-  a013=(a019*a013);
-  a023=(a013*a012);
-  a073=(a073+a023);
-  a023=2.9999999999999999e-02;
-  a082=(a023*a051);
-  a073=(a073+a082);
-  a082=(a038*a061);
-  a037=(a037+a082);
-  a037=(a038*a037);
-  a082=(a037*a031);
-  a083=2.2499999999999999e-02;
-  a051=(a083*a051);
-  a084=(a026*a051);
-  a084=(a082+a084);
-  a085=(a038*a032);
-  a085=(a011-a085);
-  a086=(a038*a085);
-  a087=(a086*a029);
-  a015=(a038*a015);
-  a088=(a025*a015);
-  a088=(a087-a088);
-  a084=(a084+a088);
-  a073=(a073+a084);
-  a084=(a025*a037);
-  a088=(a026*a086);
-  a084=(a084+a088);
-  a088=(a084*a012);
-  a073=(a073+a088);
-  a085=(a010*a085);
-  a088=(a085*a012);
-  a073=(a073+a088);
-  a011=(a072*a011);
-  a088=(a011*a012);
-  a073=(a073+a088);
-  a045=(a045-a073);
-  a073=(a035*a078);
-  a088=(a025*a073);
-  a035=(a035*a014);
-  a089=(a026*a035);
-  a090=(a031*a074);
-  a089=(a089+a090);
-  a088=(a088-a089);
-  a089=(a029*a079);
-  a088=(a088-a089);
-  a031=(a031*a037);
-  a088=(a088-a031);
-  a029=(a029*a086);
-  a088=(a088-a029);
-  a077=(a012*a077);
-  a013=(a012*a013);
-  a077=(a077+a013);
-  a088=(a088-a077);
-  a084=(a012*a084);
-  a088=(a088-a084);
-  a085=(a012*a085);
-  a088=(a088-a085);
-  a011=(a012*a011);
-  a088=(a088-a011);
-  a045=(a045-a088);
-  a088=(a001*a045);
-  a088=(a016+a088);
-  a054=(2.*a054);
-  a088=(a088+a054);
-  a054=casadi_sq(a003);
-  a011=(a010*a054);
-  a085=(-a011);
-  a085=(2.*a085);
-  a084=cos(a020);
-  a077=(a019*a084);
-  a018=(a018+a077);
-  a077=cos(a024);
-  a013=(a077*a054);
-  a029=(a077*a007);
-  a031=(a007*a029);
-  a013=(a013+a031);
-  a031=(a003*a029);
-  a031=(2.*a031);
-  a013=(a013+a031);
-  a031=(a018*a013);
-  a024=sin(a024);
-  a089=(a024*a007);
-  a090=(a024*a003);
-  a090=(a089+a090);
-  a020=sin(a020);
-  a091=(a020*a009);
-  a092=(a019*a091);
-  a093=(a090*a092);
-  a031=(a031-a093);
-  a093=(a084*a009);
-  a094=(a009*a093);
-  a094=(a019*a094);
-  a095=(a077*a094);
-  a096=(a092*a090);
-  a095=(a095-a096);
-  a031=(a031+a095);
-  a031=(a011+a031);
-  a031=(a017*a031);
-  a013=(a038*a013);
-  a011=(a011+a013);
-  a013=(a031+a011);
-  a085=(a085-a013);
-  a013=(a003*a002);
-  a095=(a003*a004);
-  a013=(a013+a095);
-  a095=(a019*a013);
-  a096=(a017*a013);
-  a097=(a018*a096);
-  a097=(a077*a097);
-  a095=(a095+a097);
-  a098=(a010*a013);
-  a095=(a095+a098);
-  a098=(a038*a013);
-  a098=(a077*a098);
-  a095=(a095+a098);
-  a013=(a072*a013);
-  a095=(a095+a013);
-  a013=(a003+a007);
-  a099=(a084*a013);
-  a099=(a058*a099);
-  a100=(a099*a091);
-  a101=(a013*a091);
-  a101=(a058*a101);
-  a101=(a084*a101);
-  a100=(a100+a101);
-  a101=(a077*a003);
-  a101=(a101+a029);
-  a102=(a101*a092);
-  a103=(a003*a089);
-  a103=(2.*a103);
-  a104=(a007*a089);
-  a054=(a024*a054);
-  a104=(a104+a054);
-  a103=(a103+a104);
-  a104=(a018*a103);
-  a102=(a102+a104);
-  a104=(a092*a101);
-  a094=(a024*a094);
-  a104=(a104+a094);
-  a102=(a102+a104);
-  a104=(a019*a102);
-  a104=(a100+a104);
-  a094=(a010*a003);
-  a054=(a018*a101);
-  a105=(a024*a092);
-  a054=(a054-a105);
-  a054=(a094+a054);
-  a054=(a017*a054);
-  a105=(a018*a054);
-  a106=(a105*a089);
-  a107=(a054*a092);
-  a102=(a017*a102);
-  a108=(a018*a102);
-  a107=(a107+a108);
-  a108=(a077*a107);
-  a108=(a106+a108);
-  a002=(a002+a004);
-  a004=(a018*a090);
-  a109=(a077*a092);
-  a004=(a004+a109);
-  a004=(a002-a004);
-  a109=(a017*a004);
-  a110=(a018*a109);
-  a111=(a110*a029);
-  a112=(a109*a092);
-  a113=(a018*a031);
-  a112=(a112+a113);
-  a113=(a024*a112);
-  a113=(a111-a113);
-  a108=(a108+a113);
-  a104=(a104+a108);
-  a108=(a024*a105);
-  a113=(a077*a110);
-  a108=(a108+a113);
-  a113=(a108*a003);
-  a104=(a104+a113);
-  a004=(a019*a004);
-  a113=(a004*a003);
-  a104=(a104+a113);
-  a113=(a023*a103);
-  a104=(a104+a113);
-  a113=(a038*a101);
-  a094=(a094+a113);
-  a094=(a038*a094);
-  a113=(a094*a089);
-  a103=(a083*a103);
-  a114=(a077*a103);
-  a114=(a113+a114);
-  a115=(a038*a090);
-  a115=(a002-a115);
-  a116=(a038*a115);
-  a117=(a116*a029);
-  a011=(a038*a011);
-  a118=(a024*a011);
-  a118=(a117-a118);
-  a114=(a114+a118);
-  a104=(a104+a114);
-  a114=(a024*a094);
-  a118=(a077*a116);
-  a114=(a114+a118);
-  a118=(a114*a003);
-  a104=(a104+a118);
-  a115=(a010*a115);
-  a118=(a115*a003);
-  a104=(a104+a118);
-  a002=(a072*a002);
-  a118=(a002*a003);
-  a104=(a104+a118);
-  a095=(a095-a104);
-  a104=(a092*a109);
-  a118=(a024*a104);
-  a092=(a092*a054);
-  a119=(a077*a092);
-  a120=(a089*a105);
-  a119=(a119+a120);
-  a118=(a118-a119);
-  a119=(a029*a110);
-  a118=(a118-a119);
-  a089=(a089*a094);
-  a118=(a118-a089);
-  a029=(a029*a116);
-  a118=(a118-a029);
-  a108=(a003*a108);
-  a004=(a003*a004);
-  a108=(a108+a004);
-  a118=(a118-a108);
-  a114=(a003*a114);
-  a118=(a118-a114);
-  a115=(a003*a115);
-  a118=(a118-a115);
-  a002=(a003*a002);
-  a118=(a118-a002);
-  a095=(a095-a118);
-  a118=(a001*a095);
-  a118=(a085+a118);
-  a118=(a088-a118);
-  a002=8.4999999999999989e-03;
-  a002=(a002*a084);
-  a002=(a084*a002);
-  a115=1.;
-  a114=(a001*a077);
-  a114=(a018*a114);
-  a114=(a115+a114);
-  a108=(a019*a114);
-  a002=(a002+a108);
-  a114=(a017*a114);
-  a114=(a018*a114);
-  a114=(a077*a114);
-  a108=(a001*a024);
-  a108=(a018*a108);
-  a108=(a115-a108);
-  a108=(a017*a108);
-  a004=(a018*a108);
-  a004=(a024*a004);
-  a114=(a114-a004);
-  a002=(a002+a114);
-  a114=3.7499999999999999e-02;
-  a002=(a002+a114);
-  a114=7.5000000000000000e-01;
-  a004=(a114*a077);
-  a004=(a115+a004);
-  a029=(a010*a004);
-  a002=(a002+a029);
-  a004=(a038*a004);
-  a004=(a077*a004);
-  a114=(a114*a024);
-  a114=(a115-a114);
-  a029=(a038*a114);
-  a029=(a024*a029);
-  a004=(a004-a029);
-  a002=(a002+a004);
-  a004=1.2500000000000001e-02;
-  a002=(a002+a004);
-  a002=(a002+a072);
-  a004=4.0000000000000001e-03;
-  a002=(a002+a004);
-  a002=(a002+a004);
-  a002=(a002+a004);
-  a002=(a002+a004);
-  a004=-4.0000000000000002e-01;
-  a002=(a002-a004);
-  a029=1.5000000000000000e+00;
-  a002=(a002+a029);
-  a002=(a002+a029);
-  a002=(a001*a002);
-  a002=(a070+a002);
-  a108=(a108+a114);
-  a108=(a108+a070);
-  a108=(a108+a070);
-  a108=(a108+a056);
-  a002=(a002+a108);
-  a108=(a118/a002);
-  a114=-8.4999999999999989e-03;
-  a114=(a114*a084);
-  a114=(a084*a114);
-  a089=-1.;
-  a119=(a005*a077);
-  a119=(a018*a119);
-  a119=(a089+a119);
-  a120=(a019*a119);
-  a114=(a114+a120);
-  a119=(a017*a119);
-  a120=(a018*a119);
-  a120=(a077*a120);
-  a121=(a005*a024);
-  a121=(a018*a121);
-  a121=(a115-a121);
-  a121=(a017*a121);
-  a122=(a018*a121);
-  a122=(a024*a122);
-  a120=(a120-a122);
-  a114=(a114+a120);
-  a120=-3.7499999999999999e-02;
-  a114=(a114+a120);
-  a120=-7.5000000000000000e-01;
-  a122=(a120*a077);
-  a089=(a089+a122);
-  a010=(a010*a089);
-  a114=(a114+a010);
-  a089=(a038*a089);
-  a089=(a077*a089);
-  a120=(a120*a024);
-  a115=(a115-a120);
-  a120=(a038*a115);
-  a120=(a024*a120);
-  a089=(a089-a120);
-  a114=(a114+a089);
-  a089=-1.2500000000000001e-02;
-  a114=(a114+a089);
-  a114=(a114+a004);
-  a004=-4.0000000000000001e-03;
-  a114=(a114+a004);
-  a114=(a114+a004);
-  a114=(a114-a072);
-  a114=(a114+a004);
-  a114=(a114+a004);
-  a004=-1.5000000000000000e+00;
-  a114=(a114+a004);
-  a114=(a114+a004);
-  a004=(a001*a114);
-  a115=(a121+a115);
-  a115=(a115+a070);
-  a115=(a115+a070);
-  a115=(a115+a056);
-  a004=(a004+a115);
-  a004=(a004/a002);
-  a045=(a005*a045);
-  a016=(a016+a045);
-  a048=(2.*a048);
-  a016=(a016+a048);
-  a095=(a005*a095);
-  a085=(a085+a095);
-  a085=(a016-a085);
-  a095=(a004*a118);
-  a085=(a085-a095);
-  a114=(a005*a114);
-  a070=(a070+a114);
-  a070=(a070+a115);
-  a115=casadi_sq(a004);
-  a115=(a115*a002);
-  a070=(a070-a115);
-  a115=(a085/a070);
-  a114=(a058*a084);
-  a114=(a084*a114);
-  a095=(a018*a077);
-  a048=(a019*a095);
-  a048=(a114+a048);
-  a095=(a017*a095);
-  a045=(a018*a095);
-  a045=(a077*a045);
-  a056=(a018*a024);
-  a056=(a017*a056);
-  a072=(a018*a056);
-  a072=(a024*a072);
-  a089=(a045+a072);
-  a048=(a048+a089);
-  a048=(a048+a063);
-  a023=(a023*a077);
-  a048=(a048+a023);
-  a023=(a083*a077);
-  a023=(a077*a023);
-  a083=(a083*a024);
-  a083=(a024*a083);
-  a089=(a023+a083);
-  a048=(a048+a089);
-  a048=(a048+a067);
-  a005=(a005*a048);
-  a038=(a038*a024);
-  a038=(a056+a038);
-  a005=(a005-a038);
-  a048=(a001*a048);
-  a048=(a048-a038);
-  a048=(a048/a002);
-  a038=(a048*a004);
-  a038=(a038*a002);
-  a005=(a005-a038);
-  a005=(a005/a070);
-  a000=(a000+a042);
-  a000=(a000-a059);
-  a000=(a000+a060);
-  a000=(a000+a068);
-  a000=(a000-a049);
-  a000=(a000+a047);
-  a047=(a079*a012);
-  a076=(a076+a047);
-  a076=(a026*a076);
-  a075=(a075+a076);
-  a027=(a027+a075);
-  a075=(a074*a012);
-  a075=(a075-a081);
-  a075=(a025*a075);
-  a080=(a080+a075);
-  a027=(a027+a080);
-  a080=(a086*a012);
-  a051=(a051+a080);
-  a051=(a026*a051);
-  a082=(a082+a051);
-  a027=(a027+a082);
-  a082=(a037*a012);
-  a082=(a082-a015);
-  a082=(a025*a082);
-  a087=(a087+a082);
-  a027=(a027+a087);
-  a000=(a000-a027);
-  a027=(a012*a079);
-  a035=(a035+a027);
-  a027=(a012*a086);
-  a035=(a035+a027);
-  a035=(a026*a035);
-  a027=(a028*a074);
-  a027=(a025*a027);
-  a079=(a028*a079);
-  a079=(a026*a079);
-  a027=(a027+a079);
-  a079=(a028*a037);
-  a079=(a025*a079);
-  a027=(a027+a079);
-  a035=(a035+a027);
-  a028=(a028*a086);
-  a028=(a026*a028);
-  a035=(a035+a028);
-  a074=(a012*a074);
-  a074=(a074-a073);
-  a012=(a012*a037);
-  a074=(a074+a012);
-  a074=(a025*a074);
-  a035=(a035+a074);
-  a000=(a000+a035);
-  a097=(a097+a098);
-  a098=(a110*a003);
-  a107=(a107+a098);
-  a107=(a077*a107);
-  a106=(a106+a107);
-  a100=(a100+a106);
-  a106=(a105*a003);
-  a106=(a106-a112);
-  a106=(a024*a106);
-  a111=(a111+a106);
-  a100=(a100+a111);
-  a111=(a116*a003);
-  a103=(a103+a111);
-  a103=(a077*a103);
-  a113=(a113+a103);
-  a100=(a100+a113);
-  a113=(a094*a003);
-  a113=(a113-a011);
-  a113=(a024*a113);
-  a117=(a117+a113);
-  a100=(a100+a117);
-  a097=(a097-a100);
-  a100=(a003*a110);
-  a092=(a092+a100);
-  a100=(a003*a116);
-  a092=(a092+a100);
-  a092=(a077*a092);
-  a100=(a007*a105);
-  a100=(a024*a100);
-  a110=(a007*a110);
-  a110=(a077*a110);
-  a100=(a100+a110);
-  a110=(a007*a094);
-  a110=(a024*a110);
-  a100=(a100+a110);
-  a092=(a092+a100);
-  a007=(a007*a116);
-  a007=(a077*a007);
-  a092=(a092+a007);
-  a105=(a003*a105);
-  a105=(a105-a104);
-  a003=(a003*a094);
-  a105=(a105+a003);
-  a105=(a024*a105);
-  a092=(a092+a105);
-  a097=(a097+a092);
-  a097=(a000-a097);
-  a092=(a048*a118);
-  a105=(a005*a085);
-  a092=(a092+a105);
-  a097=(a097-a092);
-  a114=(a114+a045);
-  a114=(a114+a072);
-  a114=(a114+a063);
-  a114=(a114+a023);
-  a114=(a114+a083);
-  a114=(a114+a067);
-  a067=casadi_sq(a048);
-  a067=(a067*a002);
-  a083=casadi_sq(a005);
-  a083=(a083*a070);
-  a067=(a067+a083);
-  a114=(a114-a067);
-  a067=(a097/a114);
-  a095=(a024*a095);
-  a056=(a077*a056);
-  a095=(a095-a056);
-  a095=(a019*a095);
-  a095=(a020*a095);
-  a056=(a019*a020);
-  a083=(a077*a056);
-  a083=(a017*a083);
-  a023=(a018*a083);
-  a023=(a024*a023);
-  a056=(a024*a056);
-  a063=(a017*a056);
-  a018=(a018*a063);
-  a018=(a077*a018);
-  a023=(a023-a018);
-  a056=(a019*a056);
-  a023=(a023-a056);
-  a001=(a001*a023);
-  a001=(a001-a083);
-  a001=(a001/a002);
-  a023=(a001*a048);
-  a023=(a023*a002);
-  a119=(a024*a119);
-  a121=(a077*a121);
-  a119=(a119+a121);
-  a119=(a019*a119);
-  a119=(a020*a119);
-  a121=(a001*a004);
-  a121=(a121*a002);
-  a119=(a119+a121);
-  a119=(a119/a070);
-  a121=(a119*a005);
-  a121=(a121*a070);
-  a023=(a023-a121);
-  a095=(a095+a023);
-  a095=(a095/a114);
-  a023=5.0000000000000003e-02;
-  a121=(a039*a041);
-  a121=(a121*a065);
-  a065=(a039*a044);
-  a065=(a065*a064);
-  a121=(a121+a065);
-  a053=(a053*a041);
-  a055=(a055*a044);
-  a053=(a053+a055);
-  a057=(a033*a057);
-  a055=arg[2]? arg[2][11] : 0;
-  a055=(a008+a055);
-  a039=(a039*a033);
-  a039=(a055+a039);
-  a039=(a046*a039);
-  a044=arg[1]? arg[1][6] : 0;
-  a041=arg[2]? arg[2][6] : 0;
-  a044=(a044+a041);
-  a044=(a044+a052);
-  a046=(a046*a044);
-  a039=(a039+a046);
-  a057=(a057-a039);
-  a053=(a053*a057);
-  a121=(a121+a053);
-  a121=(a121/a066);
-  a066=(a022*a062);
-  a066=(a019*a066);
-  a066=(a121-a066);
-  a053=(a023*a066);
-  a053=(a022*a053);
-  a062=(a058*a062);
-  a053=(a053-a062);
-  a069=(a025*a069);
-  a050=(a026*a050);
-  a069=(a069+a050);
-  a069=(a019*a069);
-  a069=(a021*a069);
-  a053=(a053-a069);
-  a069=(a019*a036);
-  a055=(a055+a069);
-  a055=(a023*a055);
-  a069=(a055*a034);
-  a050=5.0000000000000010e-03;
-  a034=(a033*a034);
-  a062=(a050*a034);
-  a062=(a022*a062);
-  a069=(a069+a062);
-  a062=(a025*a014);
-  a057=(a026*a078);
-  a062=(a062+a057);
-  a062=(a019*a062);
-  a036=(a062*a036);
-  a057=(a014*a061);
-  a025=(a025*a071);
-  a057=(a057-a025);
-  a025=(a078*a032);
-  a026=(a026*a030);
-  a025=(a025+a026);
-  a057=(a057-a025);
-  a057=(a019*a057);
-  a057=(a021*a057);
-  a036=(a036+a057);
-  a069=(a069+a036);
-  a053=(a053-a069);
-  a043=(a043*a040);
-  a043=(a021*a043);
-  a055=(a033*a055);
-  a055=(a021*a055);
-  a043=(a043+a055);
-  a033=(a033*a062);
-  a033=(a022*a033);
-  a043=(a043+a033);
-  a061=(a061*a014);
-  a032=(a032*a078);
-  a061=(a061-a032);
-  a061=(a019*a061);
-  a021=(a021*a061);
-  a043=(a043+a021);
-  a053=(a053+a043);
-  a043=4.9050000000000005e-01;
-  a022=(a043*a022);
-  a053=(a053+a022);
-  a013=(a013*a099);
-  a013=(a020*a013);
-  a099=(a019*a093);
-  a008=(a008+a099);
-  a008=(a023*a008);
-  a099=(a009*a008);
-  a099=(a020*a099);
-  a013=(a013+a099);
-  a099=(a024*a054);
-  a022=(a077*a109);
-  a099=(a099+a022);
-  a099=(a019*a099);
-  a022=(a009*a099);
-  a022=(a084*a022);
-  a013=(a013+a022);
-  a022=(a101*a054);
-  a021=(a090*a109);
-  a022=(a022-a021);
-  a022=(a019*a022);
-  a022=(a020*a022);
-  a013=(a013+a022);
-  a096=(a024*a096);
-  a096=(a019*a096);
-  a096=(a020*a096);
-  a008=(a008*a091);
-  a009=(a009*a091);
-  a091=(a050*a009);
-  a091=(a084*a091);
-  a008=(a008+a091);
-  a099=(a099*a093);
-  a054=(a054*a101);
-  a102=(a024*a102);
-  a054=(a054-a102);
-  a109=(a109*a090);
-  a031=(a077*a031);
-  a109=(a109+a031);
-  a054=(a054-a109);
-  a054=(a019*a054);
-  a054=(a020*a054);
-  a099=(a099+a054);
-  a008=(a008+a099);
-  a096=(a096+a008);
-  a013=(a013-a096);
-  a043=(a043*a084);
-  a013=(a013+a043);
-  a013=(a053-a013);
-  a118=(a001*a118);
-  a085=(a119*a085);
-  a118=(a118-a085);
-  a097=(a095*a097);
-  a118=(a118-a097);
-  a097=3.3333333333333333e-02;
-  a097=(a097*a084);
-  a017=(a017*a066);
-  a017=(a017+a121);
-  a034=(a023*a034);
-  a017=(a017-a034);
-  a034=1.4715000000000000e+01;
-  a017=(a017+a034);
-  a023=(a023*a009);
-  a034=(a034-a023);
-  a034=(a017-a034);
-  a023=(a097*a034);
-  a118=(a118+a023);
-  a013=(a013-a118);
-  a050=(a050*a084);
-  a084=(a084*a050);
-  a058=(a058+a084);
-  a024=(a024*a063);
-  a077=(a077*a083);
-  a024=(a024+a077);
-  a019=(a019*a024);
-  a020=(a020*a019);
-  a058=(a058+a020);
-  a020=casadi_sq(a001);
-  a020=(a020*a002);
-  a002=casadi_sq(a119);
-  a002=(a002*a070);
-  a020=(a020+a002);
-  a002=casadi_sq(a095);
-  a002=(a002*a114);
-  a020=(a020+a002);
-  a002=casadi_sq(a097);
-  a029=(a029*a002);
-  a020=(a020+a029);
-  a058=(a058-a020);
-  a013=(a013/a058);
-  a095=(a095*a013);
-  a067=(a067+a095);
-  a005=(a005*a067);
-  a119=(a119*a013);
-  a005=(a005-a119);
-  a115=(a115-a005);
-  a004=(a004*a115);
-  a048=(a048*a067);
-  a004=(a004+a048);
-  a001=(a001*a013);
-  a004=(a004+a001);
-  a108=(a108-a004);
-  if (res[0]!=0) res[0][8]=a108;
-  if (res[0]!=0) res[0][9]=a115;
-  if (res[0]!=0) res[0][10]=a067;
-  a067=6.6666666666666663e-01;
-  a067=(a067*a034);
-  a097=(a097*a013);
-  a067=(a067-a097);
-  if (res[0]!=0) res[0][11]=a067;
-  if (res[0]!=0) res[0][12]=a013;
-  a088=(a088/a006);
-  if (res[1]!=0) res[1][0]=a088;
-  a016=(a016/a006);
-  if (res[1]!=0) res[1][1]=a016;
-  if (res[1]!=0) res[1][2]=a000;
-  if (res[1]!=0) res[1][3]=a017;
-  if (res[1]!=0) res[1][4]=a053;
-  return 0;
-}
-
-/* rtr_unicycle_rk4_step:(x[13],t,noise[13])->(x_next[13]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_int i;
-  casadi_real **res1=res+1, *rr, *w0=w+123, w1, w2, *w4=w+136, w5, w6, *w7=w+149, *w8=w+162;
-  const casadi_real **arg1=arg+3, *cr, *cs, *wr0, *wr3;
-  /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = 0.000166667 */
-  w1 = 1.6666666666666666e-04;
-  /* #2: @2 = input[1][0] */
-  w2 = arg[1] ? arg[1][0] : 0;
-  /* #3: @3 = input[2][0] */
-  wr3 = arg[2] ? arg[2] : casadi_zeros;
-  /* #4: {@4, NULL} = rtr_unicycle_closed_loop(@2, @0, @3) */
-  arg1[0]=(&w2);
-  arg1[1]=wr0;
-  arg1[2]=wr3;
-  res1[0]=w4;
-  res1[1]=0;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #5: @5 = 0.0005 */
-  w5 = 5.0000000000000001e-04;
-  /* #6: @5 = (@5+@2) */
-  w5 += w2;
-  /* #7: @6 = 0.0005 */
-  w6 = 5.0000000000000001e-04;
-  /* #8: @7 = (@6*@4) */
-  for (i=0, rr=w7, cs=w4; i<13; ++i) (*rr++)  = (w6*(*cs++));
-  /* #9: @7 = (@0+@7) */
-  for (i=0, rr=w7, cr=wr0, cs=w7; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #10: {@8, NULL} = rtr_unicycle_closed_loop(@5, @7, @3) */
-  arg1[0]=(&w5);
-  arg1[1]=w7;
-  arg1[2]=wr3;
-  res1[0]=w8;
-  res1[1]=0;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #11: @7 = (2.*@8) */
-  for (i=0, rr=w7, cs=w8; i<13; ++i) *rr++ = (2.* *cs++ );
-  /* #12: @4 = (@4+@7) */
-  for (i=0, rr=w4, cs=w7; i<13; ++i) (*rr++) += (*cs++);
-  /* #13: @5 = 0.0005 */
-  w5 = 5.0000000000000001e-04;
-  /* #14: @5 = (@5+@2) */
-  w5 += w2;
-  /* #15: @6 = 0.0005 */
-  w6 = 5.0000000000000001e-04;
-  /* #16: @8 = (@6*@8) */
-  for (i=0, rr=w8, cs=w8; i<13; ++i) (*rr++)  = (w6*(*cs++));
-  /* #17: @8 = (@0+@8) */
-  for (i=0, rr=w8, cr=wr0, cs=w8; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #18: {@7, NULL} = rtr_unicycle_closed_loop(@5, @8, @3) */
-  arg1[0]=(&w5);
-  arg1[1]=w8;
-  arg1[2]=wr3;
-  res1[0]=w7;
-  res1[1]=0;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #19: @8 = (2.*@7) */
-  for (i=0, rr=w8, cs=w7; i<13; ++i) *rr++ = (2.* *cs++ );
-  /* #20: @4 = (@4+@8) */
-  for (i=0, rr=w4, cs=w8; i<13; ++i) (*rr++) += (*cs++);
-  /* #21: @5 = 0.001 */
-  w5 = 1.0000000000000000e-03;
-  /* #22: @5 = (@5+@2) */
-  w5 += w2;
-  /* #23: @2 = 0.001 */
-  w2 = 1.0000000000000000e-03;
-  /* #24: @7 = (@2*@7) */
-  for (i=0, rr=w7, cs=w7; i<13; ++i) (*rr++)  = (w2*(*cs++));
-  /* #25: @7 = (@0+@7) */
-  for (i=0, rr=w7, cr=wr0, cs=w7; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #26: {@8, NULL} = rtr_unicycle_closed_loop(@5, @7, @3) */
-  arg1[0]=(&w5);
-  arg1[1]=w7;
-  arg1[2]=wr3;
-  res1[0]=w8;
-  res1[1]=0;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #27: @4 = (@4+@8) */
-  for (i=0, rr=w4, cs=w8; i<13; ++i) (*rr++) += (*cs++);
-  /* #28: @4 = (@1*@4) */
-  for (i=0, rr=w4, cs=w4; i<13; ++i) (*rr++)  = (w1*(*cs++));
-  /* #29: @0 = (@0+@4) */
-  for (i=0, rr=w0, cr=wr0, cs=w4; i<13; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #30: output[0][0] = @0 */
-  casadi_copy(w0, 13, res[0]);
-  return 0;
-}
-
-/* rtr_unicycle_traj_step:(x[13],t)->(x_next[13],det_Phi_m,det_Phi_r) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *rr, w1, *w2=w+192, *w3=w+205, *w4=w+218, w5;
-  const casadi_real **arg1=arg+2, *cs, *wr0;
-  /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = input[1][0] */
-  w1 = arg[1] ? arg[1][0] : 0;
-  /* #2: @2 = zeros(13x1) */
-  casadi_clear(w2, 13);
-  /* #3: @3 = rtr_unicycle_rk4_step(@0, @1, @2) */
-  arg1[0]=wr0;
-  arg1[1]=(&w1);
-  arg1[2]=w2;
-  res1[0]=w3;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #4: output[0][0] = @3 */
-  casadi_copy(w3, 13, res[0]);
-  /* #5: @4 = @3[:8] */
-  for (rr=w4, cs=w3+0; cs!=w3+8; cs+=1) *rr++ = *cs;
-  /* #6: {@1, @5, NULL} = rtr_unicycle_margins(@4) */
-  arg1[0]=w4;
-  res1[0]=(&w1);
-  res1[1]=(&w5);
-  res1[2]=0;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #7: output[1][0] = @1 */
-  if (res[1]) res[1][0] = w1;
-  /* #8: output[2][0] = @5 */
-  if (res[2]) res[2][0] = w5;
-  return 0;
-}
-
-/* rtr_unicycle_traj_step_acc10:(x[13],t[1x10])->(x_next[13x10],det_Phi_m[1x10],det_Phi_r[1x10]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+241, w01, *w02=w+254, w03, w04, w05, w06, w07, w08, w09, w10;
-  casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
-  const casadi_real **arg1=arg+2, *wr00;
-  /* #0: @0 = input[0][0] */
-  wr00 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = input[1][0] */
-  w01 = arg[1] ? arg[1][0] : 0;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step(@0, @1) */
-  arg1[0]=wr00;
-  arg1[1]=(&w01);
-  res1[0]=w02;
-  res1[1]=(&w03);
-  res1[2]=(&w04);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #3: output[0][0] = @2 */
-  casadi_copy(w02, 13, res[0]);
-  /* #4: @1 = input[1][1] */
-  w01 = arg[1] ? arg[1][1] : 0;
-  /* #5: {@0, @5, @6} = rtr_unicycle_traj_step(@2, @1) */
-  arg1[0]=w02;
-  arg1[1]=(&w01);
-  res1[0]=w00;
-  res1[1]=(&w05);
-  res1[2]=(&w06);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #6: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 13, res[0]+13);
-  /* #7: @1 = input[1][2] */
-  w01 = arg[1] ? arg[1][2] : 0;
-  /* #8: {@2, @7, @8} = rtr_unicycle_traj_step(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=(&w01);
-  res1[0]=w02;
-  res1[1]=(&w07);
-  res1[2]=(&w08);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #9: output[0][2] = @2 */
-  if (res[0]) casadi_copy(w02, 13, res[0]+26);
-  /* #10: @1 = input[1][3] */
-  w01 = arg[1] ? arg[1][3] : 0;
-  /* #11: {@0, @9, @10} = rtr_unicycle_traj_step(@2, @1) */
-  arg1[0]=w02;
-  arg1[1]=(&w01);
-  res1[0]=w00;
-  res1[1]=(&w09);
-  res1[2]=(&w10);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #12: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 13, res[0]+39);
-  /* #13: @1 = input[1][4] */
-  w01 = arg[1] ? arg[1][4] : 0;
-  /* #14: {@2, @11, @12} = rtr_unicycle_traj_step(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=(&w01);
-  res1[0]=w02;
-  res1[1]=(&w11);
-  res1[2]=(&w12);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #15: output[0][4] = @2 */
-  if (res[0]) casadi_copy(w02, 13, res[0]+52);
-  /* #16: @1 = input[1][5] */
-  w01 = arg[1] ? arg[1][5] : 0;
-  /* #17: {@0, @13, @14} = rtr_unicycle_traj_step(@2, @1) */
-  arg1[0]=w02;
-  arg1[1]=(&w01);
-  res1[0]=w00;
-  res1[1]=(&w13);
-  res1[2]=(&w14);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #18: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 13, res[0]+65);
-  /* #19: @1 = input[1][6] */
-  w01 = arg[1] ? arg[1][6] : 0;
-  /* #20: {@2, @15, @16} = rtr_unicycle_traj_step(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=(&w01);
-  res1[0]=w02;
-  res1[1]=(&w15);
-  res1[2]=(&w16);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #21: output[0][6] = @2 */
-  if (res[0]) casadi_copy(w02, 13, res[0]+78);
-  /* #22: @1 = input[1][7] */
-  w01 = arg[1] ? arg[1][7] : 0;
-  /* #23: {@0, @17, @18} = rtr_unicycle_traj_step(@2, @1) */
-  arg1[0]=w02;
-  arg1[1]=(&w01);
-  res1[0]=w00;
-  res1[1]=(&w17);
-  res1[2]=(&w18);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #24: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 13, res[0]+91);
-  /* #25: @1 = input[1][8] */
-  w01 = arg[1] ? arg[1][8] : 0;
-  /* #26: {@2, @19, @20} = rtr_unicycle_traj_step(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=(&w01);
-  res1[0]=w02;
-  res1[1]=(&w19);
-  res1[2]=(&w20);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #27: output[0][8] = @2 */
-  if (res[0]) casadi_copy(w02, 13, res[0]+104);
-  /* #28: @1 = input[1][9] */
-  w01 = arg[1] ? arg[1][9] : 0;
-  /* #29: {@0, @21, @22} = rtr_unicycle_traj_step(@2, @1) */
-  arg1[0]=w02;
-  arg1[1]=(&w01);
-  res1[0]=w00;
-  res1[1]=(&w21);
-  res1[2]=(&w22);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
-  /* #30: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 13, res[0]+117);
-  /* #31: output[1][0] = @3 */
-  if (res[1]) res[1][0] = w03;
-  /* #32: output[1][1] = @5 */
-  if (res[1]) res[1][1] = w05;
-  /* #33: output[1][2] = @7 */
-  if (res[1]) res[1][2] = w07;
-  /* #34: output[1][3] = @9 */
-  if (res[1]) res[1][3] = w09;
-  /* #35: output[1][4] = @11 */
-  if (res[1]) res[1][4] = w11;
-  /* #36: output[1][5] = @13 */
-  if (res[1]) res[1][5] = w13;
-  /* #37: output[1][6] = @15 */
-  if (res[1]) res[1][6] = w15;
-  /* #38: output[1][7] = @17 */
-  if (res[1]) res[1][7] = w17;
-  /* #39: output[1][8] = @19 */
-  if (res[1]) res[1][8] = w19;
-  /* #40: output[1][9] = @21 */
-  if (res[1]) res[1][9] = w21;
-  /* #41: output[2][0] = @4 */
-  if (res[2]) res[2][0] = w04;
-  /* #42: output[2][1] = @6 */
-  if (res[2]) res[2][1] = w06;
-  /* #43: output[2][2] = @8 */
-  if (res[2]) res[2][2] = w08;
-  /* #44: output[2][3] = @10 */
-  if (res[2]) res[2][3] = w10;
-  /* #45: output[2][4] = @12 */
-  if (res[2]) res[2][4] = w12;
-  /* #46: output[2][5] = @14 */
-  if (res[2]) res[2][5] = w14;
-  /* #47: output[2][6] = @16 */
-  if (res[2]) res[2][6] = w16;
-  /* #48: output[2][7] = @18 */
-  if (res[2]) res[2][7] = w18;
-  /* #49: output[2][8] = @20 */
-  if (res[2]) res[2][8] = w20;
-  /* #50: output[2][9] = @22 */
-  if (res[2]) res[2][9] = w22;
-  return 0;
-}
-
-/* rtr_unicycle_traj_step_acc10_acc10:(x[13],t[1x100])->(x_next[13x100],det_Phi_m[1x100],det_Phi_r[1x100]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+288, *w02=w+301, *w03=w+431, *w04=w+441, *w05=w+451, *w06=w+461, *w07=w+471, *w08=w+481, *w09=w+491, *w10=w+501, *w11=w+511;
-  casadi_real *w12=w+521, *w13=w+531, *w14=w+541, *w15=w+551, *w16=w+561, *w17=w+571, *w18=w+581, *w19=w+591, *w20=w+601, *w21=w+611, *w22=w+621;
-  const casadi_real **arg1=arg+2, *wr00, *wr01;
-  /* #0: @0 = input[0][0] */
-  wr00 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = input[1][0] */
-  wr01 = arg[1] ? arg[1] : casadi_zeros;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=wr00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w03;
-  res1[2]=w04;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #3: output[0][0] = @2 */
-  casadi_copy(w02, 130, res[0]);
-  /* #4: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+117, 13, w00);
-  /* #5: @1 = input[1][1] */
-  wr01 = arg[1] ? arg[1]+10 : casadi_zeros;
-  /* #6: {@2, @5, @6} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w05;
-  res1[2]=w06;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #7: output[0][1] = @2 */
-  if (res[0]) casadi_copy(w02, 130, res[0]+130);
-  /* #8: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+117, 13, w00);
-  /* #9: @1 = input[1][2] */
-  wr01 = arg[1] ? arg[1]+20 : casadi_zeros;
-  /* #10: {@2, @7, @8} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w07;
-  res1[2]=w08;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #11: output[0][2] = @2 */
-  if (res[0]) casadi_copy(w02, 130, res[0]+260);
-  /* #12: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+117, 13, w00);
-  /* #13: @1 = input[1][3] */
-  wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
-  /* #14: {@2, @9, @10} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w09;
-  res1[2]=w10;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #15: output[0][3] = @2 */
-  if (res[0]) casadi_copy(w02, 130, res[0]+390);
-  /* #16: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+117, 13, w00);
-  /* #17: @1 = input[1][4] */
-  wr01 = arg[1] ? arg[1]+40 : casadi_zeros;
-  /* #18: {@2, @11, @12} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w11;
-  res1[2]=w12;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #19: output[0][4] = @2 */
-  if (res[0]) casadi_copy(w02, 130, res[0]+520);
-  /* #20: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+117, 13, w00);
-  /* #21: @1 = input[1][5] */
-  wr01 = arg[1] ? arg[1]+50 : casadi_zeros;
-  /* #22: {@2, @13, @14} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w13;
-  res1[2]=w14;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #23: output[0][5] = @2 */
-  if (res[0]) casadi_copy(w02, 130, res[0]+650);
-  /* #24: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+117, 13, w00);
-  /* #25: @1 = input[1][6] */
-  wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
-  /* #26: {@2, @15, @16} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w15;
-  res1[2]=w16;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #27: output[0][6] = @2 */
-  if (res[0]) casadi_copy(w02, 130, res[0]+780);
-  /* #28: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+117, 13, w00);
-  /* #29: @1 = input[1][7] */
-  wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
-  /* #30: {@2, @17, @18} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w17;
-  res1[2]=w18;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #31: output[0][7] = @2 */
-  if (res[0]) casadi_copy(w02, 130, res[0]+910);
-  /* #32: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+117, 13, w00);
-  /* #33: @1 = input[1][8] */
-  wr01 = arg[1] ? arg[1]+80 : casadi_zeros;
-  /* #34: {@2, @19, @20} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w19;
-  res1[2]=w20;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][8] = @2 */
-  if (res[0]) casadi_copy(w02, 130, res[0]+1040);
-  /* #36: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+117, 13, w00);
-  /* #37: @1 = input[1][9] */
-  wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
-  /* #38: {@2, @21, @22} = rtr_unicycle_traj_step_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w21;
-  res1[2]=w22;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
-  /* #39: output[0][9] = @2 */
-  if (res[0]) casadi_copy(w02, 130, res[0]+1170);
-  /* #40: output[1][0] = @3 */
-  casadi_copy(w03, 10, res[1]);
-  /* #41: output[1][1] = @5 */
-  if (res[1]) casadi_copy(w05, 10, res[1]+10);
-  /* #42: output[1][2] = @7 */
-  if (res[1]) casadi_copy(w07, 10, res[1]+20);
-  /* #43: output[1][3] = @9 */
-  if (res[1]) casadi_copy(w09, 10, res[1]+30);
-  /* #44: output[1][4] = @11 */
-  if (res[1]) casadi_copy(w11, 10, res[1]+40);
-  /* #45: output[1][5] = @13 */
-  if (res[1]) casadi_copy(w13, 10, res[1]+50);
-  /* #46: output[1][6] = @15 */
-  if (res[1]) casadi_copy(w15, 10, res[1]+60);
-  /* #47: output[1][7] = @17 */
-  if (res[1]) casadi_copy(w17, 10, res[1]+70);
-  /* #48: output[1][8] = @19 */
-  if (res[1]) casadi_copy(w19, 10, res[1]+80);
-  /* #49: output[1][9] = @21 */
-  if (res[1]) casadi_copy(w21, 10, res[1]+90);
-  /* #50: output[2][0] = @4 */
-  casadi_copy(w04, 10, res[2]);
-  /* #51: output[2][1] = @6 */
-  if (res[2]) casadi_copy(w06, 10, res[2]+10);
-  /* #52: output[2][2] = @8 */
-  if (res[2]) casadi_copy(w08, 10, res[2]+20);
-  /* #53: output[2][3] = @10 */
-  if (res[2]) casadi_copy(w10, 10, res[2]+30);
-  /* #54: output[2][4] = @12 */
-  if (res[2]) casadi_copy(w12, 10, res[2]+40);
-  /* #55: output[2][5] = @14 */
-  if (res[2]) casadi_copy(w14, 10, res[2]+50);
-  /* #56: output[2][6] = @16 */
-  if (res[2]) casadi_copy(w16, 10, res[2]+60);
-  /* #57: output[2][7] = @18 */
-  if (res[2]) casadi_copy(w18, 10, res[2]+70);
-  /* #58: output[2][8] = @20 */
-  if (res[2]) casadi_copy(w20, 10, res[2]+80);
-  /* #59: output[2][9] = @22 */
-  if (res[2]) casadi_copy(w22, 10, res[2]+90);
-  return 0;
-}
-
-/* rtr_unicycle_traj_step_acc10_acc10_acc10:(x[13],t[1x1000])->(x_next[13x1000],det_Phi_m[1x1000],det_Phi_r[1x1000]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+641, *w02=w+654, *w03=w+1954, *w04=w+2054, *w05=w+2154, *w06=w+2254, *w07=w+2354, *w08=w+2454, *w09=w+2554, *w10=w+2654, *w11=w+2754;
-  casadi_real *w12=w+2854, *w13=w+2954, *w14=w+3054, *w15=w+3154, *w16=w+3254, *w17=w+3354, *w18=w+3454, *w19=w+3554, *w20=w+3654, *w21=w+3754, *w22=w+3854;
-  const casadi_real **arg1=arg+2, *wr00, *wr01;
-  /* #0: @0 = input[0][0] */
-  wr00 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = input[1][0] */
-  wr01 = arg[1] ? arg[1] : casadi_zeros;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=wr00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w03;
-  res1[2]=w04;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #3: output[0][0] = @2 */
-  casadi_copy(w02, 1300, res[0]);
-  /* #4: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+1287, 13, w00);
-  /* #5: @1 = input[1][1] */
-  wr01 = arg[1] ? arg[1]+100 : casadi_zeros;
-  /* #6: {@2, @5, @6} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w05;
-  res1[2]=w06;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #7: output[0][1] = @2 */
-  if (res[0]) casadi_copy(w02, 1300, res[0]+1300);
-  /* #8: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+1287, 13, w00);
-  /* #9: @1 = input[1][2] */
-  wr01 = arg[1] ? arg[1]+200 : casadi_zeros;
-  /* #10: {@2, @7, @8} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w07;
-  res1[2]=w08;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #11: output[0][2] = @2 */
-  if (res[0]) casadi_copy(w02, 1300, res[0]+2600);
-  /* #12: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+1287, 13, w00);
-  /* #13: @1 = input[1][3] */
-  wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
-  /* #14: {@2, @9, @10} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w09;
-  res1[2]=w10;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #15: output[0][3] = @2 */
-  if (res[0]) casadi_copy(w02, 1300, res[0]+3900);
-  /* #16: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+1287, 13, w00);
-  /* #17: @1 = input[1][4] */
-  wr01 = arg[1] ? arg[1]+400 : casadi_zeros;
-  /* #18: {@2, @11, @12} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w11;
-  res1[2]=w12;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #19: output[0][4] = @2 */
-  if (res[0]) casadi_copy(w02, 1300, res[0]+5200);
-  /* #20: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+1287, 13, w00);
-  /* #21: @1 = input[1][5] */
-  wr01 = arg[1] ? arg[1]+500 : casadi_zeros;
-  /* #22: {@2, @13, @14} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w13;
-  res1[2]=w14;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #23: output[0][5] = @2 */
-  if (res[0]) casadi_copy(w02, 1300, res[0]+6500);
-  /* #24: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+1287, 13, w00);
-  /* #25: @1 = input[1][6] */
-  wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
-  /* #26: {@2, @15, @16} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w15;
-  res1[2]=w16;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #27: output[0][6] = @2 */
-  if (res[0]) casadi_copy(w02, 1300, res[0]+7800);
-  /* #28: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+1287, 13, w00);
-  /* #29: @1 = input[1][7] */
-  wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
-  /* #30: {@2, @17, @18} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w17;
-  res1[2]=w18;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #31: output[0][7] = @2 */
-  if (res[0]) casadi_copy(w02, 1300, res[0]+9100);
-  /* #32: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+1287, 13, w00);
-  /* #33: @1 = input[1][8] */
-  wr01 = arg[1] ? arg[1]+800 : casadi_zeros;
-  /* #34: {@2, @19, @20} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w19;
-  res1[2]=w20;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][8] = @2 */
-  if (res[0]) casadi_copy(w02, 1300, res[0]+10400);
-  /* #36: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+1287, 13, w00);
-  /* #37: @1 = input[1][9] */
-  wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
-  /* #38: {@2, @21, @22} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w21;
-  res1[2]=w22;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
-  /* #39: output[0][9] = @2 */
-  if (res[0]) casadi_copy(w02, 1300, res[0]+11700);
-  /* #40: output[1][0] = @3 */
-  casadi_copy(w03, 100, res[1]);
-  /* #41: output[1][1] = @5 */
-  if (res[1]) casadi_copy(w05, 100, res[1]+100);
-  /* #42: output[1][2] = @7 */
-  if (res[1]) casadi_copy(w07, 100, res[1]+200);
-  /* #43: output[1][3] = @9 */
-  if (res[1]) casadi_copy(w09, 100, res[1]+300);
-  /* #44: output[1][4] = @11 */
-  if (res[1]) casadi_copy(w11, 100, res[1]+400);
-  /* #45: output[1][5] = @13 */
-  if (res[1]) casadi_copy(w13, 100, res[1]+500);
-  /* #46: output[1][6] = @15 */
-  if (res[1]) casadi_copy(w15, 100, res[1]+600);
-  /* #47: output[1][7] = @17 */
-  if (res[1]) casadi_copy(w17, 100, res[1]+700);
-  /* #48: output[1][8] = @19 */
-  if (res[1]) casadi_copy(w19, 100, res[1]+800);
-  /* #49: output[1][9] = @21 */
-  if (res[1]) casadi_copy(w21, 100, res[1]+900);
-  /* #50: output[2][0] = @4 */
-  casadi_copy(w04, 100, res[2]);
-  /* #51: output[2][1] = @6 */
-  if (res[2]) casadi_copy(w06, 100, res[2]+100);
-  /* #52: output[2][2] = @8 */
-  if (res[2]) casadi_copy(w08, 100, res[2]+200);
-  /* #53: output[2][3] = @10 */
-  if (res[2]) casadi_copy(w10, 100, res[2]+300);
-  /* #54: output[2][4] = @12 */
-  if (res[2]) casadi_copy(w12, 100, res[2]+400);
-  /* #55: output[2][5] = @14 */
-  if (res[2]) casadi_copy(w14, 100, res[2]+500);
-  /* #56: output[2][6] = @16 */
-  if (res[2]) casadi_copy(w16, 100, res[2]+600);
-  /* #57: output[2][7] = @18 */
-  if (res[2]) casadi_copy(w18, 100, res[2]+700);
-  /* #58: output[2][8] = @20 */
-  if (res[2]) casadi_copy(w20, 100, res[2]+800);
-  /* #59: output[2][9] = @22 */
-  if (res[2]) casadi_copy(w22, 100, res[2]+900);
-  return 0;
-}
-
-/* rtr_unicycle_traj_step_acc10_acc10_acc10_acc10:(x[13],t[1x10000])->(x_next[13x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+4054, *w02=w+4067, *w03=w+17067, *w04=w+18067, *w05=w+19067, *w06=w+20067, *w07=w+21067, *w08=w+22067, *w09=w+23067, *w10=w+24067, *w11=w+25067;
-  casadi_real *w12=w+26067, *w13=w+27067, *w14=w+28067, *w15=w+29067, *w16=w+30067, *w17=w+31067, *w18=w+32067, *w19=w+33067, *w20=w+34067, *w21=w+35067, *w22=w+36067;
-  const casadi_real **arg1=arg+2, *wr00, *wr01;
-  /* #0: @0 = input[0][0] */
-  wr00 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = input[1][0] */
-  wr01 = arg[1] ? arg[1] : casadi_zeros;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=wr00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w03;
-  res1[2]=w04;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #3: output[0][0] = @2 */
-  casadi_copy(w02, 13000, res[0]);
-  /* #4: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+12987, 13, w00);
-  /* #5: @1 = input[1][1] */
-  wr01 = arg[1] ? arg[1]+1000 : casadi_zeros;
-  /* #6: {@2, @5, @6} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w05;
-  res1[2]=w06;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #7: output[0][1] = @2 */
-  if (res[0]) casadi_copy(w02, 13000, res[0]+13000);
-  /* #8: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+12987, 13, w00);
-  /* #9: @1 = input[1][2] */
-  wr01 = arg[1] ? arg[1]+2000 : casadi_zeros;
-  /* #10: {@2, @7, @8} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w07;
-  res1[2]=w08;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #11: output[0][2] = @2 */
-  if (res[0]) casadi_copy(w02, 13000, res[0]+26000);
-  /* #12: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+12987, 13, w00);
-  /* #13: @1 = input[1][3] */
-  wr01 = arg[1] ? arg[1]+3000 : casadi_zeros;
-  /* #14: {@2, @9, @10} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w09;
-  res1[2]=w10;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #15: output[0][3] = @2 */
-  if (res[0]) casadi_copy(w02, 13000, res[0]+39000);
-  /* #16: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+12987, 13, w00);
-  /* #17: @1 = input[1][4] */
-  wr01 = arg[1] ? arg[1]+4000 : casadi_zeros;
-  /* #18: {@2, @11, @12} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w11;
-  res1[2]=w12;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #19: output[0][4] = @2 */
-  if (res[0]) casadi_copy(w02, 13000, res[0]+52000);
-  /* #20: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+12987, 13, w00);
-  /* #21: @1 = input[1][5] */
-  wr01 = arg[1] ? arg[1]+5000 : casadi_zeros;
-  /* #22: {@2, @13, @14} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w13;
-  res1[2]=w14;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #23: output[0][5] = @2 */
-  if (res[0]) casadi_copy(w02, 13000, res[0]+65000);
-  /* #24: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+12987, 13, w00);
-  /* #25: @1 = input[1][6] */
-  wr01 = arg[1] ? arg[1]+6000 : casadi_zeros;
-  /* #26: {@2, @15, @16} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w15;
-  res1[2]=w16;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #27: output[0][6] = @2 */
-  if (res[0]) casadi_copy(w02, 13000, res[0]+78000);
-  /* #28: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+12987, 13, w00);
-  /* #29: @1 = input[1][7] */
-  wr01 = arg[1] ? arg[1]+7000 : casadi_zeros;
-  /* #30: {@2, @17, @18} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w17;
-  res1[2]=w18;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #31: output[0][7] = @2 */
-  if (res[0]) casadi_copy(w02, 13000, res[0]+91000);
-  /* #32: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+12987, 13, w00);
-  /* #33: @1 = input[1][8] */
-  wr01 = arg[1] ? arg[1]+8000 : casadi_zeros;
-  /* #34: {@2, @19, @20} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w19;
-  res1[2]=w20;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #35: output[0][8] = @2 */
-  if (res[0]) casadi_copy(w02, 13000, res[0]+104000);
-  /* #36: {NULL, @0} = horzsplit(@2) */
-  casadi_copy(w02+12987, 13, w00);
-  /* #37: @1 = input[1][9] */
-  wr01 = arg[1] ? arg[1]+9000 : casadi_zeros;
-  /* #38: {@2, @21, @22} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=w00;
-  arg1[1]=wr01;
-  res1[0]=w02;
-  res1[1]=w21;
-  res1[2]=w22;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
-  /* #39: output[0][9] = @2 */
-  if (res[0]) casadi_copy(w02, 13000, res[0]+117000);
-  /* #40: output[1][0] = @3 */
-  casadi_copy(w03, 1000, res[1]);
-  /* #41: output[1][1] = @5 */
-  if (res[1]) casadi_copy(w05, 1000, res[1]+1000);
-  /* #42: output[1][2] = @7 */
-  if (res[1]) casadi_copy(w07, 1000, res[1]+2000);
-  /* #43: output[1][3] = @9 */
-  if (res[1]) casadi_copy(w09, 1000, res[1]+3000);
-  /* #44: output[1][4] = @11 */
-  if (res[1]) casadi_copy(w11, 1000, res[1]+4000);
-  /* #45: output[1][5] = @13 */
-  if (res[1]) casadi_copy(w13, 1000, res[1]+5000);
-  /* #46: output[1][6] = @15 */
-  if (res[1]) casadi_copy(w15, 1000, res[1]+6000);
-  /* #47: output[1][7] = @17 */
-  if (res[1]) casadi_copy(w17, 1000, res[1]+7000);
-  /* #48: output[1][8] = @19 */
-  if (res[1]) casadi_copy(w19, 1000, res[1]+8000);
-  /* #49: output[1][9] = @21 */
-  if (res[1]) casadi_copy(w21, 1000, res[1]+9000);
-  /* #50: output[2][0] = @4 */
-  casadi_copy(w04, 1000, res[2]);
-  /* #51: output[2][1] = @6 */
-  if (res[2]) casadi_copy(w06, 1000, res[2]+1000);
-  /* #52: output[2][2] = @8 */
-  if (res[2]) casadi_copy(w08, 1000, res[2]+2000);
-  /* #53: output[2][3] = @10 */
-  if (res[2]) casadi_copy(w10, 1000, res[2]+3000);
-  /* #54: output[2][4] = @12 */
-  if (res[2]) casadi_copy(w12, 1000, res[2]+4000);
-  /* #55: output[2][5] = @14 */
-  if (res[2]) casadi_copy(w14, 1000, res[2]+5000);
-  /* #56: output[2][6] = @16 */
-  if (res[2]) casadi_copy(w16, 1000, res[2]+6000);
-  /* #57: output[2][7] = @18 */
-  if (res[2]) casadi_copy(w18, 1000, res[2]+7000);
-  /* #58: output[2][8] = @20 */
-  if (res[2]) casadi_copy(w20, 1000, res[2]+8000);
-  /* #59: output[2][9] = @22 */
-  if (res[2]) casadi_copy(w22, 1000, res[2]+9000);
-  return 0;
-}
-
-/* rtr_unicycle_traj:(x[13],t[1x10000])->(x_next[13x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w2=w+38067, *w3=w+168067, *w4=w+178067;
-  const casadi_real **arg1=arg+2, *wr0, *wr1;
-  /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = input[1][0] */
-  wr1 = arg[1] ? arg[1] : casadi_zeros;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10_acc10_acc10_acc10(@0, @1) */
-  arg1[0]=wr0;
-  arg1[1]=wr1;
-  res1[0]=w2;
-  res1[1]=w3;
-  res1[2]=w4;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
-  /* #3: output[0][0] = @2 */
-  casadi_copy(w2, 130000, res[0]);
-  /* #4: output[1][0] = @3 */
-  casadi_copy(w3, 10000, res[1]);
-  /* #5: output[2][0] = @4 */
-  casadi_copy(w4, 10000, res[2]);
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_traj(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_checkout(void) {
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_traj_release(int mem) {
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_traj_incref(void) {
-}
-
-CASADI_SYMBOL_EXPORT void rtr_unicycle_traj_decref(void) {
-}
-
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_traj_n_in(void) { return 2;}
-
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_traj_n_out(void) { return 3;}
-
-CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_traj_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* rtr_unicycle_traj_name_in(casadi_int i) {
-  switch (i) {
-    case 0: return "x";
-    case 1: return "t";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const char* rtr_unicycle_traj_name_out(casadi_int i) {
-  switch (i) {
-    case 0: return "x_next";
-    case 1: return "det_Phi_m";
-    case 2: return "det_Phi_r";
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_traj_sparsity_in(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s5;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_traj_sparsity_out(casadi_int i) {
-  switch (i) {
-    case 0: return casadi_s6;
-    case 1: return casadi_s5;
-    case 2: return casadi_s5;
-    default: return 0;
-  }
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 18;
-  if (sz_res) *sz_res = 21;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 188067;
-  return 0;
-}
-
-CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 18*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 21*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 188067*sizeof(casadi_real);
   return 0;
 }
 

@@ -31,10 +31,64 @@ const casadi_int* rtr_unicycle_law_sparsity_in(casadi_int i);
 const casadi_int* rtr_unicycle_law_sparsity_out(casadi_int i);
 int rtr_unicycle_law_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rtr_unicycle_law_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rtr_unicycle_law_SZ_ARG 7
-#define rtr_unicycle_law_SZ_RES 3
+#define rtr_unicycle_law_SZ_ARG 6
+#define rtr_unicycle_law_SZ_RES 2
 #define rtr_unicycle_law_SZ_IW 0
 #define rtr_unicycle_law_SZ_W 0
+int rtr_unicycle_forward(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int rtr_unicycle_forward_checkout(void);
+void rtr_unicycle_forward_release(int mem);
+void rtr_unicycle_forward_incref(void);
+void rtr_unicycle_forward_decref(void);
+casadi_int rtr_unicycle_forward_n_in(void);
+casadi_int rtr_unicycle_forward_n_out(void);
+casadi_real rtr_unicycle_forward_default_in(casadi_int i);
+const char* rtr_unicycle_forward_name_in(casadi_int i);
+const char* rtr_unicycle_forward_name_out(casadi_int i);
+const casadi_int* rtr_unicycle_forward_sparsity_in(casadi_int i);
+const casadi_int* rtr_unicycle_forward_sparsity_out(casadi_int i);
+int rtr_unicycle_forward_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int rtr_unicycle_forward_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define rtr_unicycle_forward_SZ_ARG 4
+#define rtr_unicycle_forward_SZ_RES 2
+#define rtr_unicycle_forward_SZ_IW 0
+#define rtr_unicycle_forward_SZ_W 0
+int rtr_unicycle_closed_loop(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int rtr_unicycle_closed_loop_checkout(void);
+void rtr_unicycle_closed_loop_release(int mem);
+void rtr_unicycle_closed_loop_incref(void);
+void rtr_unicycle_closed_loop_decref(void);
+casadi_int rtr_unicycle_closed_loop_n_in(void);
+casadi_int rtr_unicycle_closed_loop_n_out(void);
+casadi_real rtr_unicycle_closed_loop_default_in(casadi_int i);
+const char* rtr_unicycle_closed_loop_name_in(casadi_int i);
+const char* rtr_unicycle_closed_loop_name_out(casadi_int i);
+const casadi_int* rtr_unicycle_closed_loop_sparsity_in(casadi_int i);
+const casadi_int* rtr_unicycle_closed_loop_sparsity_out(casadi_int i);
+int rtr_unicycle_closed_loop_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int rtr_unicycle_closed_loop_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define rtr_unicycle_closed_loop_SZ_ARG 6
+#define rtr_unicycle_closed_loop_SZ_RES 2
+#define rtr_unicycle_closed_loop_SZ_IW 0
+#define rtr_unicycle_closed_loop_SZ_W 0
+int rtr_unicycle_conditions(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int rtr_unicycle_conditions_checkout(void);
+void rtr_unicycle_conditions_release(int mem);
+void rtr_unicycle_conditions_incref(void);
+void rtr_unicycle_conditions_decref(void);
+casadi_int rtr_unicycle_conditions_n_in(void);
+casadi_int rtr_unicycle_conditions_n_out(void);
+casadi_real rtr_unicycle_conditions_default_in(casadi_int i);
+const char* rtr_unicycle_conditions_name_in(casadi_int i);
+const char* rtr_unicycle_conditions_name_out(casadi_int i);
+const casadi_int* rtr_unicycle_conditions_sparsity_in(casadi_int i);
+const casadi_int* rtr_unicycle_conditions_sparsity_out(casadi_int i);
+int rtr_unicycle_conditions_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int rtr_unicycle_conditions_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define rtr_unicycle_conditions_SZ_ARG 2
+#define rtr_unicycle_conditions_SZ_RES 1
+#define rtr_unicycle_conditions_SZ_IW 0
+#define rtr_unicycle_conditions_SZ_W 0
 int rtr_unicycle_margins(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int rtr_unicycle_margins_checkout(void);
 void rtr_unicycle_margins_release(int mem);
@@ -89,24 +143,6 @@ int rtr_unicycle_y_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int
 #define rtr_unicycle_y_SZ_RES 1
 #define rtr_unicycle_y_SZ_IW 0
 #define rtr_unicycle_y_SZ_W 0
-int rtr_unicycle_forward(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int rtr_unicycle_forward_checkout(void);
-void rtr_unicycle_forward_release(int mem);
-void rtr_unicycle_forward_incref(void);
-void rtr_unicycle_forward_decref(void);
-casadi_int rtr_unicycle_forward_n_in(void);
-casadi_int rtr_unicycle_forward_n_out(void);
-casadi_real rtr_unicycle_forward_default_in(casadi_int i);
-const char* rtr_unicycle_forward_name_in(casadi_int i);
-const char* rtr_unicycle_forward_name_out(casadi_int i);
-const casadi_int* rtr_unicycle_forward_sparsity_in(casadi_int i);
-const casadi_int* rtr_unicycle_forward_sparsity_out(casadi_int i);
-int rtr_unicycle_forward_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int rtr_unicycle_forward_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rtr_unicycle_forward_SZ_ARG 3
-#define rtr_unicycle_forward_SZ_RES 2
-#define rtr_unicycle_forward_SZ_IW 0
-#define rtr_unicycle_forward_SZ_W 0
 int rtr_unicycle_desired(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int rtr_unicycle_desired_checkout(void);
 void rtr_unicycle_desired_release(int mem);
@@ -125,24 +161,6 @@ int rtr_unicycle_desired_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casa
 #define rtr_unicycle_desired_SZ_RES 6
 #define rtr_unicycle_desired_SZ_IW 0
 #define rtr_unicycle_desired_SZ_W 19
-int rtr_unicycle_traj(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int rtr_unicycle_traj_checkout(void);
-void rtr_unicycle_traj_release(int mem);
-void rtr_unicycle_traj_incref(void);
-void rtr_unicycle_traj_decref(void);
-casadi_int rtr_unicycle_traj_n_in(void);
-casadi_int rtr_unicycle_traj_n_out(void);
-casadi_real rtr_unicycle_traj_default_in(casadi_int i);
-const char* rtr_unicycle_traj_name_in(casadi_int i);
-const char* rtr_unicycle_traj_name_out(casadi_int i);
-const casadi_int* rtr_unicycle_traj_sparsity_in(casadi_int i);
-const casadi_int* rtr_unicycle_traj_sparsity_out(casadi_int i);
-int rtr_unicycle_traj_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int rtr_unicycle_traj_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rtr_unicycle_traj_SZ_ARG 18
-#define rtr_unicycle_traj_SZ_RES 21
-#define rtr_unicycle_traj_SZ_IW 0
-#define rtr_unicycle_traj_SZ_W 188067
 void rtr_unicycle_casadi_version(int* major, int* minor, int* patch);
 int rtr_unicycle_casadi_int_size(void);
 int rtr_unicycle_casadi_real_size(void);

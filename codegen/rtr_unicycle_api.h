@@ -1,44 +1,93 @@
-/* rtr_unicycle_api.h — C API of the decoupling controller "rtr_unicycle" (mm_casadi).
- * Hand-written template filled in by mm_casadi.codegen; sizes are those of the generated code.
- * Arrays are double, states row-major (one state per row); every call is reentrant: work
- * memory lives on the caller's stack, nothing is allocated on the heap in the control path. */
+/* rtr_unicycle_api.h — C API of the decoupling controller "rtr_unicycle" (mm_casadi 0.1.0, CasADi 3.8.2).
+ * Filled in from mm_casadi/templates/api.h.in by mm_casadi.codegen; do not edit (regenerate).
+ * Build variant: fixed. Every call is reentrant: work memory lives on the caller's stack and
+ * nothing is allocated on the heap. Arrays are double; batches are row-major (one state per row).
+ *
+ * Signals, in order, SI units:
+ *   q (8): x [m], y [m], theta [rad], phi_R [rad], phi_L [rad], theta1 [rad], theta2 [m], theta3
+ *       [rad]
+ *   z (5): eta1 [m/s], eta2 [m/s], dtheta1 [rad/s], dtheta2 [m/s], dtheta3 [rad/s]; q_dot = G(q)
+ *       z, where eta1 = 0.04 d(phi_R)/dt, eta2 = 0.04 d(phi_L)/dt
+ *   u (5): tau_R [N m], tau_L [N m], tau_1 [N m], f_2 [N], tau_3 [N m]
+ *   y (5): X [m], Y [m], x_p [m], y_p [m], z_p [m]
+ *   x (13): (q, z)
+ *
+ * Runtime parameters p (NP entries; rtr_unicycle_default_parameters writes the defaults below). The
+ * law refuses p with BAD_PARAMETER unless every entry is finite and within its bound:
+ *   p[0] Kp_X = 100 [1/s^2], > 0
+ *   p[1] Kp_Y = 100 [1/s^2], > 0
+ *   p[2] Kp_x_p = 100 [1/s^2], > 0
+ *   p[3] Kp_y_p = 100 [1/s^2], > 0
+ *   p[4] Kp_z_p = 100 [1/s^2], > 0
+ *   p[5] Kd_X = 100 [1/s], > 0
+ *   p[6] Kd_Y = 100 [1/s], > 0
+ *   p[7] Kd_x_p = 100 [1/s], > 0
+ *   p[8] Kd_y_p = 100 [1/s], > 0
+ *   p[9] Kd_z_p = 100 [1/s], > 0
+ *   p[10] threshold_det_Phi_m = 0.001 [], > 0
+ *   p[11] threshold_det_Phi_r = 0.001 [], > 0
+ *
+ * The regularity policy: the law is refused where a margin's magnitude is below its threshold
+ * (the p entries threshold_*); margins, in order:
+ *   0 det_Phi_m [], status SINGULAR_PHI_M
+ *   1 det_Phi_r [], status SINGULAR_PHI_R
+ */
 #ifndef RTR_UNICYCLE_API_H
 #define RTR_UNICYCLE_API_H
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-#define RTR_UNICYCLE_NQ 8          /* generalised coordinates q */
-#define RTR_UNICYCLE_NZ 5          /* auxiliary velocities z = inputs u */
-#define RTR_UNICYCLE_NY 5          /* outputs y */
-#define RTR_UNICYCLE_NX 13          /* closed-loop state x = (q, z) */
-#define RTR_UNICYCLE_TRAJ_STEPS 10000 /* RK4 steps of rtr_unicycle_simulate */
-#define RTR_UNICYCLE_TRAJ_DT 0.001     /* its step [s] */
+#define RTR_UNICYCLE_NQ 8           /* generalised coordinates q */
+#define RTR_UNICYCLE_NZ 5           /* auxiliary velocities z; as many inputs u */
+#define RTR_UNICYCLE_NY 5           /* outputs y */
+#define RTR_UNICYCLE_NX 13          /* state x = (q, z) */
+#define RTR_UNICYCLE_NP 12          /* runtime parameters p */
+#define RTR_UNICYCLE_NCOND 2         /* regularity margins */
+#define RTR_UNICYCLE_NP_MODEL 0      /* p[0 .. NP_MODEL): model parameters */
+#define RTR_UNICYCLE_P_KP 0          /* p[P_KP ..]: K_p, NY entries [1/s^2] */
+#define RTR_UNICYCLE_P_KD 5          /* p[P_KD ..]: K_d, NY entries [1/s] */
+#define RTR_UNICYCLE_P_THRESHOLDS 10  /* p[P_THRESHOLDS ..]: NCOND thresholds */
+#define RTR_UNICYCLE_MAX_DELAY 32     /* largest delay [samples] of rtr_unicycle_simulate */
 
-#define RTR_UNICYCLE_OK 0
-#define RTR_UNICYCLE_SINGULAR_PHI_M 1
-#define RTR_UNICYCLE_SINGULAR_PHI_R 2
-#define RTR_UNICYCLE_NONFINITE_INPUT 3
-#define RTR_UNICYCLE_NONFINITE_OUTPUT 4
-#define RTR_UNICYCLE_BAD_ARGUMENT 5
-#define RTR_UNICYCLE_EVAL_FAILED 6
+#define RTR_UNICYCLE_OK 0  /* success */
+#define RTR_UNICYCLE_SINGULAR_PHI_M 1  /* margin 0 below its threshold */
+#define RTR_UNICYCLE_SINGULAR_PHI_R 2  /* margin 1 below its threshold */
+#define RTR_UNICYCLE_NONFINITE_INPUT 3  /* NaN or Inf in an input */
+#define RTR_UNICYCLE_NONFINITE_OUTPUT 4  /* the law or the integration gave NaN or Inf */
+#define RTR_UNICYCLE_BAD_ARGUMENT 5  /* NULL pointer, negative count, step, size or option out of range */
+#define RTR_UNICYCLE_EVAL_FAILED 6  /* a generated function failed */
+#define RTR_UNICYCLE_BAD_PARAMETER 7  /* an entry of p is not finite or out of its bounds */
+#define RTR_UNICYCLE_SINGULAR_OTHER 8  /* a margin after the second below its threshold */
 
-/* u = law (14)+(18)+(19) at (q, z) for desired (yd, yd_dot, yd_ddot) and gains Kp, Kd (NY each).
- * Writes u (NZ) only when the status is OK; margins (2: det_Phi_m, det_Phi_r) when not NULL. */
+/* The default parameter vector (NP entries) and the name of entry i (NULL out of range). */
+void rtr_unicycle_default_parameters(double* p);
+const char* rtr_unicycle_parameter_name(int i);
+
+/* OK, or BAD_PARAMETER with *bad (when not NULL) the index of the first entry out of bounds. */
+int rtr_unicycle_check_parameters(const double* p, int* bad);
+
+/* Writes min(n, 8) of (NQ, NZ, NY, NX, NP, NCOND, NP_MODEL, MAX_DELAY) to dims; returns 8. */
+int rtr_unicycle_dimensions(long* dims, int n);
+
+/* u = law (14)+(18)+(19) at (q, z) for the desired yd, yd_dot, yd_ddot (NY each) and p.
+ * Writes u (NZ) only when the status is OK; margins (NCOND) when not NULL and p is valid. */
 int rtr_unicycle_control(const double* q, const double* z, const double* yd, const double* yd_dot,
-                    const double* yd_ddot, const double* Kp, const double* Kd, double threshold,
-                    double* u, double* margins);
+                   const double* yd_ddot, const double* p, double* u, double* margins);
 
 /* The same with the inputs packed: in = (q, z, yd, yd_dot, yd_ddot) (NQ + NZ + 3 NY),
- * gains = (Kp, Kd) (2 NY), out = (u, det_Phi_m, det_Phi_r) (NZ + 2; u written only when OK). */
-int rtr_unicycle_control_packed(const double* in, const double* gains, double threshold, double* out);
+ * out = (u, margins) (NZ + NCOND; u written only when OK). */
+int rtr_unicycle_control_packed(const double* in, const double* p, double* out);
 
-/* The same for n rows; status[i] per row, U rows that are not OK are set to NaN.
+/* The same for n rows; row i uses the parameters P + i * p_stride (p_stride = 0: one vector
+ * for all, NP: one row each). status[i] per row; U rows that are not OK are set to NaN.
  * Returns the number of rows whose status is not OK, or -BAD_ARGUMENT. */
 long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const double* YD,
-                       const double* YD_DOT, const double* YD_DDOT, const double* Kp,
-                       const double* Kd, double threshold, double* U, double* margins,
-                       int* status);
+                      const double* YD_DOT, const double* YD_DDOT, const double* P,
+                      long p_stride, double* U, double* margins, int* status);
+
+/* The regularity margins (NCOND) of n states X (n × NX), the law's first check. */
+int rtr_unicycle_conditions_batch(long n, const double* X, double* margins);
 
 /* det_Phi_m, det_Phi_r (n each) of n configurations, from the cheapest graph (rtr_unicycle_dets).
  * NONFINITE_INPUT at the first row with a NaN or Inf. */
@@ -47,24 +96,35 @@ int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_
 /* det_Phi_m, det_Phi_r, and when not NULL sigma_min(Phi) (one-sided Jacobi SVD, accurate near
  * singularities) and Phi itself (n × NY·NY, column-major per row), of n configurations. */
 int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* det_r,
-                          double* sigma_min, double* Phi);
+                         double* sigma_min, double* Phi);
 
-/* The outputs y(q) (NY) of one configuration. */
+/* The outputs y(q) (NY) of one configuration; of n configurations (Y is n × NY). */
 int rtr_unicycle_outputs(const double* q, double* y);
-
-/* The outputs of n configurations: Y is n × NY. */
 int rtr_unicycle_outputs_batch(long n, const double* Q, double* Y);
 
-/* The compiled desired trajectory at n times: YD, YD_DOT, YD_DDOT are n × NY. */
+/* The compiled desired trajectory "paper_desired" at n times: YD, YD_DOT, YD_DDOT are n × NY. */
 int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT);
 
-/* Closed loop of the generated trajectory from x0 = (q, z) at t0: TRAJ_STEPS RK4 steps of
- * TRAJ_DT. XT is TRAJ_STEPS × (NX + 1) (state then time, per row), det_m and det_r TRAJ_STEPS.
- * *n_valid is the number of leading rows that are regular and finite; the status says why it
- * stopped (OK when all are). A singular x0 returns its status at once with *n_valid = 0 and
- * its determinants in det_m[0], det_r[0]. Build without -ffast-math (checked at compile time). */
-int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,
-                     double* det_r, long* n_valid);
+/* One classical RK4 step of length h [s] of the model (the plant) with the input u held:
+ * x_next = x(t + h) from x = (q, z). NONFINITE_OUTPUT if the result is not finite. */
+int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, double h, double* x_next);
+
+/* Closed loop along the compiled trajectory from x0 at t0: n_steps RK4 steps of dt [s] on the
+ * exact grid t0 + k dt. substeps = 0: the law is evaluated at every RK4 stage (continuous).
+ * substeps > 0: sampled-data control, the law once per period of substeps steps from the state
+ * at the sample, held (zero-order hold) and applied delay periods later (0 <= delay <= MAX_DELAY;
+ * until then the law at x0 is held); predictor = 0, or the fraction (0, 1] of the hold interval
+ * at whose predicted state (the model integrated with the inputs already computed) and desired
+ * output the law is evaluated. Every decimation-th state is a row: XT (capacity × (NX + 1):
+ * state, time), U (capacity × NZ: the input applied from that time on) and margins
+ * (capacity × NCOND) when not NULL; capacity must hold n_steps / decimation + 1 rows.
+ * Stops at the first non-finite state, the first state whose margins are below the thresholds,
+ * or the first sample whose law is refused: *n_rows rows are then written (all regular),
+ * *t_stop is that time and stop_margins (NCOND, when not NULL) the failing margins; the status
+ * says why (OK and *t_stop = t0 + n_steps dt when it ran through). Nothing is allocated. */
+int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, long substeps, int delay,
+                    double predictor, long decimation, const double* p, long capacity, double* XT,
+                    double* U, double* margins, long* n_rows, double* t_stop, double* stop_margins);
 
 #ifdef __cplusplus
 }

@@ -14,6 +14,7 @@ from .results import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 from .sampled import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
+from .runtime import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403
 

@@ -46,7 +46,7 @@ def _codegen(args) -> int:
     from .paper import paper_scenario
 
     scenario = paper_scenario()
-    generated = generate(scenario.controller, scenario.trajectory, args.out, t_final=args.t_final, dt=args.dt)
+    generated = generate(scenario.controller, scenario.trajectory, args.out, parametric=args.parametric)
     print(f"wrote {', '.join(str(generated.directory / f) for f in generated.files)}")
     return 0
 
@@ -91,8 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(run=_simulate)
     gen = sub.add_parser("codegen", help="write the C code of the paper's controller")
     gen.add_argument("--out", required=True, help="output directory (codegen/ in the repository)")
-    gen.add_argument("--t-final", type=float, default=10.0, help="horizon of <model>_traj [s]")
-    gen.add_argument("--dt", type=float, default=1e-3, help="RK4 step of <model>_traj [s]")
+    gen.add_argument("--parametric", action="store_true",
+                     help="payload and link masses as runtime parameters too (slower law)")
     gen.set_defaults(run=_codegen)
     from .control import DEFAULT_SINGULARITY_THRESHOLD
 

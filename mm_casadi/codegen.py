@@ -1,4 +1,4 @@
-"""C code generation as three steps: generate the C, build a shared library, load it (by content hash)."""
+"""C code generation as three steps: generate the C and its description, build a shared library, load it (by content hash)."""
 from __future__ import annotations
 
 import ctypes
@@ -10,18 +10,20 @@ import secrets
 import shutil
 import subprocess
 import tempfile
+import textwrap
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 from . import c_api
 from .errors import LibraryError
-from .simulate import closed_loop, rk4_step
-from .validation import as_steps
+from .runtime import RuntimeParameters, regularity_policy, runtime_functions
 
 __all__ = ["GeneratedCode", "Library", "generate", "build", "verify", "load", "build_key",
-           "DEFAULT_FLAGS", "default_build_dir"]
+           "DEFAULT_FLAGS", "MAX_DELAY", "default_build_dir"]
 
 #: Compiler flags of :func:`build`. None changes a result: -fno-math-errno lets gcc pair sin
 #: and cos into sincos; -flto inlines the generated functions into the API's loops, where their
@@ -29,12 +31,21 @@ __all__ = ["GeneratedCode", "Library", "generate", "build", "verify", "load", "b
 #: NaN checks away, and the API refuses to compile under it).
 DEFAULT_FLAGS = ("-O3", "-fPIC", "-shared", "-Wall", "-Werror", "-fno-math-errno", "-flto",
                  "-fno-semantic-interposition")
+#: Largest computation delay [samples] of ``<model>_simulate`` (its input buffer is on the stack).
+MAX_DELAY = 32
 _CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": "long long int"}
 
 
-@dataclass(frozen=True)
+def _version() -> str:
+    try:
+        return metadata.version("mm_casadi")
+    except metadata.PackageNotFoundError:  # pragma: no cover (running from a source tree)
+        return "0+unknown"
+
+
+@dataclass(frozen=True, eq=False)
 class GeneratedCode:
-    """C sources of one controller, as written by :func:`generate`.
+    """C sources of one controller and their description, as written by :func:`generate`.
 
     Attributes
     ----------
@@ -43,20 +54,22 @@ class GeneratedCode:
     directory : pathlib.Path
         Where the files are.
     files : tuple of str
-        ``<name>.c``, ``<name>.h`` (CasADi), ``<name>_api.c``, ``<name>_api.h`` (C API).
+        ``<name>.c``, ``<name>.h`` (CasADi), ``<name>_api.c``, ``<name>_api.h`` (C API),
+        ``<name>_interface.json`` (what :attr:`interface` holds) and ``CMakeLists.txt``.
     functions : dict of casadi.Function
-        The generated Functions by suffix: ``law``, ``margins``, ``dets``, ``y``, ``forward``,
-        ``desired``, ``traj``.
-    traj_steps : int
-        RK4 steps of ``<name>_traj``; ``dt`` their length [s].
+        The generated Functions by suffix: ``law``, ``forward``, ``closed_loop``,
+        ``conditions``, ``margins``, ``dets``, ``y``, ``desired``.
+    interface : dict
+        Dimensions, signal names, order and units, the parameter vector (names, units,
+        defaults, bounds), the regularity policy, the generated functions' shapes and a probe
+        evaluation of the law; plain JSON.
     """
 
     name: str
     directory: Path
     files: tuple
     functions: dict
-    traj_steps: int
-    dt: float
+    interface: dict
 
     @property
     def sources(self) -> list:
@@ -64,39 +77,38 @@ class GeneratedCode:
 
     def digest(self) -> str:
         """SHA-256 of the generated text, file by file."""
-        h = hashlib.sha256()
-        for f in self.files:
-            h.update(f.encode() + b"\0" + (self.directory / f).read_bytes() + b"\0")
-        return h.hexdigest()
+        return _digest({f: (self.directory / f).read_bytes() for f in self.files})
 
 
-def _functions(controller, trajectory, dt: float, steps: int) -> dict:
+def _digest(contents: dict) -> str:
+    h = hashlib.sha256()
+    for f, data in contents.items():
+        h.update(f.encode() + b"\0" + data + b"\0")
+    return h.hexdigest()
+
+
+def _functions(controller, trajectory, parametric: bool):
     robot, out = controller.robot, controller.outputs
     name = robot.name
-    # One SX graph of the right-hand side (cse shares the sin/cos and Lagrangian terms of law and
-    # plant), called four times per RK4 step: compact C, no duplicated work.
-    ode = closed_loop(robot, controller, trajectory).expand()
-    ode = ca.Function(f"{name}_closed_loop", ode.sx_in(), ode.call(ode.sx_in()), ode.name_in(), ode.name_out(),
-                      {"cse": True})
-    step = rk4_step(ode, dt, f"{name}_rk4_step", symbolic=ca.MX)
-    margins = out.functions["margins"]
-    nx = robot.nq + robot.nz
-    x, t = ca.MX.sym("x", nx), ca.MX.sym("t")
-    x_next = step(x, t, ca.DM.zeros(nx))  # no measurement noise in C
-    det_m, det_r, _ = margins(x_next[:robot.nq])
-    # the step's start time comes from a row of times (t0 + k·dt), not from accumulating dt
-    traj_step = ca.Function(f"{name}_traj_step", [x, t], [x_next, det_m, det_r],
-                            ["x", "t"], ["x_next", "det_Phi_m", "det_Phi_r"])
-    functions = {"law": controller.law_with_gains, "margins": margins, "dets": out.functions["dets"],
-                 "y": out.functions["y"],
-                 "forward": robot.dynamics.forward, "desired": trajectory.function,
-                 "traj": traj_step.mapaccum(f"{name}_traj_steps", steps)}
-    return {key: _named(f, f"{name}_{key}") for key, f in functions.items()}
+    parameters, law, forward = runtime_functions(controller, parametric)
+    q, z = ca.SX.sym("q", robot.nq), ca.SX.sym("z", robot.nz)
+    yd = [ca.SX.sym(n, out.ny) for n in ("yd", "yd_dot", "yd_ddot")]
+    p = ca.SX.sym("p", parameters.size)
+    u, margins = law(q, z, *yd, p)
+    # law and plant in one graph (cse shares their sin/cos): the right-hand side of a
+    # continuous closed loop, evaluated at every RK4 stage
+    closed_loop = ca.Function(f"{name}_closed_loop", [q, z, *yd, p], list(forward(q, z, u, p)),
+                              ["q", "z", "yd", "yd_dot", "yd_ddot", "p"], ["qdot", "zdot"], {"cse": True})
+    conditions = ca.Function(f"{name}_conditions", [q, z], [margins], ["q", "z"], ["margins"], {"cse": True})
+    functions = {"law": law, "forward": forward, "closed_loop": closed_loop, "conditions": conditions,
+                 "margins": out.functions["margins"], "dets": out.functions["dets"], "y": out.functions["y"],
+                 "desired": trajectory.function}
+    return parameters, {key: _named(f, f"{name}_{key}") for key, f in functions.items()}
 
 
 def _named(f: ca.Function, name: str) -> ca.Function:
-    """``f`` as C expects it: under the exact ``name`` (mapaccum and map append suffixes) and
-    with dense inputs and outputs (C callers pass plain arrays, not compressed columns)."""
+    """``f`` as C expects it: under the exact ``name`` and with dense inputs and outputs (C
+    callers pass plain arrays, not compressed columns)."""
     dense = all(f.sparsity_in(i).is_dense() for i in range(f.n_in())) and \
         all(f.sparsity_out(i).is_dense() for i in range(f.n_out()))
     if f.name() == name and dense:
@@ -106,34 +118,152 @@ def _named(f: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, args, outs, f.name_in(), f.name_out())
 
 
-def generate(controller, trajectory, out_dir, t_final: float = 10.0, dt: float = 1e-3) -> GeneratedCode:
-    """Write the C code of ``controller`` (and of a closed-loop run along ``trajectory``).
+def _signals(controller, conditions) -> dict:
+    """Names and SI units of q, z, u, y and the margins, and the meaning of the auxiliary
+    velocities; units inferred from the model (positions of the platform frame and prismatic
+    joints in m, other coordinates in rad)."""
+    robot, outputs = controller.robot, controller.outputs
+    n, nq = robot.n_platform, robot.nq
+    q, q_r = robot.q, robot.q_r
+    origin, _ = robot.platform.frame(robot.q_m)
+    tool = robot.end_effector_local()
+    # a joint is prismatic when the tool is affine in it
+    types = getattr(robot.arm, "joint_types", None) or tuple(
+        "revolute" if ca.depends_on(ca.jacobian(tool, q_r[j]), q_r[j]) else "prismatic" for j in range(q_r.numel()))
+    q_units = ["m" if ca.depends_on(origin, q[i]) else "rad" for i in range(n)] + \
+              ["m" if t == "prismatic" else "rad" for t in types]
+    rng = np.random.default_rng(1)
+    Gs = [np.array(robot.dynamics.G(rng.uniform(-1, 1, nq))) for _ in range(2)]
+    m = len(robot.platform.auxiliary_names)
+    z_units, conventions = [], []
+    for i in range(m):
+        column = Gs[0][:n, i]
+        z_units.append("m/s" if any(column[j] != 0 and q_units[j] == "m" for j in range(n)) else "rad/s")
+        for j in range(n):  # a coordinate driven by this velocity alone, at a constant rate
+            row = Gs[0][j, :m]
+            if row[i] != 0 and np.count_nonzero(row) == 1 and np.array_equal(row, Gs[1][j, :m]):
+                conventions.append(f"{robot.z_names[i]} = {1 / row[i]:.12g} d({robot.q_names[j]})/dt")
+                break
+    z_units += [f"{u}/s" for u in q_units[n:]]
+    B = np.array(robot.dynamics.B(np.zeros(nq)))
+    u_units = ["N m" if q_units[int(np.flatnonzero(B[:, i])[0])] == "rad" else "N" for i in range(m)]
+    u_units += ["N" if t == "prismatic" else "N m" for t in types]
+    J = ca.jacobian(outputs.y, q)
+    y_units = []
+    for i in range(outputs.ny):
+        same = [j for j in range(nq) if ca.is_equal(ca.simplify(outputs.y[i] - q[j]), ca.SX(0))]
+        y_units.append(q_units[same[0]] if same and J[i, :].nnz() == 1 else "m")
+    return {"q": {"names": list(robot.q_names), "units": q_units},
+            "z": {"names": list(robot.z_names), "units": z_units, "conventions": conventions},
+            "u": {"names": list(robot.u_names), "units": u_units},
+            "y": {"names": list(outputs.labels), "units": y_units},
+            "margins": {"names": list(conditions), "units": [""] * len(conditions)}}
+
+
+def _probe(controller, law, parameters: RuntimeParameters, thresholds) -> dict:
+    """A regular, generic state and the law there with the default p: a fingerprint of the model."""
+    robot, ny = controller.robot, controller.outputs.ny
+    rng = np.random.default_rng(20261212)
+    for _ in range(100):
+        q, z = rng.uniform(-1.5, 1.5, robot.nq), rng.normal(size=robot.nz)
+        desired = rng.normal(size=(3, ny))
+        u, margins = (np.asarray(v, dtype=float).ravel() for v in law(q, z, *desired, parameters.defaults))
+        if np.all(np.abs(margins) >= 10 * thresholds) and np.all(np.isfinite(u)):
+            return {"q": q.tolist(), "z": z.tolist(), "yd": desired[0].tolist(), "yd_dot": desired[1].tolist(),
+                    "yd_ddot": desired[2].tolist(), "u": u.tolist(), "margins": margins.tolist()}
+    raise LibraryError(f"{robot.name}: found no regular state to probe the law with")
+
+
+def _shapes(f: ca.Function) -> dict:
+    return {"inputs": {f.name_in(i): list(f.sparsity_in(i).shape) for i in range(f.n_in())},
+            "outputs": {f.name_out(i): list(f.sparsity_out(i).shape) for i in range(f.n_out())}}
+
+
+def _interface(controller, trajectory, parametric, parameters, functions) -> dict:
+    robot, outputs = controller.robot, controller.outputs
+    conditions, thresholds = regularity_policy(controller)
+    dims = {"nq": robot.nq, "nz": robot.nz, "ny": outputs.ny, "nx": robot.nq + robot.nz,
+            "np": parameters.size, "n_conditions": len(conditions), "n_model_parameters": parameters.n_model,
+            "max_delay": MAX_DELAY}
+    return {"model": robot.name, "variant": "parametric" if parametric else "fixed",
+            "mm_casadi_version": _version(), "casadi_version": ca.__version__, "dimensions": dims,
+            "signals": _signals(controller, conditions), "parameters": parameters.as_dict(),
+            "regularity_policy": {"conditions": list(conditions), "thresholds": thresholds.tolist(),
+                                  "threshold_parameters": list(parameters.names[parameters.thresholds])},
+            "trajectory": trajectory.name,
+            "functions": {key: _shapes(f) for key, f in functions.items()},
+            "probe": _probe(controller, functions["law"], parameters, thresholds)}
+
+
+def _comment_lines(lines, width: int = 100) -> str:
+    out = []
+    for line in lines:
+        out += textwrap.wrap(line, width - 3, initial_indent=" *   ", subsequent_indent=" *       ")
+    return "\n".join(out)
+
+
+def _template_values(interface: dict) -> dict:
+    name, dims, signals = interface["model"], interface["dimensions"], interface["signals"]
+    P = RuntimeParameters.from_dict(interface["parameters"])
+    listing = lambda key: ", ".join(f"{n} [{u}]" for n, u in zip(signals[key]["names"], signals[key]["units"]))  # noqa: E731
+    conventions = signals["z"]["conventions"]
+    lines = [f"q ({dims['nq']}): {listing('q')}",
+             f"z ({dims['nz']}): {listing('z')}; q_dot = G(q) z"
+             + (f", where {', '.join(conventions)}" if conventions else ""),
+             f"u ({dims['nz']}): {listing('u')}",
+             f"y ({dims['ny']}): {listing('y')}",
+             f"x ({dims['nx']}): (q, z)"]
+    bound = lambda i: ("> " if P.strict[i] else ">= ") + f"{P.lower[i]:g}" if np.isfinite(P.lower[i]) else "any"  # noqa: E731
+    parameters = [f"p[{i}] {n} = {P.defaults[i]:.17g} [{P.units[i]}], {bound(i)}" for i, n in enumerate(P.names)]
+    codes = ["SINGULAR_PHI_M", "SINGULAR_PHI_R"]
+    conditions = [f"{i} {n} [{u}], status {codes[i] if i < 2 else 'SINGULAR_OTHER'}" for i, (n, u) in
+                  enumerate(zip(signals["margins"]["names"], signals["margins"]["units"]))]
+    c_list = lambda values: ", ".join(values)  # noqa: E731
+    return {"name": name, "NAME": name.upper(), "version": interface["mm_casadi_version"],
+            "casadi_version": interface["casadi_version"], "variant": interface["variant"],
+            "trajectory": interface["trajectory"], "nq": dims["nq"], "nz": dims["nz"], "ny": dims["ny"],
+            "nx": dims["nx"], "np": dims["np"], "ncond": dims["n_conditions"], "np_model": P.n_model,
+            "p_kp": P.kp.start, "p_kd": P.kd.start, "p_thresholds": P.thresholds.start,
+            "max_delay": dims["max_delay"], "status": c_api.status_defines(name),
+            "signals": _comment_lines(lines), "parameters": _comment_lines(parameters),
+            "conditions": _comment_lines(conditions),
+            "defaults": c_list(repr(float(v)) for v in P.defaults),
+            "lower": c_list("-INFINITY" if not np.isfinite(v) else repr(float(v)) for v in P.lower),
+            "strict": c_list(str(int(s)) for s in P.strict),
+            "parameter_names": c_list(f'"{n}"' for n in P.names)}
+
+
+def generate(controller, trajectory, out_dir, parametric: bool = False) -> GeneratedCode:
+    """Write the C code of ``controller``, its C API, its description and a CMake project.
 
     Parameters
     ----------
     controller : DecouplingController
     trajectory : DesiredTrajectory
-        Compiled into ``<name>_desired`` and ``<name>_traj``.
+        Compiled into ``<name>_desired`` (the closed loops of ``<name>_simulate`` follow it).
     out_dir : path
         Created if missing; files are overwritten.
-    t_final, dt : float
-        Horizon and RK4 step of ``<name>_traj`` [s].
+    parametric : bool
+        Also make the payload (mass, position in the tool frame) and the link masses runtime
+        parameters (more operations per call); by default only the gains and thresholds are.
     """
     name = controller.robot.name
-    t_final, dt, steps = as_steps(t_final, dt)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    functions = _functions(controller, trajectory, dt, steps)
+    parameters, functions = _functions(controller, trajectory, parametric)
     cg = ca.CodeGenerator(f"{name}.c", _CODEGEN_OPTIONS)
     for f in functions.values():
         cg.add(f)
     cg.generate(str(out) + os.sep)
-    sizes = dict(nq=controller.robot.nq, nz=controller.robot.nz, ny=controller.outputs.ny,
-                 nx=controller.robot.nq + controller.robot.nz, steps=steps, dt=repr(float(dt)))
-    (out / f"{name}_api.h").write_text(c_api.api_header(name, sizes))
-    (out / f"{name}_api.c").write_text(c_api.api_source(name, sizes))
-    files = (f"{name}.c", f"{name}.h", f"{name}_api.c", f"{name}_api.h")
-    return GeneratedCode(name, out, files, functions, steps, float(dt))
+    interface = _interface(controller, trajectory, parametric, parameters, functions)
+    values = _template_values(interface)
+    (out / f"{name}_api.h").write_text(c_api.render(c_api.template("api.h.in"), values))
+    (out / f"{name}_api.c").write_text(c_api.render(c_api.template("api.c.in"), values))
+    (out / "CMakeLists.txt").write_text(c_api.render(c_api.template("CMakeLists.txt.in"), values))
+    (out / f"{name}_interface.json").write_text(json.dumps(interface, indent=1) + "\n")
+    files = (f"{name}.c", f"{name}.h", f"{name}_api.c", f"{name}_api.h", f"{name}_interface.json",
+             "CMakeLists.txt")
+    return GeneratedCode(name, out, files, functions, interface)
 
 
 @functools.lru_cache(maxsize=8)
@@ -144,12 +274,16 @@ def _compiler_version(cc: str) -> str:
         raise LibraryError(f"C compiler {cc!r} not usable: {exc}") from None
 
 
-def build_key(generated: GeneratedCode, cc: str = "cc", flags=DEFAULT_FLAGS) -> str:
-    """Content hash of a build: generated C + CasADi version + compiler version + flags."""
+def _key(digest: str, casadi_version: str, compiler: str, flags) -> str:
     h = hashlib.sha256()
-    for part in (generated.digest(), ca.__version__, _compiler_version(cc), " ".join(flags)):
+    for part in (digest, casadi_version, compiler, " ".join(flags)):
         h.update(part.encode() + b"\0")
     return h.hexdigest()
+
+
+def build_key(generated: GeneratedCode, cc: str = "cc", flags=DEFAULT_FLAGS) -> str:
+    """Content hash of a build: generated files (C and description) + CasADi + compiler + flags."""
+    return _key(generated.digest(), ca.__version__, _compiler_version(cc), flags)
 
 
 def default_build_dir() -> Path:
@@ -166,6 +300,8 @@ def _sha256(path: Path) -> str:
 def build(generated: GeneratedCode, build_dir=None, cc: str = "cc", flags=DEFAULT_FLAGS) -> Path:
     """Compile ``generated`` into ``<build_dir>/<name>-<key>/`` with a manifest beside the library.
 
+    The manifest holds the generated description (``interface``), the toolchain, the
+    SHA-256 of every source and of the library, and the content hash ``key`` over all of it.
     An existing build with the same key is reused when it verifies (see :func:`verify`);
     otherwise it is compiled in a private staging directory and moved into place atomically.
     Safe when several processes build the same key at once: the first complete build wins, a
@@ -190,12 +326,11 @@ def build(generated: GeneratedCode, build_dir=None, cc: str = "cc", flags=DEFAUL
         run = subprocess.run(command, capture_output=True, text=True)
         if run.returncode != 0:
             raise LibraryError(f"{generated.name}: compiling failed ({' '.join(command)}):\n{run.stderr[-4000:]}")
-        manifest = {"model": generated.name, "key": key, "casadi_version": ca.__version__,
+        manifest = {"interface": generated.interface, "key": key, "casadi_version": ca.__version__,
                     "compiler": _compiler_version(cc), "flags": list(flags),
                     "sources": {f: _sha256(staging / f) for f in generated.files},
-                    "library": library.name, "library_sha256": _sha256(library),
-                    "traj_steps": generated.traj_steps, "dt": generated.dt}
-        (staging / "manifest.json").write_text(json.dumps(manifest, indent=2))
+                    "library": library.name, "library_sha256": _sha256(library)}
+        (staging / "manifest.json").write_text(json.dumps(manifest, indent=1))
         _install(staging, target, key)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
@@ -223,51 +358,111 @@ def _install(staging: Path, target: Path, key: str) -> None:
     raise LibraryError(f"{target}: could not install the build (concurrent builders kept failing)")
 
 
-@dataclass
-class Library:
-    """A loaded, verified shared library of one controller."""
-
-    name: str
-    path: Path
-    manifest: dict
-    cdll: ctypes.CDLL
-    functions: dict
-
-    def close(self) -> None:
-        """Forget the handle (the OS keeps the file mapped while ctypes objects live)."""
-        self.functions, self.cdll = {}, None
-
-
 def verify(build_path, expected_key: str | None = None, expected_name: str | None = None) -> dict:
     """Check a build directory without loading it; return its manifest.
 
     Raises
     ------
     LibraryError
-        Missing or unreadable manifest; another model or parameter set than expected (key
-        mismatch); built with another CasADi version; sources or library missing, truncated
-        or modified (SHA-256 against the manifest).
+        Missing or unreadable manifest; sources or library missing, truncated or modified
+        (SHA-256 against the manifest); a manifest edited after the build (its content hash
+        no longer matches, or its interface differs from the hashed description file);
+        another model or parameter set than expected (key or name mismatch); built with
+        another CasADi version.
     """
     directory = Path(build_path)
     try:
         manifest = json.loads((directory / "manifest.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise LibraryError(f"{directory}: no readable manifest.json ({exc})") from None
-    name = manifest.get("model", "?")
-    if expected_name is not None and name != expected_name:
-        raise LibraryError(f"{directory}: library of model {name!r}, expected {expected_name!r}")
-    if expected_key is not None and manifest.get("key") != expected_key:
-        raise LibraryError(f"{name}: stale library in {directory}: built from other code or "
-                           "parameters (content hash differs)")
-    if manifest.get("casadi_version") != ca.__version__:
-        raise LibraryError(f"{name}: library built with CasADi {manifest.get('casadi_version')}, "
-                           f"this is {ca.__version__}")
-    files = dict(manifest.get("sources", {}), **{manifest.get("library", ""): manifest.get("library_sha256")})
+        interface, sources = manifest["interface"], dict(manifest["sources"])
+        name = interface["model"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise LibraryError(f"{directory}: no readable manifest.json ({exc!r})") from None
+    files = dict(sources, **{str(manifest.get("library", "")): manifest.get("library_sha256")})
     for file, digest in files.items():
         path = directory / file
         if not file or not path.is_file() or _sha256(path) != digest:
-            raise LibraryError(f"{name}: {path} is missing, truncated or modified (SHA-256 mismatch)")
+            raise LibraryError(f"{name}: {path} is missing, truncated or modified (SHA-256 differs from the manifest)")
+    key = _key(_digest({f: (directory / f).read_bytes() for f in sources}), str(manifest.get("casadi_version")),
+               str(manifest.get("compiler")), manifest.get("flags", ()))
+    if manifest.get("key") != key:
+        raise LibraryError(f"{name}: {directory / 'manifest.json'} was edited: its content hash differs "
+                           "(toolchain, flags or key changed after the build)")
+    description = f"{name}_interface.json"
+    if description not in sources or json.loads((directory / description).read_text()) != interface:
+        raise LibraryError(f"{name}: {directory / 'manifest.json'} was edited: its interface differs "
+                           f"from the hashed {description}")
+    if expected_name is not None and name != expected_name:
+        raise LibraryError(f"{directory}: library of model {name!r}, expected {expected_name!r}")
+    if expected_key is not None and key != expected_key:
+        raise LibraryError(f"{name}: stale library in {directory}: built from other code or "
+                           "parameters (content hash differs)")
+    if manifest["casadi_version"] != ca.__version__:
+        raise LibraryError(f"{name}: library built with CasADi {manifest['casadi_version']}, "
+                           f"this is {ca.__version__}")
     return manifest
+
+
+@dataclass(eq=False)
+class Library:
+    """A loaded, verified shared library of one controller.
+
+    Attributes
+    ----------
+    name : str
+    path : pathlib.Path
+        The build directory.
+    manifest : dict
+        As written by :func:`build`; ``manifest["interface"]`` describes the code.
+    cdll : ctypes.CDLL or None
+        ``None`` once :meth:`close` ran.
+    functions : dict
+        The C API's entry points with their ctypes signatures.
+    """
+
+    name: str
+    path: Path
+    manifest: dict
+    cdll: ctypes.CDLL | None
+    functions: dict
+
+    @property
+    def interface(self) -> dict:
+        return self.manifest["interface"]
+
+    @property
+    def closed(self) -> bool:
+        return self.cdll is None
+
+    def close(self) -> None:
+        """Unload the library (``dlclose``); every later call through it raises :class:`LibraryError`.
+
+        Only call it when no other thread is inside one of its functions.
+        """
+        if self.cdll is None:
+            return
+        import _ctypes
+
+        handle, self.cdll, self.functions = self.cdll._handle, None, {}
+        _ctypes.dlclose(handle)
+
+
+def _check_exports(cdll, interface: dict, name: str) -> None:
+    """The library's own sizes against its description: dimensions and every function's shapes."""
+    dims = interface["dimensions"]
+    keys = ("nq", "nz", "ny", "nx", "np", "n_conditions", "n_model_parameters", "max_delay")
+    exported = (ctypes.c_long * len(keys))()
+    function = cdll[f"{name}_dimensions"]
+    function.restype, function.argtypes = ctypes.c_int, [ctypes.POINTER(ctypes.c_long), ctypes.c_int]
+    function(exported, len(keys))
+    for key, value in zip(keys, exported):
+        if dims.get(key) != value:
+            raise LibraryError(f"{name}: the library exports {key} = {value}, its manifest says {dims.get(key)}")
+    for fname, shapes in interface["functions"].items():
+        got = c_api.bind_sizes(cdll, name, fname)
+        for side, want in (("in", list(shapes["inputs"].values())), ("out", list(shapes["outputs"].values()))):
+            if got[side] != want:
+                raise LibraryError(f"{name}: {name}_{fname} has {side}put shapes {got[side]} in the library, "
+                                   f"{want} in its manifest")
 
 
 def load(build_path, expected_key: str | None = None, expected_name: str | None = None) -> Library:
@@ -276,17 +471,47 @@ def load(build_path, expected_key: str | None = None, expected_name: str | None 
     Raises
     ------
     LibraryError
-        As :func:`verify`; or a binary that cannot be loaded, or whose integer/real sizes
-        differ from ctypes' declarations.
+        As :func:`verify`; or a binary that cannot be loaded, whose integer/real sizes differ
+        from ctypes' declarations, whose exported dimensions or function shapes differ from
+        its manifest, or whose law does not reproduce the manifest's probe value.
     """
     manifest = verify(build_path, expected_key, expected_name)
-    directory, name = Path(build_path), manifest["model"]
+    directory, interface = Path(build_path), manifest["interface"]
+    name = interface["model"]
     library = directory / manifest["library"]
     try:
         cdll = ctypes.CDLL(str(library))
         functions = c_api.bind(cdll, name)
     except (OSError, AttributeError) as exc:
         raise LibraryError(f"{name}: cannot load {library}: {exc}") from None
-    if functions["casadi_int_size"]() != 8 or functions["casadi_real_size"]() != 8:
-        raise LibraryError(f"{name}: {library} was built with other casadi_int/casadi_real sizes")
-    return Library(name, directory, manifest, cdll, functions)
+    loaded = Library(name, directory, manifest, cdll, functions)
+    try:
+        if functions["casadi_int_size"]() != 8 or functions["casadi_real_size"]() != 8:
+            raise LibraryError(f"{name}: {library} was built with other casadi_int/casadi_real sizes")
+        try:
+            _check_exports(cdll, interface, name)
+        except AttributeError as exc:
+            raise LibraryError(f"{name}: {library} lacks an export its manifest describes: {exc}") from None
+        probe = interface["probe"]
+        u, margins = probe_law(loaded, probe, np.array(interface["parameters"]["defaults"]))
+        if not np.allclose(u, probe["u"], rtol=1e-9, atol=1e-12 * np.abs(probe["u"]).max()):
+            raise LibraryError(f"{name}: the library's law at the manifest's probe state gives {u.tolist()}, "
+                               f"the manifest says {probe['u']} (another model in this build?)")
+    except LibraryError:
+        loaded.close()
+        raise
+    return loaded
+
+
+def probe_law(library: Library, probe: dict, p) -> tuple:
+    """``(u, margins)`` of the library's law at the probe state of a manifest, with parameters ``p``."""
+    dp = ctypes.POINTER(ctypes.c_double)
+    args = [np.ascontiguousarray(probe[k], dtype=float) for k in ("q", "z", "yd", "yd_dot", "yd_ddot")]
+    p = np.ascontiguousarray(p, dtype=float)
+    dims = library.interface["dimensions"]
+    u, margins = np.full(dims["nz"], np.nan), np.full(dims["n_conditions"], np.nan)
+    status = library.functions["control"](*(a.ctypes.data_as(dp) for a in args), p.ctypes.data_as(dp),
+                                          u.ctypes.data_as(dp), margins.ctypes.data_as(dp))
+    if status != c_api.STATUS["OK"]:
+        raise LibraryError(f"{library.name}: the law refused the manifest's probe state (status {status})")
+    return u, margins

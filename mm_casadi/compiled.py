@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import ctypes
+import os
 import tempfile
 import threading
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -11,61 +13,186 @@ from . import codegen
 from .c_api import STATUS
 from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError
 from .results import SimulationResult, SingularityEvent
+from .runtime import PayloadArm, RuntimeParameters, regularity_policy
+from .sampled import _alpha, _delay, sampling_grid
 from .trajectories import paper_trajectory
-from .validation import as_batch, as_vector
+from .validation import as_batch, as_positive, as_steps, as_vector
 
 __all__ = ["CompiledController", "compile_controller"]
 
 _CODE_NAMES = {v: k for k, v in STATUS.items()}
-_CONDITION = {STATUS["SINGULAR_PHI_M"]: "det_Phi_m", STATUS["SINGULAR_PHI_R"]: "det_Phi_r"}
+_SINGULAR = {STATUS["SINGULAR_PHI_M"], STATUS["SINGULAR_PHI_R"], STATUS["SINGULAR_OTHER"]}
 
 
 def _ptr(array: np.ndarray):
     return array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
+class _Closed(dict):
+    """The functions of a closed library: every lookup raises."""
+
+    def __init__(self, name: str):
+        super().__init__()
+        self.name = name
+
+    def __missing__(self, key):
+        raise LibraryError(f"{self.name}: the library was closed")
+
+
+def _available_memory() -> int:
+    """Bytes of physical memory available now (half of it when unknown)."""
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover
+        return 1 << 30
+
+
 class CompiledController:
     """A :class:`DecouplingController` compiled to C; same law, same arguments, no Python in the loop.
 
-    Build it with :func:`compile_controller`. Every method validates its arguments (shapes,
-    dtypes, finiteness) before any pointer reaches C, and turns the C status codes into
-    :class:`SingularConfigurationError` or :class:`LibraryError`. Calls are reentrant: one
-    instance may be used from many threads at once (ctypes releases the GIL during the call).
+    Build it with :func:`compile_controller`, or load a build with :meth:`from_build`. Every
+    method validates its arguments (shapes, dtypes, finiteness) before any pointer reaches
+    C, and turns the C status codes into :class:`SingularConfigurationError`,
+    ``ValueError`` or :class:`LibraryError`. Calls are reentrant: one instance may be used
+    from many threads at once (ctypes releases the GIL during the call).
+
+    Parameters
+    ----------
+    controller : DecouplingController or None
+        Checked against the library (model name, signal names and sizes, and the law at the
+        manifest's probe state with this controller's gains): a mismatch raises
+        :class:`LibraryError`. Its gains and thresholds (and, for a parametric library, its
+        link masses and payload) become :attr:`p`.
+    trajectory : DesiredTrajectory or None
+        The trajectory compiled into the library, for reference.
+    library : codegen.Library
 
     Attributes
     ----------
-    controller : DecouplingController
-    trajectory : DesiredTrajectory
-        The trajectory compiled into :meth:`simulate`.
-    library : codegen.Library
-        The loaded library and its manifest.
+    p : numpy.ndarray
+        The runtime parameter vector every call uses (read-only; see :meth:`with_parameters`).
+    parameters : RuntimeParameters
+        Its layout: names, units, defaults, bounds.
+    interface : dict
+        The library's description (dimensions, signals, units, policy).
     """
 
-    def __init__(self, controller, trajectory, library: codegen.Library):
+    def __init__(self, controller, trajectory, library: codegen.Library, p=None):
         self.controller, self.trajectory, self.library = controller, trajectory, library
-        self._f = library.functions
-        self._Kp = np.ascontiguousarray(controller.Kp, dtype=float)
-        self._Kd = np.ascontiguousarray(controller.Kd, dtype=float)
-        self._gains = np.concatenate([self._Kp, self._Kd])
-        self._gains_address = self._gains.ctypes.data
+        self.interface = interface = library.interface
+        self.parameters = RuntimeParameters.from_dict(interface["parameters"])
+        dims = interface["dimensions"]
+        self.nq, self.nz, self.ny, self.ncond = dims["nq"], dims["nz"], dims["ny"], dims["n_conditions"]
+        self.conditions = tuple(interface["regularity_policy"]["conditions"])
+        signals = interface["signals"]
+        self._names = SimpleNamespace(nq=self.nq, q_names=tuple(signals["q"]["names"]),
+                                      z_names=tuple(signals["z"]["names"]))
+        if p is None:
+            p = self.parameters.defaults if controller is None else self._check_controller(controller)
+        self._p = self.parameters.check(p)
+        self._p.flags.writeable = False
         self._local = threading.local()  # per-thread buffers of the fast path
-        self._threshold = float(controller.singularity_threshold)
-        self.nq, self.nz, self.ny = controller.robot.nq, controller.robot.nz, controller.outputs.ny
-        self.traj_steps, self.dt = int(library.manifest["traj_steps"]), float(library.manifest["dt"])
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def from_build(cls, path) -> "CompiledController":
+        """Load a build directory (made by :func:`compile_controller` or :func:`codegen.build`)
+        without the CasADi model: sizes, names and defaults come from its manifest."""
+        return cls(None, None, codegen.load(path))
+
+    def _check_controller(self, controller) -> np.ndarray:
+        """The controller's parameter vector, after checking it describes this library's model."""
+        robot, interface, signals = controller.robot, self.interface, self.interface["signals"]
+        mine = {"model": robot.name, "q": list(robot.q_names), "z": list(robot.z_names),
+                "u": list(robot.u_names), "y": list(controller.outputs.labels)}
+        theirs = {"model": interface["model"], **{k: signals[k]["names"] for k in ("q", "z", "u", "y")}}
+        for key in mine:
+            if mine[key] != theirs[key]:
+                raise LibraryError(f"{self.library.name}: controller and library differ in {key}: "
+                                   f"{mine[key]} vs {theirs[key]}")
+        conditions, thresholds = regularity_policy(controller)
+        if list(conditions) != list(self.conditions):
+            raise LibraryError(f"{self.library.name}: controller and library have other regularity "
+                               f"conditions: {list(conditions)} vs {list(self.conditions)}")
+        P = self.parameters
+        changes = {"Kp": controller.Kp, "Kd": controller.Kd, "thresholds": thresholds}
+        arm = robot.arm
+        if P.n_model:
+            if isinstance(arm, PayloadArm):
+                changes.update(payload_mass=arm.mass, payload_position=arm.position)
+                arm = arm.arm
+            changes.update({n: getattr(arm, n) for n in P.names[4:P.n_model] if hasattr(arm, n)})
+        p = P.vector(**changes)
+        probe = interface["probe"]
+        u, _ = codegen.probe_law(self.library, probe, p)
+        u_python = np.asarray(controller.law(*(np.asarray(probe[k]) for k in ("q", "z", "yd", "yd_dot", "yd_ddot"))),
+                              dtype=float).ravel()
+        if not np.allclose(u, u_python, rtol=1e-9, atol=1e-12 * np.abs(u_python).max()):
+            raise LibraryError(f"{self.library.name}: the library's law differs from the controller's at the "
+                               f"probe state ({u.tolist()} vs {u_python.tolist()}): built for another model or "
+                               "parameter set")
+        return p
+
+    def with_parameters(self, **changes) -> "CompiledController":
+        """The same library with some runtime parameters changed (no code generation, no compiling).
+
+        Keys are names of :attr:`parameters` (``payload_mass``, ``m2``, ``Kp_X``, ...) or
+        ``Kp``, ``Kd`` (scalar or one per output), ``thresholds``, ``payload_position``.
+        The result has no ``controller``: its law is the library's at the new ``p``.
+        """
+        return CompiledController(None, self.trajectory, self.library, self.parameters.vector(self._p, **changes))
 
     @property
     def name(self) -> str:
         return self.library.name
 
-    def _raise(self, status: int, margins, row=None, time=None):
+    @property
+    def p(self) -> np.ndarray:
+        return self._p
+
+    @property
+    def _f(self):
+        return self.library.functions if not self.library.closed else _Closed(self.name)
+
+    def close(self) -> None:
+        """Unload the library; every later call raises :class:`LibraryError`. Only call it when
+        no other thread is inside one of this library's functions."""
+        self.library.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ------------------------------------------------------------------ errors
+
+    def _parameter_error(self, p, where: str = "") -> ValueError:
+        try:
+            self.parameters.check(p)
+        except ValueError as exc:
+            return ValueError(f"{self.name}: {exc}{where}")
+        return ValueError(f"{self.name}: the C API refused the parameters{where}")
+
+    def _singular(self, status: int, margins, p, time=None, row=None) -> SingularConfigurationError:
+        thresholds = np.asarray(p)[self.parameters.thresholds]
+        i = status - STATUS["SINGULAR_PHI_M"] if status != STATUS["SINGULAR_OTHER"] else next(
+            (k for k in range(2, self.ncond) if not abs(margins[k]) >= thresholds[k]), 2)
+        error = SingularConfigurationError(self.conditions[i], float(margins[i]), float(thresholds[i]), time,
+                                           self.name)
+        error.row = row
+        if row is not None:
+            error.args = (error.args[0] + f" (row {row})",)
+        return error
+
+    def _raise(self, status: int, margins, p=None, row=None):
+        p = self._p if p is None else p
         where = "" if row is None else f" (row {row})"
-        if status in _CONDITION:
-            condition = _CONDITION[status]
-            value = margins[0] if condition == "det_Phi_m" else margins[1]
-            error = SingularConfigurationError(condition, float(value), self._threshold, time, self.name)
-            error.row = row
-            error.args = (error.args[0] + where,)
-            raise error
+        if status in _SINGULAR:
+            raise self._singular(status, margins, p, row=row)
+        if status == STATUS["BAD_PARAMETER"]:
+            raise self._parameter_error(p, where)
         if status == STATUS["NONFINITE_INPUT"]:
             raise ValueError(f"{self.name}: non-finite input{where}")
         if status == STATUS["NONFINITE_OUTPUT"]:
@@ -74,21 +201,24 @@ class CompiledController:
         raise LibraryError(f"{self.name}: C call failed with status {status} "
                            f"({_CODE_NAMES.get(status, 'unknown')}){where}")
 
+    # ------------------------------------------------------------------ the law
+
     def _buffers(self):
         try:
             return self._local.buffers
         except AttributeError:
-            packed, out = np.empty(self.nq + self.nz + 3 * self.ny), np.empty(self.nz + 2)
+            packed, out = np.empty(self.nq + self.nz + 3 * self.ny), np.empty(self.nz + self.ncond)
             self._local.buffers = (packed, out, packed.ctypes.data, out.ctypes.data)
             return self._local.buffers
 
     def torque(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
-        """``u`` (nz,) for one state, as :meth:`DecouplingController.torque`.
+        """``u`` (nz,) for one state, as :meth:`DecouplingController.torque`, with :attr:`p`.
 
         The fast path packs 1-D inputs of the right lengths into a per-thread buffer for one C
         call, which checks finiteness and regularity itself; anything else, and any non-OK
         status, goes through the fully validated path for a precise error.
         """
+        control = self._f["control_packed"]
         packed, out, packed_address, out_address = self._buffers()
         try:
             if (len(q) != self.nq or len(z) != self.nz or len(yd) != self.ny
@@ -97,37 +227,49 @@ class CompiledController:
             np.concatenate((q, z, yd, yd_dot, yd_ddot), out=packed)
         except (TypeError, ValueError):
             return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
-        if self._f["control_packed"](packed_address, self._gains_address, self._threshold, out_address):
+        if control(packed_address, self._p.ctypes.data, out_address):
             return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
         return out[:self.nz].copy()
 
     def _torque_checked(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
         args = [as_vector("q", q, self.nq), as_vector("z", z, self.nz), as_vector("yd", yd, self.ny),
                 as_vector("yd_dot", yd_dot, self.ny), as_vector("yd_ddot", yd_ddot, self.ny)]
-        u, margins = np.empty(self.nz), np.empty(2)
-        status = self._f["control"](*(_ptr(a) for a in args), _ptr(self._Kp), _ptr(self._Kd),
-                                    self._threshold, _ptr(u), _ptr(margins))
+        u, margins = np.empty(self.nz), np.empty(self.ncond)
+        status = self._f["control"](*(_ptr(a) for a in args), _ptr(self._p), _ptr(u), _ptr(margins))
         if status != STATUS["OK"]:
             self._raise(status, margins)
         return u
 
-    def torque_batch(self, Q, Z, YD, YD_DOT, YD_DDOT) -> np.ndarray:
+    def torque_batch(self, Q, Z, YD, YD_DOT, YD_DDOT, P=None) -> np.ndarray:
         """``U`` (N, nz) for N states in one C call; inputs are arrays with N rows.
+
+        Parameters
+        ----------
+        P : array_like, optional
+            Runtime parameters: one vector (np,) for all rows, or one row per state (N, np)
+            (e.g. a Monte Carlo study of payloads through one library). :attr:`p` by default.
 
         Raises
         ------
         SingularConfigurationError
             For the first singular row (its index in ``.row``).
+        ValueError
+            A bad argument, or a parameter row out of bounds (named, with its row).
         """
         named = (("Q", Q, self.nq), ("Z", Z, self.nz), ("YD", YD, self.ny), ("YD_DOT", YD_DOT, self.ny),
                  ("YD_DDOT", YD_DDOT, self.ny))
         n = as_batch("Q", Q, self.nq, check_finite=False).shape[0]
         # finiteness is checked row by row in C; the precise message comes from Python on failure
         Q, Z, *desired = (as_batch(k, v, c, n, check_finite=False) for k, v, c in named)
-        U, margins, status = np.empty((n, self.nz)), np.empty((n, 2)), np.empty(n, dtype=np.intc)
-        failed = self._f["law_batch"](n, _ptr(Q), _ptr(Z), *(_ptr(d) for d in desired), _ptr(self._Kp),
-                                      _ptr(self._Kd), self._threshold, _ptr(U), _ptr(margins),
-                                      status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        if P is None:
+            P, stride = self._p, 0
+        elif np.ndim(P) == 1:
+            P, stride = as_vector("P", P, self.parameters.size), 0
+        else:
+            P, stride = as_batch("P", P, self.parameters.size, n, check_finite=False), self.parameters.size
+        U, margins, status = np.empty((n, self.nz)), np.empty((n, self.ncond)), np.empty(n, dtype=np.intc)
+        failed = self._f["law_batch"](n, _ptr(Q), _ptr(Z), *(_ptr(d) for d in desired), _ptr(P), stride,
+                                      _ptr(U), _ptr(margins), status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
         if failed < 0:
             raise LibraryError(f"{self.name}: law_batch refused its arguments (status {-failed})")
         if failed:
@@ -135,8 +277,19 @@ class CompiledController:
             if status[row] == STATUS["NONFINITE_INPUT"]:
                 for k, v, c in named:
                     as_batch(k, v, c, n)  # raises, naming the argument, row and column
-            self._raise(int(status[row]), margins[row], row=row)
+            self._raise(int(status[row]), margins[row], P[row] if stride else P, row=row)
         return U
+
+    # ------------------------------------------------------------------ margins, outputs
+
+    def conditions_batch(self, X) -> np.ndarray:
+        """The regularity margins (N, n_conditions) of N states ``X`` (N, nq + nz), as the law checks them."""
+        X = as_batch("X", X, self.nq + self.nz)
+        out = np.empty((X.shape[0], self.ncond))
+        status = self._f["conditions_batch"](X.shape[0], _ptr(X), _ptr(out))
+        if status != STATUS["OK"]:
+            self._raise(status, (np.nan,) * self.ncond)
+        return out
 
     def margins_batch(self, Q, sigma_min: bool = True, with_Phi: bool = False) -> dict:
         """Regularity margins of N configurations in one C call.
@@ -163,7 +316,7 @@ class CompiledController:
         def failed(status):
             if status == STATUS["NONFINITE_INPUT"]:
                 as_batch("Q", given, self.nq)  # raises, naming the row and column
-            self._raise(status, (np.nan, np.nan))
+            self._raise(status, (np.nan,) * self.ncond)
         if not (sigma_min or with_Phi):
             status = self._f["dets_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r))
             if status != STATUS["OK"]:
@@ -183,61 +336,104 @@ class CompiledController:
             out["Phi"] = Phi.transpose(0, 2, 1)  # C writes each Φ column-major
         return out
 
-    def simulate(self, q0, z0, t0: float = 0.0):
-        """The compiled RK4 closed loop from ``(q0, z0)`` at ``t0`` (``traj_steps`` steps of ``dt``).
+    # ------------------------------------------------------------------ closed loop
+
+    def simulate(self, q0, z0, t_final: float = 10.0, dt: float = 1e-3, t0: float = 0.0,
+                 control_period=None, delay: int = 0, predictor=None, output_dt=None,
+                 max_output_bytes=None) -> SimulationResult:
+        """The closed loop along the compiled trajectory, integrated in C (RK4, a loop).
+
+        Parameters
+        ----------
+        t_final, dt : float
+            Duration and step [s]; horizon, step and :attr:`p` are runtime arguments of the C
+            loop, whose memory is that of the requested output only.
+        control_period, delay, predictor : optional
+            Sampled-data control as in :func:`mm_casadi.simulate` (then the RK4 step is
+            ``min(dt, control_period)``); by default the law is evaluated at every RK4 stage.
+        output_dt : float, optional
+            Output sample time [s], a multiple of ``dt`` (default ``dt``).
+        max_output_bytes : int, optional
+            Refuse a request whose output (and its post-processing) needs more memory than
+            this; default: half the memory available now.
 
         Returns
         -------
         SimulationResult
-            ``method == "compiled_rk4"``; stops at the first singular or non-finite step with
-            ``event`` set, like :func:`mm_casadi.simulate`.
+            ``method`` ``"compiled_rk4"`` or ``"compiled_sampled_rk4"``; stops at the first
+            singular or non-finite step with ``event`` set, like :func:`mm_casadi.simulate`.
 
         Raises
         ------
         SingularConfigurationError
             The initial state is already singular.
+        ValueError
+            Bad arguments, or an output that would not fit in ``max_output_bytes``.
         """
+        nx = self.nq + self.nz
         x0 = np.concatenate([as_vector("q0", q0, self.nq), as_vector("z0", z0, self.nz)])
         t0 = float(as_vector("t0", [t0], 1)[0])
-        nx = self.nq + self.nz
-        start = self.margins_batch(x0[None, :self.nq], sigma_min=False)
-        self.controller.check_regular(start["det_Phi_m"][0], start["det_Phi_r"][0], time=t0)
-        XT, det_m, det_r = np.empty((self.traj_steps, nx + 1)), np.empty(self.traj_steps), np.empty(self.traj_steps)
-        n_valid = ctypes.c_long(0)
-        status = self._f["simulate"](_ptr(x0), t0, self._threshold, _ptr(XT), _ptr(det_m), _ptr(det_r),
-                                     ctypes.byref(n_valid))
-        k = n_valid.value
-        event = None
-        if status in _CONDITION:
-            condition = _CONDITION[status]
-            value = det_m[k] if condition == "det_Phi_m" else det_r[k]
-            event = SingularityEvent.singular(condition, XT[k, nx], value, self._threshold, self.name)
+        if control_period is None:
+            if delay or predictor is not None:
+                raise ValueError("delay and predictor need a control_period")
+            t_final, h, n_steps = as_steps(t_final, dt)
+            substeps, decimation, alpha, delay = 0, 1, 0.0, 0
+        else:
+            alpha, delay = _alpha(predictor), _delay(delay)
+            if delay > codegen.MAX_DELAY:
+                raise ValueError(f"delay must be <= {codegen.MAX_DELAY} samples, got {delay}")
+            n_periods, substeps, h, decimation = sampling_grid(t_final, dt, control_period)
+            n_steps = n_periods * substeps
+        if output_dt is not None:
+            factor = as_positive("output_dt", output_dt) / (h * decimation)
+            if abs(factor - round(factor)) > 1e-9 * factor or round(factor) < 1:
+                raise ValueError(f"output_dt ({output_dt}) must be a whole multiple of dt ({h * decimation})")
+            decimation *= round(factor)
+        rows = n_steps // decimation + 1
+        per_row = 8 * (2 * (nx + 1 + self.nz + self.ncond) + 3 * nx + 10 * self.ny + self.ny ** 2 + 8)
+        limit = _available_memory() // 2 if max_output_bytes is None else int(max_output_bytes)
+        if rows * per_row > limit:
+            raise ValueError(f"{self.name}: the requested output has {rows:,} rows, about "
+                             f"{rows * per_row / 2**30:.3g} GiB with its post-processing, more than the "
+                             f"{limit / 2**30:.3g} GiB allowed: pass output_dt to keep fewer rows")
+        start = self.conditions_batch(x0[None, :])[0]
+        thresholds = self._p[self.parameters.thresholds]
+        for i, (value, threshold) in enumerate(zip(start, thresholds)):
+            if not abs(value) >= threshold:
+                raise SingularConfigurationError(self.conditions[i], float(value), float(threshold), t0, self.name)
+        XT, U, M = np.empty((rows, nx + 1)), np.empty((rows, self.nz)), np.empty((rows, self.ncond))
+        n_rows, t_stop, stop_margins = ctypes.c_long(0), ctypes.c_double(0.0), np.full(self.ncond, np.nan)
+        status = self._f["simulate"](_ptr(x0), t0, h, n_steps, substeps, delay, alpha, decimation, _ptr(self._p),
+                                     rows, _ptr(XT), _ptr(U), _ptr(M), ctypes.byref(n_rows), ctypes.byref(t_stop),
+                                     _ptr(stop_margins))
+        k, t_event, event = n_rows.value, t_stop.value, None
+        if status in _SINGULAR:
+            error = self._singular(status, stop_margins, self._p, time=t_event)
+            event = SingularityEvent.singular(error.condition, t_event, error.value, error.threshold, self.name)
         elif status == STATUS["NONFINITE_OUTPUT"]:
-            event = SingularityEvent("integrator_failure", float(t0 + (k + 1) * self.dt), float("nan"),
-                                     f"{self.name}: non-finite state after t = {t0 + k * self.dt:.6g} s")
+            event = SingularityEvent("integrator_failure", t_event, float("nan"),
+                                     f"{self.name}: non-finite state or input at t = {t_event:.6g} s")
         elif status != STATUS["OK"]:
-            self._raise(status, (np.nan, np.nan))
-        X = np.vstack([x0, XT[:k, :nx]])
-        t = np.r_[t0, XT[:k, nx]]
-        return self._result(t, X, event)
+            self._raise(status, stop_margins)
+        method = "compiled_rk4" if control_period is None else "compiled_sampled_rk4"
+        return self._result(XT[:k, nx], XT[:k, :nx], U[:k], method, event)
 
-    def _result(self, t, X, event):
+    def _result(self, t, X, U, method, event):
         """The :class:`SimulationResult` of sampled states, every quantity evaluated in C."""
         n, Q, Z = t.size, np.ascontiguousarray(X[:, :self.nq]), np.ascontiguousarray(X[:, self.nq:])
         Y, desired = np.empty((n, self.ny)), [np.empty((n, self.ny)) for _ in range(3)]
         for status in (self._f["outputs_batch"](n, _ptr(Q), _ptr(Y)),
                        self._f["desired_batch"](n, _ptr(np.ascontiguousarray(t)), *(_ptr(d) for d in desired))):
             if status != STATUS["OK"]:
-                self._raise(status, (np.nan, np.nan))
+                self._raise(status, (np.nan,) * self.ncond)
         margins = self.margins_batch(Q, sigma_min=False, with_Phi=True)
-        U = self.torque_batch(Q, Z, *desired)  # every kept state is regular
         y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)
-        return SimulationResult.assemble(self.controller.robot, t, X, Y, y_dot, desired[0], desired[1], U,
-                                         margins["det_Phi_m"], margins["det_Phi_r"], "compiled_rk4", event)
+        return SimulationResult.assemble(self._names, t, X, Y, y_dot, desired[0], desired[1], U,
+                                         margins["det_Phi_m"], margins["det_Phi_r"], method, event)
 
 
-def compile_controller(controller, trajectory=None, build_dir=None, t_final: float = 10.0,
-                       dt: float = 1e-3, cc: str = "cc", flags=codegen.DEFAULT_FLAGS) -> CompiledController:
+def compile_controller(controller, trajectory=None, build_dir=None, parametric: bool = False,
+                       cc: str = "cc", flags=codegen.DEFAULT_FLAGS) -> CompiledController:
     """Generate, build (or reuse by content hash) and load ``controller`` as C.
 
     Parameters
@@ -247,8 +443,9 @@ def compile_controller(controller, trajectory=None, build_dir=None, t_final: flo
         Compiled into :meth:`CompiledController.simulate`; the paper's by default.
     build_dir : path, optional
         Root of the keyed builds; :func:`codegen.default_build_dir` by default.
-    t_final, dt : float
-        Horizon and RK4 step of the compiled trajectory [s].
+    parametric : bool
+        Make the payload and link masses runtime parameters too (see :func:`codegen.generate`);
+        gains and thresholds always are.
 
     Raises
     ------
@@ -257,7 +454,7 @@ def compile_controller(controller, trajectory=None, build_dir=None, t_final: flo
     """
     trajectory = trajectory or paper_trajectory()
     with tempfile.TemporaryDirectory(prefix="mm_casadi_gen_") as tmp:
-        generated = codegen.generate(controller, trajectory, tmp, t_final=t_final, dt=dt)
+        generated = codegen.generate(controller, trajectory, tmp, parametric=parametric)
         key = codegen.build_key(generated, cc, flags)
         directory = codegen.build(generated, build_dir, cc, flags)
     library = codegen.load(directory, expected_key=key, expected_name=controller.robot.name)

@@ -34,12 +34,13 @@ def test_cli_rejects_bad_options_with_a_message(tmp_path, capsys):
         main(["simulate", "--out", str(tmp_path), "--kp", "abc"])
 
 
-def test_cli_codegen_writes_current_sources_and_refuses_bad_steps(tmp_path, capsys):
+def test_cli_codegen_writes_current_sources_and_a_parametric_variant(tmp_path, capsys):
     assert main(["codegen", "--out", str(tmp_path)]) == 0
     committed = NOTEBOOKS.parent / "codegen" / "rtr_unicycle.c"
     assert (tmp_path / "rtr_unicycle.c").read_bytes() == committed.read_bytes()
-    assert main(["codegen", "--out", str(tmp_path), "--dt", "0"]) == 2
-    assert "dt" in capsys.readouterr().err
+    assert main(["codegen", "--out", str(tmp_path / "p"), "--parametric"]) == 0
+    interface = json.loads((tmp_path / "p" / "rtr_unicycle_interface.json").read_text())
+    assert interface["variant"] == "parametric" and "payload_mass" in interface["parameters"]["names"]
 
 
 def test_cli_simulate_exits_3_on_a_singular_motion_after_writing_it(tmp_path, capsys):
