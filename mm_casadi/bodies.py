@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["RigidBody", "rot_x", "rot_y", "rot_z", "rotation_matrix", "kinetic_energy",
+__all__ = ["RigidBody", "rot_x", "rot_y", "rot_z", "rot_axis", "rotation_matrix", "kinetic_energy",
            "potential_energy"]
 
 
@@ -28,16 +28,36 @@ def rot_y(angle) -> ca.SX:
     return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
 
 
+def rot_axis(axis, angle) -> ca.SX:
+    """Rotation matrix about the unit vector ``axis`` by ``angle`` [rad] (Rodrigues)."""
+    k = ca.DM(np.asarray(axis, dtype=float).reshape(3, 1))
+    K = ca.skew(k)
+    return ca.DM.eye(3) + ca.sin(angle) * K + (1 - ca.cos(angle)) * ca.mtimes(K, K)
+
+
 _ELEMENTARY = {"x": rot_x, "y": rot_y, "z": rot_z}
 _AXIS = {"x": 0, "y": 1, "z": 2}
 
 
+def _element(axis, angle):
+    """``(R, e)`` of one chain element: its rotation and its axis in the rotated frame
+    (``e`` is ``None`` for a fixed rotation, whose "angle" slot holds the 3×3 matrix)."""
+    if isinstance(axis, str) and axis in _ELEMENTARY:
+        e = ca.SX.zeros(3)
+        e[_AXIS[axis]] = 1
+        return _ELEMENTARY[axis](angle), e
+    if isinstance(axis, str) and axis == "fixed":
+        return ca.DM(np.asarray(angle, dtype=float)), None
+    return rot_axis(axis, angle), ca.DM(np.asarray(axis, dtype=float).reshape(3, 1))
+
+
 def rotation_matrix(chain) -> ca.SX:
-    """World-from-body rotation of a chain ``((axis, angle), ...)`` of elementary rotations,
-    ``R = R_axis1(angle1) R_axis2(angle2) ...`` (each about the current body axis)."""
+    """World-from-body rotation of a chain of rotations, ``R = R_1 R_2 ...`` (each about the
+    current body axes). An element is ``(axis, angle)`` with axis ``"x"``, ``"y"``, ``"z"`` or
+    a unit 3-vector, or ``("fixed", R)`` with a constant 3×3 rotation matrix ``R``."""
     R = ca.SX.eye(3)
     for axis, angle in chain:
-        R = ca.mtimes(R, _ELEMENTARY[axis](angle))
+        R = ca.mtimes(R, _element(axis, angle)[0])
     return R
 
 
@@ -45,24 +65,26 @@ def _body_angular_velocity(chain, inertia, q, qdot) -> ca.SX:
     """Body-frame angular velocity of ``chain`` along ``qdot``, by the recursion
     ``ω_k = R_kᵀ ω_{k−1} + e_k α̇_k``.
 
-    When the inertia is symmetric about the last axis, the last ``R_nᵀ`` is skipped: it leaves
-    ``ωᵀ I ω`` unchanged and keeps e.g. a wheel's spin angle out of the dynamics' graph.
+    When the inertia is symmetric about the last (elementary) axis, the last ``R_nᵀ`` is
+    skipped: it leaves ``ωᵀ I ω`` unchanged and keeps e.g. a wheel's spin angle out of the
+    dynamics' graph.
     """
     omega = ca.SX.zeros(3)
     for k, (axis, angle) in enumerate(chain):
-        i = _AXIS[axis]
-        others = [j for j in range(3) if j != i]
-        symmetric = (inertia[others[0], others[0]] == inertia[others[1], others[1]]
-                     and not np.any(inertia - np.diag(np.diag(inertia))))
+        R, e = _element(axis, angle)
+        symmetric = False
+        if isinstance(axis, str) and axis in _AXIS:
+            others = [j for j in range(3) if j != _AXIS[axis]]
+            symmetric = (inertia[others[0], others[0]] == inertia[others[1], others[1]]
+                         and not np.any(inertia - np.diag(np.diag(inertia))))
         if not (k == len(chain) - 1 and symmetric):
-            omega = ca.mtimes(_ELEMENTARY[axis](angle).T, omega)
-        e = ca.SX.zeros(3)
-        e[i] = ca.jtimes(angle, q, qdot)
-        omega = omega + e
+            omega = ca.mtimes(R.T, omega)
+        if e is not None:
+            omega = omega + e * ca.jtimes(angle, q, qdot)
     return omega
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RigidBody:
     """One rigid body of a mechanism, posed by generalised coordinates.
 
@@ -77,8 +99,8 @@ class RigidBody:
     position : casadi.SX
         3-vector: world position of the mass centre [m], an expression of ``q``.
     rotations : tuple
-        World-from-body orientation as a chain ``((axis, angle), ...)`` of elementary
-        rotations (axis ``"x"``, ``"y"`` or ``"z"``, angle an expression of ``q``).
+        World-from-body orientation as a chain ``((axis, angle), ...)`` of rotations (see
+        :func:`rotation_matrix`; angles are expressions of ``q``).
     """
 
     name: str

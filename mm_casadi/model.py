@@ -5,9 +5,11 @@ from dataclasses import dataclass, field
 from types import SimpleNamespace
 
 import casadi as ca
+import numpy as np
 
 from .arms import Arm
 from .bodies import kinetic_energy, potential_energy
+from .errors import ModelError
 from .parameters import RobotParameters
 from .platforms import Platform
 
@@ -84,7 +86,7 @@ def preliminary_feedback(B_star, C_K, z, v):
     return v - ca.solve(B_star, ca.mtimes(C_K, z))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Dynamics:
     """CasADi Functions of the model (names ``<model>_<key>``).
 
@@ -113,7 +115,7 @@ class Dynamics:
     inverse: ca.Function
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MobileManipulator:
     """A nonholonomic mobile manipulator as SX graphs; build it with :func:`build_model`.
 
@@ -189,6 +191,51 @@ class MobileManipulator:
         return self.arm.end_effector_world(self.q_r, *self.platform.frame(self.q_m))
 
 
+def _random_states(arm, n_platform: int, nz: int, count: int, seed: int = 0):
+    """``count`` random ``(q, z, ż)``: angles on [−π, π], prismatic joints within their limits
+    (±0.3 m when unlimited), velocities ~ N(0, 1)."""
+    rng = np.random.default_rng(seed)
+    limits = np.where(np.isfinite(arm.joint_limits), arm.joint_limits, [[-np.pi, np.pi]])
+    for k, kind in enumerate(arm.joint_types):
+        if kind == "prismatic" and not np.all(np.isfinite(arm.joint_limits[k])):
+            limits[k] = (-0.3, 0.3)
+    for _ in range(count):
+        q = np.r_[rng.uniform(-np.pi, np.pi, n_platform), rng.uniform(limits[:, 0], limits[:, 1])]
+        yield q, rng.normal(size=nz), rng.normal(size=nz)
+
+
+def _verify_reduced_model(name, platform, arm, q, z, zdot, Q_star, u_inverse) -> None:
+    """Refuse a model whose inertia is singular, or whose platform declares an invariant
+    coordinate that the reduced dynamics do depend on (checked at random states).
+
+    Raises
+    ------
+    ModelError
+        Naming the auxiliary velocity without inertia, or the coordinate that is not invariant.
+    """
+    n = len(platform.coordinate_names)
+    terms = ca.Function("reduced_terms", [q, z, zdot], [Q_star, u_inverse])
+    z_names = tuple(platform.auxiliary_names) + tuple("d" + j for j in arm.joint_names)
+    rng = np.random.default_rng(1)
+    for q0, z0, w0 in _random_states(arm, n, z.numel(), 3):
+        Q0, u0 = (np.asarray(v, dtype=float) for v in terms(q0, z0, w0))
+        eigenvalues, vectors = np.linalg.eigh(0.5 * (Q0 + Q0.T))
+        if not eigenvalues[0] > 1e-9 * max(eigenvalues[-1], 1e-300):
+            weakest = z_names[int(np.argmax(np.abs(vectors[:, 0])))]
+            raise ModelError(f"{name}: the inertia matrix Q* is singular (smallest eigenvalue "
+                             f"{eigenvalues[0]:.3g}): no mass or inertia moves with {weakest!r}; "
+                             "give the links it moves a mass or an inertia about its axis")
+        for i in platform.invariant_coordinates:
+            q1 = q0.copy()
+            q1[i] = rng.uniform(-np.pi, np.pi)
+            Q1, u1 = (np.asarray(v, dtype=float) for v in terms(q1, z0, w0))
+            scale = 1e-9 * (1 + np.abs(Q0).max() + np.abs(u0).max())
+            if np.abs(Q1 - Q0).max() > scale or np.abs(u1 - u0).max() > scale:
+                raise ModelError(f"{name}: the platform declares {platform.coordinate_names[i]!r} "
+                                 "invariant, but the reduced dynamics depend on it; remove it from "
+                                 "invariant_coordinates")
+
+
 def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
                 params: RobotParameters | None = None) -> MobileManipulator:
     """Derive the full and reduced dynamics of ``arm`` on ``platform`` from the Lagrangian.
@@ -203,6 +250,12 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
         A C identifier; generated code is prefixed with it.
     gravity : float
         Gravitational acceleration [m/s^2].
+
+    Raises
+    ------
+    ModelError
+        The inertia matrix is singular (a joint moves no mass), or the platform declares an
+        invariant coordinate that the reduced dynamics depend on.
     """
     if not name.isidentifier():
         raise ValueError(f"model name must be a C identifier, got {name!r}")
@@ -247,6 +300,7 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
 
     # The reduced model does not depend on the platform's invariant coordinates: evaluate it
     # there at 0, which folds their sin/cos away (tests compare with the full model at random q).
+    _verify_reduced_model(name, platform, arm, q, z, zdot, Q_star, u_inverse)
     invariant = [q[i] for i in platform.invariant_coordinates]
     if invariant:
         Q_star, C_star, D_star, B_star, C_K, u_inverse = ca.substitute(

@@ -15,7 +15,7 @@ from .results import SimulationResult
 from .simulate import simulate
 from .trajectories import DesiredTrajectory, paper_trajectory
 
-__all__ = ["Scenario", "paper_robot", "paper_scenario"]
+__all__ = ["Scenario", "paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
 
 
 def paper_robot(**overrides) -> MobileManipulator:
@@ -40,6 +40,53 @@ def paper_robot(**overrides) -> MobileManipulator:
     platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd)
     arm = RTRArm(a=P.a, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3)
     return build_model("rtr_unicycle", platform, arm, P.g, params)
+
+
+def rtr_dh_rows(params: RobotParameters | None = None) -> list:
+    """The paper's RTR arm as standard DH rows (for :meth:`SerialArm.from_dh`, mount ``(a, 0, 0)``).
+
+    Joint 3's axis is DH ``z2 = −y1`` (α2 = π/2), so a positive θ3 pitches link 3 up, as in
+    :class:`RTRArm`. Links are the same uniform rods and column as :class:`RTRArm`'s.
+    """
+    P = params or RobotParameters()
+    return [
+        dict(name="theta1", type="revolute", mass=P.m1, com=(0, 0, 0), inertia=(P.I1, P.I1, P.I1)),
+        dict(name="theta2", type="prismatic", a=P.l2, alpha=np.pi / 2, mass=P.m2,
+             com=(-P.l2 / 2, 0, 0), inertia=(0, P.I2, P.I2)),
+        dict(name="theta3", type="revolute", a=P.l3, mass=P.m3, com=(-P.l3 / 2, 0, 0),
+             inertia=(0, P.I3, P.I3)),
+    ]
+
+
+def rtr_urdf(params: RobotParameters | None = None) -> str:
+    """The paper's RTR arm as URDF text (base link ``base``, tool link ``tool``), for
+    :meth:`SerialArm.from_urdf` with mount ``(a, 0, 0)``; ``examples/rtr_arm.urdf`` is its output."""
+    P = params or RobotParameters()
+
+    def link(name, mass=0.0, xyz=(0, 0, 0), inertia=(0, 0, 0)):
+        ixx, iyy, izz = inertia
+        return (f'  <link name="{name}">\n    <inertial>\n      <origin xyz="{xyz[0]!r} {xyz[1]!r} {xyz[2]!r}"/>\n'
+                f'      <mass value="{mass!r}"/>\n      <inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" '
+                f'iyz="0" izz="{izz!r}"/>\n    </inertial>\n  </link>\n')
+
+    def joint(name, kind, parent, child, xyz, axis=None, limits=None):
+        text = (f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/>\n'
+                f'    <child link="{child}"/>\n    <origin xyz="{xyz[0]!r} {xyz[1]!r} {xyz[2]!r}" rpy="0 0 0"/>\n')
+        if axis:
+            text += f'    <axis xyz="{axis}"/>\n'
+        if limits:
+            text += f'    <limit lower="{limits[0]!r}" upper="{limits[1]!r}" effort="100" velocity="10"/>\n'
+        return text + "  </joint>\n"
+
+    return ('<?xml version="1.0"?>\n<robot name="rtr_arm">\n'
+            + link("base") + link("link1", P.m1, inertia=(P.I1, P.I1, P.I1))
+            + link("link2", P.m2, (P.l2 / 2, 0.0, 0.0), (0.0, P.I2, P.I2))
+            + link("link3", P.m3, (P.l3 / 2, 0.0, 0.0), (0.0, P.I3, P.I3)) + link("tool")
+            + joint("theta1", "continuous", "base", "link1", (0.0, 0.0, 0.0), "0 0 1")
+            + joint("theta2", "prismatic", "link1", "link2", (0.0, 0.0, 0.0), "0 0 1", (-0.5, 0.5))
+            + joint("theta3", "revolute", "link2", "link3", (P.l2, 0.0, 0.0), "0 -1 0", (-np.pi, np.pi))
+            + joint("tool_joint", "fixed", "link3", "tool", (P.l3, 0.0, 0.0))
+            + "</robot>\n")
 
 
 @dataclass(frozen=True)

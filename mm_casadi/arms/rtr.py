@@ -12,7 +12,7 @@ from .base import Arm
 __all__ = ["RTRArm"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RTRArm(Arm):
     """The paper's RTR arm (Section 5), its base at ``(a, 0)`` in the platform frame.
 
@@ -41,13 +41,24 @@ class RTRArm(Arm):
     I3: float
 
     joint_names = ("theta1", "theta2", "theta3")
+    joint_types = ("revolute", "prismatic", "revolute")
     input_names = ("tau_1", "f_2", "tau_3")
 
-    def end_effector_local(self, q_r):
+    def frames(self, q_r):
         theta1, theta2, theta3 = q_r[0], q_r[1], q_r[2]
+        yaw = (("z", theta1),)
+        pitch = yaw + (("y", -theta3),)
         reach = self.l2 + self.l3 * ca.cos(theta3)
-        return ca.vertcat(self.a + reach * ca.cos(theta1), reach * ca.sin(theta1),
-                          theta2 + self.l3 * ca.sin(theta3))
+        c1, s1 = ca.cos(theta1), ca.sin(theta1)
+        return {
+            "base": (ca.vertcat(self.a, 0, 0), yaw),
+            "link2": (ca.vertcat(self.a, 0, theta2), yaw),
+            "link3": (ca.vertcat(self.a + self.l2 * c1, self.l2 * s1, theta2), pitch),
+            "tool": (ca.vertcat(self.a + reach * c1, reach * s1, theta2 + self.l3 * ca.sin(theta3)), pitch),
+        }
+
+    def describe_singularity(self) -> str:
+        return "for the RTR arm sin θ3 = 0 or l2 + l3 cos θ3 = 0"
 
     def bodies(self, q_r, origin, chain):
         theta1, theta2, theta3 = q_r[0], q_r[1], q_r[2]

@@ -40,3 +40,19 @@ class Platform:
         """World pose ``(origin 3-vector, rotation chain)`` of the platform frame X_p Y_p
         (chain as in :class:`RigidBody`)."""
         raise NotImplementedError
+
+    #: Index of the heading θ in q_m (platform frame yaw), or None.
+    heading_index: int | None = 2
+
+    def regularity_margin(self, det_Phi_m: ca.SX, y1_is_world_point: bool):
+        """The platform's regularity condition ``det Φ_m ≠ 0`` as a margin in physical units.
+
+        Returns ``(expr, unit, meaning, default threshold)``; the default is ``det Φ_m``
+        itself. A subclass that knows its singular set returns a distance to it.
+        """
+        return det_Phi_m, "", "det Φ_m (the platform block of Φ is singular)", 1e-3
+
+    @staticmethod
+    def default_parameters() -> dict:
+        """Keyword arguments that build a sample platform of this class (documented defaults)."""
+        return {}

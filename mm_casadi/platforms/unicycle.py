@@ -1,4 +1,4 @@
-"""The differential-drive platform of class (2, 0) (the paper's unicycle)."""
+"""The differential-drive platform of class (2, 0): the paper's unicycle, mass centre on or ahead of the axle."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,13 +12,16 @@ from .base import Platform
 __all__ = ["UnicyclePlatform"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class UnicyclePlatform(Platform):
-    """Differential-drive platform of class (2, 0) with its mass centre on the wheel axle.
+    """Differential-drive platform of class (2, 0), its mass centre a distance ``d`` ahead of the axle.
 
-    ``q_m = (x, y, θ, φ_R, φ_L)``; auxiliary velocities are the half rim speeds
-    ``η_i = r φ̇_i / 2``, so forward speed ``v = η1 + η2`` [m/s] and yaw rate
-    ``ω = (η1 − η2)/b`` [rad/s]. The right wheel sits at ``y_p = −b``, the left at ``+b``.
+    ``q_m = (x, y, θ, φ_R, φ_L)`` with ``(x, y)`` the mass centre (the platform frame's origin);
+    auxiliary velocities are the half rim speeds ``η_i = r φ̇_i / 2``, so the axle midpoint's
+    forward speed is ``v = η1 + η2`` [m/s] and the yaw rate ``ω = (η1 − η2)/b`` [rad/s]. The
+    wheels sit at ``x_p = −d``, the right one at ``y_p = −b``, the left at ``+b``. ``d = 0`` is
+    the paper's platform. For a world point ``y1`` with platform coordinates ``(x_p, y_p)``,
+    ``det Φ_m = −(2/b)(x_p + d)``: the point must stay off the wheel axle.
 
     Parameters
     ----------
@@ -28,6 +31,8 @@ class UnicyclePlatform(Platform):
         Chassis mass [kg] and yaw inertia [kg m^2].
     m_w, I_w, I_wd : float
         Wheel mass [kg], spin inertia and diametral inertia [kg m^2].
+    d : float
+        Distance of the mass centre ahead of the wheel axle [m] (any sign; 0 by default).
     """
 
     b: float
@@ -37,27 +42,48 @@ class UnicyclePlatform(Platform):
     m_w: float
     I_w: float
     I_wd: float
+    d: float = 0.0
 
     coordinate_names = ("x", "y", "theta", "phi_R", "phi_L")
     auxiliary_names = ("eta1", "eta2")
     input_names = ("tau_R", "tau_L")
     invariant_coordinates = (0, 1, 2, 3, 4)  # level ground, vertical gravity, round wheels
 
+    def __post_init__(self):
+        for name in ("b", "r", "m_p", "I_p", "m_w", "I_w", "I_wd"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"UnicyclePlatform.{name} must be finite and > 0, got {value!r}")
+        if not np.isfinite(self.d):
+            raise ValueError(f"UnicyclePlatform.d must be finite, got {self.d!r}")
+
+    def regularity_margin(self, det_Phi_m, y1_is_world_point):
+        if not y1_is_world_point:
+            return super().regularity_margin(det_Phi_m, y1_is_world_point)
+        return (-0.5 * self.b * det_Phi_m, "m",
+                "distance x_p + d of the output point from the wheel axle (it must stay on one "
+                "side of the axle)", 0.02)
+
+    @staticmethod
+    def default_parameters() -> dict:
+        return dict(b=0.2, r=0.08, m_p=20.0, I_p=0.6, m_w=1.0, I_w=0.0032, I_wd=0.0016)
+
     def constraint_matrix(self, q_m):
         theta = q_m[2]
         c, s, b, r = ca.cos(theta), ca.sin(theta), self.b, self.r
         return ca.vertcat(
-            ca.horzcat(-s, c, 0, 0, 0),   # no lateral slip
-            ca.horzcat(c, s, b, -r, 0),   # right wheel rolls
-            ca.horzcat(c, s, -b, 0, -r),  # left wheel rolls
+            ca.horzcat(-s, c, -self.d, 0, 0),  # no lateral slip of the axle midpoint
+            ca.horzcat(c, s, b, -r, 0),        # right wheel rolls
+            ca.horzcat(c, s, -b, 0, -r),       # left wheel rolls
         )
 
     def kinematics_matrix(self, q_m):
         theta = q_m[2]
         c, s, b, r = ca.cos(theta), ca.sin(theta), self.b, self.r
+        k = self.d / b  # the mass centre also moves sideways when the platform turns
         return ca.vertcat(
-            ca.horzcat(c, c),
-            ca.horzcat(s, s),
+            ca.horzcat(c - k * s, c + k * s),
+            ca.horzcat(s + k * c, s - k * c),
             ca.horzcat(1 / b, -1 / b),
             ca.horzcat(2 / r, 0),
             ca.horzcat(0, 2 / r),
@@ -79,7 +105,7 @@ class UnicyclePlatform(Platform):
         wheel_inertia = np.diag([self.I_wd, self.I_w, self.I_wd])  # spins about its y axis
         wheels = [
             RigidBody(f"wheel_{side}", self.m_w, wheel_inertia,
-                      origin + ca.mtimes(R, ca.vertcat(0, lateral, 0)), chain + (("y", q_m[index]),))
+                      origin + ca.mtimes(R, ca.vertcat(-self.d, lateral, 0)), chain + (("y", q_m[index]),))
             for side, lateral, index in (("R", -self.b, 3), ("L", self.b, 4))
         ]
         return [chassis, *wheels]
