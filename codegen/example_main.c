@@ -21,7 +21,8 @@
 #define NX RTR_UNICYCLE_NX
 
 static const double KP[NY] = {100, 100, 100, 100, 100}, KD[NY] = {100, 100, 100, 100, 100};
-static const double THRESHOLD = 1e-3;
+/* the package's default policy: 2 cm from the wheel axle, 1 cm arm lever arm */
+static const double THRESHOLDS[RTR_UNICYCLE_NC] = {0.02, 0.01};
 
 /* yd, yd_dot, yd_ddot at time t from the generated rtr_unicycle_desired. */
 static void desired(double t, double* yd, double* yd_dot, double* yd_ddot) {
@@ -37,7 +38,7 @@ static int closed_loop(double t, const double* x, double* xdot) {
   double yd[NY], yd_dot[NY], yd_ddot[NY], u[NZ];
   int status;
   desired(t, yd, yd_dot, yd_ddot);
-  status = rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, KP, KD, THRESHOLD, u, NULL);
+  status = rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, KP, KD, THRESHOLDS, u, NULL);
   if (status != RTR_UNICYCLE_OK) return status;
   {
     const casadi_real* arg[rtr_unicycle_forward_SZ_ARG] = {x, x + NQ, u};
@@ -75,7 +76,7 @@ static int bench(long n) {
   start = now();
   for (long i = 0; i < n; ++i) {
     x[8] = 1e-9 * (double)(i & 1023); /* vary the input so nothing is hoisted */
-    if (rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, KP, KD, THRESHOLD, u, NULL)) return 3;
+    if (rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, KP, KD, THRESHOLDS, u, NULL)) return 3;
     checksum += u[0];
   }
   printf("ns_per_law %.3f\nchecksum %.17g\n", 1e9 * (now() - start) / (double)n, checksum);
@@ -92,8 +93,8 @@ int main(int argc, char** argv) {
   for (long k = 0; k < steps; ++k) {
     int status = rk4(k * h, h, x);
     if (status != RTR_UNICYCLE_OK) {
-      fprintf(stderr, "stopped at t = %.3f s: status %d (1: det Phi_m, 2: det Phi_r below %g)\n",
-              k * h, status, THRESHOLD);
+      fprintf(stderr, "stopped at t = %.3f s: status %d (1: platform margin below %g m, "
+              "2: arm margin below %g m)\n", k * h, status, THRESHOLDS[0], THRESHOLDS[1]);
       return 3;
     }
   }

@@ -38,6 +38,7 @@ extern "C" {
 #define casadi_f12 CASADI_PREFIX(f12)
 #define casadi_f13 CASADI_PREFIX(f13)
 #define casadi_f14 CASADI_PREFIX(f14)
+#define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -46,6 +47,7 @@ extern "C" {
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_f9 CASADI_PREFIX(f9)
+#define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -53,6 +55,9 @@ extern "C" {
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
+#define casadi_s7 CASADI_PREFIX(s7)
+#define casadi_s8 CASADI_PREFIX(s8)
+#define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 #define casadi_zeros CASADI_PREFIX(zeros)
 
@@ -72,6 +77,17 @@ extern "C" {
 #endif
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}
+
+casadi_real casadi_fabs(casadi_real x) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>0 ? x : -x;
+#else
+  return fabs(x);
+#endif
+}
 
 void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
   casadi_int i;
@@ -102,16 +118,18 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_casadi_real_size(void) { return (int) size
 
 static const casadi_int casadi_s0[3] = {8, 1, 1};
 static const casadi_int casadi_s1[3] = {5, 1, 1};
-static const casadi_int casadi_s2[3] = {1, 1, 1};
-static const casadi_int casadi_s3[3] = {5, 5, 1};
-static const casadi_int casadi_s4[3] = {13, 1, 1};
-static const casadi_int casadi_s5[3] = {1, 10000, 1};
-static const casadi_int casadi_s6[3] = {13, 10000, 1};
+static const casadi_int casadi_s2[3] = {2, 1, 1};
+static const casadi_int casadi_s3[3] = {1, 1, 1};
+static const casadi_int casadi_s4[3] = {5, 5, 1};
+static const casadi_int casadi_s5[3] = {13, 1, 1};
+static const casadi_int casadi_s6[3] = {1, 10000, 1};
+static const casadi_int casadi_s7[3] = {13, 10000, 1};
+static const casadi_int casadi_s8[3] = {2, 10000, 1};
 
 static const casadi_real casadi_zeros[10000] = 
   {0.};
 
-/* rtr_unicycle_law:(q[8],z[5],yd[5],yd_dot[5],yd_ddot[5],Kp[5],Kd[5])->(u[5],det_Phi_m,det_Phi_r) */
+/* rtr_unicycle_law:(q[8],z[5],yd[5],yd_dot[5],yd_ddot[5],Kp[5],Kd[5])->(u[5],margins[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -760,9 +778,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a10*a13);
   a47=(a47+a10);
   if (res[0]!=0) res[0][4]=a47;
-  if (res[1]!=0) res[1][0]=a36;
-  a51=(-a51);
-  if (res[2]!=0) res[2][0]=a51;
+  a47=-1.0000000000000001e-01;
+  a47=(a47*a36);
+  if (res[1]!=0) res[1][0]=a47;
+  a47=(-a51);
+  a47=casadi_sign(a47);
+  a51=casadi_fabs(a51);
+  a51=sqrt(a51);
+  a47=(a47*a51);
+  if (res[1]!=0) res[1][1]=a47;
   return 0;
 }
 
@@ -785,7 +809,7 @@ CASADI_SYMBOL_EXPORT void rtr_unicycle_law_decref(void) {
 
 CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_law_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_law_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_law_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_law_default_in(casadi_int i) {
   switch (i) {
@@ -809,8 +833,7 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_law_name_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const char* rtr_unicycle_law_name_out(casadi_int i) {
   switch (i) {
     case 0: return "u";
-    case 1: return "det_Phi_m";
-    case 2: return "det_Phi_r";
+    case 1: return "margins";
     default: return 0;
   }
 }
@@ -832,14 +855,13 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_law_sparsity_out(casadi_int 
   switch (i) {
     case 0: return casadi_s1;
     case 1: return casadi_s2;
-    case 2: return casadi_s2;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_law_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7;
-  if (sz_res) *sz_res = 3;
+  if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
@@ -847,7 +869,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_law_work(casadi_int *sz_arg, casadi_int* s
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_law_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
@@ -1000,9 +1022,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_margins_sparsity_in(casadi_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_margins_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s2;
-    case 1: return casadi_s2;
-    case 2: return casadi_s3;
+    case 0: return casadi_s3;
+    case 1: return casadi_s3;
+    case 2: return casadi_s4;
     default: return 0;
   }
 }
@@ -1114,8 +1136,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_in(casadi_int 
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s2;
-    case 1: return casadi_s2;
+    case 0: return casadi_s3;
+    case 1: return casadi_s3;
     default: return 0;
   }
 }
@@ -1136,8 +1158,128 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_dets_work_bytes(casadi_int *sz_arg, casadi
   return 0;
 }
 
-/* rtr_unicycle_y:(q[8])->(y[5]) */
+/* rtr_unicycle_conditions:(q[8],z[5])->(margins[2]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12;
+  a00=-1.0000000000000001e-01;
+  a01=1.;
+  a02=5.;
+  a03=2.9999999999999999e-01;
+  a04=2.0000000000000001e-01;
+  a05=arg[0]? arg[0][7] : 0;
+  a06=cos(a05);
+  a06=(a04*a06);
+  a03=(a03+a06);
+  a06=arg[0]? arg[0][5] : 0;
+  a07=sin(a06);
+  a08=(a03*a07);
+  a09=(a02*a08);
+  a09=(a01-a09);
+  a10=-5.;
+  a06=cos(a06);
+  a03=(a03*a06);
+  a11=(a04+a03);
+  a12=(a10*a11);
+  a09=(a09*a12);
+  a10=(a10*a08);
+  a01=(a01-a10);
+  a02=(a02*a11);
+  a01=(a01*a02);
+  a09=(a09-a01);
+  a00=(a00*a09);
+  if (res[0]!=0) res[0][0]=a00;
+  a05=sin(a05);
+  a04=(a04*a05);
+  a07=(a07*a04);
+  a08=(a08*a07);
+  a06=(a06*a04);
+  a03=(a03*a06);
+  a08=(a08+a03);
+  a03=(-a08);
+  a03=casadi_sign(a03);
+  a08=casadi_fabs(a08);
+  a08=sqrt(a08);
+  a03=(a03*a08);
+  if (res[0]!=0) res[0][1]=a03;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_conditions(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_conditions_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_conditions_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_conditions_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void rtr_unicycle_conditions_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_conditions_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_conditions_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_conditions_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_conditions_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "z";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* rtr_unicycle_conditions_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "margins";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_conditions_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_conditions_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_conditions_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int rtr_unicycle_conditions_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* rtr_unicycle_y:(q[8])->(y[5]) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
   a0=arg[0]? arg[0][0] : 0;
   a1=arg[0]? arg[0][2] : 0;
@@ -1177,7 +1319,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_y(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f3(arg, res, iw, w, mem);
+  return casadi_f4(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_y_checkout(void) {
@@ -1248,7 +1390,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_y_work_bytes(casadi_int *sz_arg, casadi_in
 }
 
 /* rtr_unicycle_forward:(q[8],z[5],u[5])->(qdot[8],zdot[5]) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -1846,7 +1988,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_forward(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f4(arg, res, iw, w, mem);
+  return casadi_f5(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_forward_checkout(void) {
@@ -1923,7 +2065,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_forward_work_bytes(casadi_int *sz_arg, cas
 }
 
 /* paper_desired:(t)->(yd[5],yd_dot[5],yd_ddot[5]) */
-static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][0] : 0;
   a1=(2.*a0);
@@ -1961,7 +2103,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 /* rtr_unicycle_desired:(t)->(yd[5],yd_dot[5],yd_ddot[5]) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+3, w0, *w1=w+4, *w2=w+9, *w3=w+14;
   const casadi_real **arg1=arg+1;
   /* #0: @0 = input[0][0] */
@@ -1971,7 +2113,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w1;
   res1[1]=w2;
   res1[2]=w3;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f7(arg1, res1, iw, w, 0)) return 1;
   /* #2: output[0][0] = @1 */
   casadi_copy(w1, 5, res[0]);
   /* #3: output[1][0] = @2 */
@@ -1982,7 +2124,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_desired(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f5(arg, res, iw, w, mem);
+  return casadi_f6(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_desired_checkout(void) {
@@ -2026,7 +2168,7 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_desired_name_out(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_desired_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s2;
+    case 0: return casadi_s3;
     default: return 0;
   }
 }
@@ -2057,7 +2199,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_desired_work_bytes(casadi_int *sz_arg, cas
 }
 
 /* rtr_unicycle_closed_loop:(t,x[13],noise[13])->(xdot[13],u[5]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -3266,7 +3408,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* rtr_unicycle_rk4_step:(x[13],t,noise[13])->(x_next[13]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w0=w+123, w1, w2, *w4=w+136, w5, w6, *w7=w+149, *w8=w+162;
   const casadi_real **arg1=arg+3, *cr, *cs, *wr0, *wr3;
@@ -3284,7 +3426,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=wr3;
   res1[0]=w4;
   res1[1]=0;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
   /* #5: @5 = 0.0005 */
   w5 = 5.0000000000000001e-04;
   /* #6: @5 = (@5+@2) */
@@ -3301,7 +3443,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=wr3;
   res1[0]=w8;
   res1[1]=0;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
   /* #11: @7 = (2.*@8) */
   for (i=0, rr=w7, cs=w8; i<13; ++i) *rr++ = (2.* *cs++ );
   /* #12: @4 = (@4+@7) */
@@ -3322,7 +3464,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=wr3;
   res1[0]=w7;
   res1[1]=0;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
   /* #19: @8 = (2.*@7) */
   for (i=0, rr=w8, cs=w7; i<13; ++i) *rr++ = (2.* *cs++ );
   /* #20: @4 = (@4+@8) */
@@ -3343,7 +3485,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=wr3;
   res1[0]=w8;
   res1[1]=0;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
   /* #27: @4 = (@4+@8) */
   for (i=0, rr=w4, cs=w8; i<13; ++i) (*rr++) += (*cs++);
   /* #28: @4 = (@1*@4) */
@@ -3355,9 +3497,9 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* rtr_unicycle_traj_step:(x[13],t)->(x_next[13],det_Phi_m,det_Phi_r) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *rr, w1, *w2=w+192, *w3=w+205, *w4=w+218, w5;
+/* rtr_unicycle_traj_step:(x[13],t)->(x_next[13],margins[2]) */
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+2, *rr, w1, *w2=w+192, *w3=w+205, *w4=w+218, *w5=w+226, *w6=w+231;
   const casadi_real **arg1=arg+2, *cs, *wr0;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -3370,744 +3512,620 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=(&w1);
   arg1[2]=w2;
   res1[0]=w3;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
   /* #4: output[0][0] = @3 */
   casadi_copy(w3, 13, res[0]);
   /* #5: @4 = @3[:8] */
   for (rr=w4, cs=w3+0; cs!=w3+8; cs+=1) *rr++ = *cs;
-  /* #6: {@1, @5, NULL} = rtr_unicycle_margins(@4) */
+  /* #6: @5 = @3[8:13] */
+  for (rr=w5, cs=w3+8; cs!=w3+13; cs+=1) *rr++ = *cs;
+  /* #7: @6 = rtr_unicycle_conditions(@4, @5) */
   arg1[0]=w4;
-  res1[0]=(&w1);
-  res1[1]=(&w5);
-  res1[2]=0;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #7: output[1][0] = @1 */
-  if (res[1]) res[1][0] = w1;
-  /* #8: output[2][0] = @5 */
-  if (res[2]) res[2][0] = w5;
+  arg1[1]=w5;
+  res1[0]=w6;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  /* #8: output[1][0] = @6 */
+  casadi_copy(w6, 2, res[1]);
   return 0;
 }
 
-/* rtr_unicycle_traj_step_acc10:(x[13],t[1x10])->(x_next[13x10],det_Phi_m[1x10],det_Phi_r[1x10]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+241, w01, *w02=w+254, w03, w04, w05, w06, w07, w08, w09, w10;
-  casadi_real w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22;
+/* rtr_unicycle_traj_step_acc10:(x[13],t[1x10])->(x_next[13x10],margins[2x10]) */
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+2, *w00=w+247, w01, *w02=w+260, *w03=w+273, *w04=w+275, *w05=w+277, *w06=w+279, *w07=w+281, *w08=w+283, *w09=w+285, *w10=w+287;
+  casadi_real *w11=w+289, *w12=w+291;
   const casadi_real **arg1=arg+2, *wr00;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
   w01 = arg[1] ? arg[1][0] : 0;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step(@0, @1) */
+  /* #2: {@2, @3} = rtr_unicycle_traj_step(@0, @1) */
   arg1[0]=wr00;
   arg1[1]=(&w01);
   res1[0]=w02;
-  res1[1]=(&w03);
-  res1[2]=(&w04);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w03;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #3: output[0][0] = @2 */
   casadi_copy(w02, 13, res[0]);
   /* #4: @1 = input[1][1] */
   w01 = arg[1] ? arg[1][1] : 0;
-  /* #5: {@0, @5, @6} = rtr_unicycle_traj_step(@2, @1) */
+  /* #5: {@0, @4} = rtr_unicycle_traj_step(@2, @1) */
   arg1[0]=w02;
   arg1[1]=(&w01);
   res1[0]=w00;
-  res1[1]=(&w05);
-  res1[2]=(&w06);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w04;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][1] = @0 */
   if (res[0]) casadi_copy(w00, 13, res[0]+13);
   /* #7: @1 = input[1][2] */
   w01 = arg[1] ? arg[1][2] : 0;
-  /* #8: {@2, @7, @8} = rtr_unicycle_traj_step(@0, @1) */
+  /* #8: {@2, @5} = rtr_unicycle_traj_step(@0, @1) */
   arg1[0]=w00;
   arg1[1]=(&w01);
   res1[0]=w02;
-  res1[1]=(&w07);
-  res1[2]=(&w08);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w05;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #9: output[0][2] = @2 */
   if (res[0]) casadi_copy(w02, 13, res[0]+26);
   /* #10: @1 = input[1][3] */
   w01 = arg[1] ? arg[1][3] : 0;
-  /* #11: {@0, @9, @10} = rtr_unicycle_traj_step(@2, @1) */
+  /* #11: {@0, @6} = rtr_unicycle_traj_step(@2, @1) */
   arg1[0]=w02;
   arg1[1]=(&w01);
   res1[0]=w00;
-  res1[1]=(&w09);
-  res1[2]=(&w10);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w06;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][3] = @0 */
   if (res[0]) casadi_copy(w00, 13, res[0]+39);
   /* #13: @1 = input[1][4] */
   w01 = arg[1] ? arg[1][4] : 0;
-  /* #14: {@2, @11, @12} = rtr_unicycle_traj_step(@0, @1) */
+  /* #14: {@2, @7} = rtr_unicycle_traj_step(@0, @1) */
   arg1[0]=w00;
   arg1[1]=(&w01);
   res1[0]=w02;
-  res1[1]=(&w11);
-  res1[2]=(&w12);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w07;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #15: output[0][4] = @2 */
   if (res[0]) casadi_copy(w02, 13, res[0]+52);
   /* #16: @1 = input[1][5] */
   w01 = arg[1] ? arg[1][5] : 0;
-  /* #17: {@0, @13, @14} = rtr_unicycle_traj_step(@2, @1) */
+  /* #17: {@0, @8} = rtr_unicycle_traj_step(@2, @1) */
   arg1[0]=w02;
   arg1[1]=(&w01);
   res1[0]=w00;
-  res1[1]=(&w13);
-  res1[2]=(&w14);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w08;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][5] = @0 */
   if (res[0]) casadi_copy(w00, 13, res[0]+65);
   /* #19: @1 = input[1][6] */
   w01 = arg[1] ? arg[1][6] : 0;
-  /* #20: {@2, @15, @16} = rtr_unicycle_traj_step(@0, @1) */
+  /* #20: {@2, @9} = rtr_unicycle_traj_step(@0, @1) */
   arg1[0]=w00;
   arg1[1]=(&w01);
   res1[0]=w02;
-  res1[1]=(&w15);
-  res1[2]=(&w16);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w09;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #21: output[0][6] = @2 */
   if (res[0]) casadi_copy(w02, 13, res[0]+78);
   /* #22: @1 = input[1][7] */
   w01 = arg[1] ? arg[1][7] : 0;
-  /* #23: {@0, @17, @18} = rtr_unicycle_traj_step(@2, @1) */
+  /* #23: {@0, @10} = rtr_unicycle_traj_step(@2, @1) */
   arg1[0]=w02;
   arg1[1]=(&w01);
   res1[0]=w00;
-  res1[1]=(&w17);
-  res1[2]=(&w18);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w10;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][7] = @0 */
   if (res[0]) casadi_copy(w00, 13, res[0]+91);
   /* #25: @1 = input[1][8] */
   w01 = arg[1] ? arg[1][8] : 0;
-  /* #26: {@2, @19, @20} = rtr_unicycle_traj_step(@0, @1) */
+  /* #26: {@2, @11} = rtr_unicycle_traj_step(@0, @1) */
   arg1[0]=w00;
   arg1[1]=(&w01);
   res1[0]=w02;
-  res1[1]=(&w19);
-  res1[2]=(&w20);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w11;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][8] = @2 */
   if (res[0]) casadi_copy(w02, 13, res[0]+104);
   /* #28: @1 = input[1][9] */
   w01 = arg[1] ? arg[1][9] : 0;
-  /* #29: {@0, @21, @22} = rtr_unicycle_traj_step(@2, @1) */
+  /* #29: {@0, @12} = rtr_unicycle_traj_step(@2, @1) */
   arg1[0]=w02;
   arg1[1]=(&w01);
   res1[0]=w00;
-  res1[1]=(&w21);
-  res1[2]=(&w22);
-  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w12;
+  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][9] = @0 */
   if (res[0]) casadi_copy(w00, 13, res[0]+117);
   /* #31: output[1][0] = @3 */
-  if (res[1]) res[1][0] = w03;
-  /* #32: output[1][1] = @5 */
-  if (res[1]) res[1][1] = w05;
-  /* #33: output[1][2] = @7 */
-  if (res[1]) res[1][2] = w07;
-  /* #34: output[1][3] = @9 */
-  if (res[1]) res[1][3] = w09;
-  /* #35: output[1][4] = @11 */
-  if (res[1]) res[1][4] = w11;
-  /* #36: output[1][5] = @13 */
-  if (res[1]) res[1][5] = w13;
-  /* #37: output[1][6] = @15 */
-  if (res[1]) res[1][6] = w15;
-  /* #38: output[1][7] = @17 */
-  if (res[1]) res[1][7] = w17;
-  /* #39: output[1][8] = @19 */
-  if (res[1]) res[1][8] = w19;
-  /* #40: output[1][9] = @21 */
-  if (res[1]) res[1][9] = w21;
-  /* #41: output[2][0] = @4 */
-  if (res[2]) res[2][0] = w04;
-  /* #42: output[2][1] = @6 */
-  if (res[2]) res[2][1] = w06;
-  /* #43: output[2][2] = @8 */
-  if (res[2]) res[2][2] = w08;
-  /* #44: output[2][3] = @10 */
-  if (res[2]) res[2][3] = w10;
-  /* #45: output[2][4] = @12 */
-  if (res[2]) res[2][4] = w12;
-  /* #46: output[2][5] = @14 */
-  if (res[2]) res[2][5] = w14;
-  /* #47: output[2][6] = @16 */
-  if (res[2]) res[2][6] = w16;
-  /* #48: output[2][7] = @18 */
-  if (res[2]) res[2][7] = w18;
-  /* #49: output[2][8] = @20 */
-  if (res[2]) res[2][8] = w20;
-  /* #50: output[2][9] = @22 */
-  if (res[2]) res[2][9] = w22;
+  casadi_copy(w03, 2, res[1]);
+  /* #32: output[1][1] = @4 */
+  if (res[1]) casadi_copy(w04, 2, res[1]+2);
+  /* #33: output[1][2] = @5 */
+  if (res[1]) casadi_copy(w05, 2, res[1]+4);
+  /* #34: output[1][3] = @6 */
+  if (res[1]) casadi_copy(w06, 2, res[1]+6);
+  /* #35: output[1][4] = @7 */
+  if (res[1]) casadi_copy(w07, 2, res[1]+8);
+  /* #36: output[1][5] = @8 */
+  if (res[1]) casadi_copy(w08, 2, res[1]+10);
+  /* #37: output[1][6] = @9 */
+  if (res[1]) casadi_copy(w09, 2, res[1]+12);
+  /* #38: output[1][7] = @10 */
+  if (res[1]) casadi_copy(w10, 2, res[1]+14);
+  /* #39: output[1][8] = @11 */
+  if (res[1]) casadi_copy(w11, 2, res[1]+16);
+  /* #40: output[1][9] = @12 */
+  if (res[1]) casadi_copy(w12, 2, res[1]+18);
   return 0;
 }
 
-/* rtr_unicycle_traj_step_acc10_acc10:(x[13],t[1x100])->(x_next[13x100],det_Phi_m[1x100],det_Phi_r[1x100]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+288, *w02=w+301, *w03=w+431, *w04=w+441, *w05=w+451, *w06=w+461, *w07=w+471, *w08=w+481, *w09=w+491, *w10=w+501, *w11=w+511;
-  casadi_real *w12=w+521, *w13=w+531, *w14=w+541, *w15=w+551, *w16=w+561, *w17=w+571, *w18=w+581, *w19=w+591, *w20=w+601, *w21=w+611, *w22=w+621;
+/* rtr_unicycle_traj_step_acc10_acc10:(x[13],t[1x100])->(x_next[13x100],margins[2x100]) */
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+2, *w00=w+294, *w02=w+307, *w03=w+437, *w04=w+457, *w05=w+477, *w06=w+497, *w07=w+517, *w08=w+537, *w09=w+557, *w10=w+577, *w11=w+597;
+  casadi_real *w12=w+617;
   const casadi_real **arg1=arg+2, *wr00, *wr01;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
   wr01 = arg[1] ? arg[1] : casadi_zeros;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #2: {@2, @3} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   res1[0]=w02;
   res1[1]=w03;
-  res1[2]=w04;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #3: output[0][0] = @2 */
   casadi_copy(w02, 130, res[0]);
   /* #4: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+117, 13, w00);
   /* #5: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+10 : casadi_zeros;
-  /* #6: {@2, @5, @6} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #6: {@2, @4} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w05;
-  res1[2]=w06;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w04;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #7: output[0][1] = @2 */
   if (res[0]) casadi_copy(w02, 130, res[0]+130);
   /* #8: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+117, 13, w00);
   /* #9: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+20 : casadi_zeros;
-  /* #10: {@2, @7, @8} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #10: {@2, @5} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w07;
-  res1[2]=w08;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w05;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #11: output[0][2] = @2 */
   if (res[0]) casadi_copy(w02, 130, res[0]+260);
   /* #12: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+117, 13, w00);
   /* #13: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
-  /* #14: {@2, @9, @10} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #14: {@2, @6} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w09;
-  res1[2]=w10;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w06;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #15: output[0][3] = @2 */
   if (res[0]) casadi_copy(w02, 130, res[0]+390);
   /* #16: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+117, 13, w00);
   /* #17: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+40 : casadi_zeros;
-  /* #18: {@2, @11, @12} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #18: {@2, @7} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w11;
-  res1[2]=w12;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w07;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #19: output[0][4] = @2 */
   if (res[0]) casadi_copy(w02, 130, res[0]+520);
   /* #20: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+117, 13, w00);
   /* #21: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+50 : casadi_zeros;
-  /* #22: {@2, @13, @14} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #22: {@2, @8} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w13;
-  res1[2]=w14;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w08;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #23: output[0][5] = @2 */
   if (res[0]) casadi_copy(w02, 130, res[0]+650);
   /* #24: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+117, 13, w00);
   /* #25: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
-  /* #26: {@2, @15, @16} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #26: {@2, @9} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w15;
-  res1[2]=w16;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w09;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][6] = @2 */
   if (res[0]) casadi_copy(w02, 130, res[0]+780);
   /* #28: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+117, 13, w00);
   /* #29: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
-  /* #30: {@2, @17, @18} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #30: {@2, @10} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w17;
-  res1[2]=w18;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w10;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #31: output[0][7] = @2 */
   if (res[0]) casadi_copy(w02, 130, res[0]+910);
   /* #32: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+117, 13, w00);
   /* #33: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+80 : casadi_zeros;
-  /* #34: {@2, @19, @20} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #34: {@2, @11} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w19;
-  res1[2]=w20;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w11;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #35: output[0][8] = @2 */
   if (res[0]) casadi_copy(w02, 130, res[0]+1040);
   /* #36: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+117, 13, w00);
   /* #37: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
-  /* #38: {@2, @21, @22} = rtr_unicycle_traj_step_acc10(@0, @1) */
+  /* #38: {@2, @12} = rtr_unicycle_traj_step_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w21;
-  res1[2]=w22;
-  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w12;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   /* #39: output[0][9] = @2 */
   if (res[0]) casadi_copy(w02, 130, res[0]+1170);
   /* #40: output[1][0] = @3 */
-  casadi_copy(w03, 10, res[1]);
-  /* #41: output[1][1] = @5 */
-  if (res[1]) casadi_copy(w05, 10, res[1]+10);
-  /* #42: output[1][2] = @7 */
-  if (res[1]) casadi_copy(w07, 10, res[1]+20);
-  /* #43: output[1][3] = @9 */
-  if (res[1]) casadi_copy(w09, 10, res[1]+30);
-  /* #44: output[1][4] = @11 */
-  if (res[1]) casadi_copy(w11, 10, res[1]+40);
-  /* #45: output[1][5] = @13 */
-  if (res[1]) casadi_copy(w13, 10, res[1]+50);
-  /* #46: output[1][6] = @15 */
-  if (res[1]) casadi_copy(w15, 10, res[1]+60);
-  /* #47: output[1][7] = @17 */
-  if (res[1]) casadi_copy(w17, 10, res[1]+70);
-  /* #48: output[1][8] = @19 */
-  if (res[1]) casadi_copy(w19, 10, res[1]+80);
-  /* #49: output[1][9] = @21 */
-  if (res[1]) casadi_copy(w21, 10, res[1]+90);
-  /* #50: output[2][0] = @4 */
-  casadi_copy(w04, 10, res[2]);
-  /* #51: output[2][1] = @6 */
-  if (res[2]) casadi_copy(w06, 10, res[2]+10);
-  /* #52: output[2][2] = @8 */
-  if (res[2]) casadi_copy(w08, 10, res[2]+20);
-  /* #53: output[2][3] = @10 */
-  if (res[2]) casadi_copy(w10, 10, res[2]+30);
-  /* #54: output[2][4] = @12 */
-  if (res[2]) casadi_copy(w12, 10, res[2]+40);
-  /* #55: output[2][5] = @14 */
-  if (res[2]) casadi_copy(w14, 10, res[2]+50);
-  /* #56: output[2][6] = @16 */
-  if (res[2]) casadi_copy(w16, 10, res[2]+60);
-  /* #57: output[2][7] = @18 */
-  if (res[2]) casadi_copy(w18, 10, res[2]+70);
-  /* #58: output[2][8] = @20 */
-  if (res[2]) casadi_copy(w20, 10, res[2]+80);
-  /* #59: output[2][9] = @22 */
-  if (res[2]) casadi_copy(w22, 10, res[2]+90);
+  casadi_copy(w03, 20, res[1]);
+  /* #41: output[1][1] = @4 */
+  if (res[1]) casadi_copy(w04, 20, res[1]+20);
+  /* #42: output[1][2] = @5 */
+  if (res[1]) casadi_copy(w05, 20, res[1]+40);
+  /* #43: output[1][3] = @6 */
+  if (res[1]) casadi_copy(w06, 20, res[1]+60);
+  /* #44: output[1][4] = @7 */
+  if (res[1]) casadi_copy(w07, 20, res[1]+80);
+  /* #45: output[1][5] = @8 */
+  if (res[1]) casadi_copy(w08, 20, res[1]+100);
+  /* #46: output[1][6] = @9 */
+  if (res[1]) casadi_copy(w09, 20, res[1]+120);
+  /* #47: output[1][7] = @10 */
+  if (res[1]) casadi_copy(w10, 20, res[1]+140);
+  /* #48: output[1][8] = @11 */
+  if (res[1]) casadi_copy(w11, 20, res[1]+160);
+  /* #49: output[1][9] = @12 */
+  if (res[1]) casadi_copy(w12, 20, res[1]+180);
   return 0;
 }
 
-/* rtr_unicycle_traj_step_acc10_acc10_acc10:(x[13],t[1x1000])->(x_next[13x1000],det_Phi_m[1x1000],det_Phi_r[1x1000]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+641, *w02=w+654, *w03=w+1954, *w04=w+2054, *w05=w+2154, *w06=w+2254, *w07=w+2354, *w08=w+2454, *w09=w+2554, *w10=w+2654, *w11=w+2754;
-  casadi_real *w12=w+2854, *w13=w+2954, *w14=w+3054, *w15=w+3154, *w16=w+3254, *w17=w+3354, *w18=w+3454, *w19=w+3554, *w20=w+3654, *w21=w+3754, *w22=w+3854;
+/* rtr_unicycle_traj_step_acc10_acc10_acc10:(x[13],t[1x1000])->(x_next[13x1000],margins[2x1000]) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+2, *w00=w+647, *w02=w+660, *w03=w+1960, *w04=w+2160, *w05=w+2360, *w06=w+2560, *w07=w+2760, *w08=w+2960, *w09=w+3160, *w10=w+3360, *w11=w+3560;
+  casadi_real *w12=w+3760;
   const casadi_real **arg1=arg+2, *wr00, *wr01;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
   wr01 = arg[1] ? arg[1] : casadi_zeros;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #2: {@2, @3} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   res1[0]=w02;
   res1[1]=w03;
-  res1[2]=w04;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #3: output[0][0] = @2 */
   casadi_copy(w02, 1300, res[0]);
   /* #4: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+1287, 13, w00);
   /* #5: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+100 : casadi_zeros;
-  /* #6: {@2, @5, @6} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #6: {@2, @4} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w05;
-  res1[2]=w06;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w04;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #7: output[0][1] = @2 */
   if (res[0]) casadi_copy(w02, 1300, res[0]+1300);
   /* #8: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+1287, 13, w00);
   /* #9: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+200 : casadi_zeros;
-  /* #10: {@2, @7, @8} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #10: {@2, @5} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w07;
-  res1[2]=w08;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w05;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #11: output[0][2] = @2 */
   if (res[0]) casadi_copy(w02, 1300, res[0]+2600);
   /* #12: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+1287, 13, w00);
   /* #13: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
-  /* #14: {@2, @9, @10} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #14: {@2, @6} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w09;
-  res1[2]=w10;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w06;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #15: output[0][3] = @2 */
   if (res[0]) casadi_copy(w02, 1300, res[0]+3900);
   /* #16: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+1287, 13, w00);
   /* #17: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+400 : casadi_zeros;
-  /* #18: {@2, @11, @12} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #18: {@2, @7} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w11;
-  res1[2]=w12;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w07;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #19: output[0][4] = @2 */
   if (res[0]) casadi_copy(w02, 1300, res[0]+5200);
   /* #20: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+1287, 13, w00);
   /* #21: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+500 : casadi_zeros;
-  /* #22: {@2, @13, @14} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #22: {@2, @8} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w13;
-  res1[2]=w14;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w08;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #23: output[0][5] = @2 */
   if (res[0]) casadi_copy(w02, 1300, res[0]+6500);
   /* #24: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+1287, 13, w00);
   /* #25: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
-  /* #26: {@2, @15, @16} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #26: {@2, @9} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w15;
-  res1[2]=w16;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w09;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][6] = @2 */
   if (res[0]) casadi_copy(w02, 1300, res[0]+7800);
   /* #28: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+1287, 13, w00);
   /* #29: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
-  /* #30: {@2, @17, @18} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #30: {@2, @10} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w17;
-  res1[2]=w18;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w10;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #31: output[0][7] = @2 */
   if (res[0]) casadi_copy(w02, 1300, res[0]+9100);
   /* #32: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+1287, 13, w00);
   /* #33: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+800 : casadi_zeros;
-  /* #34: {@2, @19, @20} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #34: {@2, @11} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w19;
-  res1[2]=w20;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w11;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #35: output[0][8] = @2 */
   if (res[0]) casadi_copy(w02, 1300, res[0]+10400);
   /* #36: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+1287, 13, w00);
   /* #37: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
-  /* #38: {@2, @21, @22} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
+  /* #38: {@2, @12} = rtr_unicycle_traj_step_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w21;
-  res1[2]=w22;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w12;
+  if (casadi_f11(arg1, res1, iw, w, 0)) return 1;
   /* #39: output[0][9] = @2 */
   if (res[0]) casadi_copy(w02, 1300, res[0]+11700);
   /* #40: output[1][0] = @3 */
-  casadi_copy(w03, 100, res[1]);
-  /* #41: output[1][1] = @5 */
-  if (res[1]) casadi_copy(w05, 100, res[1]+100);
-  /* #42: output[1][2] = @7 */
-  if (res[1]) casadi_copy(w07, 100, res[1]+200);
-  /* #43: output[1][3] = @9 */
-  if (res[1]) casadi_copy(w09, 100, res[1]+300);
-  /* #44: output[1][4] = @11 */
-  if (res[1]) casadi_copy(w11, 100, res[1]+400);
-  /* #45: output[1][5] = @13 */
-  if (res[1]) casadi_copy(w13, 100, res[1]+500);
-  /* #46: output[1][6] = @15 */
-  if (res[1]) casadi_copy(w15, 100, res[1]+600);
-  /* #47: output[1][7] = @17 */
-  if (res[1]) casadi_copy(w17, 100, res[1]+700);
-  /* #48: output[1][8] = @19 */
-  if (res[1]) casadi_copy(w19, 100, res[1]+800);
-  /* #49: output[1][9] = @21 */
-  if (res[1]) casadi_copy(w21, 100, res[1]+900);
-  /* #50: output[2][0] = @4 */
-  casadi_copy(w04, 100, res[2]);
-  /* #51: output[2][1] = @6 */
-  if (res[2]) casadi_copy(w06, 100, res[2]+100);
-  /* #52: output[2][2] = @8 */
-  if (res[2]) casadi_copy(w08, 100, res[2]+200);
-  /* #53: output[2][3] = @10 */
-  if (res[2]) casadi_copy(w10, 100, res[2]+300);
-  /* #54: output[2][4] = @12 */
-  if (res[2]) casadi_copy(w12, 100, res[2]+400);
-  /* #55: output[2][5] = @14 */
-  if (res[2]) casadi_copy(w14, 100, res[2]+500);
-  /* #56: output[2][6] = @16 */
-  if (res[2]) casadi_copy(w16, 100, res[2]+600);
-  /* #57: output[2][7] = @18 */
-  if (res[2]) casadi_copy(w18, 100, res[2]+700);
-  /* #58: output[2][8] = @20 */
-  if (res[2]) casadi_copy(w20, 100, res[2]+800);
-  /* #59: output[2][9] = @22 */
-  if (res[2]) casadi_copy(w22, 100, res[2]+900);
+  casadi_copy(w03, 200, res[1]);
+  /* #41: output[1][1] = @4 */
+  if (res[1]) casadi_copy(w04, 200, res[1]+200);
+  /* #42: output[1][2] = @5 */
+  if (res[1]) casadi_copy(w05, 200, res[1]+400);
+  /* #43: output[1][3] = @6 */
+  if (res[1]) casadi_copy(w06, 200, res[1]+600);
+  /* #44: output[1][4] = @7 */
+  if (res[1]) casadi_copy(w07, 200, res[1]+800);
+  /* #45: output[1][5] = @8 */
+  if (res[1]) casadi_copy(w08, 200, res[1]+1000);
+  /* #46: output[1][6] = @9 */
+  if (res[1]) casadi_copy(w09, 200, res[1]+1200);
+  /* #47: output[1][7] = @10 */
+  if (res[1]) casadi_copy(w10, 200, res[1]+1400);
+  /* #48: output[1][8] = @11 */
+  if (res[1]) casadi_copy(w11, 200, res[1]+1600);
+  /* #49: output[1][9] = @12 */
+  if (res[1]) casadi_copy(w12, 200, res[1]+1800);
   return 0;
 }
 
-/* rtr_unicycle_traj_step_acc10_acc10_acc10_acc10:(x[13],t[1x10000])->(x_next[13x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w00=w+4054, *w02=w+4067, *w03=w+17067, *w04=w+18067, *w05=w+19067, *w06=w+20067, *w07=w+21067, *w08=w+22067, *w09=w+23067, *w10=w+24067, *w11=w+25067;
-  casadi_real *w12=w+26067, *w13=w+27067, *w14=w+28067, *w15=w+29067, *w16=w+30067, *w17=w+31067, *w18=w+32067, *w19=w+33067, *w20=w+34067, *w21=w+35067, *w22=w+36067;
+/* rtr_unicycle_traj_step_acc10_acc10_acc10_acc10:(x[13],t[1x10000])->(x_next[13x10000],margins[2x10000]) */
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+2, *w00=w+4060, *w02=w+4073, *w03=w+17073, *w04=w+19073, *w05=w+21073, *w06=w+23073, *w07=w+25073, *w08=w+27073, *w09=w+29073, *w10=w+31073, *w11=w+33073;
+  casadi_real *w12=w+35073;
   const casadi_real **arg1=arg+2, *wr00, *wr01;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
   wr01 = arg[1] ? arg[1] : casadi_zeros;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #2: {@2, @3} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=wr00;
   arg1[1]=wr01;
   res1[0]=w02;
   res1[1]=w03;
-  res1[2]=w04;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #3: output[0][0] = @2 */
   casadi_copy(w02, 13000, res[0]);
   /* #4: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+12987, 13, w00);
   /* #5: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+1000 : casadi_zeros;
-  /* #6: {@2, @5, @6} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #6: {@2, @4} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w05;
-  res1[2]=w06;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w04;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #7: output[0][1] = @2 */
   if (res[0]) casadi_copy(w02, 13000, res[0]+13000);
   /* #8: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+12987, 13, w00);
   /* #9: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+2000 : casadi_zeros;
-  /* #10: {@2, @7, @8} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #10: {@2, @5} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w07;
-  res1[2]=w08;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w05;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #11: output[0][2] = @2 */
   if (res[0]) casadi_copy(w02, 13000, res[0]+26000);
   /* #12: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+12987, 13, w00);
   /* #13: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+3000 : casadi_zeros;
-  /* #14: {@2, @9, @10} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #14: {@2, @6} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w09;
-  res1[2]=w10;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w06;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #15: output[0][3] = @2 */
   if (res[0]) casadi_copy(w02, 13000, res[0]+39000);
   /* #16: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+12987, 13, w00);
   /* #17: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+4000 : casadi_zeros;
-  /* #18: {@2, @11, @12} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #18: {@2, @7} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w11;
-  res1[2]=w12;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w07;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #19: output[0][4] = @2 */
   if (res[0]) casadi_copy(w02, 13000, res[0]+52000);
   /* #20: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+12987, 13, w00);
   /* #21: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+5000 : casadi_zeros;
-  /* #22: {@2, @13, @14} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #22: {@2, @8} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w13;
-  res1[2]=w14;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w08;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #23: output[0][5] = @2 */
   if (res[0]) casadi_copy(w02, 13000, res[0]+65000);
   /* #24: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+12987, 13, w00);
   /* #25: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+6000 : casadi_zeros;
-  /* #26: {@2, @15, @16} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #26: {@2, @9} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w15;
-  res1[2]=w16;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w09;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][6] = @2 */
   if (res[0]) casadi_copy(w02, 13000, res[0]+78000);
   /* #28: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+12987, 13, w00);
   /* #29: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+7000 : casadi_zeros;
-  /* #30: {@2, @17, @18} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #30: {@2, @10} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w17;
-  res1[2]=w18;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w10;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #31: output[0][7] = @2 */
   if (res[0]) casadi_copy(w02, 13000, res[0]+91000);
   /* #32: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+12987, 13, w00);
   /* #33: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+8000 : casadi_zeros;
-  /* #34: {@2, @19, @20} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #34: {@2, @11} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w19;
-  res1[2]=w20;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w11;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #35: output[0][8] = @2 */
   if (res[0]) casadi_copy(w02, 13000, res[0]+104000);
   /* #36: {NULL, @0} = horzsplit(@2) */
   casadi_copy(w02+12987, 13, w00);
   /* #37: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+9000 : casadi_zeros;
-  /* #38: {@2, @21, @22} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
+  /* #38: {@2, @12} = rtr_unicycle_traj_step_acc10_acc10_acc10(@0, @1) */
   arg1[0]=w00;
   arg1[1]=wr01;
   res1[0]=w02;
-  res1[1]=w21;
-  res1[2]=w22;
-  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
+  res1[1]=w12;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   /* #39: output[0][9] = @2 */
   if (res[0]) casadi_copy(w02, 13000, res[0]+117000);
   /* #40: output[1][0] = @3 */
-  casadi_copy(w03, 1000, res[1]);
-  /* #41: output[1][1] = @5 */
-  if (res[1]) casadi_copy(w05, 1000, res[1]+1000);
-  /* #42: output[1][2] = @7 */
-  if (res[1]) casadi_copy(w07, 1000, res[1]+2000);
-  /* #43: output[1][3] = @9 */
-  if (res[1]) casadi_copy(w09, 1000, res[1]+3000);
-  /* #44: output[1][4] = @11 */
-  if (res[1]) casadi_copy(w11, 1000, res[1]+4000);
-  /* #45: output[1][5] = @13 */
-  if (res[1]) casadi_copy(w13, 1000, res[1]+5000);
-  /* #46: output[1][6] = @15 */
-  if (res[1]) casadi_copy(w15, 1000, res[1]+6000);
-  /* #47: output[1][7] = @17 */
-  if (res[1]) casadi_copy(w17, 1000, res[1]+7000);
-  /* #48: output[1][8] = @19 */
-  if (res[1]) casadi_copy(w19, 1000, res[1]+8000);
-  /* #49: output[1][9] = @21 */
-  if (res[1]) casadi_copy(w21, 1000, res[1]+9000);
-  /* #50: output[2][0] = @4 */
-  casadi_copy(w04, 1000, res[2]);
-  /* #51: output[2][1] = @6 */
-  if (res[2]) casadi_copy(w06, 1000, res[2]+1000);
-  /* #52: output[2][2] = @8 */
-  if (res[2]) casadi_copy(w08, 1000, res[2]+2000);
-  /* #53: output[2][3] = @10 */
-  if (res[2]) casadi_copy(w10, 1000, res[2]+3000);
-  /* #54: output[2][4] = @12 */
-  if (res[2]) casadi_copy(w12, 1000, res[2]+4000);
-  /* #55: output[2][5] = @14 */
-  if (res[2]) casadi_copy(w14, 1000, res[2]+5000);
-  /* #56: output[2][6] = @16 */
-  if (res[2]) casadi_copy(w16, 1000, res[2]+6000);
-  /* #57: output[2][7] = @18 */
-  if (res[2]) casadi_copy(w18, 1000, res[2]+7000);
-  /* #58: output[2][8] = @20 */
-  if (res[2]) casadi_copy(w20, 1000, res[2]+8000);
-  /* #59: output[2][9] = @22 */
-  if (res[2]) casadi_copy(w22, 1000, res[2]+9000);
+  casadi_copy(w03, 2000, res[1]);
+  /* #41: output[1][1] = @4 */
+  if (res[1]) casadi_copy(w04, 2000, res[1]+2000);
+  /* #42: output[1][2] = @5 */
+  if (res[1]) casadi_copy(w05, 2000, res[1]+4000);
+  /* #43: output[1][3] = @6 */
+  if (res[1]) casadi_copy(w06, 2000, res[1]+6000);
+  /* #44: output[1][4] = @7 */
+  if (res[1]) casadi_copy(w07, 2000, res[1]+8000);
+  /* #45: output[1][5] = @8 */
+  if (res[1]) casadi_copy(w08, 2000, res[1]+10000);
+  /* #46: output[1][6] = @9 */
+  if (res[1]) casadi_copy(w09, 2000, res[1]+12000);
+  /* #47: output[1][7] = @10 */
+  if (res[1]) casadi_copy(w10, 2000, res[1]+14000);
+  /* #48: output[1][8] = @11 */
+  if (res[1]) casadi_copy(w11, 2000, res[1]+16000);
+  /* #49: output[1][9] = @12 */
+  if (res[1]) casadi_copy(w12, 2000, res[1]+18000);
   return 0;
 }
 
-/* rtr_unicycle_traj:(x[13],t[1x10000])->(x_next[13x10000],det_Phi_m[1x10000],det_Phi_r[1x10000]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+3, *w2=w+38067, *w3=w+168067, *w4=w+178067;
+/* rtr_unicycle_traj:(x[13],t[1x10000])->(x_next[13x10000],margins[2x10000]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real **res1=res+2, *w2=w+38073, *w3=w+168073;
   const casadi_real **arg1=arg+2, *wr0, *wr1;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
   wr1 = arg[1] ? arg[1] : casadi_zeros;
-  /* #2: {@2, @3, @4} = rtr_unicycle_traj_step_acc10_acc10_acc10_acc10(@0, @1) */
+  /* #2: {@2, @3} = rtr_unicycle_traj_step_acc10_acc10_acc10_acc10(@0, @1) */
   arg1[0]=wr0;
   arg1[1]=wr1;
   res1[0]=w2;
   res1[1]=w3;
-  res1[2]=w4;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f9(arg1, res1, iw, w, 0)) return 1;
   /* #3: output[0][0] = @2 */
   casadi_copy(w2, 130000, res[0]);
   /* #4: output[1][0] = @3 */
-  casadi_copy(w3, 10000, res[1]);
-  /* #5: output[2][0] = @4 */
-  casadi_copy(w4, 10000, res[2]);
+  casadi_copy(w3, 20000, res[1]);
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f8(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_checkout(void) {
@@ -4125,7 +4143,7 @@ CASADI_SYMBOL_EXPORT void rtr_unicycle_traj_decref(void) {
 
 CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_traj_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_traj_n_out(void) { return 3;}
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_traj_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_traj_default_in(casadi_int i) {
   switch (i) {
@@ -4144,42 +4162,40 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_traj_name_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const char* rtr_unicycle_traj_name_out(casadi_int i) {
   switch (i) {
     case 0: return "x_next";
-    case 1: return "det_Phi_m";
-    case 2: return "det_Phi_r";
+    case 1: return "margins";
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_traj_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s5;
+    case 0: return casadi_s5;
+    case 1: return casadi_s6;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_traj_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
-    case 1: return casadi_s5;
-    case 2: return casadi_s5;
+    case 0: return casadi_s7;
+    case 1: return casadi_s8;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 18;
-  if (sz_res) *sz_res = 21;
+  if (sz_res) *sz_res = 15;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 188067;
+  if (sz_w) *sz_w = 188073;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_traj_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 18*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 21*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 15*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 188067*sizeof(casadi_real);
+  if (sz_w) *sz_w = 188073*sizeof(casadi_real);
   return 0;
 }
 

@@ -32,7 +32,7 @@ const casadi_int* rtr_unicycle_law_sparsity_out(casadi_int i);
 int rtr_unicycle_law_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rtr_unicycle_law_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define rtr_unicycle_law_SZ_ARG 7
-#define rtr_unicycle_law_SZ_RES 3
+#define rtr_unicycle_law_SZ_RES 2
 #define rtr_unicycle_law_SZ_IW 0
 #define rtr_unicycle_law_SZ_W 0
 int rtr_unicycle_margins(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -71,6 +71,24 @@ int rtr_unicycle_dets_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_
 #define rtr_unicycle_dets_SZ_RES 2
 #define rtr_unicycle_dets_SZ_IW 0
 #define rtr_unicycle_dets_SZ_W 0
+int rtr_unicycle_conditions(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int rtr_unicycle_conditions_checkout(void);
+void rtr_unicycle_conditions_release(int mem);
+void rtr_unicycle_conditions_incref(void);
+void rtr_unicycle_conditions_decref(void);
+casadi_int rtr_unicycle_conditions_n_in(void);
+casadi_int rtr_unicycle_conditions_n_out(void);
+casadi_real rtr_unicycle_conditions_default_in(casadi_int i);
+const char* rtr_unicycle_conditions_name_in(casadi_int i);
+const char* rtr_unicycle_conditions_name_out(casadi_int i);
+const casadi_int* rtr_unicycle_conditions_sparsity_in(casadi_int i);
+const casadi_int* rtr_unicycle_conditions_sparsity_out(casadi_int i);
+int rtr_unicycle_conditions_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int rtr_unicycle_conditions_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define rtr_unicycle_conditions_SZ_ARG 2
+#define rtr_unicycle_conditions_SZ_RES 1
+#define rtr_unicycle_conditions_SZ_IW 0
+#define rtr_unicycle_conditions_SZ_W 0
 int rtr_unicycle_y(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int rtr_unicycle_y_checkout(void);
 void rtr_unicycle_y_release(int mem);
@@ -140,9 +158,9 @@ const casadi_int* rtr_unicycle_traj_sparsity_out(casadi_int i);
 int rtr_unicycle_traj_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rtr_unicycle_traj_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define rtr_unicycle_traj_SZ_ARG 18
-#define rtr_unicycle_traj_SZ_RES 21
+#define rtr_unicycle_traj_SZ_RES 15
 #define rtr_unicycle_traj_SZ_IW 0
-#define rtr_unicycle_traj_SZ_W 188067
+#define rtr_unicycle_traj_SZ_W 188073
 void rtr_unicycle_casadi_version(int* major, int* minor, int* patch);
 int rtr_unicycle_casadi_int_size(void);
 int rtr_unicycle_casadi_real_size(void);

@@ -16,49 +16,58 @@ static int all_finite(const double* x, long n) {
   return acc == 0.0;
 }
 
-static int regular(double det_m, double det_r, double threshold) {
-  if (!(fabs(det_m) >= threshold)) return RTR_UNICYCLE_SINGULAR_PHI_M;
-  if (!(fabs(det_r) >= threshold)) return RTR_UNICYCLE_SINGULAR_PHI_R;
+/* The one regularity test: |margin| >= threshold, NaN is singular. */
+static int regular(const double* margins, const double* thresholds) {
+  for (int i = 0; i < RTR_UNICYCLE_NC; ++i)
+    if (!(fabs(margins[i]) >= thresholds[i]))
+      return i == 0 ? RTR_UNICYCLE_SINGULAR_PHI_M : i == 1 ? RTR_UNICYCLE_SINGULAR_PHI_R : RTR_UNICYCLE_SINGULAR_OTHER;
   return RTR_UNICYCLE_OK;
 }
 
+static int thresholds_ok(const double* thresholds) {
+  if (!thresholds) return 0;
+  for (int i = 0; i < RTR_UNICYCLE_NC; ++i)
+    if (!(thresholds[i] > 0) || !isfinite(thresholds[i])) return 0;
+  return 1;
+}
+
 int rtr_unicycle_control(const double* q, const double* z, const double* yd, const double* yd_dot,
-                    const double* yd_ddot, const double* Kp, const double* Kd, double threshold,
-                    double* u, double* margins) {
+                    const double* yd_ddot, const double* Kp, const double* Kd,
+                    const double* thresholds, double* u, double* margins) {
   const casadi_real* arg[rtr_unicycle_law_SZ_ARG];
   casadi_real* res[rtr_unicycle_law_SZ_RES];
   casadi_int iw[rtr_unicycle_law_SZ_IW + 1];
   casadi_real w[rtr_unicycle_law_SZ_W + 1];
-  double u_local[RTR_UNICYCLE_NZ], det_m, det_r;
+  double u_local[RTR_UNICYCLE_NZ], m_local[RTR_UNICYCLE_NC];
   int status;
-  if (!q || !z || !yd || !yd_dot || !yd_ddot || !Kp || !Kd || !u || !(threshold > 0))
+  if (!q || !z || !yd || !yd_dot || !yd_ddot || !Kp || !Kd || !u || !thresholds_ok(thresholds))
     return RTR_UNICYCLE_BAD_ARGUMENT;
   if (!all_finite(q, RTR_UNICYCLE_NQ) || !all_finite(z, RTR_UNICYCLE_NZ) || !all_finite(yd, RTR_UNICYCLE_NY)
       || !all_finite(yd_dot, RTR_UNICYCLE_NY) || !all_finite(yd_ddot, RTR_UNICYCLE_NY)
       || !all_finite(Kp, RTR_UNICYCLE_NY) || !all_finite(Kd, RTR_UNICYCLE_NY))
     return RTR_UNICYCLE_NONFINITE_INPUT;
   arg[0] = q; arg[1] = z; arg[2] = yd; arg[3] = yd_dot; arg[4] = yd_ddot; arg[5] = Kp; arg[6] = Kd;
-  res[0] = u_local; res[1] = &det_m; res[2] = &det_r;
+  res[0] = u_local; res[1] = m_local;
   if (rtr_unicycle_law(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
-  if (margins) { margins[0] = det_m; margins[1] = det_r; }
-  status = regular(det_m, det_r, threshold);
+  if (margins) memcpy(margins, m_local, sizeof m_local);
+  status = regular(m_local, thresholds);
   if (status != RTR_UNICYCLE_OK) return status;
   if (!all_finite(u_local, RTR_UNICYCLE_NZ)) return RTR_UNICYCLE_NONFINITE_OUTPUT;
   memcpy(u, u_local, sizeof u_local);
   return RTR_UNICYCLE_OK;
 }
 
-int rtr_unicycle_control_packed(const double* in, const double* gains, double threshold, double* out) {
+int rtr_unicycle_control_packed(const double* in, const double* gains, const double* thresholds, double* out) {
   const double* yd;
   if (!in || !gains || !out) return RTR_UNICYCLE_BAD_ARGUMENT;
   yd = in + RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ;
   return rtr_unicycle_control(in, in + RTR_UNICYCLE_NQ, yd, yd + RTR_UNICYCLE_NY, yd + 2 * RTR_UNICYCLE_NY, gains,
-                         gains + RTR_UNICYCLE_NY, threshold, out, out + RTR_UNICYCLE_NZ);
+                         gains + RTR_UNICYCLE_NY, thresholds, out, out + RTR_UNICYCLE_NZ);
 }
 
 long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const double* YD,
                        const double* YD_DOT, const double* YD_DDOT, const double* Kp,
-                       const double* Kd, double threshold, double* U, double* margins,
+                       const double* Kd, const double* thresholds, double* U, double* margins,
                        int* status) {
   long failed = 0;
   if (n < 0 || (n > 0 && (!Q || !Z || !YD || !YD_DOT || !YD_DDOT || !U || !status)))
@@ -66,14 +75,29 @@ long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const doub
   for (long i = 0; i < n; ++i) {
     const long y = i * RTR_UNICYCLE_NY;
     status[i] = rtr_unicycle_control(Q + i * RTR_UNICYCLE_NQ, Z + i * RTR_UNICYCLE_NZ, YD + y, YD_DOT + y,
-                                YD_DDOT + y, Kp, Kd, threshold, U + i * RTR_UNICYCLE_NZ,
-                                margins ? margins + 2 * i : NULL);
+                                YD_DDOT + y, Kp, Kd, thresholds, U + i * RTR_UNICYCLE_NZ,
+                                margins ? margins + RTR_UNICYCLE_NC * i : NULL);
     if (status[i] != RTR_UNICYCLE_OK) {
       for (int k = 0; k < RTR_UNICYCLE_NZ; ++k) U[i * RTR_UNICYCLE_NZ + k] = NAN;
       ++failed;
     }
   }
   return failed;
+}
+
+int rtr_unicycle_conditions_batch(long n, const double* Q, const double* Z, double* M) {
+  const casadi_real* arg[rtr_unicycle_conditions_SZ_ARG];
+  casadi_real* res[rtr_unicycle_conditions_SZ_RES];
+  casadi_int iw[rtr_unicycle_conditions_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_conditions_SZ_W + 1];
+  if (n < 0 || (n > 0 && (!Q || !Z || !M))) return RTR_UNICYCLE_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    arg[0] = Q + i * RTR_UNICYCLE_NQ; arg[1] = Z + i * RTR_UNICYCLE_NZ;
+    if (!all_finite(arg[0], RTR_UNICYCLE_NQ) || !all_finite(arg[1], RTR_UNICYCLE_NZ)) return RTR_UNICYCLE_NONFINITE_INPUT;
+    res[0] = M + i * RTR_UNICYCLE_NC;
+    if (rtr_unicycle_conditions(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+  }
+  return RTR_UNICYCLE_OK;
 }
 
 int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_r) {
@@ -183,26 +207,21 @@ int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_D
   return RTR_UNICYCLE_OK;
 }
 
-int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double* XT, double* det_m,
-                     double* det_r, long* n_valid) {
+int rtr_unicycle_simulate(const double* x0, double t0, const double* thresholds, double* XT, double* M,
+                     long* n_valid) {
   const casadi_real* arg[rtr_unicycle_traj_SZ_ARG];
   casadi_real* res[rtr_unicycle_traj_SZ_RES];
   casadi_int* iw;
   casadi_real* w;
   double *T, *X;
   int status = RTR_UNICYCLE_OK, failed;
-  if (!x0 || !XT || !det_m || !det_r || !n_valid || !(threshold > 0)) return RTR_UNICYCLE_BAD_ARGUMENT;
+  if (!x0 || !XT || !M || !n_valid || !thresholds_ok(thresholds)) return RTR_UNICYCLE_BAD_ARGUMENT;
   *n_valid = 0;
   if (!all_finite(x0, RTR_UNICYCLE_NX) || !isfinite(t0)) return RTR_UNICYCLE_NONFINITE_INPUT;
-  {
-    const casadi_real* darg[rtr_unicycle_dets_SZ_ARG] = {x0};
-    casadi_real* dres[rtr_unicycle_dets_SZ_RES] = {det_m, det_r};
-    casadi_int diw[rtr_unicycle_dets_SZ_IW + 1];
-    casadi_real dw[rtr_unicycle_dets_SZ_W + 1];
-    if (rtr_unicycle_dets(darg, dres, diw, dw, 0)) return RTR_UNICYCLE_EVAL_FAILED;
-    status = regular(det_m[0], det_r[0], threshold); /* a singular start: no step is taken */
-    if (status != RTR_UNICYCLE_OK) return status;
-  }
+  status = rtr_unicycle_conditions_batch(1, x0, x0 + RTR_UNICYCLE_NQ, M);
+  if (status != RTR_UNICYCLE_OK) return status;
+  status = regular(M, thresholds); /* a singular start: no step is taken */
+  if (status != RTR_UNICYCLE_OK) return status;
   /* One trajectory is not the control hot path: its work memory may come from the heap. */
   iw = malloc((rtr_unicycle_traj_SZ_IW + 1) * sizeof(casadi_int));
   w = malloc((rtr_unicycle_traj_SZ_W + 1) * sizeof(casadi_real));
@@ -211,7 +230,7 @@ int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double*
   failed = !iw || !w || !T || !X;
   if (!failed) {
     for (long k = 0; k < RTR_UNICYCLE_TRAJ_STEPS; ++k) T[k] = t0 + k * RTR_UNICYCLE_TRAJ_DT; /* exact grid */
-    arg[0] = x0; arg[1] = T; res[0] = X; res[1] = det_m; res[2] = det_r;
+    arg[0] = x0; arg[1] = T; res[0] = X; res[1] = M;
     failed = rtr_unicycle_traj(arg, res, iw, w, 0);
     for (long k = 0; k < RTR_UNICYCLE_TRAJ_STEPS && !failed; ++k) {
       memcpy(XT + k * (RTR_UNICYCLE_NX + 1), X + k * RTR_UNICYCLE_NX, RTR_UNICYCLE_NX * sizeof(double));
@@ -225,7 +244,7 @@ int rtr_unicycle_simulate(const double* x0, double t0, double threshold, double*
   if (failed) return RTR_UNICYCLE_EVAL_FAILED;
   for (long k = 0; k < RTR_UNICYCLE_TRAJ_STEPS; ++k) {
     if (!all_finite(XT + k * (RTR_UNICYCLE_NX + 1), RTR_UNICYCLE_NX + 1)) { status = RTR_UNICYCLE_NONFINITE_OUTPUT; break; }
-    status = regular(det_m[k], det_r[k], threshold);
+    status = regular(M + k * RTR_UNICYCLE_NC, thresholds);
     if (status != RTR_UNICYCLE_OK) break;
     *n_valid = k + 1;
   }

@@ -5,6 +5,7 @@ from .platforms import *  # noqa: F401,F403
 from .arms import *  # noqa: F401,F403
 from .model import *  # noqa: F401,F403
 from .errors import *  # noqa: F401,F403
+from .margins import *  # noqa: F401,F403
 from .validation import *  # noqa: F401,F403
 from .outputs import *  # noqa: F401,F403
 from .control import *  # noqa: F401,F403

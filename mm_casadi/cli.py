@@ -53,8 +53,9 @@ def _codegen(args) -> int:
 
 def _sweep(args) -> int:
     from . import plots
-    from .paper import paper_robot
+    from .margins import RegularityPolicy
     from .outputs import mazur_outputs
+    from .paper import paper_robot
     from .regularity import sweep_joint_space, sweep_platform_frame
 
     if args.resolution < 2:
@@ -64,8 +65,9 @@ def _sweep(args) -> int:
     n, reach = args.resolution, 1.1 * (P.l2 + P.l3)
     angles = np.linspace(-np.pi, np.pi, n)
     xs, ys = np.linspace(P.a - reach, P.a + reach, n), np.linspace(-reach, reach, n)
-    common = dict(threshold=args.threshold, progress=args.progress)
-    joint = sweep_joint_space(outputs, angles, angles, **common)
+    common = dict(policy=RegularityPolicy(platform=args.platform_threshold, arm=args.arm_threshold),
+                  progress=args.progress)
+    joint = sweep_joint_space(outputs, {"theta1": angles, "theta3": angles}, **common)
     plane = sweep_platform_frame(outputs, xs, ys, 0.0, **common)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -73,7 +75,7 @@ def _sweep(args) -> int:
     plots.save_figures(plots.sweep_figures(joint, plane), out)
     print(f"wrote {out / 'sweep.npz'}, sweep_joint.png, sweep_platform.png: regular fraction "
           f"{joint.fraction_regular:.3f} of the joint grid, {plane.fraction_regular:.3f} of the "
-          f"reachable platform grid (threshold {args.threshold:g})")
+          f"reachable platform grid (thresholds {joint.thresholds})")
     return 0
 
 
@@ -94,13 +96,13 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--t-final", type=float, default=10.0, help="horizon of <model>_traj [s]")
     gen.add_argument("--dt", type=float, default=1e-3, help="RK4 step of <model>_traj [s]")
     gen.set_defaults(run=_codegen)
-    from .control import DEFAULT_SINGULARITY_THRESHOLD
-
     swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps")
     swp.add_argument("--out", required=True, help="output directory")
     swp.add_argument("--resolution", type=int, default=181, help="grid points per axis (default 181)")
-    swp.add_argument("--threshold", type=float, default=DEFAULT_SINGULARITY_THRESHOLD,
-                     help="threshold on |det Phi_m| and |det Phi_r|")
+    swp.add_argument("--platform-threshold", type=float, default=None,
+                     help="threshold of the platform margin [m from the wheel axle] (default 0.02)")
+    swp.add_argument("--arm-threshold", type=float, default=None,
+                     help="threshold of the arm margin [m of lever arm] (default 0.01)")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
     swp.set_defaults(run=_sweep)
     return parser

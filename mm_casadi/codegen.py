@@ -45,8 +45,8 @@ class GeneratedCode:
     files : tuple of str
         ``<name>.c``, ``<name>.h`` (CasADi), ``<name>_api.c``, ``<name>_api.h`` (C API).
     functions : dict of casadi.Function
-        The generated Functions by suffix: ``law``, ``margins``, ``dets``, ``y``, ``forward``,
-        ``desired``, ``traj``.
+        The generated Functions by suffix: ``law``, ``margins``, ``dets``, ``conditions``, ``y``,
+        ``forward``, ``desired``, ``traj``.
     traj_steps : int
         RK4 steps of ``<name>_traj``; ``dt`` their length [s].
     """
@@ -83,12 +83,12 @@ def _functions(controller, trajectory, dt: float, steps: int) -> dict:
     nx = robot.nq + robot.nz
     x, t = ca.MX.sym("x", nx), ca.MX.sym("t")
     x_next = step(x, t, ca.DM.zeros(nx))  # no measurement noise in C
-    det_m, det_r, _ = margins(x_next[:robot.nq])
+    conditions = out.functions["conditions"]
     # the step's start time comes from a row of times (t0 + k·dt), not from accumulating dt
-    traj_step = ca.Function(f"{name}_traj_step", [x, t], [x_next, det_m, det_r],
-                            ["x", "t"], ["x_next", "det_Phi_m", "det_Phi_r"])
+    traj_step = ca.Function(f"{name}_traj_step", [x, t], [x_next, conditions(x_next[:robot.nq], x_next[robot.nq:])],
+                            ["x", "t"], ["x_next", "margins"])
     functions = {"law": controller.law_with_gains, "margins": margins, "dets": out.functions["dets"],
-                 "y": out.functions["y"],
+                 "conditions": conditions, "y": out.functions["y"],
                  "forward": robot.dynamics.forward, "desired": trajectory.function,
                  "traj": traj_step.mapaccum(f"{name}_traj_steps", steps)}
     return {key: _named(f, f"{name}_{key}") for key, f in functions.items()}
@@ -129,7 +129,9 @@ def generate(controller, trajectory, out_dir, t_final: float = 10.0, dt: float =
         cg.add(f)
     cg.generate(str(out) + os.sep)
     sizes = dict(nq=controller.robot.nq, nz=controller.robot.nz, ny=controller.outputs.ny,
-                 nx=controller.robot.nq + controller.robot.nz, steps=steps, dt=repr(float(dt)))
+                 nx=controller.robot.nq + controller.robot.nz, steps=steps, dt=repr(float(dt)),
+                 nc=len(controller.outputs.conditions), conditions=", ".join(
+                     f"{c.name} [{c.unit or '-'}]" for c in controller.outputs.conditions))
     (out / f"{name}_api.h").write_text(c_api.api_header(name, sizes))
     (out / f"{name}_api.c").write_text(c_api.api_source(name, sizes))
     files = (f"{name}.c", f"{name}.h", f"{name}_api.c", f"{name}_api.h")

@@ -10,6 +10,7 @@ import numpy as np
 from . import codegen
 from .c_api import STATUS
 from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError
+from .margins import singular
 from .results import SimulationResult, SingularityEvent
 from .trajectories import paper_trajectory
 from .validation import as_batch, as_vector
@@ -17,7 +18,7 @@ from .validation import as_batch, as_vector
 __all__ = ["CompiledController", "compile_controller"]
 
 _CODE_NAMES = {v: k for k, v in STATUS.items()}
-_CONDITION = {STATUS["SINGULAR_PHI_M"]: "det_Phi_m", STATUS["SINGULAR_PHI_R"]: "det_Phi_r"}
+_SINGULAR = (STATUS["SINGULAR_PHI_M"], STATUS["SINGULAR_PHI_R"], STATUS["SINGULAR_OTHER"])
 
 
 def _ptr(array: np.ndarray):
@@ -49,20 +50,25 @@ class CompiledController:
         self._gains = np.concatenate([self._Kp, self._Kd])
         self._gains_address = self._gains.ctypes.data
         self._local = threading.local()  # per-thread buffers of the fast path
-        self._threshold = float(controller.singularity_threshold)
+        self._thresholds = np.ascontiguousarray(controller.thresholds, dtype=float)
+        self._thresholds_address = self._thresholds.ctypes.data
         self.nq, self.nz, self.ny = controller.robot.nq, controller.robot.nz, controller.outputs.ny
+        self.nc = len(self._thresholds)
         self.traj_steps, self.dt = int(library.manifest["traj_steps"]), float(library.manifest["dt"])
 
     @property
     def name(self) -> str:
         return self.library.name
 
+    def _singular(self, margins, time=None) -> SingularConfigurationError:
+        """The error of the first condition of ``margins`` below its threshold (as Python decides)."""
+        index = int(np.argmax(singular(margins, self._thresholds)))
+        return self.controller.singular_error(index, float(margins[index]), time)
+
     def _raise(self, status: int, margins, row=None, time=None):
         where = "" if row is None else f" (row {row})"
-        if status in _CONDITION:
-            condition = _CONDITION[status]
-            value = margins[0] if condition == "det_Phi_m" else margins[1]
-            error = SingularConfigurationError(condition, float(value), self._threshold, time, self.name)
+        if status in _SINGULAR:
+            error = self._singular(margins, time)
             error.row = row
             error.args = (error.args[0] + where,)
             raise error
@@ -78,7 +84,7 @@ class CompiledController:
         try:
             return self._local.buffers
         except AttributeError:
-            packed, out = np.empty(self.nq + self.nz + 3 * self.ny), np.empty(self.nz + 2)
+            packed, out = np.empty(self.nq + self.nz + 3 * self.ny), np.empty(self.nz + self.nc)
             self._local.buffers = (packed, out, packed.ctypes.data, out.ctypes.data)
             return self._local.buffers
 
@@ -97,16 +103,16 @@ class CompiledController:
             np.concatenate((q, z, yd, yd_dot, yd_ddot), out=packed)
         except (TypeError, ValueError):
             return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
-        if self._f["control_packed"](packed_address, self._gains_address, self._threshold, out_address):
+        if self._f["control_packed"](packed_address, self._gains_address, self._thresholds_address, out_address):
             return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
         return out[:self.nz].copy()
 
     def _torque_checked(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
         args = [as_vector("q", q, self.nq), as_vector("z", z, self.nz), as_vector("yd", yd, self.ny),
                 as_vector("yd_dot", yd_dot, self.ny), as_vector("yd_ddot", yd_ddot, self.ny)]
-        u, margins = np.empty(self.nz), np.empty(2)
+        u, margins = np.empty(self.nz), np.empty(self.nc)
         status = self._f["control"](*(_ptr(a) for a in args), _ptr(self._Kp), _ptr(self._Kd),
-                                    self._threshold, _ptr(u), _ptr(margins))
+                                    _ptr(self._thresholds), _ptr(u), _ptr(margins))
         if status != STATUS["OK"]:
             self._raise(status, margins)
         return u
@@ -124,9 +130,9 @@ class CompiledController:
         n = as_batch("Q", Q, self.nq, check_finite=False).shape[0]
         # finiteness is checked row by row in C; the precise message comes from Python on failure
         Q, Z, *desired = (as_batch(k, v, c, n, check_finite=False) for k, v, c in named)
-        U, margins, status = np.empty((n, self.nz)), np.empty((n, 2)), np.empty(n, dtype=np.intc)
+        U, margins, status = np.empty((n, self.nz)), np.empty((n, self.nc)), np.empty(n, dtype=np.intc)
         failed = self._f["law_batch"](n, _ptr(Q), _ptr(Z), *(_ptr(d) for d in desired), _ptr(self._Kp),
-                                      _ptr(self._Kd), self._threshold, _ptr(U), _ptr(margins),
+                                      _ptr(self._Kd), _ptr(self._thresholds), _ptr(U), _ptr(margins),
                                       status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
         if failed < 0:
             raise LibraryError(f"{self.name}: law_batch refused its arguments (status {-failed})")
@@ -163,12 +169,17 @@ class CompiledController:
         def failed(status):
             if status == STATUS["NONFINITE_INPUT"]:
                 as_batch("Q", given, self.nq)  # raises, naming the row and column
-            self._raise(status, (np.nan, np.nan))
+            self._raise(status, np.full(self.nc, np.nan))
+        conditions = np.empty((n, self.nc))
+        status = self._f["conditions_batch"](n, _ptr(Q), _ptr(np.zeros((n, self.nz))), _ptr(conditions))
+        if status != STATUS["OK"]:
+            failed(status)
+        named = {c: conditions[:, i] for i, c in enumerate(self.controller.outputs.condition_names)}
         if not (sigma_min or with_Phi):
             status = self._f["dets_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r))
             if status != STATUS["OK"]:
                 failed(status)
-            return {"det_Phi_m": det_m, "det_Phi_r": det_r}
+            return {"det_Phi_m": det_m, "det_Phi_r": det_r, **named}
         sigma = np.empty(n) if sigma_min else None
         Phi = np.empty((n, self.ny, self.ny)) if with_Phi else None
         status = self._f["margins_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r),
@@ -176,7 +187,7 @@ class CompiledController:
                                           _ptr(Phi) if with_Phi else None)
         if status != STATUS["OK"]:
             failed(status)
-        out = {"det_Phi_m": det_m, "det_Phi_r": det_r}
+        out = {"det_Phi_m": det_m, "det_Phi_r": det_r, **named}
         if sigma_min:
             out["sigma_min"] = sigma
         if with_Phi:
@@ -200,23 +211,24 @@ class CompiledController:
         x0 = np.concatenate([as_vector("q0", q0, self.nq), as_vector("z0", z0, self.nz)])
         t0 = float(as_vector("t0", [t0], 1)[0])
         nx = self.nq + self.nz
-        start = self.margins_batch(x0[None, :self.nq], sigma_min=False)
-        self.controller.check_regular(start["det_Phi_m"][0], start["det_Phi_r"][0], time=t0)
-        XT, det_m, det_r = np.empty((self.traj_steps, nx + 1)), np.empty(self.traj_steps), np.empty(self.traj_steps)
+        start = np.empty((1, self.nc))
+        status = self._f["conditions_batch"](1, _ptr(x0[None, :self.nq].copy()), _ptr(x0[None, self.nq:].copy()), _ptr(start))
+        if status != STATUS["OK"]:
+            self._raise(status, np.full(self.nc, np.nan))
+        self.controller.check_regular(start[0], time=t0)
+        XT, M = np.empty((self.traj_steps, nx + 1)), np.empty((self.traj_steps, self.nc))
         n_valid = ctypes.c_long(0)
-        status = self._f["simulate"](_ptr(x0), t0, self._threshold, _ptr(XT), _ptr(det_m), _ptr(det_r),
+        status = self._f["simulate"](_ptr(x0), t0, _ptr(self._thresholds), _ptr(XT), _ptr(M),
                                      ctypes.byref(n_valid))
         k = n_valid.value
         event = None
-        if status in _CONDITION:
-            condition = _CONDITION[status]
-            value = det_m[k] if condition == "det_Phi_m" else det_r[k]
-            event = SingularityEvent.singular(condition, XT[k, nx], value, self._threshold, self.name)
+        if status in _SINGULAR:
+            event = SingularityEvent.from_error(self._singular(M[k], float(XT[k, nx])))
         elif status == STATUS["NONFINITE_OUTPUT"]:
             event = SingularityEvent("integrator_failure", float(t0 + (k + 1) * self.dt), float("nan"),
                                      f"{self.name}: non-finite state after t = {t0 + k * self.dt:.6g} s")
         elif status != STATUS["OK"]:
-            self._raise(status, (np.nan, np.nan))
+            self._raise(status, np.full(self.nc, np.nan))
         X = np.vstack([x0, XT[:k, :nx]])
         t = np.r_[t0, XT[:k, nx]]
         return self._result(t, X, event)
@@ -228,7 +240,7 @@ class CompiledController:
         for status in (self._f["outputs_batch"](n, _ptr(Q), _ptr(Y)),
                        self._f["desired_batch"](n, _ptr(np.ascontiguousarray(t)), *(_ptr(d) for d in desired))):
             if status != STATUS["OK"]:
-                self._raise(status, (np.nan, np.nan))
+                self._raise(status, np.full(self.nc, np.nan))
         margins = self.margins_batch(Q, sigma_min=False, with_Phi=True)
         U = self.torque_batch(Q, Z, *desired)  # every kept state is regular
         y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)

@@ -6,14 +6,13 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .errors import NonFiniteResultError, SingularConfigurationError
+from .errors import (NonFiniteResultError, SingularConfigurationError, StructurallySingularError,
+                     TorqueLimitError)
+from .margins import RegularityPolicy, first_singular
 from .outputs import OutputMap
-from .validation import as_gains, as_positive, as_vector
+from .validation import as_gains, as_vector
 
-__all__ = ["DecouplingController", "closed_form_error", "DEFAULT_SINGULARITY_THRESHOLD"]
-
-#: Default threshold on |det Φ_m| and |det Φ_r| below which the law is refused.
-DEFAULT_SINGULARITY_THRESHOLD = 1e-3
+__all__ = ["DecouplingController", "closed_form_error"]
 
 
 @dataclass(frozen=True)
@@ -28,16 +27,24 @@ class DecouplingController:
         Output choice, built on ``robot``.
     Kp, Kd : float or array_like
         Positive gains of (19), scalar or one per output [1/s^2], [1/s].
-    singularity_threshold : float
-        :meth:`torque` refuses configurations with ``|det Φ_m|`` or ``|det Φ_r|`` below it.
+    policy : RegularityPolicy
+        Thresholds of the regularity margins and the actuator limits (:mod:`mm_casadi.margins`).
+
+    Raises
+    ------
+    StructurallySingularError
+        Φ is singular at every state (e.g. a steering rate that no output sees at first order):
+        no static decoupling law exists for these outputs.
 
     Attributes
     ----------
+    thresholds : numpy.ndarray
+        The policy's thresholds, one per condition of ``outputs.conditions``.
     law : casadi.Function
         ``(q, z, yd, yd_dot, yd_ddot) -> u`` with the gains fixed (fast inverse-dynamics form).
     law_with_gains : casadi.Function
-        ``(q, z, yd, yd_dot, yd_ddot, Kp, Kd) -> (u, det_Phi_m, det_Phi_r)``: the form compiled
-        to C. ``u = (B*)⁻¹ G_fᵀ τ(q, q̇, G_f v + Ġ_f z)`` with ``v`` from back-substitution
+        ``(q, z, yd, yd_dot, yd_ddot, Kp, Kd) -> (u, margins)``, margins as
+        ``outputs.conditions``: the form compiled to C. ``u = (B*)⁻¹ G_fᵀ τ(q, q̇, G_f v + Ġ_f z)`` with ``v`` from back-substitution
         through the block-triangular Φ; it never forms ``M``, ``Q*`` or ``C*``.
     law_matrix_form : casadi.Function
         The same law as printed, ``u = (B*)⁻¹[C* z + D* + Q* v]``, ``v = Φ⁻¹(−Φ̇ z + ζ)``, for
@@ -48,7 +55,8 @@ class DecouplingController:
     outputs: OutputMap
     Kp: np.ndarray
     Kd: np.ndarray
-    singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD
+    policy: RegularityPolicy = field(default_factory=RegularityPolicy)
+    thresholds: np.ndarray = field(init=False, repr=False)
     law: ca.Function = field(init=False, repr=False)
     law_with_gains: ca.Function = field(init=False, repr=False)
     law_matrix_form: ca.Function = field(init=False, repr=False)
@@ -56,14 +64,28 @@ class DecouplingController:
     def __post_init__(self):
         if self.outputs.robot is not self.robot:
             raise ValueError("outputs must be built on the controller's robot")
+        structure, out = self.outputs.structure, self.outputs
+        if structure.singular:
+            unseen = (f"; no output sees {', '.join(structure.unseen_inputs)} at first order (its "
+                      "derivative enters the outputs only at a higher order)") if structure.unseen_inputs else ""
+            raise StructurallySingularError(
+                f"{self.robot.name}: outputs {out.name!r} {out.labels} give a Φ of generic rank "
+                f"{structure.rank} < {structure.size} at every state{unseen}: no static decoupling "
+                "law exists; choose other outputs or extend the dynamics", structure.rank,
+                structure.size, structure.unseen_inputs)
         ny = self.outputs.ny
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
         for gain in ("Kp", "Kd"):  # read-only: the compiled graphs hold these values
             value = as_gains(gain, getattr(self, gain), ny)
             value.flags.writeable = False
             set_(gain, value)
-        set_("singularity_threshold", as_positive("singularity_threshold", self.singularity_threshold))
-        robot, out = self.robot, self.outputs
+        if not isinstance(self.policy, RegularityPolicy):
+            raise ValueError(f"policy must be a RegularityPolicy, got {self.policy!r}")
+        self.policy.limits(self.robot.nz)  # checks the count
+        thresholds = self.policy.thresholds(out.conditions)
+        thresholds.flags.writeable = False
+        set_("thresholds", thresholds)
+        robot = self.robot
         q, z = robot.q, robot.z
         yd, yd_dot, yd_ddot = (ca.SX.sym(n, ny) for n in ("yd", "yd_dot", "yd_ddot"))
         Kp, Kd = ca.SX.sym("Kp", ny), ca.SX.sym("Kd", ny)
@@ -74,8 +96,8 @@ class DecouplingController:
         ins, names = [q, z, yd, yd_dot, yd_ddot], ["q", "z", "yd", "yd_dot", "yd_ddot"]
         name = f"{robot.name}_law"
         set_("law_with_gains", ca.Function(
-            name, ins + [Kp, Kd], [u, out.det_Phi_m, out.det_Phi_r], names + ["Kp", "Kd"],
-            ["u", "det_Phi_m", "det_Phi_r"], {"cse": True}))
+            name, ins + [Kp, Kd], [u, ca.densify(out.condition_margins)], names + ["Kp", "Kd"],
+            ["u", "margins"], {"cse": True}))
         u_fixed = self.law_with_gains(*ins, ca.DM(self.Kp), ca.DM(self.Kd))[0]
         set_("law", ca.Function(name, ins, [u_fixed], names, ["u"], {"cse": True}))
         d = robot.expr
@@ -84,12 +106,32 @@ class DecouplingController:
         u_matrix = ca.substitute(u_matrix, ca.vertcat(Kp, Kd), ca.DM(np.r_[self.Kp, self.Kd]))
         set_("law_matrix_form", ca.Function(f"{name}_matrix_form", ins, [u_matrix], names, ["u"]))
 
-    def check_regular(self, det_Phi_m: float, det_Phi_r: float, time=None) -> None:
-        """Raise :class:`SingularConfigurationError` when a margin is below the threshold."""
-        for condition, value in (("det_Phi_m", det_Phi_m), ("det_Phi_r", det_Phi_r)):
-            if not abs(value) >= self.singularity_threshold:  # also catches NaN
-                raise SingularConfigurationError(condition, float(value), self.singularity_threshold,
-                                                 time, self.robot.name)
+    def singular_error(self, index: int, value: float, time=None) -> SingularConfigurationError:
+        """The error for condition ``index`` of :attr:`outputs` at margin ``value``."""
+        c = self.outputs.conditions[index]
+        meaning = c.meaning
+        if c.name == "arm":
+            meaning += f"; {self.robot.arm.describe_singularity()}"
+        return SingularConfigurationError(c.name, float(value), float(self.thresholds[index]), time,
+                                          self.robot.name, meaning, c.unit)
+
+    def check_regular(self, margins, time=None) -> None:
+        """Raise :class:`SingularConfigurationError` when a margin is below its threshold (or NaN)."""
+        margins = np.asarray(margins, dtype=float).ravel()
+        hit = first_singular(margins, self.thresholds)
+        if hit is not None:
+            raise self.singular_error(hit[1], margins[hit[1]], time)
+
+    def apply_limits(self, u: np.ndarray, time=None) -> np.ndarray:
+        """``u`` within the policy's torque limits: clipped, or :class:`TorqueLimitError`."""
+        limits = self.policy.limits(self.robot.nz)
+        if limits is None:
+            return u
+        over = np.abs(u) > limits
+        if over.any() and self.policy.on_torque_limit == "refuse":
+            i = int(np.argmax(over))
+            raise TorqueLimitError(self.robot.u_names[i], float(u[i]), float(limits[i]), time, self.robot.name)
+        return np.clip(u, -limits, limits)
 
     def torque(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
         """Control input ``u`` [N m, N, N m] for one state and one desired output sample.
@@ -101,18 +143,20 @@ class DecouplingController:
         NonFiniteResultError
             Finite inputs so large that the torque overflows.
         SingularConfigurationError
-            ``|det Φ_m|`` or ``|det Φ_r|`` below :attr:`singularity_threshold`.
+            A regularity margin below its threshold (the condition is named).
+        TorqueLimitError
+            An actuator beyond its limit, with ``policy.on_torque_limit == "refuse"``.
         """
         nq, nz, ny = self.robot.nq, self.robot.nz, self.outputs.ny
         args = [as_vector("q", q, nq), as_vector("z", z, nz), as_vector("yd", yd, ny),
                 as_vector("yd_dot", yd_dot, ny), as_vector("yd_ddot", yd_ddot, ny)]
-        u, det_m, det_r = self.law_with_gains(*args, self.Kp, self.Kd)
-        self.check_regular(float(det_m), float(det_r))
+        u, margins = self.law_with_gains(*args, self.Kp, self.Kd)
+        self.check_regular(margins)
         u = np.asarray(u, dtype=float).ravel()
         if not np.all(np.isfinite(u)):
             raise NonFiniteResultError(f"{self.robot.name}: the law gave a non-finite torque {u} "
                                        "from finite inputs (values too large?)")
-        return u
+        return self.apply_limits(u)
 
 
 def closed_form_error(e0, e_dot0, Kp, Kd, t) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Typed errors of the package: every failure names the model and the condition."""
 
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
-           "NonFiniteResultError", "LibraryError", "StructurallySingularError", "ModelError",
+           "NonFiniteResultError", "LibraryError", "TorqueLimitError", "StructurallySingularError", "ModelError",
            "OutputSpecificationError"]
 
 
@@ -15,23 +15,23 @@ class SingularConfigurationError(MMCasadiError, ValueError):
     Attributes
     ----------
     condition : str
-        ``"det_Phi_m"`` or ``"det_Phi_r"``.
+        The regularity condition (``"platform"``, ``"arm"``, ``"representation"``, or a
+        determinant ``"det_Phi_m"`` / ``"det_Phi_r"``).
     value, threshold : float
-        The determinant and the threshold its magnitude fell below.
+        The margin and the threshold its magnitude fell below (in ``unit``).
     time : float or None
         Simulation time [s] when it happened, if known.
     """
 
-    def __init__(self, condition: str, value: float, threshold: float, time=None, model: str = ""):
+    def __init__(self, condition: str, value: float, threshold: float, time=None, model: str = "",
+                 meaning: str = "", unit: str = ""):
         self.condition, self.value, self.threshold, self.time = condition, value, threshold, time
+        self.meaning, self.unit = meaning, unit
         where = f" at t = {time:.6g} s" if time is not None else ""
         who = f"{model}: " if model else ""
-        meaning = {"det_Phi_m": "platform block Φ_m singular; for the paper's outputs the "
-                                "end-effector is on the wheel axis, x_p = 0",
-                   "det_Phi_r": "arm block Φ_r singular; for the RTR arm sin θ3 = 0 or "
-                                "l2 + l3 cos θ3 = 0"}.get(condition, "")
-        super().__init__(f"{who}singular configuration{where}: |{condition}| = {abs(value):.3e} "
-                         f"< {threshold:.3e}" + (f" ({meaning})" if meaning else ""))
+        u = f" {unit}" if unit else ""
+        super().__init__(f"{who}singular configuration{where}: {condition} margin |{value:.3e}|{u} "
+                         f"< {threshold:.3e}{u}" + (f" ({meaning})" if meaning else ""))
 
 
 class UnreachableTargetError(MMCasadiError, ValueError):
@@ -88,3 +88,19 @@ class StructurallySingularError(MMCasadiError, ValueError):
     def __init__(self, message: str, rank: int, size: int, unseen=()):
         self.rank, self.size, self.unseen = rank, size, tuple(unseen)
         super().__init__(message)
+
+
+class TorqueLimitError(MMCasadiError, ValueError):
+    """The law asks an actuator for more than its limit (policy ``on_torque_limit="refuse"``).
+
+    Attributes
+    ----------
+    actuator : str
+        Its name (``robot.u_names``); ``value``, ``limit`` in N m or N; ``time`` [s] or None.
+    """
+
+    def __init__(self, actuator: str, value: float, limit: float, time=None, model: str = ""):
+        self.condition, self.actuator, self.value, self.limit, self.time = "torque_limit", actuator, value, limit, time
+        where = f" at t = {time:.6g} s" if time is not None else ""
+        who = f"{model}: " if model else ""
+        super().__init__(f"{who}torque limit{where}: |{actuator}| = {abs(value):.4g} > {limit:.4g}")

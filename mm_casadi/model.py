@@ -14,7 +14,7 @@ from .parameters import RobotParameters
 from .platforms import Platform
 
 __all__ = ["MobileManipulator", "Dynamics", "build_model",
-           "coriolis_matrix", "correction_C_K", "preliminary_feedback", "time_derivative",
+           "coriolis_matrix", "correction_C_K", "random_states", "preliminary_feedback", "time_derivative",
            "spd_solve"]
 
 
@@ -191,7 +191,7 @@ class MobileManipulator:
         return self.arm.end_effector_world(self.q_r, *self.platform.frame(self.q_m))
 
 
-def _random_states(arm, n_platform: int, nz: int, count: int, seed: int = 0):
+def random_states(arm, n_platform: int, nz: int, count: int, seed: int = 0):
     """``count`` random ``(q, z, ż)``: angles on [−π, π], prismatic joints within their limits
     (±0.3 m when unlimited), velocities ~ N(0, 1)."""
     rng = np.random.default_rng(seed)
@@ -217,7 +217,7 @@ def _verify_reduced_model(name, platform, arm, q, z, zdot, Q_star, u_inverse) ->
     terms = ca.Function("reduced_terms", [q, z, zdot], [Q_star, u_inverse])
     z_names = tuple(platform.auxiliary_names) + tuple("d" + j for j in arm.joint_names)
     rng = np.random.default_rng(1)
-    for q0, z0, w0 in _random_states(arm, n, z.numel(), 3):
+    for q0, z0, w0 in random_states(arm, n, z.numel(), 3):
         Q0, u0 = (np.asarray(v, dtype=float) for v in terms(q0, z0, w0))
         eigenvalues, vectors = np.linalg.eigh(0.5 * (Q0 + Q0.T))
         if not eigenvalues[0] > 1e-9 * max(eigenvalues[-1], 1e-300):

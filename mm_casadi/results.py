@@ -19,7 +19,8 @@ class SingularityEvent:
     Attributes
     ----------
     condition : str
-        ``"det_Phi_m"``, ``"det_Phi_r"`` or ``"integrator_failure"``.
+        A regularity condition (``"platform"``, ``"arm"``, ...), ``"torque_limit"`` or
+        ``"integrator_failure"``.
     time : float
         First output time at which it was detected [s].
     margin : float
@@ -32,6 +33,11 @@ class SingularityEvent:
     time: float
     margin: float
     message: str
+
+    @classmethod
+    def from_error(cls, error) -> "SingularityEvent":
+        """The event of a :class:`SingularConfigurationError` (condition, time, margin, message)."""
+        return cls(error.condition, float(error.time), float(error.value), str(error))
 
     @classmethod
     def singular(cls, condition: str, time: float, value: float, threshold: float,

@@ -4,7 +4,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .errors import SingularConfigurationError
+from .errors import TorqueLimitError
+from .margins import first_singular
 from .results import SimulationResult, SingularityEvent
 from .validation import as_gains, as_positive, as_steps, as_vector
 
@@ -87,7 +88,8 @@ def _noise_std(noise_std, nx):
 
 def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvodes",
              dt: float = 1e-3, rtol: float = 1e-12, atol: float = 1e-12,
-             chunk: int = 250, u_max=None, noise_std=None, seed=0) -> SimulationResult:
+             chunk: int = 250, u_max=None, noise_std=None, seed=0,
+             preflight: bool = True) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory`` from ``(q0, z0)``.
 
     Parameters
@@ -114,14 +116,25 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         signal: needs ``method="rk4"`` (CVODES stalls on its jumps at tight tolerances).
     seed : int
         Seed of the noise generator (results are reproducible).
+    preflight : bool
+        First check that the desired trajectory stays reachable and regular from the start's
+        arm configuration (:func:`mm_casadi.regularity.preflight`), and refuse it if not.
 
     Returns
     -------
     SimulationResult
-        ``u`` is the input actually applied (after noise and saturation). Stops early, with
-        ``event`` set, at the first sample where ``|det Φ_m|`` or ``|det Φ_r|`` of the
-        controller's model falls below its threshold, or where the integrator fails; no
-        NaN/Inf reaches the result.
+        ``u`` is the input actually applied (after noise and saturation, or the policy's
+        torque limits). Stops early, with ``event`` set, at the first sample where a margin of
+        the controller's regularity policy falls below its threshold or changes sign (a
+        singular set crossed between samples), where the integrator fails (attributed to the
+        condition it ran into), or where a torque exceeds a limit the policy refuses; the
+        arrays end at the last regular sample, and no NaN/Inf reaches the result.
+
+    Raises
+    ------
+    SingularConfigurationError, UnreachableTargetError
+        A singular start, or (with ``preflight``) a desired trajectory that leaves the reach or
+        the regular set; the condition and time are named.
     """
     t_final, dt, n_steps = as_steps(t_final, dt)
     rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
@@ -135,9 +148,12 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         raise ValueError("noise_std needs method='rk4': the noise is a sampled, piecewise-constant signal")
     nx = plant.nq + plant.nz
     noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx)) * _noise_std(noise_std, nx)
+    limits = controller.policy.limits(plant.nz)
+    if limits is not None and controller.policy.on_torque_limit == "saturate":
+        u_max = limits if u_max is None else np.minimum(u_max, limits)
     loop = closed_loop(plant, controller, trajectory, u_max).expand()
-    margins = controller.outputs.functions["margins"]
-    threshold = controller.singularity_threshold
+    conditions = controller.outputs.functions["conditions"]
+    thresholds = controller.thresholds
     advancers = {}
 
     def advance(k):
@@ -146,20 +162,36 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
                             else _advance_rk4(loop, dt, k))
         return advancers[k]
 
-    def first_event(X, times):
-        """Index and event of the first non-finite or singular sample of ``X``, if any."""
+    def margins_of(X):
+        """Margins (N, n_c) of the controller's model at states X (nx, N), NaN where not finite."""
         finite = np.all(np.isfinite(X), axis=0)
-        det_m, det_r, _ = margins.map(X.shape[1])(np.where(finite, X, 0.0)[:plant.nq, :])
+        Xf = np.where(finite, X, 0.0)
+        M = np.asarray(conditions.map(X.shape[1])(Xf[:plant.nq], Xf[plant.nq:])).T.reshape(X.shape[1], -1)
+        M[~finite] = np.nan
+        return M
+
+    def first_event(X, times, previous):
+        """Index and event of the first non-finite or singular sample of ``X``, if any: a margin
+        below its threshold, or one that changed sign since the previous sample (the motion
+        crossed a singular set between two samples, however fast)."""
+        M = margins_of(X)
+        finite = np.all(np.isfinite(X), axis=0)
         events = []
         if not finite.all():
             i = int(np.argmin(finite))
             events.append((i, SingularityEvent("integrator_failure", float(times[i]), float("nan"),
                                                f"{plant.name}: non-finite state at t = {times[i]:.6g} s")))
-        for name, d in (("det_Phi_m", np.asarray(det_m).ravel()), ("det_Phi_r", np.asarray(det_r).ravel())):
-            low = finite & ~(np.abs(d) >= threshold)
-            if low.any():
-                i = int(np.argmax(low))
-                events.append((i, SingularityEvent.singular(name, times[i], d[i], threshold, plant.name)))
+        hit = first_singular(np.where(finite[:, None], M, np.inf), thresholds)  # non-finite: reported above
+        if hit is not None:
+            i, c = hit
+            events.append((i, SingularityEvent.from_error(controller.singular_error(c, M[i, c], float(times[i])))))
+        signs = np.sign(np.vstack([previous[None, :], M]))
+        with np.errstate(invalid="ignore"):
+            flips = (signs[1:] * signs[:-1] < 0) & finite[:, None]
+        if flips.any():
+            i = int(np.argmax(flips.any(axis=1)))
+            c = int(np.argmax(flips[i]))
+            events.append((i, SingularityEvent.from_error(controller.singular_error(c, 0.0, float(times[i])))))
         return min(events, key=lambda e: e[0]) if events else None
 
     def integrate(k):
@@ -180,34 +212,58 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
                 X = np.array(samples).T.reshape(nx, -1)
             else:
                 X = np.empty((nx, 0))
-            t_fail = dt * (done + X.shape[1] + 1)
-            last = X[:, -1] if X.shape[1] else x_start
-            det_m, det_r, _ = margins(last[:plant.nq])
-            return X, SingularityEvent(
-                "integrator_failure", float(t_fail), float("nan"),
-                f"{plant.name}: integrator failed before t = {t_fail:.6g} s (last margins "
-                f"|det_Phi_m| = {abs(float(det_m)):.3g}, |det_Phi_r| = {abs(float(det_r)):.3g}; "
-                f"the motion may pass a singular set between samples): {str(exc).splitlines()[0]}")
+            return X, _failure_event(controller, plant, dt * (done + X.shape[1] + 1),
+                                     margins_of((X[:, -1] if X.shape[1] else x_start)[:, None])[0], exc)
 
-    try:
-        controller.check_regular(*(float(v) for v in margins(x0[:plant.nq])[:2]), time=0.0)
-    except SingularConfigurationError as exc:
-        raise SingularConfigurationError(exc.condition, exc.value, exc.threshold, 0.0,
-                                         plant.name) from None
-    states, event, done = [x0[:, None]], None, 0
+    start = margins_of(x0[:, None])[0]
+    hit = first_singular(start, thresholds)
+    if hit is not None:
+        raise controller.singular_error(hit[1], start[hit[1]], 0.0)
+    if preflight:
+        from .regularity.preflight import preflight as check_trajectory
+
+        check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:plant.nq],
+                         policy=controller.policy, raise_on_singular=True)
+    states, event, done, previous = [x0[:, None]], None, 0, start
     while done < n_steps and event is None:
         k = min(chunk, n_steps - done)
         X, event = integrate(k)
-        hit = first_event(X, dt * np.arange(done + 1, done + X.shape[1] + 1)) if X.shape[1] else None
+        hit = first_event(X, dt * np.arange(done + 1, done + X.shape[1] + 1), previous) if X.shape[1] else None
         if hit:
             i, event = hit
             X = X[:, :i]
         states.append(X)
         done += X.shape[1]
+        if X.shape[1]:
+            previous = margins_of(X[:, -1:])[0]
     X = np.hstack(states).T
     t = dt * np.arange(X.shape[0])
     u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[:t.size].T)[1]).T
+    if limits is not None and controller.policy.on_torque_limit == "refuse":
+        over = np.abs(u) > limits
+        if over.any():
+            i = int(np.argmax(over.any(axis=1)))
+            a = int(np.argmax(over[i]))
+            error = TorqueLimitError(plant.u_names[a], float(u[i, a]), float(limits[a]), float(t[i]), plant.name)
+            event = SingularityEvent("torque_limit", float(t[i]), float(u[i, a]), str(error))
+            X, t, u = X[:max(i, 1)], t[:max(i, 1)], u[:max(i, 1)]
     return result_from_states(plant, controller, trajectory, t, X, method, event, u)
+
+
+def _failure_event(controller, plant, t_fail, margins, exc) -> SingularityEvent:
+    """An integrator failure, attributed to the condition nearest its threshold when one is
+    within 10× of it (the motion ran into that singular set), with the solver's whole message."""
+    ratio = np.abs(margins) / controller.thresholds
+    c = int(np.nanargmin(ratio)) if np.any(np.isfinite(ratio)) else None
+    detail = str(exc).strip()
+    if c is not None and ratio[c] < 10:
+        error = controller.singular_error(c, float(margins[c]), float(t_fail))
+        return SingularityEvent(error.condition, float(t_fail), float(margins[c]),
+                                f"{error} (the integrator failed there: {detail})")
+    shown = ", ".join(f"{n} {m:.3g}" for n, m in zip(controller.outputs.condition_names, margins))
+    return SingularityEvent("integrator_failure", float(t_fail), float("nan"),
+                            f"{plant.name}: integrator failed before t = {t_fail:.6g} s (last margins "
+                            f"{shown}): {detail}")
 
 
 def result_from_states(plant, controller, trajectory, t, X, method, event=None, u=None) -> SimulationResult:

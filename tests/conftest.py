@@ -33,3 +33,9 @@ def random_state(rng, robot, n=None):
 def _close_figures():
     yield
     plt.close("all")
+
+
+def comfortably_regular(controller, q, factor=2.0) -> bool:
+    """True when every regularity margin of ``controller`` at ``q`` is ``factor``× its threshold."""
+    m = controller.outputs.margins(q)
+    return all(abs(m[name]) >= factor * t for name, t in zip(controller.outputs.condition_names, controller.thresholds))

@@ -35,7 +35,8 @@ def compiled(scenario, build_dir):
 def regular_batch(rng, controller, n):
     Q, Z = random_state(rng, controller.robot, n)
     margins = controller.outputs.margins(Q)
-    keep = (np.abs(margins["det_Phi_m"]) > 0.05) & (np.abs(margins["det_Phi_r"]) > 0.02)
+    keep = np.all([np.abs(margins[c]) > 2 * t for c, t in zip(controller.outputs.condition_names,
+                                                           controller.thresholds)], axis=0)
     Q, Z = Q[keep], Z[keep]
     D = rng.normal(size=(3, Q.shape[0], 5))
     return Q, Z, D[0], D[1], D[2]
@@ -62,12 +63,12 @@ def test_margins_parity_on_random_states(compiled, scenario, rng):
     Q, _ = random_state(rng, scenario.robot, 1200)
     want = scenario.controller.outputs.margins(Q)
     got = compiled.margins_batch(Q, with_Phi=True)
-    for key in ("det_Phi_m", "det_Phi_r", "sigma_min"):
+    for key in ("det_Phi_m", "det_Phi_r", "sigma_min", "platform", "arm"):
         assert relative_difference(got[key], want[key]) <= 1e-10
     Phi = np.array(scenario.controller.outputs.functions["Phi"](Q[7]))
     np.testing.assert_allclose(got["Phi"][7], Phi, rtol=1e-12, atol=1e-15)
     dets = compiled.margins_batch(Q, sigma_min=False)
-    assert set(dets) == {"det_Phi_m", "det_Phi_r"}
+    assert set(dets) == {"det_Phi_m", "det_Phi_r", "platform", "arm"}
     for key in dets:
         assert relative_difference(dets[key], want[key]) <= 1e-10
 
@@ -183,8 +184,9 @@ def test_singular_and_bad_input_through_ctypes(compiled, scenario):
     q = scenario.q0.copy()
     q[7] = 0.0  # θ3 = 0
     yd = scenario.trajectory(0.0)
-    with pytest.raises(mm.SingularConfigurationError, match="det_Phi_r"):
+    with pytest.raises(mm.SingularConfigurationError, match="arm") as info:
         compiled.torque(q, scenario.z0, *yd)
+    assert info.value.condition == "arm" and info.value.threshold == scenario.controller.thresholds[1]
     Q = np.tile(scenario.q0, (4, 1))
     Q[2] = q
     with pytest.raises(mm.SingularConfigurationError, match="row 2") as info:
@@ -211,10 +213,10 @@ def test_singular_and_bad_input_through_ctypes(compiled, scenario):
 
 
 def test_compiled_simulation_refuses_a_singular_start(compiled, scenario):
-    for theta3 in (-0.002, 0.0):  # |det Φ_r| = 2e-4 and 0, below the threshold 1e-3
+    for theta3 in (-0.0005, 0.0):  # lever arm √(l3 |sin θ3| ρ) = 7.1e-3 m and 0, below 0.01 m
         q = scenario.q0.copy()
         q[7] = theta3
-        with pytest.raises(mm.SingularConfigurationError, match="det_Phi_r") as info:
+        with pytest.raises(mm.SingularConfigurationError, match="arm") as info:
             compiled.simulate(q, scenario.z0)
         assert info.value.time == 0.0
 
@@ -242,12 +244,18 @@ def test_generate_validates_its_horizon(scenario, tmp_path):
 def test_c_api_status_codes(compiled):
     f, dp = compiled.library.functions, ctypes.POINTER(ctypes.c_double)
     buf = lambda n: np.zeros(n).ctypes.data_as(dp)  # noqa: E731
-    status = f["control"](None, buf(5), buf(5), buf(5), buf(5), buf(5), buf(5), 1e-3, buf(5), None)
+    thresholds = np.array([0.02, 0.01]).ctypes.data_as(dp)
+    status = f["control"](None, buf(5), buf(5), buf(5), buf(5), buf(5), buf(5), thresholds, buf(5), None)
     assert status == mm.c_api.STATUS["BAD_ARGUMENT"]
     nan = np.full(8, np.nan)
-    status = f["control"](nan.ctypes.data_as(dp), buf(5), buf(5), buf(5), buf(5), buf(5), buf(5), 1e-3, buf(5), None)
+    status = f["control"](nan.ctypes.data_as(dp), buf(5), buf(5), buf(5), buf(5), buf(5), buf(5), thresholds, buf(5), None)
     assert status == mm.c_api.STATUS["NONFINITE_INPUT"]
-    assert f["law_batch"](-1, *([None] * 7), 1e-3, None, None, None) == -mm.c_api.STATUS["BAD_ARGUMENT"]
+    q0 = np.array([0, 0, 0, 0, 0, np.pi / 2, 0.2, -np.pi / 2]).ctypes.data_as(dp)
+    for bad in ([0.02, 0.0], [np.nan, 0.01], [0.02, -1.0]):  # every threshold must be > 0 and finite
+        status = f["control"](q0, buf(5), buf(5), buf(5), buf(5), buf(5), buf(5),
+                              np.array(bad).ctypes.data_as(dp), buf(5), None)
+        assert status == mm.c_api.STATUS["BAD_ARGUMENT"]
+    assert f["law_batch"](-1, *([None] * 7), thresholds, None, None, None) == -mm.c_api.STATUS["BAD_ARGUMENT"]
     assert f["margins_batch"](0, None, None, None, None, None) == 0
     assert f["dets_batch"](-1, None, None, None) == mm.c_api.STATUS["BAD_ARGUMENT"]
 
@@ -278,10 +286,12 @@ def test_compiled_simulation_stops_at_singularity(build_dir):
     towards_axle = mm.DesiredTrajectory(t, ca.vertcat(0.2 - 0.1 * t, 0.3, 0.2 - 0.1 * t, 0.3, 0.0))
     compiled = mm.compile_controller(scenario.controller, towards_axle, build_dir=build_dir, t_final=3.0)
     result = compiled.simulate(scenario.q0, scenario.z0)
-    python = mm.simulate(scenario.robot, scenario.controller, towards_axle, 3.0, scenario.q0, scenario.z0)
-    assert result.event.condition == python.event.condition == "det_Phi_m"
+    python = mm.simulate(scenario.robot, scenario.controller, towards_axle, 3.0, scenario.q0, scenario.z0,
+                         preflight=False)
+    assert result.event.condition == python.event.condition == "platform"
     assert abs(result.event.time - python.event.time) <= 2e-3
-    assert np.all(np.isfinite(result.q)) and np.all(np.abs(result.det_Phi_m) >= 1e-3)
+    b = scenario.robot.params.b
+    assert np.all(np.isfinite(result.q)) and np.all(np.abs(result.det_Phi_m) * b / 2 >= 0.02)
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import mm_casadi as mm
-from conftest import random_state
+from conftest import comfortably_regular, random_state
 
 
 def num(x):
@@ -21,8 +21,7 @@ def regular_samples(rng, controller, n):
     out = []
     while len(out) < n:
         q, z = random_state(rng, controller.robot)
-        det_m, det_r, _ = controller.outputs.functions["margins"](q)
-        if min(abs(float(det_m)), abs(float(det_r))) > 0.05:
+        if comfortably_regular(controller, q):
             out.append((q, z, *rng.normal(size=(3, 5))))
     return out
 
@@ -80,14 +79,14 @@ def test_relative_degrees_of_a_known_system():
 
 
 @pytest.mark.parametrize("q_arm, condition", [
-    ((0.0, 0.1, 0.0), "det_Phi_r"),           # θ3 = 0: arm singular
-    ((0.3, 0.1, np.pi), "det_Phi_r"),         # θ3 = π
-    ((np.pi, 0.1, 0.0), "det_Phi_m"),  # θ1, θ3 reset below so that x_p = 0
+    ((0.0, 0.1, 0.0), "arm"),           # θ3 = 0: arm singular
+    ((0.3, 0.1, np.pi), "arm"),         # θ3 = π
+    ((np.pi, 0.1, 0.0), "platform"),  # θ1, θ3 reset below so that x_p = 0
 ])
 def test_torque_refuses_singular_configurations(controller, q_arm, condition):
     P = controller.robot.params
     q = np.r_[0.1, -0.2, 0.3, 0, 0, q_arm]
-    if condition == "det_Phi_m":  # place the end-effector on the wheel axis: x_p = 0
+    if condition == "platform":  # place the end-effector on the wheel axis: x_p = 0
         q[5] = np.pi
         q[7] = -np.arccos((P.a - P.l2) / P.l3)
     with pytest.raises(mm.SingularConfigurationError, match=condition) as info:
@@ -109,7 +108,7 @@ def test_torque_validates_arguments_by_name(controller, name, value):
 
 @pytest.mark.parametrize("kwargs, name", [
     (dict(Kp=-1), "Kp"), (dict(Kd=np.nan), "Kd"), (dict(Kp=[1, 2, 3]), "Kp"), (dict(Kd=0), "Kd"),
-    (dict(singularity_threshold=0), "singularity_threshold"),
+    (dict(policy=mm.RegularityPolicy), "policy"),
 ])
 def test_controller_validates_gains(kwargs, name):
     robot = mm.paper_robot()

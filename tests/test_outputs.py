@@ -95,13 +95,14 @@ def test_margins_batch_matches_numpy_svd(robot, rng):
 
 
 def test_output_map_refuses_non_triangular_choices(robot):
-    with pytest.raises(ValueError, match="q_r only"):
-        mm.output_map(robot, robot.q[:2], robot.q[2:5], "bad", "abcde", mm.mazur_outputs)
-    with pytest.raises(ValueError, match="entries"):
-        mm.output_map(robot, robot.q[:3], robot.q[5:8], "bad", "abcdef", mm.mazur_outputs)
+    expr = lambda k: mm.Expression(lambda r: r.q[k], tuple(f"q{i}" for i in range(k.start, k.stop)))  # noqa: E731
+    with pytest.raises(mm.OutputSpecificationError, match="q_r only"):
+        mm.output_map(robot, y1=expr(slice(0, 2)), y2=expr(slice(2, 5)))
+    with pytest.raises(mm.OutputSpecificationError, match="y1 needs 2 entries"):
+        mm.output_map(robot, y1=expr(slice(0, 3)), y2=expr(slice(5, 8)))
 
 
-@pytest.mark.parametrize("choice", [mm.mazur_outputs, mm.yamamoto_yun_outputs])
+@pytest.mark.parametrize("choice", [mm.mazur_outputs, lambda r: mm.yamamoto_yun_outputs(r, [0.3, 0.0, 0.5])])
 def test_pose_invariant_determinants_equal_the_full_ones(robot, rng, choice):
     out = choice(robot)
     for _ in range(30):

@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import mm_casadi as mm
 from mm_casadi.errors import SingularConfigurationError, UnreachableTargetError
 from mm_casadi.paper import paper_robot
 from mm_casadi.outputs import mazur_outputs, yamamoto_yun_outputs
@@ -53,7 +54,7 @@ def long_arm():
 def test_joint_grid_equals_closed_forms(which, mazur, long_arm):
     out = {"paper": mazur, "long_arm": long_arm}[which]
     t1, t3 = np.linspace(-np.pi, np.pi, 41), np.linspace(-np.pi, np.pi, 37)
-    res = sweep_joint_space(out, t1, t3, theta2=0.07, chunk_size=300)
+    res = sweep_joint_space(out, {"theta1": t1, "theta3": t3}, fixed={"theta2": 0.07}, chunk_size=300)
     T1, T3 = np.meshgrid(t1, t3, indexing="ij")
     want_m, want_r = closed_forms(T1, T3, out.robot.params)
     assert res.shape == (41, 37) and list(res.axes) == ["theta1", "theta3"]
@@ -61,7 +62,9 @@ def test_joint_grid_equals_closed_forms(which, mazur, long_arm):
     np.testing.assert_allclose(res.det_Phi_r, want_r, rtol=1e-12, atol=1e-14)
     np.testing.assert_array_equal(res.joints[..., 1], 0.07)
     assert res.reachable.all()
-    regular = (np.abs(want_m) >= res.threshold) & (np.abs(want_r) >= res.threshold)
+    P = out.robot.params  # the policy's physical margins: distance from the axle, lever arm
+    regular = (np.abs(want_m) * P.b / 2 >= res.thresholds["platform"]) & (
+        np.sqrt(np.abs(want_r)) >= res.thresholds["arm"])
     assert res.fraction_regular == pytest.approx(regular.mean(), abs=1e-12)
 
 
@@ -71,18 +74,18 @@ def test_joint_grid_locates_the_papers_singular_sets(long_arm):
     P = long_arm.robot.params
     t3 = np.linspace(-3.0, 3.0, 1200)  # ±π and 0 excluded: no grid point is exactly singular
     t1 = np.array([0.0, 1.0])
-    res = sweep_joint_space(long_arm, t1, t3)
+    res = sweep_joint_space(long_arm, {"theta1": t1, "theta3": t3})
     lo, hi = brackets(t3, res.det_Phi_r[0])
     roots = np.array([-np.arccos(-P.l2 / P.l3), 0.0, np.arccos(-P.l2 / P.l3)])  # ±2π/3 and 0
     assert len(lo) == len(roots) and np.all((lo < roots) & (roots < hi))
     # det Φ_m along θ1 at fixed θ3 = 0: roots where cos θ1 = −a / (l2 + l3)
     t1 = np.linspace(-3.1, 3.1, 1001)
-    res = sweep_joint_space(long_arm, t1, [0.0])
+    res = sweep_joint_space(long_arm, {"theta1": t1, "theta3": [0.0]})
     lo, hi = brackets(t1, res.det_Phi_m[:, 0])
     root = np.arccos(-P.a / (P.l2 + P.l3))
     assert len(lo) == 2 and np.all((lo < [-root, root]) & ([-root, root] < hi))
     # exactly on the sets: determinants and σ_min vanish
-    on = sweep_joint_space(long_arm, [0.3], [0.0, np.pi, 2 * np.pi / 3])
+    on = sweep_joint_space(long_arm, {"theta1": [0.3], "theta3": [0.0, np.pi, 2 * np.pi / 3]})
     np.testing.assert_allclose(on.det_Phi_r[0], 0.0, atol=1e-15)
     np.testing.assert_allclose(on.sigma_min[0], 0.0, atol=1e-14)
     assert not on.regular.any() and on.fraction_regular == 0.0
@@ -101,7 +104,7 @@ def test_sigma_min_does_not_depend_on_platform_pose_or_theta2(mazur, rng):
         np.testing.assert_allclose(Phi, rotation @ Phi0, atol=1e-14)
         np.testing.assert_allclose(np.linalg.svd(Phi, compute_uv=False),
                                    np.linalg.svd(Phi0, compute_uv=False), rtol=1e-12)
-    res = sweep_joint_space(mazur, [0.4, -2.0], [-1.0, 0.5, 2.5])
+    res = sweep_joint_space(mazur, {"theta1": [0.4, -2.0], "theta3": [-1.0, 0.5, 2.5]})
     q = np.zeros(8)
     q[[5, 7]] = -2.0, 0.5
     q[:3] = 1.0, -2.0, 0.7  # any pose
@@ -140,16 +143,16 @@ def test_platform_grid_front_and_back_halves(mazur):
 
 def test_yamamoto_yun_side_by_side(robot, mazur):
     P = robot.params
-    yy = yamamoto_yun_outputs(robot)  # reference (π/2, l3, −π/2): the point (a, l2)
+    yy = yamamoto_yun_outputs(robot, [np.pi / 2, P.l3, -np.pi / 2])  # the point (a, l2)
     angles = np.linspace(-np.pi, np.pi, 31)
-    ours, theirs = sweep_joint_space(mazur, angles, angles), sweep_joint_space(yy, angles, angles)
+    ours, theirs = sweep_joint_space(mazur, {"theta1": angles, "theta3": angles}), sweep_joint_space(yy, {"theta1": angles, "theta3": angles})
     np.testing.assert_allclose(theirs.det_Phi_m, -2 * P.a / P.b, rtol=1e-12)  # constant
     np.testing.assert_allclose(theirs.det_Phi_r, 1.0)
     assert theirs.fraction_regular == 1.0 > ours.fraction_regular
     plane = sweep_platform_frame(yy, np.linspace(-0.4, 0.8, 21), np.linspace(-0.5, 0.5, 21))
     np.testing.assert_allclose(plane.det_Phi_m[plane.reachable], -2 * P.a / P.b, rtol=1e-12)
     on_axle = yamamoto_yun_outputs(robot, q_r_ref=[np.pi, 0.0, np.arccos((P.a - P.l2) / P.l3)])
-    axle = sweep_joint_space(on_axle, angles[::3], angles[::3])
+    axle = sweep_joint_space(on_axle, {"theta1": angles[::3], "theta3": angles[::3]})
     np.testing.assert_allclose(axle.det_Phi_m, 0.0, atol=1e-12)
     assert axle.fraction_regular == 0.0
 
@@ -162,11 +165,14 @@ def assert_same_sweep(a: SweepResult, b: SweepResult):
         np.testing.assert_array_equal(a.axes[name], b.axes[name])
     for name in ("joints", "reachable", "det_Phi_m", "det_Phi_r", "sigma_min"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    assert (a.threshold, a.outputs, a.model) == (b.threshold, b.outputs, b.model)
+    assert (a.thresholds, a.outputs, a.model) == (b.thresholds, b.outputs, b.model)
+    for name in a.margins:
+        np.testing.assert_array_equal(a.margins[name], b.margins[name])
 
 
 def test_save_load_round_trip(mazur, tmp_path):
-    joint = sweep_joint_space(mazur, np.linspace(-3, 3, 7), np.linspace(-3, 3, 5), threshold=0.02)
+    joint = sweep_joint_space(mazur, {"theta1": np.linspace(-3, 3, 7), "theta3": np.linspace(-3, 3, 5)},
+                              policy=mm.RegularityPolicy(platform=0.03, arm=0.02))
     plane = sweep_platform_frame(mazur, np.linspace(-0.4, 0.8, 6), np.linspace(-0.5, 0.5, 4))
     for res, name in ((joint, "joint.npz"), (plane, "plane.npz")):
         res.save(tmp_path / name)
@@ -196,7 +202,7 @@ class PicklingExecutor(Executor):
 def test_chunked_executors_equal_one_serial_call(mazur, executor):
     t1, t3 = np.linspace(-np.pi, np.pi, 23), np.linspace(-np.pi, np.pi, 19)
     ex = {"threads": ThreadPoolExecutor(2), "pickling": PicklingExecutor()}.get(executor)
-    res = sweep_joint_space(mazur, t1, t3, executor=ex, chunk_size=37)  # 437 = 11·37 + 30
+    res = sweep_joint_space(mazur, {"theta1": t1, "theta3": t3}, executor=ex, chunk_size=37)  # 437 = 11·37 + 30
     T1, T3 = np.meshgrid(t1, t3, indexing="ij")
     Q = np.zeros((T1.size, 8))
     Q[:, 5], Q[:, 7] = T1.ravel(), T3.ravel()
@@ -213,8 +219,8 @@ def test_dask_local_cluster_equals_threads(mazur):
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
-        res = sweep_joint_space(mazur, t1, t3, executor=client.get_executor(), chunk_size=40)
-    assert_same_sweep(res, sweep_joint_space(mazur, t1, t3, chunk_size=40))
+        res = sweep_joint_space(mazur, {"theta1": t1, "theta3": t3}, executor=client.get_executor(), chunk_size=40)
+    assert_same_sweep(res, sweep_joint_space(mazur, {"theta1": t1, "theta3": t3}, chunk_size=40))
 
 
 class CountingMargins:
@@ -234,30 +240,30 @@ class CountingMargins:
 def test_checkpoint_resumes_an_interrupted_sweep(mazur, tmp_path):
     t1, t3 = np.linspace(-np.pi, np.pi, 30), np.linspace(-np.pi, np.pi, 20)
     n_chunks = 600 // 50
-    reference = sweep_joint_space(mazur, t1, t3, chunk_size=50)
+    reference = sweep_joint_space(mazur, {"theta1": t1, "theta3": t3}, chunk_size=50)
     broken = CountingMargins(mazur, fail_after=5)
     with ThreadPoolExecutor(2) as pool, pytest.raises(RuntimeError, match="interrupted"):
-        sweep_joint_space(mazur, t1, t3, chunk_size=50, checkpoint=tmp_path, margins=broken,
+        sweep_joint_space(mazur, {"theta1": t1, "theta3": t3}, chunk_size=50, checkpoint=tmp_path, margins=broken,
                           executor=pool)
     (store,) = tmp_path.iterdir()
     stored = sorted(store.glob("chunk_*.npz"))
     assert len(stored) == 5  # every chunk that finished is on disk, nothing else
     assert json.loads((store / "sweep.json").read_text())["points"] == 600
     resumed = CountingMargins(mazur)
-    res = sweep_joint_space(mazur, t1, t3, chunk_size=50, checkpoint=tmp_path, margins=resumed)
+    res = sweep_joint_space(mazur, {"theta1": t1, "theta3": t3}, chunk_size=50, checkpoint=tmp_path, margins=resumed)
     assert resumed.calls == n_chunks - 5  # finished chunks were not recomputed
     assert_same_sweep(res, reference)
     again = CountingMargins(mazur)
-    assert_same_sweep(sweep_joint_space(mazur, t1, t3, chunk_size=50, checkpoint=tmp_path,
+    assert_same_sweep(sweep_joint_space(mazur, {"theta1": t1, "theta3": t3}, chunk_size=50, checkpoint=tmp_path,
                                         margins=again), reference)
     assert again.calls == 0
     other = CountingMargins(mazur)  # another grid is another sweep: nothing is reused
-    sweep_joint_space(mazur, t1, t3 + 0.1, chunk_size=50, checkpoint=tmp_path, margins=other)
+    sweep_joint_space(mazur, {"theta1": t1, "theta3": t3 + 0.1}, chunk_size=50, checkpoint=tmp_path, margins=other)
     assert other.calls == n_chunks and len(list(tmp_path.iterdir())) == 2
 
 
 def test_progress_bar_on_stderr(mazur, capsys):
-    sweep_joint_space(mazur, np.linspace(-3, 3, 10), np.linspace(-3, 3, 10), chunk_size=30,
+    sweep_joint_space(mazur, {"theta1": np.linspace(-3, 3, 10), "theta3": np.linspace(-3, 3, 10)}, chunk_size=30,
                       progress=True)
     err = capsys.readouterr().err
     assert "0/4" in err and "4/4" in err and err.endswith("\n")
@@ -265,15 +271,17 @@ def test_progress_bar_on_stderr(mazur, capsys):
 
 def test_bad_arguments_are_refused(mazur):
     with pytest.raises(ValueError, match="theta1"):
-        sweep_joint_space(mazur, [], [0.0])
+        sweep_joint_space(mazur, {"theta1": [], "theta3": [0.0]})
+    with pytest.raises(ValueError, match="unknown joint"):
+        sweep_joint_space(mazur, {"theta9": [0.0]})
     with pytest.raises(ValueError, match="x_p"):
         sweep_platform_frame(mazur, [np.nan], [0.0])
     with pytest.raises(ValueError, match="chunk_size"):
-        sweep_joint_space(mazur, [0.0], [0.5], chunk_size=0)
-    with pytest.raises(ValueError, match="threshold"):
-        sweep_joint_space(mazur, [0.0], [0.5], threshold=-1.0)
+        sweep_joint_space(mazur, {"theta1": [0.0], "theta3": [0.5]}, chunk_size=0)
+    with pytest.raises(ValueError, match="platform"):
+        sweep_joint_space(mazur, {"theta1": [0.0], "theta3": [0.5]}, policy=mm.RegularityPolicy(platform=-1.0))
     with pytest.raises(ValueError, match="sigma_min"):
-        sweep_joint_space(mazur, [0.0, 1.0], [0.5], margins=lambda Q: dict(
+        sweep_joint_space(mazur, {"theta1": [0.0, 1.0], "theta3": [0.5]}, margins=lambda Q: dict(
             mazur.margins(Q), sigma_min=np.zeros(1)))
 
 
@@ -307,13 +315,14 @@ def test_preflight_of_the_papers_trajectory(mazur, rng):
 
 def test_preflight_refuses_a_trajectory_through_the_wheel_axis(mazur):
     crossing = trajectory(lambda t: 2 * t, 0, lambda t: 0.3 - 0.1 * t, 0.3, 0)  # x_p = 0 at t = 3
-    with pytest.raises(SingularConfigurationError, match="det_Phi_m") as info:
-        preflight(mazur, crossing, 5.0, dt=0.07, raise_on_singular=True)
-    assert info.value.condition == "det_Phi_m"
+    coarse = mm.RegularityPolicy(platform=1e-3)  # so that the samples step over the band
+    with pytest.raises(SingularConfigurationError, match="platform") as info:
+        preflight(mazur, crossing, 5.0, dt=0.07, policy=coarse, raise_on_singular=True)
+    assert info.value.condition == "platform"
     assert info.value.time == pytest.approx(3.0, abs=1e-9)  # a sign change between samples
     report = preflight(mazur, crossing, 5.0, dt=0.01)  # reported, not raised
-    assert not report.regular and report.violation.condition == "det_Phi_m"
-    assert abs(report.violation.time - 3.0) <= 0.01
+    assert not report.regular and report.violation.condition == "platform"
+    assert abs(report.violation.time - 2.8) <= 0.011  # 0.02 m from the axle: x_p = 0.3 − 0.1 t
 
 
 def test_preflight_names_arm_singularity_and_loss_of_reach(mazur):
@@ -323,7 +332,7 @@ def test_preflight_names_arm_singularity_and_loss_of_reach(mazur):
     touching = trajectory(lambda t: t, 0, lambda t: P.a + P.l2 + P.l3 * c3(t), 0, 0)
     with pytest.raises(SingularConfigurationError) as info:
         preflight(mazur, touching, 2.0, raise_on_singular=True)
-    assert info.value.condition == "det_Phi_r" and abs(info.value.time - 1.0) < 0.02
+    assert info.value.condition == "arm" and abs(info.value.time - 1.0) < 0.1
     # ρ = 0.3005 + 0.1 t leaves l2 + l3 = 0.5 at t = 1.995, between samples (no sample lands
     # on the singular reach boundary, which would be reported first as det_Phi_r)
     leaving = trajectory(lambda t: t, 0, lambda t: 0.5005 + 0.1 * t, 0, 0)

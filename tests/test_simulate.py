@@ -85,11 +85,16 @@ def test_singular_motion_stops_with_event_and_partial_result():
     controller = mm.DecouplingController(robot, mm.mazur_outputs(robot), 100, 100)
     t = ca.SX.sym("t")
     towards_axle = mm.DesiredTrajectory(t, ca.vertcat(0.2 - 0.1 * t, 0.3, 0.2 - 0.1 * t, 0.3, 0.0))
-    result = mm.simulate(robot, controller, towards_axle, 5.0, mm.paper_scenario().q0, np.zeros(5))
-    assert not result.completed and result.event.condition == "det_Phi_m"
-    assert 1.5 < result.event.time < 2.5  # x_p = 0.2 − 0.1 t reaches 0 at t = 2 s
-    assert "det_Phi_m" in result.event.message and "t = " in result.event.message
-    assert np.all(np.abs(result.det_Phi_m) >= controller.singularity_threshold)
+    q0 = mm.paper_scenario().q0
+    # pre-flight (on by default) refuses it up front: x_p = 0.2 − 0.1 t is 0.02 m from the axle at 1.8 s
+    with pytest.raises(mm.SingularConfigurationError, match="platform") as info:
+        mm.simulate(robot, controller, towards_axle, 5.0, q0, np.zeros(5))
+    assert info.value.time == pytest.approx(1.8, abs=0.011)
+    result = mm.simulate(robot, controller, towards_axle, 5.0, q0, np.zeros(5), preflight=False)
+    assert not result.completed and result.event.condition == "platform"
+    assert 1.5 < result.event.time < 2.0  # the tracked x_p reaches 0.02 m shortly after 1.8 s
+    assert "platform" in result.event.message and "t = " in result.event.message
+    assert np.all(np.abs(result.det_Phi_m) * robot.params.b / 2 >= controller.thresholds[0])
     for array in (result.q, result.z, result.u, result.e):
         assert np.all(np.isfinite(array)) and array.shape[0] == result.t.size
 
@@ -119,8 +124,9 @@ def test_simulate_refuses_a_singular_start():
     s = mm.paper_scenario()
     q0 = s.q0.copy()
     q0[7] = 0.0
-    with pytest.raises(mm.SingularConfigurationError, match="det_Phi_r"):
+    with pytest.raises(mm.SingularConfigurationError, match="arm") as info:
         mm.simulate(s.robot, s.controller, s.trajectory, 1.0, q0, s.z0)
+    assert info.value.condition == "arm" and info.value.time == 0.0
 
 
 def test_csv_has_the_documented_header_and_the_data(paper_run, tmp_path):
@@ -167,13 +173,16 @@ def test_inverse_kinematics_round_trip(robot, rng):
 
 def test_integrator_failure_keeps_every_good_sample():
     """Weak gains let the arm run into θ3 = 0 between samples; CVODES fails there. The result
-    keeps all samples before the failure, whatever the chunk size, and names the margins."""
+    keeps all samples before the failure, whatever the chunk size, names the singular condition
+    it ran into and keeps the solver's whole message."""
     scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
     coarse, fine = scenario.run(), scenario.run(chunk=7)
-    assert coarse.event.condition == fine.event.condition == "integrator_failure"
+    assert coarse.event.condition == fine.event.condition == "arm"
     assert coarse.event.time == fine.event.time and coarse.t.size == fine.t.size
     assert coarse.t[-1] == pytest.approx(coarse.event.time - 1e-3)
-    assert "det_Phi_r" in coarse.event.message
+    assert "integrator failed" in coarse.event.message and "lever arm" in coarse.event.message
+    assert coarse.event.message.rstrip().endswith(coarse.event.message.rstrip().split("\n")[-1])
+    assert len(coarse.event.message.splitlines()) > 1  # CasADi's message is kept whole
     assert np.all(np.isfinite(coarse.q)) and np.all(np.isfinite(coarse.u))
 
 

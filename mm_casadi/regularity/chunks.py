@@ -10,8 +10,6 @@ from typing import Callable
 import numpy as np
 from tqdm import tqdm
 
-from .results import MARGINS
-
 __all__ = ["DEFAULT_CHUNK_SIZE"]
 
 #: Configurations per chunk (one executor task, one checkpoint file).
@@ -21,25 +19,28 @@ DEFAULT_CHUNK_SIZE = 4096
 def _scatter(values: dict, mask: np.ndarray) -> dict:
     """Margins of the masked points back onto the full grid, NaN elsewhere."""
     grids = {}
-    for name in MARGINS:
+    for name in values:
         grids[name] = np.full(mask.shape, np.nan)
         grids[name][mask] = values[name]
     return grids
 
 
-def _chunk_margins(margins: Callable, Q: np.ndarray) -> dict:
-    """One task: the margins of the rows of ``Q`` as float arrays of shape (len(Q),)."""
+def _chunk_margins(margins: Callable, Q: np.ndarray, keys: tuple) -> dict:
+    """One task: the margins ``keys`` of the rows of ``Q`` as float arrays of shape (len(Q),)."""
     if len(Q) == 0:
-        return {name: np.empty(0) for name in MARGINS}
+        return {name: np.empty(0) for name in keys}
     result = margins(Q)
-    out = {name: np.asarray(result[name], dtype=float).reshape(-1) for name in MARGINS}
+    missing = [k for k in keys if k not in result]
+    if missing:
+        raise ValueError(f"margins callable returned no {', '.join(missing)} (needs {', '.join(keys)})")
+    out = {name: np.asarray(result[name], dtype=float).reshape(-1) for name in keys}
     for name, value in out.items():
         if value.shape != (len(Q),):
             raise ValueError(f"margins callable returned {name} of {value.size} values for {len(Q)} rows")
     return out
 
 
-def _run_chunks(fn, Q, chunk_size, executor, store, progress) -> dict:
+def _run_chunks(fn, Q, chunk_size, executor, store, progress, keys) -> dict:
     """Evaluate ``fn`` on consecutive chunks of ``Q`` on ``executor``, resuming from ``store``.
 
     Finished chunks are stored as they arrive in this process (so a cluster's workers need
@@ -47,17 +48,17 @@ def _run_chunks(fn, Q, chunk_size, executor, store, progress) -> dict:
     still finishes is stored, and the first error is raised.
     """
     if len(Q) == 0:
-        return _chunk_margins(fn, Q)
+        return _chunk_margins(fn, Q, keys)
     chunks = [Q[start:start + chunk_size] for start in range(0, len(Q), chunk_size)]
     done = {}
     for i, chunk in enumerate(chunks):
-        stored = store.load(i, len(chunk)) if store else None
+        stored = store.load(i, len(chunk), keys) if store else None
         if stored is not None:
             done[i] = stored
     bar = tqdm(total=len(chunks), initial=len(done), desc="sweep", unit="chunk") if progress else None
     own = executor is None
     executor = executor or ThreadPoolExecutor(max_workers=os.cpu_count())
-    futures = {executor.submit(_chunk_margins, fn, chunk): i
+    futures = {executor.submit(_chunk_margins, fn, chunk, keys): i
                for i, chunk in enumerate(chunks) if i not in done}
     errors, seen = [], set()
 
@@ -92,7 +93,7 @@ def _run_chunks(fn, Q, chunk_size, executor, store, progress) -> dict:
             bar.close()
     if errors:
         raise errors[0]
-    return {name: np.concatenate([done[i][name] for i in range(len(chunks))]) for name in MARGINS}
+    return {name: np.concatenate([done[i][name] for i in range(len(chunks))]) for name in keys}
 
 
 class _ChunkStore:
@@ -108,11 +109,11 @@ class _ChunkStore:
     def _path(self, i: int) -> Path:
         return self.directory / f"chunk_{i:06d}.npz"
 
-    def load(self, i: int, rows: int) -> dict | None:
+    def load(self, i: int, rows: int, keys: tuple) -> dict | None:
         """Chunk ``i`` if stored and complete (``rows`` values per margin), else ``None``."""
         try:
             with np.load(self._path(i), allow_pickle=False) as data:
-                chunk = {name: data[name] for name in MARGINS}
+                chunk = {name: data[name] for name in keys}
         except (OSError, KeyError, ValueError):
             return None
         return chunk if all(v.shape == (rows,) for v in chunk.values()) else None

@@ -6,22 +6,23 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from ..control import DEFAULT_SINGULARITY_THRESHOLD
 from ..errors import SingularConfigurationError, UnreachableTargetError
+from ..margins import RegularityPolicy, singular
 from ..outputs import OutputMap
 from ..trajectories import DesiredTrajectory
-from ..validation import as_positive
+from ..validation import as_positive, as_vector
 from .chunks import _chunk_margins, _scatter
+from .ik import closed_form_available, track_arm_outputs
 from .results import MARGINS
-from .sweeps import _configurations, _sample_times
+from .sweeps import _configurations, _middle, _sample_times
 
 __all__ = ["PreflightReport", "Violation", "preflight"]
 
 
 class Violation(NamedTuple):
-    """First place where a trajectory is not regular: ``condition`` (``"unreachable"``,
-    ``"det_Phi_m"`` or ``"det_Phi_r"``), ``time`` [s] and the determinant ``value`` there
-    (0 for a sign change between two samples, NaN when unreachable)."""
+    """First place where a trajectory is not regular: ``condition`` (``"unreachable"`` or a
+    regularity condition such as ``"platform"``, ``"arm"``), ``time`` [s] and the margin
+    ``value`` there (0 for a sign change between two samples, NaN when unreachable)."""
 
     condition: str
     time: float
@@ -36,17 +37,19 @@ class PreflightReport:
     ----------
     t : numpy.ndarray, shape (N,)
         Sample times [s].
-    targets : numpy.ndarray, shape (N, 3)
-        Desired ``y2d(t)`` (platform-frame end-effector [m], or joints for Yamamoto–Yun).
-    joints : numpy.ndarray, shape (N, 3)
-        Arm joints solving ``y2(q_r) = y2d`` on the chosen branch (NaN where unreachable).
+    targets : numpy.ndarray, shape (N, p)
+        Desired ``y2d(t)``.
+    joints : numpy.ndarray, shape (N, p)
+        Arm joints solving ``y2(q_r) = y2d`` (NaN where unreachable or beyond a joint limit).
     reachable : numpy.ndarray of bool, shape (N,)
     det_Phi_m, det_Phi_r, sigma_min : numpy.ndarray, shape (N,)
-        Margins along the solution (NaN where unreachable).
-    threshold : float
-        Regularity threshold on ``|det Φ_m|`` and ``|det Φ_r|``.
-    branch : int
-        Sign of θ3 of the inverse-kinematics solution.
+        Analysis margins along the solution (NaN where unreachable).
+    margins : dict of str to numpy.ndarray (N,)
+        The policy's margins by condition, in their units.
+    thresholds : dict of str to float
+        Their thresholds.
+    conditions : tuple of Condition
+        What each margin means (for messages).
     model : str
         Name of the robot model.
     """
@@ -58,17 +61,18 @@ class PreflightReport:
     det_Phi_m: np.ndarray
     det_Phi_r: np.ndarray
     sigma_min: np.ndarray
-    threshold: float
-    branch: int
+    margins: dict
+    thresholds: dict
+    conditions: tuple
     model: str = ""
 
     @property
     def minima(self) -> dict:
-        """``{"det_Phi_m": (min |det Φ_m|, time), "det_Phi_r": (...), "sigma_min": (...)}``
-        over the reachable samples; ``(nan, nan)`` if none is reachable."""
+        """``{name: (min |margin|, time)}`` for the analysis margins and every condition, over
+        the reachable samples; ``(nan, nan)`` and the reason in :attr:`violation` if none is."""
         result = {}
-        for name in MARGINS:
-            magnitude = np.abs(getattr(self, name))
+        for name, values in {**{k: getattr(self, k) for k in MARGINS}, **self.margins}.items():
+            magnitude = np.abs(values)
             if np.all(np.isnan(magnitude)):
                 result[name] = (float("nan"), float("nan"))
             else:
@@ -80,21 +84,19 @@ class PreflightReport:
     def violation(self) -> Violation | None:
         """The earliest :class:`Violation`, or ``None`` when the whole trajectory is regular.
 
-        A determinant is singular at a sample where its magnitude is below
-        :attr:`threshold`, and between two samples where it changes sign (it vanishes in
-        between; the time is then interpolated linearly), so a coarse ``dt`` cannot step
-        over a singular set. A determinant that only touches zero between two samples is
-        caught only if a sample comes within :attr:`threshold`: on one θ3 branch ``det Φ_r``
-        keeps its sign, and leaving the reach passes the singular reach boundary
-        (θ3 = 0 or π), usually reported as ``det_Phi_r`` just before ``unreachable``.
+        A margin is singular at a sample where its magnitude is below its threshold, and
+        between two samples where it changes sign (it vanishes in between; the time is then
+        interpolated linearly), so a coarse ``dt`` cannot step over a singular set. A margin
+        that only touches zero between two samples is caught only if a sample comes within
+        the threshold; leaving the reach passes the singular reach boundary, usually reported
+        as ``arm`` just before ``unreachable``.
         """
         found = []
         if not self.reachable.all():
             found.append(Violation("unreachable", float(self.t[np.argmin(self.reachable)]), np.nan))
-        for name in ("det_Phi_m", "det_Phi_r"):
-            d = getattr(self, name)
+        for name, d in self.margins.items():
+            low = singular(d, self.thresholds[name]) & self.reachable
             with np.errstate(invalid="ignore"):
-                low = np.abs(d) < self.threshold
                 flip = np.sign(d[:-1]) * np.sign(d[1:]) < 0
             if low.any():
                 i = int(np.argmax(low))
@@ -115,28 +117,32 @@ class PreflightReport:
         Raises
         ------
         UnreachableTargetError
-            The target leaves the arm's reach (``condition = "unreachable"``).
+            The target leaves the arm's reach or limits (``condition = "unreachable"``).
         SingularConfigurationError
-            ``|det Φ_m|`` or ``|det Φ_r|`` falls below :attr:`threshold` or changes sign.
+            A margin falls below its threshold or changes sign (the condition is named).
         """
         v = self.violation
         if v is None:
             return
         if v.condition == "unreachable":
             raise UnreachableTargetError(v.time, self.targets[np.argmin(self.reachable)], self.model)
-        raise SingularConfigurationError(v.condition, v.value, self.threshold, v.time, self.model)
+        c = next(c for c in self.conditions if c.name == v.condition)
+        raise SingularConfigurationError(v.condition, v.value, self.thresholds[v.condition], v.time,
+                                         self.model, c.meaning, c.unit)
 
 
 def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
-              dt: float = 1e-2, threshold: float = DEFAULT_SINGULARITY_THRESHOLD,
+              dt: float = 1e-2, policy: RegularityPolicy | None = None, q_r0=None,
               branch: int = -1, raise_on_singular: bool = False,
               margins: Callable | None = None) -> PreflightReport:
     """Check before simulating that a desired trajectory stays reachable and regular.
 
-    The arm joints are solved from ``y2d(t)`` (outputs 3–5 of ``trajectory``): by the arm's
-    inverse kinematics on ``branch`` when ``y2`` is the platform-frame end-effector
-    ``(x_p, y_p, z_p)`` (the paper's outputs), directly when ``y2`` are the joints
-    (Yamamoto–Yun). The platform pose does not enter the margins (see the module comment),
+    The arm joints are solved from ``y2d(t)`` sample by sample: by Newton on the output
+    equations warm-started from ``q_r0`` (the start's arm joints, so its branch is followed)
+    for any arm and any ``y2``; without ``q_r0``, by the arm's closed form on ``branch`` where
+    it has one (the RTR's, for ``y2 = (x_p, y_p, z_p)``), directly when ``y2`` are the joints,
+    else by Newton from the middle of the joint ranges. Joint limits count as the reach. The
+    platform pose does not enter the margins of world-point outputs (verified per output map),
     so it is set to zero.
 
     Parameters
@@ -149,10 +155,12 @@ def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
     dt : float
         Largest sample time [s]: ``ceil(t_final/dt) + 1`` equally spaced samples on
         ``[0, t_final]``.
-    threshold : float
-        Regularity threshold on ``|det Φ_m|`` and ``|det Φ_r|``.
+    policy : RegularityPolicy, optional
+        Thresholds of the margins (default: each condition's own).
+    q_r0 : array_like (p,), optional
+        The arm joints at ``t = 0``.
     branch : {-1, +1}
-        Sign of θ3 (the paper's start ``θ3 = −π/2`` is on −1).
+        Sign of θ3 for the RTR's closed form without ``q_r0`` (the paper's start is on −1).
     raise_on_singular : bool
         Raise on the earliest violation instead of only reporting it.
     margins : callable, optional
@@ -165,33 +173,39 @@ def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
     Raises
     ------
     SingularConfigurationError
-        With ``raise_on_singular``: a determinant (named by ``condition``) vanishes or falls
-        below ``threshold``; ``time`` is when it first does.
+        With ``raise_on_singular``: a margin (named by ``condition``) vanishes or falls below
+        its threshold; ``time`` is when it first does.
     UnreachableTargetError
         With ``raise_on_singular``: the target leaves the reach (a ``ValueError``,
         ``condition = "unreachable"``).
-    ValueError
-        Bad arguments, or an output choice whose ``y2`` is neither.
     """
     t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
-    threshold = as_positive("threshold", threshold)
     if trajectory.ny != outputs.ny:
         raise ValueError(f"trajectory has {trajectory.ny} outputs, {outputs.name!r} has {outputs.ny}")
     robot, k = outputs.robot, outputs.n_platform_outputs
+    policy = policy or RegularityPolicy()
     t = _sample_times(t_final, dt)
     targets = trajectory(t)[0][:, k:]
-    if outputs.labels[k:] == ("x_p", "y_p", "z_p"):
+    if q_r0 is not None:
+        joints, reachable = track_arm_outputs(outputs, targets, as_vector("q_r0", q_r0, len(robot.arm.joint_names)))
+    elif closed_form_available(outputs):
         joints, reachable = robot.arm.inverse_kinematics(targets, branch=branch)
     elif outputs.labels[k:] == tuple(robot.arm.joint_names):
         joints, reachable = targets.copy(), np.ones(len(t), dtype=bool)
     else:
-        raise ValueError(f"preflight needs y2 = (x_p, y_p, z_p) or the arm joints, "
-                         f"got {outputs.labels[k:]}")
-    Q = _configurations(robot, joints[reachable])
-    values = _chunk_margins(margins or outputs.margins_evaluator, Q)
+        middle = np.array([_middle(lim) for lim in robot.arm.joint_limits])
+        joints, reachable = track_arm_outputs(outputs, targets, middle)
+    limits = robot.arm.joint_limits
+    reachable = reachable & np.all((joints >= limits[:, 0]) & (joints <= limits[:, 1]), axis=1)
+    joints = np.where(reachable[:, None], joints, np.nan)
+    keys = MARGINS + outputs.condition_names
+    values = _scatter(_chunk_margins(margins or outputs.margins_evaluator,
+                                     _configurations(robot, joints[reachable]), keys), reachable)
     report = PreflightReport(t=t, targets=targets, joints=joints, reachable=reachable,
-                             threshold=threshold, branch=branch, model=robot.name,
-                             **_scatter(values, reachable))
+                             margins={n: values[n] for n in outputs.condition_names},
+                             thresholds=dict(zip(outputs.condition_names, policy.thresholds(outputs.conditions))),
+                             conditions=outputs.conditions, model=robot.name,
+                             **{name: values[name] for name in MARGINS})
     if raise_on_singular:
         report.raise_if_singular()
     return report

@@ -5,9 +5,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..margins import singular
+
 __all__ = ["SweepResult", "MARGINS"]
 
-#: The margins a sweep records; a ``margins=`` callable must return at least these keys.
+#: The analysis margins every sweep records beside the policy's conditions (``thresholds``'s keys).
 MARGINS = ("det_Phi_m", "det_Phi_r", "sigma_min")
 
 
@@ -21,18 +23,21 @@ class SweepResult:
         The grid's 1-D axes in array-axis order: ``theta1``, ``theta3`` [rad] for a joint
         sweep; ``branch`` (−1, +1: sign of θ3), ``x_p``, ``y_p``, ``z_p`` [m] for a
         platform-frame sweep.
-    joints : numpy.ndarray, shape grid + (3,)
-        Arm joints ``(θ1 [rad], θ2 [m], θ3 [rad])`` at every grid point (NaN where unreachable).
+    joints : numpy.ndarray, shape grid + (p,)
+        Arm joints at every grid point [rad or m] (NaN where unreachable).
     reachable : numpy.ndarray of bool, shape grid
         Points with a joint solution; only these are evaluated.
     det_Phi_m, det_Phi_r : numpy.ndarray, shape grid
-        Determinants of Φ's diagonal blocks (NaN where unreachable); ``det Φ_m`` is in
-        1/m for the paper's outputs (``−(2/b)·x_p``), ``det Φ_r`` in m².
+        Determinants of Φ's diagonal blocks (NaN where unreachable); for the paper's outputs
+        ``det Φ_m = −(2/b)·x_p`` is dimensionless and ``det Φ_r`` in m².
     sigma_min : numpy.ndarray, shape grid
         Smallest singular value of Φ (mixed units: Φ maps ``z`` [m/s, m/s, rad/s, m/s,
         rad/s] to output rates [m/s]).
-    threshold : float
-        Regularity threshold on ``|det Φ_m|`` and ``|det Φ_r|``.
+    margins : dict of str to numpy.ndarray, shape grid
+        The regularity policy's margins by condition (``"platform"``, ``"arm"``, ...), in
+        their units (NaN where unreachable).
+    thresholds : dict of str to float
+        The policy's threshold of each condition.
     outputs, model : str
         Names of the output choice and of the robot model.
     """
@@ -43,7 +48,8 @@ class SweepResult:
     det_Phi_m: np.ndarray
     det_Phi_r: np.ndarray
     sigma_min: np.ndarray
-    threshold: float
+    margins: dict
+    thresholds: dict
     outputs: str = ""
     model: str = ""
 
@@ -53,10 +59,10 @@ class SweepResult:
 
     @property
     def regular(self) -> np.ndarray:
-        """Boolean grid: reachable with ``|det Φ_m| ≥ threshold`` and ``|det Φ_r| ≥ threshold``."""
-        with np.errstate(invalid="ignore"):
-            return (self.reachable & (np.abs(self.det_Phi_m) >= self.threshold)
-                    & (np.abs(self.det_Phi_r) >= self.threshold))
+        """Boolean grid: reachable, and every margin at least its threshold (NaN is singular)."""
+        names = list(self.thresholds)
+        values = np.stack([self.margins[n] for n in names], axis=-1)
+        return self.reachable & ~singular(values, [self.thresholds[n] for n in names]).any(axis=-1)
 
     @property
     def fraction_regular(self) -> float:
@@ -65,24 +71,30 @@ class SweepResult:
         return np.count_nonzero(self.regular) / n if n else float("nan")
 
     def to_arrays(self, prefix: str = "") -> dict:
-        """Plain named arrays: every axis by its name, ``joints``, ``reachable``, the margins,
-        ``threshold``, ``axes`` (the axis names), ``outputs`` and ``model``, each key prefixed.
+        """Plain named arrays: every axis by its name, ``joints``, ``reachable``, the margins
+        (conditions as ``margin_<name>``, thresholds as ``threshold_<name>``), ``axes`` (the axis
+        names), ``conditions``, ``outputs`` and ``model``, each key prefixed.
 
         Several sweeps share one file with distinct prefixes:
         ``np.savez(path, **joint.to_arrays(), **platform.to_arrays("platform_"))``.
         """
         arrays = dict(self.axes, axes=np.array(list(self.axes)), joints=self.joints,
-                      reachable=self.reachable, threshold=np.array(self.threshold),
+                      reachable=self.reachable, conditions=np.array(list(self.thresholds)),
                       outputs=np.array(self.outputs), model=np.array(self.model),
-                      **{k: getattr(self, k) for k in MARGINS})
+                      **{k: getattr(self, k) for k in MARGINS},
+                      **{f"margin_{k}": v for k, v in self.margins.items()},
+                      **{f"threshold_{k}": np.array(v) for k, v in self.thresholds.items()})
         return {prefix + k: np.asarray(v) for k, v in arrays.items()}
 
     @classmethod
     def from_arrays(cls, arrays, prefix: str = "") -> "SweepResult":
         """Inverse of :meth:`to_arrays` (``arrays``: a mapping such as an opened ``.npz``)."""
         get = lambda key: np.asarray(arrays[prefix + key])  # noqa: E731
+        names = [str(n) for n in get("conditions")]
         return cls(axes={str(n): get(str(n)) for n in get("axes")}, joints=get("joints"),
-                   reachable=get("reachable").astype(bool), threshold=float(get("threshold")),
+                   reachable=get("reachable").astype(bool),
+                   margins={n: get(f"margin_{n}") for n in names},
+                   thresholds={n: float(get(f"threshold_{n}")) for n in names},
                    outputs=str(get("outputs")), model=str(get("model")),
                    **{k: get(k) for k in MARGINS})
 

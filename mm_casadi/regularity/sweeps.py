@@ -8,11 +8,11 @@ from typing import Callable
 
 import numpy as np
 
-from ..control import DEFAULT_SINGULARITY_THRESHOLD
+from ..margins import RegularityPolicy
 from ..outputs import OutputMap
-from ..validation import as_positive
 from .chunks import DEFAULT_CHUNK_SIZE, _ChunkStore, _run_chunks, _scatter
-from .results import SweepResult
+from .ik import solve_arm_outputs
+from .results import MARGINS, SweepResult
 
 __all__ = ["sweep_joint_space", "sweep_platform_frame"]
 
@@ -23,23 +23,23 @@ __all__ = ["sweep_joint_space", "sweep_platform_frame"]
 # (tests/test_regularity.py checks this). Nor do θ2 and the wheel angles enter Φ.
 
 
-def sweep_joint_space(outputs: OutputMap, theta1, theta3, theta2: float = 0.0,
-                      threshold: float = DEFAULT_SINGULARITY_THRESHOLD,
-                      executor: Executor | None = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
-                      progress: bool = False, checkpoint=None,
+def sweep_joint_space(outputs: OutputMap, axes: dict, fixed: dict | None = None,
+                      policy: RegularityPolicy | None = None, executor: Executor | None = None,
+                      chunk_size: int = DEFAULT_CHUNK_SIZE, progress: bool = False, checkpoint=None,
                       margins: Callable | None = None) -> SweepResult:
-    """Regularity margins on the grid ``theta1 × theta3`` of arm joints.
+    """Regularity margins on a grid of any chosen arm joints.
 
     Parameters
     ----------
     outputs : OutputMap
-        Output choice (e.g. :func:`~mm_casadi.outputs.mazur_outputs`), RTR arm.
-    theta1, theta3 : array_like, 1-D
-        Joint axes [rad].
-    theta2 : float
-        Prismatic joint [m], held fixed (it does not enter Φ).
-    threshold : float
-        Regularity threshold on ``|det Φ_m|`` and ``|det Φ_r|``.
+        Output choice (e.g. :func:`~mm_casadi.outputs.mazur_outputs`) on any robot.
+    axes : dict of str to array_like
+        Grid axes by joint name, e.g. ``{"theta1": ..., "theta3": ...}`` [rad or m]; grid points
+        outside a joint's limits are not evaluated (``reachable = False``).
+    fixed : dict of str to float, optional
+        Values of the other joints (default 0, or the middle of finite limits).
+    policy : RegularityPolicy, optional
+        Thresholds of the margins (default: each condition's own).
     executor : concurrent.futures.Executor, optional
         Runs the chunks. Default: a ``ThreadPoolExecutor`` with one thread per CPU of this
         machine. To spread over a cluster pass a ``dask.distributed`` client's executor,
@@ -48,65 +48,96 @@ def sweep_joint_space(outputs: OutputMap, theta1, theta3, theta2: float = 0.0,
     chunk_size : int
         Configurations per task and per checkpoint file.
     progress : bool
-        Draw a text progress bar on stderr.
+        Draw a progress bar (``tqdm``) on stderr.
     checkpoint : str or os.PathLike, optional
         Directory in which every finished chunk is stored, under a sub-directory named by a
         hash of the sweep definition (grid, chunk size and the output map's compiled margin
-        Function). Rerunning the same sweep with the same ``checkpoint`` loads finished
+        Functions). Rerunning the same sweep with the same ``checkpoint`` loads finished
         chunks instead of recomputing them, so an interrupted sweep resumes where it stopped.
     margins : callable, optional
-        ``Q (N, nq) -> dict`` with at least ``det_Phi_m``, ``det_Phi_r``, ``sigma_min`` of
-        shape (N,); default :meth:`OutputMap.margins`. A plugged-in (e.g. compiled)
-        evaluator must compute the same margins: it is not part of the checkpoint key. It
-        must pickle for executors that pickle tasks (processes, dask); the default does.
+        ``Q (N, nq) -> dict`` with at least ``det_Phi_m``, ``det_Phi_r``, ``sigma_min`` and
+        the output map's condition names, of shape (N,); default
+        :attr:`OutputMap.margins_evaluator`. A plugged-in (e.g. compiled) evaluator must
+        compute the same margins: it is not part of the checkpoint key. It must pickle for
+        executors that pickle tasks (processes, dask); the default does.
 
     Returns
     -------
     SweepResult
-        Axes ``theta1``, ``theta3``; grid shape ``(len(theta1), len(theta3))``.
+        Axes in the given order; grid shape ``tuple(len(axis) for axis in axes)``.
     """
-    axes = {"theta1": _axis("theta1", theta1), "theta3": _axis("theta3", theta3)}
-    if _axis("theta2", theta2).size != 1:
-        raise ValueError(f"theta2 must be one finite value [m], got {theta2!r}")
-    T1, T3 = np.meshgrid(axes["theta1"], axes["theta3"], indexing="ij")
-    joints = np.stack([T1, np.full_like(T1, float(np.squeeze(theta2))), T3], axis=-1)
-    return _sweep(outputs, axes, joints, threshold, executor, chunk_size, progress, checkpoint,
-                  margins)
+    arm = outputs.robot.arm
+    names = list(arm.joint_names)
+    if not isinstance(axes, dict) or not axes:
+        raise ValueError("axes must be a non-empty dict {joint name: grid}")
+    unknown = [n for n in list(axes) + list(fixed or {}) if n not in names]
+    if unknown:
+        raise ValueError(f"unknown joint(s) {unknown}; joints of this arm: {names}")
+    grid = {n: _axis(n, v) for n, v in axes.items()}
+    limits = arm.joint_limits
+    base = np.array([(fixed or {}).get(n, _middle(limits[k])) for k, n in enumerate(names)], dtype=float)
+    if not np.all(np.isfinite(base)):
+        raise ValueError(f"fixed joint values must be finite, got {fixed!r}")
+    mesh = np.meshgrid(*grid.values(), indexing="ij")
+    joints = np.broadcast_to(base, mesh[0].shape + (len(names),)).copy()
+    for axis_name, values in zip(grid, mesh):
+        joints[..., names.index(axis_name)] = values
+    outside = np.any((joints < limits[:, 0]) | (joints > limits[:, 1]), axis=-1)
+    joints[outside] = np.nan
+    return _sweep(outputs, grid, joints, policy, executor, chunk_size, progress, checkpoint, margins)
 
 
-def sweep_platform_frame(outputs: OutputMap, x_p, y_p, z_p=0.0,
-                         threshold: float = DEFAULT_SINGULARITY_THRESHOLD,
+def sweep_platform_frame(outputs: OutputMap, x_p, y_p, z_p=0.0, policy: RegularityPolicy | None = None,
                          executor: Executor | None = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
-                         progress: bool = False, checkpoint=None,
-                         margins: Callable | None = None) -> SweepResult:
-    """Regularity margins over end-effector positions in the platform frame, both θ3 branches.
+                         progress: bool = False, checkpoint=None, margins: Callable | None = None,
+                         seeds=None) -> SweepResult:
+    """Regularity margins over tool positions ``(x_p, y_p, z_p)`` in the platform frame.
 
-    Each point ``(x_p, y_p, z_p)`` is solved by the arm's inverse kinematics on the branch
-    ``θ3 ≤ 0`` and on ``θ3 ≥ 0`` (with ``l2 + l3 cos θ3 ≥ 0``); points out of reach get NaN
-    margins and ``reachable = False``. For the paper's outputs ``det Φ_m = −(2/b)·x_p``:
-    the wheel axis ``x_p = 0`` splits the workspace into a front and a back half.
+    For an arm of three joints (whatever ``y2`` is). Each point is solved for the arm joints on every inverse-kinematics branch: the RTR's two
+    closed-form branches (``θ3 ≤ 0``, ``θ3 ≥ 0``), or, for any other arm, Newton from each of
+    ``seeds``; points out of reach (or only reachable outside the joint limits) get NaN margins
+    and ``reachable = False``. For the paper's outputs ``det Φ_m = −(2/b)·x_p``: the wheel axis
+    ``x_p = 0`` splits the workspace into a front and a back half.
 
     Parameters
     ----------
     x_p, y_p, z_p : array_like, 1-D or scalar
         Grid axes in the platform frame [m].
-    outputs, threshold, executor, chunk_size, progress, checkpoint, margins
+    seeds : array_like (B, p), optional
+        Newton starts, one branch each, for arms without a closed form (default: two, the
+        middle of the joint ranges and its mirror).
+    outputs, policy, executor, chunk_size, progress, checkpoint, margins
         As :func:`sweep_joint_space`.
 
     Returns
     -------
     SweepResult
-        Axes ``branch`` (−1, +1), ``x_p``, ``y_p``, ``z_p``; grid shape
-        ``(2, len(x_p), len(y_p), len(z_p))``.
+        Axes ``branch``, ``x_p``, ``y_p``, ``z_p``; grid shape
+        ``(branches, len(x_p), len(y_p), len(z_p))``.
     """
-    axes = {"branch": np.array([-1, 1]), "x_p": _axis("x_p", x_p), "y_p": _axis("y_p", y_p),
-            "z_p": _axis("z_p", z_p)}
-    points = np.stack(np.meshgrid(axes["x_p"], axes["y_p"], axes["z_p"], indexing="ij"), -1)
     arm = outputs.robot.arm
-    joints = np.stack([arm.inverse_kinematics(points.reshape(-1, 3), branch=int(b))[0]
-                       for b in axes["branch"]]).reshape((2,) + points.shape)
-    return _sweep(outputs, axes, joints, threshold, executor, chunk_size, progress, checkpoint,
-                  margins)
+    if len(arm.joint_names) != 3:
+        raise ValueError(f"a platform-frame sweep solves the tool point (3 equations) for the joints: "
+                         f"needs an arm of 3 joints, this one has {len(arm.joint_names)}; use sweep_joint_space")
+    grid = {"x_p": _axis("x_p", x_p), "y_p": _axis("y_p", y_p), "z_p": _axis("z_p", z_p)}
+    points = np.stack(np.meshgrid(*grid.values(), indexing="ij"), -1).reshape(-1, 3)
+    if hasattr(arm, "inverse_kinematics") and seeds is None:
+        branches = np.array([-1, 1])
+        solutions = [arm.inverse_kinematics(points, branch=int(b))[0] for b in branches]
+    else:
+        middle = np.array([_middle(lim) for lim in arm.joint_limits])
+        seeds = np.atleast_2d(seeds if seeds is not None else [middle + 0.5, -(middle + 0.5)])
+        branches = np.arange(len(seeds))
+        solutions = [solve_arm_outputs(outputs, points, seed, tool=True)[0] for seed in seeds]
+    shape = (len(branches),) + tuple(len(v) for v in grid.values()) + (len(arm.joint_names),)
+    joints = np.stack(solutions).reshape(shape)
+    return _sweep(outputs, {"branch": branches, **grid}, joints, policy, executor, chunk_size,
+                  progress, checkpoint, margins)
+
+
+def _middle(limits) -> float:
+    lower, upper = limits
+    return 0.5 * (lower + upper) if np.isfinite(lower) and np.isfinite(upper) else 0.0
 
 
 def _sample_times(t_final: float, dt: float) -> np.ndarray:
@@ -128,10 +159,12 @@ def _axis(name: str, values) -> np.ndarray:
     return axis
 
 
-def _sweep(outputs, axes, joints, threshold, executor, chunk_size, progress, checkpoint,
+def _sweep(outputs, axes, joints, policy, executor, chunk_size, progress, checkpoint,
            margins) -> SweepResult:
     """Evaluate the margins at every reachable grid point of ``joints`` and assemble the grids."""
-    threshold = as_positive("threshold", threshold)
+    policy = policy or RegularityPolicy()
+    thresholds = dict(zip(outputs.condition_names, policy.thresholds(outputs.conditions)))
+    keys = MARGINS + outputs.condition_names
     if not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool) \
             or chunk_size < 1:
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
@@ -140,7 +173,8 @@ def _sweep(outputs, axes, joints, threshold, executor, chunk_size, progress, che
     Q = _configurations(robot, joints[reachable])
     store = None
     if checkpoint is not None:
-        digest = hashlib.sha256(outputs.functions["margins"].serialize().encode())
+        digest = hashlib.sha256(outputs.functions["margins"].serialize().encode()
+                                + outputs.functions["conditions"].serialize().encode())
         digest.update(repr((Q.shape, int(chunk_size))).encode())
         digest.update(np.ascontiguousarray(Q).tobytes())
         name = f"{robot.name}_{outputs.name}_{digest.hexdigest()[:16]}"
@@ -149,6 +183,7 @@ def _sweep(outputs, axes, joints, threshold, executor, chunk_size, progress, che
                        chunk_size=int(chunk_size),
                        axes={k: [float(v[0]), float(v[-1]), len(v)] for k, v in axes.items()})
     fn = margins or outputs.margins_evaluator
-    values = _run_chunks(fn, Q, int(chunk_size), executor, store, progress)
-    return SweepResult(axes=axes, joints=joints, reachable=reachable, threshold=threshold,
-                       outputs=outputs.name, model=robot.name, **_scatter(values, reachable))
+    values = _scatter(_run_chunks(fn, Q, int(chunk_size), executor, store, progress, keys), reachable)
+    return SweepResult(axes=axes, joints=joints, reachable=reachable,
+                       margins={n: values[n] for n in outputs.condition_names}, thresholds=thresholds,
+                       outputs=outputs.name, model=robot.name, **{k: values[k] for k in MARGINS})

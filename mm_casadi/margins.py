@@ -1,0 +1,104 @@
+"""The regularity policy: margins in physical units, their thresholds and the actuator limits, in one object.
+
+Each output map lists its :class:`Condition` s — ``"platform"`` (det Φ_m ≠ 0, worded and scaled
+by the platform: for a differential drive, the output point's distance from the wheel axle in
+m), ``"arm"`` (det Φ_r ≠ 0, by the arm: for position outputs the geometric-mean lever arm
+``|det Φ_r|^(1/k)`` in m) and, with angle outputs, ``"representation"``. A
+:class:`RegularityPolicy` gives each a threshold (its default unless overridden) and the
+per-actuator torque limits. The Python law, :func:`~mm_casadi.simulate`, the sweeps, the
+pre-flight check and the C API all decide regularity with :func:`singular`: ``|margin| <
+threshold`` or NaN is singular.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Condition", "RegularityPolicy", "singular", "first_singular"]
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One regularity condition of an output choice.
+
+    Attributes
+    ----------
+    name : str
+        ``"platform"``, ``"arm"`` or ``"representation"``.
+    unit : str
+        Unit of its margin (``"m"``, or ``""`` when dimensionless or mixed).
+    meaning : str
+        Words for error messages: what the margin measures and what vanishes with it.
+    default_threshold : float
+        Threshold used unless a :class:`RegularityPolicy` overrides it.
+    """
+
+    name: str
+    unit: str
+    meaning: str
+    default_threshold: float
+
+
+def singular(margins, thresholds) -> np.ndarray:
+    """Boolean mask, same shape as ``margins`` (..., n_conditions): ``|margin| < threshold`` or NaN."""
+    with np.errstate(invalid="ignore"):
+        return ~(np.abs(np.asarray(margins, dtype=float)) >= np.asarray(thresholds, dtype=float))
+
+
+def first_singular(margins, thresholds):
+    """``(row, condition index)`` of the first singular entry of ``margins`` (N, n_c), or None."""
+    mask = singular(np.atleast_2d(margins), thresholds)
+    if not mask.any():
+        return None
+    row = int(np.argmax(mask.any(axis=1)))
+    return row, int(np.argmax(mask[row]))
+
+
+@dataclass(frozen=True)
+class RegularityPolicy:
+    """Thresholds of the regularity margins and the actuators' limits.
+
+    Parameters
+    ----------
+    platform, arm, representation : float, optional
+        Thresholds on the margins of those conditions, in the condition's unit (see
+        :attr:`OutputMap.conditions`); ``None`` keeps the condition's default (for the paper's
+        robot 0.02 m from the wheel axle and a 0.01 m lever arm).
+    torque_limits : array_like, optional
+        ``|u_i| ≤ torque_limits[i]`` per actuator [N m or N, in ``robot.u_names`` order].
+    on_torque_limit : {"refuse", "saturate"}
+        ``"refuse"``: a law sample beyond a limit raises :class:`TorqueLimitError` (and stops a
+        simulation with an event); ``"saturate"``: it is clipped to the limit.
+    """
+
+    platform: float | None = None
+    arm: float | None = None
+    representation: float | None = None
+    torque_limits: tuple | None = None
+    on_torque_limit: str = "refuse"
+
+    def __post_init__(self):
+        for name in ("platform", "arm", "representation"):
+            value = getattr(self, name)
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise ValueError(f"RegularityPolicy.{name} must be a finite threshold > 0, got {value!r}")
+        if self.on_torque_limit not in ("refuse", "saturate"):
+            raise ValueError(f"on_torque_limit must be 'refuse' or 'saturate', got {self.on_torque_limit!r}")
+        if self.torque_limits is not None:
+            limits = np.asarray(self.torque_limits, dtype=float).ravel()
+            if limits.size == 0 or not np.all(np.isfinite(limits)) or np.any(limits <= 0):
+                raise ValueError(f"torque_limits must be finite and > 0 per actuator, got {self.torque_limits!r}")
+            object.__setattr__(self, "torque_limits", tuple(float(v) for v in limits))
+
+    def thresholds(self, conditions) -> np.ndarray:
+        """Thresholds for ``conditions`` (a sequence of :class:`Condition`), in their order."""
+        return np.array([getattr(self, c.name, None) or c.default_threshold for c in conditions], dtype=float)
+
+    def limits(self, nu: int):
+        """Torque limits as a vector of length ``nu``, or None."""
+        if self.torque_limits is None:
+            return None
+        if len(self.torque_limits) != nu:
+            raise ValueError(f"torque_limits needs {nu} values (one per actuator), got {len(self.torque_limits)}")
+        return np.array(self.torque_limits)
