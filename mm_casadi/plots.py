@@ -30,14 +30,15 @@ def error_figure(result, index: int, Kp, Kd, label: str | None = None):
 
 
 def _kinematics(robot):
-    """Functions of q: platform pose, arm base, link-2 tip and end-effector in the world."""
-    q = robot.q
+    """``q -> (platform origin (3), footprint (F, 3), arm chain (K, 3))`` in the world, from
+    forward kinematics: the platform's outline and wheel axle, then every arm frame and the tool."""
     origin, chain = robot.platform.frame(robot.q_m)
-    a, l2 = robot.arm.a, robot.arm.l2
-    base = origin + ca.mtimes(rotation_matrix(chain), ca.vertcat(a, 0, 0))
-    psi = q[2] + q[5]
-    elbow = base + ca.vertcat(l2 * ca.cos(psi), l2 * ca.sin(psi), q[6])
-    return ca.Function("posture", [q], [origin, base, elbow, robot.end_effector_world()])
+    R = rotation_matrix(chain)
+    outline = ca.DM(np.c_[robot.platform.footprint(), np.zeros(len(robot.platform.footprint()))].T)
+    footprint = ca.repmat(origin, 1, outline.shape[1]) + ca.mtimes(R, outline)
+    frames = robot.arm.frames(robot.q_r)
+    joints = [origin + ca.mtimes(R, p) for p, _ in frames.values()]
+    return ca.Function("posture", [robot.q], [origin, footprint.T, ca.horzcat(*joints).T])
 
 
 def _snapshot_indices(result, n):
@@ -45,17 +46,11 @@ def _snapshot_indices(result, n):
 
 
 def _draw_postures(ax, result, robot, indices):
-    posture, b = _kinematics(robot), robot.platform.b
+    posture = _kinematics(robot)
     for k in indices:
-        q = result.q[k]
-        origin, base, elbow, ee = (np.asarray(v).ravel() for v in posture(q))
-        c, s = np.cos(q[2]), np.sin(q[2])
-        body = np.array([[-0.15, -b], [0.3, -b], [0.3, b], [-0.15, b], [-0.15, -b]])  # outline
-        world = origin[:2] + body @ np.array([[c, s], [-s, c]])
-        ax.plot(world[:, 0], world[:, 1], color="0.4", lw=0.8)
-        ax.plot([origin[0] - b * s, origin[0] + b * s], [origin[1] + b * c, origin[1] - b * c],
-                color="0.2", lw=2.5, solid_capstyle="butt")  # wheel axle
-        ax.plot([base[0], elbow[0], ee[0]], [base[1], elbow[1], ee[1]], "o-", color="C3", lw=1.2, ms=3)
+        _, footprint, arm = (np.asarray(v) for v in posture(result.q[k]))
+        ax.plot(footprint[:, 0], footprint[:, 1], color="0.4", lw=0.8)
+        ax.plot(arm[:, 0], arm[:, 1], "o-", color="C3", lw=1.2, ms=3)
 
 
 def posture_xy_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0):
@@ -88,20 +83,20 @@ def posture_xz_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0)
     fig, (whole, zoom) = plt.subplots(2, 1, figsize=(8, 4.8), constrained_layout=True,
                                       gridspec_kw={"height_ratios": [1.5, 1]})
     posture = _kinematics(robot)
-    ee_path = np.asarray(posture.map(result.t.size)(result.q.T)[3]).T
+    world = robot.end_effector_world()
+    ee_path = np.asarray(ca.Function("tool", [robot.q], [world]).map(result.t.size)(result.q.T)).T
     early = result.t <= zoom_time
     for ax, mask, indices in ((whole, slice(None), _snapshot_indices(result, snapshots)),
                               (zoom, early, np.flatnonzero(early)[:: max(1, early.sum() // 4)])):
         ax.plot(result.yd[mask, 0], result.yd[mask, 4], "k--", lw=1, label="desired")
         ax.plot(ee_path[mask, 0], ee_path[mask, 2], lw=2, label="end-effector")
         for k in indices:
-            _, base, elbow, ee = (np.asarray(v).ravel() for v in posture(result.q[k]))
-            ax.plot([base[0], base[0], elbow[0], ee[0]], [0.0, elbow[2], elbow[2], ee[2]], "o-",
-                    color="C3", lw=1.2, ms=3)
+            arm = np.asarray(posture(result.q[k])[2])
+            ax.plot(arm[:, 0], arm[:, 2], "o-", color="C3", lw=1.2, ms=3)
         ax.set(xlabel="X [m]", ylabel="Z [m]")
         ax.grid(alpha=0.3)
     whole.set_title("Fig. 8 — vertical projection on the XZ plane (heights from the arm's zero)")
-    zoom.set(aspect="equal", title=f"first {zoom_time:g} s to scale: column, link 2, link 3 (red)")
+    zoom.set(aspect="equal", title=f"first {zoom_time:g} s to scale: the arm's frames (red)")
     whole.legend(fontsize=8)
     return fig
 

@@ -366,14 +366,23 @@ def rk4_heading(rate, theta0, t):
     return np.array(theta)
 
 
+def paper_outputs(sign):
+    """The paper's outputs on its robot (front half), or on the mirrored robot a = −0.2 (back half)."""
+    return mazur_outputs(paper_robot(a=0.2 * sign))
+
+
 @pytest.mark.parametrize("sign", [1, -1])  # front half (paper), mirrored into the back half
 def test_zero_dynamics_match_hand_coded_heading(sign):
+    """The general zero dynamics (the whole q integrated on y(q) = y_d) give the unicycle's
+    closed formula θ̇ = (−sin θ Ẋ_d + cos θ Ẏ_d − ẏ_pd)/x_pd."""
     desired = paper_trajectory() if sign == 1 else mirrored_trajectory(paper_trajectory())
-    zd = zero_dynamics(desired, 3.0, theta0=0.1, dt=0.01)
+    zd = zero_dynamics(paper_outputs(sign), desired, 3.0, theta0=0.1, dt=0.01)
     # Ẋ_d = 2, Ẏ_d = 0, ẏ_pd = 0.6 sin 2t, x_pd = ±0.5
     want = rk4_heading(lambda t, th: (-2 * np.sin(th) - 0.6 * np.sin(2 * t)) / (sign * 0.5), 0.1, zd.t)
-    np.testing.assert_allclose(zd.theta, want, atol=1e-8)
-    np.testing.assert_allclose(zd.dtheta_dot_dtheta, -sign * 4 * np.cos(zd.theta), atol=1e-12)
+    np.testing.assert_allclose(zd.theta, want, atol=2e-9)  # measured 2.6e-10
+    np.testing.assert_allclose(zd.dtheta_dot_dtheta, -sign * 4 * np.cos(zd.theta), atol=2e-7)  # 3.4e-8
+    y = np.asarray(zd.q.shape[0] and paper_outputs(sign).functions["y"].map(zd.t.size)(zd.q.T)).T
+    np.testing.assert_allclose(y, desired(zd.t)[0], atol=1e-8)  # on the output manifold throughout
 
 
 def test_front_half_heading_is_stable_mirrored_is_not():
@@ -383,7 +392,8 @@ def test_front_half_heading_is_stable_mirrored_is_not():
 
     def growth(desired, until):
         """Δθ(t)/Δθ(0) of neighbouring headings, and its linear prediction exp ∫ ∂θ̇/∂θ dt."""
-        a, b = zero_dynamics(desired, 10.0), zero_dynamics(desired, 10.0, theta0=eps)
+        outputs = paper_outputs(1 if desired is front else -1)
+        a, b = zero_dynamics(outputs, desired, 10.0), zero_dynamics(outputs, desired, 10.0, theta0=eps)
         i = np.searchsorted(a.t, until)
         J = a.dtheta_dot_dtheta[: i + 1]
         predicted = np.exp(np.sum((J[1:] + J[:-1]) / 2 * np.diff(a.t[: i + 1])))
@@ -407,12 +417,12 @@ def test_front_half_heading_is_stable_mirrored_is_not():
 
 def test_zero_dynamics_refuse_the_wheel_axis():
     crossing = trajectory(lambda t: 2 * t, 0, lambda t: 0.3 - 0.1 * t, 0.3, 0)
-    with pytest.raises(ValueError, match="wheel axis"):
-        zero_dynamics(crossing, 5.0)
+    with pytest.raises(SingularConfigurationError, match="wheel axle"):
+        zero_dynamics(mazur_outputs(paper_robot()), crossing, 5.0)
 
 
 def test_empty_batches_and_bad_heading_are_handled(mazur):
     empty = mazur.margins(np.zeros((0, 8)))
     assert all(v.shape == (0,) for v in empty.values())
     with pytest.raises(ValueError, match="theta0"):
-        zero_dynamics(paper_trajectory(), 1.0, theta0=float("nan"))
+        zero_dynamics(mazur, paper_trajectory(), 1.0, theta0=float("nan"))

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 __all__ = ["Platform"]
 
@@ -51,6 +52,10 @@ class Platform:
         itself. A subclass that knows its singular set returns a distance to it.
         """
         return det_Phi_m, "", "det Φ_m (the platform block of Φ is singular)", 1e-3
+
+    def footprint(self) -> np.ndarray:
+        """Closed outline ``(F, 2)`` of the platform in its frame [m], for figures."""
+        return np.array([[-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2], [-0.2, -0.2]])
 
     @staticmethod
     def default_parameters() -> dict:

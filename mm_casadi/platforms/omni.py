@@ -93,5 +93,10 @@ class OmniPlatform(Platform):
         ]
         return [chassis, *wheels]
 
+    def footprint(self):
+        """The triangle through the three wheels."""
+        a = np.r_[self.wheel_angles, self.wheel_angles[0]]
+        return np.c_[self.R_w * np.cos(a), self.R_w * np.sin(a)]
+
     def regularity_margin(self, det_Phi_m, y1_is_world_point):
         return det_Phi_m, "", "det Φ_m (constant 1 for y1 = (X, Y, θ))", 1e-3

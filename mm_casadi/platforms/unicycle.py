@@ -64,6 +64,12 @@ class UnicyclePlatform(Platform):
                 "distance x_p + d of the output point from the wheel axle (it must stay on one "
                 "side of the axle)", 0.02)
 
+    def footprint(self):
+        """Chassis outline, then the wheel axle drawn across it (x_p = −d)."""
+        b, d = self.b, self.d
+        box = [[-d - 0.15, -b], [0.3, -b], [0.3, b], [-d - 0.15, b], [-d - 0.15, -b]]
+        return np.array(box + [[-d, -b], [-d, b]])
+
     @staticmethod
     def default_parameters() -> dict:
         return dict(b=0.2, r=0.08, m_p=20.0, I_p=0.6, m_w=1.0, I_w=0.0032, I_wd=0.0016)

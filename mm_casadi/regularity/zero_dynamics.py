@@ -6,8 +6,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..errors import UnreachableTargetError
+from ..outputs import OutputMap
 from ..trajectories import DesiredTrajectory
 from ..validation import as_positive, as_vector
+from .preflight import preflight
 from .sweeps import _sample_times
 
 __all__ = ["ZeroDynamics", "zero_dynamics", "mirrored_trajectory"]
@@ -15,45 +18,76 @@ __all__ = ["ZeroDynamics", "zero_dynamics", "mirrored_trajectory"]
 
 @dataclass(frozen=True, eq=False)
 class ZeroDynamics:
-    """The heading under perfect output tracking.
+    """The uncontrolled motion under perfect output tracking (the heading, for class (2, 0)).
 
     Attributes
     ----------
     t : numpy.ndarray, shape (N,)
         Times [s].
+    q : numpy.ndarray, shape (N, nq)
+        The whole configuration along ``y(q(t)) = y_d(t)``.
     theta : numpy.ndarray, shape (N,)
         Platform heading θ(t) [rad].
-    dtheta_dot_dtheta : numpy.ndarray, shape (N,)
-        ``∂θ̇/∂θ`` along θ(t) [1/s]: negative where nearby headings converge (locally
-        stable), positive where they diverge.
+    dtheta_dot_dtheta : numpy.ndarray, shape (N,) or None
+        ``∂θ̇/∂θ`` along θ(t) on the output manifold [1/s]: negative where nearby headings
+        converge (locally stable), positive where they diverge; ``None`` when the heading is
+        itself determined by the outputs (e.g. ``θ`` an output of a (3, 0) platform): then
+        no zero dynamics remain but the cyclic wheel angles.
     """
 
     t: np.ndarray
+    q: np.ndarray
     theta: np.ndarray
-    dtheta_dot_dtheta: np.ndarray
+    dtheta_dot_dtheta: np.ndarray | None
 
 
-def zero_dynamics(trajectory: DesiredTrajectory, t_final: float, theta0: float = 0.0,
-                  dt: float = 1e-2, rtol: float = 1e-10, atol: float = 1e-10) -> ZeroDynamics:
-    """Integrate the heading's internal dynamics when the outputs track ``trajectory`` exactly.
+def _start(outputs, trajectory, theta0, q_r0, branch):
+    """A configuration on the output manifold at t = 0: arm joints from y2_d(0), heading θ0,
+    and the first m platform coordinates (the position, and the heading too if it is an
+    output) solved from y1_d(0) by Newton."""
+    robot, k = outputs.robot, outputs.n_platform_outputs
+    report = preflight(outputs, trajectory, 1e-3, dt=1e-3, q_r0=q_r0, branch=branch)
+    if not report.reachable[0]:
+        raise UnreachableTargetError(0.0, report.targets[0], robot.name)
+    q = np.zeros(robot.nq)
+    q[robot.platform.heading_index] = theta0
+    q[robot.n_platform:] = report.joints[0]
+    unknown = ca.SX.sym("pose", k)
+    q_sym = ca.vertcat(unknown, ca.DM(q[k:]))
+    y1 = ca.substitute(outputs.y[:k], robot.q, q_sym)
+    y1_d = trajectory(0.0)[0][:k]
+    solver = ca.rootfinder("zero_dynamics_start", "newton", {"x": unknown, "g": y1 - ca.DM(y1_d)},
+                           {"error_on_fail": False, "abstol": 1e-13})
+    q[:k] = np.asarray(solver(q[:k], [])).ravel()
+    return q
 
-    With ``y = (X, Y, x_p, y_p, z_p)`` held on ``y_d(t)``, the no-slip constraint leaves
-    ``θ̇ = (−sin θ Ẋ_d + cos θ Ẏ_d − ẏ_pd) / x_pd``, integrated by CVODES on the SX
-    expression of the trajectory. ``∂θ̇/∂θ = −(cos θ Ẋ_d + sin θ Ẏ_d)/x_pd``: stable when the
-    end-effector leads the wheel axis in the direction of travel.
+
+def zero_dynamics(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float, theta0: float = 0.0,
+                  dt: float = 1e-2, rtol: float = 1e-10, atol: float = 1e-10, q_r0=None,
+                  branch: int = -1) -> ZeroDynamics:
+    """Integrate the internal dynamics when the outputs track ``trajectory`` exactly, for any robot.
+
+    On the manifold ``y(q) = y_d(t)`` the auxiliary velocities are ``z = Φ⁻¹ ẏ_d`` (a
+    correction ``−10 (y − y_d)`` holds the numerical solution on it), so ``q̇ = G_f(q) Φ(q)⁻¹
+    (ẏ_d − 10 (y − y_d))`` is integrated by CVODES from the start on the manifold with heading
+    ``θ0``. For the paper's unicycle this is ``θ̇ = (−sin θ Ẋ_d + cos θ Ẏ_d − ẏ_pd)/x_pd``:
+    stable when the end-effector leads the wheel axle in the direction of travel.
 
     Parameters
     ----------
+    outputs : OutputMap
     trajectory : DesiredTrajectory
-        Five desired outputs in the paper's order.
+        Desired outputs in the order of ``outputs.labels``.
     t_final : float
         Horizon [s].
     theta0 : float
-        θ(0) [rad].
+        θ(0) [rad] (ignored when the heading is an output).
     dt : float
         Largest output sample time [s] (samples as in :func:`preflight`).
     rtol, atol : float
         CVODES tolerances.
+    q_r0, branch
+        The arm's start: as in :func:`preflight`.
 
     Returns
     -------
@@ -61,29 +95,41 @@ def zero_dynamics(trajectory: DesiredTrajectory, t_final: float, theta0: float =
 
     Raises
     ------
-    ValueError
-        ``x_pd`` vanishes or changes sign on the samples (θ̇ is undefined on the wheel axis).
+    SingularConfigurationError
+        The desired trajectory reaches a singular set (e.g. the wheel axle, where θ̇ is
+        undefined): checked by :func:`preflight` first.
+    UnreachableTargetError
+        ``y2_d(0)`` is out of the arm's reach.
     """
-    if trajectory.ny != 5:
-        raise ValueError(f"zero_dynamics needs outputs (X, Y, x_p, y_p, z_p), got {trajectory.ny}")
     t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
     theta0 = float(as_vector("theta0", [theta0], 1)[0])
+    if trajectory.ny != outputs.ny:
+        raise ValueError(f"trajectory has {trajectory.ny} outputs, {outputs.name!r} has {outputs.ny}")
+    robot = outputs.robot
+    if robot.platform.heading_index is None:
+        raise ValueError(f"{type(robot.platform).__name__} has no heading coordinate")
+    preflight(outputs, trajectory, t_final, dt=dt, q_r0=q_r0, branch=branch, raise_on_singular=True)
+    q0 = _start(outputs, trajectory, theta0, q_r0, branch)
     t = _sample_times(t_final, dt)
-    x_pd = trajectory(t)[0][:, 2]
-    if np.any(x_pd == 0) or np.any(np.sign(x_pd) != np.sign(x_pd[0])):
-        i = int(np.argmax((x_pd == 0) | (np.sign(x_pd) != np.sign(x_pd[0]))))
-        raise ValueError(f"x_pd reaches the wheel axis (x_p = 0) by t = {t[i]:.6g} s: "
-                         "the zero dynamics are undefined there")
-    ts, theta = trajectory.t, ca.SX.sym("theta")
+    ts = trajectory.t
     yd, yd_dot, _ = trajectory.function(ts)
-    theta_dot = (-ca.sin(theta) * yd_dot[0] + ca.cos(theta) * yd_dot[1] - yd_dot[3]) / yd[2]
-    jac = ca.Function("zero_dynamics_jacobian", [ts, theta], [ca.jacobian(theta_dot, theta)])
-    F = ca.integrator(f"{trajectory.name}_zero_dynamics", "cvodes",
-                      {"t": ts, "x": theta, "ode": theta_dot}, 0.0, t[1:],
-                      {"abstol": atol, "reltol": rtol, "max_num_steps": 100000})
-    theta_t = np.r_[float(theta0), np.asarray(F(x0=float(theta0))["xf"]).ravel()]
-    rate = np.asarray(jac.map(t.size)(t[None, :], theta_t[None, :])).ravel()
-    return ZeroDynamics(t=t, theta=theta_t, dtheta_dot_dtheta=rate)
+    z = outputs.solve_Phi(yd_dot - 10.0 * (outputs.y - yd))
+    qdot = ca.mtimes(robot.G_f, z)
+    F = ca.integrator(f"{robot.name}_zero_dynamics", "cvodes", {"t": ts, "x": robot.q, "ode": qdot},
+                      0.0, t[1:], {"abstol": atol, "reltol": rtol, "max_num_steps": 100000})
+    q = np.vstack([q0, np.asarray(F(x0=q0)["xf"]).T])
+    h = robot.platform.heading_index
+    k = outputs.n_platform_outputs
+    rate = None
+    if h >= k:  # the heading is free: its rate's derivative along the manifold
+        # tangent v with δθ = 1, arm and wheels fixed, position from ∂y1/∂(q_m[:k]) δ + ∂y1/∂θ = 0
+        J = ca.jacobian(outputs.y[:k], robot.q)
+        v_pose = -ca.solve(J[:, :k], J[:, h])
+        v = ca.vertcat(v_pose, ca.DM.zeros(robot.nq - k))
+        v[h] = 1
+        sensitivity = ca.Function("heading_sensitivity", [ts, robot.q], [ca.mtimes(ca.jacobian(qdot[h], robot.q), v)])
+        rate = np.asarray(sensitivity.map(t.size)(t[None, :], q.T)).ravel()
+    return ZeroDynamics(t=t, q=q, theta=q[:, h], dtheta_dot_dtheta=rate)
 
 
 def mirrored_trajectory(trajectory: DesiredTrajectory) -> DesiredTrajectory:
