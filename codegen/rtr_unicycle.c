@@ -39,12 +39,14 @@ extern "C" {
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
+#define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
+#define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -63,6 +65,17 @@ extern "C" {
 #endif
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
+
+casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}
+
+casadi_real casadi_fabs(casadi_real x) {
+/* Pre-c99 compatibility */
+#if __STDC_VERSION__ < 199901L
+  return x>0 ? x : -x;
+#else
+  return fabs(x);
+#endif
+}
 
 void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
   casadi_int i;
@@ -740,9 +753,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a10*a13);
   a47=(a47+a10);
   if (res[0]!=0) res[0][4]=a47;
-  if (res[1]!=0) res[1][0]=a36;
-  a51=(-a51);
-  if (res[1]!=0) res[1][1]=a51;
+  a47=-1.0000000000000001e-01;
+  a47=(a47*a36);
+  if (res[1]!=0) res[1][0]=a47;
+  a47=(-a51);
+  a47=casadi_sign(a47);
+  a51=casadi_fabs(a51);
+  a51=sqrt(a51);
+  a47=(a47*a51);
+  if (res[1]!=0) res[1][1]=a47;
   return 0;
 }
 
@@ -2549,51 +2568,47 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_closed_loop_work_bytes(casadi_int *sz_arg,
 /* rtr_unicycle_conditions:(q[8],z[5])->(margins[2]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13;
-  a00=arg[0]? arg[0][2] : 0;
-  a01=cos(a00);
+  casadi_real a12;
+  a00=-1.0000000000000001e-01;
+  a01=1.;
   a02=5.;
-  a03=2.0000000000000001e-01;
-  a04=2.9999999999999999e-01;
+  a03=2.9999999999999999e-01;
+  a04=2.0000000000000001e-01;
   a05=arg[0]? arg[0][7] : 0;
   a06=cos(a05);
-  a06=(a03*a06);
-  a04=(a04+a06);
+  a06=(a04*a06);
+  a03=(a03+a06);
   a06=arg[0]? arg[0][5] : 0;
-  a07=cos(a06);
-  a08=(a04*a07);
-  a09=(a03+a08);
-  a00=sin(a00);
-  a10=(a09*a00);
-  a06=sin(a06);
-  a04=(a04*a06);
-  a11=(a04*a01);
-  a10=(a10+a11);
-  a11=(a02*a10);
-  a11=(a01-a11);
-  a12=-5.;
-  a09=(a09*a01);
-  a13=(a04*a00);
-  a09=(a09-a13);
-  a13=(a12*a09);
-  a13=(a00+a13);
-  a11=(a11*a13);
-  a12=(a12*a10);
-  a01=(a01-a12);
-  a02=(a02*a09);
-  a00=(a00+a02);
-  a01=(a01*a00);
-  a11=(a11-a01);
-  if (res[0]!=0) res[0][0]=a11;
+  a07=sin(a06);
+  a08=(a03*a07);
+  a09=(a02*a08);
+  a09=(a01-a09);
+  a10=-5.;
+  a06=cos(a06);
+  a03=(a03*a06);
+  a11=(a04+a03);
+  a12=(a10*a11);
+  a09=(a09*a12);
+  a10=(a10*a08);
+  a01=(a01-a10);
+  a02=(a02*a11);
+  a01=(a01*a02);
+  a09=(a09-a01);
+  a00=(a00*a09);
+  if (res[0]!=0) res[0][0]=a00;
   a05=sin(a05);
-  a03=(a03*a05);
-  a06=(a06*a03);
-  a04=(a04*a06);
-  a07=(a07*a03);
+  a04=(a04*a05);
+  a07=(a07*a04);
   a08=(a08*a07);
-  a04=(a04+a08);
-  a04=(-a04);
-  if (res[0]!=0) res[0][1]=a04;
+  a06=(a06*a04);
+  a03=(a03*a06);
+  a08=(a08+a03);
+  a03=(-a08);
+  a03=casadi_sign(a03);
+  a08=casadi_fabs(a08);
+  a08=sqrt(a08);
+  a03=(a03*a08);
+  if (res[0]!=0) res[0][1]=a03;
   return 0;
 }
 

@@ -11,10 +11,10 @@
 #error "the NaN/Inf checks of this API need IEEE arithmetic: do not build it with -ffast-math"
 #endif
 
-static const double DEFAULTS[RTR_UNICYCLE_NP] = {100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 0.001, 0.001};
+static const double DEFAULTS[RTR_UNICYCLE_NP] = {100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 0.02, 0.01};
 static const double LOWER[RTR_UNICYCLE_NP] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
 static const int STRICT[RTR_UNICYCLE_NP] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1};
-static const char* const NAMES[RTR_UNICYCLE_NP] = {"Kp_X", "Kp_Y", "Kp_x_p", "Kp_y_p", "Kp_z_p", "Kd_X", "Kd_Y", "Kd_x_p", "Kd_y_p", "Kd_z_p", "threshold_det_Phi_m", "threshold_det_Phi_r"};
+static const char* const NAMES[RTR_UNICYCLE_NP] = {"Kp_X", "Kp_Y", "Kp_x_p", "Kp_y_p", "Kp_z_p", "Kd_X", "Kd_Y", "Kd_x_p", "Kd_y_p", "Kd_z_p", "threshold_platform", "threshold_arm"};
 
 static int all_finite(const double* x, long n) {
   double acc = 0.0;
@@ -311,6 +311,17 @@ int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, d
   return RTR_UNICYCLE_OK;
 }
 
+/* A margin that changed sign since the previous step: the motion crossed a singular set between
+ * two steps, however fast. Its entry of m is set to 0, where it crossed. */
+static int crossed(const double* m_previous, double* m) {
+  for (int i = 0; i < RTR_UNICYCLE_NCOND; ++i)
+    if (m_previous[i] * m[i] < 0) {
+      m[i] = 0.0;
+      return i == 0 ? RTR_UNICYCLE_SINGULAR_PHI_M : i == 1 ? RTR_UNICYCLE_SINGULAR_PHI_R : RTR_UNICYCLE_SINGULAR_OTHER;
+    }
+  return RTR_UNICYCLE_OK;
+}
+
 /* The law at a sample (t, x): at x itself, or at the model's prediction of the state a
  * fraction alpha into the hold interval the new input acts on (B holds the inputs already
  * computed: those of the next delay periods, or the previous one). */
@@ -338,7 +349,8 @@ static int sample(const double* x, double t, const double* B, int delay, double 
 int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, long substeps, int delay,
                     double predictor, long decimation, const double* p, long capacity, double* XT,
                     double* U, double* margins, long* n_rows, double* t_stop, double* stop_margins) {
-  double x[RTR_UNICYCLE_NX], u[RTR_UNICYCLE_NZ], m[RTR_UNICYCLE_NCOND], B[(RTR_UNICYCLE_MAX_DELAY + 1) * RTR_UNICYCLE_NZ];
+  double x[RTR_UNICYCLE_NX], u[RTR_UNICYCLE_NZ], m[RTR_UNICYCLE_NCOND], m_previous[RTR_UNICYCLE_NCOND];
+  double B[(RTR_UNICYCLE_MAX_DELAY + 1) * RTR_UNICYCLE_NZ];
   int status = RTR_UNICYCLE_OK;
   long rows = 0, k;
   if (!x0 || !p || !XT || !n_rows || !t_stop || !(dt > 0) || !isfinite(dt) || n_steps < 0
@@ -374,6 +386,9 @@ int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, 
     }
     if ((status = conditions(x, m)) != RTR_UNICYCLE_OK) break;
     if ((status = regular(m, p)) != RTR_UNICYCLE_OK) break;
+    if (k == 0) memcpy(m_previous, m, sizeof m);
+    if ((status = crossed(m_previous, m)) != RTR_UNICYCLE_OK) break;
+    memcpy(m_previous, m, sizeof m);
     if (k % decimation == 0) {
       if (substeps == 0) { /* continuous: the law at this state */
         double yd[3][RTR_UNICYCLE_NY], m_law[RTR_UNICYCLE_NCOND];

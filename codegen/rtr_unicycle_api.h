@@ -4,13 +4,13 @@
  * nothing is allocated on the heap. Arrays are double; batches are row-major (one state per row).
  *
  * Signals, in order, SI units:
- *   q (8): x [m], y [m], theta [rad], phi_R [rad], phi_L [rad], theta1 [rad], theta2 [m], theta3
- *       [rad]
- *   z (5): eta1 [m/s], eta2 [m/s], dtheta1 [rad/s], dtheta2 [m/s], dtheta3 [rad/s]; q_dot = G(q)
- *       z, where eta1 = 0.04 d(phi_R)/dt, eta2 = 0.04 d(phi_L)/dt
- *   u (5): tau_R [N m], tau_L [N m], tau_1 [N m], f_2 [N], tau_3 [N m]
- *   y (5): X [m], Y [m], x_p [m], y_p [m], z_p [m]
- *   x (13): (q, z)
+ *   q (NQ = 8): x [m], y [m], theta [rad], phi_R [rad], phi_L [rad], theta1 [rad], theta2 [m],
+ *       theta3 [rad]
+ *   z (NZ = 5): eta1 [m/s], eta2 [m/s], dtheta1 [rad/s], dtheta2 [m/s], dtheta3 [rad/s]
+ *       q_dot = G(q) z, where eta1 = 0.04 d(phi_R)/dt, eta2 = 0.04 d(phi_L)/dt
+ *   u (NZ = 5): tau_R [N m], tau_L [N m], tau_1 [N m], f_2 [N], tau_3 [N m]
+ *   y (NY = 5): X [m], Y [m], x_p [m], y_p [m], z_p [m]
+ *   x (NX = 13): (q, z)
  *
  * Runtime parameters p (NP entries; rtr_unicycle_default_parameters writes the defaults below). The
  * law refuses p with BAD_PARAMETER unless every entry is finite and within its bound:
@@ -24,13 +24,15 @@
  *   p[7] Kd_x_p = 100 [1/s], > 0
  *   p[8] Kd_y_p = 100 [1/s], > 0
  *   p[9] Kd_z_p = 100 [1/s], > 0
- *   p[10] threshold_det_Phi_m = 0.001 [], > 0
- *   p[11] threshold_det_Phi_r = 0.001 [], > 0
+ *   p[10] threshold_platform = 0.02 [m], > 0
+ *   p[11] threshold_arm = 0.01 [m], > 0
  *
  * The regularity policy: the law is refused where a margin's magnitude is below its threshold
  * (the p entries threshold_*); margins, in order:
- *   0 det_Phi_m [], status SINGULAR_PHI_M
- *   1 det_Phi_r [], status SINGULAR_PHI_R
+ *   0 platform [m], status SINGULAR_PHI_M: distance x_p + d of the output point from the wheel axle
+ *       (it must stay on one side of the axle)
+ *   1 arm [m], status SINGULAR_PHI_R: geometric-mean lever arm |det Φ_r|^(1/2) of the arm (zero at
+ *       a singular arm configuration); for the RTR arm sin θ3 = 0 or l2 + l3 cos θ3 = 0
  */
 #ifndef RTR_UNICYCLE_API_H
 #define RTR_UNICYCLE_API_H
@@ -118,8 +120,9 @@ int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, d
  * output the law is evaluated. Every decimation-th state is a row: XT (capacity × (NX + 1):
  * state, time), U (capacity × NZ: the input applied from that time on) and margins
  * (capacity × NCOND) when not NULL; capacity must hold n_steps / decimation + 1 rows.
- * Stops at the first non-finite state, the first state whose margins are below the thresholds,
- * or the first sample whose law is refused: *n_rows rows are then written (all regular),
+ * Stops at the first non-finite state, the first state whose margins are below the thresholds
+ * or changed sign since the previous step (that entry set to 0), or the first sample whose law
+ * is refused: *n_rows rows are then written (all regular),
  * *t_stop is that time and stop_margins (NCOND, when not NULL) the failing margins; the status
  * says why (OK and *t_stop = t0 + n_steps dt when it ran through). Nothing is allocated. */
 int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, long substeps, int delay,

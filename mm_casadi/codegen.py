@@ -20,7 +20,7 @@ import numpy as np
 
 from . import c_api
 from .errors import LibraryError
-from .runtime import RuntimeParameters, regularity_policy, runtime_functions
+from .runtime import RuntimeParameters, runtime_functions
 
 __all__ = ["GeneratedCode", "Library", "generate", "build", "verify", "load", "build_key",
            "DEFAULT_FLAGS", "MAX_DELAY", "default_build_dir"]
@@ -94,13 +94,12 @@ def _functions(controller, trajectory, parametric: bool):
     q, z = ca.SX.sym("q", robot.nq), ca.SX.sym("z", robot.nz)
     yd = [ca.SX.sym(n, out.ny) for n in ("yd", "yd_dot", "yd_ddot")]
     p = ca.SX.sym("p", parameters.size)
-    u, margins = law(q, z, *yd, p)
+    u, _ = law(q, z, *yd, p)
     # law and plant in one graph (cse shares their sin/cos): the right-hand side of a
     # continuous closed loop, evaluated at every RK4 stage
     closed_loop = ca.Function(f"{name}_closed_loop", [q, z, *yd, p], list(forward(q, z, u, p)),
                               ["q", "z", "yd", "yd_dot", "yd_ddot", "p"], ["qdot", "zdot"], {"cse": True})
-    conditions = ca.Function(f"{name}_conditions", [q, z], [margins], ["q", "z"], ["margins"], {"cse": True})
-    functions = {"law": law, "forward": forward, "closed_loop": closed_loop, "conditions": conditions,
+    functions = {"law": law, "forward": forward, "closed_loop": closed_loop, "conditions": out.functions["conditions"],
                  "margins": out.functions["margins"], "dets": out.functions["dets"], "y": out.functions["y"],
                  "desired": trajectory.function}
     return parameters, {key: _named(f, f"{name}_{key}") for key, f in functions.items()}
@@ -118,18 +117,15 @@ def _named(f: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, args, outs, f.name_in(), f.name_out())
 
 
-def _signals(controller, conditions) -> dict:
+def _signals(controller) -> dict:
     """Names and SI units of q, z, u, y and the margins, and the meaning of the auxiliary
     velocities; units inferred from the model (positions of the platform frame and prismatic
     joints in m, other coordinates in rad)."""
     robot, outputs = controller.robot, controller.outputs
     n, nq = robot.n_platform, robot.nq
-    q, q_r = robot.q, robot.q_r
+    q = robot.q
     origin, _ = robot.platform.frame(robot.q_m)
-    tool = robot.end_effector_local()
-    # a joint is prismatic when the tool is affine in it
-    types = getattr(robot.arm, "joint_types", None) or tuple(
-        "revolute" if ca.depends_on(ca.jacobian(tool, q_r[j]), q_r[j]) else "prismatic" for j in range(q_r.numel()))
+    types = robot.arm.joint_types
     q_units = ["m" if ca.depends_on(origin, q[i]) else "rad" for i in range(n)] + \
               ["m" if t == "prismatic" else "rad" for t in types]
     rng = np.random.default_rng(1)
@@ -150,14 +146,16 @@ def _signals(controller, conditions) -> dict:
     u_units += ["N" if t == "prismatic" else "N m" for t in types]
     J = ca.jacobian(outputs.y, q)
     y_units = []
-    for i in range(outputs.ny):
+    for i in range(outputs.ny):  # an output that is a coordinate has its unit, others are positions
         same = [j for j in range(nq) if ca.is_equal(ca.simplify(outputs.y[i] - q[j]), ca.SX(0))]
         y_units.append(q_units[same[0]] if same and J[i, :].nnz() == 1 else "m")
+    conditions = outputs.conditions
     return {"q": {"names": list(robot.q_names), "units": q_units},
             "z": {"names": list(robot.z_names), "units": z_units, "conventions": conventions},
             "u": {"names": list(robot.u_names), "units": u_units},
             "y": {"names": list(outputs.labels), "units": y_units},
-            "margins": {"names": list(conditions), "units": [""] * len(conditions)}}
+            "margins": {"names": [c.name for c in conditions], "units": [c.unit for c in conditions],
+                        "meanings": [controller.singular_error(i, 0.0).meaning for i in range(len(conditions))]}}
 
 
 def _probe(controller, law, parameters: RuntimeParameters, thresholds) -> dict:
@@ -181,43 +179,57 @@ def _shapes(f: ca.Function) -> dict:
 
 def _interface(controller, trajectory, parametric, parameters, functions) -> dict:
     robot, outputs = controller.robot, controller.outputs
-    conditions, thresholds = regularity_policy(controller)
+    conditions, thresholds = outputs.condition_names, controller.thresholds
     dims = {"nq": robot.nq, "nz": robot.nz, "ny": outputs.ny, "nx": robot.nq + robot.nz,
             "np": parameters.size, "n_conditions": len(conditions), "n_model_parameters": parameters.n_model,
             "max_delay": MAX_DELAY}
     return {"model": robot.name, "variant": "parametric" if parametric else "fixed",
             "mm_casadi_version": _version(), "casadi_version": ca.__version__, "dimensions": dims,
-            "signals": _signals(controller, conditions), "parameters": parameters.as_dict(),
+            "signals": _signals(controller), "parameters": parameters.as_dict(),
             "regularity_policy": {"conditions": list(conditions), "thresholds": thresholds.tolist(),
-                                  "threshold_parameters": list(parameters.names[parameters.thresholds])},
+                                  "threshold_parameters": list(parameters.names[parameters.thresholds]),
+                                  "torque_limits": controller.policy.torque_limits and list(controller.policy.torque_limits),
+                                  "on_torque_limit": controller.policy.on_torque_limit},
             "trajectory": trajectory.name,
             "functions": {key: _shapes(f) for key, f in functions.items()},
             "probe": _probe(controller, functions["law"], parameters, thresholds)}
 
 
 def _comment_lines(lines, width: int = 100) -> str:
+    """``lines`` as C comment lines; a line is a string, or ``(head, items[, separator])``
+    whose items are joined (by commas unless told) and wrapped between items only."""
     out = []
     for line in lines:
-        out += textwrap.wrap(line, width - 3, initial_indent=" *   ", subsequent_indent=" *       ")
+        head, items, separator = (line, [], "") if isinstance(line, str) else (tuple(line) + (",",))[:3]
+        current = f" *   {head}"
+        for k, item in enumerate(items):
+            piece = item + (separator if k < len(items) - 1 else "")
+            if len(current) + 1 + len(piece) > width:
+                out.append(current)
+                current = " *       " + piece
+            else:
+                current += " " + piece
+        out.append(current)
     return "\n".join(out)
 
 
 def _template_values(interface: dict) -> dict:
     name, dims, signals = interface["model"], interface["dimensions"], interface["signals"]
     P = RuntimeParameters.from_dict(interface["parameters"])
-    listing = lambda key: ", ".join(f"{n} [{u}]" for n, u in zip(signals[key]["names"], signals[key]["units"]))  # noqa: E731
+    listing = lambda key: [f"{n} [{u}]" for n, u in zip(signals[key]["names"], signals[key]["units"])]  # noqa: E731
     conventions = signals["z"]["conventions"]
-    lines = [f"q ({dims['nq']}): {listing('q')}",
-             f"z ({dims['nz']}): {listing('z')}; q_dot = G(q) z"
-             + (f", where {', '.join(conventions)}" if conventions else ""),
-             f"u ({dims['nz']}): {listing('u')}",
-             f"y ({dims['ny']}): {listing('y')}",
-             f"x ({dims['nx']}): (q, z)"]
+    lines = [(f"q (NQ = {dims['nq']}):", listing("q")),
+             (f"z (NZ = {dims['nz']}):", listing("z")),
+             ("    q_dot = G(q) z" + (", where" if conventions else ""), conventions),
+             (f"u (NZ = {dims['nz']}):", listing("u")),
+             (f"y (NY = {dims['ny']}):", listing("y")),
+             f"x (NX = {dims['nx']}): (q, z)"]
     bound = lambda i: ("> " if P.strict[i] else ">= ") + f"{P.lower[i]:g}" if np.isfinite(P.lower[i]) else "any"  # noqa: E731
     parameters = [f"p[{i}] {n} = {P.defaults[i]:.17g} [{P.units[i]}], {bound(i)}" for i, n in enumerate(P.names)]
     codes = ["SINGULAR_PHI_M", "SINGULAR_PHI_R"]
-    conditions = [f"{i} {n} [{u}], status {codes[i] if i < 2 else 'SINGULAR_OTHER'}" for i, (n, u) in
-                  enumerate(zip(signals["margins"]["names"], signals["margins"]["units"]))]
+    margins = signals["margins"]
+    conditions = [(f"{i} {n} [{u}], status {codes[i] if i < 2 else 'SINGULAR_OTHER'}:", meaning.split(), "")
+                  for i, (n, u, meaning) in enumerate(zip(margins["names"], margins["units"], margins["meanings"]))]
     c_list = lambda values: ", ".join(values)  # noqa: E731
     return {"name": name, "NAME": name.upper(), "version": interface["mm_casadi_version"],
             "casadi_version": interface["casadi_version"], "variant": interface["variant"],

@@ -11,9 +11,10 @@ import numpy as np
 
 from . import codegen
 from .c_api import STATUS
-from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError
+from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError, TorqueLimitError
+from .margins import first_singular
 from .results import SimulationResult, SingularityEvent
-from .runtime import PayloadArm, RuntimeParameters, regularity_policy
+from .runtime import PayloadArm, RuntimeParameters
 from .sampled import _alpha, _delay, sampling_grid
 from .trajectories import paper_trajectory
 from .validation import as_batch, as_positive, as_steps, as_vector
@@ -83,10 +84,13 @@ class CompiledController:
         self.parameters = RuntimeParameters.from_dict(interface["parameters"])
         dims = interface["dimensions"]
         self.nq, self.nz, self.ny, self.ncond = dims["nq"], dims["nz"], dims["ny"], dims["n_conditions"]
-        self.conditions = tuple(interface["regularity_policy"]["conditions"])
-        signals = interface["signals"]
+        signals, policy = interface["signals"], interface["regularity_policy"]
+        self.conditions = tuple(policy["conditions"])
+        limits = policy["torque_limits"]
+        self._limits = None if limits is None else np.array(limits, dtype=float)
+        self._on_limit = policy["on_torque_limit"]
         self._names = SimpleNamespace(nq=self.nq, q_names=tuple(signals["q"]["names"]),
-                                      z_names=tuple(signals["z"]["names"]))
+                                      z_names=tuple(signals["z"]["names"]), u_names=tuple(signals["u"]["names"]))
         if p is None:
             p = self.parameters.defaults if controller is None else self._check_controller(controller)
         self._p = self.parameters.check(p)
@@ -111,12 +115,17 @@ class CompiledController:
             if mine[key] != theirs[key]:
                 raise LibraryError(f"{self.library.name}: controller and library differ in {key}: "
                                    f"{mine[key]} vs {theirs[key]}")
-        conditions, thresholds = regularity_policy(controller)
+        conditions = controller.outputs.condition_names
         if list(conditions) != list(self.conditions):
             raise LibraryError(f"{self.library.name}: controller and library have other regularity "
                                f"conditions: {list(conditions)} vs {list(self.conditions)}")
+        limits = controller.policy.limits(robot.nz)
+        if (limits is None) != (self._limits is None) or (limits is not None and (
+                not np.array_equal(limits, self._limits) or controller.policy.on_torque_limit != self._on_limit)):
+            raise LibraryError(f"{self.library.name}: controller and library have other torque limits: "
+                               f"{limits} ({controller.policy.on_torque_limit}) vs {self._limits} ({self._on_limit})")
         P = self.parameters
-        changes = {"Kp": controller.Kp, "Kd": controller.Kd, "thresholds": thresholds}
+        changes = {"Kp": controller.Kp, "Kd": controller.Kd, "thresholds": controller.thresholds}
         arm = robot.arm
         if P.n_model:
             if isinstance(arm, PayloadArm):
@@ -175,16 +184,34 @@ class CompiledController:
             return ValueError(f"{self.name}: {exc}{where}")
         return ValueError(f"{self.name}: the C API refused the parameters{where}")
 
+    def _singular_error(self, index: int, value: float, threshold: float, time=None) -> SingularConfigurationError:
+        """The error of condition ``index`` (worded as the controller's, from the manifest)."""
+        margins = self.interface["signals"]["margins"]
+        return SingularConfigurationError(self.conditions[index], float(value), float(threshold), time, self.name,
+                                          margins["meanings"][index], margins["units"][index])
+
     def _singular(self, status: int, margins, p, time=None, row=None) -> SingularConfigurationError:
+        """The error of a SINGULAR_* status: the first condition of ``margins`` below its threshold."""
         thresholds = np.asarray(p)[self.parameters.thresholds]
-        i = status - STATUS["SINGULAR_PHI_M"] if status != STATUS["SINGULAR_OTHER"] else next(
-            (k for k in range(2, self.ncond) if not abs(margins[k]) >= thresholds[k]), 2)
-        error = SingularConfigurationError(self.conditions[i], float(margins[i]), float(thresholds[i]), time,
-                                           self.name)
+        hit = first_singular(margins, thresholds)
+        i = hit[1] if hit is not None else min(status - STATUS["SINGULAR_PHI_M"], self.ncond - 1)
+        error = self._singular_error(i, margins[i], thresholds[i], time)
         error.row = row
         if row is not None:
             error.args = (error.args[0] + f" (row {row})",)
         return error
+
+    def _apply_limits(self, U: np.ndarray) -> np.ndarray:
+        """``U`` (nz,) or (N, nz) within the manifest's torque limits: clipped, or TorqueLimitError."""
+        if self._limits is None:
+            return U
+        over = np.abs(U) > self._limits
+        if over.any() and self._on_limit == "refuse":
+            index = np.argwhere(over)[0]
+            a = int(index[-1])
+            raise TorqueLimitError(self._names.u_names[a], float(U[tuple(index)]), float(self._limits[a]),
+                                   None, self.name)
+        return np.clip(U, -self._limits, self._limits)
 
     def _raise(self, status: int, margins, p=None, row=None):
         p = self._p if p is None else p
@@ -229,7 +256,7 @@ class CompiledController:
             return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
         if control(packed_address, self._p.ctypes.data, out_address):
             return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
-        return out[:self.nz].copy()
+        return self._apply_limits(out[:self.nz].copy())
 
     def _torque_checked(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
         args = [as_vector("q", q, self.nq), as_vector("z", z, self.nz), as_vector("yd", yd, self.ny),
@@ -238,7 +265,7 @@ class CompiledController:
         status = self._f["control"](*(_ptr(a) for a in args), _ptr(self._p), _ptr(u), _ptr(margins))
         if status != STATUS["OK"]:
             self._raise(status, margins)
-        return u
+        return self._apply_limits(u)
 
     def torque_batch(self, Q, Z, YD, YD_DOT, YD_DDOT, P=None) -> np.ndarray:
         """``U`` (N, nz) for N states in one C call; inputs are arrays with N rows.
@@ -278,7 +305,7 @@ class CompiledController:
                 for k, v, c in named:
                     as_batch(k, v, c, n)  # raises, naming the argument, row and column
             self._raise(int(status[row]), margins[row], P[row] if stride else P, row=row)
-        return U
+        return self._apply_limits(U)
 
     # ------------------------------------------------------------------ margins, outputs
 
@@ -306,7 +333,8 @@ class CompiledController:
         Returns
         -------
         dict
-            ``det_Phi_m``, ``det_Phi_r`` (N,), and as asked ``sigma_min`` (N,), ``Phi`` (N, ny, ny).
+            ``det_Phi_m``, ``det_Phi_r``, one entry per regularity condition (at rest) (N,),
+            and as asked ``sigma_min`` (N,), ``Phi`` (N, ny, ny).
         """
         given = Q
         Q = as_batch("Q", Q, self.nq, check_finite=False)  # C checks every row
@@ -317,11 +345,16 @@ class CompiledController:
             if status == STATUS["NONFINITE_INPUT"]:
                 as_batch("Q", given, self.nq)  # raises, naming the row and column
             self._raise(status, (np.nan,) * self.ncond)
+        conditions = np.empty((n, self.ncond))  # at rest, as OutputMap.margins
+        status = self._f["conditions_batch"](n, _ptr(np.hstack([Q, np.zeros((n, self.nz))])), _ptr(conditions))
+        if status != STATUS["OK"]:
+            failed(status)
+        named = {c: conditions[:, i] for i, c in enumerate(self.conditions)}
         if not (sigma_min or with_Phi):
             status = self._f["dets_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r))
             if status != STATUS["OK"]:
                 failed(status)
-            return {"det_Phi_m": det_m, "det_Phi_r": det_r}
+            return {"det_Phi_m": det_m, "det_Phi_r": det_r, **named}
         sigma = np.empty(n) if sigma_min else None
         Phi = np.empty((n, self.ny, self.ny)) if with_Phi else None
         status = self._f["margins_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r),
@@ -329,7 +362,7 @@ class CompiledController:
                                           _ptr(Phi) if with_Phi else None)
         if status != STATUS["OK"]:
             failed(status)
-        out = {"det_Phi_m": det_m, "det_Phi_r": det_r}
+        out = {"det_Phi_m": det_m, "det_Phi_r": det_r, **named}
         if sigma_min:
             out["sigma_min"] = sigma
         if with_Phi:
@@ -396,11 +429,14 @@ class CompiledController:
             raise ValueError(f"{self.name}: the requested output has {rows:,} rows, about "
                              f"{rows * per_row / 2**30:.3g} GiB with its post-processing, more than the "
                              f"{limit / 2**30:.3g} GiB allowed: pass output_dt to keep fewer rows")
+        if self._limits is not None:
+            raise ValueError(f"{self.name}: the compiled closed loop does not apply torque limits; "
+                             "simulate this controller with mm_casadi.simulate")
         start = self.conditions_batch(x0[None, :])[0]
         thresholds = self._p[self.parameters.thresholds]
-        for i, (value, threshold) in enumerate(zip(start, thresholds)):
-            if not abs(value) >= threshold:
-                raise SingularConfigurationError(self.conditions[i], float(value), float(threshold), t0, self.name)
+        hit = first_singular(start, thresholds)
+        if hit is not None:
+            raise self._singular_error(hit[1], start[hit[1]], thresholds[hit[1]], t0)
         XT, U, M = np.empty((rows, nx + 1)), np.empty((rows, self.nz)), np.empty((rows, self.ncond))
         n_rows, t_stop, stop_margins = ctypes.c_long(0), ctypes.c_double(0.0), np.full(self.ncond, np.nan)
         status = self._f["simulate"](_ptr(x0), t0, h, n_steps, substeps, delay, alpha, decimation, _ptr(self._p),
@@ -408,8 +444,7 @@ class CompiledController:
                                      _ptr(stop_margins))
         k, t_event, event = n_rows.value, t_stop.value, None
         if status in _SINGULAR:
-            error = self._singular(status, stop_margins, self._p, time=t_event)
-            event = SingularityEvent.singular(error.condition, t_event, error.value, error.threshold, self.name)
+            event = SingularityEvent.from_error(self._singular(status, stop_margins, self._p, time=t_event))
         elif status == STATUS["NONFINITE_OUTPUT"]:
             event = SingularityEvent("integrator_failure", t_event, float("nan"),
                                      f"{self.name}: non-finite state or input at t = {t_event:.6g} s")

@@ -14,21 +14,25 @@ from .model import build_model
 from .platforms import Platform
 
 __all__ = ["PayloadArm", "ParameterCoordinates", "RuntimeParameters", "with_payload",
-           "runtime_functions", "regularity_policy"]
+           "runtime_functions"]
 
 
-def regularity_policy(controller) -> tuple:
-    """``(condition names, thresholds)`` of the controller's regularity check."""
-    names = ("det_Phi_m", "det_Phi_r")
-    return names, np.full(len(names), float(controller.singularity_threshold))
+class _Delegating:
+    """Everything not defined here is the wrapped object's (``_wrapped`` names the field)."""
+
+    _wrapped = ""
+
+    def __getattr__(self, name):
+        if name.startswith("__") or name == self._wrapped:
+            raise AttributeError(name)
+        return getattr(getattr(self, self._wrapped), name)
 
 
 @dataclass(frozen=True, eq=False)
-class PayloadArm(Arm):
+class PayloadArm(_Delegating):
     """``arm`` carrying a point mass at a fixed position in its tool frame.
 
-    The tool frame has its origin at the end-effector and the orientation of the arm's last
-    body. Everything but :meth:`bodies` is ``arm``'s.
+    Everything but :meth:`bodies` is ``arm``'s (joints, frames, limits, inverse kinematics).
 
     Parameters
     ----------
@@ -36,39 +40,24 @@ class PayloadArm(Arm):
     mass : float or casadi.SX
         Payload mass [kg] (0: no payload, and no term in any graph).
     position : sequence of 3 floats or casadi.SX
-        Its mass centre in the tool frame [m].
+        Its mass centre in the ``"tool"`` frame of ``arm`` [m].
     """
 
     arm: Arm
     mass: object
-    position: object
-
-    def __getattr__(self, name):  # joint names, inverse kinematics, ... of the carrying arm
-        if name == "arm":
-            raise AttributeError(name)
-        return getattr(self.arm, name)
-
-    @property
-    def joint_names(self):
-        return self.arm.joint_names
-
-    @property
-    def input_names(self):
-        return self.arm.input_names
-
-    def end_effector_local(self, q_r):
-        return self.arm.end_effector_local(q_r)
+    position: tuple
+    _wrapped = "arm"
 
     def bodies(self, q_r, origin, chain):
-        bodies = self.arm.bodies(q_r, origin, chain)
-        tool_chain = bodies[-1].rotations
-        tip = self.arm.end_effector_world(q_r, origin, chain)
-        at = tip + ca.mtimes(rotation_matrix(tool_chain), ca.vertcat(*[self.position[i] for i in range(3)]))
-        return bodies + [RigidBody("payload", self.mass, np.zeros((3, 3)), at, tool_chain)]
+        local, tool_chain = self.arm.frames(q_r)["tool"]
+        tool = tuple(chain) + tuple(tool_chain)  # world-from-tool rotation chain
+        at = (origin + ca.mtimes(rotation_matrix(chain), local)
+              + ca.mtimes(rotation_matrix(tool), ca.vertcat(*self.position)))
+        return self.arm.bodies(q_r, origin, chain) + [RigidBody("payload", self.mass, np.zeros((3, 3)), at, tool)]
 
 
 @dataclass(frozen=True, eq=False)
-class ParameterCoordinates(Platform):
+class ParameterCoordinates(_Delegating):
     """``platform`` with runtime parameters appended to its coordinates as constants.
 
     ``q_m = (platform coordinates, parameters)``; the parameters never move (``q̇ = 0``
@@ -78,27 +67,11 @@ class ParameterCoordinates(Platform):
 
     platform: Platform
     names: tuple
-
-    def __getattr__(self, name):
-        if name == "platform":
-            raise AttributeError(name)
-        return getattr(self.platform, name)
+    _wrapped = "platform"
 
     @property
     def coordinate_names(self):
         return tuple(self.platform.coordinate_names) + tuple(self.names)
-
-    @property
-    def auxiliary_names(self):
-        return self.platform.auxiliary_names
-
-    @property
-    def input_names(self):
-        return self.platform.input_names
-
-    @property
-    def invariant_coordinates(self):
-        return self.platform.invariant_coordinates
 
     def _own(self, q_m):
         return q_m[:len(self.platform.coordinate_names)]
@@ -244,11 +217,12 @@ def _parametric_robot(robot):
     """
     masses = _link_masses(robot.arm)
     names = ("payload_mass", "payload_x", "payload_y", "payload_z") + masses
+    defaults = [0.0, 0.0, 0.0, 0.0] + [float(getattr(robot.arm, m)) for m in masses]
     P = {n: ca.SX.sym(n) for n in names}
     arm = dataclasses.replace(robot.arm, **{m: P[m] for m in masses}) if masses else robot.arm
     arm = PayloadArm(arm, P["payload_mass"], (P["payload_x"], P["payload_y"], P["payload_z"]))
     free = build_model(robot.name, ParameterCoordinates(robot.platform, names), arm, _gravity(robot),
-                       robot.params)
+                       robot.params, parameters=tuple(zip(P.values(), defaults)))
     # the symbols the bodies hold become the coordinates build_model made for them
     n0 = robot.n_platform
     symbols = ca.vertcat(*P.values())
@@ -263,7 +237,6 @@ def _parametric_robot(robot):
     dynamics = type(free.dynamics)(**{f.name: bind(getattr(free.dynamics, f.name))
                                       for f in dataclasses.fields(free.dynamics)})
     robot_p = dataclasses.replace(free, expr=type(free.expr)(**expr), dynamics=dynamics)
-    defaults = [0.0, 0.0, 0.0, 0.0] + [float(getattr(robot.arm, m)) for m in masses]
     lower = [0.0, -np.inf, -np.inf, -np.inf] + [0.0] * len(masses)
     strict = [False] * 4 + [True] * len(masses)
     units = ("kg", "m", "m", "m") + ("kg",) * len(masses)
@@ -282,7 +255,7 @@ def runtime_functions(controller, parametric: bool = False):
         ``(q, z, u, p) -> (qdot, zdot)``: the model's forward dynamics.
     """
     robot, outputs = controller.robot, controller.outputs
-    conditions, thresholds = regularity_policy(controller)
+    conditions, thresholds = outputs.conditions, controller.thresholds
     ny, nq, nz = outputs.ny, robot.nq, robot.nz
     gain_names = tuple(f"{k}_{label}" for k in ("Kp", "Kd") for label in outputs.labels)
     if parametric:
@@ -293,8 +266,8 @@ def runtime_functions(controller, parametric: bool = False):
         law_controller = controller
     n_model = len(names)
     parameters = RuntimeParameters(
-        names=names + gain_names + tuple(f"threshold_{c}" for c in conditions),
-        units=units + ("1/s^2",) * ny + ("1/s",) * ny + ("",) * len(conditions),
+        names=names + gain_names + tuple(f"threshold_{c.name}" for c in conditions),
+        units=units + ("1/s^2",) * ny + ("1/s",) * ny + tuple(c.unit for c in conditions),
         defaults=np.r_[defaults, controller.Kp, controller.Kd, thresholds],
         lower=np.r_[lower, np.zeros(2 * ny + len(conditions))],
         strict=np.r_[np.array(strict, dtype=bool), np.ones(2 * ny + len(conditions), dtype=bool)],
@@ -305,7 +278,7 @@ def runtime_functions(controller, parametric: bool = False):
     n0 = robot.n_platform
     q_model = ca.vertcat(q[:n0], p[:n_model], q[n0:]) if parametric else q
     out = law_controller.law_with_gains(q_model, z, yd, yd_dot, yd_ddot, p[parameters.kp], p[parameters.kd])
-    law = ca.Function(f"{robot.name}_law", [q, z, yd, yd_dot, yd_ddot, p], [out[0], ca.vertcat(*out[1:])],
+    law = ca.Function(f"{robot.name}_law", [q, z, yd, yd_dot, yd_ddot, p], list(out),
                       ["q", "z", "yd", "yd_dot", "yd_ddot", "p"], ["u", "margins"], {"cse": True})
     qdot, zdot = model.dynamics.forward(q_model, z, u)
     if parametric:

@@ -6,9 +6,10 @@ import math
 import casadi as ca
 import numpy as np
 
-from .errors import SingularConfigurationError
+from .errors import TorqueLimitError
+from .margins import first_singular
 from .results import SingularityEvent
-from .simulate import result_from_states, rk4_step
+from .simulate import _failure_event, _noise_std, result_from_states, rk4_step
 from .validation import as_gains, as_positive, as_vector
 
 __all__ = ["PREDICTORS", "simulate_sampled", "sampling_grid", "error_transition",
@@ -83,19 +84,9 @@ def _held_flow(robot, h: float, steps: int, method: str = "rk4", rtol=1e-12, ato
 
 
 def _law(controller):
-    """``(q, z, yd, yd_dot, yd_ddot) -> (u, margins)`` with the controller's gains; margins a column."""
+    """``(q, z, yd, yd_dot, yd_ddot) -> (u, margins)`` with the controller's gains."""
     gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
-
-    def law(q, z, yd, yd_dot, yd_ddot):
-        out = controller.law_with_gains(q, z, yd, yd_dot, yd_ddot, *gains)
-        return out[0], ca.vertcat(*out[1:])
-    return law
-
-
-def _policy(controller) -> tuple:
-    """``(condition names, thresholds)`` of the controller's regularity check."""
-    names = ("det_Phi_m", "det_Phi_r")
-    return names, np.full(len(names), controller.singularity_threshold)
+    return lambda q, z, yd, yd_dot, yd_ddot: controller.law_with_gains(q, z, yd, yd_dot, yd_ddot, *gains)
 
 
 def _period_function(plant, controller, trajectory, period, substeps, h, delay, alpha, u_max,
@@ -133,7 +124,7 @@ def _period_function(plant, controller, trajectory, period, substeps, h, delay, 
 
 def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_period, delay=0,
                      predictor=None, method="rk4", dt=1e-3, rtol=1e-12, atol=1e-12, chunk=250,
-                     u_max=None, noise_std=None, seed=0):
+                     u_max=None, noise_std=None, seed=0, preflight=True):
     """Sampled-data closed loop: the law once per ``control_period``, held (zero-order hold).
 
     Called by :func:`mm_casadi.simulate` when it gets ``control_period``; the arguments not
@@ -160,12 +151,14 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
     SimulationResult
         ``method`` is ``"sampled_<method>"``; ``u`` the input held at each output sample.
         Stops (``event`` set, arrays ending at the last regular sample) at the first sample
-        whose law evaluation or output state is singular or non-finite: a run that diverges
-        ends this way, a result rather than an exception.
+        whose law the regularity policy refuses, the first step whose state is singular,
+        non-finite or has crossed a singular set (a margin changed sign), or the first held
+        input beyond a torque limit the policy refuses: a run that diverges ends this way, a
+        result rather than an exception.
     """
     alpha, delay = _alpha(predictor), _delay(delay)
     n_periods, substeps, h, decimation = sampling_grid(t_final, dt, control_period)
-    period = substeps * h
+    period, n_steps = substeps * h, n_periods * substeps
     if method not in ("cvodes", "rk4"):
         raise ValueError(f"method must be 'cvodes' or 'rk4', got {method!r}")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
@@ -179,87 +172,102 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
     nx = nq + nz
     x0 = np.concatenate([as_vector("q0", q0, nq), as_vector("z0", z0, nz)])
     u_max = None if u_max is None else as_gains("u_max", u_max, nz)
-    sigma = np.zeros(nx) if noise_std is None else (
-        np.broadcast_to(np.asarray(noise_std, dtype=float), (nx,)) if np.ndim(noise_std) == 0
-        else as_vector("noise_std", noise_std, nx))
-    if not np.all(np.isfinite(sigma)) or np.any(sigma < 0):
-        raise ValueError(f"noise_std must be finite and >= 0, got {noise_std!r}")
-    noise = np.random.default_rng(seed).normal(size=(n_periods + 1, nx)) * sigma
-    n_steps = n_periods * substeps
-    names, thresholds = _policy(controller)
-    margins_fn = controller.outputs.functions["dets"]
+    limits = controller.policy.limits(nz)
+    if limits is not None and controller.policy.on_torque_limit == "saturate":
+        u_max = limits if u_max is None else np.minimum(u_max, limits)
+    refuse = limits if limits is not None and controller.policy.on_torque_limit == "refuse" else None
+    noise = np.random.default_rng(seed).normal(size=(n_periods + 1, nx)) * _noise_std(noise_std, nx)
+    thresholds, conditions = controller.thresholds, controller.outputs.functions["conditions"]
+
+    def margins_of(X):
+        """Margins (N, n_c) of the controller's model at states X (nx, N), NaN where not finite."""
+        finite = np.all(np.isfinite(X), axis=0)
+        Xf = np.where(finite, X, 0.0)
+        M = np.asarray(conditions.map(X.shape[1])(Xf[:nq], Xf[nq:])).T.reshape(X.shape[1], -1)
+        M[~finite] = np.nan
+        return M
+
+    start = margins_of(x0[:, None])[0]
+    hit = first_singular(start, thresholds)
+    if hit is not None:
+        raise controller.singular_error(hit[1], start[hit[1]], 0.0)
+    if preflight:
+        from .regularity.preflight import preflight as check_trajectory
+
+        check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:nq],
+                         policy=controller.policy, raise_on_singular=True)
     step = _period_function(plant, controller, trajectory, period, substeps, h, delay, alpha, u_max,
                             method, rtol, atol)
 
-    def first_bad(values, finite):
-        """Index and event of the first column that is non-finite or below a threshold."""
-        low = ~(np.abs(values) >= thresholds[:, None]) & finite
-        hits = [(int(np.argmin(finite)), None)] if not finite.all() else []
-        hits += [(int(np.argmax(low[i])), i) for i in range(len(names)) if low[i].any()]
-        return min(hits, key=lambda hit: hit[0]) if hits else None
+    def first_stop(X, U, M_law, first_step, previous):
+        """``(index, event)`` of the first step (columns of X, U) that ends the run, or None."""
+        times = h * (first_step + np.arange(X.shape[1]))
+        M = margins_of(X)
+        stops = []
+        law_rows = np.arange(0, X.shape[1], substeps)  # the samples among these steps
+        hit = first_singular(M_law, thresholds)
+        if hit is not None:
+            i, c = law_rows[hit[0]], hit[1]
+            stops.append((i, SingularityEvent.from_error(controller.singular_error(c, M_law[hit[0], c], times[i]))))
+        hit = first_singular(np.where(np.isfinite(M), M, np.inf), thresholds)
+        if hit is not None:
+            i, c = hit
+            stops.append((i, SingularityEvent.from_error(controller.singular_error(c, M[i, c], times[i]))))
+        with np.errstate(invalid="ignore"):
+            flips = np.sign(np.vstack([previous, M[:-1]])) * np.sign(M) < 0
+        if flips.any():
+            i = int(np.argmax(flips.any(axis=1)))
+            stops.append((i, SingularityEvent.from_error(controller.singular_error(int(np.argmax(flips[i])), 0.0,
+                                                                                    times[i]))))
+        bad = ~(np.all(np.isfinite(X), axis=0) & np.all(np.isfinite(U), axis=0))
+        if bad.any():
+            i = int(np.argmax(bad))
+            stops.append((i, SingularityEvent("integrator_failure", float(times[i]), float("nan"),
+                                              f"{plant.name}: non-finite state or input at t = {times[i]:.6g} s")))
+        if refuse is not None and (np.abs(U) > refuse[:, None]).any():
+            i = int(np.argmax((np.abs(U) > refuse[:, None]).any(axis=0)))
+            a = int(np.argmax(np.abs(U[:, i]) > refuse))
+            error = TorqueLimitError(plant.u_names[a], float(U[a, i]), float(refuse[a]), float(times[i]), plant.name)
+            stops.append((i, SingularityEvent("torque_limit", float(times[i]), float(U[a, i]), str(error))))
+        return min(stops, key=lambda stop: stop[0]) if stops else None  # ties: the first found
 
-    # Start: a singular initial state is refused, as in the continuous simulation.
-    m0 = np.asarray(ca.vertcat(*margins_fn(x0[:nq]))).ravel()
-    for name, value, threshold in zip(names, m0, thresholds):
-        if not abs(value) >= threshold:
-            raise SingularConfigurationError(name, float(value), float(threshold), 0.0, plant.name)
-    u0, _ = _law(controller)(x0[:nq] + noise[0, :nq], x0[nq:] + noise[0, nq:], *trajectory(0.0))
+    u0 = _law(controller)(x0[:nq] + noise[0, :nq], x0[nq:] + noise[0, nq:], *trajectory(0.0))[0]
     B = np.tile(np.asarray(u0, dtype=float), (1, max(delay, 1)))
     if u_max is not None:
         B = np.clip(B, -u_max[:, None], u_max[:, None])
-    x, done, event = x0, 0, None
+    x, done, event, previous = x0, 0, None, start
     states, inputs, chunks = [], [], {}
     total = n_periods + 1  # the last period only contributes its first state, at t_final
     while done < total and event is None:
         k = min(chunk, total - done)
         if k not in chunks:
             chunks[k] = step.mapaccum(f"sampled_chunk_{k}", k, 2)
-        times = period * np.arange(done, done + k)
         try:
-            out = chunks[k](x, B, times[None, :], noise[done:done + k].T)
-        except RuntimeError as exc:  # CVODES failed somewhere in this chunk: redo it period by period
-            out, event = None, exc
-        if out is None:
+            out = chunks[k](x, B, period * np.arange(done, done + k)[None, :], noise[done:done + k].T)
+        except RuntimeError as exc:  # CVODES failed in this chunk: find the period, one by one
             if k > 1:
                 chunk = 1
-                event = None
                 continue
-            event = SingularityEvent("integrator_failure", float(times[0] + period), float("nan"),
-                                     f"{plant.name}: integrator failed after t = {times[0]:.6g} s: "
-                                     f"{str(event).splitlines()[0]}")
+            event = _failure_event(controller, plant, period * (done + 1), margins_of(x[:, None])[0], exc)
             break
-        x_next, B_next, X, U, M = (np.asarray(v, dtype=float) for v in out)
+        x_next, B_next, X, U, M_law = (np.asarray(v, dtype=float) for v in out)
         limit = n_steps + 1 - done * substeps  # steps beyond t_final (of the last period) go
         X = X.reshape(nx, k * substeps)[:, :limit]
         U = np.repeat(U.reshape(nz, k), substeps, axis=1)[:, :limit]
-        # the law's own check at each sample, and the true states' margins at each step
-        law_hit = first_bad(M.reshape(len(names), k), np.all(np.isfinite(U[:, ::substeps]), axis=0))
-        finite = np.all(np.isfinite(X), axis=0)
-        state_m = np.asarray(ca.vertcat(*margins_fn.map(X.shape[1])(np.where(finite, X, 0.0)[:nq]))).reshape(len(names), -1)
-        state_hit = first_bad(state_m, finite)
-        stop = None
-        if law_hit:
-            stop = (law_hit[0] * substeps, law_hit[1], "law", M.reshape(len(names), k)[:, law_hit[0]])
-        if state_hit and (stop is None or state_hit[0] < stop[0]):
-            stop = (state_hit[0], state_hit[1], "state", state_m[:, state_hit[0]])
+        M_law = M_law.reshape(-1, k).T[:len(range(0, X.shape[1], substeps))]
+        stop = first_stop(X, U, M_law, done * substeps, previous)
         if stop is not None:
-            i, which, _, values = stop
-            t_stop = h * (done * substeps + i)
-            if which is None:
-                event = SingularityEvent("integrator_failure", float(t_stop), float("nan"),
-                                         f"{plant.name}: non-finite state or input at t = {t_stop:.6g} s")
-            else:
-                event = SingularityEvent.singular(names[which], t_stop, values[which], thresholds[which],
-                                                  plant.name)
+            i, event = stop
             X, U = X[:, :i], U[:, :i]
         states.append(X)
         inputs.append(U)
+        if X.shape[1]:
+            previous = margins_of(X[:, -1:])[0]
         x, B = x_next[:, -1], B_next[:, -B.shape[1]:]
         done += k
     X, U = np.hstack(states).T, np.hstack(inputs).T
     keep = np.arange(0, X.shape[0], decimation)
-    t = h * keep
-    return result_from_states(plant, controller, trajectory, t, X[keep], f"sampled_{method}", event, U[keep])
+    return result_from_states(plant, controller, trajectory, h * keep, X[keep], f"sampled_{method}", event, U[keep])
 
 
 # --------------------------------------------------------------------------- linear analysis
