@@ -291,7 +291,7 @@ class CompiledController:
         if P is None:
             P, stride = self._p, 0
         elif np.ndim(P) == 1:
-            P, stride = as_vector("P", P, self.parameters.size), 0
+            P, stride = np.ascontiguousarray(self.parameters.check(P, "P")), 0
         else:
             P, stride = as_batch("P", P, self.parameters.size, n, check_finite=False), self.parameters.size
         U, margins, status = np.empty((n, self.nz)), np.empty((n, self.ncond)), np.empty(n, dtype=np.intc)

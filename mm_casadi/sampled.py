@@ -258,6 +258,7 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
         stop = first_stop(X, U, M_law, done * substeps, previous)
         if stop is not None:
             i, event = stop
+            i = max(i, 1) if done == 0 else i  # the start is kept: it was checked regular
             X, U = X[:, :i], U[:, :i]
         states.append(X)
         inputs.append(U)
@@ -283,6 +284,7 @@ def error_transition(Kp: float, Kd: float, control_period: float, delay: int = 0
     period, with the same buffer and prediction rules as :func:`simulate_sampled`.
     """
     T = as_positive("control_period", control_period)
+    Kp, Kd = as_positive("Kp", Kp), as_positive("Kd", Kd)
     alpha, delay = _alpha(predictor), _delay(delay)
     n_buffer = max(delay, 1)
 
