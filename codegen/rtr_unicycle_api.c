@@ -38,14 +38,26 @@ const char* rtr_unicycle_parameter_name(int i) {
   return i >= 0 && i < RTR_UNICYCLE_NP ? NAMES[i] : NULL;
 }
 
+/* Every entry of p finite and within its bound, without a branch per entry (the hot path). */
+static int parameters_ok(const double* p) {
+  double acc = 0.0;
+  int ok = 1;
+  for (int i = 0; i < RTR_UNICYCLE_NP; ++i) {
+    acc += p[i] * 0.0; /* NaN iff some p[i] is NaN or +-Inf */
+    ok &= STRICT[i] ? p[i] > LOWER[i] : p[i] >= LOWER[i];
+  }
+  return ok && acc == 0.0;
+}
+
 int rtr_unicycle_check_parameters(const double* p, int* bad) {
   if (!p) return RTR_UNICYCLE_BAD_ARGUMENT;
+  if (parameters_ok(p)) return RTR_UNICYCLE_OK;
   for (int i = 0; i < RTR_UNICYCLE_NP; ++i)
     if (!isfinite(p[i]) || !(STRICT[i] ? p[i] > LOWER[i] : p[i] >= LOWER[i])) {
       if (bad) *bad = i;
-      return RTR_UNICYCLE_BAD_PARAMETER;
+      break;
     }
-  return RTR_UNICYCLE_OK;
+  return RTR_UNICYCLE_BAD_PARAMETER;
 }
 
 int rtr_unicycle_dimensions(long* dims, int n) {
@@ -72,7 +84,7 @@ int rtr_unicycle_control(const double* q, const double* z, const double* yd, con
   double u_local[RTR_UNICYCLE_NZ], m[RTR_UNICYCLE_NCOND];
   int status;
   if (!q || !z || !yd || !yd_dot || !yd_ddot || !p || !u) return RTR_UNICYCLE_BAD_ARGUMENT;
-  if ((status = rtr_unicycle_check_parameters(p, NULL)) != RTR_UNICYCLE_OK) return status;
+  if (!parameters_ok(p)) return RTR_UNICYCLE_BAD_PARAMETER;
   if (!all_finite(q, RTR_UNICYCLE_NQ) || !all_finite(z, RTR_UNICYCLE_NZ) || !all_finite(yd, RTR_UNICYCLE_NY)
       || !all_finite(yd_dot, RTR_UNICYCLE_NY) || !all_finite(yd_ddot, RTR_UNICYCLE_NY))
     return RTR_UNICYCLE_NONFINITE_INPUT;
