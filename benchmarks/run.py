@@ -322,11 +322,10 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
             os.sched_setaffinity(0, {pinned})
         m = measure(lambda: cc.torque_batch(Q, Z, YD, YD_DOT, YD_DDOT), 1, cfg["repeat_batch"])
         f = cc.library.functions["law_batch"]
-        Ub, Mb, Sb = np.empty((N, cc.nz)), np.empty((N, 2)), np.empty(N, dtype=np.intc)
-        ptrs = [mmc._ptr(a) for a in (Q, Z, YD, YD_DOT, YD_DDOT, cc._Kp, cc._Kd)]
+        Ub, Mb, Sb = np.empty((N, cc.nz)), np.empty((N, cc.ncond)), np.empty(N, dtype=np.intc)
+        ptrs = [mmc._ptr(a) for a in (Q, Z, YD, YD_DOT, YD_DDOT, cc.p)]
         sp = Sb.ctypes.data_as(ctypes.POINTER(ctypes.c_int))
-        thr = cc._threshold
-        raw = measure(lambda: f(N, *ptrs, thr, mmc._ptr(Ub), mmc._ptr(Mb), sp), 1, cfg["repeat_batch"])
+        raw = measure(lambda: f(N, *ptrs, 0, mmc._ptr(Ub), mmc._ptr(Mb), sp), 1, cfg["repeat_batch"])
     finally:
         if old_affinity:
             os.sched_setaffinity(0, old_affinity)
@@ -343,8 +342,8 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
     # Context: where A2's time goes.
     q, z, a, b, c = samples[0]
     f = cc.library.functions["control"]
-    u_buf, m_buf = np.empty(cc.nz), np.empty(2)
-    cached = [mmc._ptr(x) for x in (q, z, a, b, c, cc._Kp, cc._Kd)] + [cc._threshold, mmc._ptr(u_buf), mmc._ptr(m_buf)]
+    u_buf, m_buf = np.empty(cc.nz), np.empty(cc.ncond)
+    cached = [mmc._ptr(x) for x in (q, z, a, b, c, cc.p, u_buf, m_buf)]
     ctx["raw_control_call"] = {"label": "`<name>_control` ctypes call, pointers prebuilt (floor of A2)",
                                **measure(lambda: f(*cached), cfg["n_ctypes"], cfg["repeat"])}
     from mm_casadi.validation import as_vector
@@ -364,6 +363,13 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
     # without LTO for the split into generated law, libm and wrapper.
     if example is not None and shutil.which("valgrind"):
         out["callgrind_shipped"] = callgrind_per_law(example, *cfg["callgrind_n"], work)
+        # the parametric build (payload and link masses in p), with the same example and flags
+        import mm_casadi as mm
+        parametric_src = work / "gen_parametric"
+        mm.codegen.generate(s.controller, s.trajectory, parametric_src, parametric=True)
+        shutil.copy2(ROOT / "codegen" / "example_main.c", parametric_src / "example_main.c")
+        out["callgrind_parametric"] = callgrind_per_law(build_example(str(parametric_src), work / "c_out_parametric"),
+                                                        *cfg["callgrind_n"], work)
         separate = build_example(str(example_sources(example)), work / "c_out_separate", SEPARATE_CFLAGS)
         out["callgrind"] = callgrind_per_law(separate, *cfg["callgrind_n"], work)
     else:
@@ -444,17 +450,19 @@ def section_b(s, cc, cfg) -> dict:
     f = cc.library.functions["simulate"]
     nx = cc.nq + cc.nz
     x0c = np.ascontiguousarray(x0)
-    XT, dm, dr = np.empty((cc.traj_steps, nx + 1)), np.empty(cc.traj_steps), np.empty(cc.traj_steps)
-    n_valid = ctypes.c_long(0)
-    args = (mmc._ptr(x0c), 0.0, cc._threshold, mmc._ptr(XT), mmc._ptr(dm), mmc._ptr(dr), ctypes.byref(n_valid))
+    dt, steps = 1e-3, round(T / 1e-3)
+    XT, U, M = np.empty((steps + 1, nx + 1)), np.empty((steps + 1, cc.nz)), np.empty((steps + 1, cc.ncond))
+    n_valid, t_stop = ctypes.c_long(0), ctypes.c_double(0.0)
+    args = (mmc._ptr(x0c), 0.0, dt, steps, 0, 0, 0.0, 1, mmc._ptr(cc.p), steps + 1, mmc._ptr(XT), mmc._ptr(U),
+            mmc._ptr(M), ctypes.byref(n_valid), ctypes.byref(t_stop), None)
     status = [None]
 
     def raw():
         status[0] = f(*args)
     m = measure(raw, 1, cfg["repeat_raw_sim"])
-    if status[0] != 0 or n_valid.value != cc.traj_steps:
+    if status[0] != 0 or n_valid.value != steps + 1:
         raise RuntimeError(f"compiled simulate: status {status[0]}, {n_valid.value} valid rows")
-    rows["B3"] = {"label": f"compiled RK4 trajectory, raw C call (`<name>_simulate`, dt = {cc.dt:g})",
+    rows["B3"] = {"label": f"compiled RK4 trajectory, raw C call (`<name>_simulate`, dt = {dt:g})",
                   **m, "final_state_error": err(XT[-1, :nx]), "t_end": float(XT[-1, nx])}
 
     def full():
@@ -1066,6 +1074,10 @@ def markdown(res: dict) -> str:
                      f"{cg['instructions_per_law']:,.0f} built without LTO (split below), "
                      f"{shipped['instructions_per_law']:,.0f} as shipped (`-flto`: law inlined into the "
                      f"checked API call, every sin/cos pair merged into sincos); startup removed")
+            parametric = A.get("callgrind_parametric")
+            if parametric:
+                L[-1] += (f"; the parametric build (payload and link masses in `p`): "
+                          f"{parametric['instructions_per_law']:,.0f} as shipped")
             L += ["", "| group | instructions / eval |", "|---|---:|"]
             L += [f"| {g} | {v:,.0f} |" for g, v in cg["per_group"].items()]
             L += ["", "| function (callgrind_annotate) | instructions / eval |", "|---|---:|"]

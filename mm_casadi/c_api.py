@@ -5,7 +5,7 @@ import ctypes
 import re
 from importlib import resources
 
-__all__ = ["STATUS", "render", "template", "bind", "bind_sizes"]
+__all__ = ["STATUS", "render", "template", "status_defines", "bind", "bind_sizes"]
 
 #: Status codes returned by every ``<model>_*`` API call (``<MODEL>_<KEY>`` in C).
 STATUS = {

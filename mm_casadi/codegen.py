@@ -10,7 +10,6 @@ import secrets
 import shutil
 import subprocess
 import tempfile
-import textwrap
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path

@@ -35,9 +35,8 @@ def sampling_grid(t_final, dt, control_period) -> tuple:
     period = as_positive("control_period", control_period)
     h = min(dt, period)
     substeps, decimation = round(period / h), round(dt / h)
-    for name, value, ratio in (("control_period", period, substeps), ("dt", dt, decimation)):
-        if abs(ratio * h - value) > 1e-9 * value:
-            raise ValueError(f"dt ({dt}) and control_period ({period}) must be whole multiples of one another")
+    if abs(substeps * h - period) > 1e-9 * period or abs(decimation * h - dt) > 1e-9 * dt:
+        raise ValueError(f"dt ({dt}) and control_period ({period}) must be whole multiples of one another")
     n_periods = round(t_final / period)
     if n_periods < 1 or abs(n_periods * period - t_final) > 1e-9 * t_final \
             or (n_periods * substeps) % decimation:
@@ -104,11 +103,11 @@ def _period_function(plant, controller, trajectory, period, substeps, h, delay, 
     B = ca.MX.sym("B", nz, max(delay, 1))
     x_eval, t_eval = x + noise, t
     if alpha:  # the model's prediction of the state where the new input starts acting
-        model, full = controller.robot, _held_flow(controller.robot, h, substeps)
+        full = _held_flow(controller.robot, h, substeps)
         for j in range(delay):
             x_eval = full(x_eval, B[:, j])[:, -1]
         n = _prediction_steps(substeps, alpha)
-        part = _held_flow(model, alpha * period / n, n)
+        part = _held_flow(controller.robot, alpha * period / n, n)
         x_eval = part(x_eval, B[:, -1])[:, -1]
         t_eval = t + (delay + alpha) * period
     u_new, margins = _law(controller)(x_eval[:nq], x_eval[nq:], *trajectory.function(t_eval))
