@@ -117,3 +117,11 @@ def test_a_singular_start_is_refused(scenario):
     with pytest.raises(mm.SingularConfigurationError, match="arm"):
         mm.simulate(scenario.robot, scenario.controller, scenario.trajectory, 1.0, q, scenario.z0,
                     method="rk4", control_period=1e-3)
+
+
+def test_sampling_grid():
+    assert sampled.sampling_grid(5.0, 1e-3, 1e-4) == (50000, 1, 1e-4, 10)   # outputs every 10th step
+    assert sampled.sampling_grid(5.0, 1e-3, 5e-3) == (1000, 5, 1e-3, 1)     # 5 RK4 steps per period
+    assert sampled.sampling_grid(0.02, 2e-3, 2e-3) == (10, 1, 2e-3, 1)
+    with pytest.raises(ValueError, match="t_final"):
+        sampled.sampling_grid(0.0105, 1e-3, 1e-3)
