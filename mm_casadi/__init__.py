@@ -13,7 +13,9 @@ from .trajectories import *  # noqa: F401,F403
 from .lie import *  # noqa: F401,F403
 from .results import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
+from .scenario import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
+from .gallery import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403
 

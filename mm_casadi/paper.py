@@ -1,8 +1,6 @@
 """The paper's presets (Section 5): its robot, and its scenario (initial state, gains, horizon, desired outputs)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .arms import RTRArm
@@ -11,11 +9,10 @@ from .model import MobileManipulator, build_model
 from .outputs import mazur_outputs
 from .parameters import RobotParameters
 from .platforms import UnicyclePlatform
-from .results import SimulationResult
-from .simulate import simulate
+from .scenario import Scenario
 from .trajectories import DesiredTrajectory, paper_trajectory
 
-__all__ = ["Scenario", "paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
+__all__ = ["paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
 
 
 def paper_robot(**overrides) -> MobileManipulator:
@@ -87,35 +84,6 @@ def rtr_urdf(params: RobotParameters | None = None) -> str:
             + joint("theta3", "revolute", "link2", "link3", (P.l2, 0.0, 0.0), "0 -1 0", (-np.pi, np.pi))
             + joint("tool_joint", "fixed", "link3", "tool", (P.l3, 0.0, 0.0))
             + "</robot>\n")
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """Everything one closed-loop run needs.
-
-    Attributes
-    ----------
-    robot : MobileManipulator
-        Model used by the controller (and the plant unless :meth:`run` gets another).
-    controller : DecouplingController
-    trajectory : DesiredTrajectory
-    q0, z0 : numpy.ndarray
-        Initial configuration and auxiliary velocities.
-    t_final : float
-        Horizon [s].
-    """
-
-    robot: MobileManipulator
-    controller: DecouplingController
-    trajectory: DesiredTrajectory
-    q0: np.ndarray
-    z0: np.ndarray
-    t_final: float
-
-    def run(self, plant: MobileManipulator | None = None, **options) -> SimulationResult:
-        """Simulate (options as :func:`simulate`); ``plant`` defaults to the controller's model."""
-        return simulate(plant or self.robot, self.controller, self.trajectory, self.t_final,
-                        self.q0, self.z0, **options)
 
 
 def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, **robot_overrides) -> Scenario:

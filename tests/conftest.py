@@ -15,6 +15,12 @@ def robot():
     return mm.paper_robot()
 
 
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory):
+    """A temporary root for compiled builds (one per test module)."""
+    return tmp_path_factory.mktemp("builds")
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
