@@ -79,6 +79,27 @@ def _sweep(args) -> int:
     return 0
 
 
+def _gallery(args) -> int:
+    from . import plots
+    from .gallery import gallery_scenarios
+
+    runs = {name: (s, s.run()) for name, s in gallery_scenarios().items()}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plots.save_figures(plots.gallery_figures(runs), out)
+    rows = {}
+    for name, (s, r) in runs.items():
+        deviation = float(np.abs(r.e - r.closed_form(s.controller.Kp, s.controller.Kd)).max())
+        rows[name] = {"completed": r.completed, "max_deviation_from_closed_form": deviation,
+                      "outputs": list(s.controller.outputs.labels),
+                      "conditions": {c.name: f"{c.meaning} [{c.unit or '-'}]" for c in s.controller.outputs.conditions}}
+        print(f"{name:14s} {type(s.robot.platform).__name__:17s} {type(s.robot.arm).__name__:10s} "
+              f"max |e - closed form| = {deviation:.1e} m")
+    (out / "gallery.json").write_text(json.dumps(rows, indent=2))
+    print(f"wrote {out}/gallery_errors.png, gallery_postures.png, gallery.json")
+    return 0 if all(r.completed for _, r in runs.values()) else 3
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mm-casadi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -105,6 +126,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="threshold of the arm margin [m of lever arm] (default 0.01)")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
     swp.set_defaults(run=_sweep)
+    gal = sub.add_parser("gallery", help="run the gallery robots (other platforms and arms): figures, gallery.json")
+    gal.add_argument("--out", required=True, help="output directory")
+    gal.set_defaults(run=_gallery)
     return parser
 
 

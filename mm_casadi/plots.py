@@ -9,7 +9,7 @@ import numpy as np
 
 from .bodies import rotation_matrix
 
-__all__ = ["error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures",
+__all__ = ["error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures", "gallery_figures",
            "heatmap", "sweep_figures", "save_figures"]
 
 
@@ -107,6 +107,34 @@ def paper_figures(result, robot, Kp, Kd) -> dict:
     figures["fig7"] = posture_xy_figure(result, robot)
     figures["fig8"] = posture_xz_figure(result, robot)
     return figures
+
+
+def gallery_figures(runs: dict) -> dict:
+    """For ``{name: (scenario, result)}``: the deviation of every output error from its closed
+    form over time (``gallery_errors``), and each robot's top view (``gallery_postures``)."""
+    errors, ax = plt.subplots(figsize=(8, 3.6), constrained_layout=True)
+    for k, (name, (scenario, result)) in enumerate(runs.items()):
+        closed = result.closed_form(scenario.controller.Kp, scenario.controller.Kd)
+        ax.semilogy(result.t, np.abs(result.e - closed).max(axis=1) + 1e-17, color=f"C{k}", lw=1.2,
+                    label=f"{name} ({type(scenario.robot.platform).__name__}, {type(scenario.robot.arm).__name__})")
+    ax.set(xlabel="t [s]", ylabel="max_i |e_i − closed form| [m]",
+           title="Every gallery robot obeys ë + K_d ė + K_p e = 0 (CVODES, rtol 1e-12)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    rows = (len(runs) + 1) // 2
+    postures, axes = plt.subplots(rows, 2, figsize=(11, 3.6 * rows), constrained_layout=True)
+    for ax, (name, (scenario, result)) in zip(np.ravel(axes), runs.items()):
+        robot = scenario.robot
+        ax.plot(result.yd[:, 0], result.yd[:, 1], "k--", lw=1, label="desired")
+        ax.plot(result.y[:, 0], result.y[:, 1], lw=2, label="end-effector")
+        ax.plot(result.q[:, 0], result.q[:, 1], lw=1.2, label="platform")
+        _draw_postures(ax, result, robot, _snapshot_indices(result, 5))
+        span = np.ptp(result.y[:, :2], axis=0)
+        ax.set(title=f"{name}: {type(robot.platform).__name__} + {type(robot.arm).__name__}",
+               xlabel="X [m]", ylabel="Y [m]", aspect="equal" if span[0] < 3 * span[1] else "auto")
+        ax.grid(alpha=0.3)
+    np.ravel(axes)[0].legend(fontsize=7, loc="lower right")
+    return {"gallery_errors": errors, "gallery_postures": postures}
 
 
 def heatmap(ax, x, y, values, title: str, xlabel: str, ylabel: str):

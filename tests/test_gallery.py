@@ -313,3 +313,16 @@ def test_another_robot_compiles_beside_the_papers(build_dir):
     np.testing.assert_allclose(cc.torque(s.q0, s.z0, *yd), s.controller.torque(s.q0, s.z0, *yd), rtol=1e-10)
     run = cc.simulate(s.q0, s.z0)
     assert run.completed and np.abs(run.e - run.closed_form(s.controller.Kp, s.controller.Kd)).max() < 1e-7
+
+
+def test_cli_gallery_writes_figures_and_summary(tmp_path, capsys):
+    import json
+
+    from mm_casadi.cli import main
+
+    assert main(["gallery", "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "gallery.json").read_text())
+    assert set(summary) == set(SCENARIOS)
+    assert all(row["completed"] and row["max_deviation_from_closed_form"] < 1e-9 for row in summary.values())
+    assert (tmp_path / "gallery_postures.png").stat().st_size > 10_000
+    assert "omni" in capsys.readouterr().out
