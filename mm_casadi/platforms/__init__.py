@@ -1,5 +1,6 @@
 """Wheeled mobile platforms, one class per file, each a subclass of :class:`Platform`."""
 from .base import Platform
+from .car_like import CarLikePlatform
 from .unicycle import UnicyclePlatform
 
-__all__ = ["Platform", "UnicyclePlatform"]
+__all__ = ["Platform", "UnicyclePlatform", "CarLikePlatform"]
