@@ -12,6 +12,7 @@ from .trajectories import *  # noqa: F401,F403
 from .lie import *  # noqa: F401,F403
 from .results import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
+from .extension import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403

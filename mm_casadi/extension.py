@@ -1,0 +1,295 @@
+"""Dynamic extension: integrators on the inputs that reach the outputs too early, third-order tracking."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .control import DEFAULT_SINGULARITY_THRESHOLD
+from .errors import NonFiniteResultError, SingularConfigurationError, StructurallySingularError
+from .lie import AffineSystem, decouplability, generic_states, lie_derivative, relative_degrees
+from .outputs import OutputMap, solve_block
+from .validation import as_gains, as_positive, as_vector
+
+__all__ = ["ExtendedController", "extended_system", "hurwitz_gains", "third_order_error",
+           "desired_derivatives"]
+
+
+def desired_derivatives(trajectory) -> ca.Function:
+    """``t -> (yd, yd_dot, yd_ddot, yd_dddot)`` of a :class:`DesiredTrajectory` (the jerk by
+    one more automatic derivative of its ``yd_ddot``)."""
+    t = trajectory.t
+    yd, yd_dot, yd_ddot = trajectory.function(t)
+    return ca.Function(f"{trajectory.name}_3", [t], [yd, yd_dot, yd_ddot, ca.densify(ca.jacobian(yd_ddot, t))],
+                       ["t"], ["yd", "yd_dot", "yd_ddot", "yd_dddot"])
+
+
+def extended_system(outputs: OutputMap, integrated) -> AffineSystem:
+    """The system after the inner loop with one integrator on each input in ``integrated``.
+
+    State ``x = (q, z, ξ)``: ``q̇ = G_f z``, ``ż = S_e ξ + S_l w_l``, ``ξ̇ = j``, where ``ξ``
+    are the integrated accelerations (now states), ``j`` their rates (new inputs) and ``w_l``
+    the accelerations left as inputs. The new input vector ``ν`` is ordered like ``z``: entry
+    k is ``j`` if ``z_k`` is integrated, else ``w_k``.
+
+    Parameters
+    ----------
+    outputs : OutputMap
+    integrated : sequence of int
+        Indices into ``z`` of the inputs that get an integrator.
+    """
+    robot = outputs.robot
+    integrated = tuple(int(k) for k in integrated)
+    xi = ca.SX.sym("xi", len(integrated))
+    S = ca.SX.eye(robot.nz)
+    S_e = S[:, list(integrated)] if integrated else ca.SX.zeros(robot.nz, 0)
+    x = ca.vertcat(robot.q, robot.z, xi)
+    f = ca.vertcat(ca.mtimes(robot.G_f, robot.z), ca.mtimes(S_e, xi), ca.SX.zeros(xi.numel()))
+    g = ca.SX.zeros(x.numel(), robot.nz)
+    for k in range(robot.nz):
+        if k in integrated:
+            g[robot.nq + robot.nz + integrated.index(k), k] = 1
+        else:
+            g[robot.nq + k, k] = 1
+    return AffineSystem(x, f, g, outputs.y)
+
+
+def hurwitz_gains(K0, K1, K2, ny: int):
+    """``(K0, K1, K2)`` as positive vectors of length ``ny`` with ``K2·K1 > K0`` per output:
+    then ``s³ + K2 s² + K1 s + K0`` is Hurwitz (Routh–Hurwitz), and so is every error channel.
+
+    Raises
+    ------
+    ValueError
+        A gain that is not positive and finite, or an output with ``K2·K1 ≤ K0`` (named).
+    """
+    K0, K1, K2 = (as_gains(name, K, ny) for name, K in (("K0", K0), ("K1", K1), ("K2", K2)))
+    bad = np.flatnonzero(K2 * K1 <= K0)
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"gains not Hurwitz for output {i}: need K2·K1 > K0, got K2·K1 = "
+                         f"{K2[i] * K1[i]:.6g} <= K0 = {K0[i]:.6g}")
+    return K0, K1, K2
+
+
+def third_order_error(e0, e_dot0, e_ddot0, K0, K1, K2, t) -> np.ndarray:
+    """Solution of ``e⃛ + K2 ë + K1 ė + K0 e = 0`` from ``e(0), ė(0), ë(0)``, per output.
+
+    ``e(t) = Σ_k Σ_j c_kj t^j e^{s_k t}`` over the roots ``s_k`` of ``s³ + K2 s² + K1 s + K0``
+    with their multiplicities (roots closer than 1e-6 of their scale are merged), ``c`` from
+    the three initial conditions (a confluent Vandermonde system), real part taken.
+
+    Parameters
+    ----------
+    e0, e_dot0, e_ddot0, K0, K1, K2 : array_like, shape (ny,)
+        Initial errors and their first two rates; gains (broadcast).
+    t : array_like, shape (N,)
+        Times since the start [s].
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, ny)
+    """
+    t = np.asarray(t, dtype=float)
+    args = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, float)) for a in (e0, e_dot0, e_ddot0, K0, K1, K2)))
+    out = np.empty((t.size, args[0].size))
+    for i, (a0, a1, a2, k0, k1, k2) in enumerate(zip(*args)):
+        roots = np.roots([1.0, k2, k1, k0])
+        scale = max(1.0, np.abs(roots).max())
+        groups = []  # (root, multiplicity)
+        for s in sorted(roots, key=lambda s: (s.real, s.imag)):
+            if groups and abs(s - groups[-1][0]) <= 1e-6 * scale:
+                root, mult = groups[-1]
+                groups[-1] = ((root * mult + s) / (mult + 1), mult + 1)
+            else:
+                groups.append((s, 1))
+        basis = [(s, j) for s, mult in groups for j in range(mult)]  # t^j e^{s t}
+        # n-th derivative of t^j e^{st} at 0: n!/(n−j)! s^(n−j) for n >= j, else 0
+        V = np.array([[0 if n < j else np.prod(range(n - j + 1, n + 1)) * s ** (n - j) for s, j in basis]
+                      for n in range(3)], dtype=complex)
+        c = np.linalg.solve(V, np.array([a0, a1, a2], dtype=complex))
+        out[:, i] = sum(ck * t**j * np.exp(s * t) for ck, (s, j) in zip(c, basis)).real
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class ExtendedController:
+    """Input-output decoupling by dynamic extension, for outputs with no static law.
+
+    From :func:`~mm_casadi.lie.decouplability` on ``q̇ = G_f z, ż = w``: the inputs that reach
+    the outputs first (for a car-like platform with the paper's outputs: the drive and the arm
+    accelerations, order 2) get one integrator each, so that the late one (the steering
+    acceleration β̈, order 3) catches up and every output has relative degree 3. The
+    extended decoupling matrix is block-triangular, ``Φ_ext = [[Φ_m,ext, *], [0, Φ_r]]``, and
+    the law (13) on the extended system with
+    ``ν = y⃛_d − K2 (ÿ − ÿ_d) − K1 (ẏ − ẏ_d) − K0 (y − y_d)`` gives ``y⃛ = ν``: every error obeys
+    ``e⃛ + K2 ë + K1 ė + K0 e = 0``. The controller has a state, the integrated accelerations
+    ``ξ``; the torque follows from the inverse dynamics at ``ż = S_e ξ + S_l w_l``.
+
+    For the car-like platform (reference point the rear-axle midpoint, wheelbase ``L``)
+    ``det Φ_m,ext = v · x_p / (L cos² β)``: the law is singular at rest (``v = 0``) and with
+    the end-effector on the rear-axle line (``x_p = 0``), the analogue of the unicycle's
+    ``x_p ≠ 0``; ``det Φ_r`` is the arm's, as for the static law.
+
+    Parameters
+    ----------
+    robot : MobileManipulator
+    outputs : OutputMap
+        Built on ``robot``; ``y2`` depends on the arm joints only.
+    K0, K1, K2 : float or array_like
+        Gains per output [1/s³], [1/s²], [1/s], positive with ``K2·K1 > K0`` (Hurwitz).
+    singularity_threshold : float
+        :meth:`torque` refuses states with ``|det Φ_m,ext|`` [m/s for the car] or
+        ``|det Φ_r|`` below it.
+    samples, seed : int
+        Random states of the structural checks (:func:`~mm_casadi.lie.generic_states`).
+
+    Attributes
+    ----------
+    integrated : tuple of int
+        Indices into ``z`` of the integrated inputs; ``state_names`` their labels.
+    law_with_gains : casadi.Function
+        ``(q, z, xi, yd, yd_dot, yd_ddot, yd_dddot, K0, K1, K2) -> (u, xi_dot, det_Phi_m,
+        det_Phi_r)``.
+    law : casadi.Function
+        ``(q, z, xi, yd, yd_dot, yd_ddot, yd_dddot) -> (u, xi_dot)`` with the gains fixed.
+    derivatives : casadi.Function
+        ``(q, z, xi) -> (y, y_dot, y_ddot)`` (``ÿ`` with the commanded accelerations).
+    margins : casadi.Function
+        ``(q, z) -> (det_Phi_m, det_Phi_r, Phi_ext)`` of the extended law.
+
+    Raises
+    ------
+    ValueError
+        Gains not Hurwitz; outputs that a static law decouples already (use
+        :class:`~mm_casadi.control.DecouplingController`).
+    StructurallySingularError
+        The extended decoupling matrix is singular at every sampled state, or not
+        block-triangular, or some output still has a lower relative degree.
+    """
+
+    robot: object
+    outputs: OutputMap
+    K0: np.ndarray
+    K1: np.ndarray
+    K2: np.ndarray
+    singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD
+    samples: int = 8
+    seed: int = 0
+    integrated: tuple = field(init=False)
+    state_names: tuple = field(init=False)
+    law_with_gains: ca.Function = field(init=False, repr=False)
+    law: ca.Function = field(init=False, repr=False)
+    derivatives: ca.Function = field(init=False, repr=False)
+    margins: ca.Function = field(init=False, repr=False)
+
+    def __post_init__(self):
+        if self.outputs.robot is not self.robot:
+            raise ValueError("outputs must be built on the controller's robot")
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
+        robot, out, ny = self.robot, self.outputs, self.outputs.ny
+        for name, value in zip(("K0", "K1", "K2"), hurwitz_gains(self.K0, self.K1, self.K2, ny)):
+            value.flags.writeable = False  # the compiled graphs hold these values
+            set_(name, value)
+        set_("singularity_threshold", as_positive("singularity_threshold", self.singularity_threshold))
+        structure = decouplability(out, samples=self.samples, seed=self.seed)
+        if structure.decouplable:
+            raise ValueError(f"{robot.name}: outputs {out.name!r} are decoupled by the static law "
+                             "(DecouplingController); no extension is needed")
+        first = [k for k, _ in structure.first_orders().values()]
+        if None in first:
+            unreached = [u for u, (k, _) in structure.first_orders().items() if k is None]
+            raise StructurallySingularError(
+                f"{robot.name}: {', '.join(unreached)} reach no output up to order "
+                f"{structure.max_order}: no extension can decouple {out.name!r}",
+                structure.rank, structure.size, unreached)
+        integrated = tuple(k for k, order in enumerate(first) if order < max(first))
+        set_("integrated", integrated)
+        set_("state_names", tuple(structure.input_labels[k] for k in integrated))
+        system = extended_system(out, integrated)
+        states = [np.r_[x, np.random.default_rng(self.seed).normal(size=len(integrated))]
+                  for x in generic_states(robot, self.samples, self.seed)]
+        rho = relative_degrees(system, states, max_order=4)
+        if any(r != 2 for r in rho):
+            raise StructurallySingularError(
+                f"{robot.name}: after integrating {', '.join(self.state_names)} the outputs' "
+                f"relative degrees are {[r + 1 for r in rho]}, not all 3", structure.rank, structure.size)
+        L = [system.h]  # y, ẏ, ÿ, y⃛'s drift: L_f^k h
+        for _ in range(3):
+            L.append(lie_derivative(L[-1], system.f, system.x))
+        Phi = ca.densify(lie_derivative(L[2], system.g, system.x))  # Φ_ext (ny × nz)
+        q, z, xi = robot.q, robot.z, system.x[robot.nq + robot.nz:]
+        if ca.depends_on(Phi, xi):
+            raise StructurallySingularError(f"{robot.name}: Φ_ext depends on the integrator states",
+                                            structure.rank, structure.size)
+        k = out.n_platform_outputs
+        margins = ca.Function(f"{robot.name}_ext_margins", [q, z],
+                              [solve_block(Phi[:k, :k], ca.SX.zeros(k))[1],
+                               solve_block(Phi[k:, k:], ca.SX.zeros(ny - k))[1], Phi],
+                              ["q", "z"], ["det_Phi_m", "det_Phi_r", "Phi_ext"], {"cse": True})
+        sampled = [[np.asarray(v, dtype=float) for v in margins(x[:robot.nq], x[robot.nq:robot.nq + robot.nz])]
+                   for x in states]
+        if any(np.abs(P[k:, :k]).max() > 1e-10 * max(1.0, np.abs(P).max()) for _, _, P in sampled):
+            raise StructurallySingularError(f"{robot.name}: Φ_ext is not block-triangular "
+                                            "(y2 sees a platform input)", structure.rank, structure.size)
+        if not any(abs(dm.item() * dr.item()) > 1e-9 for dm, dr, _ in sampled):
+            raise StructurallySingularError(f"{robot.name}: Φ_ext is singular at every sampled state",
+                                            structure.rank, structure.size)
+        set_("margins", margins)
+        set_("derivatives", ca.Function(f"{robot.name}_ext_derivatives", [q, z, xi], L[:3],
+                                        ["q", "z", "xi"], ["y", "y_dot", "y_ddot"], {"cse": True}))
+        yd = [ca.SX.sym(n, ny) for n in ("yd", "yd_dot", "yd_ddot", "yd_dddot")]
+        K0, K1, K2 = (ca.SX.sym(n, ny) for n in ("K0", "K1", "K2"))
+        nu = yd[3] - K2 * (L[2] - yd[2]) - K1 * (L[1] - yd[1]) - K0 * (L[0] - yd[0])
+        rhs = nu - L[3]
+        new_r, det_r = solve_block(Phi[k:, k:], rhs[k:])
+        new_m, det_m = solve_block(Phi[:k, :k], rhs[:k] - ca.mtimes(Phi[:k, k:], new_r))
+        new = ca.vertcat(new_m, new_r)  # ν ordered like z: rates of ξ, or the late accelerations
+        rows = slice(robot.nq, robot.nq + robot.nz)
+        zdot = system.f[rows] + ca.mtimes(system.g[rows, :], new)  # S_e ξ + S_l w_l
+        xi_dot = ca.vertcat(*[new[j] for j in integrated]) if integrated else ca.SX.zeros(0)
+        u = robot.dynamics.inverse(q, z, zdot)
+        ins, names = [q, z, xi, *yd], ["q", "z", "xi", "yd", "yd_dot", "yd_ddot", "yd_dddot"]
+        set_("law_with_gains", ca.Function(
+            f"{robot.name}_ext_law", ins + [K0, K1, K2], [u, xi_dot, det_m, det_r],
+            names + ["K0", "K1", "K2"], ["u", "xi_dot", "det_Phi_m", "det_Phi_r"], {"cse": True}))
+        fixed = self.law_with_gains(*ins, *(ca.DM(g) for g in (self.K0, self.K1, self.K2)))[:2]
+        set_("law", ca.Function(f"{robot.name}_ext_law", ins, fixed, names, ["u", "xi_dot"], {"cse": True}))
+
+    @property
+    def n_state(self) -> int:
+        """Size of the controller state ξ."""
+        return len(self.integrated)
+
+    def check_regular(self, det_Phi_m: float, det_Phi_r: float, time=None) -> None:
+        """Raise :class:`SingularConfigurationError` when a margin is below the threshold."""
+        for condition, value in (("det_Phi_m_ext", det_Phi_m), ("det_Phi_r", det_Phi_r)):
+            if not abs(value) >= self.singularity_threshold:  # also catches NaN
+                raise SingularConfigurationError(condition, float(value), self.singularity_threshold,
+                                                 time, self.robot.name)
+
+    def torque(self, q, z, xi, yd, yd_dot, yd_ddot, yd_dddot):
+        """Control input ``u`` and the integrators' rate ``ξ̇`` for one state and desired sample.
+
+        Raises
+        ------
+        ValueError
+            A wrong shape or a non-finite entry (the argument is named).
+        SingularConfigurationError
+            ``|det Φ_m,ext|`` (``condition = "det_Phi_m_ext"``: at rest, or the end-effector on
+            the rear-axle line) or ``|det Φ_r|`` below :attr:`singularity_threshold`.
+        NonFiniteResultError
+            Finite inputs so large that the result overflows.
+        """
+        nq, nz, ny = self.robot.nq, self.robot.nz, self.outputs.ny
+        args = [as_vector("q", q, nq), as_vector("z", z, nz), as_vector("xi", xi, self.n_state)]
+        args += [as_vector(n, v, ny) for n, v in zip(("yd", "yd_dot", "yd_ddot", "yd_dddot"),
+                                                      (yd, yd_dot, yd_ddot, yd_dddot))]
+        u, xi_dot, det_m, det_r = self.law_with_gains(*args, self.K0, self.K1, self.K2)
+        self.check_regular(float(det_m), float(det_r))
+        u, xi_dot = (np.asarray(v, dtype=float).ravel() for v in (u, xi_dot))
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(xi_dot))):
+            raise NonFiniteResultError(f"{self.robot.name}: the extended law gave a non-finite result "
+                                       "from finite inputs (values too large?)")
+        return u, xi_dot
