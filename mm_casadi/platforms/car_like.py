@@ -13,7 +13,7 @@ from .base import Platform
 __all__ = ["CarLikePlatform"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CarLikePlatform(Platform):
     """Car-like platform of class (1, 1): degree of mobility 1, degree of steerability 1.
 
@@ -100,6 +100,16 @@ class CarLikePlatform(Platform):
             raise ValueError(f"CarLikePlatform.beta_max = {self.beta_max} rad: need beta_max < π/2 "
                              f"and tan(beta_max) < L / b_f = {self.L / self.b_f:.4g} (the inner "
                              "front wheel would turn past 90°)")
+
+    def regularity_margin(self, det_Phi_m, y1_is_world_point):
+        if not y1_is_world_point:
+            return super().regularity_margin(det_Phi_m, y1_is_world_point)
+        return (det_Phi_m, "", "det Φ_m, identically zero for a world point y1: the steering rate "
+                "β̇ does not enter ẏ1, no static law exists (decouple with mm.ExtendedController)", 1e-3)
+
+    @staticmethod
+    def default_parameters() -> dict:
+        return {f.name: f.default for f in fields(CarLikePlatform)}
 
     def wheel_steering_angles(self, beta):
         """Ackermann angles ``(β_R, β_L)`` [rad] of the right and left front wheels."""
