@@ -16,5 +16,6 @@ from .extension import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403
+from .regularity.steerable import *  # noqa: F401,F403
 
 __version__ = "0.1.0"

@@ -2,7 +2,7 @@
 
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
            "NonFiniteResultError", "LibraryError", "StructurallySingularError", "ModelError",
-           "OutputSpecificationError"]
+           "OutputSpecificationError", "SteeringLimitError"]
 
 
 class MMCasadiError(Exception):
@@ -88,3 +88,23 @@ class StructurallySingularError(MMCasadiError, ValueError):
     def __init__(self, message: str, rank: int, size: int, unseen=()):
         self.rank, self.size, self.unseen = rank, size, tuple(unseen)
         super().__init__(message)
+
+
+class SteeringLimitError(MMCasadiError, ValueError):
+    """A reference needs a steering angle beyond the platform's stop, ``|β| > β_max``.
+
+    Attributes
+    ----------
+    condition : str
+        Always ``"beta_max"``.
+    value, limit : float
+        The steering angle needed and the stop [rad].
+    time : float
+        First time it is needed [s].
+    """
+
+    def __init__(self, value: float, limit: float, time: float, model: str = ""):
+        self.condition, self.value, self.limit, self.time = "beta_max", float(value), float(limit), float(time)
+        who = f"{model}: " if model else ""
+        super().__init__(f"{who}the reference needs a steering angle |β| = {abs(value):.4g} rad beyond "
+                         f"the stop beta_max = {limit:.4g} rad at t = {time:.6g} s")
