@@ -77,7 +77,8 @@ def third_order_error(e0, e_dot0, e_ddot0, K0, K1, K2, t) -> np.ndarray:
     """Solution of ``e⃛ + K2 ë + K1 ė + K0 e = 0`` from ``e(0), ė(0), ë(0)``, per output.
 
     ``e(t) = Σ_k Σ_j c_kj t^j e^{s_k t}`` over the roots ``s_k`` of ``s³ + K2 s² + K1 s + K0``
-    with their multiplicities (roots closer than 1e-6 of their scale are merged), ``c`` from
+    with their multiplicities (roots closer than 1e-4 of their scale are merged: a computed
+    triple root scatters by ~1e-5, and merging keeps their accurate mean), ``c`` from
     the three initial conditions (a confluent Vandermonde system), real part taken.
 
     Parameters
@@ -99,7 +100,7 @@ def third_order_error(e0, e_dot0, e_ddot0, K0, K1, K2, t) -> np.ndarray:
         scale = max(1.0, np.abs(roots).max())
         groups = []  # (root, multiplicity)
         for s in sorted(roots, key=lambda s: (s.real, s.imag)):
-            if groups and abs(s - groups[-1][0]) <= 1e-6 * scale:
+            if groups and abs(s - groups[-1][0]) <= 1e-4 * scale:
                 root, mult = groups[-1]
                 groups[-1] = ((root * mult + s) / (mult + 1), mult + 1)
             else:
@@ -261,6 +262,25 @@ class ExtendedController:
     def n_state(self) -> int:
         """Size of the controller state ξ."""
         return len(self.integrated)
+
+    def feedback(self, q, z, xi, t, trajectory):
+        """``(u, ξ̇)`` at time ``t`` along ``trajectory`` (symbols or numbers; the closed loop of
+        :func:`~mm_casadi.simulate.closed_loop` calls it)."""
+        return self.law(q, z, xi, *desired_derivatives(trajectory)(t))
+
+    def error_accelerations(self, result, trajectory) -> np.ndarray:
+        """``ë = ÿ − ÿ_d`` along a simulation ``result`` (N, ny), with ``ÿ`` from the state
+        ``(q, z, ξ)`` (the accelerations ``ż`` that the law commands; exact for the model)."""
+        n = result.t.size
+        y_ddot = self.derivatives.map(n)(result.q.T, result.z.T, result.controller_state.T)[2]
+        return np.asarray(y_ddot).T - trajectory(result.t)[2]
+
+    def closed_form(self, result, trajectory) -> np.ndarray:
+        """The errors an exact model must show: :func:`third_order_error` from the simulated
+        ``e(0)``, ``ė(0)``, ``ë(0)`` with this controller's gains, on ``result.t``."""
+        e_ddot0 = self.error_accelerations(result, trajectory)[0]
+        return third_order_error(result.e[0], result.e_dot[0], e_ddot0, self.K0, self.K1, self.K2,
+                                 result.t - result.t[0])
 
     def check_regular(self, det_Phi_m: float, det_Phi_r: float, time=None) -> None:
         """Raise :class:`SingularConfigurationError` when a margin is below the threshold."""

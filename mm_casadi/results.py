@@ -51,7 +51,8 @@ class SimulationResult:
     e_dot : (N, ny); u : (N, nz) inputs the controller applied; det_Phi_m, det_Phi_r : (N,)
     margins of the controller's model. ``event`` is ``None`` when the run reached
     ``t_final``, else the :class:`SingularityEvent` that stopped it (the arrays then end at
-    the last regular sample).
+    the last regular sample). ``controller_state`` : (N, n_state) for a controller with a state
+    of its own (e.g. the integrators of an ``ExtendedController``), else ``None``.
     """
 
     t: np.ndarray
@@ -70,15 +71,16 @@ class SimulationResult:
     z_names: tuple
     method: str
     event: SingularityEvent | None = None
+    controller_state: np.ndarray | None = None
 
     @classmethod
     def assemble(cls, plant, t, X, y, y_dot, yd, yd_dot, u, det_Phi_m, det_Phi_r, method,
-                 event=None) -> "SimulationResult":
+                 event=None, controller_state=None) -> "SimulationResult":
         """A result from sampled arrays (errors are formed here)."""
         return cls(t=t, q=X[:, :plant.nq], z=X[:, plant.nq:], y=y, yd=yd, e=y - yd, y_dot=y_dot,
                    yd_dot=yd_dot, e_dot=y_dot - yd_dot, u=u, det_Phi_m=np.asarray(det_Phi_m).ravel(),
                    det_Phi_r=np.asarray(det_Phi_r).ravel(), q_names=plant.q_names,
-                   z_names=plant.z_names, method=method, event=event)
+                   z_names=plant.z_names, method=method, event=event, controller_state=controller_state)
 
     @property
     def completed(self) -> bool:

@@ -8,14 +8,16 @@ from .errors import SingularConfigurationError
 from .results import SimulationResult, SingularityEvent
 from .validation import as_gains, as_positive, as_steps, as_vector
 
-__all__ = ["simulate", "closed_loop", "rk4_step", "result_from_states"]
+__all__ = ["simulate", "closed_loop", "rk4_step", "result_from_states", "state_margins"]
 
 
 def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
     """``(t, x, noise) -> (ẋ, u)``: ``plant`` under ``controller`` tracking ``trajectory``.
 
-    ``x = (q, z)`` is the plant's state; the controller sees ``x + noise`` (measurement
-    noise) and its input is clipped to ``±u_max`` when given (torque saturation). An MX
+    ``x = (q, z)`` is the plant's state, followed by the controller's own state when it has one
+    (``controller.n_state > 0``, e.g. the integrators of an :class:`ExtendedController`, whose
+    ``feedback(q, z, state, t, trajectory) -> (u, state_dot)`` is then used); the controller
+    sees ``(q, z) + noise`` (measurement noise) and its input is clipped to ``±u_max`` when given (torque saturation). An MX
     Function that *calls* the controller's law, the plant's forward dynamics and the desired
     trajectory, so generated C holds each of them once; ``.expand()`` inlines them into one SX
     graph for fast evaluation in Python.
@@ -25,16 +27,30 @@ def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
                          f"{controller.outputs.ny}")
     if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
         raise ValueError("plant and controller model have different state sizes")
-    nx = plant.nq + plant.nz
-    t, x, noise = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("noise", nx)
+    nx, nc = plant.nq + plant.nz, getattr(controller, "n_state", 0)
+    t, x, noise = ca.MX.sym("t"), ca.MX.sym("x", nx + nc), ca.MX.sym("noise", nx + nc)
     measured = x + noise
-    gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
-    u = controller.law_with_gains(measured[:plant.nq], measured[plant.nq:], *trajectory.function(t), *gains)[0]
+    q, z = measured[:plant.nq], measured[plant.nq:nx]
+    if nc:  # a controller with a state of its own (not measured: noise on it is ignored)
+        u, c_dot = controller.feedback(q, z, x[nx:], t, trajectory)
+    else:
+        gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
+        u, c_dot = controller.law_with_gains(q, z, *trajectory.function(t), *gains)[0], ca.MX(0, 1)
     if u_max is not None:
         u = ca.fmin(ca.fmax(u, -ca.DM(u_max)), ca.DM(u_max))
-    qdot, zdot = plant.dynamics.forward(x[:plant.nq], x[plant.nq:], u)
-    return ca.Function(f"{plant.name}_closed_loop", [t, x, noise], [ca.vertcat(qdot, zdot), u],
+    qdot, zdot = plant.dynamics.forward(x[:plant.nq], x[plant.nq:nx], u)
+    return ca.Function(f"{plant.name}_closed_loop", [t, x, noise], [ca.vertcat(qdot, zdot, c_dot), u],
                        ["t", "x", "noise"], ["xdot", "u"])
+
+
+def state_margins(plant, controller) -> ca.Function:
+    """``x -> (det_Phi_m, det_Phi_r)`` of the controller's law at closed-loop states ``x``
+    (``(q, z)``, then the controller's own state if it has one, whose margins take ``(q, z)``)."""
+    nx, nc = plant.nq + plant.nz, getattr(controller, "n_state", 0)
+    x = ca.SX.sym("x", nx + nc)
+    dets = controller.margins(x[:plant.nq], x[plant.nq:nx])[:2] if nc \
+        else controller.outputs.functions["margins"](x[:plant.nq])[:2]
+    return ca.Function(f"{plant.name}_state_margins", [x], dets, ["x"], ["det_Phi_m", "det_Phi_r"])
 
 
 def rk4_step(ode: ca.Function, dt: float, name: str, symbolic=None) -> ca.Function:
@@ -87,7 +103,7 @@ def _noise_std(noise_std, nx):
 
 def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvodes",
              dt: float = 1e-3, rtol: float = 1e-12, atol: float = 1e-12,
-             chunk: int = 250, u_max=None, noise_std=None, seed=0) -> SimulationResult:
+             chunk: int = 250, u_max=None, noise_std=None, seed=0, state0=None) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory`` from ``(q0, z0)``.
 
     Parameters
@@ -114,6 +130,8 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         signal: needs ``method="rk4"`` (CVODES stalls on its jumps at tight tolerances).
     seed : int
         Seed of the noise generator (results are reproducible).
+    state0 : array_like, optional
+        Initial state of a controller that has one (``controller.n_state``); default zeros.
 
     Returns
     -------
@@ -129,14 +147,17 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         raise ValueError(f"method must be 'cvodes' or 'rk4', got {method!r}")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
-    x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz)])
+    nc = getattr(controller, "n_state", 0)
+    x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz),
+                         np.zeros(nc) if state0 is None else as_vector("state0", state0, nc)])
     u_max = None if u_max is None else as_gains("u_max", u_max, plant.nz)
     if noise_std is not None and method != "rk4":
         raise ValueError("noise_std needs method='rk4': the noise is a sampled, piecewise-constant signal")
-    nx = plant.nq + plant.nz
-    noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx)) * _noise_std(noise_std, nx)
+    nx = plant.nq + plant.nz + nc
+    noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx))
+    noise *= np.r_[_noise_std(noise_std, plant.nq + plant.nz), np.zeros(nc)]
     loop = closed_loop(plant, controller, trajectory, u_max).expand()
-    margins = controller.outputs.functions["margins"]
+    margins = state_margins(plant, controller)
     threshold = controller.singularity_threshold
     advancers = {}
 
@@ -149,7 +170,7 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     def first_event(X, times):
         """Index and event of the first non-finite or singular sample of ``X``, if any."""
         finite = np.all(np.isfinite(X), axis=0)
-        det_m, det_r, _ = margins.map(X.shape[1])(np.where(finite, X, 0.0)[:plant.nq, :])
+        det_m, det_r = margins.map(X.shape[1])(np.where(finite, X, 0.0))
         events = []
         if not finite.all():
             i = int(np.argmin(finite))
@@ -182,7 +203,7 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
                 X = np.empty((nx, 0))
             t_fail = dt * (done + X.shape[1] + 1)
             last = X[:, -1] if X.shape[1] else x_start
-            det_m, det_r, _ = margins(last[:plant.nq])
+            det_m, det_r = margins(last)
             return X, SingularityEvent(
                 "integrator_failure", float(t_fail), float("nan"),
                 f"{plant.name}: integrator failed before t = {t_fail:.6g} s (last margins "
@@ -190,7 +211,7 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
                 f"the motion may pass a singular set between samples): {str(exc).splitlines()[0]}")
 
     try:
-        controller.check_regular(*(float(v) for v in margins(x0[:plant.nq])[:2]), time=0.0)
+        controller.check_regular(*(float(v) for v in margins(x0)), time=0.0)
     except SingularConfigurationError as exc:
         raise SingularConfigurationError(exc.condition, exc.value, exc.threshold, 0.0,
                                          plant.name) from None
@@ -211,18 +232,24 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
 
 
 def result_from_states(plant, controller, trajectory, t, X, method, event=None, u=None) -> SimulationResult:
-    """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz); the
-    inputs ``u`` (N, nz) default to the controller's law at the exact states."""
-    n = X.shape[0]
-    q, z = X[:, :plant.nq], X[:, plant.nq:]
+    """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz, then the
+    controller's own state if it has one); the inputs ``u`` (N, nz) default to the controller's
+    law at the exact states (a controller with a state needs them given)."""
+    n, nx, nc = X.shape[0], plant.nq + plant.nz, getattr(controller, "n_state", 0)
+    q, z = X[:, :plant.nq], X[:, plant.nq:nx]
     outputs = controller.outputs
     plant_outputs = outputs if plant is controller.robot else outputs.rebuild(plant)
     yd, yd_dot, yd_ddot = trajectory(t)
     y = np.asarray(plant_outputs.functions["y"].map(n)(q.T)).T
     det_m, det_r, Phi = plant_outputs.functions["margins"].map(n)(q.T)
     y_dot = np.einsum("inj,nj->ni", np.asarray(Phi).reshape(outputs.ny, n, plant.nz), z)
-    if plant is not controller.robot:  # margins of the controller's model, which decide the law
+    if nc:  # its law's margins are functions of (q, z), on the controller's model
+        det_m, det_r = state_margins(plant, controller).map(n)(X.T)
+    elif plant is not controller.robot:  # margins of the controller's model, which decide the law
         det_m, det_r = outputs.functions["dets"].map(n)(q.T)
     if u is None:
+        if nc:
+            raise ValueError("result_from_states needs the applied inputs u for a controller with a state")
         u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
-    return SimulationResult.assemble(plant, t, X, y, y_dot, yd, yd_dot, u, det_m, det_r, method, event)
+    return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, yd, yd_dot, u, det_m, det_r, method,
+                                     event, controller_state=X[:, nx:] if nc else None)
