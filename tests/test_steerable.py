@@ -180,3 +180,154 @@ def test_static_controller_refuses_the_car_naming_the_steering_input(robot):
     named = str(info.value) + " ".join(info.value.unseen)
     assert "dbeta" in named or "tau_steer" in named
     assert (info.value.rank, info.value.size) == (4, 5)
+
+
+# -- the dynamic extension -----------------------------------------------------------------------
+
+GAIN_SETS = [(24.0, 26.0, 9.0),   # poles −2, −3, −4
+             (15.0, 11.0, 5.0)]   # poles −3, −1 ± 2i
+
+
+@pytest.fixture(scope="module")
+def circle():
+    """The end-effector on a circle of radius 2 m at 0.6 m/s, the arm target moving in the frame."""
+    t = ca.SX.sym("t")
+    return mm.DesiredTrajectory(t, ca.vertcat(0.55 + 2 * ca.sin(0.3 * t), 2 * (1 - ca.cos(0.3 * t)), 0.55,
+                                              -0.1 * ca.cos(t), 0.05 * ca.sin(t)), "circle")
+
+
+@pytest.fixture(scope="module")
+def extended(robot):
+    return mm.ExtendedController(robot, mm.mazur_outputs(robot), *GAIN_SETS[0])
+
+
+def moving_start(robot, v0=0.6, beta0=0.2):
+    """Off the reference by a few cm, already moving at v0 (the extended law is singular at rest)."""
+    q0 = np.zeros(robot.nq)
+    q0[:4] = [0.02, -0.03, 0.0, beta0]
+    q0[robot.n_platform:] = robot.arm.inverse_kinematics([0.55, -0.1, 0.0])[0]
+    return q0, np.r_[v0, np.zeros(robot.nz - 1)]
+
+
+@pytest.mark.parametrize("poles", [[-2, -3, -4], [-3, -3, -3], [-1, -1, -5], [-3, -1 + 2j, -1 - 2j]])
+def test_third_order_closed_form_equals_numerical_solution(poles):
+    c = np.real(np.poly(poles))  # s³ + K2 s² + K1 s + K0
+    x = ca.SX.sym("x", 3)
+    t = np.linspace(0, 10, 501)
+    ode = ca.vertcat(x[1], x[2], -c[1] * x[2] - c[2] * x[1] - c[3] * x[0])
+    F = ca.integrator("F", "cvodes", {"x": x, "ode": ode}, 0, t[1:], {"abstol": 1e-13, "reltol": 1e-13})
+    x0 = np.array([0.3, -1.0, 2.0])
+    reference = np.r_[x0[0], num(F(x0=x0)["xf"])[0]]
+    got = mm.third_order_error(*x0, c[3], c[2], c[1], t)[:, 0]
+    np.testing.assert_allclose(got, reference, atol=1e-10)
+
+
+def test_gains_must_be_hurwitz(robot):
+    out = mm.mazur_outputs(robot)
+    with pytest.raises(ValueError, match="K2·K1 > K0"):
+        mm.ExtendedController(robot, out, [24, 24, 24, 24, 60], 26, 2)   # 2·26 = 52 < 60 on output 4
+    with pytest.raises(ValueError, match="K1"):
+        mm.ExtendedController(robot, out, 24, -1, 9)
+
+
+def test_extension_integrates_the_early_inputs_and_phi_ext_is_block_triangular(robot, extended, rng):
+    assert extended.integrated == (0, 2, 3, 4)  # drive and arm: order 2; the steering, order 3, not
+    assert extended.state_names == ("v_dot", "dtheta1_dot", "dtheta2_dot", "dtheta3_dot")
+    for _ in range(50):
+        q, z = random_car_state(rng, robot)
+        det_m, det_r, Phi = (num(v) for v in extended.margins(q, z))
+        np.testing.assert_allclose(Phi[2:, :2], 0, atol=1e-14)
+        np.testing.assert_allclose(np.linalg.det(Phi), det_m * det_r, rtol=1e-9, atol=1e-12)
+
+
+def test_det_phi_m_ext_equals_its_closed_form_at_random_states(robot, car, extended, rng):
+    P = robot.params
+    for _ in range(250):
+        q, z = random_car_state(rng, robot)
+        z[0] = rng.choice([-1, 1]) * rng.uniform(0.1, 2.0)  # |v| >= 0.1 m/s
+        theta1, theta3 = q[8], q[10]
+        x_p = 0.3 + (P.l2 + P.l3 * np.cos(theta3)) * np.cos(theta1)  # RTR base at a = 0.3 m
+        expected = z[0] * x_p / (car.L * np.cos(q[3]) ** 2)
+        det_m = float(extended.margins(q, z)[0])
+        assert abs(det_m - expected) <= 1e-12 * max(1.0, abs(expected))
+        det_r = float(extended.margins(q, z)[1])
+        np.testing.assert_allclose(det_r, -P.l3 * np.sin(theta3) * (P.l2 + P.l3 * np.cos(theta3)), atol=1e-14)
+
+
+@pytest.mark.parametrize("gains", GAIN_SETS)
+def test_extended_closed_loop_errors_equal_the_third_order_closed_form(robot, circle, gains):
+    controller = mm.ExtendedController(robot, mm.mazur_outputs(robot), *gains)
+    q0, z0 = moving_start(robot)
+    result = mm.simulate(robot, controller, circle, 10.0, q0, z0, state0=[0.1, 0.0, 0.0, -0.2])
+    assert result.completed and result.controller_state.shape == (10001, 4)
+    assert result.z[:, 0].min() > 0.3 and np.ptp(result.q[:, 2]) > 2.0  # moving, and curved
+    e_ddot0 = controller.error_accelerations(result, circle)[0]
+    assert np.abs(result.e[0]).max() > 0.02 and np.abs(e_ddot0).max() > 0.05  # a real transient
+    assert np.abs(result.e - controller.closed_form(result, circle)).max() < 1e-8
+    # the integrators are the accelerations: ξ = (v̇, q̈_r) of the simulated motion
+    h = result.t[1] - result.t[0]
+    accel = (result.z[2:, [0, 2, 3, 4]] - result.z[:-2, [0, 2, 3, 4]]) / (2 * h)
+    np.testing.assert_allclose(result.controller_state[1:-1], accel, atol=1e-4)
+
+
+def test_extended_law_refuses_a_start_from_rest(robot, extended, circle):
+    q0, _ = moving_start(robot)
+    with pytest.raises(mm.SingularConfigurationError) as info:
+        mm.simulate(robot, extended, circle, 1.0, q0, np.zeros(robot.nz))
+    assert info.value.condition == "det_Phi_m_ext" and info.value.time == 0.0
+    with pytest.raises(mm.SingularConfigurationError, match="det_Phi_m_ext"):
+        extended.torque(q0, np.zeros(robot.nz), np.zeros(4), *mm.desired_derivatives(circle)(0.0))
+
+
+def test_extension_is_refused_where_the_static_law_works():
+    robot = mm.paper_robot()
+    with pytest.raises(ValueError, match="static law"):
+        mm.ExtendedController(robot, mm.mazur_outputs(robot), *GAIN_SETS[0])
+
+
+# -- pre-flight along a reference ----------------------------------------------------------------
+
+def rear_axle_reference(path_x, path_y, d=0.6):
+    """Outputs for a rear-axle path p(t): heading θ = atan2(ẏ, ẋ), end-effector d ahead on the axis."""
+    t = ca.SX.sym("t")
+    px, py = path_x(t), path_y(t)
+    theta = ca.atan2(ca.jacobian(py, t), ca.jacobian(px, t))
+    return mm.DesiredTrajectory(t, ca.vertcat(px + d * ca.cos(theta), py + d * ca.sin(theta), d, 0, 0), "path")
+
+
+def test_preflight_flags_a_stop_with_its_time(extended):
+    # straight line, decelerating: v(t) = 1 − 0.2 t by hand, |v| < 0.05 m/s from t = 4.75 s on
+    reference = rear_axle_reference(lambda t: t - 0.1 * t**2, lambda t: 0 * t)
+    report = mm.steerable_preflight(extended, reference, 10.0, theta0=0.0, v_min=0.05)
+    early = report.t < 4.5
+    np.testing.assert_allclose(report.v[early], 1 - 0.2 * report.t[early], atol=1e-12)
+    v = report.violation
+    assert v.condition == "v" and 4.75 <= v.time <= 4.76 + 1e-9 and abs(v.value) < 0.05
+    with pytest.raises(mm.SingularConfigurationError) as info:
+        report.raise_if_singular()
+    assert info.value.condition == "v" and info.value.time == pytest.approx(v.time)
+
+
+def test_preflight_flags_the_steering_limit_with_its_time(extended, car):
+    # rear axle on y = A sin ωt at unit forward speed along x: curvature κ(t) by hand, β = atan(L κ)
+    A, w = 0.5, 1.8
+    reference = rear_axle_reference(lambda t: t, lambda t: A * ca.sin(w * t))
+    report = mm.steerable_preflight(extended, reference, 3.0, theta0=np.arctan(A * w), dt=1e-3)
+    t = report.t
+    slope = A * w * np.cos(w * t)
+    kappa = -A * w**2 * np.sin(w * t) / (1 + slope**2) ** 1.5
+    np.testing.assert_allclose(report.theta, np.arctan(slope), atol=1e-8)
+    np.testing.assert_allclose(report.v, np.sqrt(1 + slope**2), atol=1e-8)
+    np.testing.assert_allclose(report.beta, np.arctan(car.L * kappa), atol=1e-8)
+    fine = np.linspace(0, 3, 3_000_001)
+    kappa_fine = A * w**2 * np.abs(np.sin(w * fine)) / (1 + (A * w * np.cos(w * fine)) ** 2) ** 1.5
+    t_limit = fine[np.argmax(np.arctan(car.L * kappa_fine) > car.beta_max)]
+    v = report.violation
+    assert v.condition == "beta_max" and abs(v.time - t_limit) < 1e-5 and abs(v.value) > car.beta_max
+    with pytest.raises(mm.SteeringLimitError) as info:
+        report.raise_if_singular()
+    assert info.value.time == pytest.approx(v.time) and "beta_max" in str(info.value)
+    # a gentler path is regular all along
+    gentle = mm.steerable_preflight(extended, rear_axle_reference(lambda t: t, lambda t: 0.2 * ca.sin(t)),
+                                    3.0, theta0=np.arctan(0.2))
+    assert gentle.regular and np.abs(gentle.margins.det_Phi_m).min() > 0.5

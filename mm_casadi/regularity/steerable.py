@@ -209,7 +209,10 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
     q_r_dot = np.array([np.linalg.lstsq(Phi[k:, i, m:], y2_dot[i], rcond=None)[0] for i in range(Q.shape[0])])
     Z = np.column_stack([v[ok], beta_dot[ok], q_r_dot.reshape(Q.shape[0], -1)])
     det_m, det_r, Phi_ext = (np.asarray(a) for a in controller.margins.map(Q.shape[0])(Q.T, Z.T))
-    sigma = np.linalg.svd(Phi_ext.reshape(outputs.ny, -1, robot.nz).transpose(1, 0, 2), compute_uv=False)
+    Phis = Phi_ext.reshape(outputs.ny, -1, robot.nz).transpose(1, 0, 2)
+    finite = np.all(np.isfinite(Phis), axis=(1, 2))  # NaN where v = 0 exactly (β = atan(0/0))
+    sigma = np.full((Phis.shape[0], min(Phis.shape[1:])), np.nan)
+    sigma[finite] = np.linalg.svd(Phis[finite], compute_uv=False)
     grids = {}
     for name, values in (("det_Phi_m", det_m.ravel()), ("det_Phi_r", det_r.ravel()),
                          ("sigma_min", sigma[:, -1] if sigma.size else np.empty(0))):
