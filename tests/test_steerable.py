@@ -331,3 +331,47 @@ def test_preflight_flags_the_steering_limit_with_its_time(extended, car):
     gentle = mm.steerable_preflight(extended, rear_axle_reference(lambda t: t, lambda t: 0.2 * ca.sin(t)),
                                     3.0, theta0=np.arctan(0.2))
     assert gentle.regular and np.abs(gentle.margins.det_Phi_m).min() > 0.5
+
+
+# -- the extended law in C -----------------------------------------------------------------------
+
+def test_compiled_extended_law_equals_python(robot, extended, tmp_path, rng):
+    """The extended law through CasADi's code generator, built with the package's flags and
+    called through ctypes, against the same Function evaluated by CasADi (1000 states)."""
+    import ctypes
+    import subprocess
+
+    from mm_casadi.codegen import DEFAULT_FLAGS
+
+    f = extended.law_with_gains
+    name = f"{robot.name}_ext_law"
+    args = [ca.SX.sym(f.name_in(i), f.sparsity_in(i).shape[0]) for i in range(f.n_in())]
+    dense = ca.Function(name, args, [ca.densify(o) for o in f.call(args)], f.name_in(), f.name_out())
+    cg = ca.CodeGenerator(f"{name}.c", {"with_header": True, "casadi_real": "double",
+                                        "casadi_int": "long long int"})
+    cg.add(dense)
+    cg.generate(str(tmp_path) + "/")
+    library = tmp_path / f"lib{name}.so"
+    subprocess.run(["cc", *DEFAULT_FLAGS, "-o", str(library), str(tmp_path / f"{name}.c"), "-lm"], check=True)
+    lib = ctypes.CDLL(str(library))
+    sizes = [ctypes.c_longlong() for _ in range(4)]
+    assert getattr(lib, f"{name}_work")(*(ctypes.byref(s) for s in sizes)) == 0
+    n_arg, n_res, n_iw, n_w = (s.value for s in sizes)
+    P = ctypes.POINTER(ctypes.c_double)
+    w, iw = (ctypes.c_double * max(n_w, 1))(), (ctypes.c_longlong * max(n_iw, 1))()
+    outs = [np.zeros(dense.sparsity_out(i).numel()) for i in range(dense.n_out())]
+    res = (P * n_res)(*[o.ctypes.data_as(P) for o in outs])
+    worst = 0.0
+    for _ in range(1000):
+        q, z = random_car_state(rng, robot)
+        z[0] = rng.choice([-1, 1]) * rng.uniform(0.1, 2.0)
+        q[8], q[10] = rng.uniform(-1.2, 1.2), rng.uniform(-2.8, -0.3)  # x_p > 0.1 m, sin θ3 ≠ 0
+        values = [q, z, rng.normal(size=4), *rng.normal(size=(4, 5)), *(np.asarray(g) for g in
+                                                                          (extended.K0, extended.K1, extended.K2))]
+        values = [np.ascontiguousarray(v, dtype=float) for v in values]
+        arg = (P * n_arg)(*[v.ctypes.data_as(P) for v in values])
+        assert getattr(lib, name)(arg, res, iw, w, 0) == 0
+        for got, want in zip(outs, f(*values)):
+            want = num(want).ravel()
+            worst = max(worst, np.abs(got - want).max() / max(1.0, np.abs(want).max()))
+    assert worst <= 1e-10
