@@ -29,7 +29,11 @@ class SingularConfigurationError(MMCasadiError, ValueError):
         meaning = {"det_Phi_m": "platform block Φ_m singular; for the paper's outputs the "
                                 "end-effector is on the wheel axis, x_p = 0",
                    "det_Phi_r": "arm block Φ_r singular; for the RTR arm sin θ3 = 0 or "
-                                "l2 + l3 cos θ3 = 0"}.get(condition, "")
+                                "l2 + l3 cos θ3 = 0",
+                   "det_Phi_m_ext": "extended platform block singular; for a car-like platform "
+                                    "det = v x_p / (L cos² β): at rest (v = 0) or the end-effector "
+                                    "on the rear-axle line (x_p = 0)",
+                   "v": "the platform comes to rest; the extended law is singular at v = 0"}.get(condition, "")
         super().__init__(f"{who}singular configuration{where}: |{condition}| = {abs(value):.3e} "
                          f"< {threshold:.3e}" + (f" ({meaning})" if meaning else ""))
 
