@@ -8,7 +8,7 @@ from .errors import SingularConfigurationError
 from .results import SimulationResult, SingularityEvent
 from .validation import as_gains, as_positive, as_steps, as_vector
 
-__all__ = ["simulate", "closed_loop", "rk4_step", "result_from_states", "state_margins"]
+__all__ = ["simulate", "closed_loop", "rk4_step", "result_from_states"]
 
 
 def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
@@ -17,7 +17,8 @@ def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
     ``x = (q, z)`` is the plant's state, followed by the controller's own state when it has one
     (``controller.n_state > 0``, e.g. the integrators of an :class:`ExtendedController`, whose
     ``feedback(q, z, state, t, trajectory) -> (u, state_dot)`` is then used); the controller
-    sees ``(q, z) + noise`` (measurement noise) and its input is clipped to ``±u_max`` when given (torque saturation). An MX
+    sees ``(q, z) + noise`` (measurement noise) and its input is clipped to ``±u_max`` when
+    given (torque saturation). An MX
     Function that *calls* the controller's law, the plant's forward dynamics and the desired
     trajectory, so generated C holds each of them once; ``.expand()`` inlines them into one SX
     graph for fast evaluation in Python.
@@ -43,7 +44,7 @@ def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
                        ["t", "x", "noise"], ["xdot", "u"])
 
 
-def state_margins(plant, controller) -> ca.Function:
+def _state_margins(plant, controller) -> ca.Function:
     """``x -> (det_Phi_m, det_Phi_r)`` of the controller's law at closed-loop states ``x``
     (``(q, z)``, then the controller's own state if it has one, whose margins take ``(q, z)``)."""
     nx, nc = plant.nq + plant.nz, getattr(controller, "n_state", 0)
@@ -157,7 +158,7 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx))
     noise *= np.r_[_noise_std(noise_std, plant.nq + plant.nz), np.zeros(nc)]
     loop = closed_loop(plant, controller, trajectory, u_max).expand()
-    margins = state_margins(plant, controller)
+    margins = _state_margins(plant, controller)
     threshold = controller.singularity_threshold
     advancers = {}
 
@@ -244,7 +245,7 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
     det_m, det_r, Phi = plant_outputs.functions["margins"].map(n)(q.T)
     y_dot = np.einsum("inj,nj->ni", np.asarray(Phi).reshape(outputs.ny, n, plant.nz), z)
     if nc:  # its law's margins are functions of (q, z), on the controller's model
-        det_m, det_r = state_margins(plant, controller).map(n)(X.T)
+        det_m, det_r = _state_margins(plant, controller).map(n)(X.T)
     elif plant is not controller.robot:  # margins of the controller's model, which decide the law
         det_m, det_r = outputs.functions["dets"].map(n)(q.T)
     if u is None:
