@@ -293,6 +293,9 @@ def decouplability(outputs, samples: int = 8, max_order: int = 4, seed: int = 0,
         Its :meth:`~Decouplability.report` says e.g. for a car-like platform with the paper's
         outputs that the steering acceleration reaches ``(X, Y)`` only at order 3.
     """
+    for name, value in (("samples", samples), ("max_order", max_order)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
     robot = outputs.robot
     system = inner_loop_system(outputs)
     states = generic_states(robot, samples, seed)

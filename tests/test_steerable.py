@@ -165,10 +165,14 @@ def test_decouplability_finds_the_late_steering_input(robot):
 
 
 def test_decouplability_of_the_papers_robot():
-    d = mm.decouplability(mm.mazur_outputs(mm.paper_robot()))
+    outputs = mm.mazur_outputs(mm.paper_robot())
+    d = mm.decouplability(outputs)
     assert d.decouplable and d.rank == 5 and d.unseen == ()
     assert all(r == 2 for r in d.relative_degrees)
     assert "static input-output decoupling exists" in str(d)
+    for bad in ({"samples": 0}, {"max_order": 1.5}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            mm.decouplability(outputs, **bad)
 
 
 @pytest.mark.xfail(not hasattr(mm.OutputMap, "structure"), strict=False,
