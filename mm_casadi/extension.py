@@ -1,15 +1,18 @@
 """Dynamic extension: integrators on the inputs that reach the outputs too early, third-order tracking."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from .control import DEFAULT_SINGULARITY_THRESHOLD
-from .errors import NonFiniteResultError, SingularConfigurationError, StructurallySingularError
+from .bodies import rotation_matrix
+from .control import DecouplingController
+from .errors import NonFiniteResultError, StructurallySingularError
 from .lie import AffineSystem, decouplability, generic_states, lie_derivative, relative_degrees
-from .outputs import OutputMap, solve_block
+from .margins import Condition, RegularityPolicy
+from .outputs import OutputMap, WorldPoint, solve_block
 from .validation import as_gains, as_positive, as_vector
 
 __all__ = ["ExtendedController", "extended_system", "hurwitz_gains", "third_order_error",
@@ -114,6 +117,22 @@ def third_order_error(e0, e_dot0, e_ddot0, K0, K1, K2, t) -> np.ndarray:
     return out
 
 
+def _platform_conditions(outputs, det_ext):
+    """The extended law's platform conditions ``[(Condition, margin SX)]``: from the platform's
+    ``extended_regularity_margins`` when ``y1`` is a world point of the tool or platform (then
+    with its platform-frame coordinates), else ``det Φ_m,ext`` itself."""
+    robot = outputs.robot
+    hook = getattr(robot.platform, "extended_regularity_margins", None)
+    world_point = all(isinstance(x, WorldPoint) and x.axes == "XY" for x in outputs.spec.y1)
+    if hook is None or not world_point:
+        return [(Condition("platform", "", "det Φ_m,ext (the platform block of the extended "
+                           "decoupling matrix is singular)", 1e-3), det_ext)]
+    origin, chain = robot.platform.frame(robot.q_m)
+    point = ca.mtimes(rotation_matrix(chain).T, ca.vertcat(outputs.y[:2], 0) - origin)[:2]
+    return [(Condition(name, unit, meaning, threshold), margin)
+            for name, margin, unit, meaning, threshold in hook(point, robot.z[:robot.nz - len(robot.arm.joint_names)])]
+
+
 @dataclass(frozen=True, eq=False)
 class ExtendedController:
     """Input-output decoupling by dynamic extension, for outputs with no static law.
@@ -131,18 +150,24 @@ class ExtendedController:
     For the car-like platform (reference point the rear-axle midpoint, wheelbase ``L``)
     ``det Φ_m,ext = v · x_p / (L cos² β)``: the law is singular at rest (``v = 0``) and with
     the end-effector on the rear-axle line (``x_p = 0``), the analogue of the unicycle's
-    ``x_p ≠ 0``; ``det Φ_r`` is the arm's, as for the static law.
+    ``x_p ≠ 0``; ``Φ_r`` is the arm's, as for the static law. The regularity conditions are
+    then ``"speed"`` (margin ``v`` [m/s]), ``"platform"`` (``x_p`` [m]) and the static law's
+    ``"arm"`` (and ``"representation"``); they depend on ``z``, so ``outputs.conditions`` of
+    this controller are functions of ``(q, z)``.
 
     Parameters
     ----------
     robot : MobileManipulator
     outputs : OutputMap
-        Built on ``robot``; ``y2`` depends on the arm joints only.
+        Built on ``robot``. The controller keeps a copy as :attr:`outputs` whose
+        ``conditions``, ``condition_margins`` and ``functions["conditions"]`` are the extended
+        law's (what :func:`~mm_casadi.simulate` and the pre-flight check).
     K0, K1, K2 : float or array_like
         Gains per output [1/s³], [1/s²], [1/s], positive with ``K2·K1 > K0`` (Hurwitz).
-    singularity_threshold : float
-        :meth:`torque` refuses states with ``|det Φ_m,ext|`` [m/s for the car] or
-        ``|det Φ_r|`` below it.
+    policy : RegularityPolicy
+        Thresholds of the conditions by name and the torque limits (:mod:`mm_casadi.margins`).
+    v_min : float, optional
+        Threshold of the ``"speed"`` condition [m/s] (default: the platform's).
     samples, seed : int
         Random states of the structural checks (:func:`~mm_casadi.lie.generic_states`).
 
@@ -150,15 +175,16 @@ class ExtendedController:
     ----------
     integrated : tuple of int
         Indices into ``z`` of the integrated inputs; ``state_names`` their labels.
+    thresholds : numpy.ndarray
+        One per condition of :attr:`outputs`.
     law_with_gains : casadi.Function
-        ``(q, z, xi, yd, yd_dot, yd_ddot, yd_dddot, K0, K1, K2) -> (u, xi_dot, det_Phi_m,
-        det_Phi_r)``.
+        ``(q, z, xi, yd, yd_dot, yd_ddot, yd_dddot, K0, K1, K2) -> (u, xi_dot, margins)``.
     law : casadi.Function
         ``(q, z, xi, yd, yd_dot, yd_ddot, yd_dddot) -> (u, xi_dot)`` with the gains fixed.
     derivatives : casadi.Function
         ``(q, z, xi) -> (y, y_dot, y_ddot)`` (``ÿ`` with the commanded accelerations).
-    margins : casadi.Function
-        ``(q, z) -> (det_Phi_m, det_Phi_r, Phi_ext)`` of the extended law.
+    decoupling_matrix : casadi.Function
+        ``(q, z) -> Phi_ext``; ``dets`` ``(q, z) -> (det_Phi_m, det_Phi_r)`` its diagonal blocks'.
 
     Raises
     ------
@@ -175,15 +201,23 @@ class ExtendedController:
     K0: np.ndarray
     K1: np.ndarray
     K2: np.ndarray
-    singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD
+    policy: RegularityPolicy = field(default_factory=RegularityPolicy)
+    v_min: float | None = None
     samples: int = 8
     seed: int = 0
     integrated: tuple = field(init=False)
     state_names: tuple = field(init=False)
+    thresholds: np.ndarray = field(init=False, repr=False)
     law_with_gains: ca.Function = field(init=False, repr=False)
     law: ca.Function = field(init=False, repr=False)
     derivatives: ca.Function = field(init=False, repr=False)
-    margins: ca.Function = field(init=False, repr=False)
+    decoupling_matrix: ca.Function = field(init=False, repr=False)
+    dets: ca.Function = field(init=False, repr=False)
+
+    # regularity and torque limits decided as by the static law, on this controller's conditions
+    singular_error = DecouplingController.singular_error
+    check_regular = DecouplingController.check_regular
+    apply_limits = DecouplingController.apply_limits
 
     def __post_init__(self):
         if self.outputs.robot is not self.robot:
@@ -193,7 +227,9 @@ class ExtendedController:
         for name, value in zip(("K0", "K1", "K2"), hurwitz_gains(self.K0, self.K1, self.K2, ny)):
             value.flags.writeable = False  # the compiled graphs hold these values
             set_(name, value)
-        set_("singularity_threshold", as_positive("singularity_threshold", self.singularity_threshold))
+        if not isinstance(self.policy, RegularityPolicy):
+            raise ValueError(f"policy must be a RegularityPolicy, got {self.policy!r}")
+        self.policy.limits(robot.nz)  # checks the count
         structure = decouplability(out, samples=self.samples, seed=self.seed)
         if structure.decouplable:
             raise ValueError(f"{robot.name}: outputs {out.name!r} are decoupled by the static law "
@@ -225,27 +261,41 @@ class ExtendedController:
             raise StructurallySingularError(f"{robot.name}: Φ_ext depends on the integrator states",
                                             structure.rank, structure.size)
         k = out.n_platform_outputs
-        margins = ca.Function(f"{robot.name}_ext_margins", [q, z],
-                              [solve_block(Phi[:k, :k], ca.SX.zeros(k))[1],
-                               solve_block(Phi[k:, k:], ca.SX.zeros(ny - k))[1], Phi],
-                              ["q", "z"], ["det_Phi_m", "det_Phi_r", "Phi_ext"], {"cse": True})
-        sampled = [[np.asarray(v, dtype=float) for v in margins(x[:robot.nq], x[robot.nq:robot.nq + robot.nz])]
-                   for x in states]
-        if any(np.abs(P[k:, :k]).max() > 1e-10 * max(1.0, np.abs(P).max()) for _, _, P in sampled):
+        det_m, det_r = solve_block(Phi[:k, :k], ca.SX.zeros(k))[1], solve_block(Phi[k:, k:], ca.SX.zeros(ny - k))[1]
+        cse = {"cse": True}
+        set_("decoupling_matrix", ca.Function(f"{robot.name}_Phi_ext", [q, z], [Phi], ["q", "z"], ["Phi_ext"], cse))
+        set_("dets", ca.Function(f"{robot.name}_ext_dets", [q, z], [det_m, det_r], ["q", "z"],
+                                 ["det_Phi_m", "det_Phi_r"], cse))
+        sampled = [(np.asarray(self.decoupling_matrix(*x), float), [float(d) for d in self.dets(*x)])
+                   for x in ((s[:robot.nq], s[robot.nq:robot.nq + robot.nz]) for s in states)]
+        if any(np.abs(P[k:, :k]).max() > 1e-10 * max(1.0, np.abs(P).max()) for P, _ in sampled):
             raise StructurallySingularError(f"{robot.name}: Φ_ext is not block-triangular "
                                             "(y2 sees a platform input)", structure.rank, structure.size)
-        if not any(abs(dm.item() * dr.item()) > 1e-9 for dm, dr, _ in sampled):
+        if not any(abs(dm * dr) > 1e-9 for _, (dm, dr) in sampled):
             raise StructurallySingularError(f"{robot.name}: Φ_ext is singular at every sampled state",
                                             structure.rank, structure.size)
-        set_("margins", margins)
+        # the extended law's regularity conditions: its platform block's, then the static arm's
+        pairs = _platform_conditions(out, det_m)
+        if self.v_min is not None:
+            pairs = [(dataclasses.replace(c, default_threshold=as_positive("v_min", self.v_min))
+                      if c.name == "speed" else c, m) for c, m in pairs]
+        pairs += list(zip(out.conditions[1:], ca.vertsplit(out.condition_margins)[1:]))
+        conditions, margins = tuple(c for c, _ in pairs), ca.densify(ca.vertcat(*(m for _, m in pairs)))
+        functions = dict(out.functions, conditions=ca.Function(f"{robot.name}_ext_conditions", [q, z], [margins],
+                                                               ["q", "z"], ["margins"], cse))
+        set_("outputs", dataclasses.replace(out, conditions=conditions, condition_margins=margins,
+                                            functions=functions))
+        thresholds = self.policy.thresholds(conditions)
+        thresholds.flags.writeable = False
+        set_("thresholds", thresholds)
         set_("derivatives", ca.Function(f"{robot.name}_ext_derivatives", [q, z, xi], L[:3],
-                                        ["q", "z", "xi"], ["y", "y_dot", "y_ddot"], {"cse": True}))
+                                        ["q", "z", "xi"], ["y", "y_dot", "y_ddot"], cse))
         yd = [ca.SX.sym(n, ny) for n in ("yd", "yd_dot", "yd_ddot", "yd_dddot")]
         K0, K1, K2 = (ca.SX.sym(n, ny) for n in ("K0", "K1", "K2"))
         nu = yd[3] - K2 * (L[2] - yd[2]) - K1 * (L[1] - yd[1]) - K0 * (L[0] - yd[0])
         rhs = nu - L[3]
-        new_r, det_r = solve_block(Phi[k:, k:], rhs[k:])
-        new_m, det_m = solve_block(Phi[:k, :k], rhs[:k] - ca.mtimes(Phi[:k, k:], new_r))
+        new_r, _ = solve_block(Phi[k:, k:], rhs[k:])
+        new_m, _ = solve_block(Phi[:k, :k], rhs[:k] - ca.mtimes(Phi[:k, k:], new_r))
         new = ca.vertcat(new_m, new_r)  # ν ordered like z: rates of ξ, or the late accelerations
         rows = slice(robot.nq, robot.nq + robot.nz)
         zdot = system.f[rows] + ca.mtimes(system.g[rows, :], new)  # S_e ξ + S_l w_l
@@ -253,10 +303,10 @@ class ExtendedController:
         u = robot.dynamics.inverse(q, z, zdot)
         ins, names = [q, z, xi, *yd], ["q", "z", "xi", "yd", "yd_dot", "yd_ddot", "yd_dddot"]
         set_("law_with_gains", ca.Function(
-            f"{robot.name}_ext_law", ins + [K0, K1, K2], [u, xi_dot, det_m, det_r],
-            names + ["K0", "K1", "K2"], ["u", "xi_dot", "det_Phi_m", "det_Phi_r"], {"cse": True}))
+            f"{robot.name}_ext_law", ins + [K0, K1, K2], [u, xi_dot, margins],
+            names + ["K0", "K1", "K2"], ["u", "xi_dot", "margins"], cse))
         fixed = self.law_with_gains(*ins, *(ca.DM(g) for g in (self.K0, self.K1, self.K2)))[:2]
-        set_("law", ca.Function(f"{robot.name}_ext_law", ins, fixed, names, ["u", "xi_dot"], {"cse": True}))
+        set_("law", ca.Function(f"{robot.name}_ext_law", ins, fixed, names, ["u", "xi_dot"], cse))
 
     @property
     def n_state(self) -> int:
@@ -267,6 +317,21 @@ class ExtendedController:
         """``(u, ξ̇)`` at time ``t`` along ``trajectory`` (symbols or numbers; the closed loop of
         :func:`~mm_casadi.simulate.closed_loop` calls it)."""
         return self.law(q, z, xi, *desired_derivatives(trajectory)(t))
+
+    def preflight(self, trajectory, t_final: float, q0):
+        """What :func:`~mm_casadi.simulate` checks first: :func:`~mm_casadi.steerable_preflight`
+        from the heading and arm joints of ``q0``, raising on the first violation.
+
+        Raises
+        ------
+        ValueError
+            A platform without a steerable pre-flight (simulate with ``preflight=False``).
+        """
+        from .regularity.steerable import steerable_preflight
+
+        q0 = as_vector("q0", q0, self.robot.nq)
+        return steerable_preflight(self, trajectory, t_final, theta0=float(q0[self.robot.platform.heading_index]),
+                                   q_r0=q0[self.robot.n_platform:], raise_on_singular=True)
 
     def error_accelerations(self, result, trajectory) -> np.ndarray:
         """``ë = ÿ − ÿ_d`` along a simulation ``result`` (N, ny), with ``ÿ`` from the state
@@ -282,13 +347,6 @@ class ExtendedController:
         return third_order_error(result.e[0], result.e_dot[0], e_ddot0, self.K0, self.K1, self.K2,
                                  result.t - result.t[0])
 
-    def check_regular(self, det_Phi_m: float, det_Phi_r: float, time=None) -> None:
-        """Raise :class:`SingularConfigurationError` when a margin is below the threshold."""
-        for condition, value in (("det_Phi_m_ext", det_Phi_m), ("det_Phi_r", det_Phi_r)):
-            if not abs(value) >= self.singularity_threshold:  # also catches NaN
-                raise SingularConfigurationError(condition, float(value), self.singularity_threshold,
-                                                 time, self.robot.name)
-
     def torque(self, q, z, xi, yd, yd_dot, yd_ddot, yd_dddot):
         """Control input ``u`` and the integrators' rate ``ξ̇`` for one state and desired sample.
 
@@ -297,19 +355,21 @@ class ExtendedController:
         ValueError
             A wrong shape or a non-finite entry (the argument is named).
         SingularConfigurationError
-            ``|det Φ_m,ext|`` (``condition = "det_Phi_m_ext"``: at rest, or the end-effector on
-            the rear-axle line) or ``|det Φ_r|`` below :attr:`singularity_threshold`.
+            A margin of :attr:`outputs`' conditions below its threshold (e.g. ``"speed"``: at
+            rest; ``"platform"``: the end-effector on the rear-axle line).
         NonFiniteResultError
             Finite inputs so large that the result overflows.
+        TorqueLimitError
+            An actuator beyond its limit, with ``policy.on_torque_limit == "refuse"``.
         """
         nq, nz, ny = self.robot.nq, self.robot.nz, self.outputs.ny
         args = [as_vector("q", q, nq), as_vector("z", z, nz), as_vector("xi", xi, self.n_state)]
         args += [as_vector(n, v, ny) for n, v in zip(("yd", "yd_dot", "yd_ddot", "yd_dddot"),
                                                       (yd, yd_dot, yd_ddot, yd_dddot))]
-        u, xi_dot, det_m, det_r = self.law_with_gains(*args, self.K0, self.K1, self.K2)
-        self.check_regular(float(det_m), float(det_r))
+        u, xi_dot, margins = self.law_with_gains(*args, self.K0, self.K1, self.K2)
+        self.check_regular(margins)
         u, xi_dot = (np.asarray(v, dtype=float).ravel() for v in (u, xi_dot))
         if not (np.all(np.isfinite(u)) and np.all(np.isfinite(xi_dot))):
             raise NonFiniteResultError(f"{self.robot.name}: the extended law gave a non-finite result "
                                        "from finite inputs (values too large?)")
-        return u, xi_dot
+        return self.apply_limits(u), xi_dot

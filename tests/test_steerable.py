@@ -175,9 +175,6 @@ def test_decouplability_of_the_papers_robot():
             mm.decouplability(outputs, **bad)
 
 
-@pytest.mark.xfail(not hasattr(mm.OutputMap, "structure"), strict=False,
-                   reason="OutputMap.structure and the static controller's StructurallySingularError "
-                          "come with the general outputs (issue 9), not yet on main")
 def test_static_controller_refuses_the_car_naming_the_steering_input(robot):
     with pytest.raises(mm.StructurallySingularError) as info:
         mm.DecouplingController(robot, mm.mazur_outputs(robot), 100, 100)
@@ -239,7 +236,8 @@ def test_extension_integrates_the_early_inputs_and_phi_ext_is_block_triangular(r
     assert extended.state_names == ("v_dot", "dtheta1_dot", "dtheta2_dot", "dtheta3_dot")
     for _ in range(50):
         q, z = random_car_state(rng, robot)
-        det_m, det_r, Phi = (num(v) for v in extended.margins(q, z))
+        Phi = num(extended.decoupling_matrix(q, z))
+        det_m, det_r = (float(v) for v in extended.dets(q, z))
         np.testing.assert_allclose(Phi[2:, :2], 0, atol=1e-14)
         np.testing.assert_allclose(np.linalg.det(Phi), det_m * det_r, rtol=1e-9, atol=1e-12)
 
@@ -252,9 +250,8 @@ def test_det_phi_m_ext_equals_its_closed_form_at_random_states(robot, car, exten
         theta1, theta3 = q[8], q[10]
         x_p = 0.3 + (P.l2 + P.l3 * np.cos(theta3)) * np.cos(theta1)  # RTR base at a = 0.3 m
         expected = z[0] * x_p / (car.L * np.cos(q[3]) ** 2)
-        det_m = float(extended.margins(q, z)[0])
+        det_m, det_r = (float(v) for v in extended.dets(q, z))
         assert abs(det_m - expected) <= 1e-12 * max(1.0, abs(expected))
-        det_r = float(extended.margins(q, z)[1])
         np.testing.assert_allclose(det_r, -P.l3 * np.sin(theta3) * (P.l2 + P.l3 * np.cos(theta3)), atol=1e-14)
 
 
@@ -278,8 +275,8 @@ def test_extended_law_refuses_a_start_from_rest(robot, extended, circle):
     q0, _ = moving_start(robot)
     with pytest.raises(mm.SingularConfigurationError) as info:
         mm.simulate(robot, extended, circle, 1.0, q0, np.zeros(robot.nz))
-    assert info.value.condition == "det_Phi_m_ext" and info.value.time == 0.0
-    with pytest.raises(mm.SingularConfigurationError, match="det_Phi_m_ext"):
+    assert info.value.condition == "speed" and info.value.time == 0.0 and info.value.unit == "m/s"
+    with pytest.raises(mm.SingularConfigurationError, match="speed"):
         extended.torque(q0, np.zeros(robot.nz), np.zeros(4), *mm.desired_derivatives(circle)(0.0))
 
 
@@ -302,14 +299,15 @@ def rear_axle_reference(path_x, path_y, d=0.6):
 def test_preflight_flags_a_stop_with_its_time(extended):
     # straight line, decelerating: v(t) = 1 − 0.2 t by hand, |v| < 0.05 m/s from t = 4.75 s on
     reference = rear_axle_reference(lambda t: t - 0.1 * t**2, lambda t: 0 * t)
-    report = mm.steerable_preflight(extended, reference, 10.0, theta0=0.0, v_min=0.05)
+    report = mm.steerable_preflight(extended, reference, 10.0, theta0=0.0)  # speed threshold 0.05 m/s
     early = report.t < 4.5
     np.testing.assert_allclose(report.v[early], 1 - 0.2 * report.t[early], atol=1e-12)
     v = report.violation
-    assert v.condition == "v" and 4.75 <= v.time <= 4.76 + 1e-9 and abs(v.value) < 0.05
+    assert v.condition == "speed" and 4.75 <= v.time <= 4.76 + 1e-9 and abs(v.value) < 0.05
     with pytest.raises(mm.SingularConfigurationError) as info:
         report.raise_if_singular()
-    assert info.value.condition == "v" and info.value.time == pytest.approx(v.time)
+    assert info.value.condition == "speed" and info.value.time == pytest.approx(v.time)
+    assert "at rest" in str(info.value)
 
 
 def test_preflight_flags_the_steering_limit_with_its_time(extended, car):
@@ -335,6 +333,9 @@ def test_preflight_flags_the_steering_limit_with_its_time(extended, car):
     gentle = mm.steerable_preflight(extended, rear_axle_reference(lambda t: t, lambda t: 0.2 * ca.sin(t)),
                                     3.0, theta0=np.arctan(0.2))
     assert gentle.regular and np.abs(gentle.margins.det_Phi_m).min() > 0.5
+    # det Φ_m,ext along the reference is v x_p / (L cos² β) with x_p = 0.6 m
+    np.testing.assert_allclose(gentle.margins.det_Phi_m, gentle.v * 0.6 / (car.L * np.cos(gentle.beta) ** 2),
+                               rtol=1e-12)
 
 
 # -- the extended law in C -----------------------------------------------------------------------

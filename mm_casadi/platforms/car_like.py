@@ -107,6 +107,16 @@ class CarLikePlatform(Platform):
         return (det_Phi_m, "", "det Φ_m, identically zero for a world point y1: the steering rate "
                 "β̇ does not enter ẏ1, no static law exists (decouple with mm.ExtendedController)", 1e-3)
 
+    def extended_regularity_margins(self, point, eta):
+        """The extended law's condition ``det Φ_m,ext = v x_p / (L cos² β) ≠ 0`` for a world
+        point ``y1`` at platform coordinates ``point = (x_p, y_p)``, as two margins in physical
+        units: ``(name, margin, unit, meaning, default threshold)`` each (``cos β ≠ 0`` holds on
+        the platform's domain ``|β| < π/2``)."""
+        return [("speed", eta[0], "m/s", "speed v of the rear-axle midpoint: the extended law is "
+                 "singular at rest", 0.05),
+                ("platform", point[0], "m", "distance x_p of the output point ahead of the rear-axle "
+                 "line: it must stay on one side of it", 0.02)]
+
     @staticmethod
     def default_parameters() -> dict:
         return {f.name: f.default for f in fields(CarLikePlatform)}

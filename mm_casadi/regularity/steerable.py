@@ -9,13 +9,9 @@ import numpy as np
 from ..errors import SingularConfigurationError, SteeringLimitError
 from ..validation import as_positive
 from .preflight import PreflightReport, Violation, preflight
-from .sweeps import _sample_times
 from .zero_dynamics import zero_dynamics
 
-__all__ = ["SteerablePreflightReport", "steerable_preflight", "DEFAULT_V_MIN"]
-
-#: Default smallest admissible platform speed |v| [m/s] along a reference.
-DEFAULT_V_MIN = 0.05
+__all__ = ["SteerablePreflightReport", "steerable_preflight"]
 
 
 def _first_crossing(t, values, level):
@@ -48,10 +44,10 @@ class SteerablePreflightReport:
         Speed of the rear-axle midpoint [m/s], steering angle ``β = atan(L θ̇ / v)`` [rad] and
         its rate [rad/s] that the reference needs.
     margins : PreflightReport
-        Reach and the extended law's margins along the reference: ``det_Phi_m`` holds
-        ``det Φ_m,ext`` [m/s for the car], ``det_Phi_r`` the arm's.
-    v_min, beta_max : float
-        Smallest admissible |v| [m/s] and the steering stop [rad].
+        Reach and the extended law's conditions (``"speed"`` [m/s], ``"platform"`` [m], ``"arm"``)
+        at the reference states ``(q, z)``; its ``det_Phi_m`` holds ``det Φ_m,ext``.
+    beta_max : float
+        The steering stop [rad].
     x_p_crossing : float or None
         Time [s] at which the reference's x_p reaches the rear-axle line, if it does.
     model : str
@@ -64,31 +60,26 @@ class SteerablePreflightReport:
     beta: np.ndarray
     beta_dot: np.ndarray
     margins: PreflightReport
-    v_min: float
     beta_max: float
     x_p_crossing: float | None
     model: str = ""
 
     @property
     def violation(self) -> Violation | None:
-        """The earliest :class:`Violation`: ``"v"`` (|v| below ``v_min`` or v changes sign:
-        the platform comes to rest), ``"beta_max"`` (|β| beyond the stop, time interpolated),
-        ``"x_p"`` (the end-effector reference crosses the rear-axle line), or the reach and
-        determinant conditions of :attr:`margins`; ``None`` when the reference is regular."""
-        found = []
+        """The earliest :class:`Violation`: one of :attr:`margins` (``"speed"``: |v| below its
+        threshold or v changes sign, the platform comes to rest; ``"platform"``: the
+        end-effector reference reaches the rear-axle line; ``"arm"``; ``"unreachable"``), or
+        ``"beta_max"`` (|β| beyond the stop, time interpolated); ``None`` when regular."""
+        found = [] if self.margins.violation is None else [self.margins.violation]
         if self.x_p_crossing is not None:
-            found.append(Violation("x_p", self.x_p_crossing, 0.0))
-        ok = np.isfinite(self.v)
-        hit = _first_crossing(self.t[ok], self.v[ok], self.v_min)
-        if hit:
-            found.append(Violation("v", *hit))
-        over = np.flatnonzero(np.abs(self.beta[ok]) > self.beta_max)
+            found.append(Violation("platform", self.x_p_crossing, 0.0))
+        ok = np.isfinite(self.beta)
+        t, b = self.t[ok], np.abs(self.beta[ok])
+        over = np.flatnonzero(b > self.beta_max)
         if over.size:
-            k, t, b = over[0], self.t[ok], np.abs(self.beta[ok])
+            k = over[0]
             time = t[k] if k == 0 else t[k - 1] + (t[k] - t[k - 1]) * (self.beta_max - b[k - 1]) / (b[k] - b[k - 1])
             found.append(Violation("beta_max", float(time), float(self.beta[ok][k])))
-        if self.margins.violation is not None:
-            found.append(self.margins.violation)
         return min(found, key=lambda v: v.time) if found else None
 
     @property
@@ -101,8 +92,7 @@ class SteerablePreflightReport:
         Raises
         ------
         SingularConfigurationError
-            ``condition`` ``"v"`` (value: the speed, threshold ``v_min``), ``"x_p"``, or a
-            determinant of the extended law.
+            A condition of the extended law (named, with its meaning and unit).
         SteeringLimitError
             The reference needs ``|β| > beta_max``.
         UnreachableTargetError
@@ -113,10 +103,11 @@ class SteerablePreflightReport:
             return
         if v.condition == "beta_max":
             raise SteeringLimitError(v.value, self.beta_max, v.time, self.model)
-        if v.condition in ("v", "x_p"):
-            threshold = self.v_min if v.condition == "v" else self.margins.threshold
-            raise SingularConfigurationError(v.condition, v.value, threshold, v.time, self.model)
-        self.margins.raise_if_singular()
+        if v.condition == "unreachable":
+            self.margins.raise_if_singular()
+        c = next(c for c in self.margins.conditions if c.name == v.condition)
+        raise SingularConfigurationError(v.condition, v.value, self.margins.thresholds[v.condition], v.time,
+                                         self.model, c.meaning, c.unit)
 
 
 def _platform_motion(trajectory, L: float) -> ca.Function:
@@ -139,22 +130,22 @@ def _platform_motion(trajectory, L: float) -> ca.Function:
 
 
 def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 0.0,
-                        dt: float = 1e-2, v_min: float = DEFAULT_V_MIN, beta_max: float | None = None,
+                        dt: float = 1e-2, beta_max: float | None = None, q_r0=None,
                         branch: int = -1, raise_on_singular: bool = False) -> SteerablePreflightReport:
     """Check a reference for a steerable platform before simulating it.
 
     ``v`` and ``β`` are not outputs: along the reference they follow from the heading's zero
     dynamics (:func:`~mm_casadi.regularity.zero_dynamics`, with ``x_p`` measured from the rear
-    axle) and ``β = atan(L θ̇ / v)``. This integrates them and checks ``|v| ≥ v_min`` (the
-    extended law is singular at rest), ``|β| ≤ beta_max`` and, at the reference states, the
-    reach and the extended law's margins (:attr:`ExtendedController.margins`, functions of
-    ``(q, z)`` since ``det Φ_m,ext = v x_p / (L cos² β)`` depends on the speed).
+    axle) and ``β = atan(L θ̇ / v)``. This integrates them and evaluates, at the reference
+    states ``(q, z)``, the extended law's conditions (``controller.outputs.conditions``: the
+    speed, since ``det Φ_m,ext = v x_p / (L cos² β)`` depends on it, the distance from the
+    rear-axle line and the arm's), the reach, and ``|β| ≤ beta_max``.
 
     Parameters
     ----------
     controller : ExtendedController
         On a platform with wheelbase ``L`` and stop ``beta_max`` (:class:`CarLikePlatform`),
-        outputs ``(X, Y, x_p, y_p, z_p)``.
+        outputs ``(X, Y, x_p, y_p, z_p)``; its policy's thresholds apply.
     trajectory : DesiredTrajectory
     t_final : float
         Horizon [s].
@@ -162,12 +153,11 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
         Heading at t = 0 [rad].
     dt : float
         Largest sample time [s].
-    v_min : float
-        Smallest admissible |v| [m/s].
     beta_max : float, optional
         Steering stop [rad]; default the platform's.
-    branch : {-1, +1}
-        Arm inverse-kinematics branch (as :func:`~mm_casadi.regularity.preflight`).
+    q_r0, branch
+        The arm's joints at t = 0 (followed by Newton), or the RTR's closed-form branch (as
+        :func:`~mm_casadi.regularity.preflight`).
     raise_on_singular : bool
         Raise on the earliest violation (:meth:`SteerablePreflightReport.raise_if_singular`).
 
@@ -180,9 +170,9 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
     if outputs.labels != ("X", "Y", "x_p", "y_p", "z_p") or not hasattr(platform, "L"):
         raise ValueError(f"steerable_preflight needs a car-like platform and the outputs (X, Y, x_p, "
                          f"y_p, z_p), got {type(platform).__name__} and {outputs.labels}")
-    t_final, dt, v_min = (as_positive(n, v) for n, v in (("t_final", t_final), ("dt", dt), ("v_min", v_min)))
+    t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
     beta_max = as_positive("beta_max", platform.beta_max if beta_max is None else beta_max)
-    arm = preflight(outputs, trajectory, t_final, dt, controller.singularity_threshold, branch)
+    arm = preflight(outputs, trajectory, t_final, dt, controller.policy, q_r0, branch)
     t = arm.t
     n, x_p = t.size, trajectory(t)[0][:, 2]
     crossing = _first_crossing(t, x_p, 1e-12)
@@ -199,29 +189,37 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
     _, v, beta, beta_dot = (np.asarray(a, dtype=float).ravel()
                             for a in motion.map(t.size)(t[None, :], np.nan_to_num(theta)[None, :]))
     v, beta, beta_dot = (np.where(np.isfinite(theta), a, np.nan) for a in (v, beta, beta_dot))
-    # the reference state (pose x = y = 0: the margins do not depend on it), q̇_r = Φ_r⁻¹ ẏ2d
+    # the reference states (pose x = y = 0: the margins do not depend on it), q̇_r = Φ_r⁻¹ ẏ2d
     k, m = outputs.n_platform_outputs, robot.nz - len(robot.arm.joint_names)
     ok = arm.reachable & np.isfinite(theta)
     Q = np.zeros((ok.sum(), robot.nq))
-    Q[:, 2], Q[:, 3], Q[:, robot.n_platform:] = theta[ok], beta[ok], arm.joints[ok]
+    Q[:, platform.heading_index], Q[:, 3], Q[:, robot.n_platform:] = theta[ok], beta[ok], arm.joints[ok]
     Phi = np.asarray(outputs.functions["Phi"].map(Q.shape[0])(Q.T)).reshape(outputs.ny, -1, robot.nz)
     y2_dot = trajectory(t)[1][ok, k:]
     q_r_dot = np.array([np.linalg.lstsq(Phi[k:, i, m:], y2_dot[i], rcond=None)[0] for i in range(Q.shape[0])])
     Z = np.column_stack([v[ok], beta_dot[ok], q_r_dot.reshape(Q.shape[0], -1)])
-    det_m, det_r, Phi_ext = (np.asarray(a) for a in controller.margins.map(Q.shape[0])(Q.T, Z.T))
-    Phis = Phi_ext.reshape(outputs.ny, -1, robot.nz).transpose(1, 0, 2)
+    n_ok = Q.shape[0]
+    margins = np.asarray(outputs.functions["conditions"].map(n_ok)(Q.T, Z.T)).reshape(-1, n_ok)
+    det_m, det_r = (np.asarray(d).ravel() for d in controller.dets.map(n_ok)(Q.T, Z.T))
+    Phis = np.asarray(controller.decoupling_matrix.map(n_ok)(Q.T, Z.T)).reshape(outputs.ny, n_ok, -1)
+    Phis = Phis.transpose(1, 0, 2)
     finite = np.all(np.isfinite(Phis), axis=(1, 2))  # NaN where v = 0 exactly (β = atan(0/0))
-    sigma = np.full((Phis.shape[0], min(Phis.shape[1:])), np.nan)
-    sigma[finite] = np.linalg.svd(Phis[finite], compute_uv=False)
-    grids = {}
-    for name, values in (("det_Phi_m", det_m.ravel()), ("det_Phi_r", det_r.ravel()),
-                         ("sigma_min", sigma[:, -1] if sigma.size else np.empty(0))):
-        grids[name] = np.full(t.size, np.nan)
-        grids[name][ok] = values
-    margins = PreflightReport(t=t, targets=arm.targets, joints=arm.joints, reachable=arm.reachable,
-                              threshold=arm.threshold, branch=branch, model=robot.name, **grids)
+    sigma = np.full(n_ok, np.nan)
+    sigma[finite] = np.linalg.svd(Phis[finite], compute_uv=False)[:, -1] if finite.any() else []
+
+    def along(values):
+        full = np.full(t.size, np.nan)
+        full[ok] = values
+        return full
+
+    names = outputs.condition_names
+    report = PreflightReport(t=t, targets=arm.targets, joints=arm.joints, reachable=arm.reachable,
+                             det_Phi_m=along(det_m), det_Phi_r=along(det_r), sigma_min=along(sigma),
+                             margins={name: along(margins[i]) for i, name in enumerate(names)},
+                             thresholds=dict(zip(names, controller.thresholds)),
+                             conditions=outputs.conditions, model=robot.name)
     report = SteerablePreflightReport(t=t, theta=theta, theta_rate=theta_rate, v=v, beta=beta,
-                                      beta_dot=beta_dot, margins=margins, v_min=v_min, beta_max=beta_max,
+                                      beta_dot=beta_dot, margins=report, beta_max=beta_max,
                                       x_p_crossing=None if crossing is None else crossing[0],
                                       model=robot.name)
     if raise_on_singular:
