@@ -24,7 +24,7 @@ def desired_derivatives(trajectory) -> ca.Function:
     one more automatic derivative of its ``yd_ddot``)."""
     t = trajectory.t
     yd, yd_dot, yd_ddot = trajectory.function(t)
-    return ca.Function(f"{trajectory.name}_3", [t], [yd, yd_dot, yd_ddot, ca.densify(ca.jacobian(yd_ddot, t))],
+    return ca.Function(f"{trajectory.name}_derivatives", [t], [yd, yd_dot, yd_ddot, ca.densify(ca.jacobian(yd_ddot, t))],
                        ["t"], ["yd", "yd_dot", "yd_ddot", "yd_dddot"])
 
 
