@@ -7,9 +7,8 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SingularConfigurationError, SteeringLimitError
-from ..validation import as_positive
+from ..validation import as_positive, as_vector
 from .preflight import PreflightReport, Violation, preflight
-from .zero_dynamics import zero_dynamics
 
 __all__ = ["SteerablePreflightReport", "steerable_preflight"]
 
@@ -111,7 +110,7 @@ class SteerablePreflightReport:
 
 
 def _platform_motion(trajectory, L: float) -> ca.Function:
-    """``(t, θ) -> (θ̇, v, β, β̇)`` under perfect tracking of ``y = (X, Y, x_p, y_p, z_p)``.
+    """``(t, θ) -> (θ̇, ∂θ̇/∂θ, v, β, β̇)`` under perfect tracking of ``y = (X, Y, x_p, y_p, z_p)``.
 
     The rear axle does not slip sideways, so with the end-effector at ``(x_p, y_p)`` in the
     frame of the rear-axle midpoint, ``θ̇ = (−sin θ Ẋ + cos θ Ẏ − ẏ_p) / x_p`` (the unicycle's
@@ -125,8 +124,9 @@ def _platform_motion(trajectory, L: float) -> ca.Function:
     v = c * yd_dot[0] + s * yd_dot[1] + theta_dot * yd[3] - yd_dot[2]
     beta = ca.atan(L * theta_dot / v)
     beta_dot = ca.jacobian(beta, t) + ca.jacobian(beta, theta) * theta_dot
-    return ca.Function("platform_motion", [t, theta], [theta_dot, v, beta, beta_dot],
-                       ["t", "theta"], ["theta_dot", "v", "beta", "beta_dot"])
+    return ca.Function("platform_motion", [t, theta], [theta_dot, ca.jacobian(theta_dot, theta), v, beta,
+                                                       beta_dot],
+                       ["t", "theta"], ["theta_dot", "theta_rate", "v", "beta", "beta_dot"])
 
 
 def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 0.0,
@@ -135,8 +135,10 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
     """Check a reference for a steerable platform before simulating it.
 
     ``v`` and ``β`` are not outputs: along the reference they follow from the heading's zero
-    dynamics (:func:`~mm_casadi.regularity.zero_dynamics`, with ``x_p`` measured from the rear
-    axle) and ``β = atan(L θ̇ / v)``. This integrates them and evaluates, at the reference
+    dynamics (the unicycle's ``θ̇ = (−sin θ Ẋ_d + cos θ Ẏ_d − ẏ_pd)/x_pd`` with ``x_p`` measured
+    from the rear axle; the general :func:`~mm_casadi.regularity.zero_dynamics` needs an
+    invertible Φ, which the car's outputs do not have) and ``β = atan(L θ̇ / v)``. This
+    integrates the heading by CVODES and evaluates, at the reference
     states ``(q, z)``, the extended law's conditions (``controller.outputs.conditions``: the
     speed, since ``det Φ_m,ext = v x_p / (L cos² β)`` depends on it, the distance from the
     rear-axle line and the arm's), the reach, and ``|β| ≤ beta_max``.
@@ -178,17 +180,19 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
     crossing = _first_crossing(t, x_p, 1e-12)
     if crossing is not None:  # the heading is undefined on the rear-axle line: stop before it
         n = int(np.searchsorted(t, crossing[0], side="left"))
-    theta = np.full(t.size, np.nan)
-    theta_rate = np.full(t.size, np.nan)
-    if n >= 2:
-        heading = zero_dynamics(trajectory, t[n - 1], theta0, dt=t[1] - t[0])
-        theta[:n], theta_rate[:n] = heading.theta, heading.dtheta_dot_dtheta
-    elif n == 1:
-        theta[0] = theta0
     motion = _platform_motion(trajectory, platform.L)
-    _, v, beta, beta_dot = (np.asarray(a, dtype=float).ravel()
-                            for a in motion.map(t.size)(t[None, :], np.nan_to_num(theta)[None, :]))
-    v, beta, beta_dot = (np.where(np.isfinite(theta), a, np.nan) for a in (v, beta, beta_dot))
+    theta = np.full(t.size, np.nan)
+    theta[0] = float(as_vector("theta0", [theta0], 1)[0])
+    if n >= 2:
+        heading = ca.SX.sym("theta")
+        F = ca.integrator(f"{robot.name}_heading", "cvodes",
+                          {"t": trajectory.t, "x": heading, "ode": motion(trajectory.t, heading)[0]},
+                          0.0, t[1:n], {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 100000})
+        theta[1:n] = np.asarray(F(x0=theta[0])["xf"]).ravel()
+    _, theta_rate, v, beta, beta_dot = (np.asarray(a, dtype=float).ravel()
+                                        for a in motion.map(t.size)(t[None, :], np.nan_to_num(theta)[None, :]))
+    theta_rate, v, beta, beta_dot = (np.where(np.isfinite(theta), a, np.nan)
+                                     for a in (theta_rate, v, beta, beta_dot))
     # the reference states (pose x = y = 0: the margins do not depend on it), q̇_r = Φ_r⁻¹ ẏ2d
     k, m = outputs.n_platform_outputs, robot.nz - len(robot.arm.joint_names)
     ok = arm.reachable & np.isfinite(theta)
