@@ -117,6 +117,12 @@ class CarLikePlatform(Platform):
                 ("platform", point[0], "m", "distance x_p of the output point ahead of the rear-axle "
                  "line: it must stay on one side of it", 0.02)]
 
+    def footprint(self):
+        """Chassis outline (0.1 m overhangs), then the rear axle drawn across it (x_p = 0)."""
+        L, b = self.L, max(self.b, self.b_f)
+        box = [[-0.1, -b], [L + 0.1, -b], [L + 0.1, b], [-0.1, b], [-0.1, -b]]
+        return np.array(box + [[0, -b], [0, b]])
+
     @staticmethod
     def default_parameters() -> dict:
         return {f.name: f.default for f in fields(CarLikePlatform)}
