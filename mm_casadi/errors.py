@@ -2,7 +2,7 @@
 
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
            "NonFiniteResultError", "LibraryError", "TorqueLimitError", "StructurallySingularError", "ModelError",
-           "OutputSpecificationError"]
+           "OutputSpecificationError", "SteeringLimitError"]
 
 
 class MMCasadiError(Exception):
@@ -104,3 +104,23 @@ class TorqueLimitError(MMCasadiError, ValueError):
         where = f" at t = {time:.6g} s" if time is not None else ""
         who = f"{model}: " if model else ""
         super().__init__(f"{who}torque limit{where}: |{actuator}| = {abs(value):.4g} > {limit:.4g}")
+
+
+class SteeringLimitError(MMCasadiError, ValueError):
+    """A reference needs a steering angle beyond the platform's stop, ``|β| > β_max``.
+
+    Attributes
+    ----------
+    condition : str
+        Always ``"beta_max"``.
+    value, limit : float
+        The steering angle needed and the stop [rad].
+    time : float
+        First time it is needed [s].
+    """
+
+    def __init__(self, value: float, limit: float, time: float, model: str = ""):
+        self.condition, self.value, self.limit, self.time = "beta_max", float(value), float(limit), float(time)
+        who = f"{model}: " if model else ""
+        super().__init__(f"{who}the reference needs a steering angle |β| = {abs(value):.4g} rad beyond "
+                         f"the stop beta_max = {limit:.4g} rad at t = {time:.6g} s")
