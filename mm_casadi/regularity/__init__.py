@@ -6,9 +6,10 @@ One module per concept: :mod:`.results` (``SweepResult``), :mod:`.sweeps`, :mod:
 from .chunks import DEFAULT_CHUNK_SIZE
 from .preflight import PreflightReport, Violation, preflight
 from .results import MARGINS, SweepResult
+from .steerable import SteerablePreflightReport, steerable_preflight
 from .sweeps import sweep_joint_space, sweep_platform_frame
 from .zero_dynamics import ZeroDynamics, mirrored_trajectory, zero_dynamics
 
 __all__ = ["SweepResult", "MARGINS", "sweep_joint_space", "sweep_platform_frame", "PreflightReport",
            "Violation", "preflight", "ZeroDynamics", "zero_dynamics", "mirrored_trajectory",
-           "DEFAULT_CHUNK_SIZE"]
+           "DEFAULT_CHUNK_SIZE", "steerable_preflight", "SteerablePreflightReport"]
