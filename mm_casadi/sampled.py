@@ -88,20 +88,32 @@ def _law(controller):
     return lambda q, z, yd, yd_dot, yd_ddot: controller.law_with_gains(q, z, yd, yd_dot, yd_ddot, *gains)
 
 
+def _law_at(controller, trajectory, q, z, c, t):
+    """``(u, margins, ċ)`` of the controller at a sample: its law, the margins it checks, and the
+    rate of its own state (empty for a controller without one)."""
+    if getattr(controller, "n_state", 0):
+        u, c_dot = controller.feedback(q, z, c, t, trajectory)
+        return u, controller.outputs.functions["conditions"](q, z), c_dot
+    u, margins = _law(controller)(q, z, *trajectory.function(t))
+    return u, margins, ca.MX(0, 1)
+
+
 def _period_function(plant, controller, trajectory, period, substeps, h, delay, alpha, u_max,
                      method, rtol, atol) -> ca.Function:
     """One control period ``(x, B, t, noise) -> (x_next, B_next, X, u, margins)``.
 
-    ``B`` (nz × max(delay, 1)) holds the inputs already computed: with a delay, those that
-    act on the next ``delay`` periods (first column first); without, the previous input.
-    ``X`` (nx × substeps) are the plant states at the start of each step of the period, ``u``
-    the input applied over it, ``margins`` those of the state the law was evaluated at.
+    ``x = (q, z, c)``: the plant's state, then the controller's own (updated once per period,
+    ``c ← c + T_s ċ``, and held in between). ``B`` (nz × max(delay, 1)) holds the inputs
+    already computed: with a delay, those that act on the next ``delay`` periods (first column
+    first); without, the previous input. ``X`` are the states at the start of each of the
+    ``substeps`` steps of the period, ``u`` the input applied over it, ``margins`` those of the
+    state the law was evaluated at.
     """
     nq, nz = plant.nq, plant.nz
-    nx = nq + nz
-    x, t, noise = ca.MX.sym("x", nx), ca.MX.sym("t"), ca.MX.sym("noise", nx)
+    nx, nc = nq + nz, getattr(controller, "n_state", 0)
+    x, t, noise = ca.MX.sym("x", nx + nc), ca.MX.sym("t"), ca.MX.sym("noise", nx + nc)
     B = ca.MX.sym("B", nz, max(delay, 1))
-    x_eval, t_eval = x + noise, t
+    x_eval, t_eval = x[:nx] + noise[:nx], t
     if alpha:  # the model's prediction of the state where the new input starts acting
         full = _held_flow(controller.robot, h, substeps)
         for j in range(delay):
@@ -110,20 +122,22 @@ def _period_function(plant, controller, trajectory, period, substeps, h, delay, 
         part = _held_flow(controller.robot, alpha * period / n, n)
         x_eval = part(x_eval, B[:, -1])[:, -1]
         t_eval = t + (delay + alpha) * period
-    u_new, margins = _law(controller)(x_eval[:nq], x_eval[nq:], *trajectory.function(t_eval))
+    u_new, margins, c_dot = _law_at(controller, trajectory, x_eval[:nq], x_eval[nq:], x[nx:], t_eval)
     if u_max is not None:
         u_new = ca.fmin(ca.fmax(u_new, -ca.DM(u_max)), ca.DM(u_max))
     applied = u_new if delay == 0 else B[:, 0]
-    X = _held_flow(plant, h, substeps, method, rtol, atol)(x, applied)
+    X = _held_flow(plant, h, substeps, method, rtol, atol)(x[:nx], applied)
+    c = ca.repmat(x[nx:], 1, substeps)
+    x_next = ca.vertcat(X[:, -1], x[nx:] + period * c_dot)
     B_next = u_new if delay == 0 else ca.horzcat(B[:, 1:], u_new)
     return ca.Function("sampled_period", [x, B, t, noise],
-                       [X[:, -1], B_next, ca.horzcat(x, X[:, :-1]), applied, margins],
+                       [x_next, B_next, ca.vertcat(ca.horzcat(x[:nx], X[:, :-1]), c), applied, margins],
                        ["x", "B", "t", "noise"], ["x_next", "B_next", "X", "u", "margins"])
 
 
 def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_period, delay=0,
                      predictor=None, method="rk4", dt=1e-3, rtol=1e-12, atol=1e-12, chunk=250,
-                     u_max=None, noise_std=None, seed=0, preflight=True):
+                     u_max=None, noise_std=None, seed=0, preflight=True, state0=None):
     """Sampled-data closed loop: the law once per ``control_period``, held (zero-order hold).
 
     Called by :func:`mm_casadi.simulate` when it gets ``control_period``; the arguments not
@@ -131,7 +145,10 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
     state (plus noise, drawn once per sample), evaluates the law with ``y_d(t_k)`` and the
     input starts acting ``delay`` periods later; until the first computed input arrives, the
     law at the initial state is held. The plant is integrated between samples in steps
-    ``h = min(dt, T_s)`` (RK4, or CVODES reporting every ``h``); outputs every ``dt``.
+    ``h = min(dt, T_s)`` (RK4, or CVODES reporting every ``h``); outputs every ``dt``. A
+    controller with a state of its own (``controller.n_state``, e.g. the integrators of an
+    :class:`ExtendedController`, starting from ``state0``) updates it once per period,
+    ``c ← c + T_s ċ``, as a digital controller does.
 
     Parameters
     ----------
@@ -167,22 +184,24 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
         raise ValueError(f"trajectory has {trajectory.ny} outputs, controller expects {controller.outputs.ny}")
     if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
         raise ValueError("plant and controller model have different state sizes")
-    nq, nz = plant.nq, plant.nz
+    nq, nz, nc = plant.nq, plant.nz, getattr(controller, "n_state", 0)
     nx = nq + nz
-    x0 = np.concatenate([as_vector("q0", q0, nq), as_vector("z0", z0, nz)])
+    x0 = np.concatenate([as_vector("q0", q0, nq), as_vector("z0", z0, nz),
+                         np.zeros(nc) if state0 is None else as_vector("state0", state0, nc)])
     u_max = None if u_max is None else as_gains("u_max", u_max, nz)
     limits = controller.policy.limits(nz)
     if limits is not None and controller.policy.on_torque_limit == "saturate":
         u_max = limits if u_max is None else np.minimum(u_max, limits)
     refuse = limits if limits is not None and controller.policy.on_torque_limit == "refuse" else None
-    noise = np.random.default_rng(seed).normal(size=(n_periods + 1, nx)) * _noise_std(noise_std, nx)
+    noise = np.random.default_rng(seed).normal(size=(n_periods + 1, nx + nc))
+    noise *= np.r_[_noise_std(noise_std, nx), np.zeros(nc)]  # the controller's own state is not measured
     thresholds, conditions = controller.thresholds, controller.outputs.functions["conditions"]
 
     def margins_of(X):
         """Margins (N, n_c) of the controller's model at states X (nx, N), NaN where not finite."""
         finite = np.all(np.isfinite(X), axis=0)
         Xf = np.where(finite, X, 0.0)
-        M = np.asarray(conditions.map(X.shape[1])(Xf[:nq], Xf[nq:])).T.reshape(X.shape[1], -1)
+        M = np.asarray(conditions.map(X.shape[1])(Xf[:nq], Xf[nq:nx])).T.reshape(X.shape[1], -1)
         M[~finite] = np.nan
         return M
 
@@ -190,7 +209,9 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
     hit = first_singular(start, thresholds)
     if hit is not None:
         raise controller.singular_error(hit[1], start[hit[1]], 0.0)
-    if preflight:
+    if preflight and hasattr(controller, "preflight"):  # a controller with its own task check
+        controller.preflight(trajectory, t_final, x0[:nq])
+    elif preflight:
         from .regularity.preflight import preflight as check_trajectory
 
         check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:nq],
@@ -230,7 +251,8 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
             stops.append((i, SingularityEvent("torque_limit", float(times[i]), float(U[a, i]), str(error))))
         return min(stops, key=lambda stop: stop[0]) if stops else None  # ties: the first found
 
-    u0 = _law(controller)(x0[:nq] + noise[0, :nq], x0[nq:] + noise[0, nq:], *trajectory(0.0))[0]
+    measured = x0[:nx] + noise[0, :nx]
+    u0 = _law_at(controller, trajectory, measured[:nq], measured[nq:], x0[nx:], 0.0)[0]
     B = np.tile(np.asarray(u0, dtype=float), (1, max(delay, 1)))
     if u_max is not None:
         B = np.clip(B, -u_max[:, None], u_max[:, None])
@@ -251,7 +273,7 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
             break
         x_next, B_next, X, U, M_law = (np.asarray(v, dtype=float) for v in out)
         limit = n_steps + 1 - done * substeps  # steps beyond t_final (of the last period) go
-        X = X.reshape(nx, k * substeps)[:, :limit]
+        X = X.reshape(nx + nc, k * substeps)[:, :limit]
         U = np.repeat(U.reshape(nz, k), substeps, axis=1)[:, :limit]
         M_law = M_law.reshape(-1, k).T[:len(range(0, X.shape[1], substeps))]
         stop = first_stop(X, U, M_law, done * substeps, previous)

@@ -15,8 +15,11 @@ __all__ = ["simulate", "closed_loop", "rk4_step", "result_from_states"]
 def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
     """``(t, x, noise) -> (ẋ, u)``: ``plant`` under ``controller`` tracking ``trajectory``.
 
-    ``x = (q, z)`` is the plant's state; the controller sees ``x + noise`` (measurement
-    noise) and its input is clipped to ``±u_max`` when given (torque saturation). An MX
+    ``x = (q, z)`` is the plant's state, followed by the controller's own state when it has one
+    (``controller.n_state > 0``, e.g. the integrators of an :class:`ExtendedController`, whose
+    ``feedback(q, z, state, t, trajectory) -> (u, state_dot)`` is then used); the controller
+    sees ``(q, z) + noise`` (measurement noise) and its input is clipped to ``±u_max`` when
+    given (torque saturation). An MX
     Function that *calls* the controller's law, the plant's forward dynamics and the desired
     trajectory, so generated C holds each of them once; ``.expand()`` inlines them into one SX
     graph for fast evaluation in Python.
@@ -26,15 +29,19 @@ def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
                          f"{controller.outputs.ny}")
     if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
         raise ValueError("plant and controller model have different state sizes")
-    nx = plant.nq + plant.nz
-    t, x, noise = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("noise", nx)
+    nx, nc = plant.nq + plant.nz, getattr(controller, "n_state", 0)
+    t, x, noise = ca.MX.sym("t"), ca.MX.sym("x", nx + nc), ca.MX.sym("noise", nx + nc)
     measured = x + noise
-    gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
-    u = controller.law_with_gains(measured[:plant.nq], measured[plant.nq:], *trajectory.function(t), *gains)[0]
+    q, z = measured[:plant.nq], measured[plant.nq:nx]
+    if nc:  # a controller with a state of its own (not measured: noise on it is ignored)
+        u, c_dot = controller.feedback(q, z, x[nx:], t, trajectory)
+    else:
+        gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
+        u, c_dot = controller.law_with_gains(q, z, *trajectory.function(t), *gains)[0], ca.MX(0, 1)
     if u_max is not None:
         u = ca.fmin(ca.fmax(u, -ca.DM(u_max)), ca.DM(u_max))
-    qdot, zdot = plant.dynamics.forward(x[:plant.nq], x[plant.nq:], u)
-    return ca.Function(f"{plant.name}_closed_loop", [t, x, noise], [ca.vertcat(qdot, zdot), u],
+    qdot, zdot = plant.dynamics.forward(x[:plant.nq], x[plant.nq:nx], u)
+    return ca.Function(f"{plant.name}_closed_loop", [t, x, noise], [ca.vertcat(qdot, zdot, c_dot), u],
                        ["t", "x", "noise"], ["xdot", "u"])
 
 
@@ -89,7 +96,7 @@ def _noise_std(noise_std, nx):
 def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvodes",
              dt: float = 1e-3, rtol: float = 1e-12, atol: float = 1e-12,
              chunk: int = 250, u_max=None, noise_std=None, seed=0,
-             preflight: bool = True, control_period=None, delay: int = 0,
+             preflight: bool = True, state0=None, control_period=None, delay: int = 0,
              predictor=None) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory`` from ``(q0, z0)``.
 
@@ -119,7 +126,10 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         Seed of the noise generator (results are reproducible).
     preflight : bool
         First check that the desired trajectory stays reachable and regular from the start's
-        arm configuration (:func:`mm_casadi.regularity.preflight`), and refuse it if not.
+        arm configuration (:func:`mm_casadi.regularity.preflight`, or the controller's own
+        ``preflight(trajectory, t_final, q0)`` when it has one), and refuse it if not.
+    state0 : array_like, optional
+        Initial state of a controller that has one (``controller.n_state``); default zeros.
     control_period, delay, predictor : optional
         Sampled-data control: the law once per ``control_period`` [s], held, acting
         ``delay`` samples late, optionally at a predicted state
@@ -144,7 +154,8 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     if control_period is not None:
         from .sampled import simulate_sampled
         return simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_period, delay,
-                                predictor, method, dt, rtol, atol, chunk, u_max, noise_std, seed, preflight)
+                                predictor, method, dt, rtol, atol, chunk, u_max, noise_std, seed, preflight,
+                                state0)
     if delay or predictor is not None:
         raise ValueError("delay and predictor need a control_period")
     t_final, dt, n_steps = as_steps(t_final, dt)
@@ -153,12 +164,15 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         raise ValueError(f"method must be 'cvodes' or 'rk4', got {method!r}")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
-    x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz)])
+    nc = getattr(controller, "n_state", 0)
+    x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz),
+                         np.zeros(nc) if state0 is None else as_vector("state0", state0, nc)])
     u_max = None if u_max is None else as_gains("u_max", u_max, plant.nz)
     if noise_std is not None and method != "rk4":
         raise ValueError("noise_std needs method='rk4': the noise is a sampled, piecewise-constant signal")
-    nx = plant.nq + plant.nz
-    noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx)) * _noise_std(noise_std, nx)
+    nx = plant.nq + plant.nz + nc
+    noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx))
+    noise *= np.r_[_noise_std(noise_std, plant.nq + plant.nz), np.zeros(nc)]
     limits = controller.policy.limits(plant.nz)
     if limits is not None and controller.policy.on_torque_limit == "saturate":
         u_max = limits if u_max is None else np.minimum(u_max, limits)
@@ -177,7 +191,8 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         """Margins (N, n_c) of the controller's model at states X (nx, N), NaN where not finite."""
         finite = np.all(np.isfinite(X), axis=0)
         Xf = np.where(finite, X, 0.0)
-        M = np.asarray(conditions.map(X.shape[1])(Xf[:plant.nq], Xf[plant.nq:])).T.reshape(X.shape[1], -1)
+        M = np.asarray(conditions.map(X.shape[1])(Xf[:plant.nq], Xf[plant.nq:plant.nq + plant.nz]))
+        M = M.T.reshape(X.shape[1], -1)
         M[~finite] = np.nan
         return M
 
@@ -230,7 +245,9 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     hit = first_singular(start, thresholds)
     if hit is not None:
         raise controller.singular_error(hit[1], start[hit[1]], 0.0)
-    if preflight:
+    if preflight and hasattr(controller, "preflight"):  # a controller with its own task check
+        controller.preflight(trajectory, t_final, x0[:plant.nq])
+    elif preflight:
         from .regularity.preflight import preflight as check_trajectory
 
         check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:plant.nq],
@@ -278,18 +295,24 @@ def _failure_event(controller, plant, t_fail, margins, exc) -> SingularityEvent:
 
 
 def result_from_states(plant, controller, trajectory, t, X, method, event=None, u=None) -> SimulationResult:
-    """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz); the
-    inputs ``u`` (N, nz) default to the controller's law at the exact states."""
-    n = X.shape[0]
-    q, z = X[:, :plant.nq], X[:, plant.nq:]
+    """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz, then the
+    controller's own state if it has one); the inputs ``u`` (N, nz) default to the controller's
+    law at the exact states (a controller with a state needs them given)."""
+    n, nx, nc = X.shape[0], plant.nq + plant.nz, getattr(controller, "n_state", 0)
+    q, z = X[:, :plant.nq], X[:, plant.nq:nx]
     outputs = controller.outputs
     plant_outputs = outputs if plant is controller.robot else outputs.rebuild(plant)
     yd, yd_dot, yd_ddot = trajectory(t)
     y = np.asarray(plant_outputs.functions["y"].map(n)(q.T)).T
     det_m, det_r, Phi = plant_outputs.functions["margins"].map(n)(q.T)
     y_dot = np.einsum("inj,nj->ni", np.asarray(Phi).reshape(outputs.ny, n, plant.nz), z)
-    if plant is not controller.robot:  # margins of the controller's model, which decide the law
+    if nc:  # its law's determinants depend on (q, z), on the controller's model
+        det_m, det_r = controller.dets.map(n)(q.T, z.T)
+    elif plant is not controller.robot:  # margins of the controller's model, which decide the law
         det_m, det_r = outputs.functions["dets"].map(n)(q.T)
     if u is None:
+        if nc:
+            raise ValueError("result_from_states needs the applied inputs u for a controller with a state")
         u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
-    return SimulationResult.assemble(plant, t, X, y, y_dot, yd, yd_dot, u, det_m, det_r, method, event)
+    return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, yd, yd_dot, u, det_m, det_r, method,
+                                     event, controller_state=X[:, nx:] if nc else None)

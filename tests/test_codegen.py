@@ -21,11 +21,6 @@ SRC = REPO / "codegen"
 
 
 @pytest.fixture(scope="module")
-def build_dir(tmp_path_factory):
-    return tmp_path_factory.mktemp("builds")
-
-
-@pytest.fixture(scope="module")
 def scenario():
     return mm.paper_scenario()
 
