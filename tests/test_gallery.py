@@ -306,12 +306,12 @@ def test_a_structurally_singular_output_choice_is_refused_naming_the_input():
 def test_another_robot_compiles_beside_the_papers(build_dir):
     s = mm.rrr_unicycle_scenario()
     paper = mm.paper_scenario()
-    cc = mm.compile_controller(s.controller, s.trajectory, build_dir=build_dir, t_final=1.0)
-    cp = mm.compile_controller(paper.controller, paper.trajectory, build_dir=build_dir, t_final=1.0)
+    cc = mm.compile_controller(s.controller, s.trajectory, build_dir=build_dir)
+    cp = mm.compile_controller(paper.controller, paper.trajectory, build_dir=build_dir)
     assert cc.library.path != cp.library.path and cc.name == "rrr_unicycle"
     yd = s.trajectory(0.3)
     np.testing.assert_allclose(cc.torque(s.q0, s.z0, *yd), s.controller.torque(s.q0, s.z0, *yd), rtol=1e-10)
-    run = cc.simulate(s.q0, s.z0)
+    run = cc.simulate(s.q0, s.z0, t_final=1.0)
     assert run.completed and np.abs(run.e - run.closed_form(s.controller.Kp, s.controller.Kd)).max() < 1e-7
 
 
