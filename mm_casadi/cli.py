@@ -22,7 +22,7 @@ def _simulate(args) -> int:
     from .paper import paper_scenario
 
     scenario = paper_scenario(Kp=args.kp, Kd=args.kd, t_final=args.t_final)
-    result = scenario.run(method=args.method, dt=args.dt)
+    result = scenario.run(method=args.method, dt=args.dt, preflight=not args.no_preflight)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.to_csv(out / "trajectory.csv")
@@ -111,6 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes")
     sim.add_argument("--dt", type=float, default=1e-3, help="sample time and RK4 step [s]")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sim.add_argument("--no-preflight", action="store_true",
+                     help="skip the pre-flight of the task and of the closed-form transient")
     sim.set_defaults(run=_simulate)
     gen = sub.add_parser("codegen", help="write the C code of the paper's controller")
     gen.add_argument("--out", required=True, help="output directory (codegen/ in the repository)")

@@ -12,7 +12,19 @@ from .margins import RegularityPolicy, first_singular
 from .outputs import OutputMap
 from .validation import as_gains, as_vector
 
-__all__ = ["DecouplingController", "closed_form_error"]
+__all__ = ["DecouplingController", "closed_form_error", "error_poles", "OvershootWarning"]
+
+
+class OvershootWarning(UserWarning):
+    """Gains whose error dynamics have complex poles (``K_d² < 4 K_p``): the errors overshoot."""
+
+
+def error_poles(Kp, Kd) -> np.ndarray:
+    """Poles of ``ë + K_d ė + K_p e = 0`` per output, shape (ny, 2) complex [1/s]."""
+    Kp, Kd = np.broadcast_arrays(np.atleast_1d(np.asarray(Kp, float)), np.atleast_1d(np.asarray(Kd, float)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        root = np.sqrt((Kd**2 / 4 - Kp).astype(complex))
+    return np.stack([-Kd / 2 + root, -Kd / 2 - root], axis=1)
 
 
 @dataclass(frozen=True)

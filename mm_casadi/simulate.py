@@ -1,9 +1,12 @@
 """Closed-loop simulation on the same SX graphs: CasADi's variable-step CVODES or fixed-step RK4."""
 from __future__ import annotations
 
+import warnings
+
 import casadi as ca
 import numpy as np
 
+from .control import OvershootWarning, error_poles
 from .errors import TorqueLimitError
 from .margins import first_singular
 from .results import SimulationResult, SingularityEvent
@@ -184,13 +187,40 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         M[~finite] = np.nan
         return M
 
-    def first_event(X, times, previous):
+    def unresolved_step(X, times, x_previous):
+        """Index and event of the first fixed step that did not resolve the motion, if any.
+
+        A step ``x_k`` that differs from the explicit Euler prediction ``x_{k−1} + dt ẋ_{k−1}`` by
+        more than 100 Euler increments: a resolved step stays within a few (at most 1.2 for a
+        normal linear mode, however fast; ~4 measured for the paper's robot at K_p = 10⁶,
+        K_d = 2000, |λ| dt = 1), so it flags a step that jumped across a singular set (RK4 has no
+        error control; e.g. θ3 leaping 7.6 rad in 1 ms and landing on a regular value: 2,760)."""
+        start = np.column_stack([x_previous, X[:, :-1]])
+        rates = np.asarray(loop.map(X.shape[1])(times[None, :] - dt, start, noise[done:done + X.shape[1]].T)[0])
+        n = plant.nq + plant.nz
+        step = dt * np.abs(rates[:n]).max(axis=0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            miss = np.abs(X[:n] - start[:n] - dt * rates[:n]).max(axis=0)
+            bad = ~(miss <= _UNRESOLVED * step + 1e-12 * (1 + np.abs(start[:n]).max(axis=0)))
+        if not bad.any():
+            return None
+        i = int(np.argmax(bad))
+        why = RuntimeError(f"the fixed step dt = {dt:g} s did not resolve the motion at t = {times[i]:.6g} s "
+                           f"(|x − (x_prev + dt ẋ)| = {miss[i]:.3g} > {_UNRESOLVED:g} dt |ẋ| = {_UNRESOLVED * step[i]:.3g})")
+        return i, _failure_event(controller, plant, float(times[i]), margins_of(start[:, i:i + 1])[0], why)
+
+    def first_event(X, times, previous, x_previous):
         """Index and event of the first non-finite or singular sample of ``X``, if any: a margin
-        below its threshold, or one that changed sign since the previous sample (the motion
-        crossed a singular set between two samples, however fast)."""
+        below its threshold, one that changed sign since the previous sample (the motion crossed
+        a singular set between two samples, however fast), or a fixed step that did not resolve
+        the motion."""
         M = margins_of(X)
         finite = np.all(np.isfinite(X), axis=0)
         events = []
+        if method == "rk4":
+            jump = unresolved_step(X, times, x_previous)
+            if jump is not None:
+                events.append(jump)
         if not finite.all():
             i = int(np.argmin(finite))
             events.append((i, SingularityEvent("integrator_failure", float(times[i]), float("nan"),
@@ -236,15 +266,19 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     if preflight and hasattr(controller, "preflight"):  # a controller with its own task check
         controller.preflight(trajectory, t_final, x0[:plant.nq])
     elif preflight:
-        from .regularity.preflight import preflight as check_trajectory
+        from .regularity.preflight import preflight as check_trajectory, preflight_transient
 
+        _check_gains(controller, method, dt)
         check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:plant.nq],
                          policy=controller.policy, raise_on_singular=True)
+        preflight_transient(controller, trajectory, t_final, x0[:plant.nq], x0[plant.nq:plant.nq + plant.nz],
+                            raise_on_singular=True)
     states, event, done, previous = [x0[:, None]], None, 0, start
     while done < n_steps and event is None:
         k = min(chunk, n_steps - done)
         X, event = integrate(k)
-        hit = first_event(X, dt * np.arange(done + 1, done + X.shape[1] + 1), previous) if X.shape[1] else None
+        hit = first_event(X, dt * np.arange(done + 1, done + X.shape[1] + 1), previous,
+                          states[-1][:, -1]) if X.shape[1] else None
         if hit:
             i, event = hit
             X = X[:, :i]
@@ -266,6 +300,28 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     return result_from_states(plant, controller, trajectory, t, X, method, event, u)
 
 
+#: A fixed step is unresolved when it misses the Euler prediction by this many Euler increments.
+_UNRESOLVED = 100.0
+
+#: |λ| dt beyond which classical RK4 is unstable on the error poles (real axis −2.785, imaginary ±2.83).
+_RK4_STABILITY = 2.78
+
+
+def _check_gains(controller, method: str, dt: float) -> None:
+    """Warn about overshooting error dynamics; refuse an RK4 step the error poles make unstable."""
+    poles = error_poles(controller.Kp, controller.Kd)
+    complex_ = np.flatnonzero(np.abs(poles[:, 0].imag) > 0)
+    if complex_.size:
+        labels = ", ".join(controller.outputs.labels[i] for i in complex_)
+        warnings.warn(f"{controller.robot.name}: K_d² < 4 K_p for {labels}: the error dynamics have complex "
+                      "poles and overshoot (the paper asks for gains without overshoot)", OvershootWarning,
+                      stacklevel=3)
+    fastest = float(np.abs(poles).max())
+    if method == "rk4" and fastest * dt > _RK4_STABILITY:
+        raise ValueError(f"dt = {dt:g} s is too long for RK4 on these gains: the fastest error pole "
+                         f"|λ| = {fastest:.4g} 1/s needs |λ| dt ≤ {_RK4_STABILITY} (dt ≤ {_RK4_STABILITY / fastest:.3g} s)")
+
+
 def _failure_event(controller, plant, t_fail, margins, exc) -> SingularityEvent:
     """An integrator failure, attributed to the condition nearest its threshold when one is
     within 10× of it (the motion ran into that singular set), with the solver's whole message."""
@@ -274,8 +330,12 @@ def _failure_event(controller, plant, t_fail, margins, exc) -> SingularityEvent:
     detail = str(exc).strip()
     if c is not None and ratio[c] < 10:
         error = controller.singular_error(c, float(margins[c]), float(t_fail))
+        unit = f" {error.unit}" if error.unit else ""
         return SingularityEvent(error.condition, float(t_fail), float(margins[c]),
-                                f"{error} (the integrator failed there: {detail})")
+                                f"{plant.name}: the motion approached the {error.condition} singularity at "
+                                f"t = {t_fail:.6g} s: its margin was {margins[c]:.3g}{unit} (threshold "
+                                f"{error.threshold:g}{unit}) at the last regular sample ({error.meaning}); "
+                                f"the integrator failed there: {detail}")
     shown = ", ".join(f"{n} {m:.3g}" for n, m in zip(controller.outputs.condition_names, margins))
     return SingularityEvent("integrator_failure", float(t_fail), float("nan"),
                             f"{plant.name}: integrator failed before t = {t_fail:.6g} s (last margins "

@@ -43,9 +43,11 @@ def test_cli_codegen_writes_current_sources_and_refuses_bad_steps(tmp_path, caps
 
 
 def test_cli_simulate_exits_3_on_a_singular_motion_after_writing_it(tmp_path, capsys):
-    # gains so weak that the arm reaches θ3 = 0: the run stops early, the CSV has what it did
-    assert main(["simulate", "--out", str(tmp_path), "--kp", "1", "--kd", "0.1", "--t-final", "3",
-                 "--no-figures"]) == 3
+    # gains so weak that the arm reaches θ3 = 0: pre-flight refuses them (exit 2); without it
+    # the run stops early (exit 3) and the CSV has what it did
+    weak = ["simulate", "--out", str(tmp_path), "--kp", "1", "--kd", "0.1", "--t-final", "3", "--no-figures"]
+    assert main(weak) == 2 and "out of the arm's reach at t = 2.2" in capsys.readouterr().err
+    assert main(weak + ["--no-preflight"]) == 3
     assert "stopped early" in capsys.readouterr().err
     data = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
     summary = json.loads((tmp_path / "summary.json").read_text())

@@ -176,7 +176,10 @@ def test_integrator_failure_keeps_every_good_sample():
     keeps all samples before the failure, whatever the chunk size, names the singular condition
     it ran into and keeps the solver's whole message."""
     scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
-    coarse, fine = scenario.run(), scenario.run(chunk=7)
+    with pytest.warns(mm.OvershootWarning), pytest.raises(mm.UnreachableTargetError) as info:
+        scenario.run()  # the closed-form transient pre-flight sees it coming
+    assert 2.2 < info.value.time < 2.25
+    coarse, fine = scenario.run(preflight=False), scenario.run(chunk=7, preflight=False)
     assert coarse.event.condition == fine.event.condition == "arm"
     assert coarse.event.time == fine.event.time and coarse.t.size == fine.t.size
     assert coarse.t[-1] == pytest.approx(coarse.event.time - 1e-3)
@@ -202,3 +205,43 @@ def test_overflowing_inputs_raise_instead_of_returning_nan():
     s = mm.paper_scenario()
     with pytest.raises(mm.NonFiniteResultError, match="non-finite"):
         s.controller.torque(s.q0, s.z0 + 1e200, *s.trajectory(0.0))
+
+
+def test_rk4_stops_at_the_last_regular_sample_when_a_step_jumps_a_singularity():
+    """Weak gains drive θ3 into 0; one fixed RK4 step then leaps 7.6 rad and lands on a regular
+    value. The run must stop before that step, name the arm condition, and keep no garbage."""
+    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
+    result = scenario.run(method="rk4", preflight=False)
+    assert result.event.condition == "arm" and "did not resolve" in result.event.message
+    assert result.event.time == pytest.approx(result.t[-1] + 1e-3)
+    steps = np.abs(np.diff(result.q, axis=0)).max()
+    assert steps < 0.1 and np.all(result.q[:, 7] < 0)  # no leap: θ3 still on its branch (−π/2 → 0)
+    assert np.abs(result.e - result.closed_form(1.0, 0.1)).max() < 1e-4  # still the decoupled law's errors
+
+
+def test_fast_linear_modes_are_not_mistaken_for_unresolved_steps():
+    """Stiff but resolved error dynamics (poles at −500 with dt = 1 ms, RK4 stable) run to the end."""
+    result = mm.paper_scenario(Kp=250_000.0, Kd=1000.0, t_final=0.2).run(method="rk4")
+    assert result.completed
+
+
+def test_gains_whose_transient_overshoots_out_of_reach_are_refused_up_front():
+    """K_p = 1e6, K_d = 1e3 (damping 0.5): the closed-form transient y_d + e(t) leaves the arm's
+    reach at about 3 ms (0.529 m > l2 + l3 = 0.5 m from the base) — the paper's "without
+    overshoot" condition. Pre-flight refuses it before integrating and warns of the overshoot."""
+    scenario = mm.paper_scenario(Kp=1e6, Kd=1e3, t_final=1.0)
+    with pytest.warns(mm.OvershootWarning, match="K_d² < 4 K_p"):
+        with pytest.raises(mm.UnreachableTargetError) as info:
+            scenario.run()
+    assert 2.5e-3 < info.value.time < 3.5e-3
+    critically_damped = mm.paper_scenario(Kp=1e4, Kd=200.0, t_final=0.5)
+    assert critically_damped.run().completed  # no overshoot: the same start is fine
+
+
+def test_rk4_step_is_checked_against_the_error_poles():
+    scenario = mm.paper_scenario(Kp=1e6, Kd=2000.0, t_final=0.1)  # poles −1000 (double)
+    with pytest.raises(ValueError, match=r"dt = 0.01 s is too long for RK4.*dt ≤ 0.00278"):
+        scenario.run(method="rk4", dt=0.01)
+    np.testing.assert_allclose(mm.error_poles(16.0, 8.0), [[-4.0, -4.0]])
+    np.testing.assert_allclose(mm.error_poles([100.0], [20.0]), [[-10.0, -10.0]])
+    np.testing.assert_allclose(mm.error_poles(25.0, 6.0), [[-3 + 4j, -3 - 4j]])

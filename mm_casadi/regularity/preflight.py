@@ -16,7 +16,7 @@ from .ik import closed_form_available, track_arm_outputs
 from .results import MARGINS
 from .sweeps import _configurations, _middle, _sample_times
 
-__all__ = ["PreflightReport", "Violation", "preflight"]
+__all__ = ["PreflightReport", "Violation", "preflight", "preflight_transient"]
 
 
 class Violation(NamedTuple):
@@ -182,10 +182,50 @@ def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
     t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
     if trajectory.ny != outputs.ny:
         raise ValueError(f"trajectory has {trajectory.ny} outputs, {outputs.name!r} has {outputs.ny}")
+    t = _sample_times(t_final, dt)
+    return _check_targets(outputs, t, trajectory(t)[0], policy, q_r0, branch, raise_on_singular, margins)
+
+
+def preflight_transient(controller, trajectory: DesiredTrajectory, t_final: float, q0, z0,
+                        dt: float = 1e-2, raise_on_singular: bool = False) -> PreflightReport:
+    """Pre-flight of the outputs a run will really follow: ``y_d(t) + e(t)`` with ``e(t)`` the
+    closed-form solution of ``ë + K_d ė + K_p e = 0`` from the start's ``e(0)``, ``ė(0)``.
+
+    With an exact model this is what the outputs do, so a transient that overshoots out of the
+    arm's reach or across a singular set (too weakly damped gains) is refused before
+    simulating. Sampled on the ``dt`` grid and, for the fast transient, on 400 times spaced
+    geometrically from a fiftieth of the fastest error time constant.
+
+    Raises
+    ------
+    SingularConfigurationError, UnreachableTargetError
+        With ``raise_on_singular``, as :func:`preflight`.
+    """
+    from ..control import closed_form_error, error_poles
+
+    outputs, robot = controller.outputs, controller.robot
+    q0, z0 = as_vector("q0", q0, robot.nq), as_vector("z0", z0, robot.nz)
+    fastest = float(np.abs(error_poles(controller.Kp, controller.Kd)).max())
+    t_final = as_positive("t_final", t_final)
+    t = _sample_times(t_final, as_positive("dt", dt))
+    if 0.02 / fastest < t_final:
+        t = np.union1d(t, np.geomspace(0.02 / fastest, t_final, 400))
+    yd, yd_dot, _ = trajectory(t)
+    e0 = np.asarray(outputs.functions["y"](q0), float).ravel() - yd[0]
+    e_dot0 = np.asarray(outputs.functions["Phi"](q0), float) @ z0 - yd_dot[0]
+    with np.errstate(over="ignore", invalid="ignore"):
+        targets = yd + closed_form_error(e0, e_dot0, controller.Kp, controller.Kd, t)
+    return _check_targets(outputs, t, targets, controller.policy, q0[robot.n_platform:], -1,
+                          raise_on_singular, None)
+
+
+def _check_targets(outputs, t, targets, policy, q_r0, branch, raise_on_singular, margins) -> PreflightReport:
+    """Reach and margins along sampled output targets (N, ny) at times ``t``."""
     robot, k = outputs.robot, outputs.n_platform_outputs
     policy = policy or RegularityPolicy()
-    t = _sample_times(t_final, dt)
-    targets = trajectory(t)[0][:, k:]
+    targets = targets[:, k:]
+    if not np.all(np.isfinite(targets)):
+        raise ValueError("the output targets are not finite (gains so large that the transient overflows?)")
     if q_r0 is not None:
         joints, reachable = track_arm_outputs(outputs, targets, as_vector("q_r0", q_r0, len(robot.arm.joint_names)))
     elif closed_form_available(outputs):
