@@ -32,7 +32,7 @@ DEFAULT_FLAGS = ("-O3", "-fPIC", "-shared", "-Wall", "-Werror", "-fno-math-errno
 _CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": "long long int"}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class GeneratedCode:
     """C sources of one controller, as written by :func:`generate`.
 
@@ -225,7 +225,7 @@ def _install(staging: Path, target: Path, key: str) -> None:
     raise LibraryError(f"{target}: could not install the build (concurrent builders kept failing)")
 
 
-@dataclass
+@dataclass(eq=False)
 class Library:
     """A loaded, verified shared library of one controller."""
 

@@ -27,7 +27,7 @@ def error_poles(Kp, Kd) -> np.ndarray:
     return np.stack([-Kd / 2 + root, -Kd / 2 - root], axis=1)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DecouplingController:
     """Input-output decoupling controller ``u(q, z, y_d, ẏ_d, ÿ_d)`` of (14) + (18) + (19).
 

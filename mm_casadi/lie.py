@@ -12,7 +12,7 @@ __all__ = ["AffineSystem", "lie_derivative", "relative_degrees", "decoupling_mat
            "Decouplability", "decouplability", "generic_states"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class AffineSystem:
     """``ẋ = f(x) + g(x) u``, ``y = h(x)`` as CasADi SX expressions (eqs. 9–10).
 

@@ -205,7 +205,7 @@ def solve_block(A: ca.SX, b: ca.SX):
     return (ca.solve(A, b) if adj is None else ca.mtimes(adj, b) / det), det
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PhiStructure:
     """Generic structure of Φ over random states (the outputs' first-order view of ``z``).
 

@@ -12,7 +12,7 @@ from .errors import SingularConfigurationError
 __all__ = ["SimulationResult", "SingularityEvent"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SingularityEvent:
     """Why a simulation stopped early.
 
@@ -47,7 +47,7 @@ class SingularityEvent:
         return cls(condition, float(time), float(value), str(error))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
     """A closed-loop response sampled on ``t`` (N samples), python-control style.
 

@@ -9,7 +9,7 @@ import numpy as np
 __all__ = ["DesiredTrajectory", "paper_trajectory"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DesiredTrajectory:
     """A desired output ``y_d(t)`` with ``ẏ_d``, ``ÿ_d`` by automatic differentiation.
 

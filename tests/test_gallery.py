@@ -326,3 +326,13 @@ def test_cli_gallery_writes_figures_and_summary(tmp_path, capsys):
     assert all(row["completed"] and row["max_deviation_from_closed_form"] < 1e-9 for row in summary.values())
     assert (tmp_path / "gallery_postures.png").stat().st_size > 10_000
     assert "omni" in capsys.readouterr().out
+
+
+def test_objects_holding_casadi_graphs_compare_by_identity():
+    """`==` on robots, outputs, controllers, trajectories and results must not raise (CasADi SX
+    and NumPy arrays have no truth value): they compare by identity."""
+    s = mm.paper_scenario(t_final=0.01)
+    r = s.run()
+    for obj in (s.robot, s.controller.outputs, s.controller, s.trajectory, r, s.controller.outputs.structure,
+                s.robot.dynamics, s):
+        assert obj == obj and obj != mm.paper_scenario().robot
