@@ -39,8 +39,9 @@ class Platform:
 
     def frame(self, q_m: ca.SX):
         """World pose ``(origin 3-vector, rotation chain)`` of the platform frame X_p Y_p
-        (chain as in :class:`RigidBody`)."""
-        raise NotImplementedError
+        (chain as in :class:`RigidBody`); by default the planar pose ``(x, y, θ)`` of the first
+        coordinates, θ at :attr:`heading_index`."""
+        return ca.vertcat(q_m[0], q_m[1], 0), (("z", q_m[self.heading_index]),)
 
     #: Index of the heading θ in q_m (platform frame yaw), or None.
     heading_index: int | None = 2

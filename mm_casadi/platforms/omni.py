@@ -77,9 +77,6 @@ class OmniPlatform(Platform):
     def input_matrix(self, q_m):
         return ca.vertcat(ca.DM.zeros(3, 3), ca.DM.eye(3))
 
-    def frame(self, q_m):
-        return ca.vertcat(q_m[0], q_m[1], 0), (("z", q_m[2]),)
-
     def bodies(self, q_m):
         origin, chain = self.frame(q_m)
         R = rot_z(q_m[2])

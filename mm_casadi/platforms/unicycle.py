@@ -101,9 +101,6 @@ class UnicyclePlatform(Platform):
         B[4, 1] = 1
         return B
 
-    def frame(self, q_m):
-        return ca.vertcat(q_m[0], q_m[1], 0), (("z", q_m[2]),)
-
     def bodies(self, q_m):
         origin, chain = self.frame(q_m)
         R = rot_z(q_m[2])

@@ -29,6 +29,25 @@ class Violation(NamedTuple):
     value: float
 
 
+def first_crossing(t, values, threshold, valid=None):
+    """``(time, value)`` where ``values`` first goes singular — a sample with ``|value|`` below
+    ``threshold`` (or NaN), or a sign change between two samples (the time interpolated
+    linearly, the value 0) — or ``None``. Samples outside ``valid`` (e.g. unreachable) count
+    as neither."""
+    found = []
+    if valid is not None:
+        values = np.where(valid, values, np.nan)
+    low = np.flatnonzero(singular(values, threshold) & (True if valid is None else valid))
+    if low.size:
+        found.append((float(t[low[0]]), float(values[low[0]])))
+    with np.errstate(invalid="ignore"):
+        flip = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)
+    if flip.size:
+        k = flip[0]
+        found.append((float(t[k] + (t[k + 1] - t[k]) * values[k] / (values[k] - values[k + 1])), 0.0))
+    return min(found) if found else None
+
+
 @dataclass(frozen=True, eq=False)
 class PreflightReport:
     """Regularity margins along a desired trajectory, sampled at times ``t`` (N samples).
@@ -95,16 +114,9 @@ class PreflightReport:
         if not self.reachable.all():
             found.append(Violation("unreachable", float(self.t[np.argmin(self.reachable)]), np.nan))
         for name, d in self.margins.items():
-            low = singular(d, self.thresholds[name]) & self.reachable
-            with np.errstate(invalid="ignore"):
-                flip = np.sign(d[:-1]) * np.sign(d[1:]) < 0
-            if low.any():
-                i = int(np.argmax(low))
-                found.append(Violation(name, float(self.t[i]), float(d[i])))
-            if flip.any():
-                k = int(np.argmax(flip))
-                crossing = self.t[k] + (self.t[k + 1] - self.t[k]) * d[k] / (d[k] - d[k + 1])
-                found.append(Violation(name, float(crossing), 0.0))
+            crossing = first_crossing(self.t, d, self.thresholds[name], self.reachable)
+            if crossing is not None:
+                found.append(Violation(name, *crossing))
         return min(found, key=lambda v: v.time) if found else None
 
     @property
@@ -126,9 +138,13 @@ class PreflightReport:
             return
         if v.condition == "unreachable":
             raise UnreachableTargetError(v.time, self.targets[np.argmin(self.reachable)], self.model)
+        raise self.singular_error(v)
+
+    def singular_error(self, v: Violation) -> SingularConfigurationError:
+        """The typed error of a condition's :class:`Violation` (with its meaning and unit)."""
         c = next(c for c in self.conditions if c.name == v.condition)
-        raise SingularConfigurationError(v.condition, v.value, self.thresholds[v.condition], v.time,
-                                         self.model, c.meaning, c.unit)
+        return SingularConfigurationError(v.condition, v.value, self.thresholds[v.condition], v.time,
+                                          self.model, c.meaning, c.unit)
 
 
 def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,

@@ -6,25 +6,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..errors import SingularConfigurationError, SteeringLimitError
+from ..errors import SteeringLimitError
 from ..validation import as_positive, as_vector
-from .preflight import PreflightReport, Violation, preflight
+from .preflight import PreflightReport, Violation, first_crossing, preflight
 
 __all__ = ["SteerablePreflightReport", "steerable_preflight"]
-
-
-def _first_crossing(t, values, level):
-    """Earliest time where ``|values|`` falls below (``level > 0``) or the sign changes
-    (interpolated), with the value there; ``None`` if neither happens."""
-    found = []
-    low = np.flatnonzero(np.abs(values) < level)
-    if low.size:
-        found.append((float(t[low[0]]), float(values[low[0]])))
-    flip = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)
-    if flip.size:
-        k = flip[0]
-        found.append((float(t[k] + (t[k + 1] - t[k]) * values[k] / (values[k] - values[k + 1])), 0.0))
-    return min(found) if found else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,9 +90,7 @@ class SteerablePreflightReport:
             raise SteeringLimitError(v.value, self.beta_max, v.time, self.model)
         if v.condition == "unreachable":
             self.margins.raise_if_singular()
-        c = next(c for c in self.margins.conditions if c.name == v.condition)
-        raise SingularConfigurationError(v.condition, v.value, self.margins.thresholds[v.condition], v.time,
-                                         self.model, c.meaning, c.unit)
+        raise self.margins.singular_error(v)
 
 
 def _platform_motion(trajectory, L: float) -> ca.Function:
@@ -177,7 +161,7 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
     arm = preflight(outputs, trajectory, t_final, dt, controller.policy, q_r0, branch)
     t = arm.t
     n, x_p = t.size, trajectory(t)[0][:, 2]
-    crossing = _first_crossing(t, x_p, 1e-12)
+    crossing = first_crossing(t, x_p, 1e-12)
     if crossing is not None:  # the heading is undefined on the rear-axle line: stop before it
         n = int(np.searchsorted(t, crossing[0], side="left"))
     motion = _platform_motion(trajectory, platform.L)
