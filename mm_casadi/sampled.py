@@ -9,7 +9,7 @@ import numpy as np
 from .errors import TorqueLimitError
 from .margins import first_singular
 from .results import SingularityEvent
-from .simulate import _failure_event, _noise_std, result_from_states, rk4_step
+from .simulate import _check_gains, _failure_event, _noise_std, result_from_states, rk4_step
 from .validation import as_gains, as_positive, as_vector
 
 __all__ = ["PREDICTORS", "simulate_sampled", "sampling_grid", "error_transition",
@@ -211,11 +211,13 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
         raise controller.singular_error(hit[1], start[hit[1]], 0.0)
     if preflight and hasattr(controller, "preflight"):  # a controller with its own task check
         controller.preflight(trajectory, t_final, x0[:nq])
-    elif preflight:
-        from .regularity.preflight import preflight as check_trajectory
+    elif preflight:  # as the continuous simulation: gains, the task, the closed-form transient
+        from .regularity.preflight import preflight as check_trajectory, preflight_transient
 
+        _check_gains(controller, "sampled", h)  # its RK4-step check concerns the continuous loop only
         check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:nq],
                          policy=controller.policy, raise_on_singular=True)
+        preflight_transient(controller, trajectory, t_final, x0[:nq], x0[nq:nx], raise_on_singular=True)
     step = _period_function(plant, controller, trajectory, period, substeps, h, delay, alpha, u_max,
                             method, rtol, atol)
 
