@@ -5,6 +5,7 @@ from .platforms import *  # noqa: F401,F403
 from .arms import *  # noqa: F401,F403
 from .model import *  # noqa: F401,F403
 from .errors import *  # noqa: F401,F403
+from .margins import *  # noqa: F401,F403
 from .validation import *  # noqa: F401,F403
 from .outputs import *  # noqa: F401,F403
 from .control import *  # noqa: F401,F403
@@ -12,9 +13,15 @@ from .trajectories import *  # noqa: F401,F403
 from .lie import *  # noqa: F401,F403
 from .results import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
+from .sampled import *  # noqa: F401,F403
+from .extension import *  # noqa: F401,F403
+from .scenario import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
+from .gallery import *  # noqa: F401,F403
+from .runtime import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403
+from .regularity.steerable import *  # noqa: F401,F403
 from . import optimize  # noqa: F401  (mm.optimize.plan_free_outputs, ...)
 
 __version__ = "0.1.0"

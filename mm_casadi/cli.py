@@ -22,7 +22,7 @@ def _simulate(args) -> int:
     from .paper import paper_scenario
 
     scenario = paper_scenario(Kp=args.kp, Kd=args.kd, t_final=args.t_final)
-    result = scenario.run(method=args.method, dt=args.dt)
+    result = scenario.run(method=args.method, dt=args.dt, preflight=not args.no_preflight)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.to_csv(out / "trajectory.csv")
@@ -46,15 +46,16 @@ def _codegen(args) -> int:
     from .paper import paper_scenario
 
     scenario = paper_scenario()
-    generated = generate(scenario.controller, scenario.trajectory, args.out, t_final=args.t_final, dt=args.dt)
+    generated = generate(scenario.controller, scenario.trajectory, args.out, parametric=args.parametric)
     print(f"wrote {', '.join(str(generated.directory / f) for f in generated.files)}")
     return 0
 
 
 def _sweep(args) -> int:
     from . import plots
-    from .paper import paper_robot
+    from .margins import RegularityPolicy
     from .outputs import mazur_outputs
+    from .paper import paper_robot
     from .regularity import sweep_joint_space, sweep_platform_frame
 
     if args.resolution < 2:
@@ -64,8 +65,9 @@ def _sweep(args) -> int:
     n, reach = args.resolution, 1.1 * (P.l2 + P.l3)
     angles = np.linspace(-np.pi, np.pi, n)
     xs, ys = np.linspace(P.a - reach, P.a + reach, n), np.linspace(-reach, reach, n)
-    common = dict(threshold=args.threshold, progress=args.progress)
-    joint = sweep_joint_space(outputs, angles, angles, **common)
+    common = dict(policy=RegularityPolicy(platform=args.platform_threshold, arm=args.arm_threshold),
+                  progress=args.progress)
+    joint = sweep_joint_space(outputs, {"theta1": angles, "theta3": angles}, **common)
     plane = sweep_platform_frame(outputs, xs, ys, 0.0, **common)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -73,8 +75,29 @@ def _sweep(args) -> int:
     plots.save_figures(plots.sweep_figures(joint, plane), out)
     print(f"wrote {out / 'sweep.npz'}, sweep_joint.png, sweep_platform.png: regular fraction "
           f"{joint.fraction_regular:.3f} of the joint grid, {plane.fraction_regular:.3f} of the "
-          f"reachable platform grid (threshold {args.threshold:g})")
+          f"reachable platform grid (thresholds {joint.thresholds})")
     return 0
+
+
+def _gallery(args) -> int:
+    from . import plots
+    from .gallery import gallery_scenarios
+
+    runs = {name: (s, s.run()) for name, s in gallery_scenarios().items()}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plots.save_figures(plots.gallery_figures(runs), out)
+    rows = {}
+    for name, (s, r) in runs.items():
+        deviation = float(np.abs(r.e - r.closed_form(s.controller.Kp, s.controller.Kd)).max())
+        rows[name] = {"completed": r.completed, "max_deviation_from_closed_form": deviation,
+                      "outputs": list(s.controller.outputs.labels),
+                      "conditions": {c.name: f"{c.meaning} [{c.unit or '-'}]" for c in s.controller.outputs.conditions}}
+        print(f"{name:14s} {type(s.robot.platform).__name__:17s} {type(s.robot.arm).__name__:10s} "
+              f"max |e - closed form| = {deviation:.1e} m")
+    (out / "gallery.json").write_text(json.dumps(rows, indent=2))
+    print(f"wrote {out}/gallery_errors.png, gallery_postures.png, gallery.json")
+    return 0 if all(r.completed for _, r in runs.values()) else 3
 
 
 def _plan(args) -> int:
@@ -121,21 +144,26 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes")
     sim.add_argument("--dt", type=float, default=1e-3, help="sample time and RK4 step [s]")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sim.add_argument("--no-preflight", action="store_true",
+                     help="skip the pre-flight of the task and of the closed-form transient")
     sim.set_defaults(run=_simulate)
     gen = sub.add_parser("codegen", help="write the C code of the paper's controller")
     gen.add_argument("--out", required=True, help="output directory (codegen/ in the repository)")
-    gen.add_argument("--t-final", type=float, default=10.0, help="horizon of <model>_traj [s]")
-    gen.add_argument("--dt", type=float, default=1e-3, help="RK4 step of <model>_traj [s]")
+    gen.add_argument("--parametric", action="store_true",
+                     help="payload and link masses as runtime parameters too (slower law)")
     gen.set_defaults(run=_codegen)
-    from .control import DEFAULT_SINGULARITY_THRESHOLD
-
     swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps")
     swp.add_argument("--out", required=True, help="output directory")
     swp.add_argument("--resolution", type=int, default=181, help="grid points per axis (default 181)")
-    swp.add_argument("--threshold", type=float, default=DEFAULT_SINGULARITY_THRESHOLD,
-                     help="threshold on |det Phi_m| and |det Phi_r|")
+    swp.add_argument("--platform-threshold", type=float, default=None,
+                     help="threshold of the platform margin [m from the wheel axle] (default 0.02)")
+    swp.add_argument("--arm-threshold", type=float, default=None,
+                     help="threshold of the arm margin [m of lever arm] (default 0.01)")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
     swp.set_defaults(run=_sweep)
+    gal = sub.add_parser("gallery", help="run the gallery robots (other platforms and arms): figures, gallery.json")
+    gal.add_argument("--out", required=True, help="output directory")
+    gal.set_defaults(run=_gallery)
     pln = sub.add_parser("plan", help="plan the free outputs and start of the demonstration tasks (IPOPT)")
     pln.add_argument("--out", required=True, help="output directory")
     pln.add_argument("--task", choices=("all", "backward", "u_turn", "paper_a_minus"), default="all")

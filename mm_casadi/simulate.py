@@ -1,10 +1,14 @@
 """Closed-loop simulation on the same SX graphs: CasADi's variable-step CVODES or fixed-step RK4."""
 from __future__ import annotations
 
+import warnings
+
 import casadi as ca
 import numpy as np
 
-from .errors import SingularConfigurationError
+from .control import OvershootWarning, error_poles
+from .errors import TorqueLimitError
+from .margins import first_singular
 from .results import SimulationResult, SingularityEvent
 from .validation import as_gains, as_positive, as_steps, as_vector
 
@@ -14,8 +18,11 @@ __all__ = ["simulate", "closed_loop", "rk4_step", "result_from_states"]
 def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
     """``(t, x, noise) -> (ẋ, u)``: ``plant`` under ``controller`` tracking ``trajectory``.
 
-    ``x = (q, z)`` is the plant's state; the controller sees ``x + noise`` (measurement
-    noise) and its input is clipped to ``±u_max`` when given (torque saturation). An MX
+    ``x = (q, z)`` is the plant's state, followed by the controller's own state when it has one
+    (``controller.n_state > 0``, e.g. the integrators of an :class:`ExtendedController`, whose
+    ``feedback(q, z, state, t, trajectory) -> (u, state_dot)`` is then used); the controller
+    sees ``(q, z) + noise`` (measurement noise) and its input is clipped to ``±u_max`` when
+    given (torque saturation). An MX
     Function that *calls* the controller's law, the plant's forward dynamics and the desired
     trajectory, so generated C holds each of them once; ``.expand()`` inlines them into one SX
     graph for fast evaluation in Python.
@@ -25,15 +32,19 @@ def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
                          f"{controller.outputs.ny}")
     if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
         raise ValueError("plant and controller model have different state sizes")
-    nx = plant.nq + plant.nz
-    t, x, noise = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("noise", nx)
+    nx, nc = plant.nq + plant.nz, getattr(controller, "n_state", 0)
+    t, x, noise = ca.MX.sym("t"), ca.MX.sym("x", nx + nc), ca.MX.sym("noise", nx + nc)
     measured = x + noise
-    gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
-    u = controller.law_with_gains(measured[:plant.nq], measured[plant.nq:], *trajectory.function(t), *gains)[0]
+    q, z = measured[:plant.nq], measured[plant.nq:nx]
+    if nc:  # a controller with a state of its own (not measured: noise on it is ignored)
+        u, c_dot = controller.feedback(q, z, x[nx:], t, trajectory)
+    else:
+        gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
+        u, c_dot = controller.law_with_gains(q, z, *trajectory.function(t), *gains)[0], ca.MX(0, 1)
     if u_max is not None:
         u = ca.fmin(ca.fmax(u, -ca.DM(u_max)), ca.DM(u_max))
-    qdot, zdot = plant.dynamics.forward(x[:plant.nq], x[plant.nq:], u)
-    return ca.Function(f"{plant.name}_closed_loop", [t, x, noise], [ca.vertcat(qdot, zdot), u],
+    qdot, zdot = plant.dynamics.forward(x[:plant.nq], x[plant.nq:nx], u)
+    return ca.Function(f"{plant.name}_closed_loop", [t, x, noise], [ca.vertcat(qdot, zdot, c_dot), u],
                        ["t", "x", "noise"], ["xdot", "u"])
 
 
@@ -87,7 +98,9 @@ def _noise_std(noise_std, nx):
 
 def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvodes",
              dt: float = 1e-3, rtol: float = 1e-12, atol: float = 1e-12,
-             chunk: int = 250, u_max=None, noise_std=None, seed=0) -> SimulationResult:
+             chunk: int = 250, u_max=None, noise_std=None, seed=0,
+             preflight: bool = True, state0=None, control_period=None, delay: int = 0,
+             predictor=None) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory`` from ``(q0, z0)``.
 
     Parameters
@@ -114,30 +127,61 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         signal: needs ``method="rk4"`` (CVODES stalls on its jumps at tight tolerances).
     seed : int
         Seed of the noise generator (results are reproducible).
+    preflight : bool
+        First check that the desired trajectory stays reachable and regular from the start's
+        arm configuration (:func:`mm_casadi.regularity.preflight`, or the controller's own
+        ``preflight(trajectory, t_final, q0)`` when it has one), and refuse it if not.
+    state0 : array_like, optional
+        Initial state of a controller that has one (``controller.n_state``); default zeros.
+    control_period, delay, predictor : optional
+        Sampled-data control: the law once per ``control_period`` [s], held, acting
+        ``delay`` samples late, optionally at a predicted state
+        (:func:`mm_casadi.sampled.simulate_sampled`). Without it the law is continuous.
 
     Returns
     -------
     SimulationResult
-        ``u`` is the input actually applied (after noise and saturation). Stops early, with
-        ``event`` set, at the first sample where ``|det Φ_m|`` or ``|det Φ_r|`` of the
-        controller's model falls below its threshold, or where the integrator fails; no
-        NaN/Inf reaches the result.
+        ``u`` is the input actually applied (after noise and saturation, or the policy's
+        torque limits). Stops early, with ``event`` set, at the first sample where a margin of
+        the controller's regularity policy falls below its threshold or changes sign (a
+        singular set crossed between samples), where the integrator fails (attributed to the
+        condition it ran into), or where a torque exceeds a limit the policy refuses; the
+        arrays end at the last regular sample, and no NaN/Inf reaches the result.
+
+    Raises
+    ------
+    SingularConfigurationError, UnreachableTargetError
+        A singular start, or (with ``preflight``) a desired trajectory that leaves the reach or
+        the regular set; the condition and time are named.
     """
+    if control_period is not None:
+        from .sampled import simulate_sampled
+        return simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_period, delay,
+                                predictor, method, dt, rtol, atol, chunk, u_max, noise_std, seed, preflight,
+                                state0)
+    if delay or predictor is not None:
+        raise ValueError("delay and predictor need a control_period")
     t_final, dt, n_steps = as_steps(t_final, dt)
     rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
     if method not in ("cvodes", "rk4"):
         raise ValueError(f"method must be 'cvodes' or 'rk4', got {method!r}")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
-    x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz)])
+    nc = getattr(controller, "n_state", 0)
+    x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz),
+                         np.zeros(nc) if state0 is None else as_vector("state0", state0, nc)])
     u_max = None if u_max is None else as_gains("u_max", u_max, plant.nz)
     if noise_std is not None and method != "rk4":
         raise ValueError("noise_std needs method='rk4': the noise is a sampled, piecewise-constant signal")
-    nx = plant.nq + plant.nz
-    noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx)) * _noise_std(noise_std, nx)
+    nx = plant.nq + plant.nz + nc
+    noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx))
+    noise *= np.r_[_noise_std(noise_std, plant.nq + plant.nz), np.zeros(nc)]
+    limits = controller.policy.limits(plant.nz)
+    if limits is not None and controller.policy.on_torque_limit == "saturate":
+        u_max = limits if u_max is None else np.minimum(u_max, limits)
     loop = closed_loop(plant, controller, trajectory, u_max).expand()
-    margins = controller.outputs.functions["margins"]
-    threshold = controller.singularity_threshold
+    conditions = controller.outputs.functions["conditions"]
+    thresholds = controller.thresholds
     advancers = {}
 
     def advance(k):
@@ -146,20 +190,64 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
                             else _advance_rk4(loop, dt, k))
         return advancers[k]
 
-    def first_event(X, times):
-        """Index and event of the first non-finite or singular sample of ``X``, if any."""
+    def margins_of(X):
+        """Margins (N, n_c) of the controller's model at states X (nx, N), NaN where not finite."""
         finite = np.all(np.isfinite(X), axis=0)
-        det_m, det_r, _ = margins.map(X.shape[1])(np.where(finite, X, 0.0)[:plant.nq, :])
+        Xf = np.where(finite, X, 0.0)
+        M = np.asarray(conditions.map(X.shape[1])(Xf[:plant.nq], Xf[plant.nq:plant.nq + plant.nz]))
+        M = M.T.reshape(X.shape[1], -1)
+        M[~finite] = np.nan
+        return M
+
+    def unresolved_step(X, times, x_previous):
+        """Index and event of the first fixed step that did not resolve the motion, if any.
+
+        A step ``x_k`` that differs from the explicit Euler prediction ``x_{k−1} + dt ẋ_{k−1}`` by
+        more than 100 Euler increments: a resolved step stays within a few (at most 1.2 for a
+        normal linear mode, however fast; ~4 measured for the paper's robot at K_p = 10⁶,
+        K_d = 2000, |λ| dt = 1), so it flags a step that jumped across a singular set (RK4 has no
+        error control; e.g. θ3 leaping 7.6 rad in 1 ms and landing on a regular value: 2,760)."""
+        start = np.column_stack([x_previous, X[:, :-1]])
+        rates = np.asarray(loop.map(X.shape[1])(times[None, :] - dt, start, noise[done:done + X.shape[1]].T)[0])
+        n = plant.nq + plant.nz
+        step = dt * np.abs(rates[:n]).max(axis=0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            miss = np.abs(X[:n] - start[:n] - dt * rates[:n]).max(axis=0)
+            bad = ~(miss <= _UNRESOLVED * step + 1e-12 * (1 + np.abs(start[:n]).max(axis=0)))
+        if not bad.any():
+            return None
+        i = int(np.argmax(bad))
+        why = RuntimeError(f"the fixed step dt = {dt:g} s did not resolve the motion at t = {times[i]:.6g} s "
+                           f"(|x − (x_prev + dt ẋ)| = {miss[i]:.3g} > {_UNRESOLVED:g} dt |ẋ| = {_UNRESOLVED * step[i]:.3g})")
+        return i, _failure_event(controller, plant, float(times[i]), margins_of(start[:, i:i + 1])[0], why)
+
+    def first_event(X, times, previous, x_previous):
+        """Index and event of the first non-finite or singular sample of ``X``, if any: a margin
+        below its threshold, one that changed sign since the previous sample (the motion crossed
+        a singular set between two samples, however fast), or a fixed step that did not resolve
+        the motion."""
+        M = margins_of(X)
+        finite = np.all(np.isfinite(X), axis=0)
         events = []
+        if method == "rk4":
+            jump = unresolved_step(X, times, x_previous)
+            if jump is not None:
+                events.append(jump)
         if not finite.all():
             i = int(np.argmin(finite))
             events.append((i, SingularityEvent("integrator_failure", float(times[i]), float("nan"),
                                                f"{plant.name}: non-finite state at t = {times[i]:.6g} s")))
-        for name, d in (("det_Phi_m", np.asarray(det_m).ravel()), ("det_Phi_r", np.asarray(det_r).ravel())):
-            low = finite & ~(np.abs(d) >= threshold)
-            if low.any():
-                i = int(np.argmax(low))
-                events.append((i, SingularityEvent.singular(name, times[i], d[i], threshold, plant.name)))
+        hit = first_singular(np.where(finite[:, None], M, np.inf), thresholds)  # non-finite: reported above
+        if hit is not None:
+            i, c = hit
+            events.append((i, SingularityEvent.from_error(controller.singular_error(c, M[i, c], float(times[i])))))
+        signs = np.sign(np.vstack([previous[None, :], M]))
+        with np.errstate(invalid="ignore"):
+            flips = (signs[1:] * signs[:-1] < 0) & finite[:, None]
+        if flips.any():
+            i = int(np.argmax(flips.any(axis=1)))
+            c = int(np.argmax(flips[i]))
+            events.append((i, SingularityEvent.from_error(controller.singular_error(c, 0.0, float(times[i])))))
         return min(events, key=lambda e: e[0]) if events else None
 
     def integrate(k):
@@ -180,49 +268,111 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
                 X = np.array(samples).T.reshape(nx, -1)
             else:
                 X = np.empty((nx, 0))
-            t_fail = dt * (done + X.shape[1] + 1)
-            last = X[:, -1] if X.shape[1] else x_start
-            det_m, det_r, _ = margins(last[:plant.nq])
-            return X, SingularityEvent(
-                "integrator_failure", float(t_fail), float("nan"),
-                f"{plant.name}: integrator failed before t = {t_fail:.6g} s (last margins "
-                f"|det_Phi_m| = {abs(float(det_m)):.3g}, |det_Phi_r| = {abs(float(det_r)):.3g}; "
-                f"the motion may pass a singular set between samples): {str(exc).splitlines()[0]}")
+            return X, _failure_event(controller, plant, dt * (done + X.shape[1] + 1),
+                                     margins_of((X[:, -1] if X.shape[1] else x_start)[:, None])[0], exc)
 
-    try:
-        controller.check_regular(*(float(v) for v in margins(x0[:plant.nq])[:2]), time=0.0)
-    except SingularConfigurationError as exc:
-        raise SingularConfigurationError(exc.condition, exc.value, exc.threshold, 0.0,
-                                         plant.name) from None
-    states, event, done = [x0[:, None]], None, 0
+    start = margins_of(x0[:, None])[0]
+    hit = first_singular(start, thresholds)
+    if hit is not None:
+        raise controller.singular_error(hit[1], start[hit[1]], 0.0)
+    if preflight and hasattr(controller, "preflight"):  # a controller with its own task check
+        controller.preflight(trajectory, t_final, x0[:plant.nq])
+    elif preflight:
+        from .regularity.preflight import preflight as check_trajectory, preflight_transient
+
+        _check_gains(controller, method, dt)
+        check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:plant.nq],
+                         policy=controller.policy, raise_on_singular=True)
+        preflight_transient(controller, trajectory, t_final, x0[:plant.nq], x0[plant.nq:plant.nq + plant.nz],
+                            raise_on_singular=True)
+    states, event, done, previous = [x0[:, None]], None, 0, start
     while done < n_steps and event is None:
         k = min(chunk, n_steps - done)
         X, event = integrate(k)
-        hit = first_event(X, dt * np.arange(done + 1, done + X.shape[1] + 1)) if X.shape[1] else None
+        hit = first_event(X, dt * np.arange(done + 1, done + X.shape[1] + 1), previous,
+                          states[-1][:, -1]) if X.shape[1] else None
         if hit:
             i, event = hit
             X = X[:, :i]
         states.append(X)
         done += X.shape[1]
+        if X.shape[1]:
+            previous = margins_of(X[:, -1:])[0]
     X = np.hstack(states).T
     t = dt * np.arange(X.shape[0])
     u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[:t.size].T)[1]).T
+    if limits is not None and controller.policy.on_torque_limit == "refuse":
+        over = np.abs(u) > limits
+        if over.any():
+            i = int(np.argmax(over.any(axis=1)))
+            a = int(np.argmax(over[i]))
+            error = TorqueLimitError(plant.u_names[a], float(u[i, a]), float(limits[a]), float(t[i]), plant.name)
+            event = SingularityEvent("torque_limit", float(t[i]), float(u[i, a]), str(error))
+            X, t, u = X[:max(i, 1)], t[:max(i, 1)], u[:max(i, 1)]
     return result_from_states(plant, controller, trajectory, t, X, method, event, u)
 
 
+#: A fixed step is unresolved when it misses the Euler prediction by this many Euler increments.
+_UNRESOLVED = 100.0
+
+#: |λ| dt beyond which classical RK4 is unstable on the error poles (real axis −2.785, imaginary ±2.83).
+_RK4_STABILITY = 2.78
+
+
+def _check_gains(controller, method: str, dt: float) -> None:
+    """Warn about overshooting error dynamics; refuse an RK4 step the error poles make unstable."""
+    poles = error_poles(controller.Kp, controller.Kd)
+    complex_ = np.flatnonzero(np.abs(poles[:, 0].imag) > 0)
+    if complex_.size:
+        labels = ", ".join(controller.outputs.labels[i] for i in complex_)
+        warnings.warn(f"{controller.robot.name}: K_d² < 4 K_p for {labels}: the error dynamics have complex "
+                      "poles and overshoot (the paper asks for gains without overshoot)", OvershootWarning,
+                      stacklevel=3)
+    fastest = float(np.abs(poles).max())
+    if method == "rk4" and fastest * dt > _RK4_STABILITY:
+        raise ValueError(f"dt = {dt:g} s is too long for RK4 on these gains: the fastest error pole "
+                         f"|λ| = {fastest:.4g} 1/s needs |λ| dt ≤ {_RK4_STABILITY} (dt ≤ {_RK4_STABILITY / fastest:.3g} s)")
+
+
+def _failure_event(controller, plant, t_fail, margins, exc) -> SingularityEvent:
+    """An integrator failure, attributed to the condition nearest its threshold when one is
+    within 10× of it (the motion ran into that singular set), with the solver's whole message."""
+    ratio = np.abs(margins) / controller.thresholds
+    c = int(np.nanargmin(ratio)) if np.any(np.isfinite(ratio)) else None
+    detail = str(exc).strip()
+    if c is not None and ratio[c] < 10:
+        error = controller.singular_error(c, float(margins[c]), float(t_fail))
+        unit = f" {error.unit}" if error.unit else ""
+        return SingularityEvent(error.condition, float(t_fail), float(margins[c]),
+                                f"{plant.name}: the motion approached the {error.condition} singularity at "
+                                f"t = {t_fail:.6g} s: its margin was {margins[c]:.3g}{unit} (threshold "
+                                f"{error.threshold:g}{unit}) at the last regular sample ({error.meaning}); "
+                                f"the integrator failed there: {detail}")
+    shown = ", ".join(f"{n} {m:.3g}" for n, m in zip(controller.outputs.condition_names, margins))
+    return SingularityEvent("integrator_failure", float(t_fail), float("nan"),
+                            f"{plant.name}: integrator failed before t = {t_fail:.6g} s (last margins "
+                            f"{shown}): {detail}")
+
+
 def result_from_states(plant, controller, trajectory, t, X, method, event=None, u=None) -> SimulationResult:
-    """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz); the
-    inputs ``u`` (N, nz) default to the controller's law at the exact states."""
-    n = X.shape[0]
-    q, z = X[:, :plant.nq], X[:, plant.nq:]
+    """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz, then the
+    controller's own state if it has one); the inputs ``u`` (N, nz) default to the controller's
+    law at the exact states (a controller with a state needs them given)."""
+    n, nx, nc = X.shape[0], plant.nq + plant.nz, getattr(controller, "n_state", 0)
+    q, z = X[:, :plant.nq], X[:, plant.nq:nx]
     outputs = controller.outputs
     plant_outputs = outputs if plant is controller.robot else outputs.rebuild(plant)
     yd, yd_dot, yd_ddot = trajectory(t)
     y = np.asarray(plant_outputs.functions["y"].map(n)(q.T)).T
     det_m, det_r, Phi = plant_outputs.functions["margins"].map(n)(q.T)
     y_dot = np.einsum("inj,nj->ni", np.asarray(Phi).reshape(outputs.ny, n, plant.nz), z)
-    if plant is not controller.robot:  # margins of the controller's model, which decide the law
+    if nc:  # its law's determinants depend on (q, z), on the controller's model
+        det_m, det_r = controller.dets.map(n)(q.T, z.T)
+    elif plant is not controller.robot:  # margins of the controller's model, which decide the law
         det_m, det_r = outputs.functions["dets"].map(n)(q.T)
     if u is None:
+        if nc:
+            raise ValueError("result_from_states needs the applied inputs u for a controller with a state")
         u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
-    return SimulationResult.assemble(plant, t, X, y, y_dot, yd, yd_dot, u, det_m, det_r, method, event)
+    return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, yd, yd_dot, u, det_m, det_r, method,
+                                     event, controller_state=X[:, nx:] if nc else None)

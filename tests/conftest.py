@@ -15,6 +15,12 @@ def robot():
     return mm.paper_robot()
 
 
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory):
+    """A temporary root for compiled builds (one per test module)."""
+    return tmp_path_factory.mktemp("builds")
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
@@ -33,3 +39,9 @@ def random_state(rng, robot, n=None):
 def _close_figures():
     yield
     plt.close("all")
+
+
+def comfortably_regular(controller, q, factor=2.0) -> bool:
+    """True when every regularity margin of ``controller`` at ``q`` is ``factor``× its threshold."""
+    m = controller.outputs.margins(q)
+    return all(abs(m[name]) >= factor * t for name, t in zip(controller.outputs.condition_names, controller.thresholds))

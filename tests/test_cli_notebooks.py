@@ -34,18 +34,21 @@ def test_cli_rejects_bad_options_with_a_message(tmp_path, capsys):
         main(["simulate", "--out", str(tmp_path), "--kp", "abc"])
 
 
-def test_cli_codegen_writes_current_sources_and_refuses_bad_steps(tmp_path, capsys):
+def test_cli_codegen_writes_current_sources_and_a_parametric_variant(tmp_path, capsys):
     assert main(["codegen", "--out", str(tmp_path)]) == 0
     committed = NOTEBOOKS.parent / "codegen" / "rtr_unicycle.c"
     assert (tmp_path / "rtr_unicycle.c").read_bytes() == committed.read_bytes()
-    assert main(["codegen", "--out", str(tmp_path), "--dt", "0"]) == 2
-    assert "dt" in capsys.readouterr().err
+    assert main(["codegen", "--out", str(tmp_path / "p"), "--parametric"]) == 0
+    interface = json.loads((tmp_path / "p" / "rtr_unicycle_interface.json").read_text())
+    assert interface["variant"] == "parametric" and "payload_mass" in interface["parameters"]["names"]
 
 
 def test_cli_simulate_exits_3_on_a_singular_motion_after_writing_it(tmp_path, capsys):
-    # gains so weak that the arm reaches θ3 = 0: the run stops early, the CSV has what it did
-    assert main(["simulate", "--out", str(tmp_path), "--kp", "1", "--kd", "0.1", "--t-final", "3",
-                 "--no-figures"]) == 3
+    # gains so weak that the arm reaches θ3 = 0: pre-flight refuses them (exit 2); without it
+    # the run stops early (exit 3) and the CSV has what it did
+    weak = ["simulate", "--out", str(tmp_path), "--kp", "1", "--kd", "0.1", "--t-final", "3", "--no-figures"]
+    assert main(weak) == 2 and "out of the arm's reach at t = 2.2" in capsys.readouterr().err
+    assert main(weak + ["--no-preflight"]) == 3
     assert "stopped early" in capsys.readouterr().err
     data = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
     summary = json.loads((tmp_path / "summary.json").read_text())

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 __all__ = ["Platform"]
 
@@ -38,5 +39,26 @@ class Platform:
 
     def frame(self, q_m: ca.SX):
         """World pose ``(origin 3-vector, rotation chain)`` of the platform frame X_p Y_p
-        (chain as in :class:`RigidBody`)."""
-        raise NotImplementedError
+        (chain as in :class:`RigidBody`); by default the planar pose ``(x, y, θ)`` of the first
+        coordinates, θ at :attr:`heading_index`."""
+        return ca.vertcat(q_m[0], q_m[1], 0), (("z", q_m[self.heading_index]),)
+
+    #: Index of the heading θ in q_m (platform frame yaw), or None.
+    heading_index: int | None = 2
+
+    def regularity_margin(self, det_Phi_m: ca.SX, y1_is_world_point: bool):
+        """The platform's regularity condition ``det Φ_m ≠ 0`` as a margin in physical units.
+
+        Returns ``(expr, unit, meaning, default threshold)``; the default is ``det Φ_m``
+        itself. A subclass that knows its singular set returns a distance to it.
+        """
+        return det_Phi_m, "", "det Φ_m (the platform block of Φ is singular)", 1e-3
+
+    def footprint(self) -> np.ndarray:
+        """Closed outline ``(F, 2)`` of the platform in its frame [m], for figures."""
+        return np.array([[-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2], [-0.2, -0.2]])
+
+    @staticmethod
+    def default_parameters() -> dict:
+        """Keyword arguments that build a sample platform of this class (documented defaults)."""
+        return {}
