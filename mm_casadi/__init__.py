@@ -22,6 +22,9 @@ from .runtime import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403
 from .regularity.steerable import *  # noqa: F401,F403
-from . import optimize  # noqa: F401  (mm.optimize.plan_free_outputs, ...)
+from . import optimize  # noqa: F401  (the demos, figures and helpers stay under mm.optimize)
+from .optimize import (DesignChoice, GainChoice, PerfectTracking, Plan, StartChoice, Task,  # noqa: F401
+                       choose_design, choose_gains, choose_start, plan_free_outputs,
+                       start_configurations)
 
 __version__ = "0.1.0"

@@ -114,20 +114,20 @@ def _plan(args) -> int:
         labels = ",".join(["t"] + [f"yd_{k}" for k in range(yd.shape[1])] + [f"yd_dot_{k}" for k in range(yd.shape[1])])
         np.savetxt(out / f"plan_{name}.csv", np.column_stack([t, yd, yd_dot]), delimiter=",",
                    header=labels, comments="")
-        p = run.planned
+        p, outputs = run.planned, run.plan.outputs
+        margins = outputs.margins(p.q)
         summary = {"task": name, "q0": run.plan.q0.tolist(), "z0": run.plan.z0.tolist(),
-                   "cost": run.plan.cost, "epsilon": run.plan.epsilon.tolist(),
+                   "cost": run.plan.cost, "epsilon": dict(zip(run.plan.margin_names, run.plan.epsilon.tolist())),
                    "planned_completed": p.completed,
-                   "planned_min_abs_det_Phi_m": float(np.abs(p.det_Phi_m).min()),
-                   "planned_min_abs_det_Phi_r": float(np.abs(p.det_Phi_r).min()),
+                   **{f"planned_min_{c}_margin": float(np.abs(margins[c]).min()) for c in outputs.condition_names},
                    "planned_max_abs_error": float(np.abs(p.e).max()),
                    "planned_max_abs_u": np.abs(p.u).max(axis=0).tolist(),
                    "naive_event": None if run.naive.completed else run.naive.event.__dict__}
         (out / f"plan_{name}.json").write_text(json.dumps(summary, indent=2))
-        plan_figure(run.task, run.naive, run.planned, run.plan.epsilon).savefig(out / f"plan_{name}.png", dpi=110)
+        plan_figure(run.task, outputs, run.naive, run.planned, run.plan.epsilon).savefig(out / f"plan_{name}.png", dpi=110)
         naive = "completes" if run.naive.completed else f"stops at {run.naive.event.time:.3g} s ({run.naive.event.condition})"
-        print(f"{name}: naive {naive}; planned min |det Phi_m| {summary['planned_min_abs_det_Phi_m']:.3g}, "
-              f"min |det Phi_r| {summary['planned_min_abs_det_Phi_r']:.3g}, max |e| {summary['planned_max_abs_error']:.1e}"
+        lows = ", ".join(f"{c} {summary[f'planned_min_{c}_margin']:.3g}" for c in outputs.condition_names)
+        print(f"{name}: naive {naive}; planned min margins {lows}, max |e| {summary['planned_max_abs_error']:.1e}"
               f" -> {out}/plan_{name}.csv, .json, .png")
         status = status if p.completed else 3
     return status

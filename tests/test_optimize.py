@@ -1,5 +1,4 @@
 """mm_casadi.optimize: every claim measured outside the NLP (closed forms, simulation)."""
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -43,9 +42,8 @@ def test_unreachable_start_names_the_outputs_and_the_reach(outputs):
 def test_perfect_tracking_rate_is_the_headings_zero_dynamics(robot, outputs):
     tracking = opt.PerfectTracking(outputs)
     traj = mm.paper_trajectory()
-    heading = mm.regularity.zero_dynamics(traj, 2.0, theta0=0.3, dt=0.1)
-    q0, _ = _start_on(outputs, traj, 0.3, branch=0)
-    Q = tracking.integrate(traj, q0, heading.t, 4)
+    heading = mm.regularity.zero_dynamics(outputs, traj, 2.0, theta0=0.3, dt=0.1)
+    Q = tracking.integrate(traj, heading.q[0], heading.t, 4)
     np.testing.assert_allclose(Q[:, 2], heading.theta, atol=1e-6)
     rates = [float(tracking.rates(Q[k], traj(heading.t[k])[1])[1]) for k in range(len(Q))]
     np.testing.assert_allclose(rates, heading.dtheta_dot_dtheta, atol=1e-6)
@@ -85,13 +83,16 @@ def test_plan_is_regular_in_simulation_where_the_naive_reference_stops(name):
         q0, z0 = _start_on(outputs, naive, 0.0)
     else:
         q0, z0 = task.naive_q0, np.zeros(robot.nz)
-    assert not mm.simulate(robot, controller, naive, task.t_final, q0, z0).completed
+    with pytest.raises((mm.SingularConfigurationError, mm.UnreachableTargetError)):
+        mm.simulate(robot, controller, naive, task.t_final, q0, z0)  # the pre-flight refuses it
+    assert not mm.simulate(robot, controller, naive, task.t_final, q0, z0, preflight=False).completed
 
     plan = opt.plan_free_outputs(outputs, task, opt.EPSILON, u_max=opt.TORQUE_LIMITS)
     result = mm.simulate(robot, controller, plan.trajectory, task.t_final, plan.q0, plan.z0)
     assert result.completed
-    assert np.abs(result.det_Phi_m).min() >= opt.EPSILON[0]
-    assert np.abs(result.det_Phi_r).min() >= opt.EPSILON[1]
+    margins = outputs.margins(result.q)  # the policy's margins [m] along the simulated motion
+    assert np.abs(margins["platform"]).min() >= opt.EPSILON[0]
+    assert np.abs(margins["arm"]).min() >= opt.EPSILON[1]
     # exact tracking of the world task from an error-free start: the closed form is e = 0
     np.testing.assert_allclose(result.e, result.closed_form(100, 100), atol=1e-8)
     np.testing.assert_allclose(result.y[:, :2], task.world(result.t)[0], atol=1e-8)
@@ -180,9 +181,9 @@ def test_design_maximises_the_soft_min_of_the_closed_form_margins():
     def soft(a, kappa=20.0):  # the paper's closed forms along the task, no IK solver
         rho = np.hypot(targets[:, 0] - a, targets[:, 1])
         cos3 = (rho - P.l2) / P.l3
-        det_r = P.l3 * np.sqrt(1 - cos3**2) * rho
-        det_m = 2 / P.b * targets[:, 0]
-        v = np.r_[det_m / opt.EPSILON[0], det_r / opt.EPSILON[1]]
+        lever = np.sqrt(P.l3 * np.sqrt(1 - cos3**2) * rho)  # √|det Φ_r| [m]
+        axle = targets[:, 0]  # x_p = −(b/2) det Φ_m [m]
+        v = np.r_[axle / opt.EPSILON[0], lever / opt.EPSILON[1]]
         return v.min() - np.log(np.exp(-kappa * (v - v.min())).sum()) / kappa
 
     grid = np.linspace(0.12, 0.26, 141)
@@ -210,8 +211,9 @@ def test_cli_plan_writes_the_plan_and_its_figure(tmp_path, capsys):
 
     assert main(["plan", "--out", str(tmp_path), "--task", "u_turn"]) == 0
     summary = json.loads((tmp_path / "plan_u_turn.json").read_text())
-    assert summary["planned_completed"] and summary["naive_event"]["condition"] == "det_Phi_m"
-    assert summary["planned_min_abs_det_Phi_m"] >= opt.EPSILON[0]
+    assert summary["planned_completed"] and summary["naive_event"]["condition"] == "platform"
+    assert summary["planned_min_platform_margin"] >= opt.EPSILON[0]
+    assert summary["planned_min_arm_margin"] >= opt.EPSILON[1]
     data = np.genfromtxt(tmp_path / "plan_u_turn.csv", delimiter=",", names=True)
     np.testing.assert_allclose(np.c_[data["yd_0"], data["yd_1"]], opt.u_turn_task().world(data["t"])[0],
                                atol=1e-12)  # the world task is kept exactly

@@ -7,10 +7,9 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..errors import OptimizationError
 from ..outputs import OutputMap
 from .solver import solve
-from .tracking import margins_of_Phi
+from .tracking import PerfectTracking, margins_of_Phi
 
 __all__ = ["DesignChoice", "soft_min", "choose_design"]
 
@@ -74,7 +73,7 @@ def _affine_in_design(factory, outputs, p0, dp):
 
 
 def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=1.0,
-                  sharpness: float = 20.0, branch: int = 0, internal: str = "theta") -> DesignChoice:
+                  sharpness: float = 20.0, branch: int = 0, internal: str | None = None) -> DesignChoice:
     """The design value in ``bounds`` that maximises a soft-min of the margins over ``targets``.
 
     Parameters
@@ -94,8 +93,9 @@ def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=
         κ of :func:`soft_min` (in scaled units).
     branch : int
         Inverse-kinematics branch (row of ``start_configurations``) at the first target.
-    internal : str
-        The coordinate left free by ``y(q) = y_d`` (pinned to 0 here: no margin depends on it).
+    internal : str, optional
+        The coordinate left free by ``y(q) = y_d`` (pinned to 0 here: no margin depends on it);
+        by default the platform's heading.
 
     The NLP (IPOPT) has the design and the arm joints at every target as variables, with
     ``y2(q_k; p) = target_k``; its sensitivity comes from the same graphs with the joints
@@ -117,12 +117,12 @@ def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=
     qr = ca.SX.sym("qr", nr)
     at_rest = ca.vertcat(ca.SX.zeros(n0), qr)  # margins do not depend on the platform pose
     y2 = ca.Function("y2", [qr, p], [ca.substitute(y_p[k:], q, at_rest)])
-    margins = ca.Function("margins", [qr, p], [ca.substitute(margins_of_Phi(Phi_p, k), q, at_rest)
+    margins = ca.Function("margins", [qr, p], [ca.substitute(margins_of_Phi(outputs, Phi_p), q, at_rest)
                                                / ca.DM(np.broadcast_to(scale, (2,)))])
     # inverse kinematics along the task at p0 by continuation from the chosen branch
     start_outputs = outputs.rebuild(factory(p0))
     first = start_configurations(start_outputs, np.r_[np.zeros(k), targets[0]],
-                                 {internal: 0.0})[branch]
+                                 {internal or PerfectTracking(outputs).internal: 0.0})[branch]
     target = ca.SX.sym("target", targets.shape[1])
     residual = ca.Function("residual", [qr, ca.vertcat(p, target)], [y2(qr, p) - target])
     newton = ca.rootfinder("ik", "newton", residual, {"abstol": 1e-12, "error_on_fail": False})

@@ -10,10 +10,11 @@ import numpy as np
 __all__ = ["plan_figure", "gains_figure", "design_figure", "readme_figures"]
 
 
-def plan_figure(task, naive, planned, epsilon):
+def plan_figure(task, outputs, naive, planned, epsilon):
     """World paths, margins and heading of the naive (``naive``) and planned (``planned``) runs.
 
-    Both are :class:`~mm_casadi.SimulationResult`; the naive one may have stopped early.
+    Both are :class:`~mm_casadi.SimulationResult` (the naive one may have stopped early); the
+    margins are the policy's (``outputs.margins``), in their units, with the bounds ``epsilon``.
     """
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
     runs = (("naive", naive, "C3"), ("planned", planned, "C0"))
@@ -30,13 +31,17 @@ def plan_figure(task, naive, planned, epsilon):
         ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=6, loc="best")
     ax = axes[1]
+    names = outputs.condition_names
     for label, r, c in runs:
-        ax.semilogy(r.t, np.abs(r.det_Phi_m), color=c, lw=1.5, label=rf"$|\det\Phi_m|$ {label}")
-        ax.semilogy(r.t, np.abs(r.det_Phi_r), ":", color=c, lw=1.5, label=rf"$|\det\Phi_r|$ {label}")
+        margins = outputs.margins(r.q)
+        for name, ls in zip(names, ("-", ":")):
+            ax.semilogy(r.t, np.abs(margins[name]), ls, color=c, lw=1.5, label=f"{name} {label}")
     for e, ls in zip(epsilon, ("-", ":")):
         ax.axhline(e, color="k", ls=ls, lw=0.8)
     stop = "" if naive.completed else f"; naive stops at {naive.event.time:.2f} s ({naive.event.condition})"
-    ax.set(xlabel="t [s]", title="margins (black: ε)" + stop, xlim=(0, planned.t[-1]))
+    unit = outputs.conditions[0].unit
+    ax.set(xlabel="t [s]", ylabel=f"margin [{unit}]" if unit else "margin",
+           title="margins (black: ε)" + stop, xlim=(0, planned.t[-1]))
     ax.title.set_fontsize(9)
     ax.legend(fontsize=7)
     ax = axes[2]

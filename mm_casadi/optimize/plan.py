@@ -17,9 +17,19 @@ from .tracking import PerfectTracking
 
 __all__ = ["Task", "Plan", "plan_free_outputs", "full_trajectory"]
 
-#: The margins are constrained at nodes and after every RK4 substep to ``GUARD · ε``, so that the
-#: spline's excursions between those points stay above ε.
+#: The margins are constrained at nodes and after every RK4 substep to ``GUARD · ε``; the plan
+#: is then checked on a 10 ms grid and, where the spline dips below ε between those points, the
+#: bound is raised by the shortfall and the NLP re-solved (warm start), at most ``REFINEMENTS`` times.
 GUARD = 1.02
+REFINEMENTS = 3
+
+
+def _worst_margins(tracking, task, spline, coefficients, q0, signs, t_final, dt=1e-2):
+    """Smallest signed margins of the motion along a candidate plan from ``q0``, on a ``dt`` grid."""
+    trajectory = full_trajectory(task.world, spline.expression(coefficients, spline.t), spline.t, "check")
+    times = np.linspace(0.0, t_final, int(round(t_final / dt)) + 1)
+    Q = tracking.integrate(trajectory, q0, times, 1)
+    return (signs[:, None] * np.asarray(tracking.margins.map(times.size)(Q.T))).min(axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +80,8 @@ class Plan:
 
     Attributes
     ----------
+    outputs : OutputMap
+        The output map it was planned for.
     trajectory : DesiredTrajectory
         ``(y1_d, y2_d)``: the task and the planned free outputs (a C² spline).
     q0, z0 : numpy.ndarray
@@ -85,6 +97,7 @@ class Plan:
         Spline coefficients of ``y2_d`` (n × p).
     """
 
+    outputs: OutputMap
     trajectory: DesiredTrajectory
     q0: np.ndarray
     z0: np.ndarray
@@ -177,7 +190,7 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
 
     guess_traj = full_trajectory(task.world, ca.DM(task.guess) + 0 * spline.t, spline.t, "guess")
     y0_guess = guess_traj(0.0)[0]
-    start = {"theta": 0.0} | (start_guess or {})
+    start = {tracking.internal: 0.0} | (start_guess or {})
     starts = start_configurations(outputs, y0_guess, {k: v for k, v in start.items()
                                                       if k not in (fixed or {})} | (fixed or {}))
     best, costs, last_error = None, [], None
@@ -199,8 +212,10 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
         M_mid = tracking.margins.map(nodes * substeps)(tracking.embed(X_mid))  # between nodes too
         if max_rate is not None:
             opti.subject_to(ca.vec(rates(Q, Y_dot)[1]) <= max_rate)
+        bound = opti.parameter(k_margins)
+        opti.set_value(bound, GUARD * epsilon)
         for values in (M, M_mid):
-            opti.subject_to(ca.vec(ca.DM(signs) * values - ca.DM(GUARD * epsilon)) >= 0)  # broadcast
+            opti.subject_to(ca.vec(ca.DM(signs) * values - bound) >= 0)  # columns broadcast
         opti.subject_to(opti.bounded(ca.vec(ca.repmat(ca.DM(lower).T, nodes + 1, 1)), ca.vec(y2),
                                      ca.vec(ca.repmat(ca.DM(upper).T, nodes + 1, 1))))
         if joint_limits is not None:
@@ -223,6 +238,17 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
         opti.set_initial(X, Q_guess[:, kept].T)
         try:
             sol = solve(opti, "plan", robot.name)
+            for _ in range(REFINEMENTS):  # verify on a fine grid; tighten where the spline dips
+                q0 = tracking.embed(np.asarray(sol.value(X))[:, :1].T)[0]
+                worst = _worst_margins(tracking, task, spline, sol.value(C), q0, signs, T) / epsilon
+                if np.all(worst >= 1):
+                    break
+                opti.set_value(bound, sol.value(bound) / np.minimum(worst, 1) * 1.01)
+                opti.set_initial(sol.value_variables())
+                sol = solve(opti, "plan", robot.name)
+            else:
+                raise OptimizationError("plan", "Verification_Failed", f"margins/ε on a 10 ms grid: "
+                                        f"{np.round(worst, 4).tolist()}", robot.name)
         except OptimizationError as exc:
             costs.append(np.inf)
             last_error = exc
@@ -241,6 +267,6 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
     Q_opt = tracking.integrate(trajectory, q0, t_nodes, 4 * substeps)  # with the wheel angles
     yd_dot0 = trajectory(0.0)[1]
     z0 = np.asarray(tracking.inputs(Q_opt[0], yd_dot0, trajectory(0.0)[2])[0]).ravel()
-    return Plan(trajectory=trajectory, q0=Q_opt[0], z0=z0, t=t_nodes, q=Q_opt, u=U_opt,
+    return Plan(outputs=outputs, trajectory=trajectory, q0=Q_opt[0], z0=z0, t=t_nodes, q=Q_opt, u=U_opt,
                 margins=M_opt, margin_names=tracking.margin_names, epsilon=epsilon, cost=cost,
                 costs=tuple(costs), coefficients=coefficients)

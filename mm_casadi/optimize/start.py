@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..errors import UnreachableStartError
+from ..errors import OptimizationError, UnreachableStartError
 from ..outputs import OutputMap
 from ..trajectories import DesiredTrajectory
 from ..validation import as_positive, as_vector
@@ -126,10 +126,12 @@ def start_configurations(outputs: OutputMap, y0, fixed: dict | None = None,
     return Q[np.lexsort(Q.T[::-1])]
 
 
-def polish_start(outputs: OutputMap, y0, q_approx, internal: str = "theta") -> np.ndarray:
+def polish_start(outputs: OutputMap, y0, q_approx, internal: str | None = None) -> np.ndarray:
     """The configuration on ``y(q) = y0`` nearest ``q_approx`` (an IPOPT solution) at its
-    internal coordinate, solved to machine precision by :func:`start_configurations`."""
+    internal coordinate (default the heading), solved to machine precision by
+    :func:`start_configurations`."""
     q_approx = np.asarray(q_approx, float)
+    internal = internal or PerfectTracking(outputs).internal
     xi = outputs.robot.q_names.index(internal)
     theta = np.pi - np.mod(np.pi - q_approx[xi], 2 * np.pi)
     candidates = start_configurations(outputs, y0, {internal: theta})
@@ -162,7 +164,7 @@ class StartChoice:
 
 
 def choose_start(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float, u_max,
-                 actuators=None, epsilon=1e-3, internal: str = "theta",
+                 actuators=None, epsilon=1e-3, internal: str | None = None,
                  guesses=(0.0, np.pi), nodes: int = 40, substeps: int = 2) -> StartChoice:
     """The start on ``y_d(0)`` (branch and internal coordinate θ0) of least peak torque.
 
@@ -181,12 +183,11 @@ def choose_start(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: flo
     OptimizationError
         IPOPT failed from every guess.
     """
-    from ..errors import OptimizationError  # noqa: PLC0415 (keeps the module header short)
-
     robot = outputs.robot
     T = as_positive("t_final", t_final)
     u_max = as_vector("u_max", u_max, robot.nz)
     tracking = PerfectTracking(outputs, internal)
+    internal = tracking.internal
     kept = list(tracking.kept)
     selected = list(range(robot.nz)) if actuators is None else [int(j) for j in actuators]
     yd0 = trajectory(0.0)

@@ -23,8 +23,9 @@ DEMOS = ("backward", "u_turn", "paper_a_minus")
 
 #: Per-actuator limits |u| [N m, N m, N m, N, N m] (the README's saturation set).
 TORQUE_LIMITS = np.array([60.0, 60.0, 20.0, 20.0, 3.0])
-#: Bounds on (|det Φ_m|, |det Φ_r|) for the paper's robot: |x_p| ≥ 2 cm, l3 ρ |sin θ3| ≥ 0.02 m².
-EPSILON = np.array([0.2, 0.02])
+#: Bounds on the policy's margins for the paper's robot [m]: the end-effector 3 cm or more from
+#: the wheel axle, the arm's lever arm √|det Φ_r| at least 0.15 m (|det Φ_r| ≥ 0.0225 m²).
+EPSILON = np.array([0.03, 0.15])
 _LOWER, _UPPER = np.array([-0.7, -0.5, -0.1]), np.array([0.7, 0.5, 0.1])
 
 
@@ -113,18 +114,19 @@ def run_demo(name: str, **options) -> DemoRun:
     :data:`EPSILON`, :data:`TORQUE_LIMITS`) and simulate the naive and the planned reference.
 
     The naive run starts on its own ``y_d(0)`` (heading 0, first branch) or at ``task.naive_q0``
-    from rest; the planned run at the plan's start, without initial error.
+    from rest, without the pre-flight check (which refuses it) so that it shows where it stops;
+    the planned run at the plan's start, without initial error, after the pre-flight check.
     """
     robot, task = demo(name)
     outputs = mazur_outputs(robot)
     controller = DecouplingController(robot, outputs, 100.0, 100.0)
     naive = task.naive()
     if task.naive_q0 is None:
-        q0 = start_configurations(outputs, naive(0.0)[0], {"theta": 0.0})[0]
+        q0 = start_configurations(outputs, naive(0.0)[0], {robot.q_names[robot.platform.heading_index]: 0.0})[0]
         z0 = np.linalg.solve(np.asarray(outputs.functions["Phi"](q0)), naive(0.0)[1])
     else:
         q0, z0 = task.naive_q0, np.zeros(robot.nz)
-    naive_run = simulate(robot, controller, naive, task.t_final, q0, z0)
+    naive_run = simulate(robot, controller, naive, task.t_final, q0, z0, preflight=False)  # to see it stop
     plan = plan_free_outputs(outputs, task, options.pop("epsilon", EPSILON),
                              u_max=options.pop("u_max", TORQUE_LIMITS), **options)
     planned = simulate(robot, controller, plan.trajectory, task.t_final, plan.q0, plan.z0)

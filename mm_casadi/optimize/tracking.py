@@ -11,25 +11,49 @@ from ..outputs import OutputMap
 __all__ = ["PerfectTracking", "regularity_margins", "margins_of_Phi"]
 
 
-def margins_of_Phi(Phi, n_platform_outputs: int):
-    """``(det Φ_m, det Φ_r)`` of a block-triangular ``Φ`` (SX/MX): the margins ε bounds."""
-    m = n_platform_outputs
-    return ca.vertcat(ca.det(Phi[:m, :m]), ca.det(Phi[m:, m:]))
-
-
 def regularity_margins(outputs: OutputMap) -> tuple:
-    """The margins that the optimisers keep away from zero, ``(names, Function q -> (k,))``.
+    """The margins the optimisers keep away from zero: ``(names, Function q -> (k,))``.
 
-    Here ``(det Φ_m, det Φ_r)`` of ``outputs``, signed (a continuous regular motion cannot
-    change their signs, so ``sign · margin ≥ ε`` is a smooth constraint). For the paper's
-    robot ``det Φ_m = −(2/b) x_p`` (``|x_p|`` in m is ``|det Φ_m| b/2``) and ``det Φ_r`` is in
-    m². This is the one place that says what ε bounds: point it at a physical regularity
-    policy and every formulation of :mod:`mm_casadi.optimize` follows.
+    The regularity policy's margins of ``outputs`` (:attr:`OutputMap.conditions`, in physical
+    units: for the paper's robot the end-effector's distance from the wheel axle and the arm's
+    geometric-mean lever arm, both in m), signed and at rest (``z = 0``). A continuous regular
+    motion cannot change their signs, so ``sign · margin ≥ ε`` is a smooth constraint. This is
+    the one place that says what ε bounds.
     """
-    q = outputs.robot.q
-    return (("det_Phi_m", "det_Phi_r"),
-            ca.Function(f"{outputs.robot.name}_opt_margins", [q],
-                        [margins_of_Phi(outputs.Phi, outputs.n_platform_outputs)], ["q"], ["margins"]))
+    robot = outputs.robot
+    conditions = outputs.functions["conditions"]
+    return (outputs.condition_names,
+            ca.Function(f"{robot.name}_opt_margins", [robot.q],
+                        [conditions(robot.q, ca.DM.zeros(robot.nz))], ["q"], ["margins"]))
+
+
+def margins_of_Phi(outputs: OutputMap, Phi):
+    """The margins of :func:`regularity_margins` for another ``Φ`` (SX/MX), e.g. one that
+    depends on a design parameter: the platform's and the arm's own ``regularity_margin`` of its
+    diagonal blocks, in the form (world point or not, position outputs or not) that reproduces
+    ``outputs``' margins.
+
+    Raises
+    ------
+    ValueError
+        ``outputs`` has conditions beyond the platform's and the arm's (angle outputs).
+    """
+    robot, m = outputs.robot, outputs.n_platform_outputs
+    if outputs.condition_names != ("platform", "arm"):
+        raise ValueError(f"margins_of_Phi covers the platform and arm conditions, not {outputs.condition_names}")
+
+    def form(Phi_, world_point, positions):
+        det_m, det_r = ca.det(Phi_[:m, :m]), ca.det(Phi_[m:, m:])
+        return ca.vertcat(robot.platform.regularity_margin(det_m, world_point)[0],
+                          robot.arm.regularity_margin(Phi_[m:, m:], det_r, positions)[0])
+
+    probe = np.random.default_rng(1).uniform(-2, 2, (robot.nq, 3))
+    reference = np.asarray(regularity_margins(outputs)[1].map(3)(probe))
+    for flags in ((True, True), (True, False), (False, True), (False, False)):
+        trial = ca.Function("trial", [robot.q], [form(outputs.Phi, *flags)]).map(3)(probe)
+        if np.allclose(np.asarray(trial), reference, rtol=1e-9, atol=1e-12):
+            return form(Phi, *flags)
+    raise ValueError(f"{robot.name}: no form of the platform's and arm's margins reproduces {outputs.name!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,8 +79,8 @@ class PerfectTracking:
     Parameters
     ----------
     outputs : OutputMap
-    internal : str
-        Name of the internal coordinate ξ.
+    internal : str, optional
+        Name of the internal coordinate ξ; by default the platform's heading.
 
     Attributes
     ----------
@@ -71,7 +95,7 @@ class PerfectTracking:
     """
 
     outputs: OutputMap
-    internal: str = "theta"
+    internal: str | None = None
     rates: ca.Function = field(init=False, repr=False)
     inputs: ca.Function = field(init=False, repr=False)
     margins: ca.Function = field(init=False, repr=False)
@@ -80,6 +104,8 @@ class PerfectTracking:
 
     def __post_init__(self):
         out, robot = self.outputs, self.outputs.robot
+        if self.internal is None and robot.platform.heading_index is not None:
+            object.__setattr__(self, "internal", robot.q_names[robot.platform.heading_index])
         q, z = robot.q, robot.z
         y_dot, y_ddot = ca.SX.sym("y_dot", out.ny), ca.SX.sym("y_ddot", out.ny)
         z_of = out.solve_Phi(y_dot)
