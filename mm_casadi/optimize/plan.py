@@ -121,7 +121,7 @@ def _per_margin(name, value, k):
 
 def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint_limits=None,
                       nodes: int = 40, knots: int = 16, substeps: int = 3,
-                      w_nominal: float = 1.0, w_motion: float = 1e-3, w_torque: float = 0.0,
+                      w_nominal: float = 1.0, w_motion: float = 1e-2, w_torque: float = 0.0,
                       max_rate: float | None = 1.0, fixed: dict | None = None,
                       start_guess: dict | None = None) -> Plan:
     """Choose ``y2_d(t)`` and the start so that perfect tracking stays regular and within limits.
