@@ -80,7 +80,7 @@ def design_figure(design, grid, name: str = "a [m]"):
     ax.plot(grid, [design.measure(v) for v in grid], label="soft-min of margins / ε")
     ax.axvline(design.value, color="C3", label=f"optimum {design.value:.3f}")
     ax.axvspan(design.value - design.tolerance, design.value + design.tolerance, color="C3", alpha=0.15,
-               label=f"within 10 %: ±{design.tolerance:.3f}")
+               label=f"10 % band by the curvature: ±{design.tolerance:.3f}")
     ax.set(xlabel=name, ylabel="J", title="design: mount offset over the paper's platform-frame task")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
