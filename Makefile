@@ -1,36 +1,47 @@
-# mm_casadi — every target creates .venv and installs from pyproject.toml first.
+# mm_casadi — every target creates .venv and installs from pyproject.toml first, each only
+# what it needs: the core for run/codegen/figures, the test extras for test, and so on.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
 
-.PHONY: install test run readme-figures bench c-example codegen clean
+.PHONY: install test test-quick run readme-figures notebooks bench c-example codegen clean
 
-$(STAMP): pyproject.toml
+# $(VENV)/.installed-<extras> records an install of .[<extras>] ("core" = no extras)
+$(VENV)/.installed-%: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet -e ".[test,bench,cluster]"
-	touch $(STAMP)
+	$(PY) -m pip install --quiet -e ".$(if $(filter core,$*),,[$*])"
+	touch $@
 
-install: $(STAMP)
+CORE := $(VENV)/.installed-core
+TESTS := $(VENV)/.installed-test,cluster
 
-test: $(STAMP)
+install: $(VENV)/.installed-test,bench,cluster,notebooks
+
+test: $(TESTS)
 	MPLBACKEND=Agg $(PY) -m pytest
 
-run: $(STAMP)
+test-quick: $(TESTS)
+	MPLBACKEND=Agg $(PY) -m pytest -m "not slow"
+
+run: $(CORE)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out results/paper
 
-readme-figures: $(STAMP)
+# executes the notebooks in place, storing their outputs (what a reader browsing them sees)
+notebooks: $(VENV)/.installed-notebooks
+	MPLBACKEND=Agg $(VENV)/bin/jupyter nbconvert --to notebook --execute --inplace notebooks/*.ipynb
+
+readme-figures: $(CORE)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out notebooks/figures
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi sweep --out notebooks/figures
 	rm -f notebooks/figures/trajectory.csv notebooks/figures/summary.json notebooks/figures/sweep.npz
 
-bench: $(STAMP)
+bench: $(VENV)/.installed-bench
 	$(PY) benchmarks/run.py --out benchmarks/results.json
 
 c-example:
 	$(MAKE) -C c_build run
 
-codegen: $(STAMP)
+codegen: $(CORE)
 	$(VENV)/bin/mm-casadi codegen --out codegen
 
 clean:

@@ -233,7 +233,8 @@ class CompiledController:
         U = self.torque_batch(Q, Z, *desired)  # every kept state is regular
         y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)
         return SimulationResult.assemble(self.controller.robot, t, X, Y, y_dot, desired[0], desired[1], U,
-                                         margins["det_Phi_m"], margins["det_Phi_r"], "compiled_rk4", event)
+                                         margins["det_Phi_m"], margins["det_Phi_r"], "compiled_rk4", event,
+                                         controller=self.controller)
 
 
 def compile_controller(controller, trajectory=None, build_dir=None, t_final: float = 10.0,

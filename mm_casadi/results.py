@@ -2,7 +2,11 @@
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+import json
+import math
+import re
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -41,7 +45,7 @@ class SingularityEvent:
         return cls(condition, float(time), float(value), str(error))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
     """A closed-loop response sampled on ``t`` (N samples), python-control style.
 
@@ -51,7 +55,13 @@ class SimulationResult:
     e_dot : (N, ny); u : (N, nz) inputs the controller applied; det_Phi_m, det_Phi_r : (N,)
     margins of the controller's model. ``event`` is ``None`` when the run reached
     ``t_final``, else the :class:`SingularityEvent` that stopped it (the arrays then end at
-    the last regular sample).
+    the last regular sample). ``Kp``, ``Kd`` (ny,) are the controller's gains (``None`` when
+    unknown, e.g. loaded from a CSV), which :meth:`closed_form` uses; ``y_labels`` (ny) and
+    ``u_labels`` (nz) name the outputs (``X, Y, x_p, …``) and inputs (``tau_R, …``).
+
+    Save and read back with :meth:`save` / :meth:`load`: ``.npz`` keeps everything, ``.csv``
+    (:meth:`to_csv`, the documented columns) keeps the sampled signals but not the rates,
+    gains or event.
     """
 
     t: np.ndarray
@@ -70,32 +80,72 @@ class SimulationResult:
     z_names: tuple
     method: str
     event: SingularityEvent | None = None
+    Kp: np.ndarray | None = None
+    Kd: np.ndarray | None = None
+    y_labels: tuple = ()
+    u_labels: tuple = ()
 
     @classmethod
     def assemble(cls, plant, t, X, y, y_dot, yd, yd_dot, u, det_Phi_m, det_Phi_r, method,
-                 event=None) -> "SimulationResult":
-        """A result from sampled arrays (errors are formed here)."""
+                 event=None, controller=None) -> "SimulationResult":
+        """A result from sampled arrays (errors are formed here); gains and output labels
+        come from ``controller`` when given."""
+        gains = {} if controller is None else dict(
+            Kp=np.array(controller.Kp), Kd=np.array(controller.Kd),
+            y_labels=tuple(controller.outputs.labels))
         return cls(t=t, q=X[:, :plant.nq], z=X[:, plant.nq:], y=y, yd=yd, e=y - yd, y_dot=y_dot,
                    yd_dot=yd_dot, e_dot=y_dot - yd_dot, u=u, det_Phi_m=np.asarray(det_Phi_m).ravel(),
                    det_Phi_r=np.asarray(det_Phi_r).ravel(), q_names=plant.q_names,
-                   z_names=plant.z_names, method=method, event=event)
+                   z_names=plant.z_names, method=method, event=event,
+                   u_labels=tuple(plant.u_names), **gains)
 
     @property
     def completed(self) -> bool:
         return self.event is None
 
-    def closed_form(self, Kp, Kd) -> np.ndarray:
-        """The errors an exact model must show: ``ë + K_d ė + K_p e = 0`` from ``e(0)``, ``ė(0)``."""
+    @property
+    def output_labels(self) -> tuple:
+        """``y_labels``, or ``y1 … y<ny>`` when the result does not know them."""
+        return self.y_labels or tuple(f"y{i + 1}" for i in range(self.y.shape[1]))
+
+    @property
+    def input_labels(self) -> tuple:
+        """``u_labels``, or ``u1 … u<nz>`` when the result does not know them."""
+        return self.u_labels or tuple(f"u{i + 1}" for i in range(self.u.shape[1]))
+
+    def _gains(self, Kp, Kd) -> tuple:
+        Kp = self.Kp if Kp is None else Kp
+        Kd = self.Kd if Kd is None else Kd
+        if Kp is None or Kd is None:
+            raise ValueError("this result carries no gains (loaded from a CSV?): pass Kp and Kd")
+        return Kp, Kd
+
+    def closed_form(self, Kp=None, Kd=None) -> np.ndarray:
+        """The errors an exact model must show: ``ë + K_d ė + K_p e = 0`` from ``e(0)``, ``ė(0)``.
+
+        The gains default to the ones the result was simulated with.
+        """
+        Kp, Kd = self._gains(Kp, Kd)
+        if not np.all(np.isfinite(self.e_dot[0])):
+            raise ValueError("this result has no output rates (loaded from a CSV?): "
+                             "save and load it as .npz for the closed form")
         return closed_form_error(self.e[0], self.e_dot[0], Kp, Kd, self.t - self.t[0])
 
-    def summary(self, Kp, Kd) -> dict:
-        """Plain-number digest: final and peak errors, deviation from the closed form, margins."""
+    def summary(self, Kp=None, Kd=None) -> dict:
+        """Plain-number digest: final and peak errors, deviation from the closed form, margins.
+
+        Strict JSON as it is: a value that is not a finite number (the margin of an integrator
+        failure, say) is ``None``. ``t_reached`` is the last sample's time; the lists follow
+        ``output_labels`` and ``input_labels``.
+        """
         theta = self.q[:, self.q_names.index("theta")] if "theta" in self.q_names else None
-        return {
+        return _strict({
             "method": self.method,
-            "t_final": float(self.t[-1]),
+            "t_reached": float(self.t[-1]),
             "completed": self.completed,
-            "event": None if self.event is None else self.event.__dict__,
+            "event": None if self.event is None else asdict(self.event),
+            "output_labels": list(self.output_labels),
+            "input_labels": list(self.input_labels),
             "final_abs_error": np.abs(self.e[-1]).tolist(),
             "max_abs_error": np.abs(self.e).max(axis=0).tolist(),
             "max_deviation_from_closed_form": float(np.abs(self.e - self.closed_form(Kp, Kd)).max()),
@@ -103,7 +153,7 @@ class SimulationResult:
             "min_abs_det_Phi_r": float(np.abs(self.det_Phi_r).min()),
             "heading_range": None if theta is None else [float(theta.min()), float(theta.max())],
             "max_abs_u": np.abs(self.u).max(axis=0).tolist(),
-        }
+        })
 
     def csv_header(self) -> list:
         ny = self.y.shape[1]
@@ -119,3 +169,85 @@ class SimulationResult:
             writer = csv.writer(fh)
             writer.writerow(self.csv_header())
             writer.writerows(table.tolist())
+
+    def save(self, path) -> None:
+        """Write the result to ``path``: ``.npz`` (everything, compressed, no pickles) or
+        ``.csv`` (:meth:`to_csv`)."""
+        suffix = _suffix(path)
+        if suffix == ".csv":
+            return self.to_csv(path)
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        text = {k: json.dumps(list(getattr(self, k))) for k in _NAMES}
+        meta = {"method": self.method, "event": None if self.event is None else asdict(self.event)}
+        # (meta is internal: json's NaN extension keeps an integrator failure's NaN margin)
+        gains = {k: getattr(self, k) for k in ("Kp", "Kd") if getattr(self, k) is not None}
+        np.savez_compressed(path, **arrays, **gains, **{k: np.array(v) for k, v in text.items()},
+                            meta=np.array(json.dumps(meta)))
+
+    @classmethod
+    def load(cls, path) -> "SimulationResult":
+        """Read a result written by :meth:`save` or :meth:`to_csv` (by the file's suffix).
+
+        From a CSV the rates ``y_dot``, ``yd_dot``, ``e_dot`` are NaN and the gains, labels
+        and event unknown (``method == "csv"``).
+
+        Raises
+        ------
+        ValueError
+            A suffix other than ``.npz`` / ``.csv``, or a file that is not such a result.
+        """
+        suffix = _suffix(path)
+        try:
+            return _load_npz(cls, path) if suffix == ".npz" else _load_csv(cls, path)
+        except (KeyError, IndexError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path}: not a simulation result written by mm_casadi ({exc})") from None
+
+
+_ARRAYS = ("t", "q", "z", "y", "yd", "e", "y_dot", "yd_dot", "e_dot", "u", "det_Phi_m", "det_Phi_r")
+_NAMES = ("q_names", "z_names", "y_labels", "u_labels")
+
+
+def _suffix(path) -> str:
+    suffix = Path(path).suffix.lower()
+    if suffix not in (".npz", ".csv"):
+        raise ValueError(f"a result file must end in .npz or .csv, got {str(path)!r}")
+    return suffix
+
+
+def _strict(value):
+    """``value`` with every non-finite float replaced by ``None`` (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _load_npz(cls, path) -> SimulationResult:
+    with np.load(path, allow_pickle=False) as data:
+        meta = json.loads(str(data["meta"]))
+        gains = {k: data[k] for k in ("Kp", "Kd") if k in data.files}
+        names = {k: tuple(json.loads(str(data[k]))) for k in _NAMES}
+        event = meta["event"]
+        return cls(**{k: data[k] for k in _ARRAYS}, **names, **gains, method=meta["method"],
+                   event=None if event is None else SingularityEvent(**event))
+
+
+def _load_csv(cls, path) -> SimulationResult:
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    header, table = rows[0], np.array(rows[1:], dtype=float).reshape(len(rows) - 1, len(rows[0]))
+    column = {name: i for i, name in enumerate(header)}
+    ny = sum(1 for name in header if re.fullmatch(r"yd\d+", name))
+    nz = sum(1 for name in header if re.fullmatch(r"u\d+", name))
+    first_y = column["y1"]
+    state_names = header[1:first_y]
+    q_names, z_names = tuple(state_names[:len(state_names) - nz]), tuple(state_names[len(state_names) - nz:])
+    block = lambda prefix, n: table[:, [column[f"{prefix}{i + 1}"] for i in range(n)]]  # noqa: E731
+    nan = np.full((table.shape[0], ny), np.nan)
+    return cls(t=table[:, 0], q=table[:, 1:1 + len(q_names)], z=table[:, 1 + len(q_names):first_y],
+               y=block("y", ny), yd=block("yd", ny), e=block("e", ny), y_dot=nan, yd_dot=nan.copy(),
+               e_dot=nan.copy(), u=block("u", nz), det_Phi_m=table[:, column["det_Phi_m"]],
+               det_Phi_r=table[:, column["det_Phi_r"]], q_names=q_names, z_names=z_names, method="csv")

@@ -225,4 +225,5 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
         det_m, det_r = outputs.functions["dets"].map(n)(q.T)
     if u is None:
         u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
-    return SimulationResult.assemble(plant, t, X, y, y_dot, yd, yd_dot, u, det_m, det_r, method, event)
+    return SimulationResult.assemble(plant, t, X, y, y_dot, yd, yd_dot, u, det_m, det_r, method, event,
+                                     controller=controller)

@@ -1,6 +1,7 @@
 """Desired output trajectories y_d(t) as SX expressions of time, differentiated automatically."""
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -9,16 +10,50 @@ import numpy as np
 __all__ = ["DesiredTrajectory", "paper_trajectory"]
 
 
-@dataclass(frozen=True)
+def _column(expr) -> ca.SX:
+    """``expr`` (an SX/DM vector, a number, or a list, tuple or array of SX and numbers) as an
+    SX column; ``TypeError`` for anything else."""
+    if isinstance(expr, (ca.SX, ca.DM)) or np.isscalar(expr) and not isinstance(expr, str):
+        column = ca.SX(expr)
+    elif isinstance(expr, (list, tuple, np.ndarray)):
+        entries = list(np.ravel(np.asarray(expr, dtype=object)))
+        if not entries or not all(isinstance(v, (ca.SX, ca.DM)) and v.numel() == 1
+                                  or np.isscalar(v) and not isinstance(v, str) for v in entries):
+            raise TypeError(f"a list of outputs needs scalar casadi.SX expressions or numbers, got {expr!r}")
+        column = ca.vertcat(*(ca.SX(v) for v in entries))
+    else:
+        raise TypeError(f"expr must be a casadi.SX column or a list of SX expressions of t, got "
+                        f"{type(expr).__name__}")
+    column = column.T if column.size1() == 1 and column.size2() > 1 else column
+    constants = [float(ca.DM(column[i])) for i in range(column.numel()) if column[i].is_constant()]
+    if not np.all(np.isfinite(constants)):  # e.g. math.cos(t), which gives NaN for a symbol
+        raise TypeError(f"the outputs contain a non-finite constant: {column}")
+    return column
+
+
+@dataclass(frozen=True, eq=False)
 class DesiredTrajectory:
     """A desired output ``y_d(t)`` with ``ẏ_d``, ``ÿ_d`` by automatic differentiation.
+
+    Build one from a Python function of time with :meth:`from_function` (the easiest way)::
+
+        traj = DesiredTrajectory.from_function(lambda t: [2 * t, 0, 0.5, -0.3 * np.cos(2 * t), 0])
+
+    or from a time symbol and its expression::
+
+        t = casadi.SX.sym("t")
+        traj = DesiredTrajectory(t, [2 * t, 0, 0.5, -0.3 * casadi.cos(2 * t), 0])
+
+    The expression must be smooth enough to be differentiated twice (it is, once per output,
+    by CasADi) and is compiled into the generated C code as it is.
 
     Parameters
     ----------
     t : casadi.SX
         Scalar time symbol [s].
-    expr : casadi.SX
-        Column expression of ``t`` (one entry per output).
+    expr : casadi.SX or list of casadi.SX
+        Expression of ``t``, one entry per output (a column, a row, or a list of SX
+        expressions and numbers), in the output map's units [m, rad].
     name : str
         Label, used in generated code (``<model>_desired``).
 
@@ -36,7 +71,10 @@ class DesiredTrajectory:
     def __post_init__(self):
         if not (isinstance(self.t, ca.SX) and self.t.is_symbolic() and self.t.numel() == 1):
             raise ValueError("t must be a scalar casadi.SX symbol")
-        expr = ca.SX(self.expr)
+        try:
+            expr = _column(self.expr)
+        except TypeError as exc:
+            raise ValueError(str(exc)) from None
         if expr.size2() != 1:
             raise ValueError(f"expr must be a column expression of t, got shape {expr.shape}")
         free = [s for s in ca.symvar(expr) if not ca.is_equal(s, self.t)]
@@ -48,6 +86,38 @@ class DesiredTrajectory:
         object.__setattr__(self, "expr", expr)
         object.__setattr__(self, "function", ca.Function(
             self.name, [self.t], [expr, d1, d2], ["t"], ["yd", "yd_dot", "yd_ddot"]))
+
+    @classmethod
+    def from_function(cls, function, name: str = "desired") -> "DesiredTrajectory":
+        """The trajectory ``y_d(t) = function(t)``.
+
+        Parameters
+        ----------
+        function : callable
+            ``function(t)`` of one time argument, returning one value per output (a list,
+            tuple or array, or an SX vector). It is called once, with a ``casadi.SX`` symbol:
+            build it from arithmetic, ``casadi`` functions (``ca.cos``, ``ca.if_else``, …) or
+            the NumPy ufuncs that accept SX (``np.cos``, ``np.exp``, ``np.sqrt``, …);
+            ``math.*`` needs plain floats and fails.
+        name : str
+            Label, used in generated code.
+
+        Raises
+        ------
+        ValueError
+            ``function`` is not callable or does not return an expression of ``t``.
+        """
+        if not callable(function):
+            raise ValueError(f"function must be a callable of t, got {type(function).__name__}")
+        t = ca.SX.sym("t")
+        try:
+            with warnings.catch_warnings():  # CasADi's notice on NumPy ufuncs applied to SX
+                warnings.filterwarnings("ignore", category=FutureWarning, module="casadi")
+                expr = _column(function(t))
+        except (TypeError, NotImplementedError, RuntimeError) as exc:
+            raise ValueError(f"function(t) must return one expression of t per output, built from "
+                             f"casadi or NumPy operations (not math.*): {str(exc).splitlines()[0]}") from None
+        return cls(t, expr, name)
 
     @property
     def ny(self) -> int:
