@@ -1,42 +1,121 @@
-"""Command line: ``mm-casadi simulate | codegen | sweep``."""
+"""Command line: ``mm-casadi simulate | codegen | sweep`` (also ``python -m mm_casadi``)."""
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser"]
+
+DESCRIPTION = "Input-output decoupling control of the paper's mobile manipulator (an RTR arm on a unicycle)."
+EPILOG = """\
+'mm-casadi COMMAND --help' describes a command's options. Exit status: 0 done, 2 bad options
+or a refused run (message on stderr), 3 a simulation stopped early by a singular configuration.
+"""
+
+
+class CommandLineError(Exception):
+    """A bad option value, reported as ``mm-casadi <command>: error: ...`` with exit status 2."""
+
+
+def _number(text: str, what: str, positive: bool = True) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}") from None
+    if not math.isfinite(value) or (positive and value <= 0):
+        raise argparse.ArgumentTypeError(f"{what} must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _positive(text: str) -> float:
+    return _number(text, "the value")
 
 
 def _gains(text: str):
-    """``"100"`` or ``"100,50,20,10,5"`` -> float or list of floats."""
-    values = [float(v) for v in text.split(",")]
+    """``"100"`` or ``"100,50,20,10,5"`` -> float or list of floats, each finite and > 0."""
+    values = [_number(v, "a gain") for v in text.split(",")]
     return values[0] if len(values) == 1 else values
+
+
+def _resolution(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"the resolution must be a whole number, got {text!r}") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"the resolution must be >= 2, got {value}")
+    return value
+
+
+def _output_directory(text: str) -> Path:
+    """``--out``: a directory that exists or can be created, and that can be written to.
+
+    Checked (and created) before any work starts, so a bad path costs no simulation.
+    """
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):  # the only reliable test, also as root
+            pass
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot write to directory {text!r}: "
+                                         f"{exc.strerror or exc}") from None
+    return path
+
+
+def _steps(args) -> None:
+    """``--t-final`` must be a whole number of ``--dt`` steps."""
+    from .validation import as_steps
+
+    try:
+        as_steps(args.t_final, args.dt)
+    except ValueError:
+        raise CommandLineError(f"--t-final ({args.t_final:g} s) must be a whole multiple of "
+                               f"--dt ({args.dt:g} s)") from None
+
+
+def _gain_counts(args, n_outputs: int) -> None:
+    for option, value in (("--kp", args.kp), ("--kd", args.kd)):
+        if np.ndim(value) and len(value) != n_outputs:
+            raise CommandLineError(f"{option} takes one gain or {n_outputs} comma-separated gains "
+                                   f"(one per output), got {len(value)}")
 
 
 def _simulate(args) -> int:
     from . import plots
     from .paper import paper_scenario
+    from .trajectories import paper_trajectory
 
+    _steps(args)
+    _gain_counts(args, paper_trajectory().ny)
     scenario = paper_scenario(Kp=args.kp, Kd=args.kd, t_final=args.t_final)
     result = scenario.run(method=args.method, dt=args.dt)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = args.out
     result.to_csv(out / "trajectory.csv")
-    Kp, Kd = scenario.controller.Kp, scenario.controller.Kd
+    figures = "" if args.no_figures else f", fig2.{args.format} … fig8.{args.format}"
     if not args.no_figures:
-        plots.save_figures(plots.paper_figures(result, scenario.robot, Kp, Kd), out)
-    summary = result.summary(Kp, Kd) | {"Kp": Kp.tolist(), "Kd": Kd.tolist(),
-                                        "parameters": scenario.robot.params.as_dict()}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    print(f"wrote {out}/trajectory.csv, summary.json" + ("" if args.no_figures else ", fig2.png … fig8.png"))
-    print("final |e| per output [m]: " + ", ".join(f"{v:.2e}" for v in summary["final_abs_error"]))
-    print(f"max deviation from the closed form: {summary['max_deviation_from_closed_form']:.2e} m")
+        plots.save_figures(plots.paper_figures(result, scenario.robot), out, args.dpi, args.format)
+    summary = {"t_final": scenario.t_final} | result.summary() | {
+        "Kp": scenario.controller.Kp.tolist(), "Kd": scenario.controller.Kd.tolist(),
+        "csv_columns": result.csv_header(), "parameters": scenario.robot.params.as_dict()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+    print(f"wrote {out}/trajectory.csv, summary.json{figures}")
+    print("final |e| [m]: " + ", ".join(f"{name} {v:.2e}" for name, v in
+                                        zip(result.output_labels, np.abs(result.e[-1]))))
+    deviation = summary["max_deviation_from_closed_form"]
+    print("max deviation from the closed form: "
+          + ("not finite" if deviation is None else f"{deviation:.2e} m"))
     if not result.completed:
-        print(f"stopped early: {result.event.message}", file=sys.stderr)
+        print(f"stopped early at t = {result.t[-1]:.6g} s of {scenario.t_final:g} s: "
+              f"{result.event.message}", file=sys.stderr)
         return 3
     return 0
 
@@ -45,6 +124,7 @@ def _codegen(args) -> int:
     from .codegen import generate
     from .paper import paper_scenario
 
+    _steps(args)
     scenario = paper_scenario()
     generated = generate(scenario.controller, scenario.trajectory, args.out, t_final=args.t_final, dt=args.dt)
     print(f"wrote {', '.join(str(generated.directory / f) for f in generated.files)}")
@@ -53,12 +133,10 @@ def _codegen(args) -> int:
 
 def _sweep(args) -> int:
     from . import plots
-    from .paper import paper_robot
     from .outputs import mazur_outputs
+    from .paper import paper_robot
     from .regularity import sweep_joint_space, sweep_platform_frame
 
-    if args.resolution < 2:
-        raise ValueError(f"--resolution must be >= 2, got {args.resolution}")
     robot = paper_robot()
     outputs, P = mazur_outputs(robot), robot.params
     n, reach = args.resolution, 1.1 * (P.l2 + P.l3)
@@ -67,41 +145,78 @@ def _sweep(args) -> int:
     common = dict(threshold=args.threshold, progress=args.progress)
     joint = sweep_joint_space(outputs, angles, angles, **common)
     plane = sweep_platform_frame(outputs, xs, ys, 0.0, **common)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = args.out
     np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **plane.to_arrays("platform_"))
-    plots.save_figures(plots.sweep_figures(joint, plane), out)
-    print(f"wrote {out / 'sweep.npz'}, sweep_joint.png, sweep_platform.png: regular fraction "
-          f"{joint.fraction_regular:.3f} of the joint grid, {plane.fraction_regular:.3f} of the "
-          f"reachable platform grid (threshold {args.threshold:g})")
+    plots.save_figures(plots.sweep_figures(joint, plane), out, args.dpi, args.format)
+    print(f"wrote {out / 'sweep.npz'}, sweep_joint.{args.format}, sweep_platform.{args.format}: "
+          f"regular fraction {joint.fraction_regular:.3f} of the joint grid, "
+          f"{plane.fraction_regular:.3f} of the reachable platform grid (threshold {args.threshold:g})")
     return 0
 
 
+def _figure_options(parser) -> None:
+    from .plots import FORMATS
+
+    parser.add_argument("--format", choices=FORMATS, default="png", help="figure file format (default: %(default)s)")
+    parser.add_argument("--dpi", type=_positive, default=110,
+                        help="resolution of PNG figures [dots per inch] (default: %(default)s)")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mm-casadi", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    sim = sub.add_parser("simulate", help="run the paper's Section 5 scenario, write CSV, figures, summary")
-    sim.add_argument("--out", required=True, help="output directory")
-    sim.add_argument("--t-final", type=float, default=10.0, help="horizon [s] (default 10)")
-    sim.add_argument("--kp", type=_gains, default=100.0, help="K_p, one value or five comma-separated")
-    sim.add_argument("--kd", type=_gains, default=100.0, help="K_d, one value or five comma-separated")
-    sim.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes")
-    sim.add_argument("--dt", type=float, default=1e-3, help="sample time and RK4 step [s]")
-    sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    sim.set_defaults(run=_simulate)
-    gen = sub.add_parser("codegen", help="write the C code of the paper's controller")
-    gen.add_argument("--out", required=True, help="output directory (codegen/ in the repository)")
-    gen.add_argument("--t-final", type=float, default=10.0, help="horizon of <model>_traj [s]")
-    gen.add_argument("--dt", type=float, default=1e-3, help="RK4 step of <model>_traj [s]")
-    gen.set_defaults(run=_codegen)
+    """The ``mm-casadi`` argument parser (every option's help states its default)."""
+    import casadi
+
+    from . import __version__
     from .control import DEFAULT_SINGULARITY_THRESHOLD
 
-    swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps")
-    swp.add_argument("--out", required=True, help="output directory")
-    swp.add_argument("--resolution", type=int, default=181, help="grid points per axis (default 181)")
-    swp.add_argument("--threshold", type=float, default=DEFAULT_SINGULARITY_THRESHOLD,
-                     help="threshold on |det Phi_m| and |det Phi_r|")
+    parser = argparse.ArgumentParser(prog="mm-casadi", description=DESCRIPTION, epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version",
+                        version=f"mm-casadi {__version__} (CasADi {casadi.__version__})")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
+    out_help = "output directory, created if missing (required)"
+
+    sim = sub.add_parser("simulate", help="run the paper's Section 5 scenario, write CSV, figures, summary",
+                         description="Simulate the paper's scenario (q(0), y_d(t) of Section 5) under the "
+                                     "decoupling controller and write DIR/trajectory.csv, DIR/summary.json "
+                                     "and Figs. 2-8.")
+    sim.add_argument("--out", required=True, type=_output_directory, metavar="DIR", help=out_help)
+    sim.add_argument("--t-final", type=_positive, default=10.0, metavar="SECONDS",
+                     help="horizon [s], a whole multiple of --dt (default: %(default)s)")
+    sim.add_argument("--kp", type=_gains, default=100.0, metavar="GAIN",
+                     help="K_p [1/s^2]: one value, or five comma-separated, one per output (default: %(default)s)")
+    sim.add_argument("--kd", type=_gains, default=100.0, metavar="GAIN",
+                     help="K_d [1/s]: one value, or five comma-separated (default: %(default)s)")
+    sim.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes",
+                     help="integrator: cvodes (variable-step BDF, tolerances 1e-12) or rk4 (fixed "
+                          "step --dt) (default: %(default)s)")
+    sim.add_argument("--dt", type=_positive, default=1e-3, metavar="SECONDS",
+                     help="sample time of the outputs and step of rk4 [s] (default: %(default)s)")
+    sim.add_argument("--no-figures", action="store_true", help="skip the figures")
+    _figure_options(sim)
+    sim.set_defaults(run=_simulate)
+
+    gen = sub.add_parser("codegen", help="write the C code of the paper's controller",
+                         description="Write the generated C of the paper's controller and its C API "
+                                     "(what codegen/ in the repository holds).")
+    gen.add_argument("--out", required=True, type=_output_directory, metavar="DIR", help=out_help)
+    gen.add_argument("--t-final", type=_positive, default=10.0, metavar="SECONDS",
+                     help="horizon of <model>_traj [s] (default: %(default)s)")
+    gen.add_argument("--dt", type=_positive, default=1e-3, metavar="SECONDS",
+                     help="RK4 step of <model>_traj [s] (default: %(default)s)")
+    gen.set_defaults(run=_codegen)
+
+    swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps",
+                         description="Evaluate det Phi_m, det Phi_r and sigma_min on a joint grid "
+                                     "(theta1, theta3) and a platform-frame grid (x_p, y_p); write "
+                                     "DIR/sweep.npz and two heat maps.")
+    swp.add_argument("--out", required=True, type=_output_directory, metavar="DIR", help=out_help)
+    swp.add_argument("--resolution", type=_resolution, default=181, metavar="N",
+                     help="grid points per axis, >= 2 (default: %(default)s)")
+    swp.add_argument("--threshold", type=_positive, default=DEFAULT_SINGULARITY_THRESHOLD,
+                     help="regular where |det Phi_m| and |det Phi_r| are at least this (default: %(default)s)")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
+    _figure_options(swp)
     swp.set_defaults(run=_sweep)
     return parser
 
@@ -113,7 +228,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except (ValueError, MMCasadiError) as exc:
+    except (CommandLineError, ValueError, MMCasadiError) as exc:
         print(f"mm-casadi {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -10,19 +10,40 @@ import numpy as np
 from .bodies import rotation_matrix
 
 __all__ = ["error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures",
-           "heatmap", "sweep_figures", "save_figures"]
+           "heatmap", "sweep_figures", "save_figures", "FORMATS", "MARGIN_LABELS"]
 
 
-def error_figure(result, index: int, Kp, Kd, label: str | None = None):
-    """Tracking error ``e_y{index+1}(t)`` [m] with the closed-form curve overlaid."""
+#: Formats :func:`save_figures` writes.
+FORMATS = ("png", "svg", "pdf")
+
+
+def _decade(values) -> int:
+    """Power of ten to divide tiny ``values`` by so that the axis needs no offset text (which
+    would collide with the title); 0 for values of ordinary size."""
+    peak = float(np.nanmax(np.abs(values))) if np.size(values) else 0.0
+    return int(np.floor(np.log10(peak))) if 0.0 < peak < 1e-2 else 0
+
+
+def error_figure(result, index: int, Kp=None, Kd=None, label: str | None = None):
+    """Tracking error of output ``index`` [m] with the closed-form curve overlaid.
+
+    The output is named by ``result.output_labels`` (``X``, ``Y``, ``x_p``, …); the gains of
+    the closed form default to the result's own.
+    """
     fig, ax = plt.subplots(figsize=(6, 3.4), constrained_layout=True)
+    name = result.output_labels[index]
     ref = result.closed_form(Kp, Kd)[:, index]
-    ax.plot(result.t, result.e[:, index], lw=2.2, label="simulated")
-    ax.plot(result.t, ref, "--", color="k", lw=1.0, label=r"closed form of $\ddot e + K_d \dot e + K_p e = 0$")
+    decade = _decade(np.r_[result.e[:, index], ref])
+    scale = 10.0 ** decade
+    ax.plot(result.t, result.e[:, index] / scale, lw=2.2, label="simulated")
+    ax.plot(result.t, ref / scale, "--", color="k", lw=1.0,
+            label=r"closed form of $\ddot e + K_d \dot e + K_p e = 0$")
+    ax.ticklabel_format(axis="y", style="plain", useOffset=False)
     deviation = np.abs(result.e[:, index] - ref).max()
-    ax.set(xlabel="t [s]", ylabel=f"$e_{{y{index + 1}}}$ [m]",
-           title=f"Tracking error of output {index + 1}" + (f" ({label})" if label else "")
-           + f" — max |sim − closed form| = {deviation:.1e} m")
+    unit = f"$10^{{{decade}}}$ m" if decade else "m"
+    ax.set(xlabel="t [s]", ylabel=f"$e_{{{name}}}$ [{unit}]",
+           title=f"Tracking error of {name}" + (f" ({label})" if label else "")
+           + f"\nmax |sim − closed form| = {deviation:.1e} m")
     ax.title.set_fontsize(9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -52,10 +73,12 @@ def _draw_postures(ax, result, robot, indices):
         c, s = np.cos(q[2]), np.sin(q[2])
         body = np.array([[-0.15, -b], [0.3, -b], [0.3, b], [-0.15, b], [-0.15, -b]])  # outline
         world = origin[:2] + body @ np.array([[c, s], [-s, c]])
-        ax.plot(world[:, 0], world[:, 1], color="0.4", lw=0.8)
+        first = k == indices[0]  # one legend entry per drawn part
+        ax.plot(world[:, 0], world[:, 1], color="0.4", lw=0.8, label="platform outline" if first else None)
         ax.plot([origin[0] - b * s, origin[0] + b * s], [origin[1] + b * c, origin[1] - b * c],
-                color="0.2", lw=2.5, solid_capstyle="butt")  # wheel axle
-        ax.plot([base[0], elbow[0], ee[0]], [base[1], elbow[1], ee[1]], "o-", color="C3", lw=1.2, ms=3)
+                color="0.2", lw=2.5, solid_capstyle="butt", label="wheel axle" if first else None)
+        ax.plot([base[0], elbow[0], ee[0]], [base[1], elbow[1], ee[1]], "o-", color="C3", lw=1.2, ms=3,
+                label="arm: link 2, link 3" if first else None)
 
 
 def posture_xy_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0):
@@ -74,9 +97,8 @@ def posture_xy_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0)
     _draw_postures(whole, result, robot, _snapshot_indices(result, snapshots))
     _draw_postures(zoom, result, robot, np.flatnonzero(early)[:: max(1, early.sum() // 5)])
     whole.set(xlabel="X [m]", ylabel="Y [m]", title="Fig. 7 — posture on the XY plane (Y stretched)")
-    zoom.set(xlabel="X [m]", ylabel="Y [m]", aspect="equal",
-             title=f"first {zoom_time:g} s to scale: platform outline, wheel axle, arm (red)")
-    whole.legend(fontsize=8, loc="lower right")
+    zoom.set(xlabel="X [m]", ylabel="Y [m]", aspect="equal", title=f"first {zoom_time:g} s to scale")
+    fig.legend(*whole.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=8)
     return fig
 
 
@@ -85,44 +107,51 @@ def posture_xz_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0)
 
     Top: the whole run; bottom: the first ``zoom_time`` seconds to scale.
     """
-    fig, (whole, zoom) = plt.subplots(2, 1, figsize=(8, 4.8), constrained_layout=True,
+    fig, (whole, zoom) = plt.subplots(2, 1, figsize=(8, 5.2), constrained_layout=True,
                                       gridspec_kw={"height_ratios": [1.5, 1]})
     posture = _kinematics(robot)
     ee_path = np.asarray(posture.map(result.t.size)(result.q.T)[3]).T
     early = result.t <= zoom_time
     for ax, mask, indices in ((whole, slice(None), _snapshot_indices(result, snapshots)),
                               (zoom, early, np.flatnonzero(early)[:: max(1, early.sum() // 4)])):
-        ax.plot(result.yd[mask, 0], result.yd[mask, 4], "k--", lw=1, label="desired")
+        ax.plot(result.yd[mask, 0], result.yd[mask, 4], "k--", lw=1, label="desired end-effector height")
         ax.plot(ee_path[mask, 0], ee_path[mask, 2], lw=2, label="end-effector")
         for k in indices:
             _, base, elbow, ee = (np.asarray(v).ravel() for v in posture(result.q[k]))
             ax.plot([base[0], base[0], elbow[0], ee[0]], [0.0, elbow[2], elbow[2], ee[2]], "o-",
-                    color="C3", lw=1.2, ms=3)
+                    color="C3", lw=1.2, ms=3, label="arm: column, link 2, link 3" if k == indices[0] else None)
         ax.set(xlabel="X [m]", ylabel="Z [m]")
         ax.grid(alpha=0.3)
     whole.set_title("Fig. 8 — vertical projection on the XZ plane (heights from the arm's zero)")
-    zoom.set(aspect="equal", title=f"first {zoom_time:g} s to scale: column, link 2, link 3 (red)")
-    whole.legend(fontsize=8)
+    zoom.set(aspect="equal", title=f"first {zoom_time:g} s to scale")
+    fig.legend(*whole.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=8)
     return fig
 
 
-def paper_figures(result, robot, Kp, Kd) -> dict:
-    """Figures ``fig2`` … ``fig8`` of a run, keyed by the paper's numbering."""
+def paper_figures(result, robot, Kp=None, Kd=None) -> dict:
+    """Figures ``fig2`` … ``fig8`` of a run, keyed by the paper's numbering (the closed form's
+    gains default to the result's own)."""
     figures = {f"fig{i + 2}": error_figure(result, i, Kp, Kd) for i in range(result.e.shape[1])}
     figures["fig7"] = posture_xy_figure(result, robot)
     figures["fig8"] = posture_xz_figure(result, robot)
     return figures
 
 
-def heatmap(ax, x, y, values, title: str, xlabel: str, ylabel: str):
-    """Signed heat map of ``values[i, j]`` on ``x[i] × y[j]`` with its zero level drawn."""
+def heatmap(ax, x, y, values, title: str, xlabel: str, ylabel: str, clabel: str | None = None):
+    """Signed heat map of ``values[i, j]`` on ``x[i] × y[j]`` with its zero level drawn and
+    its colour bar labelled ``clabel``."""
     lim = np.nanmax(np.abs(values)) if np.any(np.isfinite(values)) else 1.0
     mesh = ax.pcolormesh(x, y, values.T, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="auto")
     if np.nanmin(values) < 0 < np.nanmax(values):
         ax.contour(x, y, values.T, levels=[0.0], colors="k", linewidths=1)
     ax.set(title=title, xlabel=xlabel, ylabel=ylabel)
-    ax.figure.colorbar(mesh, ax=ax)
+    ax.figure.colorbar(mesh, ax=ax, label=clabel)
     return mesh
+
+
+#: Colour bar labels of the margins; the units are those of the paper's outputs (Φ_m maps
+#: half rim speeds [m/s] to (Ẋ, Ẏ) [m/s]; Φ_r maps (θ̇1, θ̇2, θ̇3) to platform-frame rates).
+MARGIN_LABELS = {"det_Phi_m": "det Φ_m [1] (dimensionless)", "det_Phi_r": "det Φ_r [m²]"}
 
 
 def sweep_figures(joint, plane=None) -> dict:
@@ -132,28 +161,41 @@ def sweep_figures(joint, plane=None) -> dict:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     t1, t3 = joint.axes["theta1"], joint.axes["theta3"]
     for ax, name in zip(axes, ("det_Phi_m", "det_Phi_r")):
-        heatmap(ax, t1, t3, getattr(joint, name), f"{name} ({joint.outputs})", "θ1 [rad]", "θ3 [rad]")
+        heatmap(ax, t1, t3, getattr(joint, name), f"{name} ({joint.outputs})", "θ1 [rad]", "θ3 [rad]",
+                MARGIN_LABELS[name])
     figures["sweep_joint"] = fig
     if plane is not None:
         xs, ys = plane.axes["x_p"], plane.axes["y_p"]
         fig, axes = plt.subplots(1, 3, figsize=(16, 4.5), constrained_layout=True)
         heatmap(axes[0], xs, ys, plane.det_Phi_m[0, :, :, 0], "det_Phi_m: x_p = 0 splits front/back",
-                "x_p [m]", "y_p [m]")
+                "x_p [m]", "y_p [m]", MARGIN_LABELS["det_Phi_m"])
         for ax, b, label in zip(axes[1:], (0, 1), ("θ3 ≤ 0", "θ3 ≥ 0")):
-            heatmap(ax, xs, ys, plane.det_Phi_r[b, :, :, 0], f"det_Phi_r, {label}", "x_p [m]", "y_p [m]")
+            heatmap(ax, xs, ys, plane.det_Phi_r[b, :, :, 0], f"det_Phi_r, {label}", "x_p [m]", "y_p [m]",
+                    MARGIN_LABELS["det_Phi_r"])
         for ax in axes:
             ax.set_aspect("equal")
         figures["sweep_platform"] = fig
     return figures
 
 
-def save_figures(figures: dict, out_dir, dpi: int = 110) -> list:
-    """Save ``{name: Figure}`` as ``out_dir/<name>.png``, close them, return the paths."""
+def save_figures(figures: dict, out_dir, dpi: float = 110, format: str = "png") -> list:
+    """Save ``{name: Figure}`` as ``out_dir/<name>.<format>``, close them, return the paths.
+
+    Parameters
+    ----------
+    dpi : float
+        Resolution of raster output [dots per inch], > 0 (SVG and PDF are vector graphics).
+    format : {"png", "svg", "pdf"}
+    """
+    if format not in FORMATS:
+        raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}")
+    if not (isinstance(dpi, (int, float)) and np.isfinite(dpi) and dpi > 0):
+        raise ValueError(f"dpi must be a number > 0, got {dpi!r}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for name, fig in figures.items():
-        path = out / f"{name}.png"
+        path = out / f"{name}.{format}"
         fig.savefig(path, dpi=dpi)
         plt.close(fig)
         paths.append(path)

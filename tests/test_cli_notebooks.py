@@ -1,5 +1,7 @@
 """The command line and the notebooks, run as a user would run them."""
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import nbformat
@@ -13,43 +15,140 @@ from mm_casadi.cli import main
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 
 
+def strict_json(path):
+    """JSON as a browser's ``JSON.parse`` reads it: NaN and Infinity are errors."""
+    def refuse(constant):
+        raise ValueError(f"{constant} is not JSON")
+    return json.loads(Path(path).read_text(), parse_constant=refuse)
+
+
+@pytest.mark.slow
 def test_cli_simulate_writes_csv_figures_summary(tmp_path, capsys):
     assert main(["simulate", "--out", str(tmp_path), "--t-final", "2", "--kp", "100", "--kd", "100"]) == 0
     for i in range(2, 9):
         assert (tmp_path / f"fig{i}.png").stat().st_size > 10_000
-    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary = strict_json(tmp_path / "summary.json")
     assert summary["max_deviation_from_closed_form"] < 1e-8 and summary["completed"]
+    assert summary["t_final"] == summary["t_reached"] == 2.0
+    assert summary["output_labels"] == ["X", "Y", "x_p", "y_p", "z_p"]
+    assert summary["input_labels"] == ["tau_R", "tau_L", "tau_1", "f_2", "tau_3"]
     data = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
     assert data.size == 2001 and data["det_Phi_m"].min() < 0
+    assert list(data.dtype.names) == summary["csv_columns"]
     ref = mm.closed_form_error([0.2, 0.3, -0.3, 0.6, 0.0], [-2.0, 0, 0, 0, 0], 100, 100, data["t"])
     np.testing.assert_allclose(data["e1"], ref[:, 0], atol=1e-8)
-    assert "closed form" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "closed form" in out and "x_p " in out and "y1" not in out
 
 
-def test_cli_rejects_bad_options_with_a_message(tmp_path, capsys):
-    assert main(["simulate", "--out", str(tmp_path), "--kd", "1,2"]) == 2
-    assert "Kd" in capsys.readouterr().err
-    assert main(["simulate", "--out", str(tmp_path), "--t-final", "-1", "--no-figures"]) == 2
+@pytest.mark.parametrize("options, message", [
+    (["--kd", "1,2"], "--kd takes one gain or 5"),
+    (["--t-final", "0.0105"], "--t-final (0.0105 s) must be a whole multiple of --dt"),
+])
+def test_cli_rejects_bad_option_combinations_naming_the_option(tmp_path, capsys, options, message):
+    assert main(["simulate", "--out", str(tmp_path), "--no-figures", *options]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Kd" not in err and "t_final" not in err
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--kp", "abc"], "argument --kp: a gain must be a number, got 'abc'"),
+    (["--kd", "1,-2"], "argument --kd: a gain must be a finite number > 0"),
+    (["--kp", "nan"], "argument --kp: a gain must be a finite number > 0"),
+    (["--t-final", "-1"], "argument --t-final: the value must be a finite number > 0"),
+    (["--dt", "0"], "argument --dt: the value must be a finite number > 0"),
+    (["--dpi", "inf"], "argument --dpi"),
+    (["--format", "gif"], "argument --format: invalid choice"),
+])
+def test_cli_refuses_bad_values_at_parse_time_naming_the_option(tmp_path, capsys, options, message):
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "--out", str(tmp_path), *options])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "_gains" not in err and "Traceback" not in err
+
+
+def unwritable_directory(tmp_path):
+    """A path no one can create, root included (the kernel refuses a directory in /proc)."""
+    return "/proc/mm_casadi_no_such_dir" if Path("/proc/self").exists() else None
+
+
+@pytest.mark.parametrize("command", ["simulate", "codegen", "sweep"])
+@pytest.mark.parametrize("case", ["a file", "a file's child", "unwritable"])
+def test_cli_checks_the_output_directory_before_any_work(tmp_path, capsys, monkeypatch, command, case):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("not a directory")
+    out = {"a file": str(a_file), "a file's child": str(a_file / "out"),
+           "unwritable": unwritable_directory(tmp_path)}[case]
+    if out is None:
+        pytest.skip("no /proc here")
+    import mm_casadi.paper as paper
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("work started before the output directory was checked")
+    monkeypatch.setattr(paper, "paper_scenario", no_work)
+    monkeypatch.setattr(paper, "paper_robot", no_work)
+    with pytest.raises(SystemExit) as info:
+        main([command, "--out", out])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --out: " in err and out in err and "Traceback" not in err
+
+
+def test_cli_help_version_and_python_dash_m(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    assert info.value.code == 0
+    top = capsys.readouterr().out
+    assert "``" not in top and ":func:" not in top and "simulate" in top and "sweep" in top
     with pytest.raises(SystemExit):
-        main(["simulate", "--out", str(tmp_path), "--kp", "abc"])
+        main(["simulate", "--help"])
+    sim = " ".join(capsys.readouterr().out.split())  # whatever the terminal's width
+    for default in ("(default: 10.0)", "(default: 100.0)", "(default: cvodes)", "(default: 0.001)",
+                    "(default: png)", "(default: 110)"):
+        assert default in sim
+    assert "variable-step" in sim  # --method is explained
+    from importlib.metadata import version
+
+    done = subprocess.run([sys.executable, "-m", "mm_casadi", "--version"], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.split()[:2] == ["mm-casadi", version("mm_casadi")]
+    assert mm.__version__ == version("mm_casadi")
+
+
+@pytest.mark.slow
+def test_cli_writes_the_requested_format_and_resolution(tmp_path):
+    assert main(["simulate", "--out", str(tmp_path), "--t-final", "0.2", "--format", "svg"]) == 0
+    assert (tmp_path / "fig2.svg").read_text().lstrip().startswith("<?xml")
+    assert not list(tmp_path.glob("*.png"))
+    assert main(["simulate", "--out", str(tmp_path), "--t-final", "0.2", "--dpi", "50"]) == 0
+    import matplotlib.pyplot as plt
+
+    assert plt.imread(tmp_path / "fig2.png").shape[:2] == (170, 300)  # figsize (6, 3.4) in at 50 dpi
+    assert main(["simulate", "--out", str(tmp_path), "--t-final", "0.2", "--format", "pdf"]) == 0
+    assert (tmp_path / "fig8.pdf").read_bytes()[:5] == b"%PDF-"
 
 
 def test_cli_codegen_writes_current_sources_and_refuses_bad_steps(tmp_path, capsys):
     assert main(["codegen", "--out", str(tmp_path)]) == 0
     committed = NOTEBOOKS.parent / "codegen" / "rtr_unicycle.c"
     assert (tmp_path / "rtr_unicycle.c").read_bytes() == committed.read_bytes()
-    assert main(["codegen", "--out", str(tmp_path), "--dt", "0"]) == 2
-    assert "dt" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["codegen", "--out", str(tmp_path), "--dt", "0"])
+    assert "argument --dt" in capsys.readouterr().err
+    assert main(["codegen", "--out", str(tmp_path), "--t-final", "1", "--dt", "0.3"]) == 2
+    assert "--t-final (1 s) must be a whole multiple of --dt (0.3 s)" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cli_simulate_exits_3_on_a_singular_motion_after_writing_it(tmp_path, capsys):
     # gains so weak that the arm reaches θ3 = 0: the run stops early, the CSV has what it did
     assert main(["simulate", "--out", str(tmp_path), "--kp", "1", "--kd", "0.1", "--t-final", "3",
                  "--no-figures"]) == 3
     assert "stopped early" in capsys.readouterr().err
     data = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
-    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary = strict_json(tmp_path / "summary.json")  # the event's NaN margin is written as null
     assert not summary["completed"] and 1 < data.size < 3001
+    assert summary["t_final"] == 3.0 and summary["t_reached"] == pytest.approx(data["t"][-1], abs=1e-12)
     assert abs(data["t"][-1] + 1e-3 - summary["event"]["time"]) < 1e-9
 
 
@@ -67,10 +166,12 @@ def test_cli_sweep_writes_npz_and_heat_maps(tmp_path, capsys):
     assert (signs > 0).any() and (signs < 0).any()  # front and back halves of the workspace
     assert (tmp_path / "sweep_joint.png").stat().st_size > 10_000
     assert (tmp_path / "sweep_platform.png").stat().st_size > 10_000
-    assert main(["sweep", "--out", str(tmp_path), "--resolution", "1"]) == 2
-    assert "resolution" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["sweep", "--out", str(tmp_path), "--resolution", "1"])
+    assert "argument --resolution: the resolution must be >= 2" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")))
 def test_notebook_executes(name, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
@@ -80,6 +181,7 @@ def test_notebook_executes(name, monkeypatch):
     assert not errors
 
 
+@pytest.mark.slow
 def test_readme_python_examples_run(tmp_path, monkeypatch):
     """The README's Python blocks, in order, in one namespace (builds into a temporary dir)."""
     import re

@@ -1,0 +1,71 @@
+"""Figures: signals named by the output map, no axis offset under a title, legends off the
+drawings, labelled colour bars, and the file formats."""
+import numpy as np
+import pytest
+
+import mm_casadi as mm
+from mm_casadi import plots
+
+
+@pytest.fixture(scope="module")
+def run():
+    scenario = mm.paper_scenario(t_final=1.0)
+    return scenario, scenario.run()
+
+
+def overlaps(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_error_figures_name_the_outputs_and_need_no_offset(run):
+    scenario, result = run
+    figures = plots.paper_figures(result, scenario.robot)  # gains from the result
+    for i, name in enumerate(("X", "Y", "x_p", "y_p", "z_p")):
+        ax = figures[f"fig{i + 2}"].axes[0]
+        assert f"of {name}" in ax.get_title() and "output" not in ax.get_title()
+        assert name in ax.get_ylabel()
+    fig6 = figures["fig6"]  # z_p: errors of 1e-12 m, scaled into the label, not an offset text
+    fig6.canvas.draw()
+    ax = fig6.axes[0]
+    assert ax.yaxis.get_offset_text().get_text() == ""
+    assert "10^{-1" in ax.get_ylabel()
+    ticks = [float(t.get_text().replace("−", "-")) for t in ax.get_yticklabels() if t.get_text()]
+    assert max(abs(v) for v in ticks) >= 0.1  # the axis reads in the label's unit
+
+
+@pytest.mark.parametrize("name", ["fig7", "fig8"])
+def test_posture_legends_cover_no_drawing(run, name):
+    scenario, result = run
+    fig = plots.paper_figures(result, scenario.robot)[name]
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    (legend,) = fig.legends
+    box = legend.get_window_extent(renderer)
+    assert not any(ax.get_legend() for ax in fig.axes)
+    for ax in fig.axes:
+        assert not overlaps(box, ax.get_window_extent(renderer))
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert "end-effector" in labels and any(label.startswith("arm") for label in labels)
+
+
+def test_sweep_colour_bars_are_labelled():
+    outputs = mm.mazur_outputs(mm.paper_robot())
+    angles = np.linspace(-np.pi, np.pi, 9)
+    joint = mm.sweep_joint_space(outputs, angles, angles)
+    plane = mm.sweep_platform_frame(outputs, np.linspace(-0.4, 0.8, 9), np.linspace(-0.6, 0.6, 9), 0.0)
+    figures = plots.sweep_figures(joint, plane)
+    labels = [ax.get_ylabel() for fig in figures.values() for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    assert labels == [plots.MARGIN_LABELS["det_Phi_m"], plots.MARGIN_LABELS["det_Phi_r"],
+                      plots.MARGIN_LABELS["det_Phi_m"], plots.MARGIN_LABELS["det_Phi_r"],
+                      plots.MARGIN_LABELS["det_Phi_r"]]
+    assert "m²" in plots.MARGIN_LABELS["det_Phi_r"]
+
+
+def test_save_figures_formats_and_validation(run, tmp_path):
+    scenario, result = run
+    figure = {"e": plots.error_figure(result, 0)}
+    (path,) = plots.save_figures(figure, tmp_path, format="svg")
+    assert path.name == "e.svg" and "<svg" in path.read_text()
+    for bad in (dict(format="gif"), dict(dpi=0), dict(dpi=float("nan")), dict(dpi="high")):
+        with pytest.raises(ValueError, match="format|dpi"):
+            plots.save_figures({"e": plots.error_figure(result, 0)}, tmp_path, **bad)
