@@ -28,7 +28,9 @@ run: $(CORE)
 
 # executes the notebooks in place, storing their outputs (what a reader browsing them sees)
 notebooks: $(VENV)/.installed-notebooks
-	MPLBACKEND=Agg $(VENV)/bin/jupyter nbconvert --to notebook --execute --inplace notebooks/*.ipynb
+	MPLBACKEND=module://matplotlib_inline.backend_inline $(VENV)/bin/jupyter nbconvert --to notebook --execute --inplace \
+		--ExecutePreprocessor.record_timing=False --ClearMetadataPreprocessor.enabled=True \
+		--ClearMetadataPreprocessor.clear_notebook_metadata=False notebooks/*.ipynb
 
 readme-figures: $(CORE)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out notebooks/figures

@@ -16,7 +16,7 @@ def _column(expr) -> ca.SX:
     if isinstance(expr, (ca.SX, ca.DM)) or np.isscalar(expr) and not isinstance(expr, str):
         column = ca.SX(expr)
     elif isinstance(expr, (list, tuple, np.ndarray)):
-        entries = list(np.ravel(np.asarray(expr, dtype=object)))
+        entries = list(expr.ravel()) if isinstance(expr, np.ndarray) else list(expr)
         if not entries or not all(isinstance(v, (ca.SX, ca.DM)) and v.numel() == 1
                                   or np.isscalar(v) and not isinstance(v, str) for v in entries):
             raise TypeError(f"a list of outputs needs scalar casadi.SX expressions or numbers, got {expr!r}")

@@ -171,14 +171,28 @@ def test_cli_sweep_writes_npz_and_heat_maps(tmp_path, capsys):
     assert "argument --resolution: the resolution must be >= 2" in capsys.readouterr().err
 
 
+def images(cell) -> int:
+    return sum("image/png" in output.get("data", {}) for output in cell.get("outputs", []))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")))
 def test_notebook_executes(name, monkeypatch):
-    monkeypatch.setenv("MPLBACKEND", "Agg")
+    """Each notebook runs as in Jupyter (inline figures) without errors, and is stored with
+    its outputs (``make notebooks``) so that a reader browsing it sees them."""
+    monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
+    stored = nbformat.read(NOTEBOOKS / name, as_version=4)
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)
     NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
-    assert not errors
+    code = [(old, new) for old, new in zip(stored.cells, nb.cells) if new.cell_type == "code"]
+    assert not [o for _, c in code for o in c.outputs if o.output_type == "error"]
+    for old, new in code:  # stored executed: every cell that shows something has it stored
+        assert bool(old.outputs) == bool(new.outputs) and images(old) == images(new), old.source[:60]
+    if name == "paper_reproduction.ipynb":  # each figure once, in its own section
+        shown = {c.source.splitlines()[0]: images(c) for _, c in code}
+        assert [n for line, n in shown.items() if line.startswith("figures = ")] == [5]
+        assert shown['display(figures["fig7"])'] == 2
+        assert sum(images(c) for _, c in code) == 8  # Figs. 2-8 and the heading
 
 
 @pytest.mark.slow

@@ -1,5 +1,6 @@
 """Closed loop: errors against the closed form of ë + K_d ė + K_p e = 0, zero dynamics, events."""
 import csv
+import math
 
 import casadi as ca
 import numpy as np
@@ -41,7 +42,7 @@ def test_other_gains_and_trajectory_follow_closed_form(Kp, Kd):
     q0 = mm.paper_scenario().q0
     result = mm.simulate(robot, controller, wavy_trajectory(), 6.0, q0, np.zeros(5))
     assert result.completed
-    assert closed_form_deviation(result, controller.Kp, controller.Kd) < 1e-8
+    assert np.abs(result.e - result.closed_form()).max() < 1e-8  # the result knows its gains
 
 
 def test_rk4_agrees_with_cvodes(paper_run):
@@ -135,6 +136,84 @@ def test_csv_has_the_documented_header_and_the_data(paper_run, tmp_path):
     np.testing.assert_allclose(last[24:29], paper_run.e[-1], rtol=1e-15)
 
 
+def test_result_saves_and_loads_as_npz_and_csv(paper_run, tmp_path):
+    paper_run.save(tmp_path / "run.npz")
+    back = mm.SimulationResult.load(tmp_path / "run.npz")
+    for name in ("t", "q", "z", "y", "yd", "e", "y_dot", "yd_dot", "e_dot", "u", "det_Phi_m", "det_Phi_r",
+                 "Kp", "Kd"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(paper_run, name), err_msg=name)
+    assert (back.q_names, back.z_names, back.method, back.event) == \
+        (paper_run.q_names, paper_run.z_names, "cvodes", None)
+    assert back.output_labels == ("X", "Y", "x_p", "y_p", "z_p")
+    assert back.input_labels == ("tau_R", "tau_L", "tau_1", "f_2", "tau_3")
+    assert np.abs(back.e - back.closed_form()).max() < 1e-8
+    paper_run.save(tmp_path / "run.csv")
+    table = mm.SimulationResult.load(tmp_path / "run.csv")
+    for name in ("t", "q", "z", "y", "yd", "e", "u", "det_Phi_m", "det_Phi_r"):
+        np.testing.assert_array_equal(getattr(table, name), getattr(paper_run, name), err_msg=name)
+    assert table.q_names == paper_run.q_names and table.z_names == paper_run.z_names
+    assert np.all(np.isnan(table.e_dot)) and table.Kp is None and table.method == "csv"
+    with pytest.raises(ValueError, match="no gains"):
+        table.closed_form()
+    with pytest.raises(ValueError, match="no output rates"):
+        table.closed_form(100, 100)
+    for bad in ("run.txt", "run"):
+        with pytest.raises(ValueError, match=".npz or .csv"):
+            paper_run.save(tmp_path / bad)
+    (tmp_path / "junk.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(ValueError, match="not a simulation result"):
+        mm.SimulationResult.load(tmp_path / "junk.csv")
+    assert paper_run == paper_run and paper_run != back  # identity, no elementwise array compare
+
+
+def test_a_stopped_run_round_trips_its_event_and_writes_strict_json(tmp_path):
+    import json
+
+    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
+    result = scenario.run(method="rk4", chunk=50)
+    assert not result.completed
+    result.save(tmp_path / "stopped.npz")
+    back = mm.SimulationResult.load(tmp_path / "stopped.npz")
+    assert (back.event.condition, back.event.time, back.event.message) == \
+        (result.event.condition, result.event.time, result.event.message)
+    summary = result.summary()
+    text = json.dumps(summary, allow_nan=False)  # raises on NaN or Infinity
+    assert summary["t_reached"] == pytest.approx(result.t[-1]) and not summary["completed"]
+    assert json.loads(text)["output_labels"][2] == "x_p"
+
+
+def test_trajectory_from_a_python_function_or_a_list():
+    ref = mm.paper_trajectory()
+    numpy_ops = mm.DesiredTrajectory.from_function(lambda t: [2 * t, 0, 0.5, -0.3 * np.cos(2 * t), 0])
+    t = ca.SX.sym("t")
+    listed = mm.DesiredTrajectory(t, [2 * t, 0, 0.5, -0.3 * ca.cos(2 * t), 0])
+    times = np.linspace(0.0, 3.0, 13)
+    for traj in (numpy_ops, listed):
+        yd, yd_dot, yd_ddot = traj(times)
+        np.testing.assert_allclose(yd[:, 3], -0.3 * np.cos(2 * times), atol=1e-15)
+        np.testing.assert_allclose(yd_dot[:, 3], 0.6 * np.sin(2 * times), atol=1e-15)
+        np.testing.assert_allclose(yd_ddot[:, 3], 1.2 * np.cos(2 * times), atol=1e-14)
+        np.testing.assert_allclose(yd[:, 0], 2 * times)
+        assert traj.ny == 5 and traj == traj
+    piecewise = mm.DesiredTrajectory.from_function(lambda t: np.array([ca.if_else(t < 1, t, 1.0), np.exp(-t)]))
+    np.testing.assert_allclose(piecewise(np.array([0.5, 2.0]))[0], [[0.5, np.exp(-0.5)], [1.0, np.exp(-2.0)]])
+
+
+@pytest.mark.parametrize("function, message", [
+    (lambda t: [math.cos(t), 0], "non-finite"),  # math.* turns the symbol into NaN
+    (lambda t: [t, "x"], "scalar casadi.SX"),
+    (lambda t: {"X": t}, "casadi.SX column or a list"),
+    (lambda t: [ca.vertcat(t, t), t], "scalar casadi.SX"),
+    (42, "callable"),
+])
+def test_trajectory_from_a_bad_function_is_refused_clearly(function, message):
+    with pytest.raises(ValueError, match=message):
+        mm.DesiredTrajectory.from_function(function)
+    t = ca.SX.sym("t")
+    with pytest.raises(ValueError, match="scalar casadi.SX expressions"):
+        mm.DesiredTrajectory(t, [t, [t]])  # not SWIG's NotImplementedError
+
+
 def test_trajectory_derivatives_by_ad():
     traj = mm.paper_trajectory()
     t = np.array([0.0, 0.7, 3.1])
@@ -165,6 +244,7 @@ def test_inverse_kinematics_round_trip(robot, rng):
         assert np.all(np.isnan(joints[~ok]))
 
 
+@pytest.mark.slow
 def test_integrator_failure_keeps_every_good_sample():
     """Weak gains let the arm run into θ3 = 0 between samples; CVODES fails there. The result
     keeps all samples before the failure, whatever the chunk size, and names the margins."""
