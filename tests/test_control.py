@@ -123,14 +123,16 @@ def test_controller_refuses_outputs_of_another_robot():
         mm.DecouplingController(mm.paper_robot(), mm.mazur_outputs(mm.paper_robot()), 1, 1)
 
 
-@pytest.mark.parametrize("Kp, Kd", [(100, 100), (25, 10), (16, 8)])  # real, complex, repeated roots
-def test_closed_form_error_solves_the_error_ode(Kp, Kd):
-    t = np.linspace(0, 2, 20001)
-    e = mm.closed_form_error([0.3, -1.0], [2.0, 0.5], Kp, Kd, t)
-    h = t[1] - t[0]
-    e_dot = np.gradient(e, h, axis=0)
-    e_ddot = (e[2:] - 2 * e[1:-1] + e[:-2]) / h**2
-    np.testing.assert_allclose(e[0], [0.3, -1.0])
-    np.testing.assert_allclose(e_dot[0], [2.0, 0.5], atol=Kd * h * 5)
-    residual = e_ddot + Kd * e_dot[1:-1] + Kp * e[1:-1]
-    assert np.abs(residual).max() < 1e-3 * max(Kp, Kd)
+@pytest.mark.parametrize("Kp, Kd, atol", [  # measured: 1.8e-15, 2.4e-15, 2.4e-15, 4.5e-14, 6.9e-14
+    (100, 100, 1e-14), (25, 10, 1e-14), (16, 8, 1e-14), (16 * (1 - 1e-13), 8, 1.5e-13), (4, 1e3, 2e-13)])
+def test_closed_form_error_is_the_matrix_exponential(Kp, Kd, atol):
+    """Real, complex, repeated, all but repeated (taken as repeated: the branch's edge) and
+    stiff roots, against (e, ė)(t) = expm(A t)(e0, ė0) with A = [[0, 1], [−K_p, −K_d]]."""
+    from scipy.linalg import expm
+
+    t = np.linspace(0, 2, 201)
+    e0, e_dot0 = np.array([0.3, -1.0]), np.array([2.0, 0.5])
+    e = mm.closed_form_error(e0, e_dot0, Kp, Kd, t)
+    A = np.array([[0.0, 1.0], [-Kp, -Kd]])
+    reference = np.array([[(expm(A * tk) @ [e0[i], e_dot0[i]])[0] for i in range(2)] for tk in t])
+    np.testing.assert_allclose(e, reference, rtol=0, atol=atol)

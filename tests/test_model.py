@@ -5,32 +5,11 @@ import pytest
 
 import mm_casadi as mm
 from conftest import random_state
+from reference import hand_kinetic_energy, reduced_coriolis_vector
 
 
 def num(x):
     return np.array(x, dtype=float)
-
-
-def hand_kinetic_energy(q, qd, P):
-    """Kinetic energy of the RTR unicycle typed from first principles, body by body."""
-    x, y, th, phR, phL, t1, t2, t3 = q
-    dx, dy, dth, dphR, dphL, dt1, dt2, dt3 = qd
-    c, s = np.cos(th), np.sin(th)
-    T = 0.5 * P.m_p * (dx**2 + dy**2) + 0.5 * P.I_p * dth**2
-    for sign, dph in ((+1, dphR), (-1, dphL)):  # right wheel at y_p = -b
-        vx, vy = dx + sign * P.b * c * dth, dy + sign * P.b * s * dth
-        T += 0.5 * P.m_w * (vx**2 + vy**2) + 0.5 * P.I_w * dph**2 + 0.5 * P.I_wd * dth**2
-    psi, dpsi = th + t1, dth + dt1
-    vb = np.array([dx - P.a * s * dth, dy + P.a * c * dth])
-    er, et = np.array([np.cos(psi), np.sin(psi)]), np.array([-np.sin(psi), np.cos(psi)])
-    T += 0.5 * P.m1 * vb @ vb + 0.5 * P.I1 * dpsi**2
-    v2 = vb + P.l2 / 2 * dpsi * et
-    T += 0.5 * P.m2 * (v2 @ v2 + dt2**2) + 0.5 * P.I2 * dpsi**2
-    rho, drho = P.l2 + P.l3 / 2 * np.cos(t3), -P.l3 / 2 * np.sin(t3) * dt3
-    v3 = vb + drho * er + rho * dpsi * et
-    dh3 = dt2 + P.l3 / 2 * np.cos(t3) * dt3
-    T += 0.5 * P.m3 * (v3 @ v3 + dh3**2) + 0.5 * P.I3 * (dpsi**2 * np.cos(t3) ** 2 + dt3**2)
-    return T
 
 
 def test_constraints_annihilate_kinematics(robot, rng):
@@ -67,11 +46,30 @@ def dQ_star_dt(robot, q, z, h=1e-6):
     return (num(robot.dynamics.Q_star(q + h * qdot)) - num(robot.dynamics.Q_star(q - h * qdot))) / (2 * h)
 
 
-def test_property_2_skew_symmetry_with_correction(robot, rng):
+def test_reduced_coriolis_vector_equals_lagrange_from_the_hand_typed_energy(robot, rng):
+    """C*(q, z) z against the velocity terms of Lagrange's equations of the hand-typed kinetic
+    energy, projected with G (finite differences only): fails for any wrong C* z, including
+    C* + W with W skew, which keeps Property 2. Measured: 1.0e-7 where |C* z| reaches 386."""
+    G = lambda q: num(robot.dynamics.G(q))  # noqa: E731
     for _ in range(30):
         q, z = random_state(rng, robot)
-        S = dQ_star_dt(robot, q, z) - 2 * (num(robot.dynamics.C_star(q, z)) + num(robot.dynamics.C_K(q, z)))
-        np.testing.assert_allclose(S + S.T, 0, atol=1e-7)
+        reference = reduced_coriolis_vector(q, z, G, robot.params)
+        C = num(robot.dynamics.C_star(q, z))
+        np.testing.assert_allclose(C @ z, reference, rtol=0, atol=3e-7)
+        W = rng.normal(size=(5, 5))
+        assert np.abs((C + W - W.T) @ z - reference).max() > 1e-3  # the check can fail
+
+
+def test_property_2_holds_for_the_packages_C_star_without_correction(robot, rng):
+    """dQ*/dt (finite differences) − 2 C* is skew-symmetric for the Christoffel C* itself;
+    a C* with another symmetric part fails. Measured |S + Sᵀ| ≤ 1.2e-8."""
+    for _ in range(30):
+        q, z = random_state(rng, robot)
+        C = num(robot.dynamics.C_star(q, z))
+        S = dQ_star_dt(robot, q, z) - 2 * C
+        np.testing.assert_allclose(S + S.T, 0, atol=5e-8)
+        wrong = dQ_star_dt(robot, q, z) - 2 * (C + rng.normal(size=(5, 5)))
+        assert np.abs(wrong + wrong.T).max() > 1e-2
 
 
 def test_christoffel_factorisation_needs_no_correction(robot, rng):
@@ -96,19 +94,24 @@ def printed_eq6_C_star(robot, factorisation):
 
 @pytest.mark.parametrize("factorisation", ["christoffel", "jacobian"])
 def test_printed_eq6_misses_a_term_and_breaks_skew_symmetry(robot, rng, factorisation):
+    """The printed C* misses Q21 Ġ η (against the Lagrange reference) and breaks (8); its
+    correction C_K is ½ dQ*/dt − ½ (C* + C*ᵀ) with dQ*/dt by finite differences (this checks
+    correction_C_K's derivative, measured to 2.8e-9; that C* + C_K then satisfies (8) is its
+    definition, not a finding)."""
     C_printed, qdot = printed_eq6_C_star(robot, factorisation)
     C_K = mm.correction_C_K(robot.expr.Q_star, C_printed, robot.q, qdot)
     f = ca.Function("f", [robot.q, robot.z], [C_printed, C_K])
+    G = lambda q: num(robot.dynamics.G(q))  # noqa: E731
     worst_term, worst_skew = 0.0, 0.0
     for _ in range(20):
         q, z = random_state(rng, robot)
         Cp, CK = (num(x) for x in f(q, z))
-        missing = num(robot.dynamics.C_star(q, z)) @ z - Cp @ z  # = Q21 Ġ η in the arm rows
+        missing = reduced_coriolis_vector(q, z, G, robot.params) - Cp @ z  # = Q21 Ġ η in the arm rows
         worst_term = max(worst_term, np.abs(missing).max())
-        S = dQ_star_dt(robot, q, z) - 2 * Cp
+        Q_dot = dQ_star_dt(robot, q, z)
+        S = Q_dot - 2 * Cp
         worst_skew = max(worst_skew, np.abs(S + S.T).max())
-        S_fixed = dQ_star_dt(robot, q, z) - 2 * (Cp + CK)
-        np.testing.assert_allclose(S_fixed + S_fixed.T, 0, atol=1e-7)
+        np.testing.assert_allclose(CK, 0.5 * Q_dot - 0.5 * (Cp + Cp.T), rtol=0, atol=1e-8)
     assert worst_term > 0.1 and worst_skew > 0.1
 
 

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import mm_casadi as mm
+from reference import reduced_coriolis_vector
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 angle = st.floats(-np.pi, np.pi)
@@ -44,8 +45,12 @@ def test_model_properties_for_any_parameters(params, state):
     h = 1e-6
     qdot = np.array(d.G(q)) @ z
     Q_dot = (np.array(d.Q_star(q + h * qdot)) - np.array(d.Q_star(q - h * qdot))) / (2 * h)
-    S = Q_dot - 2 * (np.array(d.C_star(q, z)) + np.array(d.C_K(q, z)))
-    np.testing.assert_allclose(S + S.T, 0, atol=1e-6 * max(1.0, np.abs(Q_dot).max()))
+    C = np.array(d.C_star(q, z))
+    S = Q_dot - 2 * C  # Property 2 of the package's own C*, no correction (measured ≤ 2.1e-8 rel.)
+    np.testing.assert_allclose(S + S.T, 0, atol=1e-7 * max(1.0, np.abs(Q_dot).max()))
+    # C* z against Lagrange's equations of the hand-typed energy (measured ≤ 3.5e-8 rel.)
+    reference = reduced_coriolis_vector(q, z, lambda x: np.array(d.G(x)), robot.params)
+    np.testing.assert_allclose(C @ z, reference, rtol=0, atol=2e-7 * max(1.0, np.abs(reference).max()))
 
 
 @SETTINGS

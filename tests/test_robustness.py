@@ -26,19 +26,23 @@ def deviation(result):
 
 @pytest.mark.parametrize("factor", [0.8, 1.2])
 def test_inertial_mismatch_gives_bounded_errors(scenario, factor):
+    """Measured over 5 s (both factors): e_z(5 s) within 0.44 % of (1 − f) g / K_p; on X, Y,
+    x_p, y_p the deviation from the closed form peaks at 3.5e-3 m in the first second and
+    settles at 6.2e-4 m (a residual forced by the oscillating y_pd, the same at 10 s)."""
     result = scenario.run(plant=scaled_plant(factor))
     assert result.completed
-    assert 1e-4 < deviation(result) < 0.05  # visibly off the closed form, but bounded
     # every inertia ×f: the plant gets ż = v/f + (1/f − 1)·g on the prismatic joint, so z_p
-    # settles at e = (1 − f)·g/K_p; the other outputs converge
-    assert np.abs(result.e[-1, :4]).max() < 0.05
-    assert result.e[-1, 4] == pytest.approx((1 - factor) * 9.81 / 100, rel=0.02)
+    # settles at e = (1 − f)·g/K_p
+    assert result.e[-1, 4] == pytest.approx((1 - factor) * 9.81 / 100, rel=0.01)
+    off = np.abs(result.e - result.closed_form())[:, :4]
+    assert 1e-3 < off.max() < 1e-2
+    assert off[result.t >= 4.0].max() < 1.5e-3
     assert np.all(np.isfinite(result.u))
 
 
 def test_wheel_radius_mismatch_is_tolerated(scenario):
     result = scenario.run(plant=mm.paper_robot(r=0.08 * 1.2))
-    assert result.completed and deviation(result) < 0.2
+    assert result.completed and 1e-3 < deviation(result) < 1e-2  # measured 3.6e-3 m
 
 
 def test_zero_noise_is_no_noise_and_noise_is_reproducible(scenario, nominal):
@@ -49,8 +53,22 @@ def test_zero_noise_is_no_noise_and_noise_is_reproducible(scenario, nominal):
     c = scenario.run(method="rk4", noise_std=1e-3, seed=8)
     np.testing.assert_array_equal(a.q, b.q)
     assert np.abs(a.q - c.q).max() > 0
-    assert 1e-5 < deviation(a) < 0.02  # noise shows, the loop stays near the closed form
+    assert 5e-5 < deviation(a) < 5e-4  # noise shows, the loop stays near the closed form (1.6e-4)
     assert np.abs(a.u - nominal.u).max() > 0.1  # the recorded u is the noisy one applied
+
+
+def test_the_plant_moves_with_its_true_state_not_the_measured_one(scenario):
+    """Noise enters the controller only: the recorded states obey the kinematics q̇ = G(q) z
+    exactly (trapezoid over each 1 ms step, after the 0.1 s fast transient). Measured
+    1.4e-7 with noise σ = 1e-3 (seed 3; 1.5e-7 to 2.2e-7 for seeds 7, 11; 5.1e-8 without noise);
+    a plant moved with the measured state misses by 1.0e-4."""
+    result = scenario.run(method="rk4", noise_std=1e-3, seed=3)
+    G = scenario.robot.dynamics.G
+    n = result.t.size
+    qdot = np.einsum("nij,nj->ni", np.array(G.map(n)(result.q.T)).reshape(8, n, 5).transpose(1, 0, 2), result.z)
+    dt = result.t[1] - result.t[0]
+    residual = result.q[1:] - result.q[:-1] - dt / 2 * (qdot[1:] + qdot[:-1])
+    assert np.abs(residual[result.t[:-1] >= 0.1]).max() < 5e-7
 
 
 def test_saturation_bounds_the_applied_torque(scenario, nominal):
@@ -59,7 +77,9 @@ def test_saturation_bounds_the_applied_torque(scenario, nominal):
     assert result.completed
     assert np.all(np.abs(result.u) <= limits + 1e-12)
     assert np.abs(nominal.u).max(axis=0)[0] > limits[0]  # it was active
-    assert deviation(result) > 1e-4 and np.abs(result.e[-1]).max() < 0.01
+    assert 3e-3 < deviation(result) < 3e-2  # measured 8.8e-3 m, while saturated
+    # and it converges back to the unsaturated response (measured 6.0e-5 m apart at 5 s)
+    assert np.abs(result.e[-1] - nominal.e[-1]).max() < 2e-4
     loose = scenario.run(method="rk4", u_max=1e6)
     np.testing.assert_allclose(loose.q, nominal.q, rtol=0, atol=1e-14)
 

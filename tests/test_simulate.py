@@ -101,7 +101,7 @@ def test_model_mismatch_breaks_the_closed_form_but_stays_bounded():
     result = scenario.run(plant=plant)
     assert result.completed
     deviation = closed_form_deviation(result, 100, 100)
-    assert 1e-6 < deviation < 0.05
+    assert 5e-3 < deviation < 4e-2  # measured 1.4e-2 m
 
 
 @pytest.mark.parametrize("kwargs, name", [
