@@ -1,0 +1,77 @@
+"""Body poses that the dynamics cannot see (URDF export and the figures depend on them):
+link 3's axis along the link, each wheel on its own side and rolling with its own angle."""
+import casadi as ca
+import numpy as np
+import pytest
+
+import mm_casadi as mm
+from conftest import random_state
+
+
+@pytest.fixture(scope="module")
+def poses():
+    """``q -> (position, rotation)`` of each body, keyed by name, and the model."""
+    robot = mm.paper_robot(a=0.15, l2=0.35, l3=0.25, b=0.22, r=0.07)  # every length distinct
+    bodies = robot.platform.bodies(robot.q_m) + robot.arm.bodies(robot.q_r, *robot.platform.frame(robot.q_m))
+    functions = {body.name: ca.Function(body.name, [robot.q], [body.position, body.rotation]) for body in bodies}
+    return robot, {name: (lambda q, f=f: tuple(np.array(v, dtype=float) for v in f(q))) for name, f in functions.items()}
+
+
+def platform_frame(q):
+    c, s = np.cos(q[2]), np.sin(q[2])
+    return np.array([q[0], q[1], 0.0]), np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def test_body_names(poses):
+    _, pose = poses
+    assert {"chassis", "wheel_R", "wheel_L", "link1", "link2", "link3"} <= set(pose)
+
+
+def test_link_axes_lie_along_the_links(poses, rng):
+    """Link 2 from the column to its tip, link 3 from there to the end-effector (body x axes
+    of the slender rods), mass centres at the midpoints; by hand from the joint values."""
+    robot, pose = poses
+    P = robot.params
+    ee = ca.Function("ee", [robot.q], [robot.end_effector_world()])
+    for _ in range(20):
+        q, _ = random_state(rng, robot)
+        origin, R = platform_frame(q)
+        psi, theta2, theta3 = q[2] + q[5], q[6], q[7]
+        base = origin + R @ [P.a, 0, 0]
+        radial = np.array([np.cos(psi), np.sin(psi), 0.0])
+        tip = base + P.l2 * radial + [0, 0, theta2]
+        end = np.array(ee(q), dtype=float).ravel()
+        link3 = np.cos(theta3) * radial + [0, 0, np.sin(theta3)]  # up for θ3 > 0
+        np.testing.assert_allclose(end, tip + P.l3 * link3, atol=1e-14)
+        position, rotation = pose["link3"](q)
+        np.testing.assert_allclose(rotation[:, 0], link3, atol=1e-14)
+        np.testing.assert_allclose(position.ravel(), tip + P.l3 / 2 * link3, atol=1e-14)
+        position, rotation = pose["link2"](q)
+        np.testing.assert_allclose(rotation[:, 0], radial, atol=1e-14)
+        np.testing.assert_allclose(position.ravel(), base + P.l2 / 2 * radial + [0, 0, theta2], atol=1e-14)
+        np.testing.assert_allclose(pose["link1"](q)[0].ravel(), base, atol=1e-14)
+
+
+@pytest.mark.parametrize("side, lateral, spin", [("wheel_R", -1, 3), ("wheel_L", +1, 4)])
+def test_wheels_sit_on_their_side_and_roll_with_their_own_angle(poses, rng, side, lateral, spin):
+    """The right wheel at y_p = −b, the left at +b, each spinning about the axle (body y) with
+    its own angle; under q̇ = G z its centre moves forward at r φ̇ of that wheel (rolling)."""
+    robot, pose = poses
+    P = robot.params
+    G = robot.dynamics.G
+    for _ in range(20):
+        q, z = random_state(rng, robot)
+        origin, R = platform_frame(q)
+        position, rotation = pose[side](q)
+        np.testing.assert_allclose(R.T @ (position.ravel() - origin), [0, lateral * P.b, 0], atol=1e-14)
+        np.testing.assert_allclose(rotation[:, 1], R[:, 1], atol=1e-14)  # spin axis = the axle
+        h = 1e-6
+        turned = q.copy()
+        turned[spin] += h
+        assert np.abs(pose[side](turned)[1] - rotation).max() > 1e-7  # its own angle spins it
+        other = q.copy()
+        other[7 - spin] += 0.5
+        np.testing.assert_array_equal(pose[side](other)[1], rotation)  # the other wheel's does not
+        qdot = np.array(G(q), dtype=float) @ z
+        velocity = (pose[side](q + h * qdot)[0] - pose[side](q - h * qdot)[0]).ravel() / (2 * h)
+        np.testing.assert_allclose(velocity @ R[:, 0], P.r * qdot[spin], atol=1e-8)
