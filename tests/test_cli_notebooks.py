@@ -201,6 +201,7 @@ def test_readme_python_examples_run(tmp_path, monkeypatch):
     import re
 
     monkeypatch.setenv("MM_CASADI_BUILD_DIR", str(tmp_path))
+    monkeypatch.chdir(tmp_path)  # the examples save files
     readme = (NOTEBOOKS.parent / "README.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
     assert len(blocks) >= 3
@@ -210,3 +211,4 @@ def test_readme_python_examples_run(tmp_path, monkeypatch):
     assert np.abs(namespace["result"].e - namespace["result"].closed_form(100, 100)).max() < 1e-8
     assert namespace["U"].shape == (namespace["run"].t.size, 5)
     assert namespace["report"].regular
+    assert mm.SimulationResult.load(tmp_path / "run.npz").y_labels == ("X", "Y", "x_p", "y_p", "z_p")
