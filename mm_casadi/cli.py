@@ -133,6 +133,7 @@ def _codegen(args) -> int:
 
 def _sweep(args) -> int:
     from . import plots
+    from .margins import RegularityPolicy
     from .outputs import mazur_outputs
     from .paper import paper_robot
     from .regularity import sweep_joint_space, sweep_platform_frame
@@ -142,15 +143,16 @@ def _sweep(args) -> int:
     n, reach = args.resolution, 1.1 * (P.l2 + P.l3)
     angles = np.linspace(-np.pi, np.pi, n)
     xs, ys = np.linspace(P.a - reach, P.a + reach, n), np.linspace(-reach, reach, n)
-    common = dict(threshold=args.threshold, progress=args.progress)
-    joint = sweep_joint_space(outputs, angles, angles, **common)
+    common = dict(policy=RegularityPolicy(platform=args.platform_threshold, arm=args.arm_threshold),
+                  progress=args.progress)
+    joint = sweep_joint_space(outputs, {"theta1": angles, "theta3": angles}, **common)
     plane = sweep_platform_frame(outputs, xs, ys, 0.0, **common)
     out = args.out
     np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **plane.to_arrays("platform_"))
     plots.save_figures(plots.sweep_figures(joint, plane), out, args.dpi, args.format)
     print(f"wrote {out / 'sweep.npz'}, sweep_joint.{args.format}, sweep_platform.{args.format}: "
           f"regular fraction {joint.fraction_regular:.3f} of the joint grid, "
-          f"{plane.fraction_regular:.3f} of the reachable platform grid (threshold {args.threshold:g})")
+          f"{plane.fraction_regular:.3f} of the reachable platform grid (thresholds {joint.thresholds})")
     return 0
 
 
@@ -167,20 +169,24 @@ def build_parser() -> argparse.ArgumentParser:
     import casadi
 
     from . import __version__
-    from .control import DEFAULT_SINGULARITY_THRESHOLD
 
     parser = argparse.ArgumentParser(prog="mm-casadi", description=DESCRIPTION, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version",
                         version=f"mm-casadi {__version__} (CasADi {casadi.__version__})")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
-    out_help = "output directory, created if missing (required)"
 
-    sim = sub.add_parser("simulate", help="run the paper's Section 5 scenario, write CSV, figures, summary",
-                         description="Simulate the paper's scenario (q(0), y_d(t) of Section 5) under the "
-                                     "decoupling controller and write DIR/trajectory.csv, DIR/summary.json "
-                                     "and Figs. 2-8.")
-    sim.add_argument("--out", required=True, type=_output_directory, metavar="DIR", help=out_help)
+    def command(name, run, summary, description):
+        """A subcommand running ``run``, with its required ``--out DIR``."""
+        parser = sub.add_parser(name, help=summary, description=description)
+        parser.add_argument("--out", required=True, type=_output_directory, metavar="DIR",
+                            help="output directory, created if missing (required)")
+        parser.set_defaults(run=run)
+        return parser
+
+    sim = command("simulate", _simulate, "run the paper's Section 5 scenario, write CSV, figures, summary",
+                  "Simulate the paper's scenario (q(0), y_d(t) of Section 5) under the decoupling "
+                  "controller and write DIR/trajectory.csv, DIR/summary.json and Figs. 2-8.")
     sim.add_argument("--t-final", type=_positive, default=10.0, metavar="SECONDS",
                      help="horizon [s], a whole multiple of --dt (default: %(default)s)")
     sim.add_argument("--kp", type=_gains, default=100.0, metavar="GAIN",
@@ -194,30 +200,27 @@ def build_parser() -> argparse.ArgumentParser:
                      help="sample time of the outputs and step of rk4 [s] (default: %(default)s)")
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     _figure_options(sim)
-    sim.set_defaults(run=_simulate)
 
-    gen = sub.add_parser("codegen", help="write the C code of the paper's controller",
-                         description="Write the generated C of the paper's controller and its C API "
-                                     "(what codegen/ in the repository holds).")
-    gen.add_argument("--out", required=True, type=_output_directory, metavar="DIR", help=out_help)
+    gen = command("codegen", _codegen, "write the C code of the paper's controller",
+                  "Write the generated C of the paper's controller and its C API (what codegen/ in "
+                  "the repository holds).")
     gen.add_argument("--t-final", type=_positive, default=10.0, metavar="SECONDS",
                      help="horizon of <model>_traj [s] (default: %(default)s)")
     gen.add_argument("--dt", type=_positive, default=1e-3, metavar="SECONDS",
                      help="RK4 step of <model>_traj [s] (default: %(default)s)")
-    gen.set_defaults(run=_codegen)
 
-    swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps",
-                         description="Evaluate det Phi_m, det Phi_r and sigma_min on a joint grid "
-                                     "(theta1, theta3) and a platform-frame grid (x_p, y_p); write "
-                                     "DIR/sweep.npz and two heat maps.")
-    swp.add_argument("--out", required=True, type=_output_directory, metavar="DIR", help=out_help)
+    swp = command("sweep", _sweep, "regularity margins over the workspace: sweep.npz and heat maps",
+                  "Evaluate the regularity margins on a joint grid (theta1, theta3) and a "
+                  "platform-frame grid (x_p, y_p); write DIR/sweep.npz and two heat maps.")
     swp.add_argument("--resolution", type=_resolution, default=181, metavar="N",
                      help="grid points per axis, >= 2 (default: %(default)s)")
-    swp.add_argument("--threshold", type=_positive, default=DEFAULT_SINGULARITY_THRESHOLD,
-                     help="regular where |det Phi_m| and |det Phi_r| are at least this (default: %(default)s)")
+    swp.add_argument("--platform-threshold", type=_positive, default=None, metavar="METRES",
+                     help="threshold of the platform margin [m from the wheel axle] (default: the "
+                          "output map's, 0.02)")
+    swp.add_argument("--arm-threshold", type=_positive, default=None, metavar="METRES",
+                     help="threshold of the arm margin [m of lever arm] (default: the output map's, 0.01)")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
     _figure_options(swp)
-    swp.set_defaults(run=_sweep)
     return parser
 
 

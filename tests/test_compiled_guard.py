@@ -13,47 +13,52 @@ def compiled(tmp_path_factory):
                                  build_dir=tmp_path_factory.mktemp("builds"))
 
 
-def theta3_for_det_Phi_r(P, target):
-    """θ3 near 0⁻ with ``det Φ_r = −l3 sin θ3 (l2 + l3 cos θ3) = target`` (the paper's closed
-    form), by Newton's method."""
-    theta3 = -target / (P.l3 * (P.l2 + P.l3))
+def theta3_for_arm_margin(P, target):
+    """θ3 near 0⁻ with the arm margin ``sign(D)·√|D| = target``, ``D = det Φ_r = −l3 sin θ3
+    (l2 + l3 cos θ3)`` (the paper's closed form), by Newton's method on D."""
+    D = np.sign(target) * target**2
+    theta3 = -D / (P.l3 * (P.l2 + P.l3))
     for _ in range(50):
-        f = -P.l3 * np.sin(theta3) * (P.l2 + P.l3 * np.cos(theta3)) - target
+        f = -P.l3 * np.sin(theta3) * (P.l2 + P.l3 * np.cos(theta3)) - D
         df = -P.l3 * (np.cos(theta3) * (P.l2 + P.l3 * np.cos(theta3)) - P.l3 * np.sin(theta3) ** 2)
         theta3 -= f / df
     return theta3
 
 
-def theta1_for_det_Phi_m(P, target, theta3):
-    """θ1 with ``det Φ_m = −(2/b)[(l2 + l3 cos θ3) cos θ1 + a] = target``."""
-    return np.arccos((-target * P.b / 2 - P.a) / (P.l2 + P.l3 * np.cos(theta3)))
+def theta1_for_platform_margin(P, target, theta3):
+    """θ1 with the output point ``x_p = (l2 + l3 cos θ3) cos θ1 + a = target`` m ahead of the axle."""
+    return np.arccos((target - P.a) / (P.l2 + P.l3 * np.cos(theta3)))
 
 
-def state_at(P, condition, det):
+def state_at(P, condition, margin):
     q = np.array([0.3, -0.2, 0.4, 1.0, -2.0, np.pi / 2, 0.1, -np.pi / 2])
-    if condition == "det_Phi_r":
-        q[7] = theta3_for_det_Phi_r(P, det)
+    if condition == "arm":
+        q[7] = theta3_for_arm_margin(P, margin)
     else:
-        q[5] = theta1_for_det_Phi_m(P, det, q[7])
+        q[5] = theta1_for_platform_margin(P, margin, q[7])
     return q
 
 
-@pytest.mark.parametrize("condition", ["det_Phi_m", "det_Phi_r"])
+@pytest.mark.parametrize("condition", ["platform", "arm"])
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_guard_refuses_just_below_the_threshold_and_serves_just_above(compiled, condition, sign):
-    """|det| = threshold·(1 ∓ 1e-6): refused below, by C as by Python, with the condition
+    """|margin| = threshold·(1 ∓ 1e-6): refused below, by C as by Python, with the condition
     named; served above, with the Python law's torque. A guard loosened or tightened by more
     than one part in a million fails."""
     controller = compiled.controller
-    P, threshold = controller.robot.params, controller.singularity_threshold
+    P = controller.robot.params
+    names = controller.outputs.condition_names
+    index = names.index(condition)
+    threshold = float(controller.thresholds[index])
     desired = [np.array([0.1, 0.2, 0.3, -0.2, 0.05]), np.full(5, 0.3), np.full(5, -0.2)]
     z = np.array([0.2, -0.1, 0.3, 0.05, -0.4])
     for factor, regular in ((1 - 1e-6, False), (1 + 1e-6, True)):
         q = state_at(P, condition, sign * factor * threshold)
         margins = compiled.margins_batch(q[None, :], sigma_min=False)
         np.testing.assert_allclose(margins[condition][0], sign * factor * threshold, rtol=1e-10)
-        other = "det_Phi_r" if condition == "det_Phi_m" else "det_Phi_m"
-        assert abs(margins[other][0]) > 10 * threshold
+        for other in names:
+            if other != condition:
+                assert abs(margins[other][0]) > 3 * float(controller.thresholds[names.index(other)])
         if regular:
             want = controller.torque(q, z, *desired)
             got = compiled.torque(q, z, *desired)
