@@ -51,7 +51,7 @@ def test_posture_legends_cover_no_drawing(run, name):
 def test_sweep_colour_bars_are_labelled():
     outputs = mm.mazur_outputs(mm.paper_robot())
     angles = np.linspace(-np.pi, np.pi, 9)
-    joint = mm.sweep_joint_space(outputs, angles, angles)
+    joint = mm.sweep_joint_space(outputs, {"theta1": angles, "theta3": angles})
     plane = mm.sweep_platform_frame(outputs, np.linspace(-0.4, 0.8, 9), np.linspace(-0.6, 0.6, 9), 0.0)
     figures = plots.sweep_figures(joint, plane)
     labels = [ax.get_ylabel() for fig in figures.values() for ax in fig.axes if ax.get_label() == "<colorbar>"]
