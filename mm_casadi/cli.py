@@ -152,7 +152,8 @@ def _sweep(args) -> int:
     plots.save_figures(plots.sweep_figures(joint, plane), out, args.dpi, args.format)
     print(f"wrote {out / 'sweep.npz'}, sweep_joint.{args.format}, sweep_platform.{args.format}: "
           f"regular fraction {joint.fraction_regular:.3f} of the joint grid, "
-          f"{plane.fraction_regular:.3f} of the reachable platform grid (thresholds {joint.thresholds})")
+          f"{plane.fraction_regular:.3f} of the reachable platform grid (thresholds: "
+          + ", ".join(f"{name} {value:g}" for name, value in joint.thresholds.items()) + ")")
     return 0
 
 
