@@ -35,16 +35,28 @@ def hand_inertia(q, P):
                       for j in range(n)] for i in range(n)])
 
 
-def reduced_coriolis_vector(q, z, G, P, h=1e-6):
+def directional_derivative(f, q, v, h=1e-3):
+    """``d/ds f(q + s v)`` at ``s = 0`` by the fourth-order central difference with steps of
+    ``h`` along ``v/|v|`` in q (truncation O(h⁴), rounding O(eps/h): about 1e-11 relative)."""
+    norm = np.linalg.norm(v)
+    if norm == 0:
+        return np.zeros_like(f(q))
+    u = v / norm
+    at = lambda s: f(q + s * h * u)  # noqa: E731
+    return norm * (8 * (at(1) - at(-1)) - (at(2) - at(-2))) / (12 * h)
+
+
+def reduced_coriolis_vector(q, z, G, P):
     """``C*(q, z) z = G_fᵀ (Ṁ q̇ − ∂T/∂q + M Ġ_f z)`` at ``q̇ = G_f z``: the velocity terms of
     Lagrange's equations projected on the admissible motions, every derivative a central
-    difference of the hand-typed energy; ``G(q)`` is the kinematics ``q̇ = G_f z``."""
+    difference of the hand-typed energy (:func:`directional_derivative`); ``G(q)`` is the
+    kinematics ``q̇ = G_f z``."""
     Gq = G(q)
     qdot = Gq @ z
     M = hand_inertia(q, P)
-    M_dot = (hand_inertia(q + h * qdot, P) - hand_inertia(q - h * qdot, P)) / (2 * h)
+    M_dot = directional_derivative(lambda x: hand_inertia(x, P), q, qdot)
     E = np.eye(len(q))
-    dT_dq = np.array([(hand_kinetic_energy(q + h * E[k], qdot, P) - hand_kinetic_energy(q - h * E[k], qdot, P))
-                      / (2 * h) for k in range(len(q))])
-    G_dot = (G(q + h * qdot) - G(q - h * qdot)) / (2 * h)
+    dT_dq = np.array([directional_derivative(lambda x: hand_kinetic_energy(x, qdot, P), q, E[k])
+                      for k in range(len(q))])
+    G_dot = directional_derivative(G, q, qdot)
     return Gq.T @ (M_dot @ qdot - dT_dq + M @ G_dot @ z)

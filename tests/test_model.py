@@ -49,13 +49,13 @@ def dQ_star_dt(robot, q, z, h=1e-6):
 def test_reduced_coriolis_vector_equals_lagrange_from_the_hand_typed_energy(robot, rng):
     """C*(q, z) z against the velocity terms of Lagrange's equations of the hand-typed kinetic
     energy, projected with G (finite differences only): fails for any wrong C* z, including
-    C* + W with W skew, which keeps Property 2. Measured: 1.0e-7 where |C* z| reaches 386."""
+    C* + W with W skew, which keeps Property 2. Measured: 2.2e-9 where |C* z| reaches 386."""
     G = lambda q: num(robot.dynamics.G(q))  # noqa: E731
     for _ in range(30):
         q, z = random_state(rng, robot)
         reference = reduced_coriolis_vector(q, z, G, robot.params)
         C = num(robot.dynamics.C_star(q, z))
-        np.testing.assert_allclose(C @ z, reference, rtol=0, atol=3e-7)
+        np.testing.assert_allclose(C @ z, reference, rtol=0, atol=1e-8)
         W = rng.normal(size=(5, 5))
         assert np.abs((C + W - W.T) @ z - reference).max() > 1e-3  # the check can fail
 

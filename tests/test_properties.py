@@ -47,10 +47,12 @@ def test_model_properties_for_any_parameters(params, state):
     Q_dot = (np.array(d.Q_star(q + h * qdot)) - np.array(d.Q_star(q - h * qdot))) / (2 * h)
     C = np.array(d.C_star(q, z))
     S = Q_dot - 2 * C  # Property 2 of the package's own C*, no correction (measured ≤ 2.1e-8 rel.)
-    np.testing.assert_allclose(S + S.T, 0, atol=1e-7 * max(1.0, np.abs(Q_dot).max()))
-    # C* z against Lagrange's equations of the hand-typed energy (measured ≤ 3.5e-8 rel.)
+    rounding = np.finfo(float).eps * np.abs(Q).max() / h  # of the difference quotient, at any |z|
+    np.testing.assert_allclose(S + S.T, 0, atol=1e-7 * max(1.0, np.abs(Q_dot).max()) + 4 * rounding)
+    # C* z against Lagrange's equations of the hand-typed energy (measured ≤ 1.6e-9 rel. on random robots,
+    # 1.0e-8 in hypothesis' corners: b = 0.06 m, m_p = 58 kg)
     reference = reduced_coriolis_vector(q, z, lambda x: np.array(d.G(x)), robot.params)
-    np.testing.assert_allclose(C @ z, reference, rtol=0, atol=2e-7 * max(1.0, np.abs(reference).max()))
+    np.testing.assert_allclose(C @ z, reference, rtol=0, atol=5e-8 * max(1.0, np.abs(reference).max()))
 
 
 @SETTINGS
