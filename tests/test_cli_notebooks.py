@@ -212,3 +212,15 @@ def test_readme_python_examples_run(tmp_path, monkeypatch):
     assert namespace["U"].shape == (namespace["run"].t.size, 5)
     assert namespace["report"].regular
     assert mm.SimulationResult.load(tmp_path / "run.npz").y_labels == ("X", "Y", "x_p", "y_p", "z_p")
+
+
+def test_help_of_the_package_shows_its_entry_points():
+    import pydoc
+
+    text = pydoc.render_doc(mm, renderer=pydoc.plaintext)
+    for name in ("paper_robot", "mazur_outputs", "DecouplingController", "simulate", "SimulationResult",
+                 "DesiredTrajectory", "compile_controller"):
+        assert name in mm.__all__ and name in mm.__doc__
+    assert "CLASSES" in text and "FUNCTIONS" in text and "class DecouplingController" in text
+    assert all(hasattr(mm, name) for name in mm.__all__)
+    assert not [name for name in mm.__all__ if name.startswith("_")]
