@@ -133,5 +133,5 @@ def test_closed_form_error_is_the_matrix_exponential(Kp, Kd, atol):
     e0, e_dot0 = np.array([0.3, -1.0]), np.array([2.0, 0.5])
     e = mm.closed_form_error(e0, e_dot0, Kp, Kd, t)
     A = np.array([[0.0, 1.0], [-Kp, -Kd]])
-    reference = np.array([[(expm(A * tk) @ [e0[i], e_dot0[i]])[0] for i in range(2)] for tk in t])
+    reference = np.einsum("nj,ij->ni", expm(A * t[:, None, None])[:, 0, :], np.c_[e0, e_dot0])
     np.testing.assert_allclose(e, reference, rtol=0, atol=atol)
