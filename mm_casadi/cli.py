@@ -157,6 +157,27 @@ def _sweep(args) -> int:
     return 0
 
 
+def _gallery(args) -> int:
+    from . import plots
+    from .gallery import gallery_scenarios
+
+    runs = {name: (s, s.run()) for name, s in gallery_scenarios().items()}
+    out = args.out
+    plots.save_figures(plots.gallery_figures(runs), out, args.dpi, args.format)
+    rows = {}
+    for name, (s, r) in runs.items():
+        deviation = float(np.abs(r.e - r.closed_form(s.controller.Kp, s.controller.Kd)).max())
+        rows[name] = {"completed": r.completed,
+                      "max_deviation_from_closed_form": deviation if math.isfinite(deviation) else None,
+                      "outputs": list(s.controller.outputs.labels),
+                      "conditions": {c.name: f"{c.meaning} [{c.unit or '-'}]" for c in s.controller.outputs.conditions}}
+        print(f"{name:14s} {type(s.robot.platform).__name__:17s} {type(s.robot.arm).__name__:10s} "
+              f"max |e - closed form| = {deviation:.1e} m")
+    (out / "gallery.json").write_text(json.dumps(rows, indent=2, allow_nan=False))
+    print(f"wrote {out}/gallery_errors.{args.format}, gallery_postures.{args.format}, gallery.json")
+    return 0 if all(r.completed for _, r in runs.values()) else 3
+
+
 def _figure_options(parser) -> None:
     from .plots import FORMATS
 
@@ -222,6 +243,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="threshold of the arm margin [m of lever arm] (default: the output map's, 0.01)")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
     _figure_options(swp)
+
+    gal = command("gallery", _gallery, "run the gallery robots (other platforms and arms): figures, gallery.json",
+                  "Simulate every robot of the gallery (other platforms and arms) and write their "
+                  "error and posture figures and DIR/gallery.json.")
+    _figure_options(gal)
     return parser
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from .bodies import rotation_matrix
 
-__all__ = ["error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures",
+__all__ = ["error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures", "gallery_figures",
            "heatmap", "sweep_figures", "save_figures", "FORMATS", "MARGIN_LABELS"]
 
 
@@ -51,14 +51,15 @@ def error_figure(result, index: int, Kp=None, Kd=None, label: str | None = None)
 
 
 def _kinematics(robot):
-    """Functions of q: platform pose, arm base, link-2 tip and end-effector in the world."""
-    q = robot.q
+    """``q -> (platform origin (3), footprint (F, 3), arm chain (K, 3))`` in the world, from
+    forward kinematics: the platform's outline and wheel axle, then every arm frame and the tool."""
     origin, chain = robot.platform.frame(robot.q_m)
-    a, l2 = robot.arm.a, robot.arm.l2
-    base = origin + ca.mtimes(rotation_matrix(chain), ca.vertcat(a, 0, 0))
-    psi = q[2] + q[5]
-    elbow = base + ca.vertcat(l2 * ca.cos(psi), l2 * ca.sin(psi), q[6])
-    return ca.Function("posture", [q], [origin, base, elbow, robot.end_effector_world()])
+    R = rotation_matrix(chain)
+    outline = ca.DM(np.c_[robot.platform.footprint(), np.zeros(len(robot.platform.footprint()))].T)
+    footprint = ca.repmat(origin, 1, outline.shape[1]) + ca.mtimes(R, outline)
+    frames = robot.arm.frames(robot.q_r)
+    joints = [origin + ca.mtimes(R, p) for p, _ in frames.values()]
+    return ca.Function("posture", [robot.q], [origin, footprint.T, ca.horzcat(*joints).T])
 
 
 def _snapshot_indices(result, n):
@@ -66,19 +67,13 @@ def _snapshot_indices(result, n):
 
 
 def _draw_postures(ax, result, robot, indices):
-    posture, b = _kinematics(robot), robot.platform.b
+    posture = _kinematics(robot)
     for k in indices:
-        q = result.q[k]
-        origin, base, elbow, ee = (np.asarray(v).ravel() for v in posture(q))
-        c, s = np.cos(q[2]), np.sin(q[2])
-        body = np.array([[-0.15, -b], [0.3, -b], [0.3, b], [-0.15, b], [-0.15, -b]])  # outline
-        world = origin[:2] + body @ np.array([[c, s], [-s, c]])
+        _, footprint, arm = (np.asarray(v) for v in posture(result.q[k]))
         first = k == indices[0]  # one legend entry per drawn part
-        ax.plot(world[:, 0], world[:, 1], color="0.4", lw=0.8, label="platform outline" if first else None)
-        ax.plot([origin[0] - b * s, origin[0] + b * s], [origin[1] + b * c, origin[1] - b * c],
-                color="0.2", lw=2.5, solid_capstyle="butt", label="wheel axle" if first else None)
-        ax.plot([base[0], elbow[0], ee[0]], [base[1], elbow[1], ee[1]], "o-", color="C3", lw=1.2, ms=3,
-                label="arm: link 2, link 3" if first else None)
+        ax.plot(footprint[:, 0], footprint[:, 1], color="0.4", lw=0.8,
+                label="platform outline, wheel axle" if first else None)
+        ax.plot(arm[:, 0], arm[:, 1], "o-", color="C3", lw=1.2, ms=3, label="arm's frames" if first else None)
 
 
 def posture_xy_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0):
@@ -110,16 +105,17 @@ def posture_xz_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0)
     fig, (whole, zoom) = plt.subplots(2, 1, figsize=(8, 5.2), constrained_layout=True,
                                       gridspec_kw={"height_ratios": [1.5, 1]})
     posture = _kinematics(robot)
-    ee_path = np.asarray(posture.map(result.t.size)(result.q.T)[3]).T
+    world = robot.end_effector_world()
+    ee_path = np.asarray(ca.Function("tool", [robot.q], [world]).map(result.t.size)(result.q.T)).T
     early = result.t <= zoom_time
     for ax, mask, indices in ((whole, slice(None), _snapshot_indices(result, snapshots)),
                               (zoom, early, np.flatnonzero(early)[:: max(1, early.sum() // 4)])):
         ax.plot(result.yd[mask, 0], result.yd[mask, 4], "k--", lw=1, label="desired end-effector height")
         ax.plot(ee_path[mask, 0], ee_path[mask, 2], lw=2, label="end-effector")
         for k in indices:
-            _, base, elbow, ee = (np.asarray(v).ravel() for v in posture(result.q[k]))
-            ax.plot([base[0], base[0], elbow[0], ee[0]], [0.0, elbow[2], elbow[2], ee[2]], "o-",
-                    color="C3", lw=1.2, ms=3, label="arm: column, link 2, link 3" if k == indices[0] else None)
+            arm = np.asarray(posture(result.q[k])[2])
+            ax.plot(arm[:, 0], arm[:, 2], "o-", color="C3", lw=1.2, ms=3,
+                    label="arm's frames" if k == indices[0] else None)
         ax.set(xlabel="X [m]", ylabel="Z [m]")
         ax.grid(alpha=0.3)
     whole.set_title("Fig. 8 — vertical projection on the XZ plane (heights from the arm's zero)")
@@ -135,6 +131,34 @@ def paper_figures(result, robot, Kp=None, Kd=None) -> dict:
     figures["fig7"] = posture_xy_figure(result, robot)
     figures["fig8"] = posture_xz_figure(result, robot)
     return figures
+
+
+def gallery_figures(runs: dict) -> dict:
+    """For ``{name: (scenario, result)}``: the deviation of every output error from its closed
+    form over time (``gallery_errors``), and each robot's top view (``gallery_postures``)."""
+    errors, ax = plt.subplots(figsize=(8, 3.6), constrained_layout=True)
+    for k, (name, (scenario, result)) in enumerate(runs.items()):
+        closed = result.closed_form(scenario.controller.Kp, scenario.controller.Kd)
+        ax.semilogy(result.t, np.abs(result.e - closed).max(axis=1) + 1e-17, color=f"C{k}", lw=1.2,
+                    label=f"{name} ({type(scenario.robot.platform).__name__}, {type(scenario.robot.arm).__name__})")
+    ax.set(xlabel="t [s]", ylabel="max_i |e_i − closed form| [m]",
+           title="Every gallery robot obeys ë + K_d ė + K_p e = 0 (CVODES, rtol 1e-12)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    rows = (len(runs) + 1) // 2
+    postures, axes = plt.subplots(rows, 2, figsize=(11, 3.6 * rows), constrained_layout=True)
+    for ax, (name, (scenario, result)) in zip(np.ravel(axes), runs.items()):
+        robot = scenario.robot
+        ax.plot(result.yd[:, 0], result.yd[:, 1], "k--", lw=1, label="desired")
+        ax.plot(result.y[:, 0], result.y[:, 1], lw=2, label="end-effector")
+        ax.plot(result.q[:, 0], result.q[:, 1], lw=1.2, label="platform")
+        _draw_postures(ax, result, robot, _snapshot_indices(result, 5))
+        span = np.ptp(result.y[:, :2], axis=0)
+        ax.set(title=f"{name}: {type(robot.platform).__name__} + {type(robot.arm).__name__}",
+               xlabel="X [m]", ylabel="Y [m]", aspect="equal" if span[0] < 3 * span[1] else "auto")
+        ax.grid(alpha=0.3)
+    np.ravel(axes)[0].legend(fontsize=7, loc="lower right")
+    return {"gallery_errors": errors, "gallery_postures": postures}
 
 
 def heatmap(ax, x, y, values, title: str, xlabel: str, ylabel: str, clabel: str | None = None):

@@ -61,9 +61,12 @@ class SimulationResult:
     e_dot : (N, ny); u : (N, nz) inputs the controller applied; det_Phi_m, det_Phi_r : (N,)
     margins of the controller's model. ``event`` is ``None`` when the run reached
     ``t_final``, else the :class:`SingularityEvent` that stopped it (the arrays then end at
-    the last regular sample). ``Kp``, ``Kd`` (ny,) are the controller's gains (``None`` when
-    unknown, e.g. loaded from a CSV), which :meth:`closed_form` uses; ``y_labels`` (ny) and
-    ``u_labels`` (nz) name the outputs (``X, Y, x_p, …``) and inputs (``tau_R, …``).
+    the last regular sample). ``controller_state`` : (N, n_state) for a controller with a state
+    of its own (e.g. the integrators of an ``ExtendedController``), else ``None``. ``Kp``,
+    ``Kd`` (ny,) are the gains of a controller with the error dynamics ``ë + K_d ė + K_p e = 0``
+    (``None`` when unknown, e.g. loaded from a CSV, or for another controller), which
+    :meth:`closed_form` uses; ``y_labels`` (ny) and ``u_labels`` (nz) name the outputs
+    (``X, Y, x_p, …``) and inputs (``tau_R, …``).
 
     Save and read back with :meth:`save` / :meth:`load`: ``.npz`` keeps everything, ``.csv``
     (:meth:`to_csv`, the documented columns) keeps the sampled signals but not the rates,
@@ -86,6 +89,7 @@ class SimulationResult:
     z_names: tuple
     method: str
     event: SingularityEvent | None = None
+    controller_state: np.ndarray | None = None
     Kp: np.ndarray | None = None
     Kd: np.ndarray | None = None
     y_labels: tuple = ()
@@ -93,17 +97,17 @@ class SimulationResult:
 
     @classmethod
     def assemble(cls, plant, t, X, y, y_dot, yd, yd_dot, u, det_Phi_m, det_Phi_r, method,
-                 event=None, controller=None) -> "SimulationResult":
-        """A result from sampled arrays (errors are formed here); gains and output labels
-        come from ``controller`` when given."""
-        gains = {} if controller is None else dict(
-            Kp=np.array(controller.Kp), Kd=np.array(controller.Kd),
-            y_labels=tuple(controller.outputs.labels))
+                 event=None, controller_state=None, controller=None) -> "SimulationResult":
+        """A result from sampled arrays (errors are formed here); the output labels, and the
+        gains of a controller that has ``Kp`` and ``Kd``, come from ``controller`` when given."""
+        known = {} if controller is None else {"y_labels": tuple(controller.outputs.labels)}
+        if hasattr(controller, "Kp") and hasattr(controller, "Kd"):
+            known |= {"Kp": np.array(controller.Kp), "Kd": np.array(controller.Kd)}
         return cls(t=t, q=X[:, :plant.nq], z=X[:, plant.nq:], y=y, yd=yd, e=y - yd, y_dot=y_dot,
                    yd_dot=yd_dot, e_dot=y_dot - yd_dot, u=u, det_Phi_m=np.asarray(det_Phi_m).ravel(),
                    det_Phi_r=np.asarray(det_Phi_r).ravel(), q_names=plant.q_names,
-                   z_names=plant.z_names, method=method, event=event,
-                   u_labels=tuple(plant.u_names), **gains)
+                   z_names=plant.z_names, method=method, event=event, controller_state=controller_state,
+                   u_labels=tuple(plant.u_names), **known)
 
     @property
     def completed(self) -> bool:
@@ -186,7 +190,7 @@ class SimulationResult:
         text = {k: json.dumps(list(getattr(self, k))) for k in _NAMES}
         meta = {"method": self.method, "event": None if self.event is None else asdict(self.event)}
         # (meta is internal: json's NaN extension keeps an integrator failure's NaN margin)
-        gains = {k: getattr(self, k) for k in ("Kp", "Kd") if getattr(self, k) is not None}
+        gains = {k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None}
         np.savez_compressed(path, **arrays, **gains, **{k: np.array(v) for k, v in text.items()},
                             meta=np.array(json.dumps(meta)))
 
@@ -211,6 +215,7 @@ class SimulationResult:
 
 _ARRAYS = ("t", "q", "z", "y", "yd", "e", "y_dot", "yd_dot", "e_dot", "u", "det_Phi_m", "det_Phi_r")
 _NAMES = ("q_names", "z_names", "y_labels", "u_labels")
+_OPTIONAL = ("Kp", "Kd", "controller_state")
 
 
 def _suffix(path) -> str:
@@ -234,7 +239,7 @@ def _strict(value):
 def _load_npz(cls, path) -> SimulationResult:
     with np.load(path, allow_pickle=False) as data:
         meta = json.loads(str(data["meta"]))
-        gains = {k: data[k] for k in ("Kp", "Kd") if k in data.files}
+        gains = {k: data[k] for k in _OPTIONAL if k in data.files}
         names = {k: tuple(json.loads(str(data[k]))) for k in _NAMES}
         event = meta["event"]
         return cls(**{k: data[k] for k in _ARRAYS}, **names, **gains, method=meta["method"],

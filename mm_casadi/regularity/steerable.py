@@ -1,0 +1,231 @@
+"""Pre-flight of a steerable platform's task: speed, steering angle and extended margins along the reference."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import SingularConfigurationError, SteeringLimitError
+from ..validation import as_positive, as_vector
+from .preflight import PreflightReport, Violation, preflight
+
+__all__ = ["SteerablePreflightReport", "steerable_preflight"]
+
+
+def _first_crossing(t, values, level):
+    """Earliest time where ``|values|`` falls below (``level > 0``) or the sign changes
+    (interpolated), with the value there; ``None`` if neither happens."""
+    found = []
+    low = np.flatnonzero(np.abs(values) < level)
+    if low.size:
+        found.append((float(t[low[0]]), float(values[low[0]])))
+    flip = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)
+    if flip.size:
+        k = flip[0]
+        found.append((float(t[k] + (t[k + 1] - t[k]) * values[k] / (values[k] - values[k + 1])), 0.0))
+    return min(found) if found else None
+
+
+@dataclass(frozen=True, eq=False)
+class SteerablePreflightReport:
+    """The platform's motion under perfect tracking of a reference, and where it stops being regular.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (N,)
+        Sample times [s]. Entries below are NaN after an ``x_p`` crossing, where the heading
+        is undefined.
+    theta, theta_rate : numpy.ndarray, shape (N,)
+        Heading θ(t) [rad] from the zero dynamics and ``∂θ̇/∂θ`` along it [1/s] (negative:
+        locally stable).
+    v, beta, beta_dot : numpy.ndarray, shape (N,)
+        Speed of the rear-axle midpoint [m/s], steering angle ``β = atan(L θ̇ / v)`` [rad] and
+        its rate [rad/s] that the reference needs.
+    margins : PreflightReport
+        Reach and the extended law's conditions (``"speed"`` [m/s], ``"platform"`` [m], ``"arm"``)
+        at the reference states ``(q, z)``; its ``det_Phi_m`` holds ``det Φ_m,ext``.
+    beta_max : float
+        The steering stop [rad].
+    x_p_crossing : float or None
+        Time [s] at which the reference's x_p reaches the rear-axle line, if it does.
+    model : str
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    theta_rate: np.ndarray
+    v: np.ndarray
+    beta: np.ndarray
+    beta_dot: np.ndarray
+    margins: PreflightReport
+    beta_max: float
+    x_p_crossing: float | None
+    model: str = ""
+
+    @property
+    def violation(self) -> Violation | None:
+        """The earliest :class:`Violation`: one of :attr:`margins` (``"speed"``: |v| below its
+        threshold or v changes sign, the platform comes to rest; ``"platform"``: the
+        end-effector reference reaches the rear-axle line; ``"arm"``; ``"unreachable"``), or
+        ``"beta_max"`` (|β| beyond the stop, time interpolated); ``None`` when regular."""
+        found = [] if self.margins.violation is None else [self.margins.violation]
+        if self.x_p_crossing is not None:
+            found.append(Violation("platform", self.x_p_crossing, 0.0))
+        ok = np.isfinite(self.beta)
+        t, b = self.t[ok], np.abs(self.beta[ok])
+        over = np.flatnonzero(b > self.beta_max)
+        if over.size:
+            k = over[0]
+            time = t[k] if k == 0 else t[k - 1] + (t[k] - t[k - 1]) * (self.beta_max - b[k - 1]) / (b[k] - b[k - 1])
+            found.append(Violation("beta_max", float(time), float(self.beta[ok][k])))
+        return min(found, key=lambda v: v.time) if found else None
+
+    @property
+    def regular(self) -> bool:
+        return self.violation is None
+
+    def raise_if_singular(self) -> None:
+        """Raise on the earliest :attr:`violation`, if any.
+
+        Raises
+        ------
+        SingularConfigurationError
+            A condition of the extended law (named, with its meaning and unit).
+        SteeringLimitError
+            The reference needs ``|β| > beta_max``.
+        UnreachableTargetError
+            The arm target leaves the reach.
+        """
+        v = self.violation
+        if v is None:
+            return
+        if v.condition == "beta_max":
+            raise SteeringLimitError(v.value, self.beta_max, v.time, self.model)
+        if v.condition == "unreachable":
+            self.margins.raise_if_singular()
+        c = next(c for c in self.margins.conditions if c.name == v.condition)
+        raise SingularConfigurationError(v.condition, v.value, self.margins.thresholds[v.condition], v.time,
+                                         self.model, c.meaning, c.unit)
+
+
+def _platform_motion(trajectory, L: float) -> ca.Function:
+    """``(t, θ) -> (θ̇, ∂θ̇/∂θ, v, β, β̇)`` under perfect tracking of ``y = (X, Y, x_p, y_p, z_p)``.
+
+    The rear axle does not slip sideways, so with the end-effector at ``(x_p, y_p)`` in the
+    frame of the rear-axle midpoint, ``θ̇ = (−sin θ Ẋ + cos θ Ẏ − ẏ_p) / x_p`` (the unicycle's
+    formula) and ``v = cos θ Ẋ + sin θ Ẏ + θ̇ y_p − ẋ_p``; the steering follows from
+    ``θ̇ = v tan β / L``.
+    """
+    t, theta = trajectory.t, ca.SX.sym("theta")
+    yd, yd_dot, _ = trajectory.function(t)
+    c, s = ca.cos(theta), ca.sin(theta)
+    theta_dot = (-s * yd_dot[0] + c * yd_dot[1] - yd_dot[3]) / yd[2]
+    v = c * yd_dot[0] + s * yd_dot[1] + theta_dot * yd[3] - yd_dot[2]
+    beta = ca.atan(L * theta_dot / v)
+    beta_dot = ca.jacobian(beta, t) + ca.jacobian(beta, theta) * theta_dot
+    return ca.Function("platform_motion", [t, theta], [theta_dot, ca.jacobian(theta_dot, theta), v, beta,
+                                                       beta_dot],
+                       ["t", "theta"], ["theta_dot", "theta_rate", "v", "beta", "beta_dot"])
+
+
+def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 0.0,
+                        dt: float = 1e-2, beta_max: float | None = None, q_r0=None,
+                        branch: int = -1, raise_on_singular: bool = False) -> SteerablePreflightReport:
+    """Check a reference for a steerable platform before simulating it.
+
+    ``v`` and ``β`` are not outputs: along the reference they follow from the heading's zero
+    dynamics (the unicycle's ``θ̇ = (−sin θ Ẋ_d + cos θ Ẏ_d − ẏ_pd)/x_pd`` with ``x_p`` measured
+    from the rear axle; the general :func:`~mm_casadi.regularity.zero_dynamics` needs an
+    invertible Φ, which the car's outputs do not have) and ``β = atan(L θ̇ / v)``. This
+    integrates the heading by CVODES and evaluates, at the reference
+    states ``(q, z)``, the extended law's conditions (``controller.outputs.conditions``: the
+    speed, since ``det Φ_m,ext = v x_p / (L cos² β)`` depends on it, the distance from the
+    rear-axle line and the arm's), the reach, and ``|β| ≤ beta_max``.
+
+    Parameters
+    ----------
+    controller : ExtendedController
+        On a platform with wheelbase ``L`` and stop ``beta_max`` (:class:`CarLikePlatform`),
+        outputs ``(X, Y, x_p, y_p, z_p)``; its policy's thresholds apply.
+    trajectory : DesiredTrajectory
+    t_final : float
+        Horizon [s].
+    theta0 : float
+        Heading at t = 0 [rad].
+    dt : float
+        Largest sample time [s].
+    beta_max : float, optional
+        Steering stop [rad]; default the platform's.
+    q_r0, branch
+        The arm's joints at t = 0 (followed by Newton), or the RTR's closed-form branch (as
+        :func:`~mm_casadi.regularity.preflight`).
+    raise_on_singular : bool
+        Raise on the earliest violation (:meth:`SteerablePreflightReport.raise_if_singular`).
+
+    Returns
+    -------
+    SteerablePreflightReport
+    """
+    outputs, robot = controller.outputs, controller.robot
+    platform = robot.platform
+    if outputs.labels != ("X", "Y", "x_p", "y_p", "z_p") or not hasattr(platform, "L"):
+        raise ValueError(f"steerable_preflight needs a car-like platform and the outputs (X, Y, x_p, "
+                         f"y_p, z_p), got {type(platform).__name__} and {outputs.labels}")
+    t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
+    beta_max = as_positive("beta_max", platform.beta_max if beta_max is None else beta_max)
+    arm = preflight(outputs, trajectory, t_final, dt, controller.policy, q_r0, branch)
+    t = arm.t
+    n, x_p = t.size, trajectory(t)[0][:, 2]
+    crossing = _first_crossing(t, x_p, 1e-12)
+    if crossing is not None:  # the heading is undefined on the rear-axle line: stop before it
+        n = int(np.searchsorted(t, crossing[0], side="left"))
+    motion = _platform_motion(trajectory, platform.L)
+    theta = np.full(t.size, np.nan)
+    theta[0] = float(as_vector("theta0", [theta0], 1)[0])
+    if n >= 2:
+        heading = ca.SX.sym("theta")
+        F = ca.integrator(f"{robot.name}_heading", "cvodes",
+                          {"t": trajectory.t, "x": heading, "ode": motion(trajectory.t, heading)[0]},
+                          0.0, t[1:n], {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 100000})
+        theta[1:n] = np.asarray(F(x0=theta[0])["xf"]).ravel()
+    _, theta_rate, v, beta, beta_dot = (np.asarray(a, dtype=float).ravel()
+                                        for a in motion.map(t.size)(t[None, :], np.nan_to_num(theta)[None, :]))
+    theta_rate, v, beta, beta_dot = (np.where(np.isfinite(theta), a, np.nan)
+                                     for a in (theta_rate, v, beta, beta_dot))
+    # the reference states (pose x = y = 0: the margins do not depend on it), q̇_r = Φ_r⁻¹ ẏ2d
+    k, m = outputs.n_platform_outputs, robot.nz - len(robot.arm.joint_names)
+    ok = arm.reachable & np.isfinite(theta)
+    Q = np.zeros((ok.sum(), robot.nq))
+    Q[:, platform.heading_index], Q[:, 3], Q[:, robot.n_platform:] = theta[ok], beta[ok], arm.joints[ok]
+    Phi = np.asarray(outputs.functions["Phi"].map(Q.shape[0])(Q.T)).reshape(outputs.ny, -1, robot.nz)
+    y2_dot = trajectory(t)[1][ok, k:]
+    q_r_dot = np.array([np.linalg.lstsq(Phi[k:, i, m:], y2_dot[i], rcond=None)[0] for i in range(Q.shape[0])])
+    Z = np.column_stack([v[ok], beta_dot[ok], q_r_dot.reshape(Q.shape[0], -1)])
+    n_ok = Q.shape[0]
+    margins = np.asarray(outputs.functions["conditions"].map(n_ok)(Q.T, Z.T)).reshape(-1, n_ok)
+    det_m, det_r = (np.asarray(d).ravel() for d in controller.dets.map(n_ok)(Q.T, Z.T))
+    Phis = np.asarray(controller.decoupling_matrix.map(n_ok)(Q.T, Z.T)).reshape(outputs.ny, n_ok, -1)
+    Phis = Phis.transpose(1, 0, 2)
+    finite = np.all(np.isfinite(Phis), axis=(1, 2))  # NaN where v = 0 exactly (β = atan(0/0))
+    sigma = np.full(n_ok, np.nan)
+    sigma[finite] = np.linalg.svd(Phis[finite], compute_uv=False)[:, -1] if finite.any() else []
+
+    def along(values):
+        full = np.full(t.size, np.nan)
+        full[ok] = values
+        return full
+
+    names = outputs.condition_names
+    report = PreflightReport(t=t, targets=arm.targets, joints=arm.joints, reachable=arm.reachable,
+                             det_Phi_m=along(det_m), det_Phi_r=along(det_r), sigma_min=along(sigma),
+                             margins={name: along(margins[i]) for i, name in enumerate(names)},
+                             thresholds=dict(zip(names, controller.thresholds)),
+                             conditions=outputs.conditions, model=robot.name)
+    report = SteerablePreflightReport(t=t, theta=theta, theta_rate=theta_rate, v=v, beta=beta,
+                                      beta_dot=beta_dot, margins=report, beta_max=beta_max,
+                                      x_p_crossing=None if crossing is None else crossing[0],
+                                      model=robot.name)
+    if raise_on_singular:
+        report.raise_if_singular()
+    return report
