@@ -97,7 +97,7 @@ def _simulate(args) -> int:
     _steps(args)
     _gain_counts(args, paper_trajectory().ny)
     scenario = paper_scenario(Kp=args.kp, Kd=args.kd, t_final=args.t_final)
-    result = scenario.run(method=args.method, dt=args.dt)
+    result = scenario.run(method=args.method, dt=args.dt, preflight=not args.no_preflight)
     out = args.out
     result.to_csv(out / "trajectory.csv")
     figures = "" if args.no_figures else f", fig2.{args.format} … fig8.{args.format}"
@@ -221,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--dt", type=_positive, default=1e-3, metavar="SECONDS",
                      help="sample time of the outputs and step of rk4 [s] (default: %(default)s)")
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
+    sim.add_argument("--no-preflight", action="store_true",
+                     help="skip the pre-flight of the task and of the closed-form transient")
     _figure_options(sim)
 
     gen = command("codegen", _codegen, "write the C code of the paper's controller",

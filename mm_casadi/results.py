@@ -16,7 +16,7 @@ from .errors import SingularConfigurationError
 __all__ = ["SimulationResult", "SingularityEvent"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SingularityEvent:
     """Why a simulation stopped early.
 

@@ -16,7 +16,7 @@ from .ik import closed_form_available, track_arm_outputs
 from .results import MARGINS
 from .sweeps import _configurations, _middle, _sample_times
 
-__all__ = ["PreflightReport", "Violation", "preflight"]
+__all__ = ["PreflightReport", "Violation", "preflight", "preflight_transient"]
 
 
 class Violation(NamedTuple):
@@ -27,6 +27,25 @@ class Violation(NamedTuple):
     condition: str
     time: float
     value: float
+
+
+def first_crossing(t, values, threshold, valid=None):
+    """``(time, value)`` where ``values`` first goes singular — a sample with ``|value|`` below
+    ``threshold`` (or NaN), or a sign change between two samples (the time interpolated
+    linearly, the value 0) — or ``None``. Samples outside ``valid`` (e.g. unreachable) count
+    as neither."""
+    found = []
+    if valid is not None:
+        values = np.where(valid, values, np.nan)
+    low = np.flatnonzero(singular(values, threshold) & (True if valid is None else valid))
+    if low.size:
+        found.append((float(t[low[0]]), float(values[low[0]])))
+    with np.errstate(invalid="ignore"):
+        flip = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)
+    if flip.size:
+        k = flip[0]
+        found.append((float(t[k] + (t[k + 1] - t[k]) * values[k] / (values[k] - values[k + 1])), 0.0))
+    return min(found) if found else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,16 +114,9 @@ class PreflightReport:
         if not self.reachable.all():
             found.append(Violation("unreachable", float(self.t[np.argmin(self.reachable)]), np.nan))
         for name, d in self.margins.items():
-            low = singular(d, self.thresholds[name]) & self.reachable
-            with np.errstate(invalid="ignore"):
-                flip = np.sign(d[:-1]) * np.sign(d[1:]) < 0
-            if low.any():
-                i = int(np.argmax(low))
-                found.append(Violation(name, float(self.t[i]), float(d[i])))
-            if flip.any():
-                k = int(np.argmax(flip))
-                crossing = self.t[k] + (self.t[k + 1] - self.t[k]) * d[k] / (d[k] - d[k + 1])
-                found.append(Violation(name, float(crossing), 0.0))
+            crossing = first_crossing(self.t, d, self.thresholds[name], self.reachable)
+            if crossing is not None:
+                found.append(Violation(name, *crossing))
         return min(found, key=lambda v: v.time) if found else None
 
     @property
@@ -126,9 +138,13 @@ class PreflightReport:
             return
         if v.condition == "unreachable":
             raise UnreachableTargetError(v.time, self.targets[np.argmin(self.reachable)], self.model)
+        raise self.singular_error(v)
+
+    def singular_error(self, v: Violation) -> SingularConfigurationError:
+        """The typed error of a condition's :class:`Violation` (with its meaning and unit)."""
         c = next(c for c in self.conditions if c.name == v.condition)
-        raise SingularConfigurationError(v.condition, v.value, self.thresholds[v.condition], v.time,
-                                         self.model, c.meaning, c.unit)
+        return SingularConfigurationError(v.condition, v.value, self.thresholds[v.condition], v.time,
+                                          self.model, c.meaning, c.unit)
 
 
 def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
@@ -182,10 +198,50 @@ def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
     t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
     if trajectory.ny != outputs.ny:
         raise ValueError(f"trajectory has {trajectory.ny} outputs, {outputs.name!r} has {outputs.ny}")
+    t = _sample_times(t_final, dt)
+    return _check_targets(outputs, t, trajectory(t)[0], policy, q_r0, branch, raise_on_singular, margins)
+
+
+def preflight_transient(controller, trajectory: DesiredTrajectory, t_final: float, q0, z0,
+                        dt: float = 1e-2, raise_on_singular: bool = False) -> PreflightReport:
+    """Pre-flight of the outputs a run will really follow: ``y_d(t) + e(t)`` with ``e(t)`` the
+    closed-form solution of ``ë + K_d ė + K_p e = 0`` from the start's ``e(0)``, ``ė(0)``.
+
+    With an exact model this is what the outputs do, so a transient that overshoots out of the
+    arm's reach or across a singular set (too weakly damped gains) is refused before
+    simulating. Sampled on the ``dt`` grid and, for the fast transient, on 400 times spaced
+    geometrically from a fiftieth of the fastest error time constant.
+
+    Raises
+    ------
+    SingularConfigurationError, UnreachableTargetError
+        With ``raise_on_singular``, as :func:`preflight`.
+    """
+    from ..control import closed_form_error, error_poles
+
+    outputs, robot = controller.outputs, controller.robot
+    q0, z0 = as_vector("q0", q0, robot.nq), as_vector("z0", z0, robot.nz)
+    fastest = float(np.abs(error_poles(controller.Kp, controller.Kd)).max())
+    t_final = as_positive("t_final", t_final)
+    t = _sample_times(t_final, as_positive("dt", dt))
+    if 0.02 / fastest < t_final:
+        t = np.union1d(t, np.geomspace(0.02 / fastest, t_final, 400))
+    yd, yd_dot, _ = trajectory(t)
+    e0 = np.asarray(outputs.functions["y"](q0), float).ravel() - yd[0]
+    e_dot0 = np.asarray(outputs.functions["Phi"](q0), float) @ z0 - yd_dot[0]
+    with np.errstate(over="ignore", invalid="ignore"):
+        targets = yd + closed_form_error(e0, e_dot0, controller.Kp, controller.Kd, t)
+    return _check_targets(outputs, t, targets, controller.policy, q0[robot.n_platform:], -1,
+                          raise_on_singular, None)
+
+
+def _check_targets(outputs, t, targets, policy, q_r0, branch, raise_on_singular, margins) -> PreflightReport:
+    """Reach and margins along sampled output targets (N, ny) at times ``t``."""
     robot, k = outputs.robot, outputs.n_platform_outputs
     policy = policy or RegularityPolicy()
-    t = _sample_times(t_final, dt)
-    targets = trajectory(t)[0][:, k:]
+    targets = targets[:, k:]
+    if not np.all(np.isfinite(targets)):
+        raise ValueError("the output targets are not finite (gains so large that the transient overflows?)")
     if q_r0 is not None:
         joints, reachable = track_arm_outputs(outputs, targets, as_vector("q_r0", q_r0, len(robot.arm.joint_names)))
     elif closed_form_available(outputs):
