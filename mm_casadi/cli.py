@@ -6,6 +6,7 @@ import json
 import math
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -258,11 +259,17 @@ def main(argv=None) -> int:
     from .errors import MMCasadiError
 
     args = build_parser().parse_args(argv)
-    try:
-        return args.run(args)
-    except (CommandLineError, ValueError, MMCasadiError) as exc:
-        print(f"mm-casadi {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+
+    def show(message, category, *_, **__):  # a user reads the message, not our source lines
+        print(f"mm-casadi {args.command}: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        try:
+            return args.run(args)
+        except (CommandLineError, ValueError, MMCasadiError) as exc:
+            print(f"mm-casadi {args.command}: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":

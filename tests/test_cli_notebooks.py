@@ -68,6 +68,14 @@ def test_cli_refuses_bad_values_at_parse_time_naming_the_option(tmp_path, capsys
     assert message in err and "_gains" not in err and "Traceback" not in err
 
 
+def test_cli_warnings_read_as_messages_not_source_lines(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path), "--kp", "100", "--kd", "10", "--t-final", "0.1",
+                 "--no-figures"]) == 0  # complex error poles: overshoot, warned about
+    err = capsys.readouterr().err
+    assert "mm-casadi simulate: warning: " in err and "overshoot" in err
+    assert ".py:" not in err and "Warning:" not in err
+
+
 def unwritable_directory(tmp_path):
     """A path no one can create, root included (the kernel refuses a directory in /proc)."""
     return "/proc/mm_casadi_no_such_dir" if Path("/proc/self").exists() else None
