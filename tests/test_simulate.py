@@ -176,7 +176,7 @@ def test_a_stopped_run_round_trips_its_event_and_writes_strict_json(tmp_path):
     import json
 
     scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
-    result = scenario.run(method="rk4", chunk=50)
+    result = scenario.run(method="rk4", chunk=50, preflight=False)  # weak gains: out of reach at 2.2 s
     assert not result.completed
     result.save(tmp_path / "stopped.npz")
     back = mm.SimulationResult.load(tmp_path / "stopped.npz")
