@@ -41,10 +41,12 @@ from .trajectories import *  # noqa: F401,F403
 from .lie import *  # noqa: F401,F403
 from .results import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
+from .sampled import *  # noqa: F401,F403
 from .extension import *  # noqa: F401,F403
 from .scenario import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .gallery import *  # noqa: F401,F403
+from .runtime import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403
 from .regularity.steerable import *  # noqa: F401,F403

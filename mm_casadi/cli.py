@@ -125,9 +125,8 @@ def _codegen(args) -> int:
     from .codegen import generate
     from .paper import paper_scenario
 
-    _steps(args)
     scenario = paper_scenario()
-    generated = generate(scenario.controller, scenario.trajectory, args.out, t_final=args.t_final, dt=args.dt)
+    generated = generate(scenario.controller, scenario.trajectory, args.out, parametric=args.parametric)
     print(f"wrote {', '.join(str(generated.directory / f) for f in generated.files)}")
     return 0
 
@@ -229,10 +228,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen = command("codegen", _codegen, "write the C code of the paper's controller",
                   "Write the generated C of the paper's controller and its C API (what codegen/ in "
                   "the repository holds).")
-    gen.add_argument("--t-final", type=_positive, default=10.0, metavar="SECONDS",
-                     help="horizon of <model>_traj [s] (default: %(default)s)")
-    gen.add_argument("--dt", type=_positive, default=1e-3, metavar="SECONDS",
-                     help="RK4 step of <model>_traj [s] (default: %(default)s)")
+    gen.add_argument("--parametric", action="store_true",
+                     help="payload and link masses as runtime parameters too (slower law)")
 
     swp = command("sweep", _sweep, "regularity margins over the workspace: sweep.npz and heat maps",
                   "Evaluate the regularity margins on a joint grid (theta1, theta3) and a "

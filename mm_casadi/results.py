@@ -97,17 +97,15 @@ class SimulationResult:
 
     @classmethod
     def assemble(cls, plant, t, X, y, y_dot, yd, yd_dot, u, det_Phi_m, det_Phi_r, method,
-                 event=None, controller_state=None, controller=None) -> "SimulationResult":
-        """A result from sampled arrays (errors are formed here); the output labels, and the
-        gains of a controller that has ``Kp`` and ``Kd``, come from ``controller`` when given."""
-        known = {} if controller is None else {"y_labels": tuple(controller.outputs.labels)}
-        if hasattr(controller, "Kp") and hasattr(controller, "Kd"):
-            known |= {"Kp": np.array(controller.Kp), "Kd": np.array(controller.Kd)}
+                 event=None, controller_state=None, y_labels=(), gains=None) -> "SimulationResult":
+        """A result from sampled arrays (errors are formed here); ``gains = (Kp, Kd)`` of a
+        controller whose errors obey ``ë + K_d ė + K_p e = 0``, if it is one."""
+        Kp, Kd = (None, None) if gains is None else (np.array(g, dtype=float) for g in gains)
         return cls(t=t, q=X[:, :plant.nq], z=X[:, plant.nq:], y=y, yd=yd, e=y - yd, y_dot=y_dot,
                    yd_dot=yd_dot, e_dot=y_dot - yd_dot, u=u, det_Phi_m=np.asarray(det_Phi_m).ravel(),
                    det_Phi_r=np.asarray(det_Phi_r).ravel(), q_names=plant.q_names,
                    z_names=plant.z_names, method=method, event=event, controller_state=controller_state,
-                   u_labels=tuple(plant.u_names), **known)
+                   Kp=Kp, Kd=Kd, y_labels=tuple(y_labels), u_labels=tuple(plant.u_names))
 
     @property
     def completed(self) -> bool:

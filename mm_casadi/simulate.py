@@ -99,7 +99,8 @@ def _noise_std(noise_std, nx):
 def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvodes",
              dt: float = 1e-3, rtol: float = 1e-12, atol: float = 1e-12,
              chunk: int = 250, u_max=None, noise_std=None, seed=0,
-             preflight: bool = True, state0=None) -> SimulationResult:
+             preflight: bool = True, state0=None, control_period=None, delay: int = 0,
+             predictor=None) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory`` from ``(q0, z0)``.
 
     Parameters
@@ -132,6 +133,10 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         ``preflight(trajectory, t_final, q0)`` when it has one), and refuse it if not.
     state0 : array_like, optional
         Initial state of a controller that has one (``controller.n_state``); default zeros.
+    control_period, delay, predictor : optional
+        Sampled-data control: the law once per ``control_period`` [s], held, acting
+        ``delay`` samples late, optionally at a predicted state
+        (:func:`mm_casadi.sampled.simulate_sampled`). Without it the law is continuous.
 
     Returns
     -------
@@ -149,6 +154,13 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         A singular start, or (with ``preflight``) a desired trajectory that leaves the reach or
         the regular set; the condition and time are named.
     """
+    if control_period is not None:
+        from .sampled import simulate_sampled
+        return simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_period, delay,
+                                predictor, method, dt, rtol, atol, chunk, u_max, noise_std, seed, preflight,
+                                state0)
+    if delay or predictor is not None:
+        raise ValueError("delay and predictor need a control_period")
     t_final, dt, n_steps = as_steps(t_final, dt)
     rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
     if method not in ("cvodes", "rk4"):
@@ -362,6 +374,7 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
         if nc:
             raise ValueError("result_from_states needs the applied inputs u for a controller with a state")
         u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
+    gains = (controller.Kp, controller.Kd) if hasattr(controller, "Kp") else None  # 2nd-order errors
     return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, yd, yd_dot, u, det_m, det_r, method,
                                      event, controller_state=X[:, nx:] if nc else None,
-                                     controller=controller)
+                                     y_labels=outputs.labels, gains=gains)

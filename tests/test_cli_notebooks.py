@@ -81,7 +81,7 @@ def unwritable_directory(tmp_path):
     return "/proc/mm_casadi_no_such_dir" if Path("/proc/self").exists() else None
 
 
-@pytest.mark.parametrize("command", ["simulate", "codegen", "sweep"])
+@pytest.mark.parametrize("command", ["simulate", "codegen", "sweep", "gallery"])
 @pytest.mark.parametrize("case", ["a file", "a file's child", "unwritable"])
 def test_cli_checks_the_output_directory_before_any_work(tmp_path, capsys, monkeypatch, command, case):
     a_file = tmp_path / "a_file"
@@ -136,15 +136,13 @@ def test_cli_writes_the_requested_format_and_resolution(tmp_path):
     assert (tmp_path / "fig8.pdf").read_bytes()[:5] == b"%PDF-"
 
 
-def test_cli_codegen_writes_current_sources_and_refuses_bad_steps(tmp_path, capsys):
+def test_cli_codegen_writes_current_sources_and_a_parametric_variant(tmp_path, capsys):
     assert main(["codegen", "--out", str(tmp_path)]) == 0
     committed = NOTEBOOKS.parent / "codegen" / "rtr_unicycle.c"
     assert (tmp_path / "rtr_unicycle.c").read_bytes() == committed.read_bytes()
-    with pytest.raises(SystemExit):
-        main(["codegen", "--out", str(tmp_path), "--dt", "0"])
-    assert "argument --dt" in capsys.readouterr().err
-    assert main(["codegen", "--out", str(tmp_path), "--t-final", "1", "--dt", "0.3"]) == 2
-    assert "--t-final (1 s) must be a whole multiple of --dt (0.3 s)" in capsys.readouterr().err
+    assert main(["codegen", "--out", str(tmp_path / "p"), "--parametric"]) == 0
+    interface = json.loads((tmp_path / "p" / "rtr_unicycle_interface.json").read_text())
+    assert interface["variant"] == "parametric" and "payload_mass" in interface["parameters"]["names"]
 
 
 @pytest.mark.slow

@@ -1,0 +1,356 @@
+"""Sampled-data control: the law computed once per period from a sampled state, held, possibly delayed or predicted."""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from .errors import TorqueLimitError
+from .margins import first_singular
+from .results import SingularityEvent
+from .simulate import _check_gains, _failure_event, _noise_std, result_from_states, rk4_step
+from .validation import as_gains, as_positive, as_vector
+
+__all__ = ["PREDICTORS", "simulate_sampled", "sampling_grid", "error_transition",
+           "spectral_radius", "largest_stable_period"]
+
+#: Where a predictor evaluates the law: the fraction of the hold interval it predicts to.
+PREDICTORS = {None: 0.0, "mid": 0.5, "end": 1.0}
+
+
+def sampling_grid(t_final, dt, control_period) -> tuple:
+    """``(n_periods, substeps, h, decimation)`` of a sampled run.
+
+    The plant is integrated in steps ``h = min(dt, control_period)``: ``substeps`` per period,
+    and every ``decimation``-th step is an output sample (every ``dt``). One of ``dt`` and
+    ``control_period`` must be a whole multiple of the other, and ``t_final`` of both.
+
+    Raises
+    ------
+    ValueError
+        Naming the quantity that does not fit the grid.
+    """
+    t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
+    period = as_positive("control_period", control_period)
+    h = min(dt, period)
+    substeps, decimation = round(period / h), round(dt / h)
+    if abs(substeps * h - period) > 1e-9 * period or abs(decimation * h - dt) > 1e-9 * dt:
+        raise ValueError(f"dt ({dt}) and control_period ({period}) must be whole multiples of one another")
+    n_periods = round(t_final / period)
+    if n_periods < 1 or abs(n_periods * period - t_final) > 1e-9 * t_final \
+            or (n_periods * substeps) % decimation:
+        raise ValueError(f"t_final ({t_final}) must be a positive multiple of control_period ({period}) "
+                         f"and of dt ({dt})")
+    return n_periods, substeps, h, decimation
+
+
+def _alpha(predictor) -> float:
+    if predictor not in PREDICTORS:
+        raise ValueError(f"predictor must be None, 'mid' or 'end', got {predictor!r}")
+    return PREDICTORS[predictor]
+
+
+def _delay(delay) -> int:
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise ValueError(f"delay must be a whole number of samples >= 0, got {delay!r}")
+    return int(delay)
+
+
+def _prediction_steps(substeps: int, alpha: float) -> int:
+    """RK4 steps over the fraction ``alpha`` of a period (at most the period's own step)."""
+    return math.ceil(alpha * substeps - 1e-9)
+
+
+def _held_flow(robot, h: float, steps: int, method: str = "rk4", rtol=1e-12, atol=1e-12) -> ca.Function:
+    """``(x, u) -> X`` (nx × steps): states after each of ``steps`` steps of ``h`` with ``u`` held."""
+    nq, nx = robot.nq, robot.nq + robot.nz
+    x, u, t = ca.SX.sym("x", nx), ca.SX.sym("u", robot.nz), ca.SX.sym("t")
+    xdot = ca.vertcat(*robot.dynamics.forward(x[:nq], x[nq:], u))
+    if method == "cvodes":
+        F = ca.integrator(f"{robot.name}_held_cvodes", "cvodes", {"x": x, "p": u, "ode": xdot}, 0.0,
+                          h * np.arange(1, steps + 1), {"abstol": atol, "reltol": rtol,
+                                                        "max_num_steps": 20000,
+                                                        "disable_internal_warnings": True})
+        xm, um = ca.MX.sym("x", nx), ca.MX.sym("u", robot.nz)
+        return ca.Function(f"{robot.name}_held_flow", [xm, um], [F(x0=xm, p=um)["xf"]], ["x", "u"], ["X"])
+    ode = ca.Function(f"{robot.name}_held", [t, x, u], [xdot], ["t", "x", "u"], ["xdot"], {"cse": True})
+    step = rk4_step(ode, h, f"{robot.name}_held_step", symbolic=ca.SX)  # (x, t, u) -> x(t + h)
+    steps_f = step.mapaccum(f"{robot.name}_held_steps", steps)
+    xm, um = ca.MX.sym("x", nx), ca.MX.sym("u", robot.nz)
+    return ca.Function(f"{robot.name}_held_flow", [xm, um], [steps_f(xm, ca.MX.zeros(1, steps), ca.repmat(um, 1, steps))],
+                       ["x", "u"], ["X"])
+
+
+def _law(controller):
+    """``(q, z, yd, yd_dot, yd_ddot) -> (u, margins)`` with the controller's gains."""
+    gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
+    return lambda q, z, yd, yd_dot, yd_ddot: controller.law_with_gains(q, z, yd, yd_dot, yd_ddot, *gains)
+
+
+def _law_at(controller, trajectory, q, z, c, t):
+    """``(u, margins, ċ)`` of the controller at a sample: its law, the margins it checks, and the
+    rate of its own state (empty for a controller without one)."""
+    if getattr(controller, "n_state", 0):
+        u, c_dot = controller.feedback(q, z, c, t, trajectory)
+        return u, controller.outputs.functions["conditions"](q, z), c_dot
+    u, margins = _law(controller)(q, z, *trajectory.function(t))
+    return u, margins, ca.MX(0, 1)
+
+
+def _period_function(plant, controller, trajectory, period, substeps, h, delay, alpha, u_max,
+                     method, rtol, atol) -> ca.Function:
+    """One control period ``(x, B, t, noise) -> (x_next, B_next, X, u, margins)``.
+
+    ``x = (q, z, c)``: the plant's state, then the controller's own (updated once per period,
+    ``c ← c + T_s ċ``, and held in between). ``B`` (nz × max(delay, 1)) holds the inputs
+    already computed: with a delay, those that act on the next ``delay`` periods (first column
+    first); without, the previous input. ``X`` are the states at the start of each of the
+    ``substeps`` steps of the period, ``u`` the input applied over it, ``margins`` those of the
+    state the law was evaluated at.
+    """
+    nq, nz = plant.nq, plant.nz
+    nx, nc = nq + nz, getattr(controller, "n_state", 0)
+    x, t, noise = ca.MX.sym("x", nx + nc), ca.MX.sym("t"), ca.MX.sym("noise", nx + nc)
+    B = ca.MX.sym("B", nz, max(delay, 1))
+    x_eval, t_eval = x[:nx] + noise[:nx], t
+    if alpha:  # the model's prediction of the state where the new input starts acting
+        full = _held_flow(controller.robot, h, substeps)
+        for j in range(delay):
+            x_eval = full(x_eval, B[:, j])[:, -1]
+        n = _prediction_steps(substeps, alpha)
+        part = _held_flow(controller.robot, alpha * period / n, n)
+        x_eval = part(x_eval, B[:, -1])[:, -1]
+        t_eval = t + (delay + alpha) * period
+    u_new, margins, c_dot = _law_at(controller, trajectory, x_eval[:nq], x_eval[nq:], x[nx:], t_eval)
+    if u_max is not None:
+        u_new = ca.fmin(ca.fmax(u_new, -ca.DM(u_max)), ca.DM(u_max))
+    applied = u_new if delay == 0 else B[:, 0]
+    X = _held_flow(plant, h, substeps, method, rtol, atol)(x[:nx], applied)
+    c = ca.repmat(x[nx:], 1, substeps)
+    x_next = ca.vertcat(X[:, -1], x[nx:] + period * c_dot)
+    B_next = u_new if delay == 0 else ca.horzcat(B[:, 1:], u_new)
+    return ca.Function("sampled_period", [x, B, t, noise],
+                       [x_next, B_next, ca.vertcat(ca.horzcat(x[:nx], X[:, :-1]), c), applied, margins],
+                       ["x", "B", "t", "noise"], ["x_next", "B_next", "X", "u", "margins"])
+
+
+def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_period, delay=0,
+                     predictor=None, method="rk4", dt=1e-3, rtol=1e-12, atol=1e-12, chunk=250,
+                     u_max=None, noise_std=None, seed=0, preflight=True, state0=None):
+    """Sampled-data closed loop: the law once per ``control_period``, held (zero-order hold).
+
+    Called by :func:`mm_casadi.simulate` when it gets ``control_period``; the arguments not
+    described here are as there. At each sample ``t_k = k T_s`` the controller measures the
+    state (plus noise, drawn once per sample), evaluates the law with ``y_d(t_k)`` and the
+    input starts acting ``delay`` periods later; until the first computed input arrives, the
+    law at the initial state is held. The plant is integrated between samples in steps
+    ``h = min(dt, T_s)`` (RK4, or CVODES reporting every ``h``); outputs every ``dt``. A
+    controller with a state of its own (``controller.n_state``, e.g. the integrators of an
+    :class:`ExtendedController`, starting from ``state0``) updates it once per period,
+    ``c ← c + T_s ċ``, as a digital controller does.
+
+    Parameters
+    ----------
+    control_period : float
+        ``T_s`` [s]; ``dt`` and ``T_s`` must be whole multiples of one another.
+    delay : int
+        Computation delay in samples (0: the input acts from its own sample on).
+    predictor : {None, "mid", "end"}
+        Evaluate the law at the controller's model's prediction of the state, and at
+        ``y_d``, of the middle or end of the hold interval the new input acts on; the
+        prediction integrates the model (RK4) with the inputs already computed (for the part
+        of that interval, the latest one).
+
+    Returns
+    -------
+    SimulationResult
+        ``method`` is ``"sampled_<method>"``; ``u`` the input held at each output sample.
+        Stops (``event`` set, arrays ending at the last regular sample) at the first sample
+        whose law the regularity policy refuses, the first step whose state is singular,
+        non-finite or has crossed a singular set (a margin changed sign), or the first held
+        input beyond a torque limit the policy refuses: a run that diverges ends this way, a
+        result rather than an exception.
+    """
+    alpha, delay = _alpha(predictor), _delay(delay)
+    n_periods, substeps, h, decimation = sampling_grid(t_final, dt, control_period)
+    period, n_steps = substeps * h, n_periods * substeps
+    if method not in ("cvodes", "rk4"):
+        raise ValueError(f"method must be 'cvodes' or 'rk4', got {method!r}")
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+    rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
+    if trajectory.ny != controller.outputs.ny:
+        raise ValueError(f"trajectory has {trajectory.ny} outputs, controller expects {controller.outputs.ny}")
+    if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
+        raise ValueError("plant and controller model have different state sizes")
+    nq, nz, nc = plant.nq, plant.nz, getattr(controller, "n_state", 0)
+    nx = nq + nz
+    x0 = np.concatenate([as_vector("q0", q0, nq), as_vector("z0", z0, nz),
+                         np.zeros(nc) if state0 is None else as_vector("state0", state0, nc)])
+    u_max = None if u_max is None else as_gains("u_max", u_max, nz)
+    limits = controller.policy.limits(nz)
+    if limits is not None and controller.policy.on_torque_limit == "saturate":
+        u_max = limits if u_max is None else np.minimum(u_max, limits)
+    refuse = limits if limits is not None and controller.policy.on_torque_limit == "refuse" else None
+    noise = np.random.default_rng(seed).normal(size=(n_periods + 1, nx + nc))
+    noise *= np.r_[_noise_std(noise_std, nx), np.zeros(nc)]  # the controller's own state is not measured
+    thresholds, conditions = controller.thresholds, controller.outputs.functions["conditions"]
+
+    def margins_of(X):
+        """Margins (N, n_c) of the controller's model at states X (nx, N), NaN where not finite."""
+        finite = np.all(np.isfinite(X), axis=0)
+        Xf = np.where(finite, X, 0.0)
+        M = np.asarray(conditions.map(X.shape[1])(Xf[:nq], Xf[nq:nx])).T.reshape(X.shape[1], -1)
+        M[~finite] = np.nan
+        return M
+
+    start = margins_of(x0[:, None])[0]
+    hit = first_singular(start, thresholds)
+    if hit is not None:
+        raise controller.singular_error(hit[1], start[hit[1]], 0.0)
+    if preflight and hasattr(controller, "preflight"):  # a controller with its own task check
+        controller.preflight(trajectory, t_final, x0[:nq])
+    elif preflight:  # as the continuous simulation: gains, the task, the closed-form transient
+        from .regularity.preflight import preflight as check_trajectory, preflight_transient
+
+        _check_gains(controller, "sampled", h)  # its RK4-step check concerns the continuous loop only
+        check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:nq],
+                         policy=controller.policy, raise_on_singular=True)
+        preflight_transient(controller, trajectory, t_final, x0[:nq], x0[nq:nx], raise_on_singular=True)
+    step = _period_function(plant, controller, trajectory, period, substeps, h, delay, alpha, u_max,
+                            method, rtol, atol)
+
+    def first_stop(X, U, M_law, first_step, previous):
+        """``(index, event)`` of the first step (columns of X, U) that ends the run, or None."""
+        times = h * (first_step + np.arange(X.shape[1]))
+        M = margins_of(X)
+        stops = []
+        law_rows = np.arange(0, X.shape[1], substeps)  # the samples among these steps
+        hit = first_singular(M_law, thresholds)
+        if hit is not None:
+            i, c = law_rows[hit[0]], hit[1]
+            stops.append((i, SingularityEvent.from_error(controller.singular_error(c, M_law[hit[0], c], times[i]))))
+        hit = first_singular(np.where(np.isfinite(M), M, np.inf), thresholds)
+        if hit is not None:
+            i, c = hit
+            stops.append((i, SingularityEvent.from_error(controller.singular_error(c, M[i, c], times[i]))))
+        with np.errstate(invalid="ignore"):
+            flips = np.sign(np.vstack([previous, M[:-1]])) * np.sign(M) < 0
+        if flips.any():
+            i = int(np.argmax(flips.any(axis=1)))
+            stops.append((i, SingularityEvent.from_error(controller.singular_error(int(np.argmax(flips[i])), 0.0,
+                                                                                    times[i]))))
+        bad = ~(np.all(np.isfinite(X), axis=0) & np.all(np.isfinite(U), axis=0))
+        if bad.any():
+            i = int(np.argmax(bad))
+            stops.append((i, SingularityEvent("integrator_failure", float(times[i]), float("nan"),
+                                              f"{plant.name}: non-finite state or input at t = {times[i]:.6g} s")))
+        if refuse is not None and (np.abs(U) > refuse[:, None]).any():
+            i = int(np.argmax((np.abs(U) > refuse[:, None]).any(axis=0)))
+            a = int(np.argmax(np.abs(U[:, i]) > refuse))
+            error = TorqueLimitError(plant.u_names[a], float(U[a, i]), float(refuse[a]), float(times[i]), plant.name)
+            stops.append((i, SingularityEvent("torque_limit", float(times[i]), float(U[a, i]), str(error))))
+        return min(stops, key=lambda stop: stop[0]) if stops else None  # ties: the first found
+
+    measured = x0[:nx] + noise[0, :nx]
+    u0 = _law_at(controller, trajectory, measured[:nq], measured[nq:], x0[nx:], 0.0)[0]
+    B = np.tile(np.asarray(u0, dtype=float), (1, max(delay, 1)))
+    if u_max is not None:
+        B = np.clip(B, -u_max[:, None], u_max[:, None])
+    x, done, event, previous = x0, 0, None, start
+    states, inputs, chunks = [], [], {}
+    total = n_periods + 1  # the last period only contributes its first state, at t_final
+    while done < total and event is None:
+        k = min(chunk, total - done)
+        if k not in chunks:
+            chunks[k] = step.mapaccum(f"sampled_chunk_{k}", k, 2)
+        try:
+            out = chunks[k](x, B, period * np.arange(done, done + k)[None, :], noise[done:done + k].T)
+        except RuntimeError as exc:  # CVODES failed in this chunk: find the period, one by one
+            if k > 1:
+                chunk = 1
+                continue
+            event = _failure_event(controller, plant, period * (done + 1), margins_of(x[:, None])[0], exc)
+            break
+        x_next, B_next, X, U, M_law = (np.asarray(v, dtype=float) for v in out)
+        limit = n_steps + 1 - done * substeps  # steps beyond t_final (of the last period) go
+        X = X.reshape(nx + nc, k * substeps)[:, :limit]
+        U = np.repeat(U.reshape(nz, k), substeps, axis=1)[:, :limit]
+        M_law = M_law.reshape(-1, k).T[:len(range(0, X.shape[1], substeps))]
+        stop = first_stop(X, U, M_law, done * substeps, previous)
+        if stop is not None:
+            i, event = stop
+            i = max(i, 1) if done == 0 else i  # the start is kept: it was checked regular
+            X, U = X[:, :i], U[:, :i]
+        states.append(X)
+        inputs.append(U)
+        if X.shape[1]:
+            previous = margins_of(X[:, -1:])[0]
+        x, B = x_next[:, -1], B_next[:, -B.shape[1]:]
+        done += k
+    X, U = np.hstack(states).T, np.hstack(inputs).T
+    keep = np.arange(0, X.shape[0], decimation)
+    return result_from_states(plant, controller, trajectory, h * keep, X[keep], f"sampled_{method}", event, U[keep])
+
+
+# --------------------------------------------------------------------------- linear analysis
+
+def error_transition(Kp: float, Kd: float, control_period: float, delay: int = 0,
+                     predictor=None) -> np.ndarray:
+    """One period of the sampled error dynamics of one output, with an exact model.
+
+    Between samples the held law gives ``ë = a`` with ``a`` the commanded
+    ``−K_p ê − K_d ê̇`` (to first order in the period: the held torque, not the held
+    acceleration, is what the plant gets), ``(ê, ê̇)`` the error at the sample or its
+    prediction. The state is ``(e, ė, pending inputs)``; the returned matrix maps it over one
+    period, with the same buffer and prediction rules as :func:`simulate_sampled`.
+    """
+    T = as_positive("control_period", control_period)
+    Kp, Kd = as_positive("Kp", Kp), as_positive("Kd", Kd)
+    alpha, delay = _alpha(predictor), _delay(delay)
+    n_buffer = max(delay, 1)
+
+    def flow(s, a, tau):
+        return np.array([s[0] + tau * s[1] + tau ** 2 / 2 * a, s[1] + tau * a])
+
+    def one_period(state):
+        s, B = state[:2], list(state[2:])
+        s_eval = s
+        if alpha:
+            for j in range(delay):
+                s_eval = flow(s_eval, B[j], T)
+            s_eval = flow(s_eval, B[-1], alpha * T)
+        a_new = -Kp * s_eval[0] - Kd * s_eval[1]
+        applied = a_new if delay == 0 else B[0]
+        B_next = [a_new] if delay == 0 else B[1:] + [a_new]
+        return np.r_[flow(s, applied, T), B_next]
+
+    n = 2 + n_buffer
+    return np.column_stack([one_period(e) for e in np.eye(n)])
+
+
+def spectral_radius(Kp: float, Kd: float, control_period: float, delay: int = 0, predictor=None) -> float:
+    """Largest eigenvalue magnitude of :func:`error_transition`; the loop is stable below 1."""
+    return float(np.abs(np.linalg.eigvals(error_transition(Kp, Kd, control_period, delay, predictor))).max())
+
+
+def largest_stable_period(Kp: float, Kd: float, delay: int = 0, predictor=None,
+                          t_min: float = 1e-6, t_max: float = 1.0) -> float:
+    """The first period [s] at which the sampled error dynamics lose stability (spectral radius 1).
+
+    Scans ``[t_min, t_max]`` on a logarithmic grid and bisects the first crossing; ``inf``
+    when it is stable over the whole range.
+    """
+    grid = np.geomspace(t_min, t_max, 400)
+    stable = [spectral_radius(Kp, Kd, T, delay, predictor) < 1 for T in grid]
+    if all(stable):
+        return float("inf")
+    i = stable.index(False)
+    if i == 0:
+        return 0.0
+    lo, hi = grid[i - 1], grid[i]
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if spectral_radius(Kp, Kd, mid, delay, predictor) < 1 else (lo, mid)
+    return float(lo)
