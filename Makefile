@@ -31,6 +31,7 @@ notebooks: $(VENV)/.installed-notebooks
 	MPLBACKEND=module://matplotlib_inline.backend_inline $(VENV)/bin/jupyter nbconvert --to notebook --execute --inplace \
 		--ExecutePreprocessor.record_timing=False --ClearMetadataPreprocessor.enabled=True \
 		--ClearMetadataPreprocessor.clear_notebook_metadata=False notebooks/*.ipynb
+	$(VENV)/bin/jupyter nbconvert --to notebook --inplace --coalesce-streams notebooks/*.ipynb  # prints split by timing
 
 readme-figures: $(CORE)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out notebooks/figures
