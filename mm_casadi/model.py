@@ -315,8 +315,10 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     bias = ca.mtimes(B_star, ca.substitute(u_inverse, zdot, ca.SX.zeros(zdot.shape)))
     zdot_forward = spd_solve(Q_star, ca.mtimes(B_star, u) - bias)
 
-    def fn(key, inputs, outputs, in_names, out_names):  # free symbols: bodies with symbolic parameters
-        return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names, {"cse": True, "allow_free": True})
+    options = {"cse": True, "allow_free": bool(parameters)}  # free symbols only for symbolic parameters
+
+    def fn(key, inputs, outputs, in_names, out_names):
+        return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names, options)
 
     dynamics = Dynamics(
         A=fn("A", [q], [A], ["q"], ["A"]),
