@@ -6,10 +6,10 @@ import math
 import casadi as ca
 import numpy as np
 
-from .errors import TorqueLimitError
 from .margins import first_singular
 from .results import SingularityEvent
-from .simulate import _check_gains, _failure_event, _noise_std, result_from_states, rk4_step
+from .simulate import _noise_std, result_from_states, rk4_step
+from .stops import StopRules, failure_event
 from .validation import as_gains, as_positive, as_vector
 
 __all__ = ["PREDICTORS", "simulate_sampled", "sampling_grid", "error_transition",
@@ -189,69 +189,27 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
     x0 = np.concatenate([as_vector("q0", q0, nq), as_vector("z0", z0, nz),
                          np.zeros(nc) if state0 is None else as_vector("state0", state0, nc)])
     u_max = None if u_max is None else as_gains("u_max", u_max, nz)
-    limits = controller.policy.limits(nz)
-    if limits is not None and controller.policy.on_torque_limit == "saturate":
-        u_max = limits if u_max is None else np.minimum(u_max, limits)
-    refuse = limits if limits is not None and controller.policy.on_torque_limit == "refuse" else None
+    rules = StopRules(plant, controller)
+    u_max = rules.input_bounds(u_max)
     noise = np.random.default_rng(seed).normal(size=(n_periods + 1, nx + nc))
     noise *= np.r_[_noise_std(noise_std, nx), np.zeros(nc)]  # the controller's own state is not measured
-    thresholds, conditions = controller.thresholds, controller.outputs.functions["conditions"]
-
-    def margins_of(X):
-        """Margins (N, n_c) of the controller's model at states X (nx, N), NaN where not finite."""
-        finite = np.all(np.isfinite(X), axis=0)
-        Xf = np.where(finite, X, 0.0)
-        M = np.asarray(conditions.map(X.shape[1])(Xf[:nq], Xf[nq:nx])).T.reshape(X.shape[1], -1)
-        M[~finite] = np.nan
-        return M
-
-    start = margins_of(x0[:, None])[0]
-    hit = first_singular(start, thresholds)
-    if hit is not None:
-        raise controller.singular_error(hit[1], start[hit[1]], 0.0)
-    if preflight and hasattr(controller, "preflight"):  # a controller with its own task check
-        controller.preflight(trajectory, t_final, x0[:nq])
-    elif preflight:  # as the continuous simulation: gains, the task, the closed-form transient
-        from .regularity.preflight import preflight as check_trajectory, preflight_transient
-
-        _check_gains(controller, "sampled", h)  # its RK4-step check concerns the continuous loop only
-        check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:nq],
-                         policy=controller.policy, raise_on_singular=True)
-        preflight_transient(controller, trajectory, t_final, x0[:nq], x0[nq:nx], raise_on_singular=True)
+    start = rules.check_start(x0)
+    if preflight:  # as the continuous simulation; its RK4-step check concerns the continuous loop only
+        rules.preflight(trajectory, t_final, x0, "sampled", h)
     step = _period_function(plant, controller, trajectory, period, substeps, h, delay, alpha, u_max,
                             method, rtol, atol)
 
     def first_stop(X, U, M_law, first_step, previous):
-        """``(index, event)`` of the first step (columns of X, U) that ends the run, or None."""
+        """``(index, event)`` of the first step (columns of X, U) that ends the run, or None: the
+        margins the law saw at its samples, then :class:`StopRules` on the plant's states."""
         times = h * (first_step + np.arange(X.shape[1]))
-        M = margins_of(X)
-        stops = []
-        law_rows = np.arange(0, X.shape[1], substeps)  # the samples among these steps
-        hit = first_singular(M_law, thresholds)
+        stops = [rules.first(X, times, previous, U)]
+        hit = first_singular(M_law, rules.thresholds)
         if hit is not None:
-            i, c = law_rows[hit[0]], hit[1]
+            i, c = np.arange(0, X.shape[1], substeps)[hit[0]], hit[1]  # the samples among these steps
             stops.append((i, SingularityEvent.from_error(controller.singular_error(c, M_law[hit[0], c], times[i]))))
-        hit = first_singular(np.where(np.isfinite(M), M, np.inf), thresholds)
-        if hit is not None:
-            i, c = hit
-            stops.append((i, SingularityEvent.from_error(controller.singular_error(c, M[i, c], times[i]))))
-        with np.errstate(invalid="ignore"):
-            flips = np.sign(np.vstack([previous, M[:-1]])) * np.sign(M) < 0
-        if flips.any():
-            i = int(np.argmax(flips.any(axis=1)))
-            stops.append((i, SingularityEvent.from_error(controller.singular_error(int(np.argmax(flips[i])), 0.0,
-                                                                                    times[i]))))
-        bad = ~(np.all(np.isfinite(X), axis=0) & np.all(np.isfinite(U), axis=0))
-        if bad.any():
-            i = int(np.argmax(bad))
-            stops.append((i, SingularityEvent("integrator_failure", float(times[i]), float("nan"),
-                                              f"{plant.name}: non-finite state or input at t = {times[i]:.6g} s")))
-        if refuse is not None and (np.abs(U) > refuse[:, None]).any():
-            i = int(np.argmax((np.abs(U) > refuse[:, None]).any(axis=0)))
-            a = int(np.argmax(np.abs(U[:, i]) > refuse))
-            error = TorqueLimitError(plant.u_names[a], float(U[a, i]), float(refuse[a]), float(times[i]), plant.name)
-            stops.append((i, SingularityEvent("torque_limit", float(times[i]), float(U[a, i]), str(error))))
-        return min(stops, key=lambda stop: stop[0]) if stops else None  # ties: the first found
+        stops = [stop for stop in stops if stop]
+        return min(stops, key=lambda stop: stop[0]) if stops else None
 
     measured = x0[:nx] + noise[0, :nx]
     u0 = _law_at(controller, trajectory, measured[:nq], measured[nq:], x0[nx:], 0.0)[0]
@@ -271,7 +229,7 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
             if k > 1:
                 chunk = 1
                 continue
-            event = _failure_event(controller, plant, period * (done + 1), margins_of(x[:, None])[0], exc)
+            event = failure_event(controller, plant, period * (done + 1), rules.margins(x[:, None])[0], exc)
             break
         x_next, B_next, X, U, M_law = (np.asarray(v, dtype=float) for v in out)
         limit = n_steps + 1 - done * substeps  # steps beyond t_final (of the last period) go
@@ -286,7 +244,7 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
         states.append(X)
         inputs.append(U)
         if X.shape[1]:
-            previous = margins_of(X[:, -1:])[0]
+            previous = rules.margins(X[:, -1:])[0]
         x, B = x_next[:, -1], B_next[:, -B.shape[1]:]
         done += k
     X, U = np.hstack(states).T, np.hstack(inputs).T

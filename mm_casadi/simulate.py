@@ -1,15 +1,11 @@
 """Closed-loop simulation on the same SX graphs: CasADi's variable-step CVODES or fixed-step RK4."""
 from __future__ import annotations
 
-import warnings
-
 import casadi as ca
 import numpy as np
 
-from .control import OvershootWarning, error_poles
-from .errors import TorqueLimitError
-from .margins import first_singular
-from .results import SimulationResult, SingularityEvent
+from .results import SimulationResult
+from .stops import StopRules, failure_event
 from .validation import as_gains, as_positive, as_steps, as_vector
 
 __all__ = ["simulate", "closed_loop", "rk4_step", "result_from_states"]
@@ -176,12 +172,8 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     nx = plant.nq + plant.nz + nc
     noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx))
     noise *= np.r_[_noise_std(noise_std, plant.nq + plant.nz), np.zeros(nc)]
-    limits = controller.policy.limits(plant.nz)
-    if limits is not None and controller.policy.on_torque_limit == "saturate":
-        u_max = limits if u_max is None else np.minimum(u_max, limits)
-    loop = closed_loop(plant, controller, trajectory, u_max).expand()
-    conditions = controller.outputs.functions["conditions"]
-    thresholds = controller.thresholds
+    rules = StopRules(plant, controller)
+    loop = closed_loop(plant, controller, trajectory, rules.input_bounds(u_max)).expand()
     advancers = {}
 
     def advance(k):
@@ -189,15 +181,6 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
             advancers[k] = (_advance_cvodes(loop, dt, k, rtol, atol) if method == "cvodes"
                             else _advance_rk4(loop, dt, k))
         return advancers[k]
-
-    def margins_of(X):
-        """Margins (N, n_c) of the controller's model at states X (nx, N), NaN where not finite."""
-        finite = np.all(np.isfinite(X), axis=0)
-        Xf = np.where(finite, X, 0.0)
-        M = np.asarray(conditions.map(X.shape[1])(Xf[:plant.nq], Xf[plant.nq:plant.nq + plant.nz]))
-        M = M.T.reshape(X.shape[1], -1)
-        M[~finite] = np.nan
-        return M
 
     def unresolved_step(X, times, x_previous):
         """Index and event of the first fixed step that did not resolve the motion, if any.
@@ -219,36 +202,14 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         i = int(np.argmax(bad))
         why = RuntimeError(f"the fixed step dt = {dt:g} s did not resolve the motion at t = {times[i]:.6g} s "
                            f"(|x − (x_prev + dt ẋ)| = {miss[i]:.3g} > {_UNRESOLVED:g} dt |ẋ| = {_UNRESOLVED * step[i]:.3g})")
-        return i, _failure_event(controller, plant, float(times[i]), margins_of(start[:, i:i + 1])[0], why)
+        return i, failure_event(controller, plant, float(times[i]), rules.margins(start[:, i:i + 1])[0], why)
 
     def first_event(X, times, previous, x_previous):
-        """Index and event of the first non-finite or singular sample of ``X``, if any: a margin
-        below its threshold, one that changed sign since the previous sample (the motion crossed
-        a singular set between two samples, however fast), or a fixed step that did not resolve
-        the motion."""
-        M = margins_of(X)
-        finite = np.all(np.isfinite(X), axis=0)
-        events = []
-        if method == "rk4":
-            jump = unresolved_step(X, times, x_previous)
-            if jump is not None:
-                events.append(jump)
-        if not finite.all():
-            i = int(np.argmin(finite))
-            events.append((i, SingularityEvent("integrator_failure", float(times[i]), float("nan"),
-                                               f"{plant.name}: non-finite state at t = {times[i]:.6g} s")))
-        hit = first_singular(np.where(finite[:, None], M, np.inf), thresholds)  # non-finite: reported above
-        if hit is not None:
-            i, c = hit
-            events.append((i, SingularityEvent.from_error(controller.singular_error(c, M[i, c], float(times[i])))))
-        signs = np.sign(np.vstack([previous[None, :], M]))
-        with np.errstate(invalid="ignore"):
-            flips = (signs[1:] * signs[:-1] < 0) & finite[:, None]
-        if flips.any():
-            i = int(np.argmax(flips.any(axis=1)))
-            c = int(np.argmax(flips[i]))
-            events.append((i, SingularityEvent.from_error(controller.singular_error(c, 0.0, float(times[i])))))
-        return min(events, key=lambda e: e[0]) if events else None
+        """Index and event of the first sample of ``X`` that ends the run (:class:`StopRules`),
+        or, with RK4, of a fixed step that did not resolve the motion."""
+        stops = [stop for stop in (rules.first(X, times, previous),
+                                   unresolved_step(X, times, x_previous) if method == "rk4" else None) if stop]
+        return min(stops, key=lambda stop: stop[0]) if stops else None
 
     def integrate(k):
         """The next ``k`` samples; on an integrator failure, the samples before it and the event."""
@@ -268,23 +229,12 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
                 X = np.array(samples).T.reshape(nx, -1)
             else:
                 X = np.empty((nx, 0))
-            return X, _failure_event(controller, plant, dt * (done + X.shape[1] + 1),
-                                     margins_of((X[:, -1] if X.shape[1] else x_start)[:, None])[0], exc)
+            return X, failure_event(controller, plant, dt * (done + X.shape[1] + 1),
+                                    rules.margins((X[:, -1] if X.shape[1] else x_start)[:, None])[0], exc)
 
-    start = margins_of(x0[:, None])[0]
-    hit = first_singular(start, thresholds)
-    if hit is not None:
-        raise controller.singular_error(hit[1], start[hit[1]], 0.0)
-    if preflight and hasattr(controller, "preflight"):  # a controller with its own task check
-        controller.preflight(trajectory, t_final, x0[:plant.nq])
-    elif preflight:
-        from .regularity.preflight import preflight as check_trajectory, preflight_transient
-
-        _check_gains(controller, method, dt)
-        check_trajectory(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:plant.nq],
-                         policy=controller.policy, raise_on_singular=True)
-        preflight_transient(controller, trajectory, t_final, x0[:plant.nq], x0[plant.nq:plant.nq + plant.nz],
-                            raise_on_singular=True)
+    start = rules.check_start(x0)
+    if preflight:
+        rules.preflight(trajectory, t_final, x0, method, dt)
     states, event, done, previous = [x0[:, None]], None, 0, start
     while done < n_steps and event is None:
         k = min(chunk, n_steps - done)
@@ -297,62 +247,19 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         states.append(X)
         done += X.shape[1]
         if X.shape[1]:
-            previous = margins_of(X[:, -1:])[0]
+            previous = rules.margins(X[:, -1:])[0]
     X = np.hstack(states).T
     t = dt * np.arange(X.shape[0])
     u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[:t.size].T)[1]).T
-    if limits is not None and controller.policy.on_torque_limit == "refuse":
-        over = np.abs(u) > limits
-        if over.any():
-            i = int(np.argmax(over.any(axis=1)))
-            a = int(np.argmax(over[i]))
-            error = TorqueLimitError(plant.u_names[a], float(u[i, a]), float(limits[a]), float(t[i]), plant.name)
-            event = SingularityEvent("torque_limit", float(t[i]), float(u[i, a]), str(error))
-            X, t, u = X[:max(i, 1)], t[:max(i, 1)], u[:max(i, 1)]
+    torque = rules.first_torque(u.T, t)
+    if torque is not None:
+        i, event = torque
+        X, t, u = X[:max(i, 1)], t[:max(i, 1)], u[:max(i, 1)]
     return result_from_states(plant, controller, trajectory, t, X, method, event, u)
 
 
 #: A fixed step is unresolved when it misses the Euler prediction by this many Euler increments.
 _UNRESOLVED = 100.0
-
-#: |λ| dt beyond which classical RK4 is unstable on the error poles (real axis −2.785, imaginary ±2.83).
-_RK4_STABILITY = 2.78
-
-
-def _check_gains(controller, method: str, dt: float) -> None:
-    """Warn about overshooting error dynamics; refuse an RK4 step the error poles make unstable."""
-    poles = error_poles(controller.Kp, controller.Kd)
-    complex_ = np.flatnonzero(np.abs(poles[:, 0].imag) > 0)
-    if complex_.size:
-        labels = ", ".join(controller.outputs.labels[i] for i in complex_)
-        warnings.warn(f"{controller.robot.name}: K_d² < 4 K_p for {labels}: the error dynamics have complex "
-                      "poles and overshoot (the paper asks for gains without overshoot)", OvershootWarning,
-                      stacklevel=3)
-    fastest = float(np.abs(poles).max())
-    if method == "rk4" and fastest * dt > _RK4_STABILITY:
-        raise ValueError(f"dt = {dt:g} s is too long for RK4 on these gains: the fastest error pole "
-                         f"|λ| = {fastest:.4g} 1/s needs |λ| dt ≤ {_RK4_STABILITY} (dt ≤ {_RK4_STABILITY / fastest:.3g} s)")
-
-
-def _failure_event(controller, plant, t_fail, margins, exc) -> SingularityEvent:
-    """An integrator failure, attributed to the condition nearest its threshold when one is
-    within 10× of it (the motion ran into that singular set), with the solver's whole message."""
-    ratio = np.abs(margins) / controller.thresholds
-    c = int(np.nanargmin(ratio)) if np.any(np.isfinite(ratio)) else None
-    detail = str(exc).strip()
-    if c is not None and ratio[c] < 10:
-        error = controller.singular_error(c, float(margins[c]), float(t_fail))
-        unit = f" {error.unit}" if error.unit else ""
-        return SingularityEvent(error.condition, float(t_fail), float(margins[c]),
-                                f"{plant.name}: the motion approached the {error.condition} singularity at "
-                                f"t = {t_fail:.6g} s: its margin was {margins[c]:.3g}{unit} (threshold "
-                                f"{error.threshold:g}{unit}) at the last regular sample ({error.meaning}); "
-                                f"the integrator failed there: {detail}")
-    shown = ", ".join(f"{n} {m:.3g}" for n, m in zip(controller.outputs.condition_names, margins))
-    return SingularityEvent("integrator_failure", float(t_fail), float("nan"),
-                            f"{plant.name}: integrator failed before t = {t_fail:.6g} s (last margins "
-                            f"{shown}): {detail}")
-
 
 def result_from_states(plant, controller, trajectory, t, X, method, event=None, u=None) -> SimulationResult:
     """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz, then the

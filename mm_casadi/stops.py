@@ -1,0 +1,155 @@
+"""Why a closed-loop run stops: the regularity policy applied to sampled states, for every loop.
+
+One rule for the continuous (:mod:`~mm_casadi.simulate`) and the sampled-data
+(:mod:`~mm_casadi.sampled`) simulations: the start is checked, the task pre-flown, and a run
+ends at the first sample with a margin below its threshold, a margin that changed sign since the
+previous sample (a singular set crossed between samples, however fast), a non-finite state or
+input, or a torque beyond a limit the policy refuses.
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .control import OvershootWarning, error_poles
+from .errors import TorqueLimitError
+from .margins import first_singular
+from .results import SingularityEvent
+
+__all__ = ["StopRules", "check_gains", "failure_event", "RK4_STABILITY"]
+
+#: |λ| dt beyond which classical RK4 is unstable on the error poles (real axis −2.785, imaginary ±2.83).
+RK4_STABILITY = 2.78
+
+
+def check_gains(controller, method: str, dt: float) -> None:
+    """Warn about overshooting error dynamics; refuse an RK4 step the error poles make unstable."""
+    poles = error_poles(controller.Kp, controller.Kd)
+    complex_ = np.flatnonzero(np.abs(poles[:, 0].imag) > 0)
+    if complex_.size:
+        labels = ", ".join(controller.outputs.labels[i] for i in complex_)
+        warnings.warn(f"{controller.robot.name}: K_d² < 4 K_p for {labels}: the error dynamics have complex "
+                      "poles and overshoot (the paper asks for gains without overshoot)", OvershootWarning,
+                      stacklevel=4)
+    fastest = float(np.abs(poles).max())
+    if method == "rk4" and fastest * dt > RK4_STABILITY:
+        raise ValueError(f"dt = {dt:g} s is too long for RK4 on these gains: the fastest error pole "
+                         f"|λ| = {fastest:.4g} 1/s needs |λ| dt ≤ {RK4_STABILITY} (dt ≤ {RK4_STABILITY / fastest:.3g} s)")
+
+
+def failure_event(controller, plant, t_fail, margins, exc) -> SingularityEvent:
+    """An integrator failure, attributed to the condition nearest its threshold when one is
+    within 10× of it (the motion approached that singular set), with the solver's whole message."""
+    ratio = np.abs(margins) / controller.thresholds
+    c = int(np.nanargmin(ratio)) if np.any(np.isfinite(ratio)) else None
+    detail = str(exc).strip()
+    if c is not None and ratio[c] < 10:
+        error = controller.singular_error(c, float(margins[c]), float(t_fail))
+        unit = f" {error.unit}" if error.unit else ""
+        return SingularityEvent(error.condition, float(t_fail), float(margins[c]),
+                                f"{plant.name}: the motion approached the {error.condition} singularity at "
+                                f"t = {t_fail:.6g} s: its margin was {margins[c]:.3g}{unit} (threshold "
+                                f"{error.threshold:g}{unit}) at the last regular sample ({error.meaning}); "
+                                f"the integrator failed there: {detail}")
+    shown = ", ".join(f"{n} {m:.3g}" for n, m in zip(controller.outputs.condition_names, margins))
+    return SingularityEvent("integrator_failure", float(t_fail), float("nan"),
+                            f"{plant.name}: integrator failed before t = {t_fail:.6g} s (last margins "
+                            f"{shown}): {detail}")
+
+
+class StopRules:
+    """The policy of ``controller`` on states of ``plant`` (columns ``(q, z, controller state)``)."""
+
+    def __init__(self, plant, controller):
+        self.plant, self.controller = plant, controller
+        self.nq, self.nx = plant.nq, plant.nq + plant.nz
+        self.conditions = controller.outputs.functions["conditions"]
+        self.thresholds = controller.thresholds
+        limits = controller.policy.limits(plant.nz)
+        self.refused_torque = limits if controller.policy.on_torque_limit == "refuse" else None
+
+    def input_bounds(self, u_max):
+        """The clipping bounds of the applied input: ``u_max`` and the policy's limits when it saturates."""
+        limits = self.controller.policy.limits(self.plant.nz)
+        if limits is None or self.controller.policy.on_torque_limit != "saturate":
+            return u_max
+        return limits if u_max is None else np.minimum(u_max, limits)
+
+    def margins(self, X) -> np.ndarray:
+        """Margins (N, n_c) of the controller's model at states ``X`` (nx, N), NaN where not finite."""
+        finite = np.all(np.isfinite(X), axis=0)
+        Xf = np.where(finite, X, 0.0)
+        M = np.asarray(self.conditions.map(X.shape[1])(Xf[:self.nq], Xf[self.nq:self.nx]))
+        M = M.T.reshape(X.shape[1], -1)
+        M[~finite] = np.nan
+        return M
+
+    def check_start(self, x0) -> np.ndarray:
+        """The start's margins; :class:`SingularConfigurationError` (at t = 0) when singular."""
+        start = self.margins(np.asarray(x0, dtype=float)[:, None])[0]
+        hit = first_singular(start, self.thresholds)
+        if hit is not None:
+            raise self.controller.singular_error(hit[1], start[hit[1]], 0.0)
+        return start
+
+    def preflight(self, trajectory, t_final, x0, method: str, dt: float) -> None:
+        """The controller's own task check if it has one, else the gains, the task from the
+        start's arm joints and the closed-form transient (typed errors, nothing returned)."""
+        controller, nq = self.controller, self.nq
+        if hasattr(controller, "preflight"):
+            controller.preflight(trajectory, t_final, x0[:nq])
+            return
+        from .regularity.preflight import preflight, preflight_transient
+
+        check_gains(controller, method, dt)
+        preflight(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:nq],
+                  policy=controller.policy, raise_on_singular=True)
+        preflight_transient(controller, trajectory, t_final, x0[:nq], x0[nq:self.nx], raise_on_singular=True)
+
+    def first(self, X, times, previous, U=None):
+        """``(index, event)`` of the first column of ``X`` (and ``U``, inputs per column) that ends
+        the run, or None; ``previous`` are the margins of the sample before ``X``."""
+        controller, plant = self.controller, self.plant
+        M = self.margins(X)
+        finite = np.all(np.isfinite(X), axis=0) & (True if U is None else np.all(np.isfinite(U), axis=0))
+        stops = []
+        if not finite.all():
+            i = int(np.argmin(finite))
+            stops.append((i, SingularityEvent("integrator_failure", float(times[i]), float("nan"),
+                                              f"{plant.name}: non-finite state or input at t = {times[i]:.6g} s")))
+        hit = first_singular(np.where(finite[:, None], M, np.inf), self.thresholds)  # non-finite: above
+        if hit is not None:
+            i, c = hit
+            stops.append((i, SingularityEvent.from_error(controller.singular_error(c, M[i, c], float(times[i])))))
+        with np.errstate(invalid="ignore"):
+            flips = (np.sign(np.vstack([previous[None, :], M[:-1]])) * np.sign(M) < 0) & finite[:, None]
+        if flips.any():
+            i = int(np.argmax(flips.any(axis=1)))
+            c = int(np.argmax(flips[i]))
+            stops.append((i, SingularityEvent.from_error(controller.singular_error(c, 0.0, float(times[i])))))
+        if U is not None and self.refused_torque is not None:
+            torque = self.first_torque(U, times)
+            if torque is not None:
+                stops.append(torque)
+        return min(stops, key=lambda stop: stop[0]) if stops else None  # ties: the first found
+
+    def first_torque(self, U, times):
+        """``(index, event)`` of the first column of ``U`` (nz, N) beyond a refused torque limit, or None.
+
+        Raises
+        ------
+        TorqueLimitError
+            When it is the start (``times[0] == 0``): the run is refused, as a singular start is.
+        """
+        limits = self.refused_torque
+        over = np.abs(U) > limits[:, None] if limits is not None else np.zeros(U.shape, dtype=bool)
+        if not over.any():
+            return None
+        i = int(np.argmax(over.any(axis=0)))
+        a = int(np.argmax(over[:, i]))
+        error = TorqueLimitError(self.plant.u_names[a], float(U[a, i]), float(limits[a]), float(times[i]),
+                                 self.plant.name)
+        if times[i] == 0:
+            raise error
+        return i, SingularityEvent("torque_limit", float(times[i]), float(U[a, i]), str(error))
