@@ -2,7 +2,7 @@
 
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
            "NonFiniteResultError", "LibraryError", "TorqueLimitError", "StructurallySingularError", "ModelError",
-           "OutputSpecificationError", "SteeringLimitError"]
+           "OutputSpecificationError", "SteeringLimitError", "ScenarioFileError"]
 
 
 class MMCasadiError(Exception):
@@ -124,3 +124,23 @@ class SteeringLimitError(MMCasadiError, ValueError):
         who = f"{model}: " if model else ""
         super().__init__(f"{who}the reference needs a steering angle |β| = {abs(value):.4g} rad beyond "
                          f"the stop beta_max = {limit:.4g} rad at t = {time:.6g} s")
+
+
+class ScenarioFileError(MMCasadiError, ValueError):
+    """A scenario file that cannot describe a run: bad syntax, an unknown key, a wrong type, an
+    impossible value, an unsafe expression, or a robot, task or start the package refuses.
+
+    Attributes
+    ----------
+    key : str
+        Key path of the offending entry (``"arm.mount[2]"``; ``""`` for the whole file).
+    path : str
+        The file (``""`` for a document given as data).
+    line : int or None
+        Line in the file, where the parser or the key's position gives it.
+    """
+
+    def __init__(self, key: str, message: str, path: str = "", line: int | None = None):
+        self.key, self.path, self.line, self.reason = key, str(path), line, message
+        where = f"{path}:{line}: " if path and line else (f"{path}: " if path else "")
+        super().__init__(f"{where}{key}: {message}" if key else f"{where}{message}")

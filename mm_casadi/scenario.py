@@ -22,7 +22,7 @@ class Scenario:
     ----------
     robot : MobileManipulator
         Model used by the controller (and the plant unless :meth:`run` gets another).
-    controller : DecouplingController
+    controller : DecouplingController or ExtendedController
     trajectory : DesiredTrajectory
     q0, z0 : numpy.ndarray
         Initial configuration and auxiliary velocities.
@@ -41,3 +41,10 @@ class Scenario:
         """Simulate (options as :func:`simulate`); ``plant`` defaults to the controller's model."""
         return simulate(plant or self.robot, self.controller, self.trajectory, self.t_final,
                         self.q0, self.z0, **options)
+
+    def closed_form(self, result: SimulationResult) -> np.ndarray:
+        """The errors an exact model must show along ``result``: ``ë + K_d ė + K_p e = 0`` for the
+        static law, the third-order dynamics for a controller that has its own (extended law)."""
+        if hasattr(self.controller, "closed_form"):
+            return self.controller.closed_form(result, self.trajectory)
+        return result.closed_form(self.controller.Kp, self.controller.Kd)

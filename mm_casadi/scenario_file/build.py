@@ -1,0 +1,267 @@
+"""A resolved scenario document made into the package's objects: robot, outputs, law, task, start, plant, run options."""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..arms import RTRArm, SerialArm
+from ..control import DecouplingController
+from ..errors import (MMCasadiError, ScenarioFileError, SingularConfigurationError, SteeringLimitError,
+                      UnreachableTargetError)
+from ..extension import ExtendedController
+from ..margins import RegularityPolicy, first_singular
+from ..model import MobileManipulator, build_model
+from ..outputs import (Expression, Heading, JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint,
+                       mazur_outputs, output_map, yamamoto_yun_outputs)
+from ..parameters import RobotParameters
+from ..results import SimulationResult
+from ..scenario import Scenario
+from ..trajectories import DesiredTrajectory
+from .expressions import ExpressionSyntaxError, parse_expression
+from .schema import PLATFORMS
+from .splines import spline_trajectory
+
+__all__ = ["ScenarioRun", "build_run"]
+
+
+@contextlib.contextmanager
+def _at(key: str):
+    """Errors of the package's constructors, reported at the document's ``key``."""
+    try:
+        yield
+    except ScenarioFileError:
+        raise
+    except (MMCasadiError, ValueError, TypeError) as exc:
+        raise ScenarioFileError(key, str(exc)) from None
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioRun:
+    """A scenario file made into objects: the experiment and how to run it.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        Robot (the controller's model), controller, desired trajectory, ``q0``, ``z0``, horizon.
+    plant : MobileManipulator or None
+        The simulated robot when it differs from the model (``[plant]`` overrides), else None.
+    options : dict
+        Keyword arguments of :func:`~mm_casadi.simulate` (method, dt, tolerances, noise, seed, ...).
+    document : dict
+        The resolved document: every default filled in, the initial state explicit, files
+        absolute and tables inline; :meth:`write` stores it so that it reproduces the run.
+    source : str
+        The file it was read from ("" for data).
+    """
+
+    scenario: Scenario
+    plant: MobileManipulator | None
+    options: dict
+    document: dict
+    source: str = ""
+
+    def simulate(self) -> SimulationResult:
+        """Run it (:meth:`Scenario.run` with :attr:`plant` and :attr:`options`).
+
+        Raises
+        ------
+        ScenarioFileError
+            The pre-flight check refuses the task (out of reach, singular or beyond the
+            steering stop along ``trajectory``), at key ``trajectory``.
+        """
+        try:
+            return self.scenario.run(self.plant, **self.options)
+        except (SingularConfigurationError, UnreachableTargetError, SteeringLimitError) as exc:
+            # the start was checked when the run was built: these come from the pre-flight check
+            raise ScenarioFileError("trajectory", f"refused by the pre-flight check: {exc}", self.source) from None
+
+    def closed_form(self, result: SimulationResult) -> np.ndarray:
+        """The exact-model error dynamics along ``result`` (:meth:`Scenario.closed_form`)."""
+        return self.scenario.closed_form(result)
+
+    def write(self, path) -> None:
+        """Write the resolved document to ``path`` (TOML, or JSON for a ``.json`` name)."""
+        from .files import write_document
+
+        write_document(self.document, path)
+
+
+def _platform(d: dict):
+    cls = PLATFORMS[d["type"]]
+    return cls(**{k: v for k, v in d.items() if k != "type"})
+
+
+def _arm(d: dict):
+    if d["type"] == "rtr":
+        return RTRArm(**{f.name: d[f.name] for f in dataclasses.fields(RTRArm)})
+    if d["type"] == "dh":
+        return SerialArm.from_dh(d["joints"], mount=d["mount"], mount_rpy=d["mount_rpy"], tool=d["tool"])
+    return SerialArm.from_urdf(d["file"], base_link=d.get("base_link"), tip_link=d.get("tip_link"),
+                               mount=d["mount"], mount_rpy=d["mount_rpy"])
+
+
+def _robot(name: str, platform: dict, arm: dict, gravity: float, key: str = "") -> MobileManipulator:
+    with _at(f"{key}platform"):
+        platform_obj = _platform(platform)
+    with _at(f"{key}arm"):
+        arm_obj = _arm(arm)
+    params = None
+    if platform["type"] == "unicycle" and platform["d"] == 0 and arm["type"] == "rtr":
+        # the paper's robot: keep its parameter record (summaries list it)
+        fields = {f.name for f in dataclasses.fields(RobotParameters)}
+        params = RobotParameters(**{k: v for k, v in {**platform, **arm}.items() if k in fields}, g=gravity)
+    with _at(key.rstrip(".") or "arm"):
+        return build_model(name, platform_obj, arm_obj, gravity, params)
+
+
+def _part(robot, d: dict):
+    kind = d["type"]
+    if kind == "world_point":
+        return WorldPoint(d["frame"], tuple(d["offset"]), d["axes"], d["name"])
+    if kind == "platform_point":
+        return PlatformPoint(d["frame"], tuple(d["offset"]), d["axes"], d["name"])
+    if kind == "heading":
+        return Heading()
+    if kind == "tool_angle":
+        return ToolAngle(d["angle"], d["frame"], d["relative_to"])
+    if kind == "joint_coordinates":
+        return JointCoordinates(tuple(d["names"]) if "names" in d else None)
+    def expressions(on):  # of the coordinates of the robot it is built on (the model or a plant)
+        symbols = dict(zip(on.q_names, ca.vertsplit(on.q)))
+        return ca.vertcat(*[parse_expression(e, symbols) for e in d["expr"]])
+
+    expressions(robot)  # refuse a bad expression here, naming its key
+    return Expression(expressions, tuple(d["labels"]))
+
+
+def _outputs(robot, d: dict):
+    if d.get("preset") == "mazur":
+        return mazur_outputs(robot)
+    if d.get("preset") == "yamamoto_yun":
+        return yamamoto_yun_outputs(robot, d["q_r_ref"])
+    parts = {}
+    for key in ("y1", "y2"):
+        parts[key] = []
+        for i, part in enumerate(d[key]):
+            try:
+                parts[key].append(_part(robot, part))
+            except ExpressionSyntaxError as exc:
+                raise ScenarioFileError(f"outputs.{key}[{i}].expr", str(exc)) from None
+    return output_map(robot, OutputSpec(d["name"], tuple(parts["y1"]), tuple(parts["y2"])))
+
+
+def _trajectory(d: dict) -> DesiredTrajectory:
+    if "y" in d:
+        t = ca.SX.sym("t")
+        return DesiredTrajectory(t, ca.vertcat(*[parse_expression(str(e), {"t": t}) for e in d["y"]]), d["name"])
+    return spline_trajectory(d["times"], d["values"], d["name"], d["degree"])
+
+
+def _vector(key: str, values, size: int, default=0.0) -> np.ndarray:
+    if values is None:
+        return np.full(size, default)
+    if len(values) != size:
+        raise ScenarioFileError(key, f"needs {size} entries, got {len(values)}")
+    return np.asarray(values, dtype=float)
+
+
+def _start(controller, trajectory, d: dict) -> np.ndarray:
+    """``q0`` as given, or the platform at ``pose`` and the arm on ``y2_d(0)`` by Newton from ``arm_seed``."""
+    from ..gallery import _start as start_on_task
+
+    robot = controller.robot
+    if "q" in d:
+        return _vector("initial.q", d["q"], robot.nq)
+    pose = d["pose"]
+    if not 1 <= len(pose) <= robot.n_platform:
+        raise ScenarioFileError("initial.pose", f"needs 1 to {robot.n_platform} leading platform coordinates "
+                                f"({', '.join(robot.q_names[:robot.n_platform])}), got {len(pose)}")
+    _vector("initial.arm_seed", d["arm_seed"], robot.nq - robot.n_platform)
+    head = list(pose[:3]) + [0.0] * (3 - min(3, len(pose)))
+    with _at("initial.arm_seed"):
+        q0 = start_on_task(controller.outputs, trajectory, head, d["arm_seed"])
+    q0[:len(pose)] = pose
+    return q0
+
+
+def build_run(document: dict, source: str = "") -> ScenarioRun:
+    """Make the objects of a resolved document (:func:`~mm_casadi.scenario_file.resolve_document`).
+
+    The returned run's :attr:`ScenarioRun.document` is ``document`` with the initial state
+    made explicit (``q``, ``z`` and, for the extended law, ``controller_state``).
+
+    Raises
+    ------
+    ScenarioFileError
+        A robot, output choice, law or start that the package refuses, at its key (a start
+        whose margins are below their thresholds: ``initial.q``).
+    """
+    doc = {k: (dict(v) if isinstance(v, dict) else v) for k, v in document.items()}
+    name, gravity = doc["robot"]["name"], doc["robot"]["gravity"]
+    robot = _robot(name, doc["platform"], doc["arm"], gravity)
+    with _at("outputs"):
+        outputs = _outputs(robot, doc["outputs"])
+    pd, cd = doc["policy"], doc["controller"]
+    limits = pd.get("torque_limits")
+    if limits is not None and len(limits) != robot.nz:
+        raise ScenarioFileError("policy.torque_limits", f"needs {robot.nz} values, one per actuator "
+                                f"({', '.join(robot.u_names)}), got {len(limits)}")
+    with _at("policy"):
+        policy = RegularityPolicy(pd.get("platform"), pd.get("arm"), pd.get("representation"),
+                                  None if limits is None else tuple(limits), pd["on_torque_limit"])
+    for gain in ("Kp", "Kd", "K0", "K1", "K2"):
+        if isinstance(cd.get(gain), list) and len(cd[gain]) != outputs.ny:
+            raise ScenarioFileError(f"controller.{gain}", f"needs 1 or {outputs.ny} values (one per output "
+                                    f"{', '.join(outputs.labels)}), got {len(cd[gain])}")
+    with _at("controller"):
+        if cd["type"] == "static":
+            controller = DecouplingController(robot, outputs, cd["Kp"], cd["Kd"], policy)
+        else:
+            controller = ExtendedController(robot, outputs, cd["K0"], cd["K1"], cd["K2"], policy, cd.get("v_min"))
+    td = doc["trajectory"]
+    with _at("trajectory"):
+        trajectory = _trajectory(td)
+    if trajectory.ny != outputs.ny:
+        raise ScenarioFileError("trajectory.y" if "y" in td else "trajectory.values",
+                                f"needs {outputs.ny} entries, one per output ({', '.join(outputs.labels)}), "
+                                f"got {trajectory.ny}")
+    q0 = _start(controller, trajectory, doc["initial"])
+    z0 = _vector("initial.z", doc["initial"].get("z"), robot.nz)
+    n_state = getattr(controller, "n_state", 0)
+    state0 = _vector("initial.controller_state", doc["initial"].get("controller_state"), n_state)
+    start = np.asarray(controller.outputs.functions["conditions"](q0, z0), float).ravel()
+    hit = first_singular(start, controller.thresholds)
+    if hit is not None:
+        error = controller.singular_error(hit[1], float(start[hit[1]]), 0.0)
+        raise ScenarioFileError("initial.z" if error.condition == "speed" else "initial.q",
+                                f"the start is singular: {error}")
+    doc["initial"] = {"q": q0.tolist(), "z": z0.tolist(), **({"controller_state": state0.tolist()} if n_state else {})}
+
+    plant_doc, plant = doc["plant"], None
+    if plant_doc:
+        plant = _robot(name, plant_doc.get("platform", doc["platform"]), plant_doc.get("arm", doc["arm"]),
+                       plant_doc.get("gravity", gravity), key="plant.")
+        if (plant.nq, plant.nz) != (robot.nq, robot.nz):
+            raise ScenarioFileError("plant", "the plant must have the model's coordinates and inputs")
+    rd = doc["run"]
+    noise = rd["noise_std"]
+    if isinstance(noise, list) and len(noise) != robot.nq + robot.nz:
+        raise ScenarioFileError("run.noise_std", f"needs 1 or {robot.nq + robot.nz} values (q then z), got {len(noise)}")
+    options = dict(method=rd["method"], dt=rd["dt"], rtol=rd["rtol"], atol=rd["atol"], chunk=rd["chunk"],
+                   preflight=rd["preflight"], seed=rd["seed"],
+                   noise_std=noise if np.any(np.asarray(noise) > 0) else None)
+    if n_state:
+        options["state0"] = state0
+    joints = doc["sweep"].get("joints") or [robot.arm.joint_names[0], robot.arm.joint_names[-1]]
+    for joint in joints:
+        if joint not in robot.arm.joint_names:
+            raise ScenarioFileError("sweep.joints", f"unknown joint {joint!r} (joints: {', '.join(robot.arm.joint_names)})")
+    doc["sweep"] = {**doc["sweep"], "joints": list(dict.fromkeys(joints))}
+    doc["policy"] = {**pd, **{c.name: float(v) for c, v in zip(controller.outputs.conditions, controller.thresholds)
+                              if c.name in ("platform", "arm", "representation")}}
+    scenario = Scenario(robot, controller, trajectory, q0, z0, rd["t_final"])
+    return ScenarioRun(scenario, plant, options, doc, source)
