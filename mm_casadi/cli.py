@@ -1,4 +1,4 @@
-"""Command line: ``mm-casadi simulate | codegen | sweep``."""
+"""Command line: ``mm-casadi simulate | codegen | sweep`` (each on a scenario file, ``--scenario``)."""
 from __future__ import annotations
 
 import argparse
@@ -17,22 +17,41 @@ def _gains(text: str):
     return values[0] if len(values) == 1 else values
 
 
+def _scenario(args, keys: dict):
+    """The run of ``--scenario`` (default: the paper's), with the options given on the command
+    line (``keys``: option dest -> (key path, option)) overriding the file's values."""
+    from .scenario_file import load_scenario
+
+    given = {key: (getattr(args, dest), option) for dest, (key, option) in keys.items()
+             if getattr(args, dest) is not None}
+    return load_scenario(args.scenario, {k: v for k, (v, _) in given.items()},
+                         {k: option for k, (_, option) in given.items()})
+
+
+_RUN_OPTIONS = {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt")}
+
+
 def _simulate(args) -> int:
     from . import plots
-    from .paper import paper_scenario
 
-    scenario = paper_scenario(Kp=args.kp, Kd=args.kd, t_final=args.t_final)
-    result = scenario.run(method=args.method, dt=args.dt)
+    run = _scenario(args, _RUN_OPTIONS | {"kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
+                                          "method": ("run.method", "--method")})
+    scenario, result = run.scenario, run.simulate()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.to_csv(out / "trajectory.csv")
-    Kp, Kd = scenario.controller.Kp, scenario.controller.Kd
+    run.write(out / "scenario.toml")
     if not args.no_figures:
-        plots.save_figures(plots.paper_figures(result, scenario.robot, Kp, Kd), out)
-    summary = result.summary(Kp, Kd) | {"Kp": Kp.tolist(), "Kd": Kd.tolist(),
-                                        "parameters": scenario.robot.params.as_dict()}
+        plots.save_figures(run.figures(result), out)
+    summary = run.summary(result)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    print(f"wrote {out}/trajectory.csv, summary.json" + ("" if args.no_figures else ", fig2.png … fig8.png"))
+    print(f"wrote {out}/trajectory.csv, scenario.toml, summary.json" + ("" if args.no_figures else ", fig2.png … fig8.png"))
+    if args.animate:
+        from .animation import animate
+
+        frames = animate(result, run.plant or scenario.robot, out / f"animation.{args.animate}", args.fps,
+                         scenario.controller.outputs.labels)
+        print(f"wrote {out}/animation.{args.animate} ({frames} frames at {args.fps:g} fps)")
     print("final |e| per output [m]: " + ", ".join(f"{v:.2e}" for v in summary["final_abs_error"]))
     print(f"max deviation from the closed form: {summary['max_deviation_from_closed_form']:.2e} m")
     if not result.completed:
@@ -43,39 +62,38 @@ def _simulate(args) -> int:
 
 def _codegen(args) -> int:
     from .codegen import generate
-    from .paper import paper_scenario
+    from .control import DecouplingController
 
-    scenario = paper_scenario()
-    generated = generate(scenario.controller, scenario.trajectory, args.out, t_final=args.t_final, dt=args.dt)
+    run = _scenario(args, _RUN_OPTIONS)
+    scenario, options = run.scenario, run.document["run"]
+    if not isinstance(scenario.controller, DecouplingController):
+        raise ValueError("codegen: the generated C API covers the static decoupling law (controller.type = "
+                         "\"static\"); compile the extended law with casadi.CodeGenerator")
+    generated = generate(scenario.controller, scenario.trajectory, args.out, t_final=options["t_final"],
+                         dt=options["dt"])
     print(f"wrote {', '.join(str(generated.directory / f) for f in generated.files)}")
     return 0
 
 
 def _sweep(args) -> int:
     from . import plots
-    from .margins import RegularityPolicy
-    from .outputs import mazur_outputs
-    from .paper import paper_robot
     from .regularity import sweep_joint_space, sweep_platform_frame
 
-    if args.resolution < 2:
-        raise ValueError(f"--resolution must be >= 2, got {args.resolution}")
-    robot = paper_robot()
-    outputs, P = mazur_outputs(robot), robot.params
-    n, reach = args.resolution, 1.1 * (P.l2 + P.l3)
-    angles = np.linspace(-np.pi, np.pi, n)
-    xs, ys = np.linspace(P.a - reach, P.a + reach, n), np.linspace(-reach, reach, n)
-    common = dict(policy=RegularityPolicy(platform=args.platform_threshold, arm=args.arm_threshold),
-                  progress=args.progress)
-    joint = sweep_joint_space(outputs, {"theta1": angles, "theta3": angles}, **common)
-    plane = sweep_platform_frame(outputs, xs, ys, 0.0, **common)
+    run = _scenario(args, {"resolution": ("sweep.resolution", "--resolution"),
+                           "platform_threshold": ("policy.platform", "--platform-threshold"),
+                           "arm_threshold": ("policy.arm", "--arm-threshold")})
+    outputs, (axes, grid) = run.scenario.controller.outputs, run.sweep_grids()
+    common = dict(policy=run.scenario.controller.policy, progress=args.progress)
+    joint = sweep_joint_space(outputs, axes, **common)
+    plane = sweep_platform_frame(outputs, *grid, **common) if grid else None
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **plane.to_arrays("platform_"))
+    np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **(plane.to_arrays("platform_") if plane else {}))
     plots.save_figures(plots.sweep_figures(joint, plane), out)
-    print(f"wrote {out / 'sweep.npz'}, sweep_joint.png, sweep_platform.png: regular fraction "
-          f"{joint.fraction_regular:.3f} of the joint grid, {plane.fraction_regular:.3f} of the "
-          f"reachable platform grid (thresholds {joint.thresholds})")
+    print(f"wrote {out / 'sweep.npz'}, sweep_joint.png" + (", sweep_platform.png" if plane else "")
+          + f": regular fraction {joint.fraction_regular:.3f} of the joint grid"
+          + (f", {plane.fraction_regular:.3f} of the reachable platform grid" if plane else "")
+          + f" (thresholds {joint.thresholds})")
     return 0
 
 
@@ -100,26 +118,36 @@ def _gallery(args) -> int:
     return 0 if all(r.completed for _, r in runs.values()) else 3
 
 
+_SCENARIO_HELP = ("scenario file (TOML or JSON; default: the paper's, examples/paper.toml); options "
+                  "given here override its values")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mm-casadi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="run the paper's Section 5 scenario, write CSV, figures, summary")
     sim.add_argument("--out", required=True, help="output directory")
-    sim.add_argument("--t-final", type=float, default=10.0, help="horizon [s] (default 10)")
-    sim.add_argument("--kp", type=_gains, default=100.0, help="K_p, one value or five comma-separated")
-    sim.add_argument("--kd", type=_gains, default=100.0, help="K_d, one value or five comma-separated")
-    sim.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes")
-    sim.add_argument("--dt", type=float, default=1e-3, help="sample time and RK4 step [s]")
+    sim.add_argument("--scenario", help=_SCENARIO_HELP)
+    sim.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 10)")
+    sim.add_argument("--kp", type=_gains, default=None, help="K_p, one value or five comma-separated")
+    sim.add_argument("--kd", type=_gains, default=None, help="K_d, one value or five comma-separated")
+    sim.add_argument("--method", choices=("cvodes", "rk4"), default=None)
+    sim.add_argument("--dt", type=float, default=None, help="sample time and RK4 step [s]")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sim.add_argument("--animate", nargs="?", const="gif", choices=("gif", "mp4"),
+                     help="also write DIR/animation.gif (or .mp4, needs ffmpeg): top and side views")
+    sim.add_argument("--fps", type=float, default=20.0, help="frames per second of simulated time (default 20)")
     sim.set_defaults(run=_simulate)
     gen = sub.add_parser("codegen", help="write the C code of the paper's controller")
     gen.add_argument("--out", required=True, help="output directory (codegen/ in the repository)")
-    gen.add_argument("--t-final", type=float, default=10.0, help="horizon of <model>_traj [s]")
-    gen.add_argument("--dt", type=float, default=1e-3, help="RK4 step of <model>_traj [s]")
+    gen.add_argument("--scenario", help=_SCENARIO_HELP + "; the model name from robot.name")
+    gen.add_argument("--t-final", type=float, default=None, help="horizon of <model>_traj [s]")
+    gen.add_argument("--dt", type=float, default=None, help="RK4 step of <model>_traj [s]")
     gen.set_defaults(run=_codegen)
     swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps")
     swp.add_argument("--out", required=True, help="output directory")
-    swp.add_argument("--resolution", type=int, default=181, help="grid points per axis (default 181)")
+    swp.add_argument("--scenario", help=_SCENARIO_HELP + "; grids from its [sweep] table")
+    swp.add_argument("--resolution", type=int, default=None, help="grid points per axis (default 181)")
     swp.add_argument("--platform-threshold", type=float, default=None,
                      help="threshold of the platform margin [m from the wheel axle] (default 0.02)")
     swp.add_argument("--arm-threshold", type=float, default=None,

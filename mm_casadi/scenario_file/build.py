@@ -83,6 +83,51 @@ class ScenarioRun:
         """The exact-model error dynamics along ``result`` (:meth:`Scenario.closed_form`)."""
         return self.scenario.closed_form(result)
 
+    def summary(self, result: SimulationResult) -> dict:
+        """:meth:`SimulationResult.summary` with this law's closed form, its gains and, for the
+        paper's robot, its parameters (plain numbers, for ``summary.json``)."""
+        controller = self.scenario.controller
+        gains = {k: np.asarray(getattr(controller, k)).tolist() for k in ("Kp", "Kd", "K0", "K1", "K2")
+                 if hasattr(controller, k)}
+        kp, kd = (getattr(controller, k, np.ones(controller.outputs.ny)) for k in ("Kp", "Kd"))
+        deviation = float(np.abs(result.e - self.closed_form(result)).max())
+        params = self.scenario.robot.params
+        return result.summary(kp, kd) | {"max_deviation_from_closed_form": deviation} | gains | {
+            "parameters": params.as_dict() if params is not None else None}
+
+    def figures(self, result: SimulationResult) -> dict:
+        """The paper's figures of the run: an error plot per output against the closed form of the
+        static law (:func:`~mm_casadi.plots.paper_figures`), or only the postures (Figs. 7–8) for a
+        law with other error dynamics."""
+        from .. import plots
+
+        robot, controller = self.plant or self.scenario.robot, self.scenario.controller
+        if hasattr(controller, "Kp"):
+            return plots.paper_figures(result, robot, controller.Kp, controller.Kd)
+        return {"fig7": plots.posture_xy_figure(result, robot), "fig8": plots.posture_xz_figure(result, robot)}
+
+    def sweep_grids(self) -> tuple:
+        """``(axes, plane)`` of the workspace sweeps: ``sweep.resolution`` points over each of
+        ``sweep.joints`` (their limits, or [−π, π] / ±0.3 m when unlimited), and for a 3-joint arm
+        the platform-frame grid ``(x_p, y_p, z_p)`` centred on the arm base, 1.1 × the summed
+        link lengths at zero joints on each side (else None)."""
+        robot, sweep = self.scenario.robot, self.document["sweep"]
+        arm, n = robot.arm, sweep["resolution"]
+        axes = {}
+        for name in sweep["joints"]:
+            k = arm.joint_names.index(name)
+            lower, upper = arm.joint_limits[k]
+            if not (np.isfinite(lower) and np.isfinite(upper)):
+                lower, upper = (-np.pi, np.pi) if arm.joint_types[k] == "revolute" else (-0.3, 0.3)
+            axes[name] = np.linspace(lower, upper, n)
+        if len(arm.joint_names) != 3:
+            return axes, None
+        points = ca.Function("frames", [robot.q_r], [ca.horzcat(*[p for p, _ in arm.frames(robot.q_r).values()])])
+        chain = np.asarray(points(np.zeros(3)), float)
+        reach = 1.1 * np.linalg.norm(np.diff(chain, axis=1), axis=0).sum()
+        x0, y0 = chain[0, 0], chain[1, 0]
+        return axes, (np.linspace(x0 - reach, x0 + reach, n), np.linspace(y0 - reach, y0 + reach, n), sweep["plane_z"])
+
     def write(self, path) -> None:
         """Write the resolved document to ``path`` (TOML, or JSON for a ``.json`` name)."""
         from .files import write_document
