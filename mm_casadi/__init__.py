@@ -20,5 +20,7 @@ from .gallery import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403
 from .regularity.steerable import *  # noqa: F401,F403
+from .scenario_file import *  # noqa: F401,F403
+from .animation import *  # noqa: F401,F403
 
 __version__ = "0.1.0"

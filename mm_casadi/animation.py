@@ -6,8 +6,6 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .plots import _kinematics
-
 __all__ = ["animate", "frame_indices"]
 
 
@@ -65,6 +63,8 @@ def animate(result, robot, path, fps: float = 20.0, labels=None, dpi: int = 80) 
     import matplotlib.pyplot as plt
     from matplotlib import animation
     from PIL import Image
+
+    from .plots import _kinematics
 
     path = Path(path)
     suffix = path.suffix.lower()

@@ -89,8 +89,11 @@ def _sweep(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **(plane.to_arrays("platform_") if plane else {}))
-    plots.save_figures(plots.sweep_figures(joint, plane), out)
-    print(f"wrote {out / 'sweep.npz'}, sweep_joint.png" + (", sweep_platform.png" if plane else "")
+    drawn = {"theta1", "theta3"} <= set(axes)  # the heat maps are drawn over the paper's joints
+    if drawn:
+        plots.save_figures(plots.sweep_figures(joint, plane), out)
+    print(f"wrote {out / 'sweep.npz'}" + (", sweep_joint.png" if drawn else "")
+          + (", sweep_platform.png" if plane and drawn else "")
           + f": regular fraction {joint.fraction_regular:.3f} of the joint grid"
           + (f", {plane.fraction_regular:.3f} of the reachable platform grid" if plane else "")
           + f" (thresholds {joint.thresholds})")

@@ -22,7 +22,7 @@ from ..results import SimulationResult
 from ..scenario import Scenario
 from ..trajectories import DesiredTrajectory
 from .expressions import ExpressionSyntaxError, parse_expression
-from .schema import PLATFORMS
+from .schema import PLATFORMS, resolve_document
 from .splines import spline_trajectory
 
 __all__ = ["ScenarioRun", "build_run"]
@@ -309,4 +309,5 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
     doc["policy"] = {**pd, **{c.name: float(v) for c, v in zip(controller.outputs.conditions, controller.thresholds)
                               if c.name in ("platform", "arm", "representation")}}
     scenario = Scenario(robot, controller, trajectory, q0, z0, rd["t_final"])
-    return ScenarioRun(scenario, plant, options, doc, source)
+    # read once more: the completed document in the reader's order, as a file of it reads back
+    return ScenarioRun(scenario, plant, options, resolve_document(doc), source)
