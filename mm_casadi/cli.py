@@ -17,13 +17,14 @@ def _gains(text: str):
     return values[0] if len(values) == 1 else values
 
 
-def _scenario(args, keys: dict):
+def _scenario(args, keys: dict, given: dict | None = None):
     """The run of ``--scenario`` (default: the paper's), with the options given on the command
-    line (``keys``: option dest -> (key path, option)) overriding the file's values."""
+    line (``keys``: option dest -> (key path, option); ``given``: key path -> (value, option))
+    overriding the file's values."""
     from .scenario_file import load_scenario
 
-    given = {key: (getattr(args, dest), option) for dest, (key, option) in keys.items()
-             if getattr(args, dest) is not None}
+    given = dict(given or {}) | {key: (getattr(args, dest), option) for dest, (key, option) in keys.items()
+                                 if getattr(args, dest) is not None}
     return load_scenario(args.scenario, {k: v for k, (v, _) in given.items()},
                          {k: option for k, (_, option) in given.items()})
 
@@ -35,7 +36,8 @@ def _simulate(args) -> int:
     from . import plots
 
     run = _scenario(args, _RUN_OPTIONS | {"kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
-                                          "method": ("run.method", "--method")})
+                                          "method": ("run.method", "--method")},
+                    {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
     scenario, result = run.scenario, run.simulate()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -137,6 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--method", choices=("cvodes", "rk4"), default=None)
     sim.add_argument("--dt", type=float, default=None, help="sample time and RK4 step [s]")
     sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sim.add_argument("--no-preflight", action="store_true",
+                     help="skip the pre-flight of the task and of the closed-form transient")
     sim.add_argument("--animate", nargs="?", const="gif", choices=("gif", "mp4"),
                      help="also write DIR/animation.gif (or .mp4, needs ffmpeg): top and side views")
     sim.add_argument("--fps", type=float, default=20.0, help="frames per second of simulated time (default 20)")
