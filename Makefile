@@ -23,7 +23,7 @@ readme-figures: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out notebooks/figures
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi sweep --out notebooks/figures
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi gallery --out notebooks/figures
-	rm -f notebooks/figures/trajectory.csv notebooks/figures/summary.json notebooks/figures/sweep.npz notebooks/figures/gallery.json
+	rm -f notebooks/figures/trajectory.csv notebooks/figures/scenario.toml notebooks/figures/summary.json notebooks/figures/sweep.npz notebooks/figures/gallery.json
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py --out benchmarks/results.json

@@ -43,11 +43,10 @@ def _simulate(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     result.to_csv(out / "trajectory.csv")
     run.write(out / "scenario.toml")
-    if not args.no_figures:
-        plots.save_figures(run.figures(result), out)
+    saved = [] if args.no_figures else plots.save_figures(run.figures(result), out)
     summary = run.summary(result)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    print(f"wrote {out}/trajectory.csv, scenario.toml, summary.json" + ("" if args.no_figures else ", fig2.png … fig8.png"))
+    print(f"wrote {out}/trajectory.csv, scenario.toml, summary.json" + "".join(f", {p.name}" for p in saved))
     if args.animate:
         from .animation import animate
 

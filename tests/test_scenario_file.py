@@ -122,6 +122,22 @@ def test_plant_overrides_make_the_plant_and_leave_the_model():
     np.testing.assert_array_equal(run.simulate().e, expected.e)
 
 
+def test_torque_limits_come_from_the_policy_table():
+    doc = paper_document()
+    doc["run"] = {"t_final": 0.5, "method": "rk4"}
+    limits = [60.0, 60.0, 20.0, 20.0, 3.0]
+    doc["policy"] = {"torque_limits": limits, "on_torque_limit": "saturate"}
+    result = load_document(doc).simulate()
+    assert result.completed and np.all(np.abs(result.u) <= np.array(limits) + 1e-12)
+    assert np.any(np.isclose(np.abs(result.u), limits, rtol=0, atol=1e-12))  # the clip is active
+    doc["policy"]["on_torque_limit"] = "refuse"
+    refused = load_document(doc).simulate()
+    assert not refused.completed and refused.event.condition == "torque_limit"
+    doc["policy"]["torque_limits"] = limits[:3]
+    with pytest.raises(mm.ScenarioFileError, match=r"policy.torque_limits: needs 5 values"):
+        load_document(doc)
+
+
 def test_command_line_options_override_the_file(tmp_path):
     assert main(["simulate", "--scenario", str(EXAMPLES / "rrr_unicycle.toml"), "--out", str(tmp_path),
                  "--kp", "16", "--kd", "8", "--t-final", "1", "--method", "rk4", "--no-figures"]) == 0
@@ -130,7 +146,7 @@ def test_command_line_options_override_the_file(tmp_path):
     assert summary["Kp"] == [16.0] * 5 and summary["method"] == "rk4" and summary["t_final"] == pytest.approx(1.0)
     assert resolved["controller"]["Kp"] == 16.0 and resolved["run"]["t_final"] == 1.0
     data = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
-    e0, e_dot0 = np.array([data[f"e{i}"][0] for i in range(1, 6)]), None
+    e0 = np.array([data[f"e{i}"][0] for i in range(1, 6)])
     assert data.size == 1001 and summary["max_deviation_from_closed_form"] < 1e-8 and np.abs(e0).max() > 1e-3
 
 
@@ -333,5 +349,13 @@ def test_frame_indices_and_animation_refusals(tmp_path):
     with pytest.raises(ValueError, match="fps"):
         frame_indices(t, 0)
     s = mm.paper_scenario(t_final=0.1)
+    result = s.run()
     with pytest.raises(ValueError, match="gif or .mp4"):
-        animate(s.run(), s.robot, tmp_path / "a.avi")
+        animate(result, s.robot, tmp_path / "a.avi")
+    from matplotlib import animation
+
+    if not animation.writers.is_available("ffmpeg"):
+        with pytest.raises(ValueError, match="ffmpeg"):
+            animate(result, s.robot, tmp_path / "a.mp4")
+    else:
+        assert animate(result, s.robot, tmp_path / "a.mp4", fps=20) == 3 and (tmp_path / "a.mp4").stat().st_size > 0
