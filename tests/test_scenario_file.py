@@ -64,6 +64,13 @@ def test_each_example_runs_and_obeys_its_closed_form(name):
     # exact model: every error obeys the law's closed-form dynamics (2nd or 3rd order)
     assert np.abs(result.e - run.closed_form(result)).max() < 1e-9
     assert np.abs(result.e[0]).max() > 1e-3  # a real transient, not a start on the reference
+    if not hasattr(run.scenario.controller, "Kp"):  # the extended law: postures only, no 2nd-order plots
+        import matplotlib.pyplot as plt
+
+        figures = run.figures(result)
+        assert set(figures) == {"fig7", "fig8"}
+        for fig in figures.values():
+            plt.close(fig)
 
 
 @pytest.mark.parametrize("name", sorted(GALLERY))
@@ -82,6 +89,26 @@ def test_gallery_examples_are_the_gallery_robots_and_tasks(name):
         for f in ("M", "Q_star", "D"):
             np.testing.assert_array_equal(np.asarray(getattr(s.robot.dynamics, f)(q)),
                                           np.asarray(getattr(g.robot.dynamics, f)(q)))
+
+
+def test_output_specifications_from_the_file_match_the_python_ones():
+    doc = paper_document()
+    doc["outputs"] = {"name": "by_hand", "y1": [{"type": "world_point", "frame": "platform", "offset": [0.5, 0, 0]}],
+                      "y2": [{"type": "expression", "expr": ["theta1", "theta2 + 0*x", "sin(theta3)"],
+                              "labels": ["a", "b", "c"]}]}
+    doc["initial"]["q"][-1] = -1.0
+    outputs = load_document(doc).scenario.controller.outputs
+    robot = outputs.robot
+    by_python = mm.output_map(robot, y1=mm.WorldPoint("platform", (0.5, 0, 0)), y2=mm.JointCoordinates())
+    doc["outputs"] = {"preset": "yamamoto_yun", "q_r_ref": ["pi/2", 0.2, "-pi/2"]}
+    yy = load_document(doc).scenario.controller.outputs
+    reference = mm.yamamoto_yun_outputs(robot, [np.pi / 2, 0.2, -np.pi / 2])
+    for q, _, _ in mm.random_states(robot.arm, robot.n_platform, robot.nz, 4, seed=2):
+        y, y_ref = np.asarray(outputs.functions["y"](q)).ravel(), np.asarray(by_python.functions["y"](q)).ravel()
+        np.testing.assert_allclose(y[:4], y_ref[:4], rtol=0, atol=1e-15)
+        assert y[4] == pytest.approx(np.sin(q[-1]), abs=1e-15)
+        np.testing.assert_array_equal(np.asarray(yy.functions["Phi"](q)), np.asarray(reference.functions["Phi"](q)))
+    assert outputs.labels[2:] == ("a", "b", "c")
 
 
 # --- reproducibility, overrides, model mismatch, JSON ----------------------------------------

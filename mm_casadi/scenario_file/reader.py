@@ -59,7 +59,7 @@ class Table:
 
     # --- scalars ------------------------------------------------------------------------
 
-    def number(self, name, default=REQUIRED, *, positive=False, nonnegative=False, record=True):
+    def number(self, name, default=REQUIRED, *, positive=False, nonnegative=False):
         value = self.raw(name, default)
         if value is None:
             return None
@@ -68,7 +68,7 @@ class Table:
             raise self.error(name, f"must be > 0, got {value!r}")
         if nonnegative and not number >= 0:
             raise self.error(name, f"must be >= 0, got {value!r}")
-        return self.keep(name, number) if record else number
+        return self.keep(name, number)
 
     def integer(self, name, default=REQUIRED, *, minimum=None):
         value = self.raw(name, default)

@@ -42,7 +42,6 @@ def _platform(t: Table) -> dict:
                 if f.default is not dataclasses.MISSING} | cls.default_parameters()
     for f in dataclasses.fields(cls):
         t.number(f.name, defaults.get(f.name, REQUIRED))
-    return t
 
 
 def _vector3(t: Table, name):
@@ -91,7 +90,7 @@ def _arm(t: Table, base_dir: Path):
         t.string("tip_link", None)
 
 
-def _output_part(t: Table, position: str):
+def _output_part(t: Table):
     kind = t.string("type", choices=OUTPUT_PARTS)
     if kind in ("world_point", "platform_point"):
         t.string("frame", "tool")
@@ -125,7 +124,7 @@ def _outputs(t: Table):
             if not parts:
                 raise t.error(key, "needs at least one output part")
             for part in parts:
-                _output_part(part, key)
+                _output_part(part)
 
 
 def _gains(t: Table, name):
