@@ -7,10 +7,10 @@ import operator
 
 import casadi as ca
 
-__all__ = ["parse_expression", "parse_number", "FUNCTIONS", "ExpressionSyntaxError"]
+__all__ = ["parse_expression", "parse_number", "EXPRESSION_FUNCTIONS", "ExpressionSyntaxError"]
 
 #: Functions a scenario expression may call, by name (one argument each but ``atan2``, ``fmin``, ``fmax``).
-FUNCTIONS = {
+EXPRESSION_FUNCTIONS = {
     "sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "asin": ca.asin, "acos": ca.acos,
     "atan": ca.atan, "atan2": ca.atan2, "sinh": ca.sinh, "cosh": ca.cosh, "tanh": ca.tanh,
     "exp": ca.exp, "log": ca.log, "sqrt": ca.sqrt, "abs": ca.fabs, "fmin": ca.fmin, "fmax": ca.fmax,
@@ -31,7 +31,7 @@ def parse_expression(text: str, symbols: dict | None = None) -> ca.SX:
 
     Allowed: numbers, the constants ``pi`` and ``e``, the names in ``symbols`` (e.g.
     ``{"t": t}``), ``+ - * / **``, unary ``+``/``-``, parentheses, and calls of
-    :data:`FUNCTIONS` by plain name. Anything else — other names, attributes, subscripts,
+    :data:`EXPRESSION_FUNCTIONS` by plain name. Anything else — other names, attributes, subscripts,
     keyword arguments, lambdas, comparisons, strings, ``__import__`` — is refused.
 
     Parameters
@@ -73,18 +73,18 @@ def parse_expression(text: str, symbols: dict | None = None) -> ca.SX:
             return _BINARY[type(node.op)](walk(node.left), walk(node.right))
         if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
             return _UNARY[type(node.op)](walk(node.operand))
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in FUNCTIONS \
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in EXPRESSION_FUNCTIONS \
                 and not node.keywords:
             arity = _ARITY.get(node.func.id, 1)
             if len(node.args) != arity:
                 raise ExpressionSyntaxError(f"{node.func.id} takes {arity} argument(s): {quote(node)!r} in {text!r}")
-            return FUNCTIONS[node.func.id](*[walk(a) for a in node.args])
+            return EXPRESSION_FUNCTIONS[node.func.id](*[walk(a) for a in node.args])
         if isinstance(node, ast.Call):
             raise ExpressionSyntaxError(f"call {quote(node)!r} in {text!r} is not allowed (functions: "
-                                        f"{', '.join(FUNCTIONS)})")
+                                        f"{', '.join(EXPRESSION_FUNCTIONS)})")
         raise ExpressionSyntaxError(f"{quote(node)!r} in {text!r} is not allowed: only numbers, "
                                     f"{', '.join(sorted({*symbols, *_CONSTANTS}))}, + - * / ** and calls of "
-                                    f"{', '.join(FUNCTIONS)}")
+                                    f"{', '.join(EXPRESSION_FUNCTIONS)}")
 
     return walk(tree)
 
