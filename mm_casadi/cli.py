@@ -29,14 +29,12 @@ def _scenario(args, keys: dict, given: dict | None = None):
                          {k: option for k, (_, option) in given.items()})
 
 
-_RUN_OPTIONS = {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt")}
-
-
 def _simulate(args) -> int:
     from . import plots
 
-    run = _scenario(args, _RUN_OPTIONS | {"kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
-                                          "method": ("run.method", "--method")},
+    run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
+                           "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
+                           "method": ("run.method", "--method")},
                     {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
     scenario, result = run.scenario, run.simulate()
     out = Path(args.out)
@@ -63,15 +61,9 @@ def _simulate(args) -> int:
 
 def _codegen(args) -> int:
     from .codegen import generate
-    from .control import DecouplingController
 
-    run = _scenario(args, _RUN_OPTIONS)
-    scenario, options = run.scenario, run.document["run"]
-    if not isinstance(scenario.controller, DecouplingController):
-        raise ValueError("codegen: the generated C API covers the static decoupling law (controller.type = "
-                         "\"static\"); compile the extended law with casadi.CodeGenerator")
-    generated = generate(scenario.controller, scenario.trajectory, args.out, t_final=options["t_final"],
-                         dt=options["dt"])
+    scenario = _scenario(args, {}).scenario
+    generated = generate(scenario.controller, scenario.trajectory, args.out, parametric=args.parametric)
     print(f"wrote {', '.join(str(generated.directory / f) for f in generated.files)}")
     return 0
 
@@ -147,8 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen = sub.add_parser("codegen", help="write the C code of the paper's controller")
     gen.add_argument("--out", required=True, help="output directory (codegen/ in the repository)")
     gen.add_argument("--scenario", help=_SCENARIO_HELP + "; the model name from robot.name")
-    gen.add_argument("--t-final", type=float, default=None, help="horizon of <model>_traj [s]")
-    gen.add_argument("--dt", type=float, default=None, help="RK4 step of <model>_traj [s]")
+    gen.add_argument("--parametric", action="store_true",
+                     help="payload and link masses as runtime parameters too (slower law)")
     gen.set_defaults(run=_codegen)
     swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps")
     swp.add_argument("--out", required=True, help="output directory")

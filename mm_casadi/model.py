@@ -237,7 +237,7 @@ def _verify_reduced_model(name, platform, arm, q, z, zdot, Q_star, u_inverse) ->
 
 
 def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
-                params: RobotParameters | None = None) -> MobileManipulator:
+                params: RobotParameters | None = None, parameters=()) -> MobileManipulator:
     """Derive the full and reduced dynamics of ``arm`` on ``platform`` from the Lagrangian.
 
     ``M = ∂²T/∂q̇²``, ``C`` Christoffel, ``D = ∂V/∂q``; the reduced model (7) is
@@ -250,6 +250,10 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
         A C identifier; generated code is prefixed with it.
     gravity : float
         Gravitational acceleration [m/s^2].
+    parameters : sequence of (casadi.SX, float)
+        Symbols the bodies hold instead of numbers (runtime parameters, e.g. a payload mass)
+        with nominal values: the model is verified at those, and its Functions keep the
+        symbols free (bind them, e.g. by ``ca.substitute``, before evaluating numerically).
 
     Raises
     ------
@@ -300,7 +304,9 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
 
     # The reduced model does not depend on the platform's invariant coordinates: evaluate it
     # there at 0, which folds their sin/cos away (tests compare with the full model at random q).
-    _verify_reduced_model(name, platform, arm, q, z, zdot, Q_star, u_inverse)
+    nominal = ca.substitute([Q_star, u_inverse], [s for s, _ in parameters], [ca.SX(v) for _, v in parameters]) \
+        if parameters else [Q_star, u_inverse]
+    _verify_reduced_model(name, platform, arm, q, z, zdot, *nominal)
     invariant = [q[i] for i in platform.invariant_coordinates]
     if invariant:
         Q_star, C_star, D_star, B_star, C_K, u_inverse = ca.substitute(
@@ -309,8 +315,8 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     bias = ca.mtimes(B_star, ca.substitute(u_inverse, zdot, ca.SX.zeros(zdot.shape)))
     zdot_forward = spd_solve(Q_star, ca.mtimes(B_star, u) - bias)
 
-    def fn(key, inputs, outputs, in_names, out_names):
-        return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names, {"cse": True})
+    def fn(key, inputs, outputs, in_names, out_names):  # free symbols: bodies with symbolic parameters
+        return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names, {"cse": True, "allow_free": True})
 
     dynamics = Dynamics(
         A=fn("A", [q], [A], ["q"], ["A"]),

@@ -99,7 +99,8 @@ def _noise_std(noise_std, nx):
 def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvodes",
              dt: float = 1e-3, rtol: float = 1e-12, atol: float = 1e-12,
              chunk: int = 250, u_max=None, noise_std=None, seed=0,
-             preflight: bool = True, state0=None) -> SimulationResult:
+             preflight: bool = True, state0=None, control_period=None, delay: int = 0,
+             predictor=None) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory`` from ``(q0, z0)``.
 
     Parameters
@@ -132,6 +133,10 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         ``preflight(trajectory, t_final, q0)`` when it has one), and refuse it if not.
     state0 : array_like, optional
         Initial state of a controller that has one (``controller.n_state``); default zeros.
+    control_period, delay, predictor : optional
+        Sampled-data control: the law once per ``control_period`` [s], held, acting
+        ``delay`` samples late, optionally at a predicted state
+        (:func:`mm_casadi.sampled.simulate_sampled`). Without it the law is continuous.
 
     Returns
     -------
@@ -149,6 +154,13 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         A singular start, or (with ``preflight``) a desired trajectory that leaves the reach or
         the regular set; the condition and time are named.
     """
+    if control_period is not None:
+        from .sampled import simulate_sampled
+        return simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_period, delay,
+                                predictor, method, dt, rtol, atol, chunk, u_max, noise_std, seed, preflight,
+                                state0)
+    if delay or predictor is not None:
+        raise ValueError("delay and predictor need a control_period")
     t_final, dt, n_steps = as_steps(t_final, dt)
     rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
     if method not in ("cvodes", "rk4"):

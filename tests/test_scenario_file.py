@@ -165,6 +165,21 @@ def test_torque_limits_come_from_the_policy_table():
         load_document(doc)
 
 
+def test_sampled_data_control_from_the_run_table():
+    doc = paper_document()
+    doc["run"] = {"t_final": 0.5, "method": "rk4", "control_period": 0.005, "delay": 1}
+    run = load_document(doc)
+    s = run.scenario
+    expected = mm.simulate(s.robot, s.controller, s.trajectory, 0.5, s.q0, s.z0, method="rk4",
+                           control_period=0.005, delay=1)
+    result = run.simulate()
+    np.testing.assert_array_equal(result.u, expected.u)
+    assert np.abs(result.e - run.closed_form(result)).max() > 1e-6  # held inputs: not the continuous law
+    doc["run"] = {"t_final": 0.5, "delay": 1}
+    with pytest.raises(mm.ScenarioFileError, match="run.delay: needs run.control_period"):
+        load_document(doc)
+
+
 def test_command_line_options_override_the_file(tmp_path):
     assert main(["simulate", "--scenario", str(EXAMPLES / "rrr_unicycle.toml"), "--out", str(tmp_path),
                  "--kp", "16", "--kd", "8", "--t-final", "1", "--method", "rk4", "--no-figures"]) == 0
@@ -191,7 +206,7 @@ def test_codegen_and_sweep_take_a_scenario(tmp_path, capsys):
     assert main(["codegen", "--scenario", str(EXAMPLES / "rrr_unicycle.toml"), "--out", str(tmp_path / "c")]) == 0
     assert "rrr_unicycle_law" in (tmp_path / "c" / "rrr_unicycle.c").read_text()
     assert main(["codegen", "--scenario", str(EXAMPLES / "car_like.toml"), "--out", str(tmp_path / "car")]) == 2
-    assert "static" in capsys.readouterr().err
+    assert "state of its own" in capsys.readouterr().err
     assert main(["sweep", "--scenario", str(EXAMPLES / "rrr_unicycle.toml"), "--out", str(tmp_path / "s"),
                  "--resolution", "21"]) == 0
     with np.load(tmp_path / "s" / "sweep.npz") as data:

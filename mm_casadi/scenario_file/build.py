@@ -298,7 +298,8 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
         raise ScenarioFileError("run.noise_std", f"needs 1 or {robot.nq + robot.nz} values (q then z), got {len(noise)}")
     options = dict(method=rd["method"], dt=rd["dt"], rtol=rd["rtol"], atol=rd["atol"], chunk=rd["chunk"],
                    preflight=rd["preflight"], seed=rd["seed"],
-                   noise_std=noise if np.any(np.asarray(noise) > 0) else None)
+                   noise_std=noise if np.any(np.asarray(noise) > 0) else None,
+                   control_period=rd.get("control_period"), delay=rd["delay"], predictor=rd.get("predictor"))
     if n_state:
         options["state0"] = state0
     joints = doc["sweep"].get("joints") or [robot.arm.joint_names[0], robot.arm.joint_names[-1]]

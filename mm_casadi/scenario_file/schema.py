@@ -237,6 +237,11 @@ def _run(t: Table):
     t.boolean("preflight", True)
     noise = t.numbers("noise_std", 0.0, scalar=True, nonnegative=True)
     t.integer("seed", 0, minimum=0)
+    period = t.number("control_period", None, positive=True)  # sampled-data control, held inputs [s]
+    t.integer("delay", 0, minimum=0)
+    t.string("predictor", None, choices=("mid", "end"))
+    if period is None and (t.resolved["delay"] or "predictor" in t.resolved):
+        raise t.error("delay" if t.resolved["delay"] else "predictor", "needs run.control_period (sampled-data control)")
     if np.any(np.asarray(noise) > 0) and t.resolved["method"] != "rk4":
         raise t.error("noise_std", "measurement noise is a sampled signal: needs method = \"rk4\"")
     if t.resolved["t_final"] < t.resolved["dt"]:
