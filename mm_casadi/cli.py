@@ -32,6 +32,8 @@ def _scenario(args, keys: dict, given: dict | None = None):
 def _simulate(args) -> int:
     from . import plots
 
+    if args.animate and not (np.isfinite(args.fps) and args.fps > 0):
+        raise ValueError(f"--fps must be a frame rate > 0, got {args.fps}")
     run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
                            "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
                            "method": ("run.method", "--method")},

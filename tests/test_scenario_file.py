@@ -390,6 +390,7 @@ def test_frame_indices_and_animation_refusals(tmp_path):
     np.testing.assert_array_equal(frame_indices(t, 5), [0, 200, 400, 600, 800, 1000])
     with pytest.raises(ValueError, match="fps"):
         frame_indices(t, 0)
+    assert main(["simulate", "--out", str(tmp_path), "--animate", "--fps", "0"]) == 2
     s = mm.paper_scenario(t_final=0.1)
     result = s.run()
     with pytest.raises(ValueError, match="gif or .mp4"):
