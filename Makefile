@@ -37,7 +37,7 @@ readme-figures: $(CORE)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out notebooks/figures
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi sweep --out notebooks/figures
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi gallery --out notebooks/figures
-	rm -f notebooks/figures/trajectory.csv notebooks/figures/summary.json notebooks/figures/sweep.npz notebooks/figures/gallery.json
+	rm -f notebooks/figures/trajectory.csv notebooks/figures/scenario.toml notebooks/figures/summary.json notebooks/figures/sweep.npz notebooks/figures/gallery.json
 
 bench: $(VENV)/.installed-bench
 	$(PY) benchmarks/run.py --out benchmarks/results.json

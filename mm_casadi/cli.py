@@ -1,4 +1,5 @@
-"""Command line: ``mm-casadi simulate | codegen | sweep`` (also ``python -m mm_casadi``)."""
+"""Command line: ``mm-casadi simulate | codegen | sweep | gallery`` (also ``python -m mm_casadi``),
+each on a scenario file (``--scenario``)."""
 from __future__ import annotations
 
 import argparse
@@ -20,16 +21,12 @@ or a refused run (message on stderr), 3 a simulation stopped early by a singular
 """
 
 
-class CommandLineError(Exception):
-    """A bad option value, reported as ``mm-casadi <command>: error: ...`` with exit status 2."""
-
-
-def _number(text: str, what: str, positive: bool = True) -> float:
+def _number(text: str, what: str) -> float:
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}") from None
-    if not math.isfinite(value) or (positive and value <= 0):
+    if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"{what} must be a finite number > 0, got {text!r}")
     return value
 
@@ -72,43 +69,56 @@ def _output_directory(text: str) -> Path:
     return path
 
 
-def _steps(args) -> None:
-    """``--t-final`` must be a whole number of ``--dt`` steps."""
+def _scenario(args, keys: dict, given: dict | None = None):
+    """The run of ``--scenario`` (default: the paper's), with the options given on the command
+    line (``keys``: option dest -> (key path, option); ``given``: key path -> (value, option))
+    overriding the file's values."""
+    from .scenario_file import load_scenario
+
+    given = dict(given or {}) | {key: (getattr(args, dest), option) for dest, (key, option) in keys.items()
+                                 if getattr(args, dest) is not None}
+    return load_scenario(args.scenario, {k: v for k, (v, _) in given.items()},
+                         {k: option for k, (_, option) in given.items()})
+
+
+def _check_steps(args, run) -> None:
+    """The horizon must be a whole number of steps; the message names the options given, else
+    the scenario's keys."""
     from .validation import as_steps
 
+    t_final, dt = run.scenario.t_final, run.options["dt"]
     try:
-        as_steps(args.t_final, args.dt)
+        as_steps(t_final, dt)
     except ValueError:
-        raise CommandLineError(f"--t-final ({args.t_final:g} s) must be a whole multiple of "
-                               f"--dt ({args.dt:g} s)") from None
-
-
-def _gain_counts(args, n_outputs: int) -> None:
-    for option, value in (("--kp", args.kp), ("--kd", args.kd)):
-        if np.ndim(value) and len(value) != n_outputs:
-            raise CommandLineError(f"{option} takes one gain or {n_outputs} comma-separated gains "
-                                   f"(one per output), got {len(value)}")
+        horizon = "--t-final" if args.t_final is not None else "run.t_final"
+        step = "--dt" if args.dt is not None else "run.dt"
+        raise ValueError(f"{horizon} ({t_final:g} s) must be a whole multiple of {step} ({dt:g} s)") from None
 
 
 def _simulate(args) -> int:
     from . import plots
-    from .paper import paper_scenario
-    from .trajectories import paper_trajectory
+    from .results import strict_json
 
-    _steps(args)
-    _gain_counts(args, paper_trajectory().ny)
-    scenario = paper_scenario(Kp=args.kp, Kd=args.kd, t_final=args.t_final)
-    result = scenario.run(method=args.method, dt=args.dt, preflight=not args.no_preflight)
+    run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
+                           "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
+                           "method": ("run.method", "--method")},
+                    {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
+    _check_steps(args, run)
+    scenario, result = run.scenario, run.simulate()
     out = args.out
     result.to_csv(out / "trajectory.csv")
-    figures = "" if args.no_figures else f", fig2.{args.format} … fig8.{args.format}"
-    if not args.no_figures:
-        plots.save_figures(plots.paper_figures(result, scenario.robot), out, args.dpi, args.format)
-    summary = {"t_final": scenario.t_final} | result.summary() | {
-        "Kp": scenario.controller.Kp.tolist(), "Kd": scenario.controller.Kd.tolist(),
-        "csv_columns": result.csv_header(), "parameters": scenario.robot.params.as_dict()}
+    run.write(out / "scenario.toml")
+    saved = [] if args.no_figures else plots.save_figures(run.figures(result), out, args.dpi, args.format)
+    summary = strict_json({"t_final": scenario.t_final} | run.summary(result)
+                          | {"csv_columns": result.csv_header()})
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
-    print(f"wrote {out}/trajectory.csv, summary.json{figures}")
+    print(f"wrote {out}/trajectory.csv, scenario.toml, summary.json" + "".join(f", {p.name}" for p in saved))
+    if args.animate:
+        from .animation import animate
+
+        frames = animate(result, run.plant or scenario.robot, out / f"animation.{args.animate}", args.fps,
+                         scenario.controller.outputs.labels)
+        print(f"wrote {out}/animation.{args.animate} ({frames} frames at {args.fps:g} fps)")
     print("final |e| [m]: " + ", ".join(f"{name} {v:.2e}" for name, v in
                                         zip(result.output_labels, np.abs(result.e[-1]))))
     deviation = summary["max_deviation_from_closed_form"]
@@ -123,9 +133,8 @@ def _simulate(args) -> int:
 
 def _codegen(args) -> int:
     from .codegen import generate
-    from .paper import paper_scenario
 
-    scenario = paper_scenario()
+    scenario = _scenario(args, {}).scenario
     generated = generate(scenario.controller, scenario.trajectory, args.out, parametric=args.parametric)
     print(f"wrote {', '.join(str(generated.directory / f) for f in generated.files)}")
     return 0
@@ -133,27 +142,23 @@ def _codegen(args) -> int:
 
 def _sweep(args) -> int:
     from . import plots
-    from .margins import RegularityPolicy
-    from .outputs import mazur_outputs
-    from .paper import paper_robot
     from .regularity import sweep_joint_space, sweep_platform_frame
 
-    robot = paper_robot()
-    outputs, P = mazur_outputs(robot), robot.params
-    n, reach = args.resolution, 1.1 * (P.l2 + P.l3)
-    angles = np.linspace(-np.pi, np.pi, n)
-    xs, ys = np.linspace(P.a - reach, P.a + reach, n), np.linspace(-reach, reach, n)
-    common = dict(policy=RegularityPolicy(platform=args.platform_threshold, arm=args.arm_threshold),
-                  progress=args.progress)
-    joint = sweep_joint_space(outputs, {"theta1": angles, "theta3": angles}, **common)
-    plane = sweep_platform_frame(outputs, xs, ys, 0.0, **common)
+    run = _scenario(args, {"resolution": ("sweep.resolution", "--resolution"),
+                           "platform_threshold": ("policy.platform", "--platform-threshold"),
+                           "arm_threshold": ("policy.arm", "--arm-threshold")})
+    outputs, (axes, grid) = run.scenario.controller.outputs, run.sweep_grids()
+    common = dict(policy=run.scenario.controller.policy, progress=args.progress)
+    joint = sweep_joint_space(outputs, axes, **common)
+    plane = sweep_platform_frame(outputs, *grid, **common) if grid else None
     out = args.out
-    np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **plane.to_arrays("platform_"))
-    plots.save_figures(plots.sweep_figures(joint, plane), out, args.dpi, args.format)
-    print(f"wrote {out / 'sweep.npz'}, sweep_joint.{args.format}, sweep_platform.{args.format}: "
-          f"regular fraction {joint.fraction_regular:.3f} of the joint grid, "
-          f"{plane.fraction_regular:.3f} of the reachable platform grid (thresholds: "
-          + ", ".join(f"{name} {value:g}" for name, value in joint.thresholds.items()) + ")")
+    np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **(plane.to_arrays("platform_") if plane else {}))
+    drawn = {"theta1", "theta3"} <= set(axes)  # the heat maps are drawn over the paper's joints
+    saved = plots.save_figures(plots.sweep_figures(joint, plane), out, args.dpi, args.format) if drawn else []
+    print(f"wrote {out / 'sweep.npz'}" + "".join(f", {p.name}" for p in saved)
+          + f": regular fraction {joint.fraction_regular:.3f} of the joint grid"
+          + (f", {plane.fraction_regular:.3f} of the reachable platform grid" if plane else "")
+          + " (thresholds: " + ", ".join(f"{name} {value:g}" for name, value in joint.thresholds.items()) + ")")
     return 0
 
 
@@ -163,7 +168,7 @@ def _gallery(args) -> int:
 
     runs = {name: (s, s.run()) for name, s in gallery_scenarios().items()}
     out = args.out
-    plots.save_figures(plots.gallery_figures(runs), out, args.dpi, args.format)
+    saved = plots.save_figures(plots.gallery_figures(runs), out, args.dpi, args.format)
     rows = {}
     for name, (s, r) in runs.items():
         deviation = float(np.abs(r.e - r.closed_form(s.controller.Kp, s.controller.Kd)).max())
@@ -174,7 +179,7 @@ def _gallery(args) -> int:
         print(f"{name:14s} {type(s.robot.platform).__name__:17s} {type(s.robot.arm).__name__:10s} "
               f"max |e - closed form| = {deviation:.1e} m")
     (out / "gallery.json").write_text(json.dumps(rows, indent=2, allow_nan=False))
-    print(f"wrote {out}/gallery_errors.{args.format}, gallery_postures.{args.format}, gallery.json")
+    print(f"wrote {out}/" + ", ".join(p.name for p in saved) + ", gallery.json")
     return 0 if all(r.completed for _, r in runs.values()) else 3
 
 
@@ -184,6 +189,10 @@ def _figure_options(parser) -> None:
     parser.add_argument("--format", choices=FORMATS, default="png", help="figure file format (default: %(default)s)")
     parser.add_argument("--dpi", type=_positive, default=110,
                         help="resolution of PNG figures [dots per inch] (default: %(default)s)")
+
+
+_SCENARIO_HELP = ("scenario file (TOML or JSON; default: the paper's, examples/paper.toml); options "
+                  "given here override its values")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -198,49 +207,62 @@ def build_parser() -> argparse.ArgumentParser:
                         version=f"mm-casadi {__version__} (CasADi {casadi.__version__})")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
 
-    def command(name, run, summary, description):
-        """A subcommand running ``run``, with its required ``--out DIR``."""
+    def command(name, run, summary, description, scenario=None):
+        """A subcommand running ``run``, with its required ``--out DIR`` and, if it reads one,
+        ``--scenario FILE`` (``scenario``: what else the file gives)."""
         parser = sub.add_parser(name, help=summary, description=description)
         parser.add_argument("--out", required=True, type=_output_directory, metavar="DIR",
                             help="output directory, created if missing (required)")
+        if scenario is not None:
+            parser.add_argument("--scenario", metavar="FILE", help=_SCENARIO_HELP + scenario)
         parser.set_defaults(run=run)
         return parser
 
-    sim = command("simulate", _simulate, "run the paper's Section 5 scenario, write CSV, figures, summary",
-                  "Simulate the paper's scenario (q(0), y_d(t) of Section 5) under the decoupling "
-                  "controller and write DIR/trajectory.csv, DIR/summary.json and Figs. 2-8.")
-    sim.add_argument("--t-final", type=_positive, default=10.0, metavar="SECONDS",
-                     help="horizon [s], a whole multiple of --dt (default: %(default)s)")
-    sim.add_argument("--kp", type=_gains, default=100.0, metavar="GAIN",
-                     help="K_p [1/s^2]: one value, or five comma-separated, one per output (default: %(default)s)")
-    sim.add_argument("--kd", type=_gains, default=100.0, metavar="GAIN",
-                     help="K_d [1/s]: one value, or five comma-separated (default: %(default)s)")
-    sim.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes",
+    sim = command("simulate", _simulate, "run a scenario (default: the paper's Section 5): CSV, figures, summary",
+                  "Simulate a scenario (default: the paper's, q(0) and y_d(t) of Section 5) under the "
+                  "decoupling controller and write DIR/trajectory.csv, DIR/scenario.toml, "
+                  "DIR/summary.json and Figs. 2-8.", "")
+    sim.add_argument("--t-final", type=_positive, default=None, metavar="SECONDS",
+                     help="horizon [s], a whole multiple of --dt (default: the scenario's; the paper's 10)")
+    sim.add_argument("--kp", type=_gains, default=None, metavar="GAIN",
+                     help="K_p [1/s^2]: one value, or one per output comma-separated (default: the "
+                          "scenario's; the paper's 100)")
+    sim.add_argument("--kd", type=_gains, default=None, metavar="GAIN",
+                     help="K_d [1/s]: one value, or one per output comma-separated (default: the "
+                          "scenario's; the paper's 100)")
+    sim.add_argument("--method", choices=("cvodes", "rk4"), default=None,
                      help="integrator: cvodes (variable-step BDF, tolerances 1e-12) or rk4 (fixed "
-                          "step --dt) (default: %(default)s)")
-    sim.add_argument("--dt", type=_positive, default=1e-3, metavar="SECONDS",
-                     help="sample time of the outputs and step of rk4 [s] (default: %(default)s)")
+                          "step --dt) (default: the scenario's; the paper's cvodes)")
+    sim.add_argument("--dt", type=_positive, default=None, metavar="SECONDS",
+                     help="sample time of the outputs and step of rk4 [s] (default: the scenario's; "
+                          "the paper's 0.001)")
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--no-preflight", action="store_true",
                      help="skip the pre-flight of the task and of the closed-form transient")
+    sim.add_argument("--animate", nargs="?", const="gif", choices=("gif", "mp4"),
+                     help="also write DIR/animation.gif (or .mp4, needs ffmpeg): top and side views")
+    sim.add_argument("--fps", type=_positive, default=20.0,
+                     help="frames per second of simulated time (default: %(default)s)")
     _figure_options(sim)
 
-    gen = command("codegen", _codegen, "write the C code of the paper's controller",
-                  "Write the generated C of the paper's controller and its C API (what codegen/ in "
-                  "the repository holds).")
+    gen = command("codegen", _codegen, "write the C code of a scenario's controller",
+                  "Write the generated C of the scenario's controller and its C API (for the paper's, "
+                  "what codegen/ in the repository holds).", "; the model name from robot.name")
     gen.add_argument("--parametric", action="store_true",
                      help="payload and link masses as runtime parameters too (slower law)")
 
     swp = command("sweep", _sweep, "regularity margins over the workspace: sweep.npz and heat maps",
-                  "Evaluate the regularity margins on a joint grid (theta1, theta3) and a "
-                  "platform-frame grid (x_p, y_p); write DIR/sweep.npz and two heat maps.")
-    swp.add_argument("--resolution", type=_resolution, default=181, metavar="N",
-                     help="grid points per axis, >= 2 (default: %(default)s)")
+                  "Evaluate the regularity margins on a joint grid and a platform-frame grid (x_p, "
+                  "y_p); write DIR/sweep.npz and, over the paper's joints, two heat maps.",
+                  "; grids from its [sweep] table")
+    swp.add_argument("--resolution", type=_resolution, default=None, metavar="N",
+                     help="grid points per axis, >= 2 (default: the scenario's; the paper's 181)")
     swp.add_argument("--platform-threshold", type=_positive, default=None, metavar="METRES",
                      help="threshold of the platform margin [m from the wheel axle] (default: the "
-                          "output map's, 0.02)")
+                          "output map's, 0.02 for the paper's)")
     swp.add_argument("--arm-threshold", type=_positive, default=None, metavar="METRES",
-                     help="threshold of the arm margin [m of lever arm] (default: the output map's, 0.01)")
+                     help="threshold of the arm margin [m of lever arm] (default: the output map's, "
+                          "0.01 for the paper's)")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
     _figure_options(swp)
 
@@ -252,10 +274,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``mm-casadi`` console script; returns the exit status."""
+    """Entry point of the ``mm-casadi`` console script; returns the exit status (also for
+    ``--help``, ``--version`` and options refused while parsing, after argparse's message)."""
     from .errors import MMCasadiError
 
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
 
     def show(message, category, *_, **__):  # a user reads the message, not our source lines
         print(f"mm-casadi {args.command}: warning: {message}", file=sys.stderr)
@@ -264,7 +290,7 @@ def main(argv=None) -> int:
         warnings.showwarning = show
         try:
             return args.run(args)
-        except (CommandLineError, ValueError, MMCasadiError) as exc:
+        except (ValueError, MMCasadiError) as exc:
             print(f"mm-casadi {args.command}: error: {exc}", file=sys.stderr)
             return 2
 

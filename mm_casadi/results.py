@@ -13,7 +13,7 @@ import numpy as np
 from .control import closed_form_error
 from .errors import SingularConfigurationError
 
-__all__ = ["SimulationResult", "SingularityEvent"]
+__all__ = ["SimulationResult", "SingularityEvent", "strict_json"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,7 +147,7 @@ class SimulationResult:
         ``output_labels`` and ``input_labels``.
         """
         theta = self.q[:, self.q_names.index("theta")] if "theta" in self.q_names else None
-        return _strict({
+        return strict_json({
             "method": self.method,
             "t_reached": float(self.t[-1]),
             "completed": self.completed,
@@ -223,12 +223,13 @@ def _suffix(path) -> str:
     return suffix
 
 
-def _strict(value):
-    """``value`` with every non-finite float replaced by ``None`` (JSON has no NaN)."""
+def strict_json(value):
+    """``value`` (nested dicts, lists and numbers) with every non-finite float replaced by
+    ``None``: strict JSON has no NaN or Infinity (``JSON.parse`` refuses them)."""
     if isinstance(value, dict):
-        return {k: _strict(v) for k, v in value.items()}
+        return {k: strict_json(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_strict(v) for v in value]
+        return [strict_json(v) for v in value]
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value

@@ -61,9 +61,7 @@ def test_cli_rejects_bad_option_combinations_naming_the_option(tmp_path, capsys,
     (["--format", "gif"], "argument --format: invalid choice"),
 ])
 def test_cli_refuses_bad_values_at_parse_time_naming_the_option(tmp_path, capsys, options, message):
-    with pytest.raises(SystemExit) as info:
-        main(["simulate", "--out", str(tmp_path), *options])
-    assert info.value.code == 2
+    assert main(["simulate", "--out", str(tmp_path), *options]) == 2
     err = capsys.readouterr().err
     assert message in err and "_gains" not in err and "Traceback" not in err
 
@@ -90,30 +88,26 @@ def test_cli_checks_the_output_directory_before_any_work(tmp_path, capsys, monke
            "unwritable": unwritable_directory(tmp_path)}[case]
     if out is None:
         pytest.skip("no /proc here")
-    import mm_casadi.paper as paper
+    import mm_casadi.gallery
+    import mm_casadi.scenario_file
 
     def no_work(*args, **kwargs):
         raise AssertionError("work started before the output directory was checked")
-    monkeypatch.setattr(paper, "paper_scenario", no_work)
-    monkeypatch.setattr(paper, "paper_robot", no_work)
-    with pytest.raises(SystemExit) as info:
-        main([command, "--out", out])
-    assert info.value.code == 2
+    monkeypatch.setattr(mm_casadi.scenario_file, "load_scenario", no_work)
+    monkeypatch.setattr(mm_casadi.gallery, "gallery_scenarios", no_work)
+    assert main([command, "--out", out]) == 2
     err = capsys.readouterr().err
     assert f"argument --out: " in err and out in err and "Traceback" not in err
 
 
 def test_cli_help_version_and_python_dash_m(capsys):
-    with pytest.raises(SystemExit) as info:
-        main(["--help"])
-    assert info.value.code == 0
+    assert main(["--help"]) == 0
     top = capsys.readouterr().out
     assert "``" not in top and ":func:" not in top and "simulate" in top and "sweep" in top
-    with pytest.raises(SystemExit):
-        main(["simulate", "--help"])
+    assert main(["simulate", "--help"]) == 0
     sim = " ".join(capsys.readouterr().out.split())  # whatever the terminal's width
-    for default in ("(default: 10.0)", "(default: 100.0)", "(default: cvodes)", "(default: 0.001)",
-                    "(default: png)", "(default: 110)"):
+    for default in ("the paper's 10)", "the paper's 100)", "the paper's cvodes)", "the paper's 0.001)",
+                    "(default: png)", "(default: 110)", "(default: 20.0)"):
         assert default in sim
     assert "variable-step" in sim  # --method is explained
     from importlib.metadata import version
@@ -174,8 +168,7 @@ def test_cli_sweep_writes_npz_and_heat_maps(tmp_path, capsys):
     assert (signs > 0).any() and (signs < 0).any()  # front and back halves of the workspace
     assert (tmp_path / "sweep_joint.png").stat().st_size > 10_000
     assert (tmp_path / "sweep_platform.png").stat().st_size > 10_000
-    with pytest.raises(SystemExit):
-        main(["sweep", "--out", str(tmp_path), "--resolution", "1"])
+    assert main(["sweep", "--out", str(tmp_path), "--resolution", "1"]) == 2
     assert "argument --resolution: the resolution must be >= 2" in capsys.readouterr().err
 
 
