@@ -42,13 +42,14 @@ def test_cli_simulate_writes_csv_figures_summary(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("options, message", [
-    (["--kd", "1,2"], "--kd takes one gain or 5"),
-    (["--t-final", "0.0105"], "--t-final (0.0105 s) must be a whole multiple of --dt"),
+    (["--kd", "1,2"], "controller.Kd: needs 1 or 5 values (one per output X, Y, x_p, y_p, z_p), got 2 (set by --kd)"),
+    (["--t-final", "0.0105"], "--t-final (0.0105 s) must be a whole multiple of run.dt (0.001 s)"),
+    (["--t-final", "1", "--dt", "0.3"], "--t-final (1 s) must be a whole multiple of --dt (0.3 s)"),
 ])
 def test_cli_rejects_bad_option_combinations_naming_the_option(tmp_path, capsys, options, message):
     assert main(["simulate", "--out", str(tmp_path), "--no-figures", *options]) == 2
     err = capsys.readouterr().err
-    assert message in err and "Kd" not in err and "t_final" not in err
+    assert message in err and "t_final (" not in err and "Traceback" not in err
 
 
 @pytest.mark.parametrize("options, message", [

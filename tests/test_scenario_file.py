@@ -288,7 +288,7 @@ def test_errors_give_the_file_line(tmp_path, capsys):
     assert main(["simulate", "--scenario", str(tmp_path / "bad.json"), "--out", str(tmp_path)]) == 2
     assert "bad.json:1:" in capsys.readouterr().err
     assert main(["simulate", "--out", str(tmp_path), "--dt", "0"]) == 2
-    assert "run.dt: must be > 0, got 0.0 (set by --dt)" in capsys.readouterr().err
+    assert "argument --dt: the value must be a finite number > 0, got '0'" in capsys.readouterr().err
 
 
 def test_key_line_finds_nested_keys_and_arrays_of_tables():
