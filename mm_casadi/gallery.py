@@ -16,7 +16,7 @@ from .model import build_model
 from .outputs import Heading, OutputSpec, PlatformPoint, WorldPoint, mazur_outputs, output_map
 from .parameters import RobotParameters
 from .platforms import OmniPlatform, UnicyclePlatform
-from .regularity.ik import solve_arm_outputs
+from .regularity.ik import start_on_task
 from .scenario import Scenario
 from .trajectories import DesiredTrajectory
 
@@ -39,19 +39,6 @@ def rrr_dh_rows() -> list:
     ]
 
 
-def _start(outputs, trajectory, pose, seed) -> np.ndarray:
-    """``q0``: the platform at ``pose`` (x, y, θ; wheels at 0) and the arm on ``y2_d(0)``
-    (Newton from ``seed``), so the run starts with the position error of ``pose`` only."""
-    robot, k = outputs.robot, outputs.n_platform_outputs
-    joints, ok = solve_arm_outputs(outputs, trajectory(0.0)[0][k:], seed)
-    if not ok[0]:
-        raise ValueError(f"{robot.name}: y2_d(0) is out of reach from seed {seed}")
-    q0 = np.zeros(robot.nq)
-    q0[:3] = pose
-    q0[robot.n_platform:] = joints[0]
-    return q0
-
-
 def _trajectory(name, *entries) -> DesiredTrajectory:
     t = ca.SX.sym("t")
     return DesiredTrajectory(t, ca.vertcat(*[e(t) if callable(e) else e for e in entries]), name)
@@ -71,7 +58,7 @@ def rrr_unicycle_scenario(Kp=25.0, Kd=10.0, t_final: float = 8.0) -> Scenario:
     trajectory = _trajectory("rrr_desired", lambda t: 0.55 + 0.4 * t, lambda t: 0.1 + 0.2 * ca.sin(0.5 * t),
                              lambda t: 0.55 + 0.05 * ca.sin(t), lambda t: 0.1 * ca.cos(t),
                              lambda t: 0.35 + 0.1 * ca.sin(2 * t))
-    q0 = _start(outputs, trajectory, (-0.05, 0.03, 0.1), seed=(0.2, 0.5, -1.0))
+    q0 = start_on_task(outputs, trajectory, (-0.05, 0.03, 0.1), seed=(0.2, 0.5, -1.0))
     return Scenario(robot, DecouplingController(robot, outputs, Kp, Kd), trajectory, q0,
                     np.zeros(robot.nz), float(t_final))
 
@@ -90,7 +77,7 @@ def urdf_offset_scenario(Kp=(100, 100, 64, 64, 64), Kd=(20, 20, 16, 16, 16), d: 
     outputs = mazur_outputs(robot)
     trajectory = _trajectory("urdf_desired", lambda t: 0.45 + 0.8 * t, lambda t: 0.4 * ca.sin(0.4 * t),
                              0.45, lambda t: -0.2 * ca.cos(1.5 * t), lambda t: 0.05 * ca.sin(t))
-    q0 = _start(outputs, trajectory, (0.05, -0.1, -0.1), seed=(-0.5, 0.0, -0.8))
+    q0 = start_on_task(outputs, trajectory, (0.05, -0.1, -0.1), seed=(-0.5, 0.0, -0.8))
     return Scenario(robot, DecouplingController(robot, outputs, Kp, Kd), trajectory, q0,
                     np.zeros(robot.nz), float(t_final))
 
@@ -108,7 +95,7 @@ def omni_scenario(Kp=36.0, Kd=12.0, t_final: float = 8.0) -> Scenario:
     outputs = output_map(robot, spec)
     trajectory = _trajectory("omni_desired", lambda t: 0.6 * ca.cos(0.5 * t), lambda t: 0.6 * ca.sin(0.5 * t),
                              lambda t: 0.8 * t, 0.45, lambda t: 0.1 * ca.sin(t), 0.1)
-    q0 = _start(outputs, trajectory, (0.0, 0.0, 0.0), seed=(-0.5, 0.1, -0.8))
+    q0 = start_on_task(outputs, trajectory, (0.0, 0.0, 0.0), seed=(-0.5, 0.1, -0.8))
     q0[:2] = np.asarray(trajectory(0.0)[0][:2]) - np.array([0.45, 0.0]) + [0.04, -0.03]  # tool near its start
     return Scenario(robot, DecouplingController(robot, outputs, Kp, Kd), trajectory, q0,
                     np.zeros(robot.nz), float(t_final))

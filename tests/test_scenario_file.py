@@ -158,8 +158,8 @@ def test_torque_limits_come_from_the_policy_table():
     assert result.completed and np.all(np.abs(result.u) <= np.array(limits) + 1e-12)
     assert np.any(np.isclose(np.abs(result.u), limits, rtol=0, atol=1e-12))  # the clip is active
     doc["policy"]["on_torque_limit"] = "refuse"
-    refused = load_document(doc).simulate()
-    assert not refused.completed and refused.event.condition == "torque_limit"
+    with pytest.raises(mm.TorqueLimitError, match="at t = 0 s"):  # the paper's start needs 218 N m
+        load_document(doc).simulate()
     doc["policy"]["torque_limits"] = limits[:3]
     with pytest.raises(mm.ScenarioFileError, match=r"policy.torque_limits: needs 5 values"):
         load_document(doc)

@@ -4,9 +4,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..errors import UnreachableTargetError
 from ..outputs import OutputMap
 
-__all__ = ["solve_arm_outputs", "track_arm_outputs", "closed_form_available"]
+__all__ = ["solve_arm_outputs", "track_arm_outputs", "closed_form_available", "start_on_task"]
 
 _TOLERANCE = 1e-9  # residual |y2(q_r) − y2_d| [m or rad] below which a Newton solution counts
 
@@ -84,3 +85,22 @@ def track_arm_outputs(outputs: OutputMap, targets, q_r0, continuation: int = 50)
         if ok[i]:
             joints[i] = current = candidate
     return joints, ok
+
+
+def start_on_task(outputs, trajectory, pose, seed) -> np.ndarray:
+    """``q0``: the platform at ``pose`` (x, y, θ; wheels at 0) and the arm on ``y2_d(0)``
+    (Newton from ``seed``), so the run starts with the position error of ``pose`` only.
+
+    Raises
+    ------
+    UnreachableTargetError
+        ``y2_d(0)`` has no solution from ``seed`` within the joint limits.
+    """
+    robot, k = outputs.robot, outputs.n_platform_outputs
+    joints, ok = solve_arm_outputs(outputs, trajectory(0.0)[0][k:], seed)
+    if not ok[0]:
+        raise UnreachableTargetError(0.0, trajectory(0.0)[0][k:], robot.name)
+    q0 = np.zeros(robot.nq)
+    q0[:3] = pose
+    q0[robot.n_platform:] = joints[0]
+    return q0

@@ -18,6 +18,7 @@ from ..model import MobileManipulator, build_model
 from ..outputs import (Expression, Heading, JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint,
                        mazur_outputs, output_map, yamamoto_yun_outputs)
 from ..parameters import RobotParameters
+from ..regularity.ik import start_on_task
 from ..results import SimulationResult
 from ..scenario import Scenario
 from ..trajectories import DesiredTrajectory
@@ -216,8 +217,6 @@ def _vector(key: str, values, size: int, default=0.0) -> np.ndarray:
 
 def _start(controller, trajectory, d: dict) -> np.ndarray:
     """``q0`` as given, or the platform at ``pose`` and the arm on ``y2_d(0)`` by Newton from ``arm_seed``."""
-    from ..gallery import _start as start_on_task
-
     robot = controller.robot
     if "q" in d:
         return _vector("initial.q", d["q"], robot.nq)
