@@ -15,7 +15,7 @@ $(VENV)/.installed-%: pyproject.toml
 CORE := $(VENV)/.installed-core
 TESTS := $(VENV)/.installed-test,cluster
 
-install: $(VENV)/.installed-test,bench,cluster,notebooks
+install: $(VENV)/.installed-test,bench,cluster,notebooks,urdf
 
 test: $(TESTS)
 	MPLBACKEND=Agg $(PY) -m pytest
@@ -33,7 +33,7 @@ notebooks: $(VENV)/.installed-notebooks
 		--ClearMetadataPreprocessor.clear_notebook_metadata=False notebooks/*.ipynb
 	$(VENV)/bin/jupyter nbconvert --to notebook --inplace --coalesce-streams notebooks/*.ipynb  # prints split by timing
 
-readme-figures: $(CORE)
+readme-figures: $(VENV)/.installed-urdf  # the gallery reads a URDF
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out notebooks/figures
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi sweep --out notebooks/figures
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi gallery --out notebooks/figures

@@ -57,7 +57,7 @@ def rtr_dh_rows(params: RobotParameters | None = None) -> list:
 
 def rtr_urdf(params: RobotParameters | None = None) -> str:
     """The paper's RTR arm as URDF text (base link ``base``, tool link ``tool``), for
-    :meth:`SerialArm.from_urdf` with mount ``(a, 0, 0)``; ``examples/rtr_arm.urdf`` is its output."""
+    :meth:`SerialArm.from_urdf` with mount ``(a, 0, 0)``; ``mm_casadi/data/rtr_arm.urdf`` is its output."""
     P = params or RobotParameters()
 
     def link(name, mass=0.0, xyz=(0, 0, 0), inertia=(0, 0, 0)):

@@ -33,6 +33,9 @@ def check_gains(controller, method: str, dt: float) -> None:
                       "poles and overshoot (the paper asks for gains without overshoot)", OvershootWarning,
                       stacklevel=4)
     fastest = float(np.abs(poles).max())
+    if not np.isfinite(fastest):
+        raise ValueError(f"{controller.robot.name}: gains K_p = {controller.Kp.max():.3g}, K_d = "
+                         f"{controller.Kd.max():.3g} are so large that the error poles overflow")
     if method == "rk4" and fastest * dt > RK4_STABILITY:
         raise ValueError(f"dt = {dt:g} s is too long for RK4 on these gains: the fastest error pole "
                          f"|λ| = {fastest:.4g} 1/s needs |λ| dt ≤ {RK4_STABILITY} (dt ≤ {RK4_STABILITY / fastest:.3g} s)")

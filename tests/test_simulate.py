@@ -325,3 +325,8 @@ def test_rk4_step_is_checked_against_the_error_poles():
     np.testing.assert_allclose(mm.error_poles(16.0, 8.0), [[-4.0, -4.0]])
     np.testing.assert_allclose(mm.error_poles([100.0], [20.0]), [[-10.0, -10.0]])
     np.testing.assert_allclose(mm.error_poles(25.0, 6.0), [[-3 + 4j, -3 - 4j]])
+
+
+def test_gains_whose_poles_overflow_are_refused_with_a_message():
+    with pytest.raises(ValueError, match="error poles overflow"):
+        mm.paper_scenario(Kp=1e300, Kd=1e300, t_final=0.1).run()

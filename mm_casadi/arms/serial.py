@@ -292,7 +292,10 @@ class SerialArm(Arm):
             Unparsable file, unknown links, a joint type other than revolute, continuous,
             prismatic or fixed on the chain, or a tree that is not one chain from base to tip.
         """
-        import yourdfpy
+        try:
+            import yourdfpy
+        except ImportError:
+            raise ModelError("SerialArm.from_urdf needs yourdfpy: pip install 'mm_casadi[urdf]'") from None
 
         text = str(source)
         handle = io.StringIO(text) if text.lstrip().startswith("<") else Path(text)

@@ -222,6 +222,8 @@ def preflight_transient(controller, trajectory: DesiredTrajectory, t_final: floa
     outputs, robot = controller.outputs, controller.robot
     q0, z0 = as_vector("q0", q0, robot.nq), as_vector("z0", z0, robot.nz)
     fastest = float(np.abs(error_poles(controller.Kp, controller.Kd)).max())
+    if not np.isfinite(fastest):
+        raise ValueError("the gains are so large that the error poles overflow")
     t_final = as_positive("t_final", t_final)
     t = _sample_times(t_final, as_positive("dt", dt))
     if 0.02 / fastest < t_final:
