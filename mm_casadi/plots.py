@@ -125,9 +125,12 @@ def posture_xz_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0)
 
 
 def paper_figures(result, robot, Kp=None, Kd=None) -> dict:
-    """Figures ``fig2`` … ``fig8`` of a run, keyed by the paper's numbering (the closed form's
-    gains default to the result's own)."""
-    figures = {f"fig{i + 2}": error_figure(result, i, Kp, Kd) for i in range(result.e.shape[1])}
+    """Figures of a run keyed by the paper's numbering: the errors ``fig2`` … ``fig6`` (for the
+    paper's five outputs; ``error_y1`` … for any other count) and the postures ``fig7``,
+    ``fig8`` (the closed form's gains default to the result's own)."""
+    ny = result.e.shape[1]
+    key = (lambda i: f"fig{i + 2}") if ny == 5 else (lambda i: f"error_y{i + 1}")  # noqa: E731
+    figures = {key(i): error_figure(result, i, Kp, Kd) for i in range(ny)}
     figures["fig7"] = posture_xy_figure(result, robot)
     figures["fig8"] = posture_xz_figure(result, robot)
     return figures
@@ -183,17 +186,19 @@ def sweep_figures(joint, plane=None) -> dict:
     first z_p (``sweep_platform``), as made by :mod:`mm_casadi.regularity`."""
     figures = {}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
-    t1, t3 = joint.axes["theta1"], joint.axes["theta3"]
+    (n1, a1), (n2, a2) = list(joint.axes.items())[:2]  # the sweep's first two joints
     for ax, name in zip(axes, ("det_Phi_m", "det_Phi_r")):
-        heatmap(ax, t1, t3, getattr(joint, name), f"{name} ({joint.outputs})", "θ1 [rad]", "θ3 [rad]",
-                MARGIN_LABELS[name])
+        values = getattr(joint, name).reshape(len(a1), len(a2), -1)[:, :, 0]
+        heatmap(ax, a1, a2, values, f"{name} ({joint.outputs})", f"{n1}", f"{n2}", MARGIN_LABELS[name])
     figures["sweep_joint"] = fig
     if plane is not None:
         xs, ys = plane.axes["x_p"], plane.axes["y_p"]
         fig, axes = plt.subplots(1, 3, figsize=(16, 4.5), constrained_layout=True)
         heatmap(axes[0], xs, ys, plane.det_Phi_m[0, :, :, 0], "det_Phi_m: x_p = 0 splits front/back",
                 "x_p [m]", "y_p [m]", MARGIN_LABELS["det_Phi_m"])
-        for ax, b, label in zip(axes[1:], (0, 1), ("θ3 ≤ 0", "θ3 ≥ 0")):
+        branches = list(plane.axes["branch"][:2])
+        labels = ("θ3 ≤ 0", "θ3 ≥ 0") if branches == [-1, 1] else tuple(f"branch {b}" for b in branches)  # RTR closed form
+        for ax, b, label in zip(axes[1:], range(min(2, len(plane.axes["branch"]))), labels):
             heatmap(ax, xs, ys, plane.det_Phi_r[b, :, :, 0], f"det_Phi_r, {label}", "x_p [m]", "y_p [m]",
                     MARGIN_LABELS["det_Phi_r"])
         for ax in axes:

@@ -69,3 +69,21 @@ def test_save_figures_formats_and_validation(run, tmp_path):
     for bad in (dict(format="gif"), dict(dpi=0), dict(dpi=float("nan")), dict(dpi="high")):
         with pytest.raises(ValueError, match="format|dpi"):
             plots.save_figures({"e": plots.error_figure(result, 0)}, tmp_path, **bad)
+
+
+def test_figures_for_another_robot_use_its_own_axes_and_outputs():
+    """Six outputs (the omni platform) keep all six error plots; a sweep over (q2, q3) of the
+    elbow arm labels its axes by those joints."""
+    import numpy as np
+
+    import mm_casadi as mm
+    from mm_casadi import regularity
+
+    omni = mm.omni_scenario(t_final=0.2)
+    figures = plots.paper_figures(omni.run(), omni.robot)
+    assert [k for k in figures if k.startswith("error_")] == [f"error_y{i}" for i in range(1, 7)]
+    assert {"fig7", "fig8"} <= set(figures)
+    rrr = mm.rrr_unicycle_scenario().controller.outputs
+    joint = regularity.sweep_joint_space(rrr, {"q2": np.linspace(-3, 3, 7), "q3": np.linspace(-3, 3, 5)})
+    fig = plots.sweep_figures(joint)["sweep_joint"]
+    assert (fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel()) == ("q2", "q3")
