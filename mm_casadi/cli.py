@@ -1,51 +1,140 @@
-"""Command line: ``mm-casadi simulate | codegen | sweep | plan``."""
+"""Command line: ``mm-casadi simulate | codegen | sweep | gallery | plan`` (also ``python -m
+mm_casadi``), each on a scenario file (``--scenario``) where it runs one."""
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser"]
+
+DESCRIPTION = "Input-output decoupling control of the paper's mobile manipulator (an RTR arm on a unicycle)."
+EPILOG = """\
+'mm-casadi COMMAND --help' describes a command's options. Exit status: 0 done, 2 bad options
+or a refused run (message on stderr), 3 a simulation stopped early by a singular configuration.
+"""
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{what} must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _positive(text: str) -> float:
+    return _number(text, "the value")
 
 
 def _gains(text: str):
-    """``"100"`` or ``"100,50,20,10,5"`` -> float or list of floats."""
-    values = [float(v) for v in text.split(",")]
+    """``"100"`` or ``"100,50,20,10,5"`` -> float or list of floats, each finite and > 0."""
+    values = [_number(v, "a gain") for v in text.split(",")]
     return values[0] if len(values) == 1 else values
+
+
+def _resolution(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"the resolution must be a whole number, got {text!r}") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"the resolution must be >= 2, got {value}")
+    return value
+
+
+def _output_directory(text: str) -> Path:
+    """``--out``: a directory that exists or can be created, and that can be written to.
+
+    Checked (and created) before any work starts, so a bad path costs no simulation.
+    """
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):  # the only reliable test, also as root
+            pass
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot write to directory {text!r}: "
+                                         f"{exc.strerror or exc}") from None
+    return path
+
+
+def _scenario(args, keys: dict, given: dict | None = None):
+    """The run of ``--scenario`` (default: the paper's), with the options given on the command
+    line (``keys``: option dest -> (key path, option); ``given``: key path -> (value, option))
+    overriding the file's values."""
+    from .scenario_file import load_scenario
+
+    given = dict(given or {}) | {key: (getattr(args, dest), option) for dest, (key, option) in keys.items()
+                                 if getattr(args, dest) is not None}
+    return load_scenario(args.scenario, {k: v for k, (v, _) in given.items()},
+                         {k: option for k, (_, option) in given.items()})
+
+
+def _check_steps(args, run) -> None:
+    """The horizon must be a whole number of steps; the message names the options given, else
+    the scenario's keys."""
+    from .validation import as_steps
+
+    t_final, dt = run.scenario.t_final, run.options["dt"]
+    try:
+        as_steps(t_final, dt)
+    except ValueError:
+        horizon = "--t-final" if args.t_final is not None else "run.t_final"
+        step = "--dt" if args.dt is not None else "run.dt"
+        raise ValueError(f"{horizon} ({t_final:g} s) must be a whole multiple of {step} ({dt:g} s)") from None
 
 
 def _simulate(args) -> int:
     from . import plots
-    from .paper import paper_scenario
+    from .results import strict_json
 
-    scenario = paper_scenario(Kp=args.kp, Kd=args.kd, t_final=args.t_final)
-    result = scenario.run(method=args.method, dt=args.dt, preflight=not args.no_preflight)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
+                           "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
+                           "method": ("run.method", "--method")},
+                    {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
+    _check_steps(args, run)
+    scenario, result = run.scenario, run.simulate()
+    out = args.out
     result.to_csv(out / "trajectory.csv")
-    Kp, Kd = scenario.controller.Kp, scenario.controller.Kd
-    if not args.no_figures:
-        plots.save_figures(plots.paper_figures(result, scenario.robot, Kp, Kd), out)
-    summary = result.summary(Kp, Kd) | {"Kp": Kp.tolist(), "Kd": Kd.tolist(),
-                                        "parameters": scenario.robot.params.as_dict()}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    print(f"wrote {out}/trajectory.csv, summary.json" + ("" if args.no_figures else ", fig2.png … fig8.png"))
-    print("final |e| per output [m]: " + ", ".join(f"{v:.2e}" for v in summary["final_abs_error"]))
-    print(f"max deviation from the closed form: {summary['max_deviation_from_closed_form']:.2e} m")
+    run.write(out / "scenario.toml")
+    saved = [] if args.no_figures else plots.save_figures(run.figures(result), out, args.dpi, args.format)
+    summary = strict_json({"t_final": scenario.t_final} | run.summary(result)
+                          | {"csv_columns": result.csv_header()})
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+    print(f"wrote {out}/trajectory.csv, scenario.toml, summary.json" + "".join(f", {p.name}" for p in saved))
+    if args.animate:
+        from .animation import animate
+
+        frames = animate(result, run.plant or scenario.robot, out / f"animation.{args.animate}", args.fps,
+                         scenario.controller.outputs.labels)
+        print(f"wrote {out}/animation.{args.animate} ({frames} frames at {args.fps:g} fps)")
+    print("final |e| [m]: " + ", ".join(f"{name} {v:.2e}" for name, v in
+                                        zip(result.output_labels, np.abs(result.e[-1]))))
+    deviation = summary["max_deviation_from_closed_form"]
+    print("max deviation from the closed form: "
+          + ("not finite" if deviation is None else f"{deviation:.2e} m"))
     if not result.completed:
-        print(f"stopped early: {result.event.message}", file=sys.stderr)
+        print(f"stopped early at t = {result.t[-1]:.6g} s of {scenario.t_final:g} s: "
+              f"{result.event.message}", file=sys.stderr)
         return 3
     return 0
 
 
 def _codegen(args) -> int:
     from .codegen import generate
-    from .paper import paper_scenario
 
-    scenario = paper_scenario()
+    scenario = _scenario(args, {}).scenario
     generated = generate(scenario.controller, scenario.trajectory, args.out, parametric=args.parametric)
     print(f"wrote {', '.join(str(generated.directory / f) for f in generated.files)}")
     return 0
@@ -53,29 +142,23 @@ def _codegen(args) -> int:
 
 def _sweep(args) -> int:
     from . import plots
-    from .margins import RegularityPolicy
-    from .outputs import mazur_outputs
-    from .paper import paper_robot
     from .regularity import sweep_joint_space, sweep_platform_frame
 
-    if args.resolution < 2:
-        raise ValueError(f"--resolution must be >= 2, got {args.resolution}")
-    robot = paper_robot()
-    outputs, P = mazur_outputs(robot), robot.params
-    n, reach = args.resolution, 1.1 * (P.l2 + P.l3)
-    angles = np.linspace(-np.pi, np.pi, n)
-    xs, ys = np.linspace(P.a - reach, P.a + reach, n), np.linspace(-reach, reach, n)
-    common = dict(policy=RegularityPolicy(platform=args.platform_threshold, arm=args.arm_threshold),
-                  progress=args.progress)
-    joint = sweep_joint_space(outputs, {"theta1": angles, "theta3": angles}, **common)
-    plane = sweep_platform_frame(outputs, xs, ys, 0.0, **common)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **plane.to_arrays("platform_"))
-    plots.save_figures(plots.sweep_figures(joint, plane), out)
-    print(f"wrote {out / 'sweep.npz'}, sweep_joint.png, sweep_platform.png: regular fraction "
-          f"{joint.fraction_regular:.3f} of the joint grid, {plane.fraction_regular:.3f} of the "
-          f"reachable platform grid (thresholds {joint.thresholds})")
+    run = _scenario(args, {"resolution": ("sweep.resolution", "--resolution"),
+                           "platform_threshold": ("policy.platform", "--platform-threshold"),
+                           "arm_threshold": ("policy.arm", "--arm-threshold")})
+    outputs, (axes, grid) = run.scenario.controller.outputs, run.sweep_grids()
+    common = dict(policy=run.scenario.controller.policy, progress=args.progress)
+    joint = sweep_joint_space(outputs, axes, **common)
+    plane = sweep_platform_frame(outputs, *grid, **common) if grid else None
+    out = args.out
+    np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **(plane.to_arrays("platform_") if plane else {}))
+    drawn = {"theta1", "theta3"} <= set(axes)  # the heat maps are drawn over the paper's joints
+    saved = plots.save_figures(plots.sweep_figures(joint, plane), out, args.dpi, args.format) if drawn else []
+    print(f"wrote {out / 'sweep.npz'}" + "".join(f", {p.name}" for p in saved)
+          + f": regular fraction {joint.fraction_regular:.3f} of the joint grid"
+          + (f", {plane.fraction_regular:.3f} of the reachable platform grid" if plane else "")
+          + " (thresholds: " + ", ".join(f"{name} {value:g}" for name, value in joint.thresholds.items()) + ")")
     return 0
 
 
@@ -84,28 +167,39 @@ def _gallery(args) -> int:
     from .gallery import gallery_scenarios
 
     runs = {name: (s, s.run()) for name, s in gallery_scenarios().items()}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    plots.save_figures(plots.gallery_figures(runs), out)
+    out = args.out
+    saved = plots.save_figures(plots.gallery_figures(runs), out, args.dpi, args.format)
     rows = {}
     for name, (s, r) in runs.items():
         deviation = float(np.abs(r.e - r.closed_form(s.controller.Kp, s.controller.Kd)).max())
-        rows[name] = {"completed": r.completed, "max_deviation_from_closed_form": deviation,
+        rows[name] = {"completed": r.completed,
+                      "max_deviation_from_closed_form": deviation if math.isfinite(deviation) else None,
                       "outputs": list(s.controller.outputs.labels),
                       "conditions": {c.name: f"{c.meaning} [{c.unit or '-'}]" for c in s.controller.outputs.conditions}}
         print(f"{name:14s} {type(s.robot.platform).__name__:17s} {type(s.robot.arm).__name__:10s} "
               f"max |e - closed form| = {deviation:.1e} m")
-    (out / "gallery.json").write_text(json.dumps(rows, indent=2))
-    print(f"wrote {out}/gallery_errors.png, gallery_postures.png, gallery.json")
+    (out / "gallery.json").write_text(json.dumps(rows, indent=2, allow_nan=False))
+    print(f"wrote {out}/" + ", ".join(p.name for p in saved) + ", gallery.json")
     return 0 if all(r.completed for _, r in runs.values()) else 3
+
+
+def _figure_options(parser) -> None:
+    from .plots import FORMATS
+
+    parser.add_argument("--format", choices=FORMATS, default="png", help="figure file format (default: %(default)s)")
+    parser.add_argument("--dpi", type=_positive, default=110,
+                        help="resolution of PNG figures [dots per inch] (default: %(default)s)")
+
+
+_SCENARIO_HELP = ("scenario file (TOML or JSON; default: the paper's, examples/paper.toml); options "
+                  "given here override its values")
 
 
 def _plan(args) -> int:
     from .optimize import DEMOS, run_demo
     from .optimize.figures import plan_figure
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = args.out
     status = 0
     for name in DEMOS if args.task == "all" else (args.task,):
         run = run_demo(name)
@@ -134,53 +228,110 @@ def _plan(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mm-casadi", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    sim = sub.add_parser("simulate", help="run the paper's Section 5 scenario, write CSV, figures, summary")
-    sim.add_argument("--out", required=True, help="output directory")
-    sim.add_argument("--t-final", type=float, default=10.0, help="horizon [s] (default 10)")
-    sim.add_argument("--kp", type=_gains, default=100.0, help="K_p, one value or five comma-separated")
-    sim.add_argument("--kd", type=_gains, default=100.0, help="K_d, one value or five comma-separated")
-    sim.add_argument("--method", choices=("cvodes", "rk4"), default="cvodes")
-    sim.add_argument("--dt", type=float, default=1e-3, help="sample time and RK4 step [s]")
-    sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    """The ``mm-casadi`` argument parser (every option's help states its default)."""
+    import casadi
+
+    from . import __version__
+
+    parser = argparse.ArgumentParser(prog="mm-casadi", description=DESCRIPTION, epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version",
+                        version=f"mm-casadi {__version__} (CasADi {casadi.__version__})")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
+
+    def command(name, run, summary, description, scenario=None):
+        """A subcommand running ``run``, with its required ``--out DIR`` and, if it reads one,
+        ``--scenario FILE`` (``scenario``: what else the file gives)."""
+        parser = sub.add_parser(name, help=summary, description=description)
+        parser.add_argument("--out", required=True, type=_output_directory, metavar="DIR",
+                            help="output directory, created if missing (required)")
+        if scenario is not None:
+            parser.add_argument("--scenario", metavar="FILE", help=_SCENARIO_HELP + scenario)
+        parser.set_defaults(run=run)
+        return parser
+
+    sim = command("simulate", _simulate, "run a scenario (default: the paper's Section 5): CSV, figures, summary",
+                  "Simulate a scenario (default: the paper's, q(0) and y_d(t) of Section 5) under the "
+                  "decoupling controller and write DIR/trajectory.csv, DIR/scenario.toml, "
+                  "DIR/summary.json and Figs. 2-8.", "")
+    sim.add_argument("--t-final", type=_positive, default=None, metavar="SECONDS",
+                     help="horizon [s], a whole multiple of --dt (default: the scenario's; the paper's 10)")
+    sim.add_argument("--kp", type=_gains, default=None, metavar="GAIN",
+                     help="K_p [1/s^2]: one value, or one per output comma-separated (default: the "
+                          "scenario's; the paper's 100)")
+    sim.add_argument("--kd", type=_gains, default=None, metavar="GAIN",
+                     help="K_d [1/s]: one value, or one per output comma-separated (default: the "
+                          "scenario's; the paper's 100)")
+    sim.add_argument("--method", choices=("cvodes", "rk4"), default=None,
+                     help="integrator: cvodes (variable-step BDF, tolerances 1e-12) or rk4 (fixed "
+                          "step --dt) (default: the scenario's; the paper's cvodes)")
+    sim.add_argument("--dt", type=_positive, default=None, metavar="SECONDS",
+                     help="sample time of the outputs and step of rk4 [s] (default: the scenario's; "
+                          "the paper's 0.001)")
+    sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--no-preflight", action="store_true",
                      help="skip the pre-flight of the task and of the closed-form transient")
-    sim.set_defaults(run=_simulate)
-    gen = sub.add_parser("codegen", help="write the C code of the paper's controller")
-    gen.add_argument("--out", required=True, help="output directory (codegen/ in the repository)")
+    sim.add_argument("--animate", nargs="?", const="gif", choices=("gif", "mp4"),
+                     help="also write DIR/animation.gif (or .mp4, needs ffmpeg): top and side views")
+    sim.add_argument("--fps", type=_positive, default=20.0,
+                     help="frames per second of simulated time (default: %(default)s)")
+    _figure_options(sim)
+
+    gen = command("codegen", _codegen, "write the C code of a scenario's controller",
+                  "Write the generated C of the scenario's controller and its C API (for the paper's, "
+                  "what codegen/ in the repository holds).", "; the model name from robot.name")
     gen.add_argument("--parametric", action="store_true",
                      help="payload and link masses as runtime parameters too (slower law)")
-    gen.set_defaults(run=_codegen)
-    swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps")
-    swp.add_argument("--out", required=True, help="output directory")
-    swp.add_argument("--resolution", type=int, default=181, help="grid points per axis (default 181)")
-    swp.add_argument("--platform-threshold", type=float, default=None,
-                     help="threshold of the platform margin [m from the wheel axle] (default 0.02)")
-    swp.add_argument("--arm-threshold", type=float, default=None,
-                     help="threshold of the arm margin [m of lever arm] (default 0.01)")
+
+    swp = command("sweep", _sweep, "regularity margins over the workspace: sweep.npz and heat maps",
+                  "Evaluate the regularity margins on a joint grid and a platform-frame grid (x_p, "
+                  "y_p); write DIR/sweep.npz and, over the paper's joints, two heat maps.",
+                  "; grids from its [sweep] table")
+    swp.add_argument("--resolution", type=_resolution, default=None, metavar="N",
+                     help="grid points per axis, >= 2 (default: the scenario's; the paper's 181)")
+    swp.add_argument("--platform-threshold", type=_positive, default=None, metavar="METRES",
+                     help="threshold of the platform margin [m from the wheel axle] (default: the "
+                          "output map's, 0.02 for the paper's)")
+    swp.add_argument("--arm-threshold", type=_positive, default=None, metavar="METRES",
+                     help="threshold of the arm margin [m of lever arm] (default: the output map's, "
+                          "0.01 for the paper's)")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
-    swp.set_defaults(run=_sweep)
-    gal = sub.add_parser("gallery", help="run the gallery robots (other platforms and arms): figures, gallery.json")
-    gal.add_argument("--out", required=True, help="output directory")
-    gal.set_defaults(run=_gallery)
-    pln = sub.add_parser("plan", help="plan the free outputs and start of the demonstration tasks (IPOPT)")
-    pln.add_argument("--out", required=True, help="output directory")
-    pln.add_argument("--task", choices=("all", "backward", "u_turn", "paper_a_minus"), default="all")
-    pln.set_defaults(run=_plan)
+    _figure_options(swp)
+
+    gal = command("gallery", _gallery, "run the gallery robots (other platforms and arms): figures, gallery.json",
+                  "Simulate every robot of the gallery (other platforms and arms) and write their "
+                  "error and posture figures and DIR/gallery.json.")
+    _figure_options(gal)
+
+    pln = command("plan", _plan, "plan the free outputs and start of the demonstration tasks (IPOPT)",
+                  "Plan y2_d(t) and the start of the demonstration tasks (backward segment, U-turn, the "
+                  "paper's run on a = -0.2 m) and simulate the naive and the planned references: "
+                  "DIR/plan_<task>.csv, .json, .png.")
+    pln.add_argument("--task", choices=("all", "backward", "u_turn", "paper_a_minus"), default="all",
+                     help="which task (default: %(default)s)")
     return parser
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``mm-casadi`` console script; returns the exit status."""
+    """Entry point of the ``mm-casadi`` console script; returns the exit status (also for
+    ``--help``, ``--version`` and options refused while parsing, after argparse's message)."""
     from .errors import MMCasadiError
 
-    args = build_parser().parse_args(argv)
     try:
-        return args.run(args)
-    except (ValueError, MMCasadiError) as exc:
-        print(f"mm-casadi {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+
+    def show(message, category, *_, **__):  # a user reads the message, not our source lines
+        print(f"mm-casadi {args.command}: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        try:
+            return args.run(args)
+        except (ValueError, MMCasadiError) as exc:
+            print(f"mm-casadi {args.command}: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":

@@ -463,8 +463,11 @@ class CompiledController:
                 self._raise(status, (np.nan,) * self.ncond)
         margins = self.margins_batch(Q, sigma_min=False, with_Phi=True)
         y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)
+        P = self.parameters
         return SimulationResult.assemble(self._names, t, X, Y, y_dot, desired[0], desired[1], U,
-                                         margins["det_Phi_m"], margins["det_Phi_r"], method, event)
+                                         margins["det_Phi_m"], margins["det_Phi_r"], method, event,
+                                         y_labels=self.interface["signals"]["y"]["names"],
+                                         gains=(self._p[P.kp], self._p[P.kd]))
 
 
 def compile_controller(controller, trajectory=None, build_dir=None, parametric: bool = False,
