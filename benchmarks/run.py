@@ -897,7 +897,7 @@ def section_c(s, cc, cfg, src_dir: str | None, work: Path) -> dict:
     with ThreadPoolExecutor(1) as ex1, ThreadPoolExecutor(2) as ex2:
         def sweep(name, evaluator, k):
             def go():
-                results[name] = sweep_joint_space(outputs, axis, axis, executor=ex1 if k == 1 else ex2,
+                results[name] = sweep_joint_space(outputs, {"theta1": axis, "theta3": axis}, executor=ex1 if k == 1 else ex2,
                                                   margins=evaluator)
             return go
         m = retry("C5 sweep", lambda: measure_interleaved(
