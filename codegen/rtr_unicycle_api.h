@@ -61,6 +61,7 @@ extern "C" {
 #define RTR_UNICYCLE_EVAL_FAILED 6  /* a generated function failed */
 #define RTR_UNICYCLE_BAD_PARAMETER 7  /* an entry of p is not finite or out of its bounds */
 #define RTR_UNICYCLE_SINGULAR_OTHER 8  /* a margin after the second below its threshold */
+#define RTR_UNICYCLE_INTEGRATION_FAILED 9  /* the adaptive step became too small or max_steps was reached */
 
 /* The default parameter vector (NP entries) and the name of entry i (NULL out of range). */
 void rtr_unicycle_default_parameters(double* p);
@@ -128,6 +129,22 @@ int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, d
 int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, long substeps, int delay,
                     double predictor, long decimation, const double* p, long capacity, double* XT,
                     double* U, double* margins, long* n_rows, double* t_stop, double* stop_margins);
+
+/* The continuous closed loop's right-hand side xdot (NX) at (t, x): the law at x, the compiled
+ * trajectory at t, the model's forward dynamics. No checks beyond NULL pointers (BAD_ARGUMENT). */
+int rtr_unicycle_rhs(double t, const double* x, const double* p, double* xdot);
+
+/* The continuous closed loop integrated with an error-controlled method: DOP853 (Dormand–Prince
+ * 8(5,3), step control as scipy.integrate.DOP853: per-state scale atol + rtol |x|, RMS norm),
+ * its 7th-order dense output giving rows at t0 + j dt, j = 0 .. n_out (XT, U, margins as for
+ * rtr_unicycle_simulate; capacity >= n_out + 1). Regularity is checked at every step's end (margins
+ * below the thresholds or changed in sign) and at every row; stops as rtr_unicycle_simulate does, or
+ * with INTEGRATION_FAILED when the step falls below 10 ulp of t or after max_steps steps.
+ * stats (3, when not NULL): right-hand-side evaluations, accepted and rejected steps. */
+int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long n_out, double rtol, double atol,
+                             long max_steps, const double* p, long capacity, double* XT, double* U,
+                             double* margins, long* n_rows, double* t_stop, double* stop_margins,
+                             long* stats);
 
 #ifdef __cplusplus
 }

@@ -18,6 +18,7 @@ STATUS = {
     "EVAL_FAILED": 6,        # a generated function returned non-zero
     "BAD_PARAMETER": 7,      # an entry of p non-finite or out of bounds (e.g. a gain <= 0)
     "SINGULAR_OTHER": 8,     # a further regularity margin below its threshold
+    "INTEGRATION_FAILED": 9,  # the adaptive step fell below its minimum, or max_steps was reached
 }
 
 _MEANING = {
@@ -30,6 +31,7 @@ _MEANING = {
     "EVAL_FAILED": "a generated function failed",
     "BAD_PARAMETER": "an entry of p is not finite or out of its bounds",
     "SINGULAR_OTHER": "a margin after the second below its threshold",
+    "INTEGRATION_FAILED": "the adaptive step became too small or max_steps was reached",
 }
 
 _PLACEHOLDER = re.compile(r"@(\w+)@")
@@ -73,6 +75,10 @@ _SIGNATURES = {
     "simulate": (ctypes.c_int, [_dp, ctypes.c_double, ctypes.c_double, ctypes.c_long, ctypes.c_long,
                                 ctypes.c_int, ctypes.c_double, ctypes.c_long, _dp, ctypes.c_long, _dp, _dp,
                                 _dp, _lp, _dp, _dp]),
+    "rhs": (ctypes.c_int, [ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]),
+    "simulate_adaptive": (ctypes.c_int, [_dp, ctypes.c_double, ctypes.c_double, ctypes.c_long, ctypes.c_double,
+                                         ctypes.c_double, ctypes.c_long, _dp, ctypes.c_long, _dp, _dp, _dp, _lp,
+                                         _dp, _dp, _lp]),
     "casadi_int_size": (ctypes.c_int, []),
     "casadi_real_size": (ctypes.c_int, []),
 }

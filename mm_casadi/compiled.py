@@ -5,6 +5,7 @@ import ctypes
 import os
 import tempfile
 import threading
+import weakref
 from types import SimpleNamespace
 
 import numpy as np
@@ -19,7 +20,7 @@ from .sampled import _alpha, _delay, sampling_grid
 from .trajectories import paper_trajectory
 from .validation import as_batch, as_positive, as_steps, as_vector
 
-__all__ = ["CompiledController", "compile_controller"]
+__all__ = ["CompiledController", "compile_controller", "compiled_for"]
 
 _CODE_NAMES = {v: k for k, v in STATUS.items()}
 _SINGULAR = {STATUS["SINGULAR_PHI_M"], STATUS["SINGULAR_PHI_R"], STATUS["SINGULAR_OTHER"]}
@@ -373,14 +374,28 @@ class CompiledController:
 
     def simulate(self, q0, z0, t_final: float = 10.0, dt: float = 1e-3, t0: float = 0.0,
                  control_period=None, delay: int = 0, predictor=None, output_dt=None,
-                 max_output_bytes=None) -> SimulationResult:
-        """The closed loop along the compiled trajectory, integrated in C (RK4, a loop).
+                 max_output_bytes=None, method: str = "rk4", rtol: float = 1e-8, atol: float = 1e-8,
+                 max_steps: int = 1_000_000, stats: dict | None = None) -> SimulationResult:
+        """The closed loop along the compiled trajectory, integrated in C (a loop, no Python).
 
         Parameters
         ----------
         t_final, dt : float
-            Duration and step [s]; horizon, step and :attr:`p` are runtime arguments of the C
-            loop, whose memory is that of the requested output only.
+            Duration and step [s] (with ``method="dop853"``: the output sample time); horizon,
+            step and :attr:`p` are runtime arguments of the C loop, whose memory is that of the
+            requested output only.
+        method : {"rk4", "dop853"}
+            Classical RK4 with the fixed step ``dt``, or the error-controlled Dormand–Prince
+            8(5,3) (``<model>_simulate_adaptive``: per-state error scale ``atol + rtol |x|``,
+            RMS norm, as ``scipy.integrate.DOP853``), its dense output sampled every ``dt``;
+            the continuous law only.
+        rtol, atol : float
+            Tolerances of ``"dop853"``.
+        max_steps : int
+            Steps ``"dop853"`` may take before it stops with an ``integrator_failure`` event.
+        stats : dict, optional
+            Filled with ``rhs_evaluations``, ``steps`` and ``rejected_steps`` (``"dop853"``), or
+            ``rhs_evaluations`` (``"rk4"``: four per step).
         control_period, delay, predictor : optional
             Sampled-data control as in :func:`mm_casadi.simulate` (then the RK4 step is
             ``min(dt, control_period)``); by default the law is evaluated at every RK4 stage.
@@ -393,7 +408,7 @@ class CompiledController:
         Returns
         -------
         SimulationResult
-            ``method`` ``"compiled_rk4"`` or ``"compiled_sampled_rk4"``; stops at the first
+            ``method`` ``"compiled_rk4"``, ``"compiled_dop853"`` or ``"compiled_sampled_rk4"``; stops at the first
             singular or non-finite step with ``event`` set, like :func:`mm_casadi.simulate`.
 
         Raises
@@ -406,6 +421,15 @@ class CompiledController:
         nx = self.nq + self.nz
         x0 = np.concatenate([as_vector("q0", q0, self.nq), as_vector("z0", z0, self.nz)])
         t0 = float(as_vector("t0", [t0], 1)[0])
+        if method not in ("rk4", "dop853"):
+            raise ValueError(f"method must be 'rk4' or 'dop853', got {method!r}")
+        adaptive = method == "dop853"
+        if adaptive:
+            rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
+            if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+                raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+            if control_period is not None:
+                raise ValueError("method='dop853' integrates the continuous law: no control_period")
         if control_period is None:
             if delay or predictor is not None:
                 raise ValueError("delay and predictor need a control_period")
@@ -439,18 +463,33 @@ class CompiledController:
             raise self._singular_error(hit[1], start[hit[1]], thresholds[hit[1]], t0)
         XT, U, M = np.empty((rows, nx + 1)), np.empty((rows, self.nz)), np.empty((rows, self.ncond))
         n_rows, t_stop, stop_margins = ctypes.c_long(0), ctypes.c_double(0.0), np.full(self.ncond, np.nan)
-        status = self._f["simulate"](_ptr(x0), t0, h, n_steps, substeps, delay, alpha, decimation, _ptr(self._p),
-                                     rows, _ptr(XT), _ptr(U), _ptr(M), ctypes.byref(n_rows), ctypes.byref(t_stop),
-                                     _ptr(stop_margins))
+        if adaptive:
+            counts = (ctypes.c_long * 3)()
+            status = self._f["simulate_adaptive"](_ptr(x0), t0, h * decimation, rows - 1, rtol, atol, max_steps,
+                                                  _ptr(self._p), rows, _ptr(XT), _ptr(U), _ptr(M),
+                                                  ctypes.byref(n_rows), ctypes.byref(t_stop), _ptr(stop_margins),
+                                                  counts)
+            counts = {"rhs_evaluations": counts[0], "steps": counts[1], "rejected_steps": counts[2]}
+        else:
+            status = self._f["simulate"](_ptr(x0), t0, h, n_steps, substeps, delay, alpha, decimation,
+                                         _ptr(self._p), rows, _ptr(XT), _ptr(U), _ptr(M), ctypes.byref(n_rows),
+                                         ctypes.byref(t_stop), _ptr(stop_margins))
+            counts = {"rhs_evaluations": 4 * round((t_stop.value - t0) / h)}
+        if stats is not None:
+            stats.update(counts)
         k, t_event, event = n_rows.value, t_stop.value, None
         if status in _SINGULAR:
             event = SingularityEvent.from_error(self._singular(status, stop_margins, self._p, time=t_event))
         elif status == STATUS["NONFINITE_OUTPUT"]:
             event = SingularityEvent("integrator_failure", t_event, float("nan"),
                                      f"{self.name}: non-finite state or input at t = {t_event:.6g} s")
+        elif status == STATUS["INTEGRATION_FAILED"]:
+            event = SingularityEvent("integrator_failure", t_event, float("nan"),
+                                     f"{self.name}: DOP853 stopped at t = {t_event:.6g} s after {counts['steps']:,} "
+                                     f"steps (step below 10 ulp of t, or max_steps = {max_steps:,} reached)")
         elif status != STATUS["OK"]:
             self._raise(status, stop_margins)
-        method = "compiled_rk4" if control_period is None else "compiled_sampled_rk4"
+        method = f"compiled_{method}" if control_period is None else "compiled_sampled_rk4"
         return self._result(XT[:k, nx], XT[:k, :nx], U[:k], method, event)
 
     def _result(self, t, X, U, method, event):
@@ -465,6 +504,17 @@ class CompiledController:
         y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)
         return SimulationResult.assemble(self._names, t, X, Y, y_dot, desired[0], desired[1], U,
                                          margins["det_Phi_m"], margins["det_Phi_r"], method, event)
+
+
+_COMPILED = weakref.WeakKeyDictionary()  # controller -> {trajectory: CompiledController}
+
+
+def compiled_for(controller, trajectory) -> CompiledController:
+    """``compile_controller(controller, trajectory)``, kept for this process while both live."""
+    per_trajectory = _COMPILED.setdefault(controller, weakref.WeakKeyDictionary())
+    if trajectory not in per_trajectory:
+        per_trajectory[trajectory] = compile_controller(controller, trajectory)
+    return per_trajectory[trajectory]
 
 
 def compile_controller(controller, trajectory=None, build_dir=None, parametric: bool = False,

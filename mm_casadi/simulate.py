@@ -113,8 +113,12 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         Duration [s], > 0.
     q0, z0 : array_like
         Initial configuration (nq) and auxiliary velocities (nz).
-    method : {"cvodes", "rk4"}
-        Variable-step BDF (tolerances ``rtol``/``atol``) or fixed-step RK4 (step ``dt``).
+    method : {"cvodes", "rk4", "dop853"}
+        Variable-step BDF (tolerances ``rtol``/``atol``), fixed-step RK4 (step ``dt``), or
+        the controller compiled to C (:func:`~mm_casadi.compiled.compiled_for`, reused by
+        content hash) and integrated there by DOP853 (``rtol``/``atol``, dense output every
+        ``dt``; :meth:`CompiledController.simulate`): the plant must be the controller's model,
+        without noise, saturation, controller state or pre-flight.
     dt : float
         Output sample time [s] (and the RK4 step); noise is sampled and held at this rate.
     chunk : int
@@ -161,10 +165,13 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
                                 state0)
     if delay or predictor is not None:
         raise ValueError("delay and predictor need a control_period")
+    if method == "dop853":
+        return _simulate_compiled(plant, controller, trajectory, t_final, q0, z0, dt, rtol, atol,
+                                  u_max=u_max, noise_std=noise_std, state0=state0)
     t_final, dt, n_steps = as_steps(t_final, dt)
     rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
     if method not in ("cvodes", "rk4"):
-        raise ValueError(f"method must be 'cvodes' or 'rk4', got {method!r}")
+        raise ValueError(f"method must be 'cvodes', 'rk4' or 'dop853', got {method!r}")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
     nc = getattr(controller, "n_state", 0)
@@ -310,6 +317,19 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
             event = SingularityEvent("torque_limit", float(t[i]), float(u[i, a]), str(error))
             X, t, u = X[:max(i, 1)], t[:max(i, 1)], u[:max(i, 1)]
     return result_from_states(plant, controller, trajectory, t, X, method, event, u)
+
+
+def _simulate_compiled(plant, controller, trajectory, t_final, q0, z0, dt, rtol, atol, **unsupported):
+    """``method="dop853"``: the closed loop in C (its own checks of arguments and regularity)."""
+    from .compiled import compiled_for
+
+    given = [k for k, v in unsupported.items() if v is not None]
+    if given or plant is not controller.robot or getattr(controller, "n_state", 0):
+        why = ", ".join(given) or ("a plant other than the controller's model" if plant is not controller.robot
+                                   else "a controller with a state of its own")
+        raise ValueError(f"method='dop853' runs the compiled closed loop of the controller's model: {why} "
+                         "not supported (use 'cvodes' or 'rk4')")
+    return compiled_for(controller, trajectory).simulate(q0, z0, t_final, dt, method="dop853", rtol=rtol, atol=atol)
 
 
 #: A fixed step is unresolved when it misses the Euler prediction by this many Euler increments.
