@@ -7,10 +7,14 @@ A. One evaluation of the decoupling law u(q, z, yd, yd_dot, yd_ddot):
    ``CompiledController.torque``, A3 ``torque_batch`` per row (N = 100 000), A4 the plain-C
    loop (``example --bench N``), A5 instructions per evaluation (callgrind, startup removed by
    differencing two N), plus context rows that split the Python-side costs.
-B. The paper's 10 s closed loop: B1 SciPy ``solve_ivp`` on the expanded SX right-hand side
-   (BASELINE), B2 CasADi CVODES through ``Scenario.run`` (1e-12 and 1e-8), B3 the compiled RK4
-   trajectory (raw C call, and ``CompiledController.simulate`` with its Python
-   post-processing); each with its final-state error against CVODES at rtol = atol = 1e-13.
+B. The paper's 10 s continuous closed loop, the same work for every method (x0 -> the states on
+   the 10 ms grid; setup and post-processing outside the timing), each at the loosest setting
+   whose final-state error (per state, relative to max(1, its largest value)) meets 1e-6 and 1e-8
+   against CVODES at 1e-13 (itself checked against CVODES 1e-12 and DOP853 1e-13): SciPy LSODA
+   with the VM right-hand side (BASELINE) and with the compiled one (ctypes), SciPy DOP853 on the
+   compiled one, one CasADi CVODES call (BDF, Adams) with the VM and the JIT-compiled right-hand
+   side, RK4 and DOP853 in C; right-hand-side and Jacobian counts per row. Context: the Python
+   entry points with their post-processing, and the sampled-data loop in C.
 C. Workspace regularity sweep throughput, Q (N, 8) with θ1, θ3 uniform in [−π, π]: C1 NumPy
    closed forms of det Φ_m, det Φ_r (BASELINE), C2 ``margins_batch(Q, sigma_min=False)`` on one
    core (and the raw ``dets_batch`` call), C3 σ_min by NumPy's batched SVD (BASELINE) vs the C
@@ -57,7 +61,8 @@ TARGETS = {
     "batch_evals_per_s": 5e6,        # torque_batch, one core
     "instructions_per_law": 1500.0,  # callgrind, plain-C law loop
     "compiled_realtime_factor": 1000.0,
-    "compiled_speedup_vs_solve_ivp": 50.0,
+    "adaptive_vs_cvodes_vm": 10.0,   # compiled DOP853 vs one CasADi CVODES call (VM), error 1e-8, ×
+    "adaptive_vs_lsoda_c": 8.0,      # ... vs LSODA with the compiled right-hand side, ×
     "dets_configs_per_s": 20e6,            # cc.margins_batch(Q, sigma_min=False), one core
     "dets_vs_numpy_closed_form": 1.0,      # ... and at least as fast as NumPy's closed form, ×
     "sigma_min_speedup_vs_numpy_svd": 2.0,  # cc.margins_batch(Q) vs np.linalg.svd on the same Φ, ×
@@ -380,102 +385,217 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
 
 # --------------------------------------------------------------------------- section B
 
+#: Tolerances tried (rtol = atol = tol) to find, for each adaptive method, the loosest that meets
+#: a final-state error target; RK4 steps tried, each dividing the 10 ms output grid.
+B_TOLERANCES = tuple(float(f"{10 ** (-k / 4):.3g}") for k in range(16, 49))  # 1e-4 ... 1e-12, 4 per decade
+B_RK4_STEPS = tuple(1e-2 / k for k in (1, 2, 4, 5, 8, 10, 16, 20, 25, 40, 50, 80, 100))
+
+
+def _jit_options() -> dict:
+    """CasADi ``jit`` through the system compiler with the package's flags (no -ffast-math)."""
+    return {"jit": True, "compiler": "shell",
+            "jit_options": {"flags": ["-O3", "-fno-math-errno"], "verbose": False}}
+
+
 def section_b(s, cc, cfg) -> dict:
+    """The paper's 10 s continuous closed loop: every method does the same work (x0 -> the states on
+    the 10 ms output grid, setup and post-processing excluded), at settings of equal accuracy."""
+    import casadi as ca
     import mm_casadi.compiled as mmc
     from mm_casadi.simulate import closed_loop
     from scipy.integrate import solve_ivp
-    out: dict = {"rows": {}, "context": {}}
+    out: dict = {"rows": {}, "context": {}, "settings": {}}
     rows, ctx = out["rows"], out["context"]
-    T = s.t_final
-
-    t0 = time.perf_counter()
-    ref = s.run(method="cvodes", dt=1e-3, rtol=1e-13, atol=1e-13)
-    out["reference"] = {"method": "cvodes", "rtol": 1e-13, "atol": 1e-13, "dt_output": 1e-3,
-                        "t_end": float(ref.t[-1]), "completed": ref.completed,
-                        "seconds": time.perf_counter() - t0}
-    if not ref.completed or abs(ref.t[-1] - T) > 1e-9:
-        raise RuntimeError(f"reference run did not reach t = {T}: {ref.event}")
-    x_ref = np.r_[ref.q[-1], ref.z[-1]]
-    err = lambda x: float(np.abs(np.asarray(x, float) - x_ref).max())  # noqa: E731
-
-    # B1: solve_ivp on the expanded SX closed loop, called from numpy.
-    t0 = time.perf_counter()
-    full = closed_loop(s.robot, s.controller, s.trajectory).expand()
-    # (t, x) -> xdot only: inputs after (t, x) (e.g. measurement noise) fixed at zero, first output.
-    import casadi as ca
-    t_s, x_s = ca.SX.sym("t"), ca.SX.sym("x", full.size1_in(1))
-    extra = [ca.SX.zeros(full.sparsity_in(i)) for i in range(2, full.n_in())]
-    ode = ca.Function("rhs", [t_s, x_s], [full.call([t_s, x_s, *extra])[0]])
-    out["rhs_setup_seconds"] = time.perf_counter() - t0
-    x0 = np.r_[s.q0, s.z0]
-    nfev = [0]
-
-    def rhs(t, x):
-        nfev[0] += 1
-        return np.asarray(ode(t, x)).ravel()
-
-    def ivp(method, rtol, atol):
-        def go():
-            nfev[0] = 0
-            sol = solve_ivp(rhs, (0.0, T), x0, method=method, rtol=rtol, atol=atol)
-            if sol.status != 0:
-                raise RuntimeError(f"solve_ivp {method} failed: {sol.message}")
-            go.sol = sol
-        m = measure(go, 1, cfg["repeat_ivp"], warmup=0)
-        return {**m, "final_state_error": err(go.sol.y[:, -1]), "nfev": nfev[0], "njev": int(go.sol.njev),
-                "t_end": float(go.sol.t[-1]), "method": method, "rtol": rtol, "atol": atol}
-
-    m, rtol, atol = cfg["ivp_baseline"]
-    rows["B1"] = {"label": f"SciPy `solve_ivp` {m} rtol={rtol:g} atol={atol:g}, SX rhs from numpy [baseline]",
-                  **ivp(m, rtol, atol)}
-    for i, (m, rtol, atol) in enumerate(cfg["ivp_sweep"]):
-        ctx[f"B1_{i}"] = {"label": f"SciPy `solve_ivp` {m} rtol={rtol:g} atol={atol:g}", **ivp(m, rtol, atol)}
-
-    # B2: CVODES through Scenario.run (integrator construction and post-processing included).
-    def scenario_run(**kw):
-        def go():
-            go.r = s.run(**kw)
-        m = measure(go, 1, cfg["repeat_cvodes"], warmup=0)
-        r = go.r
-        return {**m, "final_state_error": err(np.r_[r.q[-1], r.z[-1]]), "t_end": float(r.t[-1]),
-                "completed": r.completed, "options": kw}
-
-    rows["B2"] = {"label": "CasADi CVODES `s.run()` (rtol = atol = 1e-12, default)", **scenario_run(method="cvodes")}
-    rows["B2b"] = {"label": "CasADi CVODES `s.run(rtol=1e-8, atol=1e-8)`",
-                   **scenario_run(method="cvodes", rtol=1e-8, atol=1e-8)}
-    ctx["B_rk4_casadi"] = {"label": "CasADi RK4 `s.run(method='rk4')` (SX mapaccum, dt = 1e-3)",
-                           **scenario_run(method="rk4", dt=1e-3)}
-
-    # B3: compiled trajectory: raw C call, and the full CompiledController.simulate.
-    f = cc.library.functions["simulate"]
+    T, dt_out = s.t_final, 1e-2
+    n_out = round(T / dt_out)
+    grid = dt_out * np.arange(n_out + 1)
     nx = cc.nq + cc.nz
-    x0c = np.ascontiguousarray(x0)
-    dt, steps = 1e-3, round(T / 1e-3)
-    XT, U, M = np.empty((steps + 1, nx + 1)), np.empty((steps + 1, cc.nz)), np.empty((steps + 1, cc.ncond))
-    n_valid, t_stop = ctypes.c_long(0), ctypes.c_double(0.0)
-    args = (mmc._ptr(x0c), 0.0, dt, steps, 0, 0, 0.0, 1, mmc._ptr(cc.p), steps + 1, mmc._ptr(XT), mmc._ptr(U),
-            mmc._ptr(M), ctypes.byref(n_valid), ctypes.byref(t_stop), None)
-    status = [None]
+    x0 = np.ascontiguousarray(np.r_[s.q0, s.z0])
 
-    def raw():
-        status[0] = f(*args)
-    m = measure(raw, 1, cfg["repeat_raw_sim"])
-    if status[0] != 0 or n_valid.value != steps + 1:
-        raise RuntimeError(f"compiled simulate: status {status[0]}, {n_valid.value} valid rows")
-    rows["B3"] = {"label": f"compiled RK4 trajectory, raw C call (`<name>_simulate`, dt = {dt:g})",
-                  **m, "final_state_error": err(XT[-1, :nx]), "t_end": float(XT[-1, nx])}
+    # The reference, and two checks of it: CVODES at 1e-12 and another method (DOP853 in C) at 1e-13.
+    t0 = time.perf_counter()
+    ref = s.run(method="cvodes", dt=dt_out, rtol=1e-13, atol=1e-13)
+    seconds = time.perf_counter() - t0
+    if not ref.completed:
+        raise RuntimeError(f"reference run did not reach t = {T}: {ref.event}")
+    X_ref = np.c_[ref.q, ref.z]
+    scale = np.maximum(1.0, np.abs(X_ref).max(axis=0))
+    err = lambda x: float((np.abs(np.asarray(x, float) - X_ref[-1]) / scale).max())  # noqa: E731
+    whole = lambda X: float((np.abs(np.asarray(X, float) - X_ref) / scale).max())  # noqa: E731
+    looser = s.run(method="cvodes", dt=dt_out, rtol=1e-12, atol=1e-12)
+    other = cc.simulate(s.q0, s.z0, dt=dt_out, method="dop853", rtol=1e-13, atol=1e-13)
+    out["reference"] = {
+        "method": "CasADi CVODES (BDF) rtol = atol = 1e-13 through `s.run`", "seconds": seconds,
+        "dt_output": dt_out, "scale": scale.tolist(),
+        "check_cvodes_1e-12": {"final": err(np.r_[looser.q[-1], looser.z[-1]]), "whole_run": whole(np.c_[looser.q, looser.z])},
+        "check_dop853_1e-13": {"final": err(np.r_[other.q[-1], other.z[-1]]), "whole_run": whole(np.c_[other.q, other.z])}}
+    if max(out["reference"]["check_dop853_1e-13"].values()) > 1e-9:
+        raise RuntimeError(f"the reference is not verified: {out['reference']}")
 
-    def full():
-        full.r = cc.simulate(s.q0, s.z0)
-    m = measure(full, 1, cfg["repeat_full_sim"])
-    r = full.r
-    rows["B3b"] = {"label": "compiled `cc.simulate` (C call + Python post-processing)", **m,
-                   "final_state_error": err(np.r_[r.q[-1], r.z[-1]]), "t_end": float(r.t[-1])}
+    # Right-hand sides: the expanded SX closed loop called from Python (CasADi's VM), and the
+    # generated C through ctypes (`<name>_rhs`, addresses prebuilt).
+    full = closed_loop(s.robot, s.controller, s.trajectory).expand()
+    t_s, x_s = ca.SX.sym("t"), ca.SX.sym("x", nx)
+    ode = full.call([t_s, x_s, ca.SX.zeros(nx)])[0]
+    vm = ca.Function("rhs", [t_s, x_s], [ode])
+    c_rhs, p_address = cc.library.functions["rhs"], cc.p.ctypes.data
+    count = {"f": 0}
 
-    base = rows["B1"]["best_s"]
-    for d in list(rows.values()) + list(ctx.values()):
-        d["speedup_vs_baseline"] = base / d["best_s"]
-        d["realtime_factor"] = T / d["best_s"]
+    def rhs_vm(t, x):
+        count["f"] += 1
+        return np.asarray(vm(t, x)).ravel()
+
+    def rhs_c(t, x):
+        count["f"] += 1
+        x, xdot = np.ascontiguousarray(x), np.empty(nx)
+        c_rhs(t, x.ctypes.data, p_address, xdot.ctypes.data)
+        return xdot
+    ctx["rhs_vm_call"] = {"label": "one VM right-hand side from Python (`Function` call)",
+                          **measure(lambda: rhs_vm(0.3, x0), cfg["n_py"], cfg["repeat"])}
+    ctx["rhs_c_call"] = {"label": "one compiled right-hand side from Python (ctypes `<name>_rhs`)",
+                         **measure(lambda: rhs_c(0.3, x0), cfg["n_ctypes"], cfg["repeat"])}
+
+    # Every method as run(setting) -> (final state, states on the grid, counts), its setup outside.
+    def ivp(method, rhs):
+        def run(tol):
+            count["f"] = 0
+            sol = solve_ivp(rhs, (0.0, T), x0, method=method, rtol=tol, atol=tol, t_eval=grid)
+            if sol.status != 0:
+                raise RuntimeError(f"solve_ivp {method}: {sol.message}")
+            return sol.y.T, {"rhs": count["f"], "jacobians": int(sol.njev), "steps": None}
+        return run
+
+    cvodes_cache = {}
+
+    def cvodes(multistep, jit):
+        def build(tol):
+            key = (multistep, jit, tol)
+            if key not in cvodes_cache:
+                opts = {"abstol": tol, "reltol": tol, "max_num_steps": 200000, "disable_internal_warnings": True}
+                if multistep == "adams":
+                    opts.update(linear_multistep_method="adams", nonlinear_solver_iteration="functional")
+                if jit:
+                    opts.update(_jit_options())
+                t_build = time.perf_counter()
+                cvodes_cache[key] = ca.integrator("closed_loop", "cvodes", {"t": t_s, "x": x_s, "ode": ode}, 0.0,
+                                                  grid[1:], opts)
+                out["settings"].setdefault("cvodes_build_seconds", {})[f"{multistep}{' jit' * jit} {tol:g}"] = \
+                    time.perf_counter() - t_build
+            return cvodes_cache[key]
+
+        def run(tol):
+            F = build(tol)
+            X = np.asarray(F(x0=x0)["xf"]).T
+            st = F.stats()
+            return np.vstack([x0, X]), {"rhs": int(st["n_call_daeF"]), "jacobians": int(st["n_call_jacF"]),
+                                        "steps": int(st["nsteps"])}
+        run.build = build
+        return run
+
+    XT = np.empty((n_out + 1, nx + 1))
+    n_rows, t_stop, counts = ctypes.c_long(0), ctypes.c_double(0.0), (ctypes.c_long * 3)()
+    f_rk4, f_dop = cc.library.functions["simulate"], cc.library.functions["simulate_adaptive"]
+
+    def rk4(h):
+        steps = round(T / h)
+        status = f_rk4(mmc._ptr(x0), 0.0, h, steps, 0, 0, 0.0, round(dt_out / h), mmc._ptr(cc.p), n_out + 1,
+                       mmc._ptr(XT), None, None, ctypes.byref(n_rows), ctypes.byref(t_stop), None)
+        if status != 0 or n_rows.value != n_out + 1:
+            raise RuntimeError(f"compiled RK4: status {status}, {n_rows.value} rows")
+        return XT[:n_out + 1, :nx], {"rhs": 4 * steps, "jacobians": 0, "steps": steps}
+
+    def dop853(tol):
+        status = f_dop(mmc._ptr(x0), 0.0, dt_out, n_out, tol, tol, 1_000_000, mmc._ptr(cc.p), n_out + 1,
+                       mmc._ptr(XT), None, None, ctypes.byref(n_rows), ctypes.byref(t_stop), None, counts)
+        if status != 0 or n_rows.value != n_out + 1:
+            raise RuntimeError(f"compiled DOP853: status {status}, {n_rows.value} rows")
+        return XT[:n_out + 1, :nx], {"rhs": counts[0], "jacobians": 0, "steps": counts[1]}
+
+    methods = {  # key: (label, run, settings tried, calibrate on: another key taking the same steps)
+        "lsoda_vm": ("SciPy `solve_ivp` LSODA, VM right-hand side [baseline]", ivp("LSODA", rhs_vm), B_TOLERANCES, "lsoda_c"),
+        "lsoda_c": ("SciPy `solve_ivp` LSODA, compiled right-hand side (ctypes)", ivp("LSODA", rhs_c), B_TOLERANCES, None),
+        "dop853_scipy_c": ("SciPy `solve_ivp` DOP853, compiled right-hand side (ctypes)", ivp("DOP853", rhs_c),
+                           B_TOLERANCES, "dop853_c"),
+        "cvodes_bdf_vm": ("CasADi CVODES BDF, one call, VM right-hand side and Jacobian", cvodes("bdf", False),
+                          B_TOLERANCES, None),
+        "cvodes_adams_vm": ("CasADi CVODES Adams (functional iteration), one call, VM right-hand side",
+                            cvodes("adams", False), B_TOLERANCES, None),
+        "cvodes_bdf_jit": ("CasADi CVODES BDF, one call, compiled right-hand side and Jacobian (`jit`)",
+                           cvodes("bdf", True), B_TOLERANCES, "cvodes_bdf_vm"),
+        "cvodes_adams_jit": ("CasADi CVODES Adams, one call, compiled right-hand side (`jit`)", cvodes("adams", True),
+                             B_TOLERANCES, "cvodes_adams_vm"),
+        "rk4_c": ("compiled RK4, raw C call (`<name>_simulate`)", rk4, B_RK4_STEPS, None),
+        "dop853_c": ("compiled DOP853, raw C call (`<name>_simulate_adaptive`)", dop853, B_TOLERANCES, None),
+    }
+    # Calibration: for every method the loosest setting whose final-state error meets each target.
+    calibration: dict = {}
+    for key, (label, run, tried, same_as) in methods.items():
+        if same_as is not None:
+            continue
+        calibration[key] = []
+        for setting in tried:
+            X, n = run(setting)
+            calibration[key].append({"setting": setting, "final_state_error": err(X[-1]), **n})
+    for key, (label, run, tried, same_as) in methods.items():
+        if same_as is not None:
+            calibration[key] = calibration[same_as]
+    out["calibration"] = calibration
+    chosen = {}
+    for target in cfg["b_targets"]:
+        for key in methods:
+            meets = [c for c in calibration[key] if c["final_state_error"] <= target]
+            if meets:
+                chosen[(key, target)] = meets[0]["setting"]
+    # Timing: every chosen setting, all in turns (A B C A B C ...), best of rounds.
+    fns = {}
+    for (key, target), setting in chosen.items():
+        run = methods[key][1]
+        if hasattr(run, "build"):
+            run.build(setting)  # construction (and JIT compiling) outside the timing
+        fns[f"{key}@{target:g}"] = (lambda run=run, setting=setting: run(setting))
+    slow = {k for k in fns if k.startswith(("lsoda_vm", "cvodes_adams_vm"))}
+    reps = {k: cfg["repeat_ivp"] if k in slow else cfg["repeat_fast_b"] for k in fns}
+    timed = measure_interleaved(fns, reps)
+    for (key, target), setting in chosen.items():
+        name = f"{key}@{target:g}"
+        X, n = fns[name]()
+        row = {"label": methods[key][0], "method": key, "target_error": target, "setting": setting,
+               "setting_kind": "dt [s]" if key == "rk4_c" else "rtol = atol", **timed[name],
+               "final_state_error": err(X[-1]), "whole_run_error": whole(X),
+               "rhs_evaluations": n["rhs"], "jacobian_evaluations": n["jacobians"], "steps": n["steps"],
+               "time_kind": "continuous"}
+        rows[name] = row
+    for target in cfg["b_targets"]:
+        base = rows.get(f"lsoda_vm@{target:g}")
+        vs_cvodes = rows.get(f"cvodes_bdf_vm@{target:g}")
+        vs_lsoda_c = rows.get(f"lsoda_c@{target:g}")
+        for name, row in rows.items():
+            if row["target_error"] == target:
+                row["speedup_vs_baseline"] = base["best_s"] / row["best_s"] if base else None
+                row["speedup_vs_cvodes_vm"] = vs_cvodes["best_s"] / row["best_s"] if vs_cvodes else None
+                row["speedup_vs_lsoda_c"] = vs_lsoda_c["best_s"] / row["best_s"] if vs_lsoda_c else None
+                row["realtime_factor"] = T / row["best_s"]
+                row["ns_per_rhs"] = row["best_s"] / row["rhs_evaluations"] * 1e9
+
+    # Context: the whole Python entry points with their post-processing (SimulationResult), and
+    # the sampled-data loop in C (the law once per 1 ms period, held: a sampled figure).
+    def entry(label, fn, kind):
+        def go():
+            go.r = fn()
+        m = measure(go, 1, cfg["repeat_full_sim"])
+        r = go.r
+        return {"label": label, **m, "final_state_error": err(np.r_[r.q[-1], r.z[-1]]), "time_kind": kind,
+                "realtime_factor": T / m["best_s"]}
+    ctx["s_run_cvodes"] = entry("`s.run()` CVODES rtol = atol = 1e-12 (40 chunks of 250 samples, checks, "
+                                "post-processing; 1 ms grid)", lambda: s.run(method="cvodes"), "continuous")
+    ctx["cc_simulate_rk4"] = entry("`cc.simulate` RK4 dt = 1 ms with post-processing (1 ms grid)",
+                                   lambda: cc.simulate(s.q0, s.z0), "continuous")
+    ctx["cc_simulate_dop853"] = entry("`cc.simulate(method='dop853', rtol=atol=1e-8)` with post-processing "
+                                      "(10 ms grid)", lambda: cc.simulate(s.q0, s.z0, dt=dt_out, method="dop853"),
+                                      "continuous")
+    ctx["cc_simulate_sampled"] = entry("`cc.simulate(control_period=1e-3)`: law once per 1 ms, held (sampled; "
+                                       "its error includes the hold's)",
+                                       lambda: cc.simulate(s.q0, s.z0, control_period=1e-3), "sampled")
     return out
 
 
@@ -999,17 +1119,21 @@ def targets(res: dict) -> list:
             v <= TARGETS["dets_agreement"], f"N = {g['n']:,}; Φ graph of margins_batch: "
             f"{max(C['checks']['margins_graph_max_abs_diff'][k] for k in ('det_Phi_m', 'det_Phi_r')):.1e}")
     brows = B.get("rows", {})
-    if "B3" in brows and "B1" in brows:
-        for key, what in (("B3", "raw C call"), ("B3b", "cc.simulate incl. post-processing")):
-            r = brows[key]
-            add(f"compiled ({what}) ≥ 1000× faster than real time", r["realtime_factor"],
-                TARGETS["compiled_realtime_factor"], r["realtime_factor"] >= TARGETS["compiled_realtime_factor"])
-            acc = r["final_state_error"] <= brows["B1"]["final_state_error"]
-            add(f"compiled ({what}) ≥ 50× faster than solve_ivp at equal or better accuracy",
-                r["speedup_vs_baseline"], TARGETS["compiled_speedup_vs_solve_ivp"],
-                r["speedup_vs_baseline"] >= TARGETS["compiled_speedup_vs_solve_ivp"] and acc,
-                f"error {r['final_state_error']:.2e} vs solve_ivp {brows['B1']['final_state_error']:.2e}"
-                + ("" if acc else " (LESS accurate)"))
+    dop, cv, lc = (brows.get(f"{k}@1e-08") for k in ("dop853_c", "cvodes_bdf_vm", "lsoda_c"))
+    if dop and cv and lc:
+        rk4 = brows.get("rk4_c@1e-08") or dop  # RK4 in C: nothing but right-hand sides, 4 per step
+        floor = dop["rhs_evaluations"] * rk4["ns_per_rhs"] * 1e-9
+        note = (f"DOP853 needs {dop['rhs_evaluations']:,} right-hand sides here, at {rk4['ns_per_rhs']:.0f} ns each "
+                f"(law + forward dynamics + trajectory, as RK4 in C costs them): floor {fmt_time(floor)}")
+        v = dop["speedup_vs_cvodes_vm"]
+        add("compiled adaptive ≥ 10× one CVODES call (VM) at error 1e-8", v, TARGETS["adaptive_vs_cvodes_vm"],
+            v >= TARGETS["adaptive_vs_cvodes_vm"], f"{fmt_time(dop['best_s'])} vs {fmt_time(cv['best_s'])}; " + note)
+        v = dop["speedup_vs_lsoda_c"]
+        add("compiled adaptive ≥ 8× LSODA with the compiled right-hand side at error 1e-8", v,
+            TARGETS["adaptive_vs_lsoda_c"], v >= TARGETS["adaptive_vs_lsoda_c"],
+            f"{fmt_time(dop['best_s'])} vs {fmt_time(lc['best_s'])}")
+        add("compiled adaptive ≥ 1000× real time", dop["realtime_factor"], TARGETS["compiled_realtime_factor"],
+            dop["realtime_factor"] >= TARGETS["compiled_realtime_factor"])
     return out
 
 
@@ -1092,17 +1216,36 @@ def markdown(res: dict) -> str:
     else:
         L += [f"failed: {res['errors']['A']}" if 'A' in res["errors"] else "not run (`--sections`)", ""]
     B = res.get("B")
-    L += ["## B. The paper's 10 s closed loop", ""]
+    L += ["## B. The paper's 10 s closed loop at equal accuracy", ""]
     if B:
         ref = B["reference"]
-        L += [f"Final-state error = max |(q, z)(10 s) − reference|, reference CVODES rtol = atol = 1e-13 "
-              f"({ref['seconds']:.2f} s).", "",
-              "| | method | best | median | final-state error | × solve_ivp | × real time |",
-              "|---|---|---:|---:|---:|---:|---:|"]
-        for key, d in list(B["rows"].items()) + list(B["context"].items()):
-            tag = key if key in B["rows"] else "ctx"
-            L.append(f"| {tag} | {d['label']} | {fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | "
-                     f"{d['final_state_error']:.2e} | {d['speedup_vs_baseline']:.3g}× | {d['realtime_factor']:,.0f}× |")
+        c12, d13 = ref["check_cvodes_1e-12"], ref["check_dop853_1e-13"]
+        L += ["Same work on every side: from x0, the states on the 10 ms grid (1,001 samples); setup (graph "
+              "construction, JIT compiling, library build) and post-processing outside the timing. All rows "
+              "are **continuous time** (the law at every right-hand side); the sampled-data loop is a "
+              "context row. Error = max over the 13 states of |x_i(10 s) − x_ref,i| / max(1, max_t |x_ref,i|) "
+              "(the wheel angles reach ~250 rad); the reference is " + ref["method"] + f" ({ref['seconds']:.2f} s), "
+              f"verified: CVODES at 1e-12 differs by {c12['final']:.1e} (final) / {c12['whole_run']:.1e} (whole run), "
+              f"DOP853 in C at 1e-13 by {d13['final']:.1e} / {d13['whole_run']:.1e}. Each method runs at the "
+              "loosest setting (of a fixed list, `B_TOLERANCES`, `B_RK4_STEPS`) whose error meets the target; "
+              "rows are timed in turns, best of rounds. RHS = right-hand-side evaluations (for LSODA they "
+              "include its finite-difference Jacobians), Jac = Jacobian evaluations.", "",
+              "| target | method | setting | best | median | error | whole run | RHS | Jac | steps | ns/RHS | "
+              "× LSODA VM | × CVODES VM |", "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        for d in sorted(B["rows"].values(), key=lambda d: (d["target_error"], -d["best_s"])):
+            x = lambda v: "–" if v is None else f"{v:.3g}×"  # noqa: E731
+            L.append(f"| {d['target_error']:g} | {d['label']} | {d['setting_kind']} {d['setting']:.3g} | "
+                     f"{fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | {d['final_state_error']:.1e} | "
+                     f"{d['whole_run_error']:.1e} | {d['rhs_evaluations']:,} | {d['jacobian_evaluations']:,} | "
+                     f"{'–' if d['steps'] is None else format(d['steps'], ',')} | {d['ns_per_rhs']:,.0f} | "
+                     f"{x(d['speedup_vs_baseline'])} | {x(d['speedup_vs_cvodes_vm'])} |")
+        L += ["", "| context | best | median | error | × real time |", "|---|---:|---:|---:|---:|"]
+        for d in B["context"].values():
+            if "final_state_error" in d:
+                L.append(f"| {d['label']} ({d['time_kind']}) | {fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | "
+                         f"{d['final_state_error']:.1e} | {d['realtime_factor']:,.0f}× |")
+            else:
+                L.append(f"| {d['label']} | {fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | | |")
         L.append("")
     else:
         L += [f"failed: {res['errors']['B']}" if 'B' in res["errors"] else "not run (`--sections`)", ""]
@@ -1187,8 +1330,8 @@ def config(quick: bool) -> dict:
     if quick:
         return dict(quick=True, repeat=3, n_py=500, n_ctypes=2000, batch_rows=100_000, repeat_batch=3,
                     c_bench_n=200_000, repeat_c=2, callgrind_n=(5_000, 10_000), repeat_ivp=1,
-                    ivp_baseline=("LSODA", 1e-8, 1e-10), ivp_sweep=[], repeat_cvodes=1,
-                    repeat_raw_sim=3, repeat_full_sim=1,
+                    b_targets=(1e-6, 1e-8), repeat_fast_b=3,
+                    repeat_full_sim=1,
                     c_n=1_000_000, c_sigma_n=20_000, c_linear_n=(100_000, 1_000_000, 10_000_000),
                     c_repeat=3, c_repeat_casadi=1, c_repeat_linear=(5, 3, 2), c_thread_n=2_000_000,
                     c_thread_chunks=16, c_repeat_threads=3, c_sweep_grid=300, c_repeat_sweep_default=1,
@@ -1196,10 +1339,7 @@ def config(quick: bool) -> dict:
                     c_callgrind_n=(5_000, 10_000), c_attempts=2, c_max_other_cores=0.15)
     return dict(quick=False, repeat=7, n_py=3000, n_ctypes=20000, batch_rows=100_000, repeat_batch=9,
                 c_bench_n=2_000_000, repeat_c=5, callgrind_n=(20_000, 40_000), repeat_ivp=3,
-                ivp_baseline=("LSODA", 1e-8, 1e-10),
-                ivp_sweep=[("LSODA", 1e-6, 1e-8), ("LSODA", 1e-10, 1e-12), ("BDF", 1e-8, 1e-10), ("Radau", 1e-8, 1e-10),
-                           ("DOP853", 1e-8, 1e-10)],
-                repeat_cvodes=3, repeat_raw_sim=15, repeat_full_sim=5,
+                b_targets=(1e-6, 1e-8), repeat_fast_b=9, repeat_full_sim=5,
                 c_n=1_000_000, c_sigma_n=100_000, c_linear_n=(100_000, 1_000_000, 10_000_000),
                 c_repeat=7, c_repeat_casadi=2, c_repeat_linear=(15, 7, 5), c_thread_n=2_000_000,
                 c_thread_chunks=16, c_repeat_threads=7, c_sweep_grid=1000, c_repeat_sweep_default=2,
