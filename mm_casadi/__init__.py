@@ -19,6 +19,7 @@ from .scenario import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .gallery import *  # noqa: F401,F403
 from .runtime import *  # noqa: F401,F403
+from .fastcall import *  # noqa: F401,F403
 from .compiled import *  # noqa: F401,F403
 from .regularity import *  # noqa: F401,F403
 from .regularity.steerable import *  # noqa: F401,F403

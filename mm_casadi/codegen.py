@@ -10,7 +10,8 @@ import secrets
 import shutil
 import subprocess
 import tempfile
-from dataclasses import dataclass
+import weakref
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
@@ -438,6 +439,12 @@ class Library:
     manifest: dict
     cdll: ctypes.CDLL | None
     functions: dict
+    _dependents: list = field(default_factory=list, repr=False)
+
+    def on_close(self, dependent) -> None:
+        """Call ``dependent.close()`` (held weakly) before the library is unloaded: for objects
+        that hold addresses of its functions (e.g. :func:`mm_casadi.fastcall.fast_law`)."""
+        self._dependents = [r for r in self._dependents if r() is not None] + [weakref.ref(dependent)]
 
     @property
     def interface(self) -> dict:
@@ -456,6 +463,10 @@ class Library:
             return
         import _ctypes
 
+        for ref in self._dependents:
+            dependent = ref()
+            if dependent is not None:
+                dependent.close()
         handle, self.cdll, self.functions = self.cdll._handle, None, {}
         _ctypes.dlclose(handle)
 

@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from . import codegen
+from . import codegen, fastcall
 from .c_api import STATUS
 from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError, TorqueLimitError
 from .margins import first_singular
@@ -71,6 +71,12 @@ class CompiledController:
 
     Attributes
     ----------
+    extension : bool
+        Call :meth:`torque` through the ``_mm_fastcall`` CPython extension (built beside the
+        library where Python's headers exist, :mod:`mm_casadi.fastcall`); ctypes otherwise.
+
+    Attributes
+    ----------
     p : numpy.ndarray
         The runtime parameter vector every call uses (read-only; see :meth:`with_parameters`).
     parameters : RuntimeParameters
@@ -79,7 +85,7 @@ class CompiledController:
         The library's description (dimensions, signals, units, policy).
     """
 
-    def __init__(self, controller, trajectory, library: codegen.Library, p=None):
+    def __init__(self, controller, trajectory, library: codegen.Library, p=None, extension: bool = True):
         self.controller, self.trajectory, self.library = controller, trajectory, library
         self.interface = interface = library.interface
         self.parameters = RuntimeParameters.from_dict(interface["parameters"])
@@ -94,9 +100,15 @@ class CompiledController:
                                       z_names=tuple(signals["z"]["names"]), u_names=tuple(signals["u"]["names"]))
         if p is None:
             p = self.parameters.defaults if controller is None else self._check_controller(controller)
-        self._p = self.parameters.check(p)
+        self._p = np.ascontiguousarray(self.parameters.check(p))
         self._p.flags.writeable = False
-        self._local = threading.local()  # per-thread buffers of the fast path
+        self._local = threading.local()  # per-thread buffers of the ctypes path
+        # the law through the METH_FASTCALL extension (not with torque limits, which Python applies)
+        self._law = fastcall.fast_law(library, self._p, self._torque_ctypes) \
+            if extension and self._limits is None else None
+        self._fast_torque = None if self._law is None else self._law.torque
+        if self._fast_torque is not None:
+            self.torque = self._fast_torque  # no Python frame in between: the call costs what the law costs
 
     # ------------------------------------------------------------------ construction
 
@@ -151,7 +163,8 @@ class CompiledController:
         ``Kp``, ``Kd`` (scalar or one per output), ``thresholds``, ``payload_position``.
         The result has no ``controller``: its law is the library's at the new ``p``.
         """
-        return CompiledController(None, self.trajectory, self.library, self.parameters.vector(self._p, **changes))
+        return CompiledController(None, self.trajectory, self.library, self.parameters.vector(self._p, **changes),
+                                  extension=self.uses_extension)
 
     @property
     def name(self) -> str:
@@ -239,13 +252,37 @@ class CompiledController:
             self._local.buffers = (packed, out, packed.ctypes.data, out.ctypes.data)
             return self._local.buffers
 
-    def torque(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
+    @property
+    def uses_extension(self) -> bool:
+        """Whether :meth:`torque` goes through the METH_FASTCALL extension (else ctypes)."""
+        return self._fast_torque is not None
+
+    def torque(self, q, z, yd, yd_dot, yd_ddot, out=None) -> np.ndarray:
         """``u`` (nz,) for one state, as :meth:`DecouplingController.torque`, with :attr:`p`.
 
-        The fast path packs 1-D inputs of the right lengths into a per-thread buffer for one C
-        call, which checks finiteness and regularity itself; anything else, and any non-OK
-        status, goes through the fully validated path for a precise error.
+        Contiguous float64 vectors of the right lengths go straight to C through the
+        METH_FASTCALL extension (when built); anything else — lists, other dtypes, a status
+        that is not OK — through ctypes and the fully validated path, for a precise error.
+
+        Parameters
+        ----------
+        out : numpy.ndarray, optional
+            A writeable float64 array (nz,) to write ``u`` into (and return).
         """
+        fast = self._fast_torque
+        if fast is not None:
+            return fast(q, z, yd, yd_dot, yd_ddot, out)
+        return self._torque_ctypes(q, z, yd, yd_dot, yd_ddot, out)
+
+    def _torque_ctypes(self, q, z, yd, yd_dot, yd_ddot, out=None) -> np.ndarray:
+        """:meth:`torque` through ctypes: 1-D inputs of the right lengths are packed into a
+        per-thread buffer for one C call, which checks finiteness and regularity itself."""
+        if out is not None:
+            if not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.shape == (self.nz,)
+                    and out.flags.writeable):
+                raise ValueError(f"out must be a writeable float64 array of shape ({self.nz},)")
+            out[...] = self._torque_ctypes(q, z, yd, yd_dot, yd_ddot)
+            return out
         control = self._f["control_packed"]
         packed, out, packed_address, out_address = self._buffers()
         try:

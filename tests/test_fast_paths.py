@@ -117,3 +117,84 @@ def test_dop853_refuses_bad_options_and_stops_at_a_singularity(compiled, scenari
     assert adaptive.event.condition == rk4.event.condition == "platform"
     assert abs(adaptive.event.time - rk4.event.time) < 0.05
     assert np.all(np.abs(adaptive.det_Phi_m) * scenario.robot.params.b / 2 >= 0.02)
+
+
+# ------------------------------------------------------------------ the METH_FASTCALL extension
+
+def regular_states(rng, controller, n):
+    Q, Z = random_state(rng, controller.robot, n)
+    margins = controller.outputs.margins(Q)
+    keep = np.all([np.abs(margins[c]) > 2 * t for c, t in zip(controller.outputs.condition_names,
+                                                           controller.thresholds)], axis=0)
+    D = rng.normal(size=(3, int(keep.sum()), 5))
+    return Q[keep], Z[keep], D[0], D[1], D[2]
+
+
+def test_the_extension_computes_the_casadi_law(compiled, scenario, rng):
+    assert compiled.uses_extension, mm.fastcall_unavailable(compiled.library.path)
+    Q, Z, YD, YD_DOT, YD_DDOT = regular_states(rng, scenario.controller, 1500)
+    assert Q.shape[0] >= 1000
+    want = np.asarray(scenario.controller.law.map(Q.shape[0])(Q.T, Z.T, YD.T, YD_DOT.T, YD_DDOT.T)).T
+    got = np.array([compiled.torque(*(a[i] for a in (Q, Z, YD, YD_DOT, YD_DDOT))) for i in range(Q.shape[0])])
+    assert np.abs(got - want).max() / np.abs(want).max() < 1e-10  # measured ~1e-15
+    out = np.empty(5)
+    assert compiled.torque(Q[0], Z[0], YD[0], YD_DOT[0], YD_DDOT[0], out=out) is out
+    np.testing.assert_array_equal(out, got[0])
+    # other arguments take the ctypes path (lists, big-endian, strided views) and give the same u
+    strided = np.repeat(Q[:1], 2, axis=0).T.copy().T[0]  # a column view of a Fortran array: not contiguous
+    for args in ((list(Q[0]), Z[0], YD[0], YD_DOT[0], YD_DDOT[0]), (Q[0].astype(">f8"),) +
+                 tuple(a[0] for a in (Z, YD, YD_DOT, YD_DDOT)), (strided, Z[0], YD[0], YD_DOT[0], YD_DDOT[0])):
+        np.testing.assert_allclose(compiled.torque(*args), got[0], rtol=1e-12)
+    fresh = compiled.with_parameters(Kp=4.0)
+    slow = mm.CompiledController(None, None, compiled.library, fresh.p, extension=False)
+    assert fresh.uses_extension and not slow.uses_extension
+    np.testing.assert_array_equal(fresh.torque(Q[1], Z[1], YD[1], YD_DOT[1], YD_DDOT[1]),
+                                  slow.torque(Q[1], Z[1], YD[1], YD_DOT[1], YD_DDOT[1]))
+
+
+def test_the_extension_refuses_what_the_ctypes_path_refuses(compiled, scenario):
+    yd = [np.ascontiguousarray(a) for a in scenario.trajectory(0.3)]
+    singular = scenario.q0.copy()
+    singular[7] = 0.0
+    with pytest.raises(mm.SingularConfigurationError, match="arm"):
+        compiled.torque(singular, scenario.z0, *yd)
+    with pytest.raises(ValueError, match="q"):
+        compiled.torque(np.full(8, np.nan), scenario.z0, *yd)
+    with pytest.raises(ValueError, match="q"):
+        compiled.torque(scenario.q0[:7], scenario.z0, *yd)
+    for out in (np.empty(5, np.float32), np.empty(4), np.empty(5)[::-1].copy()[:4]):
+        with pytest.raises(ValueError, match="out"):
+            compiled.torque(scenario.q0, scenario.z0, *yd, out=out)
+    frozen = np.empty(5)
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match="out"):
+        compiled.torque(scenario.q0, scenario.z0, *yd, out=frozen)
+
+
+def test_closing_a_controller_unloads_its_library_despite_the_extension(compiled, scenario, tmp_path):
+    import shutil
+    copy = tmp_path / "copy"
+    shutil.copytree(compiled.library.path, copy)  # another file: its own dlopen handle
+    cc = mm.CompiledController.from_build(copy)
+    yd = [np.ascontiguousarray(a) for a in scenario.trajectory(0.3)]
+    assert cc.uses_extension
+    np.testing.assert_array_equal(cc.torque(scenario.q0, scenario.z0, *yd),
+                                  compiled.torque(scenario.q0, scenario.z0, *yd))
+    mapped = lambda: str(copy) in open("/proc/self/maps").read()  # noqa: E731
+    assert mapped()
+    cc.close()
+    assert not mapped()
+    with pytest.raises(mm.LibraryError, match="closed"):
+        cc.torque(scenario.q0, scenario.z0, *yd)
+
+
+def test_without_python_headers_the_controller_uses_ctypes(compiled, scenario, monkeypatch, tmp_path):
+    import sysconfig
+    paths = dict(sysconfig.get_paths(), include=str(tmp_path / "no_headers"))
+    monkeypatch.setattr(sysconfig, "get_paths", lambda *a, **k: paths)
+    assert "no Python headers" in mm.fastcall_unavailable(tmp_path)
+    cc = mm.CompiledController(scenario.controller, scenario.trajectory, compiled.library)
+    assert not cc.uses_extension
+    yd = [np.ascontiguousarray(a) for a in scenario.trajectory(0.3)]
+    np.testing.assert_allclose(cc.torque(scenario.q0, scenario.z0, *yd),
+                               np.asarray(scenario.controller.law(scenario.q0, scenario.z0, *yd)).ravel(), rtol=1e-12)
