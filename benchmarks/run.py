@@ -55,19 +55,21 @@ from string import Template
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # pinocchio_peer beside this file
 
 TARGETS = {
-    "torque_speedup": 50.0,          # CompiledController.torque vs Function-from-Python, ×
-    "batch_evals_per_s": 5e6,        # torque_batch, one core
-    "instructions_per_law": 1500.0,  # callgrind, plain-C law loop
+    "torque_call_ns": 300.0,         # one CompiledController.torque call from Python, ns
+    "batch_evals_per_s": 20e6,       # torque_batch, one core
+    "batch_threads_speedup": 1.8,    # torque_batch on two threads over one, ×
+    "instructions_per_law": 1000.0,  # callgrind, generated law + libm, plain-C loop
     "compiled_realtime_factor": 1000.0,
     "adaptive_vs_cvodes_vm": 10.0,   # compiled DOP853 vs one CasADi CVODES call (VM), error 1e-8, ×
     "adaptive_vs_lsoda_c": 8.0,      # ... vs LSODA with the compiled right-hand side, ×
     "dets_configs_per_s": 20e6,            # cc.margins_batch(Q, sigma_min=False), one core
-    "dets_vs_numpy_closed_form": 1.0,      # ... and at least as fast as NumPy's closed form, ×
-    "sigma_min_speedup_vs_numpy_svd": 2.0,  # cc.margins_batch(Q) vs np.linalg.svd on the same Φ, ×
+    "dets_vs_numpy_closed_form": 2.0,      # ... and twice as fast as NumPy's closed form, ×
+    "sigma_min_speedup_vs_numpy_svd": 5.0,  # cc.margins_batch(Q) vs np.linalg.svd on the same Φ, ×
     "linearity_max_ratio": 1.3,            # per-configuration time at N = 1e7 over N = 1e5
-    "threads_speedup": 1.7,                # two threads over one, chunks on a ThreadPoolExecutor, ×
+    "threads_speedup": 1.8,                # two threads over one, chunks on a ThreadPoolExecutor, ×
     "dets_agreement": 1e-12,               # |compiled − closed form|, both determinants
 }
 
@@ -309,7 +311,17 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
     n_py = cfg["n_py"]
     rows["A1"] = {"label": "CasADi Function from Python (`controller.law`, numpy args) [baseline]",
                   **measure(cycler(law), n_py, cfg["repeat"])}
-    rows["A2"] = {"label": "`CompiledController.torque`", **measure(cycler(cc.torque), cfg["n_ctypes"], cfg["repeat"])}
+    via = "METH_FASTCALL extension" if cc.uses_extension else "ctypes: no extension here"
+    rows["A2"] = {"label": f"`CompiledController.torque` ({via})",
+                  **measure(cycler(cc.torque), cfg["n_ctypes"], cfg["repeat"])}
+    u_out = np.empty(cc.nz)
+    ctx["torque_out"] = {"label": "`cc.torque(..., out=u)` (no new array)",
+                         **measure(cycler(lambda *a: cc.torque(*a, out=u_out)), cfg["n_ctypes"], cfg["repeat"])}
+    slow = mmc.CompiledController(None, None, cc.library, cc.p, extension=False)
+    ctx["torque_ctypes"] = {"label": "`cc.torque` through ctypes (`extension=False`, the fallback)",
+                            **measure(cycler(slow.torque), cfg["n_ctypes"], cfg["repeat"])}
+    out["parity_max_abs_diff_ctypes_vs_law"] = float(np.abs(np.array([slow.torque(*a) for a in samples])
+                                                            - U_law).max())
 
     # A3: torque_batch, N rows, one C call; per row. Pinned to one CPU (the C loop is single-threaded).
     N = cfg["batch_rows"]
@@ -331,13 +343,32 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
         ptrs = [mmc._ptr(a) for a in (Q, Z, YD, YD_DOT, YD_DDOT, cc.p)]
         sp = Sb.ctypes.data_as(ctypes.POINTER(ctypes.c_int))
         raw = measure(lambda: f(N, *ptrs, 0, mmc._ptr(Ub), mmc._ptr(Mb), sp), 1, cfg["repeat_batch"])
+        mapped = law.map(N)
+        args_T = [np.ascontiguousarray(a.T) for a in (Q, Z, YD, YD_DOT, YD_DDOT)]
+        out["parity_max_abs_diff_map_vs_batch"] = float(np.abs(np.asarray(mapped(*args_T)).T - U).max())
+        m_map = measure(lambda: np.asarray(mapped(*args_T)), 1, cfg["repeat_map"])
     finally:
         if old_affinity:
             os.sched_setaffinity(0, old_affinity)
+    from concurrent.futures import ThreadPoolExecutor
+    mapped2 = law.map(N, "thread", 2)
+    m_map2 = measure(lambda: np.asarray(mapped2(*args_T)), 1, cfg["repeat_map"])
+    halves = [tuple(a[k * (N // 2):(k + 1) * (N // 2)] for a in (Q, Z, YD, YD_DOT, YD_DDOT))
+              for k in range(2)]
+    with ThreadPoolExecutor(2) as pool:
+        m2 = measure(lambda: list(pool.map(lambda h: cc.torque_batch(*h), halves)), 1, cfg["repeat_batch"])
     per_row = lambda d: {**d, "best_s": d["best_s"] / N, "median_s": d["median_s"] / N,  # noqa: E731
                          "all_s": [x / N for x in d["all_s"]], "rows": N}
+    rows["A3a"] = {"label": f"CasADi `law.map(N)` (VM), per row (N = {N:,}, one core) [batch baseline]",
+                   **per_row(m_map), "pinned_cpu": pinned}
+    rows["A3b"] = {"label": "CasADi `law.map(N, 'thread', 2)`, per row", **per_row(m_map2), "threads": 2}
     rows["A3"] = {"label": f"`torque_batch`, per row (N = {N:,}, one core)", **per_row(m), "pinned_cpu": pinned}
+    rows["A3d"] = {"label": "`torque_batch`, two halves on two threads (ctypes drops the GIL), per row",
+                   **per_row(m2), "threads": 2}
     ctx["A3_raw"] = {"label": "`law_batch` raw ctypes call (no validation), per row", **per_row(raw)}
+    for key in ("A3a", "A3b", "A3", "A3d"):
+        rows[key]["speedup_vs_map"] = rows["A3a"]["best_s"] / rows[key]["best_s"]
+    out["batch_threads_speedup"] = rows["A3"]["best_s"] / rows["A3d"]["best_s"]
 
     # A4: plain C.
     if example is not None:
@@ -359,6 +390,37 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
     ctx["controller_torque"] = {"label": "`DecouplingController.torque` (law_with_gains + checks)",
                                 **measure(cycler(s.controller.torque), cfg["n_py"] // 2, cfg["repeat"])}
 
+    # The field's fastest rigid-body library as a peer, on the same states (optional `pin`).
+    import pinocchio_peer
+    pin, why = pinocchio_peer.load()
+    out["pinocchio"] = {"available": pin is not None, "note": why}
+    if pin is not None:
+        model = pinocchio_peer.paper_tree(pin, s.robot.params)
+        data = model.createData()
+        G = s.robot.dynamics.G
+        states = [(np.ascontiguousarray(a[0]), np.ascontiguousarray(np.asarray(G(a[0]) @ a[1]).ravel()))
+                  for a in samples]  # (q, q_dot = G(q) z) of the paper's run
+        accel = np.zeros(model.nv)
+        M_pin = pin.crba(model, data, states[0][0])
+        M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
+        out["pinocchio"].update(version=pin.__version__, nv=model.nv, mass_matrix_vs_model_max_abs_diff=float(
+            np.abs(M_pin - np.asarray(s.robot.dynamics.M(states[0][0]))).max()))
+
+        def pin_cycler(fn):
+            it = [0]
+            def call():
+                it[0] = (it[0] + 1) % K
+                q_k, v_k = states[it[0]]
+                return fn(q_k, v_k)
+            return call
+        ctx["pin_rnea"] = {"label": f"Pinocchio {pin.__version__} `pin.rnea` from Python, the same 8-DoF tree "
+                           "(unconstrained inverse dynamics only)",
+                           **measure(pin_cycler(lambda q_k, v_k: pin.rnea(model, data, q_k, v_k, accel)),
+                                     cfg["n_ctypes"], cfg["repeat"])}
+        ctx["pin_crba"] = {"label": "Pinocchio `pin.crba` from Python (mass matrix)",
+                           **measure(pin_cycler(lambda q_k, v_k: pin.crba(model, data, q_k)), cfg["n_ctypes"],
+                                     cfg["repeat"])}
+
     base = rows["A1"]["best_s"]
     for d in list(rows.values()) + list(ctx.values()):
         d["evals_per_s"] = 1.0 / d["best_s"]
@@ -377,6 +439,14 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
                                                         *cfg["callgrind_n"], work)
         separate = build_example(str(example_sources(example)), work / "c_out_separate", SEPARATE_CFLAGS)
         out["callgrind"] = callgrind_per_law(separate, *cfg["callgrind_n"], work)
+        # the same without CasADi's guarded reads `arg[i]? arg[i][k] : 0` in the generated code (the API
+        # never passes NULL): what the law costs on its own once every sin/cos pair merges into sincos
+        unguarded = work / "gen_unguarded"
+        shutil.copytree(example_sources(example), unguarded, dirs_exist_ok=True)
+        model_c = unguarded / f"{cc.name}.c"
+        model_c.write_text(_GUARDED_READ.sub(r"arg[\1][\2]", model_c.read_text()))
+        out["callgrind_unguarded"] = callgrind_per_law(
+            build_example(str(unguarded), work / "c_out_unguarded", SEPARATE_CFLAGS), *cfg["callgrind_n"], work)
     else:
         out["callgrind"] = out["callgrind_shipped"] = None
     out["law_ops"] = law_op_census(s.controller.law)
@@ -1066,15 +1136,27 @@ def targets(res: dict) -> list:
                     "pass": None if ok is None else bool(ok), "note": note})
 
     if "A2" in rows:
-        v = rows["A2"]["speedup_vs_baseline"]
-        add("torque ≥ 50× faster than Function-from-Python", v, TARGETS["torque_speedup"], v >= TARGETS["torque_speedup"])
+        v = rows["A2"]["best_s"] * 1e9
+        pin = (A.get("context") or {}).get("pin_rnea")
+        note = (f"{rows['A2']['speedup_vs_baseline']:.3g}× the CasADi Function; ctypes path "
+                f"{fmt_time(A['context']['torque_ctypes']['best_s'])}")
+        note += f"; plain-C law {fmt_time(rows['A4']['best_s'])}" if "A4" in rows else ""
+        note += f"; `pin.rnea` from Python {fmt_time(pin['best_s'])}" if pin else "; Pinocchio not installed"
+        add("one `cc.torque` call ≤ 300 ns (a whole law from Python cheaper than one `pin.rnea`)", v,
+            TARGETS["torque_call_ns"], v <= TARGETS["torque_call_ns"], note)
     if "A3" in rows:
         v = rows["A3"]["evals_per_s"]
-        add("torque_batch ≥ 5 M evals/s on one core", v, TARGETS["batch_evals_per_s"], v >= TARGETS["batch_evals_per_s"])
+        add("torque_batch ≥ 20 M rows/s on one core", v, TARGETS["batch_evals_per_s"], v >= TARGETS["batch_evals_per_s"],
+            f"{rows['A3']['speedup_vs_map']:.3g}× CasADi's `law.map(N)`" + (
+                f"; the plain-C law alone {fmt_time(rows['A4']['best_s'])} per row = "
+                f"{1 / rows['A4']['best_s'] / 1e6:.3g} M/s: the floor of one law per row" if "A4" in rows else ""))
+        v = A["batch_threads_speedup"]
+        add("torque_batch on two threads ≥ 1.8× one", v, TARGETS["batch_threads_speedup"],
+            v >= TARGETS["batch_threads_speedup"], f"load average at the start {' '.join(res['machine']['loadavg_at_start'] or [])}")
     cg, shipped = A.get("callgrind"), A.get("callgrind_shipped")
     if A:
         v = None if cg is None else cg["instructions_law_function_plus_libm"]
-        add("≤ 1,500 instructions per law evaluation (callgrind)", v, TARGETS["instructions_per_law"],
+        add("≤ 1,000 instructions per law evaluation (callgrind)", v, TARGETS["instructions_per_law"],
             None if v is None else v <= TARGETS["instructions_per_law"],
             "valgrind not installed or C example not built" if v is None else
             f"generated `<name>_law` + libm; the whole checked API call `<name>_control` "
@@ -1091,12 +1173,12 @@ def targets(res: dict) -> list:
         add("compiled determinant margins ≥ 20 M configurations/s on one core", r["configs_per_s"],
             TARGETS["dets_configs_per_s"], r["configs_per_s"] >= TARGETS["dets_configs_per_s"],
             f"raw `dets_batch` call {C['context']['C2_raw']['configs_per_s'] / 1e6:.3g} M/s" + busy("C1-C2"))
-        add("compiled determinant margins at least as fast as the NumPy closed form", r["speedup_vs_baseline"],
+        add("compiled determinant margins ≥ 2× the NumPy closed form", r["speedup_vs_baseline"],
             TARGETS["dets_vs_numpy_closed_form"], r["speedup_vs_baseline"] >= TARGETS["dets_vs_numpy_closed_form"],
             f"raw call {C['context']['C2_raw']['speedup_vs_baseline']:.3g}×" + busy("C1-C2"))
     if "C3b" in crows:
         v = crows["C3b"]["speedup_vs_baseline"]
-        add("σ_min margins ≥ 2× faster than NumPy's batched SVD", v, TARGETS["sigma_min_speedup_vs_numpy_svd"],
+        add("σ_min margins ≥ 5× faster than NumPy's batched SVD", v, TARGETS["sigma_min_speedup_vs_numpy_svd"],
             v >= TARGETS["sigma_min_speedup_vs_numpy_svd"],
             f"C includes evaluating dets and Φ; max |Δσ_min| {C['checks']['sigma_min_c_vs_numpy']['max_abs_diff']:.1e}"
             + busy("C3"))
@@ -1108,7 +1190,7 @@ def targets(res: dict) -> list:
     if "threads_speedup" in C:
         v = C["threads_speedup"]
         sw = C.get("sweep_threads_speedup") or {}
-        add("two threads ≥ 1.7× one (dets chunks on a ThreadPoolExecutor)", v, TARGETS["threads_speedup"],
+        add("two threads ≥ 1.8× one (dets chunks on a ThreadPoolExecutor)", v, TARGETS["threads_speedup"],
             v >= TARGETS["threads_speedup"],
             "sweep_joint_space: " + ", ".join(f"{k} {x:.3g}×" for k, x in sw.items()) + busy("C5 threads")
             + busy("C5 sweep").replace("other processes", "during the sweeps, other processes"))
@@ -1184,11 +1266,15 @@ def markdown(res: dict) -> str:
     A = res.get("A")
     L += ["## A. One evaluation of the law", ""]
     if A:
-        L += ["| | measurement | best | median | evals/s | × baseline |", "|---|---|---:|---:|---:|---:|"]
+        L += ["Single calls against A1 (one call of the CasADi Function from Python); batches (A3*) per row "
+              "against CasADi's own batch, `law.map(N)` (A3a).", "",
+              "| | measurement | best | median | evals/s | × baseline |", "|---|---|---:|---:|---:|---:|"]
         for key, d in list(A["rows"].items()) + [(k, v) for k, v in A["context"].items()]:
             tag = key if key in A["rows"] else "ctx"
+            ratio = (f"{d['speedup_vs_map']:.3g}× map" if "speedup_vs_map" in d
+                     else f"{d['speedup_vs_baseline']:.3g}×")
             L.append(f"| {tag} | {d['label']} | {fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | "
-                     f"{fmt_num(d['evals_per_s'])} | {d['speedup_vs_baseline']:.3g}× |")
+                     f"{fmt_num(d['evals_per_s'])} | {ratio} |")
         cg, shipped = A.get("callgrind"), A.get("callgrind_shipped")
         L.append("")
         if cg:
@@ -1198,6 +1284,11 @@ def markdown(res: dict) -> str:
                      f"{cg['instructions_per_law']:,.0f} built without LTO (split below), "
                      f"{shipped['instructions_per_law']:,.0f} as shipped (`-flto`: law inlined into the "
                      f"checked API call, every sin/cos pair merged into sincos); startup removed")
+            free = A.get("callgrind_unguarded")
+            if free:
+                split = ", ".join(f"{g.split(' (')[0]} {v:,.0f}" for g, v in free["per_group"].items())
+                L[-1] += (f"; without CasADi's guarded reads (`arg[i]? arg[i][k] : 0` → `arg[i][k]`, no LTO): "
+                          f"law + libm **{free['instructions_law_function_plus_libm']:,.0f}** ({split})")
             parametric = A.get("callgrind_parametric")
             if parametric:
                 L[-1] += (f"; the parametric build (payload and link masses in `p`): "
@@ -1208,6 +1299,13 @@ def markdown(res: dict) -> str:
             L += [f"| `{fn}` | {v:,.0f} |" for fn, v in list(cg["per_function"].items())[:10]]
         else:
             L.append("A5 — instructions per law evaluation: not measured (valgrind missing or example not built)")
+        pin = A.get("pinocchio") or {}
+        L += ["", (f"Pinocchio {pin['version']} peer: the paper's robot as an {pin['nv']}-DoF tree (`benchmarks/"
+                   f"pinocchio_peer.py`), its CRBA mass matrix equal to the package's M(q) to "
+                   f"{pin['mass_matrix_vs_model_max_abs_diff']:.1e}; `rnea`/`crba` compute unconstrained inverse "
+                   "dynamics / the mass matrix only, the law does kinematics, Φ, Φ̇z, the reduced dynamics and "
+                   "the inverse of B* besides." if pin.get("available") else
+                   f"Pinocchio peer skipped: {pin.get('note')}")]
         ops = A["law_ops"]
         L += ["", f"Law SX operations after cse: {ops['total']} ("
               + ", ".join(f"{k} {v}" for k, v in ops["by_op"].items()) + ")",
@@ -1328,7 +1426,7 @@ def markdown(res: dict) -> str:
 
 def config(quick: bool) -> dict:
     if quick:
-        return dict(quick=True, repeat=3, n_py=500, n_ctypes=2000, batch_rows=100_000, repeat_batch=3,
+        return dict(quick=True, repeat=3, n_py=500, n_ctypes=2000, batch_rows=100_000, repeat_batch=3, repeat_map=2,
                     c_bench_n=200_000, repeat_c=2, callgrind_n=(5_000, 10_000), repeat_ivp=1,
                     b_targets=(1e-6, 1e-8), repeat_fast_b=3,
                     repeat_full_sim=1,
@@ -1337,7 +1435,7 @@ def config(quick: bool) -> dict:
                     c_thread_chunks=16, c_repeat_threads=3, c_sweep_grid=300, c_repeat_sweep_default=1,
                     c_repeat_sweep_compiled=2, c_harness_n=200_000, c_repeat_harness=1,
                     c_callgrind_n=(5_000, 10_000), c_attempts=2, c_max_other_cores=0.15)
-    return dict(quick=False, repeat=7, n_py=3000, n_ctypes=20000, batch_rows=100_000, repeat_batch=9,
+    return dict(quick=False, repeat=7, n_py=3000, n_ctypes=20000, batch_rows=100_000, repeat_batch=9, repeat_map=3,
                 c_bench_n=2_000_000, repeat_c=5, callgrind_n=(20_000, 40_000), repeat_ivp=3,
                 b_targets=(1e-6, 1e-8), repeat_fast_b=9, repeat_full_sim=5,
                 c_n=1_000_000, c_sigma_n=100_000, c_linear_n=(100_000, 1_000_000, 10_000_000),
