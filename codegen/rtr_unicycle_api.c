@@ -141,6 +141,23 @@ int rtr_unicycle_conditions_batch(long n, const double* X, double* margins) {
   return RTR_UNICYCLE_OK;
 }
 
+int rtr_unicycle_conditions_at_rest_batch(long n, const double* Q, double* margins) {
+  const casadi_real* arg[rtr_unicycle_conditions_SZ_ARG];
+  casadi_real* res[rtr_unicycle_conditions_SZ_RES];
+  casadi_int iw[rtr_unicycle_conditions_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_conditions_SZ_W + 1];
+  const double rest[RTR_UNICYCLE_NZ] = {0};
+  if (n < 0 || (n > 0 && (!Q || !margins))) return RTR_UNICYCLE_BAD_ARGUMENT;
+  arg[1] = rest;
+  for (long i = 0; i < n; ++i) {
+    arg[0] = Q + i * RTR_UNICYCLE_NQ;
+    res[0] = margins + i * RTR_UNICYCLE_NCOND;
+    if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
+    if (rtr_unicycle_conditions(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+  }
+  return RTR_UNICYCLE_OK;
+}
+
 int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_r) {
   const casadi_real* arg[rtr_unicycle_dets_SZ_ARG];
   casadi_real* res[rtr_unicycle_dets_SZ_RES];

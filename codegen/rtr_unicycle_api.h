@@ -92,6 +92,9 @@ long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const doub
 /* The regularity margins (NCOND) of n states X (n × NX), the law's first check. */
 int rtr_unicycle_conditions_batch(long n, const double* X, double* margins);
 
+/* The same margins of n configurations Q (n × NQ) at rest (z = 0): those of a workspace sweep. */
+int rtr_unicycle_conditions_at_rest_batch(long n, const double* Q, double* margins);
+
 /* det_Phi_m, det_Phi_r (n each) of n configurations, from the cheapest graph (rtr_unicycle_dets).
  * NONFINITE_INPUT at the first row with a NaN or Inf. */
 int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_r);

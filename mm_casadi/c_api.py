@@ -66,6 +66,7 @@ _SIGNATURES = {
     "control_packed": (ctypes.c_int, [ctypes.c_void_p] * 3),
     "law_batch": (ctypes.c_long, [ctypes.c_long] + [_dp] * 6 + [ctypes.c_long, _dp, _dp, _ip]),
     "conditions_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp]),
+    "conditions_at_rest_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp]),
     "dets_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp]),
     "margins_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp, _dp]),
     "outputs": (ctypes.c_int, [_dp, _dp]),

@@ -384,7 +384,7 @@ class CompiledController:
                 as_batch("Q", given, self.nq)  # raises, naming the row and column
             self._raise(status, (np.nan,) * self.ncond)
         conditions = np.empty((n, self.ncond))  # at rest, as OutputMap.margins
-        status = self._f["conditions_batch"](n, _ptr(np.hstack([Q, np.zeros((n, self.nz))])), _ptr(conditions))
+        status = self._f["conditions_at_rest_batch"](n, _ptr(Q), _ptr(conditions))
         if status != STATUS["OK"]:
             failed(status)
         named = {c: conditions[:, i] for i, c in enumerate(self.conditions)}
