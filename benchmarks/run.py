@@ -447,6 +447,9 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
         model_c.write_text(_GUARDED_READ.sub(r"arg[\1][\2]", model_c.read_text()))
         out["callgrind_unguarded"] = callgrind_per_law(
             build_example(str(unguarded), work / "c_out_unguarded", SEPARATE_CFLAGS), *cfg["callgrind_n"], work)
+        # and with this CPU's instruction set (AVX2/FMA: three-operand code, no register copies)
+        native = build_example(str(example_sources(example)), work / "c_out_native", SEPARATE_CFLAGS + " -march=native")
+        out["callgrind_native"] = callgrind_per_law(native, *cfg["callgrind_n"], work)
     else:
         out["callgrind"] = out["callgrind_shipped"] = None
     out["law_ops"] = law_op_census(s.controller.law)
@@ -1289,6 +1292,10 @@ def markdown(res: dict) -> str:
                 split = ", ".join(f"{g.split(' (')[0]} {v:,.0f}" for g, v in free["per_group"].items())
                 L[-1] += (f"; without CasADi's guarded reads (`arg[i]? arg[i][k] : 0` → `arg[i][k]`, no LTO): "
                           f"law + libm **{free['instructions_law_function_plus_libm']:,.0f}** ({split})")
+            native = A.get("callgrind_native")
+            if native:
+                L[-1] += (f"; with `-march=native` (AVX2/FMA here; not the shipped flags: a library must run on "
+                          f"other CPUs) law + libm **{native['instructions_law_function_plus_libm']:,.0f}**")
             parametric = A.get("callgrind_parametric")
             if parametric:
                 L[-1] += (f"; the parametric build (payload and link masses in `p`): "

@@ -79,6 +79,746 @@ static int law(const double* q, const double* z, const double* yd, const double*
   return rtr_unicycle_law(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
 }
 
+#if defined(__GNUC__) && defined(__x86_64__) && defined(__GLIBC__) && !defined(MM_NO_SIMD)
+#define MM_SIMD 1
+/* Four states per call (AVX2, chosen at run time). Only AVX2, no FMA: the arithmetic rounds as the
+ * scalar code does. sin and cos: libm's lane by lane (mm_v4_sin: bitwise the scalar results), or
+ * glibc's vector ones (mm_v4_vsin: libmvec, in libm's link script; within 4 ulp, ~5x cheaper). */
+#define MM_SIMD_TARGET __attribute__((target("avx2")))
+typedef double mm_v4 __attribute__((vector_size(32)));
+typedef long long mm_m4 __attribute__((vector_size(32)));
+extern mm_v4 _ZGVdN4v_sin(mm_v4);
+extern mm_v4 _ZGVdN4v_cos(mm_v4);
+MM_SIMD_TARGET static inline mm_v4 mm_v4_vsin(mm_v4 x) { return _ZGVdN4v_sin(x); }
+MM_SIMD_TARGET static inline mm_v4 mm_v4_vcos(mm_v4 x) { return _ZGVdN4v_cos(x); }
+#define MM_V4(c) ((mm_v4){(c), (c), (c), (c)})
+#define MM_LOAD(i, k) \
+  ((mm_v4){arg[i][k], arg[i][(k) + stride[i]], arg[i][(k) + 2 * stride[i]], arg[i][(k) + 3 * stride[i]]})
+#define MM_STORE(j, k, v) \
+  do { if (res[j]) { double* r_ = res[j] + (k); const long s_ = res_stride[j]; \
+       r_[0] = (v)[0]; r_[s_] = (v)[1]; r_[2 * s_] = (v)[2]; r_[3 * s_] = (v)[3]; } } while (0)
+MM_SIMD_TARGET static inline mm_v4 mm_v4_sin(mm_v4 x) { return (mm_v4){sin(x[0]), sin(x[1]), sin(x[2]), sin(x[3])}; }
+MM_SIMD_TARGET static inline mm_v4 mm_v4_cos(mm_v4 x) { return (mm_v4){cos(x[0]), cos(x[1]), cos(x[2]), cos(x[3])}; }
+MM_SIMD_TARGET static inline mm_v4 mm_v4_sq(mm_v4 x) { return x * x; }
+MM_SIMD_TARGET static inline mm_v4 mm_v4_sqrt(mm_v4 x) {
+  return (mm_v4){sqrt(x[0]), sqrt(x[1]), sqrt(x[2]), sqrt(x[3])};
+}
+MM_SIMD_TARGET static inline mm_v4 mm_v4_fabs(mm_v4 x) {
+  return (mm_v4)((mm_m4)x & ~(mm_m4)MM_V4(-0.0));
+}
+MM_SIMD_TARGET static inline mm_v4 mm_v4_sign(mm_v4 x) { /* as casadi_sign: -1, 0, 1, NaN */
+  return (mm_v4){x[0] < 0 ? -1 : x[0] > 0 ? 1 : x[0], x[1] < 0 ? -1 : x[1] > 0 ? 1 : x[1],
+                 x[2] < 0 ? -1 : x[2] > 0 ? 1 : x[2], x[3] < 0 ? -1 : x[3] > 0 ? 1 : x[3]};
+}
+static inline int mm_simd_available(void) { /* the CPU has AVX2 (a benign race: every thread finds the same) */
+  static int available = -1;
+  if (available < 0) available = __builtin_cpu_supports("avx2") ? 1 : 0;
+  return available;
+}
+#define SIMD_LAW 1
+#define SIMD_DETS 1
+MM_SIMD_TARGET static void simd_law(const double* const* arg, const long* stride, double* const* res, const long* res_stride) {
+  mm_v4 a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  mm_v4 a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  mm_v4 a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  mm_v4 a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  mm_v4 a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  mm_v4 a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  a00=MM_V4(2.0000000000000001e-01);
+  a01=MM_V4(5.);
+  a02=MM_LOAD(1, 0);
+  a03=(a01*a02);
+  a04=MM_V4(-5.);
+  a05=MM_LOAD(1, 1);
+  a06=(a04*a05);
+  a03=(a03+a06);
+  a06=mm_v4_sq(a03);
+  a07=(a00*a06);
+  a08=(-a07);
+  a08=(2.*a08);
+  a09=MM_V4(5.0000000000000000e-01);
+  a10=MM_V4(2.9999999999999999e-01);
+  a11=MM_V4(1.0000000000000001e-01);
+  a12=MM_LOAD(0, 7);
+  a13=mm_v4_cos(a12);
+  a14=(a11*a13);
+  a14=(a10+a14);
+  a15=MM_LOAD(0, 5);
+  a16=mm_v4_cos(a15);
+  a17=(a16*a06);
+  a18=MM_LOAD(1, 2);
+  a19=(a16*a18);
+  a20=(a18*a19);
+  a17=(a17+a20);
+  a20=(a03*a19);
+  a20=(2.*a20);
+  a17=(a17+a20);
+  a20=(a14*a17);
+  a15=mm_v4_sin(a15);
+  a21=(a15*a18);
+  a22=(a15*a03);
+  a22=(a21+a22);
+  a12=mm_v4_sin(a12);
+  a23=MM_LOAD(1, 4);
+  a24=(a12*a23);
+  a25=(a11*a24);
+  a26=(a22*a25);
+  a20=(a20-a26);
+  a26=(a13*a23);
+  a27=(a23*a26);
+  a27=(a11*a27);
+  a28=(a16*a27);
+  a29=(a25*a22);
+  a28=(a28-a29);
+  a20=(a20+a28);
+  a20=(a07+a20);
+  a20=(a09*a20);
+  a28=MM_V4(1.4999999999999999e-01);
+  a17=(a28*a17);
+  a07=(a07+a17);
+  a17=(a20+a07);
+  a08=(a08-a17);
+  a17=MM_LOAD(0, 2);
+  a29=mm_v4_sin(a17);
+  a30=(a00*a13);
+  a31=(a10+a30);
+  a32=(a31*a16);
+  a33=(a00+a32);
+  a17=mm_v4_cos(a17);
+  a34=(a33*a17);
+  a35=(a31*a15);
+  a36=(a35*a29);
+  a34=(a34-a36);
+  a36=(a04*a34);
+  a36=(a29+a36);
+  a37=MM_LOAD(4, 0);
+  a38=MM_LOAD(5, 5);
+  a39=(a33*a29);
+  a40=(a35*a17);
+  a39=(a39+a40);
+  a40=(a01*a39);
+  a40=(a17-a40);
+  a41=(a40*a02);
+  a39=(a04*a39);
+  a39=(a17-a39);
+  a42=(a39*a05);
+  a41=(a41+a42);
+  a42=(a17*a35);
+  a43=(a29*a32);
+  a43=(a42+a43);
+  a44=(a43*a18);
+  a41=(a41-a44);
+  a44=(a00*a12);
+  a45=(a15*a44);
+  a46=(a29*a45);
+  a47=(a16*a44);
+  a48=(a17*a47);
+  a46=(a46-a48);
+  a48=(a46*a23);
+  a41=(a41+a48);
+  a48=MM_LOAD(3, 0);
+  a41=(a41-a48);
+  a38=(a38*a41);
+  a37=(a37-a38);
+  a38=MM_LOAD(5, 0);
+  a41=MM_LOAD(0, 0);
+  a48=(a17*a33);
+  a49=(a29*a35);
+  a48=(a48-a49);
+  a41=(a41+a48);
+  a48=MM_LOAD(2, 0);
+  a41=(a41-a48);
+  a38=(a38*a41);
+  a37=(a37-a38);
+  a38=(a17*a03);
+  a41=(a45*a38);
+  a48=(a44*a19);
+  a50=(a00*a26);
+  a51=(a15*a50);
+  a48=(a48+a51);
+  a51=(a29*a48);
+  a41=(a41+a51);
+  a50=(a16*a50);
+  a51=(a44*a21);
+  a50=(a50-a51);
+  a51=(a17*a50);
+  a52=(a29*a03);
+  a53=(a47*a52);
+  a51=(a51-a53);
+  a41=(a41-a51);
+  a41=(a23*a41);
+  a51=(a33*a38);
+  a53=(a00*a24);
+  a54=(a16*a53);
+  a55=(a31*a21);
+  a54=(a54+a55);
+  a55=(a29*a54);
+  a51=(a51-a55);
+  a31=(a31*a19);
+  a56=(a15*a53);
+  a31=(a31-a56);
+  a56=(a17*a31);
+  a57=(a35*a52);
+  a56=(a56-a57);
+  a51=(a51+a56);
+  a57=(a01*a51);
+  a57=(a52+a57);
+  a57=(a02*a57);
+  a51=(a04*a51);
+  a51=(a52+a51);
+  a51=(a05*a51);
+  a57=(a57+a51);
+  a51=(a32*a38);
+  a51=(a51-a55);
+  a56=(a56+a51);
+  a56=(a18*a56);
+  a57=(a57+a56);
+  a41=(a41-a57);
+  a37=(a37-a41);
+  a41=MM_LOAD(4, 2);
+  a57=MM_LOAD(5, 7);
+  a56=(a35*a18);
+  a51=(a47*a23);
+  a56=(a56+a51);
+  a51=MM_LOAD(3, 2);
+  a56=(a56+a51);
+  a57=(a57*a56);
+  a41=(a41+a57);
+  a57=MM_LOAD(5, 2);
+  a56=MM_LOAD(2, 2);
+  a56=(a33-a56);
+  a57=(a57*a56);
+  a41=(a41-a57);
+  a57=(a18*a31);
+  a56=(a23*a50);
+  a57=(a57+a56);
+  a41=(a41+a57);
+  a57=(a45*a41);
+  a56=MM_LOAD(4, 3);
+  a51=MM_LOAD(5, 8);
+  a55=(a32*a18);
+  a58=(a45*a23);
+  a55=(a55-a58);
+  a58=MM_LOAD(3, 3);
+  a55=(a55-a58);
+  a51=(a51*a55);
+  a56=(a56-a51);
+  a51=MM_LOAD(5, 3);
+  a55=MM_LOAD(2, 3);
+  a55=(a35-a55);
+  a51=(a51*a55);
+  a56=(a56-a51);
+  a51=(a18*a54);
+  a55=(a23*a48);
+  a51=(a51+a55);
+  a56=(a56+a51);
+  a51=(a47*a56);
+  a57=(a57-a51);
+  a51=(a35*a45);
+  a55=(a32*a47);
+  a51=(a51+a55);
+  a57=(a57/a51);
+  a43=(a43*a57);
+  a55=(a32*a41);
+  a58=(a35*a56);
+  a55=(a55+a58);
+  a55=(a55/a51);
+  a46=(a46*a55);
+  a43=(a43-a46);
+  a37=(a37-a43);
+  a43=(a36*a37);
+  a46=MM_LOAD(4, 1);
+  a58=MM_LOAD(5, 6);
+  a34=(a01*a34);
+  a34=(a29+a34);
+  a59=(a34*a02);
+  a60=(a36*a05);
+  a59=(a59+a60);
+  a60=(a17*a32);
+  a60=(a60-a49);
+  a49=(a60*a18);
+  a59=(a59+a49);
+  a49=(a29*a47);
+  a61=(a17*a45);
+  a49=(a49+a61);
+  a61=(a49*a23);
+  a59=(a59-a61);
+  a61=MM_LOAD(3, 1);
+  a59=(a59-a61);
+  a58=(a58*a59);
+  a46=(a46-a58);
+  a58=MM_LOAD(5, 1);
+  a59=MM_LOAD(0, 1);
+  a61=(a29*a33);
+  a61=(a61+a42);
+  a59=(a59+a61);
+  a61=MM_LOAD(2, 1);
+  a59=(a59-a61);
+  a58=(a58*a59);
+  a46=(a46-a58);
+  a54=(a17*a54);
+  a33=(a33*a52);
+  a33=(a54+a33);
+  a31=(a29*a31);
+  a58=(a35*a38);
+  a59=(a31+a58);
+  a33=(a33+a59);
+  a59=(a01*a33);
+  a59=(a38-a59);
+  a59=(a02*a59);
+  a33=(a04*a33);
+  a33=(a38-a33);
+  a33=(a05*a33);
+  a59=(a59+a33);
+  a33=(a32*a52);
+  a33=(a33+a54);
+  a58=(a58+a31);
+  a33=(a33+a58);
+  a33=(a18*a33);
+  a59=(a59-a33);
+  a38=(a47*a38);
+  a29=(a29*a50);
+  a38=(a38+a29);
+  a17=(a17*a48);
+  a52=(a45*a52);
+  a17=(a17-a52);
+  a38=(a38+a17);
+  a38=(a23*a38);
+  a59=(a59-a38);
+  a46=(a46-a59);
+  a49=(a49*a55);
+  a60=(a60*a57);
+  a49=(a49-a60);
+  a46=(a46-a49);
+  a49=(a39*a46);
+  a43=(a43-a49);
+  a36=(a40*a36);
+  a39=(a39*a34);
+  a36=(a36-a39);
+  a43=(a43/a36);
+  a40=(a40*a46);
+  a34=(a34*a37);
+  a40=(a40-a34);
+  a40=(a40/a36);
+  a34=(a43+a40);
+  a37=(a01*a43);
+  a46=(a04*a40);
+  a37=(a37+a46);
+  a46=(a15*a37);
+  a39=(a15*a57);
+  a46=(a46-a39);
+  a39=(a14*a46);
+  a49=(a12*a55);
+  a49=(a11*a49);
+  a60=(a16*a49);
+  a39=(a39-a60);
+  a39=(a34-a39);
+  a39=(a09*a39);
+  a46=(a28*a46);
+  a46=(a34-a46);
+  a60=(a39+a46);
+  a59=(2.*a34);
+  a60=(a60+a59);
+  a59=(a00*a37);
+  a38=(a34-a59);
+  a60=(a60+a38);
+  a17=MM_V4(-2.0000000000000001e-01);
+  a52=(a17*a37);
+  a52=(a34-a52);
+  a60=(a60+a52);
+  a48=MM_V4(20.);
+  a48=(a48*a34);
+  a60=(a60+a48);
+  a08=(a08+a60);
+  a60=MM_V4(1.6999999999999999e-03);
+  a48=(a37-a57);
+  a34=(a13*a48);
+  a34=(a60*a34);
+  a34=(a13*a34);
+  a29=(a03*a02);
+  a50=(a03*a05);
+  a29=(a29+a50);
+  a29=(a29+a59);
+  a59=(a16*a37);
+  a57=(a16*a57);
+  a59=(a59-a57);
+  a57=(a14*a59);
+  a49=(a15*a49);
+  a57=(a57+a49);
+  a57=(a29+a57);
+  a49=(a11*a57);
+  a49=(a34+a49);
+  a57=(a09*a57);
+  a50=(a14*a57);
+  a50=(a16*a50);
+  a33=(a14*a39);
+  a33=(a15*a33);
+  a58=(a50-a33);
+  a49=(a49+a58);
+  a58=MM_V4(7.4999999999999997e-03);
+  a58=(a58*a48);
+  a49=(a49+a58);
+  a59=(a28*a59);
+  a59=(a29+a59);
+  a31=(a00*a59);
+  a49=(a49+a31);
+  a59=(a28*a59);
+  a59=(a16*a59);
+  a46=(a28*a46);
+  a46=(a15*a46);
+  a31=(a59-a46);
+  a49=(a49+a31);
+  a31=MM_V4(2.5000000000000001e-03);
+  a31=(a31*a48);
+  a49=(a49+a31);
+  a48=MM_V4(4.0000000000000002e-01);
+  a29=(a48*a29);
+  a49=(a49+a29);
+  a29=MM_V4(8.0000000000000004e-04);
+  a29=(a29*a37);
+  a49=(a49+a29);
+  a49=(a49+a29);
+  a38=(a00*a38);
+  a49=(a49-a38);
+  a49=(a49+a29);
+  a49=(a49+a29);
+  a17=(a17*a52);
+  a49=(a49-a17);
+  a10=(a10*a37);
+  a49=(a49+a10);
+  a49=(a49+a10);
+  a10=(a03+a18);
+  a37=(a13*a10);
+  a37=(a60*a37);
+  a17=(a37*a24);
+  a52=(a10*a24);
+  a52=(a60*a52);
+  a52=(a13*a52);
+  a17=(a17+a52);
+  a52=(a16*a03);
+  a52=(a52+a19);
+  a29=(a52*a25);
+  a38=(a03*a21);
+  a38=(2.*a38);
+  a54=(a18*a21);
+  a06=(a15*a06);
+  a54=(a54+a06);
+  a38=(a38+a54);
+  a54=(a14*a38);
+  a29=(a29+a54);
+  a54=(a25*a52);
+  a27=(a15*a27);
+  a54=(a54+a27);
+  a29=(a29+a54);
+  a54=(a11*a29);
+  a54=(a17+a54);
+  a27=(a00*a03);
+  a06=(a14*a52);
+  a61=(a15*a25);
+  a06=(a06-a61);
+  a06=(a27+a06);
+  a06=(a09*a06);
+  a61=(a14*a06);
+  a42=(a61*a21);
+  a62=(a06*a25);
+  a29=(a09*a29);
+  a63=(a14*a29);
+  a62=(a62+a63);
+  a63=(a16*a62);
+  a63=(a42+a63);
+  a02=(a02+a05);
+  a05=(a14*a22);
+  a64=(a16*a25);
+  a05=(a05+a64);
+  a05=(a02-a05);
+  a64=(a09*a05);
+  a65=(a14*a64);
+  a66=(a65*a19);
+  a67=(a64*a25);
+  a14=(a14*a20);
+  a67=(a67+a14);
+  a14=(a15*a67);
+  a14=(a66-a14);
+  a63=(a63+a14);
+  a54=(a54+a63);
+  a63=(a15*a61);
+  a14=(a16*a65);
+  a63=(a63+a14);
+  a14=(a63*a03);
+  a54=(a54+a14);
+  a05=(a11*a05);
+  a14=(a05*a03);
+  a54=(a54+a14);
+  a14=MM_V4(2.9999999999999999e-02);
+  a14=(a14*a38);
+  a54=(a54+a14);
+  a14=(a28*a52);
+  a27=(a27+a14);
+  a27=(a28*a27);
+  a14=(a27*a21);
+  a68=MM_V4(2.2499999999999999e-02);
+  a68=(a68*a38);
+  a38=(a16*a68);
+  a38=(a14+a38);
+  a69=(a28*a22);
+  a69=(a02-a69);
+  a70=(a28*a69);
+  a71=(a70*a19);
+  a28=(a28*a07);
+  a07=(a15*a28);
+  a07=(a71-a07);
+  a38=(a38+a07);
+  a54=(a54+a38);
+  a38=(a15*a27);
+  a07=(a16*a70);
+  a38=(a38+a07);
+  a07=(a38*a03);
+  a54=(a54+a07);
+  a00=(a00*a69);
+  a69=(a00*a03);
+  a54=(a54+a69);
+  a48=(a48*a02);
+  a02=(a48*a03);
+  a54=(a54+a02);
+  a49=(a49-a54);
+  a54=(a25*a64);
+  a02=(a15*a54);
+  a25=(a25*a06);
+  a69=(a16*a25);
+  a07=(a21*a61);
+  a69=(a69+a07);
+  a02=(a02-a69);
+  a69=(a19*a65);
+  a02=(a02-a69);
+  a21=(a21*a27);
+  a02=(a02-a21);
+  a19=(a19*a70);
+  a02=(a02-a19);
+  a63=(a03*a63);
+  a05=(a03*a05);
+  a63=(a63+a05);
+  a02=(a02-a63);
+  a38=(a03*a38);
+  a02=(a02-a38);
+  a00=(a03*a00);
+  a02=(a02-a00);
+  a48=(a03*a48);
+  a02=(a02-a48);
+  a49=(a49-a02);
+  a01=(a01*a49);
+  a01=(a08+a01);
+  a43=(2.*a43);
+  a01=(a01+a43);
+  a43=MM_V4(25.);
+  a01=(a01/a43);
+  MM_STORE(0, 0, a01);
+  a04=(a04*a49);
+  a08=(a08+a04);
+  a40=(2.*a40);
+  a08=(a08+a40);
+  a08=(a08/a43);
+  MM_STORE(0, 1, a08);
+  a34=(a34+a50);
+  a34=(a34-a33);
+  a34=(a34+a58);
+  a34=(a34+a59);
+  a34=(a34-a46);
+  a34=(a34+a31);
+  a31=(a65*a03);
+  a62=(a62+a31);
+  a62=(a16*a62);
+  a42=(a42+a62);
+  a17=(a17+a42);
+  a42=(a61*a03);
+  a42=(a42-a67);
+  a42=(a15*a42);
+  a66=(a66+a42);
+  a17=(a17+a66);
+  a66=(a70*a03);
+  a68=(a68+a66);
+  a68=(a16*a68);
+  a14=(a14+a68);
+  a17=(a17+a14);
+  a14=(a27*a03);
+  a14=(a14-a28);
+  a14=(a15*a14);
+  a71=(a71+a14);
+  a17=(a17+a71);
+  a34=(a34-a17);
+  a17=(a03*a65);
+  a25=(a25+a17);
+  a17=(a03*a70);
+  a25=(a25+a17);
+  a25=(a16*a25);
+  a17=(a18*a61);
+  a17=(a15*a17);
+  a65=(a18*a65);
+  a65=(a16*a65);
+  a17=(a17+a65);
+  a65=(a18*a27);
+  a65=(a15*a65);
+  a17=(a17+a65);
+  a25=(a25+a17);
+  a18=(a18*a70);
+  a18=(a16*a18);
+  a25=(a25+a18);
+  a61=(a03*a61);
+  a61=(a61-a54);
+  a03=(a03*a27);
+  a61=(a61+a03);
+  a61=(a15*a61);
+  a25=(a25+a61);
+  a34=(a34+a25);
+  MM_STORE(0, 2, a34);
+  a34=(a30*a32);
+  a34=(a34*a41);
+  a41=(a30*a35);
+  a41=(a41*a56);
+  a34=(a34+a41);
+  a47=(a47*a32);
+  a45=(a45*a35);
+  a47=(a47+a45);
+  a45=MM_LOAD(4, 4);
+  a35=MM_LOAD(5, 9);
+  a32=MM_LOAD(1, 3);
+  a30=(a30*a23);
+  a30=(a32+a30);
+  a41=MM_LOAD(3, 4);
+  a30=(a30-a41);
+  a35=(a35*a30);
+  a45=(a45-a35);
+  a35=MM_LOAD(5, 4);
+  a30=MM_LOAD(0, 6);
+  a30=(a30+a44);
+  a44=MM_LOAD(2, 4);
+  a30=(a30-a44);
+  a35=(a35*a30);
+  a45=(a45-a35);
+  a53=(a23*a53);
+  a45=(a45+a53);
+  a47=(a47*a45);
+  a34=(a34+a47);
+  a34=(a34/a51);
+  a47=(a13*a55);
+  a47=(a11*a47);
+  a47=(a34-a47);
+  a09=(a09*a47);
+  a09=(a09+a34);
+  a34=MM_V4(5.0000000000000003e-02);
+  a45=(a23*a24);
+  a53=(a34*a45);
+  a09=(a09-a53);
+  a53=MM_V4(1.4715000000000000e+01);
+  a09=(a09+a53);
+  MM_STORE(0, 3, a09);
+  a47=(a34*a47);
+  a47=(a13*a47);
+  a60=(a60*a55);
+  a47=(a47-a60);
+  a57=(a15*a57);
+  a39=(a16*a39);
+  a57=(a57+a39);
+  a57=(a11*a57);
+  a57=(a12*a57);
+  a47=(a47-a57);
+  a57=(a11*a26);
+  a32=(a32+a57);
+  a34=(a34*a32);
+  a24=(a34*a24);
+  a32=MM_V4(5.0000000000000010e-03);
+  a32=(a32*a45);
+  a32=(a13*a32);
+  a24=(a24+a32);
+  a32=(a15*a06);
+  a45=(a16*a64);
+  a32=(a32+a45);
+  a32=(a11*a32);
+  a26=(a32*a26);
+  a45=(a06*a52);
+  a15=(a15*a29);
+  a45=(a45-a15);
+  a15=(a64*a22);
+  a16=(a16*a20);
+  a15=(a15+a16);
+  a45=(a45-a15);
+  a45=(a11*a45);
+  a45=(a12*a45);
+  a26=(a26+a45);
+  a24=(a24+a26);
+  a47=(a47-a24);
+  a10=(a10*a37);
+  a10=(a12*a10);
+  a34=(a23*a34);
+  a34=(a12*a34);
+  a10=(a10+a34);
+  a23=(a23*a32);
+  a23=(a13*a23);
+  a10=(a10+a23);
+  a52=(a52*a06);
+  a22=(a22*a64);
+  a52=(a52-a22);
+  a11=(a11*a52);
+  a12=(a12*a11);
+  a10=(a10+a12);
+  a47=(a47+a10);
+  a10=MM_V4(4.9050000000000005e-01);
+  a10=(a10*a13);
+  a47=(a47+a10);
+  MM_STORE(0, 4, a47);
+  a47=MM_V4(-1.0000000000000001e-01);
+  a47=(a47*a36);
+  MM_STORE(1, 0, a47);
+  a47=(-a51);
+  a47=mm_v4_sign(a47);
+  a51=mm_v4_fabs(a51);
+  a51=mm_v4_sqrt(a51);
+  a47=(a47*a51);
+  MM_STORE(1, 1, a47);
+}
+
+MM_SIMD_TARGET static void simd_dets(const double* const* arg, const long* stride, double* const* res, const long* res_stride) {
+  mm_v4 a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=MM_V4(1.);
+  a01=MM_V4(5.);
+  a02=MM_V4(2.9999999999999999e-01);
+  a03=MM_V4(2.0000000000000001e-01);
+  a04=MM_LOAD(0, 7);
+  a05=mm_v4_vcos(a04);
+  a05=(a03*a05);
+  a02=(a02+a05);
+  a05=MM_LOAD(0, 5);
+  a06=mm_v4_vsin(a05);
+  a07=(a02*a06);
+  a08=(a01*a07);
+  a08=(a00-a08);
+  a09=MM_V4(-5.);
+  a05=mm_v4_vcos(a05);
+  a02=(a02*a05);
+  a10=(a03+a02);
+  a11=(a09*a10);
+  a08=(a08*a11);
+  a09=(a09*a07);
+  a00=(a00-a09);
+  a01=(a01*a10);
+  a00=(a00*a01);
+  a08=(a08-a00);
+  MM_STORE(0, 0, a08);
+  a04=mm_v4_vsin(a04);
+  a03=(a03*a04);
+  a06=(a06*a03);
+  a07=(a07*a06);
+  a05=(a05*a03);
+  a02=(a02*a05);
+  a07=(a07+a02);
+  a07=(-a07);
+  MM_STORE(1, 0, a07);
+}
+#else
+#define MM_SIMD 0
+#define SIMD_LAW 0
+#define SIMD_DETS 0
+#endif
+
 int rtr_unicycle_control(const double* q, const double* z, const double* yd, const double* yd_dot,
                    const double* yd_ddot, const double* p, double* u, double* margins) {
   double u_local[RTR_UNICYCLE_NZ], m[RTR_UNICYCLE_NCOND];
@@ -104,22 +844,53 @@ int rtr_unicycle_control_packed(const double* in, const double* p, double* out) 
                         out + RTR_UNICYCLE_NZ);
 }
 
+/* Row i of a law batch through the checked scalar call; U's row is NaN when not OK. */
+static int law_row(long i, const double* Q, const double* Z, const double* YD, const double* YD_DOT,
+                   const double* YD_DDOT, const double* P, long p_stride, double* U, double* margins) {
+  const long y = i * RTR_UNICYCLE_NY;
+  int status = rtr_unicycle_control(Q + i * RTR_UNICYCLE_NQ, Z + i * RTR_UNICYCLE_NZ, YD + y, YD_DOT + y, YD_DDOT + y,
+                              P + i * p_stride, U + i * RTR_UNICYCLE_NZ, margins ? margins + i * RTR_UNICYCLE_NCOND : NULL);
+  if (status != RTR_UNICYCLE_OK)
+    for (int k = 0; k < RTR_UNICYCLE_NZ; ++k) U[i * RTR_UNICYCLE_NZ + k] = NAN;
+  return status;
+}
+
 long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const double* YD,
                       const double* YD_DOT, const double* YD_DDOT, const double* P,
                       long p_stride, double* U, double* margins, int* status) {
-  long failed = 0;
+  long failed = 0, i = 0;
   if (n < 0 || p_stride < 0 || (n > 0 && (!Q || !Z || !YD || !YD_DOT || !YD_DDOT || !P || !U || !status)))
     return -RTR_UNICYCLE_BAD_ARGUMENT;
-  for (long i = 0; i < n; ++i) {
-    const long y = i * RTR_UNICYCLE_NY;
-    status[i] = rtr_unicycle_control(Q + i * RTR_UNICYCLE_NQ, Z + i * RTR_UNICYCLE_NZ, YD + y, YD_DOT + y, YD_DDOT + y,
-                               P + i * p_stride, U + i * RTR_UNICYCLE_NZ,
-                               margins ? margins + i * RTR_UNICYCLE_NCOND : NULL);
-    if (status[i] != RTR_UNICYCLE_OK) {
-      for (int k = 0; k < RTR_UNICYCLE_NZ; ++k) U[i * RTR_UNICYCLE_NZ + k] = NAN;
-      ++failed;
+#if MM_SIMD && SIMD_LAW
+  const int p_ok = p_stride > 0 || parameters_ok(P); /* one vector for all rows: checked once */
+  if (mm_simd_available())
+    for (; i + 4 <= n; i += 4) { /* four rows per call; a row that is not plainly OK is redone alone */
+      double u4[4 * RTR_UNICYCLE_NZ], m4[4 * RTR_UNICYCLE_NCOND];
+      const double* arg[6] = {Q + i * RTR_UNICYCLE_NQ, Z + i * RTR_UNICYCLE_NZ, YD + i * RTR_UNICYCLE_NY, YD_DOT + i * RTR_UNICYCLE_NY,
+                              YD_DDOT + i * RTR_UNICYCLE_NY, P + i * p_stride};
+      const long stride[6] = {RTR_UNICYCLE_NQ, RTR_UNICYCLE_NZ, RTR_UNICYCLE_NY, RTR_UNICYCLE_NY, RTR_UNICYCLE_NY, p_stride};
+      double* res[2] = {u4, m4};
+      const long res_stride[2] = {RTR_UNICYCLE_NZ, RTR_UNICYCLE_NCOND};
+      const int finite = all_finite(arg[0], 4 * RTR_UNICYCLE_NQ) && all_finite(arg[1], 4 * RTR_UNICYCLE_NZ)
+                         && all_finite(arg[2], 4 * RTR_UNICYCLE_NY) && all_finite(arg[3], 4 * RTR_UNICYCLE_NY)
+                         && all_finite(arg[4], 4 * RTR_UNICYCLE_NY);
+      simd_law(arg, stride, res, res_stride);
+      for (int r = 0; r < 4; ++r) {
+        const long k = i + r;
+        const double* p = P + k * p_stride;
+        if (finite && p_ok && (p_stride == 0 || parameters_ok(p)) && regular(m4 + r * RTR_UNICYCLE_NCOND, p) == RTR_UNICYCLE_OK
+            && all_finite(u4 + r * RTR_UNICYCLE_NZ, RTR_UNICYCLE_NZ)) {
+          memcpy(U + k * RTR_UNICYCLE_NZ, u4 + r * RTR_UNICYCLE_NZ, RTR_UNICYCLE_NZ * sizeof(double));
+          if (margins) memcpy(margins + k * RTR_UNICYCLE_NCOND, m4 + r * RTR_UNICYCLE_NCOND, RTR_UNICYCLE_NCOND * sizeof(double));
+          status[k] = RTR_UNICYCLE_OK;
+        } else if ((status[k] = law_row(k, Q, Z, YD, YD_DOT, YD_DDOT, P, p_stride, U, margins)) != RTR_UNICYCLE_OK) {
+          ++failed;
+        }
+      }
     }
-  }
+#endif
+  for (; i < n; ++i)
+    if ((status[i] = law_row(i, Q, Z, YD, YD_DOT, YD_DDOT, P, p_stride, U, margins)) != RTR_UNICYCLE_OK) ++failed;
   return failed;
 }
 
@@ -163,8 +934,18 @@ int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_
   casadi_real* res[rtr_unicycle_dets_SZ_RES];
   casadi_int iw[rtr_unicycle_dets_SZ_IW + 1];
   casadi_real w[rtr_unicycle_dets_SZ_W + 1];
+  long i = 0;
   if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return RTR_UNICYCLE_BAD_ARGUMENT;
-  for (long i = 0; i < n; ++i) {
+#if MM_SIMD && SIMD_DETS
+  if (mm_simd_available())
+    for (; i + 4 <= n && all_finite(Q + i * RTR_UNICYCLE_NQ, 4 * RTR_UNICYCLE_NQ); i += 4) {
+      const double* arg4[1] = {Q + i * RTR_UNICYCLE_NQ};
+      const long stride[1] = {RTR_UNICYCLE_NQ}, res_stride[2] = {1, 1};
+      double* res4[2] = {det_m + i, det_r + i};
+      simd_dets(arg4, stride, res4, res_stride);
+    }
+#endif
+  for (; i < n; ++i) { /* the rest, and from the first four rows with a NaN or Inf */
     arg[0] = Q + i * RTR_UNICYCLE_NQ;
     if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
     res[0] = det_m + i; res[1] = det_r + i;

@@ -18,7 +18,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from . import c_api
+from . import c_api, simd
 from .errors import LibraryError
 from .runtime import RuntimeParameters, runtime_functions
 
@@ -272,6 +272,10 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
     cg.generate(str(out) + os.sep)
     interface = _interface(controller, trajectory, parametric, parameters, functions)
     values = _template_values(interface)
+    # four states per call in the batches: the law bitwise as one call computes it; the
+    # determinants of sweeps with glibc's vector sin/cos (agreeing to a few ulp)
+    values["simd"] = simd.simd_section((out / f"{name}.c").read_text(),
+                                       {"law": (f"{name}_law", False), "dets": (f"{name}_dets", True)})
     (out / f"{name}_api.h").write_text(c_api.render(c_api.template("api.h.in"), values))
     (out / f"{name}_api.c").write_text(c_api.render(c_api.template("api.c.in"), values))
     (out / "CMakeLists.txt").write_text(c_api.render(c_api.template("CMakeLists.txt.in"), values))

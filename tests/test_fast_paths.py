@@ -198,3 +198,60 @@ def test_without_python_headers_the_controller_uses_ctypes(compiled, scenario, m
     yd = [np.ascontiguousarray(a) for a in scenario.trajectory(0.3)]
     np.testing.assert_allclose(cc.torque(scenario.q0, scenario.z0, *yd),
                                np.asarray(scenario.controller.law(scenario.q0, scenario.z0, *yd)).ravel(), rtol=1e-12)
+
+
+# ------------------------------------------------------------------ four states per call (AVX2 + libmvec)
+
+def test_batches_of_four_give_the_single_call_results_row_by_row(compiled, scenario, rng):
+    Q, Z, YD, YD_DOT, YD_DDOT = regular_states(rng, scenario.controller, 40)
+    Q, Z, YD, YD_DOT, YD_DDOT = (np.ascontiguousarray(a[:11]) for a in (Q, Z, YD, YD_DOT, YD_DDOT))
+    Q[1, 3], Q[5, 7] = np.nan, 0.0  # a NaN and a singular arm inside the first two groups of four
+    P = np.tile(compiled.p, (11, 1))
+    P[6, compiled.parameters.kp.start] = -1.0  # a bad gain in the second group
+    f = compiled.library.functions["law_batch"]
+    ptr = mm.compiled._ptr
+    U, M, status = np.empty((11, 5)), np.empty((11, compiled.ncond)), np.empty(11, dtype=np.intc)
+    failed = f(11, *(ptr(a) for a in (Q, Z, YD, YD_DOT, YD_DDOT, P)), P.shape[1], ptr(U), ptr(M),
+               status.ctypes.data_as(mm.c_api._ip))
+    single = mm.CompiledController(None, None, compiled.library, compiled.p, extension=False)
+    code = mm.c_api.STATUS
+    assert failed == 3
+    assert list(status[[1, 5, 6]]) == [code["NONFINITE_INPUT"], code["SINGULAR_PHI_R"], code["BAD_PARAMETER"]]
+    assert np.isnan(U[[1, 5, 6]]).all()
+    for i in set(range(11)) - {1, 5, 6}:
+        assert status[i] == 0
+        u = single.torque(Q[i], Z[i], YD[i], YD_DOT[i], YD_DDOT[i])
+        assert np.abs(U[i] - u).max() <= 1e-12 * np.abs(u).max()  # libmvec's sin/cos within a few ulp
+    want = np.asarray(scenario.controller.law.map(11)(Q.T, Z.T, YD.T, YD_DOT.T, YD_DDOT.T)).T
+    ok = status == 0
+    assert np.abs(U[ok] - want[ok]).max() / np.abs(want[ok]).max() < 1e-10
+
+
+def test_determinant_batches_of_four_against_the_closed_forms(compiled, scenario, rng):
+    p = scenario.robot.params
+    Q = rng.uniform(-np.pi, np.pi, (1003, 8))
+    Q[:, 6] = rng.uniform(0, 0.5, 1003)
+    d = compiled.margins_batch(Q, sigma_min=False)
+    reach = p.l2 + p.l3 * np.cos(Q[:, 7])
+    assert np.abs(d["det_Phi_m"] + (2 / p.b) * (reach * np.cos(Q[:, 5]) + p.a)).max() < 1e-13  # measured 4e-15
+    assert np.abs(d["det_Phi_r"] + p.l3 * np.sin(Q[:, 7]) * reach).max() < 1e-14
+    Q[9, 2] = np.inf  # inside the third group of four: the row is named
+    with pytest.raises(ValueError, match="row 9"):
+        compiled.margins_batch(Q, sigma_min=False)
+
+
+def test_the_vector_translation_refuses_what_it_does_not_know(scenario, tmp_path):
+    generated = mm.codegen.generate(scenario.controller, scenario.trajectory, tmp_path)
+    source = (tmp_path / "rtr_unicycle.c").read_text()
+    law = mm.simd.vector_function(source, "rtr_unicycle_law", "v_law")
+    assert law.count("MM_LOAD(") == source.split("casadi_f0(const")[1].split("\n}\n")[0].count(" : 0;")
+    assert "cos(" not in law.replace("mm_v4_cos(", "")  # every libm call is a vector helper
+    assert "mm_v4_vcos(" in mm.simd.vector_function(source, "rtr_unicycle_law", "v", libmvec=True)
+    fake = ("CASADI_SYMBOL_EXPORT int f(const casadi_real** arg, casadi_real** res) {\n  return casadi_f9(arg);\n}\n"
+            "static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {\n"
+            "  casadi_real a0;\n  a0=atan2(a0,a0);\n  return 0;\n}\n")
+    assert mm.simd.vector_function(fake, "f", "v") is None  # atan2: not translated, the batch stays scalar
+    assert mm.simd.vector_function(source, "no_such_function", "v") is None
+    section = mm.simd.simd_section(fake, {"law": ("f", False)})
+    assert "#define SIMD_LAW 0" in section and "static void simd_law" not in section
+    assert generated.name == "rtr_unicycle"
