@@ -282,6 +282,81 @@ def callgrind_per_law(example: Path, n1: int, n2: int, work: Path) -> dict:
 
 # --------------------------------------------------------------------------- section A
 
+_LAW_BATCH_HARNESS = Template(r"""/* law_batch_bench.c: n rows through ${name}_law_batch (LAW) or ${name}_dets_batch (DETS).
+ * usage: law_batch_bench law|dets N REPEAT; prints "ns_per_row <best>". */
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include "${name}_api.h"
+
+int main(int argc, char** argv) {
+  long n = atol(argv[2]);
+  int repeat = atoi(argv[3]), law = !strcmp(argv[1], "law");
+  double *Q = calloc(n * ${NAME}_NQ, 8), *Z = calloc(n * ${NAME}_NZ, 8), *Y = calloc(n * ${NAME}_NY, 8);
+  double *U = malloc(n * ${NAME}_NZ * 8), *dm = malloc(n * 8), *dr = malloc(n * 8), p[${NAME}_NP], best = 1e30;
+  int* status = malloc(n * sizeof(int));
+  ${name}_default_parameters(p);
+  for (long i = 0; i < n; ++i) { /* regular states of the paper's arm, varied so nothing is hoisted */
+    Q[i * ${NAME}_NQ + ${i1}] = 1.0 + 1e-6 * i; Q[i * ${NAME}_NQ + ${i1} + 1] = 0.2;
+    Q[i * ${NAME}_NQ + ${i1} + 2] = -1.2; Z[i * ${NAME}_NZ] = 0.3; Y[i * ${NAME}_NY] = 0.1;
+  }
+  for (int r = 0; r < repeat; ++r) {
+    struct timespec a, b;
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    if (law ? ${name}_law_batch(n, Q, Z, Y, Y, Y, p, 0, U, NULL, status) != 0 : ${name}_dets_batch(n, Q, dm, dr) != 0)
+      return 3;
+    clock_gettime(CLOCK_MONOTONIC, &b);
+    if ((b.tv_sec - a.tv_sec) + 1e-9 * (b.tv_nsec - a.tv_nsec) < best) best = (b.tv_sec - a.tv_sec) + 1e-9 * (b.tv_nsec - a.tv_nsec);
+  }
+  printf("ns_per_row %.3f\nchecksum %.17g\n", 1e9 * best / n, law ? U[0] + U[n * ${NAME}_NZ - 1] : dm[0] + dr[n - 1]);
+  return 0;
+}
+""")
+
+
+def batch_harness(name: str, src_dir: str, robot, cfg, work: Path) -> dict:
+    """``<name>_law_batch`` and ``<name>_dets_batch`` in plain C with c_build's shipped flags, four
+    states per call (AVX2) and with ``-DMM_NO_SIMD``: ns per row (pinned) and callgrind
+    instructions per row (difference of two N)."""
+    d = work / "batch_bench"
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "law_batch_bench.c").write_text(_LAW_BATCH_HARNESS.substitute(name=name, NAME=name.upper(),
+                                                                       i1=robot.n_platform))
+    flags = "-O3 -Wall -Werror -fno-math-errno -flto -fno-semantic-interposition".split()
+    src = Path(src_dir)
+    out = {"flags": " ".join(flags), "runs": {}}
+    for variant, extra in (("four per call", []), ("scalar (-DMM_NO_SIMD)", ["-DMM_NO_SIMD"])):
+        exe = d / ("bench_simd" if not extra else "bench_scalar")
+        res = run_cmd(["cc", *flags, *extra, f"-I{src}", "-o", exe, d / "law_batch_bench.c", src / f"{name}.c",
+                       src / f"{name}_api.c", "-lm"])
+        if res.returncode != 0:
+            raise RuntimeError(f"building {exe.name} failed:\n{res.stderr[-3000:]}")
+        for mode in ("law", "dets"):
+            n = cfg["batch_harness_n"]
+            with one_cpu():
+                ns = []
+                for _ in range(cfg["repeat_c"]):
+                    r = run_cmd([exe, mode, n, 3])
+                    m = re.search(r"ns_per_row\s+(\S+)", r.stdout)
+                    if r.returncode != 0 or not m:
+                        raise RuntimeError(f"{exe.name} {mode}: {r.stdout}{r.stderr}")
+                    ns.append(float(m.group(1)))
+            run = {"n": n, "best_s": min(ns) * 1e-9, "median_s": statistics.median(ns) * 1e-9}
+            if shutil.which("valgrind"):
+                counts = []
+                for nn in cfg["callgrind_n"]:
+                    r = run_cmd(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", exe, mode, nn, 1])
+                    m = re.search(r"Collected\s*:\s*(\d+)", r.stderr)
+                    if r.returncode != 0 or not m:
+                        raise RuntimeError(f"valgrind {exe.name}: {r.stderr[-2000:]}")
+                    counts.append(int(m.group(1)))
+                run["instructions_per_row"] = (counts[1] - counts[0]) / (cfg["callgrind_n"][1] - cfg["callgrind_n"][0])
+            out["runs"][f"{mode}, {variant}"] = run
+    return out
+
+
 def section_a(s, cc, example, cfg, work: Path) -> dict:
     import mm_casadi.compiled as mmc
     out: dict = {"rows": {}, "context": {}}
@@ -447,12 +522,14 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
         model_c.write_text(_GUARDED_READ.sub(r"arg[\1][\2]", model_c.read_text()))
         out["callgrind_unguarded"] = callgrind_per_law(
             build_example(str(unguarded), work / "c_out_unguarded", SEPARATE_CFLAGS), *cfg["callgrind_n"], work)
-        # and with this CPU's instruction set (AVX2/FMA: three-operand code, no register copies)
-        native = build_example(str(example_sources(example)), work / "c_out_native", SEPARATE_CFLAGS + " -march=native")
+        # and for AVX2/FMA CPUs (three-operand code, no register copies; valgrind runs no AVX-512)
+        native = build_example(str(example_sources(example)), work / "c_out_native", SEPARATE_CFLAGS + " -mavx2 -mfma")
         out["callgrind_native"] = callgrind_per_law(native, *cfg["callgrind_n"], work)
     else:
         out["callgrind"] = out["callgrind_shipped"] = None
     out["law_ops"] = law_op_census(s.controller.law)
+    if example is not None:
+        out["batch_harness"] = batch_harness(cc.name, example_sources(example), s.robot, cfg, work)
     return out
 
 
@@ -1162,8 +1239,12 @@ def targets(res: dict) -> list:
         add("≤ 1,000 instructions per law evaluation (callgrind)", v, TARGETS["instructions_per_law"],
             None if v is None else v <= TARGETS["instructions_per_law"],
             "valgrind not installed or C example not built" if v is None else
-            f"generated `<name>_law` + libm; the whole checked API call `<name>_control` "
-            f"(shipped LTO build, incl. the bench loop): {shipped['instructions_per_law']:,.0f}")
+            f"generated `<name>_law` + libm, one state per call; the whole checked API call `<name>_control` "
+            f"(shipped LTO build, incl. the bench loop): {shipped['instructions_per_law']:,.0f}" + (
+                f"; `law_batch`, four states per call, whole loop with its checks: "
+                f"{A['batch_harness']['runs']['law, four per call']['instructions_per_row']:,.0f} per state"
+                if (A.get("batch_harness") or {}).get("runs", {}).get("law, four per call", {}).get("instructions_per_row")
+                else ""))
     C = res.get("C") or {}
     crows = C.get("rows", {})
 
@@ -1294,7 +1375,7 @@ def markdown(res: dict) -> str:
                           f"law + libm **{free['instructions_law_function_plus_libm']:,.0f}** ({split})")
             native = A.get("callgrind_native")
             if native:
-                L[-1] += (f"; with `-march=native` (AVX2/FMA here; not the shipped flags: a library must run on "
+                L[-1] += (f"; with `-mavx2 -mfma` (not the shipped flags: a library must run on "
                           f"other CPUs) law + libm **{native['instructions_law_function_plus_libm']:,.0f}**")
             parametric = A.get("callgrind_parametric")
             if parametric:
@@ -1306,6 +1387,16 @@ def markdown(res: dict) -> str:
             L += [f"| `{fn}` | {v:,.0f} |" for fn, v in list(cg["per_function"].items())[:10]]
         else:
             L.append("A5 — instructions per law evaluation: not measured (valgrind missing or example not built)")
+        bh = A.get("batch_harness")
+        if bh:
+            L += ["", f"A6 — the batch loops in plain C (`{bh['flags']}`, pinned; callgrind, difference of two N): "
+                  "four states per call (AVX2, the law bitwise as one call computes it, the determinants with "
+                  "libmvec's sin/cos) and scalar.", "",
+                  "| loop | ns/row best | median | rows/s | instructions/row |", "|---|---:|---:|---:|---:|"]
+            for key, r in bh["runs"].items():
+                ipr = r.get("instructions_per_row")
+                L.append(f"| {key} | {r['best_s'] * 1e9:.3g} | {r['median_s'] * 1e9:.3g} | {fmt_num(1 / r['best_s'])} | "
+                         f"{'–' if ipr is None else f'{ipr:,.0f}'} |")
         pin = A.get("pinocchio") or {}
         L += ["", (f"Pinocchio {pin['version']} peer: the paper's robot as an {pin['nv']}-DoF tree (`benchmarks/"
                    f"pinocchio_peer.py`), its CRBA mass matrix equal to the package's M(q) to "
@@ -1434,7 +1525,7 @@ def markdown(res: dict) -> str:
 def config(quick: bool) -> dict:
     if quick:
         return dict(quick=True, repeat=3, n_py=500, n_ctypes=2000, batch_rows=100_000, repeat_batch=3, repeat_map=2,
-                    c_bench_n=200_000, repeat_c=2, callgrind_n=(5_000, 10_000), repeat_ivp=1,
+                    c_bench_n=200_000, repeat_c=2, batch_harness_n=100_000, callgrind_n=(5_000, 10_000), repeat_ivp=1,
                     b_targets=(1e-6, 1e-8), repeat_fast_b=3,
                     repeat_full_sim=1,
                     c_n=1_000_000, c_sigma_n=20_000, c_linear_n=(100_000, 1_000_000, 10_000_000),
@@ -1443,7 +1534,7 @@ def config(quick: bool) -> dict:
                     c_repeat_sweep_compiled=2, c_harness_n=200_000, c_repeat_harness=1,
                     c_callgrind_n=(5_000, 10_000), c_attempts=2, c_max_other_cores=0.15)
     return dict(quick=False, repeat=7, n_py=3000, n_ctypes=20000, batch_rows=100_000, repeat_batch=9, repeat_map=3,
-                c_bench_n=2_000_000, repeat_c=5, callgrind_n=(20_000, 40_000), repeat_ivp=3,
+                c_bench_n=2_000_000, repeat_c=5, batch_harness_n=1_000_000, callgrind_n=(20_000, 40_000), repeat_ivp=3,
                 b_targets=(1e-6, 1e-8), repeat_fast_b=9, repeat_full_sim=5,
                 c_n=1_000_000, c_sigma_n=100_000, c_linear_n=(100_000, 1_000_000, 10_000_000),
                 c_repeat=7, c_repeat_casadi=2, c_repeat_linear=(15, 7, 5), c_thread_n=2_000_000,
