@@ -1520,6 +1520,86 @@ def markdown(res: dict) -> str:
     return "\n".join(L) + "\n"
 
 
+# --------------------------------------------------------------------------- README table
+
+README_START, README_END = "<!-- benchmark table: start (benchmarks/run.py --readme) -->", "<!-- benchmark table: end -->"
+
+
+def readme_table(res: dict) -> str:
+    """The README's benchmark table, from a results dict (``results.json``)."""
+    mi, A, B, C = res["machine"], res.get("A") or {}, res.get("B") or {}, res.get("C") or {}
+    load = " ".join(mi["loadavg_at_start"] or [])
+    L = [f"Measured by `make bench` on {mi['cpu_model']} ({mi['cores_usable']} cores, shared: load average "
+         f"{load} at the start), {mi['date_utc'][:10]}, Python {mi['python']}, CasADi {mi['casadi']}, NumPy "
+         f"{mi['numpy']}, {(mi['compiler'] or 'cc').split(' (')[0]} {(mi['compiler'] or '').split()[-1]}; best of "
+         "rounds, ratios within the same run; `benchmarks/results.md` has medians and every row.", "",
+         "| measurement | time | × baseline |", "|---|---:|---:|"]
+    rows, ctx = A.get("rows", {}), A.get("context", {})
+    row = lambda label, t, ratio="": L.append(f"| {label} | {t} | {ratio} |")  # noqa: E731
+    if rows:
+        row("law, one call: CasADi `Function` from Python (baseline)", fmt_time(rows["A1"]["best_s"]), "1×")
+        row(f"law, one call: `cc.torque` ({'METH_FASTCALL extension' if 'extension' in rows['A2']['label'] else 'ctypes'})",
+            fmt_time(rows["A2"]["best_s"]), f"{rows['A2']['speedup_vs_baseline']:,.0f}×")
+        row("law, one call: `cc.torque` through ctypes (the fallback)", fmt_time(ctx["torque_ctypes"]["best_s"]),
+            f"{ctx['torque_ctypes']['speedup_vs_baseline']:.3g}×")
+        if "pin_rnea" in ctx:
+            row(f"peer: Pinocchio `pin.rnea` from Python (inverse dynamics alone, same 8-DoF tree)",
+                fmt_time(ctx["pin_rnea"]["best_s"]), "")
+        row("law, batch per row: CasADi `law.map(N)` (batch baseline)", fmt_time(rows["A3a"]["best_s"]), "1×")
+        for key, what in (("A3", "`torque_batch`, one core"), ("A3d", "`torque_batch`, two threads")):
+            row(f"law, batch per row: {what}", f"{fmt_time(rows[key]['best_s'])} ({fmt_num(1 / rows[key]['best_s'])}/s)",
+                f"{rows[key]['speedup_vs_map']:.3g}×")
+        bh = (A.get("batch_harness") or {}).get("runs", {})
+        for key, what in (("law, four per call", "four states per call (AVX2)"), ("law, scalar (-DMM_NO_SIMD)", "one per call")):
+            if key in bh:
+                row(f"law in a plain-C batch loop, {what}", f"{fmt_time(bh[key]['best_s'])} "
+                    f"({fmt_num(1 / bh[key]['best_s'])}/s), {bh[key].get('instructions_per_row', 0):,.0f} instructions", "")
+        cg, shipped = A.get("callgrind"), A.get("callgrind_shipped")
+        if cg:
+            row("instructions per single law evaluation: generated law + libm (callgrind, no LTO)",
+                f"{cg['instructions_law_function_plus_libm']:,.0f}", "")
+            row("instructions per checked call `rtr_unicycle_control` (shipped flags, LTO); parametric build",
+                f"{shipped['instructions_per_law']:,.0f}; {A['callgrind_parametric']['instructions_per_law']:,.0f}", "")
+    for target in (1e-8, 1e-6):
+        base = (B.get("rows") or {}).get(f"lsoda_vm@{target:g}")
+        keys = (("lsoda_vm", "SciPy LSODA, VM right-hand side (baseline)"), ("lsoda_c", "SciPy LSODA, compiled right-hand side"),
+                ("cvodes_bdf_vm", "one CasADi CVODES call (BDF), VM"), ("cvodes_bdf_jit", "one CVODES call (BDF), `jit`"),
+                ("rk4_c", "RK4 in C"), ("dop853_c", "DOP853 in C (`cc.simulate(method='dop853')`)"))
+        if target == 1e-6:
+            keys = keys[:1] + keys[2:3] + keys[-1:]
+        for key, what in keys:
+            d = (B.get("rows") or {}).get(f"{key}@{target:g}")
+            if d and base:
+                L.append(f"| 10 s closed loop at error ≤ {target:g}: {what}; {d['setting_kind']} {d['setting']:.3g}, "
+                         f"error {d['final_state_error']:.1e}, {d['rhs_evaluations']:,} RHS"
+                         + (f" + {d['jacobian_evaluations']} Jacobians" if d["jacobian_evaluations"] else "")
+                         + f" | {fmt_time(d['best_s'])} | {d['speedup_vs_baseline']:.3g}× |")
+    crows = C.get("rows", {})
+    if crows:
+        row("determinant margins per configuration: NumPy closed form (baseline), N = 1e6",
+            f"{crows['C1']['per_config_best_s'] * 1e9:.3g} ns", "1×")
+        row("determinant margins: `cc.margins_batch(Q, sigma_min=False)`, one core",
+            f"{crows['C2']['per_config_best_s'] * 1e9:.3g} ns ({fmt_num(crows['C2']['configs_per_s'])}/s)",
+            f"{crows['C2']['speedup_vs_baseline']:.3g}×")
+        row("σ_min(Φ): NumPy batched SVD (baseline) vs `cc.margins_batch(Q)` (C Jacobi)",
+            f"{crows['C3a']['per_config_best_s'] * 1e6:.3g} µs vs {crows['C3b']['per_config_best_s'] * 1e6:.3g} µs",
+            f"{crows['C3b']['speedup_vs_baseline']:.3g}×")
+        row("margins, two threads over one", "", f"{C['threads_speedup']:.3g}×")
+    L += ["", "Targets of issue 13 (`benchmarks/results.md` § Targets has the notes):", ""]
+    for t in res.get("targets", []):
+        verdict = "n/a" if t["pass"] is None else ("met" if t["pass"] else "**missed**")
+        L.append(f"- {t['target']}: {fmt_num(t['measured'])} — {verdict}")
+    return "\n".join(L) + "\n"
+
+
+def update_readme(results: Path, readme: Path) -> None:
+    """Replace the README's table between its markers by :func:`readme_table` of ``results``."""
+    text = readme.read_text()
+    start, end = text.index(README_START) + len(README_START), text.index(README_END)
+    table = readme_table(json.loads(results.read_text()))
+    readme.write_text(text[:start] + "\n" + table + text[end:])
+
+
 # --------------------------------------------------------------------------- main
 
 def config(quick: bool) -> dict:
@@ -1551,7 +1631,13 @@ def main(argv=None) -> int:
                    help="build the plain-C example from code generated now from the package (default) "
                         "or from the committed codegen/")
     p.add_argument("--sections", default="ABC", help="which sections to run (default ABC)")
+    p.add_argument("--readme", type=Path, nargs="?", const=ROOT / "README.md",
+                   help="run nothing: rewrite the table in README (between its markers) from --out")
     args = p.parse_args(argv)
+    if args.readme:
+        update_readme(args.out, args.readme)
+        print(f"updated {args.readme} from {args.out}")
+        return 0
     start = time.perf_counter()
     cfg = config(args.quick)
     res: dict = {"config": {k: v for k, v in cfg.items()}, "machine": machine_info(), "errors": {},

@@ -1288,18 +1288,23 @@ static int first_step(const double* p, double t, const double* y, const double* 
 
 /* One DOP853 step of h from (t, y) with K[0] = f(t, y): y_new, K[1..12] (K[12] = f(t + h, y_new))
  * and the error norm, scaled by atol + max(|y|, |y_new|) rtol. */
+/* Stage s: K[s] = f(t + c_s h, y + h sum_j a_sj K[j]). */
+static int dop853_stage(const double* p, double t, const double* y, double h, double K[16][RTR_UNICYCLE_NX], int s) {
+  double tmp[RTR_UNICYCLE_NX];
+  for (int i = 0; i < RTR_UNICYCLE_NX; ++i) {
+    double dy = 0;
+    for (int j = 0; j < s; ++j) dy += DOP_A[s][j] * K[j][i];
+    tmp[i] = y[i] + h * dy;
+  }
+  return closed_loop_rhs(p, t + DOP_C[s] * h, tmp, K[s]);
+}
+
 static int dop853_step(const double* p, double t, const double* y, double h, double rtol, double atol,
                        double K[16][RTR_UNICYCLE_NX], double* y_new, double* error_norm) {
-  double tmp[RTR_UNICYCLE_NX], e3 = 0, e5 = 0;
+  double e3 = 0, e5 = 0;
   int status, s, j, i;
-  for (s = 1; s < 12; ++s) {
-    for (i = 0; i < RTR_UNICYCLE_NX; ++i) {
-      double dy = 0;
-      for (j = 0; j < s; ++j) dy += DOP_A[s][j] * K[j][i];
-      tmp[i] = y[i] + h * dy;
-    }
-    if ((status = closed_loop_rhs(p, t + DOP_C[s] * h, tmp, K[s]))) return status;
-  }
+  for (s = 1; s < 12; ++s)
+    if ((status = dop853_stage(p, t, y, h, K, s))) return status;
   for (i = 0; i < RTR_UNICYCLE_NX; ++i) {
     double dy = 0;
     for (j = 0; j < 12; ++j) dy += DOP_B[j] * K[j][i];
@@ -1324,16 +1329,9 @@ static int dop853_step(const double* p, double t, const double* y, double h, dou
  * interpolant's coefficients F (7 × NX). */
 static int dop853_dense(const double* p, double t, const double* y, const double* y_new, double h,
                         double K[16][RTR_UNICYCLE_NX], double F[7][RTR_UNICYCLE_NX]) {
-  double tmp[RTR_UNICYCLE_NX];
   int status, s, j, i;
-  for (s = 13; s < 16; ++s) {
-    for (i = 0; i < RTR_UNICYCLE_NX; ++i) {
-      double dy = 0;
-      for (j = 0; j < s; ++j) dy += DOP_A[s][j] * K[j][i];
-      tmp[i] = y[i] + h * dy;
-    }
-    if ((status = closed_loop_rhs(p, t + DOP_C[s] * h, tmp, K[s]))) return status;
-  }
+  for (s = 13; s < 16; ++s)
+    if ((status = dop853_stage(p, t, y, h, K, s))) return status;
   for (i = 0; i < RTR_UNICYCLE_NX; ++i) {
     const double delta = y_new[i] - y[i];
     F[0][i] = delta;

@@ -6,6 +6,7 @@ import pytest
 import mm_casadi as mm
 from mm_casadi.simulate import closed_loop
 from conftest import random_state
+from test_codegen import regular_batch
 
 
 @pytest.fixture(scope="module")
@@ -121,18 +122,9 @@ def test_dop853_refuses_bad_options_and_stops_at_a_singularity(compiled, scenari
 
 # ------------------------------------------------------------------ the METH_FASTCALL extension
 
-def regular_states(rng, controller, n):
-    Q, Z = random_state(rng, controller.robot, n)
-    margins = controller.outputs.margins(Q)
-    keep = np.all([np.abs(margins[c]) > 2 * t for c, t in zip(controller.outputs.condition_names,
-                                                           controller.thresholds)], axis=0)
-    D = rng.normal(size=(3, int(keep.sum()), 5))
-    return Q[keep], Z[keep], D[0], D[1], D[2]
-
-
 def test_the_extension_computes_the_casadi_law(compiled, scenario, rng):
     assert compiled.uses_extension, mm.fastcall_unavailable(compiled.library.path)
-    Q, Z, YD, YD_DOT, YD_DDOT = regular_states(rng, scenario.controller, 1500)
+    Q, Z, YD, YD_DOT, YD_DDOT = regular_batch(rng, scenario.controller, 1500)
     assert Q.shape[0] >= 1000
     want = np.asarray(scenario.controller.law.map(Q.shape[0])(Q.T, Z.T, YD.T, YD_DOT.T, YD_DDOT.T)).T
     got = np.array([compiled.torque(*(a[i] for a in (Q, Z, YD, YD_DOT, YD_DDOT))) for i in range(Q.shape[0])])
@@ -203,7 +195,7 @@ def test_without_python_headers_the_controller_uses_ctypes(compiled, scenario, m
 # ------------------------------------------------------------------ four states per call (AVX2 + libmvec)
 
 def test_batches_of_four_give_the_single_call_results_row_by_row(compiled, scenario, rng):
-    Q, Z, YD, YD_DOT, YD_DDOT = regular_states(rng, scenario.controller, 40)
+    Q, Z, YD, YD_DOT, YD_DDOT = regular_batch(rng, scenario.controller, 40)
     Q, Z, YD, YD_DOT, YD_DDOT = (np.ascontiguousarray(a[:11]) for a in (Q, Z, YD, YD_DOT, YD_DDOT))
     Q[1, 3], Q[5, 7] = np.nan, 0.0  # a NaN and a singular arm inside the first two groups of four
     P = np.tile(compiled.p, (11, 1))
