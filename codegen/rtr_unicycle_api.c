@@ -116,6 +116,7 @@ static inline int mm_simd_available(void) { /* the CPU has AVX2 (a benign race: 
   return available;
 }
 #define SIMD_LAW 1
+#define SIMD_CONDITIONS 1
 #define SIMD_DETS 1
 MM_SIMD_TARGET static void simd_law(const double* const* arg, const long* stride, double* const* res, const long* res_stride) {
   mm_v4 a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -776,6 +777,51 @@ MM_SIMD_TARGET static void simd_law(const double* const* arg, const long* stride
   MM_STORE(1, 1, a47);
 }
 
+MM_SIMD_TARGET static void simd_conditions(const double* const* arg, const long* stride, double* const* res, const long* res_stride) {
+  mm_v4 a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  mm_v4 a12;
+  a00=MM_V4(-1.0000000000000001e-01);
+  a01=MM_V4(1.);
+  a02=MM_V4(5.);
+  a03=MM_V4(2.9999999999999999e-01);
+  a04=MM_V4(2.0000000000000001e-01);
+  a05=MM_LOAD(0, 7);
+  a06=mm_v4_cos(a05);
+  a06=(a04*a06);
+  a03=(a03+a06);
+  a06=MM_LOAD(0, 5);
+  a07=mm_v4_sin(a06);
+  a08=(a03*a07);
+  a09=(a02*a08);
+  a09=(a01-a09);
+  a10=MM_V4(-5.);
+  a06=mm_v4_cos(a06);
+  a03=(a03*a06);
+  a11=(a04+a03);
+  a12=(a10*a11);
+  a09=(a09*a12);
+  a10=(a10*a08);
+  a01=(a01-a10);
+  a02=(a02*a11);
+  a01=(a01*a02);
+  a09=(a09-a01);
+  a00=(a00*a09);
+  MM_STORE(0, 0, a00);
+  a05=mm_v4_sin(a05);
+  a04=(a04*a05);
+  a07=(a07*a04);
+  a08=(a08*a07);
+  a06=(a06*a04);
+  a03=(a03*a06);
+  a08=(a08+a03);
+  a03=(-a08);
+  a03=mm_v4_sign(a03);
+  a08=mm_v4_fabs(a08);
+  a08=mm_v4_sqrt(a08);
+  a03=(a03*a08);
+  MM_STORE(0, 1, a03);
+}
+
 MM_SIMD_TARGET static void simd_dets(const double* const* arg, const long* stride, double* const* res, const long* res_stride) {
   mm_v4 a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   a00=MM_V4(1.);
@@ -816,6 +862,7 @@ MM_SIMD_TARGET static void simd_dets(const double* const* arg, const long* strid
 #else
 #define MM_SIMD 0
 #define SIMD_LAW 0
+#define SIMD_CONDITIONS 0
 #define SIMD_DETS 0
 #endif
 
@@ -904,8 +951,18 @@ static int conditions(const double* x, double* m) {
 }
 
 int rtr_unicycle_conditions_batch(long n, const double* X, double* margins) {
+  long i = 0;
   if (n < 0 || (n > 0 && (!X || !margins))) return RTR_UNICYCLE_BAD_ARGUMENT;
-  for (long i = 0; i < n; ++i) {
+#if MM_SIMD && SIMD_CONDITIONS
+  if (mm_simd_available())
+    for (; i + 4 <= n && all_finite(X + i * RTR_UNICYCLE_NX, 4 * RTR_UNICYCLE_NX); i += 4) {
+      const double* arg4[2] = {X + i * RTR_UNICYCLE_NX, X + i * RTR_UNICYCLE_NX + RTR_UNICYCLE_NQ};
+      const long stride[2] = {RTR_UNICYCLE_NX, RTR_UNICYCLE_NX}, res_stride[1] = {RTR_UNICYCLE_NCOND};
+      double* res4[1] = {margins + i * RTR_UNICYCLE_NCOND};
+      simd_conditions(arg4, stride, res4, res_stride);
+    }
+#endif
+  for (; i < n; ++i) { /* the rest, and from the first four rows with a NaN or Inf */
     if (!all_finite(X + i * RTR_UNICYCLE_NX, RTR_UNICYCLE_NX)) return RTR_UNICYCLE_NONFINITE_INPUT;
     if (conditions(X + i * RTR_UNICYCLE_NX, margins + i * RTR_UNICYCLE_NCOND)) return RTR_UNICYCLE_EVAL_FAILED;
   }
@@ -918,9 +975,19 @@ int rtr_unicycle_conditions_at_rest_batch(long n, const double* Q, double* margi
   casadi_int iw[rtr_unicycle_conditions_SZ_IW + 1];
   casadi_real w[rtr_unicycle_conditions_SZ_W + 1];
   const double rest[RTR_UNICYCLE_NZ] = {0};
+  long i = 0;
   if (n < 0 || (n > 0 && (!Q || !margins))) return RTR_UNICYCLE_BAD_ARGUMENT;
+#if MM_SIMD && SIMD_CONDITIONS
+  if (mm_simd_available())
+    for (; i + 4 <= n && all_finite(Q + i * RTR_UNICYCLE_NQ, 4 * RTR_UNICYCLE_NQ); i += 4) {
+      const double* arg4[2] = {Q + i * RTR_UNICYCLE_NQ, rest};
+      const long stride[2] = {RTR_UNICYCLE_NQ, 0}, res_stride[1] = {RTR_UNICYCLE_NCOND};
+      double* res4[1] = {margins + i * RTR_UNICYCLE_NCOND};
+      simd_conditions(arg4, stride, res4, res_stride);
+    }
+#endif
   arg[1] = rest;
-  for (long i = 0; i < n; ++i) {
+  for (; i < n; ++i) { /* the rest, and from the first four rows with a NaN or Inf */
     arg[0] = Q + i * RTR_UNICYCLE_NQ;
     res[0] = margins + i * RTR_UNICYCLE_NCOND;
     if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;

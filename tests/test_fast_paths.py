@@ -247,3 +247,19 @@ def test_the_vector_translation_refuses_what_it_does_not_know(scenario, tmp_path
     section = mm.simd.simd_section(fake, {"law": ("f", False)})
     assert "#define SIMD_LAW 0" in section and "static void simd_law" not in section
     assert generated.name == "rtr_unicycle"
+
+
+def test_condition_batches_of_four_are_bitwise_the_single_rows(compiled, scenario, rng):
+    Q, Z = random_state(rng, scenario.robot, 11)
+    X = np.ascontiguousarray(np.c_[Q, Z])
+    M = compiled.conditions_batch(X)
+    for i in range(11):  # one row: the scalar code
+        np.testing.assert_array_equal(M[i], compiled.conditions_batch(X[i:i + 1])[0])
+    want = scenario.controller.outputs.functions["conditions"].map(11)(Q.T, Z.T)
+    assert np.abs(M - np.asarray(want).T).max() < 1e-12
+    at_rest = compiled.margins_batch(Q, sigma_min=False)
+    np.testing.assert_array_equal(np.c_[at_rest["platform"], at_rest["arm"]],
+                                  compiled.conditions_batch(np.c_[Q, np.zeros((11, 5))]))
+    X[6, 9] = np.nan
+    with pytest.raises(ValueError, match="row 6"):
+        compiled.conditions_batch(X)
