@@ -786,16 +786,16 @@ MM_SIMD_TARGET static void simd_conditions(const double* const* arg, const long*
   a03=MM_V4(2.9999999999999999e-01);
   a04=MM_V4(2.0000000000000001e-01);
   a05=MM_LOAD(0, 7);
-  a06=mm_v4_cos(a05);
+  a06=mm_v4_vcos(a05);
   a06=(a04*a06);
   a03=(a03+a06);
   a06=MM_LOAD(0, 5);
-  a07=mm_v4_sin(a06);
+  a07=mm_v4_vsin(a06);
   a08=(a03*a07);
   a09=(a02*a08);
   a09=(a01-a09);
   a10=MM_V4(-5.);
-  a06=mm_v4_cos(a06);
+  a06=mm_v4_vcos(a06);
   a03=(a03*a06);
   a11=(a04+a03);
   a12=(a10*a11);
@@ -807,7 +807,7 @@ MM_SIMD_TARGET static void simd_conditions(const double* const* arg, const long*
   a09=(a09-a01);
   a00=(a00*a09);
   MM_STORE(0, 0, a00);
-  a05=mm_v4_sin(a05);
+  a05=mm_v4_vsin(a05);
   a04=(a04*a05);
   a07=(a07*a04);
   a08=(a08*a07);

@@ -272,10 +272,10 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
     cg.generate(str(out) + os.sep)
     interface = _interface(controller, trajectory, parametric, parameters, functions)
     values = _template_values(interface)
-    # four states per call in the batches: the law and the regularity conditions bitwise as one
-    # call computes them; the determinants of sweeps with glibc's vector sin/cos (a few ulp)
+    # four states per call in the batches: the law bitwise as one call computes it; the margins of
+    # sweeps (conditions, determinants) with glibc's vector sin/cos (within a few ulp)
     values["simd"] = simd.simd_section((out / f"{name}.c").read_text(),
-                                       {"law": (f"{name}_law", False), "conditions": (f"{name}_conditions", False),
+                                       {"law": (f"{name}_law", False), "conditions": (f"{name}_conditions", True),
                                         "dets": (f"{name}_dets", True)})
     (out / f"{name}_api.h").write_text(c_api.render(c_api.template("api.h.in"), values))
     (out / f"{name}_api.c").write_text(c_api.render(c_api.template("api.c.in"), values))

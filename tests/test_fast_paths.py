@@ -249,12 +249,12 @@ def test_the_vector_translation_refuses_what_it_does_not_know(scenario, tmp_path
     assert generated.name == "rtr_unicycle"
 
 
-def test_condition_batches_of_four_are_bitwise_the_single_rows(compiled, scenario, rng):
+def test_condition_batches_of_four_agree_with_the_single_rows(compiled, scenario, rng):
     Q, Z = random_state(rng, scenario.robot, 11)
     X = np.ascontiguousarray(np.c_[Q, Z])
     M = compiled.conditions_batch(X)
-    for i in range(11):  # one row: the scalar code
-        np.testing.assert_array_equal(M[i], compiled.conditions_batch(X[i:i + 1])[0])
+    for i in range(11):  # one row: the scalar code with libm; four: libmvec's sin/cos (a few ulp)
+        np.testing.assert_allclose(M[i], compiled.conditions_batch(X[i:i + 1])[0], rtol=4e-15, atol=1e-15)
     want = scenario.controller.outputs.functions["conditions"].map(11)(Q.T, Z.T)
     assert np.abs(M - np.asarray(want).T).max() < 1e-12
     at_rest = compiled.margins_batch(Q, sigma_min=False)
