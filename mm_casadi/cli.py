@@ -1,20 +1,72 @@
-"""Command line: ``mm-casadi simulate | codegen | sweep`` (each on a scenario file, ``--scenario``)."""
+"""Command line: ``mm-casadi simulate | codegen | sweep | gallery`` (also ``python -m mm_casadi``),
+each on a scenario file (``--scenario``)."""
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser"]
+
+DESCRIPTION = "Input-output decoupling control of the paper's mobile manipulator (an RTR arm on a unicycle)."
+EPILOG = """\
+'mm-casadi COMMAND --help' describes a command's options. Exit status: 0 done, 2 bad options
+or a refused run (message on stderr), 3 a simulation stopped early by a singular configuration.
+"""
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{what} must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _positive(text: str) -> float:
+    return _number(text, "the value")
 
 
 def _gains(text: str):
-    """``"100"`` or ``"100,50,20,10,5"`` -> float or list of floats."""
-    values = [float(v) for v in text.split(",")]
+    """``"100"`` or ``"100,50,20,10,5"`` -> float or list of floats, each finite and > 0."""
+    values = [_number(v, "a gain") for v in text.split(",")]
     return values[0] if len(values) == 1 else values
+
+
+def _resolution(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"the resolution must be a whole number, got {text!r}") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"the resolution must be >= 2, got {value}")
+    return value
+
+
+def _output_directory(text: str) -> Path:
+    """``--out``: a directory that exists or can be created, and that can be written to.
+
+    Checked (and created) before any work starts, so a bad path costs no simulation.
+    """
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):  # the only reliable test, also as root
+            pass
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot write to directory {text!r}: "
+                                         f"{exc.strerror or exc}") from None
+    return path
 
 
 def _scenario(args, keys: dict, given: dict | None = None):
@@ -29,23 +81,37 @@ def _scenario(args, keys: dict, given: dict | None = None):
                          {k: option for k, (_, option) in given.items()})
 
 
+def _check_steps(args, run) -> None:
+    """The horizon must be a whole number of steps; the message names the options given, else
+    the scenario's keys."""
+    from .validation import as_steps
+
+    t_final, dt = run.scenario.t_final, run.options["dt"]
+    try:
+        as_steps(t_final, dt)
+    except ValueError:
+        horizon = "--t-final" if args.t_final is not None else "run.t_final"
+        step = "--dt" if args.dt is not None else "run.dt"
+        raise ValueError(f"{horizon} ({t_final:g} s) must be a whole multiple of {step} ({dt:g} s)") from None
+
+
 def _simulate(args) -> int:
     from . import plots
+    from .results import strict_json
 
-    if args.animate and not (np.isfinite(args.fps) and args.fps > 0):
-        raise ValueError(f"--fps must be a frame rate > 0, got {args.fps}")
     run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
                            "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
                            "method": ("run.method", "--method")},
                     {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
+    _check_steps(args, run)
     scenario, result = run.scenario, run.simulate()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = args.out
     result.to_csv(out / "trajectory.csv")
     run.write(out / "scenario.toml")
-    saved = [] if args.no_figures else plots.save_figures(run.figures(result), out)
-    summary = run.summary(result)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    saved = [] if args.no_figures else plots.save_figures(run.figures(result), out, args.dpi, args.format)
+    summary = strict_json({"t_final": scenario.t_final} | run.summary(result)
+                          | {"csv_columns": result.csv_header()})
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
     print(f"wrote {out}/trajectory.csv, scenario.toml, summary.json" + "".join(f", {p.name}" for p in saved))
     if args.animate:
         from .animation import animate
@@ -53,10 +119,14 @@ def _simulate(args) -> int:
         frames = animate(result, run.plant or scenario.robot, out / f"animation.{args.animate}", args.fps,
                          scenario.controller.outputs.labels)
         print(f"wrote {out}/animation.{args.animate} ({frames} frames at {args.fps:g} fps)")
-    print("final |e| per output [m]: " + ", ".join(f"{v:.2e}" for v in summary["final_abs_error"]))
-    print(f"max deviation from the closed form: {summary['max_deviation_from_closed_form']:.2e} m")
+    print("final |e| [m]: " + ", ".join(f"{name} {v:.2e}" for name, v in
+                                        zip(result.output_labels, np.abs(result.e[-1]))))
+    deviation = summary["max_deviation_from_closed_form"]
+    print("max deviation from the closed form: "
+          + ("not finite" if deviation is None else f"{deviation:.2e} m"))
     if not result.completed:
-        print(f"stopped early: {result.event.message}", file=sys.stderr)
+        print(f"stopped early at t = {result.t[-1]:.6g} s of {scenario.t_final:g} s: "
+              f"{result.event.message}", file=sys.stderr)
         return 3
     return 0
 
@@ -81,17 +151,14 @@ def _sweep(args) -> int:
     common = dict(policy=run.scenario.controller.policy, progress=args.progress)
     joint = sweep_joint_space(outputs, axes, **common)
     plane = sweep_platform_frame(outputs, *grid, **common) if grid else None
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = args.out
     np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **(plane.to_arrays("platform_") if plane else {}))
     drawn = {"theta1", "theta3"} <= set(axes)  # the heat maps are drawn over the paper's joints
-    if drawn:
-        plots.save_figures(plots.sweep_figures(joint, plane), out)
-    print(f"wrote {out / 'sweep.npz'}" + (", sweep_joint.png" if drawn else "")
-          + (", sweep_platform.png" if plane and drawn else "")
+    saved = plots.save_figures(plots.sweep_figures(joint, plane), out, args.dpi, args.format) if drawn else []
+    print(f"wrote {out / 'sweep.npz'}" + "".join(f", {p.name}" for p in saved)
           + f": regular fraction {joint.fraction_regular:.3f} of the joint grid"
           + (f", {plane.fraction_regular:.3f} of the reachable platform grid" if plane else "")
-          + f" (thresholds {joint.thresholds})")
+          + " (thresholds: " + ", ".join(f"{name} {value:g}" for name, value in joint.thresholds.items()) + ")")
     return 0
 
 
@@ -100,20 +167,28 @@ def _gallery(args) -> int:
     from .gallery import gallery_scenarios
 
     runs = {name: (s, s.run()) for name, s in gallery_scenarios().items()}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    plots.save_figures(plots.gallery_figures(runs), out)
+    out = args.out
+    saved = plots.save_figures(plots.gallery_figures(runs), out, args.dpi, args.format)
     rows = {}
     for name, (s, r) in runs.items():
         deviation = float(np.abs(r.e - r.closed_form(s.controller.Kp, s.controller.Kd)).max())
-        rows[name] = {"completed": r.completed, "max_deviation_from_closed_form": deviation,
+        rows[name] = {"completed": r.completed,
+                      "max_deviation_from_closed_form": deviation if math.isfinite(deviation) else None,
                       "outputs": list(s.controller.outputs.labels),
                       "conditions": {c.name: f"{c.meaning} [{c.unit or '-'}]" for c in s.controller.outputs.conditions}}
         print(f"{name:14s} {type(s.robot.platform).__name__:17s} {type(s.robot.arm).__name__:10s} "
               f"max |e - closed form| = {deviation:.1e} m")
-    (out / "gallery.json").write_text(json.dumps(rows, indent=2))
-    print(f"wrote {out}/gallery_errors.png, gallery_postures.png, gallery.json")
+    (out / "gallery.json").write_text(json.dumps(rows, indent=2, allow_nan=False))
+    print(f"wrote {out}/" + ", ".join(p.name for p in saved) + ", gallery.json")
     return 0 if all(r.completed for _, r in runs.values()) else 3
+
+
+def _figure_options(parser) -> None:
+    from .plots import FORMATS
+
+    parser.add_argument("--format", choices=FORMATS, default="png", help="figure file format (default: %(default)s)")
+    parser.add_argument("--dpi", type=_positive, default=110,
+                        help="resolution of PNG figures [dots per inch] (default: %(default)s)")
 
 
 _SCENARIO_HELP = ("scenario file (TOML or JSON; default: the paper's, examples/paper.toml); options "
@@ -121,55 +196,103 @@ _SCENARIO_HELP = ("scenario file (TOML or JSON; default: the paper's, examples/p
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mm-casadi", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    sim = sub.add_parser("simulate", help="run the paper's Section 5 scenario, write CSV, figures, summary")
-    sim.add_argument("--out", required=True, help="output directory")
-    sim.add_argument("--scenario", help=_SCENARIO_HELP)
-    sim.add_argument("--t-final", type=float, default=None, help="horizon [s] (default 10)")
-    sim.add_argument("--kp", type=_gains, default=None, help="K_p, one value or five comma-separated")
-    sim.add_argument("--kd", type=_gains, default=None, help="K_d, one value or five comma-separated")
-    sim.add_argument("--method", choices=("cvodes", "rk4"), default=None)
-    sim.add_argument("--dt", type=float, default=None, help="sample time and RK4 step [s]")
-    sim.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    """The ``mm-casadi`` argument parser (every option's help states its default)."""
+    import casadi
+
+    from . import __version__
+
+    parser = argparse.ArgumentParser(prog="mm-casadi", description=DESCRIPTION, epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version",
+                        version=f"mm-casadi {__version__} (CasADi {casadi.__version__})")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
+
+    def command(name, run, summary, description, scenario=None):
+        """A subcommand running ``run``, with its required ``--out DIR`` and, if it reads one,
+        ``--scenario FILE`` (``scenario``: what else the file gives)."""
+        parser = sub.add_parser(name, help=summary, description=description)
+        parser.add_argument("--out", required=True, type=_output_directory, metavar="DIR",
+                            help="output directory, created if missing (required)")
+        if scenario is not None:
+            parser.add_argument("--scenario", metavar="FILE", help=_SCENARIO_HELP + scenario)
+        parser.set_defaults(run=run)
+        return parser
+
+    sim = command("simulate", _simulate, "run a scenario (default: the paper's Section 5): CSV, figures, summary",
+                  "Simulate a scenario (default: the paper's, q(0) and y_d(t) of Section 5) under the "
+                  "decoupling controller and write DIR/trajectory.csv, DIR/scenario.toml, "
+                  "DIR/summary.json and Figs. 2-8.", "")
+    sim.add_argument("--t-final", type=_positive, default=None, metavar="SECONDS",
+                     help="horizon [s], a whole multiple of --dt (default: the scenario's; the paper's 10)")
+    sim.add_argument("--kp", type=_gains, default=None, metavar="GAIN",
+                     help="K_p [1/s^2]: one value, or one per output comma-separated (default: the "
+                          "scenario's; the paper's 100)")
+    sim.add_argument("--kd", type=_gains, default=None, metavar="GAIN",
+                     help="K_d [1/s]: one value, or one per output comma-separated (default: the "
+                          "scenario's; the paper's 100)")
+    sim.add_argument("--method", choices=("cvodes", "rk4"), default=None,
+                     help="integrator: cvodes (variable-step BDF, tolerances 1e-12) or rk4 (fixed "
+                          "step --dt) (default: the scenario's; the paper's cvodes)")
+    sim.add_argument("--dt", type=_positive, default=None, metavar="SECONDS",
+                     help="sample time of the outputs and step of rk4 [s] (default: the scenario's; "
+                          "the paper's 0.001)")
+    sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--no-preflight", action="store_true",
                      help="skip the pre-flight of the task and of the closed-form transient")
     sim.add_argument("--animate", nargs="?", const="gif", choices=("gif", "mp4"),
                      help="also write DIR/animation.gif (or .mp4, needs ffmpeg): top and side views")
-    sim.add_argument("--fps", type=float, default=20.0, help="frames per second of simulated time (default 20)")
-    sim.set_defaults(run=_simulate)
-    gen = sub.add_parser("codegen", help="write the C code of the paper's controller")
-    gen.add_argument("--out", required=True, help="output directory (codegen/ in the repository)")
-    gen.add_argument("--scenario", help=_SCENARIO_HELP + "; the model name from robot.name")
+    sim.add_argument("--fps", type=_positive, default=20.0,
+                     help="frames per second of simulated time (default: %(default)s)")
+    _figure_options(sim)
+
+    gen = command("codegen", _codegen, "write the C code of a scenario's controller",
+                  "Write the generated C of the scenario's controller and its C API (for the paper's, "
+                  "what codegen/ in the repository holds).", "; the model name from robot.name")
     gen.add_argument("--parametric", action="store_true",
                      help="payload and link masses as runtime parameters too (slower law)")
-    gen.set_defaults(run=_codegen)
-    swp = sub.add_parser("sweep", help="regularity margins over the workspace: sweep.npz and heat maps")
-    swp.add_argument("--out", required=True, help="output directory")
-    swp.add_argument("--scenario", help=_SCENARIO_HELP + "; grids from its [sweep] table")
-    swp.add_argument("--resolution", type=int, default=None, help="grid points per axis (default 181)")
-    swp.add_argument("--platform-threshold", type=float, default=None,
-                     help="threshold of the platform margin [m from the wheel axle] (default 0.02)")
-    swp.add_argument("--arm-threshold", type=float, default=None,
-                     help="threshold of the arm margin [m of lever arm] (default 0.01)")
+
+    swp = command("sweep", _sweep, "regularity margins over the workspace: sweep.npz and heat maps",
+                  "Evaluate the regularity margins on a joint grid and a platform-frame grid (x_p, "
+                  "y_p); write DIR/sweep.npz and, over the paper's joints, two heat maps.",
+                  "; grids from its [sweep] table")
+    swp.add_argument("--resolution", type=_resolution, default=None, metavar="N",
+                     help="grid points per axis, >= 2 (default: the scenario's; the paper's 181)")
+    swp.add_argument("--platform-threshold", type=_positive, default=None, metavar="METRES",
+                     help="threshold of the platform margin [m from the wheel axle] (default: the "
+                          "output map's, 0.02 for the paper's)")
+    swp.add_argument("--arm-threshold", type=_positive, default=None, metavar="METRES",
+                     help="threshold of the arm margin [m of lever arm] (default: the output map's, "
+                          "0.01 for the paper's)")
     swp.add_argument("--progress", action="store_true", help="progress bar on stderr")
-    swp.set_defaults(run=_sweep)
-    gal = sub.add_parser("gallery", help="run the gallery robots (other platforms and arms): figures, gallery.json")
-    gal.add_argument("--out", required=True, help="output directory")
-    gal.set_defaults(run=_gallery)
+    _figure_options(swp)
+
+    gal = command("gallery", _gallery, "run the gallery robots (other platforms and arms): figures, gallery.json",
+                  "Simulate every robot of the gallery (other platforms and arms) and write their "
+                  "error and posture figures and DIR/gallery.json.")
+    _figure_options(gal)
     return parser
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``mm-casadi`` console script; returns the exit status."""
+    """Entry point of the ``mm-casadi`` console script; returns the exit status (also for
+    ``--help``, ``--version`` and options refused while parsing, after argparse's message)."""
     from .errors import MMCasadiError
 
-    args = build_parser().parse_args(argv)
     try:
-        return args.run(args)
-    except (ValueError, MMCasadiError) as exc:
-        print(f"mm-casadi {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+
+    def show(message, category, *_, **__):  # a user reads the message, not our source lines
+        print(f"mm-casadi {args.command}: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        try:
+            return args.run(args)
+        except (ValueError, MMCasadiError) as exc:
+            print(f"mm-casadi {args.command}: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":
