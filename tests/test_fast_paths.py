@@ -1,4 +1,4 @@
-"""The fast compiled paths: the exported right-hand side, the adaptive DOP853 closed loop in C, the CPython extension."""
+"""The fast compiled paths: the exported right-hand side, DOP853 in C, the METH_FASTCALL extension, batches of four."""
 import casadi as ca
 import numpy as np
 import pytest
@@ -6,17 +6,7 @@ import pytest
 import mm_casadi as mm
 from mm_casadi.simulate import closed_loop
 from conftest import random_state
-from test_codegen import regular_batch
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    return mm.paper_scenario()
-
-
-@pytest.fixture(scope="module")
-def compiled(scenario, build_dir):
-    return mm.compile_controller(scenario.controller, scenario.trajectory, build_dir=build_dir)
+from test_codegen import compiled, regular_batch, scenario  # noqa: F401 (the paper's scenario and its build)
 
 
 @pytest.fixture(scope="module")
