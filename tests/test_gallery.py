@@ -303,6 +303,7 @@ def test_a_structurally_singular_output_choice_is_refused_naming_the_input():
 
 # --- compiled, for another robot ------------------------------------------------------
 
+@pytest.mark.slow
 def test_another_robot_compiles_beside_the_papers(build_dir):
     s = mm.rrr_unicycle_scenario()
     paper = mm.paper_scenario()
@@ -315,6 +316,7 @@ def test_another_robot_compiles_beside_the_papers(build_dir):
     assert run.completed and np.abs(run.e - run.closed_form(s.controller.Kp, s.controller.Kd)).max() < 1e-7
 
 
+@pytest.mark.slow
 def test_cli_gallery_writes_figures_and_summary(tmp_path, capsys):
     import json
 
