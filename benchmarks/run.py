@@ -7,10 +7,14 @@ A. One evaluation of the decoupling law u(q, z, yd, yd_dot, yd_ddot):
    ``CompiledController.torque``, A3 ``torque_batch`` per row (N = 100 000), A4 the plain-C
    loop (``example --bench N``), A5 instructions per evaluation (callgrind, startup removed by
    differencing two N), plus context rows that split the Python-side costs.
-B. The paper's 10 s closed loop: B1 SciPy ``solve_ivp`` on the expanded SX right-hand side
-   (BASELINE), B2 CasADi CVODES through ``Scenario.run`` (1e-12 and 1e-8), B3 the compiled RK4
-   trajectory (raw C call, and ``CompiledController.simulate`` with its Python
-   post-processing); each with its final-state error against CVODES at rtol = atol = 1e-13.
+B. The paper's 10 s continuous closed loop, the same work for every method (x0 -> the states on
+   the 10 ms grid; setup and post-processing outside the timing), each at the loosest setting
+   whose final-state error (per state, relative to max(1, its largest value)) meets 1e-6 and 1e-8
+   against CVODES at 1e-13 (itself checked against CVODES 1e-12 and DOP853 1e-13): SciPy LSODA
+   with the VM right-hand side (BASELINE) and with the compiled one (ctypes), SciPy DOP853 on the
+   compiled one, one CasADi CVODES call (BDF, Adams) with the VM and the JIT-compiled right-hand
+   side, RK4 and DOP853 in C; right-hand-side and Jacobian counts per row. Context: the Python
+   entry points with their post-processing, and the sampled-data loop in C.
 C. Workspace regularity sweep throughput, Q (N, 8) with θ1, θ3 uniform in [−π, π]: C1 NumPy
    closed forms of det Φ_m, det Φ_r (BASELINE), C2 ``margins_batch(Q, sigma_min=False)`` on one
    core (and the raw ``dets_batch`` call), C3 σ_min by NumPy's batched SVD (BASELINE) vs the C
@@ -51,18 +55,21 @@ from string import Template
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # pinocchio_peer beside this file
 
 TARGETS = {
-    "torque_speedup": 50.0,          # CompiledController.torque vs Function-from-Python, ×
-    "batch_evals_per_s": 5e6,        # torque_batch, one core
-    "instructions_per_law": 1500.0,  # callgrind, plain-C law loop
+    "torque_call_ns": 300.0,         # one CompiledController.torque call from Python, ns
+    "batch_evals_per_s": 20e6,       # torque_batch, one core
+    "batch_threads_speedup": 1.8,    # torque_batch on two threads over one, ×
+    "instructions_per_law": 1000.0,  # callgrind, generated law + libm, plain-C loop
     "compiled_realtime_factor": 1000.0,
-    "compiled_speedup_vs_solve_ivp": 50.0,
+    "adaptive_vs_cvodes_vm": 10.0,   # compiled DOP853 vs one CasADi CVODES call (VM), error 1e-8, ×
+    "adaptive_vs_lsoda_c": 8.0,      # ... vs LSODA with the compiled right-hand side, ×
     "dets_configs_per_s": 20e6,            # cc.margins_batch(Q, sigma_min=False), one core
-    "dets_vs_numpy_closed_form": 1.0,      # ... and at least as fast as NumPy's closed form, ×
-    "sigma_min_speedup_vs_numpy_svd": 2.0,  # cc.margins_batch(Q) vs np.linalg.svd on the same Φ, ×
+    "dets_vs_numpy_closed_form": 2.0,      # ... and twice as fast as NumPy's closed form, ×
+    "sigma_min_speedup_vs_numpy_svd": 5.0,  # cc.margins_batch(Q) vs np.linalg.svd on the same Φ, ×
     "linearity_max_ratio": 1.3,            # per-configuration time at N = 1e7 over N = 1e5
-    "threads_speedup": 1.7,                # two threads over one, chunks on a ThreadPoolExecutor, ×
+    "threads_speedup": 1.8,                # two threads over one, chunks on a ThreadPoolExecutor, ×
     "dets_agreement": 1e-12,               # |compiled − closed form|, both determinants
 }
 
@@ -275,6 +282,81 @@ def callgrind_per_law(example: Path, n1: int, n2: int, work: Path) -> dict:
 
 # --------------------------------------------------------------------------- section A
 
+_LAW_BATCH_HARNESS = Template(r"""/* law_batch_bench.c: n rows through ${name}_law_batch (LAW) or ${name}_dets_batch (DETS).
+ * usage: law_batch_bench law|dets N REPEAT; prints "ns_per_row <best>". */
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include "${name}_api.h"
+
+int main(int argc, char** argv) {
+  long n = atol(argv[2]);
+  int repeat = atoi(argv[3]), law = !strcmp(argv[1], "law");
+  double *Q = calloc(n * ${NAME}_NQ, 8), *Z = calloc(n * ${NAME}_NZ, 8), *Y = calloc(n * ${NAME}_NY, 8);
+  double *U = malloc(n * ${NAME}_NZ * 8), *dm = malloc(n * 8), *dr = malloc(n * 8), p[${NAME}_NP], best = 1e30;
+  int* status = malloc(n * sizeof(int));
+  ${name}_default_parameters(p);
+  for (long i = 0; i < n; ++i) { /* regular states of the paper's arm, varied so nothing is hoisted */
+    Q[i * ${NAME}_NQ + ${i1}] = 1.0 + 1e-6 * i; Q[i * ${NAME}_NQ + ${i1} + 1] = 0.2;
+    Q[i * ${NAME}_NQ + ${i1} + 2] = -1.2; Z[i * ${NAME}_NZ] = 0.3; Y[i * ${NAME}_NY] = 0.1;
+  }
+  for (int r = 0; r < repeat; ++r) {
+    struct timespec a, b;
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    if (law ? ${name}_law_batch(n, Q, Z, Y, Y, Y, p, 0, U, NULL, status) != 0 : ${name}_dets_batch(n, Q, dm, dr) != 0)
+      return 3;
+    clock_gettime(CLOCK_MONOTONIC, &b);
+    if ((b.tv_sec - a.tv_sec) + 1e-9 * (b.tv_nsec - a.tv_nsec) < best) best = (b.tv_sec - a.tv_sec) + 1e-9 * (b.tv_nsec - a.tv_nsec);
+  }
+  printf("ns_per_row %.3f\nchecksum %.17g\n", 1e9 * best / n, law ? U[0] + U[n * ${NAME}_NZ - 1] : dm[0] + dr[n - 1]);
+  return 0;
+}
+""")
+
+
+def batch_harness(name: str, src_dir: str, robot, cfg, work: Path) -> dict:
+    """``<name>_law_batch`` and ``<name>_dets_batch`` in plain C with c_build's shipped flags, four
+    states per call (AVX2) and with ``-DMM_NO_SIMD``: ns per row (pinned) and callgrind
+    instructions per row (difference of two N)."""
+    d = work / "batch_bench"
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "law_batch_bench.c").write_text(_LAW_BATCH_HARNESS.substitute(name=name, NAME=name.upper(),
+                                                                       i1=robot.n_platform))
+    flags = "-O3 -Wall -Werror -fno-math-errno -flto -fno-semantic-interposition".split()
+    src = Path(src_dir)
+    out = {"flags": " ".join(flags), "runs": {}}
+    for variant, extra in (("four per call", []), ("scalar (-DMM_NO_SIMD)", ["-DMM_NO_SIMD"])):
+        exe = d / ("bench_simd" if not extra else "bench_scalar")
+        res = run_cmd(["cc", *flags, *extra, f"-I{src}", "-o", exe, d / "law_batch_bench.c", src / f"{name}.c",
+                       src / f"{name}_api.c", "-lm"])
+        if res.returncode != 0:
+            raise RuntimeError(f"building {exe.name} failed:\n{res.stderr[-3000:]}")
+        for mode in ("law", "dets"):
+            n = cfg["batch_harness_n"]
+            with one_cpu():
+                ns = []
+                for _ in range(cfg["repeat_c"]):
+                    r = run_cmd([exe, mode, n, 3])
+                    m = re.search(r"ns_per_row\s+(\S+)", r.stdout)
+                    if r.returncode != 0 or not m:
+                        raise RuntimeError(f"{exe.name} {mode}: {r.stdout}{r.stderr}")
+                    ns.append(float(m.group(1)))
+            run = {"n": n, "best_s": min(ns) * 1e-9, "median_s": statistics.median(ns) * 1e-9}
+            if shutil.which("valgrind"):
+                counts = []
+                for nn in cfg["callgrind_n"]:
+                    r = run_cmd(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", exe, mode, nn, 1])
+                    m = re.search(r"Collected\s*:\s*(\d+)", r.stderr)
+                    if r.returncode != 0 or not m:
+                        raise RuntimeError(f"valgrind {exe.name}: {r.stderr[-2000:]}")
+                    counts.append(int(m.group(1)))
+                run["instructions_per_row"] = (counts[1] - counts[0]) / (cfg["callgrind_n"][1] - cfg["callgrind_n"][0])
+            out["runs"][f"{mode}, {variant}"] = run
+    return out
+
+
 def section_a(s, cc, example, cfg, work: Path) -> dict:
     import mm_casadi.compiled as mmc
     out: dict = {"rows": {}, "context": {}}
@@ -304,7 +386,17 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
     n_py = cfg["n_py"]
     rows["A1"] = {"label": "CasADi Function from Python (`controller.law`, numpy args) [baseline]",
                   **measure(cycler(law), n_py, cfg["repeat"])}
-    rows["A2"] = {"label": "`CompiledController.torque`", **measure(cycler(cc.torque), cfg["n_ctypes"], cfg["repeat"])}
+    via = "METH_FASTCALL extension" if cc.uses_extension else "ctypes: no extension here"
+    rows["A2"] = {"label": f"`CompiledController.torque` ({via})",
+                  **measure(cycler(cc.torque), cfg["n_ctypes"], cfg["repeat"])}
+    u_out = np.empty(cc.nz)
+    ctx["torque_out"] = {"label": "`cc.torque(..., out=u)` (no new array)",
+                         **measure(cycler(lambda *a: cc.torque(*a, out=u_out)), cfg["n_ctypes"], cfg["repeat"])}
+    slow = mmc.CompiledController(None, None, cc.library, cc.p, extension=False)
+    ctx["torque_ctypes"] = {"label": "`cc.torque` through ctypes (`extension=False`, the fallback)",
+                            **measure(cycler(slow.torque), cfg["n_ctypes"], cfg["repeat"])}
+    out["parity_max_abs_diff_ctypes_vs_law"] = float(np.abs(np.array([slow.torque(*a) for a in samples])
+                                                            - U_law).max())
 
     # A3: torque_batch, N rows, one C call; per row. Pinned to one CPU (the C loop is single-threaded).
     N = cfg["batch_rows"]
@@ -326,13 +418,32 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
         ptrs = [mmc._ptr(a) for a in (Q, Z, YD, YD_DOT, YD_DDOT, cc.p)]
         sp = Sb.ctypes.data_as(ctypes.POINTER(ctypes.c_int))
         raw = measure(lambda: f(N, *ptrs, 0, mmc._ptr(Ub), mmc._ptr(Mb), sp), 1, cfg["repeat_batch"])
+        mapped = law.map(N)
+        args_T = [np.ascontiguousarray(a.T) for a in (Q, Z, YD, YD_DOT, YD_DDOT)]
+        out["parity_max_abs_diff_map_vs_batch"] = float(np.abs(np.asarray(mapped(*args_T)).T - U).max())
+        m_map = measure(lambda: np.asarray(mapped(*args_T)), 1, cfg["repeat_map"])
     finally:
         if old_affinity:
             os.sched_setaffinity(0, old_affinity)
+    from concurrent.futures import ThreadPoolExecutor
+    mapped2 = law.map(N, "thread", 2)
+    m_map2 = measure(lambda: np.asarray(mapped2(*args_T)), 1, cfg["repeat_map"])
+    halves = [tuple(a[k * (N // 2):(k + 1) * (N // 2)] for a in (Q, Z, YD, YD_DOT, YD_DDOT))
+              for k in range(2)]
+    with ThreadPoolExecutor(2) as pool:
+        m2 = measure(lambda: list(pool.map(lambda h: cc.torque_batch(*h), halves)), 1, cfg["repeat_batch"])
     per_row = lambda d: {**d, "best_s": d["best_s"] / N, "median_s": d["median_s"] / N,  # noqa: E731
                          "all_s": [x / N for x in d["all_s"]], "rows": N}
+    rows["A3a"] = {"label": f"CasADi `law.map(N)` (VM), per row (N = {N:,}, one core) [batch baseline]",
+                   **per_row(m_map), "pinned_cpu": pinned}
+    rows["A3b"] = {"label": "CasADi `law.map(N, 'thread', 2)`, per row", **per_row(m_map2), "threads": 2}
     rows["A3"] = {"label": f"`torque_batch`, per row (N = {N:,}, one core)", **per_row(m), "pinned_cpu": pinned}
+    rows["A3d"] = {"label": "`torque_batch`, two halves on two threads (ctypes drops the GIL), per row",
+                   **per_row(m2), "threads": 2}
     ctx["A3_raw"] = {"label": "`law_batch` raw ctypes call (no validation), per row", **per_row(raw)}
+    for key in ("A3a", "A3b", "A3", "A3d"):
+        rows[key]["speedup_vs_map"] = rows["A3a"]["best_s"] / rows[key]["best_s"]
+    out["batch_threads_speedup"] = rows["A3"]["best_s"] / rows["A3d"]["best_s"]
 
     # A4: plain C.
     if example is not None:
@@ -354,6 +465,37 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
     ctx["controller_torque"] = {"label": "`DecouplingController.torque` (law_with_gains + checks)",
                                 **measure(cycler(s.controller.torque), cfg["n_py"] // 2, cfg["repeat"])}
 
+    # The field's fastest rigid-body library as a peer, on the same states (optional `pin`).
+    import pinocchio_peer
+    pin, why = pinocchio_peer.load()
+    out["pinocchio"] = {"available": pin is not None, "note": why}
+    if pin is not None:
+        model = pinocchio_peer.paper_tree(pin, s.robot.params)
+        data = model.createData()
+        G = s.robot.dynamics.G
+        states = [(np.ascontiguousarray(a[0]), np.ascontiguousarray(np.asarray(G(a[0]) @ a[1]).ravel()))
+                  for a in samples]  # (q, q_dot = G(q) z) of the paper's run
+        accel = np.zeros(model.nv)
+        M_pin = pin.crba(model, data, states[0][0])
+        M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
+        out["pinocchio"].update(version=pin.__version__, nv=model.nv, mass_matrix_vs_model_max_abs_diff=float(
+            np.abs(M_pin - np.asarray(s.robot.dynamics.M(states[0][0]))).max()))
+
+        def pin_cycler(fn):
+            it = [0]
+            def call():
+                it[0] = (it[0] + 1) % K
+                q_k, v_k = states[it[0]]
+                return fn(q_k, v_k)
+            return call
+        ctx["pin_rnea"] = {"label": f"Pinocchio {pin.__version__} `pin.rnea` from Python, the same 8-DoF tree "
+                           "(unconstrained inverse dynamics only)",
+                           **measure(pin_cycler(lambda q_k, v_k: pin.rnea(model, data, q_k, v_k, accel)),
+                                     cfg["n_ctypes"], cfg["repeat"])}
+        ctx["pin_crba"] = {"label": "Pinocchio `pin.crba` from Python (mass matrix)",
+                           **measure(pin_cycler(lambda q_k, v_k: pin.crba(model, data, q_k)), cfg["n_ctypes"],
+                                     cfg["repeat"])}
+
     base = rows["A1"]["best_s"]
     for d in list(rows.values()) + list(ctx.values()):
         d["evals_per_s"] = 1.0 / d["best_s"]
@@ -372,110 +514,238 @@ def section_a(s, cc, example, cfg, work: Path) -> dict:
                                                         *cfg["callgrind_n"], work)
         separate = build_example(str(example_sources(example)), work / "c_out_separate", SEPARATE_CFLAGS)
         out["callgrind"] = callgrind_per_law(separate, *cfg["callgrind_n"], work)
+        # the same without CasADi's guarded reads `arg[i]? arg[i][k] : 0` in the generated code (the API
+        # never passes NULL): what the law costs on its own once every sin/cos pair merges into sincos
+        unguarded = work / "gen_unguarded"
+        shutil.copytree(example_sources(example), unguarded, dirs_exist_ok=True)
+        model_c = unguarded / f"{cc.name}.c"
+        model_c.write_text(_GUARDED_READ.sub(r"arg[\1][\2]", model_c.read_text()))
+        out["callgrind_unguarded"] = callgrind_per_law(
+            build_example(str(unguarded), work / "c_out_unguarded", SEPARATE_CFLAGS), *cfg["callgrind_n"], work)
+        # and for AVX2/FMA CPUs (three-operand code, no register copies; valgrind runs no AVX-512)
+        native = build_example(str(example_sources(example)), work / "c_out_native", SEPARATE_CFLAGS + " -mavx2 -mfma")
+        out["callgrind_native"] = callgrind_per_law(native, *cfg["callgrind_n"], work)
     else:
         out["callgrind"] = out["callgrind_shipped"] = None
     out["law_ops"] = law_op_census(s.controller.law)
+    if example is not None:
+        out["batch_harness"] = batch_harness(cc.name, example_sources(example), s.robot, cfg, work)
     return out
 
 
 # --------------------------------------------------------------------------- section B
 
+#: Tolerances tried (rtol = atol = tol) to find, for each adaptive method, the loosest that meets
+#: a final-state error target; RK4 steps tried, each dividing the 10 ms output grid.
+B_TOLERANCES = tuple(float(f"{10 ** (-k / 4):.3g}") for k in range(16, 49))  # 1e-4 ... 1e-12, 4 per decade
+B_RK4_STEPS = tuple(1e-2 / k for k in (1, 2, 4, 5, 8, 10, 16, 20, 25, 40, 50, 80, 100))
+
+
+def _jit_options() -> dict:
+    """CasADi ``jit`` through the system compiler with the package's flags (no -ffast-math)."""
+    return {"jit": True, "compiler": "shell",
+            "jit_options": {"flags": ["-O3", "-fno-math-errno"], "verbose": False}}
+
+
 def section_b(s, cc, cfg) -> dict:
+    """The paper's 10 s continuous closed loop: every method does the same work (x0 -> the states on
+    the 10 ms output grid, setup and post-processing excluded), at settings of equal accuracy."""
+    import casadi as ca
     import mm_casadi.compiled as mmc
     from mm_casadi.simulate import closed_loop
     from scipy.integrate import solve_ivp
-    out: dict = {"rows": {}, "context": {}}
+    out: dict = {"rows": {}, "context": {}, "settings": {}}
     rows, ctx = out["rows"], out["context"]
-    T = s.t_final
-
-    t0 = time.perf_counter()
-    ref = s.run(method="cvodes", dt=1e-3, rtol=1e-13, atol=1e-13)
-    out["reference"] = {"method": "cvodes", "rtol": 1e-13, "atol": 1e-13, "dt_output": 1e-3,
-                        "t_end": float(ref.t[-1]), "completed": ref.completed,
-                        "seconds": time.perf_counter() - t0}
-    if not ref.completed or abs(ref.t[-1] - T) > 1e-9:
-        raise RuntimeError(f"reference run did not reach t = {T}: {ref.event}")
-    x_ref = np.r_[ref.q[-1], ref.z[-1]]
-    err = lambda x: float(np.abs(np.asarray(x, float) - x_ref).max())  # noqa: E731
-
-    # B1: solve_ivp on the expanded SX closed loop, called from numpy.
-    t0 = time.perf_counter()
-    full = closed_loop(s.robot, s.controller, s.trajectory).expand()
-    # (t, x) -> xdot only: inputs after (t, x) (e.g. measurement noise) fixed at zero, first output.
-    import casadi as ca
-    t_s, x_s = ca.SX.sym("t"), ca.SX.sym("x", full.size1_in(1))
-    extra = [ca.SX.zeros(full.sparsity_in(i)) for i in range(2, full.n_in())]
-    ode = ca.Function("rhs", [t_s, x_s], [full.call([t_s, x_s, *extra])[0]])
-    out["rhs_setup_seconds"] = time.perf_counter() - t0
-    x0 = np.r_[s.q0, s.z0]
-    nfev = [0]
-
-    def rhs(t, x):
-        nfev[0] += 1
-        return np.asarray(ode(t, x)).ravel()
-
-    def ivp(method, rtol, atol):
-        def go():
-            nfev[0] = 0
-            sol = solve_ivp(rhs, (0.0, T), x0, method=method, rtol=rtol, atol=atol)
-            if sol.status != 0:
-                raise RuntimeError(f"solve_ivp {method} failed: {sol.message}")
-            go.sol = sol
-        m = measure(go, 1, cfg["repeat_ivp"], warmup=0)
-        return {**m, "final_state_error": err(go.sol.y[:, -1]), "nfev": nfev[0], "njev": int(go.sol.njev),
-                "t_end": float(go.sol.t[-1]), "method": method, "rtol": rtol, "atol": atol}
-
-    m, rtol, atol = cfg["ivp_baseline"]
-    rows["B1"] = {"label": f"SciPy `solve_ivp` {m} rtol={rtol:g} atol={atol:g}, SX rhs from numpy [baseline]",
-                  **ivp(m, rtol, atol)}
-    for i, (m, rtol, atol) in enumerate(cfg["ivp_sweep"]):
-        ctx[f"B1_{i}"] = {"label": f"SciPy `solve_ivp` {m} rtol={rtol:g} atol={atol:g}", **ivp(m, rtol, atol)}
-
-    # B2: CVODES through Scenario.run (integrator construction and post-processing included).
-    def scenario_run(**kw):
-        def go():
-            go.r = s.run(**kw)
-        m = measure(go, 1, cfg["repeat_cvodes"], warmup=0)
-        r = go.r
-        return {**m, "final_state_error": err(np.r_[r.q[-1], r.z[-1]]), "t_end": float(r.t[-1]),
-                "completed": r.completed, "options": kw}
-
-    rows["B2"] = {"label": "CasADi CVODES `s.run()` (rtol = atol = 1e-12, default)", **scenario_run(method="cvodes")}
-    rows["B2b"] = {"label": "CasADi CVODES `s.run(rtol=1e-8, atol=1e-8)`",
-                   **scenario_run(method="cvodes", rtol=1e-8, atol=1e-8)}
-    ctx["B_rk4_casadi"] = {"label": "CasADi RK4 `s.run(method='rk4')` (SX mapaccum, dt = 1e-3)",
-                           **scenario_run(method="rk4", dt=1e-3)}
-
-    # B3: compiled trajectory: raw C call, and the full CompiledController.simulate.
-    f = cc.library.functions["simulate"]
+    T, dt_out = s.t_final, 1e-2
+    n_out = round(T / dt_out)
+    grid = dt_out * np.arange(n_out + 1)
     nx = cc.nq + cc.nz
-    x0c = np.ascontiguousarray(x0)
-    dt, steps = 1e-3, round(T / 1e-3)
-    XT, U, M = np.empty((steps + 1, nx + 1)), np.empty((steps + 1, cc.nz)), np.empty((steps + 1, cc.ncond))
-    n_valid, t_stop = ctypes.c_long(0), ctypes.c_double(0.0)
-    args = (mmc._ptr(x0c), 0.0, dt, steps, 0, 0, 0.0, 1, mmc._ptr(cc.p), steps + 1, mmc._ptr(XT), mmc._ptr(U),
-            mmc._ptr(M), ctypes.byref(n_valid), ctypes.byref(t_stop), None)
-    status = [None]
+    x0 = np.ascontiguousarray(np.r_[s.q0, s.z0])
 
-    def raw():
-        status[0] = f(*args)
-    m = measure(raw, 1, cfg["repeat_raw_sim"])
-    if status[0] != 0 or n_valid.value != steps + 1:
-        raise RuntimeError(f"compiled simulate: status {status[0]}, {n_valid.value} valid rows")
-    rows["B3"] = {"label": f"compiled RK4 trajectory, raw C call (`<name>_simulate`, dt = {dt:g})",
-                  **m, "final_state_error": err(XT[-1, :nx]), "t_end": float(XT[-1, nx])}
+    # The reference, and two checks of it: CVODES at 1e-12 and another method (DOP853 in C) at 1e-13.
+    t0 = time.perf_counter()
+    ref = s.run(method="cvodes", dt=dt_out, rtol=1e-13, atol=1e-13)
+    seconds = time.perf_counter() - t0
+    if not ref.completed:
+        raise RuntimeError(f"reference run did not reach t = {T}: {ref.event}")
+    X_ref = np.c_[ref.q, ref.z]
+    scale = np.maximum(1.0, np.abs(X_ref).max(axis=0))
+    err = lambda x: float((np.abs(np.asarray(x, float) - X_ref[-1]) / scale).max())  # noqa: E731
+    whole = lambda X: float((np.abs(np.asarray(X, float) - X_ref) / scale).max())  # noqa: E731
+    looser = s.run(method="cvodes", dt=dt_out, rtol=1e-12, atol=1e-12)
+    other = cc.simulate(s.q0, s.z0, dt=dt_out, method="dop853", rtol=1e-13, atol=1e-13)
+    out["reference"] = {
+        "method": "CasADi CVODES (BDF) rtol = atol = 1e-13 through `s.run`", "seconds": seconds,
+        "dt_output": dt_out, "scale": scale.tolist(),
+        "check_cvodes_1e-12": {"final": err(np.r_[looser.q[-1], looser.z[-1]]), "whole_run": whole(np.c_[looser.q, looser.z])},
+        "check_dop853_1e-13": {"final": err(np.r_[other.q[-1], other.z[-1]]), "whole_run": whole(np.c_[other.q, other.z])}}
+    if max(out["reference"]["check_dop853_1e-13"].values()) > 1e-9:
+        raise RuntimeError(f"the reference is not verified: {out['reference']}")
 
-    def full():
-        full.r = cc.simulate(s.q0, s.z0)
-    m = measure(full, 1, cfg["repeat_full_sim"])
-    r = full.r
-    rows["B3b"] = {"label": "compiled `cc.simulate` (C call + Python post-processing)", **m,
-                   "final_state_error": err(np.r_[r.q[-1], r.z[-1]]), "t_end": float(r.t[-1])}
+    # Right-hand sides: the expanded SX closed loop called from Python (CasADi's VM), and the
+    # generated C through ctypes (`<name>_rhs`, addresses prebuilt).
+    full = closed_loop(s.robot, s.controller, s.trajectory).expand()
+    t_s, x_s = ca.SX.sym("t"), ca.SX.sym("x", nx)
+    ode = full.call([t_s, x_s, ca.SX.zeros(nx)])[0]
+    vm = ca.Function("rhs", [t_s, x_s], [ode])
+    c_rhs, p_address = cc.library.functions["rhs"], cc.p.ctypes.data
+    count = {"f": 0}
 
-    base = rows["B1"]["best_s"]
-    for d in list(rows.values()) + list(ctx.values()):
-        d["speedup_vs_baseline"] = base / d["best_s"]
-        d["realtime_factor"] = T / d["best_s"]
+    def rhs_vm(t, x):
+        count["f"] += 1
+        return np.asarray(vm(t, x)).ravel()
+
+    def rhs_c(t, x):
+        count["f"] += 1
+        x, xdot = np.ascontiguousarray(x), np.empty(nx)
+        c_rhs(t, x.ctypes.data, p_address, xdot.ctypes.data)
+        return xdot
+    ctx["rhs_vm_call"] = {"label": "one VM right-hand side from Python (`Function` call)",
+                          **measure(lambda: rhs_vm(0.3, x0), cfg["n_py"], cfg["repeat"])}
+    ctx["rhs_c_call"] = {"label": "one compiled right-hand side from Python (ctypes `<name>_rhs`)",
+                         **measure(lambda: rhs_c(0.3, x0), cfg["n_ctypes"], cfg["repeat"])}
+
+    # Every method as run(setting) -> (final state, states on the grid, counts), its setup outside.
+    def ivp(method, rhs):
+        def run(tol):
+            count["f"] = 0
+            sol = solve_ivp(rhs, (0.0, T), x0, method=method, rtol=tol, atol=tol, t_eval=grid)
+            if sol.status != 0:
+                raise RuntimeError(f"solve_ivp {method}: {sol.message}")
+            return sol.y.T, {"rhs": count["f"], "jacobians": int(sol.njev), "steps": None}
+        return run
+
+    cvodes_cache = {}
+
+    def cvodes(multistep, jit):
+        def build(tol):
+            key = (multistep, jit, tol)
+            if key not in cvodes_cache:
+                opts = {"abstol": tol, "reltol": tol, "max_num_steps": 200000, "disable_internal_warnings": True}
+                if multistep == "adams":
+                    opts.update(linear_multistep_method="adams", nonlinear_solver_iteration="functional")
+                if jit:
+                    opts.update(_jit_options())
+                t_build = time.perf_counter()
+                cvodes_cache[key] = ca.integrator("closed_loop", "cvodes", {"t": t_s, "x": x_s, "ode": ode}, 0.0,
+                                                  grid[1:], opts)
+                out["settings"].setdefault("cvodes_build_seconds", {})[f"{multistep}{' jit' * jit} {tol:g}"] = \
+                    time.perf_counter() - t_build
+            return cvodes_cache[key]
+
+        def run(tol):
+            F = build(tol)
+            X = np.asarray(F(x0=x0)["xf"]).T
+            st = F.stats()
+            return np.vstack([x0, X]), {"rhs": int(st["n_call_daeF"]), "jacobians": int(st["n_call_jacF"]),
+                                        "steps": int(st["nsteps"])}
+        run.build = build
+        return run
+
+    XT = np.empty((n_out + 1, nx + 1))
+    n_rows, t_stop, counts = ctypes.c_long(0), ctypes.c_double(0.0), (ctypes.c_long * 3)()
+    f_rk4, f_dop = cc.library.functions["simulate"], cc.library.functions["simulate_adaptive"]
+
+    def rk4(h):
+        steps = round(T / h)
+        status = f_rk4(mmc._ptr(x0), 0.0, h, steps, 0, 0, 0.0, round(dt_out / h), mmc._ptr(cc.p), n_out + 1,
+                       mmc._ptr(XT), None, None, ctypes.byref(n_rows), ctypes.byref(t_stop), None)
+        if status != 0 or n_rows.value != n_out + 1:
+            raise RuntimeError(f"compiled RK4: status {status}, {n_rows.value} rows")
+        return XT[:n_out + 1, :nx], {"rhs": 4 * steps, "jacobians": 0, "steps": steps}
+
+    def dop853(tol):
+        status = f_dop(mmc._ptr(x0), 0.0, dt_out, n_out, tol, tol, 1_000_000, mmc._ptr(cc.p), n_out + 1,
+                       mmc._ptr(XT), None, None, ctypes.byref(n_rows), ctypes.byref(t_stop), None, counts)
+        if status != 0 or n_rows.value != n_out + 1:
+            raise RuntimeError(f"compiled DOP853: status {status}, {n_rows.value} rows")
+        return XT[:n_out + 1, :nx], {"rhs": counts[0], "jacobians": 0, "steps": counts[1]}
+
+    methods = {  # key: (label, run, settings tried, calibrate on: another key taking the same steps)
+        "lsoda_vm": ("SciPy `solve_ivp` LSODA, VM right-hand side [baseline]", ivp("LSODA", rhs_vm), B_TOLERANCES, "lsoda_c"),
+        "lsoda_c": ("SciPy `solve_ivp` LSODA, compiled right-hand side (ctypes)", ivp("LSODA", rhs_c), B_TOLERANCES, None),
+        "dop853_scipy_c": ("SciPy `solve_ivp` DOP853, compiled right-hand side (ctypes)", ivp("DOP853", rhs_c),
+                           B_TOLERANCES, "dop853_c"),
+        "cvodes_bdf_vm": ("CasADi CVODES BDF, one call, VM right-hand side and Jacobian", cvodes("bdf", False),
+                          B_TOLERANCES, None),
+        "cvodes_adams_vm": ("CasADi CVODES Adams (functional iteration), one call, VM right-hand side",
+                            cvodes("adams", False), B_TOLERANCES, None),
+        "cvodes_bdf_jit": ("CasADi CVODES BDF, one call, compiled right-hand side and Jacobian (`jit`)",
+                           cvodes("bdf", True), B_TOLERANCES, "cvodes_bdf_vm"),
+        "cvodes_adams_jit": ("CasADi CVODES Adams, one call, compiled right-hand side (`jit`)", cvodes("adams", True),
+                             B_TOLERANCES, "cvodes_adams_vm"),
+        "rk4_c": ("compiled RK4, raw C call (`<name>_simulate`)", rk4, B_RK4_STEPS, None),
+        "dop853_c": ("compiled DOP853, raw C call (`<name>_simulate_adaptive`)", dop853, B_TOLERANCES, None),
+    }
+    # Calibration: for every method the loosest setting whose final-state error meets each target.
+    calibration: dict = {}
+    for key, (label, run, tried, same_as) in methods.items():
+        if same_as is not None:
+            continue
+        calibration[key] = []
+        for setting in tried:
+            X, n = run(setting)
+            calibration[key].append({"setting": setting, "final_state_error": err(X[-1]), **n})
+    for key, (label, run, tried, same_as) in methods.items():
+        if same_as is not None:
+            calibration[key] = calibration[same_as]
+    out["calibration"] = calibration
+    chosen = {}
+    for target in cfg["b_targets"]:
+        for key in methods:
+            meets = [c for c in calibration[key] if c["final_state_error"] <= target]
+            if meets:
+                chosen[(key, target)] = meets[0]["setting"]
+    # Timing: every chosen setting, all in turns (A B C A B C ...), best of rounds.
+    fns = {}
+    for (key, target), setting in chosen.items():
+        run = methods[key][1]
+        if hasattr(run, "build"):
+            run.build(setting)  # construction (and JIT compiling) outside the timing
+        fns[f"{key}@{target:g}"] = (lambda run=run, setting=setting: run(setting))
+    slow = {k for k in fns if k.startswith(("lsoda_vm", "cvodes_adams_vm"))}
+    reps = {k: cfg["repeat_ivp"] if k in slow else cfg["repeat_fast_b"] for k in fns}
+    timed = measure_interleaved(fns, reps)
+    for (key, target), setting in chosen.items():
+        name = f"{key}@{target:g}"
+        X, n = fns[name]()
+        row = {"label": methods[key][0], "method": key, "target_error": target, "setting": setting,
+               "setting_kind": "dt [s]" if key == "rk4_c" else "rtol = atol", **timed[name],
+               "final_state_error": err(X[-1]), "whole_run_error": whole(X),
+               "rhs_evaluations": n["rhs"], "jacobian_evaluations": n["jacobians"], "steps": n["steps"],
+               "time_kind": "continuous"}
+        rows[name] = row
+    for target in cfg["b_targets"]:
+        base = rows.get(f"lsoda_vm@{target:g}")
+        vs_cvodes = rows.get(f"cvodes_bdf_vm@{target:g}")
+        vs_lsoda_c = rows.get(f"lsoda_c@{target:g}")
+        for name, row in rows.items():
+            if row["target_error"] == target:
+                row["speedup_vs_baseline"] = base["best_s"] / row["best_s"] if base else None
+                row["speedup_vs_cvodes_vm"] = vs_cvodes["best_s"] / row["best_s"] if vs_cvodes else None
+                row["speedup_vs_lsoda_c"] = vs_lsoda_c["best_s"] / row["best_s"] if vs_lsoda_c else None
+                row["realtime_factor"] = T / row["best_s"]
+                row["ns_per_rhs"] = row["best_s"] / row["rhs_evaluations"] * 1e9
+
+    # Context: the whole Python entry points with their post-processing (SimulationResult), and
+    # the sampled-data loop in C (the law once per 1 ms period, held: a sampled figure).
+    def entry(label, fn, kind):
+        def go():
+            go.r = fn()
+        m = measure(go, 1, cfg["repeat_full_sim"])
+        r = go.r
+        return {"label": label, **m, "final_state_error": err(np.r_[r.q[-1], r.z[-1]]), "time_kind": kind,
+                "realtime_factor": T / m["best_s"]}
+    ctx["s_run_cvodes"] = entry("`s.run()` CVODES rtol = atol = 1e-12 (40 chunks of 250 samples, checks, "
+                                "post-processing; 1 ms grid)", lambda: s.run(method="cvodes"), "continuous")
+    ctx["cc_simulate_rk4"] = entry("`cc.simulate` RK4 dt = 1 ms with post-processing (1 ms grid)",
+                                   lambda: cc.simulate(s.q0, s.z0), "continuous")
+    ctx["cc_simulate_dop853"] = entry("`cc.simulate(method='dop853', rtol=atol=1e-8)` with post-processing "
+                                      "(10 ms grid)", lambda: cc.simulate(s.q0, s.z0, dt=dt_out, method="dop853"),
+                                      "continuous")
+    ctx["cc_simulate_sampled"] = entry("`cc.simulate(control_period=1e-3)`: law once per 1 ms, held (sampled; "
+                                       "its error includes the hold's)",
+                                       lambda: cc.simulate(s.q0, s.z0, control_period=1e-3), "sampled")
     return out
 
 
@@ -897,7 +1167,7 @@ def section_c(s, cc, cfg, src_dir: str | None, work: Path) -> dict:
     with ThreadPoolExecutor(1) as ex1, ThreadPoolExecutor(2) as ex2:
         def sweep(name, evaluator, k):
             def go():
-                results[name] = sweep_joint_space(outputs, axis, axis, executor=ex1 if k == 1 else ex2,
+                results[name] = sweep_joint_space(outputs, {"theta1": axis, "theta3": axis}, executor=ex1 if k == 1 else ex2,
                                                   margins=evaluator)
             return go
         m = retry("C5 sweep", lambda: measure_interleaved(
@@ -946,19 +1216,35 @@ def targets(res: dict) -> list:
                     "pass": None if ok is None else bool(ok), "note": note})
 
     if "A2" in rows:
-        v = rows["A2"]["speedup_vs_baseline"]
-        add("torque ≥ 50× faster than Function-from-Python", v, TARGETS["torque_speedup"], v >= TARGETS["torque_speedup"])
+        v = rows["A2"]["best_s"] * 1e9
+        pin = (A.get("context") or {}).get("pin_rnea")
+        note = (f"{rows['A2']['speedup_vs_baseline']:.3g}× the CasADi Function; ctypes path "
+                f"{fmt_time(A['context']['torque_ctypes']['best_s'])}")
+        note += f"; plain-C law {fmt_time(rows['A4']['best_s'])}" if "A4" in rows else ""
+        note += f"; `pin.rnea` from Python {fmt_time(pin['best_s'])}" if pin else "; Pinocchio not installed"
+        add("one `cc.torque` call ≤ 300 ns (a whole law from Python cheaper than one `pin.rnea`)", v,
+            TARGETS["torque_call_ns"], v <= TARGETS["torque_call_ns"], note)
     if "A3" in rows:
         v = rows["A3"]["evals_per_s"]
-        add("torque_batch ≥ 5 M evals/s on one core", v, TARGETS["batch_evals_per_s"], v >= TARGETS["batch_evals_per_s"])
+        add("torque_batch ≥ 20 M rows/s on one core", v, TARGETS["batch_evals_per_s"], v >= TARGETS["batch_evals_per_s"],
+            f"{rows['A3']['speedup_vs_map']:.3g}× CasADi's `law.map(N)`" + (
+                f"; the plain-C law alone {fmt_time(rows['A4']['best_s'])} per row = "
+                f"{1 / rows['A4']['best_s'] / 1e6:.3g} M/s: the floor of one law per row" if "A4" in rows else ""))
+        v = A["batch_threads_speedup"]
+        add("torque_batch on two threads ≥ 1.8× one", v, TARGETS["batch_threads_speedup"],
+            v >= TARGETS["batch_threads_speedup"], f"load average at the start {' '.join(res['machine']['loadavg_at_start'] or [])}")
     cg, shipped = A.get("callgrind"), A.get("callgrind_shipped")
     if A:
         v = None if cg is None else cg["instructions_law_function_plus_libm"]
-        add("≤ 1,500 instructions per law evaluation (callgrind)", v, TARGETS["instructions_per_law"],
+        add("≤ 1,000 instructions per law evaluation (callgrind)", v, TARGETS["instructions_per_law"],
             None if v is None else v <= TARGETS["instructions_per_law"],
             "valgrind not installed or C example not built" if v is None else
-            f"generated `<name>_law` + libm; the whole checked API call `<name>_control` "
-            f"(shipped LTO build, incl. the bench loop): {shipped['instructions_per_law']:,.0f}")
+            f"generated `<name>_law` + libm, one state per call; the whole checked API call `<name>_control` "
+            f"(shipped LTO build, incl. the bench loop): {shipped['instructions_per_law']:,.0f}" + (
+                f"; `law_batch`, four states per call, whole loop with its checks: "
+                f"{A['batch_harness']['runs']['law, four per call']['instructions_per_row']:,.0f} per state"
+                if (A.get("batch_harness") or {}).get("runs", {}).get("law, four per call", {}).get("instructions_per_row")
+                else ""))
     C = res.get("C") or {}
     crows = C.get("rows", {})
 
@@ -971,12 +1257,12 @@ def targets(res: dict) -> list:
         add("compiled determinant margins ≥ 20 M configurations/s on one core", r["configs_per_s"],
             TARGETS["dets_configs_per_s"], r["configs_per_s"] >= TARGETS["dets_configs_per_s"],
             f"raw `dets_batch` call {C['context']['C2_raw']['configs_per_s'] / 1e6:.3g} M/s" + busy("C1-C2"))
-        add("compiled determinant margins at least as fast as the NumPy closed form", r["speedup_vs_baseline"],
+        add("compiled determinant margins ≥ 2× the NumPy closed form", r["speedup_vs_baseline"],
             TARGETS["dets_vs_numpy_closed_form"], r["speedup_vs_baseline"] >= TARGETS["dets_vs_numpy_closed_form"],
             f"raw call {C['context']['C2_raw']['speedup_vs_baseline']:.3g}×" + busy("C1-C2"))
     if "C3b" in crows:
         v = crows["C3b"]["speedup_vs_baseline"]
-        add("σ_min margins ≥ 2× faster than NumPy's batched SVD", v, TARGETS["sigma_min_speedup_vs_numpy_svd"],
+        add("σ_min margins ≥ 5× faster than NumPy's batched SVD", v, TARGETS["sigma_min_speedup_vs_numpy_svd"],
             v >= TARGETS["sigma_min_speedup_vs_numpy_svd"],
             f"C includes evaluating dets and Φ; max |Δσ_min| {C['checks']['sigma_min_c_vs_numpy']['max_abs_diff']:.1e}"
             + busy("C3"))
@@ -988,7 +1274,7 @@ def targets(res: dict) -> list:
     if "threads_speedup" in C:
         v = C["threads_speedup"]
         sw = C.get("sweep_threads_speedup") or {}
-        add("two threads ≥ 1.7× one (dets chunks on a ThreadPoolExecutor)", v, TARGETS["threads_speedup"],
+        add("two threads ≥ 1.8× one (dets chunks on a ThreadPoolExecutor)", v, TARGETS["threads_speedup"],
             v >= TARGETS["threads_speedup"],
             "sweep_joint_space: " + ", ".join(f"{k} {x:.3g}×" for k, x in sw.items()) + busy("C5 threads")
             + busy("C5 sweep").replace("other processes", "during the sweeps, other processes"))
@@ -999,17 +1285,21 @@ def targets(res: dict) -> list:
             v <= TARGETS["dets_agreement"], f"N = {g['n']:,}; Φ graph of margins_batch: "
             f"{max(C['checks']['margins_graph_max_abs_diff'][k] for k in ('det_Phi_m', 'det_Phi_r')):.1e}")
     brows = B.get("rows", {})
-    if "B3" in brows and "B1" in brows:
-        for key, what in (("B3", "raw C call"), ("B3b", "cc.simulate incl. post-processing")):
-            r = brows[key]
-            add(f"compiled ({what}) ≥ 1000× faster than real time", r["realtime_factor"],
-                TARGETS["compiled_realtime_factor"], r["realtime_factor"] >= TARGETS["compiled_realtime_factor"])
-            acc = r["final_state_error"] <= brows["B1"]["final_state_error"]
-            add(f"compiled ({what}) ≥ 50× faster than solve_ivp at equal or better accuracy",
-                r["speedup_vs_baseline"], TARGETS["compiled_speedup_vs_solve_ivp"],
-                r["speedup_vs_baseline"] >= TARGETS["compiled_speedup_vs_solve_ivp"] and acc,
-                f"error {r['final_state_error']:.2e} vs solve_ivp {brows['B1']['final_state_error']:.2e}"
-                + ("" if acc else " (LESS accurate)"))
+    dop, cv, lc = (brows.get(f"{k}@1e-08") for k in ("dop853_c", "cvodes_bdf_vm", "lsoda_c"))
+    if dop and cv and lc:
+        rk4 = brows.get("rk4_c@1e-08") or dop  # RK4 in C: nothing but right-hand sides, 4 per step
+        floor = dop["rhs_evaluations"] * rk4["ns_per_rhs"] * 1e-9
+        note = (f"DOP853 needs {dop['rhs_evaluations']:,} right-hand sides here, at {rk4['ns_per_rhs']:.0f} ns each "
+                f"(law + forward dynamics + trajectory, as RK4 in C costs them): floor {fmt_time(floor)}")
+        v = dop["speedup_vs_cvodes_vm"]
+        add("compiled adaptive ≥ 10× one CVODES call (VM) at error 1e-8", v, TARGETS["adaptive_vs_cvodes_vm"],
+            v >= TARGETS["adaptive_vs_cvodes_vm"], f"{fmt_time(dop['best_s'])} vs {fmt_time(cv['best_s'])}; " + note)
+        v = dop["speedup_vs_lsoda_c"]
+        add("compiled adaptive ≥ 8× LSODA with the compiled right-hand side at error 1e-8", v,
+            TARGETS["adaptive_vs_lsoda_c"], v >= TARGETS["adaptive_vs_lsoda_c"],
+            f"{fmt_time(dop['best_s'])} vs {fmt_time(lc['best_s'])}")
+        add("compiled adaptive ≥ 1000× real time", dop["realtime_factor"], TARGETS["compiled_realtime_factor"],
+            dop["realtime_factor"] >= TARGETS["compiled_realtime_factor"])
     return out
 
 
@@ -1060,11 +1350,15 @@ def markdown(res: dict) -> str:
     A = res.get("A")
     L += ["## A. One evaluation of the law", ""]
     if A:
-        L += ["| | measurement | best | median | evals/s | × baseline |", "|---|---|---:|---:|---:|---:|"]
+        L += ["Single calls against A1 (one call of the CasADi Function from Python); batches (A3*) per row "
+              "against CasADi's own batch, `law.map(N)` (A3a).", "",
+              "| | measurement | best | median | evals/s | × baseline |", "|---|---|---:|---:|---:|---:|"]
         for key, d in list(A["rows"].items()) + [(k, v) for k, v in A["context"].items()]:
             tag = key if key in A["rows"] else "ctx"
+            ratio = (f"{d['speedup_vs_map']:.3g}× map" if "speedup_vs_map" in d
+                     else f"{d['speedup_vs_baseline']:.3g}×")
             L.append(f"| {tag} | {d['label']} | {fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | "
-                     f"{fmt_num(d['evals_per_s'])} | {d['speedup_vs_baseline']:.3g}× |")
+                     f"{fmt_num(d['evals_per_s'])} | {ratio} |")
         cg, shipped = A.get("callgrind"), A.get("callgrind_shipped")
         L.append("")
         if cg:
@@ -1074,6 +1368,15 @@ def markdown(res: dict) -> str:
                      f"{cg['instructions_per_law']:,.0f} built without LTO (split below), "
                      f"{shipped['instructions_per_law']:,.0f} as shipped (`-flto`: law inlined into the "
                      f"checked API call, every sin/cos pair merged into sincos); startup removed")
+            free = A.get("callgrind_unguarded")
+            if free:
+                split = ", ".join(f"{g.split(' (')[0]} {v:,.0f}" for g, v in free["per_group"].items())
+                L[-1] += (f"; without CasADi's guarded reads (`arg[i]? arg[i][k] : 0` → `arg[i][k]`, no LTO): "
+                          f"law + libm **{free['instructions_law_function_plus_libm']:,.0f}** ({split})")
+            native = A.get("callgrind_native")
+            if native:
+                L[-1] += (f"; with `-mavx2 -mfma` (not the shipped flags: a library must run on "
+                          f"other CPUs) law + libm **{native['instructions_law_function_plus_libm']:,.0f}**")
             parametric = A.get("callgrind_parametric")
             if parametric:
                 L[-1] += (f"; the parametric build (payload and link masses in `p`): "
@@ -1084,6 +1387,23 @@ def markdown(res: dict) -> str:
             L += [f"| `{fn}` | {v:,.0f} |" for fn, v in list(cg["per_function"].items())[:10]]
         else:
             L.append("A5 — instructions per law evaluation: not measured (valgrind missing or example not built)")
+        bh = A.get("batch_harness")
+        if bh:
+            L += ["", f"A6 — the batch loops in plain C (`{bh['flags']}`, pinned; callgrind, difference of two N): "
+                  "four states per call (AVX2, the law bitwise as one call computes it, the determinants with "
+                  "libmvec's sin/cos) and scalar.", "",
+                  "| loop | ns/row best | median | rows/s | instructions/row |", "|---|---:|---:|---:|---:|"]
+            for key, r in bh["runs"].items():
+                ipr = r.get("instructions_per_row")
+                L.append(f"| {key} | {r['best_s'] * 1e9:.3g} | {r['median_s'] * 1e9:.3g} | {fmt_num(1 / r['best_s'])} | "
+                         f"{'–' if ipr is None else f'{ipr:,.0f}'} |")
+        pin = A.get("pinocchio") or {}
+        L += ["", (f"Pinocchio {pin['version']} peer: the paper's robot as an {pin['nv']}-DoF tree (`benchmarks/"
+                   f"pinocchio_peer.py`), its CRBA mass matrix equal to the package's M(q) to "
+                   f"{pin['mass_matrix_vs_model_max_abs_diff']:.1e}; `rnea`/`crba` compute unconstrained inverse "
+                   "dynamics / the mass matrix only, the law does kinematics, Φ, Φ̇z, the reduced dynamics and "
+                   "the inverse of B* besides." if pin.get("available") else
+                   f"Pinocchio peer skipped: {pin.get('note')}")]
         ops = A["law_ops"]
         L += ["", f"Law SX operations after cse: {ops['total']} ("
               + ", ".join(f"{k} {v}" for k, v in ops["by_op"].items()) + ")",
@@ -1092,17 +1412,36 @@ def markdown(res: dict) -> str:
     else:
         L += [f"failed: {res['errors']['A']}" if 'A' in res["errors"] else "not run (`--sections`)", ""]
     B = res.get("B")
-    L += ["## B. The paper's 10 s closed loop", ""]
+    L += ["## B. The paper's 10 s closed loop at equal accuracy", ""]
     if B:
         ref = B["reference"]
-        L += [f"Final-state error = max |(q, z)(10 s) − reference|, reference CVODES rtol = atol = 1e-13 "
-              f"({ref['seconds']:.2f} s).", "",
-              "| | method | best | median | final-state error | × solve_ivp | × real time |",
-              "|---|---|---:|---:|---:|---:|---:|"]
-        for key, d in list(B["rows"].items()) + list(B["context"].items()):
-            tag = key if key in B["rows"] else "ctx"
-            L.append(f"| {tag} | {d['label']} | {fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | "
-                     f"{d['final_state_error']:.2e} | {d['speedup_vs_baseline']:.3g}× | {d['realtime_factor']:,.0f}× |")
+        c12, d13 = ref["check_cvodes_1e-12"], ref["check_dop853_1e-13"]
+        L += ["Same work on every side: from x0, the states on the 10 ms grid (1,001 samples); setup (graph "
+              "construction, JIT compiling, library build) and post-processing outside the timing. All rows "
+              "are **continuous time** (the law at every right-hand side); the sampled-data loop is a "
+              "context row. Error = max over the 13 states of |x_i(10 s) − x_ref,i| / max(1, max_t |x_ref,i|) "
+              "(the wheel angles reach ~250 rad); the reference is " + ref["method"] + f" ({ref['seconds']:.2f} s), "
+              f"verified: CVODES at 1e-12 differs by {c12['final']:.1e} (final) / {c12['whole_run']:.1e} (whole run), "
+              f"DOP853 in C at 1e-13 by {d13['final']:.1e} / {d13['whole_run']:.1e}. Each method runs at the "
+              "loosest setting (of a fixed list, `B_TOLERANCES`, `B_RK4_STEPS`) whose error meets the target; "
+              "rows are timed in turns, best of rounds. RHS = right-hand-side evaluations (for LSODA they "
+              "include its finite-difference Jacobians), Jac = Jacobian evaluations.", "",
+              "| target | method | setting | best | median | error | whole run | RHS | Jac | steps | ns/RHS | "
+              "× LSODA VM | × CVODES VM |", "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        for d in sorted(B["rows"].values(), key=lambda d: (d["target_error"], -d["best_s"])):
+            x = lambda v: "–" if v is None else f"{v:.3g}×"  # noqa: E731
+            L.append(f"| {d['target_error']:g} | {d['label']} | {d['setting_kind']} {d['setting']:.3g} | "
+                     f"{fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | {d['final_state_error']:.1e} | "
+                     f"{d['whole_run_error']:.1e} | {d['rhs_evaluations']:,} | {d['jacobian_evaluations']:,} | "
+                     f"{'–' if d['steps'] is None else format(d['steps'], ',')} | {d['ns_per_rhs']:,.0f} | "
+                     f"{x(d['speedup_vs_baseline'])} | {x(d['speedup_vs_cvodes_vm'])} |")
+        L += ["", "| context | best | median | error | × real time |", "|---|---:|---:|---:|---:|"]
+        for d in B["context"].values():
+            if "final_state_error" in d:
+                L.append(f"| {d['label']} ({d['time_kind']}) | {fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | "
+                         f"{d['final_state_error']:.1e} | {d['realtime_factor']:,.0f}× |")
+            else:
+                L.append(f"| {d['label']} | {fmt_time(d['best_s'])} | {fmt_time(d['median_s'])} | | |")
         L.append("")
     else:
         L += [f"failed: {res['errors']['B']}" if 'B' in res["errors"] else "not run (`--sections`)", ""]
@@ -1181,25 +1520,102 @@ def markdown(res: dict) -> str:
     return "\n".join(L) + "\n"
 
 
+# --------------------------------------------------------------------------- README table
+
+README_START, README_END = "<!-- benchmark table: start (benchmarks/run.py --readme) -->", "<!-- benchmark table: end -->"
+
+
+def readme_table(res: dict) -> str:
+    """The README's benchmark table, from a results dict (``results.json``)."""
+    mi, A, B, C = res["machine"], res.get("A") or {}, res.get("B") or {}, res.get("C") or {}
+    load = " ".join(mi["loadavg_at_start"] or [])
+    L = [f"Measured by `make bench` on {mi['cpu_model']} ({mi['cores_usable']} cores, shared: load average "
+         f"{load} at the start), {mi['date_utc'][:10]}, Python {mi['python']}, CasADi {mi['casadi']}, NumPy "
+         f"{mi['numpy']}, {(mi['compiler'] or 'cc').split(' (')[0]} {(mi['compiler'] or '').split()[-1]}; best of "
+         "rounds, ratios within the same run; `benchmarks/results.md` has medians and every row.", "",
+         "| measurement | time | × baseline |", "|---|---:|---:|"]
+    rows, ctx = A.get("rows", {}), A.get("context", {})
+    row = lambda label, t, ratio="": L.append(f"| {label} | {t} | {ratio} |")  # noqa: E731
+    if rows:
+        row("law, one call: CasADi `Function` from Python (baseline)", fmt_time(rows["A1"]["best_s"]), "1×")
+        row(f"law, one call: `cc.torque` ({'METH_FASTCALL extension' if 'extension' in rows['A2']['label'] else 'ctypes'})",
+            fmt_time(rows["A2"]["best_s"]), f"{rows['A2']['speedup_vs_baseline']:,.0f}×")
+        row("law, one call: `cc.torque` through ctypes (the fallback)", fmt_time(ctx["torque_ctypes"]["best_s"]),
+            f"{ctx['torque_ctypes']['speedup_vs_baseline']:.3g}×")
+        if "pin_rnea" in ctx:
+            row(f"peer: Pinocchio `pin.rnea` from Python (inverse dynamics alone, same 8-DoF tree)",
+                fmt_time(ctx["pin_rnea"]["best_s"]), "")
+        row("law, batch per row: CasADi `law.map(N)` (batch baseline)", fmt_time(rows["A3a"]["best_s"]), "1×")
+        for key, what in (("A3", "`torque_batch`, one core"), ("A3d", "`torque_batch`, two threads")):
+            row(f"law, batch per row: {what}", f"{fmt_time(rows[key]['best_s'])} ({fmt_num(1 / rows[key]['best_s'])}/s)",
+                f"{rows[key]['speedup_vs_map']:.3g}×")
+        bh = (A.get("batch_harness") or {}).get("runs", {})
+        for key, what in (("law, four per call", "four states per call (AVX2)"), ("law, scalar (-DMM_NO_SIMD)", "one per call")):
+            if key in bh:
+                row(f"law in a plain-C batch loop, {what}", f"{fmt_time(bh[key]['best_s'])} "
+                    f"({fmt_num(1 / bh[key]['best_s'])}/s), {bh[key].get('instructions_per_row', 0):,.0f} instructions", "")
+        cg, shipped = A.get("callgrind"), A.get("callgrind_shipped")
+        if cg:
+            row("instructions per single law evaluation: generated law + libm (callgrind, no LTO)",
+                f"{cg['instructions_law_function_plus_libm']:,.0f}", "")
+            row("instructions per checked call `rtr_unicycle_control` (shipped flags, LTO); parametric build",
+                f"{shipped['instructions_per_law']:,.0f}; {A['callgrind_parametric']['instructions_per_law']:,.0f}", "")
+    for target in (1e-8, 1e-6):
+        base = (B.get("rows") or {}).get(f"lsoda_vm@{target:g}")
+        keys = (("lsoda_vm", "SciPy LSODA, VM right-hand side (baseline)"), ("lsoda_c", "SciPy LSODA, compiled right-hand side"),
+                ("cvodes_bdf_vm", "one CasADi CVODES call (BDF), VM"), ("cvodes_bdf_jit", "one CVODES call (BDF), `jit`"),
+                ("rk4_c", "RK4 in C"), ("dop853_c", "DOP853 in C (`cc.simulate(method='dop853')`)"))
+        if target == 1e-6:
+            keys = keys[:1] + keys[2:3] + keys[-1:]
+        for key, what in keys:
+            d = (B.get("rows") or {}).get(f"{key}@{target:g}")
+            if d and base:
+                L.append(f"| 10 s closed loop at error ≤ {target:g}: {what}; {d['setting_kind']} {d['setting']:.3g}, "
+                         f"error {d['final_state_error']:.1e}, {d['rhs_evaluations']:,} RHS"
+                         + (f" + {d['jacobian_evaluations']} Jacobians" if d["jacobian_evaluations"] else "")
+                         + f" | {fmt_time(d['best_s'])} | {d['speedup_vs_baseline']:.3g}× |")
+    crows = C.get("rows", {})
+    if crows:
+        row("determinant margins per configuration: NumPy closed form (baseline), N = 1e6",
+            f"{crows['C1']['per_config_best_s'] * 1e9:.3g} ns", "1×")
+        row("determinant margins: `cc.margins_batch(Q, sigma_min=False)`, one core",
+            f"{crows['C2']['per_config_best_s'] * 1e9:.3g} ns ({fmt_num(crows['C2']['configs_per_s'])}/s)",
+            f"{crows['C2']['speedup_vs_baseline']:.3g}×")
+        row("σ_min(Φ): NumPy batched SVD (baseline) vs `cc.margins_batch(Q)` (C Jacobi)",
+            f"{crows['C3a']['per_config_best_s'] * 1e6:.3g} µs vs {crows['C3b']['per_config_best_s'] * 1e6:.3g} µs",
+            f"{crows['C3b']['speedup_vs_baseline']:.3g}×")
+        row("margins, two threads over one", "", f"{C['threads_speedup']:.3g}×")
+    L += ["", "Targets of issue 13 (`benchmarks/results.md` § Targets has the notes):", ""]
+    for t in res.get("targets", []):
+        verdict = "n/a" if t["pass"] is None else ("met" if t["pass"] else "**missed**")
+        L.append(f"- {t['target']}: {fmt_num(t['measured'])} — {verdict}")
+    return "\n".join(L) + "\n"
+
+
+def update_readme(results: Path, readme: Path) -> None:
+    """Replace the README's table between its markers by :func:`readme_table` of ``results``."""
+    text = readme.read_text()
+    start, end = text.index(README_START) + len(README_START), text.index(README_END)
+    table = readme_table(json.loads(results.read_text()))
+    readme.write_text(text[:start] + "\n" + table + text[end:])
+
+
 # --------------------------------------------------------------------------- main
 
 def config(quick: bool) -> dict:
     if quick:
-        return dict(quick=True, repeat=3, n_py=500, n_ctypes=2000, batch_rows=100_000, repeat_batch=3,
-                    c_bench_n=200_000, repeat_c=2, callgrind_n=(5_000, 10_000), repeat_ivp=1,
-                    ivp_baseline=("LSODA", 1e-8, 1e-10), ivp_sweep=[], repeat_cvodes=1,
-                    repeat_raw_sim=3, repeat_full_sim=1,
+        return dict(quick=True, repeat=3, n_py=500, n_ctypes=2000, batch_rows=100_000, repeat_batch=3, repeat_map=2,
+                    c_bench_n=200_000, repeat_c=2, batch_harness_n=100_000, callgrind_n=(5_000, 10_000), repeat_ivp=1,
+                    b_targets=(1e-6, 1e-8), repeat_fast_b=3,
+                    repeat_full_sim=1,
                     c_n=1_000_000, c_sigma_n=20_000, c_linear_n=(100_000, 1_000_000, 10_000_000),
                     c_repeat=3, c_repeat_casadi=1, c_repeat_linear=(5, 3, 2), c_thread_n=2_000_000,
                     c_thread_chunks=16, c_repeat_threads=3, c_sweep_grid=300, c_repeat_sweep_default=1,
                     c_repeat_sweep_compiled=2, c_harness_n=200_000, c_repeat_harness=1,
                     c_callgrind_n=(5_000, 10_000), c_attempts=2, c_max_other_cores=0.15)
-    return dict(quick=False, repeat=7, n_py=3000, n_ctypes=20000, batch_rows=100_000, repeat_batch=9,
-                c_bench_n=2_000_000, repeat_c=5, callgrind_n=(20_000, 40_000), repeat_ivp=3,
-                ivp_baseline=("LSODA", 1e-8, 1e-10),
-                ivp_sweep=[("LSODA", 1e-6, 1e-8), ("LSODA", 1e-10, 1e-12), ("BDF", 1e-8, 1e-10), ("Radau", 1e-8, 1e-10),
-                           ("DOP853", 1e-8, 1e-10)],
-                repeat_cvodes=3, repeat_raw_sim=15, repeat_full_sim=5,
+    return dict(quick=False, repeat=7, n_py=3000, n_ctypes=20000, batch_rows=100_000, repeat_batch=9, repeat_map=3,
+                c_bench_n=2_000_000, repeat_c=5, batch_harness_n=1_000_000, callgrind_n=(20_000, 40_000), repeat_ivp=3,
+                b_targets=(1e-6, 1e-8), repeat_fast_b=9, repeat_full_sim=5,
                 c_n=1_000_000, c_sigma_n=100_000, c_linear_n=(100_000, 1_000_000, 10_000_000),
                 c_repeat=7, c_repeat_casadi=2, c_repeat_linear=(15, 7, 5), c_thread_n=2_000_000,
                 c_thread_chunks=16, c_repeat_threads=7, c_sweep_grid=1000, c_repeat_sweep_default=2,
@@ -1215,7 +1631,13 @@ def main(argv=None) -> int:
                    help="build the plain-C example from code generated now from the package (default) "
                         "or from the committed codegen/")
     p.add_argument("--sections", default="ABC", help="which sections to run (default ABC)")
+    p.add_argument("--readme", type=Path, nargs="?", const=ROOT / "README.md",
+                   help="run nothing: rewrite the table in README (between its markers) from --out")
     args = p.parse_args(argv)
+    if args.readme:
+        update_readme(args.out, args.readme)
+        print(f"updated {args.readme} from {args.out}")
+        return 0
     start = time.perf_counter()
     cfg = config(args.quick)
     res: dict = {"config": {k: v for k, v in cfg.items()}, "machine": machine_info(), "errors": {},

@@ -10,14 +10,15 @@ import secrets
 import shutil
 import subprocess
 import tempfile
-from dataclasses import dataclass
+import weakref
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from . import c_api
+from . import c_api, simd
 from .errors import LibraryError
 from .runtime import RuntimeParameters, runtime_functions
 
@@ -271,6 +272,11 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
     cg.generate(str(out) + os.sep)
     interface = _interface(controller, trajectory, parametric, parameters, functions)
     values = _template_values(interface)
+    # four states per call in the batches: the law bitwise as one call computes it; the margins of
+    # sweeps (conditions, determinants) with glibc's vector sin/cos (within a few ulp)
+    values["simd"] = simd.simd_section((out / f"{name}.c").read_text(),
+                                       {"law": (f"{name}_law", False), "conditions": (f"{name}_conditions", True),
+                                        "dets": (f"{name}_dets", True)})
     (out / f"{name}_api.h").write_text(c_api.render(c_api.template("api.h.in"), values))
     (out / f"{name}_api.c").write_text(c_api.render(c_api.template("api.c.in"), values))
     (out / "CMakeLists.txt").write_text(c_api.render(c_api.template("CMakeLists.txt.in"), values))
@@ -438,6 +444,12 @@ class Library:
     manifest: dict
     cdll: ctypes.CDLL | None
     functions: dict
+    _dependents: list = field(default_factory=list, repr=False)
+
+    def on_close(self, dependent) -> None:
+        """Call ``dependent.close()`` (held weakly) before the library is unloaded: for objects
+        that hold addresses of its functions (e.g. :func:`mm_casadi.fastcall.fast_law`)."""
+        self._dependents = [r for r in self._dependents if r() is not None] + [weakref.ref(dependent)]
 
     @property
     def interface(self) -> dict:
@@ -456,6 +468,10 @@ class Library:
             return
         import _ctypes
 
+        for ref in self._dependents:
+            dependent = ref()
+            if dependent is not None:
+                dependent.close()
         handle, self.cdll, self.functions = self.cdll._handle, None, {}
         _ctypes.dlclose(handle)
 
