@@ -66,10 +66,6 @@ class PerfectTracking:
     robot, the heading θ). Then ``ż = Φ⁻¹(ÿ − Φ̇ z)`` and the inputs are the inverse dynamics
     ``u(q, z, ż)`` — what the decoupling controller applies on an exact model.
 
-    Parameters
-    ----------
-    outputs : OutputMap
-
     With one internal coordinate ξ left once ``y(q) = y(t)`` fixes the rest (``internal``,
     the heading θ for the paper's robot), the zero dynamics' local rate is
     ``λ = ∂ξ̇/∂ξ`` at fixed ``y``, i.e. ``(∂q̇_ξ/∂q) n`` with ``(∂y/∂q) n = 0``, ``n_ξ = 1``:
