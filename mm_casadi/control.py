@@ -101,9 +101,14 @@ class DecouplingController:
         q, z = robot.q, robot.z
         yd, yd_dot, yd_ddot = (ca.SX.sym(n, ny) for n in ("yd", "yd_dot", "yd_ddot"))
         Kp, Kd = ca.SX.sym("Kp", ny), ca.SX.sym("Kd", ny)
-        zeta = yd_ddot - Kd * (ca.mtimes(out.Phi, z) - yd_dot) - Kp * (out.y - yd)  # (19)
-        w = zeta - out.Phi_dot_z
-        v = out.solve_Phi(w)  # (18)
+        if out.references:  # orientation errors: ë = A v + b, and ζ acts on e, ė themselves
+            e, e_dot, A, b, _ = out.error_terms(yd, yd_dot, yd_ddot)
+            w = -Kd * e_dot - Kp * e - b
+            v = out.solve_Phi(w, A)
+        else:
+            zeta = yd_ddot - Kd * (ca.mtimes(out.Phi, z) - yd_dot) - Kp * (out.y - yd)  # (19)
+            w = zeta - out.Phi_dot_z
+            v = out.solve_Phi(w)  # (18)
         u = robot.dynamics.inverse(q, z, v)  # (14), inverse-dynamics form
         ins, names = [q, z, yd, yd_dot, yd_ddot], ["q", "z", "yd", "yd_dot", "yd_ddot"]
         name = f"{robot.name}_law"
@@ -113,7 +118,7 @@ class DecouplingController:
         u_fixed = self.law_with_gains(*ins, ca.DM(self.Kp), ca.DM(self.Kd))[0]
         set_("law", ca.Function(name, ins, [u_fixed], names, ["u"], {"cse": True}))
         d = robot.expr
-        v_dense = ca.solve(out.Phi, w)
+        v_dense = ca.solve(A if out.references else out.Phi, w)
         u_matrix = ca.solve(d.B_star, ca.mtimes(d.C_star, z) + d.D_star + ca.mtimes(d.Q_star, v_dense))
         u_matrix = ca.substitute(u_matrix, ca.vertcat(Kp, Kd), ca.DM(np.r_[self.Kp, self.Kd]))
         set_("law_matrix_form", ca.Function(f"{name}_matrix_form", ins, [u_matrix], names, ["u"]))

@@ -11,10 +11,11 @@ from .bodies import rotation_matrix
 from .errors import OutputSpecificationError
 from .margins import Condition
 from .model import MobileManipulator, random_states
+from .so3 import hat, so3_exp, so3_log, so3_log_margin, vee
 from .validation import as_batch
 
 __all__ = ["OutputMap", "OutputSpec", "PhiStructure", "MarginsEvaluator", "WorldPoint",
-           "PlatformPoint", "Heading", "ToolAngle", "JointCoordinates", "Expression",
+           "PlatformPoint", "Heading", "ToolAngle", "ToolOrientation", "JointCoordinates", "Expression",
            "output_map", "mazur_outputs", "yamamoto_yun_outputs", "solve_block", "MAZUR"]
 
 
@@ -57,6 +58,9 @@ class WorldPoint:
     name: str = ""
     kind = "position"
 
+    def units_of(self, robot):
+        return ("m",) * len(self.axes)
+
     def resolve(self, robot):
         origin, chain = robot.platform.frame(robot.q_m)
         world = origin + ca.mtimes(rotation_matrix(chain), _point_local(robot, self.frame, self.offset))
@@ -74,6 +78,9 @@ class PlatformPoint:
     name: str = ""
     kind = "position"
 
+    def units_of(self, robot):
+        return ("m",) * len(self.axes)
+
     def resolve(self, robot):
         local = _point_local(robot, self.frame, self.offset)
         idx = _axes(self.axes, "xyz")
@@ -86,6 +93,9 @@ class Heading:
 
     kind = "angle"
 
+    def units_of(self, robot):
+        return ("rad",)
+
     def resolve(self, robot):
         i = robot.platform.heading_index
         if i is None:
@@ -93,13 +103,33 @@ class Heading:
         return robot.q[i], (robot.platform.coordinate_names[i],)
 
 
+def _tool_rotation(robot, frame: str, relative_to: str) -> ca.SX:
+    """Rotation matrix of an arm frame relative to the platform or the world."""
+    if relative_to not in ("platform", "world"):
+        raise OutputSpecificationError(f"relative_to must be 'platform' or 'world', got {relative_to!r}")
+    _, chain = _frame(robot, frame)
+    if relative_to == "world":
+        chain = robot.platform.frame(robot.q_m)[1] + chain
+    return rotation_matrix(chain)
+
+
+def _rpy_margin(R) -> ca.SX:
+    """Angle [rad] between a frame's x axis and the vertical, ``atan2(√(R00² + R10²), |R20|)``:
+    where it vanishes, yaw and roll are undefined (and pitch is ±π/2)."""
+    return ca.atan2(ca.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2), ca.fabs(R[2, 0]))
+
+
 @dataclass(frozen=True)
 class ToolAngle:
-    """Yaw or pitch of an arm frame's x axis [rad], relative to the platform (``y2``) or the world.
+    """Yaw, pitch or roll of an arm frame [rad], relative to the platform (``y2``) or the world.
 
-    ``yaw = atan2(R10, R00)``, ``pitch = atan2(R20, √(R00² + R10²))``. Both are undefined when
-    the x axis is vertical: that is a singularity of the angle representation, reported as
-    the condition ``"representation"`` with margin ``√(R00² + R10²)`` (cosine of the pitch).
+    ``yaw = atan2(R10, R00)`` and ``pitch = atan2(R20, √(R00² + R10²))`` are the heading and
+    the elevation of the frame's x axis; ``roll = atan2(R21, R22)`` is the rotation about it
+    (so ``R = Rz(yaw) Ry(−pitch) Rx(roll)``: ``pitch`` here is the x axis' elevation, the
+    negative of the Z-Y-X convention's pitch of :class:`ToolOrientation`). All three are
+    undefined when the x axis is vertical: a singularity of the angle representation, reported
+    as the condition ``"representation"`` with margin the angle between the x axis and the
+    vertical, ``π/2 − |pitch|`` [rad].
     """
 
     angle: str = "yaw"
@@ -107,20 +137,76 @@ class ToolAngle:
     relative_to: str = "platform"
     kind = "angle"
 
+    def units_of(self, robot):
+        return ("rad",)
+
     def resolve(self, robot):
-        if self.angle not in ("yaw", "pitch") or self.relative_to not in ("platform", "world"):
-            raise OutputSpecificationError(f"ToolAngle: angle must be 'yaw' or 'pitch' and relative_to "
+        if self.angle not in ("yaw", "pitch", "roll") or self.relative_to not in ("platform", "world"):
+            raise OutputSpecificationError(f"ToolAngle: angle must be 'yaw', 'pitch' or 'roll' and relative_to "
                                            f"'platform' or 'world', got {self.angle!r}, {self.relative_to!r}")
         return self.angle_and_margin(robot)[0], (f"{self.angle}[{self.frame}]",)
 
     def angle_and_margin(self, robot):
-        _, chain = _frame(robot, self.frame)
-        if self.relative_to == "world":
-            chain = robot.platform.frame(robot.q_m)[1] + chain
-        R = rotation_matrix(chain)
+        R = _tool_rotation(robot, self.frame, self.relative_to)
         horizontal = ca.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2)
-        angle = ca.atan2(R[1, 0], R[0, 0]) if self.angle == "yaw" else ca.atan2(R[2, 0], horizontal)
-        return angle, horizontal
+        angle = {"yaw": lambda: ca.atan2(R[1, 0], R[0, 0]), "pitch": lambda: ca.atan2(R[2, 0], horizontal),
+                 "roll": lambda: ca.atan2(R[2, 1], R[2, 2])}[self.angle]()
+        return angle, _rpy_margin(R)
+
+
+@dataclass(frozen=True)
+class ToolOrientation:
+    """The orientation of an arm frame, three outputs [rad], relative to the platform or the world.
+
+    ``representation="rpy"``: roll, pitch, yaw in the Z-Y-X convention, ``R = Rz(yaw) Ry(pitch)
+    Rx(roll)``, ``roll = atan2(R21, R22)``, ``pitch = atan2(−R20, √(R00² + R10²))``, ``yaw =
+    atan2(R10, R00)``. Undefined at ``pitch = ±π/2``: the condition ``"representation"``, margin
+    ``π/2 − |pitch|`` [rad]; the desired values are ordinary output values (``y_d``, ``ẏ_d``,
+    ``ÿ_d`` of the angles).
+
+    ``representation="error"``: the output is the orientation error itself,
+    ``e = Log(R_d(t)ᵀ R(q))`` [rad] (a rotation vector in the frame's own axes), free of
+    representation singularities near the desired orientation. Its desired value is 0; the
+    desired orientation is an input of its own, carried by the trajectory's three rows of this
+    part: ``r_d`` with ``R_d = Exp(r_d)`` [rad], the desired angular velocity ``ω_d`` [rad/s]
+    and acceleration ``ω̇_d`` [rad/s²], both in the desired frame's axes (``Ṙ_d = R_d [ω_d]×``).
+    Build such a trajectory with :meth:`DesiredTrajectory.from_function`'s ``orientation=``.
+    Then ``ė = J_r(e)⁻¹ (ω − R_eᵀ ω_d)`` with ``ω`` the frame's angular velocity in its own
+    axes (the rows of Φ for this part: ``ω = Φ z``), the relative degree is 2, and the law makes
+    ``ë + K_d ė + K_p e = 0`` exactly. ``Log`` is defined while ``|e| < π``: the condition
+    ``"orientation"``, margin ``π − |e|`` [rad], checked by the pre-flight along the closed-form
+    transient (a sweep over configurations cannot know ``R_d``).
+    """
+
+    frame: str = "tool"
+    relative_to: str = "platform"
+    representation: str = "rpy"
+    kind = "angle"
+
+    def units_of(self, robot):
+        return ("rad",) * 3
+
+    def _check(self):
+        if self.representation not in ("rpy", "error"):
+            raise OutputSpecificationError(f"ToolOrientation: representation must be 'rpy' or 'error', "
+                                           f"got {self.representation!r}")
+
+    def resolve(self, robot):
+        self._check()
+        R = _tool_rotation(robot, self.frame, self.relative_to)
+        if self.representation == "error":  # y(q) = e at R_d = I; the law uses error_terms
+            return so3_log(R), tuple(f"e_{a}[{self.frame}]" for a in "xyz")
+        horizontal = ca.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2)
+        angles = ca.vertcat(ca.atan2(R[2, 1], R[2, 2]), ca.atan2(-R[2, 0], horizontal), ca.atan2(R[1, 0], R[0, 0]))
+        return angles, tuple(f"{a}[{self.frame}]" for a in ("roll", "pitch", "yaw"))
+
+    def angle_and_margin(self, robot):
+        R = _tool_rotation(robot, self.frame, self.relative_to)
+        return None, _rpy_margin(R)
+
+    def rotation(self, robot) -> ca.SX:
+        """``R(q)`` of the frame (relative to :attr:`relative_to`)."""
+        return _tool_rotation(robot, self.frame, self.relative_to)
 
 
 @dataclass(frozen=True)
@@ -129,6 +215,11 @@ class JointCoordinates:
 
     names: tuple | None = None
     kind = "joint"
+
+    def units_of(self, robot):
+        names = tuple(self.names or robot.arm.joint_names)
+        types = dict(zip(robot.arm.joint_names, robot.arm.joint_types))
+        return tuple("m" if types.get(n) == "prismatic" else "rad" for n in names)
 
     def resolve(self, robot):
         names = tuple(self.names or robot.arm.joint_names)
@@ -140,11 +231,20 @@ class JointCoordinates:
 
 @dataclass(frozen=True)
 class Expression:
-    """A user output: ``function(robot) -> SX`` of ``robot.q``, with one label per entry."""
+    """A user output: ``function(robot) -> SX`` of ``robot.q``, with one label per entry and,
+    optionally, one unit per entry (``"m"``, ``"rad"``, …; ``""`` when not given)."""
 
     function: Callable
     labels: tuple
+    units: tuple = ()
     kind = "expression"
+
+    def units_of(self, robot):
+        units = tuple(self.units) or ("",) * len(self.labels)
+        if len(units) != len(self.labels):
+            raise OutputSpecificationError(f"Expression {self.labels}: {len(units)} units for "
+                                           f"{len(self.labels)} labels")
+        return units
 
     def resolve(self, robot):
         expr = ca.SX(self.function(robot))
@@ -167,11 +267,18 @@ def _axes(axes: str, letters: str) -> list:
 
 @dataclass(frozen=True)
 class OutputSpec:
-    """An output choice that can be built on any robot: ``y1`` and ``y2`` as tuples of parts."""
+    """An output choice that can be built on any robot: ``y1`` and ``y2`` as tuples of parts.
+
+    ``length`` [m] turns angle rows into lengths in the arm's margin: with angles among ``y2``
+    the arm's condition is ``|det(S Φ_r)|^(1/k)`` (k revolute joints) with ``S`` scaling each
+    angle row (and each revolute joint row) by ``length`` — a rotation by 1 rad moves a point
+    ``length`` from its axis by ``length`` — so the margin is a length again, whatever the mix.
+    """
 
     name: str
     y1: tuple
     y2: tuple
+    length: float = 1.0
 
 
 #: The paper's outputs (Section 5): world end-effector (X, Y), platform-frame (x_p, y_p, z_p).
@@ -264,10 +371,23 @@ class OutputMap:
         Their margins, one column (signed; the law exists where every ``|margin|`` is large).
     structure : PhiStructure
         Generic rank of Φ and which output sees which auxiliary velocity.
+    units : tuple of str
+        One unit per output (``"m"``, ``"rad"``, a joint's unit, ``""`` for an expression
+        without one).
+    references : tuple of (int, casadi.SX)
+        ``(first row, R(q))`` of each orientation-error part (:class:`ToolOrientation` with
+        ``representation="error"``): its three rows of the trajectory carry ``r_d``, ``ω_d``,
+        ``ω̇_d`` instead of ``y_d``, ``ẏ_d``, ``ÿ_d``, and its rows of Φ give the frame's angular
+        velocity. Empty for outputs that are functions of ``q`` alone.
+    reference_conditions : tuple of Condition
+        ``"orientation"`` (``π − |e|`` [rad]) when there are references: a condition of the
+        error, so of ``(q, t)``, checked along the closed-form transient by the pre-flight.
     functions : dict of casadi.Function
         ``y(q)``, ``Phi(q)``, ``Phi_dot_z(q, z)``, ``margins(q) -> (det_Phi_m, det_Phi_r, Phi)``,
         ``dets(q) -> (det_Phi_m, det_Phi_r)`` (the cheapest graph of the two determinants),
-        ``conditions(q, z) -> margins``.
+        ``conditions(q, z) -> margins``, ``error(q, z, yd, yd_dot) -> (e, e_dot,
+        orientation)`` (the tracking errors ``y − y_d``, ``ẏ − ẏ_d`` or, for orientation-error
+        rows, ``e`` and ``ė``; the margins of :attr:`reference_conditions`).
     """
 
     name: str
@@ -284,6 +404,9 @@ class OutputMap:
     condition_margins: ca.SX
     structure: PhiStructure
     functions: dict = field(repr=False)
+    units: tuple = ()
+    references: tuple = ()
+    reference_conditions: tuple = ()
 
     @property
     def ny(self) -> int:
@@ -297,13 +420,49 @@ class OutputMap:
         """The same output choice on another robot (e.g. a plant with other parameters)."""
         return output_map(robot, self.spec)
 
-    def solve_Phi(self, rhs: ca.SX) -> ca.SX:
-        """``Φ⁻¹ rhs`` by back-substitution through the block-triangular Φ (SX)."""
+    def solve_Phi(self, rhs: ca.SX, Phi: ca.SX | None = None) -> ca.SX:
+        """``Φ⁻¹ rhs`` by back-substitution through the block-triangular Φ (SX); ``Phi``: another
+        matrix of the same block structure (the error dynamics' ``A`` of :meth:`error_terms`)."""
         k = self.n_platform_outputs
-        Phi = self.Phi
+        Phi = self.Phi if Phi is None else Phi
         v_r, _ = solve_block(Phi[k:, k:], rhs[k:])
         v_m, _ = solve_block(Phi[:k, :k], rhs[:k] - ca.mtimes(Phi[:k, k:], v_r))
         return ca.vertcat(v_m, v_r)
+
+    def error_terms(self, yd, yd_dot, yd_ddot) -> tuple:
+        """Tracking errors and their dynamics as SX of ``(robot.q, robot.z, yd, yd_dot, yd_ddot)``.
+
+        Returns ``(e, ė, A, b, margins)`` with ``ë = A ż + b``: for ordinary rows ``e = y − y_d``,
+        ``ė = Φ z − ẏ_d``, ``A = Φ``, ``b = Φ̇ z − ÿ_d``; for an orientation-error part
+        ``e = Log(R_dᵀ R)`` with ``R_d = Exp(r_d)``, ``ė = J_r(e)⁻¹(ω − R_eᵀ ω_d)``, ``A = ∂ė/∂z``
+        and ``b`` the rest of ``ė``'s time derivative, all by automatic differentiation.
+        ``margins``: ``π − |e|`` [rad] per part (:attr:`reference_conditions`).
+        """
+        robot = self.robot
+        q, z = robot.q, robot.z
+        e = self.y - yd
+        e_dot = ca.mtimes(self.Phi, z) - yd_dot
+        A, b = self.Phi, self.Phi_dot_z - yd_ddot
+        if not self.references:
+            return e, e_dot, A, b, ca.SX(0, 1)
+        e, e_dot, A, b = (ca.SX(x) for x in (e, e_dot, A, b))
+        q_dot = ca.mtimes(robot.G_f, z)
+        margins = []
+        for row, R in self.references:
+            rows = slice(row, row + 3)
+            Rd, wd, wd_dot = ca.SX.sym("Rd", 3, 3), ca.SX.sym("wd", 3), ca.SX.sym("wd_dot", 3)
+            Re = ca.mtimes(Rd.T, R)
+            e_i = so3_log(Re)
+            x, x_dot = ca.vertcat(q, ca.vec(Rd)), ca.vertcat(q_dot, ca.vec(ca.mtimes(Rd, hat(wd))))
+            e_dot_i = ca.jtimes(e_i, x, x_dot)
+            A_i = ca.jacobian(e_dot_i, z)
+            b_i = ca.jtimes(e_dot_i, ca.vertcat(x, wd), ca.vertcat(x_dot, wd_dot))
+            reference = [ca.vec(so3_exp(yd[rows])), yd_dot[rows], yd_ddot[rows]]
+            e_i, e_dot_i, A_i, b_i, m_i = ca.substitute([e_i, e_dot_i, A_i, b_i, so3_log_margin(Re)],
+                                                        [ca.vec(Rd), wd, wd_dot], reference)
+            e[rows], e_dot[rows], A[rows, :], b[rows] = e_i, e_dot_i, A_i, b_i
+            margins.append(m_i)
+        return e, e_dot, A, b, ca.vertcat(*margins)
 
     @property
     def margins_evaluator(self) -> "MarginsEvaluator":
@@ -372,15 +531,31 @@ def _verified_pose_invariant(robot, q, exprs) -> bool:
 
 def _resolve(robot, parts):
     parts = tuple(parts) if isinstance(parts, (tuple, list)) else (parts,)
-    exprs, labels = [], []
+    exprs, labels, units = [], [], []
     for part in parts:
         if not hasattr(part, "resolve"):
-            raise OutputSpecificationError(f"output part must be WorldPoint, PlatformPoint, Heading, "
-                                           f"ToolAngle, JointCoordinates or Expression, got {part!r}")
+            raise OutputSpecificationError(f"output part must be WorldPoint, PlatformPoint, Heading, ToolAngle, "
+                                           f"ToolOrientation, JointCoordinates or Expression, got {part!r}")
         e, names = part.resolve(robot)
         exprs.append(e)
         labels += list(names)
-    return (ca.vertcat(*exprs) if exprs else ca.SX(0, 1)), tuple(labels), parts
+        units += list(part.units_of(robot) if hasattr(part, "units_of") else ("",) * len(names))
+    return (ca.vertcat(*exprs) if exprs else ca.SX(0, 1)), tuple(labels), parts, tuple(units)
+
+
+def _arm_condition(robot, Phi_r, det_r, parts, units, length):
+    """The arm's condition: the arm's own margin for position rows; with angle (or revolute
+    joint) rows among them, the same geometric-mean lever arm of ``S Φ_r``, each such row scaled
+    by ``length`` [m] (``det(S Φ_r) = length^(n_angle) det Φ_r``)."""
+    positions_only = all(u == "m" for u in units) and "rad" not in units
+    n_angle = sum(u == "rad" for u in units)
+    joints_only = all(isinstance(x, JointCoordinates) for x in parts)  # Φ_r = I: nothing to scale
+    if positions_only or joints_only or not all(u in ("m", "rad") for u in units):
+        return robot.arm.regularity_margin(Phi_r, det_r, positions_only)
+    if not (np.isfinite(length) and length > 0):
+        raise OutputSpecificationError(f"OutputSpec.length must be a positive length [m], got {length!r}")
+    expr, unit, meaning, threshold = robot.arm.regularity_margin(Phi_r, det_r * length ** n_angle, True)
+    return expr, unit, f"{meaning}; its {n_angle} angle rows scaled by {length:g} m", threshold
 
 
 def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=None, y2=None,
@@ -399,8 +574,8 @@ def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=N
     """
     as_parts = lambda x: tuple(x) if isinstance(x, (tuple, list)) else ((x,) if x is not None else ())  # noqa: E731
     spec = spec or OutputSpec(name, as_parts(y1), as_parts(y2))
-    y1_expr, y1_labels, y1_parts = _resolve(robot, spec.y1)
-    y2_expr, y2_labels, y2_parts = _resolve(robot, spec.y2)
+    y1_expr, y1_labels, y1_parts, y1_units = _resolve(robot, spec.y1)
+    y2_expr, y2_labels, y2_parts, y2_units = _resolve(robot, spec.y2)
     p = len(robot.arm.joint_names)
     m = robot.nz - p
     if y1_expr.numel() != m or y2_expr.numel() != p:
@@ -413,21 +588,31 @@ def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=N
     q, z = robot.q, robot.z
     y = ca.vertcat(y1_expr, y2_expr)
     Phi = ca.densify(ca.mtimes(ca.jacobian(y, q), robot.G_f))  # dense: C callers pass plain arrays
+    references, row = [], 0
+    for part in (*y1_parts, *y2_parts):
+        n_rows = len(part.units_of(robot)) if hasattr(part, "units_of") else part.resolve(robot)[0].numel()
+        if isinstance(part, ToolOrientation) and part.representation == "error":
+            R = part.rotation(robot)  # rows of Φ: the frame's angular velocity in its own axes
+            omega = vee(ca.mtimes(R.T, ca.jtimes(R, q, ca.mtimes(robot.G_f, z))))
+            Phi[row:row + 3, :] = ca.densify(ca.jacobian(omega, z))
+            references.append((row, R))
+        row += n_rows
     Phi_dot_z = ca.jtimes(ca.mtimes(Phi, z), q, ca.mtimes(robot.G_f, z))
     det_m, det_r = _adjugate(Phi[:m, :m])[1], _adjugate(Phi[m:, m:])[1]
 
     world_point = all(isinstance(x, WorldPoint) and len(x.axes) == 2 and "Z" not in x.axes for x in y1_parts)
-    positions_only = all(isinstance(x, PlatformPoint) for x in y2_parts)
     conditions, margins = [], []
     for cname, (expr, unit, meaning, threshold) in (
             ("platform", robot.platform.regularity_margin(det_m, world_point)),
-            ("arm", robot.arm.regularity_margin(Phi[m:, m:], det_r, positions_only))):
+            ("arm", _arm_condition(robot, Phi[m:, m:], det_r, y2_parts, y2_units, spec.length))):
         conditions.append(Condition(cname, unit, meaning, threshold))
         margins.append(expr)
-    angles = [x.angle_and_margin(robot)[1] for x in (*y1_parts, *y2_parts) if isinstance(x, ToolAngle)]
+    angles = [x.angle_and_margin(robot)[1] for x in (*y1_parts, *y2_parts)
+              if isinstance(x, ToolAngle) or isinstance(x, ToolOrientation) and x.representation == "rpy"]
     if angles:
-        conditions.append(Condition("representation", "", "cosine of the pitch of a frame whose yaw or "
-                                    "pitch is an output (the angles are undefined when it is vertical)", 0.05))
+        conditions.append(Condition("representation", "rad", "angle between the x axis of a frame whose "
+                                    "yaw, pitch or roll is an output and the vertical (the angles are "
+                                    "undefined when it is vertical: pitch ±π/2)", 0.05))
         margins.append(ca.mmin(ca.vertcat(*angles)))
     margins = ca.vertcat(*margins)
 
@@ -450,10 +635,19 @@ def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=N
                                   ["q", "z"], ["margins"], cse),
     }
     structure = _structure(robot, functions["Phi"])
-    return OutputMap(name=spec.name, robot=robot, spec=spec, labels=y1_labels + y2_labels,
-                     n_platform_outputs=m, y=y, Phi=Phi, Phi_dot_z=Phi_dot_z, det_Phi_m=det_m,
-                     det_Phi_r=det_r, conditions=tuple(conditions), condition_margins=margins,
-                     structure=structure, functions=functions)
+    out = OutputMap(name=spec.name, robot=robot, spec=spec, labels=y1_labels + y2_labels,
+                    n_platform_outputs=m, y=y, Phi=Phi, Phi_dot_z=Phi_dot_z, det_Phi_m=det_m,
+                    det_Phi_r=det_r, conditions=tuple(conditions), condition_margins=margins,
+                    structure=structure, functions=functions, units=y1_units + y2_units,
+                    references=tuple(references),
+                    reference_conditions=(Condition("orientation", "rad", "π − |e| of an orientation error "
+                                                    "e = Log(R_dᵀ R) (undefined at a half turn from "
+                                                    "the desired orientation)", 0.05),) if references else ())
+    yd, yd_dot, yd_ddot = (ca.SX.sym(k, out.ny) for k in ("yd", "yd_dot", "yd_ddot"))
+    e, e_dot, _, _, orientation = out.error_terms(yd, yd_dot, yd_ddot)
+    functions["error"] = ca.Function(f"{prefix}_error", [q, z, yd, yd_dot], [e, e_dot, orientation],
+                                     ["q", "z", "yd", "yd_dot"], ["e", "e_dot", "orientation"], cse)
+    return out
 
 
 def mazur_outputs(robot: MobileManipulator) -> OutputMap:

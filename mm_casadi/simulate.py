@@ -293,6 +293,14 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
     y = np.asarray(plant_outputs.functions["y"].map(n)(q.T)).T
     det_m, det_r, Phi = plant_outputs.functions["margins"].map(n)(q.T)
     y_dot = np.einsum("inj,nj->ni", np.asarray(Phi).reshape(outputs.ny, n, plant.nz), z)
+    if outputs.references:  # orientation errors: the output is e itself, its desired value 0
+        e, e_dot, _ = (np.asarray(v).T for v in plant_outputs.functions["error"].map(n)(q.T, z.T, yd.T, yd_dot.T))
+        rows = np.concatenate([np.arange(r, r + 3) for r, _ in outputs.references])
+        y[:, rows], y_dot[:, rows] = e[:, rows], e_dot[:, rows]
+        shown_yd, shown_yd_dot = yd.copy(), yd_dot.copy()
+        shown_yd[:, rows] = shown_yd_dot[:, rows] = 0.0
+    else:
+        shown_yd, shown_yd_dot = yd, yd_dot
     if nc:  # its law's determinants depend on (q, z), on the controller's model
         det_m, det_r = controller.dets.map(n)(q.T, z.T)
     elif plant is not controller.robot:  # margins of the controller's model, which decide the law
@@ -302,6 +310,6 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
             raise ValueError("result_from_states needs the applied inputs u for a controller with a state")
         u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
     gains = (controller.Kp, controller.Kd) if hasattr(controller, "Kp") else None  # 2nd-order errors
-    return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, yd, yd_dot, u, det_m, det_r, method,
+    return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, shown_yd, shown_yd_dot, u, det_m, det_r, method,
                                      event, controller_state=X[:, nx:] if nc else None,
                                      y_labels=outputs.labels, gains=gains)

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .so3 import matrix_to_quaternion, quaternion_log, quaternion_to_matrix, vee
+
 __all__ = ["DesiredTrajectory", "paper_trajectory"]
 
 
@@ -56,6 +58,17 @@ class DesiredTrajectory:
         expressions and numbers), in the output map's units [m, rad].
     name : str
         Label, used in generated code (``<model>_desired``).
+    orientation : casadi.SX, optional
+        A desired orientation ``R_d(t)`` for an orientation-error output
+        (:class:`~mm_casadi.outputs.ToolOrientation` with ``representation="error"``): a 3×3
+        rotation matrix or a quaternion ``(w, x, y, z)`` (any non-zero scale) as SX of ``t``.
+        Its three rows, inserted into the outputs at ``orientation_row`` (default: after
+        ``expr``), carry ``r_d`` (``R_d = Exp(r_d)``) [rad], ``ω_d`` [rad/s] and ``ω̇_d``
+        [rad/s²] (body axes of ``R_d``: ``Ṙ_d = R_d [ω_d]×``) in place of ``y_d``, ``ẏ_d``,
+        ``ÿ_d``; ``ω_d`` and ``ω̇_d`` by automatic differentiation. This is also how the
+        generated C takes a desired orientation.
+    orientation_row : int, optional
+        Index of the orientation's first row among the outputs.
 
     Attributes
     ----------
@@ -66,6 +79,8 @@ class DesiredTrajectory:
     t: ca.SX
     expr: ca.SX
     name: str = "desired"
+    orientation: object = None
+    orientation_row: int | None = None
     function: ca.Function = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -83,12 +98,44 @@ class DesiredTrajectory:
         expr = ca.densify(expr)  # dense outputs: generated C fills plain arrays
         d1 = ca.densify(ca.jacobian(expr, self.t))
         d2 = ca.densify(ca.jacobian(d1, self.t))
+        if self.orientation is not None:
+            expr, d1, d2 = self._with_orientation(expr, d1, d2)
         object.__setattr__(self, "expr", expr)
         object.__setattr__(self, "function", ca.Function(
             self.name, [self.t], [expr, d1, d2], ["t"], ["yd", "yd_dot", "yd_ddot"]))
 
+    def _with_orientation(self, expr, d1, d2):
+        """``expr``, ``ẋ``, ``ẍ`` with the rows ``r_d``, ``ω_d``, ``ω̇_d`` of :attr:`orientation` inserted."""
+        try:
+            o = ca.SX(self.orientation)
+        except (NotImplementedError, TypeError, RuntimeError):
+            o = ca.SX(ca.vertcat(*[ca.horzcat(*row) for row in self.orientation]))
+        if o.shape == (1, 4):
+            o = o.T
+        if o.shape == (4, 1):
+            q = ca.if_else(o[0] < 0, -o, o) / ca.norm_2(o)
+            R, r = quaternion_to_matrix(q), quaternion_log(q)
+        elif o.shape == (3, 3):
+            R, r = o, quaternion_log(matrix_to_quaternion(o))
+        else:
+            raise ValueError(f"orientation must be a 3×3 rotation matrix or a quaternion (w, x, y, z) of t, "
+                             f"got shape {o.shape}")
+        free = [s for s in ca.symvar(o) if not ca.is_equal(s, self.t)]
+        if free:
+            raise ValueError(f"orientation depends on symbols other than t: {[str(s) for s in free]}")
+        R_dot = ca.reshape(ca.jacobian(ca.vec(R), self.t), 3, 3)
+        omega = vee(ca.mtimes(R.T, R_dot))
+        omega_dot = ca.jacobian(omega, self.t)
+        k = expr.numel() if self.orientation_row is None else int(self.orientation_row)
+        if not 0 <= k <= expr.numel():
+            raise ValueError(f"orientation_row must be in [0, {expr.numel()}], got {self.orientation_row!r}")
+        object.__setattr__(self, "orientation_row", k)
+        insert = lambda x, rows: ca.densify(ca.vertcat(x[:k], rows, x[k:]))  # noqa: E731
+        return insert(expr, r), insert(d1, omega), insert(d2, omega_dot)
+
     @classmethod
-    def from_function(cls, function, name: str = "desired") -> "DesiredTrajectory":
+    def from_function(cls, function, name: str = "desired", orientation=None,
+                      orientation_row: int | None = None) -> "DesiredTrajectory":
         """The trajectory ``y_d(t) = function(t)``.
 
         Parameters
@@ -101,6 +148,11 @@ class DesiredTrajectory:
             ``math.*`` needs plain floats and fails.
         name : str
             Label, used in generated code.
+        orientation : callable, optional
+            ``orientation(t)``: the desired orientation ``R_d(t)`` (3×3) or quaternion
+            ``(w, x, y, z)`` of an orientation-error output, as in the class; its three rows
+            go after ``function``'s (or at ``orientation_row``).
+        orientation_row : int, optional
 
         Raises
         ------
@@ -114,10 +166,13 @@ class DesiredTrajectory:
             with warnings.catch_warnings():  # CasADi's notice on NumPy ufuncs applied to SX
                 warnings.filterwarnings("ignore", category=FutureWarning, module="casadi")
                 expr = _column(function(t))
+                if orientation is not None and not callable(orientation):
+                    raise TypeError(f"orientation must be a callable of t, got {type(orientation).__name__}")
+                R = orientation(t) if orientation is not None else None
         except (TypeError, NotImplementedError, RuntimeError) as exc:
             raise ValueError(f"function(t) must return one expression of t per output, built from "
                              f"casadi or NumPy operations (not math.*): {str(exc).splitlines()[0]}") from None
-        return cls(t, expr, name)
+        return cls(t, expr, name, R, orientation_row)
 
     @property
     def ny(self) -> int:

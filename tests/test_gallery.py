@@ -186,7 +186,9 @@ def test_tool_angle_outputs_report_their_representation_singularity():
     yaw, pitch = num(ca.Function("p", [robot.q], [out.y[3:]])(np.r_[0, 0, 0, 0, 0, 0.3, 0.1, 0.7])).ravel()
     assert (yaw, pitch) == (pytest.approx(0.3, abs=1e-12), pytest.approx(0.7, abs=1e-12))
     margins = out.functions["conditions"](np.r_[0, 0, 0, 0, 0, 0.3, 0.1, 0.7], np.zeros(5))
-    assert float(margins[2]) == pytest.approx(np.cos(0.7), rel=1e-12) and abs(float(margins[1])) == pytest.approx(1.0)
+    # the representation margin is the angle [rad] between the x axis and the vertical, π/2 − |pitch|
+    assert float(margins[2]) == pytest.approx(np.pi / 2 - 0.7, rel=1e-12) and abs(float(margins[1])) == pytest.approx(1.0)
+    assert out.conditions[2].unit == "rad" and out.units == ("m", "m", "m", "rad", "rad")
 
 
 # --- the arm routes ---------------------------------------------------------------
