@@ -106,29 +106,40 @@ def _simulate(args) -> int:
     _check_steps(args, run)
     scenario, result = run.scenario, run.simulate()
     out = args.out
-    result.to_csv(out / "trajectory.csv")
+    result.to_csv(out / "trajectory.csv")  # the data first: a figure that fails loses nothing
     run.write(out / "scenario.toml")
-    saved = [] if args.no_figures else plots.save_figures(run.figures(result), out, args.dpi, args.format)
     summary = strict_json({"t_final": scenario.t_final} | run.summary(result)
-                          | {"csv_columns": result.csv_header()})
+                          | {"csv_columns": result.csv_header(),
+                             "csv_units": result.csv_units(run.plant or scenario.robot)})
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
-    print(f"wrote {out}/trajectory.csv, scenario.toml, summary.json" + "".join(f", {p.name}" for p in saved))
+    print(f"wrote {out}/trajectory.csv, scenario.toml, summary.json")
+    figure_failure = None
+    if not args.no_figures:
+        try:
+            saved = plots.save_figures(run.figures(result), out, args.dpi, args.format)
+            print(f"wrote {out}/" + ", ".join(p.name for p in saved))
+        except Exception as exc:  # noqa: BLE001 (any plotting failure: the data are already written)
+            figure_failure = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            print(f"the figures failed ({figure_failure}); trajectory.csv and summary.json are complete",
+                  file=sys.stderr)
     if args.animate:
         from .animation import animate
 
         frames = animate(result, run.plant or scenario.robot, out / f"animation.{args.animate}", args.fps,
                          scenario.controller.outputs.labels)
         print(f"wrote {out}/animation.{args.animate} ({frames} frames at {args.fps:g} fps)")
-    print("final |e| [m]: " + ", ".join(f"{name} {v:.2e}" for name, v in
-                                        zip(result.output_labels, np.abs(result.e[-1]))))
+    units = result.output_units
+    print("final |e|: " + ", ".join(f"{name} {v:.2e} {unit or '-'}" for name, v, unit in
+                                    zip(result.output_labels, np.abs(result.e[-1]), units)))
     deviation = summary["max_deviation_from_closed_form"]
+    unit = units[0] if len(set(units)) == 1 else "in each output's unit"
     print("max deviation from the closed form: "
-          + ("not finite" if deviation is None else f"{deviation:.2e} m"))
+          + ("not finite" if deviation is None else f"{deviation:.2e} {unit or '-'}"))
     if not result.completed:
         print(f"stopped early at t = {result.t[-1]:.6g} s of {scenario.t_final:g} s: "
               f"{result.event.message}", file=sys.stderr)
         return 3
-    return 0
+    return 4 if figure_failure else 0
 
 
 def _codegen(args) -> int:

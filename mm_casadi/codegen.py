@@ -123,37 +123,26 @@ def _signals(controller) -> dict:
     joints in m, other coordinates in rad)."""
     robot, outputs = controller.robot, controller.outputs
     n, nq = robot.n_platform, robot.nq
-    q = robot.q
-    origin, _ = robot.platform.frame(robot.q_m)
-    types = robot.arm.joint_types
-    q_units = ["m" if ca.depends_on(origin, q[i]) else "rad" for i in range(n)] + \
-              ["m" if t == "prismatic" else "rad" for t in types]
+    q_units = list(robot.q_units)
     rng = np.random.default_rng(1)
     Gs = [np.array(robot.dynamics.G(rng.uniform(-1, 1, nq))) for _ in range(2)]
     m = len(robot.platform.auxiliary_names)
-    z_units, conventions = [], []
+    conventions = []
     for i in range(m):
-        column = Gs[0][:n, i]
-        z_units.append("m/s" if any(column[j] != 0 and q_units[j] == "m" for j in range(n)) else "rad/s")
         for j in range(n):  # a coordinate driven by this velocity alone, at a constant rate
             row = Gs[0][j, :m]
             if row[i] != 0 and np.count_nonzero(row) == 1 and np.array_equal(row, Gs[1][j, :m]):
                 conventions.append(f"{robot.z_names[i]} = {1 / row[i]:.12g} d({robot.q_names[j]})/dt")
                 break
-    z_units += [f"{u}/s" for u in q_units[n:]]
-    B = np.array(robot.dynamics.B(np.zeros(nq)))
-    u_units = ["N m" if q_units[int(np.flatnonzero(B[:, i])[0])] == "rad" else "N" for i in range(m)]
-    u_units += ["N" if t == "prismatic" else "N m" for t in types]
-    J = ca.jacobian(outputs.y, q)
-    y_units = []
-    for i in range(outputs.ny):  # an output that is a coordinate has its unit, others are positions
-        same = [j for j in range(nq) if ca.is_equal(ca.simplify(outputs.y[i] - q[j]), ca.SX(0))]
-        y_units.append(q_units[same[0]] if same and J[i, :].nnz() == 1 else "m")
+    z_units = list(robot.z_units)
+    u_units = list(robot.u_units)
+    y_units = [u or "-" for u in outputs.units]  # each output part declares its unit
     conditions = outputs.conditions
     return {"q": {"names": list(robot.q_names), "units": q_units},
             "z": {"names": list(robot.z_names), "units": z_units, "conventions": conventions},
             "u": {"names": list(robot.u_names), "units": u_units},
-            "y": {"names": list(outputs.labels), "units": y_units},
+            "y": {"names": list(outputs.labels), "units": y_units,
+                  "orientation_rows": [int(row) for row, _ in getattr(outputs, "references", ())]},
             "margins": {"names": [c.name for c in conditions], "units": [c.unit for c in conditions],
                         "meanings": [controller.singular_error(i, 0.0).meaning for i in range(len(conditions))]}}
 
@@ -223,6 +212,10 @@ def _template_values(interface: dict) -> dict:
              ("    q_dot = G(q) z" + (", where" if conventions else ""), conventions),
              (f"u (NZ = {dims['nz']}):", listing("u")),
              (f"y (NY = {dims['ny']}):", listing("y")),
+             *[(f"    y[{r}..{r + 2}]:", ("is an orientation error e = Log(R_d^T R) [rad]: there yd carries "
+                "r_d (R_d = Exp(r_d)) [rad], yd_dot the desired angular velocity w_d [rad/s] and yd_ddot "
+                "its rate [rad/s^2], in the desired frame's axes; e's desired value is 0").split(), "")
+               for r in signals["y"].get("orientation_rows", [])],
              f"x (NX = {dims['nx']}): (q, z)"]
     bound = lambda i: ("> " if P.strict[i] else ">= ") + f"{P.lower[i]:g}" if np.isfinite(P.lower[i]) else "any"  # noqa: E731
     parameters = [f"p[{i}] {n} = {P.defaults[i]:.17g} [{P.units[i]}], {bound(i)}" for i, n in enumerate(P.names)]

@@ -97,7 +97,8 @@ class CompiledController:
         self._limits = None if limits is None else np.array(limits, dtype=float)
         self._on_limit = policy["on_torque_limit"]
         self._names = SimpleNamespace(nq=self.nq, q_names=tuple(signals["q"]["names"]),
-                                      z_names=tuple(signals["z"]["names"]), u_names=tuple(signals["u"]["names"]))
+                                      z_names=tuple(signals["z"]["names"]), u_names=tuple(signals["u"]["names"]),
+                                      u_units=tuple(signals["u"]["units"]))
         if p is None:
             p = self.parameters.defaults if controller is None else self._check_controller(controller)
         self._p = np.ascontiguousarray(self.parameters.check(p))
@@ -539,10 +540,16 @@ class CompiledController:
                 self._raise(status, (np.nan,) * self.ncond)
         margins = self.margins_batch(Q, sigma_min=False, with_Phi=True)
         y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)
+        rows = [r + i for r in self.interface["signals"]["y"].get("orientation_rows", []) for i in range(3)]
+        if rows and self.controller is not None:  # orientation errors: e, ė (desired 0), as in Python
+            e, e_dot, _ = (np.asarray(v).T for v in self.controller.outputs.functions["error"].map(n)(
+                Q.T, Z.T, desired[0].T, desired[1].T))
+            Y[:, rows], y_dot[:, rows], desired[0][:, rows], desired[1][:, rows] = e[:, rows], e_dot[:, rows], 0.0, 0.0
         P = self.parameters
         return SimulationResult.assemble(self._names, t, X, Y, y_dot, desired[0], desired[1], U,
                                          margins["det_Phi_m"], margins["det_Phi_r"], method, event,
                                          y_labels=self.interface["signals"]["y"]["names"],
+                                         y_units=[u.strip("-") for u in self.interface["signals"]["y"]["units"]],
                                          gains=(self._p[P.kp], self._p[P.kd]))
 
 

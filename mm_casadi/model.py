@@ -175,6 +175,31 @@ class MobileManipulator:
         return tuple(self.platform.input_names) + tuple(self.arm.input_names)
 
     @property
+    def q_units(self) -> tuple:
+        """Unit of each coordinate: ``"m"`` for a position of the platform frame or a prismatic
+        joint, ``"rad"`` otherwise."""
+        origin, _ = self.platform.frame(self.q_m)
+        return tuple("m" if ca.depends_on(origin, self.q[i]) else "rad" for i in range(self.n_platform)) + \
+            tuple("m" if t == "prismatic" else "rad" for t in self.arm.joint_types)
+
+    @property
+    def z_units(self) -> tuple:
+        """Unit of each auxiliary velocity: ``"m/s"`` when it moves a platform position
+        (``q̇ = G z``), else ``"rad/s"``; an arm joint's rate in its joint's unit per second."""
+        n, q_units = self.n_platform, self.q_units
+        G = np.array(self.dynamics.G(np.random.default_rng(1).uniform(-1, 1, self.nq)))
+        m = len(self.platform.auxiliary_names)
+        return tuple("m/s" if any(G[j, i] != 0 and q_units[j] == "m" for j in range(n)) else "rad/s"
+                     for i in range(m)) + tuple(f"{u}/s" for u in q_units[n:])
+
+    @property
+    def u_units(self) -> tuple:
+        """Unit of each input: ``"N m"`` for a torque on an angle (a wheel, a revolute joint),
+        ``"N"`` for a force on a position (a prismatic joint)."""
+        q_units, B = self.q_units, np.array(self.dynamics.B(np.zeros(self.nq)))
+        return tuple("N m" if q_units[int(np.flatnonzero(B[:, i])[0])] == "rad" else "N" for i in range(self.nz))
+
+    @property
     def q_m(self) -> ca.SX:
         return self.q[: self.n_platform]
 

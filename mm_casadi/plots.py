@@ -9,7 +9,7 @@ import numpy as np
 
 from .bodies import rotation_matrix
 
-__all__ = ["error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures", "gallery_figures",
+__all__ = ["plain_text", "error_figure", "posture_xy_figure", "posture_xz_figure", "paper_figures", "gallery_figures",
            "heatmap", "sweep_figures", "save_figures", "FORMATS", "MARGIN_LABELS"]
 
 
@@ -24,14 +24,22 @@ def _decade(values) -> int:
     return int(np.floor(np.log10(peak))) if 0.0 < peak < 1e-2 else 0
 
 
-def error_figure(result, index: int, Kp=None, Kd=None, label: str | None = None):
-    """Tracking error of output ``index`` [m] with the closed-form curve overlaid.
+def plain_text(name: str) -> str:
+    """``name`` (any joint, link or output label: ``wrist_1_joint``, ``e_x[tool]``, ``$x``) as
+    Matplotlib text that renders verbatim: outside ``$…$`` only ``$`` starts mathtext."""
+    return str(name).replace("$", r"\$")
 
-    The output is named by ``result.output_labels`` (``X``, ``Y``, ``x_p``, …); the gains of
-    the closed form default to the result's own.
+
+def error_figure(result, index: int, Kp=None, Kd=None, label: str | None = None):
+    """Tracking error of output ``index`` in its unit with the closed-form curve overlaid.
+
+    The output is named by ``result.output_labels`` (``X``, ``Y``, ``x_p``, any URDF joint
+    name, rendered verbatim) with the unit of ``result.output_units`` (``m``, ``rad``); the
+    gains of the closed form default to the result's own.
     """
     fig, ax = plt.subplots(figsize=(6, 3.4), constrained_layout=True)
-    name = result.output_labels[index]
+    name = plain_text(result.output_labels[index])
+    base_unit = plain_text(result.output_units[index] or "-")
     ref = result.closed_form(Kp, Kd)[:, index]
     decade = _decade(np.r_[result.e[:, index], ref])
     scale = 10.0 ** decade
@@ -40,10 +48,10 @@ def error_figure(result, index: int, Kp=None, Kd=None, label: str | None = None)
             label=r"closed form of $\ddot e + K_d \dot e + K_p e = 0$")
     ax.ticklabel_format(axis="y", style="plain", useOffset=False)
     deviation = np.abs(result.e[:, index] - ref).max()
-    unit = f"$10^{{{decade}}}$ m" if decade else "m"
-    ax.set(xlabel="t [s]", ylabel=f"$e_{{{name}}}$ [{unit}]",
-           title=f"Tracking error of {name}" + (f" ({label})" if label else "")
-           + f"\nmax |sim − closed form| = {deviation:.1e} m")
+    unit = f"$10^{{{decade}}}$ {base_unit}" if decade else base_unit
+    ax.set(xlabel="t [s]", ylabel=f"$e$ of {name} [{unit}]",
+           title=f"Tracking error of {name}" + (f" ({plain_text(label)})" if label else "")
+           + f"\nmax |sim − closed form| = {deviation:.1e} {base_unit}")
     ax.title.set_fontsize(9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)

@@ -66,7 +66,8 @@ class SimulationResult:
     ``Kd`` (ny,) are the gains of a controller with the error dynamics ``ë + K_d ė + K_p e = 0``
     (``None`` when unknown, e.g. loaded from a CSV, or for another controller), which
     :meth:`closed_form` uses; ``y_labels`` (ny) and ``u_labels`` (nz) name the outputs
-    (``X, Y, x_p, …``) and inputs (``tau_R, …``).
+    (``X, Y, x_p, …``) and inputs (``tau_R, …``), ``y_units`` and ``u_units`` give their units
+    (``m``, ``rad``; ``N m``, ``N``).
 
     Save and read back with :meth:`save` / :meth:`load`: ``.npz`` keeps everything, ``.csv``
     (:meth:`to_csv`, the documented columns) keeps the sampled signals but not the rates,
@@ -94,10 +95,12 @@ class SimulationResult:
     Kd: np.ndarray | None = None
     y_labels: tuple = ()
     u_labels: tuple = ()
+    y_units: tuple = ()
+    u_units: tuple = ()
 
     @classmethod
     def assemble(cls, plant, t, X, y, y_dot, yd, yd_dot, u, det_Phi_m, det_Phi_r, method,
-                 event=None, controller_state=None, y_labels=(), gains=None) -> "SimulationResult":
+                 event=None, controller_state=None, y_labels=(), gains=None, y_units=()) -> "SimulationResult":
         """A result from sampled arrays (errors are formed here); ``gains = (Kp, Kd)`` of a
         controller whose errors obey ``ë + K_d ė + K_p e = 0``, if it is one."""
         Kp, Kd = (None, None) if gains is None else (np.array(g, dtype=float) for g in gains)
@@ -105,7 +108,8 @@ class SimulationResult:
                    yd_dot=yd_dot, e_dot=y_dot - yd_dot, u=u, det_Phi_m=np.asarray(det_Phi_m).ravel(),
                    det_Phi_r=np.asarray(det_Phi_r).ravel(), q_names=plant.q_names,
                    z_names=plant.z_names, method=method, event=event, controller_state=controller_state,
-                   Kp=Kp, Kd=Kd, y_labels=tuple(y_labels), u_labels=tuple(plant.u_names))
+                   Kp=Kp, Kd=Kd, y_labels=tuple(y_labels), u_labels=tuple(plant.u_names),
+                   y_units=tuple(y_units), u_units=tuple(getattr(plant, "u_units", ())))
 
     @property
     def completed(self) -> bool:
@@ -120,6 +124,16 @@ class SimulationResult:
     def input_labels(self) -> tuple:
         """``u_labels``, or ``u1 … u<nz>`` when the result does not know them."""
         return self.u_labels or tuple(f"u{i + 1}" for i in range(self.u.shape[1]))
+
+    @property
+    def output_units(self) -> tuple:
+        """``y_units``, or ``""`` per output when the result does not know them."""
+        return self.y_units or ("",) * self.y.shape[1]
+
+    @property
+    def input_units(self) -> tuple:
+        """``u_units``, or ``""`` per input when the result does not know them."""
+        return self.u_units or ("",) * self.u.shape[1]
 
     def _gains(self, Kp, Kd) -> tuple:
         Kp = self.Kp if Kp is None else Kp
@@ -153,7 +167,9 @@ class SimulationResult:
             "completed": self.completed,
             "event": None if self.event is None else asdict(self.event),
             "output_labels": list(self.output_labels),
+            "output_units": list(self.output_units),
             "input_labels": list(self.input_labels),
+            "input_units": list(self.input_units),
             "final_abs_error": np.abs(self.e[-1]).tolist(),
             "max_abs_error": np.abs(self.e).max(axis=0).tolist(),
             "max_deviation_from_closed_form": float(np.abs(self.e - self.closed_form(Kp, Kd)).max()),
@@ -168,6 +184,15 @@ class SimulationResult:
         return (["t", *self.q_names, *self.z_names] + [f"y{i + 1}" for i in range(ny)]
                 + [f"yd{i + 1}" for i in range(ny)] + [f"e{i + 1}" for i in range(ny)]
                 + [f"u{i + 1}" for i in range(self.u.shape[1])] + ["det_Phi_m", "det_Phi_r"])
+
+    def csv_units(self, robot=None) -> list:
+        """The unit of each column of :meth:`csv_header`: ``q`` and ``z`` from ``robot`` (the
+        simulated model; ``""`` without it), the outputs' and inputs' own, ``""`` for the
+        determinants (their units depend on the outputs: see the conditions)."""
+        q_units = list(robot.q_units) if robot is not None else [""] * self.q.shape[1]
+        z_units = list(robot.z_units) if robot is not None else [""] * self.z.shape[1]
+        y = list(self.output_units)
+        return ["s", *q_units, *z_units, *y, *y, *y, *self.input_units, "", ""]
 
     def to_csv(self, path) -> None:
         """Write one row per sample, columns as :meth:`csv_header` (SI units)."""
@@ -212,7 +237,8 @@ class SimulationResult:
 
 
 _ARRAYS = ("t", "q", "z", "y", "yd", "e", "y_dot", "yd_dot", "e_dot", "u", "det_Phi_m", "det_Phi_r")
-_NAMES = ("q_names", "z_names", "y_labels", "u_labels")
+_NAMES = ("q_names", "z_names", "y_labels", "u_labels", "y_units", "u_units")
+
 _OPTIONAL = ("Kp", "Kd", "controller_state")
 
 
@@ -239,7 +265,7 @@ def _load_npz(cls, path) -> SimulationResult:
     with np.load(path, allow_pickle=False) as data:
         meta = json.loads(str(data["meta"]))
         gains = {k: data[k] for k in _OPTIONAL if k in data.files}
-        names = {k: tuple(json.loads(str(data[k]))) for k in _NAMES}
+        names = {k: tuple(json.loads(str(data[k]))) for k in _NAMES if k in data.files}
         event = meta["event"]
         return cls(**{k: data[k] for k in _ARRAYS}, **names, **gains, method=meta["method"],
                    event=None if event is None else SingularityEvent(**event))

@@ -312,4 +312,4 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
     gains = (controller.Kp, controller.Kd) if hasattr(controller, "Kp") else None  # 2nd-order errors
     return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, shown_yd, shown_yd_dot, u, det_m, det_r, method,
                                      event, controller_state=X[:, nx:] if nc else None,
-                                     y_labels=outputs.labels, gains=gains)
+                                     y_labels=outputs.labels, gains=gains, y_units=outputs.units)
