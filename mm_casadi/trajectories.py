@@ -130,7 +130,9 @@ class DesiredTrajectory:
         if not 0 <= k <= expr.numel():
             raise ValueError(f"orientation_row must be in [0, {expr.numel()}], got {self.orientation_row!r}")
         object.__setattr__(self, "orientation_row", k)
-        insert = lambda x, rows: ca.densify(ca.vertcat(x[:k], rows, x[k:]))  # noqa: E731
+        n = expr.numel()
+        insert = lambda x, rows: ca.densify(ca.vertcat(*[x[i] for i in range(k)], rows,  # noqa: E731
+                                                       *[x[i] for i in range(k, n)]))
         return insert(expr, r), insert(d1, omega), insert(d2, omega_dot)
 
     @classmethod

@@ -1,0 +1,234 @@
+"""Full-pose outputs: roll/pitch/yaw angles and their representation condition, the orientation
+error e = Log(R_dᵀ R) with its exact closed-form error dynamics on 6- and 7-joint arms, units."""
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import mm_casadi as mm
+from mm_casadi import so3
+
+
+def num(x):
+    return np.asarray(x, dtype=float)
+
+
+def _platform():
+    P = mm.RobotParameters()
+    return mm.UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd), P.g
+
+
+def ur_like_rows() -> list:
+    """A 6-joint industrial arm of UR5-like geometry (standard DH), vendor joint names."""
+    d = [0.089, 0, 0, 0.109, 0.095, 0.082]
+    a = [0, -0.425, -0.392, 0, 0, 0]
+    alpha = [np.pi / 2, 0, 0, np.pi / 2, -np.pi / 2, 0]
+    m = [3.7, 8.4, 2.3, 1.2, 1.2, 0.25]
+    names = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
+             "wrist_3_joint"]
+    return [dict(name=names[i], d=d[i], a=a[i], alpha=alpha[i], mass=m[i], com=(a[i] / 2, 0, 0),
+                 inertia=(0.01 * m[i], 0.01 * m[i], 0.008 * m[i]), limits=(-2 * np.pi, 2 * np.pi))
+            for i in range(6)]
+
+
+def iiwa_like_rows() -> list:
+    """A 7-joint arm with a spherical shoulder and a spherical wrist (KUKA-iiwa-like DH)."""
+    d = [0.36, 0, 0.42, 0, 0.40, 0, 0.126]
+    alpha = [-np.pi / 2, np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, np.pi / 2, 0]
+    m = [4.0, 4.0, 3.0, 2.7, 1.7, 1.8, 0.3]
+    return [dict(name=f"arm_{i + 1}_joint", d=d[i], alpha=alpha[i], mass=m[i], com=(0, 0, -d[i] / 2),
+                 inertia=(0.02 * m[i], 0.02 * m[i], 0.01 * m[i]), limits=(-2.9, 2.9)) for i in range(7)]
+
+
+def wrist_rows() -> list:
+    """Three revolute joints R = Rz(q1) Ry(q2) Rz(q3) (a spherical wrist), a 0.1 m tool."""
+    alpha = [-np.pi / 2, np.pi / 2, 0]
+    return [dict(name=f"w{i + 1}", alpha=alpha[i], d=0.1 if i == 2 else 0.0, mass=1.0, com=(0, 0, 0.02),
+                 inertia=(0.01, 0.012, 0.008)) for i in range(3)]
+
+
+@pytest.fixture(scope="module")
+def wrist_robot():
+    platform, g = _platform()
+    return mm.build_model("wrist_unicycle", platform, mm.SerialArm.from_dh(wrist_rows(), mount=(0.3, 0, 0.3)), g)
+
+
+def _pose_spec(representation, extra=()):
+    return mm.OutputSpec(f"pose_{representation}", (mm.WorldPoint("tool", axes="XY"),),
+                         (mm.PlatformPoint("tool"), mm.ToolOrientation(representation=representation), *extra))
+
+
+def _Ry(phi):
+    c, s = ca.cos(phi), ca.sin(phi)
+    return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+
+
+def _Rz(phi):
+    c, s = ca.cos(phi), ca.sin(phi)
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+# --- rotations ------------------------------------------------------------------------------
+
+def test_so3_exp_log_and_quaternions_match_scipy():
+    R, r, q = ca.SX.sym("R", 3, 3), ca.SX.sym("r", 3), ca.SX.sym("q", 4)
+    log = ca.Function("log", [R], [so3.so3_log(R), so3.so3_log_margin(R), so3.matrix_to_quaternion(R)])
+    exp = ca.Function("exp", [r], [so3.so3_exp(r)])
+    quat = ca.Function("quat", [q], [so3.quaternion_to_matrix(q), so3.quaternion_log(q)])
+    rng = np.random.default_rng(4)
+    for angle in (1e-10, 1e-3, 0.3, 2.0, 3.1, np.pi - 1e-6):
+        for _ in range(4):
+            axis = rng.normal(size=3)
+            v = angle * axis / np.linalg.norm(axis)
+            Rm = Rotation.from_rotvec(v).as_matrix()
+            e, margin, quaternion = (num(x).ravel() for x in log(Rm))
+            np.testing.assert_allclose(e, v, atol=1e-12 if angle < 3.1 else 1e-8)
+            assert margin[0] == pytest.approx(np.pi - angle, abs=1e-9)
+            xyzw = Rotation.from_matrix(Rm).as_quat()
+            np.testing.assert_allclose(quaternion, np.sign(xyzw[3]) * np.r_[xyzw[3], xyzw[:3]], atol=1e-12)
+            np.testing.assert_allclose(num(exp(v)), Rm, atol=1e-14)
+            R_q, r_q = quat(-3.0 * quaternion)  # any scale; r from w > 0 only
+            np.testing.assert_allclose(num(R_q), Rm, atol=1e-14)
+            np.testing.assert_allclose(num(quat(quaternion)[1]).ravel(), v, atol=1e-12 if angle < 3.1 else 1e-6)
+    J = ca.Function("J", [R], [ca.jacobian(so3.so3_log(R), R)])(np.eye(3))  # smooth through the identity
+    assert np.all(np.isfinite(num(J)))
+
+
+# --- angles ----------------------------------------------------------------------------------
+
+def test_rpy_and_tool_angles_are_the_zyx_angles_of_the_frame(wrist_robot):
+    robot = wrist_robot
+    spec = mm.OutputSpec("angles", (mm.WorldPoint("tool", axes="XY"),), (mm.ToolOrientation(),))
+    rpy = mm.output_map(robot, spec)
+    single = [mm.output_map(robot, mm.OutputSpec("a", (mm.WorldPoint(axes="XY"),),
+                                                 (mm.ToolAngle("roll"), mm.ToolAngle("pitch"), mm.ToolAngle("yaw"))))]
+    assert rpy.labels[2:] == ("roll[tool]", "pitch[tool]", "yaw[tool]") and rpy.units == ("m", "m", "rad", "rad", "rad")
+    assert rpy.conditions[2].name == "representation" and rpy.conditions[2].unit == "rad"
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q_r = rng.uniform(-1.5, 1.5, 3)
+        q = np.r_[0.1, -0.2, 0.3, 0, 0, q_r]
+        R = (Rotation.from_euler("z", q_r[0]) * Rotation.from_euler("y", q_r[1])
+             * Rotation.from_euler("z", q_r[2]))  # the wrist, written independently
+        yaw, pitch, roll = R.as_euler("ZYX")
+        np.testing.assert_allclose(num(rpy.functions["y"](q)).ravel()[2:], [roll, pitch, yaw], atol=1e-12)
+        np.testing.assert_allclose(num(single[0].functions["y"](q)).ravel()[2:], [roll, -pitch, yaw], atol=1e-12)
+        margin = float(rpy.functions["conditions"](q, np.zeros(robot.nz))[2])
+        assert margin == pytest.approx(np.pi / 2 - abs(pitch), abs=1e-12)
+
+
+@pytest.mark.slow
+def test_rpy_condition_stops_a_run_before_the_angles_become_undefined(wrist_robot):
+    robot = wrist_robot
+    out = mm.output_map(robot, mm.OutputSpec("rpy", (mm.WorldPoint("tool", axes="XY"),), (mm.ToolOrientation(),)))
+    controller = mm.DecouplingController(robot, out, 100, 20)
+    q0 = np.r_[0, 0, 0, 0, 0, 0, 0.5, 0]
+    x0 = num(out.functions["y"](q0)).ravel()
+    # the pitch rises from 0.5 rad at 0.6 rad/s: π/2 (yaw and roll undefined) at t = 1.78 s
+    traj = mm.DesiredTrajectory.from_function(lambda t: [x0[0] + 0.2 * t, x0[1], 0, 0.5 + 0.6 * t, 0])
+    with pytest.raises(mm.SingularConfigurationError, match="representation") as refused:
+        mm.simulate(robot, controller, traj, 3.0, q0, np.zeros(robot.nz), dt=1e-2)
+    assert refused.value.unit == "rad" and refused.value.time < (np.pi / 2 - 0.5) / 0.6
+    # (chunk: the engine integrates a chunk of samples before it checks the margins; a short one
+    # stops before the integrator has to cross the singular pitch itself)
+    run = mm.simulate(robot, controller, traj, 3.0, q0, np.zeros(robot.nz), dt=1e-2, preflight=False, chunk=5)
+    assert run.event is not None and run.event.condition == "representation"
+    assert run.t[-1] < (np.pi / 2 - 0.5) / 0.6 and np.all(np.abs(run.y[:, 3]) < np.pi / 2 - 0.04)
+
+
+@pytest.mark.slow
+def test_orientation_error_tracks_through_an_rpy_singularity(wrist_robot):
+    robot = wrist_robot
+    out = mm.output_map(robot, mm.OutputSpec("err", (mm.WorldPoint("tool", axes="XY"),),
+                                             (mm.ToolOrientation(representation="error"),)))
+    assert out.labels[2:] == ("e_x[tool]", "e_y[tool]", "e_z[tool]") and out.units[2:] == ("rad",) * 3
+    assert [c.name for c in out.reference_conditions] == ["orientation"]
+    controller = mm.DecouplingController(robot, out, 64, 16)
+    q0 = np.r_[0, 0, 0, 0, 0, 0.05, 0.5, -0.1]  # 0.1 rad off the desired orientation
+    x0 = num(out.functions["y"](q0)).ravel()
+    # R_d = Ry(0.5 + 0.6 t): the Z-Y-X pitch passes π/2 at 1.78 s; the wrist stays regular
+    traj = mm.DesiredTrajectory.from_function(lambda t: [x0[0] + 0.2 * t, x0[1]],
+                                              orientation=lambda t: _Ry(0.5 + 0.6 * t))
+    run = mm.simulate(robot, controller, traj, 2.5, q0, np.zeros(robot.nz), dt=1e-2)
+    assert run.completed and np.all(run.yd[:, 2:] == 0)
+    np.testing.assert_allclose(run.e, run.closed_form(), atol=1e-8)
+    assert np.abs(run.e[0, 2:]).max() > 0.05  # a real transient, not a trivial match
+    rpy = mm.output_map(robot, mm.OutputSpec("rpy", (mm.WorldPoint("tool", axes="XY"),), (mm.ToolOrientation(),)))
+    margins = num(rpy.functions["conditions"].map(run.t.size)(run.q.T, run.z.T))[2]
+    assert margins.min() < 0.01  # where the angles of the first choice are undefined
+    R_final = num(ca.Function("R", [robot.q], [out.references[0][1]])(run.q[-1]))
+    np.testing.assert_allclose(Rotation.from_matrix(R_final).as_rotvec(), [0, 0.5 + 0.6 * 2.5, 0],
+                               atol=np.abs(run.e[-1]).max() * 2 + 1e-9)
+
+
+def test_desired_orientation_as_quaternion_or_matrix_gives_the_same_rows():
+    t = ca.SX.sym("t")
+    phi = 0.3 + 0.7 * t
+    R = ca.mtimes(_Rz(0.2 * t), _Ry(phi))
+    w, s = ca.cos(phi / 2), ca.sin(phi / 2)  # the same rotation as the product (z by 0.2 t) ⊗ (y by φ)
+    cz, sz = ca.cos(0.1 * t), ca.sin(0.1 * t)
+    q = ca.vertcat(cz * w, -sz * s, cz * s, sz * w)
+    a = mm.DesiredTrajectory(t, ca.vertcat(t), orientation=R)
+    b = mm.DesiredTrajectory(t, ca.vertcat(t), orientation=2 * q, orientation_row=1)
+    times = np.linspace(0, 3, 7)
+    for x, y in zip(a(times), b(times)):
+        np.testing.assert_allclose(x, y, atol=1e-12)
+    yd, w_d, w_dot = a(times)
+    for k, tk in enumerate(times):  # ω_d in the desired frame's axes, by finite differences
+        Rk = lambda s: Rotation.from_euler("z", 0.2 * s) * Rotation.from_euler("y", 0.3 + 0.7 * s)  # noqa: E731
+        np.testing.assert_allclose(Rotation.from_rotvec(yd[k, 1:]).as_matrix(), Rk(tk).as_matrix(), atol=1e-12)
+        h = 1e-6
+        omega = (Rk(tk).inv() * Rk(tk + h)).as_rotvec() / h
+        np.testing.assert_allclose(w_d[k, 1:], omega, atol=1e-5)
+    with pytest.raises(ValueError, match="rotation matrix or a quaternion"):
+        mm.DesiredTrajectory(t, ca.vertcat(t), orientation=ca.vertcat(t, t))
+
+
+# --- 6- and 7-joint arms: full pose, closed form -----------------------------------------------
+
+def _full_pose_run(robot, out, q_r0, Kp, Kd, t_final, extra=()):
+    q0 = np.r_[0, 0, 0, 0, 0, q_r0]
+    R0 = num(ca.Function("R", [robot.q], [out.references[0][1]])(q0))
+    p0 = num(ca.Function("p", [robot.q], [robot.end_effector_local()])(q0)).ravel()
+    xy = num(out.functions["y"](q0)).ravel()[:2]
+    traj = mm.DesiredTrajectory.from_function(
+        lambda t: [xy[0] + 0.02 + 0.3 * t, xy[1] + 0.05 * ca.sin(t), p0[0] + 0.02 * ca.sin(t), p0[1],
+                   p0[2] + 0.03 * ca.sin(2 * t), *[f(t) for f in extra]],
+        orientation=lambda t: ca.mtimes([ca.DM(R0), _Rz(0.3 * ca.sin(t)), _Ry(0.2 * t)]), orientation_row=5)
+    q0[-3:] += (0.04, -0.03, 0.05)  # start off the desired orientation
+    controller = mm.DecouplingController(robot, out, Kp, Kd)
+    return mm.simulate(robot, controller, traj, t_final, q0, np.zeros(robot.nz), dt=1e-2, preflight=False)
+
+
+@pytest.mark.slow
+def test_six_joint_arm_tracks_the_full_pose_with_the_closed_form_errors():
+    platform, g = _platform()
+    robot = mm.build_model("ur_like", platform, mm.SerialArm.from_dh(ur_like_rows(), mount=(0.25, 0, 0.3)), g)
+    out = mm.output_map(robot, _pose_spec("error"))
+    assert out.units == ("m",) * 5 + ("rad",) * 3 and out.conditions[1].unit == "m"
+    run = _full_pose_run(robot, out, [0.3, -1.2, 1.5, -1.6, -1.5, 0.2], 25, 10, 1.0)
+    assert run.completed and run.y_units == out.units and run.u_units == ("N m",) * 8
+    np.testing.assert_allclose(run.e, run.closed_form(), atol=1e-8)
+    assert np.abs(run.e[0, 5:]).max() > 0.01
+    # the arm margin is a length: scaling the 3 angle rows by 2 m multiplies det Φ_r by 2³, the
+    # geometric mean over 6 revolute joints by 2^(3/6)
+    q = run.q[-1]
+    twice = mm.output_map(robot, mm.OutputSpec("pose2", _pose_spec("error").y1, _pose_spec("error").y2, length=2.0))
+    ratio = float(twice.functions["conditions"](q, np.zeros(robot.nz))[1] / out.functions["conditions"](q, np.zeros(robot.nz))[1])
+    assert ratio == pytest.approx(np.sqrt(2.0), rel=1e-12)
+
+
+@pytest.mark.slow
+def test_seven_joint_arm_pose_plus_a_free_joint_and_the_fixed_elbow_is_structurally_singular():
+    platform, g = _platform()
+    robot = mm.build_model("iiwa_like", platform, mm.SerialArm.from_dh(iiwa_like_rows(), mount=(0.3, 0, 0.4)), g)
+    elbow = mm.output_map(robot, _pose_spec("error", (mm.JointCoordinates(("arm_4_joint",)),)))
+    assert elbow.structure.singular  # spherical shoulder and wrist: the pose fixes the elbow flexion
+    with pytest.raises(mm.StructurallySingularError):
+        mm.DecouplingController(robot, elbow, 25, 10)
+    out = mm.output_map(robot, _pose_spec("error", (mm.JointCoordinates(("arm_3_joint",)),)))
+    assert not out.structure.singular and out.units[-1] == "rad"
+    run = _full_pose_run(robot, out, [0.2, 0.6, 0.1, -1.2, 0.3, 0.8, 0.1], 25, 10, 1.0,
+                         extra=(lambda t: 0.1 + 0.2 * ca.sin(t),))
+    assert run.completed
+    np.testing.assert_allclose(run.e, run.closed_form(), atol=1e-8)
