@@ -9,8 +9,9 @@ paper_robot(**overrides) -> MobileManipulator
     The paper's robot; ``robot.dynamics`` holds CasADi Functions (M, Q_star, C_star, forward, ...).
 mazur_outputs(robot) -> OutputMap
     The paper's outputs y = (X, Y, x_p, y_p, z_p), with Φ and the regularity margins.
-DecouplingController(robot, outputs, Kp, Kd)
-    The law (14) + (18) + (19); ``.torque(q, z, yd, yd_dot, yd_ddot)`` for one sample.
+DecouplingController(robot, outputs, Kp, Kd), ExtendedController(robot, outputs, K0, K1, K2)
+    The law (14) + (18) + (19); ``.torque(q, z, yd, yd_dot, yd_ddot)`` for one sample. Both are
+    ``ControlLaw`` s (:mod:`mm_casadi.laws`): what simulation, code generation and scenario files use.
 DesiredTrajectory.from_function(lambda t: [...]), paper_trajectory()
     Desired outputs y_d(t), differentiated by CasADi.
 simulate(plant, controller, trajectory, t_final, q0, z0) -> SimulationResult
@@ -36,6 +37,8 @@ from .errors import *  # noqa: F401,F403
 from .margins import *  # noqa: F401,F403
 from .validation import *  # noqa: F401,F403
 from .outputs import *  # noqa: F401,F403
+from .error_dynamics import *  # noqa: F401,F403
+from .laws import *  # noqa: F401,F403
 from .control import *  # noqa: F401,F403
 from .trajectories import *  # noqa: F401,F403
 from .lie import *  # noqa: F401,F403

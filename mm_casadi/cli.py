@@ -171,7 +171,7 @@ def _gallery(args) -> int:
     saved = plots.save_figures(plots.gallery_figures(runs), out, args.dpi, args.format)
     rows = {}
     for name, (s, r) in runs.items():
-        deviation = float(np.abs(r.e - r.closed_form(s.controller.Kp, s.controller.Kd)).max())
+        deviation = float(np.abs(r.e - s.closed_form(r)).max())
         rows[name] = {"completed": r.completed,
                       "max_deviation_from_closed_form": deviation if math.isfinite(deviation) else None,
                       "outputs": list(s.controller.outputs.labels),

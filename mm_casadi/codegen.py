@@ -260,7 +260,7 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
         parameters (more operations per call); by default only the gains and thresholds are.
     """
     name = controller.robot.name
-    if getattr(controller, "n_state", 0):
+    if controller.n_state:
         raise ValueError(f"{name}: the C API of a controller with a state of its own "
                          f"({type(controller).__name__}) is not generated yet")
     out = Path(out_dir)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .control import closed_form_error
+from .error_dynamics import closed_form_error
 from .errors import SingularConfigurationError
 
 __all__ = ["SimulationResult", "SingularityEvent", "strict_json"]
@@ -139,13 +139,16 @@ class SimulationResult:
                              "save and load it as .npz for the closed form")
         return closed_form_error(self.e[0], self.e_dot[0], Kp, Kd, self.t - self.t[0])
 
-    def summary(self, Kp=None, Kd=None) -> dict:
+    def summary(self, Kp=None, Kd=None, closed_form=None) -> dict:
         """Plain-number digest: final and peak errors, deviation from the closed form, margins.
 
         Strict JSON as it is: a value that is not a finite number (the margin of an integrator
         failure, say) is ``None``. ``t_reached`` is the last sample's time; the lists follow
-        ``output_labels`` and ``input_labels``.
+        ``output_labels`` and ``input_labels``. ``closed_form`` (N, ny), when given, is the
+        law's own closed form (:meth:`~mm_casadi.laws.ControlLaw.closed_form`) instead of the
+        second-order one with ``Kp``, ``Kd``.
         """
+        closed_form = self.closed_form(Kp, Kd) if closed_form is None else np.asarray(closed_form, float)
         theta = self.q[:, self.q_names.index("theta")] if "theta" in self.q_names else None
         return strict_json({
             "method": self.method,
@@ -156,7 +159,7 @@ class SimulationResult:
             "input_labels": list(self.input_labels),
             "final_abs_error": np.abs(self.e[-1]).tolist(),
             "max_abs_error": np.abs(self.e).max(axis=0).tolist(),
-            "max_deviation_from_closed_form": float(np.abs(self.e - self.closed_form(Kp, Kd)).max()),
+            "max_deviation_from_closed_form": float(np.abs(self.e - closed_form).max()),
             "min_abs_det_Phi_m": float(np.abs(self.det_Phi_m).min()),
             "min_abs_det_Phi_r": float(np.abs(self.det_Phi_r).min()),
             "heading_range": None if theta is None else [float(theta.min()), float(theta.max())],

@@ -82,20 +82,11 @@ def _held_flow(robot, h: float, steps: int, method: str = "rk4", rtol=1e-12, ato
                        ["x", "u"], ["X"])
 
 
-def _law(controller):
-    """``(q, z, yd, yd_dot, yd_ddot) -> (u, margins)`` with the controller's gains."""
-    gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
-    return lambda q, z, yd, yd_dot, yd_ddot: controller.law_with_gains(q, z, yd, yd_dot, yd_ddot, *gains)
-
-
 def _law_at(controller, trajectory, q, z, c, t):
     """``(u, margins, ċ)`` of the controller at a sample: its law, the margins it checks, and the
     rate of its own state (empty for a controller without one)."""
-    if getattr(controller, "n_state", 0):
-        u, c_dot = controller.feedback(q, z, c, t, trajectory)
-        return u, controller.outputs.functions["conditions"](q, z), c_dot
-    u, margins = _law(controller)(q, z, *trajectory.function(t))
-    return u, margins, ca.MX(0, 1)
+    u, c_dot, margins = controller.feedback(q, z, c, t, trajectory)
+    return u, margins, c_dot
 
 
 def _period_function(plant, controller, trajectory, period, substeps, h, delay, alpha, u_max,
@@ -110,7 +101,7 @@ def _period_function(plant, controller, trajectory, period, substeps, h, delay, 
     state the law was evaluated at.
     """
     nq, nz = plant.nq, plant.nz
-    nx, nc = nq + nz, getattr(controller, "n_state", 0)
+    nx, nc = nq + nz, controller.n_state
     x, t, noise = ca.MX.sym("x", nx + nc), ca.MX.sym("t"), ca.MX.sym("noise", nx + nc)
     B = ca.MX.sym("B", nz, max(delay, 1))
     x_eval, t_eval = x[:nx] + noise[:nx], t
@@ -184,10 +175,9 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
         raise ValueError(f"trajectory has {trajectory.ny} outputs, controller expects {controller.outputs.ny}")
     if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
         raise ValueError("plant and controller model have different state sizes")
-    nq, nz, nc = plant.nq, plant.nz, getattr(controller, "n_state", 0)
+    nq, nz, nc = plant.nq, plant.nz, controller.n_state
     nx = nq + nz
-    x0 = np.concatenate([as_vector("q0", q0, nq), as_vector("z0", z0, nz),
-                         np.zeros(nc) if state0 is None else as_vector("state0", state0, nc)])
+    x0 = np.concatenate([as_vector("q0", q0, nq), as_vector("z0", z0, nz), controller.initial_state(state0)])
     u_max = None if u_max is None else as_gains("u_max", u_max, nz)
     rules = StopRules(plant, controller)
     u_max = rules.input_bounds(u_max)

@@ -45,6 +45,4 @@ class Scenario:
     def closed_form(self, result: SimulationResult) -> np.ndarray:
         """The errors an exact model must show along ``result``: ``ë + K_d ė + K_p e = 0`` for the
         static law, the third-order dynamics for a controller that has its own (extended law)."""
-        if hasattr(self.controller, "closed_form"):
-            return self.controller.closed_form(result, self.trajectory)
-        return result.closed_form(self.controller.Kp, self.controller.Kd)
+        return self.controller.closed_form(result, self.trajectory)

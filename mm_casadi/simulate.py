@@ -14,9 +14,9 @@ __all__ = ["simulate", "closed_loop", "rk4_step", "result_from_states"]
 def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
     """``(t, x, noise) -> (ẋ, u)``: ``plant`` under ``controller`` tracking ``trajectory``.
 
-    ``x = (q, z)`` is the plant's state, followed by the controller's own state when it has one
-    (``controller.n_state > 0``, e.g. the integrators of an :class:`ExtendedController`, whose
-    ``feedback(q, z, state, t, trajectory) -> (u, state_dot)`` is then used); the controller
+    ``x = (q, z)`` is the plant's state, followed by the law's own state ξ
+    (``controller.n_state`` entries, e.g. the integrators of an :class:`ExtendedController`);
+    the law is :meth:`~mm_casadi.laws.ControlLaw.feedback`; it
     sees ``(q, z) + noise`` (measurement noise) and its input is clipped to ``±u_max`` when
     given (torque saturation). An MX
     Function that *calls* the controller's law, the plant's forward dynamics and the desired
@@ -28,15 +28,11 @@ def closed_loop(plant, controller, trajectory, u_max=None) -> ca.Function:
                          f"{controller.outputs.ny}")
     if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
         raise ValueError("plant and controller model have different state sizes")
-    nx, nc = plant.nq + plant.nz, getattr(controller, "n_state", 0)
+    nx, nc = plant.nq + plant.nz, controller.n_state
     t, x, noise = ca.MX.sym("t"), ca.MX.sym("x", nx + nc), ca.MX.sym("noise", nx + nc)
     measured = x + noise
     q, z = measured[:plant.nq], measured[plant.nq:nx]
-    if nc:  # a controller with a state of its own (not measured: noise on it is ignored)
-        u, c_dot = controller.feedback(q, z, x[nx:], t, trajectory)
-    else:
-        gains = (ca.DM(controller.Kp), ca.DM(controller.Kd))
-        u, c_dot = controller.law_with_gains(q, z, *trajectory.function(t), *gains)[0], ca.MX(0, 1)
+    u, c_dot, _ = controller.feedback(q, z, x[nx:], t, trajectory)  # ξ is not measured: no noise on it
     if u_max is not None:
         u = ca.fmin(ca.fmax(u, -ca.DM(u_max)), ca.DM(u_max))
     qdot, zdot = plant.dynamics.forward(x[:plant.nq], x[plant.nq:nx], u)
@@ -170,9 +166,12 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         raise ValueError(f"method must be 'cvodes', 'rk4' or 'dop853', got {method!r}")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
-    nc = getattr(controller, "n_state", 0)
+    if controller.hybrid:
+        raise ValueError(f"{type(controller).__name__} is a hybrid law (modes {', '.join(controller.modes)}): "
+                         "its mode switches are not simulated yet")
+    nc = controller.n_state
     x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz),
-                         np.zeros(nc) if state0 is None else as_vector("state0", state0, nc)])
+                         controller.initial_state(state0)])
     u_max = None if u_max is None else as_gains("u_max", u_max, plant.nz)
     if noise_std is not None and method != "rk4":
         raise ValueError("noise_std needs method='rk4': the noise is a sampled, piecewise-constant signal")
@@ -180,7 +179,8 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     noise = np.random.default_rng(seed).normal(size=(n_steps + 1, nx))
     noise *= np.r_[_noise_std(noise_std, plant.nq + plant.nz), np.zeros(nc)]
     rules = StopRules(plant, controller)
-    loop = closed_loop(plant, controller, trajectory, rules.input_bounds(u_max)).expand()
+    loop = closed_loop(plant, controller, trajectory, rules.input_bounds(u_max))
+    loop = loop.expand() if controller.is_sx else loop  # a solver stage stays a call
     advancers = {}
 
     def advance(k):
@@ -270,7 +270,7 @@ def _simulate_compiled(plant, controller, trajectory, t_final, q0, z0, dt, rtol,
     from .compiled import compiled_for
 
     given = [k for k, v in unsupported.items() if v is not None]
-    if given or plant is not controller.robot or getattr(controller, "n_state", 0):
+    if given or plant is not controller.robot or controller.n_state:
         why = ", ".join(given) or ("a plant other than the controller's model" if plant is not controller.robot
                                    else "a controller with a state of its own")
         raise ValueError(f"method='dop853' runs the compiled closed loop of the controller's model: {why} "
@@ -285,7 +285,7 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
     """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz, then the
     controller's own state if it has one); the inputs ``u`` (N, nz) default to the controller's
     law at the exact states (a controller with a state needs them given)."""
-    n, nx, nc = X.shape[0], plant.nq + plant.nz, getattr(controller, "n_state", 0)
+    n, nx, nc = X.shape[0], plant.nq + plant.nz, controller.n_state
     q, z = X[:, :plant.nq], X[:, plant.nq:nx]
     outputs = controller.outputs
     plant_outputs = outputs if plant is controller.robot else outputs.rebuild(plant)
@@ -293,15 +293,20 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
     y = np.asarray(plant_outputs.functions["y"].map(n)(q.T)).T
     det_m, det_r, Phi = plant_outputs.functions["margins"].map(n)(q.T)
     y_dot = np.einsum("inj,nj->ni", np.asarray(Phi).reshape(outputs.ny, n, plant.nz), z)
-    if nc:  # its law's determinants depend on (q, z), on the controller's model
-        det_m, det_r = controller.dets.map(n)(q.T, z.T)
-    elif plant is not controller.robot:  # margins of the controller's model, which decide the law
-        det_m, det_r = outputs.functions["dets"].map(n)(q.T)
+    if nc or plant is not controller.robot:  # the law's own determinants (of its model; may depend on z)
+        det_m, det_r = controller.determinants(q, z)
     if u is None:
-        if nc:
-            raise ValueError("result_from_states needs the applied inputs u for a controller with a state")
-        u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
-    gains = (controller.Kp, controller.Kd) if hasattr(controller, "Kp") else None  # 2nd-order errors
+        u = _inputs_along(controller, trajectory, t, X[:, :nx], X[:, nx:])
     return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, yd, yd_dot, u, det_m, det_r, method,
                                      event, controller_state=X[:, nx:] if nc else None,
-                                     y_labels=outputs.labels, gains=gains)
+                                     y_labels=outputs.labels, gains=controller.result_gains())
+
+
+def _inputs_along(controller, trajectory, t, X, Xi) -> np.ndarray:
+    """The law's inputs (N, nz) at the states ``X`` (N, nq + nz) and law states ``Xi`` (N, n_state)."""
+    robot = controller.robot
+    ts, x, xi = ca.MX.sym("t"), ca.MX.sym("x", robot.nq + robot.nz), ca.MX.sym("xi", controller.n_state)
+    u = controller.feedback(x[:robot.nq], x[robot.nq:], xi, ts, trajectory)[0]
+    law = ca.Function("law_along", [ts, x, xi], [u])
+    law = law.expand() if controller.is_sx else law
+    return np.asarray(law.map(t.size)(t[None, :], X.T, Xi.T)).T

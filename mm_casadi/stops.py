@@ -8,38 +8,13 @@ input, or a torque beyond a limit the policy refuses.
 """
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
-from .control import OvershootWarning, error_poles
 from .errors import TorqueLimitError
 from .margins import first_singular
 from .results import SingularityEvent
 
-__all__ = ["StopRules", "check_gains", "failure_event", "RK4_STABILITY"]
-
-#: |λ| dt beyond which classical RK4 is unstable on the error poles (real axis −2.785, imaginary ±2.83).
-RK4_STABILITY = 2.78
-
-
-def check_gains(controller, method: str, dt: float) -> None:
-    """Warn about overshooting error dynamics; refuse an RK4 step the error poles make unstable."""
-    poles = error_poles(controller.Kp, controller.Kd)
-    complex_ = np.flatnonzero(np.abs(poles[:, 0].imag) > 0)
-    if complex_.size:
-        labels = ", ".join(controller.outputs.labels[i] for i in complex_)
-        warnings.warn(f"{controller.robot.name}: K_d² < 4 K_p for {labels}: the error dynamics have complex "
-                      "poles and overshoot (the paper asks for gains without overshoot)", OvershootWarning,
-                      stacklevel=4)
-    fastest = float(np.abs(poles).max())
-    if not np.isfinite(fastest):
-        raise ValueError(f"{controller.robot.name}: gains K_p = {controller.Kp.max():.3g}, K_d = "
-                         f"{controller.Kd.max():.3g} are so large that the error poles overflow")
-    if method == "rk4" and fastest * dt > RK4_STABILITY:
-        raise ValueError(f"dt = {dt:g} s is too long for RK4 on these gains: the fastest error pole "
-                         f"|λ| = {fastest:.4g} 1/s needs |λ| dt ≤ {RK4_STABILITY} (dt ≤ {RK4_STABILITY / fastest:.3g} s)")
-
+__all__ = ["StopRules", "failure_event"]
 
 def failure_event(controller, plant, t_fail, margins, exc) -> SingularityEvent:
     """An integrator failure, attributed to the condition nearest its threshold when one is
@@ -97,18 +72,9 @@ class StopRules:
         return start
 
     def preflight(self, trajectory, t_final, x0, method: str, dt: float) -> None:
-        """The controller's own task check if it has one, else the gains, the task from the
-        start's arm joints and the closed-form transient (typed errors, nothing returned)."""
-        controller, nq = self.controller, self.nq
-        if hasattr(controller, "preflight"):
-            controller.preflight(trajectory, t_final, x0[:nq])
-            return
-        from .regularity.preflight import preflight, preflight_transient
-
-        check_gains(controller, method, dt)
-        preflight(controller.outputs, trajectory, t_final, q_r0=x0[controller.robot.n_platform:nq],
-                  policy=controller.policy, raise_on_singular=True)
-        preflight_transient(controller, trajectory, t_final, x0[:nq], x0[nq:self.nx], raise_on_singular=True)
+        """The law's pre-flight (:meth:`~mm_casadi.laws.ControlLaw.preflight`) from the start
+        ``x0`` (typed errors, nothing returned)."""
+        self.controller.preflight(trajectory, t_final, x0[:self.nq], x0[self.nq:self.nx], method, dt)
 
     def first(self, X, times, previous, U=None):
         """``(index, event)`` of the first column of ``X`` (and ``U``, inputs per column) that ends

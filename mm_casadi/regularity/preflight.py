@@ -6,6 +6,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from ..error_dynamics import closed_form_error, error_poles
 from ..errors import SingularConfigurationError, UnreachableTargetError
 from ..margins import RegularityPolicy, singular
 from ..outputs import OutputMap
@@ -217,8 +218,6 @@ def preflight_transient(controller, trajectory: DesiredTrajectory, t_final: floa
     SingularConfigurationError, UnreachableTargetError
         With ``raise_on_singular``, as :func:`preflight`.
     """
-    from ..control import closed_form_error, error_poles
-
     outputs, robot = controller.outputs, controller.robot
     q0, z0 = as_vector("q0", q0, robot.nq), as_vector("z0", z0, robot.nz)
     fastest = float(np.abs(error_poles(controller.Kp, controller.Kd)).max())

@@ -88,12 +88,9 @@ class ScenarioRun:
         """:meth:`SimulationResult.summary` with this law's closed form, its gains and, for the
         paper's robot, its parameters (plain numbers, for ``summary.json``)."""
         controller = self.scenario.controller
-        gains = {k: np.asarray(getattr(controller, k)).tolist() for k in ("Kp", "Kd", "K0", "K1", "K2")
-                 if hasattr(controller, k)}
-        kp, kd = (getattr(controller, k, np.ones(controller.outputs.ny)) for k in ("Kp", "Kd"))
-        deviation = float(np.abs(result.e - self.closed_form(result)).max())
+        gains = {k: np.asarray(v).tolist() for k, v in controller.parameters.items()}
         params = self.scenario.robot.params
-        return result.summary(kp, kd) | {"max_deviation_from_closed_form": deviation} | gains | {
+        return result.summary(closed_form=self.closed_form(result)) | gains | {
             "parameters": params.as_dict() if params is not None else None}
 
     def figures(self, result: SimulationResult) -> dict:
@@ -103,8 +100,9 @@ class ScenarioRun:
         from .. import plots
 
         robot, controller = self.plant or self.scenario.robot, self.scenario.controller
-        if hasattr(controller, "Kp"):
-            return plots.paper_figures(result, robot, controller.Kp, controller.Kd)
+        gains = controller.result_gains()
+        if gains is not None:
+            return plots.paper_figures(result, robot, *gains)
         return {"fig7": plots.posture_xy_figure(result, robot), "fig8": plots.posture_xz_figure(result, robot)}
 
     def sweep_grids(self) -> tuple:
@@ -275,7 +273,7 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
                                 f"got {trajectory.ny}")
     q0 = _start(controller, trajectory, doc["initial"])
     z0 = _vector("initial.z", doc["initial"].get("z"), robot.nz)
-    n_state = getattr(controller, "n_state", 0)
+    n_state = controller.n_state
     state0 = _vector("initial.controller_state", doc["initial"].get("controller_state"), n_state)
     start = np.asarray(controller.outputs.functions["conditions"](q0, z0), float).ravel()
     hit = first_singular(start, controller.thresholds)
