@@ -3,7 +3,7 @@
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
            "NonFiniteResultError", "LibraryError", "TorqueLimitError", "StructurallySingularError", "ModelError",
            "OutputSpecificationError", "SteeringLimitError", "ScenarioFileError", "OptimizationError",
-           "UnreachableStartError"]
+           "UnreachableStartError", "InverseKinematicsError"]
 
 
 class MMCasadiError(Exception):
@@ -48,13 +48,49 @@ class UnreachableTargetError(MMCasadiError, ValueError):
         The target ``(x_p, y_p, z_p)`` in the platform frame [m].
     """
 
-    def __init__(self, time: float, point, model: str = ""):
+    def __init__(self, time: float, point, model: str = "", *, labels=(), units=(), miss=None, closest=None):
         import numpy as np
 
         self.condition, self.time, self.point = "unreachable", float(time), np.asarray(point, float)
+        self.miss, self.closest = miss, None if closest is None else np.asarray(closest, float)
         who = f"{model}: " if model else ""
-        super().__init__(f"{who}desired end-effector {np.round(self.point, 6).tolist()} m is out "
-                         f"of the arm's reach at t = {time:.6g} s")
+        if labels:
+            target = ", ".join(f"{n} = {v:.6g}" + (f" {u}" if u else "") for n, v, u in
+                               zip(labels, self.point, tuple(units) + ("",) * len(labels)))
+            what = f"desired arm outputs ({target})"
+        else:
+            what = f"desired end-effector {np.round(self.point, 6).tolist()} m"
+        detail = "" if miss is None else (f" (out of reach: the closest the arm gets within its joint limits "
+                                          f"misses by {miss:.3g}, at joints {np.round(self.closest, 4).tolist()})")
+        super().__init__(f"{who}{what} is out of the arm's reach at t = {time:.6g} s{detail}")
+
+
+class InverseKinematicsError(MMCasadiError, ValueError):
+    """Inverse kinematics did not converge from any of its seeds (the target may be reachable).
+
+    Attributes
+    ----------
+    time : float
+        Time of the target [s].
+    point : numpy.ndarray
+        The target ``y2_d``.
+    seeds : int
+        How many starting joints were tried.
+    residual : float
+        The smallest remaining ``|y2 − y2_d|∞`` [m or rad].
+    closest : numpy.ndarray
+        The joints where it remained.
+    """
+
+    def __init__(self, time, point, model, labels, units, seeds, residual, closest):
+        import numpy as np
+
+        self.condition, self.time, self.point = "inverse_kinematics", float(time), np.asarray(point, float)
+        self.seeds, self.residual, self.closest = int(seeds), float(residual), np.asarray(closest, float)
+        target = ", ".join(f"{n} = {v:.6g}" + (f" {u}" if u else "") for n, v, u in zip(labels, self.point, units))
+        super().__init__(f"{model}: inverse kinematics did not converge from these {seeds} seeds for ({target}) at "
+                         f"t = {time:.6g} s: the best residual {residual:.3g} at joints "
+                         f"{np.round(self.closest, 4).tolist()}; give the arm joints nearer a solution")
 
 
 class NonFiniteResultError(MMCasadiError, ValueError):

@@ -13,7 +13,7 @@ from ..outputs import OutputMap
 from ..trajectories import DesiredTrajectory
 from ..validation import as_positive, as_vector
 from .chunks import _chunk_margins, _scatter
-from .ik import closed_form_available, track_arm_outputs
+from .ik import arm_start, closed_form_available, track_arm_outputs
 from .results import MARGINS
 from .sweeps import _configurations, _middle, _sample_times
 
@@ -58,7 +58,8 @@ class PreflightReport:
     t : numpy.ndarray, shape (N,)
         Sample times [s].
     targets : numpy.ndarray, shape (N, p)
-        Desired ``y2d(t)``.
+        Desired ``y2d(t)`` (plus the transient's errors; for an orientation error its rows
+        carry ``r_d``, and the errors are in :attr:`errors`).
     joints : numpy.ndarray, shape (N, p)
         Arm joints solving ``y2(q_r) = y2d`` (NaN where unreachable or beyond a joint limit).
     reachable : numpy.ndarray of bool, shape (N,)
@@ -72,6 +73,11 @@ class PreflightReport:
         What each margin means (for messages).
     model : str
         Name of the robot model.
+    errors : numpy.ndarray, shape (N, p), optional
+        The arm outputs' errors the joints solve for (``y2 = y2_d + errors``; for an
+        orientation error ``e = errors``): the closed-form transient, or zero.
+    outputs : OutputMap, optional
+        The output map checked (to diagnose an unreachable sample).
     """
 
     t: np.ndarray
@@ -85,6 +91,8 @@ class PreflightReport:
     thresholds: dict
     conditions: tuple
     model: str = ""
+    errors: np.ndarray | None = None
+    outputs: OutputMap | None = None
 
     @property
     def minima(self) -> dict:
@@ -138,7 +146,13 @@ class PreflightReport:
         if v is None:
             return
         if v.condition == "unreachable":
-            raise UnreachableTargetError(v.time, self.targets[np.argmin(self.reachable)], self.model)
+            i = int(np.argmin(self.reachable))
+            if self.outputs is not None:  # why: out of reach, a singular output choice, or no convergence
+                before = np.flatnonzero(self.reachable[:i])
+                near = self.joints[before[-1]] if before.size else None
+                arm_start(self.outputs, self.targets[i], near=near, time=float(self.t[i]),
+                          errors=None if self.errors is None else self.errors[i])
+            raise UnreachableTargetError(v.time, self.targets[i], self.model)
         raise self.singular_error(v)
 
     def singular_error(self, v: Violation) -> SingularConfigurationError:
@@ -228,41 +242,57 @@ def preflight_transient(controller, trajectory: DesiredTrajectory, t_final: floa
     if 0.02 / fastest < t_final:
         t = np.union1d(t, np.geomspace(0.02 / fastest, t_final, 400))
     yd, yd_dot, _ = trajectory(t)
-    e0 = np.asarray(outputs.functions["y"](q0), float).ravel() - yd[0]
-    e_dot0 = np.asarray(outputs.functions["Phi"](q0), float) @ z0 - yd_dot[0]
+    e0, e_dot0, _ = (np.asarray(v, float).ravel() for v in outputs.functions["error"](q0, z0, yd[0], yd_dot[0]))
     with np.errstate(over="ignore", invalid="ignore"):
-        targets = yd + closed_form_error(e0, e_dot0, controller.Kp, controller.Kd, t)
-    return _check_targets(outputs, t, targets, controller.policy, q0[robot.n_platform:], -1,
-                          raise_on_singular, None)
+        errors = closed_form_error(e0, e_dot0, controller.Kp, controller.Kd, t)
+    return _check_targets(outputs, t, yd, controller.policy, q0[robot.n_platform:], -1,
+                          raise_on_singular, None, errors)
 
 
-def _check_targets(outputs, t, targets, policy, q_r0, branch, raise_on_singular, margins) -> PreflightReport:
-    """Reach and margins along sampled output targets (N, ny) at times ``t``."""
+def _check_targets(outputs, t, targets, policy, q_r0, branch, raise_on_singular, margins,
+                   errors=None) -> PreflightReport:
+    """Reach and margins along sampled output targets (N, ny) at times ``t``: the joints solve
+    ``y − y_d = errors`` (default 0; for an orientation error ``e = errors``)."""
     robot, k = outputs.robot, outputs.n_platform_outputs
     policy = policy or RegularityPolicy()
-    targets = targets[:, k:]
-    if not np.all(np.isfinite(targets)):
+    errors = np.zeros_like(targets) if errors is None else errors
+    plain = not outputs.references  # the arm's own solvers take the output values themselves
+    values_r, targets, errors = (targets + errors)[:, k:], targets[:, k:], errors[:, k:]
+    if plain:  # the targets are the output values the arm follows
+        targets, errors = values_r, np.zeros_like(values_r)
+    if not (np.all(np.isfinite(targets)) and np.all(np.isfinite(errors))):
         raise ValueError("the output targets are not finite (gains so large that the transient overflows?)")
     if q_r0 is not None:
-        joints, reachable = track_arm_outputs(outputs, targets, as_vector("q_r0", q_r0, len(robot.arm.joint_names)))
-    elif closed_form_available(outputs):
-        joints, reachable = robot.arm.inverse_kinematics(targets, branch=branch)
-    elif outputs.labels[k:] == tuple(robot.arm.joint_names):
-        joints, reachable = targets.copy(), np.ones(len(t), dtype=bool)
-    else:
+        joints, reachable = track_arm_outputs(outputs, targets, as_vector("q_r0", q_r0, len(robot.arm.joint_names)),
+                                              errors=errors)
+    elif plain and closed_form_available(outputs):
+        joints, reachable = robot.arm.inverse_kinematics(values_r, branch=branch)
+    elif plain and outputs.labels[k:] == tuple(robot.arm.joint_names):
+        joints, reachable = values_r.copy(), np.ones(len(t), dtype=bool)
+    else:  # several seeds for the first sample (nearest the middle of the ranges), then tracked
         middle = np.array([_middle(lim) for lim in robot.arm.joint_limits])
-        joints, reachable = track_arm_outputs(outputs, targets, middle)
+        try:
+            start = arm_start(outputs, targets[0], near=middle, errors=errors[0], time=float(t[0]))
+        except ValueError:
+            start = middle
+        joints, reachable = track_arm_outputs(outputs, targets, start, errors=errors)
     limits = robot.arm.joint_limits
     reachable = reachable & np.all((joints >= limits[:, 0]) & (joints <= limits[:, 1]), axis=1)
     joints = np.where(reachable[:, None], joints, np.nan)
     keys = MARGINS + outputs.condition_names
     values = _scatter(_chunk_margins(margins or outputs.margins_evaluator,
                                      _configurations(robot, joints[reachable]), keys), reachable)
-    report = PreflightReport(t=t, targets=targets, joints=joints, reachable=reachable,
-                             margins={n: values[n] for n in outputs.condition_names},
-                             thresholds=dict(zip(outputs.condition_names, policy.thresholds(outputs.conditions))),
-                             conditions=outputs.conditions, model=robot.name,
-                             **{name: values[name] for name in MARGINS})
+    names, conditions = outputs.condition_names, outputs.conditions
+    margin_values = {n: values[n] for n in names}
+    thresholds = dict(zip(names, policy.thresholds(conditions)))
+    if outputs.references:  # π − |e| of each orientation error along the (closed-form) errors
+        rows = [slice(r - k, r - k + 3) for r, _ in outputs.references]
+        margin_values["orientation"] = np.min([np.pi - np.linalg.norm(errors[:, r], axis=1) for r in rows], axis=0)
+        conditions = conditions + outputs.reference_conditions
+        thresholds["orientation"] = float(policy.thresholds(outputs.reference_conditions)[0])
+    report = PreflightReport(t=t, targets=targets, joints=joints, reachable=reachable, margins=margin_values,
+                             thresholds=thresholds, conditions=conditions, model=robot.name, errors=errors,
+                             outputs=outputs, **{name: values[name] for name in MARGINS})
     if raise_on_singular:
         report.raise_if_singular()
     return report
