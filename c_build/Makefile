@@ -8,8 +8,11 @@ SRC     ?= ../codegen
 OUT     ?= out
 CC      ?= cc
 STD     ?= -std=c99
-CFLAGS  ?= -O3 -Wall -Werror -fno-math-errno -flto -fno-semantic-interposition
-SANFLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -Wall -Werror
+# WERROR=-Werror turns warnings into errors (the test suite builds so; a consumer's newer compiler
+# may warn where ours does not, so it is not the default)
+WERROR  ?=
+CFLAGS  ?= -O3 -Wall $(WERROR) -fno-math-errno -flto -fno-semantic-interposition
+SANFLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -Wall $(WERROR)
 SOURCES  = $(SRC)/$(MODEL).c $(SRC)/$(MODEL)_api.c
 HEADERS  = $(SRC)/$(MODEL).h $(SRC)/$(MODEL)_api.h
 

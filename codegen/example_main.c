@@ -11,6 +11,9 @@
  *     --delay N     the input computed at a sample acts N periods later (default 0)
  *     --t-final S   duration [s] (default 10), a multiple of the period
  *     --bench N     instead, time N evaluations of the law and print ns per evaluation
+ *     --help        print this usage and exit
+ * A refusal prints the status by name (rtr_unicycle_status_string) and, for SINGULAR, the
+ * condition (rtr_unicycle_singular_condition, rtr_unicycle_condition_name).
  * Build: make -C c_build (see c_build/Makefile); plain C99 (POSIX clock_gettime for --bench). */
 #define _POSIX_C_SOURCE 199309L
 #include <errno.h>
@@ -30,9 +33,23 @@
 
 static const double PI = 3.14159265358979323846;
 
+#define USAGE "usage: example [--period S] [--delay N] [--t-final S] | --bench N | --help\n"
+
 static int usage(const char* problem) {
-  fprintf(stderr, "example: %s\nusage: example [--period S] [--delay N] [--t-final S] | --bench N\n", problem);
+  fprintf(stderr, "example: %s\n" USAGE, problem);
   return 2;
+}
+
+/* Why the law refused at t: the status by name, and for SINGULAR the condition and its margin. */
+static int refused(double t, const char* what, int status, const double* margins, const double* p) {
+  fprintf(stderr, "stopped at t = %.4f s: %s refused: %s\n", t, what, rtr_unicycle_status_string(status));
+  if (status == RTR_UNICYCLE_SINGULAR && margins) {
+    const int i = rtr_unicycle_singular_condition(margins, p);
+    if (i >= 0)
+      fprintf(stderr, "condition %d (%s): margin %.6g below its threshold %.6g\n", i,
+              rtr_unicycle_condition_name(i), margins[i], p[RTR_UNICYCLE_P_THRESHOLDS + i]);
+  }
+  return 3;
 }
 
 /* Whole-string, finite conversions; 0 on any junk. */
@@ -77,13 +94,22 @@ static int bench(long n, const double* p) {
 int main(int argc, char** argv) {
   /* The paper's q(0): platform (0, 0, 0), arm (pi/2, l3, -pi/2) with l3 = 0.2 m; z(0) = 0. */
   double x[NX] = {0, 0, 0, 0, 0, PI / 2, 0.2, -PI / 2, 0, 0, 0, 0, 0};
-  double p[NP], y[NY], yd[NY], yd_dot[NY], yd_ddot[NY], u[NZ], u_new[NZ];
+  double p[NP], y[NY], yd[NY], yd_dot[NY], yd_ddot[NY], u[NZ], u_new[NZ], margins[RTR_UNICYCLE_NCOND];
   double pending[RTR_UNICYCLE_MAX_DELAY * NZ], period = 1e-3, t_final = 10.0, h;
   long delay = 0, n_bench = 0, substeps, periods;
   for (int i = 1; i < argc; ++i) {
     const char* option = argv[i];
     const char* value = i + 1 < argc ? argv[i + 1] : NULL;
     int ok;
+    if (strcmp(option, "--help") == 0 || strcmp(option, "-h") == 0) {
+      printf("example: the paper's scenario as a sampled control loop in plain C\n" USAGE
+             "  --period S    control period [s] (default 0.001); above 1 ms a multiple of it\n"
+             "  --delay N     the input acts N periods after its sample (0 .. %d, default 0)\n"
+             "  --t-final S   duration [s] (default 10), a multiple of the period\n"
+             "  --bench N     time N evaluations of the law instead (ns per evaluation)\n",
+             RTR_UNICYCLE_MAX_DELAY);
+      return 0;
+    }
     if (strcmp(option, "--period") == 0) ok = value && parse_double(value, &period) && period > 0;
     else if (strcmp(option, "--t-final") == 0) ok = value && parse_double(value, &t_final) && t_final > 0;
     else if (strcmp(option, "--delay") == 0)
@@ -106,11 +132,8 @@ int main(int argc, char** argv) {
   for (long k = 0; k < periods; ++k) {
     const double t = k * period;
     int status = desired(t, yd, yd_dot, yd_ddot);
-    if (status == RTR_UNICYCLE_OK) status = rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, p, u_new, NULL);
-    if (status != RTR_UNICYCLE_OK) {
-      fprintf(stderr, "stopped at t = %.4f s: the law refused with status %d\n", t, status);
-      return 3;
-    }
+    if (status == RTR_UNICYCLE_OK) status = rtr_unicycle_control(x, x + NQ, yd, yd_dot, yd_ddot, p, u_new, margins);
+    if (status != RTR_UNICYCLE_OK) return refused(t, "the law", status, margins, p);
     if (k == 0) /* until the first computed input acts, the first one is held */
       for (long j = 0; j < delay; ++j) memcpy(pending + j * NZ, u_new, sizeof u_new);
     if (delay > 0) { /* u is the input computed delay periods ago */
@@ -121,10 +144,8 @@ int main(int argc, char** argv) {
       memcpy(u, u_new, sizeof u);
     }
     for (long i = 0; i < substeps; ++i) {
-      if ((status = rtr_unicycle_plant_step(x, u, p, h, x)) != RTR_UNICYCLE_OK) {
-        fprintf(stderr, "stopped at t = %.4f s: the plant step failed with status %d\n", t + i * h, status);
-        return 3;
-      }
+      if ((status = rtr_unicycle_plant_step(x, u, p, h, x)) != RTR_UNICYCLE_OK)
+        return refused(t + i * h, "the plant step", status, NULL, p);
     }
   }
   rtr_unicycle_outputs(x, y);

@@ -15,6 +15,7 @@ static const double DEFAULTS[RTR_UNICYCLE_NP] = {100.0, 100.0, 100.0, 100.0, 100
 static const double LOWER[RTR_UNICYCLE_NP] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
 static const int STRICT[RTR_UNICYCLE_NP] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1};
 static const char* const NAMES[RTR_UNICYCLE_NP] = {"Kp_X", "Kp_Y", "Kp_x_p", "Kp_y_p", "Kp_z_p", "Kd_X", "Kd_Y", "Kd_x_p", "Kd_y_p", "Kd_z_p", "threshold_platform", "threshold_arm"};
+static const char* const CONDITIONS[RTR_UNICYCLE_NCOND] = {"platform", "arm"};
 
 static int all_finite(const double* x, long n) {
   double acc = 0.0;
@@ -26,8 +27,35 @@ static int all_finite(const double* x, long n) {
 static int regular(const double* m, const double* p) {
   for (int i = 0; i < RTR_UNICYCLE_NCOND; ++i)
     if (!(fabs(m[i]) >= p[RTR_UNICYCLE_P_THRESHOLDS + i]))
-      return i == 0 ? RTR_UNICYCLE_SINGULAR_PHI_M : i == 1 ? RTR_UNICYCLE_SINGULAR_PHI_R : RTR_UNICYCLE_SINGULAR_OTHER;
+      return RTR_UNICYCLE_SINGULAR;
   return RTR_UNICYCLE_OK;
+}
+
+int rtr_unicycle_api_version(void) { return RTR_UNICYCLE_API_VERSION; }
+
+const char* rtr_unicycle_status_string(int status) {
+  switch (status) {
+    case 0: return "OK: success";
+    case 1: return "SINGULAR: a regularity margin below its threshold, or changed in sign";
+    case 3: return "NONFINITE_INPUT: NaN or Inf in an input";
+    case 4: return "NONFINITE_OUTPUT: the law or the integration gave NaN or Inf";
+    case 5: return "BAD_ARGUMENT: NULL pointer, negative count, step, size or option out of range";
+    case 6: return "EVAL_FAILED: a generated function failed";
+    case 7: return "BAD_PARAMETER: an entry of p is not finite or out of its bounds";
+    case 9: return "INTEGRATION_FAILED: the adaptive step became too small or max_steps was reached";
+    default: return "unknown status";
+  }
+}
+
+const char* rtr_unicycle_condition_name(int i) {
+  return i >= 0 && i < RTR_UNICYCLE_NCOND ? CONDITIONS[i] : NULL;
+}
+
+int rtr_unicycle_singular_condition(const double* margins, const double* p) {
+  if (!margins || !p) return -1;
+  for (int i = 0; i < RTR_UNICYCLE_NCOND; ++i)
+    if (!(fabs(margins[i]) >= p[RTR_UNICYCLE_P_THRESHOLDS + i])) return i;
+  return -1;
 }
 
 void rtr_unicycle_default_parameters(double* p) {
@@ -1199,7 +1227,7 @@ static int crossed(const double* m_previous, double* m) {
   for (int i = 0; i < RTR_UNICYCLE_NCOND; ++i)
     if (m_previous[i] * m[i] < 0) {
       m[i] = 0.0;
-      return i == 0 ? RTR_UNICYCLE_SINGULAR_PHI_M : i == 1 ? RTR_UNICYCLE_SINGULAR_PHI_R : RTR_UNICYCLE_SINGULAR_OTHER;
+      return RTR_UNICYCLE_SINGULAR;
     }
   return RTR_UNICYCLE_OK;
 }

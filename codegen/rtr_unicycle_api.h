@@ -27,12 +27,12 @@
  *   p[10] threshold_platform = 0.02 [m], > 0
  *   p[11] threshold_arm = 0.01 [m], > 0
  *
- * The regularity policy: the law is refused where a margin's magnitude is below its threshold
- * (the p entries threshold_*); margins, in order:
- *   0 platform [m], status SINGULAR_PHI_M: distance x_p + d of the output point from the wheel axle
- *       (it must stay on one side of the axle)
- *   1 arm [m], status SINGULAR_PHI_R: geometric-mean lever arm |det Φ_r|^(1/2) of the arm (zero at
- *       a singular arm configuration); for the RTR arm sin θ3 = 0 or l2 + l3 cos θ3 = 0
+ * The regularity policy: the law is refused with SINGULAR where a margin's magnitude is below its
+ * threshold (the p entries threshold_*); rtr_unicycle_singular_condition says which. Margins, in order:
+ *   0 platform [m]: distance x_p + d of the output point from the wheel axle (it must stay on one
+ *       side of the axle)
+ *   1 arm [m]: geometric-mean lever arm |det Φ_r|^(1/2) of the arm (zero at a singular arm
+ *       configuration); for the RTR arm sin θ3 = 0 or l2 + l3 cos θ3 = 0
  */
 #ifndef RTR_UNICYCLE_API_H
 #define RTR_UNICYCLE_API_H
@@ -40,6 +40,7 @@
 extern "C" {
 #endif
 
+#define RTR_UNICYCLE_API_VERSION 2    /* version of this interface (2: one SINGULAR status) */
 #define RTR_UNICYCLE_NQ 8           /* generalised coordinates q */
 #define RTR_UNICYCLE_NZ 5           /* auxiliary velocities z; as many inputs u */
 #define RTR_UNICYCLE_NY 5           /* outputs y */
@@ -53,15 +54,29 @@ extern "C" {
 #define RTR_UNICYCLE_MAX_DELAY 32     /* largest delay [samples] of rtr_unicycle_simulate */
 
 #define RTR_UNICYCLE_OK 0  /* success */
-#define RTR_UNICYCLE_SINGULAR_PHI_M 1  /* margin 0 below its threshold */
-#define RTR_UNICYCLE_SINGULAR_PHI_R 2  /* margin 1 below its threshold */
+#define RTR_UNICYCLE_SINGULAR 1  /* a regularity margin below its threshold, or changed in sign */
 #define RTR_UNICYCLE_NONFINITE_INPUT 3  /* NaN or Inf in an input */
 #define RTR_UNICYCLE_NONFINITE_OUTPUT 4  /* the law or the integration gave NaN or Inf */
 #define RTR_UNICYCLE_BAD_ARGUMENT 5  /* NULL pointer, negative count, step, size or option out of range */
 #define RTR_UNICYCLE_EVAL_FAILED 6  /* a generated function failed */
 #define RTR_UNICYCLE_BAD_PARAMETER 7  /* an entry of p is not finite or out of its bounds */
-#define RTR_UNICYCLE_SINGULAR_OTHER 8  /* a margin after the second below its threshold */
 #define RTR_UNICYCLE_INTEGRATION_FAILED 9  /* the adaptive step became too small or max_steps was reached */
+#define RTR_UNICYCLE_SINGULAR_PHI_M RTR_UNICYCLE_SINGULAR  /* interface version 1's name */
+#define RTR_UNICYCLE_SINGULAR_PHI_R RTR_UNICYCLE_SINGULAR  /* interface version 1's name */
+#define RTR_UNICYCLE_SINGULAR_OTHER RTR_UNICYCLE_SINGULAR  /* interface version 1's name */
+
+/* RTR_UNICYCLE_API_VERSION of the compiled library (check it against the header's). */
+int rtr_unicycle_api_version(void);
+
+/* "NAME: meaning" of a status code (a static string; "unknown status" for another code). */
+const char* rtr_unicycle_status_string(int status);
+
+/* The name of regularity condition i ("platform", "arm", ...; NULL out of range). */
+const char* rtr_unicycle_condition_name(int i);
+
+/* After a SINGULAR status: the index of the first margin (NCOND) whose magnitude is below its
+ * threshold in p (a margin that changed sign is reported as 0), or -1 when none is. */
+int rtr_unicycle_singular_condition(const double* margins, const double* p);
 
 /* The default parameter vector (NP entries) and the name of entry i (NULL out of range). */
 void rtr_unicycle_default_parameters(double* p);

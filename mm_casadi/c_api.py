@@ -5,34 +5,37 @@ import ctypes
 import re
 from importlib import resources
 
-__all__ = ["STATUS", "render", "template", "status_defines", "bind", "bind_sizes"]
+__all__ = ["API_VERSION", "STATUS", "STATUS_CODES", "STATUS_ALIASES", "STATUS_NAMES", "status_name", "status_strings", "render", "template", "status_defines", "bind", "bind_sizes"]
 
-#: Status codes returned by every ``<model>_*`` API call (``<MODEL>_<KEY>`` in C).
-STATUS = {
-    "OK": 0,
-    "SINGULAR_PHI_M": 1,     # the first regularity margin (the platform's) below its threshold
-    "SINGULAR_PHI_R": 2,     # the second (the arm's) below its threshold
-    "NONFINITE_INPUT": 3,    # NaN or Inf in an input
-    "NONFINITE_OUTPUT": 4,   # the law or the integration produced NaN or Inf
-    "BAD_ARGUMENT": 5,       # NULL pointer, n < 0, a step, size or count out of range
-    "EVAL_FAILED": 6,        # a generated function returned non-zero
-    "BAD_PARAMETER": 7,      # an entry of p non-finite or out of bounds (e.g. a gain <= 0)
-    "SINGULAR_OTHER": 8,     # a further regularity margin below its threshold
-    "INTEGRATION_FAILED": 9,  # the adaptive step fell below its minimum, or max_steps was reached
-}
+#: Version of the C interface (``<MODEL>_API_VERSION``): 2 has one SINGULAR status (the failing
+#: condition by index and name through ``<model>_singular_condition``/``<model>_condition_name``),
+#: ``<model>_status_string`` and the extended (stateful) law's entry points.
+API_VERSION = 2
 
-_MEANING = {
-    "OK": "success",
-    "SINGULAR_PHI_M": "margin 0 below its threshold",
-    "SINGULAR_PHI_R": "margin 1 below its threshold",
-    "NONFINITE_INPUT": "NaN or Inf in an input",
-    "NONFINITE_OUTPUT": "the law or the integration gave NaN or Inf",
-    "BAD_ARGUMENT": "NULL pointer, negative count, step, size or option out of range",
-    "EVAL_FAILED": "a generated function failed",
-    "BAD_PARAMETER": "an entry of p is not finite or out of its bounds",
-    "SINGULAR_OTHER": "a margin after the second below its threshold",
-    "INTEGRATION_FAILED": "the adaptive step became too small or max_steps was reached",
+#: Status codes returned by every ``<model>_*`` API call (``<MODEL>_<KEY>`` in C), with their meaning.
+STATUS_CODES = {
+    "OK": (0, "success"),
+    "SINGULAR": (1, "a regularity margin below its threshold, or changed in sign"),
+    "NONFINITE_INPUT": (3, "NaN or Inf in an input"),
+    "NONFINITE_OUTPUT": (4, "the law or the integration gave NaN or Inf"),
+    "BAD_ARGUMENT": (5, "NULL pointer, negative count, step, size or option out of range"),
+    "EVAL_FAILED": (6, "a generated function failed"),
+    "BAD_PARAMETER": (7, "an entry of p is not finite or out of its bounds"),
+    "INTEGRATION_FAILED": (9, "the adaptive step became too small or max_steps was reached"),
 }
+#: Names of interface version 1, kept as aliases (2 and 8 are no longer returned).
+STATUS_ALIASES = {"SINGULAR_PHI_M": "SINGULAR", "SINGULAR_PHI_R": "SINGULAR", "SINGULAR_OTHER": "SINGULAR"}
+#: Every status name (aliases included) -> its code.
+STATUS = {**{k: code for k, (code, _) in STATUS_CODES.items()},
+          **{old: STATUS_CODES[new][0] for old, new in STATUS_ALIASES.items()}}
+#: Code -> name (the current names only).
+STATUS_NAMES = {code: k for k, (code, _) in STATUS_CODES.items()}
+
+
+def status_name(code: int) -> str:
+    """The name of a status code (``"unknown"`` for a code the API never returns)."""
+    return STATUS_NAMES.get(int(code), "unknown")
+
 
 _PLACEHOLDER = re.compile(r"@(\w+)@")
 
@@ -48,8 +51,16 @@ def render(text: str, values: dict) -> str:
 
 
 def status_defines(name: str) -> str:
-    """The ``#define <MODEL>_<KEY> <code>`` lines, each with its meaning."""
-    return "\n".join(f"#define {name.upper()}_{key} {code}  /* {_MEANING[key]} */" for key, code in STATUS.items())
+    """The ``#define <MODEL>_<KEY> <code>`` lines with their meanings, then the aliases."""
+    N = name.upper()
+    lines = [f"#define {N}_{key} {code}  /* {meaning} */" for key, (code, meaning) in STATUS_CODES.items()]
+    lines += [f"#define {N}_{old} {N}_{new}  /* interface version 1's name */" for old, new in STATUS_ALIASES.items()]
+    return "\n".join(lines)
+
+
+def status_strings() -> str:
+    """C ``case`` lines of ``<model>_status_string``."""
+    return "\n".join(f'    case {code}: return "{key}: {meaning}";' for key, (code, meaning) in STATUS_CODES.items())
 
 
 _dp = ctypes.POINTER(ctypes.c_double)
@@ -57,6 +68,10 @@ _ip = ctypes.POINTER(ctypes.c_int)
 _lp = ctypes.POINTER(ctypes.c_long)
 
 _SIGNATURES = {
+    "api_version": (ctypes.c_int, []),
+    "status_string": (ctypes.c_char_p, [ctypes.c_int]),
+    "condition_name": (ctypes.c_char_p, [ctypes.c_int]),
+    "singular_condition": (ctypes.c_int, [_dp, _dp]),
     "default_parameters": (None, [_dp]),
     "parameter_name": (ctypes.c_char_p, [ctypes.c_int]),
     "check_parameters": (ctypes.c_int, [_dp, _ip]),

@@ -23,14 +23,16 @@ from .errors import LibraryError
 from .runtime import RuntimeParameters, runtime_functions
 
 __all__ = ["GeneratedCode", "Library", "generate", "build", "verify", "load", "build_key",
-           "DEFAULT_FLAGS", "MAX_DELAY", "default_build_dir"]
+           "DEFAULT_FLAGS", "STRICT_FLAGS", "MAX_DELAY", "default_build_dir"]
 
 #: Compiler flags of :func:`build`. None changes a result: -fno-math-errno lets gcc pair sin
 #: and cos into sincos; -flto inlines the generated functions into the API's loops, where their
 #: inputs are known non-NULL (so every pair merges); no -ffast-math (it would fold the API's
-#: NaN checks away, and the API refuses to compile under it).
-DEFAULT_FLAGS = ("-O3", "-fPIC", "-shared", "-Wall", "-Werror", "-fno-math-errno", "-flto",
-                 "-fno-semantic-interposition")
+#: NaN checks away, and the API refuses to compile under it). No -Werror: another compiler may
+#: warn where ours does not (the test suite adds it: :data:`STRICT_FLAGS`).
+DEFAULT_FLAGS = ("-O3", "-fPIC", "-shared", "-Wall", "-fno-math-errno", "-flto", "-fno-semantic-interposition")
+#: :data:`DEFAULT_FLAGS` with warnings as errors, as the test suite builds.
+STRICT_FLAGS = DEFAULT_FLAGS + ("-Werror",)
 #: Largest computation delay [samples] of ``<model>_simulate`` (its input buffer is on the stack).
 MAX_DELAY = 32
 _CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": "long long int"}
@@ -183,7 +185,7 @@ def _interface(controller, trajectory, parametric, parameters, functions) -> dic
     dims = {"nq": robot.nq, "nz": robot.nz, "ny": outputs.ny, "nx": robot.nq + robot.nz,
             "np": parameters.size, "n_conditions": len(conditions), "n_model_parameters": parameters.n_model,
             "max_delay": MAX_DELAY}
-    return {"model": robot.name, "variant": "parametric" if parametric else "fixed",
+    return {"model": robot.name, "api_version": c_api.API_VERSION, "variant": "parametric" if parametric else "fixed",
             "mm_casadi_version": _version(), "casadi_version": ca.__version__, "dimensions": dims,
             "signals": _signals(controller), "parameters": parameters.as_dict(),
             "regularity_policy": {"conditions": list(conditions), "thresholds": thresholds.tolist(),
@@ -226,9 +228,8 @@ def _template_values(interface: dict) -> dict:
              f"x (NX = {dims['nx']}): (q, z)"]
     bound = lambda i: ("> " if P.strict[i] else ">= ") + f"{P.lower[i]:g}" if np.isfinite(P.lower[i]) else "any"  # noqa: E731
     parameters = [f"p[{i}] {n} = {P.defaults[i]:.17g} [{P.units[i]}], {bound(i)}" for i, n in enumerate(P.names)]
-    codes = ["SINGULAR_PHI_M", "SINGULAR_PHI_R"]
     margins = signals["margins"]
-    conditions = [(f"{i} {n} [{u}], status {codes[i] if i < 2 else 'SINGULAR_OTHER'}:", meaning.split(), "")
+    conditions = [(f"{i} {n} [{u}]:", meaning.split(), "")
                   for i, (n, u, meaning) in enumerate(zip(margins["names"], margins["units"], margins["meanings"]))]
     c_list = lambda values: ", ".join(values)  # noqa: E731
     return {"name": name, "NAME": name.upper(), "version": interface["mm_casadi_version"],
@@ -237,6 +238,8 @@ def _template_values(interface: dict) -> dict:
             "nx": dims["nx"], "np": dims["np"], "ncond": dims["n_conditions"], "np_model": P.n_model,
             "p_kp": P.kp.start, "p_kd": P.kd.start, "p_thresholds": P.thresholds.start,
             "max_delay": dims["max_delay"], "status": c_api.status_defines(name),
+            "status_strings": c_api.status_strings(), "api_version": c_api.API_VERSION,
+            "condition_names": c_list(f'"{n}"' for n in margins["names"]),
             "signals": _comment_lines(lines), "parameters": _comment_lines(parameters),
             "conditions": _comment_lines(conditions),
             "defaults": c_list(repr(float(v)) for v in P.defaults),
@@ -516,6 +519,9 @@ def load(build_path, expected_key: str | None = None, expected_name: str | None 
         raise LibraryError(f"{name}: cannot load {library}: {exc}") from None
     loaded = Library(name, directory, manifest, cdll, functions)
     try:
+        if functions["api_version"]() != c_api.API_VERSION:
+            raise LibraryError(f"{name}: {library} has C interface version {functions['api_version']()}, "
+                               f"this mm_casadi needs {c_api.API_VERSION}")
         if functions["casadi_int_size"]() != 8 or functions["casadi_real_size"]() != 8:
             raise LibraryError(f"{name}: {library} was built with other casadi_int/casadi_real sizes")
         try:

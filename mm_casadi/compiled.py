@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from . import codegen, fastcall
-from .c_api import STATUS
+from .c_api import STATUS, status_name
 from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError, TorqueLimitError
 from .margins import first_singular
 from .results import SimulationResult, SingularityEvent
@@ -22,8 +22,6 @@ from .validation import as_batch, as_positive, as_steps, as_vector
 
 __all__ = ["CompiledController", "compile_controller", "compiled_for"]
 
-_CODE_NAMES = {v: k for k, v in STATUS.items()}
-_SINGULAR = {STATUS["SINGULAR_PHI_M"], STATUS["SINGULAR_PHI_R"], STATUS["SINGULAR_OTHER"]}
 
 
 def _ptr(array: np.ndarray):
@@ -205,10 +203,14 @@ class CompiledController:
                                           margins["meanings"][index], margins["units"][index])
 
     def _singular(self, status: int, margins, p, time=None, row=None) -> SingularConfigurationError:
-        """The error of a SINGULAR_* status: the first condition of ``margins`` below its threshold."""
+        """The error of a SINGULAR status: the condition the C API names (the first of ``margins``
+        below its threshold)."""
         thresholds = np.asarray(p)[self.parameters.thresholds]
-        hit = first_singular(margins, thresholds)
-        i = hit[1] if hit is not None else min(status - STATUS["SINGULAR_PHI_M"], self.ncond - 1)
+        margins = np.ascontiguousarray(margins, dtype=float)
+        i = self._f["singular_condition"](_ptr(margins), _ptr(np.ascontiguousarray(p, dtype=float)))
+        if i < 0:
+            raise LibraryError(f"{self.name}: status SINGULAR with every margin above its threshold "
+                               f"({margins.tolist()})")
         error = self._singular_error(i, margins[i], thresholds[i], time)
         error.row = row
         if row is not None:
@@ -230,7 +232,7 @@ class CompiledController:
     def _raise(self, status: int, margins, p=None, row=None):
         p = self._p if p is None else p
         where = "" if row is None else f" (row {row})"
-        if status in _SINGULAR:
+        if status == STATUS["SINGULAR"]:
             raise self._singular(status, margins, p, row=row)
         if status == STATUS["BAD_PARAMETER"]:
             raise self._parameter_error(p, where)
@@ -240,7 +242,7 @@ class CompiledController:
             raise NonFiniteResultError(f"{self.name}: the law gave a non-finite torque from finite "
                                        f"inputs (values too large?){where}")
         raise LibraryError(f"{self.name}: C call failed with status {status} "
-                           f"({_CODE_NAMES.get(status, 'unknown')}){where}")
+                           f"({status_name(status)}){where}")
 
     # ------------------------------------------------------------------ the law
 
@@ -515,7 +517,7 @@ class CompiledController:
         if stats is not None:
             stats.update(counts)
         k, t_event, event = n_rows.value, t_stop.value, None
-        if status in _SINGULAR:
+        if status == STATUS["SINGULAR"]:
             event = SingularityEvent.from_error(self._singular(status, stop_margins, self._p, time=t_event))
         elif status == STATUS["NONFINITE_OUTPUT"]:
             event = SingularityEvent("integrator_failure", t_event, float("nan"),

@@ -7,9 +7,11 @@ import importlib.machinery
 import importlib.util
 import os
 import secrets
+import shutil
 import subprocess
 import sys
 import sysconfig
+import tempfile
 import threading
 from pathlib import Path
 
@@ -20,7 +22,7 @@ from . import c_api
 __all__ = ["fastcall_module", "fast_law", "fastcall_unavailable"]
 
 _MODULE = "_mm_fastcall"
-_FLAGS = ("-O2", "-fPIC", "-shared", "-Wall", "-Werror", "-fno-strict-aliasing")
+_FLAGS = ("-O2", "-fPIC", "-shared", "-Wall", "-fno-strict-aliasing")  # no -Werror: users' headers may warn
 _lock = threading.Lock()
 _loaded: dict = {}  # build key -> module, or the reason it is unavailable (str)
 
@@ -46,24 +48,46 @@ def _build(root: Path, cc: str):
     directory = Path(root) / f"{_MODULE}-{key}"
     target = directory / f"{_MODULE}{sysconfig.get_config_var('EXT_SUFFIX') or '.so'}"
     if not target.is_file():
-        directory.mkdir(parents=True, exist_ok=True)
-        (directory / "fastcall.c").write_bytes(source)
-        staging = directory / f".{secrets.token_hex(6)}.so"  # then moved into place atomically
-        command = [cc, *_FLAGS, f"-I{include}", f"-I{np.get_include()}", "-o", str(staging),
-                   str(directory / "fastcall.c")]
+        reason = _compile(directory, target, source, cc, include)
+        if reason is not None:
+            return _loaded.setdefault(key, reason)
+    spec = importlib.util.spec_from_file_location(_MODULE, target,
+                                                  loader=importlib.machinery.ExtensionFileLoader(_MODULE, str(target)))
+    try:
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    except ImportError as exc:  # a broken file (e.g. left by an older, non-atomic build): set aside
+        try:
+            os.replace(target, target.with_name(f".{target.name}.broken-{secrets.token_hex(4)}"))
+        except OSError:
+            pass  # another process set it aside first
+        return _loaded.setdefault(key, f"the extension {target} could not be imported ({exc}); "
+                                       "set aside, the next process rebuilds it")
+    return _loaded.setdefault(key, module)
+
+
+def _compile(directory: Path, target: Path, source: bytes, cc: str, include: Path):
+    """Compile ``source`` into ``target`` as the library's build does: everything in a private
+    staging directory (the source too: a shared ``fastcall.c`` rewritten by a concurrent builder
+    could be read half-written and compile, empty, into a module without ``PyInit``), then one
+    atomic rename. Returns ``None``, or the reason the compiler failed."""
+    directory.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{_MODULE}-", dir=directory))
+    try:
+        (staging / "fastcall.c").write_bytes(source)
+        library = staging / target.name
+        command = [cc, *_FLAGS, f"-I{include}", f"-I{np.get_include()}", "-o", str(library),
+                   str(staging / "fastcall.c")]
         try:
             run = subprocess.run(command, capture_output=True, text=True)
         except OSError as exc:
-            return _loaded.setdefault(key, f"C compiler {cc!r} not usable: {exc}")
+            return f"C compiler {cc!r} not usable: {exc}"
         if run.returncode != 0:
-            staging.unlink(missing_ok=True)
-            return _loaded.setdefault(key, f"compiling the extension failed: {run.stderr.strip()[-500:]}")
-        os.replace(staging, target)
-    spec = importlib.util.spec_from_file_location(_MODULE, target,
-                                                  loader=importlib.machinery.ExtensionFileLoader(_MODULE, str(target)))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return _loaded.setdefault(key, module)
+            return f"compiling the extension failed: {run.stderr.strip()[-500:]}"
+        os.replace(library, target)  # atomic: a reader sees the old complete file or the new one
+        return None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
 
 
 def fastcall_module(root, cc: str = "cc"):

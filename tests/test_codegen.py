@@ -578,7 +578,7 @@ def c_build(tmp_path_factory):
     if shutil.which("make") is None or shutil.which("cc") is None:
         pytest.skip("make and cc are needed for the plain-C build")
     out = tmp_path_factory.mktemp("c_build")
-    subprocess.run(["make", "-C", str(REPO / "c_build"), f"OUT={out}", "all"], check=True,
+    subprocess.run(["make", "-C", str(REPO / "c_build"), f"OUT={out}", "WERROR=-Werror", "all"], check=True,
                    capture_output=True, text=True)
     return out
 
@@ -624,7 +624,7 @@ def test_plain_c_example_clean_under_sanitizers(tmp_path):
                            input="int main(void){return 0;}", capture_output=True, text=True)
     if probe.returncode != 0 or subprocess.run([str(tmp_path / "p")]).returncode != 0:
         pytest.skip("compiler has no working address/undefined sanitizers")
-    run = subprocess.run(["make", "-C", str(REPO / "c_build"), f"OUT={tmp_path}", "sanitize"],
+    run = subprocess.run(["make", "-C", str(REPO / "c_build"), f"OUT={tmp_path}", "WERROR=-Werror", "sanitize"],
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr[-3000:]
     assert "final_error 5" in run.stdout and "runtime error" not in run.stderr
@@ -676,3 +676,66 @@ def test_a_cpp_program_finds_and_links_the_controller_with_cmake(tmp_path, compi
         assert build.returncode == 0, build.stderr
         again = subprocess.run([str(tmp_path / "pc_consumer")], capture_output=True, text=True, check=True)
         assert again.stdout == run.stdout
+
+
+# ------------------------------------------------------------------ one interface, two descriptions
+
+_C_TYPES = {"double*": "pointer", "int*": "pointer", "long*": "pointer", "char*": "char_p", "double": "c_double",
+            "long": "c_long", "int": "c_int", "void": None}
+
+
+def _kind(ctype):
+    """A ctypes type as the header's C type would be written (pointers alike: some are passed as addresses)."""
+    if ctype is None:
+        return None
+    if ctype is ctypes.c_char_p:
+        return "char_p"
+    if ctype is ctypes.c_void_p or hasattr(ctype, "_type_") and isinstance(ctype._type_, type):
+        return "pointer"
+    return ctype.__name__
+
+
+def test_the_header_prototypes_agree_with_the_ctypes_signatures():
+    # every entry point bound through ctypes is declared in the header (or CasADi's) with the same
+    # return type and argument types, and every function the header declares is bound
+    import re
+    text = (SRC / "rtr_unicycle_api.h").read_text() + (SRC / "rtr_unicycle.h").read_text()
+    prototypes = {}
+    for ret, name, args in re.findall(r"^(?:CASADI_SYMBOL_EXPORT )?((?:const )?\w+\*?) rtr_unicycle_(\w+)\(([^)]*)\);",
+                                      text, flags=re.M):
+        kinds = [] if args.strip() in ("", "void") else [
+            _C_TYPES.get(re.sub(r"\s+", "", re.sub(r"\bconst\b|\w+$", "", a.strip())), "other") for a in args.split(",")]
+        prototypes[name] = (_C_TYPES.get(ret.replace("const ", ""), "other"), kinds)
+    for key, (restype, argtypes) in mm.c_api._SIGNATURES.items():
+        assert key in prototypes, key
+        assert prototypes[key] == (_kind(restype), [_kind(a) for a in argtypes]), key
+    api = (SRC / "rtr_unicycle_api.h").read_text()
+    unbound = {k for k in prototypes if f"rtr_unicycle_{k}(" in api} - set(mm.c_api._SIGNATURES)
+    assert not unbound, unbound
+
+
+def test_one_singular_status_names_its_condition(compiled, scenario):
+    f, dp = compiled.library.functions, ctypes.POINTER(ctypes.c_double)
+    assert f["api_version"]() == mm.c_api.API_VERSION == 2
+    for key, (code, meaning) in mm.c_api.STATUS_CODES.items():
+        assert f["status_string"](code).decode() == f"{key}: {meaning}"
+    assert f["status_string"](8) == f["status_string"](-1) == b"unknown status"  # 8: version 1's SINGULAR_OTHER
+    assert mm.c_api.STATUS["SINGULAR_PHI_M"] == mm.c_api.STATUS["SINGULAR_PHI_R"] == mm.c_api.STATUS["SINGULAR"]
+    q = np.ascontiguousarray(scenario.q0.copy())
+    q[7] = 0.0  # sin θ3 = 0: det Φ_r = −l3 sin θ3 (l2 + l3 cos θ3) vanishes, the platform margin does not
+    args = [np.ascontiguousarray(a) for a in (scenario.z0, *scenario.trajectory(0.3))]
+    u, margins, p = np.empty(5), np.empty(compiled.ncond), np.ascontiguousarray(compiled.p)
+    status = f["control"](q.ctypes.data_as(dp), *(a.ctypes.data_as(dp) for a in args), p.ctypes.data_as(dp),
+                          u.ctypes.data_as(dp), margins.ctypes.data_as(dp))
+    assert status == mm.c_api.STATUS["SINGULAR"]
+    index = f["singular_condition"](margins.ctypes.data_as(dp), p.ctypes.data_as(dp))
+    assert f["condition_name"](index) == b"arm" and f["condition_name"](compiled.ncond) is None
+    assert f["singular_condition"](np.full(compiled.ncond, 1e3).ctypes.data_as(dp), p.ctypes.data_as(dp)) == -1
+    with pytest.raises(mm.SingularConfigurationError, match="arm"):
+        compiled.torque(q, *args)
+
+
+def test_plain_c_example_prints_its_usage_on_help(c_build):
+    for flag in ("--help", "-h"):
+        run = subprocess.run([str(c_build / "example"), flag], capture_output=True, text=True)
+        assert run.returncode == 0 and "usage" in run.stdout and "--period" in run.stdout and not run.stderr

@@ -1,4 +1,7 @@
 """The fast compiled paths: the exported right-hand side, DOP853 in C, the METH_FASTCALL extension, batches of four."""
+import subprocess
+import sys
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -253,3 +256,29 @@ def test_condition_batches_of_four_agree_with_the_single_rows(compiled, scenario
     X[6, 9] = np.nan
     with pytest.raises(ValueError, match="row 6"):
         compiled.conditions_batch(X)
+
+
+_IMPORT_EXTENSION_IN_CHILD = """
+import sys, time
+from mm_casadi import fastcall
+time.sleep(float(sys.argv[2]))  # staggered starts: one child writes while another compiles
+module = fastcall.fastcall_module(sys.argv[1])
+assert module is not None, fastcall.fastcall_unavailable(sys.argv[1])
+print(module.Law.__name__)
+"""
+
+
+@pytest.mark.slow
+def test_concurrent_builds_of_the_extension_all_import_it(tmp_path):
+    # under load (more builders than cores, starts spread over a compile's duration), every
+    # child imports a complete module: the extension is built in a private directory and renamed
+    if mm.fastcall_unavailable(tmp_path / "probe"):
+        pytest.skip(mm.fastcall_unavailable(tmp_path / "probe"))
+    for round_ in range(2):
+        root = tmp_path / f"round{round_}"
+        children = [subprocess.Popen([sys.executable, "-c", _IMPORT_EXTENSION_IN_CHILD, str(root), f"{0.05 * k:.2f}"],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for k in range(8)]
+        results = [child.communicate(timeout=300) for child in children]
+        assert all(child.returncode == 0 for child in children), [err[-1500:] for _, err in results]
+        (directory,) = [p for p in root.iterdir()]
+        assert not [p.name for p in directory.iterdir() if p.name.startswith(".")]  # no staging left

@@ -346,7 +346,7 @@ def test_compiled_extended_law_equals_python(robot, extended, tmp_path, rng):
     import ctypes
     import subprocess
 
-    from mm_casadi.codegen import DEFAULT_FLAGS
+    from mm_casadi.codegen import STRICT_FLAGS
 
     f = extended.law_with_gains
     name = f"{robot.name}_ext_law"
@@ -357,7 +357,7 @@ def test_compiled_extended_law_equals_python(robot, extended, tmp_path, rng):
     cg.add(dense)
     cg.generate(str(tmp_path) + "/")
     library = tmp_path / f"lib{name}.so"
-    subprocess.run(["cc", *DEFAULT_FLAGS, "-o", str(library), str(tmp_path / f"{name}.c"), "-lm"], check=True)
+    subprocess.run(["cc", *STRICT_FLAGS, "-o", str(library), str(tmp_path / f"{name}.c"), "-lm"], check=True)
     lib = ctypes.CDLL(str(library))
     sizes = [ctypes.c_longlong() for _ in range(4)]
     assert getattr(lib, f"{name}_work")(*(ctypes.byref(s) for s in sizes)) == 0
