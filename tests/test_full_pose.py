@@ -200,10 +200,15 @@ def _full_pose_run(robot, out, q_r0, Kp, Kd, t_final, extra=()):
     return mm.simulate(robot, controller, traj, t_final, q0, np.zeros(robot.nz), dt=1e-2, preflight=False)
 
 
-@pytest.mark.slow
-def test_six_joint_arm_tracks_the_full_pose_with_the_closed_form_errors():
+@pytest.fixture(scope="module")
+def ur_robot():
     platform, g = _platform()
-    robot = mm.build_model("ur_like", platform, mm.SerialArm.from_dh(ur_like_rows(), mount=(0.25, 0, 0.3)), g)
+    return mm.build_model("ur_like", platform, mm.SerialArm.from_dh(ur_like_rows(), mount=(0.25, 0, 0.3)), g)
+
+
+@pytest.mark.slow
+def test_six_joint_arm_tracks_the_full_pose_with_the_closed_form_errors(ur_robot):
+    robot = ur_robot
     out = mm.output_map(robot, _pose_spec("error"))
     assert out.units == ("m",) * 5 + ("rad",) * 3 and out.conditions[1].unit == "m"
     run = _full_pose_run(robot, out, [0.3, -1.2, 1.5, -1.6, -1.5, 0.2], 25, 10, 1.0)
@@ -232,3 +237,35 @@ def test_seven_joint_arm_pose_plus_a_free_joint_and_the_fixed_elbow_is_structura
                          extra=(lambda t: 0.1 + 0.2 * ca.sin(t),))
     assert run.completed
     np.testing.assert_allclose(run.e, run.closed_form(), atol=1e-8)
+
+
+# --- inverse kinematics and the pre-flight for real arms ---------------------------------------
+
+@pytest.mark.slow
+def test_preflight_without_joints_finds_a_reachable_pose_and_names_an_unreachable_one(ur_robot, capfd):
+    robot = ur_robot
+    out = mm.output_map(robot, _pose_spec("rpy"))
+    q_r = np.array([0.3, -1.2, 1.5, -1.6, -1.5, 0.2])  # a pose of the arm: its outputs are reachable
+    y = num(out.functions["y"](np.r_[0, 0, 0, 0, 0, q_r])).ravel()
+    traj = mm.DesiredTrajectory.from_function(lambda t: [*(y[:4] + [0.1 * t, 0, 0.02 * t, 0]), *y[4:]])
+    report = mm.regularity.preflight(out, traj, 1.0, dt=0.1)  # no q_r0: several seeds, then tracked
+    assert report.reachable.all() and report.regular
+    far = mm.DesiredTrajectory.from_function(lambda t: [0.1 * t, 0, 2.0, 0, 0.5, 0, 0.3, 0])
+    with pytest.raises(mm.UnreachableTargetError, match="out of reach: the closest the arm gets") as hit:
+        mm.regularity.preflight(out, far, 1.0, dt=0.1, raise_on_singular=True)
+    assert "x_p = 2 m" in str(hit.value) and "yaw[tool] = 0 rad" in str(hit.value) and hit.value.miss > 0.5
+    captured = capfd.readouterr()
+    assert captured.out == "" and captured.err == ""  # no solver prints on the terminal
+
+
+def test_start_on_a_singular_set_of_the_output_choice_is_named_with_sigma_min(wrist_robot):
+    out = mm.output_map(wrist_robot, mm.OutputSpec("err", (mm.WorldPoint("tool", axes="XY"),),
+                                                   (mm.ToolOrientation(representation="error"),)))
+    # R_d = I: every solution has the wrist's middle joint at 0, where its two outer axes align
+    with pytest.raises(mm.SingularConfigurationError, match="this output choice is singular here") as hit:
+        mm.regularity.arm_start(out, np.zeros(3))
+    assert "σ_min of Φ_r = " in str(hit.value) and hit.value.condition == "arm"
+    q_r = mm.regularity.arm_start(out, [0, 0.7, 0], near=[0.1, 0.6, 0.0])  # R_d = Ry(0.7)
+    np.testing.assert_allclose(q_r, [0, 0.7, 0], atol=1e-8)  # the solution nearest the given joints
+    with pytest.raises(mm.InverseKinematicsError, match="did not converge from these 3 seeds"):
+        mm.regularity.arm_start(out, [0.4, 2.0, -0.3], seeds=3, max_iter=1)

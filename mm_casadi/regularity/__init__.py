@@ -4,6 +4,7 @@ One module per concept: :mod:`.results` (``SweepResult``), :mod:`.sweeps`, :mod:
 :mod:`.zero_dynamics`, and :mod:`.chunks` (the chunked, checkpointed evaluation engine).
 """
 from .chunks import DEFAULT_CHUNK_SIZE
+from .ik import arm_start, seeds_within_limits
 from .preflight import PreflightReport, Violation, preflight
 from .results import MARGINS, SweepResult
 from .steerable import SteerablePreflightReport, steerable_preflight
@@ -12,4 +13,5 @@ from .zero_dynamics import ZeroDynamics, mirrored_trajectory, zero_dynamics
 
 __all__ = ["SweepResult", "MARGINS", "sweep_joint_space", "sweep_platform_frame", "PreflightReport",
            "Violation", "preflight", "ZeroDynamics", "zero_dynamics", "mirrored_trajectory",
-           "DEFAULT_CHUNK_SIZE", "steerable_preflight", "SteerablePreflightReport"]
+           "DEFAULT_CHUNK_SIZE", "steerable_preflight", "SteerablePreflightReport", "arm_start",
+           "seeds_within_limits"]

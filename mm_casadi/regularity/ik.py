@@ -13,7 +13,8 @@ __all__ = ["solve_arm_outputs", "track_arm_outputs", "closed_form_available", "s
            "seeds_within_limits"]
 
 _TOLERANCE = 1e-9  # residual |y2(q_r) − y2_d| [m or rad] below which a solution counts
-_STATIONARY = 1e-6  # |Jᵀ r| / (|J| |r|) below which an iterate that misses is a local minimum of |r|
+_STATIONARY = 1e-4  # |Jᵀ r| / (|J| |r|) below which an iterate that misses is a local minimum of |r|
+_STALL = 20  # iterations over which a miss that improves by less than 1e-6 (relative) has stalled
 _SINGULAR = 1e-6  # σ_min of the scaled Φ_r [m] below which a solution is on a singular set
 _CACHE = weakref.WeakKeyDictionary()
 
@@ -75,7 +76,9 @@ def _solve(f, q, yd, e, limits, max_iter: int = 60) -> tuple:
     with np.errstate(all="ignore"):
         r, J = evaluate(q)
         cost = np.where(np.isfinite(r).all(axis=1), np.sum(r * r, axis=1), np.inf)
+        history = []
         for _ in range(max_iter):
+            history.append(cost.copy())
             done = np.abs(r).max(axis=1) <= _TOLERANCE * scale
             if done.all():
                 break
@@ -93,10 +96,13 @@ def _solve(f, q, yd, e, limits, max_iter: int = 60) -> tuple:
         converged = np.isfinite(residual) & (residual <= _TOLERANCE * scale)
         s = np.linalg.svd(np.nan_to_num(J), compute_uv=False)
         sigma_min = s[:, -1]
-        g = np.linalg.norm((J.transpose(0, 2, 1) @ r[:, :, None])[:, :, 0], axis=1)
-        # the part of the gradient that the limits let act (a stationary point at a joint limit counts)
-        stationary = ~converged & (g <= _STATIONARY * np.maximum(s[:, 0], 1e-300) * np.linalg.norm(r, axis=1)
-                                   + 1e-14) | ~converged & (lam >= 1e12)
+        g = (J.transpose(0, 2, 1) @ r[:, :, None])[:, :, 0]
+        # the part of the gradient the limits let act: a closest point on a joint limit counts
+        g = np.linalg.norm(np.where((q <= lo) & (g > 0) | (q >= hi) & (g < 0), 0.0, g), axis=1)
+        earlier = history[-_STALL] if len(history) >= _STALL else np.full(n, np.inf)
+        stalled = (earlier - cost) <= 1e-6 * cost  # the last iterations gained (almost) nothing
+        stationary = ~converged & ((g <= _STATIONARY * np.maximum(s[:, 0], 1e-300) * np.linalg.norm(r, axis=1))
+                                   | stalled | (lam >= 1e12))
     return q, converged, residual, stationary, sigma_min
 
 
@@ -180,7 +186,8 @@ def seeds_within_limits(outputs: OutputMap, count: int = 16, near=None, seed: in
     return np.vstack([first, spread])
 
 
-def arm_start(outputs: OutputMap, target, near=None, errors=None, seeds: int = 16, time: float = 0.0) -> np.ndarray:
+def arm_start(outputs: OutputMap, target, near=None, errors=None, seeds: int = 16, time: float = 0.0,
+              max_iter: int = 200) -> np.ndarray:
     """The arm joints that put ``y2`` on ``target`` (p,), from several seeds within the joint
     limits: of the solutions found, the one nearest ``near`` (default: the middle of the ranges).
 
@@ -190,11 +197,12 @@ def arm_start(outputs: OutputMap, target, near=None, errors=None, seeds: int = 1
         Solutions exist but every one is on a singular set of this output choice (``"arm"``;
         the message gives σ_min of Φ_r there).
     UnreachableTargetError
-        No seed reaches ``target``: every solve ends at a closest configuration that misses it
-        (the nearest miss is named).
+        No seed reaches ``target`` and some end at a closest configuration (a local minimum of
+        the miss within the joint limits, or a miss that no longer improves): the target is
+        beyond the reach, as far as these seeds tell (the smallest such miss is named).
     InverseKinematicsError
-        No seed converged, and not every solve ended at a closest configuration (a harder
-        problem: give ``near`` closer to a solution).
+        No seed converged and every miss was still improving (a harder problem: give ``near``
+        closer to a solution, or more ``seeds`` or ``max_iter``).
     """
     robot, k = outputs.robot, outputs.n_platform_outputs
     target = np.asarray(target, dtype=float).ravel()
@@ -202,7 +210,7 @@ def arm_start(outputs: OutputMap, target, near=None, errors=None, seeds: int = 1
     n = len(starts)
     errors = np.zeros(len(target)) if errors is None else np.asarray(errors, float).ravel()
     q, ok, residual, stationary, sigma = _solve(_equations(outputs), starts, np.tile(target, (n, 1)),
-                                                np.tile(errors, (n, 1)), _limits(outputs))
+                                                np.tile(errors, (n, 1)), _limits(outputs), max_iter)
     labels, units = outputs.labels[k:], outputs.units[k:] if outputs.units else ("",) * len(target)
     reference = starts[0]
     if ok.any():
@@ -216,10 +224,12 @@ def arm_start(outputs: OutputMap, target, near=None, errors=None, seeds: int = 1
                 f"e.g. joints {np.round(q[best], 4).tolist()}): {', '.join(labels)} cannot all be "
                 "controlled independently at this target", "")
         return q[best]
-    closest = int(np.nanargmin(np.where(np.isfinite(residual), residual, np.inf)))
-    if stationary.all():
+    miss = np.where(np.isfinite(residual), residual, np.inf)
+    if stationary.any():  # solves that end at a local minimum of the miss: beyond the reach
+        closest = int(np.argmin(np.where(stationary, miss, np.inf)))
         raise UnreachableTargetError(time, target, robot.name, labels=labels, units=units,
                                      miss=float(residual[closest]), closest=q[closest])
+    closest = int(np.argmin(miss))
     raise InverseKinematicsError(time, target, robot.name, labels, units, n, float(residual[closest]), q[closest])
 
 
