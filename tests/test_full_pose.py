@@ -269,3 +269,100 @@ def test_start_on_a_singular_set_of_the_output_choice_is_named_with_sigma_min(wr
     np.testing.assert_allclose(q_r, [0, 0.7, 0], atol=1e-8)  # the solution nearest the given joints
     with pytest.raises(mm.InverseKinematicsError, match="did not converge from these 3 seeds"):
         mm.regularity.arm_start(out, [0.4, 2.0, -0.3], seeds=3, max_iter=1)
+
+
+# --- a vendor-named URDF through the command line ---------------------------------------------
+
+_NAMES7 = ("shoulder_pan_joint", "shoulder_lift_joint", "arm_3_joint", "elbow_joint", "wrist_1_joint",
+           "wrist_2_joint", "arm_7_joint")
+
+
+def seven_joint_urdf() -> str:
+    """The iiwa-like arm of :func:`iiwa_like_rows` as a URDF with vendor-style joint names, a
+    fixed flange and a tool frame (joint i+1 sits at Tz(d_i) Rx(α_i) in link i's frame)."""
+    d = [0.36, 0, 0.42, 0, 0.40, 0, 0.126]
+    alpha = [-np.pi / 2, np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, np.pi / 2, 0]
+    m = [4.0, 4.0, 3.0, 2.7, 1.7, 1.8, 0.3]
+    links, joints, parent, origin = ['<link name="base_link"/>'], [], "base_link", (0.0, 0.0)
+    for i in range(7):
+        link = f"link_{i + 1}"
+        links.append(f'<link name="{link}"><inertial><origin xyz="0 0 {d[i] / 2:g}"/><mass value="{m[i]:g}"/>'
+                     f'<inertia ixx="{0.02 * m[i]:g}" ixy="0" ixz="0" iyy="{0.02 * m[i]:g}" iyz="0" '
+                     f'izz="{0.01 * m[i]:g}"/></inertial></link>')
+        joints.append(f'<joint name="{_NAMES7[i]}" type="revolute"><parent link="{parent}"/><child link="{link}"/>'
+                      f'<origin xyz="0 0 {origin[0]:.17g}" rpy="{origin[1]:.17g} 0 0"/><axis xyz="0 0 1"/>'
+                      f'<limit lower="-2.9" upper="2.9" effort="200" velocity="2"/></joint>')
+        parent, origin = link, (d[i], alpha[i])
+    links.append('<link name="tool0"/>')
+    joints.append(f'<joint name="flange" type="fixed"><parent link="link_7"/><child link="tool0"/>'
+                  f'<origin xyz="0 0 {d[6]:g}" rpy="0 0 0"/></joint>')
+    return '<?xml version="1.0"?>\n<robot name="arm7">\n' + "\n".join(links + joints) + "\n</robot>\n"
+
+
+@pytest.mark.slow
+def test_vendor_joint_names_run_through_the_cli_with_figures_and_angle_units(tmp_path, capsys):
+    import json
+
+    from mm_casadi.cli import main
+
+    (tmp_path / "arm7.urdf").write_text(seven_joint_urdf())
+    arm = mm.SerialArm.from_urdf(str(tmp_path / "arm7.urdf"), tip_link="tool0", mount=(0.3, 0, 0.4))
+    assert arm.joint_names == _NAMES7
+    q_r = np.array([0.2, 0.6, 0.1, -1.2, 0.3, 0.8, 0.1])
+    sym = ca.SX.sym("q_r", 7)
+    origin, chain = arm.frames(sym)["tool"]  # forward kinematics of the arm alone, in the platform frame
+    p0, R0 = (num(v) for v in ca.Function("fk", [sym], [origin, mm.rotation_matrix(chain)])(q_r))
+    p0 = p0.ravel().tolist()
+    x, y, z, w = Rotation.from_matrix(R0).as_quat().tolist()
+    c, s = "cos(0.15*sin(t))", "sin(0.15*sin(t))"  # R_d(t) = R(q_r) Rz(0.3 sin t), as a quaternion
+    quaternion = [f"{w!r}*{c} - {z!r}*{s}", f"{x!r}*{c} + {y!r}*{s}", f"{y!r}*{c} - {x!r}*{s}", f"{z!r}*{c} + {w!r}*{s}"]
+    X0 = 0.3 + p0[0]
+    toml = f'''name = "arm7"
+[robot]
+name = "arm7_unicycle"
+[platform]
+type = "unicycle"
+[arm]
+type = "urdf"
+file = "arm7.urdf"
+tip_link = "tool0"
+mount = [0.3, 0, 0.4]
+[outputs]
+name = "pose"
+y1 = [{{ type = "world_point", axes = "XY" }}]
+y2 = [{{ type = "platform_point" }}, {{ type = "tool_orientation", representation = "error" }},
+      {{ type = "joint_coordinates", names = ["arm_3_joint"] }}]
+[controller]
+Kp = 25.0
+Kd = 10.0
+[trajectory]
+y = ["{X0!r} + 0.02 + 0.3*t", "{p0[1]!r} + 0.05*sin(t)", "{p0[0]!r}", "{p0[1]!r}", "{p0[2]!r} + 0.03*sin(2*t)",
+     "0.1 + 0.05*sin(t)"]
+orientation = {json.dumps(quaternion)}
+orientation_row = 5
+[initial]
+pose = [0.3, 0.0, 0.0]
+arm_seed = {json.dumps((q_r + 0.05).tolist())}
+[run]
+t_final = 0.5
+dt = 0.01
+'''
+    (tmp_path / "arm7.toml").write_text(toml)
+    assert main(["simulate", "--scenario", str(tmp_path / "arm7.toml"), "--out", str(tmp_path / "run")]) == 0
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["completed"] and summary["max_deviation_from_closed_form"] < 1e-8
+    assert summary["output_units"] == ["m"] * 5 + ["rad"] * 4 and summary["input_units"] == ["N m"] * 9
+    units = dict(zip(summary["csv_columns"], summary["csv_units"]))
+    assert units["y6"] == units["e8"] == units["yd9"] == "rad" and units["y1"] == "m" and units["wrist_1_joint"] == "rad"
+    assert (tmp_path / "run" / "error_y6.png").stat().st_size > 5_000
+    err = capsys.readouterr()
+    assert "Traceback" not in err.err and "e_x[tool] " in err.out and "rad" in err.out
+    from mm_casadi import plots
+
+    result = mm.load_scenario(tmp_path / "arm7.toml").simulate()
+    for index, name in ((5, "e_x[tool]"), (8, "arm_3_joint")):
+        label = plots.error_figure(result, index).axes[0].get_ylabel()
+        assert name in label and label.endswith("rad]")
+    assert main(["codegen", "--scenario", str(tmp_path / "arm7.toml"), "--out", str(tmp_path / "c")]) == 0
+    header = next((tmp_path / "c").glob("*_api.h")).read_text()
+    assert "e_x[tool] [rad]" in header and "wrist_1_joint [rad]" in header and "orientation error" in header

@@ -15,7 +15,8 @@ from ..errors import (MMCasadiError, ScenarioFileError, SingularConfigurationErr
 from ..extension import ExtendedController
 from ..margins import RegularityPolicy, first_singular
 from ..model import MobileManipulator, build_model
-from ..outputs import (Expression, Heading, JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint,
+from ..outputs import (Expression, Heading, JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, ToolOrientation,
+                       WorldPoint,
                        mazur_outputs, output_map, yamamoto_yun_outputs)
 from ..parameters import RobotParameters
 from ..regularity.ik import start_on_task
@@ -172,6 +173,8 @@ def _part(robot, d: dict):
         return Heading()
     if kind == "tool_angle":
         return ToolAngle(d["angle"], d["frame"], d["relative_to"])
+    if kind == "tool_orientation":
+        return ToolOrientation(d["frame"], d["relative_to"], d["representation"])
     if kind == "joint_coordinates":
         return JointCoordinates(tuple(d["names"]) if "names" in d else None)
     def expressions(on):  # of the coordinates of the robot it is built on (the model or a plant)
@@ -195,13 +198,18 @@ def _outputs(robot, d: dict):
                 parts[key].append(_part(robot, part))
             except ExpressionSyntaxError as exc:
                 raise ScenarioFileError(f"outputs.{key}[{i}].expr", str(exc)) from None
-    return output_map(robot, OutputSpec(d["name"], tuple(parts["y1"]), tuple(parts["y2"])))
+    return output_map(robot, OutputSpec(d["name"], tuple(parts["y1"]), tuple(parts["y2"]), d.get("length", 1.0)))
 
 
 def _trajectory(d: dict) -> DesiredTrajectory:
     if "y" in d:
         t = ca.SX.sym("t")
-        return DesiredTrajectory(t, ca.vertcat(*[parse_expression(str(e), {"t": t}) for e in d["y"]]), d["name"])
+        orientation = None
+        if "orientation" in d:
+            entries = [parse_expression(str(e), {"t": t}) for e in d["orientation"]]
+            orientation = ca.vertcat(*entries) if len(entries) == 4 else ca.reshape(ca.vertcat(*entries), 3, 3).T
+        return DesiredTrajectory(t, ca.vertcat(*[parse_expression(str(e), {"t": t}) for e in d["y"]]), d["name"],
+                                 orientation, d.get("orientation_row"))
     return spline_trajectory(d["times"], d["values"], d["name"], d["degree"])
 
 

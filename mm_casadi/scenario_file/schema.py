@@ -21,7 +21,8 @@ PLATFORMS = {"unicycle": UnicyclePlatform, "omni": OmniPlatform, "car_like": Car
 #: Arm descriptions by their ``arm.type``.
 ARMS = ("rtr", "dh", "urdf")
 #: Output parts by their ``type`` in ``outputs.y1`` / ``outputs.y2``.
-OUTPUT_PARTS = ("world_point", "platform_point", "heading", "tool_angle", "joint_coordinates", "expression")
+OUTPUT_PARTS = ("world_point", "platform_point", "heading", "tool_angle", "tool_orientation", "joint_coordinates",
+                "expression")
 
 
 def merge(base, overlay):
@@ -98,9 +99,13 @@ def _output_part(t: Table):
         t.string("axes", "XY" if kind == "world_point" else "xyz")
         t.string("name", "")
     elif kind == "tool_angle":
-        t.string("angle", "yaw", choices=("yaw", "pitch"))
+        t.string("angle", "yaw", choices=("yaw", "pitch", "roll"))
         t.string("frame", "tool")
         t.string("relative_to", "platform", choices=("platform", "world"))
+    elif kind == "tool_orientation":
+        t.string("frame", "tool")
+        t.string("relative_to", "platform", choices=("platform", "world"))
+        t.string("representation", "rpy", choices=("rpy", "error"))
     elif kind == "joint_coordinates":
         t.strings("names", None)
     elif kind == "expression":
@@ -119,6 +124,7 @@ def _outputs(t: Table):
         t.numbers("q_r_ref")
     if custom:
         t.string("name", "custom")
+        t.number("length", 1.0, positive=True)
         for key in ("y1", "y2"):
             parts = t.tables(key)
             if not parts:
@@ -193,6 +199,18 @@ def _trajectory(t: Table, base_dir: Path):
             except ExpressionSyntaxError as exc:
                 raise t.error(f"y[{i}]", str(exc)) from None
         t.keep("y", [str(e) if isinstance(e, str) else float(e) for e in entries])
+        if t.has("orientation"):  # R_d(t) of an orientation-error output: a quaternion or a matrix
+            rows = t.raw("orientation")
+            if not isinstance(rows, list) or len(rows) not in (4, 9):
+                raise t.error("orientation", "needs a quaternion (w, x, y, z: 4 expressions of t) or R_d "
+                              "(9 expressions of t, row by row)")
+            for i, e in enumerate(rows):
+                try:
+                    parse_expression(str(e), symbols)
+                except ExpressionSyntaxError as exc:
+                    raise t.error(f"orientation[{i}]", str(exc)) from None
+            t.keep("orientation", [str(e) for e in rows])
+            t.integer("orientation_row", len(entries), minimum=0)
         return
     if forms == ["file"]:
         times, values = _read_table_file(t, base_dir)
