@@ -227,7 +227,7 @@ class CompiledController:
             index = np.argwhere(over)[0]
             a = int(index[-1])
             raise TorqueLimitError(self._names.u_names[a], float(U[tuple(index)]), float(self._limits[a]),
-                                   None, self.name)
+                                   None, self.name, self._names.u_units[a])
         return np.clip(U, -self._limits, self._limits)
 
     def _raise(self, status: int, margins, p=None, row=None):

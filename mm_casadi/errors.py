@@ -136,11 +136,13 @@ class TorqueLimitError(MMCasadiError, ValueError):
         Its name (``robot.u_names``); ``value``, ``limit`` in N m or N; ``time`` [s] or None.
     """
 
-    def __init__(self, actuator: str, value: float, limit: float, time=None, model: str = ""):
+    def __init__(self, actuator: str, value: float, limit: float, time=None, model: str = "", unit: str = ""):
         self.condition, self.actuator, self.value, self.limit, self.time = "torque_limit", actuator, value, limit, time
+        self.unit = unit
         where = f" at t = {time:.6g} s" if time is not None else ""
         who = f"{model}: " if model else ""
-        super().__init__(f"{who}torque limit{where}: |{actuator}| = {abs(value):.4g} > {limit:.4g}")
+        u = f" {unit}" if unit else ""
+        super().__init__(f"{who}torque limit{where}: |{actuator}| = {abs(value):.4g}{u} > {limit:.4g}{u}")
 
 
 class SteeringLimitError(MMCasadiError, ValueError):

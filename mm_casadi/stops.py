@@ -118,7 +118,7 @@ class StopRules:
         i = int(np.argmax(over.any(axis=0)))
         a = int(np.argmax(over[:, i]))
         error = TorqueLimitError(self.plant.u_names[a], float(U[a, i]), float(limits[a]), float(times[i]),
-                                 self.plant.name)
+                                 self.plant.name, self.plant.u_units[a])
         if times[i] == 0:
             raise error
         return i, SingularityEvent("torque_limit", float(times[i]), float(U[a, i]), str(error))

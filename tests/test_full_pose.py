@@ -366,3 +366,16 @@ dt = 0.01
     assert main(["codegen", "--scenario", str(tmp_path / "arm7.toml"), "--out", str(tmp_path / "c")]) == 0
     header = next((tmp_path / "c").glob("*_api.h")).read_text()
     assert "e_x[tool] [rad]" in header and "wrist_1_joint [rad]" in header and "orientation error" in header
+
+
+def test_inputs_and_coordinates_carry_their_units_into_errors():
+    s = mm.paper_scenario()
+    robot = s.robot
+    assert robot.u_units == ("N m", "N m", "N m", "N", "N m")  # wheels, θ1, the prismatic θ2, θ3
+    assert robot.q_units == ("m", "m", "rad", "rad", "rad", "rad", "m", "rad")
+    assert robot.z_units[-3:] == ("rad/s", "m/s", "rad/s") and s.controller.outputs.units == ("m",) * 5
+    policy = mm.RegularityPolicy(torque_limits=(1e9, 1e9, 1e9, 1e-3, 1e9))
+    law = mm.DecouplingController(robot, s.controller.outputs, 100.0, 100.0, policy=policy)
+    with pytest.raises(mm.TorqueLimitError, match=r"\|f_2\| = [0-9.]+ N > 0.001 N") as hit:
+        law.torque(s.q0, s.z0, *s.trajectory(0.0))
+    assert hit.value.unit == "N"

@@ -167,7 +167,8 @@ class ControlLaw(abc.ABC):
         over = np.abs(u) > limits
         if over.any() and self.policy.on_torque_limit == "refuse":
             i = int(np.argmax(over))
-            raise TorqueLimitError(self.robot.u_names[i], float(u[i]), float(limits[i]), time, self.robot.name)
+            raise TorqueLimitError(self.robot.u_names[i], float(u[i]), float(limits[i]), time, self.robot.name,
+                                   self.robot.u_units[i])
         return np.clip(u, -limits, limits)
 
     def determinants(self, q, z) -> tuple:
