@@ -189,7 +189,9 @@ def _interface(controller, trajectory, parametric, parameters, functions) -> dic
             "regularity_policy": {"conditions": list(conditions), "thresholds": thresholds.tolist(),
                                   "threshold_parameters": list(parameters.names[parameters.thresholds]),
                                   "torque_limits": controller.policy.torque_limits and list(controller.policy.torque_limits),
-                                  "on_torque_limit": controller.policy.on_torque_limit},
+                                  "on_torque_limit": controller.policy.on_torque_limit,
+                                  "qp_priority": controller.policy.qp_priority,
+                                  "qp_weights": controller.policy.qp_weights and list(controller.policy.qp_weights)},
             "trajectory": trajectory.name,
             "functions": {key: _shapes(f) for key, f in functions.items()},
             "probe": _probe(controller, functions["law"], parameters, thresholds)}

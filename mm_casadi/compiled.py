@@ -96,6 +96,9 @@ class CompiledController:
         limits = policy["torque_limits"]
         self._limits = None if limits is None else np.array(limits, dtype=float)
         self._on_limit = policy["on_torque_limit"]
+        self._qp = {k: policy.get(k) for k in ("qp_priority", "qp_weights")}
+        # with "qp" the generated law keeps its torque within the limits itself; otherwise Python applies them
+        self._clipped = self._limits is not None and self._on_limit != "qp"
         self._names = SimpleNamespace(nq=self.nq, q_names=tuple(signals["q"]["names"]),
                                       z_names=tuple(signals["z"]["names"]), u_names=tuple(signals["u"]["names"]))
         if p is None:
@@ -105,7 +108,7 @@ class CompiledController:
         self._local = threading.local()  # per-thread buffers of the ctypes path
         # the law through the METH_FASTCALL extension (not with torque limits, which Python applies)
         self._law = fastcall.fast_law(library, self._p, self._torque_ctypes) \
-            if extension and self._limits is None else None
+            if extension and not self._clipped else None
         self._fast_torque = None if self._law is None else self._law.torque
         if self._fast_torque is not None:
             self.torque = self._fast_torque  # no Python frame in between: the call costs what the law costs
@@ -137,6 +140,10 @@ class CompiledController:
                 not np.array_equal(limits, self._limits) or controller.policy.on_torque_limit != self._on_limit)):
             raise LibraryError(f"{self.library.name}: controller and library have other torque limits: "
                                f"{limits} ({controller.policy.on_torque_limit}) vs {self._limits} ({self._on_limit})")
+        qp = {"qp_priority": controller.policy.qp_priority,
+              "qp_weights": controller.policy.qp_weights and list(controller.policy.qp_weights)}
+        if self._on_limit == "qp" and qp != self._qp:
+            raise LibraryError(f"{self.library.name}: controller and library have another torque QP: {qp} vs {self._qp}")
         P = self.parameters
         changes = {"Kp": controller.Kp, "Kd": controller.Kd, "thresholds": controller.thresholds}
         arm = robot.arm
@@ -217,7 +224,7 @@ class CompiledController:
 
     def _apply_limits(self, U: np.ndarray) -> np.ndarray:
         """``U`` (nz,) or (N, nz) within the manifest's torque limits: clipped, or TorqueLimitError."""
-        if self._limits is None:
+        if not self._clipped:
             return U
         over = np.abs(U) > self._limits
         if over.any() and self._on_limit == "refuse":
@@ -490,9 +497,10 @@ class CompiledController:
             raise ValueError(f"{self.name}: the requested output has {rows:,} rows, about "
                              f"{rows * per_row / 2**30:.3g} GiB with its post-processing, more than the "
                              f"{limit / 2**30:.3g} GiB allowed: pass output_dt to keep fewer rows")
-        if self._limits is not None:
-            raise ValueError(f"{self.name}: the compiled closed loop does not apply torque limits; "
-                             "simulate this controller with mm_casadi.simulate")
+        if self._clipped:
+            raise ValueError(f"{self.name}: the compiled closed loop applies torque limits only with "
+                             f"on_torque_limit='qp' (not {self._on_limit!r}); simulate this controller with "
+                             "mm_casadi.simulate")
         start = self.conditions_batch(x0[None, :])[0]
         thresholds = self._p[self.parameters.thresholds]
         hit = first_singular(start, thresholds)

@@ -8,6 +8,7 @@ import numpy as np
 
 from .errors import (NonFiniteResultError, SingularConfigurationError, StructurallySingularError,
                      TorqueLimitError)
+from .limited import limit_torque
 from .margins import RegularityPolicy, first_singular
 from .outputs import OutputMap
 from .validation import as_gains, as_vector
@@ -60,7 +61,12 @@ class DecouplingController:
         through the block-triangular Φ; it never forms ``M``, ``Q*`` or ``C*``.
     law_matrix_form : casadi.Function
         The same law as printed, ``u = (B*)⁻¹[C* z + D* + Q* v]``, ``v = Φ⁻¹(−Φ̇ z + ζ)``, for
-        analysis and as a cross-check of :attr:`law_with_gains`.
+        analysis and as a cross-check of :attr:`law_with_gains` (without torque limits).
+    torque_qp : casadi.Function or None
+        With ``policy.on_torque_limit == "qp"``: ``(q, u_des) -> (u, n_active, converged, H)``,
+        the box QP of :mod:`mm_casadi.limited` that :attr:`law_with_gains` and :attr:`law` apply
+        to the decoupled torque ``u_des``; ``n_active`` limits active at ``u`` (0: the law is
+        (14)+(18)+(19) exactly), ``converged`` 0 at the iteration cap (``u`` still within the limits).
     """
 
     robot: object
@@ -72,6 +78,7 @@ class DecouplingController:
     law: ca.Function = field(init=False, repr=False)
     law_with_gains: ca.Function = field(init=False, repr=False)
     law_matrix_form: ca.Function = field(init=False, repr=False)
+    torque_qp: ca.Function | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self):
         if self.outputs.robot is not self.robot:
@@ -107,6 +114,12 @@ class DecouplingController:
         u = robot.dynamics.inverse(q, z, v)  # (14), inverse-dynamics form
         ins, names = [q, z, yd, yd_dot, yd_ddot], ["q", "z", "yd", "yd_dot", "yd_ddot"]
         name = f"{robot.name}_law"
+        if self.policy.on_torque_limit == "qp":  # the box QP nearest ζ_des, u_des itself where feasible
+            u_des = ca.SX.sym("u_des", robot.nz)
+            u_qp, n_active, converged, H = limit_torque(robot, out, self.policy, u_des)
+            set_("torque_qp", ca.Function(f"{robot.name}_torque_qp", [q, u_des], [u_qp, n_active, converged, H],
+                                          ["q", "u_des"], ["u", "n_active", "converged", "H"], {"cse": True}))
+            u = self.torque_qp(q, u)[0]
         set_("law_with_gains", ca.Function(
             name, ins + [Kp, Kd], [u, ca.densify(out.condition_margins)], names + ["Kp", "Kd"],
             ["u", "margins"], {"cse": True}))
@@ -135,9 +148,10 @@ class DecouplingController:
             raise self.singular_error(hit[1], margins[hit[1]], time)
 
     def apply_limits(self, u: np.ndarray, time=None) -> np.ndarray:
-        """``u`` within the policy's torque limits: clipped, or :class:`TorqueLimitError`."""
+        """``u`` within the policy's torque limits: clipped, or :class:`TorqueLimitError` (with
+        ``"qp"`` the law's torque is within them already)."""
         limits = self.policy.limits(self.robot.nz)
-        if limits is None:
+        if limits is None or self.policy.on_torque_limit == "qp":
             return u
         over = np.abs(u) > limits
         if over.any() and self.policy.on_torque_limit == "refuse":

@@ -230,6 +230,10 @@ class ExtendedController:
         if not isinstance(self.policy, RegularityPolicy):
             raise ValueError(f"policy must be a RegularityPolicy, got {self.policy!r}")
         self.policy.limits(robot.nz)  # checks the count
+        if self.policy.on_torque_limit == "qp":
+            raise ValueError(f"{robot.name}: on_torque_limit='qp' is for the static law only: the extended "
+                             "law's drive and arm torques are set by its integrator states, which a pointwise "
+                             "QP cannot limit (use 'refuse' or 'saturate')")
         structure = decouplability(out, samples=self.samples, seed=self.seed)
         if structure.decouplable:
             raise ValueError(f"{robot.name}: outputs {out.name!r} are decoupled by the static law "

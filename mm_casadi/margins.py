@@ -15,7 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Condition", "RegularityPolicy", "singular", "first_singular"]
+__all__ = ["Condition", "RegularityPolicy", "singular", "first_singular", "TORQUE_LIMIT_POLICIES",
+           "QP_PRIORITIES"]
+
+#: What the law does with a torque beyond a limit (:attr:`RegularityPolicy.on_torque_limit`).
+TORQUE_LIMIT_POLICIES = ("refuse", "saturate", "qp")
+#: Output priorities of the torque QP: none, arm outputs first, platform outputs first.
+QP_PRIORITIES = ("none", "arm", "platform")
 
 
 @dataclass(frozen=True)
@@ -67,9 +73,17 @@ class RegularityPolicy:
         robot 0.02 m from the wheel axle and a 0.01 m lever arm).
     torque_limits : array_like, optional
         ``|u_i| ≤ torque_limits[i]`` per actuator [N m or N, in ``robot.u_names`` order].
-    on_torque_limit : {"refuse", "saturate"}
+    on_torque_limit : {"refuse", "saturate", "qp"}
         ``"refuse"``: a law sample beyond a limit raises :class:`TorqueLimitError` (and stops a
-        simulation with an event); ``"saturate"``: it is clipped to the limit.
+        simulation with an event); ``"saturate"``: it is clipped to the limit, each actuator on
+        its own; ``"qp"`` (static law only): the torque within the limits whose output
+        accelerations are nearest the decoupled ones (:mod:`mm_casadi.limited`), the decoupled
+        torque itself wherever it is within them.
+    qp_priority : {"none", "arm", "platform"}
+        With ``"qp"``: which outputs keep their decoupled accelerations first (weights of the
+        others times :data:`mm_casadi.limited.PRIORITY_RATIO`).
+    qp_weights : array_like, optional
+        With ``"qp"``: one positive weight per output of ``‖W (ζ − ζ_des)‖²`` (default ones).
     """
 
     platform: float | None = None
@@ -77,14 +91,25 @@ class RegularityPolicy:
     representation: float | None = None
     torque_limits: tuple | None = None
     on_torque_limit: str = "refuse"
+    qp_priority: str = "none"
+    qp_weights: tuple | None = None
 
     def __post_init__(self):
         for name in ("platform", "arm", "representation"):
             value = getattr(self, name)
             if value is not None and not (np.isfinite(value) and value > 0):
                 raise ValueError(f"RegularityPolicy.{name} must be a finite threshold > 0, got {value!r}")
-        if self.on_torque_limit not in ("refuse", "saturate"):
-            raise ValueError(f"on_torque_limit must be 'refuse' or 'saturate', got {self.on_torque_limit!r}")
+        if self.on_torque_limit not in TORQUE_LIMIT_POLICIES:
+            raise ValueError(f"on_torque_limit must be one of {TORQUE_LIMIT_POLICIES}, got {self.on_torque_limit!r}")
+        if self.on_torque_limit == "qp" and self.torque_limits is None:
+            raise ValueError("on_torque_limit='qp' needs torque_limits (one per actuator)")
+        if self.qp_priority not in QP_PRIORITIES:
+            raise ValueError(f"qp_priority must be one of {QP_PRIORITIES}, got {self.qp_priority!r}")
+        if self.qp_weights is not None:
+            weights = np.asarray(self.qp_weights, dtype=float).ravel()
+            if weights.size == 0 or not np.all(np.isfinite(weights)) or np.any(weights <= 0):
+                raise ValueError(f"qp_weights must be finite and > 0 per output, got {self.qp_weights!r}")
+            object.__setattr__(self, "qp_weights", tuple(float(v) for v in weights))
         if self.torque_limits is not None:
             limits = np.asarray(self.torque_limits, dtype=float).ravel()
             if limits.size == 0 or not np.all(np.isfinite(limits)) or np.any(limits <= 0):

@@ -256,7 +256,8 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
                                 f"({', '.join(robot.u_names)}), got {len(limits)}")
     with _at("policy"):
         policy = RegularityPolicy(pd.get("platform"), pd.get("arm"), pd.get("representation"),
-                                  None if limits is None else tuple(limits), pd["on_torque_limit"])
+                                  None if limits is None else tuple(limits), pd["on_torque_limit"],
+                                  pd["qp_priority"], None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]))
     for gain in ("Kp", "Kd", "K0", "K1", "K2"):
         if isinstance(cd.get(gain), list) and len(cd[gain]) != outputs.ny:
             raise ScenarioFileError(f"controller.{gain}", f"needs 1 or {outputs.ny} values (one per output "

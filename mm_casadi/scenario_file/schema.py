@@ -9,6 +9,7 @@ import numpy as np
 
 from ..arms import RTRArm
 from ..errors import ScenarioFileError
+from ..margins import QP_PRIORITIES, TORQUE_LIMIT_POLICIES
 from ..parameters import RobotParameters
 from ..platforms import CarLikePlatform, OmniPlatform, UnicyclePlatform
 from .expressions import ExpressionSyntaxError, parse_expression
@@ -146,7 +147,9 @@ def _policy(t: Table):
     for name in ("platform", "arm", "representation"):
         t.number(name, None, positive=True)
     t.numbers("torque_limits", None, positive=True)
-    t.string("on_torque_limit", "refuse", choices=("refuse", "saturate"))
+    t.string("on_torque_limit", "refuse", choices=TORQUE_LIMIT_POLICIES)
+    t.string("qp_priority", "none", choices=QP_PRIORITIES)
+    t.numbers("qp_weights", None, positive=True)
 
 
 def _read_table_file(t: Table, base_dir: Path):

@@ -1,0 +1,154 @@
+"""The torque-aware static law: the output accelerations nearest the decoupled ones within the torque limits.
+
+For a fixed state the law (14)+(18) is affine in the outer-loop command, ``u = α̃ + β̃ ζ`` with
+``β̃ = B*⁻¹ Q* Φ⁻¹``, so ``ζ − ζ_des = K (u − u_des)`` with ``K = β̃⁻¹ = Φ Q*⁻¹ B*`` and
+``u_des`` the decoupled torque of (14)+(18)+(19). The law applies the solution of
+
+    min ‖W (ζ − ζ_des)‖²  s.t.  u_min ≤ u ≤ u_max,
+
+a box QP in ``u`` with Hessian ``H = Kᵀ W² K`` (always feasible; clipping is the special case
+``H = I``). It is solved by a primal active-set method written as one SX graph with a fixed
+number of iterations (:func:`box_qp`): code-generatable like the rest of the law, no heap, the
+same operations in Python and C. It starts from the clipped ``u_des`` with the clipped actuators
+active, so every iterate is feasible: at the iteration cap the result is the last feasible
+iterate (``converged = 0``). Where ``u_des`` is within the limits the result is ``u_des`` itself,
+bit for bit. Priorities between outputs are weights: ``priority="arm"`` multiplies the platform
+outputs' weights by :data:`PRIORITY_RATIO` (1e-4, so ``1e-8`` in the cost), which approaches the
+lexicographic solution (arm outputs first) to ``O(ratio²)`` (measured: the arm's command deviates
+1e-8 times the platform's).
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .model import spd_solve
+
+__all__ = ["box_qp", "qp_weights", "sensitivity", "limit_torque", "max_iterations", "PRIORITY_RATIO"]
+
+
+def _one_hot_extreme(values, eligible, largest: bool):
+    """One-hot SX vector of the first eligible entry with the smallest (largest) value, and that value."""
+    n = values.numel()
+    best = ca.SX(-np.inf if largest else np.inf)
+    hot = [ca.SX(0)] * n
+    for i in range(n):
+        better = eligible[i] * ((values[i] > best) if largest else (values[i] < best))
+        best = ca.if_else(better, values[i], best)
+        hot = [h * (1 - better) for h in hot]
+        hot[i] = better
+    return ca.vertcat(*hot), best
+
+
+def box_qp(H, u_des, lower, upper, max_iter: int):
+    """``argmin ½ (u − u_des)ᵀ H (u − u_des)`` s.t. ``lower ≤ u ≤ upper``, as SX expressions.
+
+    A primal active-set method from ``clip(u_des)``: each iteration solves the equality-constrained
+    problem on the free actuators (``H`` restricted to them, LDLᵀ), steps towards its solution up to
+    the first blocking limit (which becomes active), or, at the solution, releases the active limit
+    whose multiplier has the wrong sign (the largest). Iterates stay feasible; once optimal they
+    stay put.
+
+    Parameters
+    ----------
+    H : casadi.SX, (n, n)
+        Symmetric positive definite.
+    u_des : casadi.SX, (n,)
+    lower, upper : array_like or casadi.SX, (n,)
+        ``lower < upper``.
+    max_iter : int
+        Iterations unrolled (each adds or releases one limit).
+
+    Returns
+    -------
+    u : casadi.SX, (n,)
+        Within the limits exactly (a final clip removes rounding); ``u_des`` where it is within them.
+    n_active : casadi.SX
+        Number of limits active at ``u``.
+    converged : casadi.SX
+        1 where the KKT conditions hold at ``u`` (to rounding), 0 at the iteration cap.
+    """
+    n = u_des.numel()
+    lower, upper = ca.SX(ca.DM(lower)) if not isinstance(lower, ca.SX) else lower, \
+        ca.SX(ca.DM(upper)) if not isinstance(upper, ca.SX) else upper
+    u = ca.fmin(ca.fmax(u_des, lower), upper)
+    lo, up = u_des < lower, u_des > upper
+    done = ca.SX(0)
+    scale = ca.mmax(ca.fabs(ca.diag(H)))
+    for _ in range(max_iter):
+        free = 1 - lo - up
+        d_fixed = (1 - free) * (u - u_des)
+        H_free = ca.diag(free) @ H @ ca.diag(free) + ca.diag(1 - free)
+        d_free = spd_solve(H_free, -free * (H @ d_fixed))
+        target = free * (u_des + d_free) + (1 - free) * u
+        p = target - u
+        ratio = ca.if_else(p > 0, (upper - u) / p, ca.if_else(p < 0, (lower - u) / p, np.inf))
+        hit, alpha = _one_hot_extreme(ratio, free, largest=False)
+        blocked = alpha < 1
+        # blocked: step to the first limit, which becomes active (exactly at its bound)
+        stepped = u + alpha * p
+        stepped = hit * ca.if_else(p > 0, upper, lower) + (1 - hit) * stepped
+        lo_b, up_b = lo + hit * (p < 0), up + hit * (p > 0)
+        # not blocked: at the free optimum; release the worst wrong-signed multiplier
+        g = H @ (target - u_des)  # the gradient; at an upper limit optimal needs g ≤ 0, at a lower g ≥ 0
+        wrong = up * g - lo * g
+        tol = 1e-12 * scale * (1 + ca.mmax(ca.fabs(target - u_des)))
+        release, worst = _one_hot_extreme(wrong, lo + up, largest=True)
+        optimal = worst <= tol
+        lo_r, up_r = lo * (1 - release * (1 - optimal)), up * (1 - release * (1 - optimal))
+        keep = done
+        u = ca.if_else(keep, u, ca.if_else(blocked, stepped, target))
+        lo = ca.if_else(keep, lo, ca.if_else(blocked, lo_b, lo_r))
+        up = ca.if_else(keep, up, ca.if_else(blocked, up_b, up_r))
+        done = ca.logic_or(done, ca.logic_and(1 - blocked, optimal))
+    return ca.fmin(ca.fmax(u, lower), upper), ca.sum1(lo + up), done
+
+
+def qp_weights(outputs, policy) -> np.ndarray:
+    """Weights ``W`` (diagonal, one per output) of the QP's objective ``‖W (ζ − ζ_des)‖²``.
+
+    ``policy.qp_weights`` (default ones) with ``policy.qp_priority``: ``"arm"`` multiplies the
+    platform outputs' weights by :data:`PRIORITY_RATIO` (arm outputs first), ``"platform"`` the arm
+    outputs' weights.
+    """
+    ny, k = outputs.ny, outputs.n_platform_outputs
+    W = np.ones(ny) if policy.qp_weights is None else np.array(policy.qp_weights, dtype=float)
+    if W.shape != (ny,):
+        raise ValueError(f"qp_weights needs {ny} values (one per output {outputs.labels}), got {W.size}")
+    if policy.qp_priority == "arm":
+        W[:k] *= PRIORITY_RATIO
+    elif policy.qp_priority == "platform":
+        W[k:] *= PRIORITY_RATIO
+    return W
+
+
+def sensitivity(robot, outputs) -> ca.SX:
+    """``K = Φ Q*⁻¹ B*`` (SX of ``robot.q``): ``ζ − ζ_des = K (u − u_des)`` at a fixed state."""
+    Q, B = robot.expr.Q_star, robot.expr.B_star
+    cols = [spd_solve(Q, B[:, j]) for j in range(B.shape[1])]
+    return outputs.Phi @ ca.horzcat(*cols)
+
+
+def limit_torque(robot, outputs, policy, u_des, max_iter: int | None = None):
+    """The torque-limited law's SX expressions of ``(robot.q, u_des)``: ``(u, n_active, converged, H)``.
+
+    ``H = Kᵀ W² K`` with :func:`sensitivity` ``K`` and :func:`qp_weights` ``W``; the limits are
+    ``±policy.torque_limits``; ``max_iter`` defaults to :func:`max_iterations`.
+    """
+    limits = policy.limits(robot.nz)
+    if limits is None:
+        raise ValueError("on_torque_limit='qp' needs torque_limits in the policy")
+    WK = ca.diag(ca.DM(qp_weights(outputs, policy))) @ sensitivity(robot, outputs)
+    H = WK.T @ WK
+    H = 0.5 * (H + H.T)
+    max_iter = max_iterations(robot.nz) if max_iter is None else int(max_iter)
+    u, n_active, converged = box_qp(H, u_des, -limits, limits, max_iter)
+    return u, n_active, converged, H
+
+
+def max_iterations(n: int) -> int:
+    """Active-set iterations unrolled for ``n`` actuators (each adds or releases one limit): ``2 n + 2``."""
+    return 2 * n + 2
+
+#: Weight ratio of the outputs without priority (``qp_priority`` "arm" or "platform").
+PRIORITY_RATIO = 1e-4
