@@ -43,6 +43,8 @@ from .results import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 from .sampled import *  # noqa: F401,F403
 from .extension import *  # noqa: F401,F403
+from .limited import *  # noqa: F401,F403
+from .integral import *  # noqa: F401,F403
 from .scenario import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .gallery import *  # noqa: F401,F403

@@ -101,7 +101,7 @@ def _simulate(args) -> int:
 
     run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
                            "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
-                           "method": ("run.method", "--method")},
+                           "ki": ("controller.Ki", "--ki"), "method": ("run.method", "--method")},
                     {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
     _check_steps(args, run)
     scenario, result = run.scenario, run.simulate()
@@ -262,6 +262,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--kd", type=_gains, default=None, metavar="GAIN",
                      help="K_d [1/s]: one value, or one per output comma-separated (default: the "
                           "scenario's; the paper's 100)")
+    sim.add_argument("--ki", type=_gains, default=None, metavar="GAIN",
+                     help="K_i [1/s^3]: integral action on every output error, 0 < K_i < K_d K_p (default: "
+                          "the scenario's, none; 300 removes the 20 %% mass-mismatch offset of z_p)")
     sim.add_argument("--method", choices=("cvodes", "rk4"), default=None,
                      help="integrator: cvodes (variable-step BDF, tolerances 1e-12) or rk4 (fixed "
                           "step --dt) (default: the scenario's; the paper's cvodes)")

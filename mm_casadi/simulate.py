@@ -301,7 +301,7 @@ def result_from_states(plant, controller, trajectory, t, X, method, event=None, 
         if nc:
             raise ValueError("result_from_states needs the applied inputs u for a controller with a state")
         u = np.asarray(controller.law.map(n)(q.T, z.T, yd.T, yd_dot.T, yd_ddot.T)).T
-    gains = (controller.Kp, controller.Kd) if hasattr(controller, "Kp") else None  # 2nd-order errors
+    gains = (controller.Kp, controller.Kd) if hasattr(controller, "Kp") and not nc else None  # 2nd-order errors
     return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, yd, yd_dot, u, det_m, det_r, method,
                                      event, controller_state=X[:, nx:] if nc else None,
                                      y_labels=outputs.labels, gains=gains)

@@ -13,6 +13,7 @@ from ..control import DecouplingController
 from ..errors import (MMCasadiError, ScenarioFileError, SingularConfigurationError, SteeringLimitError,
                       UnreachableTargetError)
 from ..extension import ExtendedController
+from ..integral import IntegralController
 from ..margins import RegularityPolicy, first_singular
 from ..model import MobileManipulator, build_model
 from ..outputs import (Expression, Heading, JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint,
@@ -88,7 +89,7 @@ class ScenarioRun:
         """:meth:`SimulationResult.summary` with this law's closed form, its gains and, for the
         paper's robot, its parameters (plain numbers, for ``summary.json``)."""
         controller = self.scenario.controller
-        gains = {k: np.asarray(getattr(controller, k)).tolist() for k in ("Kp", "Kd", "K0", "K1", "K2")
+        gains = {k: np.asarray(getattr(controller, k)).tolist() for k in ("Kp", "Kd", "Ki", "K0", "K1", "K2")
                  if hasattr(controller, k)}
         kp, kd = (getattr(controller, k, np.ones(controller.outputs.ny)) for k in ("Kp", "Kd"))
         deviation = float(np.abs(result.e - self.closed_form(result)).max())
@@ -258,12 +259,14 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
         policy = RegularityPolicy(pd.get("platform"), pd.get("arm"), pd.get("representation"),
                                   None if limits is None else tuple(limits), pd["on_torque_limit"],
                                   pd["qp_priority"], None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]))
-    for gain in ("Kp", "Kd", "K0", "K1", "K2"):
+    for gain in ("Kp", "Kd", "Ki", "integral_band", "K0", "K1", "K2"):
         if isinstance(cd.get(gain), list) and len(cd[gain]) != outputs.ny:
             raise ScenarioFileError(f"controller.{gain}", f"needs 1 or {outputs.ny} values (one per output "
                                     f"{', '.join(outputs.labels)}), got {len(cd[gain])}")
     with _at("controller"):
-        if cd["type"] == "static":
+        if cd["type"] == "static" and cd.get("Ki") is not None:
+            controller = IntegralController(robot, outputs, cd["Kp"], cd["Kd"], cd["Ki"], policy, cd.get("integral_band"))
+        elif cd["type"] == "static":
             controller = DecouplingController(robot, outputs, cd["Kp"], cd["Kd"], policy)
         else:
             controller = ExtendedController(robot, outputs, cd["K0"], cd["K1"], cd["K2"], policy, cd.get("v_min"))

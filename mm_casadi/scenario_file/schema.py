@@ -137,6 +137,8 @@ def _controller(t: Table):
     if kind == "static":
         _gains(t, "Kp")
         _gains(t, "Kd")
+        t.numbers("Ki", None, scalar=True, positive=True)  # integral action (mm_casadi.integral)
+        t.numbers("integral_band", None, scalar=True, positive=True)
     else:
         for name in ("K0", "K1", "K2"):
             _gains(t, name)
