@@ -52,19 +52,25 @@ def test_the_exact_model_follows_the_third_order_closed_form(paper):
 
 
 def test_outside_the_band_the_law_is_the_pd_law(paper):
-    """band 0.15: X (e0 0.2 m), Y, x_p, y_p (0.3, −0.3, 0.6) start outside it and follow (19)'s
-    closed form with ξ = 0 until they enter; z_p (e0 = 0) integrates from the start."""
-    c = integral(paper, band=0.15)
-    r = run(paper, c, 1.5, method="cvodes")
+    """band 0.05: X, Y, x_p, y_p (e0 = 0.2, 0.3, −0.3, 0.6) start outside it and follow (19)'s
+    closed form with ξ = 0 until they enter (X, Y, x_p within 2 s); z_p (e0 = 0) integrates from the
+    start. (With band 0.15 or 0.25 the third-order transients from the entries take the arm to
+    θ3 = 0, a singular arm, at 1.1–1.3 s: the run stops there.)"""
+    c = integral(paper, band=0.05)
+    r = run(paper, c, 2.0, method="cvodes")
+    assert r.completed
     pd = closed_form_error(r.e[0], r.e_dot[0], 100.0, 100.0, r.t)
-    outside = np.abs(r.e[0]) >= 0.15
+    outside = np.abs(r.e[0]) >= 0.05
     assert outside.sum() == 4
+    entered = 0
     for i in np.flatnonzero(outside):
-        k = np.argmin(np.abs(r.e[:, i]) >= 0.15)  # first sample inside the band
-        assert 0 < k < r.t.size - 10
+        k = np.argmin(np.abs(r.e[:, i]) >= 0.05) or r.t.size  # first sample inside the band
         assert np.abs(r.e[:k, i] - pd[:k, i]).max() < 1e-8
-        assert np.abs(r.e[k + 10:, i] - pd[k + 10:, i]).max() > 1e-6  # then it integrates
         assert np.abs(r.controller_state[:k, i]).max() < 1e-20  # CVODES rounding only
+        if k < r.t.size - 10:
+            entered += 1
+            assert np.abs(r.e[k + 10:, i] - pd[k + 10:, i]).max() > 1e-6  # then it integrates
+    assert entered == 3
 
 
 def test_anti_windup_freezes_the_integrator_while_a_limit_is_active(paper):
@@ -108,3 +114,13 @@ def test_a_scenario_file_with_ki_builds_the_integral_law():
     doc["controller"]["Ki"] = 2e4
     with pytest.raises(mm.ScenarioFileError, match="controller"):
         load_document(doc)
+
+
+def test_the_cli_takes_ki_and_reports_the_third_order_closed_form(tmp_path):
+    import json
+
+    from mm_casadi.cli import main
+
+    assert main(["simulate", "--ki", "300", "--t-final", "0.5", "--no-figures", "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["Ki"] == [300.0] * 5 and summary["max_deviation_from_closed_form"] < 1e-8
