@@ -25,8 +25,8 @@ def run(paper, controller, t_final, plant=None, **kw):
         return mm.simulate(plant or paper.robot, controller, paper.trajectory, t_final, paper.q0, paper.z0, **kw)
 
 
-def test_poles_and_hurwitz_gains():
-    poles = mm.integral_poles(100.0, 100.0, 300.0)[0]
+def test_poles_and_hurwitz_gains(paper):
+    poles = integral(paper).poles()[0]
     np.testing.assert_allclose(np.poly(poles), [1, 100, 100, 300], rtol=1e-12)
     assert np.all(poles.real < 0) and np.abs(poles.imag).max() > 1  # the slow oscillatory pair near −0.5
     assert -0.6 < poles[np.argmax(poles.real)].real < -0.4
