@@ -44,6 +44,7 @@ readme-figures: $(VENV)/.installed-urdf  # the gallery reads a URDF
 
 bench: $(VENV)/.installed-bench
 	$(PY) benchmarks/run.py --out benchmarks/results.json
+	$(PY) benchmarks/limits.py --out benchmarks/limits.json
 
 c-example:
 	$(MAKE) -C c_build run
