@@ -13,6 +13,7 @@ from ..control import DecouplingController
 from ..errors import (MMCasadiError, ScenarioFileError, SingularConfigurationError, SteeringLimitError,
                       UnreachableTargetError)
 from ..extension import ExtendedController
+from ..laws import IntegralController
 from ..margins import RegularityPolicy, first_singular
 from ..model import MobileManipulator, build_model
 from ..outputs import (Expression, Heading, JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, ToolOrientation,
@@ -262,13 +263,16 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
                                 f"({', '.join(robot.u_names)}), got {len(limits)}")
     with _at("policy"):
         policy = RegularityPolicy(pd.get("platform"), pd.get("arm"), pd.get("representation"),
-                                  None if limits is None else tuple(limits), pd["on_torque_limit"])
-    for gain in ("Kp", "Kd", "K0", "K1", "K2"):
+                                  None if limits is None else tuple(limits), pd["on_torque_limit"],
+                                  pd["qp_priority"], None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]))
+    for gain in ("Kp", "Kd", "Ki", "integral_band", "K0", "K1", "K2"):
         if isinstance(cd.get(gain), list) and len(cd[gain]) != outputs.ny:
             raise ScenarioFileError(f"controller.{gain}", f"needs 1 or {outputs.ny} values (one per output "
                                     f"{', '.join(outputs.labels)}), got {len(cd[gain])}")
     with _at("controller"):
-        if cd["type"] == "static":
+        if cd["type"] == "static" and cd.get("Ki") is not None:
+            controller = IntegralController(robot, outputs, cd["Kp"], cd["Kd"], cd["Ki"], policy, cd.get("integral_band"))
+        elif cd["type"] == "static":
             controller = DecouplingController(robot, outputs, cd["Kp"], cd["Kd"], policy)
         else:
             controller = ExtendedController(robot, outputs, cd["K0"], cd["K1"], cd["K2"], policy, cd.get("v_min"))
