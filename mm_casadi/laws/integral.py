@@ -95,6 +95,9 @@ class IntegralController(ControlLaw):
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
+        if getattr(self.outputs, "references", ()):
+            raise ValueError(f"outputs {self.outputs.name!r}: an orientation error (ToolOrientation with "
+                             "representation='error') is tracked by the static DecouplingController only")
         static = DecouplingController(self.robot, self.outputs, self.Kp, self.Kd, self.policy)
         ny = self.outputs.ny
         Ki, _, _ = hurwitz_gains(self.Ki, static.Kp, static.Kd, ny)  # K0 = Ki, K1 = Kp, K2 = Kd
