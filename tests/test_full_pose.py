@@ -379,3 +379,25 @@ def test_inputs_and_coordinates_carry_their_units_into_errors():
     with pytest.raises(mm.TorqueLimitError, match=r"\|f_2\| = [0-9.]+ N > 0.001 N") as hit:
         law.torque(s.q0, s.z0, *s.trajectory(0.0))
     assert hit.value.unit == "N"
+
+
+@pytest.mark.slow
+def test_orientation_error_law_in_c_matches_python_and_its_closed_form(wrist_robot, build_dir):
+    robot = wrist_robot
+    out = mm.output_map(robot, mm.OutputSpec("err", (mm.WorldPoint("tool", axes="XY"),),
+                                             (mm.ToolOrientation(representation="error"),)))
+    controller = mm.DecouplingController(robot, out, 64, 16)
+    q0 = np.r_[0, 0, 0, 0, 0, 0.05, 0.5, -0.1]
+    x0 = num(out.functions["y"](q0)).ravel()
+    traj = mm.DesiredTrajectory.from_function(lambda t: [x0[0] + 0.2 * t, x0[1]],
+                                              orientation=lambda t: _Ry(0.5 + 0.6 * t), name="wrist_desired")
+    cc = mm.compile_controller(controller, traj, build_dir=build_dir)
+    rng = np.random.default_rng(2)
+    for _ in range(5):  # the C law is the Python law, orientation rows (r_d, ω_d, ω̇_d) included
+        q = q0 + rng.normal(0, 0.2, robot.nq)
+        z, terms = rng.normal(0, 0.5, robot.nz), traj(rng.uniform(0, 2))
+        np.testing.assert_allclose(cc.torque(q, z, *terms), num(controller.law(q, z, *terms)).ravel(),
+                                   rtol=1e-10, atol=1e-10)
+    run = cc.simulate(q0, np.zeros(robot.nz), 2.5, 1e-2, method="dop853", rtol=1e-11, atol=1e-11)
+    assert run.completed and np.all(run.yd[:, 2:] == 0)
+    np.testing.assert_allclose(run.e, run.closed_form(), atol=1e-8)
