@@ -401,3 +401,38 @@ def test_orientation_error_law_in_c_matches_python_and_its_closed_form(wrist_rob
     run = cc.simulate(q0, np.zeros(robot.nz), 2.5, 1e-2, method="dop853", rtol=1e-11, atol=1e-11)
     assert run.completed and np.all(run.yd[:, 2:] == 0)
     np.testing.assert_allclose(run.e, run.closed_form(), atol=1e-8)
+
+
+def test_any_urdf_name_renders_in_an_error_figure_with_its_unit():
+    import io
+
+    from mm_casadi import plots
+
+    t = np.linspace(0, 1, 11)
+    names = ("wrist_1_joint", "$odd^name_{x}", "e_x[tool]")
+    e = np.outer(np.exp(-t), [0.1, 0.3, 1e-4])
+    zeros = np.zeros((t.size, 3))
+    result = mm.SimulationResult(t=t, q=zeros, z=zeros, y=e, yd=zeros, e=e, y_dot=-e, yd_dot=zeros, e_dot=-e,
+                                 u=zeros, det_Phi_m=np.ones(t.size), det_Phi_r=np.ones(t.size),
+                                 q_names=("a", "b", "c"), z_names=("da", "db", "dc"), method="test",
+                                 Kp=np.ones(3), Kd=2 * np.ones(3), y_labels=names, y_units=("rad", "m", "rad"))
+    for i, name in enumerate(names):
+        fig = plots.error_figure(result, i)
+        fig.savefig(io.BytesIO(), format="png", dpi=30)  # mathtext would refuse wrist_1_joint in a subscript
+        label = fig.axes[0].get_ylabel()
+        assert label.endswith(f"{result.y_units[i]}]") and plots.plain_text(name) in label
+
+
+@pytest.mark.slow
+def test_a_figure_failure_keeps_the_csv_and_summary(tmp_path, capsys, monkeypatch):
+    from mm_casadi import plots
+    from mm_casadi.cli import main
+
+    def broken(*_, **__):
+        raise RuntimeError("no display of this kind")
+
+    monkeypatch.setattr(plots, "save_figures", broken)
+    assert main(["simulate", "--out", str(tmp_path), "--t-final", "0.5"]) == 4
+    assert (tmp_path / "trajectory.csv").stat().st_size > 1000 and (tmp_path / "summary.json").is_file()
+    err = capsys.readouterr().err
+    assert "the figures failed (RuntimeError: no display of this kind)" in err and "Traceback" not in err
