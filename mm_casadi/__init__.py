@@ -43,8 +43,10 @@ from .control import *  # noqa: F401,F403
 from .trajectories import *  # noqa: F401,F403
 from .lie import *  # noqa: F401,F403
 from .results import *  # noqa: F401,F403
+from .loops import *  # noqa: F401,F403
 from .simulate import *  # noqa: F401,F403
 from .sampled import *  # noqa: F401,F403
+from .continuous import *  # noqa: F401,F403  (registers the CVODES and RK4 backends)
 from .extension import *  # noqa: F401,F403
 from .scenario import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
@@ -61,7 +63,7 @@ from .optimize import (DesignChoice, GainChoice, PerfectTracking, Plan, StartCho
                        choose_design, choose_gains, choose_start, plan_free_outputs,
                        start_configurations)
 
-__version__ = "0.1.0"
+from ._version import __version__  # noqa: E402
 
 __all__ = sorted(name for name, value in globals().items()  # every re-exported public name
                  if not name.startswith("_") and not isinstance(value, _ModuleType))

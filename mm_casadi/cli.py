@@ -231,7 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``mm-casadi`` argument parser (every option's help states its default)."""
     import casadi
 
-    from . import __version__
+    from ._version import __version__
 
     parser = argparse.ArgumentParser(prog="mm-casadi", description=DESCRIPTION, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)

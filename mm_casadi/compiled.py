@@ -16,7 +16,8 @@ from .errors import LibraryError, NonFiniteResultError, SingularConfigurationErr
 from .margins import first_singular
 from .results import SimulationResult, SingularityEvent
 from .runtime import PayloadArm, RuntimeParameters
-from .sampled import _alpha, _delay, sampling_grid
+from .backends import register_backend
+from .loops import Sampled, _alpha, _delay, sampling_grid
 from .trajectories import paper_trajectory
 from .validation import as_batch, as_positive, as_steps, as_vector
 
@@ -584,3 +585,30 @@ def compile_controller(controller, trajectory=None, build_dir=None, parametric: 
         directory = codegen.build(generated, build_dir, cc, flags)
     library = codegen.load(directory, expected_key=key, expected_name=controller.robot.name)
     return CompiledController(controller, trajectory, library)
+
+
+class _CompiledBackend:
+    """``simulate(..., method="dop853" | "compiled_rk4")``: the law compiled to C
+    (:func:`compiled_for`) and its closed loop integrated there (:meth:`CompiledController.simulate`)."""
+
+    def __init__(self, method: str):
+        self.method = method
+
+    def simulate(self, run):
+        law, name = run.law, ("dop853" if self.method == "dop853" else "compiled_rk4")
+        given = [k for k, v in (("u_max", run.u_max), ("noise_std", run.noise_std)) if v is not None]
+        if given or run.plant is not law.robot or law.n_state:
+            why = ", ".join(given) or ("a plant other than the controller's model" if run.plant is not law.robot
+                                       else "a controller with a state of its own")
+            raise ValueError(f"method={name!r} runs the compiled closed loop of the controller's model: {why} "
+                             "not supported (use 'cvodes' or 'rk4')")
+        loop = run.loop
+        sampled = dict(control_period=loop.period, delay=loop.delay, predictor=loop.predictor) \
+            if isinstance(loop, Sampled) else {}
+        nq = run.plant.nq
+        return compiled_for(law, run.trajectory).simulate(run.x0[:nq], run.x0[nq:run.nx], run.t_final, run.dt,
+                                                          method=self.method, rtol=run.rtol, atol=run.atol, **sampled)
+
+
+register_backend("dop853", _CompiledBackend("dop853"))
+register_backend("compiled_rk4", _CompiledBackend("rk4"))

@@ -8,12 +8,13 @@ import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from .error_dynamics import closed_form_error
 from .errors import SingularConfigurationError
 
-__all__ = ["SimulationResult", "SingularityEvent", "strict_json"]
+__all__ = ["SimulationResult", "SingularityEvent", "strict_json", "result_from_states"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -264,3 +265,34 @@ def _load_csv(cls, path) -> SimulationResult:
                y=block("y", ny), yd=block("yd", ny), e=block("e", ny), y_dot=nan, yd_dot=nan.copy(),
                e_dot=nan.copy(), u=block("u", nz), det_Phi_m=table[:, column["det_Phi_m"]],
                det_Phi_r=table[:, column["det_Phi_r"]], q_names=q_names, z_names=z_names, method="csv")
+
+
+def result_from_states(plant, controller, trajectory, t, X, method, event=None, u=None) -> SimulationResult:
+    """Evaluate outputs, errors and margins along sampled states ``X`` (N, nq + nz, then the
+    controller's own state if it has one); the inputs ``u`` (N, nz) default to the controller's
+    law at the exact states (a controller with a state needs them given)."""
+    n, nx, nc = X.shape[0], plant.nq + plant.nz, controller.n_state
+    q, z = X[:, :plant.nq], X[:, plant.nq:nx]
+    outputs = controller.outputs
+    plant_outputs = outputs if plant is controller.robot else outputs.rebuild(plant)
+    yd, yd_dot, yd_ddot = trajectory(t)
+    y = np.asarray(plant_outputs.functions["y"].map(n)(q.T)).T
+    det_m, det_r, Phi = plant_outputs.functions["margins"].map(n)(q.T)
+    y_dot = np.einsum("inj,nj->ni", np.asarray(Phi).reshape(outputs.ny, n, plant.nz), z)
+    if nc or plant is not controller.robot:  # the law's own determinants (of its model; may depend on z)
+        det_m, det_r = controller.determinants(q, z)
+    if u is None:
+        u = _inputs_along(controller, trajectory, t, X[:, :nx], X[:, nx:])
+    return SimulationResult.assemble(plant, t, X[:, :nx], y, y_dot, yd, yd_dot, u, det_m, det_r, method,
+                                     event, controller_state=X[:, nx:] if nc else None,
+                                     y_labels=outputs.labels, gains=controller.result_gains())
+
+
+def _inputs_along(controller, trajectory, t, X, Xi) -> np.ndarray:
+    """The law's inputs (N, nz) at the states ``X`` (N, nq + nz) and law states ``Xi`` (N, n_state)."""
+    robot = controller.robot
+    ts, x, xi = ca.MX.sym("t"), ca.MX.sym("x", robot.nq + robot.nz), ca.MX.sym("xi", controller.n_state)
+    u = controller.feedback(x[:robot.nq], x[robot.nq:], xi, ts, trajectory)[0]
+    law = ca.Function("law_along", [ts, x, xi], [u])
+    law = law.expand() if controller.is_sx else law
+    return np.asarray(law.map(t.size)(t[None, :], X.T, Xi.T)).T

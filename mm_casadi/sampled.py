@@ -6,60 +6,14 @@ import math
 import casadi as ca
 import numpy as np
 
+from .loops import PREDICTORS, _alpha, _delay, rk4_step, sampling_grid
 from .margins import first_singular
-from .results import SingularityEvent
-from .simulate import _noise_std, result_from_states, rk4_step
+from .results import SingularityEvent, result_from_states
 from .stops import StopRules, failure_event
-from .validation import as_gains, as_positive, as_vector
+from .validation import as_positive
 
 __all__ = ["PREDICTORS", "simulate_sampled", "sampling_grid", "error_transition",
            "spectral_radius", "largest_stable_period"]
-
-#: Where a predictor evaluates the law: the fraction of the hold interval it predicts to.
-PREDICTORS = {None: 0.0, "mid": 0.5, "end": 1.0}
-
-
-def sampling_grid(t_final, dt, control_period) -> tuple:
-    """``(n_periods, substeps, h, decimation)`` of a sampled run.
-
-    The plant is integrated in steps ``h = min(dt, control_period)``: ``substeps`` per period,
-    and every ``decimation``-th step is an output sample (every ``dt``). One of ``dt`` and
-    ``control_period`` must be a whole multiple of the other, and ``t_final`` of both.
-
-    Raises
-    ------
-    ValueError
-        Naming the quantity that does not fit the grid.
-    """
-    t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
-    period = as_positive("control_period", control_period)
-    h = min(dt, period)
-    substeps, decimation = round(period / h), round(dt / h)
-    if abs(substeps * h - period) > 1e-9 * period or abs(decimation * h - dt) > 1e-9 * dt:
-        raise ValueError(f"dt ({dt}) and control_period ({period}) must be whole multiples of one another")
-    n_periods = round(t_final / period)
-    if n_periods < 1 or abs(n_periods * period - t_final) > 1e-9 * t_final \
-            or (n_periods * substeps) % decimation:
-        raise ValueError(f"t_final ({t_final}) must be a positive multiple of control_period ({period}) "
-                         f"and of dt ({dt})")
-    return n_periods, substeps, h, decimation
-
-
-def _alpha(predictor) -> float:
-    if predictor not in PREDICTORS:
-        raise ValueError(f"predictor must be None, 'mid' or 'end', got {predictor!r}")
-    return PREDICTORS[predictor]
-
-
-def _delay(delay) -> int:
-    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
-        raise ValueError(f"delay must be a whole number of samples >= 0, got {delay!r}")
-    return int(delay)
-
-
-def _prediction_steps(substeps: int, alpha: float) -> int:
-    """RK4 steps over the fraction ``alpha`` of a period (at most the period's own step)."""
-    return math.ceil(alpha * substeps - 1e-9)
 
 
 def _held_flow(robot, h: float, steps: int, method: str = "rk4", rtol=1e-12, atol=1e-12) -> ca.Function:
@@ -109,7 +63,7 @@ def _period_function(plant, controller, trajectory, period, substeps, h, delay, 
         full = _held_flow(controller.robot, h, substeps)
         for j in range(delay):
             x_eval = full(x_eval, B[:, j])[:, -1]
-        n = _prediction_steps(substeps, alpha)
+        n = math.ceil(alpha * substeps - 1e-9)  # RK4 steps over the fraction alpha of a period
         part = _held_flow(controller.robot, alpha * period / n, n)
         x_eval = part(x_eval, B[:, -1])[:, -1]
         t_eval = t + (delay + alpha) * period
@@ -126,68 +80,47 @@ def _period_function(plant, controller, trajectory, period, substeps, h, delay, 
                        ["x", "B", "t", "noise"], ["x_next", "B_next", "X", "u", "margins"])
 
 
-def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_period, delay=0,
-                     predictor=None, method="rk4", dt=1e-3, rtol=1e-12, atol=1e-12, chunk=250,
-                     u_max=None, noise_std=None, seed=0, preflight=True, state0=None):
-    """Sampled-data closed loop: the law once per ``control_period``, held (zero-order hold).
+def simulate_sampled(run, integrator: str = "rk4"):
+    """Sampled-data closed loop of ``run`` (its loop a :class:`~mm_casadi.loops.Sampled`): the law
+    once per ``control_period``, held (zero-order hold).
 
-    Called by :func:`mm_casadi.simulate` when it gets ``control_period``; the arguments not
-    described here are as there. At each sample ``t_k = k T_s`` the controller measures the
+    Reached through :func:`mm_casadi.simulate` with ``control_period`` (or
+    ``loop=Sampled(...)``). At each sample ``t_k = k T_s`` the controller measures the
     state (plus noise, drawn once per sample), evaluates the law with ``y_d(t_k)`` and the
     input starts acting ``delay`` periods later; until the first computed input arrives, the
     law at the initial state is held. The plant is integrated between samples in steps
-    ``h = min(dt, T_s)`` (RK4, or CVODES reporting every ``h``); outputs every ``dt``. A
-    controller with a state of its own (``controller.n_state``, e.g. the integrators of an
+    ``h = min(dt, T_s)`` (``integrator``: RK4, or CVODES reporting every ``h``); outputs every
+    ``dt``. A law with a state of its own (``n_state``, e.g. the integrators of an
     :class:`ExtendedController`, starting from ``state0``) updates it once per period,
-    ``c ← c + T_s ċ``, as a digital controller does.
-
-    Parameters
-    ----------
-    control_period : float
-        ``T_s`` [s]; ``dt`` and ``T_s`` must be whole multiples of one another.
-    delay : int
-        Computation delay in samples (0: the input acts from its own sample on).
-    predictor : {None, "mid", "end"}
-        Evaluate the law at the controller's model's prediction of the state, and at
-        ``y_d``, of the middle or end of the hold interval the new input acts on; the
-        prediction integrates the model (RK4) with the inputs already computed (for the part
-        of that interval, the latest one).
+    ``c ← c + T_s ċ``, as a digital controller does. With a predictor the law is evaluated at
+    the controller's model's prediction of the state, and at ``y_d``, of the middle or end of
+    the hold interval the new input acts on; the prediction integrates the model (RK4) with
+    the inputs already computed (for the part of that interval, the latest one).
 
     Returns
     -------
     SimulationResult
-        ``method`` is ``"sampled_<method>"``; ``u`` the input held at each output sample.
+        ``method`` is ``"sampled_<integrator>"``; ``u`` the input held at each output sample.
         Stops (``event`` set, arrays ending at the last regular sample) at the first sample
         whose law the regularity policy refuses, the first step whose state is singular,
         non-finite or has crossed a singular set (a margin changed sign), or the first held
         input beyond a torque limit the policy refuses: a run that diverges ends this way, a
         result rather than an exception.
     """
-    alpha, delay = _alpha(predictor), _delay(delay)
-    n_periods, substeps, h, decimation = sampling_grid(t_final, dt, control_period)
+    plant, controller, trajectory, loop = run.plant, run.law, run.trajectory, run.loop
+    alpha, delay, chunk = loop.alpha, loop.delay, run.chunk
+    n_periods, substeps, h, decimation = sampling_grid(run.t_final, run.dt, loop.period)
     period, n_steps = substeps * h, n_periods * substeps
-    if method not in ("cvodes", "rk4"):
-        raise ValueError(f"method must be 'cvodes' or 'rk4', got {method!r}")
-    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
-        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
-    rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
-    if trajectory.ny != controller.outputs.ny:
-        raise ValueError(f"trajectory has {trajectory.ny} outputs, controller expects {controller.outputs.ny}")
-    if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
-        raise ValueError("plant and controller model have different state sizes")
     nq, nz, nc = plant.nq, plant.nz, controller.n_state
-    nx = nq + nz
-    x0 = np.concatenate([as_vector("q0", q0, nq), as_vector("z0", z0, nz), controller.initial_state(state0)])
-    u_max = None if u_max is None else as_gains("u_max", u_max, nz)
+    nx, x0 = nq + nz, run.x0
     rules = StopRules(plant, controller)
-    u_max = rules.input_bounds(u_max)
-    noise = np.random.default_rng(seed).normal(size=(n_periods + 1, nx + nc))
-    noise *= np.r_[_noise_std(noise_std, nx), np.zeros(nc)]  # the controller's own state is not measured
+    u_max = rules.input_bounds(run.u_max)
+    noise = run.noise(n_periods + 1)
     start = rules.check_start(x0)
-    if preflight:  # as the continuous simulation; its RK4-step check concerns the continuous loop only
-        rules.preflight(trajectory, t_final, x0, "sampled", h)
+    if run.preflight:  # as the continuous simulation; its RK4-step check concerns the continuous loop only
+        rules.preflight(trajectory, run.t_final, x0, "sampled", h)
     step = _period_function(plant, controller, trajectory, period, substeps, h, delay, alpha, u_max,
-                            method, rtol, atol)
+                            integrator, run.rtol, run.atol)
 
     def first_stop(X, U, M_law, first_step, previous):
         """``(index, event)`` of the first step (columns of X, U) that ends the run, or None: the
@@ -239,7 +172,7 @@ def simulate_sampled(plant, controller, trajectory, t_final, q0, z0, control_per
         done += k
     X, U = np.hstack(states).T, np.hstack(inputs).T
     keep = np.arange(0, X.shape[0], decimation)
-    return result_from_states(plant, controller, trajectory, h * keep, X[keep], f"sampled_{method}", event, U[keep])
+    return result_from_states(plant, controller, trajectory, h * keep, X[keep], f"sampled_{integrator}", event, U[keep])
 
 
 # --------------------------------------------------------------------------- linear analysis

@@ -25,6 +25,7 @@ from ..trajectories import DesiredTrajectory
 from .expressions import ExpressionSyntaxError, parse_expression
 from .schema import PLATFORMS, resolve_document
 from .splines import spline_trajectory
+from .writer import write_document
 
 __all__ = ["ScenarioRun", "build_run"]
 
@@ -129,8 +130,6 @@ class ScenarioRun:
 
     def write(self, path) -> None:
         """Write the resolved document to ``path`` (TOML, or JSON for a ``.json`` name)."""
-        from .files import write_document
-
         write_document(self.document, path)
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 from ..errors import ScenarioFileError
 from .build import ScenarioRun, build_run
 from .schema import resolve_document
+from .writer import write_document
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -141,16 +142,3 @@ def load_scenario(path=None, overrides: dict | None = None, origins: dict | None
                          origins)
 
 
-def write_document(document: dict, path) -> None:
-    """Write a resolved document as TOML (JSON for a ``.json`` name) that :func:`load_scenario` reads back."""
-    path = Path(path)
-    if path.suffix.lower() == ".json":
-        path.write_text(json.dumps(document, indent=2) + "\n")
-        return
-    import tomli_w
-
-    from .. import __version__
-
-    header = (f"# Resolved scenario, written by mm_casadi {__version__}: every default filled in, the initial\n"
-              f"# state explicit. `mm-casadi simulate --scenario {path.name}` reproduces the run.\n\n")
-    path.write_text(header + tomli_w.dumps(document))
