@@ -48,6 +48,7 @@ from .simulate import *  # noqa: F401,F403
 from .sampled import *  # noqa: F401,F403
 from .continuous import *  # noqa: F401,F403  (registers the CVODES and RK4 backends)
 from .extension import *  # noqa: F401,F403
+from .limited import *  # noqa: F401,F403
 from .scenario import *  # noqa: F401,F403
 from .paper import *  # noqa: F401,F403
 from .gallery import *  # noqa: F401,F403
