@@ -1,27 +1,21 @@
 """Presets beyond the paper: one robot per platform class and arm route, each with a task of its own.
 
-Every robot here is a description only (platform, arm, outputs, task): nothing outside it was
-edited to make it work. ``notebooks/robot_gallery.ipynb`` runs them all.
+Every robot here is a description only (platform, arm, outputs, task), written once as a
+packaged scenario file (``mm_casadi/data/<name>.toml``, linked from ``examples/``) that these
+functions load: nothing outside it was edited to make it work. ``notebooks/robot_gallery.ipynb``
+runs them all.
 """
 from __future__ import annotations
 
 from importlib import resources
 
-import casadi as ca
 import numpy as np
 
-from .arms import RTRArm, SerialArm
-from .control import DecouplingController
-from .model import build_model
-from .outputs import Heading, OutputSpec, PlatformPoint, WorldPoint, mazur_outputs, output_map
-from .parameters import RobotParameters
-from .platforms import OmniPlatform, UnicyclePlatform
-from .regularity.ik import start_on_task
 from .scenario import Scenario
-from .trajectories import DesiredTrajectory
+from .scenario_file.files import load_scenario
 
 __all__ = ["rrr_dh_rows", "rrr_unicycle_scenario", "urdf_offset_scenario", "omni_scenario",
-           "gallery_scenarios", "RTR_URDF"]
+           "gallery_scenarios", "preset_file", "RTR_URDF"]
 
 #: The paper's RTR arm as a URDF file shipped with the package (``paper.rtr_urdf()`` writes it).
 RTR_URDF = resources.files("mm_casadi") / "data" / "rtr_arm.urdf"
@@ -39,66 +33,51 @@ def rrr_dh_rows() -> list:
     ]
 
 
-def _trajectory(name, *entries) -> DesiredTrajectory:
-    t = ca.SX.sym("t")
-    return DesiredTrajectory(t, ca.vertcat(*[e(t) if callable(e) else e for e in entries]), name)
+def preset_file(name: str):
+    """The packaged scenario file of the preset ``name`` (``mm_casadi/data/<name>.toml``; the
+    ``examples/`` files link to them): the one description of each gallery robot and task."""
+    return resources.files("mm_casadi") / "data" / f"{name}.toml"
 
 
-def rrr_unicycle_scenario(Kp=25.0, Kd=10.0, t_final: float = 8.0) -> Scenario:
-    """An elbow arm from DH rows on the paper's unicycle, mounted at (0.15, 0, 0.1) m.
+def _preset(name: str, **overrides) -> Scenario:
+    """The scenario of a packaged preset file, with ``overrides`` by key path (None: the file's)."""
+    given = {k: (list(v) if isinstance(v, (tuple, list, np.ndarray)) else v) for k, v in overrides.items()
+             if v is not None}
+    return load_scenario(preset_file(name), given).scenario
+
+
+def rrr_unicycle_scenario(Kp=None, Kd=None, t_final=None) -> Scenario:
+    """An elbow arm from DH rows (:func:`rrr_dh_rows`) on the paper's unicycle, mounted at
+    (0.15, 0, 0.1) m (``mm_casadi/data/rrr_unicycle.toml``).
 
     The platform drives forward along a gentle S while the tool, ahead of the wheel axle, waves
-    sideways and up and down in the platform frame. Critically damped gains by default.
+    sideways and up and down in the platform frame. Critically damped gains by default
+    (``Kp = 25``, ``Kd = 10``, 8 s); arguments replace the file's values.
     """
-    P = RobotParameters()
-    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd)
-    arm = SerialArm.from_dh(rrr_dh_rows(), mount=(0.15, 0.0, 0.1))
-    robot = build_model("rrr_unicycle", platform, arm, P.g)
-    outputs = mazur_outputs(robot)
-    trajectory = _trajectory("rrr_desired", lambda t: 0.55 + 0.4 * t, lambda t: 0.1 + 0.2 * ca.sin(0.5 * t),
-                             lambda t: 0.55 + 0.05 * ca.sin(t), lambda t: 0.1 * ca.cos(t),
-                             lambda t: 0.35 + 0.1 * ca.sin(2 * t))
-    q0 = start_on_task(outputs, trajectory, (-0.05, 0.03, 0.1), seed=(0.2, 0.5, -1.0))
-    return Scenario(robot, DecouplingController(robot, outputs, Kp, Kd), trajectory, q0,
-                    np.zeros(robot.nz), float(t_final))
+    return _preset("rrr_unicycle", **{"controller.Kp": Kp, "controller.Kd": Kd, "run.t_final": t_final})
 
 
-def urdf_offset_scenario(Kp=(100, 100, 64, 64, 64), Kd=(20, 20, 16, 16, 16), d: float = 0.1,
-                         t_final: float = 8.0) -> Scenario:
-    """The paper's RTR arm read from its URDF, on a differential drive whose mass centre is
-    ``d`` ahead of the wheel axle: the singular line is the axle, ``x_p + d = 0``.
+def urdf_offset_scenario(Kp=None, Kd=None, d=None, t_final=None) -> Scenario:
+    """The paper's RTR arm read from its URDF (:data:`RTR_URDF`), on a differential drive whose
+    mass centre is ``d`` (0.1 m) ahead of the wheel axle: the singular line is the axle,
+    ``x_p + d = 0`` (``mm_casadi/data/urdf_offset.toml``).
 
-    The end-effector follows a curved floor path while the arm sweeps it sideways.
+    The end-effector follows a curved floor path while the arm sweeps it sideways; gains
+    ``Kp = (100, 100, 64, 64, 64)``, ``Kd = (20, 20, 16, 16, 16)``, 8 s unless given.
     """
-    P = RobotParameters()
-    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd, d=d)
-    arm = SerialArm.from_urdf(str(RTR_URDF), mount=(P.a, 0.0, 0.0))
-    robot = build_model("rtr_urdf_offset", platform, arm, P.g)
-    outputs = mazur_outputs(robot)
-    trajectory = _trajectory("urdf_desired", lambda t: 0.45 + 0.8 * t, lambda t: 0.4 * ca.sin(0.4 * t),
-                             0.45, lambda t: -0.2 * ca.cos(1.5 * t), lambda t: 0.05 * ca.sin(t))
-    q0 = start_on_task(outputs, trajectory, (0.05, -0.1, -0.1), seed=(-0.5, 0.0, -0.8))
-    return Scenario(robot, DecouplingController(robot, outputs, Kp, Kd), trajectory, q0,
-                    np.zeros(robot.nz), float(t_final))
+    return _preset("urdf_offset", **{"controller.Kp": Kp, "controller.Kd": Kd, "platform.d": d,
+                                     "run.t_final": t_final})
 
 
-def omni_scenario(Kp=36.0, Kd=12.0, t_final: float = 8.0) -> Scenario:
-    """The paper's RTR arm on a three-wheel omnidirectional platform (class (3, 0)).
+def omni_scenario(Kp=None, Kd=None, t_final=None) -> Scenario:
+    """The paper's RTR arm on a three-wheel omnidirectional platform (class (3, 0))
+    (``mm_casadi/data/omni.toml``).
 
     Three platform inputs, so ``y1 = (X, Y, θ)``: the tool's world position and the heading.
-    ``det Φ_m ≡ 1`` and no zero dynamics remain: the platform circles while turning on itself.
+    ``det Φ_m ≡ 1`` and no zero dynamics remain: the platform circles while turning on itself
+    (``Kp = 36``, ``Kd = 12``, 8 s unless given).
     """
-    P = RobotParameters()
-    arm = RTRArm(a=P.a, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3)
-    robot = build_model("rtr_omni", OmniPlatform(), arm, P.g)
-    spec = OutputSpec("omni", (WorldPoint("tool", axes="XY"), Heading()), (PlatformPoint("tool"),))
-    outputs = output_map(robot, spec)
-    trajectory = _trajectory("omni_desired", lambda t: 0.6 * ca.cos(0.5 * t), lambda t: 0.6 * ca.sin(0.5 * t),
-                             lambda t: 0.8 * t, 0.45, lambda t: 0.1 * ca.sin(t), 0.1)
-    q0 = start_on_task(outputs, trajectory, (0.0, 0.0, 0.0), seed=(-0.5, 0.1, -0.8))
-    q0[:2] = np.asarray(trajectory(0.0)[0][:2]) - np.array([0.45, 0.0]) + [0.04, -0.03]  # tool near its start
-    return Scenario(robot, DecouplingController(robot, outputs, Kp, Kd), trajectory, q0,
-                    np.zeros(robot.nz), float(t_final))
+    return _preset("omni", **{"controller.Kp": Kp, "controller.Kd": Kd, "run.t_final": t_final})
 
 
 def gallery_scenarios() -> dict:

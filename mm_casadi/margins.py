@@ -70,7 +70,11 @@ class RegularityPolicy:
     platform, arm, representation : float, optional
         Thresholds on the margins of those conditions, in the condition's unit (see
         :attr:`OutputMap.conditions`); ``None`` keeps the condition's default (for the paper's
-        robot 0.02 m from the wheel axle and a 0.01 m lever arm).
+        robot 0.02 m from the wheel axle and a 0.01 m lever arm). Shorthands for
+        ``by_condition``.
+    by_condition : mapping, optional
+        Thresholds keyed by condition name, any condition of a law (``{"speed": 0.1}`` for the
+        extended law's ``"speed"``, ``{"beta_max": …}``); stored as sorted ``(name, value)`` pairs.
     torque_limits : array_like, optional
         ``|u_i| ≤ torque_limits[i]`` per actuator [N m or N, in ``robot.u_names`` order].
     on_torque_limit : {"refuse", "saturate", "qp"}
@@ -93,12 +97,22 @@ class RegularityPolicy:
     on_torque_limit: str = "refuse"
     qp_priority: str = "none"
     qp_weights: tuple | None = None
+    by_condition: tuple = ()
 
     def __post_init__(self):
         for name in ("platform", "arm", "representation"):
             value = getattr(self, name)
             if value is not None and not (np.isfinite(value) and value > 0):
                 raise ValueError(f"RegularityPolicy.{name} must be a finite threshold > 0, got {value!r}")
+        pairs = dict(self.by_condition.items() if hasattr(self.by_condition, "items") else self.by_condition)
+        for name, value in pairs.items():
+            if not isinstance(name, str) or isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+                    or not (np.isfinite(value) and value > 0):
+                raise ValueError(f"RegularityPolicy.by_condition[{name!r}] must be a finite threshold > 0, got {value!r}")
+            short = getattr(self, name, None) if name in ("platform", "arm", "representation") else None
+            if short is not None and short != value:
+                raise ValueError(f"RegularityPolicy: two thresholds for {name!r} ({short} and {value})")
+        object.__setattr__(self, "by_condition", tuple(sorted((n, float(v)) for n, v in pairs.items())))
         if self.on_torque_limit not in TORQUE_LIMIT_POLICIES:
             raise ValueError(f"on_torque_limit must be one of {TORQUE_LIMIT_POLICIES}, got {self.on_torque_limit!r}")
         if self.on_torque_limit == "qp" and self.torque_limits is None:
@@ -116,9 +130,30 @@ class RegularityPolicy:
                 raise ValueError(f"torque_limits must be finite and > 0 per actuator, got {self.torque_limits!r}")
             object.__setattr__(self, "torque_limits", tuple(float(v) for v in limits))
 
+    def threshold(self, condition: Condition) -> float:
+        """The threshold of ``condition``: the policy's for its name, else its default."""
+        given = dict(self.by_condition).get(condition.name)
+        if given is None and condition.name in ("platform", "arm", "representation"):
+            given = getattr(self, condition.name)
+        return float(condition.default_threshold if given is None else given)
+
     def thresholds(self, conditions) -> np.ndarray:
         """Thresholds for ``conditions`` (a sequence of :class:`Condition`), in their order."""
-        return np.array([getattr(self, c.name, None) or c.default_threshold for c in conditions], dtype=float)
+        return np.array([self.threshold(c) for c in conditions], dtype=float)
+
+    def check_names(self, conditions, owner: str = "the law") -> None:
+        """Refuse ``by_condition`` names that are none of ``conditions``.
+
+        Raises
+        ------
+        ValueError
+            Naming the unknown condition and listing those of ``owner``.
+        """
+        names = [c.name for c in conditions]
+        for name, _ in self.by_condition:
+            if name not in names:
+                raise ValueError(f"RegularityPolicy has a threshold for {name!r}, not a condition of {owner} "
+                                 f"(its conditions: {', '.join(names)})")
 
     def limits(self, nu: int):
         """Torque limits as a vector of length ``nu``, or None."""

@@ -141,7 +141,7 @@ def gallery_figures(runs: dict) -> dict:
     form over time (``gallery_errors``), and each robot's top view (``gallery_postures``)."""
     errors, ax = plt.subplots(figsize=(8, 3.6), constrained_layout=True)
     for k, (name, (scenario, result)) in enumerate(runs.items()):
-        closed = result.closed_form(scenario.controller.Kp, scenario.controller.Kd)
+        closed = scenario.closed_form(result)  # the law's own error dynamics
         ax.semilogy(result.t, np.abs(result.e - closed).max(axis=1) + 1e-17, color=f"C{k}", lw=1.2,
                     label=f"{name} ({type(scenario.robot.platform).__name__}, {type(scenario.robot.arm).__name__})")
     ax.set(xlabel="t [s]", ylabel="max_i |e_i − closed form| [m]",

@@ -2,9 +2,9 @@
 (:mod:`.static`, with the torque QP of :mod:`mm_casadi.limited`), the extended law by dynamic
 extension (:mod:`.extended`) and the static law with integral action (:mod:`.integral`)."""
 from .base import OUTPUT_TERMS, RK4_STABILITY, ControlLaw, TrajectoryTerm, Transition
-from .extended import ExtendedController, desired_derivatives, extended_system
+from .static import DecouplingController  # registered first: the scenario files' default law
+from .extended import ExtendedController, desired_derivatives, extended_system  # noqa: I001
 from .integral import IntegralController, integral_error
-from .static import DecouplingController
 
 __all__ = ["ControlLaw", "TrajectoryTerm", "Transition", "OUTPUT_TERMS", "RK4_STABILITY",
            "DecouplingController", "ExtendedController", "extended_system", "desired_derivatives",

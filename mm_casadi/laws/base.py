@@ -81,6 +81,9 @@ class ControlLaw(abc.ABC):
     state_names: tuple = ()
     #: Order of the error dynamics each output obeys with an exact model.
     error_order: int = 2
+    #: Optional arguments a scenario file's ``[controller]`` may give: ``(key, keyword)`` pairs
+    #: (positive numbers, one or one per output).
+    scenario_options: tuple = ()
     #: Modes of a hybrid law (one mode: not hybrid) and its switches.
     modes: tuple = ("tracking",)
     transitions: tuple = ()

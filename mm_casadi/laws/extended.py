@@ -15,6 +15,7 @@ from ..margins import Condition, RegularityPolicy
 from ..outputs import OutputMap, WorldPoint, solve_block
 from ..regularity.steerable import steerable_preflight
 from ..validation import as_positive, as_vector
+from ..registry import LAWS
 from .base import ControlLaw
 
 __all__ = ["ExtendedController", "extended_system", "desired_derivatives"]
@@ -75,6 +76,7 @@ def _platform_conditions(outputs, det_ext):
             for name, margin, unit, meaning, threshold in hook(point, robot.z[:robot.nz - len(robot.arm.joint_names)])]
 
 
+@LAWS.register("extended")
 @dataclass(frozen=True, eq=False)
 class ExtendedController(ControlLaw):
     """Input-output decoupling by dynamic extension, for outputs with no static law.
@@ -159,6 +161,7 @@ class ExtendedController(ControlLaw):
 
     parameter_names = ("K0", "K1", "K2")
     error_order = 3
+    scenario_options = (("v_min", "v_min"),)
 
     def __post_init__(self):
         if self.outputs.robot is not self.robot:
@@ -230,6 +233,7 @@ class ExtendedController(ControlLaw):
                                                                ["q", "z"], ["margins"], cse))
         set_("outputs", dataclasses.replace(out, conditions=conditions, condition_margins=margins,
                                             functions=functions))
+        self.policy.check_names(conditions, f"{robot.name}'s extended law")
         thresholds = self.policy.thresholds(conditions)
         thresholds.flags.writeable = False
         set_("thresholds", thresholds)

@@ -32,6 +32,7 @@ import numpy as np
 from ..error_dynamics import OvershootWarning, hurwitz_gains, polynomial_poles, third_order_error
 from ..margins import RegularityPolicy
 from ..outputs import OutputMap
+from ..registry import LAWS
 from ..validation import as_gains, as_vector
 from .base import OUTPUT_TERMS, ControlLaw, TrajectoryTerm
 from .static import DecouplingController
@@ -50,6 +51,7 @@ def integral_error(e0, e_dot0, xi0, Kp, Kd, Ki, t) -> np.ndarray:
     return third_order_error(e0, e_dot0, e_ddot0, Ki, Kp, Kd, t)
 
 
+@LAWS.register("integral")
 @dataclass(frozen=True, eq=False)
 class IntegralController(ControlLaw):
     """The static decoupling law with integral action on every output error.
@@ -92,6 +94,7 @@ class IntegralController(ControlLaw):
 
     parameter_names = ("Kp", "Kd", "Ki")
     error_order = 3
+    scenario_options = (("integral_band", "band"),)  # (scenario key, keyword)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)

@@ -14,11 +14,13 @@ from ..margins import RegularityPolicy
 from ..outputs import OutputMap
 from ..regularity.preflight import preflight_transient
 from ..validation import as_gains, as_vector
+from ..registry import LAWS
 from .base import ControlLaw
 
 __all__ = ["DecouplingController"]
 
 
+@LAWS.register("static")
 @dataclass(frozen=True, eq=False)
 class DecouplingController(ControlLaw):
     """Input-output decoupling controller ``u(q, z, y_d, ẏ_d, ÿ_d)`` of (14) + (18) + (19).
@@ -100,6 +102,7 @@ class DecouplingController(ControlLaw):
         if not isinstance(self.policy, RegularityPolicy):
             raise ValueError(f"policy must be a RegularityPolicy, got {self.policy!r}")
         self.policy.limits(self.robot.nz)  # checks the count
+        self.policy.check_names(out.conditions, f"{self.robot.name}'s static law")
         thresholds = self.policy.thresholds(out.conditions)
         thresholds.flags.writeable = False
         set_("thresholds", thresholds)

@@ -8,23 +8,19 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..arms import RTRArm, SerialArm
-from ..control import DecouplingController
 from ..errors import (MMCasadiError, ScenarioFileError, SingularConfigurationError, SteeringLimitError,
                       UnreachableTargetError)
-from ..extension import ExtendedController
-from ..laws import IntegralController
 from ..margins import RegularityPolicy, first_singular
 from ..model import MobileManipulator, build_model
-from ..outputs import (Expression, Heading, JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint,
-                       mazur_outputs, output_map, yamamoto_yun_outputs)
+from ..outputs import OutputSpec, mazur_outputs, output_map, yamamoto_yun_outputs
 from ..parameters import RobotParameters
+from ..registry import ARMS, LAWS, OUTPUT_PARTS, PLATFORMS
 from ..regularity.ik import start_on_task
 from ..results import SimulationResult
 from ..scenario import Scenario
 from ..trajectories import DesiredTrajectory
 from .expressions import ExpressionSyntaxError, parse_expression
-from .schema import PLATFORMS, resolve_document
+from .schema import law_type, resolve_document
 from .splines import spline_trajectory
 from .writer import write_document
 
@@ -135,17 +131,11 @@ class ScenarioRun:
 
 
 def _platform(d: dict):
-    cls = PLATFORMS[d["type"]]
-    return cls(**{k: v for k, v in d.items() if k != "type"})
+    return PLATFORMS[d["type"]](**{k: v for k, v in d.items() if k != "type"})
 
 
 def _arm(d: dict):
-    if d["type"] == "rtr":
-        return RTRArm(**{f.name: d[f.name] for f in dataclasses.fields(RTRArm)})
-    if d["type"] == "dh":
-        return SerialArm.from_dh(d["joints"], mount=d["mount"], mount_rpy=d["mount_rpy"], tool=d["tool"])
-    return SerialArm.from_urdf(d["file"], base_link=d.get("base_link"), tip_link=d.get("tip_link"),
-                               mount=d["mount"], mount_rpy=d["mount_rpy"])
+    return ARMS[d["type"]].build(d, None)
 
 
 def _robot(name: str, platform: dict, arm: dict, gravity: float, key: str = "") -> MobileManipulator:
@@ -163,23 +153,7 @@ def _robot(name: str, platform: dict, arm: dict, gravity: float, key: str = "") 
 
 
 def _part(robot, d: dict):
-    kind = d["type"]
-    if kind == "world_point":
-        return WorldPoint(d["frame"], tuple(d["offset"]), d["axes"], d["name"])
-    if kind == "platform_point":
-        return PlatformPoint(d["frame"], tuple(d["offset"]), d["axes"], d["name"])
-    if kind == "heading":
-        return Heading()
-    if kind == "tool_angle":
-        return ToolAngle(d["angle"], d["frame"], d["relative_to"])
-    if kind == "joint_coordinates":
-        return JointCoordinates(tuple(d["names"]) if "names" in d else None)
-    def expressions(on):  # of the coordinates of the robot it is built on (the model or a plant)
-        symbols = dict(zip(on.q_names, ca.vertsplit(on.q)))
-        return ca.vertcat(*[parse_expression(e, symbols) for e in d["expr"]])
-
-    expressions(robot)  # refuse a bad expression here, naming its key
-    return Expression(expressions, tuple(d["labels"]))
+    return OUTPUT_PARTS[d["type"]].build(d, robot)
 
 
 def _outputs(robot, d: dict):
@@ -255,18 +229,22 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
     with _at("policy"):
         policy = RegularityPolicy(pd.get("platform"), pd.get("arm"), pd.get("representation"),
                                   None if limits is None else tuple(limits), pd["on_torque_limit"],
-                                  pd["qp_priority"], None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]))
-    for gain in ("Kp", "Kd", "Ki", "integral_band", "K0", "K1", "K2"):
+                                  pd["qp_priority"], None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]),
+                                  pd.get("thresholds", {}))
+    law = LAWS[law_type(cd)]
+    for gain in law.parameter_names + tuple(key for key, _ in law.scenario_options):
         if isinstance(cd.get(gain), list) and len(cd[gain]) != outputs.ny:
             raise ScenarioFileError(f"controller.{gain}", f"needs 1 or {outputs.ny} values (one per output "
                                     f"{', '.join(outputs.labels)}), got {len(cd[gain])}")
     with _at("controller"):
-        if cd["type"] == "static" and cd.get("Ki") is not None:
-            controller = IntegralController(robot, outputs, cd["Kp"], cd["Kd"], cd["Ki"], policy, cd.get("integral_band"))
-        elif cd["type"] == "static":
-            controller = DecouplingController(robot, outputs, cd["Kp"], cd["Kd"], policy)
-        else:
-            controller = ExtendedController(robot, outputs, cd["K0"], cd["K1"], cd["K2"], policy, cd.get("v_min"))
+        try:
+            controller = law(robot, outputs, *(cd[n] for n in law.parameter_names), policy=policy,
+                             **{kw: cd[key] for key, kw in law.scenario_options if key in cd})
+        except ValueError as exc:
+            name = next((n for n, _ in policy.by_condition if f"threshold for {n!r}, not a condition" in str(exc)), None)
+            if name is None:
+                raise
+            raise ScenarioFileError(f"policy.thresholds.{name}", str(exc)) from None
     td = doc["trajectory"]
     with _at("trajectory"):
         trajectory = _trajectory(td)

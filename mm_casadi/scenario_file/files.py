@@ -138,7 +138,8 @@ def load_scenario(path=None, overrides: dict | None = None, origins: dict | None
     """
     path = Path(str(PAPER_SCENARIO) if path is None else path)
     document, text = read_document(path)
-    return load_document(document, path.parent, overrides, str(path), text if path.suffix.lower() != ".json" else "",
-                         origins)
+    # relative names are relative to the file itself (a symlinked example finds its URDF)
+    return load_document(document, path.resolve().parent, overrides, str(path),
+                         text if path.suffix.lower() != ".json" else "", origins)
 
 

@@ -7,22 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..arms import RTRArm
 from ..errors import ScenarioFileError
 from ..margins import QP_PRIORITIES, TORQUE_LIMIT_POLICIES
-from ..parameters import RobotParameters
-from ..platforms import CarLikePlatform, OmniPlatform, UnicyclePlatform
+from ..registry import ARMS, LAWS, OUTPUT_PARTS, PLATFORMS
+from . import types  # noqa: F401  (registers the arm and output-part types)
 from .expressions import ExpressionSyntaxError, parse_expression
 from .reader import REQUIRED, Table
 
-__all__ = ["resolve_document", "PLATFORMS", "ARMS", "OUTPUT_PARTS", "merge"]
-
-#: Platform classes by their ``platform.type``.
-PLATFORMS = {"unicycle": UnicyclePlatform, "omni": OmniPlatform, "car_like": CarLikePlatform}
-#: Arm descriptions by their ``arm.type``.
-ARMS = ("rtr", "dh", "urdf")
-#: Output parts by their ``type`` in ``outputs.y1`` / ``outputs.y2``.
-OUTPUT_PARTS = ("world_point", "platform_point", "heading", "tool_angle", "joint_coordinates", "expression")
+__all__ = ["resolve_document", "PLATFORMS", "ARMS", "OUTPUT_PARTS", "LAWS", "law_type", "merge"]
 
 
 def merge(base, overlay):
@@ -37,78 +29,19 @@ def merge(base, overlay):
 
 
 def _platform(t: Table) -> dict:
-    kind = t.string("type", choices=tuple(PLATFORMS))
-    cls = PLATFORMS[kind]
+    cls = PLATFORMS[t.string("type", choices=PLATFORMS.names())]
     defaults = {f.name: f.default for f in dataclasses.fields(cls)
                 if f.default is not dataclasses.MISSING} | cls.default_parameters()
     for f in dataclasses.fields(cls):
         t.number(f.name, defaults.get(f.name, REQUIRED))
 
 
-def _vector3(t: Table, name):
-    return t.numbers(name, [0.0, 0.0, 0.0], size=3)
-
-
 def _arm(t: Table, base_dir: Path):
-    kind = t.string("type", choices=ARMS)
-    if kind == "rtr":
-        P = RobotParameters()
-        for f in dataclasses.fields(RTRArm):
-            t.number(f.name, getattr(P, f.name))
-        return
-    _vector3(t, "mount")
-    _vector3(t, "mount_rpy")
-    if kind == "dh":
-        _vector3(t, "tool")
-        for i, row in enumerate(t.tables("joints")):
-            row.string("name", f"q{i + 1}")
-            row.string("type", "revolute", choices=("revolute", "prismatic"))
-            for key in ("d", "theta", "a", "alpha"):
-                row.number(key, 0.0)
-            row.number("mass", 0.0, nonnegative=True)
-            _vector3(row, "com")
-            inertia = row.raw("inertia", [0.0, 0.0, 0.0])
-            if isinstance(inertia, list) and inertia and all(isinstance(r, list) for r in inertia):
-                row.keep("inertia", [Table({"row": r}, f"{row.path('inertia')}[{k}]").numbers("row", size=3)
-                                     for k, r in enumerate(inertia)])
-            else:
-                values = row.numbers("inertia", [0.0, 0.0, 0.0])
-                if len(values) not in (3, 6):
-                    raise row.error("inertia", f"needs 3 principal, 6 URDF (ixx, ixy, ixz, iyy, iyz, izz) "
-                                    f"or 3×3 values, got {len(values)}")
-            limits = row.numbers("limits", None, size=2)
-            if limits is not None and not limits[0] <= limits[1]:
-                raise row.error("limits", f"lower limit {limits[0]} > upper {limits[1]}")
-        if not t.data.get("joints"):
-            raise t.error("joints", "needs at least one joint row")
-    else:
-        file = t.string("file")
-        path = (base_dir / file).resolve()
-        if not path.is_file():
-            raise t.error("file", f"no URDF file {str(path)!r}")
-        t.keep("file", str(path))
-        t.string("base_link", None)
-        t.string("tip_link", None)
+    ARMS[t.string("type", choices=ARMS.names())].read(t, base_dir)
 
 
 def _output_part(t: Table):
-    kind = t.string("type", choices=OUTPUT_PARTS)
-    if kind in ("world_point", "platform_point"):
-        t.string("frame", "tool")
-        _vector3(t, "offset")
-        t.string("axes", "XY" if kind == "world_point" else "xyz")
-        t.string("name", "")
-    elif kind == "tool_angle":
-        t.string("angle", "yaw", choices=("yaw", "pitch"))
-        t.string("frame", "tool")
-        t.string("relative_to", "platform", choices=("platform", "world"))
-    elif kind == "joint_coordinates":
-        t.strings("names", None)
-    elif kind == "expression":
-        t.strings("expr")
-        t.strings("labels")
-        if len(t.data["expr"]) != len(t.data["labels"]):
-            raise t.error("labels", f"needs one label per entry of expr ({len(t.data['expr'])})")
+    OUTPUT_PARTS[t.string("type", choices=OUTPUT_PARTS.names())].read(t, None)
 
 
 def _outputs(t: Table):
@@ -132,22 +65,28 @@ def _gains(t: Table, name):
     return t.numbers(name, scalar=True, positive=True)
 
 
+def law_type(controller: dict) -> str:
+    """The registered law (:data:`~mm_casadi.registry.LAWS`) of a ``[controller]`` table: its
+    ``type``, where ``type = "static"`` with ``Ki`` is the integral law (the files' short form)."""
+    kind = controller.get("type", "static")
+    return "integral" if kind == "static" and controller.get("Ki") is not None else kind
+
+
 def _controller(t: Table):
-    kind = t.string("type", "static", choices=("static", "extended"))
-    if kind == "static":
-        _gains(t, "Kp")
-        _gains(t, "Kd")
-        t.numbers("Ki", None, scalar=True, positive=True)  # integral action (mm_casadi.integral)
-        t.numbers("integral_band", None, scalar=True, positive=True)
-    else:
-        for name in ("K0", "K1", "K2"):
-            _gains(t, name)
-        t.number("v_min", None, positive=True)
+    t.string("type", "static", choices=LAWS.names())
+    law = LAWS[law_type(t.data)]
+    for name in law.parameter_names:
+        _gains(t, name)
+    for key, _ in law.scenario_options:
+        t.numbers(key, None, scalar=True, positive=True)
 
 
 def _policy(t: Table):
     for name in ("platform", "arm", "representation"):
         t.number(name, None, positive=True)
+    by_name = t.table("thresholds", {})  # any condition of the law by its name (checked when it is built)
+    for name in list(by_name.data):
+        by_name.number(name, positive=True)
     t.numbers("torque_limits", None, positive=True)
     t.string("on_torque_limit", "refuse", choices=TORQUE_LIMIT_POLICIES)
     t.string("qp_priority", "none", choices=QP_PRIORITIES)
