@@ -1127,26 +1127,6 @@ int rtr_unicycle_outputs_batch(long n, const double* Q, double* Y) {
   return RTR_UNICYCLE_OK;
 }
 
-static int desired(double t, double* yd, double* yd_dot, double* yd_ddot) {
-  const casadi_real* arg[rtr_unicycle_desired_SZ_ARG];
-  casadi_real* res[rtr_unicycle_desired_SZ_RES];
-  casadi_int iw[rtr_unicycle_desired_SZ_IW + 1];
-  casadi_real w[rtr_unicycle_desired_SZ_W + 1];
-  arg[0] = &t;
-  res[0] = yd; res[1] = yd_dot; res[2] = yd_ddot;
-  return rtr_unicycle_desired(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
-}
-
-int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT) {
-  if (n < 0 || (n > 0 && (!t || !YD || !YD_DOT || !YD_DDOT))) return RTR_UNICYCLE_BAD_ARGUMENT;
-  for (long i = 0; i < n; ++i) {
-    const long y = i * RTR_UNICYCLE_NY;
-    if (!isfinite(t[i])) return RTR_UNICYCLE_NONFINITE_INPUT;
-    if (desired(t[i], YD + y, YD_DOT + y, YD_DDOT + y)) return RTR_UNICYCLE_EVAL_FAILED;
-  }
-  return RTR_UNICYCLE_OK;
-}
-
 /* ----------------------------------------------------------------- integration */
 
 /* A right-hand side xdot = f(t, x) with its context. */
@@ -1182,26 +1162,6 @@ static int held_rhs(const void* context, double t, const double* x, double* xdot
   return rtr_unicycle_forward(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
 }
 
-/* The model under the law at every stage (law and plant in one generated graph). */
-static int closed_loop_rhs(const void* context, double t, const double* x, double* xdot) {
-  const casadi_real* arg[rtr_unicycle_closed_loop_SZ_ARG];
-  casadi_real* res[rtr_unicycle_closed_loop_SZ_RES];
-  casadi_int iw[rtr_unicycle_closed_loop_SZ_IW + 1];
-  casadi_real w[rtr_unicycle_closed_loop_SZ_W + 1];
-  double yd[3][RTR_UNICYCLE_NY];
-  int status;
-  if ((status = desired(t, yd[0], yd[1], yd[2]))) return status;
-  arg[0] = x; arg[1] = x + RTR_UNICYCLE_NQ; arg[2] = yd[0]; arg[3] = yd[1]; arg[4] = yd[2];
-  arg[5] = (const double*)context;
-  res[0] = xdot; res[1] = xdot + RTR_UNICYCLE_NQ;
-  return rtr_unicycle_closed_loop(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
-}
-
-int rtr_unicycle_rhs(double t, const double* x, const double* p, double* xdot) {
-  if (!x || !p || !xdot) return RTR_UNICYCLE_BAD_ARGUMENT;
-  return closed_loop_rhs(p, t, x, xdot);
-}
-
 static int held_step(double* x, const double* u, const double* p, double h) {
   struct held c;
   c.u = u; c.p = p;
@@ -1221,6 +1181,48 @@ int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, d
   return RTR_UNICYCLE_OK;
 }
 
+/* The part of rtr_unicycle_api.c that follows the compiled trajectory "paper_desired" (mm_casadi.codegen
+ * appends it when the code is generated with a trajectory). */
+
+static int desired(double t, double* yd, double* yd_dot, double* yd_ddot) {
+  const casadi_real* arg[rtr_unicycle_desired_SZ_ARG];
+  casadi_real* res[rtr_unicycle_desired_SZ_RES];
+  casadi_int iw[rtr_unicycle_desired_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_desired_SZ_W + 1];
+  arg[0] = &t;
+  res[0] = yd; res[1] = yd_dot; res[2] = yd_ddot;
+  return rtr_unicycle_desired(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
+}
+
+int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT) {
+  if (n < 0 || (n > 0 && (!t || !YD || !YD_DOT || !YD_DDOT))) return RTR_UNICYCLE_BAD_ARGUMENT;
+  for (long i = 0; i < n; ++i) {
+    const long y = i * RTR_UNICYCLE_NY;
+    if (!isfinite(t[i])) return RTR_UNICYCLE_NONFINITE_INPUT;
+    if (desired(t[i], YD + y, YD_DOT + y, YD_DDOT + y)) return RTR_UNICYCLE_EVAL_FAILED;
+  }
+  return RTR_UNICYCLE_OK;
+}
+
+/* The model under the law at every stage (law and plant in one generated graph). */
+static int closed_loop_rhs(const void* context, double t, const double* x, double* xdot) {
+  const casadi_real* arg[rtr_unicycle_closed_loop_SZ_ARG];
+  casadi_real* res[rtr_unicycle_closed_loop_SZ_RES];
+  casadi_int iw[rtr_unicycle_closed_loop_SZ_IW + 1];
+  casadi_real w[rtr_unicycle_closed_loop_SZ_W + 1];
+  double yd[3][RTR_UNICYCLE_NY];
+  int status;
+  if ((status = desired(t, yd[0], yd[1], yd[2]))) return status;
+  arg[0] = x; arg[1] = x + RTR_UNICYCLE_NQ; arg[2] = yd[0]; arg[3] = yd[1]; arg[4] = yd[2];
+  arg[5] = (const double*)context;
+  res[0] = xdot; res[1] = xdot + RTR_UNICYCLE_NQ;
+  return rtr_unicycle_closed_loop(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
+}
+
+int rtr_unicycle_rhs(double t, const double* x, const double* p, double* xdot) {
+  if (!x || !p || !xdot) return RTR_UNICYCLE_BAD_ARGUMENT;
+  return closed_loop_rhs(p, t, x, xdot);
+}
 /* A margin that changed sign since the previous step: the motion crossed a singular set between
  * two steps, however fast. Its entry of m is set to 0, where it crossed. */
 static int crossed(const double* m_previous, double* m) {
@@ -1545,3 +1547,4 @@ done:
   if (stop_margins && status != RTR_UNICYCLE_OK) memcpy(stop_margins, m, sizeof m);
   return status;
 }
+

@@ -123,12 +123,14 @@ int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* d
 int rtr_unicycle_outputs(const double* q, double* y);
 int rtr_unicycle_outputs_batch(long n, const double* Q, double* Y);
 
-/* The compiled desired trajectory "paper_desired" at n times: YD, YD_DOT, YD_DDOT are n × NY. */
-int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT);
-
 /* One classical RK4 step of length h [s] of the model (the plant) with the input u held:
  * x_next = x(t + h) from x = (q, z). NONFINITE_OUTPUT if the result is not finite. */
 int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, double h, double* x_next);
+
+/* ---- along the compiled trajectory "paper_desired" (declared when the code is generated with one) */
+
+/* The compiled desired trajectory "paper_desired" at n times: YD, YD_DOT, YD_DDOT are n × NY. */
+int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT);
 
 /* Closed loop along the compiled trajectory from x0 at t0: n_steps RK4 steps of dt [s] on the
  * exact grid t0 + k dt. substeps = 0: the law is evaluated at every RK4 stage (continuous).
@@ -163,6 +165,7 @@ int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long 
                              long max_steps, const double* p, long capacity, double* XT, double* U,
                              double* margins, long* n_rows, double* t_stop, double* stop_margins,
                              long* stats);
+
 
 #ifdef __cplusplus
 }

@@ -5,6 +5,8 @@ import ctypes
 import re
 from importlib import resources
 
+from .errors import LibraryError
+
 __all__ = ["API_VERSION", "STATUS", "STATUS_CODES", "STATUS_ALIASES", "STATUS_NAMES", "status_name", "status_strings", "render", "template", "status_defines", "bind", "bind_sizes"]
 
 #: Version of the C interface (``<MODEL>_API_VERSION``): 2 has one SINGULAR status (the failing
@@ -100,10 +102,31 @@ _SIGNATURES = {
 }
 
 
-def bind(library: ctypes.CDLL, name: str) -> dict:
-    """Declare ``argtypes``/``restype`` of every ``<name>_*`` entry point once; return them by key."""
-    functions = {}
+#: Entry points that follow the compiled trajectory (absent from code generated without one).
+TRAJECTORY_FUNCTIONS = ("desired_batch", "rhs", "simulate", "simulate_adaptive")
+
+
+class Functions(dict):
+    """The bound entry points by key; asking for one the library lacks says why."""
+
+    def __init__(self, name: str, trajectory: bool):
+        super().__init__()
+        self.name, self.trajectory = name, trajectory
+
+    def __missing__(self, key):
+        if key in TRAJECTORY_FUNCTIONS and not self.trajectory:
+            raise LibraryError(f"{self.name}: {self.name}_{key} follows a compiled trajectory, and this library "
+                               "was generated without one: compile_controller(controller, trajectory)")
+        raise LibraryError(f"{self.name}: the library has no entry point {self.name}_{key}")
+
+
+def bind(library: ctypes.CDLL, name: str, trajectory: bool = True) -> Functions:
+    """Declare ``argtypes``/``restype`` of every ``<name>_*`` entry point once; return them by key
+    (without ``trajectory``, the library lacks :data:`TRAJECTORY_FUNCTIONS`)."""
+    functions = Functions(name, trajectory)
     for key, (restype, argtypes) in _SIGNATURES.items():
+        if key in TRAJECTORY_FUNCTIONS and not trajectory:
+            continue
         function = getattr(library, f"{name}_{key}")
         function.restype, function.argtypes = restype, argtypes
         functions[key] = function

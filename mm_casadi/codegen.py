@@ -96,14 +96,18 @@ def _functions(controller, trajectory, parametric: bool):
     q, z = ca.SX.sym("q", robot.nq), ca.SX.sym("z", robot.nz)
     yd = [ca.SX.sym(n, out.ny) for n in ("yd", "yd_dot", "yd_ddot")]
     p = ca.SX.sym("p", parameters.size)
-    u, _ = law(q, z, *yd, p)
-    # law and plant in one graph (cse shares their sin/cos): the right-hand side of a
-    # continuous closed loop, evaluated at every RK4 stage
-    closed_loop = ca.Function(f"{name}_closed_loop", [q, z, *yd, p], list(forward(q, z, u, p)),
-                              ["q", "z", "yd", "yd_dot", "yd_ddot", "p"], ["qdot", "zdot"], {"cse": True})
+    closed_loop = desired = None
+    if trajectory is not None:
+        u, _ = law(q, z, *yd, p)
+        # law and plant in one graph (cse shares their sin/cos): the right-hand side of a
+        # continuous closed loop, evaluated at every RK4 stage
+        closed_loop = ca.Function(f"{name}_closed_loop", [q, z, *yd, p], list(forward(q, z, u, p)),
+                                  ["q", "z", "yd", "yd_dot", "yd_ddot", "p"], ["qdot", "zdot"], {"cse": True})
+        desired = trajectory.function
     functions = {"law": law, "forward": forward, "closed_loop": closed_loop, "conditions": out.functions["conditions"],
                  "margins": out.functions["margins"], "dets": out.functions["dets"], "y": out.functions["y"],
-                 "desired": trajectory.function}
+                 "desired": desired}
+    functions = {key: f for key, f in functions.items() if f is not None}
     return parameters, {key: _named(f, f"{name}_{key}") for key, f in functions.items()}
 
 
@@ -192,7 +196,7 @@ def _interface(controller, trajectory, parametric, parameters, functions) -> dic
                                   "threshold_parameters": list(parameters.names[parameters.thresholds]),
                                   "torque_limits": controller.policy.torque_limits and list(controller.policy.torque_limits),
                                   "on_torque_limit": controller.policy.on_torque_limit},
-            "trajectory": trajectory.name,
+            "trajectory": None if trajectory is None else trajectory.name,
             "functions": {key: _shapes(f) for key, f in functions.items()},
             "probe": _probe(controller, functions["law"], parameters, thresholds)}
 
@@ -254,8 +258,10 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
     Parameters
     ----------
     controller : DecouplingController
-    trajectory : DesiredTrajectory
+    trajectory : DesiredTrajectory or None
         Compiled into ``<name>_desired`` (the closed loops of ``<name>_simulate`` follow it).
+        Without one, the law and the model functions only: ``desired_batch``, ``rhs``,
+        ``simulate`` and ``simulate_adaptive`` are absent from the C API.
     out_dir : path
         Created if missing; files are overwritten.
     parametric : bool
@@ -280,8 +286,11 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
     values["simd"] = simd.simd_section((out / f"{name}.c").read_text(),
                                        {"law": (f"{name}_law", False), "conditions": (f"{name}_conditions", True),
                                         "dets": (f"{name}_dets", True)})
-    (out / f"{name}_api.h").write_text(c_api.render(c_api.template("api.h.in"), values))
-    (out / f"{name}_api.c").write_text(c_api.render(c_api.template("api.c.in"), values))
+    absent = "/* Generated without a trajectory: no desired_batch, rhs, simulate or simulate_adaptive. */\n"
+    for ext in ("h", "c"):  # the trajectory's part of the API, or a line saying it is absent
+        values["trajectory_api"] = absent if trajectory is None else \
+            c_api.render(c_api.template(f"api_trajectory.{ext}.in"), values)
+        (out / f"{name}_api.{ext}").write_text(c_api.render(c_api.template(f"api.{ext}.in"), values))
     (out / "CMakeLists.txt").write_text(c_api.render(c_api.template("CMakeLists.txt.in"), values))
     (out / f"{name}_interface.json").write_text(json.dumps(interface, indent=1) + "\n")
     files = (f"{name}.c", f"{name}.h", f"{name}_api.c", f"{name}_api.h", f"{name}_interface.json",
@@ -514,7 +523,7 @@ def load(build_path, expected_key: str | None = None, expected_name: str | None 
     library = directory / manifest["library"]
     try:
         cdll = ctypes.CDLL(str(library))
-        functions = c_api.bind(cdll, name)
+        functions = c_api.bind(cdll, name, trajectory=interface["trajectory"] is not None)
     except (OSError, AttributeError) as exc:
         raise LibraryError(f"{name}: cannot load {library}: {exc}") from None
     loaded = Library(name, directory, manifest, cdll, functions)

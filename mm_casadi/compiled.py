@@ -15,9 +15,8 @@ from .c_api import STATUS, status_name
 from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError, TorqueLimitError
 from .margins import first_singular
 from .results import SimulationResult, SingularityEvent
-from .runtime import PayloadArm, RuntimeParameters
+from .runtime import RuntimeParameters, model_parameters
 from .sampled import _alpha, _delay, sampling_grid
-from .trajectories import paper_trajectory
 from .validation import as_batch, as_positive, as_steps, as_vector
 
 __all__ = ["CompiledController", "compile_controller", "compiled_for"]
@@ -137,12 +136,12 @@ class CompiledController:
                                f"{limits} ({controller.policy.on_torque_limit}) vs {self._limits} ({self._on_limit})")
         P = self.parameters
         changes = {"Kp": controller.Kp, "Kd": controller.Kd, "thresholds": controller.thresholds}
-        arm = robot.arm
         if P.n_model:
-            if isinstance(arm, PayloadArm):
-                changes.update(payload_mass=arm.mass, payload_position=arm.position)
-                arm = arm.arm
-            changes.update({n: getattr(arm, n) for n in P.names[4:P.n_model] if hasattr(arm, n)})
+            declared = {p.name: p.value for p in model_parameters(robot)}
+            if set(declared) != set(P.names[:P.n_model]):
+                raise LibraryError(f"{self.library.name}: controller and library have other model parameters: "
+                                   f"{sorted(declared)} vs {sorted(P.names[:P.n_model])}")
+            changes.update(declared)
         p = P.vector(**changes)
         probe = interface["probe"]
         u, _ = codegen.probe_law(self.library, probe, p)
@@ -457,6 +456,7 @@ class CompiledController:
         ValueError
             Bad arguments, or an output that would not fit in ``max_output_bytes``.
         """
+        self._f["simulate"]  # LibraryError when compiled without a trajectory
         nx = self.nq + self.nz
         x0 = np.concatenate([as_vector("q0", q0, self.nq), as_vector("z0", z0, self.nz)])
         t0 = float(as_vector("t0", [t0], 1)[0])
@@ -567,7 +567,8 @@ def compile_controller(controller, trajectory=None, build_dir=None, parametric: 
     ----------
     controller : DecouplingController
     trajectory : DesiredTrajectory, optional
-        Compiled into :meth:`CompiledController.simulate`; the paper's by default.
+        Compiled into :meth:`CompiledController.simulate`. Without one the library holds the
+        law and the model functions only (``simulate`` then says it needs a trajectory).
     build_dir : path, optional
         Root of the keyed builds; :func:`codegen.default_build_dir` by default.
     parametric : bool
@@ -579,7 +580,6 @@ def compile_controller(controller, trajectory=None, build_dir=None, parametric: 
     LibraryError
         The compiler failed, or the build cannot be verified.
     """
-    trajectory = trajectory or paper_trajectory()
     with tempfile.TemporaryDirectory(prefix="mm_casadi_gen_") as tmp:
         generated = codegen.generate(controller, trajectory, tmp, parametric=parametric)
         key = codegen.build_key(generated, cc, flags)

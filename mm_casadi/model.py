@@ -124,7 +124,9 @@ class MobileManipulator:
     name : str
         Model name, prefix of every generated symbol and file.
     params : RobotParameters or None
-        The parameter object it was built from (``None`` for a hand-assembled model).
+        The paper's parameter record it was built from (``None`` for any other robot).
+    gravity : float
+        Gravitational acceleration [m/s^2] the model was built with.
     platform, arm : Platform, Arm
         The two subsystems.
     q, z, u : casadi.SX
@@ -140,6 +142,7 @@ class MobileManipulator:
 
     name: str
     params: RobotParameters | None
+    gravity: float
     platform: Platform
     arm: Arm
     q: ca.SX
@@ -263,6 +266,9 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     """
     if not name.isidentifier():
         raise ValueError(f"model name must be a C identifier, got {name!r}")
+    if isinstance(gravity, bool) or not isinstance(gravity, (int, float, np.floating)) \
+            or not (np.isfinite(gravity) and gravity >= 0):
+        raise ValueError(f"{name}: gravity must be a finite number >= 0 [m/s^2], got {gravity!r}")
     n, p = len(platform.coordinate_names), len(arm.joint_names)
     m = len(platform.auxiliary_names)
     q = ca.SX.sym("q", n + p)
@@ -341,5 +347,5 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     expr = SimpleNamespace(qdot=qdot, A=A, B=B, M=M, C=C, D=D, T=T, V=V, Q_star=Q_star,
                            C_star=C_star, D_star=D_star, B_star=B_star, C_K=C_K,
                            zdot_forward=zdot_forward, G_f_dot=G_f_dot, energy=energy)
-    return MobileManipulator(name=name, params=params, platform=platform, arm=arm, q=q, z=z,
+    return MobileManipulator(name=name, params=params, gravity=float(gravity), platform=platform, arm=arm, q=q, z=z,
                              u=u, G_f=G_f, expr=expr, dynamics=dynamics)

@@ -5,7 +5,7 @@ import math
 import numbers
 from dataclasses import dataclass, fields, replace
 
-__all__ = ["RobotParameters", "PAPER_VALUES"]
+__all__ = ["RobotParameters", "PAPER_VALUES", "Parameter", "Parametrised", "is_symbolic"]
 
 #: Parameters printed in the paper (Section 5); every other value is ours.
 PAPER_VALUES = ("l2", "l3")
@@ -96,3 +96,73 @@ class RobotParameters:
     def as_dict(self) -> dict:
         """The parameters as a plain ``{name: value}`` dict."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def is_symbolic(value) -> bool:
+    """Whether ``value`` is a CasADi symbol or expression (a runtime parameter) rather than a number."""
+    import casadi as ca
+
+    return isinstance(value, (ca.SX, ca.MX))
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A physical value of a platform or an arm that may become a runtime parameter.
+
+    Attributes
+    ----------
+    name : str
+        Unique within a robot (the name of the entry of the parameter vector ``p``).
+    value : float
+        The value the part was built with.
+    unit : str
+    lower : float
+        Bound: the value must be ``> lower`` (``>= lower`` unless ``strict``).
+    strict : bool
+    """
+
+    name: str
+    value: float
+    unit: str = "kg"
+    lower: float = 0.0
+    strict: bool = True
+
+
+class Parametrised:
+    """A part (platform or arm) that declares its physical parameters and can be rebuilt with
+    other values, numbers or CasADi symbols (as Pinocchio casts a numeric model to CasADi
+    scalars): the model built on a part with symbols is a function of them.
+
+    A dataclass part lists the fields in :attr:`parameter_names` (masses by default in kg);
+    a part whose parameters are not fields overrides :meth:`parameters` and :meth:`with_parameters`.
+    """
+
+    #: Fields that may become runtime parameters (the part's masses [kg]).
+    parameter_names: tuple = ()
+
+    def parameters(self) -> tuple:
+        """The declared :class:`Parameter` s with the values this part holds."""
+        return tuple(Parameter(n, getattr(self, n)) for n in self.parameter_names)
+
+    def with_parameters(self, **values):
+        """A copy with the named parameters set to ``values`` (numbers are validated as the
+        constructor does; symbols are taken as they are).
+
+        Raises
+        ------
+        ValueError
+            A name the part does not declare.
+        """
+        import copy
+        import dataclasses
+
+        unknown = set(values) - {p.name for p in self.parameters()}
+        if unknown:
+            raise ValueError(f"{type(self).__name__}: no parameter(s) {', '.join(sorted(unknown))}; "
+                             f"declared: {', '.join(p.name for p in self.parameters())}")
+        if dataclasses.is_dataclass(self) and not any(is_symbolic(v) for v in values.values()):
+            return dataclasses.replace(self, **values)
+        part = copy.copy(self)
+        for name, value in values.items():
+            object.__setattr__(part, name, value)
+        return part

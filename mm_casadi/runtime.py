@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import dataclasses
-import re
 from dataclasses import dataclass
 
 import casadi as ca
@@ -11,9 +10,10 @@ import numpy as np
 from .arms import Arm
 from .bodies import RigidBody, rotation_matrix
 from .model import build_model
+from .parameters import Parameter
 from .platforms import Platform
 
-__all__ = ["PayloadArm", "ParameterCoordinates", "RuntimeParameters", "with_payload",
+__all__ = ["PayloadArm", "ParameterCoordinates", "RuntimeParameters", "with_payload", "model_parameters",
            "runtime_functions"]
 
 
@@ -47,6 +47,12 @@ class PayloadArm(_Delegating):
     mass: object
     position: tuple
     _wrapped = "arm"
+
+    def parameters(self) -> tuple:
+        return self.arm.parameters()
+
+    def with_parameters(self, **values) -> "PayloadArm":
+        return PayloadArm(self.arm.with_parameters(**values), self.mass, self.position)
 
     def bodies(self, q_r, origin, chain):
         local, tool_chain = self.arm.frames(q_r)["tool"]
@@ -94,23 +100,37 @@ class ParameterCoordinates(_Delegating):
         return self.platform.frame(self._own(q_m))
 
 
-def _gravity(robot) -> float:
-    if robot.params is None:
-        raise ValueError(f"{robot.name}: a robot without parameters cannot be rebuilt with a payload")
-    return robot.params.g
-
-
 def with_payload(robot, mass: float, position=(0.0, 0.0, 0.0)):
     """``robot`` rebuilt with a point mass ``mass`` [kg] at ``position`` [m] in its tool frame."""
     return build_model(robot.name, robot.platform, PayloadArm(robot.arm, mass, tuple(position)),
-                       _gravity(robot), robot.params)
+                       robot.gravity, robot.params)
 
 
-def _link_masses(arm) -> tuple:
-    """Names of the arm's link-mass fields (``m1``, ``m2``, ...), if it is a dataclass."""
-    if not dataclasses.is_dataclass(arm):
-        return ()
-    return tuple(f.name for f in dataclasses.fields(arm) if re.fullmatch(r"m\d+", f.name))
+_PAYLOAD = (Parameter("payload_mass", 0.0, "kg", 0.0, False), Parameter("payload_x", 0.0, "m", -np.inf, False),
+            Parameter("payload_y", 0.0, "m", -np.inf, False), Parameter("payload_z", 0.0, "m", -np.inf, False))
+
+
+def model_parameters(robot) -> tuple:
+    """The model part of a parametric ``p``: the payload (mass and position in the tool frame,
+    those of a :class:`PayloadArm`, else 0), then the parameters the arm and the platform
+    declare (:class:`~mm_casadi.parameters.Parameter`, with the robot's values).
+
+    Raises
+    ------
+    ValueError
+        Two parts declare the same name.
+    """
+    arm = robot.arm
+    payload = _PAYLOAD
+    if isinstance(arm, PayloadArm):
+        values = (arm.mass, *arm.position)
+        payload = tuple(dataclasses.replace(p, value=float(v)) for p, v in zip(_PAYLOAD, values))
+    declared = payload + tuple(arm.parameters()) + tuple(robot.platform.parameters())
+    names = [p.name for p in declared]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"{robot.name}: parameter name(s) {', '.join(twice)} declared by both the arm and the platform")
+    return tuple(dataclasses.replace(p, value=float(p.value)) for p in declared)
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,7 +139,8 @@ class RuntimeParameters:
 
     ``p = (model parameters, K_p, K_d, thresholds)``: the model part is empty in the fixed
     build; in the parametric one it is the payload mass and position in the tool frame and
-    the link masses (inertias about the mass centres unchanged).
+    the masses the arm and the platform declare (:func:`model_parameters`; inertias about the
+    mass centres unchanged).
 
     Attributes
     ----------
@@ -211,18 +232,18 @@ class RuntimeParameters:
 
 
 def _parametric_robot(robot):
-    """The robot with symbolic payload and link masses, as constant coordinates of ``q``.
-
-    Returns ``(robot_p, names, units, defaults, lower, strict)`` of the model parameters.
-    """
-    masses = _link_masses(robot.arm)
-    names = ("payload_mass", "payload_x", "payload_y", "payload_z") + masses
-    defaults = [0.0, 0.0, 0.0, 0.0] + [float(getattr(robot.arm, m)) for m in masses]
-    P = {n: ca.SX.sym(n) for n in names}
-    arm = dataclasses.replace(robot.arm, **{m: P[m] for m in masses}) if masses else robot.arm
-    arm = PayloadArm(arm, P["payload_mass"], (P["payload_x"], P["payload_y"], P["payload_z"]))
-    free = build_model(robot.name, ParameterCoordinates(robot.platform, names), arm, _gravity(robot),
-                       robot.params, parameters=tuple(zip(P.values(), defaults)))
+    """The robot cast to symbolic model parameters (:func:`model_parameters`), held as constant
+    coordinates of ``q``. Returns ``(robot_p, parameters)``."""
+    declared = model_parameters(robot)
+    P = {p.name: ca.SX.sym(p.name) for p in declared}
+    arm = robot.arm.arm if isinstance(robot.arm, PayloadArm) else robot.arm
+    own = lambda part: {p.name: P[p.name] for p in part.parameters()}  # noqa: E731
+    arm = PayloadArm(arm.with_parameters(**own(arm)), P["payload_mass"],
+                     (P["payload_x"], P["payload_y"], P["payload_z"]))
+    platform = robot.platform.with_parameters(**own(robot.platform))
+    names = tuple(P)
+    free = build_model(robot.name, ParameterCoordinates(platform, names), arm, robot.gravity,
+                       robot.params, parameters=tuple((P[p.name], p.value) for p in declared))
     # the symbols the bodies hold become the coordinates build_model made for them
     n0 = robot.n_platform
     symbols = ca.vertcat(*P.values())
@@ -236,11 +257,7 @@ def _parametric_robot(robot):
     expr = {k: ca.substitute(v, symbols, coordinates) for k, v in vars(free.expr).items()}
     dynamics = type(free.dynamics)(**{f.name: bind(getattr(free.dynamics, f.name))
                                       for f in dataclasses.fields(free.dynamics)})
-    robot_p = dataclasses.replace(free, expr=type(free.expr)(**expr), dynamics=dynamics)
-    lower = [0.0, -np.inf, -np.inf, -np.inf] + [0.0] * len(masses)
-    strict = [False] * 4 + [True] * len(masses)
-    units = ("kg", "m", "m", "m") + ("kg",) * len(masses)
-    return robot_p, names, units, defaults, lower, strict
+    return dataclasses.replace(free, expr=type(free.expr)(**expr), dynamics=dynamics), declared
 
 
 def runtime_functions(controller, parametric: bool = False):
@@ -259,12 +276,13 @@ def runtime_functions(controller, parametric: bool = False):
     ny, nq, nz = outputs.ny, robot.nq, robot.nz
     gain_names = tuple(f"{k}_{label}" for k in ("Kp", "Kd") for label in outputs.labels)
     if parametric:
-        model, names, units, defaults, lower, strict = _parametric_robot(robot)
+        model, declared = _parametric_robot(robot)
         law_controller = dataclasses.replace(controller, robot=model, outputs=outputs.rebuild(model))
     else:
-        model, names, units, defaults, lower, strict = robot, (), (), [], [], []
-        law_controller = controller
-    n_model = len(names)
+        model, declared, law_controller = robot, (), controller
+    names, units = tuple(p.name for p in declared), tuple(p.unit for p in declared)
+    defaults, lower = [p.value for p in declared], [p.lower for p in declared]
+    strict, n_model = [p.strict for p in declared], len(declared)
     parameters = RuntimeParameters(
         names=names + gain_names + tuple(f"threshold_{c.name}" for c in conditions),
         units=units + ("1/s^2",) * ny + ("1/s",) * ny + tuple(c.unit for c in conditions),

@@ -5,17 +5,19 @@ import casadi as ca
 import numpy as np
 
 from ..bodies import rotation_matrix
+from ..parameters import Parametrised
 
 __all__ = ["Arm"]
 
 
-class Arm:
+class Arm(Parametrised):
     """Interface of an onboard arm; a new arm is a sibling subclass.
 
     A subclass sets ``joint_names``, ``joint_types`` (``"revolute"`` or ``"prismatic"`` per
     joint) and ``input_names``, and implements :meth:`frames` and :meth:`bodies` as SX
     expressions of the joint coordinates ``q_r``. Everything else (end-effector, limits,
-    regularity wording) has a default here.
+    regularity wording) has a default here. It declares its link masses in ``parameter_names``
+    (:class:`~mm_casadi.parameters.Parametrised`): those become runtime parameters of generated code.
     """
 
     joint_names: tuple = ()

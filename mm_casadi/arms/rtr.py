@@ -43,6 +43,7 @@ class RTRArm(Arm):
     joint_names = ("theta1", "theta2", "theta3")
     joint_types = ("revolute", "prismatic", "revolute")
     input_names = ("tau_1", "f_2", "tau_3")
+    parameter_names = ("m1", "m2", "m3")
 
     def frames(self, q_r):
         theta1, theta2, theta3 = q_r[0], q_r[1], q_r[2]

@@ -1,6 +1,7 @@
 """Any serial arm of revolute and prismatic joints, from standard DH rows or from a URDF."""
 from __future__ import annotations
 
+import dataclasses
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,6 +11,7 @@ import numpy as np
 
 from ..bodies import RigidBody, _element, rotation_matrix
 from ..errors import ModelError
+from ..parameters import Parameter, is_symbolic
 from .base import Arm
 
 __all__ = ["SerialArm", "Joint", "Inertial", "rpy_matrix"]
@@ -146,6 +148,9 @@ class SerialArm(Arm):
         Pose of the arm's base frame in the platform frame [m], rotation matrix.
     fixed : tuple of (str, Inertial)
         Bodies rigidly attached to the arm base (in the base frame), e.g. a URDF base link.
+    masses : tuple of (str, float or casadi.SX)
+        Link masses [kg] that replace their inertials' (link name, value), mass centres and
+        inertias kept: what :meth:`with_parameters` sets.
     """
 
     joints: tuple
@@ -154,6 +159,7 @@ class SerialArm(Arm):
     mount_xyz: np.ndarray = field(default_factory=lambda: np.zeros(3))
     mount_R: np.ndarray = field(default_factory=lambda: np.eye(3))
     fixed: tuple = ()
+    masses: tuple = ()
 
     def __post_init__(self):
         if not self.joints:
@@ -212,17 +218,37 @@ class SerialArm(Arm):
         tool_chain, tool_R = fixed(chain, R, self.tool_R)
         yield "tool", tool_origin, tool_R, tool_chain, None
 
+    def parameters(self) -> tuple:
+        """The mass of each link that has one, ``mass_<link>`` [kg] (> 0)."""
+        own = dict(self.masses)
+        return tuple(Parameter(f"mass_{j.link}", own.get(j.link, j.inertial.mass)) for j in self.joints
+                     if j.link in own or j.inertial.mass > 0)
+
+    def with_parameters(self, **values) -> "SerialArm":
+        """The same arm with the named link masses (``mass_<link>``: numbers > 0 or symbols)."""
+        declared = {p.name for p in self.parameters()}
+        unknown = set(values) - declared
+        if unknown:
+            raise ValueError(f"SerialArm: no parameter(s) {', '.join(sorted(unknown))}; declared: "
+                             f"{', '.join(sorted(declared))}")
+        for name, value in values.items():
+            if not is_symbolic(value) and not (np.isfinite(value) and value > 0):
+                raise ModelError(f"SerialArm: {name} must be finite and > 0 [kg], got {value!r}")
+        masses = dict(self.masses, **{name[len("mass_"):]: value for name, value in values.items()})
+        return dataclasses.replace(self, masses=tuple(masses.items()))
+
     def frames(self, q_r):
         return {name: (origin, chain) for name, origin, _, chain, _ in self._walk(q_r)}
 
     def bodies(self, q_r, origin, chain):
         R_p = rotation_matrix(chain)
-        bodies = []
+        bodies, masses = [], dict(self.masses)
         for name, p, R, local_chain, inertial in self._walk(q_r):
-            if inertial is None or (inertial.mass == 0 and not np.any(inertial.inertia)):
+            if inertial is None or (name not in masses and inertial.mass == 0 and not np.any(inertial.inertia)):
                 continue  # massless links (tool frames, markers) carry no energy
             position = origin + ca.mtimes(R_p, p + ca.mtimes(R, ca.DM(inertial.com)))
-            bodies.append(RigidBody(name, inertial.mass, inertial.inertia, position, chain + local_chain))
+            bodies.append(RigidBody(name, masses.get(name, inertial.mass), inertial.inertia, position,
+                                    chain + local_chain))
         return bodies
 
     def describe_singularity(self) -> str:

@@ -4,14 +4,18 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..parameters import Parametrised
+
 __all__ = ["Platform"]
 
 
-class Platform:
+class Platform(Parametrised):
     """Interface of a nonholonomic platform; a new platform class is a sibling subclass.
 
     A subclass sets ``coordinate_names`` (q_m, length n), ``auxiliary_names`` (η, length m),
     ``input_names`` (length m) and implements the methods below as SX expressions of q_m.
+    It declares its masses in ``parameter_names`` (:class:`~mm_casadi.parameters.Parametrised`):
+    those become runtime parameters of generated code.
     """
 
     coordinate_names: tuple = ()

@@ -85,6 +85,7 @@ class CarLikePlatform(Platform):
     coordinate_names = ("x", "y", "theta", "beta", "phi_RR", "phi_RL", "phi_FR", "phi_FL")
     auxiliary_names = ("v", "dbeta")
     input_names = ("tau_drive", "tau_steer")
+    parameter_names = ("m_c", "m_w", "m_f", "m_k")
     invariant_coordinates = (0, 1, 2, 4, 5, 6, 7)  # level ground, round wheels; β is not
 
     def __post_init__(self):

@@ -46,6 +46,7 @@ class OmniPlatform(Platform):
     coordinate_names = ("x", "y", "theta", "phi_1", "phi_2", "phi_3")
     auxiliary_names = ("v_x", "v_y", "omega")
     input_names = ("tau_1", "tau_2", "tau_3")
+    parameter_names = ("m_p", "m_w")
     invariant_coordinates = (0, 1, 2, 3, 4, 5)  # level ground, vertical gravity, round wheels
 
     def __post_init__(self):

@@ -47,6 +47,7 @@ class UnicyclePlatform(Platform):
     coordinate_names = ("x", "y", "theta", "phi_R", "phi_L")
     auxiliary_names = ("eta1", "eta2")
     input_names = ("tau_R", "tau_L")
+    parameter_names = ("m_p", "m_w")
     invariant_coordinates = (0, 1, 2, 3, 4)  # level ground, vertical gravity, round wheels
 
     def __post_init__(self):
