@@ -46,6 +46,7 @@ extern "C" {
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
+#define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -101,8 +102,9 @@ static const casadi_int casadi_s0[3] = {8, 1, 1};
 static const casadi_int casadi_s1[3] = {5, 1, 1};
 static const casadi_int casadi_s2[3] = {12, 1, 1};
 static const casadi_int casadi_s3[3] = {2, 1, 1};
-static const casadi_int casadi_s4[3] = {1, 1, 1};
-static const casadi_int casadi_s5[3] = {5, 5, 1};
+static const casadi_int casadi_s4[3] = {0, 1, 1};
+static const casadi_int casadi_s5[3] = {1, 1, 1};
+static const casadi_int casadi_s6[3] = {5, 5, 1};
 
 /* rtr_unicycle_law:(q[8],z[5],yd[5],yd_dot[5],yd_ddot[5],p[12])->(u[5],margins[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -1525,7 +1527,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_forward_work_bytes(casadi_int *sz_arg, cas
   return 0;
 }
 
-/* rtr_unicycle_closed_loop:(q[8],z[5],yd[5],yd_dot[5],yd_ddot[5],p[12])->(qdot[8],zdot[5]) */
+/* rtr_unicycle_closed_loop:(q[8],z[5],xi[0],yd[5],yd_dot[5],yd_ddot[5],p[12])->(qdot[8],zdot[5],xi_dot[0]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -1620,8 +1622,8 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a35=(a35-a37);
   a37=(a06*a35);
   a37=(a00+a37);
-  a38=arg[4]? arg[4][0] : 0;
-  a39=arg[5]? arg[5][5] : 0;
+  a38=arg[5]? arg[5][0] : 0;
+  a39=arg[6]? arg[6][5] : 0;
   a40=(a34*a00);
   a41=(a36*a01);
   a40=(a40+a41);
@@ -1645,17 +1647,17 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a47=(a47-a49);
   a49=(a47*a09);
   a42=(a42+a49);
-  a49=arg[3]? arg[3][0] : 0;
+  a49=arg[4]? arg[4][0] : 0;
   a42=(a42-a49);
   a39=(a39*a42);
   a38=(a38-a39);
-  a39=arg[5]? arg[5][0] : 0;
+  a39=arg[6]? arg[6][0] : 0;
   a42=arg[0]? arg[0][0] : 0;
   a49=(a01*a34);
   a50=(a00*a36);
   a49=(a49-a50);
   a42=(a42+a49);
-  a49=arg[2]? arg[2][0] : 0;
+  a49=arg[3]? arg[3][0] : 0;
   a42=(a42-a49);
   a39=(a39*a42);
   a38=(a38-a39);
@@ -1704,17 +1706,17 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a58=(a58+a57);
   a42=(a42-a58);
   a38=(a38-a42);
-  a42=arg[4]? arg[4][2] : 0;
-  a58=arg[5]? arg[5][7] : 0;
+  a42=arg[5]? arg[5][2] : 0;
+  a58=arg[6]? arg[6][7] : 0;
   a57=(a36*a07);
   a52=(a48*a09);
   a57=(a57+a52);
-  a52=arg[3]? arg[3][2] : 0;
+  a52=arg[4]? arg[4][2] : 0;
   a57=(a57+a52);
   a58=(a58*a57);
   a42=(a42+a58);
-  a58=arg[5]? arg[5][2] : 0;
-  a57=arg[2]? arg[2][2] : 0;
+  a58=arg[6]? arg[6][2] : 0;
+  a57=arg[3]? arg[3][2] : 0;
   a57=(a34-a57);
   a58=(a58*a57);
   a42=(a42-a58);
@@ -1723,17 +1725,17 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a58=(a58+a57);
   a42=(a42+a58);
   a58=(a46*a42);
-  a57=arg[4]? arg[4][3] : 0;
-  a52=arg[5]? arg[5][8] : 0;
+  a57=arg[5]? arg[5][3] : 0;
+  a52=arg[6]? arg[6][8] : 0;
   a56=(a33*a07);
   a59=(a46*a09);
   a56=(a56-a59);
-  a59=arg[3]? arg[3][3] : 0;
+  a59=arg[4]? arg[4][3] : 0;
   a56=(a56-a59);
   a52=(a52*a56);
   a57=(a57-a52);
-  a52=arg[5]? arg[5][3] : 0;
-  a56=arg[2]? arg[2][3] : 0;
+  a52=arg[6]? arg[6][3] : 0;
+  a56=arg[3]? arg[3][3] : 0;
   a56=(a36-a56);
   a52=(a52*a56);
   a57=(a57-a52);
@@ -1756,8 +1758,8 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=(a44-a47);
   a38=(a38-a44);
   a44=(a37*a38);
-  a47=arg[4]? arg[4][1] : 0;
-  a59=arg[5]? arg[5][6] : 0;
+  a47=arg[5]? arg[5][1] : 0;
+  a59=arg[6]? arg[6][6] : 0;
   a35=(a03*a35);
   a35=(a00+a35);
   a60=(a35*a02);
@@ -1772,16 +1774,16 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a50=(a50+a62);
   a62=(a50*a09);
   a60=(a60-a62);
-  a62=arg[3]? arg[3][1] : 0;
+  a62=arg[4]? arg[4][1] : 0;
   a60=(a60-a62);
   a59=(a59*a60);
   a47=(a47-a59);
-  a59=arg[5]? arg[5][1] : 0;
+  a59=arg[6]? arg[6][1] : 0;
   a60=arg[0]? arg[0][1] : 0;
   a62=(a00*a34);
   a62=(a62+a43);
   a60=(a60+a62);
-  a62=arg[2]? arg[2][1] : 0;
+  a62=arg[3]? arg[3][1] : 0;
   a60=(a60-a62);
   a59=(a59*a60);
   a47=(a47-a59);
@@ -2334,18 +2336,18 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a48=(a48*a33);
   a46=(a46*a36);
   a48=(a48+a46);
-  a46=arg[4]? arg[4][4] : 0;
-  a36=arg[5]? arg[5][9] : 0;
+  a46=arg[5]? arg[5][4] : 0;
+  a36=arg[6]? arg[6][9] : 0;
   a22=(a22*a09);
   a22=(a08+a22);
-  a33=arg[3]? arg[3][4] : 0;
+  a33=arg[4]? arg[4][4] : 0;
   a22=(a22-a33);
   a36=(a36*a22);
   a46=(a46-a36);
-  a36=arg[5]? arg[5][4] : 0;
+  a36=arg[6]? arg[6][4] : 0;
   a22=arg[0]? arg[0][6] : 0;
   a22=(a22+a45);
-  a45=arg[2]? arg[2][4] : 0;
+  a45=arg[3]? arg[3][4] : 0;
   a22=(a22-a45);
   a36=(a36*a22);
   a46=(a46-a36);
@@ -2499,9 +2501,9 @@ CASADI_SYMBOL_EXPORT void rtr_unicycle_closed_loop_incref(void) {
 CASADI_SYMBOL_EXPORT void rtr_unicycle_closed_loop_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_closed_loop_n_in(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_closed_loop_n_in(void) { return 7;}
 
-CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_closed_loop_n_out(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int rtr_unicycle_closed_loop_n_out(void) { return 3;}
 
 CASADI_SYMBOL_EXPORT casadi_real rtr_unicycle_closed_loop_default_in(casadi_int i) {
   switch (i) {
@@ -2513,10 +2515,11 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_closed_loop_name_in(casadi_int i) 
   switch (i) {
     case 0: return "q";
     case 1: return "z";
-    case 2: return "yd";
-    case 3: return "yd_dot";
-    case 4: return "yd_ddot";
-    case 5: return "p";
+    case 2: return "xi";
+    case 3: return "yd";
+    case 4: return "yd_dot";
+    case 5: return "yd_ddot";
+    case 6: return "p";
     default: return 0;
   }
 }
@@ -2525,6 +2528,7 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_closed_loop_name_out(casadi_int i)
   switch (i) {
     case 0: return "qdot";
     case 1: return "zdot";
+    case 2: return "xi_dot";
     default: return 0;
   }
 }
@@ -2533,10 +2537,11 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_closed_loop_sparsity_in(casa
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
-    case 2: return casadi_s1;
+    case 2: return casadi_s4;
     case 3: return casadi_s1;
     case 4: return casadi_s1;
-    case 5: return casadi_s2;
+    case 5: return casadi_s1;
+    case 6: return casadi_s2;
     default: return 0;
   }
 }
@@ -2545,21 +2550,22 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_closed_loop_sparsity_out(cas
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
+    case 2: return casadi_s4;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_closed_loop_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6;
-  if (sz_res) *sz_res = 2;
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rtr_unicycle_closed_loop_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
@@ -2832,9 +2838,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_margins_sparsity_in(casadi_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_margins_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s4;
-    case 2: return casadi_s5;
+    case 0: return casadi_s5;
+    case 1: return casadi_s5;
+    case 2: return casadi_s6;
     default: return 0;
   }
 }
@@ -2946,8 +2952,8 @@ CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_in(casadi_int 
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_dets_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s4;
+    case 0: return casadi_s5;
+    case 1: return casadi_s5;
     default: return 0;
   }
 }
@@ -3079,7 +3085,7 @@ CASADI_SYMBOL_EXPORT int rtr_unicycle_y_work_bytes(casadi_int *sz_arg, casadi_in
   return 0;
 }
 
-/* paper_desired:(t)->(yd[5],yd_dot[5],yd_ddot[5]) */
+/* paper_desired_terms:(t)->(yd[5],yd_dot[5],yd_ddot[5]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3;
   a0=arg[0]? arg[0][0] : 0;
@@ -3123,7 +3129,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   const casadi_real **arg1=arg+1;
   /* #0: @0 = input[0][0] */
   w0 = arg[0] ? arg[0][0] : 0;
-  /* #1: {@1, @2, @3} = paper_desired(@0) */
+  /* #1: {@1, @2, @3} = paper_desired_terms(@0) */
   arg1[0]=(&w0);
   res1[0]=w1;
   res1[1]=w2;
@@ -3183,7 +3189,7 @@ CASADI_SYMBOL_EXPORT const char* rtr_unicycle_desired_name_out(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* rtr_unicycle_desired_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s5;
     default: return 0;
   }
 }

@@ -67,8 +67,8 @@ const casadi_int* rtr_unicycle_closed_loop_sparsity_in(casadi_int i);
 const casadi_int* rtr_unicycle_closed_loop_sparsity_out(casadi_int i);
 int rtr_unicycle_closed_loop_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rtr_unicycle_closed_loop_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rtr_unicycle_closed_loop_SZ_ARG 6
-#define rtr_unicycle_closed_loop_SZ_RES 2
+#define rtr_unicycle_closed_loop_SZ_ARG 7
+#define rtr_unicycle_closed_loop_SZ_RES 3
 #define rtr_unicycle_closed_loop_SZ_IW 0
 #define rtr_unicycle_closed_loop_SZ_W 0
 int rtr_unicycle_conditions(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);

@@ -89,11 +89,13 @@ int rtr_unicycle_check_parameters(const double* p, int* bad) {
 }
 
 int rtr_unicycle_dimensions(long* dims, int n) {
-  const long all[8] = {RTR_UNICYCLE_NQ, RTR_UNICYCLE_NZ, RTR_UNICYCLE_NY, RTR_UNICYCLE_NX, RTR_UNICYCLE_NP, RTR_UNICYCLE_NCOND,
-                       RTR_UNICYCLE_NP_MODEL, RTR_UNICYCLE_MAX_DELAY};
-  for (int i = 0; dims && i < n && i < 8; ++i) dims[i] = all[i];
-  return 8;
+  const long all[10] = {RTR_UNICYCLE_NQ, RTR_UNICYCLE_NZ, RTR_UNICYCLE_NY, RTR_UNICYCLE_NX, RTR_UNICYCLE_NP, RTR_UNICYCLE_NCOND,
+                        RTR_UNICYCLE_NP_MODEL, RTR_UNICYCLE_MAX_DELAY, RTR_UNICYCLE_NXI, RTR_UNICYCLE_NT};
+  for (int i = 0; dims && i < n && i < 10; ++i) dims[i] = all[i];
+  return 10;
 }
+
+/* The static law's part of rtr_unicycle_api.c (a law without a state of its own, terms yd, yd_dot, yd_ddot). */
 
 /* The generated law without any check: u (NZ) and margins (NCOND). */
 static int law(const double* q, const double* z, const double* yd, const double* yd_dot,
@@ -969,6 +971,19 @@ long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const doub
   return failed;
 }
 
+/* The law in the form every law has: x = (q, z) (no ξ), terms = (yd, yd_dot, yd_ddot). */
+static int law_x(const double* x, const double* terms, const double* p, double* u, double* xi_dot, double* m) {
+  (void)xi_dot;
+  return law(x, x + RTR_UNICYCLE_NQ, terms, terms + RTR_UNICYCLE_NY, terms + 2 * RTR_UNICYCLE_NY, p, u, m);
+}
+
+int rtr_unicycle_control_state(const double* q, const double* z, const double* xi, const double* terms,
+                         const double* p, double* u, double* xi_dot, double* margins) {
+  (void)xi; (void)xi_dot;
+  if (!terms) return RTR_UNICYCLE_BAD_ARGUMENT;
+  return rtr_unicycle_control(q, z, terms, terms + RTR_UNICYCLE_NY, terms + 2 * RTR_UNICYCLE_NY, p, u, margins);
+}
+
 static int conditions(const double* x, double* m) {
   const casadi_real* arg[rtr_unicycle_conditions_SZ_ARG];
   casadi_real* res[rtr_unicycle_conditions_SZ_RES];
@@ -1149,7 +1164,7 @@ static int rk4(rhs_fn f, const void* context, double t, double h, double* x) {
 
 struct held { const double* u; const double* p; };
 
-/* The model with the input held. */
+/* The model with the input held (and the law's state, if any, constant). */
 static int held_rhs(const void* context, double t, const double* x, double* xdot) {
   const struct held* c = (const struct held*)context;
   const casadi_real* arg[rtr_unicycle_forward_SZ_ARG];
@@ -1159,6 +1174,7 @@ static int held_rhs(const void* context, double t, const double* x, double* xdot
   (void)t;
   arg[0] = x; arg[1] = x + RTR_UNICYCLE_NQ; arg[2] = c->u; arg[3] = c->p;
   res[0] = xdot; res[1] = xdot + RTR_UNICYCLE_NQ;
+  for (int i = RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ; i < RTR_UNICYCLE_NX; ++i) xdot[i] = 0.0; /* the law's state ξ is held */
   return rtr_unicycle_forward(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
 }
 
@@ -1184,14 +1200,21 @@ int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, d
 /* The part of rtr_unicycle_api.c that follows the compiled trajectory "paper_desired" (mm_casadi.codegen
  * appends it when the code is generated with a trajectory). */
 
-static int desired(double t, double* yd, double* yd_dot, double* yd_ddot) {
+/* The law's trajectory terms at t (NT × NY: yd, yd_dot, ...); a NULL term is skipped. */
+static int desired_terms(double t, double* const* terms) {
   const casadi_real* arg[rtr_unicycle_desired_SZ_ARG];
   casadi_real* res[rtr_unicycle_desired_SZ_RES];
   casadi_int iw[rtr_unicycle_desired_SZ_IW + 1];
   casadi_real w[rtr_unicycle_desired_SZ_W + 1];
   arg[0] = &t;
-  res[0] = yd; res[1] = yd_dot; res[2] = yd_ddot;
+  for (int k = 0; k < RTR_UNICYCLE_NT; ++k) res[k] = terms[k];
   return rtr_unicycle_desired(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
+}
+
+static int desired(double t, double* terms) {
+  double* each[RTR_UNICYCLE_NT];
+  for (int k = 0; k < RTR_UNICYCLE_NT; ++k) each[k] = terms + k * RTR_UNICYCLE_NY;
+  return desired_terms(t, each);
 }
 
 int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT) {
@@ -1199,7 +1222,8 @@ int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_D
   for (long i = 0; i < n; ++i) {
     const long y = i * RTR_UNICYCLE_NY;
     if (!isfinite(t[i])) return RTR_UNICYCLE_NONFINITE_INPUT;
-    if (desired(t[i], YD + y, YD_DOT + y, YD_DDOT + y)) return RTR_UNICYCLE_EVAL_FAILED;
+    double* first[RTR_UNICYCLE_NT] = {YD + y, YD_DOT + y, YD_DDOT + y}; /* higher terms skipped */
+    if (desired_terms(t[i], first)) return RTR_UNICYCLE_EVAL_FAILED;
   }
   return RTR_UNICYCLE_OK;
 }
@@ -1210,12 +1234,13 @@ static int closed_loop_rhs(const void* context, double t, const double* x, doubl
   casadi_real* res[rtr_unicycle_closed_loop_SZ_RES];
   casadi_int iw[rtr_unicycle_closed_loop_SZ_IW + 1];
   casadi_real w[rtr_unicycle_closed_loop_SZ_W + 1];
-  double yd[3][RTR_UNICYCLE_NY];
+  double terms[RTR_UNICYCLE_NT * RTR_UNICYCLE_NY];
   int status;
-  if ((status = desired(t, yd[0], yd[1], yd[2]))) return status;
-  arg[0] = x; arg[1] = x + RTR_UNICYCLE_NQ; arg[2] = yd[0]; arg[3] = yd[1]; arg[4] = yd[2];
-  arg[5] = (const double*)context;
-  res[0] = xdot; res[1] = xdot + RTR_UNICYCLE_NQ;
+  if ((status = desired(t, terms))) return status;
+  arg[0] = x; arg[1] = x + RTR_UNICYCLE_NQ; arg[2] = x + RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ;
+  for (int k = 0; k < RTR_UNICYCLE_NT; ++k) arg[3 + k] = terms + k * RTR_UNICYCLE_NY;
+  arg[3 + RTR_UNICYCLE_NT] = (const double*)context;
+  res[0] = xdot; res[1] = xdot + RTR_UNICYCLE_NQ; res[2] = xdot + RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ;
   return rtr_unicycle_closed_loop(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
 }
 
@@ -1238,8 +1263,8 @@ static int crossed(const double* m_previous, double* m) {
  * fraction alpha into the hold interval the new input acts on (B holds the inputs already
  * computed: those of the next delay periods, or the previous one). */
 static int sample(const double* x, double t, const double* B, int delay, double alpha,
-                  long substeps, double dt, const double* p, double* u, double* m) {
-  double x_eval[RTR_UNICYCLE_NX], yd[3][RTR_UNICYCLE_NY], t_eval = t;
+                  long substeps, double dt, const double* p, double* u, double* xi_dot, double* m) {
+  double x_eval[RTR_UNICYCLE_NX], terms[RTR_UNICYCLE_NT * RTR_UNICYCLE_NY], t_eval = t;
   int status;
   memcpy(x_eval, x, sizeof x_eval);
   if (alpha > 0) {
@@ -1253,8 +1278,8 @@ static int sample(const double* x, double t, const double* B, int delay, double 
       if ((status = held_step(x_eval, B + last * RTR_UNICYCLE_NZ, p, alpha * period / n))) return status;
     t_eval = t + (delay + alpha) * period;
   }
-  if ((status = desired(t_eval, yd[0], yd[1], yd[2]))) return status;
-  status = rtr_unicycle_control(x_eval, x_eval + RTR_UNICYCLE_NQ, yd[0], yd[1], yd[2], p, u, m);
+  if ((status = desired(t_eval, terms))) return status;
+  status = rtr_unicycle_control_state(x_eval, x_eval + RTR_UNICYCLE_NQ, x_eval + RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ, terms, p, u, xi_dot, m);
   return status == RTR_UNICYCLE_NONFINITE_INPUT ? RTR_UNICYCLE_NONFINITE_OUTPUT : status;
 }
 
@@ -1262,7 +1287,7 @@ int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, 
                     double predictor, long decimation, const double* p, long capacity, double* XT,
                     double* U, double* margins, long* n_rows, double* t_stop, double* stop_margins) {
   double x[RTR_UNICYCLE_NX], u[RTR_UNICYCLE_NZ], m[RTR_UNICYCLE_NCOND], m_previous[RTR_UNICYCLE_NCOND];
-  double B[(RTR_UNICYCLE_MAX_DELAY + 1) * RTR_UNICYCLE_NZ];
+  double B[(RTR_UNICYCLE_MAX_DELAY + 1) * RTR_UNICYCLE_NZ], xi_dot[RTR_UNICYCLE_NXI + 1] = {0};
   int status = RTR_UNICYCLE_OK;
   long rows = 0, k;
   if (!x0 || !p || !XT || !n_rows || !t_stop || !(dt > 0) || !isfinite(dt) || n_steps < 0
@@ -1280,12 +1305,14 @@ int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, 
     if (!all_finite(x, RTR_UNICYCLE_NX)) { status = RTR_UNICYCLE_NONFINITE_OUTPUT; break; }
     if (substeps > 0 && k % substeps == 0) {
       double u_new[RTR_UNICYCLE_NZ];
+      if (k > 0) /* the law's state, held over the period, takes its step: xi += period xi_dot */
+        for (int i = 0; i < RTR_UNICYCLE_NXI; ++i) x[RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ + i] += substeps * dt * xi_dot[i];
       if (k == 0) { /* until the first computed input acts: the law at x0 */
-        status = sample(x, t, B, 0, 0.0, substeps, dt, p, u_new, m);
+        status = sample(x, t, B, 0, 0.0, substeps, dt, p, u_new, xi_dot, m);
         if (status != RTR_UNICYCLE_OK) break;
         for (int j = 0; j <= RTR_UNICYCLE_MAX_DELAY; ++j) memcpy(B + j * RTR_UNICYCLE_NZ, u_new, sizeof u_new);
       }
-      status = sample(x, t, B, delay, predictor, substeps, dt, p, u_new, m);
+      status = sample(x, t, B, delay, predictor, substeps, dt, p, u_new, xi_dot, m);
       if (status != RTR_UNICYCLE_OK) break;
       if (delay > 0) {
         memcpy(u, B, sizeof u);
@@ -1303,9 +1330,9 @@ int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, 
     memcpy(m_previous, m, sizeof m);
     if (k % decimation == 0) {
       if (substeps == 0) { /* continuous: the law at this state */
-        double yd[3][RTR_UNICYCLE_NY], m_law[RTR_UNICYCLE_NCOND];
-        if ((status = desired(t, yd[0], yd[1], yd[2]))) break;
-        if ((status = law(x, x + RTR_UNICYCLE_NQ, yd[0], yd[1], yd[2], p, u, m_law))) break;
+        double terms[RTR_UNICYCLE_NT * RTR_UNICYCLE_NY], m_law[RTR_UNICYCLE_NCOND];
+        if ((status = desired(t, terms))) break;
+        if ((status = law_x(x, terms, p, u, xi_dot, m_law))) break;
       }
       memcpy(XT + rows * (RTR_UNICYCLE_NX + 1), x, sizeof x);
       XT[rows * (RTR_UNICYCLE_NX + 1) + RTR_UNICYCLE_NX] = t;
@@ -1448,9 +1475,9 @@ static int write_row(long row, double t, const double* x, const double* p, const
                      double* U, double* margins) {
   int status;
   if (U) {
-    double yd[3][RTR_UNICYCLE_NY], m_law[RTR_UNICYCLE_NCOND];
-    if ((status = desired(t, yd[0], yd[1], yd[2]))) return status;
-    if ((status = law(x, x + RTR_UNICYCLE_NQ, yd[0], yd[1], yd[2], p, U + row * RTR_UNICYCLE_NZ, m_law))) return status;
+    double terms[RTR_UNICYCLE_NT * RTR_UNICYCLE_NY], m_law[RTR_UNICYCLE_NCOND], xi_dot[RTR_UNICYCLE_NXI + 1];
+    if ((status = desired(t, terms))) return status;
+    if ((status = law_x(x, terms, p, U + row * RTR_UNICYCLE_NZ, xi_dot, m_law))) return status;
   }
   memcpy(XT + row * (RTR_UNICYCLE_NX + 1), x, RTR_UNICYCLE_NX * sizeof(double));
   XT[row * (RTR_UNICYCLE_NX + 1) + RTR_UNICYCLE_NX] = t;

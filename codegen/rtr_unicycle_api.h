@@ -11,6 +11,7 @@
  *   u (NZ = 5): tau_R [N m], tau_L [N m], tau_1 [N m], f_2 [N], tau_3 [N m]
  *   y (NY = 5): X [m], Y [m], x_p [m], y_p [m], z_p [m]
  *   x (NX = 13): (q, z)
+ *   trajectory terms (NT = 3, NY each): yd, yd_dot, yd_ddot
  *
  * Runtime parameters p (NP entries; rtr_unicycle_default_parameters writes the defaults below). The
  * law refuses p with BAD_PARAMETER unless every entry is finite and within its bound:
@@ -44,12 +45,14 @@ extern "C" {
 #define RTR_UNICYCLE_NQ 8           /* generalised coordinates q */
 #define RTR_UNICYCLE_NZ 5           /* auxiliary velocities z; as many inputs u */
 #define RTR_UNICYCLE_NY 5           /* outputs y */
-#define RTR_UNICYCLE_NX 13          /* state x = (q, z) */
+#define RTR_UNICYCLE_NXI 0          /* the law's own state xi (0: a static law) */
+#define RTR_UNICYCLE_NT 3           /* trajectory terms the law takes, NY each (yd, yd_dot, ...) */
+#define RTR_UNICYCLE_NX 13          /* state x = (q, z, xi) */
 #define RTR_UNICYCLE_NP 12          /* runtime parameters p */
 #define RTR_UNICYCLE_NCOND 2         /* regularity margins */
 #define RTR_UNICYCLE_NP_MODEL 0      /* p[0 .. NP_MODEL): model parameters */
-#define RTR_UNICYCLE_P_KP 0          /* p[P_KP ..]: K_p, NY entries [1/s^2] */
-#define RTR_UNICYCLE_P_KD 5          /* p[P_KD ..]: K_d, NY entries [1/s] */
+#define RTR_UNICYCLE_P_KP 0  /* p[P_KP ..]: Kp, NY entries [1/s^2] */
+#define RTR_UNICYCLE_P_KD 5  /* p[P_KD ..]: Kd, NY entries [1/s] */
 #define RTR_UNICYCLE_P_THRESHOLDS 10  /* p[P_THRESHOLDS ..]: NCOND thresholds */
 #define RTR_UNICYCLE_MAX_DELAY 32     /* largest delay [samples] of rtr_unicycle_simulate */
 
@@ -85,8 +88,17 @@ const char* rtr_unicycle_parameter_name(int i);
 /* OK, or BAD_PARAMETER with *bad (when not NULL) the index of the first entry out of bounds. */
 int rtr_unicycle_check_parameters(const double* p, int* bad);
 
-/* Writes min(n, 8) of (NQ, NZ, NY, NX, NP, NCOND, NP_MODEL, MAX_DELAY) to dims; returns 8. */
+/* Writes min(n, 10) of (NQ, NZ, NY, NX, NP, NCOND, NP_MODEL, MAX_DELAY, NXI, NT) to dims; returns 10. */
 int rtr_unicycle_dimensions(long* dims, int n);
+
+/* The law at x = (q, z, xi) for the trajectory terms (NT × NY: the desired outputs and their
+ * derivatives, yd first) and p: u (NZ) and xi_dot (NXI, the rate of the law's own state; not
+ * written when NXI = 0, and xi may be anything then) only when the status is OK; margins (NCOND)
+ * when not NULL and p is valid. Every law has it. */
+int rtr_unicycle_control_state(const double* q, const double* z, const double* xi, const double* terms,
+                         const double* p, double* u, double* xi_dot, double* margins);
+
+/* ---- the static law (NXI = 0, terms yd, yd_dot, yd_ddot) */
 
 /* u = law (14)+(18)+(19) at (q, z) for the desired yd, yd_dot, yd_ddot (NY each) and p.
  * Writes u (NZ) only when the status is OK; margins (NCOND) when not NULL and p is valid. */
@@ -124,7 +136,8 @@ int rtr_unicycle_outputs(const double* q, double* y);
 int rtr_unicycle_outputs_batch(long n, const double* Q, double* Y);
 
 /* One classical RK4 step of length h [s] of the model (the plant) with the input u held:
- * x_next = x(t + h) from x = (q, z). NONFINITE_OUTPUT if the result is not finite. */
+ * x_next = x(t + h) from x = (q, z, xi) (xi, the law's state, unchanged). NONFINITE_OUTPUT if the
+ * result is not finite. */
 int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, double h, double* x_next);
 
 /* ---- along the compiled trajectory "paper_desired" (declared when the code is generated with one) */

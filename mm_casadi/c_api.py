@@ -79,6 +79,7 @@ _SIGNATURES = {
     "check_parameters": (ctypes.c_int, [_dp, _ip]),
     "dimensions": (ctypes.c_int, [_lp, ctypes.c_int]),
     "control": (ctypes.c_int, [_dp] * 8),
+    "control_state": (ctypes.c_int, [_dp] * 8),
     # addresses as plain integers: the fast path of CompiledController.torque
     "control_packed": (ctypes.c_int, [ctypes.c_void_p] * 3),
     "law_batch": (ctypes.c_long, [ctypes.c_long] + [_dp] * 6 + [ctypes.c_long, _dp, _dp, _ip]),
@@ -104,28 +105,34 @@ _SIGNATURES = {
 
 #: Entry points that follow the compiled trajectory (absent from code generated without one).
 TRAJECTORY_FUNCTIONS = ("desired_batch", "rhs", "simulate", "simulate_adaptive")
+#: Entry points of a static law only (a law with a state of its own has ``control_state``).
+STATIC_FUNCTIONS = ("control", "control_packed", "law_batch")
 
 
 class Functions(dict):
     """The bound entry points by key; asking for one the library lacks says why."""
 
-    def __init__(self, name: str, trajectory: bool):
+    def __init__(self, name: str, trajectory: bool, static: bool = True):
         super().__init__()
-        self.name, self.trajectory = name, trajectory
+        self.name, self.trajectory, self.static = name, trajectory, static
 
     def __missing__(self, key):
         if key in TRAJECTORY_FUNCTIONS and not self.trajectory:
             raise LibraryError(f"{self.name}: {self.name}_{key} follows a compiled trajectory, and this library "
                                "was generated without one: compile_controller(controller, trajectory)")
+        if key in STATIC_FUNCTIONS and not self.static:
+            raise LibraryError(f"{self.name}: {self.name}_{key} is the static law's; this law has a state of "
+                               f"its own: {self.name}_control_state")
         raise LibraryError(f"{self.name}: the library has no entry point {self.name}_{key}")
 
 
-def bind(library: ctypes.CDLL, name: str, trajectory: bool = True) -> Functions:
+def bind(library: ctypes.CDLL, name: str, trajectory: bool = True, static: bool = True) -> Functions:
     """Declare ``argtypes``/``restype`` of every ``<name>_*`` entry point once; return them by key
-    (without ``trajectory``, the library lacks :data:`TRAJECTORY_FUNCTIONS`)."""
-    functions = Functions(name, trajectory)
+    (without ``trajectory``, the library lacks :data:`TRAJECTORY_FUNCTIONS`; without ``static``,
+    :data:`STATIC_FUNCTIONS`)."""
+    functions = Functions(name, trajectory, static)
     for key, (restype, argtypes) in _SIGNATURES.items():
-        if key in TRAJECTORY_FUNCTIONS and not trajectory:
+        if (key in TRAJECTORY_FUNCTIONS and not trajectory) or (key in STATIC_FUNCTIONS and not static):
             continue
         function = getattr(library, f"{name}_{key}")
         function.restype, function.argtypes = restype, argtypes

@@ -93,17 +93,21 @@ def _functions(controller, trajectory, parametric: bool):
     robot, out = controller.robot, controller.outputs
     name = robot.name
     parameters, law, forward = runtime_functions(controller, parametric)
-    q, z = ca.SX.sym("q", robot.nq), ca.SX.sym("z", robot.nz)
-    yd = [ca.SX.sym(n, out.ny) for n in ("yd", "yd_dot", "yd_ddot")]
+    q, z, xi = ca.SX.sym("q", robot.nq), ca.SX.sym("z", robot.nz), ca.SX.sym("xi", controller.n_state)
+    terms = [ca.SX.sym(term.name, term.size) for term in controller.trajectory_terms]
     p = ca.SX.sym("p", parameters.size)
     closed_loop = desired = None
     if trajectory is not None:
-        u, _ = law(q, z, *yd, p)
+        if controller.n_state:
+            u, xi_dot, _ = law(q, z, xi, *terms, p)
+        else:
+            (u, _), xi_dot = law(q, z, *terms, p), ca.SX(0, 1)
         # law and plant in one graph (cse shares their sin/cos): the right-hand side of a
-        # continuous closed loop, evaluated at every RK4 stage
-        closed_loop = ca.Function(f"{name}_closed_loop", [q, z, *yd, p], list(forward(q, z, u, p)),
-                                  ["q", "z", "yd", "yd_dot", "yd_ddot", "p"], ["qdot", "zdot"], {"cse": True})
-        desired = trajectory.function
+        # continuous closed loop x = (q, z, ξ), evaluated at every RK4 stage
+        closed_loop = ca.Function(f"{name}_closed_loop", [q, z, xi, *terms, p], [*forward(q, z, u, p), xi_dot],
+                                  ["q", "z", "xi", *(t.name for t in controller.trajectory_terms), "p"],
+                                  ["qdot", "zdot", "xi_dot"], {"cse": True})
+        desired = controller.reference(trajectory)
     functions = {"law": law, "forward": forward, "closed_loop": closed_loop, "conditions": out.functions["conditions"],
                  "margins": out.functions["margins"], "dets": out.functions["dets"], "y": out.functions["y"],
                  "desired": desired}
@@ -166,15 +170,17 @@ def _signals(controller) -> dict:
 
 def _probe(controller, law, parameters: RuntimeParameters, thresholds) -> dict:
     """A regular, generic state and the law there with the default p: a fingerprint of the model."""
-    robot, ny = controller.robot, controller.outputs.ny
+    robot, n_state = controller.robot, controller.n_state
     rng = np.random.default_rng(20261212)
     for _ in range(100):
         q, z = rng.uniform(-1.5, 1.5, robot.nq), rng.normal(size=robot.nz)
-        desired = rng.normal(size=(3, ny))
-        u, margins = (np.asarray(v, dtype=float).ravel() for v in law(q, z, *desired, parameters.defaults))
+        xi = rng.normal(size=n_state)
+        terms = {term.name: rng.normal(size=term.size) for term in controller.trajectory_terms}
+        outs = law(q, z, *([xi] if n_state else []), *terms.values(), parameters.defaults)
+        u, margins = (np.asarray(v, dtype=float).ravel() for v in (outs[0], outs[-1]))
         if np.all(np.abs(margins) >= 10 * thresholds) and np.all(np.isfinite(u)):
-            return {"q": q.tolist(), "z": z.tolist(), "yd": desired[0].tolist(), "yd_dot": desired[1].tolist(),
-                    "yd_ddot": desired[2].tolist(), "u": u.tolist(), "margins": margins.tolist()}
+            return {"q": q.tolist(), "z": z.tolist(), "xi": xi.tolist(), **{k: v.tolist() for k, v in terms.items()},
+                    "u": u.tolist(), "margins": margins.tolist()}
     raise LibraryError(f"{robot.name}: found no regular state to probe the law with")
 
 
@@ -186,12 +192,14 @@ def _shapes(f: ca.Function) -> dict:
 def _interface(controller, trajectory, parametric, parameters, functions) -> dict:
     robot, outputs = controller.robot, controller.outputs
     conditions, thresholds = outputs.condition_names, controller.thresholds
-    dims = {"nq": robot.nq, "nz": robot.nz, "ny": outputs.ny, "nx": robot.nq + robot.nz,
+    dims = {"nq": robot.nq, "nz": robot.nz, "ny": outputs.ny, "nx": robot.nq + robot.nz + controller.n_state,
             "np": parameters.size, "n_conditions": len(conditions), "n_model_parameters": parameters.n_model,
-            "max_delay": MAX_DELAY}
+            "max_delay": MAX_DELAY, "n_state": controller.n_state, "n_terms": len(controller.trajectory_terms)}
     return {"model": robot.name, "api_version": c_api.API_VERSION, "variant": "parametric" if parametric else "fixed",
             "mm_casadi_version": _version(), "casadi_version": ca.__version__, "dimensions": dims,
             "signals": _signals(controller), "parameters": parameters.as_dict(),
+            "law": {"type": type(controller).__name__, "state": list(controller.state_names),
+                    "terms": [t.name for t in controller.trajectory_terms]},
             "regularity_policy": {"conditions": list(conditions), "thresholds": thresholds.tolist(),
                                   "threshold_parameters": list(parameters.names[parameters.thresholds]),
                                   "torque_limits": controller.policy.torque_limits and list(controller.policy.torque_limits),
@@ -229,7 +237,10 @@ def _template_values(interface: dict) -> dict:
              ("    q_dot = G(q) z" + (", where" if conventions else ""), conventions),
              (f"u (NZ = {dims['nz']}):", listing("u")),
              (f"y (NY = {dims['ny']}):", listing("y")),
-             f"x (NX = {dims['nx']}): (q, z)"]
+             f"x (NX = {dims['nx']}): (q, z" + (", xi)" if dims["n_state"] else ")"),
+             *([(f"xi (NXI = {dims['n_state']}), the law's own state:", interface["law"]["state"])]
+               if dims["n_state"] else []),
+             (f"trajectory terms (NT = {dims['n_terms']}, NY each):", interface["law"]["terms"])]
     bound = lambda i: ("> " if P.strict[i] else ">= ") + f"{P.lower[i]:g}" if np.isfinite(P.lower[i]) else "any"  # noqa: E731
     parameters = [f"p[{i}] {n} = {P.defaults[i]:.17g} [{P.units[i]}], {bound(i)}" for i, n in enumerate(P.names)]
     margins = signals["margins"]
@@ -240,7 +251,9 @@ def _template_values(interface: dict) -> dict:
             "casadi_version": interface["casadi_version"], "variant": interface["variant"],
             "trajectory": interface["trajectory"], "nq": dims["nq"], "nz": dims["nz"], "ny": dims["ny"],
             "nx": dims["nx"], "np": dims["np"], "ncond": dims["n_conditions"], "np_model": P.n_model,
-            "p_kp": P.kp.start, "p_kd": P.kd.start, "p_thresholds": P.thresholds.start,
+            "nxi": dims["n_state"], "nt": dims["n_terms"], "p_thresholds": P.thresholds.start,
+            "gain_defines": "\n".join(f"#define {name.upper()}_P_{g.upper()} {P.gain(g).start}  /* p[P_{g.upper()} ..]: "
+                                      f"{g}, NY entries [{P.units[P.gain(g).start]}] */" for g in P.gains),
             "max_delay": dims["max_delay"], "status": c_api.status_defines(name),
             "status_strings": c_api.status_strings(), "api_version": c_api.API_VERSION,
             "condition_names": c_list(f'"{n}"' for n in margins["names"]),
@@ -269,9 +282,9 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
         parameters (more operations per call); by default only the gains and thresholds are.
     """
     name = controller.robot.name
-    if controller.n_state:
-        raise ValueError(f"{name}: the C API of a controller with a state of its own "
-                         f"({type(controller).__name__}) is not generated yet")
+    if not controller.is_sx or controller.hybrid:
+        raise ValueError(f"{name}: the C API of a law that is not one SX graph, or switches modes "
+                         f"({type(controller).__name__}), is not generated")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     parameters, functions = _functions(controller, trajectory, parametric)
@@ -283,13 +296,16 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
     values = _template_values(interface)
     # four states per call in the batches: the law bitwise as one call computes it; the margins of
     # sweeps (conditions, determinants) with glibc's vector sin/cos (within a few ulp)
+    vectorised = {"law": (f"{name}_law", False)} if not controller.n_state else {}
     values["simd"] = simd.simd_section((out / f"{name}.c").read_text(),
-                                       {"law": (f"{name}_law", False), "conditions": (f"{name}_conditions", True),
+                                       {**vectorised, "conditions": (f"{name}_conditions", True),
                                         "dets": (f"{name}_dets", True)})
+    kind = "state" if controller.n_state else "static"  # the law's own part of the API
     absent = "/* Generated without a trajectory: no desired_batch, rhs, simulate or simulate_adaptive. */\n"
     for ext in ("h", "c"):  # the trajectory's part of the API, or a line saying it is absent
         values["trajectory_api"] = absent if trajectory is None else \
             c_api.render(c_api.template(f"api_trajectory.{ext}.in"), values)
+        values["law_api"] = c_api.render(c_api.template(f"api_{kind}.{ext}.in"), values)
         (out / f"{name}_api.{ext}").write_text(c_api.render(c_api.template(f"api.{ext}.in"), values))
     (out / "CMakeLists.txt").write_text(c_api.render(c_api.template("CMakeLists.txt.in"), values))
     (out / f"{name}_interface.json").write_text(json.dumps(interface, indent=1) + "\n")
@@ -491,7 +507,7 @@ class Library:
 def _check_exports(cdll, interface: dict, name: str) -> None:
     """The library's own sizes against its description: dimensions and every function's shapes."""
     dims = interface["dimensions"]
-    keys = ("nq", "nz", "ny", "nx", "np", "n_conditions", "n_model_parameters", "max_delay")
+    keys = ("nq", "nz", "ny", "nx", "np", "n_conditions", "n_model_parameters", "max_delay", "n_state", "n_terms")
     exported = (ctypes.c_long * len(keys))()
     function = cdll[f"{name}_dimensions"]
     function.restype, function.argtypes = ctypes.c_int, [ctypes.POINTER(ctypes.c_long), ctypes.c_int]
@@ -523,7 +539,8 @@ def load(build_path, expected_key: str | None = None, expected_name: str | None 
     library = directory / manifest["library"]
     try:
         cdll = ctypes.CDLL(str(library))
-        functions = c_api.bind(cdll, name, trajectory=interface["trajectory"] is not None)
+        functions = c_api.bind(cdll, name, trajectory=interface["trajectory"] is not None,
+                               static=not interface["dimensions"]["n_state"])
     except (OSError, AttributeError) as exc:
         raise LibraryError(f"{name}: cannot load {library}: {exc}") from None
     loaded = Library(name, directory, manifest, cdll, functions)
@@ -551,12 +568,15 @@ def load(build_path, expected_key: str | None = None, expected_name: str | None 
 def probe_law(library: Library, probe: dict, p) -> tuple:
     """``(u, margins)`` of the library's law at the probe state of a manifest, with parameters ``p``."""
     dp = ctypes.POINTER(ctypes.c_double)
-    args = [np.ascontiguousarray(probe[k], dtype=float) for k in ("q", "z", "yd", "yd_dot", "yd_ddot")]
+    terms = np.concatenate([probe[k] for k in library.interface["law"]["terms"]])
+    args = [np.ascontiguousarray(a, dtype=float) for a in (probe["q"], probe["z"], np.r_[probe["xi"], 0.0], terms)]
     p = np.ascontiguousarray(p, dtype=float)
     dims = library.interface["dimensions"]
     u, margins = np.full(dims["nz"], np.nan), np.full(dims["n_conditions"], np.nan)
-    status = library.functions["control"](*(a.ctypes.data_as(dp) for a in args), p.ctypes.data_as(dp),
-                                          u.ctypes.data_as(dp), margins.ctypes.data_as(dp))
+    xi_dot = np.full(dims["n_state"] + 1, np.nan)
+    status = library.functions["control_state"](*(a.ctypes.data_as(dp) for a in args), p.ctypes.data_as(dp),
+                                                u.ctypes.data_as(dp), xi_dot.ctypes.data_as(dp),
+                                                margins.ctypes.data_as(dp))
     if status != c_api.STATUS["OK"]:
         raise LibraryError(f"{library.name}: the law refused the manifest's probe state (status {status})")
     return u, margins

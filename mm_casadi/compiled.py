@@ -88,6 +88,7 @@ class CompiledController:
         self.parameters = RuntimeParameters.from_dict(interface["parameters"])
         dims = interface["dimensions"]
         self.nq, self.nz, self.ny, self.ncond = dims["nq"], dims["nz"], dims["ny"], dims["n_conditions"]
+        self.n_state, self.terms = dims["n_state"], tuple(interface["law"]["terms"])
         signals, policy = interface["signals"], interface["regularity_policy"]
         self.conditions = tuple(policy["conditions"])
         limits = policy["torque_limits"]
@@ -102,10 +103,12 @@ class CompiledController:
         self._local = threading.local()  # per-thread buffers of the ctypes path
         # the law through the METH_FASTCALL extension (not with torque limits, which Python applies)
         self._law = fastcall.fast_law(library, self._p, self._torque_ctypes) \
-            if extension and self._limits is None else None
+            if extension and self._limits is None and not self.n_state else None
         self._fast_torque = None if self._law is None else self._law.torque
         if self._fast_torque is not None:
             self.torque = self._fast_torque  # no Python frame in between: the call costs what the law costs
+        if self.n_state:
+            self.torque = self._torque_state
 
     # ------------------------------------------------------------------ construction
 
@@ -135,7 +138,10 @@ class CompiledController:
             raise LibraryError(f"{self.library.name}: controller and library have other torque limits: "
                                f"{limits} ({controller.policy.on_torque_limit}) vs {self._limits} ({self._on_limit})")
         P = self.parameters
-        changes = {"Kp": controller.Kp, "Kd": controller.Kd, "thresholds": controller.thresholds}
+        if tuple(controller.parameter_names) != P.gains:
+            raise LibraryError(f"{self.library.name}: controller and library have other gains: "
+                               f"{controller.parameter_names} vs {P.gains}")
+        changes = {**controller.parameters, "thresholds": controller.thresholds}
         if P.n_model:
             declared = {p.name: p.value for p in model_parameters(robot)}
             if set(declared) != set(P.names[:P.n_model]):
@@ -145,8 +151,8 @@ class CompiledController:
         p = P.vector(**changes)
         probe = interface["probe"]
         u, _ = codegen.probe_law(self.library, probe, p)
-        u_python = np.asarray(controller.law(*(np.asarray(probe[k]) for k in ("q", "z", "yd", "yd_dot", "yd_ddot"))),
-                              dtype=float).ravel()
+        args = [np.asarray(probe[k], dtype=float) for k in ("q", "z", "xi", *self.terms)]
+        u_python = np.asarray(controller.symbolic_law(*args, *controller.parameter_values())[0], dtype=float).ravel()
         if not np.allclose(u, u_python, rtol=1e-9, atol=1e-12 * np.abs(u_python).max()):
             raise LibraryError(f"{self.library.name}: the library's law differs from the controller's at the "
                                f"probe state ({u.tolist()} vs {u_python.tolist()}): built for another model or "
@@ -306,6 +312,21 @@ class CompiledController:
             self._raise(status, margins)
         return self._apply_limits(u)
 
+    def _torque_state(self, q, z, xi, *terms) -> tuple:
+        """``(u, ξ̇)`` of a law with a state of its own (as ``ExtendedController.torque``: the
+        state ``xi`` and the trajectory terms it takes, e.g. ``yd … yd_dddot``), with :attr:`p`."""
+        if len(terms) != len(self.terms):
+            raise ValueError(f"{self.name}: the law takes {len(self.terms)} trajectory terms "
+                             f"({', '.join(self.terms)}), got {len(terms)}")
+        args = [as_vector("q", q, self.nq), as_vector("z", z, self.nz), np.r_[as_vector("xi", xi, self.n_state), 0.0],
+                np.concatenate([as_vector(k, v, self.ny) for k, v in zip(self.terms, terms)])]
+        u, xi_dot, margins = np.empty(self.nz), np.empty(self.n_state + 1), np.empty(self.ncond)
+        status = self._f["control_state"](*(_ptr(a) for a in args), _ptr(self._p), _ptr(u), _ptr(xi_dot),
+                                          _ptr(margins))
+        if status != STATUS["OK"]:
+            self._raise(status, margins)
+        return self._apply_limits(u), xi_dot[:self.n_state]
+
     def torque_batch(self, Q, Z, YD, YD_DOT, YD_DDOT, P=None) -> np.ndarray:
         """``U`` (N, nz) for N states in one C call; inputs are arrays with N rows.
 
@@ -349,8 +370,8 @@ class CompiledController:
     # ------------------------------------------------------------------ margins, outputs
 
     def conditions_batch(self, X) -> np.ndarray:
-        """The regularity margins (N, n_conditions) of N states ``X`` (N, nq + nz), as the law checks them."""
-        X = as_batch("X", X, self.nq + self.nz)
+        """The regularity margins (N, n_conditions) of N states ``X`` (N, nq + nz + n_state), as the law checks them."""
+        X = as_batch("X", X, self.nq + self.nz + self.n_state)
         out = np.empty((X.shape[0], self.ncond))
         status = self._f["conditions_batch"](X.shape[0], _ptr(X), _ptr(out))
         if status != STATUS["OK"]:
@@ -413,7 +434,7 @@ class CompiledController:
     def simulate(self, q0, z0, t_final: float = 10.0, dt: float = 1e-3, t0: float = 0.0,
                  control_period=None, delay: int = 0, predictor=None, output_dt=None,
                  max_output_bytes=None, method: str = "rk4", rtol: float = 1e-8, atol: float = 1e-8,
-                 max_steps: int = 1_000_000, stats: dict | None = None) -> SimulationResult:
+                 max_steps: int = 1_000_000, stats: dict | None = None, state0=None) -> SimulationResult:
         """The closed loop along the compiled trajectory, integrated in C (a loop, no Python).
 
         Parameters
@@ -439,6 +460,9 @@ class CompiledController:
             ``min(dt, control_period)``); by default the law is evaluated at every RK4 stage.
         output_dt : float, optional
             Output sample time [s], a multiple of ``dt`` (default ``dt``).
+        state0 : array_like, optional
+            Initial state of a law with a state of its own (``controller.initial_state``;
+            zeros without a controller).
         max_output_bytes : int, optional
             Refuse a request whose output (and its post-processing) needs more memory than
             this; default: half the memory available now.
@@ -457,8 +481,10 @@ class CompiledController:
             Bad arguments, or an output that would not fit in ``max_output_bytes``.
         """
         self._f["simulate"]  # LibraryError when compiled without a trajectory
-        nx = self.nq + self.nz
-        x0 = np.concatenate([as_vector("q0", q0, self.nq), as_vector("z0", z0, self.nz)])
+        nx = self.nq + self.nz + self.n_state
+        xi0 = self.controller.initial_state(state0) if self.controller is not None else \
+            (np.zeros(self.n_state) if state0 is None else as_vector("state0", state0, self.n_state))
+        x0 = np.concatenate([as_vector("q0", q0, self.nq), as_vector("z0", z0, self.nz), xi0])
         t0 = float(as_vector("t0", [t0], 1)[0])
         if method not in ("rk4", "dop853"):
             raise ValueError(f"method must be 'rk4' or 'dop853', got {method!r}")
@@ -495,7 +521,7 @@ class CompiledController:
         if self._limits is not None:
             raise ValueError(f"{self.name}: the compiled closed loop does not apply torque limits; "
                              "simulate this controller with mm_casadi.simulate")
-        start = self.conditions_batch(x0[None, :])[0]
+        start = self.conditions_batch(x0[None, :])[0]  # the law's first check, at (q0, z0)
         thresholds = self._p[self.parameters.thresholds]
         hit = first_singular(start, thresholds)
         if hit is not None:
@@ -533,7 +559,8 @@ class CompiledController:
 
     def _result(self, t, X, U, method, event):
         """The :class:`SimulationResult` of sampled states, every quantity evaluated in C."""
-        n, Q, Z = t.size, np.ascontiguousarray(X[:, :self.nq]), np.ascontiguousarray(X[:, self.nq:])
+        n, Q = t.size, np.ascontiguousarray(X[:, :self.nq])
+        Z = np.ascontiguousarray(X[:, self.nq:self.nq + self.nz])
         Y, desired = np.empty((n, self.ny)), [np.empty((n, self.ny)) for _ in range(3)]
         for status in (self._f["outputs_batch"](n, _ptr(Q), _ptr(Y)),
                        self._f["desired_batch"](n, _ptr(np.ascontiguousarray(t)), *(_ptr(d) for d in desired))):
@@ -542,10 +569,12 @@ class CompiledController:
         margins = self.margins_batch(Q, sigma_min=False, with_Phi=True)
         y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)
         P = self.parameters
-        return SimulationResult.assemble(self._names, t, X, Y, y_dot, desired[0], desired[1], U,
+        state = X[:, self.nq + self.nz:] if self.n_state else None
+        gains = (self._p[P.kp], self._p[P.kd]) if P.gains == ("Kp", "Kd") else None
+        return SimulationResult.assemble(self._names, t, X[:, :self.nq + self.nz], Y, y_dot, desired[0], desired[1], U,
                                          margins["det_Phi_m"], margins["det_Phi_r"], method, event,
-                                         y_labels=self.interface["signals"]["y"]["names"],
-                                         gains=(self._p[P.kp], self._p[P.kd]))
+                                         controller_state=state, y_labels=self.interface["signals"]["y"]["names"],
+                                         gains=gains)
 
 
 _COMPILED = weakref.WeakKeyDictionary()  # controller -> {trajectory: CompiledController}

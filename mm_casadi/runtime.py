@@ -137,7 +137,9 @@ def model_parameters(robot) -> tuple:
 class RuntimeParameters:
     """Layout of the parameter vector ``p`` every generated function takes.
 
-    ``p = (model parameters, K_p, K_d, thresholds)``: the model part is empty in the fixed
+    ``p = (model parameters, gains, thresholds)``: the gains are the law's runtime parameters
+    (``K_p``, ``K_d`` of the static law, ``K0``, ``K1``, ``K2`` of the extended one), one block
+    of ``ny`` each, in the law's :attr:`~mm_casadi.laws.ControlLaw.parameter_names` order; the model part is empty in the fixed
     build; in the parametric one it is the payload mass and position in the tool frame and
     the masses the arm and the platform declare (:func:`model_parameters`; inertias about the
     mass centres unchanged).
@@ -152,7 +154,9 @@ class RuntimeParameters:
         Bounds: each entry must be ``>= lower`` (``> lower`` where ``strict``), and finite.
     strict : numpy.ndarray of bool
     n_model, ny, n_conditions : int
-        Sizes of the three blocks (gains are two blocks of ``ny``).
+        Sizes of the blocks (each gain is a block of ``ny``).
+    gains : tuple of str
+        Names of the gain blocks, in order.
     """
 
     names: tuple
@@ -163,22 +167,30 @@ class RuntimeParameters:
     n_model: int
     ny: int
     n_conditions: int
+    gains: tuple = ("Kp", "Kd")
 
     @property
     def size(self) -> int:
         return len(self.names)
 
+    def gain(self, name: str) -> slice:
+        """Where the gain block ``name`` sits in ``p`` (``KeyError`` naming the gains there are)."""
+        if name not in self.gains:
+            raise KeyError(f"no gain {name!r} in p (gains: {', '.join(self.gains)})")
+        start = self.n_model + self.gains.index(name) * self.ny
+        return slice(start, start + self.ny)
+
     @property
     def kp(self) -> slice:
-        return slice(self.n_model, self.n_model + self.ny)
+        return self.gain("Kp")
 
     @property
     def kd(self) -> slice:
-        return slice(self.n_model + self.ny, self.n_model + 2 * self.ny)
+        return self.gain("Kd")
 
     @property
     def thresholds(self) -> slice:
-        return slice(self.n_model + 2 * self.ny, self.size)
+        return slice(self.n_model + len(self.gains) * self.ny, self.size)
 
     def check(self, p, name: str = "p") -> np.ndarray:
         """``p`` as a float vector within bounds; ``ValueError`` naming the first bad entry."""
@@ -195,11 +207,11 @@ class RuntimeParameters:
     def vector(self, base=None, **changes) -> np.ndarray:
         """A checked ``p``: ``base`` (default: :attr:`defaults`) with entries changed by name.
 
-        Besides single names, ``Kp``/``Kd`` take a scalar or one value per output,
+        Besides single names, each gain (``Kp``, ``Kd``, ...) takes a scalar or one value per output,
         ``thresholds`` one per condition and ``payload_position`` three values.
         """
         p = np.array(self.defaults if base is None else base, dtype=float)
-        groups = {"Kp": self.kp, "Kd": self.kd, "thresholds": self.thresholds}
+        groups = {**{g: self.gain(g) for g in self.gains}, "thresholds": self.thresholds}
         if "payload_x" in self.names:
             i = self.names.index("payload_x")
             groups["payload_position"] = slice(i, i + 3)
@@ -222,13 +234,14 @@ class RuntimeParameters:
                 "defaults": [float(v) for v in self.defaults],
                 "lower": [None if not np.isfinite(v) else float(v) for v in self.lower],
                 "strict": [bool(s) for s in self.strict], "n_model": self.n_model, "ny": self.ny,
-                "n_conditions": self.n_conditions}
+                "n_conditions": self.n_conditions, "gains": list(self.gains)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "RuntimeParameters":
         lower = np.array([-np.inf if v is None else v for v in d["lower"]], dtype=float)
         return cls(tuple(d["names"]), tuple(d["units"]), np.array(d["defaults"], dtype=float), lower,
-                   np.array(d["strict"], dtype=bool), int(d["n_model"]), int(d["ny"]), int(d["n_conditions"]))
+                   np.array(d["strict"], dtype=bool), int(d["n_model"]), int(d["ny"]), int(d["n_conditions"]),
+                   tuple(d.get("gains", ("Kp", "Kd"))))
 
 
 def _parametric_robot(robot):
@@ -263,18 +276,28 @@ def _parametric_robot(robot):
 def runtime_functions(controller, parametric: bool = False):
     """The parameter layout and the two Functions of generated code that depend on ``p``.
 
+    Parameters
+    ----------
+    controller : ControlLaw
+        Its :attr:`~mm_casadi.laws.ControlLaw.symbolic_law` is compiled, its gains and
+        thresholds become entries of ``p``.
+
     Returns
     -------
     parameters : RuntimeParameters
     law : casadi.Function
-        ``(q, z, yd, yd_dot, yd_ddot, p) -> (u, margins)``; ``margins`` one per condition.
+        ``(q, z, yd, yd_dot, yd_ddot, p) -> (u, margins)`` for a law without a state of its own;
+        ``(q, z, xi, *terms, p) -> (u, xi_dot, margins)`` for one with (the trajectory terms it
+        declares, e.g. ``yd … yd_dddot``); ``margins`` one per condition.
     forward : casadi.Function
         ``(q, z, u, p) -> (qdot, zdot)``: the model's forward dynamics.
     """
     robot, outputs = controller.robot, controller.outputs
-    conditions, thresholds = outputs.conditions, controller.thresholds
-    ny, nq, nz = outputs.ny, robot.nq, robot.nz
-    gain_names = tuple(f"{k}_{label}" for k in ("Kp", "Kd") for label in outputs.labels)
+    conditions, thresholds = controller.conditions, controller.thresholds
+    ny, nq, nz, n_state = outputs.ny, robot.nq, robot.nz, controller.n_state
+    gains, order = tuple(controller.parameter_names), controller.error_order
+    gain_names = tuple(f"{k}_{label}" for k in gains for label in outputs.labels)
+    gain_units = tuple("1/s" if order - i == 1 else f"1/s^{order - i}" for i in range(len(gains)) for _ in range(ny))
     if parametric:
         model, declared = _parametric_robot(robot)
         law_controller = dataclasses.replace(controller, robot=model, outputs=outputs.rebuild(model))
@@ -283,21 +306,27 @@ def runtime_functions(controller, parametric: bool = False):
     names, units = tuple(p.name for p in declared), tuple(p.unit for p in declared)
     defaults, lower = [p.value for p in declared], [p.lower for p in declared]
     strict, n_model = [p.strict for p in declared], len(declared)
+    n_gains = len(gains) * ny
     parameters = RuntimeParameters(
         names=names + gain_names + tuple(f"threshold_{c.name}" for c in conditions),
-        units=units + ("1/s^2",) * ny + ("1/s",) * ny + tuple(c.unit for c in conditions),
-        defaults=np.r_[defaults, controller.Kp, controller.Kd, thresholds],
-        lower=np.r_[lower, np.zeros(2 * ny + len(conditions))],
-        strict=np.r_[np.array(strict, dtype=bool), np.ones(2 * ny + len(conditions), dtype=bool)],
-        n_model=n_model, ny=ny, n_conditions=len(conditions))
-    q, z, u = ca.SX.sym("q", nq), ca.SX.sym("z", nz), ca.SX.sym("u", nz)
-    yd, yd_dot, yd_ddot = (ca.SX.sym(n, ny) for n in ("yd", "yd_dot", "yd_ddot"))
+        units=units + gain_units + tuple(c.unit for c in conditions),
+        defaults=np.r_[defaults, np.concatenate([np.asarray(getattr(controller, g), float) for g in gains]), thresholds],
+        lower=np.r_[lower, np.zeros(n_gains + len(conditions))],
+        strict=np.r_[np.array(strict, dtype=bool), np.ones(n_gains + len(conditions), dtype=bool)],
+        n_model=n_model, ny=ny, n_conditions=len(conditions), gains=gains)
+    q, z, u, xi = ca.SX.sym("q", nq), ca.SX.sym("z", nz), ca.SX.sym("u", nz), ca.SX.sym("xi", n_state)
+    terms = [ca.SX.sym(term.name, term.size) for term in controller.trajectory_terms]
     p = ca.SX.sym("p", parameters.size)
     n0 = robot.n_platform
     q_model = ca.vertcat(q[:n0], p[:n_model], q[n0:]) if parametric else q
-    out = law_controller.law_with_gains(q_model, z, yd, yd_dot, yd_ddot, p[parameters.kp], p[parameters.kd])
-    law = ca.Function(f"{robot.name}_law", [q, z, yd, yd_dot, yd_ddot, p], list(out),
-                      ["q", "z", "yd", "yd_dot", "yd_ddot", "p"], ["u", "margins"], {"cse": True})
+    u_law, xi_dot, margins = law_controller.symbolic_law(q_model, z, xi, *terms, *(p[parameters.gain(g)] for g in gains))
+    term_names = [term.name for term in controller.trajectory_terms]
+    if n_state:
+        ins, in_names, outs, out_names = [q, z, xi], ["q", "z", "xi"], [u_law, xi_dot, margins], ["u", "xi_dot", "margins"]
+    else:
+        ins, in_names, outs, out_names = [q, z], ["q", "z"], [u_law, margins], ["u", "margins"]
+    law = ca.Function(f"{robot.name}_law", ins + terms + [p], outs, in_names + term_names + ["p"], out_names,
+                      {"cse": True})
     qdot, zdot = model.dynamics.forward(q_model, z, u)
     if parametric:
         qdot = ca.vertcat(qdot[:n0], qdot[n0 + n_model:])

@@ -408,7 +408,8 @@ def test_the_manifest_describes_signals_units_parameters_and_policy(compiled, sc
     manifest = compiled.library.manifest
     interface = manifest["interface"]
     assert interface["dimensions"] == {"nq": 8, "nz": 5, "ny": 5, "nx": 13, "np": 12, "n_conditions": 2,
-                                       "n_model_parameters": 0, "max_delay": codegen.MAX_DELAY}
+                                       "n_model_parameters": 0, "max_delay": codegen.MAX_DELAY,
+                                       "n_state": 0, "n_terms": 3}
     signals = interface["signals"]
     units = dict(zip(signals["q"]["names"] + signals["z"]["names"] + signals["u"]["names"],
                      signals["q"]["units"] + signals["z"]["units"] + signals["u"]["units"]))
