@@ -330,7 +330,7 @@ def batch_harness(name: str, src_dir: str, robot, cfg, work: Path) -> dict:
     for variant, extra in (("four per call", []), ("scalar (-DMM_NO_SIMD)", ["-DMM_NO_SIMD"])):
         exe = d / ("bench_simd" if not extra else "bench_scalar")
         res = run_cmd(["cc", *flags, *extra, f"-I{src}", "-o", exe, d / "law_batch_bench.c", src / f"{name}.c",
-                       src / f"{name}_api.c", "-lm"])
+                       src / f"{name}_api.c", src / "mm_runtime.c", "-lm"])
         if res.returncode != 0:
             raise RuntimeError(f"building {exe.name} failed:\n{res.stderr[-3000:]}")
         for mode in ("law", "dets"):
@@ -902,7 +902,8 @@ def dets_harness(name: str, src_dir: str, robot, cfg, work: Path) -> dict:
     exes = {}
     for variant, model_c in builds.items():
         exe = d / f"dets_bench_{variant}"
-        res = run_cmd(["cc", *flags, f"-I{src}", "-o", exe, d / "dets_bench.c", model_c, src / f"{name}_api.c", "-lm"])
+        res = run_cmd(["cc", *flags, f"-I{src}", "-o", exe, d / "dets_bench.c", model_c, src / f"{name}_api.c",
+                       src / "mm_runtime.c", "-lm"])
         if res.returncode != 0:
             raise RuntimeError(f"building {exe.name} failed:\n{res.stderr[-3000:]}")
         exes[variant] = exe

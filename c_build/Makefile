@@ -13,8 +13,8 @@ STD     ?= -std=c99
 WERROR  ?=
 CFLAGS  ?= -O3 -Wall $(WERROR) -fno-math-errno -flto -fno-semantic-interposition
 SANFLAGS = -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -Wall $(WERROR)
-SOURCES  = $(SRC)/$(MODEL).c $(SRC)/$(MODEL)_api.c
-HEADERS  = $(SRC)/$(MODEL).h $(SRC)/$(MODEL)_api.h
+SOURCES  = $(SRC)/$(MODEL).c $(SRC)/$(MODEL)_api.c $(SRC)/mm_runtime.c
+HEADERS  = $(SRC)/$(MODEL).h $(SRC)/$(MODEL)_api.h $(SRC)/mm_runtime.h
 
 .PHONY: all run sanitize clean
 

@@ -16,7 +16,9 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 option(BUILD_SHARED_LIBS "Build rtr_unicycle as a shared library" ON)
 
-add_library(rtr_unicycle rtr_unicycle.c rtr_unicycle_api.c)
+# mm_runtime.c: the model-independent integrators, SVD and checks, compiled into this library
+# (its symbols hidden); rtr_unicycle_api.c is the model's glue around them
+add_library(rtr_unicycle rtr_unicycle.c rtr_unicycle_api.c mm_runtime.c)
 add_library(rtr_unicycle::rtr_unicycle ALIAS rtr_unicycle)
 target_include_directories(rtr_unicycle PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -6,6 +6,7 @@
 
 #include "rtr_unicycle.h"
 #include "rtr_unicycle_api.h"
+#include "mm_runtime.h"
 
 #if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
 #error "the NaN/Inf checks of this API need IEEE arithmetic: do not build it with -ffast-math"
@@ -16,12 +17,6 @@ static const double LOWER[RTR_UNICYCLE_NP] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
 static const int STRICT[RTR_UNICYCLE_NP] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1};
 static const char* const NAMES[RTR_UNICYCLE_NP] = {"Kp_X", "Kp_Y", "Kp_x_p", "Kp_y_p", "Kp_z_p", "Kd_X", "Kd_Y", "Kd_x_p", "Kd_y_p", "Kd_z_p", "threshold_platform", "threshold_arm"};
 static const char* const CONDITIONS[RTR_UNICYCLE_NCOND] = {"platform", "arm"};
-
-static int all_finite(const double* x, long n) {
-  double acc = 0.0;
-  for (long i = 0; i < n; ++i) acc += x[i] * 0.0; /* NaN iff some x[i] is NaN or +-Inf */
-  return acc == 0.0;
-}
 
 /* The status of margins m against the thresholds in p: the first condition below its own. */
 static int regular(const double* m, const double* p) {
@@ -902,13 +897,13 @@ int rtr_unicycle_control(const double* q, const double* z, const double* yd, con
   int status;
   if (!q || !z || !yd || !yd_dot || !yd_ddot || !p || !u) return RTR_UNICYCLE_BAD_ARGUMENT;
   if (!parameters_ok(p)) return RTR_UNICYCLE_BAD_PARAMETER;
-  if (!all_finite(q, RTR_UNICYCLE_NQ) || !all_finite(z, RTR_UNICYCLE_NZ) || !all_finite(yd, RTR_UNICYCLE_NY)
-      || !all_finite(yd_dot, RTR_UNICYCLE_NY) || !all_finite(yd_ddot, RTR_UNICYCLE_NY))
+  if (!mm_rt_all_finite(q, RTR_UNICYCLE_NQ) || !mm_rt_all_finite(z, RTR_UNICYCLE_NZ) || !mm_rt_all_finite(yd, RTR_UNICYCLE_NY)
+      || !mm_rt_all_finite(yd_dot, RTR_UNICYCLE_NY) || !mm_rt_all_finite(yd_ddot, RTR_UNICYCLE_NY))
     return RTR_UNICYCLE_NONFINITE_INPUT;
   if ((status = law(q, z, yd, yd_dot, yd_ddot, p, u_local, m)) != RTR_UNICYCLE_OK) return status;
   if (margins) memcpy(margins, m, sizeof m);
   if ((status = regular(m, p)) != RTR_UNICYCLE_OK) return status;
-  if (!all_finite(u_local, RTR_UNICYCLE_NZ)) return RTR_UNICYCLE_NONFINITE_OUTPUT;
+  if (!mm_rt_all_finite(u_local, RTR_UNICYCLE_NZ)) return RTR_UNICYCLE_NONFINITE_OUTPUT;
   memcpy(u, u_local, sizeof u_local);
   return RTR_UNICYCLE_OK;
 }
@@ -948,15 +943,15 @@ long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const doub
       const long stride[6] = {RTR_UNICYCLE_NQ, RTR_UNICYCLE_NZ, RTR_UNICYCLE_NY, RTR_UNICYCLE_NY, RTR_UNICYCLE_NY, p_stride};
       double* res[2] = {u4, m4};
       const long res_stride[2] = {RTR_UNICYCLE_NZ, RTR_UNICYCLE_NCOND};
-      const int finite = all_finite(arg[0], 4 * RTR_UNICYCLE_NQ) && all_finite(arg[1], 4 * RTR_UNICYCLE_NZ)
-                         && all_finite(arg[2], 4 * RTR_UNICYCLE_NY) && all_finite(arg[3], 4 * RTR_UNICYCLE_NY)
-                         && all_finite(arg[4], 4 * RTR_UNICYCLE_NY);
+      const int finite = mm_rt_all_finite(arg[0], 4 * RTR_UNICYCLE_NQ) && mm_rt_all_finite(arg[1], 4 * RTR_UNICYCLE_NZ)
+                         && mm_rt_all_finite(arg[2], 4 * RTR_UNICYCLE_NY) && mm_rt_all_finite(arg[3], 4 * RTR_UNICYCLE_NY)
+                         && mm_rt_all_finite(arg[4], 4 * RTR_UNICYCLE_NY);
       simd_law(arg, stride, res, res_stride);
       for (int r = 0; r < 4; ++r) {
         const long k = i + r;
         const double* p = P + k * p_stride;
         if (finite && p_ok && (p_stride == 0 || parameters_ok(p)) && regular(m4 + r * RTR_UNICYCLE_NCOND, p) == RTR_UNICYCLE_OK
-            && all_finite(u4 + r * RTR_UNICYCLE_NZ, RTR_UNICYCLE_NZ)) {
+            && mm_rt_all_finite(u4 + r * RTR_UNICYCLE_NZ, RTR_UNICYCLE_NZ)) {
           memcpy(U + k * RTR_UNICYCLE_NZ, u4 + r * RTR_UNICYCLE_NZ, RTR_UNICYCLE_NZ * sizeof(double));
           if (margins) memcpy(margins + k * RTR_UNICYCLE_NCOND, m4 + r * RTR_UNICYCLE_NCOND, RTR_UNICYCLE_NCOND * sizeof(double));
           status[k] = RTR_UNICYCLE_OK;
@@ -998,7 +993,7 @@ int rtr_unicycle_conditions_batch(long n, const double* X, double* margins) {
   if (n < 0 || (n > 0 && (!X || !margins))) return RTR_UNICYCLE_BAD_ARGUMENT;
 #if MM_SIMD && SIMD_CONDITIONS
   if (mm_simd_available())
-    for (; i + 4 <= n && all_finite(X + i * RTR_UNICYCLE_NX, 4 * RTR_UNICYCLE_NX); i += 4) {
+    for (; i + 4 <= n && mm_rt_all_finite(X + i * RTR_UNICYCLE_NX, 4 * RTR_UNICYCLE_NX); i += 4) {
       const double* arg4[2] = {X + i * RTR_UNICYCLE_NX, X + i * RTR_UNICYCLE_NX + RTR_UNICYCLE_NQ};
       const long stride[2] = {RTR_UNICYCLE_NX, RTR_UNICYCLE_NX}, res_stride[1] = {RTR_UNICYCLE_NCOND};
       double* res4[1] = {margins + i * RTR_UNICYCLE_NCOND};
@@ -1006,7 +1001,7 @@ int rtr_unicycle_conditions_batch(long n, const double* X, double* margins) {
     }
 #endif
   for (; i < n; ++i) { /* the rest, and from the first four rows with a NaN or Inf */
-    if (!all_finite(X + i * RTR_UNICYCLE_NX, RTR_UNICYCLE_NX)) return RTR_UNICYCLE_NONFINITE_INPUT;
+    if (!mm_rt_all_finite(X + i * RTR_UNICYCLE_NX, RTR_UNICYCLE_NX)) return RTR_UNICYCLE_NONFINITE_INPUT;
     if (conditions(X + i * RTR_UNICYCLE_NX, margins + i * RTR_UNICYCLE_NCOND)) return RTR_UNICYCLE_EVAL_FAILED;
   }
   return RTR_UNICYCLE_OK;
@@ -1022,7 +1017,7 @@ int rtr_unicycle_conditions_at_rest_batch(long n, const double* Q, double* margi
   if (n < 0 || (n > 0 && (!Q || !margins))) return RTR_UNICYCLE_BAD_ARGUMENT;
 #if MM_SIMD && SIMD_CONDITIONS
   if (mm_simd_available())
-    for (; i + 4 <= n && all_finite(Q + i * RTR_UNICYCLE_NQ, 4 * RTR_UNICYCLE_NQ); i += 4) {
+    for (; i + 4 <= n && mm_rt_all_finite(Q + i * RTR_UNICYCLE_NQ, 4 * RTR_UNICYCLE_NQ); i += 4) {
       const double* arg4[2] = {Q + i * RTR_UNICYCLE_NQ, rest};
       const long stride[2] = {RTR_UNICYCLE_NQ, 0}, res_stride[1] = {RTR_UNICYCLE_NCOND};
       double* res4[1] = {margins + i * RTR_UNICYCLE_NCOND};
@@ -1033,7 +1028,7 @@ int rtr_unicycle_conditions_at_rest_batch(long n, const double* Q, double* margi
   for (; i < n; ++i) { /* the rest, and from the first four rows with a NaN or Inf */
     arg[0] = Q + i * RTR_UNICYCLE_NQ;
     res[0] = margins + i * RTR_UNICYCLE_NCOND;
-    if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
+    if (!mm_rt_all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
     if (rtr_unicycle_conditions(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
   }
   return RTR_UNICYCLE_OK;
@@ -1048,7 +1043,7 @@ int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_
   if (n < 0 || (n > 0 && (!Q || !det_m || !det_r))) return RTR_UNICYCLE_BAD_ARGUMENT;
 #if MM_SIMD && SIMD_DETS
   if (mm_simd_available())
-    for (; i + 4 <= n && all_finite(Q + i * RTR_UNICYCLE_NQ, 4 * RTR_UNICYCLE_NQ); i += 4) {
+    for (; i + 4 <= n && mm_rt_all_finite(Q + i * RTR_UNICYCLE_NQ, 4 * RTR_UNICYCLE_NQ); i += 4) {
       const double* arg4[1] = {Q + i * RTR_UNICYCLE_NQ};
       const long stride[1] = {RTR_UNICYCLE_NQ}, res_stride[2] = {1, 1};
       double* res4[2] = {det_m + i, det_r + i};
@@ -1057,48 +1052,11 @@ int rtr_unicycle_dets_batch(long n, const double* Q, double* det_m, double* det_
 #endif
   for (; i < n; ++i) { /* the rest, and from the first four rows with a NaN or Inf */
     arg[0] = Q + i * RTR_UNICYCLE_NQ;
-    if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
+    if (!mm_rt_all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
     res[0] = det_m + i; res[1] = det_r + i;
     if (rtr_unicycle_dets(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
   }
   return RTR_UNICYCLE_OK;
-}
-
-/* Smallest singular value of the NY × NY column-major A (overwritten): one-sided Jacobi
- * (Hestenes) rotations orthogonalise the columns; their norms are the singular values. */
-static double sigma_min_jacobi(double* A) {
-  const int n = RTR_UNICYCLE_NY;
-  double smallest = INFINITY;
-  for (int sweep = 0; sweep < 60; ++sweep) {
-    int rotated = 0;
-    for (int p = 0; p < n - 1; ++p)
-      for (int q = p + 1; q < n; ++q) {
-        double alpha = 0, beta = 0, gamma = 0, zeta, t, c, s;
-        for (int i = 0; i < n; ++i) {
-          alpha += A[p * n + i] * A[p * n + i];
-          beta += A[q * n + i] * A[q * n + i];
-          gamma += A[p * n + i] * A[q * n + i];
-        }
-        if (!(fabs(gamma) > 1e-15 * sqrt(alpha * beta))) continue;
-        zeta = (beta - alpha) / (2 * gamma);
-        t = (zeta >= 0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1 + zeta * zeta));
-        c = 1 / sqrt(1 + t * t);
-        s = c * t;
-        for (int i = 0; i < n; ++i) {
-          double ap = A[p * n + i], aq = A[q * n + i];
-          A[p * n + i] = c * ap - s * aq;
-          A[q * n + i] = s * ap + c * aq;
-        }
-        rotated = 1;
-      }
-    if (!rotated) break;
-  }
-  for (int p = 0; p < n; ++p) {
-    double norm2 = 0;
-    for (int i = 0; i < n; ++i) norm2 += A[p * n + i] * A[p * n + i];
-    if (norm2 < smallest) smallest = norm2;
-  }
-  return sqrt(smallest);
 }
 
 int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* det_r,
@@ -1112,12 +1070,12 @@ int rtr_unicycle_margins_batch(long n, const double* Q, double* det_m, double* d
   for (long i = 0; i < n; ++i) {
     double* phi = Phi ? Phi + i * RTR_UNICYCLE_NY * RTR_UNICYCLE_NY : local;
     arg[0] = Q + i * RTR_UNICYCLE_NQ;
-    if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
+    if (!mm_rt_all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
     res[0] = det_m + i; res[1] = det_r + i; res[2] = phi;
     if (rtr_unicycle_margins(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
     if (sigma_min) {
       if (phi != local) memcpy(local, phi, sizeof local);
-      sigma_min[i] = sigma_min_jacobi(local);
+      sigma_min[i] = mm_rt_sigma_min(local, RTR_UNICYCLE_NY); /* one-sided Jacobi */
     }
   }
   return RTR_UNICYCLE_OK;
@@ -1136,7 +1094,7 @@ int rtr_unicycle_outputs_batch(long n, const double* Q, double* Y) {
   for (long i = 0; i < n; ++i) {
     arg[0] = Q + i * RTR_UNICYCLE_NQ;
     res[0] = Y + i * RTR_UNICYCLE_NY;
-    if (!all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
+    if (!mm_rt_all_finite(arg[0], RTR_UNICYCLE_NQ)) return RTR_UNICYCLE_NONFINITE_INPUT;
     if (rtr_unicycle_y(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
   }
   return RTR_UNICYCLE_OK;
@@ -1144,22 +1102,10 @@ int rtr_unicycle_outputs_batch(long n, const double* Q, double* Y) {
 
 /* ----------------------------------------------------------------- integration */
 
-/* A right-hand side xdot = f(t, x) with its context. */
-typedef int (*rhs_fn)(const void* context, double t, const double* x, double* xdot);
-
-/* One classical RK4 step of f from (t, x), in place; the same arithmetic as mm_casadi.rk4_step. */
-static int rk4(rhs_fn f, const void* context, double t, double h, double* x) {
-  double k[4][RTR_UNICYCLE_NX], tmp[RTR_UNICYCLE_NX];
-  int status, i;
-  if ((status = f(context, t, x, k[0]))) return status;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) tmp[i] = x[i] + h / 2 * k[0][i];
-  if ((status = f(context, t + h / 2, tmp, k[1]))) return status;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) tmp[i] = x[i] + h / 2 * k[1][i];
-  if ((status = f(context, t + h / 2, tmp, k[2]))) return status;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) tmp[i] = x[i] + h * k[2][i];
-  if ((status = f(context, t + h, tmp, k[3]))) return status;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) x[i] = x[i] + h / 6 * (k[0][i] + 2 * k[1][i] + 2 * k[2][i] + k[3][i]);
-  return RTR_UNICYCLE_OK;
+/* One classical RK4 step of f (mm_runtime.c) over the whole state x (NX). */
+static int rk4(mm_rt_rhs f, const void* context, double t, double h, double* x) {
+  double work[5 * RTR_UNICYCLE_NX];
+  return mm_rt_rk4(f, context, t, h, x, RTR_UNICYCLE_NX, work);
 }
 
 struct held { const double* u; const double* p; };
@@ -1189,10 +1135,10 @@ int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, d
   int status;
   if (!x || !u || !p || !x_next || !(h > 0) || !isfinite(h)) return RTR_UNICYCLE_BAD_ARGUMENT;
   if ((status = rtr_unicycle_check_parameters(p, NULL)) != RTR_UNICYCLE_OK) return status;
-  if (!all_finite(x, RTR_UNICYCLE_NX) || !all_finite(u, RTR_UNICYCLE_NZ)) return RTR_UNICYCLE_NONFINITE_INPUT;
+  if (!mm_rt_all_finite(x, RTR_UNICYCLE_NX) || !mm_rt_all_finite(u, RTR_UNICYCLE_NZ)) return RTR_UNICYCLE_NONFINITE_INPUT;
   memcpy(x_local, x, sizeof x_local);
   if ((status = held_step(x_local, u, p, h)) != RTR_UNICYCLE_OK) return status;
-  if (!all_finite(x_local, RTR_UNICYCLE_NX)) return RTR_UNICYCLE_NONFINITE_OUTPUT;
+  if (!mm_rt_all_finite(x_local, RTR_UNICYCLE_NX)) return RTR_UNICYCLE_NONFINITE_OUTPUT;
   memcpy(x_next, x_local, sizeof x_local);
   return RTR_UNICYCLE_OK;
 }
@@ -1298,11 +1244,11 @@ int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, 
   *n_rows = 0;
   *t_stop = t0;
   if ((status = rtr_unicycle_check_parameters(p, NULL)) != RTR_UNICYCLE_OK) return status;
-  if (!all_finite(x0, RTR_UNICYCLE_NX) || !isfinite(t0)) return RTR_UNICYCLE_NONFINITE_INPUT;
+  if (!mm_rt_all_finite(x0, RTR_UNICYCLE_NX) || !isfinite(t0)) return RTR_UNICYCLE_NONFINITE_INPUT;
   memcpy(x, x0, sizeof x);
   for (k = 0;; ++k) {
     const double t = t0 + k * dt;
-    if (!all_finite(x, RTR_UNICYCLE_NX)) { status = RTR_UNICYCLE_NONFINITE_OUTPUT; break; }
+    if (!mm_rt_all_finite(x, RTR_UNICYCLE_NX)) { status = RTR_UNICYCLE_NONFINITE_OUTPUT; break; }
     if (substeps > 0 && k % substeps == 0) {
       double u_new[RTR_UNICYCLE_NZ];
       if (k > 0) /* the law's state, held over the period, takes its step: xi += period xi_dot */
@@ -1351,125 +1297,6 @@ int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, 
 
 /* ----------------------------------------------------------------- adaptive integration */
 
-/* Dormand–Prince 8(5,3), DOP853 (Hairer, Nørsett & Wanner, Solving ODEs I, II.5 and their
- * dop853.f): 12 stages and the first same as last, the 5th- and 3rd-order error estimators and
- * a 7th-order dense output from 3 more stages; coefficients as in scipy.integrate.DOP853. */
-static const double DOP_C[16] = {0.0, 0.05260015195876773, 0.0789002279381516, 0.1183503419072274, 0.2816496580927726, 0.3333333333333333, 0.25, 0.3076923076923077, 0.6512820512820513, 0.6, 0.8571428571428571, 1.0, 1.0, 0.1, 0.2, 0.7777777777777778};
-static const double DOP_A[16][16] = {
-  {0.0},
-  {0.05260015195876773},
-  {0.0197250569845379, 0.0591751709536137},
-  {0.02958758547680685, 0.0, 0.08876275643042054},
-  {0.2413651341592667, 0.0, -0.8845494793282861, 0.924834003261792},
-  {0.037037037037037035, 0.0, 0.0, 0.17082860872947386, 0.12546768756682242},
-  {0.037109375, 0.0, 0.0, 0.17025221101954405, 0.06021653898045596, -0.017578125},
-  {0.03709200011850479, 0.0, 0.0, 0.17038392571223998, 0.10726203044637328, -0.015319437748624402, 0.008273789163814023},
-  {0.6241109587160757, 0.0, 0.0, -3.3608926294469414, -0.868219346841726, 27.59209969944671, 20.154067550477894, -43.48988418106996},
-  {0.47766253643826434, 0.0, 0.0, -2.4881146199716677, -0.590290826836843, 21.230051448181193, 15.279233632882423, -33.28821096898486, -0.020331201708508627},
-  {-0.9371424300859873, 0.0, 0.0, 5.186372428844064, 1.0914373489967295, -8.149787010746927, -18.52006565999696, 22.739487099350505, 2.4936055526796523, -3.0467644718982196},
-  {2.273310147516538, 0.0, 0.0, -10.53449546673725, -2.0008720582248625, -17.9589318631188, 27.94888452941996, -2.8589982771350235, -8.87285693353063, 12.360567175794303, 0.6433927460157636},
-  {0.054293734116568765, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003, -5.801203960010585, 0.3111643669578199, -0.1521609496625161, 0.20136540080403034, 0.04471061572777259},
-  {0.056167502283047954, 0.0, 0.0, 0.0, 0.0, 0.0, 0.25350021021662483, -0.2462390374708025, -0.12419142326381637, 0.15329179827876568, 0.00820105229563469, 0.007567897660545699, -0.008298},
-  {0.03183464816350214, 0.0, 0.0, 0.0, 0.0, 0.028300909672366776, 0.053541988307438566, -0.05492374857139099, 0.0, 0.0, -0.00010834732869724932, 0.0003825710908356584, -0.00034046500868740456, 0.1413124436746325},
-  {-0.42889630158379194, 0.0, 0.0, 0.0, 0.0, -4.697621415361164, 7.683421196062599, 4.06898981839711, 0.3567271874552811, 0.0, 0.0, 0.0, -0.0013990241651590145, 2.9475147891527724, -9.15095847217987},
-};
-static const double DOP_B[12] = {0.054293734116568765, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003, -5.801203960010585, 0.3111643669578199, -0.1521609496625161, 0.20136540080403034, 0.04471061572777259};
-static const double DOP_E3[13] = {-0.18980075407240762, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003, -5.801203960010585, -0.4226823213237919, -0.1521609496625161, 0.20136540080403034, 0.02265179219836082, 0.0};
-static const double DOP_E5[13] = {0.01312004499419488, 0.0, 0.0, 0.0, 0.0, -1.2251564463762044, -0.4957589496572502, 1.6643771824549864, -0.35032884874997366, 0.3341791187130175, 0.08192320648511571, -0.022355307863886294, 0.0};
-static const double DOP_D[4][16] = {
-  {-8.428938276109013, 0.0, 0.0, 0.0, 0.0, 0.5667149535193777, -3.0689499459498917, 2.38466765651207, 2.117034582445028, -0.871391583777973, 2.2404374302607883, 0.6315787787694688, -0.08899033645133331, 18.148505520854727, -9.194632392478356, -4.436036387594894},
-  {10.427508642579134, 0.0, 0.0, 0.0, 0.0, 242.28349177525817, 165.20045171727028, -374.5467547226902, -22.113666853125306, 7.733432668472264, -30.674084731089398, -9.332130526430229, 15.697238121770845, -31.139403219565178, -9.35292435884448, 35.81684148639408},
-  {19.985053242002433, 0.0, 0.0, 0.0, 0.0, -387.0373087493518, -189.17813819516758, 527.8081592054236, -11.57390253995963, 6.8812326946963, -1.0006050966910838, 0.7777137798053443, -2.778205752353508, -60.19669523126412, 84.32040550667716, 11.99229113618279},
-  {-25.69393346270375, 0.0, 0.0, 0.0, 0.0, -154.18974869023643, -231.5293791760455, 357.6391179106141, 93.40532418362432, -37.45832313645163, 104.0996495089623, 29.8402934266605, -43.53345659001114, 96.32455395918828, -39.17726167561544, -149.72683625798564},
-};
-
-/* The RMS norm of v / scale, the norm of the step control. */
-static double rms(const double* v, const double* scale) {
-  double sum = 0;
-  for (int i = 0; i < RTR_UNICYCLE_NX; ++i) sum += (v[i] / scale[i]) * (v[i] / scale[i]);
-  return sqrt(sum / RTR_UNICYCLE_NX);
-}
-
-/* The first step (Hairer, Nørsett & Wanner II.4; scipy's select_initial_step): one evaluation. */
-static int first_step(const double* p, double t, const double* y, const double* f, double span,
-                      double rtol, double atol, double* h, long* nfev) {
-  double scale[RTR_UNICYCLE_NX], y1[RTR_UNICYCLE_NX], f1[RTR_UNICYCLE_NX], df[RTR_UNICYCLE_NX], d0, d1, d2, h0, h1;
-  int status, i;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) scale[i] = atol + fabs(y[i]) * rtol;
-  d0 = rms(y, scale);
-  d1 = rms(f, scale);
-  h0 = d0 < 1e-5 || d1 < 1e-5 ? 1e-6 : 0.01 * d0 / d1;
-  if (h0 > span) h0 = span;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) y1[i] = y[i] + h0 * f[i];
-  if ((status = closed_loop_rhs(p, t + h0, y1, f1))) return status;
-  ++*nfev;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) df[i] = f1[i] - f[i];
-  d2 = rms(df, scale) / h0;
-  h1 = d1 <= 1e-15 && d2 <= 1e-15 ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / fmax(d1, d2), 1.0 / 8);
-  *h = fmin(fmin(100 * h0, h1), span);
-  return RTR_UNICYCLE_OK;
-}
-
-/* One DOP853 step of h from (t, y) with K[0] = f(t, y): y_new, K[1..12] (K[12] = f(t + h, y_new))
- * and the error norm, scaled by atol + max(|y|, |y_new|) rtol. */
-/* Stage s: K[s] = f(t + c_s h, y + h sum_j a_sj K[j]). */
-static int dop853_stage(const double* p, double t, const double* y, double h, double K[16][RTR_UNICYCLE_NX], int s) {
-  double tmp[RTR_UNICYCLE_NX];
-  for (int i = 0; i < RTR_UNICYCLE_NX; ++i) {
-    double dy = 0;
-    for (int j = 0; j < s; ++j) dy += DOP_A[s][j] * K[j][i];
-    tmp[i] = y[i] + h * dy;
-  }
-  return closed_loop_rhs(p, t + DOP_C[s] * h, tmp, K[s]);
-}
-
-static int dop853_step(const double* p, double t, const double* y, double h, double rtol, double atol,
-                       double K[16][RTR_UNICYCLE_NX], double* y_new, double* error_norm) {
-  double e3 = 0, e5 = 0;
-  int status, s, j, i;
-  for (s = 1; s < 12; ++s)
-    if ((status = dop853_stage(p, t, y, h, K, s))) return status;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) {
-    double dy = 0;
-    for (j = 0; j < 12; ++j) dy += DOP_B[j] * K[j][i];
-    y_new[i] = y[i] + h * dy;
-  }
-  if ((status = closed_loop_rhs(p, t + h, y_new, K[12]))) return status;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) {
-    const double scale = atol + fmax(fabs(y[i]), fabs(y_new[i])) * rtol;
-    double a = 0, b = 0;
-    for (j = 0; j < 13; ++j) {
-      a += DOP_E5[j] * K[j][i];
-      b += DOP_E3[j] * K[j][i];
-    }
-    e5 += (a / scale) * (a / scale);
-    e3 += (b / scale) * (b / scale);
-  }
-  *error_norm = e5 == 0 && e3 == 0 ? 0.0 : fabs(h) * e5 / sqrt((e5 + 0.01 * e3) * RTR_UNICYCLE_NX);
-  return RTR_UNICYCLE_OK;
-}
-
-/* The dense output of the step (t, y) -> (t + h, y_new): K[13..15] (3 evaluations) and the
- * interpolant's coefficients F (7 × NX). */
-static int dop853_dense(const double* p, double t, const double* y, const double* y_new, double h,
-                        double K[16][RTR_UNICYCLE_NX], double F[7][RTR_UNICYCLE_NX]) {
-  int status, s, j, i;
-  for (s = 13; s < 16; ++s)
-    if ((status = dop853_stage(p, t, y, h, K, s))) return status;
-  for (i = 0; i < RTR_UNICYCLE_NX; ++i) {
-    const double delta = y_new[i] - y[i];
-    F[0][i] = delta;
-    F[1][i] = h * K[0][i] - delta;
-    F[2][i] = 2 * delta - h * (K[12][i] + K[0][i]);
-    for (s = 0; s < 4; ++s) {
-      double d = 0;
-      for (j = 0; j < 16; ++j) d += DOP_D[s][j] * K[j][i];
-      F[3 + s][i] = h * d;
-    }
-  }
-  return RTR_UNICYCLE_OK;
-}
-
 /* A row of the output: state x at t, the law's input there (when U) and the margins m. */
 static int write_row(long row, double t, const double* x, const double* p, const double* m, double* XT,
                      double* U, double* margins) {
@@ -1489,7 +1316,8 @@ int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long 
                              long max_steps, const double* p, long capacity, double* XT, double* U,
                              double* margins, long* n_rows, double* t_stop, double* stop_margins,
                              long* stats) {
-  double K[16][RTR_UNICYCLE_NX], F[7][RTR_UNICYCLE_NX], y[RTR_UNICYCLE_NX], y_new[RTR_UNICYCLE_NX], x_out[RTR_UNICYCLE_NX];
+  /* DOP853 (mm_runtime.c): stages K, the dense output's coefficients F */
+  double K[16 * RTR_UNICYCLE_NX], F[7 * RTR_UNICYCLE_NX], work[4 * RTR_UNICYCLE_NX], y[RTR_UNICYCLE_NX], y_new[RTR_UNICYCLE_NX], x_out[RTR_UNICYCLE_NX];
   double m[RTR_UNICYCLE_NCOND], m_previous[RTR_UNICYCLE_NCOND], t = t0, h_abs = 0;
   const double t_end = t0 + n_out * dt;
   long rows = 0, nfev = 0, steps = 0, rejected = 0;
@@ -1501,16 +1329,18 @@ int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long 
   *n_rows = 0;
   *t_stop = t0;
   if ((status = rtr_unicycle_check_parameters(p, NULL)) != RTR_UNICYCLE_OK) return status;
-  if (!all_finite(x0, RTR_UNICYCLE_NX) || !isfinite(t0)) return RTR_UNICYCLE_NONFINITE_INPUT;
+  if (!mm_rt_all_finite(x0, RTR_UNICYCLE_NX) || !isfinite(t0)) return RTR_UNICYCLE_NONFINITE_INPUT;
   memcpy(y, x0, sizeof y);
   if ((status = conditions(y, m)) || (status = regular(m, p)) || (status = write_row(0, t0, y, p, m, XT, U, margins)))
     goto done;
   *n_rows = rows = 1;
   memcpy(m_previous, m, sizeof m);
   if (n_out > 0) {
-    if ((status = closed_loop_rhs(p, t, y, K[0]))) goto done;
+    if ((status = closed_loop_rhs(p, t, y, K))) goto done;
     ++nfev;
-    if ((status = first_step(p, t, y, K[0], t_end - t0, rtol, atol, &h_abs, &nfev))) goto done;
+    if ((status = mm_rt_dop853_first_step(closed_loop_rhs, p, t, y, K, t_end - t0, rtol, atol, RTR_UNICYCLE_NX, &h_abs,
+                                             &nfev, work)))
+      goto done;
   }
   while (rows <= n_out) {
     double t_new, h, error_norm;
@@ -1520,7 +1350,9 @@ int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long 
       if (!(h_abs >= min_step)) { status = RTR_UNICYCLE_INTEGRATION_FAILED; goto done; }
       t_new = t + h_abs > t_end ? t_end : t + h_abs;
       h = t_new - t;
-      if ((status = dop853_step(p, t, y, h, rtol, atol, K, y_new, &error_norm))) goto done;
+      if ((status = mm_rt_dop853_step(closed_loop_rhs, p, t, y, h, rtol, atol, RTR_UNICYCLE_NX, K, y_new, &error_norm,
+                                   work)))
+        goto done;
       nfev += 12;
       if (error_norm < 1) {
         double factor = error_norm == 0 ? 10.0 : fmin(10.0, 0.9 * pow(error_norm, -1.0 / 8));
@@ -1532,24 +1364,20 @@ int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long 
       rejected_here = 1;
     }
     if (++steps > max_steps) { status = RTR_UNICYCLE_INTEGRATION_FAILED; goto done; }
-    if (!all_finite(y_new, RTR_UNICYCLE_NX)) { status = RTR_UNICYCLE_NONFINITE_OUTPUT; t = t_new; goto done; }
+    if (!mm_rt_all_finite(y_new, RTR_UNICYCLE_NX)) { status = RTR_UNICYCLE_NONFINITE_OUTPUT; t = t_new; goto done; }
     if ((status = conditions(y_new, m)) || (status = regular(m, p)) || (status = crossed(m_previous, m))) {
       t = t_new;
       goto done;
     }
     memcpy(m_previous, m, sizeof m);
     if ((rows == n_out ? t_end : t0 + rows * dt) <= t_new) { /* output rows inside this step */
-      if ((status = dop853_dense(p, t, y, y_new, h, K, F))) goto done;
+      if ((status = mm_rt_dop853_dense(closed_loop_rhs, p, t, y, y_new, h, RTR_UNICYCLE_NX, K, F, work))) goto done;
       nfev += 3;
       for (; rows <= n_out; ++rows) {
         const double t_row = rows == n_out ? t_end : t0 + rows * dt, x = (t_row - t) / h;
         double m_row[RTR_UNICYCLE_NCOND];
         if (t_row > t_new) break;
-        for (int i = 0; i < RTR_UNICYCLE_NX; ++i) { /* Horner in x and 1 - x, as scipy */
-          double v = 0;
-          for (int s = 6; s >= 0; --s) v = (v + F[s][i]) * ((6 - s) % 2 == 0 ? x : 1 - x);
-          x_out[i] = y[i] + v;
-        }
+        mm_rt_dop853_eval(F, y, x, RTR_UNICYCLE_NX, x_out);
         if (t_row == t_new) memcpy(x_out, y_new, sizeof x_out);
         if ((status = conditions(x_out, m_row)) || (status = regular(m_row, p))) {
           memcpy(m, m_row, sizeof m);
@@ -1562,7 +1390,7 @@ int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long 
     }
     t = t_new;
     memcpy(y, y_new, sizeof y);
-    memcpy(K[0], K[12], sizeof K[0]);
+    memcpy(K, K + 12 * RTR_UNICYCLE_NX, RTR_UNICYCLE_NX * sizeof(double));
   }
 done:
   *t_stop = t;

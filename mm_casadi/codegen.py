@@ -35,6 +35,9 @@ DEFAULT_FLAGS = ("-O3", "-fPIC", "-shared", "-Wall", "-fno-math-errno", "-flto",
 STRICT_FLAGS = DEFAULT_FLAGS + ("-Werror",)
 #: Largest computation delay [samples] of ``<model>_simulate`` (its input buffer is on the stack).
 MAX_DELAY = 32
+#: The model-independent C (integrators, Jacobi SVD, finiteness checks) written beside every
+#: model and compiled into its library: the per-model ``<name>_api.c`` is glue around it.
+RUNTIME_FILES = ("mm_runtime.c", "mm_runtime.h")
 _CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": "long long int"}
 
 
@@ -57,7 +60,8 @@ class GeneratedCode:
         Where the files are.
     files : tuple of str
         ``<name>.c``, ``<name>.h`` (CasADi), ``<name>_api.c``, ``<name>_api.h`` (C API),
-        ``<name>_interface.json`` (what :attr:`interface` holds) and ``CMakeLists.txt``.
+        ``<name>_interface.json`` (what :attr:`interface` holds), ``CMakeLists.txt`` and the
+        model-independent runtime ``mm_runtime.c``, ``mm_runtime.h`` (:data:`RUNTIME_FILES`).
     functions : dict of casadi.Function
         The generated Functions by suffix: ``law``, ``forward``, ``closed_loop``,
         ``conditions``, ``margins``, ``dets``, ``y``, ``desired``.
@@ -309,8 +313,10 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
         (out / f"{name}_api.{ext}").write_text(c_api.render(c_api.template(f"api.{ext}.in"), values))
     (out / "CMakeLists.txt").write_text(c_api.render(c_api.template("CMakeLists.txt.in"), values))
     (out / f"{name}_interface.json").write_text(json.dumps(interface, indent=1) + "\n")
+    for runtime in RUNTIME_FILES:  # the model-independent C, verbatim
+        (out / runtime).write_text(c_api.template(f"runtime/{runtime}"))
     files = (f"{name}.c", f"{name}.h", f"{name}_api.c", f"{name}_api.h", f"{name}_interface.json",
-             "CMakeLists.txt")
+             "CMakeLists.txt", *RUNTIME_FILES)
     return GeneratedCode(name, out, files, functions, interface)
 
 

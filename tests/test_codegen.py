@@ -609,7 +609,8 @@ def test_plain_c_example_refuses_bad_arguments(c_build):
 @pytest.mark.parametrize("std", ["c99", "c11"])
 def test_c_sources_build_in_strict_iso_modes(tmp_path, std):
     flags = ["cc", f"-std={std}", "-pedantic", "-Wall", "-Werror", "-O1", f"-I{SRC}", "-c"]
-    for source, extra in (("rtr_unicycle.c", []), ("rtr_unicycle_api.c", ["-Wextra"]), ("example_main.c", ["-Wextra"])):
+    for source, extra in (("rtr_unicycle.c", []), ("rtr_unicycle_api.c", ["-Wextra"]), ("mm_runtime.c", ["-Wextra"]),
+                          ("example_main.c", ["-Wextra"])):
         run = subprocess.run(flags + extra + ["-o", str(tmp_path / f"{source}.o"), str(SRC / source)],
                              capture_output=True, text=True)
         assert run.returncode == 0, run.stderr
@@ -635,7 +636,7 @@ def test_the_c_api_allocates_nothing(tmp_path):
     binary = tmp_path / "no_heap"
     build = subprocess.run(["cc", "-O2", "-Wall", "-Werror", f"-I{SRC}", "-o", str(binary),
                             str(REPO / "tests" / "c" / "no_heap.c"), str(SRC / "rtr_unicycle.c"),
-                            str(SRC / "rtr_unicycle_api.c"), "-lm",
+                            str(SRC / "rtr_unicycle_api.c"), str(SRC / "mm_runtime.c"), "-lm",
                             "-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc"], capture_output=True, text=True)
     if build.returncode != 0 and "wrap" in build.stderr:
         pytest.skip("linker without --wrap")
@@ -740,3 +741,18 @@ def test_plain_c_example_prints_its_usage_on_help(c_build):
     for flag in ("--help", "-h"):
         run = subprocess.run([str(c_build / "example"), flag], capture_output=True, text=True)
         assert run.returncode == 0 and "usage" in run.stdout and "--period" in run.stdout and not run.stderr
+
+
+def test_the_runtime_is_model_independent_glue_calls_it_and_it_is_hidden(compiled):
+    # integrators, SVD and checks live in mm_runtime.c (the same bytes for every model); the
+    # model's API is glue around them; a model library does not export them (two in one process
+    # cannot interpose each other's)
+    for name in codegen.RUNTIME_FILES:
+        text = (SRC / name).read_text()
+        assert (compiled.library.path / name).read_text() == text
+        assert "rtr_unicycle" not in text and "@" not in text
+    api = (SRC / "rtr_unicycle_api.c").read_text()
+    assert "DOP_A" not in api and "sweep < 60" not in api
+    assert all(f in api for f in ("mm_rt_dop853_step", "mm_rt_rk4", "mm_rt_sigma_min", "mm_rt_all_finite"))
+    with pytest.raises(AttributeError):
+        compiled.library.cdll.mm_rt_rk4
