@@ -9,6 +9,7 @@ import numpy as np
 
 from ..error_dynamics import OvershootWarning, closed_form_error, error_poles
 from ..errors import NonFiniteResultError, StructurallySingularError
+from ..limited import limit_torque
 from ..margins import RegularityPolicy
 from ..outputs import OutputMap
 from ..regularity.preflight import preflight_transient
@@ -54,7 +55,13 @@ class DecouplingController(ControlLaw):
         :class:`~mm_casadi.laws.ControlLaw` form; ``xi`` and ``xi_dot`` are empty).
     law_matrix_form : casadi.Function
         The same law as printed, ``u = (B*)⁻¹[C* z + D* + Q* v]``, ``v = Φ⁻¹(−Φ̇ z + ζ)``, for
-        analysis and as a cross-check of :attr:`law_with_gains`.
+        analysis and as a cross-check of :attr:`law_with_gains` (without torque limits).
+    torque_qp : casadi.Function or None
+        With ``policy.on_torque_limit == "qp"``: ``(q, u_des) -> (u, n_active, converged, H)``,
+        the box QP of :mod:`mm_casadi.limited` that :attr:`law_with_gains`, :attr:`law` and
+        :attr:`symbolic_law` apply to the decoupled torque ``u_des`` (one SX graph, compiled
+        with the law); ``n_active`` limits active at ``u`` (0: the law is (14)+(18)+(19)
+        exactly), ``converged`` 0 at the iteration cap (``u`` still within the limits).
     """
 
     robot: object
@@ -67,6 +74,7 @@ class DecouplingController(ControlLaw):
     law_with_gains: ca.Function = field(init=False, repr=False)
     law_matrix_form: ca.Function = field(init=False, repr=False)
     symbolic_law: ca.Function = field(init=False, repr=False)
+    torque_qp: ca.Function | None = field(init=False, repr=False, default=None)
 
     parameter_names = ("Kp", "Kd")
     error_order = 2
@@ -105,6 +113,12 @@ class DecouplingController(ControlLaw):
         u = robot.dynamics.inverse(q, z, v)  # (14), inverse-dynamics form
         ins, names = [q, z, yd, yd_dot, yd_ddot], ["q", "z", "yd", "yd_dot", "yd_ddot"]
         name = f"{robot.name}_law"
+        if self.policy.on_torque_limit == "qp":  # the box QP nearest ζ_des, u_des itself where feasible
+            u_des = ca.SX.sym("u_des", robot.nz)
+            u_qp, n_active, converged, H = limit_torque(robot, out, self.policy, u_des)
+            set_("torque_qp", ca.Function(f"{robot.name}_torque_qp", [q, u_des], [u_qp, n_active, converged, H],
+                                          ["q", "u_des"], ["u", "n_active", "converged", "H"], {"cse": True}))
+            u = self.torque_qp(q, u)[0]
         set_("law_with_gains", ca.Function(
             name, ins + [Kp, Kd], [u, ca.densify(out.condition_margins)], names + ["Kp", "Kd"],
             ["u", "margins"], {"cse": True}))
