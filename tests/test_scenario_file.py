@@ -205,8 +205,9 @@ def test_json_files_are_read_like_toml(tmp_path):
 def test_codegen_and_sweep_take_a_scenario(tmp_path, capsys):
     assert main(["codegen", "--scenario", str(EXAMPLES / "rrr_unicycle.toml"), "--out", str(tmp_path / "c")]) == 0
     assert "rrr_unicycle_law" in (tmp_path / "c" / "rrr_unicycle.c").read_text()
-    assert main(["codegen", "--scenario", str(EXAMPLES / "car_like.toml"), "--out", str(tmp_path / "car")]) == 2
-    assert "state of its own" in capsys.readouterr().err
+    # the car-like example's extended law (a state of its own) is generated too: x = (q, z, ξ)
+    assert main(["codegen", "--scenario", str(EXAMPLES / "car_like.toml"), "--out", str(tmp_path / "car")]) == 0
+    assert "int rtr_car_control_state(" in (tmp_path / "car" / "rtr_car_api.h").read_text()
     assert main(["sweep", "--scenario", str(EXAMPLES / "rrr_unicycle.toml"), "--out", str(tmp_path / "s"),
                  "--resolution", "21"]) == 0
     with np.load(tmp_path / "s" / "sweep.npz") as data:
