@@ -199,6 +199,13 @@ def test_arm_first_keeps_the_arm_outputs_on_their_closed_form_while_the_wheels_s
 
 
 @pytest.mark.slow
+def test_the_sampled_loop_holds_qp_torques_within_the_limits(paper, arm_first):
+    r = run(paper, arm_first, "rk4", control_period=2e-3)
+    assert r.completed
+    assert np.all(np.abs(r.u) <= LIMITS + 1e-9) and np.any(np.abs(r.u[:, :2]) >= LIMITS[:2] * (1 - 1e-12))
+
+
+@pytest.mark.slow
 def test_clipping_breaks_the_arm_outputs_closed_form(paper, robot):
     policy = mm.RegularityPolicy(torque_limits=tuple(LIMITS), on_torque_limit="saturate")
     r = run(paper, mm.DecouplingController(robot, mm.mazur_outputs(robot), 100.0, 100.0, policy), "rk4")
