@@ -5,7 +5,8 @@
 The paper's robot with limits (60, 60, 20, 20, 3): the same states through the plain library and
 the QP library, inactive (states whose decoupled torque is within the limits) and active (beyond
 them). Per row of ``torque_batch`` (N rows in one C call) and per ``cc.torque`` call, best and
-median of repeats, and the SX operations of each law (a machine-independent count). The QP is one
+median of repeats in CPU time of the calling thread (``time.thread_time``: other processes on a
+shared machine do not count), and the SX operations of each law (a machine-independent count). The QP is one
 SX graph: the generated C computes its iterations whether or not a limit is active (no branch).
 Targets are printed, never asserted.
 """
@@ -48,10 +49,10 @@ def states(controller, n, seed, active):
 def best(fn, number, repeat):
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()  # CPU time of this thread: robust on a shared machine
         for _ in range(number):
             fn()
-        times.append((time.perf_counter() - t0) / number)
+        times.append((time.thread_time() - t0) / number)
     return min(times), float(np.median(times))
 
 
