@@ -1,24 +1,10 @@
 """Start from rest for the car-like platform: the start-up law regular at v = 0, the switch, the extended law."""
-import casadi as ca
 import numpy as np
 import pytest
 
 import mm_casadi as mm
 from mm_casadi.laws.startup import startup_outputs
-
-
-@pytest.fixture(scope="module")
-def robot():
-    P = mm.RobotParameters()
-    arm = mm.RTRArm(a=0.3, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3)
-    return mm.build_model("rtr_car", mm.CarLikePlatform(), arm, P.g, P)
-
-
-@pytest.fixture(scope="module")
-def circle():
-    t = ca.SX.sym("t")
-    return mm.DesiredTrajectory(t, ca.vertcat(0.55 + 2 * ca.sin(0.3 * t), 2 * (1 - ca.cos(0.3 * t)), 0.55,
-                                              -0.1 * ca.cos(t), 0.05 * ca.sin(t)), "circle")
+from tests.test_steerable import car, circle, robot  # noqa: F401 (the car, its arm and the circle task)
 
 
 @pytest.fixture(scope="module")
