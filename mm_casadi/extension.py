@@ -12,7 +12,7 @@ from .control import DecouplingController
 from .errors import NonFiniteResultError, StructurallySingularError
 from .lie import AffineSystem, decouplability, generic_states, lie_derivative, relative_degrees
 from .margins import Condition, RegularityPolicy
-from .outputs import OutputMap, WorldPoint, solve_block
+from .outputs import Heading, OutputMap, ToolAngle, WorldPoint, solve_block
 from .validation import as_gains, as_positive, as_vector
 
 __all__ = ["ExtendedController", "extended_system", "hurwitz_gains", "third_order_error",
@@ -119,18 +119,23 @@ def third_order_error(e0, e_dot0, e_ddot0, K0, K1, K2, t) -> np.ndarray:
 
 def _platform_conditions(outputs, det_ext):
     """The extended law's platform conditions ``[(Condition, margin SX)]``: from the platform's
-    ``extended_regularity_margins`` when ``y1`` is a world point of the tool or platform (then
-    with its platform-frame coordinates), else ``det Φ_m,ext`` itself."""
+    ``extended_regularity_margins(point, eta, q_m)`` when ``y1`` is a world point of the tool or
+    platform (then with its platform-frame coordinates), optionally followed by the heading or a
+    world yaw (three-input platforms), else ``det Φ_m,ext`` itself."""
     robot = outputs.robot
     hook = getattr(robot.platform, "extended_regularity_margins", None)
-    world_point = all(isinstance(x, WorldPoint) and x.axes == "XY" for x in outputs.spec.y1)
+    y1 = outputs.spec.y1
+    world_point = bool(y1) and isinstance(y1[0], WorldPoint) and y1[0].axes == "XY" and all(
+        isinstance(x, Heading) or (isinstance(x, ToolAngle) and x.angle == "yaw" and x.relative_to == "world")
+        for x in y1[1:])
     if hook is None or not world_point:
         return [(Condition("platform", "", "det Φ_m,ext (the platform block of the extended "
                            "decoupling matrix is singular)", 1e-3), det_ext)]
     origin, chain = robot.platform.frame(robot.q_m)
     point = ca.mtimes(rotation_matrix(chain).T, ca.vertcat(outputs.y[:2], 0) - origin)[:2]
+    eta = robot.z[:robot.nz - len(robot.arm.joint_names)]
     return [(Condition(name, unit, meaning, threshold), margin)
-            for name, margin, unit, meaning, threshold in hook(point, robot.z[:robot.nz - len(robot.arm.joint_names)])]
+            for name, margin, unit, meaning, threshold in hook(point, eta, q_m=robot.q_m)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -330,8 +335,10 @@ class ExtendedController:
         from .regularity.steerable import steerable_preflight
 
         q0 = as_vector("q0", q0, self.robot.nq)
+        swivel = getattr(self.robot.platform, "swivel_index", None)
         return steerable_preflight(self, trajectory, t_final, theta0=float(q0[self.robot.platform.heading_index]),
-                                   q_r0=q0[self.robot.n_platform:], raise_on_singular=True)
+                                   q_r0=q0[self.robot.n_platform:], raise_on_singular=True,
+                                   gamma0=0.0 if swivel is None else float(q0[swivel]))
 
     def error_accelerations(self, result, trajectory) -> np.ndarray:
         """``ë = ÿ − ÿ_d`` along a simulation ``result`` (N, ny), with ``ÿ`` from the state

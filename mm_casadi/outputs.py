@@ -424,6 +424,9 @@ def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=N
             ("arm", robot.arm.regularity_margin(Phi[m:, m:], det_r, positions_only))):
         conditions.append(Condition(cname, unit, meaning, threshold))
         margins.append(expr)
+    for cname, expr, unit, meaning, threshold in robot.platform.input_regularity_margins(robot.q_m):
+        conditions.append(Condition(cname, unit, meaning, threshold))  # B* invertible (e.g. a castor)
+        margins.append(expr)
     angles = [x.angle_and_margin(robot)[1] for x in (*y1_parts, *y2_parts) if isinstance(x, ToolAngle)]
     if angles:
         conditions.append(Condition("representation", "", "cosine of the pitch of a frame whose yaw or "

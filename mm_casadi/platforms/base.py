@@ -20,6 +20,8 @@ class Platform:
     #: Indices of q_m that the reduced dynamics (7) cannot depend on (symmetries of the
     #: Lagrangian, e.g. position and heading on level ground, the spin of axisymmetric wheels).
     invariant_coordinates: tuple = ()
+    #: Campion's class ``(degree of mobility, degree of steerability)``, e.g. ``(2, 0)``.
+    mobility_class: tuple | None = None
 
     def constraint_matrix(self, q_m: ca.SX) -> ca.SX:
         """Pfaff matrix ``A(q_m)`` (l × n) of ``A q̇_m = 0`` (eq. 1)."""
@@ -53,6 +55,12 @@ class Platform:
         itself. A subclass that knows its singular set returns a distance to it.
         """
         return det_Phi_m, "", "det Φ_m (the platform block of Φ is singular)", 1e-3
+
+    def input_regularity_margins(self, q_m: ca.SX) -> list:
+        """Conditions for ``B* = Gᵀ B`` to be invertible, as margins in physical units:
+        ``[(name, margin SX, unit, meaning, default threshold)]``; none by default (a platform whose
+        ``B*`` is constant or never singular). Every law on the platform checks them."""
+        return []
 
     def footprint(self) -> np.ndarray:
         """Closed outline ``(F, 2)`` of the platform in its frame [m], for figures."""

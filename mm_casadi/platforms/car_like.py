@@ -86,6 +86,7 @@ class CarLikePlatform(Platform):
     auxiliary_names = ("v", "dbeta")
     input_names = ("tau_drive", "tau_steer")
     invariant_coordinates = (0, 1, 2, 4, 5, 6, 7)  # level ground, round wheels; β is not
+    mobility_class = (1, 1)  # (degree of mobility, degree of steerability)
 
     def __post_init__(self):
         for f in fields(self):
@@ -107,7 +108,7 @@ class CarLikePlatform(Platform):
         return (det_Phi_m, "", "det Φ_m, identically zero for a world point y1: the steering rate "
                 "β̇ does not enter ẏ1, no static law exists (decouple with mm.ExtendedController)", 1e-3)
 
-    def extended_regularity_margins(self, point, eta):
+    def extended_regularity_margins(self, point, eta, q_m=None):
         """The extended law's condition ``det Φ_m,ext = v x_p / (L cos² β) ≠ 0`` for a world
         point ``y1`` at platform coordinates ``point = (x_p, y_p)``, as two margins in physical
         units: ``(name, margin, unit, meaning, default threshold)`` each (``cos β ≠ 0`` holds on

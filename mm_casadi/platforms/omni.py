@@ -47,6 +47,7 @@ class OmniPlatform(Platform):
     auxiliary_names = ("v_x", "v_y", "omega")
     input_names = ("tau_1", "tau_2", "tau_3")
     invariant_coordinates = (0, 1, 2, 3, 4, 5)  # level ground, vertical gravity, round wheels
+    mobility_class = (3, 0)  # (degree of mobility, degree of steerability)
 
     def __post_init__(self):
         for name in ("R_w", "r", "m_p", "I_p", "m_w", "I_w", "I_wd"):

@@ -48,6 +48,7 @@ class UnicyclePlatform(Platform):
     auxiliary_names = ("eta1", "eta2")
     input_names = ("tau_R", "tau_L")
     invariant_coordinates = (0, 1, 2, 3, 4)  # level ground, vertical gravity, round wheels
+    mobility_class = (2, 0)  # (degree of mobility, degree of steerability)
 
     def __post_init__(self):
         for name in ("b", "r", "m_p", "I_p", "m_w", "I_w", "I_wd"):

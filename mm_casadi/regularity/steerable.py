@@ -24,10 +24,12 @@ class SteerablePreflightReport:
         is undefined.
     theta, theta_rate : numpy.ndarray, shape (N,)
         Heading θ(t) [rad] from the zero dynamics and ``∂θ̇/∂θ`` along it [1/s] (negative:
-        locally stable).
+        locally stable); on a three-input platform the heading is an output, ``θ_d(t)``, and
+        ``theta_rate`` is NaN (no zero dynamics).
     v, beta, beta_dot : numpy.ndarray, shape (N,)
-        Speed of the rear-axle midpoint [m/s], steering angle ``β = atan(L θ̇ / v)`` [rad] and
-        its rate [rad/s] that the reference needs.
+        Speed of the reference point [m/s] (the car's rear-axle midpoint), the steering angle
+        [rad] and its rate [rad/s] that the reference needs (car: ``β = atan(L θ̇ / v)``; with
+        two steered wheels, the one of larger ``|β|`` at each sample).
     margins : PreflightReport
         Reach and the extended law's conditions (``"speed"`` [m/s], ``"platform"`` [m], ``"arm"``)
         at the reference states ``(q, z)``; its ``det_Phi_m`` holds ``det Φ_m,ext``.
@@ -36,6 +38,11 @@ class SteerablePreflightReport:
     x_p_crossing : float or None
         Time [s] at which the reference's x_p reaches the rear-axle line, if it does.
     model : str
+    steering : numpy.ndarray, shape (N, k), optional
+        Every steering angle [rad] (three-input platforms; ``beta`` is their largest).
+    swivel : numpy.ndarray, shape (N,), optional
+        The driven castor's swivel angle γ(t) [rad] of a (2, 1) platform, integrated from
+        ``q0``'s (no input controls it); its condition is ``"castor"`` in :attr:`margins`.
     """
 
     t: np.ndarray
@@ -48,6 +55,8 @@ class SteerablePreflightReport:
     beta_max: float
     x_p_crossing: float | None
     model: str = ""
+    steering: np.ndarray | None = None
+    swivel: np.ndarray | None = None
 
     @property
     def violation(self) -> Violation | None:
@@ -115,7 +124,8 @@ def _platform_motion(trajectory, L: float) -> ca.Function:
 
 def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 0.0,
                         dt: float = 1e-2, beta_max: float | None = None, q_r0=None,
-                        branch: int = -1, raise_on_singular: bool = False) -> SteerablePreflightReport:
+                        branch: int = -1, raise_on_singular: bool = False,
+                        gamma0: float = 0.0) -> SteerablePreflightReport:
     """Check a reference for a steerable platform before simulating it.
 
     ``v`` and ``β`` are not outputs: along the reference they follow from the heading's zero
@@ -146,13 +156,27 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
         :func:`~mm_casadi.regularity.preflight`).
     raise_on_singular : bool
         Raise on the earliest violation (:meth:`SteerablePreflightReport.raise_if_singular`).
+    gamma0 : float
+        Swivel angle of a (2, 1) platform's driven castor at t = 0 [rad].
 
     Returns
     -------
     SteerablePreflightReport
+
+    Notes
+    -----
+    On a three-input steerable platform (:class:`~mm_casadi.DualSteerPlatform`,
+    :class:`~mm_casadi.SteeredWheelPlatform`) with ``y1 = (X, Y, θ)`` and ``y2 = (x_p, y_p, z_p)``
+    the outputs fix the platform's pose, ``(x, y) = (X, Y) − R(θ)(x_p, y_p)``, so nothing is
+    integrated for it: its platform-frame twist ``(u, w, ω)`` gives the speed and steering
+    (``steering_for_twist``); only a castor's swivel angle γ is integrated (from ``gamma0``,
+    by CVODES), since no input controls it and ``B*`` depends on it (condition ``"castor"``).
     """
     outputs, robot = controller.outputs, controller.robot
     platform = robot.platform
+    if hasattr(platform, "steering_for_twist"):
+        return _three_input_preflight(controller, trajectory, t_final, dt, beta_max, q_r0, branch,
+                                      raise_on_singular, gamma0)
     if outputs.labels != ("X", "Y", "x_p", "y_p", "z_p") or not hasattr(platform, "L"):
         raise ValueError(f"steerable_preflight needs a car-like platform and the outputs (X, Y, x_p, "
                          f"y_p, z_p), got {type(platform).__name__} and {outputs.labels}")
@@ -210,6 +234,88 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
                                       beta_dot=beta_dot, margins=report, beta_max=beta_max,
                                       x_p_crossing=None if crossing is None else crossing[0],
                                       model=robot.name)
+    if raise_on_singular:
+        report.raise_if_singular()
+    return report
+
+
+def _three_input_motion(trajectory, platform) -> ca.Function:
+    """``t -> (θ, u, w, ω, v, β…, β̇…)`` under perfect tracking of ``y = (X, Y, θ, x_p, y_p, z_p)``:
+    the reference point at ``(X, Y) − R(θ)(x_p, y_p)``, its velocity in the platform frame
+    ``(u, w)``, the yaw rate ``ω = θ̇``, and the platform's speed and steering for that twist."""
+    t = trajectory.t
+    yd = trajectory.function(t)[0]
+    theta = yd[2]
+    c, s = ca.cos(theta), ca.sin(theta)
+    x = yd[0] - c * yd[3] + s * yd[4]
+    y = yd[1] - s * yd[3] - c * yd[4]
+    dx, dy, omega = (ca.jacobian(e, t) for e in (x, y, theta))
+    u, w = c * dx + s * dy, -s * dx + c * dy
+    v, *betas = platform.steering_for_twist(u, w, omega)
+    rates = [ca.jacobian(b, t) for b in betas]
+    return ca.Function("platform_motion", [t], [theta, u, w, omega, v, ca.vertcat(*betas), ca.vertcat(*rates)],
+                       ["t"], ["theta", "u", "w", "omega", "v", "beta", "beta_dot"])
+
+
+def _three_input_preflight(controller, trajectory, t_final, dt, beta_max, q_r0, branch, raise_on_singular,
+                           gamma0):
+    outputs, robot = controller.outputs, controller.robot
+    platform = robot.platform
+    if outputs.labels != ("X", "Y", "theta", "x_p", "y_p", "z_p"):
+        raise ValueError(f"steerable_preflight on {type(platform).__name__} needs the outputs (X, Y, theta, "
+                         f"x_p, y_p, z_p), got {outputs.labels}")
+    t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
+    beta_max = as_positive("beta_max", platform.beta_max if beta_max is None else beta_max)
+    arm = preflight(outputs, trajectory, t_final, dt, controller.policy, q_r0, branch)
+    t = arm.t
+    motion = _three_input_motion(trajectory, platform)
+    theta, u, w, omega, v, beta, beta_dot = (np.asarray(a, float) for a in motion.map(t.size)(t[None, :]))
+    theta, u, w, omega, v = (a.ravel() for a in (theta, u, w, omega, v))
+    beta, beta_dot = beta.T, beta_dot.T  # (N, k)
+    swivel = None
+    if getattr(platform, "swivel_index", None) is not None:  # integrate the castor's swivel angle
+        tau, gamma = trajectory.t, ca.SX.sym("gamma")
+        _, _, _, om, vv, bb, _ = motion(tau)
+        F = ca.integrator(f"{robot.name}_swivel", "cvodes",
+                          {"t": tau, "x": gamma, "ode": platform.swivel_rate(gamma, vv, om, bb[0])},
+                          0.0, t[1:], {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 100000})
+        swivel = np.r_[float(as_vector("gamma0", [gamma0], 1)[0]), np.asarray(F(x0=gamma0)["xf"]).ravel()]
+    # the reference states (pose x = y = 0: the margins do not depend on it), q̇_r = Φ_r⁻¹ ẏ2d
+    k, m = outputs.n_platform_outputs, robot.nz - len(robot.arm.joint_names)
+    ok = arm.reachable & np.all(np.isfinite(beta), axis=1)
+    n_ok = int(ok.sum())
+    Q = np.zeros((n_ok, robot.nq))
+    Q[:, platform.heading_index] = theta[ok]
+    Q[:, list(platform.steering_indices)] = beta[ok]
+    if swivel is not None:
+        Q[:, platform.swivel_index] = swivel[ok]
+    Q[:, robot.n_platform:] = arm.joints[ok]
+    Phi = np.asarray(outputs.functions["Phi"].map(n_ok)(Q.T)).reshape(outputs.ny, -1, robot.nz)
+    y2_dot = trajectory(t)[1][ok, k:]
+    q_r_dot = np.array([np.linalg.lstsq(Phi[k:, i, m:], y2_dot[i], rcond=None)[0] for i in range(n_ok)])
+    eta = [v[ok]] + ([omega[ok]] if m - len(platform.steering_indices) == 2 else []) + list(beta_dot[ok].T)
+    Z = np.column_stack(eta + [q_r_dot.reshape(n_ok, -1)])
+    margins = np.asarray(outputs.functions["conditions"].map(n_ok)(Q.T, Z.T)).reshape(-1, n_ok)
+    det_m, det_r = (np.asarray(d).ravel() for d in controller.dets.map(n_ok)(Q.T, Z.T))
+    Phis = np.asarray(controller.decoupling_matrix.map(n_ok)(Q.T, Z.T)).reshape(outputs.ny, n_ok, -1)
+    sigma = np.linalg.svd(Phis.transpose(1, 0, 2), compute_uv=False)[:, -1] if n_ok else np.empty(0)
+
+    def along(values):
+        full = np.full(t.size, np.nan)
+        full[ok] = values
+        return full
+
+    names = outputs.condition_names
+    report = PreflightReport(t=t, targets=arm.targets, joints=arm.joints, reachable=arm.reachable,
+                             det_Phi_m=along(det_m), det_Phi_r=along(det_r), sigma_min=along(sigma),
+                             margins={name: along(margins[i]) for i, name in enumerate(names)},
+                             thresholds=dict(zip(names, controller.thresholds)),
+                             conditions=outputs.conditions, model=robot.name)
+    largest = np.argmax(np.abs(np.nan_to_num(beta)), axis=1)
+    pick = lambda a: a[np.arange(t.size), largest]  # noqa: E731
+    report = SteerablePreflightReport(t=t, theta=theta, theta_rate=np.full(t.size, np.nan), v=v, beta=pick(beta),
+                                      beta_dot=pick(beta_dot), margins=report, beta_max=beta_max,
+                                      x_p_crossing=None, model=robot.name, steering=beta, swivel=swivel)
     if raise_on_singular:
         report.raise_if_singular()
     return report

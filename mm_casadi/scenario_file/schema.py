@@ -10,14 +10,15 @@ import numpy as np
 from ..arms import RTRArm
 from ..errors import ScenarioFileError
 from ..parameters import RobotParameters
-from ..platforms import CarLikePlatform, OmniPlatform, UnicyclePlatform
+from ..platforms import CarLikePlatform, DualSteerPlatform, OmniPlatform, SteeredWheelPlatform, UnicyclePlatform
 from .expressions import ExpressionSyntaxError, parse_expression
 from .reader import REQUIRED, Table
 
 __all__ = ["resolve_document", "PLATFORMS", "ARMS", "OUTPUT_PARTS", "merge"]
 
 #: Platform classes by their ``platform.type``.
-PLATFORMS = {"unicycle": UnicyclePlatform, "omni": OmniPlatform, "car_like": CarLikePlatform}
+PLATFORMS = {"unicycle": UnicyclePlatform, "omni": OmniPlatform, "car_like": CarLikePlatform,
+             "dual_steer": DualSteerPlatform, "steered_wheel": SteeredWheelPlatform}
 #: Arm descriptions by their ``arm.type``.
 ARMS = ("rtr", "dh", "urdf")
 #: Output parts by their ``type`` in ``outputs.y1`` / ``outputs.y2``.
