@@ -25,7 +25,8 @@ class Condition:
     Attributes
     ----------
     name : str
-        ``"platform"``, ``"arm"`` or ``"representation"``.
+        ``"platform"``, ``"arm"`` or ``"representation"``; a platform may add its own (the
+        extended law's ``"speed"``, ``"steering"``; ``"castor"`` where ``B*`` can be singular).
     unit : str
         Unit of its margin (``"m"``, or ``""`` when dimensionless or mixed).
     meaning : str

@@ -201,16 +201,31 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
                                         for a in motion.map(t.size)(t[None, :], np.nan_to_num(theta)[None, :]))
     theta_rate, v, beta, beta_dot = (np.where(np.isfinite(theta), a, np.nan)
                                      for a in (theta_rate, v, beta, beta_dot))
-    # the reference states (pose x = y = 0: the margins do not depend on it), q̇_r = Φ_r⁻¹ ẏ2d
-    k, m = outputs.n_platform_outputs, robot.nz - len(robot.arm.joint_names)
     ok = arm.reachable & np.isfinite(theta)
     Q = np.zeros((ok.sum(), robot.nq))
-    Q[:, platform.heading_index], Q[:, 3], Q[:, robot.n_platform:] = theta[ok], beta[ok], arm.joints[ok]
-    Phi = np.asarray(outputs.functions["Phi"].map(Q.shape[0])(Q.T)).reshape(outputs.ny, -1, robot.nz)
+    Q[:, platform.heading_index], Q[:, 3] = theta[ok], beta[ok]
+    report = _margins_at_reference(controller, trajectory, arm, ok, Q, [v[ok], beta_dot[ok]])
+    report = SteerablePreflightReport(t=t, theta=theta, theta_rate=theta_rate, v=v, beta=beta,
+                                      beta_dot=beta_dot, margins=report, beta_max=beta_max,
+                                      x_p_crossing=None if crossing is None else crossing[0],
+                                      model=robot.name)
+    if raise_on_singular:
+        report.raise_if_singular()
+    return report
+
+
+def _margins_at_reference(controller, trajectory, arm, ok, Q, eta) -> PreflightReport:
+    """The extended law's margins at the reference states: ``Q`` (platform coordinates filled,
+    pose x = y = 0 — the margins do not depend on it) gets the arm joints of ``arm``,
+    ``z = (η, q̇_r)`` with ``q̇_r = Φ_r⁻¹ ẏ2d``, on the samples ``ok``."""
+    outputs, robot = controller.outputs, controller.robot
+    t, n_ok = arm.t, Q.shape[0]
+    k, m = outputs.n_platform_outputs, robot.nz - len(robot.arm.joint_names)
+    Q[:, robot.n_platform:] = arm.joints[ok]
+    Phi = np.asarray(outputs.functions["Phi"].map(n_ok)(Q.T)).reshape(outputs.ny, -1, robot.nz)
     y2_dot = trajectory(t)[1][ok, k:]
-    q_r_dot = np.array([np.linalg.lstsq(Phi[k:, i, m:], y2_dot[i], rcond=None)[0] for i in range(Q.shape[0])])
-    Z = np.column_stack([v[ok], beta_dot[ok], q_r_dot.reshape(Q.shape[0], -1)])
-    n_ok = Q.shape[0]
+    q_r_dot = np.array([np.linalg.lstsq(Phi[k:, i, m:], y2_dot[i], rcond=None)[0] for i in range(n_ok)])
+    Z = np.column_stack(list(eta) + [q_r_dot.reshape(n_ok, -1)])
     margins = np.asarray(outputs.functions["conditions"].map(n_ok)(Q.T, Z.T)).reshape(-1, n_ok)
     det_m, det_r = (np.asarray(d).ravel() for d in controller.dets.map(n_ok)(Q.T, Z.T))
     Phis = np.asarray(controller.decoupling_matrix.map(n_ok)(Q.T, Z.T)).reshape(outputs.ny, n_ok, -1)
@@ -225,18 +240,11 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
         return full
 
     names = outputs.condition_names
-    report = PreflightReport(t=t, targets=arm.targets, joints=arm.joints, reachable=arm.reachable,
-                             det_Phi_m=along(det_m), det_Phi_r=along(det_r), sigma_min=along(sigma),
-                             margins={name: along(margins[i]) for i, name in enumerate(names)},
-                             thresholds=dict(zip(names, controller.thresholds)),
-                             conditions=outputs.conditions, model=robot.name)
-    report = SteerablePreflightReport(t=t, theta=theta, theta_rate=theta_rate, v=v, beta=beta,
-                                      beta_dot=beta_dot, margins=report, beta_max=beta_max,
-                                      x_p_crossing=None if crossing is None else crossing[0],
-                                      model=robot.name)
-    if raise_on_singular:
-        report.raise_if_singular()
-    return report
+    return PreflightReport(t=t, targets=arm.targets, joints=arm.joints, reachable=arm.reachable,
+                           det_Phi_m=along(det_m), det_Phi_r=along(det_r), sigma_min=along(sigma),
+                           margins={name: along(margins[i]) for i, name in enumerate(names)},
+                           thresholds=dict(zip(names, controller.thresholds)),
+                           conditions=outputs.conditions, model=robot.name)
 
 
 def _three_input_motion(trajectory, platform) -> ca.Function:
@@ -280,37 +288,14 @@ def _three_input_preflight(controller, trajectory, t_final, dt, beta_max, q_r0, 
                           {"t": tau, "x": gamma, "ode": platform.swivel_rate(gamma, vv, om, bb[0])},
                           0.0, t[1:], {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 100000})
         swivel = np.r_[float(as_vector("gamma0", [gamma0], 1)[0]), np.asarray(F(x0=gamma0)["xf"]).ravel()]
-    # the reference states (pose x = y = 0: the margins do not depend on it), q̇_r = Φ_r⁻¹ ẏ2d
-    k, m = outputs.n_platform_outputs, robot.nz - len(robot.arm.joint_names)
     ok = arm.reachable & np.all(np.isfinite(beta), axis=1)
-    n_ok = int(ok.sum())
-    Q = np.zeros((n_ok, robot.nq))
+    Q = np.zeros((ok.sum(), robot.nq))
     Q[:, platform.heading_index] = theta[ok]
     Q[:, list(platform.steering_indices)] = beta[ok]
     if swivel is not None:
         Q[:, platform.swivel_index] = swivel[ok]
-    Q[:, robot.n_platform:] = arm.joints[ok]
-    Phi = np.asarray(outputs.functions["Phi"].map(n_ok)(Q.T)).reshape(outputs.ny, -1, robot.nz)
-    y2_dot = trajectory(t)[1][ok, k:]
-    q_r_dot = np.array([np.linalg.lstsq(Phi[k:, i, m:], y2_dot[i], rcond=None)[0] for i in range(n_ok)])
-    eta = [v[ok]] + ([omega[ok]] if m - len(platform.steering_indices) == 2 else []) + list(beta_dot[ok].T)
-    Z = np.column_stack(eta + [q_r_dot.reshape(n_ok, -1)])
-    margins = np.asarray(outputs.functions["conditions"].map(n_ok)(Q.T, Z.T)).reshape(-1, n_ok)
-    det_m, det_r = (np.asarray(d).ravel() for d in controller.dets.map(n_ok)(Q.T, Z.T))
-    Phis = np.asarray(controller.decoupling_matrix.map(n_ok)(Q.T, Z.T)).reshape(outputs.ny, n_ok, -1)
-    sigma = np.linalg.svd(Phis.transpose(1, 0, 2), compute_uv=False)[:, -1] if n_ok else np.empty(0)
-
-    def along(values):
-        full = np.full(t.size, np.nan)
-        full[ok] = values
-        return full
-
-    names = outputs.condition_names
-    report = PreflightReport(t=t, targets=arm.targets, joints=arm.joints, reachable=arm.reachable,
-                             det_Phi_m=along(det_m), det_Phi_r=along(det_r), sigma_min=along(sigma),
-                             margins={name: along(margins[i]) for i, name in enumerate(names)},
-                             thresholds=dict(zip(names, controller.thresholds)),
-                             conditions=outputs.conditions, model=robot.name)
+    yaw = [omega[ok]] if len(platform.auxiliary_names) - len(platform.steering_indices) == 2 else []
+    report = _margins_at_reference(controller, trajectory, arm, ok, Q, [v[ok], *yaw, *beta_dot[ok].T])
     largest = np.argmax(np.abs(np.nan_to_num(beta)), axis=1)
     pick = lambda a: a[np.arange(t.size), largest]  # noqa: E731
     report = SteerablePreflightReport(t=t, theta=theta, theta_rate=np.full(t.size, np.nan), v=v, beta=pick(beta),
