@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import dataclasses
-import re
 from dataclasses import dataclass
 
 import casadi as ca
@@ -11,9 +10,10 @@ import numpy as np
 from .arms import Arm
 from .bodies import RigidBody, rotation_matrix
 from .model import build_model
+from .parameters import Parameter
 from .platforms import Platform
 
-__all__ = ["PayloadArm", "ParameterCoordinates", "RuntimeParameters", "with_payload",
+__all__ = ["PayloadArm", "ParameterCoordinates", "RuntimeParameters", "with_payload", "model_parameters",
            "runtime_functions"]
 
 
@@ -47,6 +47,12 @@ class PayloadArm(_Delegating):
     mass: object
     position: tuple
     _wrapped = "arm"
+
+    def parameters(self) -> tuple:
+        return self.arm.parameters()
+
+    def with_parameters(self, **values) -> "PayloadArm":
+        return PayloadArm(self.arm.with_parameters(**values), self.mass, self.position)
 
     def bodies(self, q_r, origin, chain):
         local, tool_chain = self.arm.frames(q_r)["tool"]
@@ -94,32 +100,49 @@ class ParameterCoordinates(_Delegating):
         return self.platform.frame(self._own(q_m))
 
 
-def _gravity(robot) -> float:
-    if robot.params is None:
-        raise ValueError(f"{robot.name}: a robot without parameters cannot be rebuilt with a payload")
-    return robot.params.g
-
-
 def with_payload(robot, mass: float, position=(0.0, 0.0, 0.0)):
     """``robot`` rebuilt with a point mass ``mass`` [kg] at ``position`` [m] in its tool frame."""
     return build_model(robot.name, robot.platform, PayloadArm(robot.arm, mass, tuple(position)),
-                       _gravity(robot), robot.params)
+                       robot.gravity, robot.params)
 
 
-def _link_masses(arm) -> tuple:
-    """Names of the arm's link-mass fields (``m1``, ``m2``, ...), if it is a dataclass."""
-    if not dataclasses.is_dataclass(arm):
-        return ()
-    return tuple(f.name for f in dataclasses.fields(arm) if re.fullmatch(r"m\d+", f.name))
+_PAYLOAD = (Parameter("payload_mass", 0.0, "kg", 0.0, False), Parameter("payload_x", 0.0, "m", -np.inf, False),
+            Parameter("payload_y", 0.0, "m", -np.inf, False), Parameter("payload_z", 0.0, "m", -np.inf, False))
+
+
+def model_parameters(robot) -> tuple:
+    """The model part of a parametric ``p``: the payload (mass and position in the tool frame,
+    those of a :class:`PayloadArm`, else 0), then the parameters the arm and the platform
+    declare (:class:`~mm_casadi.parameters.Parameter`, with the robot's values).
+
+    Raises
+    ------
+    ValueError
+        Two parts declare the same name.
+    """
+    arm = robot.arm
+    payload = _PAYLOAD
+    if isinstance(arm, PayloadArm):
+        values = (arm.mass, *arm.position)
+        payload = tuple(dataclasses.replace(p, value=float(v)) for p, v in zip(_PAYLOAD, values))
+    declared = payload + tuple(arm.parameters()) + tuple(robot.platform.parameters())
+    names = [p.name for p in declared]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"{robot.name}: parameter name(s) {', '.join(twice)} declared by both the arm and the platform")
+    return tuple(dataclasses.replace(p, value=float(p.value)) for p in declared)
 
 
 @dataclass(frozen=True, eq=False)
 class RuntimeParameters:
     """Layout of the parameter vector ``p`` every generated function takes.
 
-    ``p = (model parameters, K_p, K_d, thresholds)``: the model part is empty in the fixed
+    ``p = (model parameters, gains, thresholds)``: the gains are the law's runtime parameters
+    (``K_p``, ``K_d`` of the static law, ``K0``, ``K1``, ``K2`` of the extended one), one block
+    of ``ny`` each, in the law's :attr:`~mm_casadi.laws.ControlLaw.parameter_names` order; the model part is empty in the fixed
     build; in the parametric one it is the payload mass and position in the tool frame and
-    the link masses (inertias about the mass centres unchanged).
+    the masses the arm and the platform declare (:func:`model_parameters`; inertias about the
+    mass centres unchanged).
 
     Attributes
     ----------
@@ -131,7 +154,9 @@ class RuntimeParameters:
         Bounds: each entry must be ``>= lower`` (``> lower`` where ``strict``), and finite.
     strict : numpy.ndarray of bool
     n_model, ny, n_conditions : int
-        Sizes of the three blocks (gains are two blocks of ``ny``).
+        Sizes of the blocks (each gain is a block of ``ny``).
+    gains : tuple of str
+        Names of the gain blocks, in order.
     """
 
     names: tuple
@@ -142,22 +167,30 @@ class RuntimeParameters:
     n_model: int
     ny: int
     n_conditions: int
+    gains: tuple = ("Kp", "Kd")
 
     @property
     def size(self) -> int:
         return len(self.names)
 
+    def gain(self, name: str) -> slice:
+        """Where the gain block ``name`` sits in ``p`` (``KeyError`` naming the gains there are)."""
+        if name not in self.gains:
+            raise KeyError(f"no gain {name!r} in p (gains: {', '.join(self.gains)})")
+        start = self.n_model + self.gains.index(name) * self.ny
+        return slice(start, start + self.ny)
+
     @property
     def kp(self) -> slice:
-        return slice(self.n_model, self.n_model + self.ny)
+        return self.gain("Kp")
 
     @property
     def kd(self) -> slice:
-        return slice(self.n_model + self.ny, self.n_model + 2 * self.ny)
+        return self.gain("Kd")
 
     @property
     def thresholds(self) -> slice:
-        return slice(self.n_model + 2 * self.ny, self.size)
+        return slice(self.n_model + len(self.gains) * self.ny, self.size)
 
     def check(self, p, name: str = "p") -> np.ndarray:
         """``p`` as a float vector within bounds; ``ValueError`` naming the first bad entry."""
@@ -174,11 +207,11 @@ class RuntimeParameters:
     def vector(self, base=None, **changes) -> np.ndarray:
         """A checked ``p``: ``base`` (default: :attr:`defaults`) with entries changed by name.
 
-        Besides single names, ``Kp``/``Kd`` take a scalar or one value per output,
+        Besides single names, each gain (``Kp``, ``Kd``, ...) takes a scalar or one value per output,
         ``thresholds`` one per condition and ``payload_position`` three values.
         """
         p = np.array(self.defaults if base is None else base, dtype=float)
-        groups = {"Kp": self.kp, "Kd": self.kd, "thresholds": self.thresholds}
+        groups = {**{g: self.gain(g) for g in self.gains}, "thresholds": self.thresholds}
         if "payload_x" in self.names:
             i = self.names.index("payload_x")
             groups["payload_position"] = slice(i, i + 3)
@@ -201,28 +234,29 @@ class RuntimeParameters:
                 "defaults": [float(v) for v in self.defaults],
                 "lower": [None if not np.isfinite(v) else float(v) for v in self.lower],
                 "strict": [bool(s) for s in self.strict], "n_model": self.n_model, "ny": self.ny,
-                "n_conditions": self.n_conditions}
+                "n_conditions": self.n_conditions, "gains": list(self.gains)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "RuntimeParameters":
         lower = np.array([-np.inf if v is None else v for v in d["lower"]], dtype=float)
         return cls(tuple(d["names"]), tuple(d["units"]), np.array(d["defaults"], dtype=float), lower,
-                   np.array(d["strict"], dtype=bool), int(d["n_model"]), int(d["ny"]), int(d["n_conditions"]))
+                   np.array(d["strict"], dtype=bool), int(d["n_model"]), int(d["ny"]), int(d["n_conditions"]),
+                   tuple(d.get("gains", ("Kp", "Kd"))))
 
 
 def _parametric_robot(robot):
-    """The robot with symbolic payload and link masses, as constant coordinates of ``q``.
-
-    Returns ``(robot_p, names, units, defaults, lower, strict)`` of the model parameters.
-    """
-    masses = _link_masses(robot.arm)
-    names = ("payload_mass", "payload_x", "payload_y", "payload_z") + masses
-    defaults = [0.0, 0.0, 0.0, 0.0] + [float(getattr(robot.arm, m)) for m in masses]
-    P = {n: ca.SX.sym(n) for n in names}
-    arm = dataclasses.replace(robot.arm, **{m: P[m] for m in masses}) if masses else robot.arm
-    arm = PayloadArm(arm, P["payload_mass"], (P["payload_x"], P["payload_y"], P["payload_z"]))
-    free = build_model(robot.name, ParameterCoordinates(robot.platform, names), arm, _gravity(robot),
-                       robot.params, parameters=tuple(zip(P.values(), defaults)))
+    """The robot cast to symbolic model parameters (:func:`model_parameters`), held as constant
+    coordinates of ``q``. Returns ``(robot_p, parameters)``."""
+    declared = model_parameters(robot)
+    P = {p.name: ca.SX.sym(p.name) for p in declared}
+    arm = robot.arm.arm if isinstance(robot.arm, PayloadArm) else robot.arm
+    own = lambda part: {p.name: P[p.name] for p in part.parameters()}  # noqa: E731
+    arm = PayloadArm(arm.with_parameters(**own(arm)), P["payload_mass"],
+                     (P["payload_x"], P["payload_y"], P["payload_z"]))
+    platform = robot.platform.with_parameters(**own(robot.platform))
+    names = tuple(P)
+    free = build_model(robot.name, ParameterCoordinates(platform, names), arm, robot.gravity,
+                       robot.params, parameters=tuple((P[p.name], p.value) for p in declared))
     # the symbols the bodies hold become the coordinates build_model made for them
     n0 = robot.n_platform
     symbols = ca.vertcat(*P.values())
@@ -236,50 +270,63 @@ def _parametric_robot(robot):
     expr = {k: ca.substitute(v, symbols, coordinates) for k, v in vars(free.expr).items()}
     dynamics = type(free.dynamics)(**{f.name: bind(getattr(free.dynamics, f.name))
                                       for f in dataclasses.fields(free.dynamics)})
-    robot_p = dataclasses.replace(free, expr=type(free.expr)(**expr), dynamics=dynamics)
-    lower = [0.0, -np.inf, -np.inf, -np.inf] + [0.0] * len(masses)
-    strict = [False] * 4 + [True] * len(masses)
-    units = ("kg", "m", "m", "m") + ("kg",) * len(masses)
-    return robot_p, names, units, defaults, lower, strict
+    return dataclasses.replace(free, expr=type(free.expr)(**expr), dynamics=dynamics), declared
 
 
 def runtime_functions(controller, parametric: bool = False):
     """The parameter layout and the two Functions of generated code that depend on ``p``.
 
+    Parameters
+    ----------
+    controller : ControlLaw
+        Its :attr:`~mm_casadi.laws.ControlLaw.symbolic_law` is compiled, its gains and
+        thresholds become entries of ``p``.
+
     Returns
     -------
     parameters : RuntimeParameters
     law : casadi.Function
-        ``(q, z, yd, yd_dot, yd_ddot, p) -> (u, margins)``; ``margins`` one per condition.
+        ``(q, z, yd, yd_dot, yd_ddot, p) -> (u, margins)`` for a law without a state of its own;
+        ``(q, z, xi, *terms, p) -> (u, xi_dot, margins)`` for one with (the trajectory terms it
+        declares, e.g. ``yd … yd_dddot``); ``margins`` one per condition.
     forward : casadi.Function
         ``(q, z, u, p) -> (qdot, zdot)``: the model's forward dynamics.
     """
     robot, outputs = controller.robot, controller.outputs
-    conditions, thresholds = outputs.conditions, controller.thresholds
-    ny, nq, nz = outputs.ny, robot.nq, robot.nz
-    gain_names = tuple(f"{k}_{label}" for k in ("Kp", "Kd") for label in outputs.labels)
+    conditions, thresholds = controller.conditions, controller.thresholds
+    ny, nq, nz, n_state = outputs.ny, robot.nq, robot.nz, controller.n_state
+    gains, order = tuple(controller.parameter_names), controller.error_order
+    gain_names = tuple(f"{k}_{label}" for k in gains for label in outputs.labels)
+    gain_units = tuple("1/s" if order - i == 1 else f"1/s^{order - i}" for i in range(len(gains)) for _ in range(ny))
     if parametric:
-        model, names, units, defaults, lower, strict = _parametric_robot(robot)
+        model, declared = _parametric_robot(robot)
         law_controller = dataclasses.replace(controller, robot=model, outputs=outputs.rebuild(model))
     else:
-        model, names, units, defaults, lower, strict = robot, (), (), [], [], []
-        law_controller = controller
-    n_model = len(names)
+        model, declared, law_controller = robot, (), controller
+    names, units = tuple(p.name for p in declared), tuple(p.unit for p in declared)
+    defaults, lower = [p.value for p in declared], [p.lower for p in declared]
+    strict, n_model = [p.strict for p in declared], len(declared)
+    n_gains = len(gains) * ny
     parameters = RuntimeParameters(
         names=names + gain_names + tuple(f"threshold_{c.name}" for c in conditions),
-        units=units + ("1/s^2",) * ny + ("1/s",) * ny + tuple(c.unit for c in conditions),
-        defaults=np.r_[defaults, controller.Kp, controller.Kd, thresholds],
-        lower=np.r_[lower, np.zeros(2 * ny + len(conditions))],
-        strict=np.r_[np.array(strict, dtype=bool), np.ones(2 * ny + len(conditions), dtype=bool)],
-        n_model=n_model, ny=ny, n_conditions=len(conditions))
-    q, z, u = ca.SX.sym("q", nq), ca.SX.sym("z", nz), ca.SX.sym("u", nz)
-    yd, yd_dot, yd_ddot = (ca.SX.sym(n, ny) for n in ("yd", "yd_dot", "yd_ddot"))
+        units=units + gain_units + tuple(c.unit for c in conditions),
+        defaults=np.r_[defaults, np.concatenate([np.asarray(getattr(controller, g), float) for g in gains]), thresholds],
+        lower=np.r_[lower, np.zeros(n_gains + len(conditions))],
+        strict=np.r_[np.array(strict, dtype=bool), np.ones(n_gains + len(conditions), dtype=bool)],
+        n_model=n_model, ny=ny, n_conditions=len(conditions), gains=gains)
+    q, z, u, xi = ca.SX.sym("q", nq), ca.SX.sym("z", nz), ca.SX.sym("u", nz), ca.SX.sym("xi", n_state)
+    terms = [ca.SX.sym(term.name, term.size) for term in controller.trajectory_terms]
     p = ca.SX.sym("p", parameters.size)
     n0 = robot.n_platform
     q_model = ca.vertcat(q[:n0], p[:n_model], q[n0:]) if parametric else q
-    out = law_controller.law_with_gains(q_model, z, yd, yd_dot, yd_ddot, p[parameters.kp], p[parameters.kd])
-    law = ca.Function(f"{robot.name}_law", [q, z, yd, yd_dot, yd_ddot, p], list(out),
-                      ["q", "z", "yd", "yd_dot", "yd_ddot", "p"], ["u", "margins"], {"cse": True})
+    u_law, xi_dot, margins = law_controller.symbolic_law(q_model, z, xi, *terms, *(p[parameters.gain(g)] for g in gains))
+    term_names = [term.name for term in controller.trajectory_terms]
+    if n_state:
+        ins, in_names, outs, out_names = [q, z, xi], ["q", "z", "xi"], [u_law, xi_dot, margins], ["u", "xi_dot", "margins"]
+    else:
+        ins, in_names, outs, out_names = [q, z], ["q", "z"], [u_law, margins], ["u", "margins"]
+    law = ca.Function(f"{robot.name}_law", ins + terms + [p], outs, in_names + term_names + ["p"], out_names,
+                      {"cse": True})
     qdot, zdot = model.dynamics.forward(q_model, z, u)
     if parametric:
         qdot = ca.vertcat(qdot[:n0], qdot[n0 + n_model:])

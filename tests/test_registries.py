@@ -24,7 +24,7 @@ def paper_document() -> dict:
 
 
 def test_each_kind_is_registered_once_with_its_types():
-    assert registry.PLATFORMS.names() == ("unicycle", "omni", "car_like")
+    assert registry.PLATFORMS.names() == ("unicycle", "omni", "car_like", "dual_steer", "steered_wheel")
     assert registry.PLATFORMS["omni"] is mm.OmniPlatform
     assert registry.ARMS.names() == ("rtr", "dh", "urdf")
     assert set(registry.OUTPUT_PARTS.names()) == {"world_point", "platform_point", "heading", "tool_angle",
