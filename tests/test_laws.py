@@ -105,19 +105,23 @@ def test_sampled_loop_approaches_the_closed_form_with_the_period(case):
 
 
 @pytest.mark.slow
-def test_compiled_law_equals_python_where_the_law_compiles(case, rng):
+def test_compiled_law_equals_python(case, rng):
     law, trajectory, q0, z0, state0 = case
-    if law.n_state:  # no C API for a law with a state of its own yet: refused, naming it
-        with pytest.raises(ValueError, match="not generated yet"):
-            mm.compiled_for(law, trajectory)
-        return
-    compiled = mm.compiled_for(law, trajectory)
+    compiled = mm.compiled_for(law, trajectory)  # a law with a state of its own too: x = (q, z, ξ)
+    reference = law.reference(trajectory)
     for t in rng.uniform(0, 5, 10):
         q = q0 + rng.normal(0, 0.05, q0.size)
         z = z0 + rng.normal(0, 0.1, z0.size)
-        yd = [np.asarray(v, float).ravel() for v in trajectory.function(t)]
-        u_python = np.asarray(law.feedback(q, z, np.zeros(0), t, trajectory)[0], float).ravel()
-        np.testing.assert_allclose(compiled.torque(q, z, *yd), u_python, rtol=1e-12, atol=1e-10)
+        xi = law.initial_state(state0)
+        terms = reference(t)
+        terms = [np.asarray(v, float).ravel() for v in (terms if isinstance(terms, (list, tuple)) else [terms])]
+        u_python, xi_dot, _ = (np.asarray(v, float).ravel() for v in law.feedback(q, z, xi, t, trajectory))
+        if law.n_state:
+            u, xi_dot_c = compiled.torque(q, z, xi, *terms)
+            np.testing.assert_allclose(xi_dot_c, xi_dot, rtol=1e-12, atol=1e-10)
+        else:
+            u = compiled.torque(q, z, *terms)
+        np.testing.assert_allclose(u, u_python, rtol=1e-12, atol=1e-10)
 
 
 def _unreachable(case):
