@@ -28,7 +28,7 @@ def test_each_kind_is_registered_once_with_its_types():
     assert registry.PLATFORMS["omni"] is mm.OmniPlatform
     assert registry.ARMS.names() == ("rtr", "dh", "urdf")
     assert set(registry.OUTPUT_PARTS.names()) == {"world_point", "platform_point", "heading", "tool_angle",
-                                                   "joint_coordinates", "expression"}
+                                                   "tool_orientation", "joint_coordinates", "expression"}
     assert registry.LAWS["static"] is mm.DecouplingController and registry.LAWS["extended"] is mm.ExtendedController
     assert registry.LAWS["integral"] is mm.IntegralController
     with pytest.raises(ValueError, match="unknown arm type 'scara' \\(registered: rtr, dh, urdf\\)"):
