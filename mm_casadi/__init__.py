@@ -32,6 +32,7 @@ from .bodies import *  # noqa: F401,F403
 from .platforms import *  # noqa: F401,F403
 from .arms import *  # noqa: F401,F403
 from .model import *  # noqa: F401,F403
+from .urdf_robot import *  # noqa: F401,F403
 from .errors import *  # noqa: F401,F403
 from .margins import *  # noqa: F401,F403
 from .validation import *  # noqa: F401,F403

@@ -175,6 +175,18 @@ class MobileManipulator:
         return tuple(self.platform.input_names) + tuple(self.arm.input_names)
 
     @property
+    def actuator_limits(self) -> np.ndarray:
+        """``(nz,)`` limits ``|u_i|`` of every actuator in :attr:`u_names` order [N m or N]:
+        the platform's, then the arm's (a URDF's ``effort``); inf where unlimited."""
+        return np.r_[np.asarray(self.platform.effort_limits, dtype=float), self.arm.effort_limits]
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """``(nz,)`` speed limits of the actuated joints, in :attr:`u_names` order [rad/s or m/s]
+        (a URDF's ``velocity``); inf where unlimited."""
+        return np.r_[np.asarray(self.platform.velocity_limits, dtype=float), self.arm.velocity_limits]
+
+    @property
     def q_m(self) -> ca.SX:
         return self.q[: self.n_platform]
 

@@ -27,6 +27,16 @@ class Arm:
         """``(p, 2)`` array of ``[lower, upper]`` per joint [rad or m]; ±inf where unlimited."""
         return np.tile([-np.inf, np.inf], (len(self.joint_names), 1))
 
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """``(p,)`` actuator limits ``|u_i| ≤ effort_i`` [N m or N]; inf where unlimited."""
+        return np.full(len(self.joint_names), np.inf)
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """``(p,)`` speed limits ``|q̇_i| ≤ velocity_i`` [rad/s or m/s]; inf where unlimited."""
+        return np.full(len(self.joint_names), np.inf)
+
     def frames(self, q_r: ca.SX) -> dict:
         """Named frames in the platform frame: ``{name: (origin 3-vector [m], rotation chain)}``.
 

@@ -1,9 +1,7 @@
 """Any serial arm of revolute and prismatic joints, from standard DH rows or from a URDF."""
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -11,6 +9,8 @@ import numpy as np
 from ..bodies import RigidBody, _element, rotation_matrix
 from ..errors import ModelError
 from .base import Arm
+from .inertial import Inertial, _vector
+from .urdf import MOVING, UrdfTree
 
 __all__ = ["SerialArm", "Joint", "Inertial", "rpy_matrix"]
 
@@ -24,58 +24,6 @@ def rpy_matrix(rpy) -> np.ndarray:
     return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
                      [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                      [-sp, cp * sr, cp * cr]])
-
-
-def _vector(name, value, size=3) -> np.ndarray:
-    array = np.asarray(value, dtype=float).reshape(-1)
-    if array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise ModelError(f"{name} must be {size} finite numbers, got {value!r}")
-    return array
-
-
-def _inertia_matrix(name, value) -> np.ndarray:
-    """A 3×3 inertia from a 3×3 array, 3 principal values or URDF's 6 (ixx, ixy, ixz, iyy, iyz, izz)."""
-    array = np.asarray(value, dtype=float)
-    if array.shape == (3,):
-        array = np.diag(array)
-    elif array.shape == (6,):
-        ixx, ixy, ixz, iyy, iyz, izz = array
-        array = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    if array.shape != (3, 3) or not np.all(np.isfinite(array)) or not np.allclose(array, array.T):
-        raise ModelError(f"{name}: inertia must be a symmetric 3×3 tensor, got {value!r}")
-    if np.linalg.eigvalsh(array).min() < -1e-12 * max(1.0, np.abs(array).max()):
-        raise ModelError(f"{name}: inertia tensor is not positive semi-definite")
-    return array
-
-
-@dataclass(frozen=True, eq=False)
-class Inertial:
-    """Mass [kg], mass centre ``com`` [m] and inertia about it [kg m^2], in a link's frame."""
-
-    mass: float = 0.0
-    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
-
-    def __post_init__(self):
-        if not (np.isfinite(self.mass) and self.mass >= 0):
-            raise ModelError(f"mass must be finite and >= 0 [kg], got {self.mass!r}")
-        object.__setattr__(self, "mass", float(self.mass))
-        object.__setattr__(self, "com", _vector("com", self.com))
-        object.__setattr__(self, "inertia", _inertia_matrix("inertial", self.inertia))
-
-    def moved(self, xyz, R) -> "Inertial":
-        """The same inertial expressed in a parent frame where this frame sits at ``(xyz, R)``."""
-        return Inertial(self.mass, xyz + R @ self.com, R @ self.inertia @ R.T)
-
-    def __add__(self, other: "Inertial") -> "Inertial":
-        """Two inertials in the same frame lumped into one (parallel-axis theorem)."""
-        mass = self.mass + other.mass
-        if mass == 0:
-            return Inertial(0.0, np.zeros(3), self.inertia + other.inertia)
-        com = (self.mass * self.com + other.mass * other.com) / mass
-        shift = lambda part: part.inertia + part.mass * (  # noqa: E731
-            np.dot(part.com - com, part.com - com) * np.eye(3) - np.outer(part.com - com, part.com - com))
-        return Inertial(mass, com, shift(self) + shift(other))
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,6 +45,10 @@ class Joint:
         The link's inertial, in the link frame.
     lower, upper : float
         Joint limits [rad or m] (±inf when unlimited).
+    effort : float
+        Actuator limit ``|u| ≤ effort`` [N m or N] (URDF ``effort``; inf when unlimited).
+    velocity : float
+        Speed limit ``|q̇| ≤ velocity`` [rad/s or m/s] (URDF ``velocity``; inf when unlimited).
     """
 
     name: str
@@ -108,6 +60,8 @@ class Joint:
     inertial: Inertial
     lower: float = -np.inf
     upper: float = np.inf
+    effort: float = np.inf
+    velocity: float = np.inf
 
     def __post_init__(self):
         if self.type not in _JOINT_TYPES:
@@ -120,6 +74,11 @@ class Joint:
         object.__setattr__(self, "origin_R", np.asarray(self.origin_R, dtype=float).reshape(3, 3))
         if not self.lower <= self.upper:
             raise ModelError(f"joint {self.name!r}: lower limit {self.lower} > upper {self.upper}")
+        for key in ("effort", "velocity"):
+            if not float(getattr(self, key)) > 0:
+                raise ModelError(f"joint {self.name!r}: {key} limit must be > 0 (inf when unlimited), "
+                                 f"got {getattr(self, key)!r}")
+            object.__setattr__(self, key, float(getattr(self, key)))
 
 
 def _rotation_element(axis: np.ndarray, angle):
@@ -184,6 +143,14 @@ class SerialArm(Arm):
     @property
     def joint_limits(self) -> np.ndarray:
         return np.array([[j.lower, j.upper] for j in self.joints], dtype=float)
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        return np.array([j.effort for j in self.joints], dtype=float)
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        return np.array([j.velocity for j in self.joints], dtype=float)
 
     # --- kinematics ---------------------------------------------------------------------
 
@@ -277,118 +244,85 @@ class SerialArm(Arm):
 
     @classmethod
     def from_urdf(cls, source, base_link: str | None = None, tip_link: str | None = None,
-                  mount=(0.0, 0.0, 0.0), mount_rpy=(0.0, 0.0, 0.0)) -> "SerialArm":
+                  mount=(0.0, 0.0, 0.0), mount_rpy=(0.0, 0.0, 0.0), locked=None) -> "SerialArm":
         """An arm from a URDF file path or XML string (parsed with ``yourdfpy``).
 
         The chain runs from ``base_link`` (default: the root) to ``tip_link`` (default: the
-        only leaf), whose frame is the tool point. Joint names, types, origins, axes, limits
-        and the links' inertials (mass, origin, full tensor) come from the file; fixed joints
-        are merged into the link they hang from; ``continuous`` joints are revolute without
-        limits. ``mount``/``mount_rpy`` place ``base_link``'s frame in the platform frame.
+        only leaf), whose frame is the tool frame. Joint names, types, origins, axes, position,
+        ``effort`` and ``velocity`` limits and the links' inertials (mass, origin, full tensor)
+        come from the file; fixed joints are merged into the link they hang from;
+        ``continuous`` joints are revolute without limits. ``mount``/``mount_rpy`` place
+        ``base_link``'s frame in the platform frame.
+
+        Parameters
+        ----------
+        locked : dict, optional
+            ``{joint name: value}`` [rad or m]: joints held at a value. A locked joint on the
+            chain becomes a fixed one (a torso lift, one joint of a redundant arm); a branch off
+            the chain (a gripper, a head) whose joints are all fixed or locked becomes a rigid
+            mass on the link it hangs from; a ``<mimic>`` joint follows its master
+            (``multiplier · master + offset``) and is locked with it.
 
         Raises
         ------
         ModelError
-            Unparsable file, unknown links, a joint type other than revolute, continuous,
-            prismatic or fixed on the chain, or a tree that is not one chain from base to tip.
+            Unparsable file, unknown links or joints, a joint type other than revolute,
+            continuous, prismatic or fixed on the chain, a branch with a joint that is not
+            locked (its joints named), or a locked value outside its joint's limits.
         """
-        try:
-            import yourdfpy
-        except ImportError:
-            raise ModelError("SerialArm.from_urdf needs yourdfpy: pip install 'mm_casadi[urdf]'") from None
-
-        text = str(source)
-        handle = io.StringIO(text) if text.lstrip().startswith("<") else Path(text)
-        try:
-            urdf = yourdfpy.URDF.load(handle, build_scene_graph=False, load_meshes=False,
-                                      build_collision_scene_graph=False, load_collision_meshes=False)
-        except Exception as exc:  # the parser raises many types for a bad file
-            raise ModelError(f"cannot read URDF {text[:60]!r}: {exc}") from None
-        robot = urdf.robot
-        links = {link.name: link for link in robot.links}
-        children = {}
-        for joint in robot.joints:
-            children.setdefault(joint.parent, []).append(joint)
-        child_links = {j.child for j in robot.joints}
-        roots = [name for name in links if name not in child_links]
-        base = base_link or (roots[0] if len(roots) == 1 else None)
-        if base not in links:
-            raise ModelError(f"URDF: base_link {base_link!r} not found (links: {sorted(links)})")
-
-        def leaves(name):
-            kids = children.get(name, [])
-            return [name] if not kids else [leaf for j in kids for leaf in leaves(j.child)]
-
+        tree = source if isinstance(source, UrdfTree) else UrdfTree(source, locked)
+        base = base_link or tree.root
+        if base not in tree.links:
+            raise ModelError(f"URDF: base_link {base_link!r} not found (links: {sorted(tree.links)})")
         if tip_link is None:
-            moving_leaves = leaves(base)
-            if len(moving_leaves) != 1:
-                raise ModelError(f"URDF: several leaves {moving_leaves}: pass tip_link=")
-            tip_link = moving_leaves[0]
-        if tip_link not in links:
-            raise ModelError(f"URDF: tip_link {tip_link!r} not found (links: {sorted(links)})")
-        parent_joint = {j.child: j for j in robot.joints}
-        path, name = [], tip_link
-        while name != base:
-            if name not in parent_joint:
-                raise ModelError(f"URDF: {tip_link!r} does not hang from {base!r}")
-            path.append(parent_joint[name])
-            name = parent_joint[name].parent
-        path.reverse()
+            leaves = tree.leaves(base)
+            if len(leaves) != 1:
+                raise ModelError(f"URDF: several leaves {leaves}: pass tip_link=")
+            tip_link = leaves[0]
+        if tip_link not in tree.links:
+            raise ModelError(f"URDF: tip_link {tip_link!r} not found (links: {sorted(tree.links)})")
+        joints, tool_xyz, tool_R, fixed = cls._chain(tree, base, tip_link)
+        return cls(tuple(joints), tool_xyz=tool_xyz, tool_R=tool_R, mount_xyz=_vector("mount", mount),
+                   mount_R=rpy_matrix(mount_rpy), fixed=tuple(fixed))
 
-        def pose(matrix):
-            T = np.eye(4) if matrix is None else np.asarray(matrix, dtype=float)
-            return T[:3, 3].copy(), T[:3, :3].copy()
+    @staticmethod
+    def _chain(tree: UrdfTree, base: str, tip: str, skip_base=frozenset()):
+        """``(joints, tool_xyz, tool_R, fixed)`` of the chain ``base`` → ``tip`` of ``tree``.
 
-        def inertial_of(link_name):
-            inertial = links[link_name].inertial
-            if inertial is None:
-                return Inertial()
-            xyz, R = pose(inertial.origin)
-            return Inertial(inertial.mass or 0.0, np.zeros(3),
-                            np.zeros((3, 3)) if inertial.inertia is None else inertial.inertia).moved(xyz, R)
-
-        on_path = {j.child for j in path} | {base}
-
-        def lumped(link_name):
-            """The link's inertial with every link fixed to it (off the chain) merged in."""
-            total = inertial_of(link_name)
-            for j in children.get(link_name, []):
-                if j.child in on_path:
-                    continue
-                if j.type != "fixed":
-                    raise ModelError(f"URDF: joint {j.name!r} ({j.type}) branches off the chain "
-                                     f"{base!r} → {tip_link!r}: not a serial arm")
-                xyz, R = pose(j.origin)
-                total = total + lumped(j.child).moved(xyz, R)
-            return total
-
-        kinds = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
-        joints, fixed = [], [(base, lumped(base))]
+        Links before the first moving joint are ``fixed`` bodies in ``base``'s frame; each
+        moving link carries what is rigidly attached to it. Joints in ``skip_base`` (hanging
+        from ``base``) are left out of the base's lumped inertial.
+        """
+        path = tree.path(base, tip)
+        on_path = {j.name for j in path}
+        context = f" (off the chain {base!r} → {tip!r})"
+        lumped = lambda link, also=frozenset(): tree.lumped(link, on_path | also, context)  # noqa: E731
+        joints, fixed = [], [(base, lumped(base, frozenset(skip_base)))]
         pending_xyz, pending_R = np.zeros(3), np.eye(3)
         for j in path:
-            xyz, R = pose(j.origin)
-            if j.type == "fixed":
+            xyz, R = tree.transform(j)
+            if tree.is_rigid(j):
                 placed = lumped(j.child).moved(xyz, R).moved(pending_xyz, pending_R)
                 if joints:  # merge into the moving link it hangs from
                     last = joints[-1]
                     joints[-1] = Joint(last.name, last.type, last.origin_xyz, last.origin_R, last.axis,
-                                       last.link, last.inertial + placed, last.lower, last.upper)
+                                       last.link, last.inertial + placed, last.lower, last.upper,
+                                       last.effort, last.velocity)
                 else:
                     fixed.append((j.child, placed))
                 pending_xyz, pending_R = pending_xyz + pending_R @ xyz, pending_R @ R
                 continue
-            if j.type not in kinds:
+            if j.type not in MOVING:
                 raise ModelError(f"URDF: joint {j.name!r} has type {j.type!r}; a serial arm "
                                  "takes revolute, continuous, prismatic and fixed joints")
-            axis = np.array([1.0, 0.0, 0.0]) if j.axis is None else np.asarray(j.axis, dtype=float)
-            axis = axis / np.linalg.norm(axis)
-            limit = j.limit
-            lower = -np.inf if j.type == "continuous" or limit is None or limit.lower is None else limit.lower
-            upper = np.inf if j.type == "continuous" or limit is None or limit.upper is None else limit.upper
-            joints.append(Joint(j.name, kinds[j.type], pending_xyz + pending_R @ xyz, pending_R @ R,
-                                axis, j.child, lumped(j.child), float(lower), float(upper)))
+            if j.mimic is not None:
+                raise ModelError(f"URDF: joint {j.name!r} on the chain mimics {j.mimic.joint!r}: coupled "
+                                 f"joints are not a serial arm; lock its master with locked={{{j.mimic.joint!r}: …}}")
+            lower, upper = tree.position_limits(j)
+            joints.append(Joint(j.name, MOVING[j.type], pending_xyz + pending_R @ xyz, pending_R @ R,
+                                tree.axis_of(j), j.child, lumped(j.child), lower, upper,
+                                tree.limit_of(j, "effort"), tree.limit_of(j, "velocity")))
             pending_xyz, pending_R = np.zeros(3), np.eye(3)
         if not joints:
-            raise ModelError(f"URDF: no moving joint between {base!r} and {tip_link!r}")
-        return cls(tuple(joints), tool_xyz=pending_xyz, tool_R=pending_R,
-                   mount_xyz=_vector("mount", mount), mount_R=rpy_matrix(mount_rpy), fixed=tuple(fixed))
+            raise ModelError(f"URDF: no moving joint between {base!r} and {tip!r}")
+        return joints, pending_xyz, pending_R, fixed

@@ -37,6 +37,16 @@ class Platform:
         """The platform's rigid bodies (:class:`RigidBody`) posed by ``q_m``."""
         raise NotImplementedError
 
+    @property
+    def effort_limits(self) -> tuple:
+        """Per platform actuator: ``|u_i| ≤ effort_i`` [N m or N]; inf where unlimited."""
+        return (np.inf,) * len(self.input_names)
+
+    @property
+    def velocity_limits(self) -> tuple:
+        """Per platform actuator's joint: speed limit [rad/s or m/s]; inf where unlimited."""
+        return (np.inf,) * len(self.input_names)
+
     def frame(self, q_m: ca.SX):
         """World pose ``(origin 3-vector, rotation chain)`` of the platform frame X_p Y_p
         (chain as in :class:`RigidBody`); by default the planar pose ``(x, y, θ)`` of the first

@@ -33,6 +33,18 @@ class UnicyclePlatform(Platform):
         Wheel mass [kg], spin inertia and diametral inertia [kg m^2].
     d : float
         Distance of the mass centre ahead of the wheel axle [m] (any sign; 0 by default).
+    wheel_signs : tuple of float
+        ``+1`` or ``−1`` per wheel (right, left): the direction of the wheel joint's declared
+        axis along the platform's ``+y`` (vendor files often mirror one wheel, so the same joint
+        value rolls it backwards). ``φ_R, φ_L`` and the torques ``τ_R, τ_L`` are the joints'
+        as declared.
+    wheel_inertia : tuple of array_like, optional
+        Full 3×3 inertia of each wheel about its centre [kg m^2] in axes aligned with the
+        platform frame at zero joint angle (replaces ``diag(I_wd, I_w, I_wd)``); a tensor
+        that is not symmetric about the spin axis makes the dynamics depend on the wheel angle,
+        which :func:`~mm_casadi.build_model` refuses.
+    effort_limits, velocity_limits : tuple of float
+        Per wheel joint: ``|τ| ≤ effort`` [N m], ``|φ̇| ≤ velocity`` [rad/s] (inf: unlimited).
     """
 
     b: float
@@ -43,6 +55,10 @@ class UnicyclePlatform(Platform):
     I_w: float
     I_wd: float
     d: float = 0.0
+    wheel_signs: tuple = (1.0, 1.0)
+    wheel_inertia: tuple | None = None
+    effort_limits: tuple = (np.inf, np.inf)
+    velocity_limits: tuple = (np.inf, np.inf)
 
     coordinate_names = ("x", "y", "theta", "phi_R", "phi_L")
     auxiliary_names = ("eta1", "eta2")
@@ -56,6 +72,19 @@ class UnicyclePlatform(Platform):
                 raise ValueError(f"UnicyclePlatform.{name} must be finite and > 0, got {value!r}")
         if not np.isfinite(self.d):
             raise ValueError(f"UnicyclePlatform.d must be finite, got {self.d!r}")
+        if len(self.wheel_signs) != 2 or any(s not in (1, -1) for s in self.wheel_signs):
+            raise ValueError(f"UnicyclePlatform.wheel_signs must be two of +1/-1, got {self.wheel_signs!r}")
+        object.__setattr__(self, "wheel_signs", tuple(float(s) for s in self.wheel_signs))
+        for key in ("effort_limits", "velocity_limits"):
+            value = np.asarray(getattr(self, key), dtype=float)
+            if value.shape != (2,) or not np.all(value > 0):
+                raise ValueError(f"UnicyclePlatform.{key} must be two values > 0 (inf: unlimited), got {value!r}")
+            object.__setattr__(self, key, tuple(float(v) for v in value))
+        if self.wheel_inertia is not None:
+            tensors = tuple(np.asarray(I, dtype=float) for I in self.wheel_inertia)
+            if len(tensors) != 2 or any(I.shape != (3, 3) or not np.allclose(I, I.T) for I in tensors):
+                raise ValueError("UnicyclePlatform.wheel_inertia must be two symmetric 3×3 tensors")
+            object.__setattr__(self, "wheel_inertia", tensors)
 
     def regularity_margin(self, det_Phi_m, y1_is_world_point):
         if not y1_is_world_point:
@@ -79,8 +108,8 @@ class UnicyclePlatform(Platform):
         c, s, b, r = ca.cos(theta), ca.sin(theta), self.b, self.r
         return ca.vertcat(
             ca.horzcat(-s, c, -self.d, 0, 0),  # no lateral slip of the axle midpoint
-            ca.horzcat(c, s, b, -r, 0),        # right wheel rolls
-            ca.horzcat(c, s, -b, 0, -r),       # left wheel rolls
+            ca.horzcat(c, s, b, -self.wheel_signs[0] * r, 0),   # right wheel rolls
+            ca.horzcat(c, s, -b, 0, -self.wheel_signs[1] * r),  # left wheel rolls
         )
 
     def kinematics_matrix(self, q_m):
@@ -91,8 +120,8 @@ class UnicyclePlatform(Platform):
             ca.horzcat(c - k * s, c + k * s),
             ca.horzcat(s + k * c, s - k * c),
             ca.horzcat(1 / b, -1 / b),
-            ca.horzcat(2 / r, 0),
-            ca.horzcat(0, 2 / r),
+            ca.horzcat(2 * self.wheel_signs[0] / r, 0),
+            ca.horzcat(0, 2 * self.wheel_signs[1] / r),
         )
 
     def input_matrix(self, q_m):
@@ -105,10 +134,10 @@ class UnicyclePlatform(Platform):
         origin, chain = self.frame(q_m)
         R = rot_z(q_m[2])
         chassis = RigidBody("chassis", self.m_p, np.diag([self.I_p, self.I_p, self.I_p]), origin, chain)
-        wheel_inertia = np.diag([self.I_wd, self.I_w, self.I_wd])  # spins about its y axis
+        inertia = self.wheel_inertia or (np.diag([self.I_wd, self.I_w, self.I_wd]),) * 2  # spin about y
         wheels = [
-            RigidBody(f"wheel_{side}", self.m_w, wheel_inertia,
-                      origin + ca.mtimes(R, ca.vertcat(-self.d, lateral, 0)), chain + (("y", q_m[index]),))
-            for side, lateral, index in (("R", -self.b, 3), ("L", self.b, 4))
+            RigidBody(f"wheel_{side}", self.m_w, inertia[k], origin + ca.mtimes(R, ca.vertcat(-self.d, lateral, 0)),
+                      chain + (("y", q_m[3 + k] if self.wheel_signs[k] > 0 else -q_m[3 + k]),))
+            for k, (side, lateral) in enumerate((("R", -self.b), ("L", self.b)))
         ]
         return [chassis, *wheels]

@@ -41,6 +41,8 @@ def _platform(t: Table) -> dict:
     defaults = {f.name: f.default for f in dataclasses.fields(cls)
                 if f.default is not dataclasses.MISSING} | cls.default_parameters()
     for f in dataclasses.fields(cls):
+        if f.name in defaults and (defaults[f.name] is None or isinstance(defaults[f.name], tuple)):
+            continue  # per-wheel signs, tensors and limits: from a URDF (robot_from_urdf), not numbers here
         t.number(f.name, defaults.get(f.name, REQUIRED))
 
 
