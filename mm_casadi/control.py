@@ -39,8 +39,10 @@ class DecouplingController:
         Output choice, built on ``robot``.
     Kp, Kd : float or array_like
         Positive gains of (19), scalar or one per output [1/s^2], [1/s].
-    policy : RegularityPolicy
-        Thresholds of the regularity margins and the actuator limits (:mod:`mm_casadi.margins`).
+    policy : RegularityPolicy, optional
+        Thresholds of the regularity margins and the actuator limits (:mod:`mm_casadi.margins`);
+        by default :meth:`RegularityPolicy.for_robot`: the robot's own actuator limits (a URDF's
+        ``effort``), refused, and the conditions' default thresholds.
 
     Raises
     ------
@@ -67,7 +69,7 @@ class DecouplingController:
     outputs: OutputMap
     Kp: np.ndarray
     Kd: np.ndarray
-    policy: RegularityPolicy = field(default_factory=RegularityPolicy)
+    policy: RegularityPolicy | None = None
     thresholds: np.ndarray = field(init=False, repr=False)
     law: ca.Function = field(init=False, repr=False)
     law_with_gains: ca.Function = field(init=False, repr=False)
@@ -91,6 +93,8 @@ class DecouplingController:
             value = as_gains(gain, getattr(self, gain), ny)
             value.flags.writeable = False
             set_(gain, value)
+        if self.policy is None:  # the robot's own actuator limits (a URDF's effort), refused
+            object.__setattr__(self, "policy", RegularityPolicy.for_robot(self.robot))
         if not isinstance(self.policy, RegularityPolicy):
             raise ValueError(f"policy must be a RegularityPolicy, got {self.policy!r}")
         self.policy.limits(self.robot.nz)  # checks the count

@@ -201,7 +201,7 @@ class ExtendedController:
     K0: np.ndarray
     K1: np.ndarray
     K2: np.ndarray
-    policy: RegularityPolicy = field(default_factory=RegularityPolicy)
+    policy: RegularityPolicy | None = None
     v_min: float | None = None
     samples: int = 8
     seed: int = 0
@@ -227,6 +227,8 @@ class ExtendedController:
         for name, value in zip(("K0", "K1", "K2"), hurwitz_gains(self.K0, self.K1, self.K2, ny)):
             value.flags.writeable = False  # the compiled graphs hold these values
             set_(name, value)
+        if self.policy is None:  # the robot's own actuator limits (a URDF's effort), refused
+            object.__setattr__(self, "policy", RegularityPolicy.for_robot(self.robot))
         if not isinstance(self.policy, RegularityPolicy):
             raise ValueError(f"policy must be a RegularityPolicy, got {self.policy!r}")
         self.policy.limits(robot.nz)  # checks the count

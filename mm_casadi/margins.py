@@ -66,7 +66,9 @@ class RegularityPolicy:
         :attr:`OutputMap.conditions`); ``None`` keeps the condition's default (for the paper's
         robot 0.02 m from the wheel axle and a 0.01 m lever arm).
     torque_limits : array_like, optional
-        ``|u_i| ≤ torque_limits[i]`` per actuator [N m or N, in ``robot.u_names`` order].
+        ``|u_i| ≤ torque_limits[i]`` per actuator [N m or N, in ``robot.u_names`` order]; ``inf``
+        leaves an actuator unlimited. A controller given no policy uses its robot's own limits
+        (a URDF's ``effort``, :meth:`for_robot`).
     on_torque_limit : {"refuse", "saturate"}
         ``"refuse"``: a law sample beyond a limit raises :class:`TorqueLimitError` (and stops a
         simulation with an event); ``"saturate"``: it is clipped to the limit.
@@ -87,9 +89,23 @@ class RegularityPolicy:
             raise ValueError(f"on_torque_limit must be 'refuse' or 'saturate', got {self.on_torque_limit!r}")
         if self.torque_limits is not None:
             limits = np.asarray(self.torque_limits, dtype=float).ravel()
-            if limits.size == 0 or not np.all(np.isfinite(limits)) or np.any(limits <= 0):
-                raise ValueError(f"torque_limits must be finite and > 0 per actuator, got {self.torque_limits!r}")
+            if limits.size == 0 or not np.all(limits > 0):  # NaN fails too
+                raise ValueError(f"torque_limits must be > 0 per actuator (inf: unlimited), got {self.torque_limits!r}")
             object.__setattr__(self, "torque_limits", tuple(float(v) for v in limits))
+
+    @classmethod
+    def for_robot(cls, robot, scale: float = 1.0, on_torque_limit: str = "refuse", **thresholds) -> "RegularityPolicy":
+        """The policy of ``robot``'s own actuator limits (:attr:`MobileManipulator.actuator_limits`,
+        from a URDF's ``effort``), widened by ``scale`` (> 0; ``2`` doubles them).
+
+        Without any finite limit the policy has none. ``thresholds`` are the condition
+        thresholds (``platform=``, ``arm=``, ...), as in the constructor.
+        """
+        if not (np.isfinite(scale) and scale > 0):
+            raise ValueError(f"RegularityPolicy.for_robot: scale must be a finite number > 0, got {scale!r}")
+        limits = np.asarray(robot.actuator_limits, dtype=float) * scale
+        return cls(torque_limits=tuple(limits) if np.isfinite(limits).any() else None,
+                   on_torque_limit=on_torque_limit, **thresholds)
 
     def thresholds(self, conditions) -> np.ndarray:
         """Thresholds for ``conditions`` (a sequence of :class:`Condition`), in their order."""

@@ -9,6 +9,7 @@ from (parallel-axis theorem). A branch with a joint that moves is refused, its j
 from __future__ import annotations
 
 import io
+import re
 from pathlib import Path
 
 import numpy as np
@@ -58,8 +59,10 @@ class UrdfTree:
         except ImportError:
             raise ModelError("reading a URDF needs yourdfpy: pip install 'mm_casadi[urdf]'") from None
         text = str(source)
-        handle = io.BytesIO(text.encode()) if text.lstrip().startswith("<") else Path(text)  # bytes: an
-        # XML declaration with an encoding is refused in a str
+        if text.lstrip().startswith("<"):  # XML text: without its declaration (an encoding in a str is refused)
+            handle = io.StringIO(re.sub(r"^\s*<\?xml[^>]*\?>", "", text))
+        else:
+            handle = Path(text)
         try:
             urdf = yourdfpy.URDF.load(handle, build_scene_graph=False, load_meshes=False,
                                       build_collision_scene_graph=False, load_collision_meshes=False)
