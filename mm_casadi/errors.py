@@ -3,7 +3,7 @@
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
            "NonFiniteResultError", "LibraryError", "TorqueLimitError", "StructurallySingularError", "ModelError",
            "OutputSpecificationError", "SteeringLimitError", "ScenarioFileError", "OptimizationError",
-           "UnreachableStartError"]
+           "UnreachableStartError", "JointLimitError"]
 
 
 class MMCasadiError(Exception):
@@ -105,6 +105,29 @@ class TorqueLimitError(MMCasadiError, ValueError):
         where = f" at t = {time:.6g} s" if time is not None else ""
         who = f"{model}: " if model else ""
         super().__init__(f"{who}torque limit{where}: |{actuator}| = {abs(value):.4g} > {limit:.4g}")
+
+
+class JointLimitError(MMCasadiError, ValueError):
+    """A joint beyond its speed or position limit (a URDF's ``velocity`` or ``lower``/``upper``).
+
+    Attributes
+    ----------
+    condition : {"velocity_limit", "position_limit"}
+    joint : str
+        The joint's coordinate name; ``value``, ``limit`` in its unit (``unit``); ``time`` [s] or None.
+    """
+
+    def __init__(self, condition: str, joint: str, value: float, limit: float, unit: str, time=None,
+                 model: str = ""):
+        self.condition, self.joint, self.value, self.limit, self.unit, self.time = \
+            condition, joint, value, limit, unit, time
+        where = f" at t = {time:.6g} s" if time is not None else ""
+        who = f"{model}: " if model else ""
+        if condition == "velocity_limit":
+            detail = f"|d{joint}/dt| = {abs(value):.4g} {unit} > {limit:.4g} {unit}"
+        else:
+            detail = f"{joint} = {value:.4g} {unit} outside [{limit[0]:.4g}, {limit[1]:.4g}] {unit}"
+        super().__init__(f"{who}{condition.replace('_', ' ')}{where}: {detail}")
 
 
 class SteeringLimitError(MMCasadiError, ValueError):

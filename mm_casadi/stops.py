@@ -4,16 +4,19 @@ One rule for the continuous (:mod:`~mm_casadi.simulate`) and the sampled-data
 (:mod:`~mm_casadi.sampled`) simulations: the start is checked, the task pre-flown, and a run
 ends at the first sample with a margin below its threshold, a margin that changed sign since the
 previous sample (a singular set crossed between samples, however fast), a non-finite state or
-input, or a torque beyond a limit the policy refuses.
+input, a torque beyond a limit the policy refuses, or an actuated joint beyond its speed limit
+or an arm joint beyond its position limits (the robot's own, from a URDF's ``velocity``,
+``lower``/``upper``).
 """
 from __future__ import annotations
 
 import warnings
 
+import casadi as ca
 import numpy as np
 
 from .control import OvershootWarning, error_poles
-from .errors import TorqueLimitError
+from .errors import JointLimitError, TorqueLimitError
 from .margins import first_singular
 from .results import SingularityEvent
 
@@ -71,6 +74,61 @@ class StopRules:
         self.thresholds = controller.thresholds
         limits = controller.policy.limits(plant.nz)
         self.refused_torque = limits if controller.policy.on_torque_limit == "refuse" else None
+        self._joint_limits(plant)
+
+    def _joint_limits(self, plant) -> None:
+        """The actuated joints' speed limits and the arm's position limits, where finite."""
+        self.speed_limits = np.asarray(plant.velocity_limits, dtype=float)
+        self.speeds = None
+        if np.isfinite(self.speed_limits).any():  # actuator speeds B_fᵀ q̇, q̇ = G_f z (power-conjugate to u)
+            B = plant.dynamics.B(plant.q)
+            self.speeds = ca.Function(f"{plant.name}_actuator_speeds", [plant.q, plant.z],
+                                      [ca.mtimes(B.T, ca.mtimes(plant.G_f, plant.z))])
+            B0 = np.abs(np.asarray(plant.dynamics.B(np.zeros(plant.nq))))
+            self.speed_names = tuple(plant.q_names[int(np.argmax(B0[:, i]))] for i in range(plant.nz))
+            kinds = ("revolute",) * (plant.nz - len(plant.arm.joint_types)) + tuple(plant.arm.joint_types)
+            self.speed_units = tuple("rad/s" if k == "revolute" else "m/s" for k in kinds)
+        self.position_limits = np.asarray(plant.arm.joint_limits, dtype=float)
+        self.position_units = tuple("rad" if k == "revolute" else "m" for k in plant.arm.joint_types)
+
+    def joint_limit(self, X, times):
+        """``(index, event)`` of the first column of ``X`` with an actuated joint beyond its speed
+        limit or an arm joint beyond its position limits, or None.
+
+        Raises
+        ------
+        JointLimitError
+            When it is the start (``times[0] == 0``): the run is refused.
+        """
+        plant, n, nq = self.plant, self.plant.n_platform, self.nq
+        hits = []
+        q_r = X[n:nq]
+        lower, upper = self.position_limits[:, :1], self.position_limits[:, 1:]
+        with np.errstate(invalid="ignore"):
+            out = (q_r < lower - 1e-12) | (q_r > upper + 1e-12)
+        if out.any():
+            i = int(np.argmax(out.any(axis=0)))
+            k = int(np.argmax(out[:, i]))
+            hits.append((i, JointLimitError("position_limit", plant.arm.joint_names[k], float(q_r[k, i]),
+                                            tuple(self.position_limits[k]), self.position_units[k],
+                                            float(times[i]), plant.name)))
+        if self.speeds is not None:
+            finite = np.all(np.isfinite(X[:self.nx]), axis=0)
+            Xf = np.where(finite, X[:self.nx], 0.0)
+            V = np.asarray(self.speeds.map(X.shape[1])(Xf[:nq], Xf[nq:self.nx])).reshape(plant.nz, -1)
+            over = np.abs(V) > self.speed_limits[:, None]
+            if over.any():
+                i = int(np.argmax(over.any(axis=0)))
+                a = int(np.argmax(over[:, i]))
+                hits.append((i, JointLimitError("velocity_limit", self.speed_names[a], float(V[a, i]),
+                                                float(self.speed_limits[a]), self.speed_units[a],
+                                                float(times[i]), plant.name)))
+        if not hits:
+            return None
+        i, error = min(hits, key=lambda hit: hit[0])
+        if times[i] == 0:
+            raise error
+        return i, SingularityEvent(error.condition, float(times[i]), float(error.value), str(error))
 
     def input_bounds(self, u_max):
         """The clipping bounds of the applied input: ``u_max`` and the policy's limits when it saturates."""
@@ -89,8 +147,10 @@ class StopRules:
         return M
 
     def check_start(self, x0) -> np.ndarray:
-        """The start's margins; :class:`SingularConfigurationError` (at t = 0) when singular."""
+        """The start's margins; :class:`SingularConfigurationError` (at t = 0) when singular,
+        :class:`JointLimitError` when a joint starts beyond its limits."""
         start = self.margins(np.asarray(x0, dtype=float)[:, None])[0]
+        self.joint_limit(np.asarray(x0, dtype=float)[:, None], [0.0])  # JointLimitError at the start
         hit = first_singular(start, self.thresholds)
         if hit is not None:
             raise self.controller.singular_error(hit[1], start[hit[1]], 0.0)
@@ -131,6 +191,9 @@ class StopRules:
             i = int(np.argmax(flips.any(axis=1)))
             c = int(np.argmax(flips[i]))
             stops.append((i, SingularityEvent.from_error(controller.singular_error(c, 0.0, float(times[i])))))
+        joints = self.joint_limit(X, times)
+        if joints is not None:
+            stops.append(joints)
         if U is not None and self.refused_torque is not None:
             torque = self.first_torque(U, times)
             if torque is not None:
