@@ -101,7 +101,9 @@ def _simulate(args) -> int:
 
     run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
                            "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
-                           "method": ("run.method", "--method")},
+                           "method": ("run.method", "--method"),
+                           "torque_scale": ("policy.torque_scale", "--torque-scale"),
+                           "on_torque_limit": ("policy.on_torque_limit", "--on-torque-limit")},
                     {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
     _check_steps(args, run)
     scenario, result = run.scenario, run.simulate()
@@ -268,6 +270,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--dt", type=_positive, default=None, metavar="SECONDS",
                      help="sample time of the outputs and step of rk4 [s] (default: the scenario's; "
                           "the paper's 0.001)")
+    sim.add_argument("--torque-scale", type=_positive, default=None, metavar="FACTOR",
+                     help="widen the actuator limits (the scenario's, or the robot's own from a URDF's "
+                          "effort) by FACTOR (default: the scenario's, 1)")
+    sim.add_argument("--on-torque-limit", choices=("refuse", "saturate"), default=None,
+                     help="a torque beyond its limit stops the run (refuse) or is clipped (saturate) "
+                          "(default: the scenario's, refuse)")
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--no-preflight", action="store_true",
                      help="skip the pre-flight of the task and of the closed-form transient")

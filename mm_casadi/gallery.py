@@ -13,18 +13,26 @@ import numpy as np
 from .arms import RTRArm, SerialArm
 from .control import DecouplingController
 from .model import build_model
-from .outputs import Heading, OutputSpec, PlatformPoint, WorldPoint, mazur_outputs, output_map
+from .outputs import (Heading, JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint, mazur_outputs,
+                      output_map)
 from .parameters import RobotParameters
 from .platforms import OmniPlatform, UnicyclePlatform
 from .regularity.ik import start_on_task
 from .scenario import Scenario
 from .trajectories import DesiredTrajectory
+from .urdf_robot import robot_from_urdf
 
 __all__ = ["rrr_dh_rows", "rrr_unicycle_scenario", "urdf_offset_scenario", "omni_scenario",
-           "gallery_scenarios", "RTR_URDF"]
+           "gallery_scenarios", "RTR_URDF", "GALLERY_URDFS", "six_axis_scenario", "seven_axis_scenario",
+           "mobile_manipulator_scenario", "urdf_task_scenario"]
 
 #: The paper's RTR arm as a URDF file shipped with the package (``paper.rtr_urdf()`` writes it).
 RTR_URDF = resources.files("mm_casadi") / "data" / "rtr_arm.urdf"
+
+#: Vendor-style URDFs written for the package (fixed joints, grippers with a mimic finger,
+#: ``package://`` meshes, ``<transmission>`` and ``<gazebo>`` blocks, effort and velocity limits).
+GALLERY_URDFS = {name: resources.files("mm_casadi") / "data" / f"{name}.urdf"
+                 for name in ("six_axis_arm", "seven_axis_arm", "mobile_manipulator")}
 
 
 def rrr_dh_rows() -> list:
@@ -99,6 +107,76 @@ def omni_scenario(Kp=36.0, Kd=12.0, t_final: float = 8.0) -> Scenario:
     q0[:2] = np.asarray(trajectory(0.0)[0][:2]) - np.array([0.45, 0.0]) + [0.04, -0.03]  # tool near its start
     return Scenario(robot, DecouplingController(robot, outputs, Kp, Kd), trajectory, q0,
                     np.zeros(robot.nz), float(t_final))
+
+
+def urdf_task_scenario(robot, q0, spec: OutputSpec, Kp=25.0, Kd=10.0, t_final: float = 4.0,
+                       speed: float = 0.15, wave: float = 0.03) -> Scenario:
+    """A task around the start ``q0`` for any robot: the tool's world (X, Y) starts 3 cm off and
+    moves forward at ``speed`` [m/s] along a gentle S; every ``y2`` entry starts on its value at
+    ``q0`` and waves by ``wave`` (m or rad) at its own frequency. Critically damped by default."""
+    outputs = output_map(robot, spec)
+    y0 = np.asarray(outputs.functions["y"](q0)).ravel()
+    t = ca.SX.sym("t")
+    entries = [y0[0] - 0.03 + speed * t, y0[1] + 0.02 + 0.05 * ca.sin(0.5 * t)]
+    entries += [y0[k] + wave * ca.sin((0.7 + 0.3 * k) * t) for k in range(2, outputs.ny)]
+    trajectory = DesiredTrajectory(t, ca.vertcat(*entries), f"{robot.name}_desired")
+    return Scenario(robot, DecouplingController(robot, outputs, Kp, Kd), trajectory, np.asarray(q0, float),
+                    np.zeros(robot.nz), float(t_final))
+
+
+def _arm_on_unicycle(name, path, tip, locked, mount):
+    P = RobotParameters()
+    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd)
+    arm = SerialArm.from_urdf(str(path), tip_link=tip, locked=locked, mount=mount)
+    return build_model(name, platform, arm, P.g)
+
+
+def six_axis_scenario(**task) -> Scenario:
+    """The gallery's 6-joint arm (``six_axis_arm.urdf``, gripper locked half open) on the paper's
+    unicycle, mounted 0.15 m ahead of the mass centre: y1 the tool's world (X, Y), y2 the tool's
+    position in the platform frame, its yaw and pitch and ``wrist_3_joint`` (position + yaw + pitch
+    is five: the sixth output, the roll about the tool axis, is here the last joint)."""
+    robot = _arm_on_unicycle("six_axis_unicycle", GALLERY_URDFS["six_axis_arm"], "gripper_tcp",
+                             {"finger_left_joint": 0.02}, (0.15, 0.0, 0.2))
+    q0 = np.r_[np.zeros(5), 0.53, -0.78, 1.44, -2.22, -0.67, -0.13]  # arm margin 0.14 (a sampled best)
+    spec = OutputSpec("six_axis_task", (WorldPoint("tool", axes="XY"),),
+                      (PlatformPoint("tool"), ToolAngle("yaw"), ToolAngle("pitch"), JointCoordinates(("wrist_3_joint",))))
+    return urdf_task_scenario(robot, q0, spec, **task)
+
+
+def seven_axis_scenario(**task) -> Scenario:
+    """The gallery's 7-joint arm (``seven_axis_arm.urdf``, hand locked) on the paper's unicycle:
+    y2 the hand's TCP position, its yaw and pitch, ``arm_3_joint`` (the upper-arm rotation, which the
+    pose leaves free on this spherical-shoulder arm) and ``arm_7_joint`` (the flange roll)."""
+    robot = _arm_on_unicycle("seven_axis_unicycle", GALLERY_URDFS["seven_axis_arm"], "hand_tcp",
+                             {"hand_finger_joint1": 0.02}, (0.15, 0.0, 0.2))
+    q0 = np.r_[np.zeros(5), SEVEN_AXIS_START]
+    return urdf_task_scenario(robot, q0, _seven_axis_spec("seven_axis_task"), **task)
+
+
+#: The 7-joint arms' start (arm margin 0.13, pitch margin 0.68: a sampled best within the limits).
+SEVEN_AXIS_START = (1.12, 0.5, 0.25, -1.72, 1.94, 3.03, 1.27)
+
+
+def _seven_axis_spec(name):
+    return OutputSpec(name, (WorldPoint("tool", axes="XY"),),
+                      (PlatformPoint("tool"), ToolAngle("yaw"), ToolAngle("pitch"),
+                       JointCoordinates(("arm_3_joint", "arm_7_joint"))))
+
+
+#: The whole robot's locked joints in its gallery scenario: torso lift at 0.15 m, head level, hand half open.
+MOBILE_MANIPULATOR_LOCKED = {"torso_lift_joint": 0.15, "head_1_joint": 0.0, "head_2_joint": 0.0,
+                             "hand_finger_joint1": 0.02}
+
+
+def mobile_manipulator_scenario(**task) -> Scenario:
+    """The whole mobile manipulator of ``mobile_manipulator.urdf`` from one file
+    (:func:`~mm_casadi.robot_from_urdf`: differential base, casters merged, torso, head and hand
+    locked), with the seven-joint task of :func:`seven_axis_scenario`."""
+    robot = robot_from_urdf(str(GALLERY_URDFS["mobile_manipulator"]), wheels=("wheel_right_joint", "wheel_left_joint"),
+                            tip_link="hand_tcp", locked=MOBILE_MANIPULATOR_LOCKED)
+    q0 = np.r_[np.zeros(5), SEVEN_AXIS_START]
+    return urdf_task_scenario(robot, q0, _seven_axis_spec("mobile_manipulator_task"), **task)
 
 
 def gallery_scenarios() -> dict:

@@ -5,6 +5,7 @@ import numpy as np
 
 from .arms import RTRArm
 from .control import DecouplingController
+from .margins import RegularityPolicy
 from .model import MobileManipulator, build_model
 from .outputs import mazur_outputs
 from .parameters import RobotParameters
@@ -12,7 +13,7 @@ from .platforms import UnicyclePlatform
 from .scenario import Scenario
 from .trajectories import DesiredTrajectory, paper_trajectory
 
-__all__ = ["paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
+__all__ = ["PAPER_TORQUE_LIMITS", "paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
 
 
 def paper_robot(**overrides) -> MobileManipulator:
@@ -86,10 +87,20 @@ def rtr_urdf(params: RobotParameters | None = None) -> str:
             + "</robot>\n")
 
 
+#: Actuator limits of the paper preset ``(τ_R, τ_L, τ_1, f_2, τ_3)`` [N m, N m, N m, N, N m] — ours,
+#: the paper gives none — above the peaks of its own scenario (K_p = K_d = 100, 10 s, CVODES):
+#: |τ_R| 217.6, |τ_L| 190.9, |τ_1| 54.55 N m, |f_2| 18.20 N, |τ_3| 0.530 N m (the start's transient;
+#: measured by ``np.abs(simulate(...).u).max(axis=0)``, tests/test_limits.py). A runaway such as the
+#: 2.8e4 N on the prismatic joint of a singular RK4 run is stopped at 50 N with an event.
+PAPER_TORQUE_LIMITS = (300.0, 300.0, 100.0, 50.0, 10.0)
+
+
 def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, **robot_overrides) -> Scenario:
     """Section 5: ``q(0)`` = platform ``(0, 0, 0)``, arm ``(π/2, l3, −π/2)``, ``z(0) = 0``,
-    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``."""
+    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``; torques beyond
+    :data:`PAPER_TORQUE_LIMITS` refused."""
     robot = paper_robot(**robot_overrides)
-    controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd)
+    controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd,
+                                      policy=RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS))
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, np.pi / 2, robot.params.l3, -np.pi / 2])
     return Scenario(robot, controller, paper_trajectory(), q0, np.zeros(robot.nz), float(t_final))

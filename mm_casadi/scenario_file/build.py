@@ -22,6 +22,7 @@ from ..regularity.ik import start_on_task
 from ..results import SimulationResult
 from ..scenario import Scenario
 from ..trajectories import DesiredTrajectory
+from ..urdf_robot import robot_from_urdf
 from .expressions import ExpressionSyntaxError, parse_expression
 from .schema import PLATFORMS, resolve_document
 from .splines import spline_trajectory
@@ -145,7 +146,7 @@ def _arm(d: dict):
     if d["type"] == "dh":
         return SerialArm.from_dh(d["joints"], mount=d["mount"], mount_rpy=d["mount_rpy"], tool=d["tool"])
     return SerialArm.from_urdf(d["file"], base_link=d.get("base_link"), tip_link=d.get("tip_link"),
-                               mount=d["mount"], mount_rpy=d["mount_rpy"])
+                               mount=d["mount"], mount_rpy=d["mount_rpy"], locked=d.get("locked"))
 
 
 def _robot(name: str, platform: dict, arm: dict, gravity: float, key: str = "") -> MobileManipulator:
@@ -244,7 +245,13 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
     """
     doc = {k: (dict(v) if isinstance(v, dict) else v) for k, v in document.items()}
     name, gravity = doc["robot"]["name"], doc["robot"]["gravity"]
-    robot = _robot(name, doc["platform"], doc["arm"], gravity)
+    if "urdf" in doc["robot"]:
+        r = doc["robot"]
+        with _at("robot"):
+            robot = robot_from_urdf(r["urdf"], r["platform"], r["wheels"], r["tip_link"], r.get("base_link"),
+                                    r["locked"], name, r.get("casters"), gravity, **r["platform_overrides"])
+    else:
+        robot = _robot(name, doc["platform"], doc["arm"], gravity)
     with _at("outputs"):
         outputs = _outputs(robot, doc["outputs"])
     pd, cd = doc["policy"], doc["controller"]
@@ -253,8 +260,12 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
         raise ScenarioFileError("policy.torque_limits", f"needs {robot.nz} values, one per actuator "
                                 f"({', '.join(robot.u_names)}), got {len(limits)}")
     with _at("policy"):
-        policy = RegularityPolicy(pd.get("platform"), pd.get("arm"), pd.get("representation"),
-                                  None if limits is None else tuple(limits), pd["on_torque_limit"])
+        thresholds = {k: pd.get(k) for k in ("platform", "arm", "representation")}
+        if limits is None:  # the robot's own (a URDF's effort), widened by torque_scale
+            policy = RegularityPolicy.for_robot(robot, pd["torque_scale"], pd["on_torque_limit"], **thresholds)
+        else:
+            policy = RegularityPolicy(**thresholds, torque_limits=tuple(np.asarray(limits) * pd["torque_scale"]),
+                                      on_torque_limit=pd["on_torque_limit"])
     for gain in ("Kp", "Kd", "K0", "K1", "K2"):
         if isinstance(cd.get(gain), list) and len(cd[gain]) != outputs.ny:
             raise ScenarioFileError(f"controller.{gain}", f"needs 1 or {outputs.ny} values (one per output "
@@ -284,6 +295,8 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
     doc["initial"] = {"q": q0.tolist(), "z": z0.tolist(), **({"controller_state": state0.tolist()} if n_state else {})}
 
     plant_doc, plant = doc["plant"], None
+    if plant_doc and "urdf" in doc["robot"]:
+        raise ScenarioFileError("plant", "a plant other than the model is not supported with robot.urdf yet")
     if plant_doc:
         plant = _robot(name, plant_doc.get("platform", doc["platform"]), plant_doc.get("arm", doc["arm"]),
                        plant_doc.get("gravity", gravity), key="plant.")

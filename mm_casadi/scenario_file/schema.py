@@ -90,6 +90,36 @@ def _arm(t: Table, base_dir: Path):
         t.keep("file", str(path))
         t.string("base_link", None)
         t.string("tip_link", None)
+        _locked(t)
+
+
+def _locked(t: Table, name="locked"):
+    """``{joint: value}`` [rad or m] of locked joints (values may be constant expressions)."""
+    table = t.raw(name, {})
+    if not isinstance(table, dict):
+        raise t.error(name, f"must be a table of joint = value, got {table!r}")
+    locked = Table(table, t.path(name))
+    t.keep(name, {joint: locked.number(joint) for joint in table})
+
+
+def _whole_urdf(t: Table, base_dir: Path):
+    path = (base_dir / t.string("urdf")).resolve()
+    if not path.is_file():
+        raise t.error("urdf", f"no URDF file {str(path)!r}")
+    t.keep("urdf", str(path))
+    t.string("platform", "unicycle", choices=("unicycle",))
+    wheels = t.strings("wheels")
+    if len(wheels) != 2:
+        raise t.error("wheels", f"needs the right and the left wheel joints, got {wheels!r}")
+    t.string("tip_link")
+    t.string("base_link", None)
+    t.strings("casters", None)
+    _locked(t)
+    overrides = t.raw("platform_overrides", {})
+    if not isinstance(overrides, dict):
+        raise t.error("platform_overrides", f"must be a table of platform parameters, got {overrides!r}")
+    table = Table(overrides, t.path("platform_overrides"))
+    t.keep("platform_overrides", {key: table.number(key) for key in overrides})
 
 
 def _output_part(t: Table):
@@ -148,6 +178,7 @@ def _policy(t: Table):
     for name in ("platform", "arm", "representation"):
         t.number(name, None, positive=True)
     t.numbers("torque_limits", None, positive=True)
+    t.number("torque_scale", 1.0, positive=True)  # widens the limits (given, or the robot's own)
     t.string("on_torque_limit", "refuse", choices=("refuse", "saturate"))
 
 
@@ -284,8 +315,15 @@ def resolve_document(raw: dict, base_dir=".") -> dict:
     robot = doc.table("robot", {})
     robot.string("name", "robot", identifier=True)
     robot.number("gravity", 9.81, nonnegative=True)
-    _platform(doc.table("platform"))
-    _arm(doc.table("arm"), base_dir)
+    if robot.has("urdf"):  # the whole robot from one URDF: robot_from_urdf
+        _whole_urdf(robot, base_dir)
+        for key in ("platform", "arm"):
+            if doc.has(key):
+                raise doc.error(key, "not with robot.urdf: the platform and the arm come from the file "
+                                "(platform parameters the file lacks go in robot.platform_overrides)")
+    else:
+        _platform(doc.table("platform"))
+        _arm(doc.table("arm"), base_dir)
     _outputs(doc.table("outputs", {}))
     _controller(doc.table("controller"))
     _policy(doc.table("policy", {}))

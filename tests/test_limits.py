@@ -1,0 +1,107 @@
+"""Actuator, speed and position limits from a robot's description: refused, widened, saturated, stopped."""
+import numpy as np
+import pytest
+
+import mm_casadi as mm
+
+pytest.importorskip("yourdfpy")
+
+THETA2_LIMIT = '<limit lower="-0.5" upper="0.5" effort="100" velocity="10"/>'
+THETA3_LIMIT = '<limit lower="-3.141592653589793" upper="3.141592653589793" effort="100" velocity="10"/>'
+
+
+def paper_with_urdf_arm(*edits, policy=None):
+    """The paper's scenario with its arm read from the paper's URDF (efforts 100, velocities 10
+    on theta2 and theta3), edited; the controller's policy the robot's own unless given."""
+    text = mm.rtr_urdf()
+    for old, new in edits:
+        assert old in text
+        text = text.replace(old, new)
+    paper = mm.paper_scenario()
+    arm = mm.SerialArm.from_urdf(text, mount=(0.2, 0.0, 0.0))
+    robot = mm.build_model("rtr_limits", paper.robot.platform, arm, 9.81)
+    if callable(policy):
+        policy = policy(robot)
+    controller = mm.DecouplingController(robot, mm.mazur_outputs(robot), 100.0, 100.0, policy=policy)
+    return robot, controller, paper
+
+
+def run(robot, controller, paper, t_final=0.6, **options):
+    return mm.simulate(robot, controller, paper.trajectory, t_final, paper.q0, paper.z0, dt=2e-3, **options)
+
+
+@pytest.mark.slow
+def test_a_torque_beyond_the_files_effort_is_refused_naming_the_actuator():
+    # f_theta2 holds ~(m2 + m3) g = 14.7 N against gravity at the start: 5 N is not enough
+    robot, controller, paper = paper_with_urdf_arm((THETA2_LIMIT, THETA2_LIMIT.replace('effort="100"', 'effort="5"')))
+    assert controller.policy.torque_limits == (np.inf, np.inf, np.inf, 5.0, 100.0)
+    assert controller.policy.on_torque_limit == "refuse"
+    with pytest.raises(mm.TorqueLimitError, match=r"t = 0 s: \|f_theta2\| = 1\d\.\d+ > 5") as caught:
+        run(robot, controller, paper)
+    assert caught.value.actuator == "f_theta2" and caught.value.limit == 5.0
+
+
+@pytest.mark.slow
+def test_widened_or_saturated_limits_run():
+    edit = (THETA2_LIMIT, THETA2_LIMIT.replace('effort="100"', 'effort="5"'))
+    robot, controller, paper = paper_with_urdf_arm(edit, policy=lambda r: mm.RegularityPolicy.for_robot(r, scale=10))
+    assert controller.policy.torque_limits[3] == 50.0
+    result = run(robot, controller, paper, 0.2)
+    assert result.completed and np.abs(result.u[:, 3]).max() <= 50.0
+    robot, controller, paper = paper_with_urdf_arm(
+        edit, policy=lambda r: mm.RegularityPolicy.for_robot(r, on_torque_limit="saturate"))
+    result = run(robot, controller, paper, 0.2)
+    assert np.abs(result.u[:, 3]).max() == pytest.approx(5.0, abs=1e-12)  # clipped at the file's effort
+
+
+@pytest.mark.slow
+def test_a_speed_beyond_the_files_velocity_stops_the_run_with_an_event():
+    # theta3 follows z_p's transient: about 1 rad/s within 0.2 s; the edited file allows 0.3 rad/s
+    robot, controller, paper = paper_with_urdf_arm((THETA3_LIMIT, THETA3_LIMIT.replace('velocity="10"', 'velocity="0.3"')))
+    result = run(robot, controller, paper)
+    event = result.event
+    assert not result.completed and event.condition == "velocity_limit"
+    assert "theta3" in event.message and "rad/s > 0.3 rad/s" in event.message
+    assert 0 < event.time < 0.6 and abs(event.margin) > 0.3
+    assert np.abs(result.z[:, 4]).max() <= 0.3  # the kept rows are within the limit
+
+
+@pytest.mark.slow
+def test_a_joint_beyond_its_position_limit_stops_the_run():
+    # theta2 starts at l3 = 0.2 m and sinks towards 0.064 m in the paper's run; the edited file stops it at 0.15
+    robot, controller, paper = paper_with_urdf_arm((THETA2_LIMIT, THETA2_LIMIT.replace('lower="-0.5"', 'lower="0.15"')))
+    with pytest.raises(mm.UnreachableTargetError, match="out of the arm's reach at t = 1.1"):
+        run(robot, controller, paper, 2.0)  # the pre-flight's inverse kinematics within the limits
+    result = run(robot, controller, paper, 2.0, preflight=False)
+    assert result.event.condition == "position_limit" and "theta2" in result.event.message
+    assert " m outside [0.15, 0.5] m" in result.event.message
+    assert result.q[:, 6].min() >= 0.15
+
+
+@pytest.mark.slow
+def test_the_paper_preset_limits_are_above_its_own_peaks():
+    """make run reproduces the paper under its preset limits: the whole 10 s completes, with every
+    actuator's peak below its limit (the peaks stated in paper.PAPER_TORQUE_LIMITS' comment)."""
+    paper = mm.paper_scenario()
+    assert paper.controller.policy.torque_limits == mm.PAPER_TORQUE_LIMITS
+    result = paper.run()
+    assert result.completed
+    peaks = np.abs(result.u).max(axis=0)
+    np.testing.assert_allclose(peaks, [217.6, 190.9, 54.55, 18.20, 0.530], rtol=2e-3)
+    assert np.all(peaks < np.array(mm.PAPER_TORQUE_LIMITS) / 1.3)
+
+
+def test_policy_for_robot_reads_the_robots_limits():
+    paper = mm.paper_robot()
+    assert mm.RegularityPolicy.for_robot(paper).torque_limits is None  # the paper's robot declares none
+    with pytest.raises(ValueError, match="scale must be a finite number > 0"):
+        mm.RegularityPolicy.for_robot(paper, scale=0.0)
+    with pytest.raises(ValueError, match="torque_limits must be > 0"):
+        mm.RegularityPolicy(torque_limits=(1.0, float("nan")))
+
+
+def test_joint_limit_errors_name_joint_value_limit_and_unit():
+    error = mm.JointLimitError("velocity_limit", "theta3", -0.41, 0.3, "rad/s", 0.25, "rtr")
+    assert str(error) == "rtr: velocity limit at t = 0.25 s: |dtheta3/dt| = 0.41 rad/s > 0.3 rad/s"
+    error = mm.JointLimitError("position_limit", "theta2", 0.149, (0.15, 0.5), "m", 1.5)
+    assert str(error) == "position limit at t = 1.5 s: theta2 = 0.149 m outside [0.15, 0.5] m"
