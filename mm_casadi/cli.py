@@ -101,7 +101,7 @@ def _simulate(args) -> int:
 
     run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
                            "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
-                           "method": ("run.method", "--method"),
+                           "ki": ("controller.Ki", "--ki"), "method": ("run.method", "--method"),
                            "torque_scale": ("policy.torque_scale", "--torque-scale"),
                            "on_torque_limit": ("policy.on_torque_limit", "--on-torque-limit")},
                     {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
@@ -264,6 +264,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--kd", type=_gains, default=None, metavar="GAIN",
                      help="K_d [1/s]: one value, or one per output comma-separated (default: the "
                           "scenario's; the paper's 100)")
+    sim.add_argument("--ki", type=_gains, default=None, metavar="GAIN",
+                     help="K_i [1/s^3]: integral action on every output error, 0 < K_i < K_d K_p (default: "
+                          "the scenario's, none; 300 removes the 20 %% mass-mismatch offset of z_p)")
     sim.add_argument("--method", choices=("cvodes", "rk4"), default=None,
                      help="integrator: cvodes (variable-step BDF, tolerances 1e-12) or rk4 (fixed "
                           "step --dt) (default: the scenario's; the paper's cvodes)")
@@ -273,9 +276,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--torque-scale", type=_positive, default=None, metavar="FACTOR",
                      help="widen the actuator limits (the scenario's, or the robot's own from a URDF's "
                           "effort) by FACTOR (default: the scenario's, 1)")
-    sim.add_argument("--on-torque-limit", choices=("refuse", "saturate"), default=None,
-                     help="a torque beyond its limit stops the run (refuse) or is clipped (saturate) "
-                          "(default: the scenario's, refuse)")
+    sim.add_argument("--on-torque-limit", choices=("refuse", "saturate", "qp"), default=None,
+                     help="a torque beyond its limit stops the run (refuse), is clipped (saturate) or "
+                          "the law's QP keeps the outputs' accelerations nearest (qp) (default: the "
+                          "scenario's, refuse)")
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--no-preflight", action="store_true",
                      help="skip the pre-flight of the task and of the closed-form transient")

@@ -15,7 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Condition", "RegularityPolicy", "singular", "first_singular"]
+__all__ = ["Condition", "RegularityPolicy", "singular", "first_singular", "TORQUE_LIMIT_POLICIES",
+           "QP_PRIORITIES"]
+
+#: What the law does with a torque beyond a limit (:attr:`RegularityPolicy.on_torque_limit`).
+TORQUE_LIMIT_POLICIES = ("refuse", "saturate", "qp")
+#: Output priorities of the torque QP: none, arm outputs first, platform outputs first.
+QP_PRIORITIES = ("none", "arm", "platform")
 
 
 @dataclass(frozen=True)
@@ -67,11 +73,19 @@ class RegularityPolicy:
         robot 0.02 m from the wheel axle and a 0.01 m lever arm).
     torque_limits : array_like, optional
         ``|u_i| ≤ torque_limits[i]`` per actuator [N m or N, in ``robot.u_names`` order]; ``inf``
-        leaves an actuator unlimited. A controller given no policy uses its robot's own limits
-        (a URDF's ``effort``, :meth:`for_robot`).
-    on_torque_limit : {"refuse", "saturate"}
+        leaves an actuator unlimited (not with ``"qp"``). A controller given no policy uses its
+        robot's own limits (a URDF's ``effort``, :meth:`for_robot`).
+    on_torque_limit : {"refuse", "saturate", "qp"}
         ``"refuse"``: a law sample beyond a limit raises :class:`TorqueLimitError` (and stops a
-        simulation with an event); ``"saturate"``: it is clipped to the limit.
+        simulation with an event); ``"saturate"``: it is clipped to the limit, each actuator on
+        its own; ``"qp"`` (static law only): the torque within the limits whose output
+        accelerations are nearest the decoupled ones (:mod:`mm_casadi.limited`), the decoupled
+        torque itself wherever it is within them.
+    qp_priority : {"none", "arm", "platform"}
+        With ``"qp"``: which outputs keep their decoupled accelerations first (weights of the
+        others times :data:`mm_casadi.limited.PRIORITY_RATIO`).
+    qp_weights : array_like, optional
+        With ``"qp"``: one positive weight per output of ``‖W (ζ − ζ_des)‖²`` (default ones).
     """
 
     platform: float | None = None
@@ -79,14 +93,25 @@ class RegularityPolicy:
     representation: float | None = None
     torque_limits: tuple | None = None
     on_torque_limit: str = "refuse"
+    qp_priority: str = "none"
+    qp_weights: tuple | None = None
 
     def __post_init__(self):
         for name in ("platform", "arm", "representation"):
             value = getattr(self, name)
             if value is not None and not (np.isfinite(value) and value > 0):
                 raise ValueError(f"RegularityPolicy.{name} must be a finite threshold > 0, got {value!r}")
-        if self.on_torque_limit not in ("refuse", "saturate"):
-            raise ValueError(f"on_torque_limit must be 'refuse' or 'saturate', got {self.on_torque_limit!r}")
+        if self.on_torque_limit not in TORQUE_LIMIT_POLICIES:
+            raise ValueError(f"on_torque_limit must be one of {TORQUE_LIMIT_POLICIES}, got {self.on_torque_limit!r}")
+        if self.on_torque_limit == "qp" and (self.torque_limits is None or not np.all(np.isfinite(self.torque_limits))):
+            raise ValueError("on_torque_limit='qp' needs finite torque_limits (one per actuator)")
+        if self.qp_priority not in QP_PRIORITIES:
+            raise ValueError(f"qp_priority must be one of {QP_PRIORITIES}, got {self.qp_priority!r}")
+        if self.qp_weights is not None:
+            weights = np.asarray(self.qp_weights, dtype=float).ravel()
+            if weights.size == 0 or not np.all(np.isfinite(weights)) or np.any(weights <= 0):
+                raise ValueError(f"qp_weights must be finite and > 0 per output, got {self.qp_weights!r}")
+            object.__setattr__(self, "qp_weights", tuple(float(v) for v in weights))
         if self.torque_limits is not None:
             limits = np.asarray(self.torque_limits, dtype=float).ravel()
             if limits.size == 0 or not np.all(limits > 0):  # NaN fails too
@@ -94,18 +119,18 @@ class RegularityPolicy:
             object.__setattr__(self, "torque_limits", tuple(float(v) for v in limits))
 
     @classmethod
-    def for_robot(cls, robot, scale: float = 1.0, on_torque_limit: str = "refuse", **thresholds) -> "RegularityPolicy":
+    def for_robot(cls, robot, scale: float = 1.0, on_torque_limit: str = "refuse", **options) -> "RegularityPolicy":
         """The policy of ``robot``'s own actuator limits (:attr:`MobileManipulator.actuator_limits`,
         from a URDF's ``effort``), widened by ``scale`` (> 0; ``2`` doubles them).
 
-        Without any finite limit the policy has none. ``thresholds`` are the condition
-        thresholds (``platform=``, ``arm=``, ...), as in the constructor.
+        Without any finite limit the policy has none. ``options`` are the other fields
+        (thresholds ``platform=``, ``arm=``, ..., ``qp_priority=``), as in the constructor.
         """
         if not (np.isfinite(scale) and scale > 0):
             raise ValueError(f"RegularityPolicy.for_robot: scale must be a finite number > 0, got {scale!r}")
         limits = np.asarray(robot.actuator_limits, dtype=float) * scale
         return cls(torque_limits=tuple(limits) if np.isfinite(limits).any() else None,
-                   on_torque_limit=on_torque_limit, **thresholds)
+                   on_torque_limit=on_torque_limit, **options)
 
     def thresholds(self, conditions) -> np.ndarray:
         """Thresholds for ``conditions`` (a sequence of :class:`Condition`), in their order."""

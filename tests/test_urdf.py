@@ -256,3 +256,41 @@ def test_whole_robot_equals_a_planar_pinocchio_tree_reduced_by_hand(whole_robot)
     total = sum(inertia.mass for inertia in pin.buildModelFromUrdf(WHOLE, pin.JointModelPlanar()).inertias)
     M = np.asarray(robot.dynamics.M(np.r_[0, 0, 0.3, 0, 0, np.zeros(7)]))
     assert M[0, 0] == pytest.approx(total, rel=1e-12)
+
+
+EXAMPLE = str(resources.files("mm_casadi").parent / "examples" / "mobile_manipulator.toml")
+
+
+@pytest.mark.slow
+def test_whole_robot_end_to_end_from_a_scenario_file(tmp_path):
+    """[robot] urdf = … through the CLI with figures, then compile_controller and the C API: the
+    compiled law through ctypes equals the CasADi law at the start and along the run."""
+    import ctypes
+    import json
+
+    from mm_casadi.cli import main
+    from mm_casadi.scenario_file import load_scenario
+
+    out = tmp_path / "run"
+    assert main(["simulate", "--scenario", EXAMPLE, "--out", str(out), "--t-final", "0.2"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is True
+    assert summary["max_deviation_from_closed_form"] < 1e-6  # RK4 at 2 ms on the critically damped errors
+    assert len(list(out.glob("*.png"))) >= 3
+    scenario = load_scenario(EXAMPLE).scenario
+    robot, controller = scenario.robot, scenario.controller
+    assert robot.nq == 12 and controller.policy.torque_limits == (12.0, 12.0, 87, 87, 87, 87, 12, 12, 12)
+    compiled = mm.compile_controller(controller, scenario.trajectory, build_dir=tmp_path / "build")
+    f, dp = compiled.library.functions, ctypes.POINTER(ctypes.c_double)
+    rows = np.loadtxt(out / "trajectory.csv", delimiter=",", comments="#", skiprows=1, max_rows=60)
+    for t in (0.0, 0.1):
+        k = int(round(t / 0.002))
+        q, z = (scenario.q0, scenario.z0) if t == 0 else (rows[k, 1:13], rows[k, 13:22])
+        yd = [np.ascontiguousarray(v) for v in scenario.trajectory(t)]
+        expected = np.asarray(controller.law(q, z, *yd)).ravel()
+        u = np.zeros(robot.nz)
+        args = [np.ascontiguousarray(q), np.ascontiguousarray(z), *yd]
+        status = f["control"](*(a.ctypes.data_as(dp) for a in args), compiled.p.ctypes.data_as(dp),
+                              u.ctypes.data_as(dp), None)
+        assert status == 0
+        np.testing.assert_allclose(u, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())

@@ -13,6 +13,7 @@ from ..control import DecouplingController
 from ..errors import (MMCasadiError, ScenarioFileError, SingularConfigurationError, SteeringLimitError,
                       UnreachableTargetError)
 from ..extension import ExtendedController
+from ..laws import IntegralController
 from ..margins import RegularityPolicy, first_singular
 from ..model import MobileManipulator, build_model
 from ..outputs import (Expression, Heading, JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint,
@@ -261,17 +262,21 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
                                 f"({', '.join(robot.u_names)}), got {len(limits)}")
     with _at("policy"):
         thresholds = {k: pd.get(k) for k in ("platform", "arm", "representation")}
+        qp = dict(qp_priority=pd["qp_priority"],
+                  qp_weights=None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]))
         if limits is None:  # the robot's own (a URDF's effort), widened by torque_scale
-            policy = RegularityPolicy.for_robot(robot, pd["torque_scale"], pd["on_torque_limit"], **thresholds)
+            policy = RegularityPolicy.for_robot(robot, pd["torque_scale"], pd["on_torque_limit"], **thresholds, **qp)
         else:
             policy = RegularityPolicy(**thresholds, torque_limits=tuple(np.asarray(limits) * pd["torque_scale"]),
-                                      on_torque_limit=pd["on_torque_limit"])
-    for gain in ("Kp", "Kd", "K0", "K1", "K2"):
+                                      on_torque_limit=pd["on_torque_limit"], **qp)
+    for gain in ("Kp", "Kd", "Ki", "integral_band", "K0", "K1", "K2"):
         if isinstance(cd.get(gain), list) and len(cd[gain]) != outputs.ny:
             raise ScenarioFileError(f"controller.{gain}", f"needs 1 or {outputs.ny} values (one per output "
                                     f"{', '.join(outputs.labels)}), got {len(cd[gain])}")
     with _at("controller"):
-        if cd["type"] == "static":
+        if cd["type"] == "static" and cd.get("Ki") is not None:
+            controller = IntegralController(robot, outputs, cd["Kp"], cd["Kd"], cd["Ki"], policy, cd.get("integral_band"))
+        elif cd["type"] == "static":
             controller = DecouplingController(robot, outputs, cd["Kp"], cd["Kd"], policy)
         else:
             controller = ExtendedController(robot, outputs, cd["K0"], cd["K1"], cd["K2"], policy, cd.get("v_min"))
