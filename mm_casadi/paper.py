@@ -5,7 +5,6 @@ import numpy as np
 
 from .arms import RTRArm
 from .control import DecouplingController
-from .margins import RegularityPolicy
 from .model import MobileManipulator, build_model
 from .outputs import mazur_outputs
 from .parameters import RobotParameters
@@ -90,17 +89,18 @@ def rtr_urdf(params: RobotParameters | None = None) -> str:
 #: Actuator limits of the paper preset ``(τ_R, τ_L, τ_1, f_2, τ_3)`` [N m, N m, N m, N, N m] — ours,
 #: the paper gives none — above the peaks of its own scenario (K_p = K_d = 100, 10 s, CVODES):
 #: |τ_R| 217.6, |τ_L| 190.9, |τ_1| 54.55 N m, |f_2| 18.20 N, |τ_3| 0.530 N m (the start's transient;
-#: measured by ``np.abs(simulate(...).u).max(axis=0)``, tests/test_limits.py). A runaway such as the
-#: 2.8e4 N on the prismatic joint of a singular RK4 run is stopped at 50 N with an event.
+#: measured by ``np.abs(simulate(...).u).max(axis=0)``, tests/test_limits.py). With them a runaway such
+#: as the 2.8e4 N on the prismatic joint of a singular RK4 run is stopped at 50 N with an event. Not on
+#: by default yet: ``paper_scenario(policy=RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS))``.
 PAPER_TORQUE_LIMITS = (300.0, 300.0, 100.0, 50.0, 10.0)
 
 
-def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, **robot_overrides) -> Scenario:
+def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, policy=None, **robot_overrides) -> Scenario:
     """Section 5: ``q(0)`` = platform ``(0, 0, 0)``, arm ``(π/2, l3, −π/2)``, ``z(0) = 0``,
-    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``; torques beyond
-    :data:`PAPER_TORQUE_LIMITS` refused."""
+    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``; ``policy`` the
+    controller's (its robot declares no limits; ``RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS)``
+    refuses the preset's)."""
     robot = paper_robot(**robot_overrides)
-    controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd,
-                                      policy=RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS))
+    controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd, policy=policy)
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, np.pi / 2, robot.params.l3, -np.pi / 2])
     return Scenario(robot, controller, paper_trajectory(), q0, np.zeros(robot.nz), float(t_final))

@@ -80,10 +80,9 @@ def test_a_joint_beyond_its_position_limit_stops_the_run():
 
 @pytest.mark.slow
 def test_the_paper_preset_limits_are_above_its_own_peaks():
-    """make run reproduces the paper under its preset limits: the whole 10 s completes, with every
-    actuator's peak below its limit (the peaks stated in paper.PAPER_TORQUE_LIMITS' comment)."""
-    paper = mm.paper_scenario()
-    assert paper.controller.policy.torque_limits == mm.PAPER_TORQUE_LIMITS
+    """The paper's run under the preset's limits: the whole 10 s completes, with every actuator's
+    peak below its limit (the peaks stated in paper.PAPER_TORQUE_LIMITS' comment)."""
+    paper = mm.paper_scenario(policy=mm.RegularityPolicy(torque_limits=mm.PAPER_TORQUE_LIMITS))
     result = paper.run()
     assert result.completed
     peaks = np.abs(result.u).max(axis=0)
