@@ -105,7 +105,7 @@ class RegularityPolicy:
         if self.on_torque_limit not in TORQUE_LIMIT_POLICIES:
             raise ValueError(f"on_torque_limit must be one of {TORQUE_LIMIT_POLICIES}, got {self.on_torque_limit!r}")
         if self.on_torque_limit == "qp" and (self.torque_limits is None or not np.all(np.isfinite(self.torque_limits))):
-            raise ValueError("on_torque_limit='qp' needs finite torque_limits (one per actuator)")
+            raise ValueError("on_torque_limit='qp' needs torque_limits (finite, one per actuator)")
         if self.qp_priority not in QP_PRIORITIES:
             raise ValueError(f"qp_priority must be one of {QP_PRIORITIES}, got {self.qp_priority!r}")
         if self.qp_weights is not None:
