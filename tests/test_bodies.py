@@ -75,3 +75,37 @@ def test_wheels_sit_on_their_side_and_roll_with_their_own_angle(poses, rng, side
         qdot = np.array(G(q), dtype=float) @ z
         velocity = (pose[side](q + h * qdot)[0] - pose[side](q - h * qdot)[0]).ravel() / (2 * h)
         np.testing.assert_allclose(velocity @ R[:, 0], P.r * qdot[spin], atol=1e-8)
+
+
+AXES_URDF = """<robot name="axes">
+  <link name="base"/>
+  <link name="slider"><inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="lateral"><inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="tool"/>
+  <joint name="reach" type="prismatic"><parent link="base"/><child link="slider"/>
+    <origin xyz="0.1 0 0.2"/><axis xyz="1 0 0"/><limit lower="-0.2" upper="0.2" effort="10" velocity="1"/></joint>
+  <joint name="side" type="prismatic"><parent link="slider"/><child link="lateral"/>
+    <origin xyz="0 0 0.1" rpy="0 0 1.5707963267948966"/><axis xyz="0 -1 0"/>
+    <limit lower="-0.2" upper="0.2" effort="10" velocity="1"/></joint>
+  <joint name="tip" type="fixed"><parent link="lateral"/><child link="tool"/><origin xyz="0.3 0 0"/></joint>
+</robot>"""
+
+
+def test_urdf_prismatic_joints_move_along_their_own_axes():
+    """Axis ``1 0 0`` moves the tool along x; axis ``0 -1 0`` in a frame yawed by 90° moves it
+    along +x too (its −y is the parent's +x); the tool 0.3 m along the yawed x is +y. By hand:
+    ``tool = (0.1 + q1 + q2, 0.3, 0.3)``."""
+    pytest.importorskip("yourdfpy")
+    arm = mm.SerialArm.from_urdf(AXES_URDF)
+    assert arm.joint_types == ("prismatic", "prismatic")
+    q = ca.SX.sym("q", 2)
+    tool = ca.Function("tool", [q], [arm.frames(q)["tool"][0]])
+    for q1, q2 in [(0.0, 0.0), (0.15, 0.0), (0.0, -0.12), (0.07, 0.05)]:
+        np.testing.assert_allclose(np.asarray(tool([q1, q2])).ravel(), [0.1 + q1 + q2, 0.3, 0.3], atol=1e-15)
+
+
+def test_six_inertia_values_are_read_in_urdf_order():
+    """``(ixx, ixy, ixz, iyy, iyz, izz)`` (URDF's order), every value distinct, against the tensor
+    written out by hand."""
+    inertial = mm.Inertial(1.0, inertia=[0.5, 0.01, 0.02, 0.4, 0.03, 0.3])
+    np.testing.assert_array_equal(inertial.inertia, [[0.5, 0.01, 0.02], [0.01, 0.4, 0.03], [0.02, 0.03, 0.3]])

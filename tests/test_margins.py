@@ -78,3 +78,26 @@ def test_simulations_stop_at_a_refused_torque_and_clip_a_saturated_one(paper, co
     clipped = paper.run(method="rk4", control_period=control_period, u_max=LIMITS, preflight=False)
     assert s.completed and np.abs(s.u).max(axis=0) == pytest.approx(np.abs(clipped.u).max(axis=0))
     np.testing.assert_array_equal(s.q, clipped.q)  # the policy's saturation is the u_max clip
+
+
+def test_a_margin_that_changes_sign_between_two_samples_stops_the_run():
+    """The arm margin ``sign(D)·√|D|``, ``D = −l3 sin θ3 (l2 + l3 cos θ3)``, from +0.21 m to
+    −0.21 m within one step (θ3 = −0.5 → +0.5 rad): both samples are 20× the threshold, so only
+    the sign change shows that the motion went through the singular θ3 = 0."""
+    from mm_casadi.stops import StopRules
+
+    robot = mm.paper_robot()
+    controller = mm.DecouplingController(robot, mm.mazur_outputs(robot), 100, 100)
+    P = robot.params
+    X = np.zeros((robot.nq + robot.nz, 3))
+    X[:robot.nq] = np.c_[[0, 0, 0, 0, 0, np.pi / 2, 0.1, -0.5]] * np.ones(3)
+    X[7] = [-0.5, -0.45, 0.5]  # θ3 [rad]
+    arm = np.sign(-np.sin(X[7]) * (P.l2 + P.l3 * np.cos(X[7]))) * np.sqrt(P.l3 * np.abs(np.sin(X[7]))
+                                                                         * (P.l2 + P.l3 * np.cos(X[7])))
+    assert arm[1] > 0.2 and arm[2] < -0.2  # by hand: well above the 1 cm threshold on both sides
+    rules = StopRules(robot, controller)
+    previous = rules.margins(X[:, :1])[0]
+    stop = rules.first(X[:, 1:], np.array([0.01, 0.02]), previous)
+    assert stop is not None, "a sign change of the arm margin went unnoticed"
+    index, event = stop
+    assert index == 1 and event.condition == "arm" and event.time == 0.02

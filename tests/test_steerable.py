@@ -380,3 +380,12 @@ def test_compiled_extended_law_equals_python(robot, extended, tmp_path, rng):
             want = num(want).ravel()
             worst = max(worst, np.abs(got - want).max() / max(1.0, np.abs(want).max()))
     assert worst <= 1e-10
+
+
+@pytest.mark.parametrize("K0, K1, K2", [(6.0, 2.0, 3.0), (52.0, 26.0, 2.0), (1.0, 1.0, 1.0)])
+def test_marginally_stable_gains_with_K2_K1_equal_to_K0_are_refused(robot, K0, K1, K2):
+    """``K2·K1 = K0`` puts two roots of ``s³ + K2 s² + K1 s + K0`` on the imaginary axis
+    (``(s + K2)(s² + K1)``): not Hurwitz, the error oscillates for ever."""
+    assert np.roots([1.0, K2, K1, K0]).real.max() > -1e-7
+    with pytest.raises(ValueError, match="not Hurwitz"):
+        mm.ExtendedController(robot, mm.mazur_outputs(robot), K0, K1, K2)

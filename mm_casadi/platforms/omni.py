@@ -19,7 +19,9 @@ class OmniPlatform(Platform):
     ``q_m = (x, y, θ, φ_1, φ_2, φ_3)``, ``(x, y)`` the mass centre; wheel i sits at radius
     ``R_w`` and angle ``α_i = π/2 + 2π(i−1)/3`` in the platform frame, its axle radial. Its
     free rollers let it slide along the axle, so each wheel gives one rolling constraint,
-    ``−sin α_i v_x + cos α_i v_y + R_w ω = r φ̇_i`` (l = 3, n = 6, m = 3). The auxiliary
+    ``−sin α_i v_x + cos α_i v_y + R_w ω = r φ̇_i`` (l = 3, n = 6, m = 3): ``φ_i`` turns
+    positively about the wheel's *inward* radial axis, so a positive ``φ̇_i`` (and a positive
+    wheel torque) drives the wheel centre counter-clockwise about the platform centre. The auxiliary
     velocities are the platform twist ``η = (v_x, v_y, ω)`` in the platform frame [m/s, m/s,
     rad/s]; the inputs are the three wheel torques, ``B* = Gᵀ B`` is invertible. With
     ``y1 = (X, Y, θ)`` of a world point and the heading, ``det Φ_m ≡ 1``: no platform singularity
@@ -81,11 +83,11 @@ class OmniPlatform(Platform):
         origin, chain = self.frame(q_m)
         R = rot_z(q_m[2])
         chassis = RigidBody("chassis", self.m_p, np.diag([self.I_p] * 3), origin, chain)
-        wheel_inertia = np.diag([self.I_w, self.I_wd, self.I_wd])  # spins about its (radial) x axis
+        wheel_inertia = np.diag([self.I_w, self.I_wd, self.I_wd])  # spins about its x axis, radially inward
         wheels = [
             RigidBody(f"wheel_{i + 1}", self.m_w, wheel_inertia,
                       origin + ca.mtimes(R, ca.DM([self.R_w * np.cos(a), self.R_w * np.sin(a), 0])),
-                      chain + (("z", float(a)), ("x", q_m[3 + i])))
+                      chain + (("z", float(a + np.pi)), ("x", q_m[3 + i])))
             for i, a in enumerate(self.wheel_angles)
         ]
         return [chassis, *wheels]
