@@ -266,6 +266,26 @@ def test_bad_files_exit_2_naming_the_key(tmp_path, capsys, path, value, key, wor
     assert not (tmp_path / "out" / "trajectory.csv").exists()
 
 
+@pytest.mark.parametrize("tables, wrong, meant", [
+    ((), "controler", "controller"),
+    (("controller",), "kp", "Kp"),
+    (("run",), "t_fnal", "t_final"),
+    (("platform",), "B", "b"),
+], ids=["table", "key", "key_with_default", "case"])
+def test_a_misspelled_table_or_key_is_named_with_its_near_match(tmp_path, capsys, tables, wrong, meant):
+    """``[controler]`` is not reported as a missing ``controller`` alone, nor ``kp`` as a missing
+    ``Kp``: the message names the key the file has and the one it was likely meant as."""
+    doc = paper_document()
+    node = doc
+    for name in tables:
+        node = node[name]
+    node[wrong] = node.pop(meant)
+    file = write(tmp_path / "typo.toml", doc)
+    assert main(["simulate", "--scenario", str(file), "--out", str(tmp_path / "out"), "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert wrong in err and repr(meant) in err and "Traceback" not in err, err
+
+
 def test_bad_start_out_of_reach_names_the_seed(tmp_path, capsys):
     doc = paper_document()
     doc["initial"] = {"pose": [0, 0, 0], "arm_seed": [0.1, 0.0, -0.5]}

@@ -1,6 +1,7 @@
 """Typed access to one table of a scenario document: every read validated, named by its key path, and recorded."""
 from __future__ import annotations
 
+import difflib
 import math
 
 from ..errors import ScenarioFileError
@@ -10,6 +11,15 @@ __all__ = ["Table", "REQUIRED"]
 
 #: Marker of a key without default.
 REQUIRED = object()
+
+
+def _near(name: str, candidates) -> str | None:
+    """The candidate ``name`` was most likely meant as (same letters in another case, or a
+    close spelling), or None."""
+    candidates = [c for c in candidates if isinstance(c, str)]
+    same = [c for c in candidates if c.lower() == name.lower()]
+    close = same or difflib.get_close_matches(name, candidates, n=1, cutoff=0.7)
+    return close[0] if close else None
 
 
 def _type_name(value) -> str:
@@ -47,7 +57,9 @@ class Table:
             self._asked.append(name)
         if name not in self.data:
             if default is REQUIRED:
-                raise self.error(name, "missing (required)")
+                typo = _near(name, [k for k in self.data if k not in self._asked])
+                hint = f"; the file has {typo!r}, which is not a key here: a misspelling of {name!r}?" if typo else ""
+                raise self.error(name, f"missing (required){hint}")
             return default
         return self.data[name]
 
@@ -153,7 +165,9 @@ class Table:
         unknown = [k for k in self.data if k not in self._asked]
         if unknown:
             allowed = ", ".join(self._asked) or "none"
-            raise self.error(unknown[0], f"unknown key (allowed here: {allowed})")
+            meant = _near(unknown[0], [k for k in self._asked if k not in self.data])
+            hint = f"did you mean {meant!r}? " if meant else ""
+            raise self.error(unknown[0], f"unknown key ({hint}allowed here: {allowed})")
         for name, child in self._children:
             self.resolved[name] = [c.finish() for c in child] if isinstance(child, list) else child.finish()
         return self.resolved
