@@ -388,6 +388,30 @@ def test_a_table_trajectory_is_tracked_with_the_closed_form_error():
         load_document(doc)
 
 
+def test_a_nan_in_a_table_trajectory_names_its_row_and_column(tmp_path):
+    doc = paper_document()
+    times = np.linspace(0, 2.5, 11)
+    values = np.c_[2 * times, 0 * times, 0.5 + 0 * times, -0.3 * np.cos(2 * times), 0 * times]
+    values[4, 3] = np.nan
+    doc["trajectory"] = {"name": "table", "times": times.tolist(), "values": values.tolist()}
+    with pytest.raises(mm.ScenarioFileError, match=r"trajectory.values\[4\]\[3\]: .*finite"):
+        load_document(doc)
+    lines = ["t,X,Y,x_p,y_p,z_p"] + [",".join(map(repr, r)) for r in np.c_[times, values].tolist()]
+    (tmp_path / "table.csv").write_text("# desired outputs\n" + "\n".join(lines) + "\n")
+    doc["trajectory"] = {"name": "table", "file": str(tmp_path / "table.csv")}
+    with pytest.raises(mm.ScenarioFileError, match=r"table.csv:7: row 5, column 5 \(y_p\) is nan"):
+        load_document(doc)
+
+
+@pytest.mark.parametrize("expression, value, time", [("sqrt(1 - t)", "nan", "1.01"), ("1/(t - 1)", "inf", "1")])
+def test_a_non_finite_trajectory_expression_names_the_output_and_the_time(expression, value, time):
+    doc = paper_document()
+    doc["trajectory"]["y"][4] = expression
+    with pytest.raises(mm.NonFiniteResultError, match=rf"output 4 \(z_p\) is {value} at t = {time} s") as info:
+        load_document(doc).simulate()
+    assert "gains" not in str(info.value)
+
+
 # --- animation ------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("fps, t_final, frames", [(10, 0.5, 6), (4, 0.6, 3)])

@@ -6,7 +6,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from ..errors import SingularConfigurationError, UnreachableTargetError
+from ..errors import NonFiniteResultError, SingularConfigurationError, UnreachableTargetError
 from ..margins import RegularityPolicy, singular
 from ..outputs import OutputMap
 from ..trajectories import DesiredTrajectory
@@ -199,7 +199,35 @@ def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
     if trajectory.ny != outputs.ny:
         raise ValueError(f"trajectory has {trajectory.ny} outputs, {outputs.name!r} has {outputs.ny}")
     t = _sample_times(t_final, dt)
-    return _check_targets(outputs, t, trajectory(t)[0], policy, q_r0, branch, raise_on_singular, margins)
+    yd = trajectory(t)
+    _check_finite_trajectory(outputs.labels, t, yd)
+    return _check_targets(outputs, t, yd[0], policy, q_r0, branch, raise_on_singular, margins)
+
+
+def _check_finite_trajectory(labels, t, terms) -> None:
+    """Refuse desired outputs (or their derivatives) that are not finite at a sample time.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        Output names, one per column.
+    t : numpy.ndarray (N,)
+        Sample times [s].
+    terms : sequence of numpy.ndarray (N, ny)
+        ``y_d``, ``ẏ_d``, ``ÿ_d`` (…) at those times.
+
+    Raises
+    ------
+    NonFiniteResultError
+        Naming the output, the derivative and the first time where it is NaN or infinite.
+    """
+    for order, values in enumerate(terms):
+        bad = ~np.isfinite(np.asarray(values, dtype=float))
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            what = ("y_d", "ẏ_d", "ÿ_d", "y⃛_d")[order] if order < 4 else f"d^{order} y_d/dt^{order}"
+            raise NonFiniteResultError(f"the desired trajectory is not finite: {what} of output {j} "
+                                       f"({labels[j]}) is {values[i, j]} at t = {t[i]:.6g} s")
 
 
 def preflight_transient(controller, trajectory: DesiredTrajectory, t_final: float, q0, z0,
@@ -228,7 +256,8 @@ def preflight_transient(controller, trajectory: DesiredTrajectory, t_final: floa
     t = _sample_times(t_final, as_positive("dt", dt))
     if 0.02 / fastest < t_final:
         t = np.union1d(t, np.geomspace(0.02 / fastest, t_final, 400))
-    yd, yd_dot, _ = trajectory(t)
+    yd, yd_dot, yd_ddot = trajectory(t)
+    _check_finite_trajectory(outputs.labels, t, (yd, yd_dot, yd_ddot))
     e0 = np.asarray(outputs.functions["y"](q0), float).ravel() - yd[0]
     e_dot0 = np.asarray(outputs.functions["Phi"](q0), float) @ z0 - yd_dot[0]
     with np.errstate(over="ignore", invalid="ignore"):

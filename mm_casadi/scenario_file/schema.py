@@ -156,19 +156,25 @@ def _read_table_file(t: Table, base_dir: Path):
     path = (base_dir / name).resolve()
     try:
         with open(path, newline="") as fh:
-            rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+            rows = [(n, r) for n, r in enumerate(csv.reader(fh), 1) if r and not r[0].lstrip().startswith("#")]
     except OSError as exc:
         raise t.error("file", f"cannot read the table: {exc.strerror} ({path})") from None
+    header = None
     try:
-        float(rows[0][0])
+        float(rows[0][1][0])
     except (ValueError, IndexError):
-        rows = rows[1:]  # a header
+        header, rows = [name.strip() for name in rows[0][1]], rows[1:]
     try:
-        table = np.array([[float(v) for v in r] for r in rows], dtype=float)
+        table = np.array([[float(v) for v in r] for _, r in rows], dtype=float)
     except ValueError as exc:
         raise t.error("file", f"{path}: not a table of numbers ({exc})") from None
     if table.ndim != 2 or table.shape[1] < 2:
         raise t.error("file", f"{path}: needs a column t and one column per output")
+    bad = np.argwhere(~np.isfinite(table))
+    if bad.size:
+        i, j = bad[0]
+        column = f"column {j + 1}" + (f" ({header[j]})" if header and j < len(header) else "")
+        raise t.error("file", f"{path}:{rows[i][0]}: row {i + 1}, {column} is {table[i, j]}: the table must be finite")
     return table[:, 0], table[:, 1:]
 
 
@@ -202,7 +208,7 @@ def _trajectory(t: Table, base_dir: Path):
         raw = t.raw("values")
         if not isinstance(raw, list) or len(raw) != len(times):
             raise t.error("values", f"needs one row per entry of times ({len(times)})")
-        rows = [Table({"row": r}, f"{t.path('values')}[{i}]").numbers("row") for i, r in enumerate(raw)]
+        rows = [Table({f"values[{i}]": r}, t.key).numbers(f"values[{i}]") for i, r in enumerate(raw)]  # values[i][j]
         if len({len(r) for r in rows}) != 1:
             raise t.error("values", "rows must have the same length (one entry per output)")
         values = np.array(rows)
