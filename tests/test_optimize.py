@@ -222,3 +222,22 @@ def test_cli_plan_writes_the_plan_and_its_figure(tmp_path, capsys):
                                atol=1e-12)  # the world task is kept exactly
     assert (tmp_path / "plan_u_turn.png").stat().st_size > 10_000
     assert "u_turn: naive stops" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_gains_for_an_output_on_target_with_a_rate_error_settle_past_its_peak(outputs):
+    """The paper's start with ``θ̇2(0) ≠ 0``: ``z_p`` starts exactly on target (``e0 = 0``) with a
+    rate error (raw CasADi "You passed a constant to subject_to" before). ``e(T)² ≤ tol²`` alone
+    holds at ``T = 0`` for it; the planned settling time must be one after which every
+    closed-form error stays within ``tol`` for good."""
+    scenario, tol = mm.paper_scenario(), 1e-3
+    traj, q0, z0 = scenario.trajectory, scenario.q0, scenario.z0.copy()
+    z0[3] = 0.2  # θ̇2(0) [m/s]
+    e0 = outputs.functions["y"](q0).full().ravel() - traj(0.0)[0]
+    e_dot0 = outputs.functions["Phi"](q0).full() @ z0 - traj(0.0)[1]
+    assert e0[4] == 0 and e_dot0[4] == pytest.approx(0.2)
+    gains = opt.choose_gains(outputs, traj, q0, z0, opt.TORQUE_LIMITS, tol=tol)
+    e = mm.closed_form_error(e0, e_dot0, gains.Kp, gains.Kd, gains.settling_time + np.linspace(0.0, 4.0, 2001))
+    assert gains.settling_time > 0 and np.abs(e).max() <= tol * 1.02  # IPOPT meets e(T)² ≤ tol² to 1 %
+    peak = np.abs(mm.closed_form_error(e0, e_dot0, gains.Kp, gains.Kd, np.linspace(0, 4, 4001))[:, 4]).max()
+    assert peak > tol  # z_p's rate error does leave the band: its settling is not trivial

@@ -64,9 +64,11 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
     heading's zero dynamics included) is collocated by multiple shooting as in
     :func:`~mm_casadi.optimize.plan_free_outputs`, and the inputs are its inverse dynamics.
     IPOPT minimises ``max_i T_i`` (plus 1 % of their sum) subject to, per output,
-    ``e_i(T_i)² ≤ tol²``; no overshoot, ``e0 ė0 + λ2 e0² ≥ 0`` (the issue's ``−c2/c1 ≤ 1``
-    with ``c1 = (ė0 − s2 e0)/(s1 − s2)``, ``c2 = e0 − c1``: ``e`` does not cross zero iff
-    ``c1 e0 ≥ 0``); ``|u| ≤ TORQUE_GUARD · u_max`` and ``sign · margins ≥ ε`` at the nodes (squared time
+    ``e_i(T_i)² ≤ tol²`` past the peak of ``|e_i|`` (``e_i(T_i) ė_i(T_i) ≤ 0``, or
+    ``ė0 ė_i(T_i) ≤ 0`` for an output that starts on target with a rate error ``ė0``, so that
+    ``|e_i| ≤ tol`` for good after ``T_i``); no overshoot, ``e0 ė0 + λ2 e0² ≥ 0`` (the issue's
+    ``−c2/c1 ≤ 1`` with ``c1 = (ė0 − s2 e0)/(s1 − s2)``, ``c2 = e0 − c1``: ``e`` does not cross
+    zero iff ``c1 e0 ≥ 0``; nothing to cross for ``e0 = 0``); ``|u| ≤ TORQUE_GUARD · u_max`` and ``sign · margins ≥ ε`` at the nodes (squared time
     spacing over ``horizon``, dense where the transient is fast); ``λ1 ≤ λ2 ≤ lam_max``.
     Outputs that start on target keep the initial guess ``λ1 = λ2 = guess``.
 
@@ -123,9 +125,13 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
             opti.subject_to(lam2[i] == guess)
             opti.subject_to(T_i[i] == 0)
             continue
-        opti.subject_to(e0[i] * e_dot0[i] + lam2[i] * e0[i] ** 2 >= 0)  # no overshoot
-        e_T = error_response(e0[i], e_dot0[i], lam1[i], lam2[i], T_i[i])
+        e_T, e_dot_T = (term[i] for term in E(T_i[i], lam1, lam2)[:2])
         opti.subject_to(e_T**2 <= tol**2)
+        if e0[i] != 0:
+            opti.subject_to(e0[i] * e_dot0[i] + lam2[i] * e0[i] ** 2 >= 0)  # no overshoot
+            opti.subject_to(e_T * e_dot_T <= 0)  # |e| no longer growing at T_i: settled for good
+        else:  # starts on target with a rate error: settled only past the peak of |e|
+            opti.subject_to(e_dot0[i] * e_dot_T <= 0)
         opti.subject_to(opti.bounded(0, T_i[i], horizon))
     opti.subject_to(T >= T_i)
     opti.minimize(T + 0.01 * ca.sum1(T_i))
