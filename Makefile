@@ -4,12 +4,13 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: install test test-quick run readme-figures notebooks bench c-example codegen clean
+.PHONY: install lint test test-quick run readme-figures notebooks bench c-example codegen clean
 
-# $(VENV)/.installed-<extras> records an install of .[<extras>] ("core" = no extras)
-$(VENV)/.installed-%: pyproject.toml
+# $(VENV)/.installed-<extras> records an install of .[<extras>] ("core" = no extras), with the
+# exact versions of constraints.txt (the CasADi that generated codegen/)
+$(VENV)/.installed-%: pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet -e ".$(if $(filter core,$*),,[$*])"
+	$(PY) -m pip install --quiet -c constraints.txt -e ".$(if $(filter core,$*),,[$*])"
 	touch $@
 
 CORE := $(VENV)/.installed-core
@@ -17,10 +18,13 @@ TESTS := $(VENV)/.installed-test,cluster
 
 install: $(VENV)/.installed-test,bench,cluster,notebooks,urdf
 
-test: $(TESTS)
+lint: $(TESTS)
+	$(VENV)/bin/ruff check mm_casadi tests benchmarks
+
+test: lint
 	MPLBACKEND=Agg $(PY) -m pytest
 
-test-quick: $(TESTS)
+test-quick: lint
 	MPLBACKEND=Agg $(PY) -m pytest -m "not slow"
 
 run: $(CORE)

@@ -145,7 +145,7 @@ def machine_info() -> dict:
     head = run_cmd(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"])
     dirty = run_cmd(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"])
     info["git_commit"] = head.stdout.strip() or None
-    info["git_dirty_files"] = [l[3:] for l in dirty.stdout.splitlines()] if dirty.returncode == 0 else None
+    info["git_dirty_files"] = [line[3:] for line in dirty.stdout.splitlines()] if dirty.returncode == 0 else None
     return info
 
 
@@ -1543,7 +1543,7 @@ def readme_table(res: dict) -> str:
         row("law, one call: `cc.torque` through ctypes (the fallback)", fmt_time(ctx["torque_ctypes"]["best_s"]),
             f"{ctx['torque_ctypes']['speedup_vs_baseline']:.3g}×")
         if "pin_rnea" in ctx:
-            row(f"peer: Pinocchio `pin.rnea` from Python (inverse dynamics alone, same 8-DoF tree)",
+            row("peer: Pinocchio `pin.rnea` from Python (inverse dynamics alone, same 8-DoF tree)",
                 fmt_time(ctx["pin_rnea"]["best_s"]), "")
         row("law, batch per row: CasADi `law.map(N)` (batch baseline)", fmt_time(rows["A3a"]["best_s"]), "1×")
         for key, what in (("A3", "`torque_batch`, one core"), ("A3d", "`torque_batch`, two threads")):

@@ -10,7 +10,7 @@ from .outputs import mazur_outputs
 from .parameters import RobotParameters
 from .platforms import UnicyclePlatform
 from .scenario import Scenario
-from .trajectories import DesiredTrajectory, paper_trajectory
+from .trajectories import paper_trajectory
 
 __all__ = ["paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
 

@@ -76,10 +76,20 @@ def _draw_postures(ax, result, robot, indices):
         ax.plot(arm[:, 0], arm[:, 1], "o-", color="C3", lw=1.2, ms=3, label="arm's frames" if first else None)
 
 
+def _stretched(ax) -> str:
+    """Which axis the panel's (autoscaled) limits draw at the larger scale: ``"Y stretched"``,
+    ``"X stretched"`` or ``"to scale"`` (within 5 %), from the panel's size in the figure."""
+    box, (width, height) = ax.get_position(), ax.figure.get_size_inches()
+    x_scale = box.width * width / np.ptp(ax.get_xlim())  # inches per metre
+    y_scale = box.height * height / np.ptp(ax.get_ylim())
+    return "Y stretched" if y_scale > 1.05 * x_scale else "X stretched" if x_scale > 1.05 * y_scale else "to scale"
+
+
 def posture_xy_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0):
     """Fig. 7: desired line, end-effector and platform paths, platform and arm snapshots (XY).
 
-    Top: the whole run (Y stretched); bottom: the first ``zoom_time`` seconds to scale.
+    Top: the whole run (its title says which axis is stretched); bottom: the first
+    ``zoom_time`` seconds to scale.
     """
     fig, (whole, zoom) = plt.subplots(2, 1, figsize=(8, 6.5), constrained_layout=True,
                                       gridspec_kw={"height_ratios": [1, 1.6]})
@@ -91,7 +101,8 @@ def posture_xy_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0)
         ax.grid(alpha=0.3)
     _draw_postures(whole, result, robot, _snapshot_indices(result, snapshots))
     _draw_postures(zoom, result, robot, np.flatnonzero(early)[:: max(1, early.sum() // 5)])
-    whole.set(xlabel="X [m]", ylabel="Y [m]", title="Fig. 7 — posture on the XY plane (Y stretched)")
+    whole.set(xlabel="X [m]", ylabel="Y [m]")
+    whole.set_title(f"Fig. 7 — posture on the XY plane ({_stretched(whole)})")
     zoom.set(xlabel="X [m]", ylabel="Y [m]", aspect="equal", title=f"first {zoom_time:g} s to scale")
     fig.legend(*whole.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=8)
     return fig
@@ -156,9 +167,9 @@ def gallery_figures(runs: dict) -> dict:
         ax.plot(result.y[:, 0], result.y[:, 1], lw=2, label="end-effector")
         ax.plot(result.q[:, 0], result.q[:, 1], lw=1.2, label="platform")
         _draw_postures(ax, result, robot, _snapshot_indices(result, 5))
-        span = np.ptp(result.y[:, :2], axis=0)
         ax.set(title=f"{name}: {type(robot.platform).__name__} + {type(robot.arm).__name__}",
-               xlabel="X [m]", ylabel="Y [m]", aspect="equal" if span[0] < 3 * span[1] else "auto")
+               xlabel="X [m]", ylabel="Y [m]")
+        ax.set_aspect("equal", adjustable="datalim")  # platforms drawn as they are, not sheared
         ax.grid(alpha=0.3)
     np.ravel(axes)[0].legend(fontsize=7, loc="lower right")
     return {"gallery_errors": errors, "gallery_postures": postures}

@@ -223,7 +223,7 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         x_start, t_start = states[-1][:, -1], dt * done
         try:
             return advance(k)(x_start, t_start, noise[done:done + k].T), None
-        except RuntimeError as exc:
+        except RuntimeError:
             if k > 1:  # find the failing sample: integrate this chunk one sample at a time
                 samples = []
                 for j in range(k):

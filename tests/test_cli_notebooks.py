@@ -11,6 +11,7 @@ from nbclient import NotebookClient
 
 import mm_casadi as mm
 from mm_casadi.cli import main
+from conftest import CASADI_IS_PINNED
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 
@@ -98,7 +99,7 @@ def test_cli_checks_the_output_directory_before_any_work(tmp_path, capsys, monke
     monkeypatch.setattr(mm_casadi.gallery, "gallery_scenarios", no_work)
     assert main([command, "--out", out]) == 2
     err = capsys.readouterr().err
-    assert f"argument --out: " in err and out in err and "Traceback" not in err
+    assert "argument --out: " in err and out in err and "Traceback" not in err
 
 
 def test_cli_help_version_and_python_dash_m(capsys):
@@ -134,7 +135,8 @@ def test_cli_writes_the_requested_format_and_resolution(tmp_path):
 def test_cli_codegen_writes_current_sources_and_a_parametric_variant(tmp_path, capsys):
     assert main(["codegen", "--out", str(tmp_path)]) == 0
     committed = NOTEBOOKS.parent / "codegen" / "rtr_unicycle.c"
-    assert (tmp_path / "rtr_unicycle.c").read_bytes() == committed.read_bytes()
+    if CASADI_IS_PINNED:  # byte-equal to the committed C under the CasADi that generated it
+        assert (tmp_path / "rtr_unicycle.c").read_bytes() == committed.read_bytes()
     assert main(["codegen", "--out", str(tmp_path / "p"), "--parametric"]) == 0
     interface = json.loads((tmp_path / "p" / "rtr_unicycle_interface.json").read_text())
     assert interface["variant"] == "parametric" and "payload_mass" in interface["parameters"]["names"]
@@ -177,6 +179,12 @@ def images(cell) -> int:
     return sum("image/png" in output.get("data", {}) for output in cell.get("outputs", []))
 
 
+#: Notebooks executed in a light variant: this code runs after their cell tagged "parameters"
+#: (papermill's convention). The heavy solves they show are slow tests of their own
+#: (test_optimize: every demo's plan, the chosen gains and start).
+LIGHT = {"optimisation.ipynb": 'DEMOS, HEADINGS = ("u_turn",), 4'}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(p.name for p in NOTEBOOKS.glob("*.ipynb")))
 def test_notebook_executes(name, monkeypatch):
@@ -185,11 +193,18 @@ def test_notebook_executes(name, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
     stored = nbformat.read(NOTEBOOKS / name, as_version=4)
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)
+    if name in LIGHT:
+        at = [i for i, c in enumerate(nb.cells) if "parameters" in c.metadata.get("tags", [])]
+        assert len(at) == 1, "one cell tagged 'parameters'"
+        nb.cells.insert(at[0] + 1, nbformat.v4.new_code_cell(LIGHT[name]))
     NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
+    if name in LIGHT:
+        del nb.cells[at[0] + 1]
     code = [(old, new) for old, new in zip(stored.cells, nb.cells) if new.cell_type == "code"]
     assert not [o for _, c in code for o in c.outputs if o.output_type == "error"]
     for old, new in code:  # stored executed: every cell that shows something has it stored
-        assert bool(old.outputs) == bool(new.outputs) and images(old) == images(new), old.source[:60]
+        shown = (images(old), images(new)) if name not in LIGHT else (images(old) > 0, images(new) > 0)
+        assert bool(old.outputs) == bool(new.outputs) and shown[0] == shown[1], old.source[:60]
     if name == "paper_reproduction.ipynb":  # each figure once, in its own section
         shown = {c.source.splitlines()[0]: images(c) for _, c in code}
         assert [n for line, n in shown.items() if line.startswith("figures = ")] == [5]

@@ -14,20 +14,15 @@ import pytest
 
 import mm_casadi as mm
 from mm_casadi import codegen
-from conftest import random_state
+from conftest import needs_pinned_casadi, random_state
 
 REPO = Path(__file__).resolve().parent.parent
 SRC = REPO / "codegen"
 
 
 @pytest.fixture(scope="module")
-def scenario():
-    return mm.paper_scenario()
-
-
-@pytest.fixture(scope="module")
-def compiled(scenario, build_dir):
-    return mm.compile_controller(scenario.controller, scenario.trajectory, build_dir=build_dir)
+def scenario(paper):
+    return paper
 
 
 @pytest.fixture(scope="module")
@@ -481,8 +476,9 @@ def test_swapped_truncated_and_foreign_libraries_are_refused(compiled, parametri
 
 
 def test_another_casadi_is_refused(compiled, monkeypatch):
+    built_with = codegen.ca.__version__
     monkeypatch.setattr(codegen.ca, "__version__", "3.0.0")
-    with pytest.raises(mm.LibraryError, match="built with CasADi 3.8.2, this is 3.0.0"):
+    with pytest.raises(mm.LibraryError, match=f"built with CasADi {built_with}, this is 3.0.0"):
         codegen.load(compiled.library.path)
 
 
@@ -513,7 +509,8 @@ def test_mismatched_controller_and_library_are_refused(compiled, scenario, build
         mm.CompiledController(yy, scenario.trajectory, compiled.library)
 
 
-def test_reuse_is_keyed_by_content(compiled, scenario, build_dir):
+def test_reuse_is_keyed_by_content(compiled, scenario, paper_build_dir):
+    build_dir = paper_build_dir
     builds = sorted(p.name for p in build_dir.iterdir() if not p.name.startswith("."))
     library = compiled.library.path / compiled.library.manifest["library"]
     mtime = library.stat().st_mtime_ns
@@ -562,6 +559,7 @@ def test_concurrent_processes_building_one_key_all_succeed(tmp_path):
     assert len(builds) == 1 and not any(p.name.startswith(".") for p in tmp_path.iterdir())
 
 
+@needs_pinned_casadi
 def test_committed_codegen_is_current(scenario, tmp_path):
     generated = codegen.generate(scenario.controller, scenario.trajectory, tmp_path)
     assert "CMakeLists.txt" in generated.files and "rtr_unicycle_interface.json" in generated.files

@@ -6,13 +6,6 @@ import pytest
 import mm_casadi as mm
 
 
-@pytest.fixture(scope="module")
-def compiled(tmp_path_factory):
-    scenario = mm.paper_scenario()
-    return mm.compile_controller(scenario.controller, scenario.trajectory,
-                                 build_dir=tmp_path_factory.mktemp("builds"))
-
-
 def theta3_for_arm_margin(P, target):
     """θ3 near 0⁻ with the arm margin ``sign(D)·√|D| = target``, ``D = det Φ_r = −l3 sin θ3
     (l2 + l3 cos θ3)`` (the paper's closed form), by Newton's method on D."""

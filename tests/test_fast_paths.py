@@ -6,7 +6,12 @@ import pytest
 import mm_casadi as mm
 from mm_casadi.simulate import closed_loop
 from conftest import random_state
-from test_codegen import compiled, regular_batch, scenario  # noqa: F401 (the paper's scenario and its build)
+from test_codegen import regular_batch
+
+
+@pytest.fixture(scope="module")
+def scenario(paper):
+    return paper
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,6 @@ def run(scenario):
 
 
 def states(robot, n, seed=0):
-    rng = np.random.default_rng(seed)
     return list(mm.random_states(robot.arm, robot.n_platform, robot.nz, n, seed=seed))
 
 

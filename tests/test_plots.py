@@ -87,3 +87,28 @@ def test_figures_for_another_robot_use_its_own_axes_and_outputs():
     joint = regularity.sweep_joint_space(rrr, {"q2": np.linspace(-3, 3, 7), "q3": np.linspace(-3, 3, 5)})
     fig = plots.sweep_figures(joint)["sweep_joint"]
     assert (fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel()) == ("q2", "q3")
+
+
+def test_fig7_title_names_the_axis_that_is_stretched(run):
+    """Paths 20 m long along X and under a metre across in the 8 × 2.5 in panel: Y is drawn at
+    the larger scale; the same paths with X and Y exchanged: X is."""
+    import dataclasses
+
+    scenario, result = run
+    long = lambda a: a * np.r_[10.0, np.ones(a.shape[1] - 1)]  # noqa: E731 (X × 10: 20 m)
+    swap = lambda a: a[:, [1, 0, *range(2, a.shape[1])]]  # noqa: E731
+    along_x = dataclasses.replace(result, q=long(result.q), y=long(result.y), yd=long(result.yd))
+    along_y = dataclasses.replace(result, q=swap(along_x.q), y=swap(along_x.y), yd=swap(along_x.yd))
+    assert np.ptp(along_x.y[:, 0]) > 18 and np.ptp(along_x.y[:, 1]) < 1
+    assert plots.posture_xy_figure(along_x, scenario.robot).axes[0].get_title().endswith("(Y stretched)")
+    assert plots.posture_xy_figure(along_y, scenario.robot).axes[0].get_title().endswith("(X stretched)")
+
+
+def test_gallery_postures_are_drawn_to_scale():
+    """Equal aspect on every robot's top view (platform outlines as they are, not parallelograms),
+    even for a run much longer than it is wide."""
+    s = mm.paper_scenario(t_final=0.5)
+    r = s.run(method="rk4", dt=1e-2)
+    fig = plots.gallery_figures({"paper": (s, r), "again": (s, r)})["gallery_postures"]
+    for ax in fig.axes:
+        assert ax.get_aspect() == 1.0

@@ -67,13 +67,6 @@ def test_determinants_are_the_papers_closed_forms(params, theta, theta1, theta3)
     np.testing.assert_allclose(float(det_r), -P.l3 * np.sin(theta3) * reach, atol=1e-14, rtol=1e-12)
 
 
-@pytest.fixture(scope="module")
-def compiled(tmp_path_factory):
-    scenario = mm.paper_scenario()
-    return mm.compile_controller(scenario.controller, scenario.trajectory,
-                                 build_dir=tmp_path_factory.mktemp("builds"))
-
-
 def test_c_parity_on_random_states(compiled):
     controller = compiled.controller
 

@@ -189,7 +189,6 @@ def test_a_stopped_run_round_trips_its_event_and_writes_strict_json(tmp_path):
 
 
 def test_trajectory_from_a_python_function_or_a_list():
-    ref = mm.paper_trajectory()
     numpy_ops = mm.DesiredTrajectory.from_function(lambda t: [2 * t, 0, 0.5, -0.3 * np.cos(2 * t), 0])
     t = ca.SX.sym("t")
     listed = mm.DesiredTrajectory(t, [2 * t, 0, 0.5, -0.3 * ca.cos(2 * t), 0])

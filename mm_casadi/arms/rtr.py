@@ -66,7 +66,7 @@ class RTRArm(Arm):
         yaw = chain + (("z", theta1),)    # links 1 and 2 yaw with θ1
         pitch = yaw + (("y", -theta3),)   # link 3 pitches up by θ3
         R1 = rotation_matrix(yaw)
-        rod = lambda inertia: np.diag([0.0, inertia, inertia])  # slender rod along body x
+        rod = lambda inertia: np.diag([0.0, inertia, inertia])  # noqa: E731 (slender rod along body x)
         return [
             RigidBody("link1", self.m1, np.diag([self.I1, self.I1, self.I1]), base, yaw),
             RigidBody("link2", self.m2, rod(self.I2),
