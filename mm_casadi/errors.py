@@ -1,9 +1,11 @@
 """Typed errors of the package: every failure names the model and the condition."""
+import sys
+from pathlib import Path
 
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
            "NonFiniteResultError", "LibraryError", "TorqueLimitError", "StructurallySingularError", "ModelError",
            "OutputSpecificationError", "SteeringLimitError", "ScenarioFileError", "OptimizationError",
-           "UnreachableStartError"]
+           "UnreachableStartError", "install_hint"]
 
 
 class MMCasadiError(Exception):
@@ -190,3 +192,13 @@ class UnreachableStartError(UnreachableTargetError):
         self.args = (f"{who}start target ({names}) = {np.round(self.point, 6).tolist()} is out of "
                      f"the arm's reach: the nearest reachable ({names}) is "
                      f"{np.round(self.closest, 6).tolist()}, {self.distance:.4g} away",)
+
+
+def install_hint(extra: str) -> str:
+    """The command that installs the optional dependencies ``mm_casadi[extra]`` into the running
+    interpreter: from a source checkout (an editable install), ``pip install -e`` of that checkout,
+    which ``pip install 'mm_casadi[extra]'`` cannot do from there."""
+    root = Path(__file__).resolve().parent.parent
+    if (root / "pyproject.toml").is_file():
+        return f"{sys.executable} -m pip install -e '{root}[{extra}]' (or `make install` in {root})"
+    return f"{sys.executable} -m pip install 'mm_casadi[{extra}]'"

@@ -109,3 +109,18 @@ def test_six_inertia_values_are_read_in_urdf_order():
     written out by hand."""
     inertial = mm.Inertial(1.0, inertia=[0.5, 0.01, 0.02, 0.4, 0.03, 0.3])
     np.testing.assert_array_equal(inertial.inertia, [[0.5, 0.01, 0.02], [0.01, 0.4, 0.03], [0.02, 0.03, 0.3]])
+
+
+def test_a_missing_urdf_extra_gives_a_command_that_installs_it_here(monkeypatch):
+    """From a checkout (``make run`` installs the core only) ``pip install 'mm_casadi[urdf]'``
+    would look for the package elsewhere: the hint installs this checkout's extra into this
+    interpreter."""
+    import sys
+    from pathlib import Path
+
+    monkeypatch.setitem(sys.modules, "yourdfpy", None)  # import yourdfpy raises ImportError
+    with pytest.raises(mm.ModelError, match="needs yourdfpy") as info:
+        mm.SerialArm.from_urdf(AXES_URDF)
+    root = Path(mm.__file__).resolve().parent.parent
+    assert f"{sys.executable} -m pip install -e '{root}[urdf]'" in str(info.value)
+    assert 'urdf = ["yourdfpy' in (root / "pyproject.toml").read_text()  # the extra exists there

@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 
 from ..bodies import RigidBody, _element, rotation_matrix
-from ..errors import ModelError
+from ..errors import ModelError, install_hint
 from .base import Arm
 
 __all__ = ["SerialArm", "Joint", "Inertial", "rpy_matrix"]
@@ -295,7 +295,7 @@ class SerialArm(Arm):
         try:
             import yourdfpy
         except ImportError:
-            raise ModelError("SerialArm.from_urdf needs yourdfpy: pip install 'mm_casadi[urdf]'") from None
+            raise ModelError(f"SerialArm.from_urdf needs yourdfpy: {install_hint('urdf')}") from None
 
         text = str(source)
         handle = io.StringIO(text) if text.lstrip().startswith("<") else Path(text)
