@@ -124,3 +124,13 @@ def test_a_missing_urdf_extra_gives_a_command_that_installs_it_here(monkeypatch)
     root = Path(mm.__file__).resolve().parent.parent
     assert f"{sys.executable} -m pip install -e '{root}[urdf]'" in str(info.value)
     assert 'urdf = ["yourdfpy' in (root / "pyproject.toml").read_text()  # the extra exists there
+
+
+def test_arms_and_their_parts_have_concise_reprs():
+    """A repr is read in a console: the joints by name and type, the mass, not every array."""
+    pytest.importorskip("yourdfpy")
+    arm = mm.SerialArm.from_urdf(AXES_URDF)
+    text = repr(arm)
+    assert len(text) < 200 and "2 joints: reach (prismatic), side (prismatic)" in text and "2 kg" in text
+    assert repr(arm.joints[1]).startswith("Joint('side', prismatic, axis [0.0, -1.0, 0.0], link 'lateral', 1 kg")
+    assert "principal [0.01, 0.01, 0.01] kg m^2" in repr(arm.joints[1].inertial)

@@ -323,6 +323,9 @@ def test_preflight_refuses_a_trajectory_through_the_wheel_axis(mazur):
     report = preflight(mazur, crossing, 5.0, dt=0.01)  # reported, not raised
     assert not report.regular and report.violation.condition == "platform"
     assert abs(report.violation.time - 2.8) <= 0.011  # 0.02 m from the axle: x_p = 0.3 − 0.1 t
+    text = repr(report)  # concise: the verdict and the lowest margins, not 501 samples of each array
+    assert len(text) < 300 and "501 samples on [0, 5] s" in text and "first violation: platform at t = 2.8" in text
+    assert "min |margin|: platform 5.55e-17 m at 3 s" in text  # x_p = 0.3 − 0.1 t reaches the axle at t = 3 s
 
 
 def test_preflight_names_arm_singularity_and_loss_of_reach(mazur):

@@ -63,6 +63,11 @@ class Inertial:
         object.__setattr__(self, "com", _vector("com", self.com))
         object.__setattr__(self, "inertia", _inertia_matrix("inertial", self.inertia))
 
+    def __repr__(self):
+        principal = np.linalg.eigvalsh(self.inertia)
+        return (f"Inertial({self.mass:.4g} kg, com {np.round(self.com, 4).tolist()} m, "
+                f"principal {np.round(principal, 6).tolist()} kg m^2)")
+
     def moved(self, xyz, R) -> "Inertial":
         """The same inertial expressed in a parent frame where this frame sits at ``(xyz, R)``."""
         return Inertial(self.mass, xyz + R @ self.com, R @ self.inertia @ R.T)
@@ -121,6 +126,11 @@ class Joint:
         if not self.lower <= self.upper:
             raise ModelError(f"joint {self.name!r}: lower limit {self.lower} > upper {self.upper}")
 
+    def __repr__(self):
+        unit = "rad" if self.type == "revolute" else "m"
+        return (f"Joint({self.name!r}, {self.type}, axis {np.round(self.axis, 4).tolist()}, link {self.link!r}, "
+                f"{self.inertial.mass:.4g} kg, limits [{self.lower:.4g}, {self.upper:.4g}] {unit})")
+
 
 def _rotation_element(axis: np.ndarray, angle):
     """A chain element for a rotation by ``angle`` about ``axis``: elementary when it can be."""
@@ -168,6 +178,12 @@ class SerialArm(Arm):
             if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
                 raise ModelError(f"{key} must be a rotation matrix")
             object.__setattr__(self, key, R)
+
+    def __repr__(self):
+        joints = ", ".join(f"{j.name} ({j.type})" for j in self.joints)
+        mass = sum(j.inertial.mass for j in self.joints) + sum(i.mass for _, i in self.fixed)
+        return (f"SerialArm({len(self.joints)} joints: {joints}; {mass:.4g} kg; "
+                f"mount {np.round(self.mount_xyz, 4).tolist()} m, tool {np.round(self.tool_xyz, 4).tolist()} m)")
 
     @property
     def joint_names(self) -> tuple:

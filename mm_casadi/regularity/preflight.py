@@ -85,6 +85,15 @@ class PreflightReport:
     conditions: tuple
     model: str = ""
 
+    def __repr__(self):
+        v = self.violation
+        verdict = "regular" if v is None else f"first violation: {v.condition} at t = {v.time:.4g} s"
+        units = {c.name: c.unit for c in self.conditions}
+        lows = ", ".join(f"{name} {value:.3g} {units.get(name, '')}".rstrip() + f" at {t:.3g} s"
+                         for name, (value, t) in self.minima.items() if name in self.margins)
+        return (f"PreflightReport({self.model!r}: {self.t.size} samples on [{self.t[0]:.4g}, {self.t[-1]:.4g}] s, "
+                f"{verdict}; min |margin|: {lows})")
+
     @property
     def minima(self) -> dict:
         """``{name: (min |margin|, time)}`` for the analysis margins and every condition, over
