@@ -24,20 +24,22 @@ def _decade(values) -> int:
     return int(np.floor(np.log10(peak))) if 0.0 < peak < 1e-2 else 0
 
 
-def error_figure(result, index: int, Kp=None, Kd=None, label: str | None = None):
+def error_figure(result, index: int, Kp=None, Kd=None, label: str | None = None, closed_form=None):
     """Tracking error of output ``index`` [m] with the closed-form curve overlaid.
 
-    The output is named by ``result.output_labels`` (``X``, ``Y``, ``x_p``, …); the gains of
-    the closed form default to the result's own.
+    The output is named by ``result.output_labels`` (``X``, ``Y``, ``x_p``, …); the closed form
+    is ``ë + K_d ė + K_p e = 0``'s with the gains (the result's own by default), or the
+    ``closed_form`` errors ``(N, ny)`` given (another law's error dynamics, e.g. third order).
     """
     fig, ax = plt.subplots(figsize=(6, 3.4), constrained_layout=True)
     name = result.output_labels[index]
-    ref = result.closed_form(Kp, Kd)[:, index]
+    ref = (result.closed_form(Kp, Kd) if closed_form is None else np.asarray(closed_form))[:, index]
     decade = _decade(np.r_[result.e[:, index], ref])
     scale = 10.0 ** decade
     ax.plot(result.t, result.e[:, index] / scale, lw=2.2, label="simulated")
     ax.plot(result.t, ref / scale, "--", color="k", lw=1.0,
-            label=r"closed form of $\ddot e + K_d \dot e + K_p e = 0$")
+            label=r"closed form of $\ddot e + K_d \dot e + K_p e = 0$" if closed_form is None
+            else "closed form of the law's error dynamics")
     ax.ticklabel_format(axis="y", style="plain", useOffset=False)
     deviation = np.abs(result.e[:, index] - ref).max()
     unit = f"$10^{{{decade}}}$ m" if decade else "m"
@@ -135,13 +137,13 @@ def posture_xz_figure(result, robot, snapshots: int = 6, zoom_time: float = 1.0)
     return fig
 
 
-def paper_figures(result, robot, Kp=None, Kd=None) -> dict:
+def paper_figures(result, robot, Kp=None, Kd=None, closed_form=None) -> dict:
     """Figures of a run keyed by the paper's numbering: the errors ``fig2`` … ``fig6`` (for the
     paper's five outputs; ``error_y1`` … for any other count) and the postures ``fig7``,
-    ``fig8`` (the closed form's gains default to the result's own)."""
+    ``fig8`` (the closed form as in :func:`error_figure`)."""
     ny = result.e.shape[1]
     key = (lambda i: f"fig{i + 2}") if ny == 5 else (lambda i: f"error_y{i + 1}")  # noqa: E731
-    figures = {key(i): error_figure(result, i, Kp, Kd) for i in range(ny)}
+    figures = {key(i): error_figure(result, i, Kp, Kd, closed_form=closed_form) for i in range(ny)}
     figures["fig7"] = posture_xy_figure(result, robot)
     figures["fig8"] = posture_xz_figure(result, robot)
     return figures

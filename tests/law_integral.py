@@ -7,7 +7,6 @@ state). With an exact model ``ë = ζ − ÿ_d``, so every output obeys
 the sampled loop, the stop rules and the results reach it through :class:`mm_casadi.laws.ControlLaw`.
 """
 import casadi as ca
-import numpy as np
 
 import mm_casadi as mm
 from mm_casadi.error_dynamics import hurwitz_gains, polynomial_poles, third_order_error

@@ -64,13 +64,15 @@ def test_each_example_runs_and_obeys_its_closed_form(name):
     # exact model: every error obeys the law's closed-form dynamics (2nd or 3rd order)
     assert np.abs(result.e - run.closed_form(result)).max() < 1e-9
     assert np.abs(result.e[0]).max() > 1e-3  # a real transient, not a start on the reference
-    if not hasattr(run.scenario.controller, "Kp"):  # the extended law: postures only, no 2nd-order plots
-        import matplotlib.pyplot as plt
-
+    if not hasattr(run.scenario.controller, "Kp"):  # the extended law: error plots against its 3rd-order form
         figures = run.figures(result)
-        assert set(figures) == {"fig7", "fig8"}
-        for fig in figures.values():
-            plt.close(fig)
+        ny = result.e.shape[1]
+        errors = [f"fig{i + 2}" for i in range(ny)] if ny == 5 else [f"error_y{i + 1}" for i in range(ny)]
+        assert set(figures) == {*errors, "fig7", "fig8"}
+        for key in errors:
+            ax = figures[key].axes[0]
+            assert float(ax.get_title().rsplit("= ", 1)[1].split()[0]) < 1e-9  # max |sim − closed form| [m]
+            assert "error dynamics" in ax.get_legend().get_texts()[1].get_text()
 
 
 @pytest.mark.parametrize("name", sorted(GALLERY))
@@ -446,3 +448,12 @@ def test_frame_indices_and_animation_refusals(tmp_path):
             animate(result, s.robot, tmp_path / "a.mp4")
     else:
         assert animate(result, s.robot, tmp_path / "a.mp4", fps=20) == 3 and (tmp_path / "a.mp4").stat().st_size > 0
+
+
+def test_summary_names_the_units_of_its_entries():
+    """By hand from the paper's closed forms: ``det Φ_m = −(2/b)[(l2 + l3 cos θ3) cos θ1 + a]``
+    is a pure number, ``det Φ_r = −l3 sin θ3 (l2 + l3 cos θ3)`` is in m²."""
+    run = load_scenario(EXAMPLES / "paper.toml", {"run.t_final": 0.2})
+    units = run.summary(run.simulate())["units"]
+    assert units["min_abs_det_Phi_m"] == "1" and units["min_abs_det_Phi_r"] == "m^2"
+    assert units["max_abs_u"] == ["N m", "N m", "N m", "N", "N m"] and units["final_abs_error"] == ["m"] * 5

@@ -85,25 +85,23 @@ class ScenarioRun:
         return self.scenario.closed_form(result)
 
     def summary(self, result: SimulationResult) -> dict:
-        """:meth:`SimulationResult.summary` with this law's closed form, its gains and, for the
-        paper's robot, its parameters (plain numbers, for ``summary.json``)."""
+        """:meth:`SimulationResult.summary` with this law's closed form, its gains, the SI units
+        of its entries (``units``) and, for the paper's robot, its parameters (plain numbers, for
+        ``summary.json``)."""
         controller = self.scenario.controller
         gains = {k: np.asarray(v).tolist() for k, v in controller.parameters.items()}
         params = self.scenario.robot.params
         return result.summary(closed_form=self.closed_form(result)) | gains | {
-            "parameters": params.as_dict() if params is not None else None}
+            "parameters": params.as_dict() if params is not None else None, "units": _summary_units(controller)}
 
     def figures(self, result: SimulationResult) -> dict:
-        """The paper's figures of the run: an error plot per output against the closed form of the
-        static law (:func:`~mm_casadi.plots.paper_figures`), or only the postures (Figs. 7–8) for a
-        law with other error dynamics."""
+        """The paper's figures of the run (:func:`~mm_casadi.plots.paper_figures`): an error plot
+        per output against the law's own closed form (second order for the static law, third
+        for the extended one), and the postures (Figs. 7–8)."""
         from .. import plots
 
-        robot, controller = self.plant or self.scenario.robot, self.scenario.controller
-        gains = controller.result_gains()
-        if gains is not None:
-            return plots.paper_figures(result, robot, *gains)
-        return {"fig7": plots.posture_xy_figure(result, robot), "fig8": plots.posture_xz_figure(result, robot)}
+        robot = self.plant or self.scenario.robot
+        return plots.paper_figures(result, robot, closed_form=self.closed_form(result))
 
     def sweep_grids(self) -> tuple:
         """``(axes, plane)`` of the workspace sweeps: ``sweep.resolution`` points over each of
@@ -196,6 +194,23 @@ def _outputs(robot, d: dict):
             except ExpressionSyntaxError as exc:
                 raise ScenarioFileError(f"outputs.{key}[{i}].expr", str(exc)) from None
     return output_map(robot, OutputSpec(d["name"], tuple(parts["y1"]), tuple(parts["y2"])))
+
+
+def _summary_units(controller) -> dict:
+    """SI units of the summary's entries: the outputs', the inputs', and the determinants' —
+    ``det Φ_m`` and ``det Φ_r`` carry ``Π (unit of y_i) / Π (unit of z_j · s)`` over their
+    blocks (the paper's robot: 1 and m^2), written as a power of metres (rad counts as 1)."""
+    from ..codegen import _signals
+
+    robot, s = controller.outputs.robot, _signals(controller)
+    k, m = controller.outputs.n_platform_outputs, len(robot.platform.auxiliary_names)
+    metres = lambda units: sum(u in ("m", "m/s") for u in units)  # noqa: E731
+    power = lambda p: "1" if p == 0 else "m" if p == 1 else f"m^{p}"  # noqa: E731
+    y, z = s["y"]["units"], s["z"]["units"]
+    return {"t_reached": "s", "final_abs_error": y, "max_abs_error": y, "max_deviation_from_closed_form": "the outputs' (m or rad)",
+            "min_abs_det_Phi_m": power(metres(y[:k]) - metres(z[:m])),
+            "min_abs_det_Phi_r": power(metres(y[k:]) - metres(z[m:])),
+            "heading_range": "rad", "max_abs_u": s["u"]["units"]}
 
 
 def _trajectory(d: dict) -> DesiredTrajectory:
