@@ -205,7 +205,8 @@ def _plan(args) -> int:
         run = run_demo(name)
         t = run.planned.t[::10]
         yd, yd_dot, _ = run.plan.trajectory(t)
-        labels = ",".join(["t"] + [f"yd_{k}" for k in range(yd.shape[1])] + [f"yd_dot_{k}" for k in range(yd.shape[1])])
+        ny = yd.shape[1]  # columns named as trajectory.csv names them
+        labels = ",".join(["t"] + [f"yd{k + 1}" for k in range(ny)] + [f"yd_dot{k + 1}" for k in range(ny)])
         np.savetxt(out / f"plan_{name}.csv", np.column_stack([t, yd, yd_dot]), delimiter=",",
                    header=labels, comments="")
         p, outputs = run.planned, run.plan.outputs

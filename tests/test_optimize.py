@@ -218,8 +218,11 @@ def test_cli_plan_writes_the_plan_and_its_figure(tmp_path, capsys):
     assert summary["planned_min_platform_margin"] >= opt.EPSILON[0]
     assert summary["planned_min_arm_margin"] >= opt.EPSILON[1]
     data = np.genfromtxt(tmp_path / "plan_u_turn.csv", delimiter=",", names=True)
-    np.testing.assert_allclose(np.c_[data["yd_0"], data["yd_1"]], opt.u_turn_task().world(data["t"])[0],
+    np.testing.assert_allclose(np.c_[data["yd1"], data["yd2"]], opt.u_turn_task().world(data["t"])[0],
                                atol=1e-12)  # the world task is kept exactly
+    assert [f"yd{k}" for k in range(1, 6)] == [n for n in data.dtype.names if n.startswith("yd") and "dot" not in n]
+    assert set(data.dtype.names) & set(mm.paper_scenario(t_final=0.01).run(method="rk4").csv_header()) >= {
+        "t", "yd1", "yd5"}  # the same names as trajectory.csv's
     assert (tmp_path / "plan_u_turn.png").stat().st_size > 10_000
     assert "u_turn: naive stops" in capsys.readouterr().out
 
