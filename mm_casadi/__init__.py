@@ -25,43 +25,90 @@ regularity.sweep_joint_space, regularity.preflight, regularity.zero_dynamics
 plots.paper_figures(result, robot)
     The paper's Figs. 2–8.
 
-The command line is ``mm-casadi`` (or ``python -m mm_casadi``); the README has the tour.
+The command line is ``mm-casadi`` (or ``python -m mm_casadi``); the documentation (``make docs``)
+has the tour. The top level holds what a user needs (``__all__``); the rest lives in the
+subpackages (``mm_casadi.codegen``, ``.regularity``, ``.optimize``, ``.scenario_file``,
+``.plots``, ``.bodies``, …). A name that left the top level in 0.2.0 still resolves there, with a
+``DeprecationWarning`` naming its place.
 """
-from types import ModuleType as _ModuleType
-from .parameters import *  # noqa: F401,F403
-from .bodies import *  # noqa: F401,F403
-from .platforms import *  # noqa: F401,F403
-from .arms import *  # noqa: F401,F403
-from .model import *  # noqa: F401,F403
-from .errors import *  # noqa: F401,F403
-from .margins import *  # noqa: F401,F403
-from .validation import *  # noqa: F401,F403
-from .outputs import *  # noqa: F401,F403
-from .error_dynamics import *  # noqa: F401,F403
-from .laws import *  # noqa: F401,F403
-from .control import *  # noqa: F401,F403
-from .trajectories import *  # noqa: F401,F403
-from .lie import *  # noqa: F401,F403
-from .results import *  # noqa: F401,F403
-from .simulate import *  # noqa: F401,F403
-from .sampled import *  # noqa: F401,F403
-from .extension import *  # noqa: F401,F403
-from .scenario import *  # noqa: F401,F403
-from .paper import *  # noqa: F401,F403
-from .gallery import *  # noqa: F401,F403
-from .runtime import *  # noqa: F401,F403
-from .fastcall import *  # noqa: F401,F403
-from .compiled import *  # noqa: F401,F403
-from .regularity import *  # noqa: F401,F403
-from .regularity.steerable import *  # noqa: F401,F403
-from .scenario_file import *  # noqa: F401,F403
-from .animation import *  # noqa: F401,F403
-from . import optimize  # noqa: F401  (the demos, figures and helpers stay under mm.optimize)
-from .optimize import (DesignChoice, GainChoice, PerfectTracking, Plan, StartChoice, Task,  # noqa: F401
-                       choose_design, choose_gains, choose_start, plan_free_outputs,
-                       start_configurations)
+import importlib as _importlib
+import warnings as _warnings
 
-__version__ = "0.1.0"
+from .arms import Arm, Inertial, Joint, RTRArm, SerialArm
+from .bodies import RigidBody
+from .compiled import CompiledController, compile_controller
+from .error_dynamics import closed_form_error
+from .errors import (LibraryError, MMCasadiError, ModelError, NonFiniteResultError, OptimizationError,
+                     OutputSpecificationError, ScenarioFileError, SingularConfigurationError, SteeringLimitError,
+                     StructurallySingularError, TorqueLimitError, UnreachableStartError, UnreachableTargetError)
+from .gallery import gallery_scenarios
+from .laws import ControlLaw, DecouplingController, ExtendedController
+from .margins import RegularityPolicy
+from .model import MobileManipulator, build_model
+from .outputs import (Expression, Heading, JointCoordinates, OutputMap, OutputSpec, PlatformPoint, ToolAngle,
+                      WorldPoint, mazur_outputs, output_map, yamamoto_yun_outputs)
+from .paper import paper_robot, paper_scenario
+from .parameters import RobotParameters
+from .platforms import CarLikePlatform, OmniPlatform, Platform, UnicyclePlatform
+from .regularity import PreflightReport, SweepResult, preflight, sweep_joint_space, sweep_platform_frame, zero_dynamics
+from .results import SimulationResult, SingularityEvent
+from .scenario import Scenario
+from .scenario_file import ScenarioRun, load_scenario
+from .simulate import simulate
+from .trajectories import DesiredTrajectory, paper_trajectory
+from .scenario_file.splines import spline_trajectory
 
-__all__ = sorted(name for name, value in globals().items()  # every re-exported public name
-                 if not name.startswith("_") and not isinstance(value, _ModuleType))
+__version__ = "0.2.0"
+
+__all__ = [
+    # the robot: parameters, platforms, arms, bodies, the model
+    "RobotParameters", "Platform", "UnicyclePlatform", "OmniPlatform", "CarLikePlatform",
+    "Arm", "RTRArm", "SerialArm", "Joint", "Inertial", "RigidBody", "MobileManipulator", "build_model",
+    "paper_robot",
+    # outputs
+    "OutputMap", "OutputSpec", "WorldPoint", "PlatformPoint", "JointCoordinates", "Heading", "ToolAngle",
+    "Expression", "output_map", "mazur_outputs", "yamamoto_yun_outputs",
+    # laws, trajectories, simulation
+    "ControlLaw", "DecouplingController", "ExtendedController", "RegularityPolicy",
+    "DesiredTrajectory", "paper_trajectory", "spline_trajectory",
+    "simulate", "SimulationResult", "SingularityEvent", "closed_form_error", "Scenario", "paper_scenario",
+    "gallery_scenarios", "load_scenario", "ScenarioRun",
+    # C code
+    "compile_controller", "CompiledController",
+    # regularity
+    "preflight", "PreflightReport", "sweep_joint_space", "sweep_platform_frame", "SweepResult", "zero_dynamics",
+    # errors
+    "MMCasadiError", "SingularConfigurationError", "UnreachableTargetError", "UnreachableStartError",
+    "NonFiniteResultError", "LibraryError", "ModelError", "OutputSpecificationError", "StructurallySingularError",
+    "TorqueLimitError", "SteeringLimitError", "ScenarioFileError", "OptimizationError",
+]
+
+#: Subpackages and modules reached as attributes (``mm.optimize``, ``mm.plots``), imported on first use.
+_SUBMODULES = ("animation", "arms", "bodies", "c_api", "codegen", "compiled", "control", "error_dynamics", "errors",
+               "extension", "fastcall", "gallery", "laws", "lie", "margins", "model", "optimize", "outputs", "paper",
+               "parameters", "platforms", "plots", "regularity", "results", "runtime", "sampled", "scenario",
+               "scenario_file", "simulate", "stops", "trajectories", "validation")
+#: Where the names that left the top level in 0.2.0 live (the first module whose ``__all__`` has it).
+_HOMES = ("parameters", "bodies", "platforms", "arms", "model", "errors", "margins", "validation", "outputs",
+          "error_dynamics", "laws", "control", "trajectories", "lie", "results", "simulate", "sampled", "extension",
+          "scenario", "paper", "gallery", "runtime", "fastcall", "compiled", "regularity", "regularity.steerable",
+          "scenario_file", "animation", "optimize")
+
+
+def __getattr__(name: str):
+    """Submodules on first use; a name that left the top level, with a ``DeprecationWarning``
+    naming its place (PEP 562)."""
+    if name in _SUBMODULES:
+        return _importlib.import_module(f"{__name__}.{name}")
+    if not name.startswith("_"):
+        for home in _HOMES:
+            module = _importlib.import_module(f"{__name__}.{home}")
+            if name in getattr(module, "__all__", ()):
+                _warnings.warn(f"mm_casadi.{name} left the top level in 0.2.0: use mm_casadi.{home}.{name}",
+                               DeprecationWarning, stacklevel=2)
+                return getattr(module, name)
+    raise AttributeError(f"module 'mm_casadi' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(__all__) | {"__version__"} | set(_SUBMODULES))

@@ -248,12 +248,18 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     ----------
     name : str
         A C identifier; generated code is prefixed with it.
+    platform : Platform
+        The nonholonomic platform (its coordinates come first in ``q``).
+    arm : Arm
+        The onboard arm (its joints follow).
     gravity : float
         Gravitational acceleration [m/s^2].
     parameters : sequence of (casadi.SX, float)
         Symbols the bodies hold instead of numbers (runtime parameters, e.g. a payload mass)
         with nominal values: the model is verified at those, and its Functions keep the
         symbols free (bind them, e.g. by ``ca.substitute``, before evaluating numerically).
+    params : RobotParameters, optional
+        The paper's parameter set, kept on the model for reports (None for other robots).
 
     Raises
     ------

@@ -88,7 +88,17 @@ def rtr_urdf(params: RobotParameters | None = None) -> str:
 
 def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, **robot_overrides) -> Scenario:
     """Section 5: ``q(0)`` = platform ``(0, 0, 0)``, arm ``(π/2, l3, −π/2)``, ``z(0) = 0``,
-    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``."""
+    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``.
+
+    Parameters
+    ----------
+    Kp, Kd : float or array_like (5,)
+        Gains of (19) [1/s², 1/s].
+    t_final : float
+        Duration [s].
+    **robot_overrides
+        :class:`RobotParameters` fields to change (``a=0.25``, ``m3=0.7``, …).
+    """
     robot = paper_robot(**robot_overrides)
     controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd)
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, np.pi / 2, robot.params.l3, -np.pi / 2])

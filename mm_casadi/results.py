@@ -57,16 +57,34 @@ class SimulationResult:
 
     Attributes
     ----------
-    t : (N,) times [s]; q : (N, nq); z : (N, nz); y, yd, e = y − yd, y_dot, yd_dot,
-    e_dot : (N, ny); u : (N, nz) inputs the controller applied; det_Phi_m, det_Phi_r : (N,)
-    margins of the controller's model. ``event`` is ``None`` when the run reached
-    ``t_final``, else the :class:`SingularityEvent` that stopped it (the arrays then end at
-    the last regular sample). ``controller_state`` : (N, n_state) for a controller with a state
-    of its own (e.g. the integrators of an ``ExtendedController``), else ``None``. ``Kp``,
-    ``Kd`` (ny,) are the gains of a controller with the error dynamics ``ë + K_d ė + K_p e = 0``
-    (``None`` when unknown, e.g. loaded from a CSV, or for another controller), which
-    :meth:`closed_form` uses; ``y_labels`` (ny) and ``u_labels`` (nz) name the outputs
-    (``X, Y, x_p, …``) and inputs (``tau_R, …``).
+    t : numpy.ndarray (N,)
+        Sample times [s].
+    q, z : numpy.ndarray (N, nq), (N, nz)
+        Coordinates and auxiliary velocities (SI units of each).
+    y, yd, e : numpy.ndarray (N, ny)
+        Outputs, desired outputs and errors ``e = y − yd``.
+    y_dot, yd_dot, e_dot : numpy.ndarray (N, ny)
+        Their rates.
+    u : numpy.ndarray (N, nz)
+        Inputs the controller applied [N m or N].
+    det_Phi_m, det_Phi_r : numpy.ndarray (N,)
+        Margins of the controller's model.
+    q_names, z_names : tuple of str
+        Names of the coordinates and velocities.
+    method : str
+        The integrator (``"cvodes"``, ``"rk4"``, ``"sampled_rk4"``, …).
+    event : SingularityEvent or None
+        ``None`` when the run reached ``t_final``, else what stopped it (the arrays then end at
+        the last regular sample).
+    controller_state : numpy.ndarray (N, n_state) or None
+        The state of a controller with one of its own (e.g. the integrators of an
+        ``ExtendedController``).
+    Kp, Kd : numpy.ndarray (ny,) or None
+        Gains of a controller with the error dynamics ``ë + K_d ė + K_p e = 0`` (``None`` when
+        unknown, e.g. loaded from a CSV, or for another controller), which :meth:`closed_form`
+        uses.
+    y_labels, u_labels : tuple of str
+        Names of the outputs (``X, Y, x_p, …``) and inputs (``tau_R, …``).
 
     Save and read back with :meth:`save` / :meth:`load`: ``.npz`` keeps everything, ``.csv``
     (:meth:`to_csv`, the documented columns) keeps the sampled signals but not the rates,

@@ -50,7 +50,18 @@ def _inertia_matrix(name, value) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Inertial:
-    """Mass [kg], mass centre ``com`` [m] and inertia about it [kg m^2], in a link's frame."""
+    """Mass [kg], mass centre ``com`` [m] and inertia about it [kg m^2], in a link's frame.
+
+    Parameters
+    ----------
+    mass : float
+        Mass [kg], ``>= 0``.
+    com : array_like (3,)
+        Mass centre in the link frame [m].
+    inertia : array_like
+        About the mass centre, in the link frame [kg m^2]: a symmetric positive semi-definite
+        3×3 tensor, its 3 principal values, or URDF's 6 ``(ixx, ixy, ixz, iyy, iyz, izz)``.
+    """
 
     mass: float = 0.0
     com: np.ndarray = field(default_factory=lambda: np.zeros(3))

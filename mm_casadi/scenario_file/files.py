@@ -123,7 +123,9 @@ def load_scenario(path=None, overrides: dict | None = None, origins: dict | None
         The file; by default the paper's scenario (:data:`PAPER_SCENARIO`).
     overrides : dict, optional
         Values by key path that replace the file's (``{"run.t_final": 2.0}``), e.g. from the
-        command line; ``origins`` names their source for messages.
+        command line.
+    origins : dict, optional
+        The source of each override by key path (``{"run.t_final": "--t-final"}``), for messages.
 
     Returns
     -------
