@@ -37,12 +37,13 @@ import warnings as _warnings
 from .arms import Arm, Inertial, Joint, RTRArm, SerialArm
 from .bodies import RigidBody
 from .compiled import CompiledController, compile_controller
-from .error_dynamics import closed_form_error
+from .error_dynamics import OvershootWarning, closed_form_error
 from .errors import (LibraryError, MMCasadiError, ModelError, NonFiniteResultError, OptimizationError,
                      OutputSpecificationError, ScenarioFileError, SingularConfigurationError, SteeringLimitError,
                      StructurallySingularError, TorqueLimitError, UnreachableStartError, UnreachableTargetError)
 from .gallery import gallery_scenarios
-from .laws import ControlLaw, DecouplingController, ExtendedController
+from .lie import decouplability
+from .laws import ControlLaw, DecouplingController, ExtendedController, IntegralController
 from .margins import RegularityPolicy
 from .model import MobileManipulator, build_model
 from .outputs import (Expression, Heading, JointCoordinates, OutputMap, OutputSpec, PlatformPoint, ToolAngle,
@@ -51,6 +52,7 @@ from .paper import paper_robot, paper_scenario
 from .parameters import RobotParameters
 from .platforms import CarLikePlatform, OmniPlatform, Platform, UnicyclePlatform
 from .regularity import PreflightReport, SweepResult, preflight, sweep_joint_space, sweep_platform_frame, zero_dynamics
+from .regularity.steerable import steerable_preflight
 from .results import SimulationResult, SingularityEvent
 from .scenario import Scenario
 from .scenario_file import ScenarioRun, load_scenario
@@ -69,14 +71,16 @@ __all__ = [
     "OutputMap", "OutputSpec", "WorldPoint", "PlatformPoint", "JointCoordinates", "Heading", "ToolAngle",
     "Expression", "output_map", "mazur_outputs", "yamamoto_yun_outputs",
     # laws, trajectories, simulation
-    "ControlLaw", "DecouplingController", "ExtendedController", "RegularityPolicy",
+    "ControlLaw", "DecouplingController", "ExtendedController", "IntegralController", "RegularityPolicy",
     "DesiredTrajectory", "paper_trajectory", "spline_trajectory",
-    "simulate", "SimulationResult", "SingularityEvent", "closed_form_error", "Scenario", "paper_scenario",
+    "simulate", "SimulationResult", "SingularityEvent", "closed_form_error", "OvershootWarning", "Scenario",
+    "paper_scenario",
     "gallery_scenarios", "load_scenario", "ScenarioRun",
     # C code
     "compile_controller", "CompiledController",
     # regularity
     "preflight", "PreflightReport", "sweep_joint_space", "sweep_platform_frame", "SweepResult", "zero_dynamics",
+    "decouplability", "steerable_preflight",
     # errors
     "MMCasadiError", "SingularConfigurationError", "UnreachableTargetError", "UnreachableStartError",
     "NonFiniteResultError", "LibraryError", "ModelError", "OutputSpecificationError", "StructurallySingularError",
@@ -85,12 +89,12 @@ __all__ = [
 
 #: Subpackages and modules reached as attributes (``mm.optimize``, ``mm.plots``), imported on first use.
 _SUBMODULES = ("animation", "arms", "bodies", "c_api", "codegen", "compiled", "control", "error_dynamics", "errors",
-               "extension", "fastcall", "gallery", "laws", "lie", "margins", "model", "optimize", "outputs", "paper",
+               "extension", "fastcall", "gallery", "laws", "lie", "limited", "margins", "model", "optimize", "outputs", "paper",
                "parameters", "platforms", "plots", "regularity", "results", "runtime", "sampled", "scenario",
                "scenario_file", "simulate", "stops", "trajectories", "validation")
 #: Where the names that left the top level in 0.2.0 live (the first module whose ``__all__`` has it).
 _HOMES = ("parameters", "bodies", "platforms", "arms", "model", "errors", "margins", "validation", "outputs",
-          "error_dynamics", "laws", "control", "trajectories", "lie", "results", "simulate", "sampled", "extension",
+          "error_dynamics", "laws", "control", "trajectories", "lie", "results", "simulate", "sampled", "extension", "limited",
           "scenario", "paper", "gallery", "runtime", "fastcall", "compiled", "regularity", "regularity.steerable",
           "scenario_file", "animation", "optimize")
 

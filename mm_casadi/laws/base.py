@@ -160,9 +160,10 @@ class ControlLaw(abc.ABC):
             raise self.singular_error(hit[1], margins[hit[1]], time)
 
     def apply_limits(self, u: np.ndarray, time=None) -> np.ndarray:
-        """``u`` within the policy's torque limits: clipped, or :class:`TorqueLimitError`."""
+        """``u`` within the policy's torque limits: clipped, or :class:`TorqueLimitError` (with
+        ``"qp"`` the law's torque is within them already)."""
         limits = self.policy.limits(self.robot.nz)
-        if limits is None:
+        if limits is None or self.policy.on_torque_limit == "qp":
             return u
         over = np.abs(u) > limits
         if over.any() and self.policy.on_torque_limit == "refuse":
