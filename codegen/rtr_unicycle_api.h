@@ -1,4 +1,4 @@
-/* rtr_unicycle_api.h — C API of the decoupling controller "rtr_unicycle" (mm_casadi 0.1.0, CasADi 3.8.2).
+/* rtr_unicycle_api.h — C API of the decoupling controller "rtr_unicycle" (mm_casadi 0.2.0, CasADi 3.8.2).
  * Filled in from mm_casadi/templates/api.h.in by mm_casadi.codegen; do not edit (regenerate).
  * Build variant: fixed. Every call is reentrant: work memory lives on the caller's stack and
  * nothing is allocated on the heap. Arrays are double; batches are row-major (one state per row).
