@@ -12,7 +12,6 @@ import subprocess
 import tempfile
 import weakref
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
@@ -39,10 +38,11 @@ _CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": 
 
 
 def _version() -> str:
-    try:
-        return metadata.version("mm_casadi")
-    except metadata.PackageNotFoundError:  # pragma: no cover (running from a source tree)
-        return "0+unknown"
+    """The package's version, from its one place (``mm_casadi.__version__``), not from the
+    installed metadata, which an editable install may hold stale."""
+    from . import __version__
+
+    return __version__
 
 
 @dataclass(frozen=True, eq=False)
