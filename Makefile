@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: install lint test test-quick run readme-figures notebooks bench c-example codegen clean
+.PHONY: install lint docs test test-quick run readme-figures notebooks bench c-example codegen clean
 
 # $(VENV)/.installed-<extras> records an install of .[<extras>] ("core" = no extras), with the
 # exact versions of constraints.txt (the CasADi that generated codegen/)
@@ -16,12 +16,16 @@ $(VENV)/.installed-%: pyproject.toml constraints.txt
 CORE := $(VENV)/.installed-core
 TESTS := $(VENV)/.installed-test,cluster
 
-install: $(VENV)/.installed-test,bench,cluster,notebooks,urdf
+install: $(VENV)/.installed-test,bench,cluster,docs,notebooks,urdf
 
 lint: $(TESTS)
-	$(VENV)/bin/ruff check mm_casadi tests benchmarks
+	$(VENV)/bin/ruff check mm_casadi tests benchmarks docs/hooks.py
 
-test: lint
+# the documentation site, strict: a broken link, reference or docstring section fails the build
+docs: $(VENV)/.installed-docs
+	MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+
+test: lint docs
 	MPLBACKEND=Agg $(PY) -m pytest
 
 test-quick: lint
@@ -57,4 +61,4 @@ codegen: $(CORE)
 	$(VENV)/bin/mm-casadi codegen --out codegen
 
 clean:
-	rm -rf $(VENV) results c_build/out .pytest_cache
+	rm -rf $(VENV) results c_build/out .pytest_cache site

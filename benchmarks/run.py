@@ -1585,7 +1585,7 @@ def readme_table(res: dict) -> str:
             f"{crows['C3a']['per_config_best_s'] * 1e6:.3g} µs vs {crows['C3b']['per_config_best_s'] * 1e6:.3g} µs",
             f"{crows['C3b']['speedup_vs_baseline']:.3g}×")
         row("margins, two threads over one", "", f"{C['threads_speedup']:.3g}×")
-    L += ["", "Targets of issue 13 (`benchmarks/results.md` § Targets has the notes):", ""]
+    L += ["", "Targets (`benchmarks/results.md` § Targets has the notes):", ""]
     for t in res.get("targets", []):
         verdict = "n/a" if t["pass"] is None else ("met" if t["pass"] else "**missed**")
         L.append(f"- {t['target']}: {fmt_num(t['measured'])} — {verdict}")

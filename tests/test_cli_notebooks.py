@@ -221,14 +221,14 @@ def test_readme_python_examples_run(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # the examples save files
     readme = (NOTEBOOKS.parent / "README.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
-    assert len(blocks) >= 3
+    assert len(blocks) >= 1
     namespace = {}
     for block in blocks:
         exec(compile(block, "README.md", "exec"), namespace)
     assert np.abs(namespace["result"].e - namespace["result"].closed_form(100, 100)).max() < 1e-8
-    assert namespace["U"].shape == (namespace["run"].t.size, 5)
-    assert namespace["report"].regular
-    assert mm.SimulationResult.load(tmp_path / "run.npz").y_labels == ("X", "Y", "x_p", "y_p", "z_p")
+    q0, trajectory = namespace["q0"], namespace["trajectory"]
+    np.testing.assert_allclose(namespace["compiled"].torque(q0, np.zeros(5), *trajectory(0.0)),
+                               namespace["controller"].torque(q0, np.zeros(5), *trajectory(0.0)), rtol=1e-12)
 
 
 def test_help_of_the_package_shows_its_entry_points():

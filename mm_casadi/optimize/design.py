@@ -76,6 +76,10 @@ def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=
                   sharpness: float = 20.0, branch: int = 0, internal: str | None = None) -> DesignChoice:
     """The design value in ``bounds`` that maximises a soft-min of the margins over ``targets``.
 
+    The NLP (IPOPT) has the design and the arm joints at every target as variables, with
+    ``y2(q_k; p) = target_k``; its sensitivity comes from the same graphs with the joints
+    eliminated by a Newton rootfinder.
+
     Parameters
     ----------
     factory : callable
@@ -96,10 +100,6 @@ def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=
     internal : str, optional
         The coordinate left free by ``y(q) = y_d`` (pinned to 0 here: no margin depends on it);
         by default the platform's heading.
-
-    The NLP (IPOPT) has the design and the arm joints at every target as variables, with
-    ``y2(q_k; p) = target_k``; its sensitivity comes from the same graphs with the joints
-    eliminated by a Newton rootfinder.
 
     Raises
     ------
