@@ -244,3 +244,18 @@ def test_gains_for_an_output_on_target_with_a_rate_error_settle_past_its_peak(ou
     assert gains.settling_time > 0 and np.abs(e).max() <= tol * 1.02  # IPOPT meets e(T)² ≤ tol² to 1 %
     peak = np.abs(mm.closed_form_error(e0, e_dot0, gains.Kp, gains.Kd, np.linspace(0, 4, 4001))[:, 4]).max()
     assert peak > tol  # z_p's rate error does leave the band: its settling is not trivial
+
+
+@pytest.mark.slow
+def test_chosen_gains_keep_the_margin_bound_epsilon_along_the_simulated_transient(outputs):
+    """With ε = 1 mm the paper's start dips the arm margin to 0.220 m (at t ≈ 0.1 s) from 0.245 m;
+    a bound of 0.232 m binds, and the simulated run with the gains chosen under it keeps it
+    (between the collocation nodes to 0.1 %)."""
+    scenario, bound = mm.paper_scenario(), 0.232
+    gains = opt.choose_gains(outputs, scenario.trajectory, scenario.q0, scenario.z0, opt.TORQUE_LIMITS,
+                             epsilon=[1e-3, bound])
+    controller = mm.DecouplingController(scenario.robot, outputs, gains.Kp, gains.Kd)
+    run = mm.simulate(scenario.robot, controller, scenario.trajectory, 4.0, scenario.q0, scenario.z0)
+    arm = np.abs(outputs.margins(run.q)["arm"])
+    assert run.completed and arm.min() >= bound * (1 - 1e-3)
+    assert arm[0] > bound and arm.min() < bound * (1 + 1e-3)  # the bound is what holds the dip
