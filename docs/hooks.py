@@ -111,6 +111,20 @@ def scenario_reference() -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Pages written elsewhere that join the "Explanation" section when they exist.
+OPTIONAL_EXPLANATION = {"The platform classes": "explanation/platform_classes.md"}
+
+
+def on_config(config):
+    for section in config["nav"]:
+        if isinstance(section, dict) and "Explanation" in section:
+            present = {next(iter(entry.values())) for entry in section["Explanation"]}
+            for title, page in OPTIONAL_EXPLANATION.items():
+                if (ROOT / "docs" / page).is_file() and page not in present:
+                    section["Explanation"].append({title: page})
+    return config
+
+
 def on_page_markdown(markdown, page, config, files):
     if "<!-- benchmarks/results.json -->" in markdown:
         markdown = markdown.replace("<!-- benchmarks/results.json -->", benchmark_table())
