@@ -201,7 +201,10 @@ def _plan(args) -> int:
 
     out = args.out
     status = 0
-    for name in DEMOS if args.task == "all" else (args.task,):
+    tasks = DEMOS if args.task == "all" else (args.task,)
+    for k, name in enumerate(tasks, 1):
+        print(f"{name} ({k}/{len(tasks)}): planning the free outputs and the start (IPOPT), then simulating "
+              "the naive and the planned reference ...", flush=True)
         run = run_demo(name)
         t = run.planned.t[::10]
         yd, yd_dot, _ = run.plan.trajectory(t)

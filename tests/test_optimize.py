@@ -224,7 +224,8 @@ def test_cli_plan_writes_the_plan_and_its_figure(tmp_path, capsys):
     assert set(data.dtype.names) & set(mm.paper_scenario(t_final=0.01).run(method="rk4").csv_header()) >= {
         "t", "yd1", "yd5"}  # the same names as trajectory.csv's
     assert (tmp_path / "plan_u_turn.png").stat().st_size > 10_000
-    assert "u_turn: naive stops" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert out.index("u_turn (1/1): planning") < out.index("u_turn: naive stops")  # announced before the work
 
 
 @pytest.mark.slow
