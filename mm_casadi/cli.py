@@ -153,7 +153,7 @@ def _sweep(args) -> int:
     plane = sweep_platform_frame(outputs, *grid, **common) if grid else None
     out = args.out
     np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **(plane.to_arrays("platform_") if plane else {}))
-    drawn = {"theta1", "theta3"} <= set(axes)  # the heat maps are drawn over the paper's joints
+    drawn = len(axes) >= 2  # heat maps over the sweep's first two joints, for any robot
     saved = plots.save_figures(plots.sweep_figures(joint, plane), out, args.dpi, args.format) if drawn else []
     print(f"wrote {out / 'sweep.npz'}" + "".join(f", {p.name}" for p in saved)
           + f": regular fraction {joint.fraction_regular:.3f} of the joint grid"

@@ -217,6 +217,7 @@ def test_codegen_and_sweep_take_a_scenario(tmp_path, capsys):
         straight = np.argmin(np.abs(data["q3"]))
         assert data["q3"][straight] == 0 and np.abs(data["margin_arm"][:, straight]).max() < 1e-6
         assert np.abs(data["margin_arm"]).max() > 0.05
+    assert {"sweep_joint.png", "sweep_platform.png"} <= {p.name for p in (tmp_path / "s").iterdir()}  # any robot's heat maps
 
 
 # --- refusals: exit status 2 naming the key, never a traceback --------------------------------
