@@ -44,13 +44,15 @@ from .errors import (LibraryError, MMCasadiError, ModelError, NonFiniteResultErr
 from .gallery import gallery_scenarios
 from .lie import decouplability
 from .laws import ControlLaw, DecouplingController, ExtendedController, IntegralController
+from .laws.startup import start_from_rest
 from .margins import RegularityPolicy
 from .model import MobileManipulator, build_model
 from .outputs import (Expression, Heading, JointCoordinates, OutputMap, OutputSpec, PlatformPoint, ToolAngle,
                       WorldPoint, mazur_outputs, output_map, yamamoto_yun_outputs)
 from .paper import paper_robot, paper_scenario
 from .parameters import RobotParameters
-from .platforms import CarLikePlatform, OmniPlatform, Platform, UnicyclePlatform
+from .platforms import (CarLikePlatform, DualSteerPlatform, OmniPlatform, Platform, SteeredWheelPlatform,
+                        UnicyclePlatform, platform_of_class)
 from .regularity import PreflightReport, SweepResult, preflight, sweep_joint_space, sweep_platform_frame, zero_dynamics
 from .regularity.steerable import steerable_preflight
 from .results import SimulationResult, SingularityEvent
@@ -64,14 +66,16 @@ __version__ = "0.2.0"
 
 __all__ = [
     # the robot: parameters, platforms, arms, bodies, the model
-    "RobotParameters", "Platform", "UnicyclePlatform", "OmniPlatform", "CarLikePlatform",
+    "RobotParameters", "Platform", "UnicyclePlatform", "OmniPlatform", "CarLikePlatform", "DualSteerPlatform",
+    "SteeredWheelPlatform", "platform_of_class",
     "Arm", "RTRArm", "SerialArm", "Joint", "Inertial", "RigidBody", "MobileManipulator", "build_model",
     "paper_robot",
     # outputs
     "OutputMap", "OutputSpec", "WorldPoint", "PlatformPoint", "JointCoordinates", "Heading", "ToolAngle",
     "Expression", "output_map", "mazur_outputs", "yamamoto_yun_outputs",
     # laws, trajectories, simulation
-    "ControlLaw", "DecouplingController", "ExtendedController", "IntegralController", "RegularityPolicy",
+    "ControlLaw", "DecouplingController", "ExtendedController", "IntegralController", "start_from_rest",
+    "RegularityPolicy",
     "DesiredTrajectory", "paper_trajectory", "spline_trajectory",
     "simulate", "SimulationResult", "SingularityEvent", "closed_form_error", "OvershootWarning", "Scenario",
     "paper_scenario",
@@ -108,8 +112,8 @@ def __getattr__(name: str):
         for home in _HOMES:
             module = _importlib.import_module(f"{__name__}.{home}")
             if name in getattr(module, "__all__", ()):
-                _warnings.warn(f"mm_casadi.{name} left the top level in 0.2.0: use mm_casadi.{home}.{name}",
-                               DeprecationWarning, stacklevel=2)
+                _warnings.warn(f"mm_casadi.{name} is not in the top-level API since 0.2.0: use "
+                               f"mm_casadi.{home}.{name}", DeprecationWarning, stacklevel=2)
                 return getattr(module, name)
     raise AttributeError(f"module 'mm_casadi' has no attribute {name!r}")
 

@@ -28,7 +28,7 @@ def test_the_top_level_is_a_short_deliberate_list():
                                         ("strict_json", "results"), ("rot_x", "bodies"),
                                         ("choose_gains", "optimize"), ("key_line", "scenario_file")])
 def test_a_name_that_left_the_top_level_still_resolves_with_its_new_place(name, home):
-    with pytest.warns(DeprecationWarning, match=rf"mm_casadi\.{name} left the top level in 0\.2\.0: "
+    with pytest.warns(DeprecationWarning, match=rf"mm_casadi\.{name} is not in the top-level API since 0\.2\.0: "
                                                 rf"use mm_casadi\.{home}\.{name}"):
         value = getattr(mm, name)
     assert value is getattr(__import__(f"mm_casadi.{home}", fromlist=[name]), name)

@@ -29,16 +29,35 @@ def test_the_documentation_has_no_internal_wording():
         assert not INTERNAL.search(page.read_text()), page
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("page", PAGES)
-def test_documentation_python_blocks_run(page, tmp_path, monkeypatch):
-    monkeypatch.setenv("MM_CASADI_BUILD_DIR", str(tmp_path / "builds"))
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    monkeypatch.chdir(tmp_path)  # blocks may save files
-    namespace = {}
+def run_blocks(page, namespace):
     for block in re.findall(r"```python\n(.*?)```", (ROOT / page).read_text(), flags=re.S):
         exec(compile(block, page, "exec"), namespace)
-    assert namespace
+    return namespace
+
+
+@pytest.fixture(scope="module")
+def tour(tmp_path_factory):
+    """The namespace of docs/getting_started.md, which the other pages continue (``robot``,
+    ``outputs``, ``controller``, ``cc``, …)."""
+    import os
+
+    work = tmp_path_factory.mktemp("tour")
+    old = os.getcwd()
+    os.environ["MM_CASADI_BUILD_DIR"] = str(work / "builds")
+    os.chdir(work)
+    try:
+        return run_blocks("docs/getting_started.md", {})
+    finally:
+        os.chdir(old)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("page", [p for p in PAGES if p != "docs/getting_started.md"])
+def test_documentation_python_blocks_run(page, tour, tmp_path, monkeypatch):
+    """Each page's blocks, in order, after the getting-started tour they continue."""
+    monkeypatch.setenv("MM_CASADI_BUILD_DIR", str(tmp_path / "builds"))
+    monkeypatch.chdir(tmp_path)  # blocks may save files
+    assert run_blocks(page, dict(tour))
 
 
 def test_the_sampled_data_bound_in_the_docs_is_the_jury_bound():
