@@ -91,6 +91,7 @@ AXES_URDF = """<robot name="axes">
 </robot>"""
 
 
+@pytest.mark.slow
 def test_urdf_prismatic_joints_move_along_their_own_axes():
     """Axis ``1 0 0`` moves the tool along x; axis ``0 -1 0`` in a frame yawed by 90° moves it
     along +x too (its −y is the parent's +x); the tool 0.3 m along the yawed x is +y. By hand:

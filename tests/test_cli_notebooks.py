@@ -102,6 +102,7 @@ def test_cli_checks_the_output_directory_before_any_work(tmp_path, capsys, monke
     assert "argument --out: " in err and out in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_cli_help_version_and_python_dash_m(capsys):
     assert main(["--help"]) == 0
     top = capsys.readouterr().out
@@ -157,6 +158,7 @@ def test_cli_simulate_exits_3_on_a_singular_motion_after_writing_it(tmp_path, ca
     assert abs(data["t"][-1] + 1e-3 - summary["event"]["time"]) < 1e-9
 
 
+@pytest.mark.slow
 def test_cli_sweep_writes_npz_and_heat_maps(tmp_path, capsys):
     assert main(["sweep", "--out", str(tmp_path), "--resolution", "41"]) == 0
     sweep = mm.SweepResult.load(tmp_path / "sweep.npz")

@@ -50,6 +50,7 @@ def python_law(controller, Q, Z, YD, YD_DOT, YD_DDOT):
 
 # ------------------------------------------------------------------ parity of the law and margins
 
+@pytest.mark.slow
 def test_law_parity_on_random_states(compiled, scenario, rng):
     Q, Z, YD, YD_DOT, YD_DDOT = regular_batch(rng, scenario.controller, 1600)
     assert Q.shape[0] >= 1000
@@ -130,6 +131,7 @@ def test_gains_at_run_time_equal_a_controller_built_with_them(compiled, scenario
                                .torque_batch(Q, Z, YD, YD_DOT, YD_DDOT), want) <= 1e-10
 
 
+@pytest.mark.slow
 def test_parametric_default_reproduces_the_fixed_build(parametric, compiled, scenario, rng):
     Q, Z, YD, YD_DOT, YD_DDOT = regular_batch(rng, scenario.controller, 400)
     fixed = compiled.torque_batch(Q, Z, YD, YD_DOT, YD_DDOT)
@@ -140,6 +142,7 @@ def test_parametric_default_reproduces_the_fixed_build(parametric, compiled, sce
     np.testing.assert_allclose(run.q, compiled.simulate(scenario.q0, scenario.z0, t_final=2.0).q, rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_a_payload_at_run_time_equals_regenerating_with_it(parametric, scenario, build_dir, rng):
     mass, position = 0.7, (0.05, -0.02, 0.03)
     robot = mm.with_payload(scenario.robot, mass, position)
@@ -287,6 +290,7 @@ def test_api_refuses_fast_math(tmp_path):
 
 # ------------------------------------------------------------------ the compiled closed loop
 
+@pytest.mark.slow
 def test_compiled_trajectory_matches_variable_step(compiled, scenario):
     result = compiled.simulate(scenario.q0, scenario.z0)
     reference = scenario.run()
@@ -297,6 +301,7 @@ def test_compiled_trajectory_matches_variable_step(compiled, scenario):
     assert np.abs(result.e - result.closed_form(100, 100)).max() < 2e-8
 
 
+@pytest.mark.slow
 def test_compiled_trajectory_is_the_python_rk4_on_an_exact_time_grid(compiled, scenario):
     result = compiled.simulate(scenario.q0, scenario.z0)
     python = scenario.run(method="rk4", dt=1e-3)
@@ -307,6 +312,7 @@ def test_compiled_trajectory_is_the_python_rk4_on_an_exact_time_grid(compiled, s
     np.testing.assert_array_equal(decimated.q, result.q[::250])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay, predictor", [(0, None), (1, None), (2, "mid"), (0, "end")])
 def test_compiled_and_python_sampled_loops_agree(compiled, scenario, delay, predictor):
     s = mm.paper_scenario(t_final=2.0)
@@ -338,6 +344,7 @@ def test_compiled_simulation_refuses_a_singular_start(compiled, scenario):
             assert info.value.time == 0.0
 
 
+@pytest.mark.slow
 def test_compiled_simulation_stops_at_singularity(build_dir):
     import casadi as ca
     scenario = mm.paper_scenario()
@@ -384,6 +391,7 @@ print(refused)
 """
 
 
+@pytest.mark.slow
 def test_a_1000_s_run_has_bounded_memory_and_an_oversized_one_is_refused(compiled):
     """Peak RSS (KiB) of the process grows by less than 20 MB over a 1,000 s run at 1 kHz (1e6
     RK4 steps, 1,001 output rows), and a 1e12-row request is refused before any allocation."""
@@ -483,6 +491,7 @@ def test_another_casadi_is_refused(compiled, monkeypatch):
         codegen.load(compiled.library.path)
 
 
+@pytest.mark.slow
 def test_wrong_sizes_are_refused_at_load(scenario, tmp_path):
     """A build whose (consistently hashed) description says other sizes than the binary exports."""
     generated = codegen.generate(scenario.controller, scenario.trajectory, tmp_path / "src")
@@ -510,6 +519,7 @@ def test_mismatched_controller_and_library_are_refused(compiled, scenario, build
         mm.CompiledController(yy, scenario.trajectory, compiled.library)
 
 
+@pytest.mark.slow
 def test_reuse_is_keyed_by_content(compiled, scenario, paper_build_dir):
     build_dir = paper_build_dir
     builds = sorted(p.name for p in build_dir.iterdir() if not p.name.startswith("."))
@@ -529,6 +539,7 @@ def test_reuse_is_keyed_by_content(compiled, scenario, paper_build_dir):
         codegen.load(compiled.library.path, expected_key=changed.library.manifest["key"])
 
 
+@pytest.mark.slow
 def test_build_repairs_a_corrupt_library(scenario, tmp_path):
     generated = codegen.generate(scenario.controller, scenario.trajectory, tmp_path / "src")
     target = codegen.build(generated, tmp_path / "builds")
@@ -550,6 +561,7 @@ print(repr(cc.torque(s.q0, s.z0, *s.trajectory(0.1)).tolist()))
 """
 
 
+@pytest.mark.slow
 def test_concurrent_processes_building_one_key_all_succeed(tmp_path):
     children = [subprocess.Popen([sys.executable, "-c", _BUILD_IN_CHILD, str(tmp_path)],
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(4)]
@@ -586,6 +598,7 @@ def final_errors(stdout):
     return np.array([float(line.split()[2]) for line in stdout.splitlines() if line.startswith("final_error")])
 
 
+@pytest.mark.slow
 def test_plain_c_sampled_loop_prints_the_python_final_errors(c_build):
     for args, period, delay in (([], 1e-3, 0), (["--period", "0.005", "--delay", "1", "--t-final", "4"], 5e-3, 1)):
         run = subprocess.run([str(c_build / "example"), *args], capture_output=True, text=True, check=True)
@@ -604,6 +617,7 @@ def test_plain_c_example_refuses_bad_arguments(c_build):
     assert float(bench.stdout.split()[1]) > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("std", ["c99", "c11"])
 def test_c_sources_build_in_strict_iso_modes(tmp_path, std):
     flags = ["cc", f"-std={std}", "-pedantic", "-Wall", "-Werror", "-O1", f"-I{SRC}", "-c"]
@@ -619,6 +633,7 @@ def test_c_sources_build_in_strict_iso_modes(tmp_path, std):
     assert len(final_errors(run.stdout)) == 5
 
 
+@pytest.mark.slow
 def test_plain_c_example_clean_under_sanitizers(tmp_path):
     probe = subprocess.run(["cc", "-fsanitize=address,undefined", "-x", "c", "-", "-o", str(tmp_path / "p")],
                            input="int main(void){return 0;}", capture_output=True, text=True)
@@ -630,6 +645,7 @@ def test_plain_c_example_clean_under_sanitizers(tmp_path):
     assert "final_error 5" in run.stdout and "runtime error" not in run.stderr
 
 
+@pytest.mark.slow
 def test_the_c_api_allocates_nothing(tmp_path):
     binary = tmp_path / "no_heap"
     build = subprocess.run(["cc", "-O2", "-Wall", "-Werror", f"-I{SRC}", "-o", str(binary),
@@ -645,6 +661,7 @@ def test_the_c_api_allocates_nothing(tmp_path):
     assert counts["control_allocations"] == "1"  # the counter does see an allocation
 
 
+@pytest.mark.slow
 def test_a_cpp_program_finds_and_links_the_controller_with_cmake(tmp_path, compiled, scenario):
     if shutil.which("cmake") is None or shutil.which("c++") is None:
         pytest.skip("cmake and a C++ compiler are needed")

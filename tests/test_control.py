@@ -124,6 +124,7 @@ def test_controller_refuses_outputs_of_another_robot():
 
 @pytest.mark.parametrize("Kp, Kd, atol", [  # measured: 1.8e-15, 2.4e-15, 2.4e-15, 4.5e-14, 6.9e-14
     (100, 100, 1e-14), (25, 10, 1e-14), (16, 8, 1e-14), (16 * (1 - 1e-13), 8, 1.5e-13), (4, 1e3, 2e-13)])
+@pytest.mark.slow
 def test_closed_form_error_is_the_matrix_exponential(Kp, Kd, atol):
     """Real, complex, repeated, all but repeated (taken as repeated: the branch's edge) and
     stiff roots, against (e, ė)(t) = expm(A t)(e0, ė0) with A = [[0, 1], [−K_p, −K_d]]."""

@@ -46,6 +46,7 @@ def test_the_exported_rhs_is_the_closed_loop(compiled, scenario, rng):
     assert worst < 1e-10  # measured ~1e-14 (relative to the largest rate)
 
 
+@pytest.mark.slow
 def test_dop853_in_c_meets_its_tolerance_against_the_1e13_reference(compiled, scenario, reference):
     # the reference itself: CVODES at 1e-12 and DOP853 at 1e-12 (another method) agree with it far
     # below the tolerances tested here (measured 1.7e-10 and 2.3e-11 over the whole run)
@@ -86,6 +87,7 @@ def test_dop853_in_c_takes_scipys_steps(compiled, scenario):
     np.testing.assert_allclose(np.c_[run.q, run.z], sol.sol(run.t).T, rtol=0, atol=1e-11)  # measured 3e-13
 
 
+@pytest.mark.slow
 def test_simulate_offers_the_compiled_dop853(scenario, compiled):
     run = mm.simulate(scenario.robot, scenario.controller, scenario.trajectory, 2.0, scenario.q0, scenario.z0,
                       method="dop853", dt=0.01, rtol=1e-9, atol=1e-9)
@@ -101,6 +103,7 @@ def test_simulate_offers_the_compiled_dop853(scenario, compiled):
                     method="dop853")
 
 
+@pytest.mark.slow
 def test_dop853_refuses_bad_options_and_stops_at_a_singularity(compiled, scenario, build_dir):
     for bad in ({"rtol": 0.0}, {"atol": -1.0}, {"max_steps": 0}, {"control_period": 1e-3}, {"method": "euler"}):
         with pytest.raises(ValueError):

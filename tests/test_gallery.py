@@ -33,6 +33,7 @@ def num(x):
 
 # --- every gallery robot -------------------------------------------------------------
 
+@pytest.mark.slow
 def test_errors_follow_the_closed_form_over_the_whole_run(scenario, run):
     assert run.completed, run.event and run.event.message
     deviation = np.abs(run.e - run.closed_form(scenario.controller.Kp, scenario.controller.Kd)).max()
@@ -329,6 +330,7 @@ def test_cli_gallery_writes_figures_and_summary(tmp_path, capsys):
     assert "omni" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_objects_holding_casadi_graphs_compare_by_identity():
     """`==` on robots, outputs, controllers, trajectories and results must not raise (CasADi SX
     and NumPy arrays have no truth value): they compare by identity."""

@@ -159,6 +159,7 @@ def test_chosen_start_beats_every_enumerated_branch_and_heading(robot, outputs):
     assert max(alternatives) > 1.5 * chosen  # the choice matters
 
 
+@pytest.mark.slow
 def test_ipopt_failure_raises_with_the_status(outputs, monkeypatch):
     monkeypatch.setitem(opt.IPOPT_OPTIONS, "max_iter", 150)  # fail fast: the task is infeasible
     task = opt.backward_task(t_final=2.0)
@@ -173,6 +174,7 @@ def test_ipopt_failure_raises_with_the_status(outputs, monkeypatch):
     assert isinstance(err, mm.MMCasadiError)
 
 
+@pytest.mark.slow
 def test_design_maximises_the_soft_min_of_the_closed_form_margins():
     P = mm.RobotParameters()
     t = np.linspace(0, np.pi, 41)

@@ -17,6 +17,7 @@ def overlaps(a, b) -> bool:
     return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
 
 
+@pytest.mark.slow
 def test_error_figures_name_the_outputs_and_need_no_offset(run):
     scenario, result = run
     figures = plots.paper_figures(result, scenario.robot)  # gains from the result
@@ -71,6 +72,7 @@ def test_save_figures_formats_and_validation(run, tmp_path):
             plots.save_figures({"e": plots.error_figure(result, 0)}, tmp_path, **bad)
 
 
+@pytest.mark.slow
 def test_figures_for_another_robot_use_its_own_axes_and_outputs():
     """Six outputs (the omni platform) keep all six error plots; a sweep over (q2, q3) of the
     elbow arm labels its axes by those joints."""

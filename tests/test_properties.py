@@ -32,6 +32,7 @@ def outputs_for(items):
     return mm.mazur_outputs(robot_for(items))
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(parameters, states)
 def test_model_properties_for_any_parameters(params, state):
@@ -55,6 +56,7 @@ def test_model_properties_for_any_parameters(params, state):
     np.testing.assert_allclose(C @ z, reference, rtol=0, atol=5e-8 * max(1.0, np.abs(reference).max()))
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(parameters, angle, angle, angle)
 def test_determinants_are_the_papers_closed_forms(params, theta, theta1, theta3):
@@ -100,6 +102,7 @@ junk = st.one_of(
 )
 
 
+@pytest.mark.slow
 def test_junk_into_the_ctypes_wrapper_raises_cleanly(compiled):
     scenario = mm.paper_scenario()
     good = [scenario.q0, scenario.z0, *scenario.trajectory(0.2)]

@@ -24,6 +24,7 @@ def deviation(result):
     return np.abs(result.e - result.closed_form(100, 100)).max()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("factor", [0.8, 1.2])
 def test_inertial_mismatch_gives_bounded_errors(scenario, factor):
     """Measured over 5 s (both factors): e_z(5 s) within 0.44 % of (1 − f) g / K_p; on X, Y,
@@ -40,11 +41,13 @@ def test_inertial_mismatch_gives_bounded_errors(scenario, factor):
     assert np.all(np.isfinite(result.u))
 
 
+@pytest.mark.slow
 def test_wheel_radius_mismatch_is_tolerated(scenario):
     result = scenario.run(plant=mm.paper_robot(r=0.08 * 1.2))
     assert result.completed and 1e-3 < deviation(result) < 1e-2  # measured 3.6e-3 m
 
 
+@pytest.mark.slow
 def test_zero_noise_is_no_noise_and_noise_is_reproducible(scenario, nominal):
     quiet = scenario.run(method="rk4", noise_std=0.0)
     np.testing.assert_array_equal(quiet.q, nominal.q)
@@ -57,6 +60,7 @@ def test_zero_noise_is_no_noise_and_noise_is_reproducible(scenario, nominal):
     assert np.abs(a.u - nominal.u).max() > 0.1  # the recorded u is the noisy one applied
 
 
+@pytest.mark.slow
 def test_the_plant_moves_with_its_true_state_not_the_measured_one(scenario):
     """Noise enters the controller only: the recorded states obey the kinematics q̇ = G(q) z
     exactly (trapezoid over each 1 ms step, after the 0.1 s fast transient). Measured
@@ -71,6 +75,7 @@ def test_the_plant_moves_with_its_true_state_not_the_measured_one(scenario):
     assert np.abs(residual[result.t[:-1] >= 0.1]).max() < 5e-7
 
 
+@pytest.mark.slow
 def test_saturation_bounds_the_applied_torque(scenario, nominal):
     limits = np.array([60.0, 60.0, 20.0, 20.0, 3.0])
     result = scenario.run(method="rk4", u_max=limits)

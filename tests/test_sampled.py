@@ -27,6 +27,7 @@ def runs(scenario):
     return out
 
 
+@pytest.mark.slow
 def test_zero_order_hold_converges_at_first_order(runs, scenario):
     ratio = runs[1e-3, 0, None] / runs[1e-4, 0, None]
     assert 9.5 < ratio < 10.5  # measured 10.0
@@ -52,6 +53,7 @@ def test_the_input_is_held_over_each_period(scenario):
                                                                     *scenario.trajectory(result.t[5 * k])), rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_cvodes_between_samples_agrees_with_rk4_substeps(scenario):
     rk4 = scenario.run(method="rk4", dt=1e-3, control_period=5e-3)
     cvodes = scenario.run(method="cvodes", dt=1e-3, control_period=5e-3)
@@ -59,6 +61,7 @@ def test_cvodes_between_samples_agrees_with_rk4_substeps(scenario):
     np.testing.assert_allclose(cvodes.q, rk4.q, rtol=0, atol=1e-8)  # measured 5.6e-10
 
 
+@pytest.mark.slow
 def test_the_plant_follows_the_true_state_under_noise(scenario):
     """Noise enters only the controller's measurement: the recorded states obey q̇ = G(q) z."""
     noisy = scenario.run(method="rk4", dt=1e-3, control_period=1e-3, noise_std=1e-3, seed=3)
@@ -85,6 +88,7 @@ def test_error_transition_by_hand():
     assert sampled.largest_stable_period(100, 100, delay=1) < sampled.largest_stable_period(100, 100) / 2
 
 
+@pytest.mark.slow
 def test_the_largest_stable_period_bounds_the_nonlinear_loop():
     """One sample of delay with K_p = K_d = 100: 9.95 ms by the linear analysis; the robot's
     loop converges at 8 ms and diverges (an event, not an exception) at 12 ms."""
@@ -127,6 +131,7 @@ def test_sampling_grid():
         sampled.sampling_grid(0.0105, 1e-3, 1e-3)
 
 
+@pytest.mark.slow
 def test_a_controller_with_its_own_state_updates_it_once_per_period():
     """The car-like platform's extended controller (integrators ξ): sampled, its errors leave the
     third-order closed form at first order in the period, and ξ is held between samples."""

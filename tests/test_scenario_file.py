@@ -35,6 +35,7 @@ def write(path: Path, document: dict) -> Path:
 
 # --- the examples ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_paper_file_reproduces_the_default_run_exactly(tmp_path):
     """The file run, the default command and the Python preset (what `make run` ran before
     scenario files) give the same CSV to the last digit and the same summary numbers."""
@@ -56,6 +57,7 @@ GALLERY = {"rrr_unicycle": mm.rrr_unicycle_scenario, "urdf_offset": mm.urdf_offs
            "omni": mm.omni_scenario}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.toml")))
 def test_each_example_runs_and_obeys_its_closed_form(name):
     run = load_scenario(EXAMPLES / f"{name}.toml", {"run.t_final": 3.0})
@@ -115,6 +117,7 @@ def test_output_specifications_from_the_file_match_the_python_ones():
 
 # --- reproducibility, overrides, model mismatch, JSON ----------------------------------------
 
+@pytest.mark.slow
 def test_a_resolved_scenario_reproduces_its_run_bit_for_bit(tmp_path):
     doc = paper_document()
     doc["run"] = {"t_final": 1.0, "method": "rk4", "noise_std": 1e-3, "seed": 7}
@@ -136,6 +139,7 @@ def test_a_resolved_scenario_reproduces_its_run_bit_for_bit(tmp_path):
     assert (other / "trajectory.csv").read_bytes() != (first / "trajectory.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_plant_overrides_make_the_plant_and_leave_the_model():
     doc = paper_document()
     doc["run"] = {"t_final": 1.0, "method": "rk4"}
@@ -204,6 +208,7 @@ def test_json_files_are_read_like_toml(tmp_path):
         (tmp_path / "paper" / "toml" / "trajectory.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_codegen_and_sweep_take_a_scenario(tmp_path, capsys):
     assert main(["codegen", "--scenario", str(EXAMPLES / "rrr_unicycle.toml"), "--out", str(tmp_path / "c")]) == 0
     assert "rrr_unicycle_law" in (tmp_path / "c" / "rrr_unicycle.c").read_text()
@@ -260,6 +265,7 @@ BAD = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path, value, key, words", BAD, ids=[b[2] + ":" + b[3] for b in BAD])
 def test_bad_files_exit_2_naming_the_key(tmp_path, capsys, path, value, key, words):
     file = write(tmp_path / "bad.toml", _edit(paper_document(), path, value))
@@ -376,6 +382,7 @@ def test_quintic_spline_is_c4_and_its_derivatives_follow_the_sampled_curve():
         spline_trajectory([0, 2, 1, 3, 4, 5], np.zeros(6))
 
 
+@pytest.mark.slow
 def test_a_table_trajectory_is_tracked_with_the_closed_form_error():
     doc = paper_document()
     times = np.linspace(0, 2.5, 51)
@@ -418,6 +425,7 @@ def test_a_non_finite_trajectory_expression_names_the_output_and_the_time(expres
 
 # --- animation ------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fps, t_final, frames", [(10, 0.5, 6), (4, 0.6, 3)])
 def test_animate_writes_one_frame_per_period(tmp_path, fps, t_final, frames, capsys):
     from PIL import Image

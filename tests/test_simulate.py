@@ -22,6 +22,7 @@ def closed_form_deviation(result, Kp, Kd):
     return np.abs(result.e - ref).max()
 
 
+@pytest.mark.slow
 def test_paper_errors_follow_closed_form(paper_run):
     assert paper_run.completed and paper_run.t[-1] == pytest.approx(10.0)
     assert closed_form_deviation(paper_run, 100, 100) < 1e-8
@@ -35,6 +36,7 @@ def wavy_trajectory():
                                               0.45 + 0.05 * ca.cos(3 * t), 0.2 * ca.sin(t), 0.05 * ca.sin(2 * t)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("Kp, Kd", [(25.0, 10.0), ([4.0, 9.0, 16.0, 25.0, 36.0], [4.0, 6.0, 8.0, 10.0, 12.0])])
 def test_other_gains_and_trajectory_follow_closed_form(Kp, Kd):
     robot = mm.paper_robot()
@@ -81,6 +83,7 @@ def test_heading_on_the_trajectory_is_the_zero_dynamics_solution():
     assert np.ptp(theta_zd) > 0.1
 
 
+@pytest.mark.slow
 def test_singular_motion_stops_with_event_and_partial_result():
     robot = mm.paper_robot()
     controller = mm.DecouplingController(robot, mm.mazur_outputs(robot), 100, 100)
@@ -142,6 +145,7 @@ def test_csv_has_the_documented_header_and_the_data(paper_run, tmp_path):
     np.testing.assert_allclose(last[24:29], paper_run.e[-1], rtol=1e-15)
 
 
+@pytest.mark.slow
 def test_result_saves_and_loads_as_npz_and_csv(paper_run, tmp_path):
     paper_run.save(tmp_path / "run.npz")
     back = mm.SimulationResult.load(tmp_path / "run.npz")
@@ -304,6 +308,7 @@ def test_fast_linear_modes_are_not_mistaken_for_unresolved_steps():
     assert result.completed
 
 
+@pytest.mark.slow
 def test_gains_whose_transient_overshoots_out_of_reach_are_refused_up_front():
     """K_p = 1e6, K_d = 1e3 (damping 0.5): the closed-form transient y_d + e(t) leaves the arm's
     reach at about 3 ms (0.529 m > l2 + l3 = 0.5 m from the base) — the paper's "without

@@ -255,6 +255,7 @@ def test_det_phi_m_ext_equals_its_closed_form_at_random_states(robot, car, exten
         np.testing.assert_allclose(det_r, -P.l3 * np.sin(theta3) * (P.l2 + P.l3 * np.cos(theta3)), atol=1e-14)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gains", GAIN_SETS)
 def test_extended_closed_loop_errors_equal_the_third_order_closed_form(robot, circle, gains):
     controller = mm.ExtendedController(robot, mm.mazur_outputs(robot), *gains)
@@ -340,6 +341,7 @@ def test_preflight_flags_the_steering_limit_with_its_time(extended, car):
 
 # -- the extended law in C -----------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_compiled_extended_law_equals_python(robot, extended, tmp_path, rng):
     """The extended law through CasADi's code generator, built with the package's flags and
     called through ctypes, against the same Function evaluated by CasADi (1000 states)."""
