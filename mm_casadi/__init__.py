@@ -34,6 +34,8 @@ subpackages (``mm_casadi.codegen``, ``.regularity``, ``.optimize``, ``.scenario_
 import importlib as _importlib
 import warnings as _warnings
 
+from . import continuous as _continuous  # noqa: F401  (registers the CVODES and RK4 backends)
+from ._version import __version__  # noqa: F401 (the package's version, written once)
 from .arms import Arm, Inertial, Joint, RTRArm, SerialArm
 from .bodies import RigidBody
 from .compiled import CompiledController, compile_controller
@@ -61,8 +63,6 @@ from .scenario_file import ScenarioRun, load_scenario
 from .simulate import simulate
 from .trajectories import DesiredTrajectory, paper_trajectory
 from .scenario_file.splines import spline_trajectory
-
-__version__ = "0.2.0"
 
 __all__ = [
     # the robot: parameters, platforms, arms, bodies, the model
@@ -92,13 +92,15 @@ __all__ = [
 ]
 
 #: Subpackages and modules reached as attributes (``mm.optimize``, ``mm.plots``), imported on first use.
-_SUBMODULES = ("animation", "arms", "bodies", "c_api", "codegen", "compiled", "control", "error_dynamics", "errors",
-               "extension", "fastcall", "gallery", "laws", "lie", "limited", "margins", "model", "optimize", "outputs", "paper",
-               "parameters", "platforms", "plots", "regularity", "results", "runtime", "sampled", "scenario",
-               "scenario_file", "simulate", "stops", "trajectories", "validation")
+_SUBMODULES = ("animation", "arms", "backends", "bodies", "c_api", "codegen", "compiled", "continuous", "control",
+               "error_dynamics", "errors", "extension", "fastcall", "gallery", "laws", "lie", "limited", "loops",
+               "margins", "model", "optimize", "outputs", "paper", "parameters", "platforms", "plots", "registry",
+               "regularity", "results", "runtime", "sampled", "scenario", "scenario_file", "simulate", "stops",
+               "trajectories", "validation")
 #: Where the names that left the top level in 0.2.0 live (the first module whose ``__all__`` has it).
 _HOMES = ("parameters", "bodies", "platforms", "arms", "model", "errors", "margins", "validation", "outputs",
-          "error_dynamics", "laws", "control", "trajectories", "lie", "results", "simulate", "sampled", "extension", "limited",
+          "error_dynamics", "laws", "control", "trajectories", "lie", "results", "loops", "simulate", "sampled",
+          "continuous", "extension", "limited",
           "scenario", "paper", "gallery", "runtime", "fastcall", "compiled", "regularity", "regularity.steerable",
           "scenario_file", "animation", "optimize")
 

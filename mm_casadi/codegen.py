@@ -41,9 +41,9 @@ _CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": 
 
 
 def _version() -> str:
-    """The package's version, from its one place (``mm_casadi.__version__``), not from the
+    """The package's version, from its one place (``mm_casadi/_version.py``), not from the
     installed metadata, which an editable install may hold stale."""
-    from . import __version__
+    from ._version import __version__
 
     return __version__
 

@@ -43,7 +43,7 @@ def test_an_unknown_name_is_an_attribute_error():
 
 def test_the_version_is_written_once():
     pyproject = (ROOT / "pyproject.toml").read_text()
-    assert not re.search(r'^version\s*=\s*"', pyproject, re.MULTILINE) and 'attr = "mm_casadi.__version__"' in pyproject
+    assert not re.search(r'^version\s*=\s*"', pyproject, re.MULTILINE) and 'attr = "mm_casadi._version.__version__"' in pyproject
     assert metadata.version("mm_casadi") == mm.__version__  # the installed metadata reads it
     assert f"## {mm.__version__}" in (ROOT / "CHANGELOG.md").read_text()
 

@@ -10,6 +10,7 @@ from pathlib import Path
 from ..errors import ScenarioFileError
 from .build import ScenarioRun, build_run
 from .schema import resolve_document
+from .writer import write_document
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -139,20 +140,8 @@ def load_scenario(path=None, overrides: dict | None = None, origins: dict | None
     """
     path = Path(str(PAPER_SCENARIO) if path is None else path)
     document, text = read_document(path)
-    return load_document(document, path.parent, overrides, str(path), text if path.suffix.lower() != ".json" else "",
-                         origins)
+    # relative names are relative to the file itself (a symlinked example finds its URDF)
+    return load_document(document, path.resolve().parent, overrides, str(path),
+                         text if path.suffix.lower() != ".json" else "", origins)
 
 
-def write_document(document: dict, path) -> None:
-    """Write a resolved document as TOML (JSON for a ``.json`` name) that :func:`load_scenario` reads back."""
-    path = Path(path)
-    if path.suffix.lower() == ".json":
-        path.write_text(json.dumps(document, indent=2) + "\n")
-        return
-    import tomli_w
-
-    from .. import __version__
-
-    header = (f"# Resolved scenario, written by mm_casadi {__version__}: every default filled in, the initial\n"
-              f"# state explicit. `mm-casadi simulate --scenario {path.name}` reproduces the run.\n\n")
-    path.write_text(header + tomli_w.dumps(document))
