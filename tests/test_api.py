@@ -24,7 +24,7 @@ def test_the_top_level_is_a_short_deliberate_list():
     assert mm.optimize.choose_gains and mm.codegen.generate and mm.regularity.sweep_joint_space
 
 
-@pytest.mark.parametrize("name, home", [("rk4_step", "simulate"), ("hurwitz_gains", "error_dynamics"),
+@pytest.mark.parametrize("name, home", [("rk4_step", "loops"), ("hurwitz_gains", "error_dynamics"),
                                         ("strict_json", "results"), ("rot_x", "bodies"),
                                         ("choose_gains", "optimize"), ("key_line", "scenario_file")])
 def test_a_name_that_left_the_top_level_still_resolves_with_its_new_place(name, home):
