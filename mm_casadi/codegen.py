@@ -191,6 +191,7 @@ def _interface(controller, trajectory, parametric, parameters, functions) -> dic
                                   "torque_limits": controller.policy.torque_limits and list(controller.policy.torque_limits),
                                   "on_torque_limit": controller.policy.on_torque_limit},
             "trajectory": trajectory.name,
+            "route": {"model": getattr(robot, "route", "lagrangian"), **getattr(robot, "route_sizes", {})},
             "functions": {key: _shapes(f) for key, f in functions.items()},
             "probe": _probe(controller, functions["law"], parameters, thresholds)}
 

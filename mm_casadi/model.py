@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -13,7 +12,7 @@ from .errors import ModelError
 from .parameters import RobotParameters
 from .platforms import Platform
 
-__all__ = ["MobileManipulator", "Dynamics", "build_model",
+__all__ = ["MobileManipulator", "Dynamics", "Expressions", "build_model", "ROUTES",
            "coriolis_matrix", "correction_C_K", "random_states", "preliminary_feedback", "time_derivative",
            "spd_solve"]
 
@@ -86,33 +85,63 @@ def preliminary_feedback(B_star, C_K, z, v):
     return v - ca.solve(B_star, ca.mtimes(C_K, z))
 
 
-@dataclass(frozen=True, eq=False)
-class Dynamics:
-    """CasADi Functions of the model (names ``<model>_<key>``).
+_DYNAMICS_KEYS = ("A", "G", "M", "C", "D", "B", "Q_star", "C_star", "D_star", "B_star", "C_K",
+                  "preliminary_feedback", "forward", "energy", "inverse")
+
+
+class _Lazy:
+    """Attributes built on first access from ``builders`` (``{key: () -> value}``), then kept."""
+
+    _keys: tuple = ()
+
+    def __init__(self, builders: dict):
+        missing = set(self._keys) - set(builders)
+        if missing:
+            raise ValueError(f"{type(self).__name__}: no builder for {sorted(missing)}")
+        object.__setattr__(self, "_builders", dict(builders))
+
+    def __getattr__(self, key):
+        builders = self.__dict__.get("_builders", {})
+        if key not in builders:
+            raise AttributeError(key)
+        value = builders[key]()
+        object.__setattr__(self, key, value)
+        return value
+
+    def __setattr__(self, key, value):
+        raise AttributeError(f"{type(self).__name__} is read-only")
+
+    def __dir__(self):
+        return sorted(set(super().__dir__()) | set(self._builders))
+
+    def keys(self) -> tuple:
+        return tuple(self._builders)
+
+    def mapped(self, function) -> "_Lazy":
+        """The same kind of object whose every attribute is ``function(attribute of this one)``,
+        each still built on first access."""
+        return type(self)({k: (lambda k=k: function(getattr(self, k))) for k in self._builders})
+
+
+class Dynamics(_Lazy):
+    """CasADi Functions of the model (names ``<model>_<key>``), each built on first access.
 
     ``A(q)`` 3×n constraint matrix on q̇, ``G(q)`` n×nz with ``q̇ = G z``, ``M(q)``, ``C(q, qdot)``
     (Christoffel), ``D(q)``, ``B(q)`` of the full model (4–5); ``Q_star(q)``, ``C_star(q, z)``,
     ``D_star(q)``, ``B_star(q)``, ``C_K(q, z)`` of the reduced model (7);
     ``preliminary_feedback(q, z, v) -> u`` of Property 2; ``forward(q, z, u) ->
     (qdot, zdot)``; ``energy(q, z)`` [J]; ``inverse(q, z, zdot) -> u``, the torques that
-    produce ``zdot``, from the Lagrangian without forming ``M`` (the fast form).
+    produce ``zdot``, without forming ``M`` (the fast form; by the model's :attr:`route`).
+    On the recursive route ``M``, ``C``, ``C_star`` and ``C_K`` (analysis only) come from the
+    Lagrangian when first asked for, so building the model does not pay for them.
     """
 
-    A: ca.Function
-    G: ca.Function
-    M: ca.Function
-    C: ca.Function
-    D: ca.Function
-    B: ca.Function
-    Q_star: ca.Function
-    C_star: ca.Function
-    D_star: ca.Function
-    B_star: ca.Function
-    C_K: ca.Function
-    preliminary_feedback: ca.Function
-    forward: ca.Function
-    energy: ca.Function
-    inverse: ca.Function
+    _keys = _DYNAMICS_KEYS
+
+
+class Expressions(_Lazy):
+    """The SX expressions behind :class:`Dynamics` (``M``, ``Q_star``, ``C_star``, ...), built on
+    first access like the Functions."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,10 +161,16 @@ class MobileManipulator:
         inputs (nz).
     G_f : casadi.SX
         ``diag(G(q_m), I)`` as an expression of ``q``: ``q̇ = G_f z``.
-    expr : SimpleNamespace
+    expr : Expressions
         The SX expressions behind :attr:`dynamics` (``M``, ``Q_star``, ``C_star``, ...).
     dynamics : Dynamics
         CasADi Functions of the model.
+    route : {"lagrangian", "recursive"}
+        How the inverse dynamics, ``Q*`` and the plant's forward dynamics were built: by AD of
+        the Lagrangian, or by Newton–Euler recursions (:mod:`mm_casadi.recursive`).
+    route_sizes : dict
+        The choice's record: SX operations of the inverse dynamics by each route that was
+        built (``None`` when not built) and the reason for the choice.
     """
 
     name: str
@@ -146,8 +181,10 @@ class MobileManipulator:
     z: ca.SX
     u: ca.SX
     G_f: ca.SX
-    expr: SimpleNamespace = field(repr=False)
+    expr: Expressions = field(repr=False)
     dynamics: Dynamics = field(repr=False)
+    route: str = "lagrangian"
+    route_sizes: dict = field(default_factory=dict, repr=False)
 
     @property
     def nq(self) -> int:
@@ -236,13 +273,33 @@ def _verify_reduced_model(name, platform, arm, q, z, zdot, Q_star, u_inverse) ->
                                  "invariant_coordinates")
 
 
+ROUTES = ("auto", "lagrangian", "recursive")
+
+
+def _size(expressions, inputs) -> int:
+    """SX operations of ``expressions`` after common-subexpression elimination."""
+    return int(ca.Function("size", inputs, expressions, {"cse": True}).n_instructions())
+
+
 def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
-                params: RobotParameters | None = None, parameters=()) -> MobileManipulator:
-    """Derive the full and reduced dynamics of ``arm`` on ``platform`` from the Lagrangian.
+                params: RobotParameters | None = None, parameters=(), route: str = "auto") -> MobileManipulator:
+    """Derive the full and reduced dynamics of ``arm`` on ``platform``.
 
     ``M = ∂²T/∂q̇²``, ``C`` Christoffel, ``D = ∂V/∂q``; the reduced model (7) is
     ``Q* = G_fᵀ M G_f``, ``C* = G_fᵀ (C G_f + M Ġ_f)``, ``D* = G_fᵀ D``, ``B* = G_fᵀ B`` with
     ``G_f = diag(G, I)``. This keeps the term ``Q21 Ġ η`` that eq. (6) as printed drops.
+    The inverse dynamics ``u = B*⁻¹ G_fᵀ τ(q, G_f z, G_f ż + Ġ_f z)`` (what the law compiles)
+    and the plant's ``ż = Q*⁻¹(B* u − C* z − D*)`` come by one of two routes:
+
+    - ``"lagrangian"``: ``τ`` by AD of the Lagrangian, ``Q*`` as the Hessian of ``T(q, G_f z)``;
+    - ``"recursive"``: ``τ`` by Newton–Euler on the moving platform
+      (:func:`mm_casadi.recursive.inverse_dynamics`), ``Q*`` by one velocity-free pass per
+      column, solved by LDLᵀ; ``M``, ``C``, ``C*``, ``C_K`` (analysis) built when first asked for.
+    - ``"auto"`` (default): the recursive route for a :class:`~mm_casadi.arms.SerialArm` when
+      its graph is the smaller, else the Lagrangian one. The Lagrangian graph is built to
+      compare only while its kinetic energy alone is smaller than the whole recursive graph
+      (its AD contains every operation of ``T``'s partials, so it cannot be smaller then).
+      The record is :attr:`MobileManipulator.route_sizes`.
 
     Parameters
     ----------
@@ -254,15 +311,26 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
         Symbols the bodies hold instead of numbers (runtime parameters, e.g. a payload mass)
         with nominal values: the model is verified at those, and its Functions keep the
         symbols free (bind them, e.g. by ``ca.substitute``, before evaluating numerically).
+        Such models take the Lagrangian route.
+    route : {"auto", "lagrangian", "recursive"}
 
     Raises
     ------
     ModelError
-        The inertia matrix is singular (a joint moves no mass), or the platform declares an
-        invariant coordinate that the reduced dynamics depend on.
+        The inertia matrix is singular (a joint moves no mass), the platform declares an
+        invariant coordinate that the reduced dynamics depend on, or ``route="recursive"`` for
+        an arm the recursion cannot walk.
     """
+    from . import recursive as rc
+
     if not name.isidentifier():
         raise ValueError(f"model name must be a C identifier, got {name!r}")
+    if route not in ROUTES:
+        raise ValueError(f"route must be one of {ROUTES}, got {route!r}")
+    walkable = rc.supports(arm) and not parameters
+    if route == "recursive" and not walkable:
+        raise ModelError(f"{name}: the recursive route needs a SerialArm with numeric inertials, got "
+                         f"{type(arm).__name__}{' with symbolic parameters' if parameters else ''}")
     n, p = len(platform.coordinate_names), len(arm.joint_names)
     m = len(platform.auxiliary_names)
     q = ca.SX.sym("q", n + p)
@@ -276,70 +344,128 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     A = ca.horzcat(platform.constraint_matrix(q_m), ca.SX.zeros(n - m, p))
     G_f = ca.diagcat(platform.kinematics_matrix(q_m), ca.SX.eye(p))
     B = ca.diagcat(platform.input_matrix(q_m), ca.SX.eye(p))
-
-    bodies = platform.bodies(q_m) + arm.bodies(q_r, *platform.frame(q_m))
-    T = kinetic_energy(bodies, q, qdot)
-    V = potential_energy(bodies, gravity)
-    M = ca.hessian(T, qdot)[0]
-    C = coriolis_matrix(M, q, qdot)
-    D = ca.gradient(V, q)
-
     qdot_z = ca.mtimes(G_f, z)
     G_f_dot = time_derivative(G_f, q, qdot_z)
-    T_z = ca.substitute(T, qdot, qdot_z)
-    Q_star = ca.hessian(T_z, z)[0]  # = G_fᵀ M G_f, without forming M
-    C_star = ca.mtimes(G_f.T, ca.mtimes(ca.substitute(C, qdot, qdot_z), G_f) + ca.mtimes(M, G_f_dot))
-    D_star = ca.mtimes(G_f.T, D)
-    B_star = ca.mtimes(G_f.T, B)
-    C_K = correction_C_K(Q_star, C_star, q, qdot_z)
-    energy = T_z + V
-
-    # Inverse dynamics τ = d/dt(∂T/∂q̇) − ∂T/∂q + ∂V/∂q by AD, then u = (B*)⁻¹ G_fᵀ τ.
-    dT_dqdot = ca.gradient(T, qdot)
-    tau = (ca.jtimes(dT_dqdot, q, qdot) + ca.jtimes(dT_dqdot, qdot, qddot)
-           - ca.gradient(T, q) + D)
     qddot_z = ca.mtimes(G_f, zdot) + ca.mtimes(G_f_dot, z)
-    tau_z = ca.substitute(ca.substitute(tau, qddot, qddot_z), qdot, qdot_z)
-    u_inverse = ca.solve(B_star, ca.mtimes(G_f.T, tau_z))
+    B_star = ca.mtimes(G_f.T, B)
+    bodies = platform.bodies(q_m) + arm.bodies(q_r, *platform.frame(q_m))
+    V = potential_energy(bodies, gravity)
+    D = ca.gradient(V, q)
+    D_star = ca.mtimes(G_f.T, D)
+    invariant = [q[i] for i in platform.invariant_coordinates]
 
-    # The reduced model does not depend on the platform's invariant coordinates: evaluate it
-    # there at 0, which folds their sin/cos away (tests compare with the full model at random q).
+    def fold(exprs):
+        """The reduced terms at 0 in the platform's invariant coordinates (folds their sin/cos;
+        invariance is verified below, and tests compare with the full model at random q)."""
+        return ca.substitute(exprs, invariant, [ca.SX(0)] * len(invariant)) if invariant else exprs
+
+    def kinetic():
+        return kinetic_energy(bodies, q, qdot)
+
+    def lagrangian_inverse(T):
+        """``(u_inverse, Q*)`` by AD of the Lagrangian: ``τ = d/dt(∂T/∂q̇) − ∂T/∂q + ∂V/∂q``."""
+        dT_dqdot = ca.gradient(T, qdot)
+        tau = (ca.jtimes(dT_dqdot, q, qdot) + ca.jtimes(dT_dqdot, qdot, qddot) - ca.gradient(T, q) + D)
+        tau_z = ca.substitute(ca.substitute(tau, qddot, qddot_z), qdot, qdot_z)
+        Q_star = ca.hessian(ca.substitute(T, qdot, qdot_z), z)[0]  # = G_fᵀ M G_f, without forming M
+        return ca.solve(B_star, ca.mtimes(G_f.T, tau_z)), Q_star
+
+    sizes = {"lagrangian": None, "recursive": None, "reason": ""}
+    if walkable and route != "lagrangian":
+        tau_rec = rc.inverse_dynamics(platform, arm, gravity, q, qdot_z, qddot_z)
+        u_rec = _solve_input(B_star, ca.mtimes(G_f.T, tau_rec), m)
+        sizes["recursive"] = _size(fold([u_rec]), [q, z, zdot])
+    T_cache = []
+    if route == "auto" and walkable:
+        T_cache.append(kinetic())
+        T_size = _size(fold([T_cache[0]]), [q, qdot])
+        if T_size >= sizes["recursive"]:
+            chosen = "recursive"
+            sizes["reason"] = (f"the kinetic energy alone ({T_size} operations) is larger than the whole "
+                               f"recursive inverse dynamics ({sizes['recursive']}): Lagrangian not built")
+        else:
+            u_lag, Q_lag = lagrangian_inverse(T_cache[0])
+            sizes["lagrangian"] = _size(fold([u_lag]), [q, z, zdot])
+            chosen = "recursive" if sizes["recursive"] < sizes["lagrangian"] else "lagrangian"
+            sizes["reason"] = f"the smaller inverse-dynamics graph ({chosen})"
+    else:
+        chosen = "recursive" if route == "recursive" else "lagrangian"
+        sizes["reason"] = (f"route={route!r}" if route != "auto"
+                           else f"{type(arm).__name__}{' with parameters' if parameters else ''}: "
+                                "the recursion needs a SerialArm with numeric inertials")
+
+    if chosen == "recursive":
+        u_inverse = u_rec
+        Q_star = rc.mass_matrix(platform, arm, q, G_f)
+    elif sizes["lagrangian"] is not None:
+        u_inverse, Q_star = u_lag, Q_lag
+    else:
+        u_inverse, Q_star = lagrangian_inverse(T_cache[0] if T_cache else kinetic())
+        if not parameters:
+            sizes["lagrangian"] = _size(fold([u_inverse]), [q, z, zdot])
+
     nominal = ca.substitute([Q_star, u_inverse], [s for s, _ in parameters], [ca.SX(v) for _, v in parameters]) \
         if parameters else [Q_star, u_inverse]
     _verify_reduced_model(name, platform, arm, q, z, zdot, *nominal)
-    invariant = [q[i] for i in platform.invariant_coordinates]
-    if invariant:
-        Q_star, C_star, D_star, B_star, C_K, u_inverse = ca.substitute(
-            [Q_star, C_star, D_star, B_star, C_K, u_inverse], invariant, [ca.SX(0)] * len(invariant))
-    # Forward dynamics: the bias C* z + D* is B* u_inverse(q, z, ż = 0), by the same AD.
-    bias = ca.mtimes(B_star, ca.substitute(u_inverse, zdot, ca.SX.zeros(zdot.shape)))
-    zdot_forward = spd_solve(Q_star, ca.mtimes(B_star, u) - bias)
+    Q_star_full = Q_star
+    Q_star, D_star_f, B_star_f, u_inverse = fold([Q_star, D_star, B_star, u_inverse])
+    # Forward dynamics: the bias C* z + D* is B* u_inverse(q, z, ż = 0), by the same route.
+    bias = ca.mtimes(B_star_f, ca.substitute(u_inverse, zdot, ca.SX.zeros(zdot.shape)))
+    zdot_forward = spd_solve(Q_star, ca.mtimes(B_star_f, u) - bias)
 
     options = {"cse": True, "allow_free": bool(parameters)}  # free symbols only for symbolic parameters
 
     def fn(key, inputs, outputs, in_names, out_names):
         return ca.Function(f"{name}_{key}", inputs, outputs, in_names, out_names, options)
 
-    dynamics = Dynamics(
-        A=fn("A", [q], [A], ["q"], ["A"]),
-        G=fn("G", [q], [G_f], ["q"], ["G"]),
-        M=fn("M", [q], [M], ["q"], ["M"]),
-        C=fn("C", [q, qdot], [C], ["q", "qdot"], ["C"]),
-        D=fn("D", [q], [D], ["q"], ["D"]),
-        B=fn("B", [q], [B], ["q"], ["B"]),
-        Q_star=fn("Q_star", [q], [Q_star], ["q"], ["Q_star"]),
-        C_star=fn("C_star", [q, z], [C_star], ["q", "z"], ["C_star"]),
-        D_star=fn("D_star", [q], [D_star], ["q"], ["D_star"]),
-        B_star=fn("B_star", [q], [B_star], ["q"], ["B_star"]),
-        C_K=fn("C_K", [q, z], [C_K], ["q", "z"], ["C_K"]),
-        preliminary_feedback=fn("preliminary_feedback", [q, z, u], [preliminary_feedback(B_star, C_K, z, u)],
-                                ["q", "z", "v"], ["u"]),
-        forward=fn("forward", [q, z, u], [qdot_z, zdot_forward], ["q", "z", "u"], ["qdot", "zdot"]),
-        energy=fn("energy", [q, z], [energy], ["q", "z"], ["energy"]),
-        inverse=fn("inverse", [q, z, zdot], [u_inverse], ["q", "z", "zdot"], ["u"]),
-    )
-    expr = SimpleNamespace(qdot=qdot, A=A, B=B, M=M, C=C, D=D, T=T, V=V, Q_star=Q_star,
-                           C_star=C_star, D_star=D_star, B_star=B_star, C_K=C_K,
-                           zdot_forward=zdot_forward, G_f_dot=G_f_dot, energy=energy)
+    cache = {}
+
+    def analysis():
+        """The Lagrangian's matrices (M, C, C*, C_K, energy): eager on its route, lazy on the other."""
+        if not cache:
+            T = T_cache[0] if T_cache else kinetic()
+            T_cache[:] = [T]
+            M = ca.hessian(T, qdot)[0]
+            C = coriolis_matrix(M, q, qdot)
+            C_star = ca.mtimes(G_f.T, ca.mtimes(ca.substitute(C, qdot, qdot_z), G_f) + ca.mtimes(M, G_f_dot))
+            C_K = correction_C_K(Q_star_full, C_star, q, qdot_z)
+            C_star, C_K = fold([C_star, C_K])
+            cache.update(M=M, C=C, T=T, C_star=C_star, C_K=C_K, energy=ca.substitute(T, qdot, qdot_z) + V)
+        return cache
+
+    exprs = {"qdot": lambda: qdot, "A": lambda: A, "B": lambda: B, "D": lambda: D, "V": lambda: V,
+             "Q_star": lambda: Q_star, "D_star": lambda: D_star_f, "B_star": lambda: B_star_f,
+             "zdot_forward": lambda: zdot_forward, "G_f_dot": lambda: G_f_dot}
+    exprs.update({k: (lambda k=k: analysis()[k]) for k in ("M", "C", "T", "C_star", "C_K", "energy")})
+    expr = Expressions(exprs)
+    functions = {
+        "A": lambda: fn("A", [q], [A], ["q"], ["A"]),
+        "G": lambda: fn("G", [q], [G_f], ["q"], ["G"]),
+        "M": lambda: fn("M", [q], [expr.M], ["q"], ["M"]),
+        "C": lambda: fn("C", [q, qdot], [expr.C], ["q", "qdot"], ["C"]),
+        "D": lambda: fn("D", [q], [D], ["q"], ["D"]),
+        "B": lambda: fn("B", [q], [B], ["q"], ["B"]),
+        "Q_star": lambda: fn("Q_star", [q], [Q_star], ["q"], ["Q_star"]),
+        "C_star": lambda: fn("C_star", [q, z], [expr.C_star], ["q", "z"], ["C_star"]),
+        "D_star": lambda: fn("D_star", [q], [D_star_f], ["q"], ["D_star"]),
+        "B_star": lambda: fn("B_star", [q], [B_star_f], ["q"], ["B_star"]),
+        "C_K": lambda: fn("C_K", [q, z], [expr.C_K], ["q", "z"], ["C_K"]),
+        "preliminary_feedback": lambda: fn("preliminary_feedback", [q, z, u],
+                                           [preliminary_feedback(B_star_f, expr.C_K, z, u)],
+                                           ["q", "z", "v"], ["u"]),
+        "forward": lambda: fn("forward", [q, z, u], [qdot_z, zdot_forward], ["q", "z", "u"], ["qdot", "zdot"]),
+        "energy": lambda: fn("energy", [q, z], [expr.energy], ["q", "z"], ["energy"]),
+        "inverse": lambda: fn("inverse", [q, z, zdot], [u_inverse], ["q", "z", "zdot"], ["u"]),
+    }
+    dynamics = Dynamics(functions)
+    if chosen == "lagrangian":  # its route builds everything at once, as before
+        analysis()
     return MobileManipulator(name=name, params=params, platform=platform, arm=arm, q=q, z=z,
-                             u=u, G_f=G_f, expr=expr, dynamics=dynamics)
+                             u=u, G_f=G_f, expr=expr, dynamics=dynamics, route=chosen, route_sizes=sizes)
+
+
+def _solve_input(B_star: ca.SX, rhs: ca.SX, m: int) -> ca.SX:
+    """``(B*)⁻¹ rhs`` for ``B* = G_fᵀ B = diag(Gᵀ B_m, I)``: the platform block by cofactors."""
+    from .outputs import solve_block
+    x_m = solve_block(B_star[:m, :m], rhs[:m])[0] if m <= 3 else ca.solve(B_star[:m, :m], rhs[:m])
+    return ca.vertcat(x_m, rhs[m:])

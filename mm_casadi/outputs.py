@@ -181,7 +181,8 @@ MAZUR = OutputSpec("mazur", (WorldPoint("tool", axes="XY"),), (PlatformPoint("to
 # --- Φ and its structure ------------------------------------------------------------------
 
 def _adjugate(A: ca.SX):
-    """``(adj A, det A)`` of a small square SX matrix by cofactors (``adj`` None above 3×3)."""
+    """``(adj A, det A)`` of a small square SX matrix by cofactors; above 3×3 ``adj`` is None and
+    ``det A`` the product of the pivots of :func:`mm_casadi.recursive.lu_solve`."""
     n = A.shape[0]
     if n == 1:
         return ca.SX.ones(1, 1), A[0, 0]
@@ -192,17 +193,23 @@ def _adjugate(A: ca.SX):
         c0, c1, c2 = A[:, 0], A[:, 1], A[:, 2]
         adj = ca.horzcat(ca.cross(c1, c2), ca.cross(c2, c0), ca.cross(c0, c1)).T
         return adj, ca.dot(c0, ca.cross(c1, c2))
-    return None, ca.det(A)
+    from .recursive import lu_solve
+    return None, lu_solve(A, ca.SX.zeros(n))[1]
 
 
 def solve_block(A: ca.SX, b: ca.SX):
-    """Solve ``A x = b`` for a small square SX matrix by cofactors; returns ``(x, det A)``.
+    """Solve ``A x = b`` for a square SX block of Φ; returns ``(x, det A)``.
 
-    Cheaper than a symbolic QR for the 2×2 and 3×3 blocks of Φ, and the determinant it needs
-    is the regularity margin we report anyway.
+    Up to 3×3 by cofactors (cheaper than any symbolic factorisation, and the determinant is the
+    regularity margin we report anyway); larger blocks by one LU with partial pivoting whose
+    pivots give the determinant (:func:`mm_casadi.recursive.lu_solve`: a symbolic QR grows
+    faster, and cofactor determinants about 2.4× per size).
     """
+    if A.shape[0] > 3:
+        from .recursive import lu_solve
+        return lu_solve(A, b)
     adj, det = _adjugate(A)
-    return (ca.solve(A, b) if adj is None else ca.mtimes(adj, b) / det), det
+    return ca.mtimes(adj, b) / det, det
 
 
 @dataclass(frozen=True, eq=False)
@@ -411,9 +418,13 @@ def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=N
     if ca.depends_on(y2_expr, robot.q_m):
         raise OutputSpecificationError(f"outputs {spec.name!r}: y2 must depend on the arm joints q_r only")
     q, z = robot.q, robot.z
-    y = ca.vertcat(y1_expr, y2_expr)
-    Phi = ca.densify(ca.mtimes(ca.jacobian(y, q), robot.G_f))  # dense: C callers pass plain arrays
-    Phi_dot_z = ca.jtimes(ca.mtimes(Phi, z), q, ca.mtimes(robot.G_f, z))
+    if getattr(robot, "route", "lagrangian") == "recursive":  # geometric Jacobians, one acceleration pass
+        from .recursive import output_kinematics
+        y, Phi, Phi_dot_z = output_kinematics(robot, y1_parts + y2_parts, z)
+    else:
+        y = ca.vertcat(y1_expr, y2_expr)
+        Phi = ca.densify(ca.mtimes(ca.jacobian(y, q), robot.G_f))  # dense: C callers pass plain arrays
+        Phi_dot_z = ca.jtimes(ca.mtimes(Phi, z), q, ca.mtimes(robot.G_f, z))
     det_m, det_r = _adjugate(Phi[:m, :m])[1], _adjugate(Phi[m:, m:])[1]
 
     world_point = all(isinstance(x, WorldPoint) and len(x.axes) == 2 and "Z" not in x.axes for x in y1_parts)

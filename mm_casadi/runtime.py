@@ -233,10 +233,8 @@ def _parametric_robot(robot):
         return ca.Function(f.name(), ins, outs, f.name_in(), f.name_out(), {"cse": True})
 
     coordinates = free.q[n0:n0 + len(names)]
-    expr = {k: ca.substitute(v, symbols, coordinates) for k, v in vars(free.expr).items()}
-    dynamics = type(free.dynamics)(**{f.name: bind(getattr(free.dynamics, f.name))
-                                      for f in dataclasses.fields(free.dynamics)})
-    robot_p = dataclasses.replace(free, expr=type(free.expr)(**expr), dynamics=dynamics)
+    expr = free.expr.mapped(lambda v: ca.substitute(v, symbols, coordinates))
+    robot_p = dataclasses.replace(free, expr=expr, dynamics=free.dynamics.mapped(bind))
     lower = [0.0, -np.inf, -np.inf, -np.inf] + [0.0] * len(masses)
     strict = [False] * 4 + [True] * len(masses)
     units = ("kg", "m", "m", "m") + ("kg",) * len(masses)

@@ -1,0 +1,387 @@
+"""Scale table (issue 20): what the law and the model cost as the arm grows, by route and by part.
+
+    .venv/bin/python benchmarks/scale.py [--quick] [--out benchmarks/scale.json]
+
+Robots: the DH family of :func:`mm_casadi.arms.family.dh_family_arm` (n = 2 … 9 joints) on the
+paper's unicycle, and the gallery's vendor-style robots where the package has them; the same
+output kind everywhere: ``y1`` = tool (X, Y) in the world, ``y2`` = the tool point in the platform
+frame, then tool yaw and pitch, then the last joints to make up the count (n < 3: the first
+entries of the point). Each (robot, route) is measured in its own process (peak memory):
+
+- SX operations (CasADi ``n_instructions`` after CSE) by part: ``y``, ``Φ``, the drift ``Φ̇ z``,
+  the solve through Φ (on symbols with Φ's structural zeros), the inverse dynamics, the margins;
+  and of the whole law ``(u, margins)``;
+- instructions per law evaluation: the law generated alone, compiled with the package's flags,
+  called in a C loop, ``valgrind --tool=callgrind`` at two loop lengths, differenced
+  (deterministic); ns per call of the same loop (best of rounds);
+- ``build_model`` time, generate + compile time of the whole controller, the generated model
+  ``.c`` size, ns per ``cc.torque`` from Python and per ``cc.torque_batch`` row;
+- peak resident memory of the process.
+
+Then a fit of each part's growth over the DH family (least-squares power ``ops ∝ n^k``, and the
+cubic coefficient of the solve), and the targets of issue 20 with the floor by part when missed.
+Nothing is asserted; ``benchmarks/run.py`` calls :func:`main` for ``make bench``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+#: The shipped flags without -flto: law.c and the loop are separate units, as a call into the library
+#: is (with LTO the loop would hoist whatever does not depend on the input it perturbs).
+CFLAGS = ["-O3", "-fno-math-errno", "-fno-semantic-interposition"]
+PARTS = ("y", "Phi", "drift", "solve", "inverse_dynamics", "margins")
+TARGETS = {  # issue 20, on the unicycle
+    "arm7": {"instructions": 7500, "generate_compile_s": 10.0, "build_model_s": 1.0, "model_c_kb": 400.0},
+    "arm6": {"instructions": 6000},
+}
+
+HARNESS = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "law.h"
+int main(int argc, char **argv) {
+  long n = atol(argv[1]); int rounds = argc > 2 ? atoi(argv[2]) : 1;
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  law_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  static casadi_real in[7][64], out[2][64], w[100000]; static casadi_int iw[1000];
+  const casadi_real *arg[16]; casadi_real *res[16];
+  FILE *f = fopen(argv[3], "r");
+  for (int i = 0; i < 7; ++i) for (int k = 0; k < law_sparsity_in(i)[0]; ++k)
+    if (fscanf(f, "%lf", &in[i][k]) != 1) return 2;
+  fclose(f);
+  for (int i = 0; i < 7; ++i) arg[i] = in[i];
+  res[0] = out[0]; res[1] = out[1];
+  double best = 1e300, acc = 0;
+  for (int r = 0; r < rounds; ++r) {
+    struct timespec t0, t1; clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (long k = 0; k < n; ++k) { in[0][0] += 1e-12; law(arg, res, iw, w, 0); acc += out[0][0]; }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    double ns = ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / n;
+    if (ns < best) best = ns;
+  }
+  printf("%.6g %.17g\n", best, acc);
+  return 0;
+}
+"""
+
+
+# --------------------------------------------------------------------------- robots
+
+def family_outputs(arm):
+    """The issue's output kind for an arm of n joints (see the module docstring)."""
+    from mm_casadi.outputs import JointCoordinates, PlatformPoint, ToolAngle, WorldPoint
+    n = len(arm.joint_names)
+    if n < 3:
+        return [WorldPoint("tool", axes="XY")], [PlatformPoint("tool", axes="xyz"[:n])]
+    y2 = [PlatformPoint("tool"), ToolAngle("yaw"), ToolAngle("pitch")][: 1 + min(2, n - 3)]
+    if n > 5:
+        y2.append(JointCoordinates(arm.joint_names[-(n - 5):]))
+    return [WorldPoint("tool", axes="XY")], y2
+
+
+def gallery_robots() -> dict:
+    """``{label: () -> (platform, arm, y1, y2)}`` of the gallery's vendor-style robots on the unicycle,
+    when the gallery has them (issue 19); empty otherwise."""
+    try:
+        from mm_casadi import gallery
+    except ImportError:
+        return {}
+    found = {}
+    for label, attr in (("arm6", "industrial_arm_6"), ("arm7", "arm_7")):
+        factory = getattr(gallery, attr, None)
+        if callable(factory):
+            found[label] = factory
+    return found
+
+
+def make_robot(label: str):
+    from mm_casadi.arms.family import dh_family_arm
+    from mm_casadi.platforms import UnicyclePlatform
+    platform = UnicyclePlatform(**UnicyclePlatform.default_parameters())
+    if label.startswith("dh"):
+        arm = dh_family_arm(int(label[2:]))
+    else:
+        arm = gallery_robots()[label]()
+    return platform, arm, *family_outputs(arm)
+
+
+# --------------------------------------------------------------------------- one measurement
+
+def _ops(inputs, outputs) -> int:
+    import casadi as ca
+    return int(ca.Function("part", inputs, outputs, {"cse": True}).n_instructions())
+
+
+def _solve_ops(out) -> int:
+    """Operations of the solve through Φ alone, on symbols that keep Φ's structural zeros and constants."""
+    import casadi as ca
+    from mm_casadi.outputs import solve_block
+    ny, k = out.ny, out.n_platform_outputs
+    P = ca.SX.zeros(ny, ny)
+    syms = []
+    for i in range(ny):
+        for j in range(ny):
+            e = out.Phi[i, j]
+            if e.is_zero():
+                continue
+            if e.is_constant():
+                P[i, j] = e
+            else:
+                s = ca.SX.sym(f"P{i}_{j}")
+                syms.append(s)
+                P[i, j] = s
+    rhs = ca.SX.sym("w", ny)
+    v_r, _ = solve_block(P[k:, k:], rhs[k:])
+    v_m, _ = solve_block(P[:k, :k], rhs[:k] - ca.mtimes(P[:k, k:], v_r))
+    return _ops([ca.vertcat(*syms), rhs], [ca.vertcat(v_m, v_r)])
+
+
+def _state(robot, out, seed=4):
+    """The most regular of 50 random states (largest smallest |margin|): one state, fixed by the seed."""
+    from mm_casadi.model import random_states
+    best, score = None, -1.0
+    for q, z, _ in random_states(robot.arm, robot.n_platform, robot.nz, 50, seed=seed):
+        m = np.abs(np.asarray(out.functions["conditions"](q, z)).ravel())
+        if np.all(np.isfinite(m)) and m.min() > score:
+            best, score = (q, z), m.min()
+    return best
+
+
+def _c_law(controller, q, z, work: Path, cfg) -> dict:
+    """Instructions (callgrind, differenced) and ns per evaluation of the law generated alone."""
+    import casadi as ca
+    ny = controller.outputs.ny
+    law = ca.Function("law", controller.law_with_gains.sx_in(), controller.law_with_gains.call(
+        controller.law_with_gains.sx_in()), {"cse": True})
+    work.mkdir(parents=True, exist_ok=True)
+    law.generate("law.c", {"with_header": True})
+    shutil.move("law.c", work / "law.c")
+    shutil.move("law.h", work / "law.h")
+    (work / "main.c").write_text(HARNESS)
+    y0 = np.asarray(controller.outputs.functions["y"](q)).ravel()
+    values = [q, z, y0 + 0.01, 0.1 * np.ones(ny), 0.1 * np.ones(ny), 100 * np.ones(ny), 100 * np.ones(ny)]
+    (work / "in.txt").write_text("\n".join(" ".join(repr(float(v)) for v in np.ravel(a)) for a in values))
+    exe = work / "law_bench"
+    t0 = time.perf_counter()
+    for unit in ("law", "main"):
+        subprocess.run(["gcc", *CFLAGS, "-c", "-o", f"{unit}.o", f"{unit}.c"], check=True, cwd=work)
+    subprocess.run(["gcc", "-o", str(exe), "main.o", "law.o", "-lm"], check=True, cwd=work)
+    out = {"law_c_bytes": (work / "law.c").stat().st_size, "law_compile_s": time.perf_counter() - t0}
+    ns = subprocess.run([str(exe), str(cfg["ns_n"]), str(cfg["rounds"]), str(work / "in.txt")],
+                        check=True, capture_output=True, text=True).stdout.split()
+    out["ns_per_law"] = float(ns[0])
+    if shutil.which("valgrind"):
+        counts = []
+        for n in cfg["callgrind_n"]:
+            f = work / f"cg.{n}"
+            subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={f}", str(exe), str(n), "1",
+                            str(work / "in.txt")], check=True, capture_output=True)
+            total = next(line for line in f.read_text().splitlines() if line.startswith("summary:") or
+                         line.startswith("totals:"))
+            counts.append(int(total.split()[1]))
+        out["instructions_per_law"] = (counts[1] - counts[0]) / (cfg["callgrind_n"][1] - cfg["callgrind_n"][0])
+    else:
+        out["instructions_per_law"] = None
+        out["note"] = "valgrind not installed: no instruction counts"
+    return out
+
+
+def measure_one(label: str, route: str, cfg: dict) -> dict:
+    import casadi as ca
+    import mm_casadi as mm
+    from mm_casadi import codegen
+    from mm_casadi.compiled import CompiledController
+    from mm_casadi.model import build_model
+    from mm_casadi.outputs import output_map
+    from mm_casadi.trajectories import DesiredTrajectory
+
+    platform, arm, y1, y2 = make_robot(label)
+    res = {"robot": label, "route": route, "joints": len(arm.joint_names)}
+    t0 = time.perf_counter()
+    robot = build_model(f"s_{label}", platform, arm, 9.81, route=route)
+    res["build_model_s"] = time.perf_counter() - t0
+    res["route_record"] = robot.route_sizes
+    t0 = time.perf_counter()
+    out = output_map(robot, y1=y1, y2=y2)
+    controller = mm.DecouplingController(robot, out, 25.0, 10.0)
+    res["outputs_and_law_s"] = time.perf_counter() - t0
+    q, z = robot.q, robot.z
+    res["ops"] = {"y": _ops([q], [out.y]), "Phi": _ops([q], [out.Phi]), "drift": _ops([q, z], [out.Phi_dot_z]),
+                  "solve": _solve_ops(out), "inverse_dynamics": int(robot.dynamics.inverse.n_instructions()),
+                  "margins": int(out.functions["conditions"].n_instructions()),
+                  "law": int(controller.law_with_gains.n_instructions())}
+    q0, z0 = _state(robot, out)
+    with tempfile.TemporaryDirectory(prefix="mm_scale_") as tmp:
+        tmp = Path(tmp)
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            res.update(_c_law(controller, q0, z0, tmp / "law", cfg))
+        finally:
+            os.chdir(cwd)
+        if cfg["compile_controller"]:
+            t = ca.SX.sym("t")
+            y0 = np.asarray(out.functions["y"](q0)).ravel()
+            traj = DesiredTrajectory(t, ca.vertcat(*[y0[i] + 0.01 * ca.sin(t + i) for i in range(out.ny)]),
+                                     f"s_{label}_desired")
+            t0 = time.perf_counter()
+            generated = codegen.generate(controller, traj, tmp / "gen")
+            res["generate_s"] = time.perf_counter() - t0
+            res["model_c_kb"] = (tmp / "gen" / f"s_{label}.c").stat().st_size / 1024
+            t0 = time.perf_counter()
+            directory = codegen.build(generated, tmp / "build")
+            res["compile_s"] = time.perf_counter() - t0
+            res["generate_compile_s"] = res["generate_s"] + res["compile_s"]
+            cc = CompiledController(controller, traj, codegen.load(directory))
+            yd = np.asarray(out.functions["y"](q0)).ravel()
+            args = (q0, z0, yd + 0.01, 0.1 * np.ones(out.ny), 0.1 * np.ones(out.ny))
+            best = min(_timed(lambda: cc.torque(*args), 2000) for _ in range(cfg["rounds"]))
+            res["torque_ns"] = best * 1e9
+            N = 20_000
+            batch = [np.tile(a, (N, 1)) for a in args]
+            res["batch_row_ns"] = min(_timed(lambda: cc.torque_batch(*batch), 1) for _ in range(cfg["rounds"])) / N * 1e9
+    res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return res
+
+
+def _timed(fn, number) -> float:
+    t0 = time.perf_counter()
+    for _ in range(number):
+        fn()
+    return (time.perf_counter() - t0) / number
+
+
+# --------------------------------------------------------------------------- table
+
+def fit_growth(rows: list) -> dict:
+    """Per part and route over the DH family: the power ``k`` of ``ops ≈ c n^k`` (log-log least
+    squares) and, for the solve, the coefficients of ``a + b n + c n² + d n³``."""
+    out = {}
+    for route in ("recursive", "lagrangian"):
+        fam = sorted((r for r in rows if r["robot"].startswith("dh") and r["route"] == route and "ops" in r),
+                     key=lambda r: r["joints"])
+        if len(fam) < 3:
+            continue
+        n = np.array([r["joints"] for r in fam], float)
+        out[route] = {}
+        for part in (*PARTS, "law"):
+            ops = np.array([max(r["ops"][part], 1) for r in fam], float)
+            k, logc = np.polyfit(np.log(n), np.log(ops), 1)
+            slope = np.polyfit(n, ops, 1)[0]
+            entry = {"power": float(k), "ops_per_joint": float(slope)}
+            if part == "solve" and len(fam) >= 4:
+                entry["cubic"] = [float(c) for c in np.polyfit(n, ops, 3)[::-1]]
+            out[route][part] = entry
+    return out
+
+
+def check_targets(rows: list) -> list:
+    lines = []
+    for label, goals in TARGETS.items():
+        rec = next((r for r in rows if r["robot"] == label and r["route"] == "recursive" and "ops" in r), None)
+        if rec is None:
+            lines.append(f"- {label}: not measured (no such gallery robot in this package)")
+            continue
+        for key, goal in goals.items():
+            value = rec.get("instructions_per_law" if key == "instructions" else key)
+            verdict = "n/a" if value is None else ("met" if value <= goal else "**missed**")
+            lines.append(f"- {label} {key}: {_fmt(value)} (target ≤ {goal:g}) — {verdict}")
+            if verdict == "**missed**" and key == "instructions":
+                share = {p: rec["ops"][p] for p in PARTS}
+                lines.append("  floor by part (SX operations; parts overlap through CSE): "
+                             + ", ".join(f"{p} {v}" for p, v in share.items()))
+    return lines
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:,.3g}" if abs(v) < 1000 else f"{v:,.0f}"
+    return f"{v:,}" if isinstance(v, int) else str(v)
+
+
+def markdown(res: dict) -> str:
+    rows = res["rows"]
+    cols = ["robot", "route", "joints", *[f"ops.{p}" for p in PARTS], "ops.law", "instructions_per_law",
+            "ns_per_law", "torque_ns", "batch_row_ns", "model_c_kb", "generate_compile_s", "build_model_s",
+            "peak_rss_mb"]
+    L = ["## Scale table (issue 20)", "", "| " + " | ".join(c.replace("ops.", "") for c in cols) + " |",
+         "|" + "---|" * len(cols)]
+    for r in rows:
+        if "error" in r:
+            L.append(f"| {r['robot']} | {r['route']} | error: {r['error'][:80]} |")
+            continue
+        cells = [r.get(c) if not c.startswith("ops.") else r["ops"][c[4:]] for c in cols]
+        L.append("| " + " | ".join(_fmt(c) for c in cells) + " |")
+    L += ["", "Growth over the DH family (ops ≈ c·n^k):", ""]
+    for route, parts in res["growth"].items():
+        L.append(f"- {route}: " + ", ".join(f"{p} k = {v['power']:.2f} ({v['ops_per_joint']:.0f}/joint)"
+                                            for p, v in parts.items()))
+        if "cubic" in parts.get("solve", {}):
+            L.append(f"  solve cubic fit a + b n + c n² + d n³: {', '.join(f'{c:.3g}' for c in parts['solve']['cubic'])}")
+    L += ["", "Targets:", "", *res["targets"], ""]
+    return "\n".join(L)
+
+
+def config(quick: bool) -> dict:
+    if quick:
+        return dict(family=(2, 3, 5, 7, 9), lagrangian_max=7, ns_n=20_000, rounds=3, callgrind_n=(200, 400),
+                    compile_controller=True)
+    return dict(family=tuple(range(2, 10)), lagrangian_max=9, ns_n=200_000, rounds=5, callgrind_n=(1000, 2000),
+                compile_controller=True)
+
+
+def run(cfg: dict, out_path: Path | None = None) -> dict:
+    labels = [f"dh{n}" for n in cfg["family"]] + list(gallery_robots())
+    rows = []
+    for label in labels:
+        for route in ("recursive", "lagrangian"):
+            if route == "lagrangian" and label.startswith("dh") and int(label[2:]) > cfg["lagrangian_max"]:
+                continue
+            cmd = [sys.executable, __file__, "--one", label, route, "--cfg", json.dumps(cfg)]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            try:
+                row = json.loads(proc.stdout.strip().splitlines()[-1])
+            except (IndexError, json.JSONDecodeError):
+                row = {"robot": label, "route": route, "error": (proc.stderr or "no output").strip().splitlines()[-1]}
+            rows.append(row)
+            print(json.dumps({k: row.get(k) for k in ("robot", "route", "instructions_per_law", "build_model_s",
+                                                      "generate_compile_s")}), flush=True)
+    res = {"config": cfg, "rows": rows, "growth": fit_growth(rows), "targets": check_targets(rows)}
+    if out_path:
+        out_path.write_text(json.dumps(res, indent=1, default=float) + "\n")
+        out_path.with_suffix(".md").write_text(markdown(res))
+    return res
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "scale.json")
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--one", nargs=2, metavar=("ROBOT", "ROUTE"), help=argparse.SUPPRESS)
+    p.add_argument("--cfg", help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.one:
+        print(json.dumps(measure_one(*args.one, json.loads(args.cfg)), default=float))
+        return 0
+    res = run(config(args.quick), args.out)
+    print(markdown(res))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

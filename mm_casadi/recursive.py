@@ -1,0 +1,484 @@
+"""Recursive SX graphs of a serial arm on any platform: Newton–Euler inverse dynamics, Φ, Φ̇ z, pivoted LU.
+
+The Lagrangian route (:mod:`mm_casadi.model`) differentiates the kinetic energy of the whole robot:
+its inverse dynamics, ``Φ = ∂y/∂q G_f`` and ``Φ̇ z`` grow like n² (and worse) in the number of arm
+joints. Here the arm is walked once, base to tip, and back (Featherstone's RNEA in the classical
+Luh–Walker–Paul form, one 3-vector recursion per link), so every part grows like n:
+
+- :func:`inverse_dynamics` ``τ(q, q̇, q̈)`` of the whole unconstrained tree with gravity, in the
+  package's coordinates (world ``x, y, θ`` first): the arm by Newton–Euler on a moving base (the
+  platform frame, whose pose is a nonlinear function of ``q_m``: its velocity and acceleration come
+  from that map's Jacobian and its time derivative), the platform's own bodies (chassis, wheel
+  spins, steering knuckles, whatever their placement) by the Lagrangian of their few coordinates;
+- :class:`ArmKinematics`: link frames, geometric Jacobians and the accelerations at ``q̈_r = 0``
+  relative to the platform, from which :func:`output_kinematics` builds ``y``, ``Φ`` and the drift
+  ``Φ̇ z`` (one acceleration pass at ``q̈ = Ġ_f z``) of points, frame axes (tool yaw and pitch) and
+  joint coordinates — outputs in the world compose the platform's pose with these;
+- :func:`lu_solve`: one LU per block with partial pivoting by ``if_else`` (exact unit rows of joint
+  outputs eliminated first), whose pivots give the block's determinant;
+- :func:`mass_matrix`: the projected inertia ``Q* = G_fᵀ M G_f`` by one velocity-free, gravity-free
+  pass per column (Walker–Orin).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .bodies import _element, kinetic_energy, potential_energy, rot_axis
+
+__all__ = ["ArmKinematics", "inverse_dynamics", "mass_matrix", "lu_solve", "output_kinematics",
+           "supports", "PartKinematics"]
+
+
+def supports(arm) -> bool:
+    """Whether the recursive route can walk ``arm`` (a chain of :class:`~mm_casadi.arms.Joint`)."""
+    return hasattr(arm, "joints") and hasattr(arm, "mount_R")
+
+
+def _clean(matrix) -> ca.DM:
+    """A constant matrix with round-off folded to exact 0 and ±1 (``cos(π/2)`` = 6e-17 would
+    otherwise keep a product alive in every graph that it multiplies)."""
+    a = np.array(matrix, dtype=float)
+    a[np.abs(a) < 1e-14] = 0.0
+    a[np.abs(a - 1) < 1e-14] = 1.0
+    a[np.abs(a + 1) < 1e-14] = -1.0
+    return ca.DM(a)
+
+
+def _joint_rotation(axis: np.ndarray, angle) -> ca.SX:
+    """Rotation by ``angle`` about a constant unit ``axis``: elementary when it can be."""
+    for i, name in enumerate("xyz"):
+        if abs(abs(axis[i]) - 1.0) < 1e-12:
+            return _element(name, angle if axis[i] > 0 else -angle)[0]
+    return rot_axis(axis, angle)
+
+
+def _frame_angular_velocity(chain, q, qdot) -> ca.SX:
+    """Body-frame angular velocity of a rotation chain along ``qdot``: ``ω_k = R_kᵀ ω_{k−1} + e_k α̇_k``."""
+    omega = ca.SX.zeros(3)
+    for axis, angle in chain:
+        R, e = _element(axis, angle)
+        omega = ca.mtimes(R.T, omega)
+        if e is not None:
+            omega = omega + e * ca.jtimes(angle, q, qdot)
+    return omega
+
+
+@dataclass(frozen=True, eq=False)
+class _Link:
+    """One joint and its link with constants cleaned: ``T_i = T_{i−1} · (xyz, R0) · motion(q_i)``."""
+
+    xyz: ca.DM
+    R0: ca.DM
+    axis: np.ndarray
+    e: ca.DM
+    revolute: bool
+    mass: float
+    com: ca.DM
+    inertia: ca.DM
+
+    def relative(self, q_i):
+        """``(p, R)``: the link frame's origin and rotation in its parent's frame."""
+        if self.revolute:
+            return self.xyz, ca.mtimes(self.R0, _joint_rotation(self.axis, q_i))
+        return self.xyz + ca.mtimes(self.R0, self.e) * q_i, ca.SX(self.R0)
+
+
+def _links(arm) -> list:
+    links = []
+    for j in arm.joints:
+        I = j.inertial
+        links.append(_Link(_clean(j.origin_xyz), _clean(j.origin_R), np.asarray(j.axis, float),
+                           _clean(j.axis), j.type == "revolute", I.mass, _clean(I.com), _clean(I.inertia)))
+    return links
+
+
+def _base_inertial(arm):
+    from .arms.serial import Inertial
+    return sum((i for _, i in getattr(arm, "fixed", ())), Inertial())
+
+
+def _cross(a, b):
+    return ca.cross(ca.SX(a), ca.SX(b))
+
+
+# --- inverse dynamics -------------------------------------------------------------------------
+
+def _platform_frame_motion(platform, q, qdot, qddot, mount_xyz, mount_R, gravity):
+    """Velocity and acceleration of the arm's base frame in its own axes, from the platform frame's
+    pose ``(o(q_m), R_p(q_m))`` by its Jacobian and that Jacobian's time derivative.
+
+    Returns ``(v0, ω0, a0, ω̇0)`` with ``a0`` the base origin's acceleration plus ``g e_z`` (so
+    that gravity rides along the recursion as an upward acceleration of the base).
+    """
+    n = len(platform.coordinate_names)
+    q_m = q[:n]
+    origin, chain = platform.frame(q_m)
+    R_p = _element_chain_matrix(chain)
+    omega_p = _frame_angular_velocity(chain, q, qdot)
+    alpha_p = ca.jtimes(omega_p, q, qdot) + ca.jtimes(omega_p, qdot, qddot)
+    v_o = ca.jtimes(origin, q, qdot)
+    a_o = ca.jtimes(v_o, q, qdot) + ca.jtimes(origin, q, qddot)
+    v_p = ca.mtimes(R_p.T, v_o)
+    a_p = ca.mtimes(R_p.T, a_o + ca.DM([0, 0, gravity]))
+    m = mount_xyz
+    Rm = mount_R.T
+    omega0 = ca.mtimes(Rm, omega_p)
+    alpha0 = ca.mtimes(Rm, alpha_p)
+    v0 = ca.mtimes(Rm, v_p + _cross(omega_p, m))
+    a0 = ca.mtimes(Rm, a_p + _cross(alpha_p, m) + _cross(omega_p, _cross(omega_p, m)))
+    return v0, omega0, a0, alpha0
+
+
+def _element_chain_matrix(chain) -> ca.SX:
+    R = ca.SX.eye(3)
+    for axis, angle in chain:
+        R = ca.mtimes(R, _element(axis, angle)[0])
+    return R
+
+
+def _newton_euler(links, base_inertial, q_r, qd_r, qdd_r, omega0, alpha0, a0):
+    """Luh–Walker–Paul recursion in link axes: joint forces ``τ_r`` and the wrench ``(f0, n0)``
+    the arm needs at its base frame (in base axes), given the base's motion (gravity in ``a0``)."""
+    omegas, alphas, forces, torques, rel = [], [], [], [], []
+    omega, alpha, a = omega0, alpha0, a0
+    for i, link in enumerate(links):
+        p, R = link.relative(q_r[i])
+        Rt = R.T
+        a = ca.mtimes(Rt, a + _cross(alpha, p) + _cross(omega, _cross(omega, p)))
+        if link.revolute:
+            w = ca.mtimes(Rt, omega)
+            omega = w + link.e * qd_r[i]
+            alpha = ca.mtimes(Rt, alpha) + _cross(w, link.e * qd_r[i]) + link.e * qdd_r[i]
+        else:
+            omega, alpha = ca.mtimes(Rt, omega), ca.mtimes(Rt, alpha)
+            a = a + 2 * _cross(omega, link.e * qd_r[i]) + link.e * qdd_r[i]
+        a_c = a + _cross(alpha, link.com) + _cross(omega, _cross(omega, link.com))
+        forces.append(link.mass * a_c)
+        torques.append(ca.mtimes(link.inertia, alpha) + _cross(omega, ca.mtimes(link.inertia, omega)))
+        rel.append((p, R))
+    tau = [None] * len(links)
+    f, nt = ca.SX.zeros(3), ca.SX.zeros(3)
+    for i in reversed(range(len(links))):
+        link = links[i]
+        if i + 1 < len(links):
+            p_next, R_next = rel[i + 1]
+            f_child = ca.mtimes(R_next, f)
+            nt = ca.mtimes(R_next, nt) + _cross(p_next, f_child)
+            f = f_child
+        nt = nt + torques[i] + _cross(link.com, forces[i])
+        f = f + forces[i]
+        tau[i] = ca.dot(link.e, nt) if link.revolute else ca.dot(link.e, f)
+    p1, R1 = rel[0]
+    f0 = ca.mtimes(R1, f)
+    n0 = ca.mtimes(R1, nt) + _cross(p1, f0)
+    if base_inertial.mass or np.any(base_inertial.inertia):  # the arm's fixed base link
+        c, I = _clean(base_inertial.com), _clean(base_inertial.inertia)
+        F = base_inertial.mass * (a0 + _cross(alpha0, c) + _cross(omega0, _cross(omega0, c)))
+        f0 = f0 + F
+        n0 = n0 + ca.mtimes(I, alpha0) + _cross(omega0, ca.mtimes(I, omega0)) + _cross(c, F)
+    return ca.vertcat(*tau), f0, n0
+
+
+def inverse_dynamics(platform, arm, gravity: float, q: ca.SX, qdot, qddot) -> ca.SX:
+    """Generalised forces ``τ = M(q) q̈ + C(q, q̇) q̇ + D(q)`` of the unconstrained robot [N, N m].
+
+    The arm by Newton–Euler on the moving platform frame, its base wrench mapped to ``q_m`` by the
+    transpose of the base frame's Jacobian; the platform's own bodies by their Lagrangian (a graph
+    of the few platform coordinates, constant in the number of arm joints).
+    """
+    n = len(platform.coordinate_names)
+    q_m = q[:n]
+    given = (qdot, qddot)
+    qdot, qddot = ca.SX.sym("qdot", q.numel()), ca.SX.sym("qddot", q.numel())  # AD needs symbols
+    bodies = platform.bodies(q_m)
+    T = kinetic_energy(bodies, q, qdot)
+    dT = ca.gradient(T, qdot)
+    tau = (ca.jtimes(dT, q, qdot) + ca.jtimes(dT, qdot, qddot) - ca.gradient(T, q)
+           + ca.gradient(potential_energy(bodies, gravity), q))
+    v0, omega0, a0, alpha0 = _platform_frame_motion(platform, q, qdot, qddot, _clean(arm.mount_xyz),
+                                                    _clean(arm.mount_R), gravity)
+    tau_r, f0, n0 = _newton_euler(_links(arm), _base_inertial(arm), q[n:], qdot[n:], qddot[n:],
+                                  omega0, alpha0, a0)
+    # power of the base wrench, f0·v0 + n0·ω0, is linear in q̇_m: its gradient is J_0ᵀ (f0, n0)
+    f_s, n_s = ca.SX.sym("f0", 3), ca.SX.sym("n0", 3)
+    tau_m = ca.gradient(ca.dot(f_s, v0) + ca.dot(n_s, omega0), qdot)[:n]
+    tau_m = ca.substitute(tau_m, ca.vertcat(f_s, n_s), ca.vertcat(f0, n0))
+    return ca.substitute(tau + ca.vertcat(tau_m, tau_r), ca.vertcat(qdot, qddot), ca.densify(ca.vertcat(*given)))
+
+
+def mass_matrix(platform, arm, q: ca.SX, G_f: ca.SX) -> ca.SX:
+    """``Q* = G_fᵀ M G_f``, column k the gravity-free, velocity-free ``G_fᵀ τ(q, 0, G_f e_k)``."""
+    nq, nz = G_f.shape
+    zero = ca.SX.zeros(nq)
+    columns = [ca.mtimes(G_f.T, inverse_dynamics(platform, arm, 0.0, q, zero, G_f[:, k])) for k in range(nz)]
+    Q = ca.horzcat(*columns)
+    return 0.5 * (Q + Q.T)
+
+
+# --- kinematics of the outputs -----------------------------------------------------------------
+
+class ArmKinematics:
+    """Link frames of a serial arm in the platform frame, with the motion relative to the platform.
+
+    For link ``i``: origin ``o[i]``, rotation ``R[i]``, joint axis ``z[i]`` (platform axes), and,
+    along ``q̇_r`` with ``q̈_r = 0``, the angular velocity ``omega[i]``, angular acceleration
+    ``alpha[i]`` and the origin's acceleration ``acc[i]``. Frame ``-1`` is the arm's base.
+    """
+
+    def __init__(self, arm, q_r: ca.SX, qd_r: ca.SX):
+        self.arm, self.q_r, self.qd_r = arm, q_r, qd_r
+        self.links = _links(arm)
+        self.revolute = [lk.revolute for lk in self.links]
+        o, R = _clean(arm.mount_xyz), ca.SX(_clean(arm.mount_R))
+        self.base = (ca.SX(o), R)
+        omega, alpha, acc = ca.SX.zeros(3), ca.SX.zeros(3), ca.SX.zeros(3)
+        self.o, self.R, self.z, self.omega, self.alpha, self.acc = [], [], [], [], [], []
+        for i, link in enumerate(self.links):
+            p, R_rel = link.relative(q_r[i])
+            r = ca.mtimes(R, p)
+            R = ca.mtimes(R, R_rel)
+            z = ca.mtimes(R, link.e)
+            acc = acc + _cross(alpha, r) + _cross(omega, _cross(omega, r))
+            if link.revolute:
+                w = z * qd_r[i]
+                alpha = alpha + _cross(omega, w)
+                omega = omega + w
+            else:
+                acc = acc + 2 * _cross(omega, z * qd_r[i])
+            o = o + r
+            for store, value in ((self.o, o), (self.R, R), (self.z, z), (self.omega, omega),
+                                 (self.alpha, alpha), (self.acc, acc)):
+                store.append(value)
+        self.names = {"base": -1}
+        self.names.update({j.link: i for i, j in enumerate(arm.joints)})
+        tool = len(self.links) - 1
+        self.tool = (self.o[tool] + ca.mtimes(self.R[tool], _clean(arm.tool_xyz)),
+                     ca.mtimes(self.R[tool], _clean(arm.tool_R)))
+
+    def frame(self, name: str):
+        """``(link index, origin, R)`` of a named frame (``"base"``, a link, ``"tool"``)."""
+        if name == "tool":
+            return len(self.links) - 1, *self.tool
+        i = self.names[name]
+        return (i, *self.base) if i < 0 else (i, self.o[i], self.R[i])
+
+    def point(self, link: int, p: ca.SX):
+        """``(J, a)`` of a point ``p`` (platform axes) fixed to ``link``: ``ṗ = J q̇_r``, ``p̈`` at ``q̈_r = 0``."""
+        cols = []
+        for k in range(len(self.links)):
+            if k > link:
+                cols.append(ca.SX.zeros(3))
+            elif self.revolute[k]:
+                cols.append(_cross(self.z[k], p - self.o[k]))
+            else:
+                cols.append(self.z[k])
+        if link < 0:
+            return ca.horzcat(*cols), ca.SX.zeros(3)
+        r = p - self.o[link]
+        w = self.omega[link]
+        return ca.horzcat(*cols), self.acc[link] + _cross(self.alpha[link], r) + _cross(w, _cross(w, r))
+
+    def direction(self, link: int, u: ca.SX):
+        """``(J, a)`` of a unit vector ``u`` fixed to ``link``: ``u̇ = J q̇_r``, ``ü`` at ``q̈_r = 0``."""
+        cols = [_cross(self.z[k], u) if (k <= link and self.revolute[k]) else ca.SX.zeros(3)
+                for k in range(len(self.links))]
+        if link < 0:
+            return ca.horzcat(*cols), ca.SX.zeros(3)
+        w = self.omega[link]
+        return ca.horzcat(*cols), _cross(self.alpha[link], u) + _cross(w, _cross(w, u))
+
+
+@dataclass(frozen=True, eq=False)
+class PartKinematics:
+    """One output part as ``y = F(q_m, w)`` of a local quantity ``w(q_r)`` with ``ẇ = J_w q̇_r`` and
+    ``ẅ`` at ``q̈_r = 0`` (``w_sym`` is the symbol ``F`` is written in)."""
+
+    F: ca.SX
+    w_sym: ca.SX
+    w: ca.SX
+    J_w: ca.SX
+    a_w: ca.SX
+
+
+def _angle_of(angle: str, u: ca.SX) -> ca.SX:
+    horizontal = ca.sqrt(u[0] ** 2 + u[1] ** 2)
+    return ca.atan2(u[1], u[0]) if angle == "yaw" else ca.atan2(u[2], horizontal)
+
+
+def part_kinematics(robot, kin: ArmKinematics, part):
+    """:class:`PartKinematics` of a point, tool-angle or joint part; ``None`` for other parts."""
+    from .outputs import JointCoordinates, PlatformPoint, ToolAngle, WorldPoint, _axes
+    q_m = robot.q_m
+    if isinstance(part, (WorldPoint, PlatformPoint)):
+        if part.frame != "platform" and part.frame not in kin.names and part.frame != "tool":
+            return None
+        w_sym = ca.SX.sym("w", 3)
+        offset = _clean(np.asarray(part.offset, float).reshape(3, 1))
+        if part.frame == "platform":
+            w, J, a = ca.SX(offset), ca.SX.zeros(3, len(kin.links)), ca.SX.zeros(3)
+        else:
+            link, o, R = kin.frame(part.frame)
+            w = o + ca.mtimes(R, offset)
+            J, a = kin.point(link, w)
+        if isinstance(part, WorldPoint):
+            origin, chain = robot.platform.frame(q_m)
+            F = origin + ca.mtimes(_element_chain_matrix(chain), w_sym)
+            idx = _axes(part.axes, "XYZ")
+        else:
+            F, idx = w_sym, _axes(part.axes, "xyz")
+        return PartKinematics(ca.vertcat(*[F[i] for i in idx]), w_sym, w, J, a)
+    if isinstance(part, ToolAngle):
+        if part.frame not in kin.names and part.frame != "tool":
+            return None
+        w_sym = ca.SX.sym("u", 3)
+        link, _, R = kin.frame(part.frame)
+        u = R[:, 0]
+        J, a = kin.direction(link, u)
+        if part.relative_to == "world":
+            chain = robot.platform.frame(q_m)[1]
+            F = _angle_of(part.angle, ca.mtimes(_element_chain_matrix(chain), w_sym))
+        else:
+            F = _angle_of(part.angle, w_sym)
+        return PartKinematics(F, w_sym, u, J, a)
+    if isinstance(part, JointCoordinates):
+        names = tuple(part.names or robot.arm.joint_names)
+        idx = [robot.arm.joint_names.index(n) for n in names]
+        p = len(kin.links)
+        w_sym = ca.SX.sym("j", len(idx))
+        J = ca.SX.zeros(len(idx), p)
+        for row, k in enumerate(idx):
+            J[row, k] = 1
+        return PartKinematics(w_sym, w_sym, ca.vertcat(*[kin.q_r[k] for k in idx]), J, ca.SX.zeros(len(idx)))
+    return None
+
+
+def output_kinematics(robot, parts, z: ca.SX):
+    """``(y, Φ, Φ̇ z)`` of output ``parts`` by the recursion (parts it does not know: by AD).
+
+    Each part is ``y = F(q_m, w)``: ``Φ = [F_qm G, F_w J_w]`` and the drift
+    ``ÿ|_{ż=0} = F_qm Ġ η + F_w ẅ + Ẋᵀ ∇²F Ẋ`` with ``Ẋ = (G η, J_w q̇_r)``, by AD of the small
+    map ``F`` alone (its second-order term carries the representation's own terms of angles).
+    """
+    n, p = robot.n_platform, len(robot.arm.joint_names)
+    m = robot.nz - p
+    q_m = robot.q_m
+    G = robot.G_f[:n, :m]
+    eta, qd_r = z[:m], z[m:]
+    kin = ArmKinematics(robot.arm, robot.q_r, qd_r)
+    qd_m = ca.mtimes(G, eta)
+    qdd_m = ca.jtimes(qd_m, q_m, qd_m)  # Ġ η: the platform's acceleration at ż = 0
+    ys, Phis, drifts = [], [], []
+    for part in parts:
+        k = part_kinematics(robot, kin, part)
+        if k is None:  # any other part (heading, expressions): AD of its expression
+            e = part.resolve(robot)[0]
+            Phi_e = ca.mtimes(ca.jacobian(e, robot.q), robot.G_f)
+            ys.append(e)
+            Phis.append(Phi_e)
+            drifts.append(ca.jtimes(ca.mtimes(Phi_e, z), robot.q, ca.mtimes(robot.G_f, z)))
+            continue
+        X = ca.vertcat(q_m, k.w_sym)
+        Xd = ca.SX.sym("Xd", X.numel())
+        Xdd = ca.SX.sym("Xdd", X.numel())
+        F_X = ca.jacobian(k.F, X)
+        F_dot = ca.mtimes(F_X, Xd)
+        F_ddot = ca.jtimes(F_dot, X, Xd) + ca.mtimes(F_X, Xdd)
+        w_dot = ca.mtimes(k.J_w, qd_r)
+        Phi_part = ca.horzcat(ca.mtimes(F_X[:, :n], G), ca.mtimes(F_X[:, n:], k.J_w))
+        y_part, Phi_part, drift = ca.substitute(
+            [k.F, Phi_part, F_ddot], [k.w_sym, Xd, Xdd],
+            [k.w, ca.vertcat(qd_m, w_dot), ca.vertcat(qdd_m, k.a_w)])
+        ys.append(y_part)
+        Phis.append(Phi_part)
+        drifts.append(drift)
+    return ca.vertcat(*ys), ca.densify(ca.vertcat(*Phis)), ca.vertcat(*drifts)
+
+
+# --- the solve ---------------------------------------------------------------------------------
+
+def _unit_row(row) -> int | None:
+    """Column of the only structurally non-zero entry of ``row`` when that entry is a constant."""
+    nz = [j for j, x in enumerate(row) if not x.is_zero()]
+    return nz[0] if len(nz) == 1 and row[nz[0]].is_constant() else None
+
+
+def lu_solve(A: ca.SX, b: ca.SX):
+    """``(A⁻¹ b, det A)`` for a square SX matrix, by LU with partial pivoting.
+
+    Rows with a single constant entry (the rows of joint-coordinate outputs) are eliminated
+    first and exactly (a static choice: they need no division and no search). The rest is
+    Gaussian elimination where, at every column, the row of largest ``|pivot|`` among the
+    structurally non-zero candidates is selected by ``if_else`` (a symbolic graph has no runtime
+    branches: the comparisons and the row swaps are part of it), so the solve is as stable as
+    LAPACK's ``getrf`` at every state, not only where a fixed order happens to work. The
+    determinant is the product of the pivots with the permutation's sign.
+    """
+    n = A.shape[0]
+    rows = [[A[i, j] for j in range(n)] for i in range(n)]
+    rhs = [b[i] for i in range(n)]
+    live_r, live_c = list(range(n)), list(range(n))
+    x = [None] * n
+    det, sign = ca.SX(1), 1
+    changed = True
+    while changed:  # exact unit rows: x_j = b_i / c, removed from the others
+        changed = False
+        for pi, i in enumerate(live_r):
+            j = _unit_row([rows[i][c] for c in live_c])
+            if j is None:
+                continue
+            col = live_c[j]
+            c = rows[i][col]
+            x[col] = rhs[i] / c
+            det = det * c
+            sign *= -1 if (pi + j) % 2 else 1
+            live_r.pop(pi)
+            live_c.pop(j)
+            for r in live_r:
+                if not rows[r][col].is_zero():
+                    rhs[r] = rhs[r] - rows[r][col] * x[col]
+            changed = True
+            break
+    k = len(live_r)
+    M = [[rows[i][c] for c in live_c] + [rhs[i]] for i in live_r]
+    flip = ca.SX(1)
+    for col in range(k):
+        candidates = [r for r in range(col, k) if not M[r][col].is_zero()]
+        if not candidates:
+            return ca.SX.nan(n, 1), ca.SX(0)  # structurally singular
+        first = candidates[0]
+        if first != col:  # a static swap brings a structurally non-zero candidate up
+            M[col], M[first] = M[first], M[col]
+            sign = -sign
+            candidates = [col if r == first else r for r in candidates]
+        for r in candidates[1:]:
+            swap = ca.fabs(M[r][col]) > ca.fabs(M[col][col])
+            for c in range(col, k + 1):
+                top, other = M[col][c], M[r][c]
+                if top.is_zero() and other.is_zero():
+                    continue
+                M[col][c] = ca.if_else(swap, other, top)
+                M[r][c] = ca.if_else(swap, top, other)
+            flip = ca.if_else(swap, -flip, flip)
+        pivot = M[col][col]
+        det = det * pivot
+        inv = 1 / pivot
+        for r in range(col + 1, k):
+            if M[r][col].is_zero():
+                continue
+            factor = M[r][col] * inv
+            for c in range(col + 1, k + 1):
+                if not M[col][c].is_zero():
+                    M[r][c] = M[r][c] - factor * M[col][c]
+    sol = [None] * k
+    for r in reversed(range(k)):
+        acc = M[r][k]
+        for c in range(r + 1, k):
+            if not M[r][c].is_zero():
+                acc = acc - M[r][c] * sol[c]
+        sol[r] = acc / M[r][r]
+    for j, col in enumerate(live_c):
+        x[col] = sol[j]
+    return ca.vertcat(*x), sign * flip * det
