@@ -26,6 +26,10 @@ C. Workspace regularity sweep throughput, Q (N, 8) with θ1, θ3 uniform in [−
    other processes used during each block (/proc/stat) and measures a block again when they
    used more than ``c_max_other_cores`` of a core.
 
+S. The scale table of ``benchmarks/scale.py`` (issue 20): the DH family n = 2 … 9 and the gallery's
+   6- and 7-joint robots, both routes: SX operations by part, callgrind instructions and ns per law,
+   generate + compile, model .c size, build_model, peak memory, the growth fit and the targets.
+
 Times are ``time.perf_counter`` over ``number`` calls, repeated; ratios use the best repeat
 and the median is reported beside it. Targets are printed PASS/FAIL, never asserted. Writes
 the JSON to ``--out`` and a Markdown table beside it (same stem, ``.md``) and prints the table.
@@ -1630,7 +1634,8 @@ def main(argv=None) -> int:
     p.add_argument("--c-source", choices=("fresh", "committed"), default="fresh",
                    help="build the plain-C example from code generated now from the package (default) "
                         "or from the committed codegen/")
-    p.add_argument("--sections", default="ABC", help="which sections to run (default ABC)")
+    p.add_argument("--sections", default="ABCS", help="which sections to run (default ABCS; S is the scale "
+                   "table of benchmarks/scale.py)")
     p.add_argument("--readme", type=Path, nargs="?", const=ROOT / "README.md",
                    help="run nothing: rewrite the table in README (between its markers) from --out")
     args = p.parse_args(argv)
@@ -1674,9 +1679,18 @@ def main(argv=None) -> int:
                 res["errors"][key] = traceback.format_exc()
                 print(res["errors"][key], file=sys.stderr)
             res["setup"][f"section_{key}_s"] = time.perf_counter() - t0
+    if "S" in args.sections.upper():  # the scale table (issue 20), each robot in its own process
+        import scale
+        t0 = time.perf_counter()
+        try:
+            res["S"] = scale.run(scale.config(args.quick), args.out.with_name("scale.json"))
+        except Exception:  # noqa: BLE001
+            res["S"] = None
+            res["errors"]["S"] = traceback.format_exc()
+        res["setup"]["section_S_s"] = time.perf_counter() - t0
     res["targets"] = targets(res)
     res["run_seconds"] = time.perf_counter() - start
-    md = markdown(res)
+    md = markdown(res) + ("\n" + scale.markdown(res["S"]) if res.get("S") else "")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(res, indent=2, default=float) + "\n")
     args.out.with_suffix(".md").write_text(md)

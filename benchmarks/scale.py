@@ -80,27 +80,28 @@ int main(int argc, char **argv) {
 
 # --------------------------------------------------------------------------- robots
 
-def family_outputs(arm):
+def family_spec(arm):
     """The issue's output kind for an arm of n joints (see the module docstring)."""
-    from mm_casadi.outputs import JointCoordinates, PlatformPoint, ToolAngle, WorldPoint
+    from mm_casadi.outputs import JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint
     n = len(arm.joint_names)
     if n < 3:
-        return [WorldPoint("tool", axes="XY")], [PlatformPoint("tool", axes="xyz"[:n])]
+        return OutputSpec("scale", (WorldPoint("tool", axes="XY"),), (PlatformPoint("tool", axes="xyz"[:n]),))
     y2 = [PlatformPoint("tool"), ToolAngle("yaw"), ToolAngle("pitch")][: 1 + min(2, n - 3)]
     if n > 5:
         y2.append(JointCoordinates(arm.joint_names[-(n - 5):]))
-    return [WorldPoint("tool", axes="XY")], y2
+    return OutputSpec("scale", (WorldPoint("tool", axes="XY"),), tuple(y2))
 
 
 def gallery_robots() -> dict:
-    """``{label: () -> (platform, arm, y1, y2)}`` of the gallery's vendor-style robots on the unicycle,
-    when the gallery has them (issue 19); empty otherwise."""
+    """``{label: scenario factory}`` of the gallery's vendor-style robots (issue 19), where the
+    package has them: the 6- and 7-joint arms on the unicycle and the whole mobile manipulator."""
     try:
         from mm_casadi import gallery
     except ImportError:
         return {}
     found = {}
-    for label, attr in (("arm6", "industrial_arm_6"), ("arm7", "arm_7")):
+    for label, attr in (("arm6", "six_axis_scenario"), ("arm7", "seven_axis_scenario"),
+                        ("mm7", "mobile_manipulator_scenario")):
         factory = getattr(gallery, attr, None)
         if callable(factory):
             found[label] = factory
@@ -108,14 +109,15 @@ def gallery_robots() -> dict:
 
 
 def make_robot(label: str):
+    """``(name, platform, arm, gravity, output spec)`` of a DH-family or gallery robot."""
     from mm_casadi.arms.family import dh_family_arm
     from mm_casadi.platforms import UnicyclePlatform
-    platform = UnicyclePlatform(**UnicyclePlatform.default_parameters())
     if label.startswith("dh"):
         arm = dh_family_arm(int(label[2:]))
-    else:
-        arm = gallery_robots()[label]()
-    return platform, arm, *family_outputs(arm)
+        return f"s_{label}", UnicyclePlatform(**UnicyclePlatform.default_parameters()), arm, 9.81, family_spec(arm)
+    scenario = gallery_robots()[label]()
+    robot = scenario.robot
+    return robot.name, robot.platform, robot.arm, 9.81, scenario.controller.outputs.spec
 
 
 # --------------------------------------------------------------------------- one measurement
@@ -208,14 +210,14 @@ def measure_one(label: str, route: str, cfg: dict) -> dict:
     from mm_casadi.outputs import output_map
     from mm_casadi.trajectories import DesiredTrajectory
 
-    platform, arm, y1, y2 = make_robot(label)
+    name, platform, arm, gravity, spec = make_robot(label)
     res = {"robot": label, "route": route, "joints": len(arm.joint_names)}
     t0 = time.perf_counter()
-    robot = build_model(f"s_{label}", platform, arm, 9.81, route=route)
+    robot = build_model(name, platform, arm, gravity, route=route)
     res["build_model_s"] = time.perf_counter() - t0
     res["route_record"] = robot.route_sizes
     t0 = time.perf_counter()
-    out = output_map(robot, y1=y1, y2=y2)
+    out = output_map(robot, spec)
     controller = mm.DecouplingController(robot, out, 25.0, 10.0)
     res["outputs_and_law_s"] = time.perf_counter() - t0
     q, z = robot.q, robot.z
@@ -236,11 +238,11 @@ def measure_one(label: str, route: str, cfg: dict) -> dict:
             t = ca.SX.sym("t")
             y0 = np.asarray(out.functions["y"](q0)).ravel()
             traj = DesiredTrajectory(t, ca.vertcat(*[y0[i] + 0.01 * ca.sin(t + i) for i in range(out.ny)]),
-                                     f"s_{label}_desired")
+                                     f"{name}_desired")
             t0 = time.perf_counter()
             generated = codegen.generate(controller, traj, tmp / "gen")
             res["generate_s"] = time.perf_counter() - t0
-            res["model_c_kb"] = (tmp / "gen" / f"s_{label}.c").stat().st_size / 1024
+            res["model_c_kb"] = (tmp / "gen" / f"{name}.c").stat().st_size / 1024
             t0 = time.perf_counter()
             directory = codegen.build(generated, tmp / "build")
             res["compile_s"] = time.perf_counter() - t0

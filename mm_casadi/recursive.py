@@ -68,7 +68,7 @@ def _frame_angular_velocity(chain, q, qdot) -> ca.SX:
 
 @dataclass(frozen=True, eq=False)
 class _Link:
-    """One joint and its link with constants cleaned: ``T_i = T_{i−1} · (xyz, R0) · motion(q_i)``."""
+    """One joint and its link with constants cleaned: ``T_i = T_{i−1} · (xyz, R0) · motion(q_i + offset)``."""
 
     xyz: ca.DM
     R0: ca.DM
@@ -78,20 +78,51 @@ class _Link:
     mass: float
     com: ca.DM
     inertia: ca.DM
+    offset: float = 0.0
 
     def relative(self, q_i):
         """``(p, R)``: the link frame's origin and rotation in its parent's frame."""
         if self.revolute:
-            return self.xyz, ca.mtimes(self.R0, _joint_rotation(self.axis, q_i))
+            angle = q_i + self.offset if self.offset else q_i
+            return self.xyz, ca.mtimes(self.R0, _joint_rotation(self.axis, angle))
         return self.xyz + ca.mtimes(self.R0, self.e) * q_i, ca.SX(self.R0)
+
+
+def _nonzeros(a: np.ndarray) -> int:
+    return int(np.sum(np.abs(a) > 1e-14))
+
+
+def _sparsest_offset(R0: np.ndarray, axis: np.ndarray):
+    """``(R0 Rot(axis, −φ), φ)`` with the fewest non-zero entries: ``R0 Rot(axis, q)`` is the same
+    rotation as ``R0 Rot(axis, −φ) · Rot(axis, q + φ)``, and a DH row's ``Rx(α) Rz(θ0)`` becomes
+    ``Rx(α)`` (entries 0, ±1) times a rotation by ``q + θ0``: one addition instead of a dense product
+    in every recursion that the link enters."""
+    k = next((i for i in range(3) if abs(abs(axis[i]) - 1.0) < 1e-12), None)
+    if k is None:
+        return R0, 0.0
+    a, b = [i for i in range(3) if i != k]
+    candidates = {0.0}
+    for row in R0:  # angles that zero one entry of a row in the plane of the rotation
+        for base in (np.arctan2(row[b], row[a]), np.arctan2(row[a], row[b])):
+            candidates.update(s * base + j * np.pi / 2 for s in (1, -1) for j in range(4))
+    best = (_nonzeros(R0), 0.0, R0)
+    for phi in sorted(candidates, key=abs):
+        phi = float(np.arctan2(np.sin(phi), np.cos(phi)))
+        M = R0 @ np.asarray(ca.DM(_joint_rotation(axis, ca.DM(-phi))), float)
+        if _nonzeros(M) < best[0]:
+            best = (_nonzeros(M), phi, M)
+    return best[2], best[1]
 
 
 def _links(arm) -> list:
     links = []
     for j in arm.joints:
         I = j.inertial
-        links.append(_Link(_clean(j.origin_xyz), _clean(j.origin_R), np.asarray(j.axis, float),
-                           _clean(j.axis), j.type == "revolute", I.mass, _clean(I.com), _clean(I.inertia)))
+        R0, offset = np.asarray(j.origin_R, float), 0.0
+        if j.type == "revolute":
+            R0, offset = _sparsest_offset(R0, np.asarray(j.axis, float))
+        links.append(_Link(_clean(j.origin_xyz), _clean(R0), np.asarray(j.axis, float), _clean(j.axis),
+                           j.type == "revolute", I.mass, _clean(I.com), _clean(I.inertia), offset))
     return links
 
 

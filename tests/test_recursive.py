@@ -234,3 +234,47 @@ def test_the_manifest_records_the_route(tmp_path):
     traj = DesiredTrajectory(t, ca.vertcat(*[ca.sin(t + k) for k in range(out.ny)]), "rec4_desired")
     generated = codegen.generate(ctrl, traj, tmp_path)
     assert generated.interface["route"]["model"] == "recursive"
+
+
+def _gallery():
+    return {k: s for k, s in mm.gallery_scenarios().items()}
+
+
+@pytest.mark.slow
+def test_every_gallery_robot_agrees_between_routes_in_the_law_and_the_closed_loop(rng):
+    """Every gallery robot: its chosen route against the other one (the paper's RTR has only the
+    Lagrangian), on the law at random states and on a short closed loop with the same RK4 steps."""
+    from mm_casadi.simulate import simulate
+    for key, s in _gallery().items():
+        robot = s.robot
+        if not rc.supports(robot.arm):
+            assert robot.route == "lagrangian", key
+            continue
+        other = "lagrangian" if robot.route == "recursive" else "recursive"
+        twin = build_model(robot.name, robot.platform, robot.arm, G, robot.params, route=other)
+        out = s.controller.outputs.rebuild(twin)
+        law = mm.DecouplingController(twin, out, s.controller.Kp, s.controller.Kd)
+        ny = out.ny
+        for q0, z0, _ in states(robot, 3, seed=11):
+            y0 = np.asarray(out.functions["y"](q0)).ravel()
+            args = [q0, z0, y0 + 0.05 * rng.normal(size=ny), rng.normal(size=ny), rng.normal(size=ny)]
+            np.testing.assert_allclose(np.asarray(law.law(*args)), np.asarray(s.controller.law(*args)),
+                                       rtol=1e-10, atol=1e-10, err_msg=key)
+        runs = [simulate(r, c, s.trajectory, 0.2, s.q0, s.z0, method="rk4", dt=2e-3)
+                for r, c in ((robot, s.controller), (twin, law))]
+        a, b = (np.c_[r.q, r.z] for r in runs)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * max(1.0, np.abs(b).max()), err_msg=key)
+
+
+@pytest.mark.slow
+def test_every_gallery_robot_records_the_smaller_route():
+    for key, s in _gallery().items():
+        robot = s.robot
+        record = robot.route_sizes
+        if not rc.supports(robot.arm):
+            assert robot.route == "lagrangian" and record["recursive"] is None, key
+            continue
+        sizes = {route: build_model(robot.name, robot.platform, robot.arm, G, robot.params, route=route)
+                 .dynamics.inverse.n_instructions() for route in ("recursive", "lagrangian")}
+        assert robot.route == min(sizes, key=sizes.get), (key, sizes, record)
+        assert record[robot.route] == sizes[robot.route], key
