@@ -85,13 +85,14 @@ def build(work: Path) -> Path:
     return exe
 
 
-def run_peer(controller, values, work: Path, n: int, rounds: int, callgrind_n=None) -> dict:
+def run_peer(controller, values, work: Path, n: int, rounds: int, callgrind_n=None, exe=None) -> dict:
     """ns per law (best of ``rounds`` loops of ``n``), the torque it gives at ``values`` (q, z, yd,
-    yd_dot, yd_ddot, Kp, Kd) beside the package's, and callgrind instructions per law (differenced)."""
+    yd_dot, yd_ddot, Kp, Kd) beside the package's, and callgrind instructions per law (differenced).
+    ``exe``: a program :func:`build` made before (it reads the robot at run time)."""
     work.mkdir(parents=True, exist_ok=True)
     try:
         (work / "robot.txt").write_text(describe(controller))
-        exe = build(work)
+        exe = Path(exe) if exe else build(work)
     except (ValueError, FileNotFoundError, subprocess.CalledProcessError) as exc:
         reason = getattr(exc, "stderr", None) or str(exc)
         return {"skipped": str(reason).strip().splitlines()[-1][:300]}

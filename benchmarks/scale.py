@@ -234,6 +234,14 @@ def measure_one(label: str, route: str, cfg: dict) -> dict:
             res.update(_c_law(controller, q0, z0, tmp / "law", cfg))
         finally:
             os.chdir(cwd)
+        if route == "recursive" and label in cfg.get("peer_robots", ()) and cfg.get("peer_exe"):
+            sys.path.insert(0, str(Path(__file__).resolve().parent))
+            import pinocchio_law
+            ny = out.ny
+            y0 = np.asarray(out.functions["y"](q0)).ravel()
+            values = [q0, z0, y0 + 0.01, 0.1 * np.ones(ny), 0.1 * np.ones(ny), 100 * np.ones(ny), 100 * np.ones(ny)]
+            res["pinocchio"] = pinocchio_law.run_peer(controller, values, tmp / "peer", cfg["ns_n"] // 10,
+                                                      cfg["rounds"], cfg["callgrind_n"], exe=cfg["peer_exe"])
         if cfg["compile_controller"]:
             t = ca.SX.sym("t")
             y0 = np.asarray(out.functions["y"](q0)).ravel()
@@ -301,6 +309,12 @@ def check_targets(rows: list) -> list:
             value = rec.get("instructions_per_law" if key == "instructions" else key)
             verdict = "n/a" if value is None else ("met" if value <= goal else "**missed**")
             lines.append(f"- {label} {key}: {_fmt(value)} (target ≤ {goal:g}) — {verdict}")
+            if key == "instructions" and rec.get("pinocchio", {}).get("ns_per_law"):
+                peer = rec["pinocchio"]
+                lines.append(f"  Pinocchio C++ law: {_fmt(peer.get('instructions_per_law'))} instructions, "
+                             f"{_fmt(peer['ns_per_law'])} ns; generated law {_fmt(rec['ns_per_law'])} ns: "
+                             f"{peer['ns_per_law'] / rec['ns_per_law']:.2f}× (target ≥ 2×), "
+                             f"torques agree to {peer['u_rel_error']:.1e}")
             if verdict == "**missed**" and key == "instructions":
                 share = {p: rec["ops"][p] for p in PARTS}
                 lines.append("  floor by part (SX operations; parts overlap through CSE): "
@@ -329,6 +343,21 @@ def markdown(res: dict) -> str:
             continue
         cells = [r.get(c) if not c.startswith("ops.") else r["ops"][c[4:]] for c in cols]
         L.append("| " + " | ".join(_fmt(c) for c in cells) + " |")
+    peers = [r for r in rows if r.get("pinocchio")]
+    if peers:
+        L += ["", "The complete law with Pinocchio's C++ API (`benchmarks/pinocchio_law.cpp`), same state and flags:", "",
+              "| robot | instructions, generated | instructions, Pinocchio | ns, generated | ns, Pinocchio | "
+              "ratio (ns) | max rel. torque difference |", "|---|---:|---:|---:|---:|---:|---:|"]
+        for r in peers:
+            p = r["pinocchio"]
+            if "skipped" in p:
+                L.append(f"| {r['robot']} | skipped: {p['skipped']} |")
+                continue
+            L.append(f"| {r['robot']} | {_fmt(r['instructions_per_law'])} | {_fmt(p.get('instructions_per_law'))} | "
+                     f"{_fmt(r['ns_per_law'])} | {_fmt(p['ns_per_law'])} | {p['ns_per_law'] / r['ns_per_law']:.2f}× | "
+                     f"{p['u_rel_error']:.1e} |")
+    if res.get("peer", {}).get("skipped"):
+        L += ["", f"Pinocchio C++ peer skipped: {res['peer']['skipped']}"]
     L += ["", "Growth over the DH family (ops ≈ c·n^k):", ""]
     for route, parts in res["growth"].items():
         L.append(f"- {route}: " + ", ".join(f"{p} k = {v['power']:.2f} ({v['ops_per_joint']:.0f}/joint)"
@@ -342,14 +371,29 @@ def markdown(res: dict) -> str:
 def config(quick: bool) -> dict:
     if quick:
         return dict(family=(2, 3, 5, 7, 9), lagrangian_max=7, ns_n=20_000, rounds=3, callgrind_n=(200, 400),
-                    compile_controller=True)
+                    compile_controller=True, peer_robots=("dh7", "arm6", "arm7"))
     return dict(family=tuple(range(2, 10)), lagrangian_max=9, ns_n=200_000, rounds=5, callgrind_n=(1000, 2000),
-                compile_controller=True)
+                compile_controller=True, peer_robots=("dh6", "dh7", "arm6", "arm7"))
+
+
+def _peer(cfg: dict, work: Path) -> dict:
+    """Build the Pinocchio C++ law once (it reads each robot at run time); a note where it cannot be."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import pinocchio_law
+    t0 = time.perf_counter()
+    try:
+        exe = pinocchio_law.build(work)
+    except (FileNotFoundError, subprocess.CalledProcessError) as exc:
+        return {"skipped": str(getattr(exc, "stderr", None) or exc).strip().splitlines()[-1][:300]}
+    return {"exe": str(exe), "compile_s": time.perf_counter() - t0}
 
 
 def run(cfg: dict, out_path: Path | None = None) -> dict:
     labels = [f"dh{n}" for n in cfg["family"]] + list(gallery_robots())
     rows = []
+    peer_dir = Path(tempfile.mkdtemp(prefix="mm_scale_peer_"))
+    peer = _peer(cfg, peer_dir)
+    cfg = dict(cfg, peer_exe=peer.get("exe"))
     for label in labels:
         for route in ("recursive", "lagrangian"):
             if route == "lagrangian" and label.startswith("dh") and int(label[2:]) > cfg["lagrangian_max"]:
@@ -363,7 +407,8 @@ def run(cfg: dict, out_path: Path | None = None) -> dict:
             rows.append(row)
             print(json.dumps({k: row.get(k) for k in ("robot", "route", "instructions_per_law", "build_model_s",
                                                       "generate_compile_s")}), flush=True)
-    res = {"config": cfg, "rows": rows, "growth": fit_growth(rows), "targets": check_targets(rows)}
+    shutil.rmtree(peer_dir, ignore_errors=True)
+    res = {"config": cfg, "rows": rows, "growth": fit_growth(rows), "targets": check_targets(rows), "peer": peer}
     if out_path:
         out_path.write_text(json.dumps(res, indent=1, default=float) + "\n")
         out_path.with_suffix(".md").write_text(markdown(res))

@@ -224,16 +224,27 @@ def test_bad_routes_are_refused():
 
 
 @pytest.mark.slow
-def test_the_manifest_records_the_route(tmp_path):
-    from mm_casadi import codegen
+def test_the_generated_recursive_law_is_the_casadi_law_and_its_manifest_records_the_route(build_dir, rng):
     from mm_casadi.trajectories import DesiredTrajectory
     robot = build_model("rec4", unicycle(), odd_arm(), G)
     out = _outputs(robot)
     ctrl = mm.DecouplingController(robot, out, 100.0, 100.0)
     t = ca.SX.sym("t")
-    traj = DesiredTrajectory(t, ca.vertcat(*[ca.sin(t + k) for k in range(out.ny)]), "rec4_desired")
-    generated = codegen.generate(ctrl, traj, tmp_path)
-    assert generated.interface["route"]["model"] == "recursive"
+    traj = DesiredTrajectory(t, ca.vertcat(*[0.1 * ca.sin(t + k) for k in range(out.ny)]), "rec4_desired")
+    cc = mm.compile_controller(ctrl, traj, build_dir=build_dir)
+    assert cc.library.interface["route"]["model"] == "recursive"
+    checked = 0
+    for q0, z0, _ in states(robot, 40, seed=5):
+        margins = np.asarray(out.functions["conditions"](q0, z0)).ravel()
+        if np.any(np.abs(margins) < 2 * ctrl.thresholds):
+            continue
+        y0 = np.asarray(out.functions["y"](q0)).ravel()
+        args = (q0, z0, y0 + 0.01 * rng.normal(size=out.ny), rng.normal(size=out.ny), rng.normal(size=out.ny))
+        want = np.asarray(ctrl.law(*args)).ravel()
+        got = cc.torque(*args)
+        assert np.abs(got - want).max() <= 1e-10 * np.abs(want).max()
+        checked += 1
+    assert checked >= 10
 
 
 def _gallery():
