@@ -117,7 +117,7 @@ def make_robot(label: str):
         return f"s_{label}", UnicyclePlatform(**UnicyclePlatform.default_parameters()), arm, 9.81, family_spec(arm)
     scenario = gallery_robots()[label]()
     robot = scenario.robot
-    return robot.name, robot.platform, robot.arm, 9.81, scenario.controller.outputs.spec
+    return robot.name, robot.platform, robot.arm, robot.gravity, scenario.controller.outputs.spec
 
 
 # --------------------------------------------------------------------------- one measurement

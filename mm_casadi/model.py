@@ -153,7 +153,9 @@ class MobileManipulator:
     name : str
         Model name, prefix of every generated symbol and file.
     params : RobotParameters or None
-        The parameter object it was built from (``None`` for a hand-assembled model).
+        The paper's parameter record it was built from (``None`` for any other robot).
+    gravity : float
+        Gravitational acceleration [m/s^2] the model was built with.
     platform, arm : Platform, Arm
         The two subsystems.
     q, z, u : casadi.SX
@@ -175,6 +177,7 @@ class MobileManipulator:
 
     name: str
     params: RobotParameters | None
+    gravity: float
     platform: Platform
     arm: Arm
     q: ca.SX
@@ -325,6 +328,9 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
 
     if not name.isidentifier():
         raise ValueError(f"model name must be a C identifier, got {name!r}")
+    if isinstance(gravity, bool) or not isinstance(gravity, (int, float, np.floating)) \
+            or not (np.isfinite(gravity) and gravity >= 0):
+        raise ValueError(f"{name}: gravity must be a finite number >= 0 [m/s^2], got {gravity!r}")
     if route not in ROUTES:
         raise ValueError(f"route must be one of {ROUTES}, got {route!r}")
     walkable = rc.supports(arm) and not parameters
@@ -460,8 +466,9 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     dynamics = Dynamics(functions)
     if chosen == "lagrangian":  # its route builds everything at once, as before
         analysis()
-    return MobileManipulator(name=name, params=params, platform=platform, arm=arm, q=q, z=z,
-                             u=u, G_f=G_f, expr=expr, dynamics=dynamics, route=chosen, route_sizes=sizes)
+    return MobileManipulator(name=name, params=params, gravity=float(gravity), platform=platform, arm=arm,
+                             q=q, z=z, u=u, G_f=G_f, expr=expr, dynamics=dynamics, route=chosen,
+                             route_sizes=sizes)
 
 
 def _solve_input(B_star: ca.SX, rhs: ca.SX, m: int) -> ca.SX:

@@ -262,7 +262,7 @@ def test_every_gallery_robot_agrees_between_routes_in_the_law_and_the_closed_loo
             assert robot.route == "lagrangian", key
             continue
         other = "lagrangian" if robot.route == "recursive" else "recursive"
-        twin = build_model(robot.name, robot.platform, robot.arm, G, robot.params, route=other)
+        twin = build_model(robot.name, robot.platform, robot.arm, robot.gravity, robot.params, route=other)
         out = s.controller.outputs.rebuild(twin)
         law = mm.DecouplingController(twin, out, s.controller.Kp, s.controller.Kd)
         ny = out.ny
@@ -285,7 +285,7 @@ def test_every_gallery_robot_records_the_smaller_route():
         if not rc.supports(robot.arm):
             assert robot.route == "lagrangian" and record["recursive"] is None, key
             continue
-        sizes = {route: build_model(robot.name, robot.platform, robot.arm, G, robot.params, route=route)
+        sizes = {route: build_model(robot.name, robot.platform, robot.arm, robot.gravity, robot.params, route=route)
                  .dynamics.inverse.n_instructions() for route in ("recursive", "lagrangian")}
         assert robot.route == min(sizes, key=sizes.get), (key, sizes, record)
         assert record[robot.route] == sizes[robot.route], key

@@ -4,14 +4,18 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..parameters import Parametrised
+
 __all__ = ["Platform"]
 
 
-class Platform:
+class Platform(Parametrised):
     """Interface of a nonholonomic platform; a new platform class is a sibling subclass.
 
     A subclass sets ``coordinate_names`` (q_m, length n), ``auxiliary_names`` (η, length m),
     ``input_names`` (length m) and implements the methods below as SX expressions of q_m.
+    It declares its masses in ``parameter_names`` (:class:`~mm_casadi.parameters.Parametrised`):
+    those become runtime parameters of generated code.
     """
 
     coordinate_names: tuple = ()
@@ -20,6 +24,8 @@ class Platform:
     #: Indices of q_m that the reduced dynamics (7) cannot depend on (symmetries of the
     #: Lagrangian, e.g. position and heading on level ground, the spin of axisymmetric wheels).
     invariant_coordinates: tuple = ()
+    #: Campion's class ``(degree of mobility, degree of steerability)``, e.g. ``(2, 0)``.
+    mobility_class: tuple | None = None
 
     def constraint_matrix(self, q_m: ca.SX) -> ca.SX:
         """Pfaff matrix ``A(q_m)`` (l × n) of ``A q̇_m = 0`` (eq. 1)."""
@@ -53,6 +59,12 @@ class Platform:
         itself. A subclass that knows its singular set returns a distance to it.
         """
         return det_Phi_m, "", "det Φ_m (the platform block of Φ is singular)", 1e-3
+
+    def input_regularity_margins(self, q_m: ca.SX) -> list:
+        """Conditions for ``B* = Gᵀ B`` to be invertible, as margins in physical units:
+        ``[(name, margin SX, unit, meaning, default threshold)]``; none by default (a platform whose
+        ``B*`` is constant or never singular). Every law on the platform checks them."""
+        return []
 
     def footprint(self) -> np.ndarray:
         """Closed outline ``(F, 2)`` of the platform in its frame [m], for figures."""
