@@ -276,13 +276,15 @@ def _timed(fn, number) -> float:
 
 # --------------------------------------------------------------------------- table
 
-def fit_growth(rows: list) -> dict:
-    """Per part and route over the DH family: the power ``k`` of ``ops ≈ c n^k`` (log-log least
-    squares) and, for the solve, the coefficients of ``a + b n + c n² + d n³``."""
+def fit_growth(rows: list, n_min: int = 5) -> dict:
+    """Per part and route over the DH family from ``n_min`` joints on (where the output kind is the
+    same: point, yaw, pitch, then joints; below it the outputs are fewer kinds): the power ``k`` of
+    ``ops ≈ c n^k`` (log-log least squares), the slope in operations per joint, and for the solve
+    the coefficients of ``a + b n + c n² + d n³``."""
     out = {}
     for route in ("recursive", "lagrangian"):
-        fam = sorted((r for r in rows if r["robot"].startswith("dh") and r["route"] == route and "ops" in r),
-                     key=lambda r: r["joints"])
+        fam = sorted((r for r in rows if r["robot"].startswith("dh") and r["route"] == route and "ops" in r
+                      and r["joints"] >= n_min), key=lambda r: r["joints"])
         if len(fam) < 3:
             continue
         n = np.array([r["joints"] for r in fam], float)
@@ -358,7 +360,7 @@ def markdown(res: dict) -> str:
                      f"{p['u_rel_error']:.1e} |")
     if res.get("peer", {}).get("skipped"):
         L += ["", f"Pinocchio C++ peer skipped: {res['peer']['skipped']}"]
-    L += ["", "Growth over the DH family (ops ≈ c·n^k):", ""]
+    L += ["", "Growth over the DH family, n ≥ 5 (ops ≈ c·n^k; and the slope per joint):", ""]
     for route, parts in res["growth"].items():
         L.append(f"- {route}: " + ", ".join(f"{p} k = {v['power']:.2f} ({v['ops_per_joint']:.0f}/joint)"
                                             for p, v in parts.items()))
@@ -370,7 +372,7 @@ def markdown(res: dict) -> str:
 
 def config(quick: bool) -> dict:
     if quick:
-        return dict(family=(2, 3, 5, 7, 9), lagrangian_max=7, ns_n=20_000, rounds=3, callgrind_n=(200, 400),
+        return dict(family=(2, 3, 5, 6, 7, 9), lagrangian_max=7, ns_n=20_000, rounds=3, callgrind_n=(200, 400),
                     compile_controller=True, peer_robots=("dh7", "arm6", "arm7"))
     return dict(family=tuple(range(2, 10)), lagrangian_max=9, ns_n=200_000, rounds=5, callgrind_n=(1000, 2000),
                 compile_controller=True, peer_robots=("dh6", "dh7", "arm6", "arm7"))

@@ -67,13 +67,13 @@ def _body_angular_velocity(chain, inertia, q, qdot) -> ca.SX:
 
     When the inertia is symmetric about the last (elementary) axis, the last ``R_nᵀ`` is
     skipped: it leaves ``ωᵀ I ω`` unchanged and keeps e.g. a wheel's spin angle out of the
-    dynamics' graph.
+    dynamics' graph. ``inertia=None``: never skipped (the true body-frame ω).
     """
     omega = ca.SX.zeros(3)
     for k, (axis, angle) in enumerate(chain):
         R, e = _element(axis, angle)
         symmetric = False
-        if isinstance(axis, str) and axis in _AXIS:
+        if inertia is not None and isinstance(axis, str) and axis in _AXIS:
             others = [j for j in range(3) if j != _AXIS[axis]]
             symmetric = (inertia[others[0], others[0]] == inertia[others[1], others[1]]
                          and not np.any(inertia - np.diag(np.diag(inertia))))

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .bodies import _element, kinetic_energy, potential_energy, rot_axis
+from .bodies import _body_angular_velocity, _element, kinetic_energy, potential_energy, rot_axis, rotation_matrix
 
 __all__ = ["ArmKinematics", "inverse_dynamics", "mass_matrix", "lu_solve", "output_kinematics",
            "supports", "PartKinematics"]
@@ -53,17 +53,6 @@ def _joint_rotation(axis: np.ndarray, angle) -> ca.SX:
         if abs(abs(axis[i]) - 1.0) < 1e-12:
             return _element(name, angle if axis[i] > 0 else -angle)[0]
     return rot_axis(axis, angle)
-
-
-def _frame_angular_velocity(chain, q, qdot) -> ca.SX:
-    """Body-frame angular velocity of a rotation chain along ``qdot``: ``ω_k = R_kᵀ ω_{k−1} + e_k α̇_k``."""
-    omega = ca.SX.zeros(3)
-    for axis, angle in chain:
-        R, e = _element(axis, angle)
-        omega = ca.mtimes(R.T, omega)
-        if e is not None:
-            omega = omega + e * ca.jtimes(angle, q, qdot)
-    return omega
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,8 +136,8 @@ def _platform_frame_motion(platform, q, qdot, qddot, mount_xyz, mount_R, gravity
     n = len(platform.coordinate_names)
     q_m = q[:n]
     origin, chain = platform.frame(q_m)
-    R_p = _element_chain_matrix(chain)
-    omega_p = _frame_angular_velocity(chain, q, qdot)
+    R_p = rotation_matrix(chain)
+    omega_p = _body_angular_velocity(chain, None, q, qdot)  # None: no inertia, so no shortcut
     alpha_p = ca.jtimes(omega_p, q, qdot) + ca.jtimes(omega_p, qdot, qddot)
     v_o = ca.jtimes(origin, q, qdot)
     a_o = ca.jtimes(v_o, q, qdot) + ca.jtimes(origin, q, qddot)
@@ -161,13 +150,6 @@ def _platform_frame_motion(platform, q, qdot, qddot, mount_xyz, mount_R, gravity
     v0 = ca.mtimes(Rm, v_p + _cross(omega_p, m))
     a0 = ca.mtimes(Rm, a_p + _cross(alpha_p, m) + _cross(omega_p, _cross(omega_p, m)))
     return v0, omega0, a0, alpha0
-
-
-def _element_chain_matrix(chain) -> ca.SX:
-    R = ca.SX.eye(3)
-    for axis, angle in chain:
-        R = ca.mtimes(R, _element(axis, angle)[0])
-    return R
 
 
 def _newton_euler(links, base_inertial, q_r, qd_r, qdd_r, omega0, alpha0, a0):
@@ -356,7 +338,7 @@ def part_kinematics(robot, kin: ArmKinematics, part):
             J, a = kin.point(link, w)
         if isinstance(part, WorldPoint):
             origin, chain = robot.platform.frame(q_m)
-            F = origin + ca.mtimes(_element_chain_matrix(chain), w_sym)
+            F = origin + ca.mtimes(rotation_matrix(chain), w_sym)
             idx = _axes(part.axes, "XYZ")
         else:
             F, idx = w_sym, _axes(part.axes, "xyz")
@@ -370,7 +352,7 @@ def part_kinematics(robot, kin: ArmKinematics, part):
         J, a = kin.direction(link, u)
         if part.relative_to == "world":
             chain = robot.platform.frame(q_m)[1]
-            F = _angle_of(part.angle, ca.mtimes(_element_chain_matrix(chain), w_sym))
+            F = _angle_of(part.angle, ca.mtimes(rotation_matrix(chain), w_sym))
         else:
             F = _angle_of(part.angle, w_sym)
         return PartKinematics(F, w_sym, u, J, a)
