@@ -1,4 +1,5 @@
 """Wheeled mobile platforms, one class per file, each a subclass of :class:`Platform`."""
+from ..registry import PLATFORMS
 from .base import Platform
 from .car_like import CarLikePlatform
 from .dual_steer import DualSteerPlatform
@@ -35,3 +36,8 @@ def platform_of_class(mobility_class) -> type:
         raise ValueError(f"no platform of class {key}: the package has {', '.join(map(str, PLATFORM_CLASSES))} "
                          "(m + s ≤ 3, m ≥ 1, s ≤ 2; classes (1, 2) and (2, 1) need three inputs)")
     return PLATFORM_CLASSES[key]
+
+
+for _name, _cls in (("unicycle", UnicyclePlatform), ("omni", OmniPlatform), ("car_like", CarLikePlatform),
+                    ("dual_steer", DualSteerPlatform), ("steered_wheel", SteeredWheelPlatform)):
+    PLATFORMS.register(_name, _cls)  # the scenario files' platform.type
