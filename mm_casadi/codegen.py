@@ -211,6 +211,7 @@ def _interface(controller, trajectory, parametric, parameters, functions) -> dic
                                   "qp_priority": controller.policy.qp_priority,
                                   "qp_weights": controller.policy.qp_weights and list(controller.policy.qp_weights)},
             "trajectory": None if trajectory is None else trajectory.name,
+            "route": {"model": getattr(robot, "route", "lagrangian"), **getattr(robot, "route_sizes", {})},
             "functions": {key: _shapes(f) for key, f in functions.items()},
             "probe": _probe(controller, functions["law"], parameters, thresholds)}
 
