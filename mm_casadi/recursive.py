@@ -155,7 +155,7 @@ def _platform_frame_motion(platform, q, qdot, qddot, mount_xyz, mount_R, gravity
 def _newton_euler(links, base_inertial, q_r, qd_r, qdd_r, omega0, alpha0, a0):
     """Luh–Walker–Paul recursion in link axes: joint forces ``τ_r`` and the wrench ``(f0, n0)``
     the arm needs at its base frame (in base axes), given the base's motion (gravity in ``a0``)."""
-    omegas, alphas, forces, torques, rel = [], [], [], [], []
+    forces, torques, rel = [], [], []
     omega, alpha, a = omega0, alpha0, a0
     for i, link in enumerate(links):
         p, R = link.relative(q_r[i])
