@@ -26,6 +26,10 @@ C. Workspace regularity sweep throughput, Q (N, 8) with θ1, θ3 uniform in [−
    other processes used during each block (/proc/stat) and measures a block again when they
    used more than ``c_max_other_cores`` of a core.
 
+S. The scale table of ``benchmarks/scale.py`` (issue 20): the DH family n = 2 … 9 and the gallery's
+   6- and 7-joint robots, both routes: SX operations by part, callgrind instructions and ns per law,
+   generate + compile, model .c size, build_model, peak memory, the growth fit and the targets.
+
 Times are ``time.perf_counter`` over ``number`` calls, repeated; ratios use the best repeat
 and the median is reported beside it. Targets are printed PASS/FAIL, never asserted. Writes
 the JSON to ``--out`` and a Markdown table beside it (same stem, ``.md``) and prints the table.
@@ -145,7 +149,7 @@ def machine_info() -> dict:
     head = run_cmd(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"])
     dirty = run_cmd(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"])
     info["git_commit"] = head.stdout.strip() or None
-    info["git_dirty_files"] = [l[3:] for l in dirty.stdout.splitlines()] if dirty.returncode == 0 else None
+    info["git_dirty_files"] = [line[3:] for line in dirty.stdout.splitlines()] if dirty.returncode == 0 else None
     return info
 
 
@@ -1544,7 +1548,7 @@ def readme_table(res: dict) -> str:
         row("law, one call: `cc.torque` through ctypes (the fallback)", fmt_time(ctx["torque_ctypes"]["best_s"]),
             f"{ctx['torque_ctypes']['speedup_vs_baseline']:.3g}×")
         if "pin_rnea" in ctx:
-            row(f"peer: Pinocchio `pin.rnea` from Python (inverse dynamics alone, same 8-DoF tree)",
+            row("peer: Pinocchio `pin.rnea` from Python (inverse dynamics alone, same 8-DoF tree)",
                 fmt_time(ctx["pin_rnea"]["best_s"]), "")
         row("law, batch per row: CasADi `law.map(N)` (batch baseline)", fmt_time(rows["A3a"]["best_s"]), "1×")
         for key, what in (("A3", "`torque_batch`, one core"), ("A3d", "`torque_batch`, two threads")):
@@ -1586,7 +1590,7 @@ def readme_table(res: dict) -> str:
             f"{crows['C3a']['per_config_best_s'] * 1e6:.3g} µs vs {crows['C3b']['per_config_best_s'] * 1e6:.3g} µs",
             f"{crows['C3b']['speedup_vs_baseline']:.3g}×")
         row("margins, two threads over one", "", f"{C['threads_speedup']:.3g}×")
-    L += ["", "Targets of issue 13 (`benchmarks/results.md` § Targets has the notes):", ""]
+    L += ["", "Targets (`benchmarks/results.md` § Targets has the notes):", ""]
     for t in res.get("targets", []):
         verdict = "n/a" if t["pass"] is None else ("met" if t["pass"] else "**missed**")
         L.append(f"- {t['target']}: {fmt_num(t['measured'])} — {verdict}")
@@ -1631,7 +1635,8 @@ def main(argv=None) -> int:
     p.add_argument("--c-source", choices=("fresh", "committed"), default="fresh",
                    help="build the plain-C example from code generated now from the package (default) "
                         "or from the committed codegen/")
-    p.add_argument("--sections", default="ABC", help="which sections to run (default ABC)")
+    p.add_argument("--sections", default="ABCS", help="which sections to run (default ABCS; S is the scale "
+                   "table of benchmarks/scale.py)")
     p.add_argument("--readme", type=Path, nargs="?", const=ROOT / "README.md",
                    help="run nothing: rewrite the table in README (between its markers) from --out")
     args = p.parse_args(argv)
@@ -1675,9 +1680,18 @@ def main(argv=None) -> int:
                 res["errors"][key] = traceback.format_exc()
                 print(res["errors"][key], file=sys.stderr)
             res["setup"][f"section_{key}_s"] = time.perf_counter() - t0
+    if "S" in args.sections.upper():  # the scale table (issue 20), each robot in its own process
+        import scale
+        t0 = time.perf_counter()
+        try:
+            res["S"] = scale.run(scale.config(args.quick), args.out.with_name("scale.json"))
+        except Exception:  # noqa: BLE001
+            res["S"] = None
+            res["errors"]["S"] = traceback.format_exc()
+        res["setup"]["section_S_s"] = time.perf_counter() - t0
     res["targets"] = targets(res)
     res["run_seconds"] = time.perf_counter() - start
-    md = markdown(res)
+    md = markdown(res) + ("\n" + scale.markdown(res["S"]) if res.get("S") else "")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(res, indent=2, default=float) + "\n")
     args.out.with_suffix(".md").write_text(md)

@@ -12,7 +12,6 @@ import subprocess
 import tempfile
 import weakref
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
@@ -42,10 +41,11 @@ _CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double", "casadi_int": 
 
 
 def _version() -> str:
-    try:
-        return metadata.version("mm_casadi")
-    except metadata.PackageNotFoundError:  # pragma: no cover (running from a source tree)
-        return "0+unknown"
+    """The package's version, from its one place (``mm_casadi/_version.py``), not from the
+    installed metadata, which an editable install may hold stale."""
+    from ._version import __version__
+
+    return __version__
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,6 +211,7 @@ def _interface(controller, trajectory, parametric, parameters, functions) -> dic
                                   "qp_priority": controller.policy.qp_priority,
                                   "qp_weights": controller.policy.qp_weights and list(controller.policy.qp_weights)},
             "trajectory": None if trajectory is None else trajectory.name,
+            "route": {"model": getattr(robot, "route", "lagrangian"), **getattr(robot, "route_sizes", {})},
             "functions": {key: _shapes(f) for key, f in functions.items()},
             "probe": _probe(controller, functions["law"], parameters, thresholds)}
 

@@ -68,7 +68,6 @@ def box_qp(H, u_des, lower, upper, max_iter: int):
     converged : casadi.SX
         1 where the KKT conditions hold at ``u`` (to rounding), 0 at the iteration cap.
     """
-    n = u_des.numel()
     lower, upper = ca.SX(ca.DM(lower)) if not isinstance(lower, ca.SX) else lower, \
         ca.SX(ca.DM(upper)) if not isinstance(upper, ca.SX) else upper
     u = ca.fmin(ca.fmax(u_des, lower), upper)

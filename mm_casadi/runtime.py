@@ -267,10 +267,8 @@ def _parametric_robot(robot):
         return ca.Function(f.name(), ins, outs, f.name_in(), f.name_out(), {"cse": True})
 
     coordinates = free.q[n0:n0 + len(names)]
-    expr = {k: ca.substitute(v, symbols, coordinates) for k, v in vars(free.expr).items()}
-    dynamics = type(free.dynamics)(**{f.name: bind(getattr(free.dynamics, f.name))
-                                      for f in dataclasses.fields(free.dynamics)})
-    return dataclasses.replace(free, expr=type(free.expr)(**expr), dynamics=dynamics), declared
+    expr = free.expr.mapped(lambda v: ca.substitute(v, symbols, coordinates))
+    return dataclasses.replace(free, expr=expr, dynamics=free.dynamics.mapped(bind)), declared
 
 
 def runtime_functions(controller, parametric: bool = False):

@@ -159,6 +159,7 @@ def test_chosen_start_beats_every_enumerated_branch_and_heading(robot, outputs):
     assert max(alternatives) > 1.5 * chosen  # the choice matters
 
 
+@pytest.mark.slow
 def test_ipopt_failure_raises_with_the_status(outputs, monkeypatch):
     monkeypatch.setitem(opt.IPOPT_OPTIONS, "max_iter", 150)  # fail fast: the task is infeasible
     task = opt.backward_task(t_final=2.0)
@@ -173,6 +174,7 @@ def test_ipopt_failure_raises_with_the_status(outputs, monkeypatch):
     assert isinstance(err, mm.MMCasadiError)
 
 
+@pytest.mark.slow
 def test_design_maximises_the_soft_min_of_the_closed_form_margins():
     P = mm.RobotParameters()
     t = np.linspace(0, np.pi, 41)
@@ -218,7 +220,45 @@ def test_cli_plan_writes_the_plan_and_its_figure(tmp_path, capsys):
     assert summary["planned_min_platform_margin"] >= opt.EPSILON[0]
     assert summary["planned_min_arm_margin"] >= opt.EPSILON[1]
     data = np.genfromtxt(tmp_path / "plan_u_turn.csv", delimiter=",", names=True)
-    np.testing.assert_allclose(np.c_[data["yd_0"], data["yd_1"]], opt.u_turn_task().world(data["t"])[0],
+    np.testing.assert_allclose(np.c_[data["yd1"], data["yd2"]], opt.u_turn_task().world(data["t"])[0],
                                atol=1e-12)  # the world task is kept exactly
+    assert [f"yd{k}" for k in range(1, 6)] == [n for n in data.dtype.names if n.startswith("yd") and "dot" not in n]
+    assert set(data.dtype.names) & set(mm.paper_scenario(t_final=0.01).run(method="rk4").csv_header()) >= {
+        "t", "yd1", "yd5"}  # the same names as trajectory.csv's
     assert (tmp_path / "plan_u_turn.png").stat().st_size > 10_000
-    assert "u_turn: naive stops" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert out.index("u_turn (1/1): planning") < out.index("u_turn: naive stops")  # announced before the work
+
+
+@pytest.mark.slow
+def test_gains_for_an_output_on_target_with_a_rate_error_settle_past_its_peak(outputs):
+    """The paper's start with ``θ̇2(0) ≠ 0``: ``z_p`` starts exactly on target (``e0 = 0``) with a
+    rate error (raw CasADi "You passed a constant to subject_to" before). ``e(T)² ≤ tol²`` alone
+    holds at ``T = 0`` for it; the planned settling time must be one after which every
+    closed-form error stays within ``tol`` for good."""
+    scenario, tol = mm.paper_scenario(), 1e-3
+    traj, q0, z0 = scenario.trajectory, scenario.q0, scenario.z0.copy()
+    z0[3] = 0.2  # θ̇2(0) [m/s]
+    e0 = outputs.functions["y"](q0).full().ravel() - traj(0.0)[0]
+    e_dot0 = outputs.functions["Phi"](q0).full() @ z0 - traj(0.0)[1]
+    assert e0[4] == 0 and e_dot0[4] == pytest.approx(0.2)
+    gains = opt.choose_gains(outputs, traj, q0, z0, opt.TORQUE_LIMITS, tol=tol)
+    e = mm.closed_form_error(e0, e_dot0, gains.Kp, gains.Kd, gains.settling_time + np.linspace(0.0, 4.0, 2001))
+    assert gains.settling_time > 0 and np.abs(e).max() <= tol * 1.02  # IPOPT meets e(T)² ≤ tol² to 1 %
+    peak = np.abs(mm.closed_form_error(e0, e_dot0, gains.Kp, gains.Kd, np.linspace(0, 4, 4001))[:, 4]).max()
+    assert peak > tol  # z_p's rate error does leave the band: its settling is not trivial
+
+
+@pytest.mark.slow
+def test_chosen_gains_keep_the_margin_bound_epsilon_along_the_simulated_transient(outputs):
+    """With ε = 1 mm the paper's start dips the arm margin to 0.220 m (at t ≈ 0.1 s) from 0.245 m;
+    a bound of 0.232 m binds, and the simulated run with the gains chosen under it keeps it
+    (between the collocation nodes to 0.1 %)."""
+    scenario, bound = mm.paper_scenario(), 0.232
+    gains = opt.choose_gains(outputs, scenario.trajectory, scenario.q0, scenario.z0, opt.TORQUE_LIMITS,
+                             epsilon=[1e-3, bound])
+    controller = mm.DecouplingController(scenario.robot, outputs, gains.Kp, gains.Kd)
+    run = mm.simulate(scenario.robot, controller, scenario.trajectory, 4.0, scenario.q0, scenario.z0)
+    arm = np.abs(outputs.margins(run.q)["arm"])
+    assert run.completed and arm.min() >= bound * (1 - 1e-3)
+    assert arm[0] > bound and arm.min() < bound * (1 + 1e-3)  # the bound is what holds the dip

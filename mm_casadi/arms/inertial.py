@@ -34,7 +34,18 @@ def _inertia_matrix(name, value) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Inertial:
-    """Mass [kg], mass centre ``com`` [m] and inertia about it [kg m^2], in a link's frame."""
+    """Mass [kg], mass centre ``com`` [m] and inertia about it [kg m^2], in a link's frame.
+
+    Parameters
+    ----------
+    mass : float
+        Mass [kg], ``>= 0``.
+    com : array_like (3,)
+        Mass centre in the link frame [m].
+    inertia : array_like
+        About the mass centre, in the link frame [kg m^2]: a symmetric positive semi-definite
+        3×3 tensor, its 3 principal values, or URDF's 6 ``(ixx, ixy, ixz, iyy, iyz, izz)``.
+    """
 
     mass: float = 0.0
     com: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -46,6 +57,11 @@ class Inertial:
         object.__setattr__(self, "mass", float(self.mass))
         object.__setattr__(self, "com", _vector("com", self.com))
         object.__setattr__(self, "inertia", _inertia_matrix("inertial", self.inertia))
+
+    def __repr__(self):
+        principal = np.linalg.eigvalsh(self.inertia)
+        return (f"Inertial({self.mass:.4g} kg, com {np.round(self.com, 4).tolist()} m, "
+                f"principal {np.round(principal, 6).tolist()} kg m^2)")
 
     def moved(self, xyz, R) -> "Inertial":
         """The same inertial expressed in a parent frame where this frame sits at ``(xyz, R)``."""

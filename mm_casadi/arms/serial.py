@@ -82,6 +82,11 @@ class Joint:
                                  f"got {getattr(self, key)!r}")
             object.__setattr__(self, key, float(getattr(self, key)))
 
+    def __repr__(self):
+        unit = "rad" if self.type == "revolute" else "m"
+        return (f"Joint({self.name!r}, {self.type}, axis {np.round(self.axis, 4).tolist()}, link {self.link!r}, "
+                f"{self.inertial.mass:.4g} kg, limits [{self.lower:.4g}, {self.upper:.4g}] {unit})")
+
 
 def _rotation_element(axis: np.ndarray, angle):
     """A chain element for a rotation by ``angle`` about ``axis``: elementary when it can be."""
@@ -133,6 +138,12 @@ class SerialArm(Arm):
             if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
                 raise ModelError(f"{key} must be a rotation matrix")
             object.__setattr__(self, key, R)
+
+    def __repr__(self):
+        joints = ", ".join(f"{j.name} ({j.type})" for j in self.joints)
+        mass = sum(j.inertial.mass for j in self.joints) + sum(i.mass for _, i in self.fixed)
+        return (f"SerialArm({len(self.joints)} joints: {joints}; {mass:.4g} kg; "
+                f"mount {np.round(self.mount_xyz, 4).tolist()} m, tool {np.round(self.tool_xyz, 4).tolist()} m)")
 
     @property
     def joint_names(self) -> tuple:

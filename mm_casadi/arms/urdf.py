@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import ModelError, install_hint
 from .inertial import Inertial
 
 __all__ = ["UrdfTree", "axis_rotation"]
@@ -57,7 +57,7 @@ class UrdfTree:
         try:
             import yourdfpy
         except ImportError:
-            raise ModelError("reading a URDF needs yourdfpy: pip install 'mm_casadi[urdf]'") from None
+            raise ModelError(f"reading a URDF needs yourdfpy: {install_hint('urdf')}") from None
         text = str(source)
         if text.lstrip().startswith("<"):  # XML text: without its declaration (an encoding in a str is refused)
             handle = io.StringIO(re.sub(r"^\s*<\?xml[^>]*\?>", "", text))

@@ -21,6 +21,11 @@ def platform_of_class(mobility_class) -> type:
     (2, 1) :class:`SteeredWheelPlatform`, (1, 1) :class:`CarLikePlatform`, (1, 2)
     :class:`DualSteerPlatform`. ``platform_of_class((1, 2))(**cls.default_parameters())`` builds one.
 
+    Parameters
+    ----------
+    mobility_class : tuple of int
+        ``(m, s)``.
+
     Raises
     ------
     ValueError
