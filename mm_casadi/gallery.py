@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from importlib import resources
 
+import casadi as ca
 import numpy as np
 
 from .arms import SerialArm
