@@ -36,7 +36,7 @@ import warnings as _warnings
 
 from . import continuous as _continuous  # noqa: F401  (registers the CVODES and RK4 backends)
 from ._version import __version__  # noqa: F401 (the package's version, written once)
-from .arms import Arm, Inertial, Joint, RTRArm, SerialArm
+from .arms import Arm, Inertial, RTRArm, SerialArm
 from .bodies import RigidBody
 from .compiled import CompiledController, compile_controller
 from .error_dynamics import OvershootWarning, closed_form_error
@@ -44,7 +44,7 @@ from .errors import (LibraryError, MMCasadiError, ModelError, NonFiniteResultErr
                      OutputSpecificationError, ScenarioFileError, SingularConfigurationError, SteeringLimitError,
                      StructurallySingularError, TorqueLimitError, UnreachableStartError, UnreachableTargetError,
                      JointLimitError)
-from .gallery import GALLERY_URDFS, gallery_scenarios
+from .gallery import gallery_scenarios
 from .lie import decouplability
 from .laws import ControlLaw, DecouplingController, ExtendedController, IntegralController
 from .laws.startup import start_from_rest
@@ -52,8 +52,8 @@ from .margins import RegularityPolicy
 from .model import MobileManipulator, build_model
 from .outputs import (Expression, Heading, JointCoordinates, OutputMap, OutputSpec, PlatformPoint, ToolAngle,
                       WorldPoint, mazur_outputs, output_map, yamamoto_yun_outputs)
-from .paper import PAPER_TORQUE_LIMITS, paper_robot, paper_scenario
-from .urdf_robot import LATERAL_TOLERANCE, UrdfPlatform, platform_from_urdf, robot_from_urdf
+from .paper import paper_robot, paper_scenario
+from .urdf_robot import robot_from_urdf
 from .parameters import RobotParameters
 from .platforms import (CarLikePlatform, DualSteerPlatform, OmniPlatform, Platform, SteeredWheelPlatform,
                         UnicyclePlatform, platform_of_class)
@@ -64,23 +64,22 @@ from .scenario import Scenario
 from .scenario_file import ScenarioRun, load_scenario
 from .simulate import simulate
 from .trajectories import DesiredTrajectory, paper_trajectory
-from .scenario_file.splines import spline_trajectory
 
 __all__ = [
     # the robot: parameters, platforms, arms, bodies, the model
     "RobotParameters", "Platform", "UnicyclePlatform", "OmniPlatform", "CarLikePlatform", "DualSteerPlatform",
     "SteeredWheelPlatform", "platform_of_class",
-    "Arm", "RTRArm", "SerialArm", "Joint", "Inertial", "RigidBody", "MobileManipulator", "build_model",
-    "paper_robot", "robot_from_urdf", "platform_from_urdf", "UrdfPlatform", "LATERAL_TOLERANCE", "GALLERY_URDFS",
+    "Arm", "RTRArm", "SerialArm", "Inertial", "RigidBody", "MobileManipulator", "build_model",
+    "paper_robot", "robot_from_urdf",
     # outputs
     "OutputMap", "OutputSpec", "WorldPoint", "PlatformPoint", "JointCoordinates", "Heading", "ToolAngle",
     "Expression", "output_map", "mazur_outputs", "yamamoto_yun_outputs",
     # laws, trajectories, simulation
     "ControlLaw", "DecouplingController", "ExtendedController", "IntegralController", "start_from_rest",
     "RegularityPolicy",
-    "DesiredTrajectory", "paper_trajectory", "spline_trajectory",
+    "DesiredTrajectory", "paper_trajectory",
     "simulate", "SimulationResult", "SingularityEvent", "closed_form_error", "OvershootWarning", "Scenario",
-    "paper_scenario", "PAPER_TORQUE_LIMITS",
+    "paper_scenario",
     "gallery_scenarios", "load_scenario", "ScenarioRun",
     # C code
     "compile_controller", "CompiledController",

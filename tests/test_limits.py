@@ -82,12 +82,12 @@ def test_a_joint_beyond_its_position_limit_stops_the_run():
 def test_the_paper_preset_limits_are_above_its_own_peaks():
     """The paper's run under the preset's limits: the whole 10 s completes, with every actuator's
     peak below its limit (the peaks stated in paper.PAPER_TORQUE_LIMITS' comment)."""
-    paper = mm.paper_scenario(policy=mm.RegularityPolicy(torque_limits=mm.PAPER_TORQUE_LIMITS))
+    paper = mm.paper_scenario(policy=mm.RegularityPolicy(torque_limits=mm.paper.PAPER_TORQUE_LIMITS))
     result = paper.run()
     assert result.completed
     peaks = np.abs(result.u).max(axis=0)
     np.testing.assert_allclose(peaks, [217.6, 190.9, 54.55, 18.20, 0.530], rtol=2e-3)
-    assert np.all(peaks < np.array(mm.PAPER_TORQUE_LIMITS) / 1.3)
+    assert np.all(peaks < np.array(mm.paper.PAPER_TORQUE_LIMITS) / 1.3)
 
 
 def test_policy_for_robot_reads_the_robots_limits():

@@ -114,7 +114,7 @@ def test_actuator_limits_come_from_the_files_effort():
     arm = mm.SerialArm.from_urdf(SIX, tip_link="tool0", locked={"finger_left_joint": 0.0})
     np.testing.assert_array_equal(arm.effort_limits, [150, 150, 150, 28, 28, 28])
     np.testing.assert_array_equal(arm.velocity_limits, [3.15, 3.15, 3.15, 3.2, 3.2, 3.2])
-    part = mm.platform_from_urdf(WHOLE, wheels=WHEELS, tip_link="hand_tcp", locked=WHOLE_LOCKED)
+    part = mm.urdf_robot.platform_from_urdf(WHOLE, wheels=WHEELS, tip_link="hand_tcp", locked=WHOLE_LOCKED)
     assert part.platform.effort_limits == (12.0, 12.0) and part.platform.velocity_limits == (10.15, 10.15)
 
 
@@ -123,7 +123,7 @@ def test_actuator_limits_come_from_the_files_effort():
 def test_merged_platform_body_equals_the_sums_of_its_links():
     """Mass, mass centre and vertical inertia of everything rigid on the base, summed by hand from
     the file's numbers (base_footprint frame: base_link at z 0.0985; the axle at x = 0)."""
-    part = mm.platform_from_urdf(WHOLE, wheels=WHEELS, tip_link="hand_tcp", locked=WHOLE_LOCKED)
+    part = mm.urdf_robot.platform_from_urdf(WHOLE, wheels=WHEELS, tip_link="hand_tcp", locked=WHOLE_LOCKED)
     # (mass, com x, com y, izz about the link's own com in base axes)
     caster = lambda x, y: [(0.051, x - 0.006, y, 1.1e-05), (0.088, x - 0.016, y, 1.5e-05)]  # noqa: E731
     links = [(28.26649, -0.0262, 0.0, 0.550939703), (0.5, 0.0, 0.0, 0.0175), (0.16, 0.202, 0.0, 4.0e-05),
@@ -165,19 +165,19 @@ def test_bad_wheel_declarations_are_refused_by_name(edit, match):
     text = open(WHOLE).read()
     assert edit[0] in text
     with pytest.raises(mm.ModelError, match=match):
-        mm.platform_from_urdf(text.replace(*edit, 1), wheels=WHEELS, tip_link="hand_tcp", locked=WHOLE_LOCKED)
+        mm.urdf_robot.platform_from_urdf(text.replace(*edit, 1), wheels=WHEELS, tip_link="hand_tcp", locked=WHOLE_LOCKED)
 
 
 def test_wheels_are_declared_right_then_left_and_the_class_is_known():
     with pytest.raises(mm.ModelError, match=r"must be \(right, left\)"):
-        mm.platform_from_urdf(WHOLE, wheels=WHEELS[::-1], tip_link="hand_tcp", locked=WHOLE_LOCKED)
+        mm.urdf_robot.platform_from_urdf(WHOLE, wheels=WHEELS[::-1], tip_link="hand_tcp", locked=WHOLE_LOCKED)
     with pytest.raises(mm.ModelError, match="platform 'omni' is not supported"):
-        mm.platform_from_urdf(WHOLE, platform="omni", wheels=WHEELS, tip_link="hand_tcp")
+        mm.urdf_robot.platform_from_urdf(WHOLE, platform="omni", wheels=WHEELS, tip_link="hand_tcp")
     with pytest.raises(mm.ModelError, match="'head_1_joint' \\(revolute\\), 'head_2_joint'"):
-        mm.platform_from_urdf(WHOLE, wheels=WHEELS, tip_link="hand_tcp", locked={"torso_lift_joint": 0.1,
+        mm.urdf_robot.platform_from_urdf(WHOLE, wheels=WHEELS, tip_link="hand_tcp", locked={"torso_lift_joint": 0.1,
                                                                                  "hand_finger_joint1": 0.0})
     with pytest.raises(mm.ModelError, match="off the centre line"):  # the head turned aside
-        mm.platform_from_urdf(WHOLE, wheels=WHEELS, tip_link="hand_tcp",
+        mm.urdf_robot.platform_from_urdf(WHOLE, wheels=WHEELS, tip_link="hand_tcp",
                               locked={**WHOLE_LOCKED, "head_1_joint": 1.3, "head_2_joint": -1.0})
 
 
