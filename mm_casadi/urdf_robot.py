@@ -238,10 +238,26 @@ def robot_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link: s
 
     Parameters
     ----------
+    source : str or path
+        URDF file path or XML text.
+    platform : {"unicycle"}
+        The platform class (a URDF cannot say which rolling constraints hold).
+    wheels : (str, str)
+        The right and the left wheel joints (``continuous``).
+    tip_link : str
+        The arm's tool link.
+    base_link : str, optional
+        The platform's link (default: the root link).
+    locked : dict, optional
+        ``{joint: value}`` [rad or m] held fixed (torso, head, gripper; mimic joints follow).
     name : str, optional
         The model's name, a C identifier (default: the URDF's robot name).
+    casters : sequence of str, optional
+        Passive caster joints, locked at 0 and merged (default: moving joints named "caster").
     gravity : float
         [m/s^2].
+    **platform_overrides
+        Platform parameters that replace the file's (e.g. ``r=``).
 
     Returns
     -------
