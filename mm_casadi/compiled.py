@@ -1,30 +1,29 @@
-"""The decoupling law as a compiled shared library, called through ctypes."""
+"""A control law compiled to a shared library and called through ctypes: the compiled law itself.
+
+Its other parts are modules of their own: :mod:`~mm_casadi.compiled_status` (C status codes to
+typed errors), :mod:`~mm_casadi.compiled_margins` (regularity margins in batches) and
+:mod:`~mm_casadi.compiled_simulation` (the closed loops in C, a simulation backend).
+"""
 from __future__ import annotations
 
 import ctypes
-import os
 import tempfile
 import threading
 import weakref
-from types import SimpleNamespace
 
 import numpy as np
 
 from . import codegen, fastcall
-from .c_api import STATUS, status_name
-from .errors import LibraryError, NonFiniteResultError, SingularConfigurationError, TorqueLimitError
-from .margins import first_singular
-from .results import SimulationResult, SingularityEvent
+from .c_api import STATUS
+from .compiled_margins import CompiledMargins
+from .compiled_simulation import CompiledSimulation
+from .compiled_status import StatusMapping, _ptr
+from .errors import LibraryError, TorqueLimitError
 from .runtime import RuntimeParameters, model_parameters
-from .sampled import _alpha, _delay, sampling_grid
-from .validation import as_batch, as_positive, as_steps, as_vector
+from .validation import as_batch, as_vector
 
 __all__ = ["CompiledController", "compile_controller", "compiled_for"]
 
-
-
-def _ptr(array: np.ndarray):
-    return array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
 class _Closed(dict):
@@ -38,15 +37,7 @@ class _Closed(dict):
         raise LibraryError(f"{self.name}: the library was closed")
 
 
-def _available_memory() -> int:
-    """Bytes of physical memory available now (half of it when unknown)."""
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):  # pragma: no cover
-        return 1 << 30
-
-
-class CompiledController:
+class CompiledController(StatusMapping, CompiledMargins, CompiledSimulation):
     """A :class:`DecouplingController` compiled to C; same law, same arguments, no Python in the loop.
 
     Build it with :func:`compile_controller`, or load a build with :meth:`from_build`. Every
@@ -97,8 +88,7 @@ class CompiledController:
         self._qp = {k: policy.get(k) for k in ("qp_priority", "qp_weights")}
         # with "qp" the generated law keeps its torque within the limits itself; otherwise Python applies them
         self._clipped = self._limits is not None and self._on_limit != "qp"
-        self._names = SimpleNamespace(nq=self.nq, q_names=tuple(signals["q"]["names"]),
-                                      z_names=tuple(signals["z"]["names"]), u_names=tuple(signals["u"]["names"]))
+        self.u_names = tuple(signals["u"]["names"])
         if p is None:
             p = self.parameters.defaults if controller is None else self._check_controller(controller)
         self._p = np.ascontiguousarray(self.parameters.check(p))
@@ -199,36 +189,6 @@ class CompiledController:
     def __exit__(self, *exc):
         self.close()
 
-    # ------------------------------------------------------------------ errors
-
-    def _parameter_error(self, p, where: str = "") -> ValueError:
-        try:
-            self.parameters.check(p)
-        except ValueError as exc:
-            return ValueError(f"{self.name}: {exc}{where}")
-        return ValueError(f"{self.name}: the C API refused the parameters{where}")
-
-    def _singular_error(self, index: int, value: float, threshold: float, time=None) -> SingularConfigurationError:
-        """The error of condition ``index`` (worded as the controller's, from the manifest)."""
-        margins = self.interface["signals"]["margins"]
-        return SingularConfigurationError(self.conditions[index], float(value), float(threshold), time, self.name,
-                                          margins["meanings"][index], margins["units"][index])
-
-    def _singular(self, status: int, margins, p, time=None, row=None) -> SingularConfigurationError:
-        """The error of a SINGULAR status: the condition the C API names (the first of ``margins``
-        below its threshold)."""
-        thresholds = np.asarray(p)[self.parameters.thresholds]
-        margins = np.ascontiguousarray(margins, dtype=float)
-        i = self._f["singular_condition"](_ptr(margins), _ptr(np.ascontiguousarray(p, dtype=float)))
-        if i < 0:
-            raise LibraryError(f"{self.name}: status SINGULAR with every margin above its threshold "
-                               f"({margins.tolist()})")
-        error = self._singular_error(i, margins[i], thresholds[i], time)
-        error.row = row
-        if row is not None:
-            error.args = (error.args[0] + f" (row {row})",)
-        return error
-
     def _apply_limits(self, U: np.ndarray) -> np.ndarray:
         """``U`` (nz,) or (N, nz) within the manifest's torque limits: clipped, or TorqueLimitError."""
         if not self._clipped:
@@ -237,24 +197,9 @@ class CompiledController:
         if over.any() and self._on_limit == "refuse":
             index = np.argwhere(over)[0]
             a = int(index[-1])
-            raise TorqueLimitError(self._names.u_names[a], float(U[tuple(index)]), float(self._limits[a]),
+            raise TorqueLimitError(self.u_names[a], float(U[tuple(index)]), float(self._limits[a]),
                                    None, self.name)
         return np.clip(U, -self._limits, self._limits)
-
-    def _raise(self, status: int, margins, p=None, row=None):
-        p = self._p if p is None else p
-        where = "" if row is None else f" (row {row})"
-        if status == STATUS["SINGULAR"]:
-            raise self._singular(status, margins, p, row=row)
-        if status == STATUS["BAD_PARAMETER"]:
-            raise self._parameter_error(p, where)
-        if status == STATUS["NONFINITE_INPUT"]:
-            raise ValueError(f"{self.name}: non-finite input{where}")
-        if status == STATUS["NONFINITE_OUTPUT"]:
-            raise NonFiniteResultError(f"{self.name}: the law gave a non-finite torque from finite "
-                                       f"inputs (values too large?){where}")
-        raise LibraryError(f"{self.name}: C call failed with status {status} "
-                           f"({status_name(status)}){where}")
 
     # ------------------------------------------------------------------ the law
 
@@ -373,217 +318,6 @@ class CompiledController:
                     as_batch(k, v, c, n)  # raises, naming the argument, row and column
             self._raise(int(status[row]), margins[row], P[row] if stride else P, row=row)
         return self._apply_limits(U)
-
-    # ------------------------------------------------------------------ margins, outputs
-
-    def conditions_batch(self, X) -> np.ndarray:
-        """The regularity margins (N, n_conditions) of N states ``X`` (N, nq + nz + n_state), as the law checks them."""
-        X = as_batch("X", X, self.nq + self.nz + self.n_state)
-        out = np.empty((X.shape[0], self.ncond))
-        status = self._f["conditions_batch"](X.shape[0], _ptr(X), _ptr(out))
-        if status != STATUS["OK"]:
-            self._raise(status, (np.nan,) * self.ncond)
-        return out
-
-    def margins_batch(self, Q, sigma_min: bool = True, with_Phi: bool = False) -> dict:
-        """Regularity margins of N configurations in one C call.
-
-        Parameters
-        ----------
-        Q : array_like, shape (N, nq)
-        sigma_min : bool
-            Also σ_min(Φ), by a one-sided Jacobi SVD in C. Without it only the determinants
-            are evaluated, from their cheapest graph (``<model>_dets``).
-        with_Phi : bool
-            Also return Φ itself.
-
-        Returns
-        -------
-        dict
-            ``det_Phi_m``, ``det_Phi_r``, one entry per regularity condition (at rest) (N,),
-            and as asked ``sigma_min`` (N,), ``Phi`` (N, ny, ny).
-        """
-        given = Q
-        Q = as_batch("Q", Q, self.nq, check_finite=False)  # C checks every row
-        n = Q.shape[0]
-        det_m, det_r = np.empty(n), np.empty(n)
-
-        def failed(status):
-            if status == STATUS["NONFINITE_INPUT"]:
-                as_batch("Q", given, self.nq)  # raises, naming the row and column
-            self._raise(status, (np.nan,) * self.ncond)
-        conditions = np.empty((n, self.ncond))  # at rest, as OutputMap.margins
-        status = self._f["conditions_at_rest_batch"](n, _ptr(Q), _ptr(conditions))
-        if status != STATUS["OK"]:
-            failed(status)
-        named = {c: conditions[:, i] for i, c in enumerate(self.conditions)}
-        if not (sigma_min or with_Phi):
-            status = self._f["dets_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r))
-            if status != STATUS["OK"]:
-                failed(status)
-            return {"det_Phi_m": det_m, "det_Phi_r": det_r, **named}
-        sigma = np.empty(n) if sigma_min else None
-        Phi = np.empty((n, self.ny, self.ny)) if with_Phi else None
-        status = self._f["margins_batch"](n, _ptr(Q), _ptr(det_m), _ptr(det_r),
-                                          _ptr(sigma) if sigma_min else None,
-                                          _ptr(Phi) if with_Phi else None)
-        if status != STATUS["OK"]:
-            failed(status)
-        out = {"det_Phi_m": det_m, "det_Phi_r": det_r, **named}
-        if sigma_min:
-            out["sigma_min"] = sigma
-        if with_Phi:
-            out["Phi"] = Phi.transpose(0, 2, 1)  # C writes each Φ column-major
-        return out
-
-    # ------------------------------------------------------------------ closed loop
-
-    def simulate(self, q0, z0, t_final: float = 10.0, dt: float = 1e-3, t0: float = 0.0,
-                 control_period=None, delay: int = 0, predictor=None, output_dt=None,
-                 max_output_bytes=None, method: str = "rk4", rtol: float = 1e-8, atol: float = 1e-8,
-                 max_steps: int = 1_000_000, stats: dict | None = None, state0=None) -> SimulationResult:
-        """The closed loop along the compiled trajectory, integrated in C (a loop, no Python).
-
-        Parameters
-        ----------
-        t_final, dt : float
-            Duration and step [s] (with ``method="dop853"``: the output sample time); horizon,
-            step and :attr:`p` are runtime arguments of the C loop, whose memory is that of the
-            requested output only.
-        method : {"rk4", "dop853"}
-            Classical RK4 with the fixed step ``dt``, or the error-controlled Dormand–Prince
-            8(5,3) (``<model>_simulate_adaptive``: per-state error scale ``atol + rtol |x|``,
-            RMS norm, as ``scipy.integrate.DOP853``), its dense output sampled every ``dt``;
-            the continuous law only.
-        rtol, atol : float
-            Tolerances of ``"dop853"``.
-        max_steps : int
-            Steps ``"dop853"`` may take before it stops with an ``integrator_failure`` event.
-        stats : dict, optional
-            Filled with ``rhs_evaluations``, ``steps`` and ``rejected_steps`` (``"dop853"``), or
-            ``rhs_evaluations`` (``"rk4"``: four per step).
-        control_period, delay, predictor : optional
-            Sampled-data control as in :func:`mm_casadi.simulate` (then the RK4 step is
-            ``min(dt, control_period)``); by default the law is evaluated at every RK4 stage.
-        output_dt : float, optional
-            Output sample time [s], a multiple of ``dt`` (default ``dt``).
-        state0 : array_like, optional
-            Initial state of a law with a state of its own (``controller.initial_state``;
-            zeros without a controller).
-        max_output_bytes : int, optional
-            Refuse a request whose output (and its post-processing) needs more memory than
-            this; default: half the memory available now.
-
-        Returns
-        -------
-        SimulationResult
-            ``method`` ``"compiled_rk4"``, ``"compiled_dop853"`` or ``"compiled_sampled_rk4"``; stops at the first
-            singular or non-finite step with ``event`` set, like :func:`mm_casadi.simulate`.
-
-        Raises
-        ------
-        SingularConfigurationError
-            The initial state is already singular.
-        ValueError
-            Bad arguments, or an output that would not fit in ``max_output_bytes``.
-        """
-        self._f["simulate"]  # LibraryError when compiled without a trajectory
-        nx = self.nq + self.nz + self.n_state
-        xi0 = self.controller.initial_state(state0) if self.controller is not None else \
-            (np.zeros(self.n_state) if state0 is None else as_vector("state0", state0, self.n_state))
-        x0 = np.concatenate([as_vector("q0", q0, self.nq), as_vector("z0", z0, self.nz), xi0])
-        t0 = float(as_vector("t0", [t0], 1)[0])
-        if method not in ("rk4", "dop853"):
-            raise ValueError(f"method must be 'rk4' or 'dop853', got {method!r}")
-        adaptive = method == "dop853"
-        if adaptive:
-            rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
-            if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-                raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
-            if control_period is not None:
-                raise ValueError("method='dop853' integrates the continuous law: no control_period")
-        if control_period is None:
-            if delay or predictor is not None:
-                raise ValueError("delay and predictor need a control_period")
-            t_final, h, n_steps = as_steps(t_final, dt)
-            substeps, decimation, alpha, delay = 0, 1, 0.0, 0
-        else:
-            alpha, delay = _alpha(predictor), _delay(delay)
-            if delay > codegen.MAX_DELAY:
-                raise ValueError(f"delay must be <= {codegen.MAX_DELAY} samples, got {delay}")
-            n_periods, substeps, h, decimation = sampling_grid(t_final, dt, control_period)
-            n_steps = n_periods * substeps
-        if output_dt is not None:
-            factor = as_positive("output_dt", output_dt) / (h * decimation)
-            if abs(factor - round(factor)) > 1e-9 * factor or round(factor) < 1:
-                raise ValueError(f"output_dt ({output_dt}) must be a whole multiple of dt ({h * decimation})")
-            decimation *= round(factor)
-        rows = n_steps // decimation + 1
-        per_row = 8 * (2 * (nx + 1 + self.nz + self.ncond) + 3 * nx + 10 * self.ny + self.ny ** 2 + 8)
-        limit = _available_memory() // 2 if max_output_bytes is None else int(max_output_bytes)
-        if rows * per_row > limit:
-            raise ValueError(f"{self.name}: the requested output has {rows:,} rows, about "
-                             f"{rows * per_row / 2**30:.3g} GiB with its post-processing, more than the "
-                             f"{limit / 2**30:.3g} GiB allowed: pass output_dt to keep fewer rows")
-        if self._clipped:
-            raise ValueError(f"{self.name}: the compiled closed loop applies torque limits only with "
-                             f"on_torque_limit='qp' (not {self._on_limit!r}); simulate this controller with "
-                             "mm_casadi.simulate")
-        start = self.conditions_batch(x0[None, :])[0]  # the law's first check, at (q0, z0)
-        thresholds = self._p[self.parameters.thresholds]
-        hit = first_singular(start, thresholds)
-        if hit is not None:
-            raise self._singular_error(hit[1], start[hit[1]], thresholds[hit[1]], t0)
-        XT, U, M = np.empty((rows, nx + 1)), np.empty((rows, self.nz)), np.empty((rows, self.ncond))
-        n_rows, t_stop, stop_margins = ctypes.c_long(0), ctypes.c_double(0.0), np.full(self.ncond, np.nan)
-        if adaptive:
-            counts = (ctypes.c_long * 3)()
-            status = self._f["simulate_adaptive"](_ptr(x0), t0, h * decimation, rows - 1, rtol, atol, max_steps,
-                                                  _ptr(self._p), rows, _ptr(XT), _ptr(U), _ptr(M),
-                                                  ctypes.byref(n_rows), ctypes.byref(t_stop), _ptr(stop_margins),
-                                                  counts)
-            counts = {"rhs_evaluations": counts[0], "steps": counts[1], "rejected_steps": counts[2]}
-        else:
-            status = self._f["simulate"](_ptr(x0), t0, h, n_steps, substeps, delay, alpha, decimation,
-                                         _ptr(self._p), rows, _ptr(XT), _ptr(U), _ptr(M), ctypes.byref(n_rows),
-                                         ctypes.byref(t_stop), _ptr(stop_margins))
-            counts = {"rhs_evaluations": 4 * round((t_stop.value - t0) / h)}
-        if stats is not None:
-            stats.update(counts)
-        k, t_event, event = n_rows.value, t_stop.value, None
-        if status == STATUS["SINGULAR"]:
-            event = SingularityEvent.from_error(self._singular(status, stop_margins, self._p, time=t_event))
-        elif status == STATUS["NONFINITE_OUTPUT"]:
-            event = SingularityEvent("integrator_failure", t_event, float("nan"),
-                                     f"{self.name}: non-finite state or input at t = {t_event:.6g} s")
-        elif status == STATUS["INTEGRATION_FAILED"]:
-            event = SingularityEvent("integrator_failure", t_event, float("nan"),
-                                     f"{self.name}: DOP853 stopped at t = {t_event:.6g} s after {counts['steps']:,} "
-                                     f"steps (step below 10 ulp of t, or max_steps = {max_steps:,} reached)")
-        elif status != STATUS["OK"]:
-            self._raise(status, stop_margins)
-        method = f"compiled_{method}" if control_period is None else "compiled_sampled_rk4"
-        return self._result(XT[:k, nx], XT[:k, :nx], U[:k], method, event)
-
-    def _result(self, t, X, U, method, event):
-        """The :class:`SimulationResult` of sampled states, every quantity evaluated in C."""
-        n, Q = t.size, np.ascontiguousarray(X[:, :self.nq])
-        Z = np.ascontiguousarray(X[:, self.nq:self.nq + self.nz])
-        Y, desired = np.empty((n, self.ny)), [np.empty((n, self.ny)) for _ in range(3)]
-        for status in (self._f["outputs_batch"](n, _ptr(Q), _ptr(Y)),
-                       self._f["desired_batch"](n, _ptr(np.ascontiguousarray(t)), *(_ptr(d) for d in desired))):
-            if status != STATUS["OK"]:
-                self._raise(status, (np.nan,) * self.ncond)
-        margins = self.margins_batch(Q, sigma_min=False, with_Phi=True)
-        y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)
-        P = self.parameters
-        state = X[:, self.nq + self.nz:] if self.n_state else None
-        gains = (self._p[P.kp], self._p[P.kd]) if P.gains == ("Kp", "Kd") else None
-        return SimulationResult.assemble(self._names, t, X[:, :self.nq + self.nz], Y, y_dot, desired[0], desired[1], U,
-                                         margins["det_Phi_m"], margins["det_Phi_r"], method, event,
-                                         controller_state=state, y_labels=self.interface["signals"]["y"]["names"],
-                                         gains=gains)
-
 
 _COMPILED = weakref.WeakKeyDictionary()  # controller -> {trajectory: CompiledController}
 

@@ -756,3 +756,21 @@ def test_the_runtime_is_model_independent_glue_calls_it_and_it_is_hidden(compile
     assert all(f in api for f in ("mm_rt_dop853_step", "mm_rt_rk4", "mm_rt_sigma_min", "mm_rt_all_finite"))
     with pytest.raises(AttributeError):
         compiled.library.cdll.mm_rt_rk4
+
+
+def test_every_status_maps_to_a_typed_error_naming_the_model(compiled, scenario):
+    # the status mapping (mm_casadi.compiled_status) of each code the C API returns
+    code = mm.c_api.STATUS
+    margins = np.array([1.0, 0.0])  # the arm's margin at 0: below its threshold
+    expected = {"SINGULAR": (mm.SingularConfigurationError, "arm"), "BAD_PARAMETER": (ValueError, "parameters"),
+                "NONFINITE_INPUT": (ValueError, "non-finite input"),
+                "NONFINITE_OUTPUT": (mm.NonFiniteResultError, "non-finite torque"),
+                "BAD_ARGUMENT": (mm.LibraryError, "BAD_ARGUMENT"), "EVAL_FAILED": (mm.LibraryError, "EVAL_FAILED"),
+                "INTEGRATION_FAILED": (mm.LibraryError, "INTEGRATION_FAILED")}
+    assert set(expected) == set(mm.c_api.STATUS_CODES) - {"OK"}
+    for key, (error, words) in expected.items():
+        with pytest.raises(error, match=words) as caught:
+            compiled._raise(code[key], margins)
+        assert "rtr_unicycle" in str(caught.value)
+    with pytest.raises(mm.LibraryError, match=r"status 8 \(unknown\)"):
+        compiled._raise(8, margins)
