@@ -14,11 +14,13 @@ import weakref
 import numpy as np
 
 from . import codegen, fastcall
+from .backends import register_backend
 from .c_api import STATUS
 from .compiled_margins import CompiledMargins
 from .compiled_simulation import CompiledSimulation
 from .compiled_status import StatusMapping, _ptr
 from .errors import LibraryError, TorqueLimitError
+from .loops import Sampled
 from .runtime import RuntimeParameters, model_parameters
 from .validation import as_batch, as_vector
 
@@ -357,3 +359,30 @@ def compile_controller(controller, trajectory=None, build_dir=None, parametric: 
         directory = codegen.build(generated, build_dir, cc, flags)
     library = codegen.load(directory, expected_key=key, expected_name=controller.robot.name)
     return CompiledController(controller, trajectory, library)
+
+
+class _CompiledBackend:
+    """``simulate(..., method="dop853" | "compiled_rk4")``: the law compiled to C
+    (:func:`compiled_for`) and its closed loop integrated there (:meth:`CompiledController.simulate`)."""
+
+    def __init__(self, method: str):
+        self.method = method
+
+    def simulate(self, run):
+        law, name = run.law, ("dop853" if self.method == "dop853" else "compiled_rk4")
+        given = [k for k, v in (("u_max", run.u_max), ("noise_std", run.noise_std)) if v is not None]
+        if given or run.plant is not law.robot:
+            why = ", ".join(given) or "a plant other than the controller's model"
+            raise ValueError(f"method={name!r} runs the compiled closed loop of the controller's model: {why} "
+                             "not supported (use 'cvodes' or 'rk4')")
+        loop = run.loop
+        sampled = dict(control_period=loop.period, delay=loop.delay, predictor=loop.predictor) \
+            if isinstance(loop, Sampled) else {}
+        nq = run.plant.nq
+        return compiled_for(law, run.trajectory).simulate(run.x0[:nq], run.x0[nq:run.nx], run.t_final, run.dt,
+                                                          method=self.method, rtol=run.rtol, atol=run.atol,
+                                                          state0=run.x0[run.nx:] if law.n_state else None, **sampled)
+
+
+register_backend("dop853", _CompiledBackend("dop853"))
+register_backend("compiled_rk4", _CompiledBackend("rk4"))

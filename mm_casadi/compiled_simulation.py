@@ -11,7 +11,7 @@ from .c_api import STATUS
 from .compiled_status import _ptr
 from .margins import first_singular
 from .results import SimulationResult, SingularityEvent
-from .sampled import _alpha, _delay, sampling_grid
+from .loops import _alpha, _delay, sampling_grid
 from .validation import as_positive, as_steps, as_vector
 
 __all__ = ["CompiledSimulation"]
