@@ -71,3 +71,12 @@ def test_the_compiled_closed_loops_equal_python(car, compiled):
         assert np.abs(a - b).max() <= 1e-9 * max(np.abs(b).max(), 1.0), key
     start = compiled.simulate(car.q0, car.z0, t_final=0.2, state0=np.full(4, 0.1))
     np.testing.assert_array_equal(start.controller_state[0], np.full(4, 0.1))
+
+
+def test_the_engine_runs_a_law_with_a_state_through_the_compiled_backend(car):
+    law = car.controller
+    run = mm.simulate(car.robot, law, car.trajectory, 0.5, car.q0, car.z0, method="dop853", dt=1e-2, rtol=1e-10,
+                      atol=1e-10, state0=np.full(4, 0.01))
+    assert run.method == "compiled_dop853" and run.completed
+    np.testing.assert_array_equal(run.controller_state[0], np.full(4, 0.01))
+    assert np.abs(run.e - law.closed_form(run, car.trajectory)).max() < 1e-8  # measured 7e-12
