@@ -149,7 +149,7 @@ def machine_info() -> dict:
     head = run_cmd(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"])
     dirty = run_cmd(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"])
     info["git_commit"] = head.stdout.strip() or None
-    info["git_dirty_files"] = [l[3:] for l in dirty.stdout.splitlines()] if dirty.returncode == 0 else None
+    info["git_dirty_files"] = [line[3:] for line in dirty.stdout.splitlines()] if dirty.returncode == 0 else None
     return info
 
 
@@ -1548,7 +1548,7 @@ def readme_table(res: dict) -> str:
         row("law, one call: `cc.torque` through ctypes (the fallback)", fmt_time(ctx["torque_ctypes"]["best_s"]),
             f"{ctx['torque_ctypes']['speedup_vs_baseline']:.3g}×")
         if "pin_rnea" in ctx:
-            row(f"peer: Pinocchio `pin.rnea` from Python (inverse dynamics alone, same 8-DoF tree)",
+            row("peer: Pinocchio `pin.rnea` from Python (inverse dynamics alone, same 8-DoF tree)",
                 fmt_time(ctx["pin_rnea"]["best_s"]), "")
         row("law, batch per row: CasADi `law.map(N)` (batch baseline)", fmt_time(rows["A3a"]["best_s"]), "1×")
         for key, what in (("A3", "`torque_batch`, one core"), ("A3d", "`torque_batch`, two threads")):
@@ -1590,7 +1590,7 @@ def readme_table(res: dict) -> str:
             f"{crows['C3a']['per_config_best_s'] * 1e6:.3g} µs vs {crows['C3b']['per_config_best_s'] * 1e6:.3g} µs",
             f"{crows['C3b']['speedup_vs_baseline']:.3g}×")
         row("margins, two threads over one", "", f"{C['threads_speedup']:.3g}×")
-    L += ["", "Targets of issue 13 (`benchmarks/results.md` § Targets has the notes):", ""]
+    L += ["", "Targets (`benchmarks/results.md` § Targets has the notes):", ""]
     for t in res.get("targets", []):
         verdict = "n/a" if t["pass"] is None else ("met" if t["pass"] else "**missed**")
         L.append(f"- {t['target']}: {fmt_num(t['measured'])} — {verdict}")

@@ -308,6 +308,10 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     ----------
     name : str
         A C identifier; generated code is prefixed with it.
+    platform : Platform
+        The nonholonomic platform (its coordinates come first in ``q``).
+    arm : Arm
+        The onboard arm (its joints follow).
     gravity : float
         Gravitational acceleration [m/s^2].
     parameters : sequence of (casadi.SX, float)
@@ -315,7 +319,10 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
         with nominal values: the model is verified at those, and its Functions keep the
         symbols free (bind them, e.g. by ``ca.substitute``, before evaluating numerically).
         Such models take the Lagrangian route.
+    params : RobotParameters, optional
+        The paper's parameter set, kept on the model for reports (None for other robots).
     route : {"auto", "lagrangian", "recursive"}
+        The route of the inverse dynamics, as above.
 
     Raises
     ------

@@ -35,6 +35,7 @@ def write(path: Path, document: dict) -> Path:
 
 # --- the examples ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_paper_file_reproduces_the_default_run_exactly(tmp_path):
     """The file run, the default command and the Python preset (what `make run` ran before
     scenario files) give the same CSV to the last digit and the same summary numbers."""
@@ -56,6 +57,7 @@ GALLERY = {"rrr_unicycle": mm.rrr_unicycle_scenario, "urdf_offset": mm.urdf_offs
            "omni": mm.omni_scenario}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.toml")))
 def test_each_example_runs_and_obeys_its_closed_form(name):
     run = load_scenario(EXAMPLES / f"{name}.toml", {"run.t_final": 3.0})
@@ -64,13 +66,15 @@ def test_each_example_runs_and_obeys_its_closed_form(name):
     # exact model: every error obeys the law's closed-form dynamics (2nd or 3rd order)
     assert np.abs(result.e - run.closed_form(result)).max() < 1e-9
     assert np.abs(result.e[0]).max() > 1e-3  # a real transient, not a start on the reference
-    if not hasattr(run.scenario.controller, "Kp"):  # the extended law: postures only, no 2nd-order plots
-        import matplotlib.pyplot as plt
-
+    if not hasattr(run.scenario.controller, "Kp"):  # the extended law: error plots against its 3rd-order form
         figures = run.figures(result)
-        assert set(figures) == {"fig7", "fig8"}
-        for fig in figures.values():
-            plt.close(fig)
+        ny = result.e.shape[1]
+        errors = [f"fig{i + 2}" for i in range(ny)] if ny == 5 else [f"error_y{i + 1}" for i in range(ny)]
+        assert set(figures) == {*errors, "fig7", "fig8"}
+        for key in errors:
+            ax = figures[key].axes[0]
+            assert float(ax.get_title().rsplit("= ", 1)[1].split()[0]) < 1e-9  # max |sim − closed form| [m]
+            assert "error dynamics" in ax.get_legend().get_texts()[1].get_text()
 
 
 @pytest.mark.parametrize("name", sorted(GALLERY))
@@ -113,6 +117,7 @@ def test_output_specifications_from_the_file_match_the_python_ones():
 
 # --- reproducibility, overrides, model mismatch, JSON ----------------------------------------
 
+@pytest.mark.slow
 def test_a_resolved_scenario_reproduces_its_run_bit_for_bit(tmp_path):
     doc = paper_document()
     doc["run"] = {"t_final": 1.0, "method": "rk4", "noise_std": 1e-3, "seed": 7}
@@ -134,6 +139,7 @@ def test_a_resolved_scenario_reproduces_its_run_bit_for_bit(tmp_path):
     assert (other / "trajectory.csv").read_bytes() != (first / "trajectory.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_plant_overrides_make_the_plant_and_leave_the_model():
     doc = paper_document()
     doc["run"] = {"t_final": 1.0, "method": "rk4"}
@@ -202,6 +208,7 @@ def test_json_files_are_read_like_toml(tmp_path):
         (tmp_path / "paper" / "toml" / "trajectory.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_codegen_and_sweep_take_a_scenario(tmp_path, capsys):
     assert main(["codegen", "--scenario", str(EXAMPLES / "rrr_unicycle.toml"), "--out", str(tmp_path / "c")]) == 0
     assert "rrr_unicycle_law" in (tmp_path / "c" / "rrr_unicycle.c").read_text()
@@ -216,6 +223,7 @@ def test_codegen_and_sweep_take_a_scenario(tmp_path, capsys):
         straight = np.argmin(np.abs(data["q3"]))
         assert data["q3"][straight] == 0 and np.abs(data["margin_arm"][:, straight]).max() < 1e-6
         assert np.abs(data["margin_arm"]).max() > 0.05
+    assert {"sweep_joint.png", "sweep_platform.png"} <= {p.name for p in (tmp_path / "s").iterdir()}  # any robot's heat maps
 
 
 # --- refusals: exit status 2 naming the key, never a traceback --------------------------------
@@ -257,6 +265,7 @@ BAD = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path, value, key, words", BAD, ids=[b[2] + ":" + b[3] for b in BAD])
 def test_bad_files_exit_2_naming_the_key(tmp_path, capsys, path, value, key, words):
     file = write(tmp_path / "bad.toml", _edit(paper_document(), path, value))
@@ -265,6 +274,26 @@ def test_bad_files_exit_2_naming_the_key(tmp_path, capsys, path, value, key, wor
     err = capsys.readouterr().err
     assert f"{key}:" in err and words in err and "Traceback" not in err
     assert not (tmp_path / "out" / "trajectory.csv").exists()
+
+
+@pytest.mark.parametrize("tables, wrong, meant", [
+    ((), "controler", "controller"),
+    (("controller",), "kp", "Kp"),
+    (("run",), "t_fnal", "t_final"),
+    (("platform",), "B", "b"),
+], ids=["table", "key", "key_with_default", "case"])
+def test_a_misspelled_table_or_key_is_named_with_its_near_match(tmp_path, capsys, tables, wrong, meant):
+    """``[controler]`` is not reported as a missing ``controller`` alone, nor ``kp`` as a missing
+    ``Kp``: the message names the key the file has and the one it was likely meant as."""
+    doc = paper_document()
+    node = doc
+    for name in tables:
+        node = node[name]
+    node[wrong] = node.pop(meant)
+    file = write(tmp_path / "typo.toml", doc)
+    assert main(["simulate", "--scenario", str(file), "--out", str(tmp_path / "out"), "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert wrong in err and repr(meant) in err and "Traceback" not in err, err
 
 
 def test_bad_start_out_of_reach_names_the_seed(tmp_path, capsys):
@@ -353,6 +382,7 @@ def test_quintic_spline_is_c4_and_its_derivatives_follow_the_sampled_curve():
         spline_trajectory([0, 2, 1, 3, 4, 5], np.zeros(6))
 
 
+@pytest.mark.slow
 def test_a_table_trajectory_is_tracked_with_the_closed_form_error():
     doc = paper_document()
     times = np.linspace(0, 2.5, 51)
@@ -369,8 +399,33 @@ def test_a_table_trajectory_is_tracked_with_the_closed_form_error():
         load_document(doc)
 
 
+def test_a_nan_in_a_table_trajectory_names_its_row_and_column(tmp_path):
+    doc = paper_document()
+    times = np.linspace(0, 2.5, 11)
+    values = np.c_[2 * times, 0 * times, 0.5 + 0 * times, -0.3 * np.cos(2 * times), 0 * times]
+    values[4, 3] = np.nan
+    doc["trajectory"] = {"name": "table", "times": times.tolist(), "values": values.tolist()}
+    with pytest.raises(mm.ScenarioFileError, match=r"trajectory.values\[4\]\[3\]: .*finite"):
+        load_document(doc)
+    lines = ["t,X,Y,x_p,y_p,z_p"] + [",".join(map(repr, r)) for r in np.c_[times, values].tolist()]
+    (tmp_path / "table.csv").write_text("# desired outputs\n" + "\n".join(lines) + "\n")
+    doc["trajectory"] = {"name": "table", "file": str(tmp_path / "table.csv")}
+    with pytest.raises(mm.ScenarioFileError, match=r"table.csv:7: row 5, column 5 \(y_p\) is nan"):
+        load_document(doc)
+
+
+@pytest.mark.parametrize("expression, value, time", [("sqrt(1 - t)", "nan", "1.01"), ("1/(t - 1)", "inf", "1")])
+def test_a_non_finite_trajectory_expression_names_the_output_and_the_time(expression, value, time):
+    doc = paper_document()
+    doc["trajectory"]["y"][4] = expression
+    with pytest.raises(mm.NonFiniteResultError, match=rf"output 4 \(z_p\) is {value} at t = {time} s") as info:
+        load_document(doc).simulate()
+    assert "gains" not in str(info.value)
+
+
 # --- animation ------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fps, t_final, frames", [(10, 0.5, 6), (4, 0.6, 3)])
 def test_animate_writes_one_frame_per_period(tmp_path, fps, t_final, frames, capsys):
     from PIL import Image
@@ -403,3 +458,12 @@ def test_frame_indices_and_animation_refusals(tmp_path):
             animate(result, s.robot, tmp_path / "a.mp4")
     else:
         assert animate(result, s.robot, tmp_path / "a.mp4", fps=20) == 3 and (tmp_path / "a.mp4").stat().st_size > 0
+
+
+def test_summary_names_the_units_of_its_entries():
+    """By hand from the paper's closed forms: ``det Φ_m = −(2/b)[(l2 + l3 cos θ3) cos θ1 + a]``
+    is a pure number, ``det Φ_r = −l3 sin θ3 (l2 + l3 cos θ3)`` is in m²."""
+    run = load_scenario(EXAMPLES / "paper.toml", {"run.t_final": 0.2})
+    units = run.summary(run.simulate())["units"]
+    assert units["min_abs_det_Phi_m"] == "1" and units["min_abs_det_Phi_r"] == "m^2"
+    assert units["max_abs_u"] == ["N m", "N m", "N m", "N", "N m"] and units["final_abs_error"] == ["m"] * 5

@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 
 from ..bodies import RigidBody, _element, rotation_matrix
-from ..errors import ModelError
+from ..errors import ModelError, install_hint
 from ..parameters import Parameter, is_symbolic
 from .base import Arm
 
@@ -52,7 +52,18 @@ def _inertia_matrix(name, value) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Inertial:
-    """Mass [kg], mass centre ``com`` [m] and inertia about it [kg m^2], in a link's frame."""
+    """Mass [kg], mass centre ``com`` [m] and inertia about it [kg m^2], in a link's frame.
+
+    Parameters
+    ----------
+    mass : float
+        Mass [kg], ``>= 0``.
+    com : array_like (3,)
+        Mass centre in the link frame [m].
+    inertia : array_like
+        About the mass centre, in the link frame [kg m^2]: a symmetric positive semi-definite
+        3×3 tensor, its 3 principal values, or URDF's 6 ``(ixx, ixy, ixz, iyy, iyz, izz)``.
+    """
 
     mass: float = 0.0
     com: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -64,6 +75,11 @@ class Inertial:
         object.__setattr__(self, "mass", float(self.mass))
         object.__setattr__(self, "com", _vector("com", self.com))
         object.__setattr__(self, "inertia", _inertia_matrix("inertial", self.inertia))
+
+    def __repr__(self):
+        principal = np.linalg.eigvalsh(self.inertia)
+        return (f"Inertial({self.mass:.4g} kg, com {np.round(self.com, 4).tolist()} m, "
+                f"principal {np.round(principal, 6).tolist()} kg m^2)")
 
     def moved(self, xyz, R) -> "Inertial":
         """The same inertial expressed in a parent frame where this frame sits at ``(xyz, R)``."""
@@ -123,6 +139,11 @@ class Joint:
         if not self.lower <= self.upper:
             raise ModelError(f"joint {self.name!r}: lower limit {self.lower} > upper {self.upper}")
 
+    def __repr__(self):
+        unit = "rad" if self.type == "revolute" else "m"
+        return (f"Joint({self.name!r}, {self.type}, axis {np.round(self.axis, 4).tolist()}, link {self.link!r}, "
+                f"{self.inertial.mass:.4g} kg, limits [{self.lower:.4g}, {self.upper:.4g}] {unit})")
+
 
 def _rotation_element(axis: np.ndarray, angle):
     """A chain element for a rotation by ``angle`` about ``axis``: elementary when it can be."""
@@ -174,6 +195,12 @@ class SerialArm(Arm):
             if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
                 raise ModelError(f"{key} must be a rotation matrix")
             object.__setattr__(self, key, R)
+
+    def __repr__(self):
+        joints = ", ".join(f"{j.name} ({j.type})" for j in self.joints)
+        mass = sum(j.inertial.mass for j in self.joints) + sum(i.mass for _, i in self.fixed)
+        return (f"SerialArm({len(self.joints)} joints: {joints}; {mass:.4g} kg; "
+                f"mount {np.round(self.mount_xyz, 4).tolist()} m, tool {np.round(self.tool_xyz, 4).tolist()} m)")
 
     @property
     def joint_names(self) -> tuple:
@@ -321,7 +348,7 @@ class SerialArm(Arm):
         try:
             import yourdfpy
         except ImportError:
-            raise ModelError("SerialArm.from_urdf needs yourdfpy: pip install 'mm_casadi[urdf]'") from None
+            raise ModelError(f"SerialArm.from_urdf needs yourdfpy: {install_hint('urdf')}") from None
 
         text = str(source)
         handle = io.StringIO(text) if text.lstrip().startswith("<") else Path(text)
