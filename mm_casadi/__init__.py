@@ -94,7 +94,7 @@ __all__ = [
 
 #: Subpackages and modules reached as attributes (``mm.optimize``, ``mm.plots``), imported on first use.
 _SUBMODULES = ("animation", "arms", "backends", "bodies", "c_api", "codegen", "compiled", "continuous", "control",
-               "error_dynamics", "errors", "extension", "fastcall", "gallery", "laws", "lie", "limited", "loops",
+               "error_dynamics", "errors", "extension", "fastcall", "gallery", "laws", "lie", "limited", "linalg", "loops",
                "margins", "model", "optimize", "outputs", "paper", "parameters", "platforms", "plots", "registry",
                "regularity", "results", "runtime", "sampled", "scenario", "scenario_file", "simulate", "stops",
                "trajectories", "urdf_robot", "validation")

@@ -9,6 +9,7 @@ import numpy as np
 from .arms import Arm
 from .bodies import kinetic_energy, potential_energy
 from .errors import ModelError
+from .linalg import solve_block
 from .parameters import RobotParameters
 from .platforms import Platform
 
@@ -492,6 +493,5 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
 
 def _solve_input(B_star: ca.SX, rhs: ca.SX, m: int) -> ca.SX:
     """``(B*)⁻¹ rhs`` for ``B* = G_fᵀ B = diag(Gᵀ B_m, I)``: the platform block by cofactors."""
-    from .outputs import solve_block
     x_m = solve_block(B_star[:m, :m], rhs[:m])[0] if m <= 3 else ca.solve(B_star[:m, :m], rhs[:m])
     return ca.vertcat(x_m, rhs[m:])

@@ -9,8 +9,10 @@ import numpy as np
 
 from .bodies import rotation_matrix
 from .errors import OutputSpecificationError
+from .linalg import _adjugate, solve_block
 from .margins import Condition
 from .model import MobileManipulator, random_states
+from .recursive import ArmKinematics, PartKinematics, _clean
 from .validation import as_batch
 
 __all__ = ["OutputMap", "OutputSpec", "PhiStructure", "MarginsEvaluator", "WorldPoint",
@@ -179,38 +181,6 @@ MAZUR = OutputSpec("mazur", (WorldPoint("tool", axes="XY"),), (PlatformPoint("to
 
 
 # --- Φ and its structure ------------------------------------------------------------------
-
-def _adjugate(A: ca.SX):
-    """``(adj A, det A)`` of a small square SX matrix by cofactors; above 3×3 ``adj`` is None and
-    ``det A`` the product of the pivots of :func:`mm_casadi.recursive.lu_solve`."""
-    n = A.shape[0]
-    if n == 1:
-        return ca.SX.ones(1, 1), A[0, 0]
-    if n == 2:
-        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-        return ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0])), det
-    if n == 3:
-        c0, c1, c2 = A[:, 0], A[:, 1], A[:, 2]
-        adj = ca.horzcat(ca.cross(c1, c2), ca.cross(c2, c0), ca.cross(c0, c1)).T
-        return adj, ca.dot(c0, ca.cross(c1, c2))
-    from .recursive import lu_solve
-    return None, lu_solve(A, ca.SX.zeros(n))[1]
-
-
-def solve_block(A: ca.SX, b: ca.SX):
-    """Solve ``A x = b`` for a square SX block of Φ; returns ``(x, det A)``.
-
-    Up to 3×3 by cofactors (cheaper than any symbolic factorisation, and the determinant is the
-    regularity margin we report anyway); larger blocks by one LU with partial pivoting whose
-    pivots give the determinant (:func:`mm_casadi.recursive.lu_solve`: a symbolic QR grows
-    faster, and cofactor determinants about 2.4× per size).
-    """
-    if A.shape[0] > 3:
-        from .recursive import lu_solve
-        return lu_solve(A, b)
-    adj, det = _adjugate(A)
-    return ca.mtimes(adj, b) / det, det
-
 
 @dataclass(frozen=True, eq=False)
 class PhiStructure:
@@ -419,7 +389,6 @@ def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=N
         raise OutputSpecificationError(f"outputs {spec.name!r}: y2 must depend on the arm joints q_r only")
     q, z = robot.q, robot.z
     if getattr(robot, "route", "lagrangian") == "recursive":  # geometric Jacobians, one acceleration pass
-        from .recursive import output_kinematics
         y, Phi, Phi_dot_z = output_kinematics(robot, y1_parts + y2_parts, z)
     else:
         y = ca.vertcat(y1_expr, y2_expr)
@@ -499,3 +468,98 @@ def yamamoto_yun_outputs(robot: MobileManipulator, q_r_ref) -> OutputMap:
     local = np.asarray(ca.Function("tool", [robot.q_r], [robot.end_effector_local()])(q_r_ref), float).ravel()
     spec = OutputSpec("yamamoto_yun", (WorldPoint("platform", tuple(local), "XY", "ref"),), (JointCoordinates(),))
     return output_map(robot, spec)
+
+
+# --- Φ and its drift by the recursion (the recursive route) ------------------------------------
+
+def _angle_of(angle: str, u: ca.SX) -> ca.SX:
+    horizontal = ca.sqrt(u[0] ** 2 + u[1] ** 2)
+    return ca.atan2(u[1], u[0]) if angle == "yaw" else ca.atan2(u[2], horizontal)
+
+
+def part_kinematics(robot, kin: ArmKinematics, part):
+    """:class:`PartKinematics` of a point, tool-angle or joint part; ``None`` for other parts."""
+    q_m = robot.q_m
+    if isinstance(part, (WorldPoint, PlatformPoint)):
+        if part.frame != "platform" and part.frame not in kin.names and part.frame != "tool":
+            return None
+        w_sym = ca.SX.sym("w", 3)
+        offset = _clean(np.asarray(part.offset, float).reshape(3, 1))
+        if part.frame == "platform":
+            w, J, a = ca.SX(offset), ca.SX.zeros(3, len(kin.links)), ca.SX.zeros(3)
+        else:
+            link, o, R = kin.frame(part.frame)
+            w = o + ca.mtimes(R, offset)
+            J, a = kin.point(link, w)
+        if isinstance(part, WorldPoint):
+            origin, chain = robot.platform.frame(q_m)
+            F = origin + ca.mtimes(rotation_matrix(chain), w_sym)
+            idx = _axes(part.axes, "XYZ")
+        else:
+            F, idx = w_sym, _axes(part.axes, "xyz")
+        return PartKinematics(ca.vertcat(*[F[i] for i in idx]), w_sym, w, J, a)
+    if isinstance(part, ToolAngle):
+        if part.frame not in kin.names and part.frame != "tool":
+            return None
+        w_sym = ca.SX.sym("u", 3)
+        link, _, R = kin.frame(part.frame)
+        u = R[:, 0]
+        J, a = kin.direction(link, u)
+        if part.relative_to == "world":
+            chain = robot.platform.frame(q_m)[1]
+            F = _angle_of(part.angle, ca.mtimes(rotation_matrix(chain), w_sym))
+        else:
+            F = _angle_of(part.angle, w_sym)
+        return PartKinematics(F, w_sym, u, J, a)
+    if isinstance(part, JointCoordinates):
+        names = tuple(part.names or robot.arm.joint_names)
+        idx = [robot.arm.joint_names.index(n) for n in names]
+        p = len(kin.links)
+        w_sym = ca.SX.sym("j", len(idx))
+        J = ca.SX.zeros(len(idx), p)
+        for row, k in enumerate(idx):
+            J[row, k] = 1
+        return PartKinematics(w_sym, w_sym, ca.vertcat(*[kin.q_r[k] for k in idx]), J, ca.SX.zeros(len(idx)))
+    return None
+
+
+def output_kinematics(robot, parts, z: ca.SX):
+    """``(y, Φ, Φ̇ z)`` of output ``parts`` by the recursion (parts it does not know: by AD).
+
+    Each part is ``y = F(q_m, w)``: ``Φ = [F_qm G, F_w J_w]`` and the drift
+    ``ÿ|_{ż=0} = F_qm Ġ η + F_w ẅ + Ẋᵀ ∇²F Ẋ`` with ``Ẋ = (G η, J_w q̇_r)``, by AD of the small
+    map ``F`` alone (its second-order term carries the representation's own terms of angles).
+    """
+    n, p = robot.n_platform, len(robot.arm.joint_names)
+    m = robot.nz - p
+    q_m = robot.q_m
+    G = robot.G_f[:n, :m]
+    eta, qd_r = z[:m], z[m:]
+    kin = ArmKinematics(robot.arm, robot.q_r, qd_r)
+    qd_m = ca.mtimes(G, eta)
+    qdd_m = ca.jtimes(qd_m, q_m, qd_m)  # Ġ η: the platform's acceleration at ż = 0
+    ys, Phis, drifts = [], [], []
+    for part in parts:
+        k = part_kinematics(robot, kin, part)
+        if k is None:  # any other part (heading, expressions): AD of its expression
+            e = part.resolve(robot)[0]
+            Phi_e = ca.mtimes(ca.jacobian(e, robot.q), robot.G_f)
+            ys.append(e)
+            Phis.append(Phi_e)
+            drifts.append(ca.jtimes(ca.mtimes(Phi_e, z), robot.q, ca.mtimes(robot.G_f, z)))
+            continue
+        X = ca.vertcat(q_m, k.w_sym)
+        Xd = ca.SX.sym("Xd", X.numel())
+        Xdd = ca.SX.sym("Xdd", X.numel())
+        F_X = ca.jacobian(k.F, X)
+        F_dot = ca.mtimes(F_X, Xd)
+        F_ddot = ca.jtimes(F_dot, X, Xd) + ca.mtimes(F_X, Xdd)
+        w_dot = ca.mtimes(k.J_w, qd_r)
+        Phi_part = ca.horzcat(ca.mtimes(F_X[:, :n], G), ca.mtimes(F_X[:, n:], k.J_w))
+        y_part, Phi_part, drift = ca.substitute(
+            [k.F, Phi_part, F_ddot], [k.w_sym, Xd, Xdd],
+            [k.w, ca.vertcat(qd_m, w_dot), ca.vertcat(qdd_m, k.a_w)])
+        ys.append(y_part)
+        Phis.append(Phi_part)
+        drifts.append(drift)
+    return ca.vertcat(*ys), ca.densify(ca.vertcat(*Phis)), ca.vertcat(*drifts)
