@@ -117,6 +117,37 @@ def test_drive_and_steering_alone_leave_the_class_2_1_without_yaw_authority(stee
         assert np.allclose(num(steered.dynamics.B_star(q))[1, :2], 0)
 
 
+def test_platform_kinetic_energy_equals_hand_derivation(robot, rng):
+    """T of the platform's bodies at any velocity (admissible or not), summed by hand: each body's
+    mass at its centre's speed, its yaw inertia at the yaw rate it turns with, wheels' spin."""
+    platform, n = robot.platform, robot.n_platform
+    q_m, qd_m = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+    T = ca.Function("T", [q_m, qd_m], [mm.kinetic_energy(platform.bodies(q_m), q_m, qd_m)])
+    for _ in range(30):
+        q, qd = random_state(rng, robot)[0][:n], rng.normal(size=n)
+        th, dth = q[2], qd[2]
+        R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+
+        def speed2(p, p_dot=(0.0, 0.0)):  # |v_O + θ̇ ẑ × R p + R ṗ|² of a point p(t) in the platform frame
+            v = qd[:2] + dth * R @ np.array([-p[1], p[0]]) + R @ np.asarray(p_dot)
+            return v @ v
+        p = platform
+        E = 0.5 * p.m_c * speed2((p.d_c, 0)) + 0.5 * p.I_c * dth**2
+        if isinstance(p, mm.DualSteerPlatform):
+            for x_i, steer, spin in ((p.L / 2, 3, 5), (-p.L / 2, 4, 6)):
+                E += 0.5 * (p.m_w + p.m_k) * speed2((x_i, 0)) + 0.5 * (p.I_wd + p.I_k) * (dth + qd[steer]) ** 2
+                E += 0.5 * p.I_w * qd[spin] ** 2
+        else:
+            g, dg = q[4], qd[4]
+            E += 0.5 * (p.m_w + p.m_k) * speed2((0, 0)) + 0.5 * (p.I_wd + p.I_k) * (dth + qd[3]) ** 2
+            E += 0.5 * p.I_w * qd[5] ** 2
+            E += 0.5 * p.m_s * speed2((p.c_x, p.c_y)) + 0.5 * p.I_s * (dth + dg) ** 2
+            wheel = (p.c_x - p.d * np.cos(g), p.c_y - p.d * np.sin(g))
+            E += 0.5 * p.m_cw * speed2(wheel, (p.d * np.sin(g) * dg, -p.d * np.cos(g) * dg))
+            E += 0.5 * p.I_cwd * (dth + dg) ** 2 + 0.5 * p.I_cw * qd[6] ** 2
+        np.testing.assert_allclose(float(T(q, qd)), E, rtol=1e-12)
+
+
 def test_property_1_and_the_reduced_model(robot, rng):
     for _ in range(30):
         q, _ = random_state(rng, robot)
