@@ -15,6 +15,7 @@ from ..margins import Condition, RegularityPolicy
 from ..outputs import Heading, OutputMap, ToolAngle, WorldPoint, solve_block
 from ..regularity.steerable import steerable_preflight
 from ..validation import as_positive, as_vector
+from ..registry import LAWS
 from .base import ControlLaw
 
 __all__ = ["ExtendedController", "extended_system", "desired_derivatives"]
@@ -80,6 +81,7 @@ def _platform_conditions(outputs, det_ext):
             for name, margin, unit, meaning, threshold in hook(point, eta, q_m=robot.q_m)]
 
 
+@LAWS.register("extended")
 @dataclass(frozen=True, eq=False)
 class ExtendedController(ControlLaw):
     """Input-output decoupling by dynamic extension, for outputs with no static law.
@@ -164,6 +166,7 @@ class ExtendedController(ControlLaw):
 
     parameter_names = ("K0", "K1", "K2")
     error_order = 3
+    scenario_options = (("v_min", "v_min"),)
 
     def __post_init__(self):
         if self.outputs.robot is not self.robot:
@@ -235,6 +238,7 @@ class ExtendedController(ControlLaw):
                                                                ["q", "z"], ["margins"], cse))
         set_("outputs", dataclasses.replace(out, conditions=conditions, condition_margins=margins,
                                             functions=functions))
+        self.policy.check_names(conditions, f"{robot.name}'s extended law")
         thresholds = self.policy.thresholds(conditions)
         thresholds.flags.writeable = False
         set_("thresholds", thresholds)
