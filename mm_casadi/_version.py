@@ -1,2 +1,2 @@
-"""The package's version (one place: the package, the CLI and written files read it)."""
-__version__ = "0.1.0"
+"""The package's version (one place: the package, the build, the CLI and written files read it)."""
+__version__ = "0.2.0"

@@ -1,7 +1,6 @@
 """The three-input steerable classes (1, 2) and (2, 1): wheel geometry, reduced model, structure of
 the natural outputs, the extended determinant in closed form, closed-form tracking, the castor's
 condition; and ``platform_of_class`` for every class the package has."""
-import dataclasses
 from pathlib import Path
 
 import casadi as ca
