@@ -184,7 +184,7 @@ def images(cell) -> int:
 #: Notebooks executed in a light variant: this code runs after their cell tagged "parameters"
 #: (papermill's convention). The heavy solves they show are slow tests of their own
 #: (test_optimize: every demo's plan, the chosen gains and start, the design).
-LIGHT = {"optimisation.ipynb": "DEMOS, HEADINGS = (), 2"}
+LIGHT = {"optimisation.ipynb": "DEMOS, HEADINGS, GRID = (), 2, 5"}
 
 
 @pytest.mark.slow
