@@ -4,23 +4,31 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: install test test-quick run readme-figures notebooks bench c-example codegen clean
+.PHONY: install lint docs test test-quick run readme-figures notebooks bench c-example codegen clean
 
-# $(VENV)/.installed-<extras> records an install of .[<extras>] ("core" = no extras)
-$(VENV)/.installed-%: pyproject.toml
+# $(VENV)/.installed-<extras> records an install of .[<extras>] ("core" = no extras), with the
+# exact versions of constraints.txt (the CasADi that generated codegen/)
+$(VENV)/.installed-%: pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet -e ".$(if $(filter core,$*),,[$*])"
+	$(PY) -m pip install --quiet -c constraints.txt -e ".$(if $(filter core,$*),,[$*])"
 	touch $@
 
 CORE := $(VENV)/.installed-core
 TESTS := $(VENV)/.installed-test,cluster
 
-install: $(VENV)/.installed-test,bench,cluster,notebooks,urdf
+install: $(VENV)/.installed-test,bench,cluster,docs,notebooks,urdf
 
-test: $(TESTS)
+lint: $(TESTS)
+	$(VENV)/bin/ruff check mm_casadi tests benchmarks docs/hooks.py
+
+# the documentation site, strict: a broken link, reference or docstring section fails the build
+docs: $(VENV)/.installed-docs
+	MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+
+test: lint docs
 	MPLBACKEND=Agg $(PY) -m pytest
 
-test-quick: $(TESTS)
+test-quick: lint
 	MPLBACKEND=Agg $(PY) -m pytest -m "not slow"
 
 run: $(CORE)
@@ -53,4 +61,4 @@ codegen: $(CORE)
 	$(VENV)/bin/mm-casadi codegen --out codegen
 
 clean:
-	rm -rf $(VENV) results c_build/out .pytest_cache
+	rm -rf $(VENV) results c_build/out .pytest_cache site

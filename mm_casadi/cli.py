@@ -101,7 +101,9 @@ def _simulate(args) -> int:
 
     run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
                            "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
-                           "ki": ("controller.Ki", "--ki"), "method": ("run.method", "--method")},
+                           "ki": ("controller.Ki", "--ki"), "method": ("run.method", "--method"),
+                           "torque_scale": ("policy.torque_scale", "--torque-scale"),
+                           "on_torque_limit": ("policy.on_torque_limit", "--on-torque-limit")},
                     {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
     _check_steps(args, run)
     scenario, result = run.scenario, run.simulate()
@@ -164,7 +166,7 @@ def _sweep(args) -> int:
     plane = sweep_platform_frame(outputs, *grid, **common) if grid else None
     out = args.out
     np.savez_compressed(out / "sweep.npz", **joint.to_arrays(), **(plane.to_arrays("platform_") if plane else {}))
-    drawn = {"theta1", "theta3"} <= set(axes)  # the heat maps are drawn over the paper's joints
+    drawn = len(axes) >= 2  # heat maps over the sweep's first two joints, for any robot
     saved = plots.save_figures(plots.sweep_figures(joint, plane), out, args.dpi, args.format) if drawn else []
     print(f"wrote {out / 'sweep.npz'}" + "".join(f", {p.name}" for p in saved)
           + f": regular fraction {joint.fraction_regular:.3f} of the joint grid"
@@ -212,11 +214,15 @@ def _plan(args) -> int:
 
     out = args.out
     status = 0
-    for name in DEMOS if args.task == "all" else (args.task,):
+    tasks = DEMOS if args.task == "all" else (args.task,)
+    for k, name in enumerate(tasks, 1):
+        print(f"{name} ({k}/{len(tasks)}): planning the free outputs and the start (IPOPT), then simulating "
+              "the naive and the planned reference ...", flush=True)
         run = run_demo(name)
         t = run.planned.t[::10]
         yd, yd_dot, _ = run.plan.trajectory(t)
-        labels = ",".join(["t"] + [f"yd_{k}" for k in range(yd.shape[1])] + [f"yd_dot_{k}" for k in range(yd.shape[1])])
+        ny = yd.shape[1]  # columns named as trajectory.csv names them
+        labels = ",".join(["t"] + [f"yd{k + 1}" for k in range(ny)] + [f"yd_dot{k + 1}" for k in range(ny)])
         np.savetxt(out / f"plan_{name}.csv", np.column_stack([t, yd, yd_dot]), delimiter=",",
                    header=labels, comments="")
         p, outputs = run.planned, run.plan.outputs
@@ -282,6 +288,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--dt", type=_positive, default=None, metavar="SECONDS",
                      help="sample time of the outputs and step of rk4 [s] (default: the scenario's; "
                           "the paper's 0.001)")
+    sim.add_argument("--torque-scale", type=_positive, default=None, metavar="FACTOR",
+                     help="widen the actuator limits (the scenario's, or the robot's own from a URDF's "
+                          "effort) by FACTOR (default: the scenario's, 1)")
+    sim.add_argument("--on-torque-limit", choices=("refuse", "saturate", "qp"), default=None,
+                     help="a torque beyond its limit stops the run (refuse), is clipped (saturate) or "
+                          "the law's QP keeps the outputs' accelerations nearest (qp) (default: the "
+                          "scenario's, refuse)")
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--no-preflight", action="store_true",
                      help="skip the pre-flight of the task and of the closed-form transient")

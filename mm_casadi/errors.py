@@ -1,9 +1,11 @@
 """Typed errors of the package: every failure names the model and the condition."""
+import sys
+from pathlib import Path
 
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
            "NonFiniteResultError", "LibraryError", "TorqueLimitError", "StructurallySingularError", "ModelError",
            "OutputSpecificationError", "SteeringLimitError", "ScenarioFileError", "OptimizationError",
-           "UnreachableStartError", "InverseKinematicsError"]
+           "UnreachableStartError", "InverseKinematicsError", "JointLimitError", "install_hint"]
 
 
 class MMCasadiError(Exception):
@@ -145,6 +147,29 @@ class TorqueLimitError(MMCasadiError, ValueError):
         super().__init__(f"{who}torque limit{where}: |{actuator}| = {abs(value):.4g}{u} > {limit:.4g}{u}")
 
 
+class JointLimitError(MMCasadiError, ValueError):
+    """A joint beyond its speed or position limit (a URDF's ``velocity`` or ``lower``/``upper``).
+
+    Attributes
+    ----------
+    condition : {"velocity_limit", "position_limit"}
+    joint : str
+        The joint's coordinate name; ``value``, ``limit`` in its unit (``unit``); ``time`` [s] or None.
+    """
+
+    def __init__(self, condition: str, joint: str, value: float, limit: float, unit: str, time=None,
+                 model: str = ""):
+        self.condition, self.joint, self.value, self.limit, self.unit, self.time = \
+            condition, joint, value, limit, unit, time
+        where = f" at t = {time:.6g} s" if time is not None else ""
+        who = f"{model}: " if model else ""
+        if condition == "velocity_limit":
+            detail = f"|d{joint}/dt| = {abs(value):.4g} {unit} > {limit:.4g} {unit}"
+        else:
+            detail = f"{joint} = {value:.4g} {unit} outside [{limit[0]:.4g}, {limit[1]:.4g}] {unit}"
+        super().__init__(f"{who}{condition.replace('_', ' ')}{where}: {detail}")
+
+
 class SteeringLimitError(MMCasadiError, ValueError):
     """A reference needs a steering angle beyond the platform's stop, ``|β| > β_max``.
 
@@ -228,3 +253,13 @@ class UnreachableStartError(UnreachableTargetError):
         self.args = (f"{who}start target ({names}) = {np.round(self.point, 6).tolist()} is out of "
                      f"the arm's reach: the nearest reachable ({names}) is "
                      f"{np.round(self.closest, 6).tolist()}, {self.distance:.4g} away",)
+
+
+def install_hint(extra: str) -> str:
+    """The command that installs the optional dependencies ``mm_casadi[extra]`` into the running
+    interpreter: from a source checkout (an editable install), ``pip install -e`` of that checkout,
+    which ``pip install 'mm_casadi[extra]'`` cannot do from there."""
+    root = Path(__file__).resolve().parent.parent
+    if (root / "pyproject.toml").is_file():
+        return f"{sys.executable} -m pip install -e '{root}[{extra}]' (or `make install` in {root})"
+    return f"{sys.executable} -m pip install 'mm_casadi[{extra}]'"

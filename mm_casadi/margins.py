@@ -77,7 +77,9 @@ class RegularityPolicy:
         Thresholds keyed by condition name, any condition of a law (``{"speed": 0.1}`` for the
         extended law's ``"speed"``, ``{"beta_max": …}``); stored as sorted ``(name, value)`` pairs.
     torque_limits : array_like, optional
-        ``|u_i| ≤ torque_limits[i]`` per actuator [N m or N, in ``robot.u_names`` order].
+        ``|u_i| ≤ torque_limits[i]`` per actuator [N m or N, in ``robot.u_names`` order]; ``inf``
+        leaves an actuator unlimited (not with ``"qp"``). A controller given no policy uses its
+        robot's own limits (a URDF's ``effort``, :meth:`for_robot`).
     on_torque_limit : {"refuse", "saturate", "qp"}
         ``"refuse"``: a law sample beyond a limit raises :class:`TorqueLimitError` (and stops a
         simulation with an event); ``"saturate"``: it is clipped to the limit, each actuator on
@@ -116,8 +118,8 @@ class RegularityPolicy:
         object.__setattr__(self, "by_condition", tuple(sorted((n, float(v)) for n, v in pairs.items())))
         if self.on_torque_limit not in TORQUE_LIMIT_POLICIES:
             raise ValueError(f"on_torque_limit must be one of {TORQUE_LIMIT_POLICIES}, got {self.on_torque_limit!r}")
-        if self.on_torque_limit == "qp" and self.torque_limits is None:
-            raise ValueError("on_torque_limit='qp' needs torque_limits (one per actuator)")
+        if self.on_torque_limit == "qp" and (self.torque_limits is None or not np.all(np.isfinite(self.torque_limits))):
+            raise ValueError("on_torque_limit='qp' needs torque_limits (finite, one per actuator)")
         if self.qp_priority not in QP_PRIORITIES:
             raise ValueError(f"qp_priority must be one of {QP_PRIORITIES}, got {self.qp_priority!r}")
         if self.qp_weights is not None:
@@ -127,9 +129,23 @@ class RegularityPolicy:
             object.__setattr__(self, "qp_weights", tuple(float(v) for v in weights))
         if self.torque_limits is not None:
             limits = np.asarray(self.torque_limits, dtype=float).ravel()
-            if limits.size == 0 or not np.all(np.isfinite(limits)) or np.any(limits <= 0):
-                raise ValueError(f"torque_limits must be finite and > 0 per actuator, got {self.torque_limits!r}")
+            if limits.size == 0 or not np.all(limits > 0):  # NaN fails too
+                raise ValueError(f"torque_limits must be > 0 per actuator (inf: unlimited), got {self.torque_limits!r}")
             object.__setattr__(self, "torque_limits", tuple(float(v) for v in limits))
+
+    @classmethod
+    def for_robot(cls, robot, scale: float = 1.0, on_torque_limit: str = "refuse", **options) -> "RegularityPolicy":
+        """The policy of ``robot``'s own actuator limits (:attr:`MobileManipulator.actuator_limits`,
+        from a URDF's ``effort``), widened by ``scale`` (> 0; ``2`` doubles them).
+
+        Without any finite limit the policy has none. ``options`` are the other fields
+        (thresholds ``platform=``, ``arm=``, ..., ``qp_priority=``), as in the constructor.
+        """
+        if not (np.isfinite(scale) and scale > 0):
+            raise ValueError(f"RegularityPolicy.for_robot: scale must be a finite number > 0, got {scale!r}")
+        limits = np.asarray(robot.actuator_limits, dtype=float) * scale
+        return cls(torque_limits=tuple(limits) if np.isfinite(limits).any() else None,
+                   on_torque_limit=on_torque_limit, **options)
 
     def threshold(self, condition: Condition) -> float:
         """The threshold of ``condition``: the policy's for its name, else its default."""

@@ -10,9 +10,9 @@ from .outputs import mazur_outputs
 from .parameters import RobotParameters
 from .platforms import UnicyclePlatform
 from .scenario import Scenario
-from .trajectories import DesiredTrajectory, paper_trajectory
+from .trajectories import paper_trajectory
 
-__all__ = ["paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
+__all__ = ["PAPER_TORQUE_LIMITS", "paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
 
 
 def paper_robot(**overrides) -> MobileManipulator:
@@ -86,10 +86,32 @@ def rtr_urdf(params: RobotParameters | None = None) -> str:
             + "</robot>\n")
 
 
-def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, **robot_overrides) -> Scenario:
+#: Actuator limits of the paper preset ``(τ_R, τ_L, τ_1, f_2, τ_3)`` [N m, N m, N m, N, N m] — ours,
+#: the paper gives none — above the peaks of its own scenario (K_p = K_d = 100, 10 s, CVODES):
+#: |τ_R| 217.6, |τ_L| 190.9, |τ_1| 54.55 N m, |f_2| 18.20 N, |τ_3| 0.530 N m (the start's transient;
+#: measured by ``np.abs(simulate(...).u).max(axis=0)``, tests/test_limits.py). With them a runaway such
+#: as the 2.8e4 N on the prismatic joint of a singular RK4 run is stopped at 50 N with an event. Not on
+#: by default yet: ``paper_scenario(policy=RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS))``.
+PAPER_TORQUE_LIMITS = (300.0, 300.0, 100.0, 50.0, 10.0)
+
+
+def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, policy=None, **robot_overrides) -> Scenario:
     """Section 5: ``q(0)`` = platform ``(0, 0, 0)``, arm ``(π/2, l3, −π/2)``, ``z(0) = 0``,
-    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``."""
+    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``.
+
+    Parameters
+    ----------
+    Kp, Kd : float or array_like (5,)
+        Gains of (19) [1/s², 1/s].
+    t_final : float
+        Duration [s].
+    policy : RegularityPolicy, optional
+        The controller's policy (the preset's robot declares no limits;
+        ``RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS)`` refuses torques above them).
+    **robot_overrides
+        :class:`RobotParameters` fields to change (``a=0.25``, ``m3=0.7``, …).
+    """
     robot = paper_robot(**robot_overrides)
-    controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd)
+    controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd, policy=policy)
     q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, np.pi / 2, robot.params.l3, -np.pi / 2])
     return Scenario(robot, controller, paper_trajectory(), q0, np.zeros(robot.nz), float(t_final))

@@ -32,6 +32,7 @@ def outputs_for(items):
     return mm.mazur_outputs(robot_for(items))
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(parameters, states)
 def test_model_properties_for_any_parameters(params, state):
@@ -55,6 +56,7 @@ def test_model_properties_for_any_parameters(params, state):
     np.testing.assert_allclose(C @ z, reference, rtol=0, atol=5e-8 * max(1.0, np.abs(reference).max()))
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(parameters, angle, angle, angle)
 def test_determinants_are_the_papers_closed_forms(params, theta, theta1, theta3):
@@ -65,13 +67,6 @@ def test_determinants_are_the_papers_closed_forms(params, theta, theta1, theta3)
     reach = P.l2 + P.l3 * np.cos(theta3)
     np.testing.assert_allclose(float(det_m), -(2 / P.b) * (reach * np.cos(theta1) + P.a), atol=1e-12, rtol=1e-12)
     np.testing.assert_allclose(float(det_r), -P.l3 * np.sin(theta3) * reach, atol=1e-14, rtol=1e-12)
-
-
-@pytest.fixture(scope="module")
-def compiled(tmp_path_factory):
-    scenario = mm.paper_scenario()
-    return mm.compile_controller(scenario.controller, scenario.trajectory,
-                                 build_dir=tmp_path_factory.mktemp("builds"))
 
 
 def test_c_parity_on_random_states(compiled):
@@ -107,6 +102,7 @@ junk = st.one_of(
 )
 
 
+@pytest.mark.slow
 def test_junk_into_the_ctypes_wrapper_raises_cleanly(compiled):
     scenario = mm.paper_scenario()
     good = [scenario.q0, scenario.z0, *scenario.trajectory(0.2)]

@@ -113,8 +113,9 @@ class ExtendedController(ControlLaw):
         law's (what :func:`~mm_casadi.simulate` and the pre-flight check).
     K0, K1, K2 : float or array_like
         Gains per output [1/s³], [1/s²], [1/s], positive with ``K2·K1 > K0`` (Hurwitz).
-    policy : RegularityPolicy
-        Thresholds of the conditions by name and the torque limits (:mod:`mm_casadi.margins`).
+    policy : RegularityPolicy, optional
+        Thresholds of the conditions by name and the torque limits (:mod:`mm_casadi.margins`);
+        by default :meth:`RegularityPolicy.for_robot` (the robot's own actuator limits, refused).
     v_min : float, optional
         Threshold of the ``"speed"`` condition [m/s] (default: the platform's).
     samples, seed : int
@@ -150,7 +151,7 @@ class ExtendedController(ControlLaw):
     K0: np.ndarray
     K1: np.ndarray
     K2: np.ndarray
-    policy: RegularityPolicy = field(default_factory=RegularityPolicy)
+    policy: RegularityPolicy | None = None
     v_min: float | None = None
     samples: int = 8
     seed: int = 0
@@ -179,6 +180,8 @@ class ExtendedController(ControlLaw):
         for name, value in zip(("K0", "K1", "K2"), hurwitz_gains(self.K0, self.K1, self.K2, ny)):
             value.flags.writeable = False  # the compiled graphs hold these values
             set_(name, value)
+        if self.policy is None:  # the robot's own actuator limits (a URDF's effort), refused
+            object.__setattr__(self, "policy", RegularityPolicy.for_robot(self.robot))
         if not isinstance(self.policy, RegularityPolicy):
             raise ValueError(f"policy must be a RegularityPolicy, got {self.policy!r}")
         self.policy.limits(robot.nz)  # checks the count

@@ -18,6 +18,7 @@ from ..registry import ARMS, LAWS, OUTPUT_PARTS, PLATFORMS
 from ..regularity.ik import start_on_task
 from ..results import SimulationResult
 from ..scenario import Scenario
+from ..urdf_robot import robot_from_urdf
 from ..trajectories import DesiredTrajectory
 from .expressions import ExpressionSyntaxError, parse_expression
 from .schema import law_type, resolve_document
@@ -83,25 +84,23 @@ class ScenarioRun:
         return self.scenario.closed_form(result)
 
     def summary(self, result: SimulationResult) -> dict:
-        """:meth:`SimulationResult.summary` with this law's closed form, its gains and, for the
-        paper's robot, its parameters (plain numbers, for ``summary.json``)."""
+        """:meth:`SimulationResult.summary` with this law's closed form, its gains, the SI units
+        of its entries (``units``) and, for the paper's robot, its parameters (plain numbers, for
+        ``summary.json``)."""
         controller = self.scenario.controller
         gains = {k: np.asarray(v).tolist() for k, v in controller.parameters.items()}
         params = self.scenario.robot.params
         return result.summary(closed_form=self.closed_form(result)) | gains | {
-            "parameters": params.as_dict() if params is not None else None}
+            "parameters": params.as_dict() if params is not None else None, "units": _summary_units(controller)}
 
     def figures(self, result: SimulationResult) -> dict:
-        """The paper's figures of the run: an error plot per output against the closed form of the
-        static law (:func:`~mm_casadi.plots.paper_figures`), or only the postures (Figs. 7–8) for a
-        law with other error dynamics."""
+        """The paper's figures of the run (:func:`~mm_casadi.plots.paper_figures`): an error plot
+        per output against the law's own closed form (second order for the static law, third
+        for the extended one), and the postures (Figs. 7–8)."""
         from .. import plots
 
-        robot, controller = self.plant or self.scenario.robot, self.scenario.controller
-        gains = controller.result_gains()
-        if gains is not None:
-            return plots.paper_figures(result, robot, *gains)
-        return {"fig7": plots.posture_xy_figure(result, robot), "fig8": plots.posture_xz_figure(result, robot)}
+        robot = self.plant or self.scenario.robot
+        return plots.paper_figures(result, robot, closed_form=self.closed_form(result))
 
     def sweep_grids(self) -> tuple:
         """``(axes, plane)`` of the workspace sweeps: ``sweep.resolution`` points over each of
@@ -172,6 +171,23 @@ def _outputs(robot, d: dict):
     return output_map(robot, OutputSpec(d["name"], tuple(parts["y1"]), tuple(parts["y2"]), d.get("length", 1.0)))
 
 
+def _summary_units(controller) -> dict:
+    """SI units of the summary's entries: the outputs', the inputs', and the determinants' —
+    ``det Φ_m`` and ``det Φ_r`` carry ``Π (unit of y_i) / Π (unit of z_j · s)`` over their
+    blocks (the paper's robot: 1 and m^2), written as a power of metres (rad counts as 1)."""
+    from ..codegen import _signals
+
+    robot, s = controller.outputs.robot, _signals(controller)
+    k, m = controller.outputs.n_platform_outputs, len(robot.platform.auxiliary_names)
+    metres = lambda units: sum(u in ("m", "m/s") for u in units)  # noqa: E731
+    power = lambda p: "1" if p == 0 else "m" if p == 1 else f"m^{p}"  # noqa: E731
+    y, z = s["y"]["units"], s["z"]["units"]
+    return {"t_reached": "s", "final_abs_error": y, "max_abs_error": y, "max_deviation_from_closed_form": "the outputs' (m or rad)",
+            "min_abs_det_Phi_m": power(metres(y[:k]) - metres(z[:m])),
+            "min_abs_det_Phi_r": power(metres(y[k:]) - metres(z[m:])),
+            "heading_range": "rad", "max_abs_u": s["u"]["units"]}
+
+
 def _trajectory(d: dict) -> DesiredTrajectory:
     if "y" in d:
         t = ca.SX.sym("t")
@@ -223,7 +239,13 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
     """
     doc = {k: (dict(v) if isinstance(v, dict) else v) for k, v in document.items()}
     name, gravity = doc["robot"]["name"], doc["robot"]["gravity"]
-    robot = _robot(name, doc["platform"], doc["arm"], gravity)
+    if "urdf" in doc["robot"]:
+        r = doc["robot"]
+        with _at("robot"):
+            robot = robot_from_urdf(r["urdf"], r["platform"], r["wheels"], r["tip_link"], r.get("base_link"),
+                                    r["locked"], name, r.get("casters"), gravity, **r["platform_overrides"])
+    else:
+        robot = _robot(name, doc["platform"], doc["arm"], gravity)
     with _at("outputs"):
         outputs = _outputs(robot, doc["outputs"])
     pd, cd = doc["policy"], doc["controller"]
@@ -232,10 +254,14 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
         raise ScenarioFileError("policy.torque_limits", f"needs {robot.nz} values, one per actuator "
                                 f"({', '.join(robot.u_names)}), got {len(limits)}")
     with _at("policy"):
-        policy = RegularityPolicy(pd.get("platform"), pd.get("arm"), pd.get("representation"),
-                                  None if limits is None else tuple(limits), pd["on_torque_limit"],
-                                  pd["qp_priority"], None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]),
-                                  pd.get("thresholds", {}))
+        options = dict(platform=pd.get("platform"), arm=pd.get("arm"), representation=pd.get("representation"),
+                       qp_priority=pd["qp_priority"], by_condition=pd.get("thresholds", {}),
+                       qp_weights=None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]))
+        if limits is None:  # the robot's own (a URDF's effort), widened by torque_scale
+            policy = RegularityPolicy.for_robot(robot, pd["torque_scale"], pd["on_torque_limit"], **options)
+        else:
+            policy = RegularityPolicy(torque_limits=tuple(np.asarray(limits) * pd["torque_scale"]),
+                                      on_torque_limit=pd["on_torque_limit"], **options)
     law = LAWS[law_type(cd)]
     for gain in law.parameter_names + tuple(key for key, _ in law.scenario_options):
         if isinstance(cd.get(gain), list) and len(cd[gain]) != outputs.ny:
@@ -270,6 +296,8 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
     doc["initial"] = {"q": q0.tolist(), "z": z0.tolist(), **({"controller_state": state0.tolist()} if n_state else {})}
 
     plant_doc, plant = doc["plant"], None
+    if plant_doc and "urdf" in doc["robot"]:
+        raise ScenarioFileError("plant", "a plant other than the model is not supported with robot.urdf yet")
     if plant_doc:
         plant = _robot(name, plant_doc.get("platform", doc["platform"]), plant_doc.get("arm", doc["arm"]),
                        plant_doc.get("gravity", gravity), key="plant.")

@@ -11,6 +11,7 @@ from ..errors import ScenarioFileError
 from ..margins import QP_PRIORITIES, TORQUE_LIMIT_POLICIES
 from ..registry import ARMS, LAWS, OUTPUT_PARTS, PLATFORMS
 from . import types  # noqa: F401  (registers the arm and output-part types)
+from .types import locked_joints
 from .expressions import ExpressionSyntaxError, parse_expression
 from .reader import REQUIRED, Table
 
@@ -33,11 +34,33 @@ def _platform(t: Table) -> dict:
     defaults = {f.name: f.default for f in dataclasses.fields(cls)
                 if f.default is not dataclasses.MISSING} | cls.default_parameters()
     for f in dataclasses.fields(cls):
+        if f.name in defaults and (defaults[f.name] is None or isinstance(defaults[f.name], tuple)):
+            continue  # per-wheel signs, tensors and limits: from a URDF (robot_from_urdf), not numbers here
         t.number(f.name, defaults.get(f.name, REQUIRED))
 
 
 def _arm(t: Table, base_dir: Path):
     ARMS[t.string("type", choices=ARMS.names())].read(t, base_dir)
+
+
+def _whole_urdf(t: Table, base_dir: Path):
+    path = (base_dir / t.string("urdf")).resolve()
+    if not path.is_file():
+        raise t.error("urdf", f"no URDF file {str(path)!r}")
+    t.keep("urdf", str(path))
+    t.string("platform", "unicycle", choices=("unicycle",))
+    wheels = t.strings("wheels")
+    if len(wheels) != 2:
+        raise t.error("wheels", f"needs the right and the left wheel joints, got {wheels!r}")
+    t.string("tip_link")
+    t.string("base_link", None)
+    t.strings("casters", None)
+    locked_joints(t)
+    overrides = t.raw("platform_overrides", {})
+    if not isinstance(overrides, dict):
+        raise t.error("platform_overrides", f"must be a table of platform parameters, got {overrides!r}")
+    table = Table(overrides, t.path("platform_overrides"))
+    t.keep("platform_overrides", {key: table.number(key) for key in overrides})
 
 
 def _output_part(t: Table):
@@ -89,6 +112,7 @@ def _policy(t: Table):
     for name in list(by_name.data):
         by_name.number(name, positive=True)
     t.numbers("torque_limits", None, positive=True)
+    t.number("torque_scale", 1.0, positive=True)  # widens the limits (given, or the robot's own)
     t.string("on_torque_limit", "refuse", choices=TORQUE_LIMIT_POLICIES)
     t.string("qp_priority", "none", choices=QP_PRIORITIES)
     t.numbers("qp_weights", None, positive=True)
@@ -101,19 +125,25 @@ def _read_table_file(t: Table, base_dir: Path):
     path = (base_dir / name).resolve()
     try:
         with open(path, newline="") as fh:
-            rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+            rows = [(n, r) for n, r in enumerate(csv.reader(fh), 1) if r and not r[0].lstrip().startswith("#")]
     except OSError as exc:
         raise t.error("file", f"cannot read the table: {exc.strerror} ({path})") from None
+    header = None
     try:
-        float(rows[0][0])
+        float(rows[0][1][0])
     except (ValueError, IndexError):
-        rows = rows[1:]  # a header
+        header, rows = [name.strip() for name in rows[0][1]], rows[1:]
     try:
-        table = np.array([[float(v) for v in r] for r in rows], dtype=float)
+        table = np.array([[float(v) for v in r] for _, r in rows], dtype=float)
     except ValueError as exc:
         raise t.error("file", f"{path}: not a table of numbers ({exc})") from None
     if table.ndim != 2 or table.shape[1] < 2:
         raise t.error("file", f"{path}: needs a column t and one column per output")
+    bad = np.argwhere(~np.isfinite(table))
+    if bad.size:
+        i, j = bad[0]
+        column = f"column {j + 1}" + (f" ({header[j]})" if header and j < len(header) else "")
+        raise t.error("file", f"{path}:{rows[i][0]}: row {i + 1}, {column} is {table[i, j]}: the table must be finite")
     return table[:, 0], table[:, 1:]
 
 
@@ -159,7 +189,7 @@ def _trajectory(t: Table, base_dir: Path):
         raw = t.raw("values")
         if not isinstance(raw, list) or len(raw) != len(times):
             raise t.error("values", f"needs one row per entry of times ({len(times)})")
-        rows = [Table({"row": r}, f"{t.path('values')}[{i}]").numbers("row") for i, r in enumerate(raw)]
+        rows = [Table({f"values[{i}]": r}, t.key).numbers(f"values[{i}]") for i, r in enumerate(raw)]  # values[i][j]
         if len({len(r) for r in rows}) != 1:
             raise t.error("values", "rows must have the same length (one entry per output)")
         values = np.array(rows)
@@ -239,8 +269,15 @@ def resolve_document(raw: dict, base_dir=".") -> dict:
     robot = doc.table("robot", {})
     robot.string("name", "robot", identifier=True)
     robot.number("gravity", 9.81, nonnegative=True)
-    _platform(doc.table("platform"))
-    _arm(doc.table("arm"), base_dir)
+    if robot.has("urdf"):  # the whole robot from one URDF: robot_from_urdf
+        _whole_urdf(robot, base_dir)
+        for key in ("platform", "arm"):
+            if doc.has(key):
+                raise doc.error(key, "not with robot.urdf: the platform and the arm come from the file "
+                                "(platform parameters the file lacks go in robot.platform_overrides)")
+    else:
+        _platform(doc.table("platform"))
+        _arm(doc.table("arm"), base_dir)
     _outputs(doc.table("outputs", {}))
     _controller(doc.table("controller"))
     _policy(doc.table("policy", {}))

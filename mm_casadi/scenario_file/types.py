@@ -76,6 +76,15 @@ def _read_dh(t: Table, base_dir: Path):
         raise t.error("joints", "needs at least one joint row")
 
 
+def locked_joints(t: Table, name="locked"):
+    """``{joint: value}`` [rad or m] of locked joints (values may be constant expressions)."""
+    table = t.raw(name, {})
+    if not isinstance(table, dict):
+        raise t.error(name, f"must be a table of joint = value, got {table!r}")
+    locked = Table(table, t.path(name))
+    t.keep(name, {joint: locked.number(joint) for joint in table})
+
+
 def _read_urdf(t: Table, base_dir: Path):
     _read_mount(t)
     file = t.string("file")
@@ -85,13 +94,15 @@ def _read_urdf(t: Table, base_dir: Path):
     t.keep("file", str(path))
     t.string("base_link", None)
     t.string("tip_link", None)
+    locked_joints(t)
 
 
 ARMS.register("rtr", TableType(_read_rtr, lambda d, robot=None: RTRArm(**{f.name: d[f.name] for f in dataclasses.fields(RTRArm)})))
 ARMS.register("dh", TableType(_read_dh, lambda d, robot=None: SerialArm.from_dh(
     d["joints"], mount=d["mount"], mount_rpy=d["mount_rpy"], tool=d["tool"])))
 ARMS.register("urdf", TableType(_read_urdf, lambda d, robot=None: SerialArm.from_urdf(
-    d["file"], base_link=d.get("base_link"), tip_link=d.get("tip_link"), mount=d["mount"], mount_rpy=d["mount_rpy"])))
+    d["file"], base_link=d.get("base_link"), tip_link=d.get("tip_link"), mount=d["mount"], mount_rpy=d["mount_rpy"],
+    locked=d.get("locked"))))
 
 
 # --- output parts ----------------------------------------------------------------------------
