@@ -37,7 +37,6 @@ import warnings as _warnings
 from . import continuous as _continuous  # noqa: F401  (registers the CVODES and RK4 backends)
 from ._version import __version__  # noqa: F401 (the package's version, written once)
 from .arms import Arm, Inertial, RTRArm, SerialArm
-from .bodies import RigidBody
 from .compiled import CompiledController, compile_controller
 from .error_dynamics import OvershootWarning, closed_form_error
 from .errors import (LibraryError, MMCasadiError, ModelError, NonFiniteResultError, OptimizationError,
@@ -50,7 +49,7 @@ from .laws import ControlLaw, DecouplingController, ExtendedController, Integral
 from .laws.startup import start_from_rest
 from .margins import RegularityPolicy
 from .model import MobileManipulator, build_model
-from .outputs import (Expression, Heading, JointCoordinates, OutputMap, OutputSpec, PlatformPoint, ToolAngle,
+from .outputs import (Expression, Heading, JointCoordinates, OutputMap, OutputSpec, PlatformPoint, ToolAngle, ToolOrientation,
                       WorldPoint, mazur_outputs, output_map, yamamoto_yun_outputs)
 from .paper import paper_robot, paper_scenario
 from .urdf_robot import robot_from_urdf
@@ -69,10 +68,10 @@ __all__ = [
     # the robot: parameters, platforms, arms, bodies, the model
     "RobotParameters", "Platform", "UnicyclePlatform", "OmniPlatform", "CarLikePlatform", "DualSteerPlatform",
     "SteeredWheelPlatform", "platform_of_class",
-    "Arm", "RTRArm", "SerialArm", "Inertial", "RigidBody", "MobileManipulator", "build_model",
+    "Arm", "RTRArm", "SerialArm", "Inertial", "MobileManipulator", "build_model",
     "paper_robot", "robot_from_urdf",
     # outputs
-    "OutputMap", "OutputSpec", "WorldPoint", "PlatformPoint", "JointCoordinates", "Heading", "ToolAngle",
+    "OutputMap", "OutputSpec", "WorldPoint", "PlatformPoint", "JointCoordinates", "Heading", "ToolAngle", "ToolOrientation",
     "Expression", "output_map", "mazur_outputs", "yamamoto_yun_outputs",
     # laws, trajectories, simulation
     "ControlLaw", "DecouplingController", "ExtendedController", "IntegralController", "start_from_rest",

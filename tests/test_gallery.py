@@ -250,7 +250,7 @@ def test_a_wrong_invariant_coordinate_is_refused():
 
         def bodies(self, q_m):
             chassis, *wheels = super().bodies(q_m)
-            bumpy = mm.RigidBody("chassis", self.m_p, chassis.inertia,
+            bumpy = mm.bodies.RigidBody("chassis", self.m_p, chassis.inertia,
                                  chassis.position + ca.vertcat(0, 0, 0.1 * ca.sin(q_m[0])), chassis.rotations)
             return [bumpy, *wheels]
 
