@@ -178,6 +178,15 @@ class ToolOrientation:
     ``ë + K_d ė + K_p e = 0`` exactly. ``Log`` is defined while ``|e| < π``: the condition
     ``"orientation"``, margin ``π − |e|`` [rad], checked by the pre-flight along the closed-form
     transient (a sweep over configurations cannot know ``R_d``).
+
+    Parameters
+    ----------
+    frame : str
+        The arm frame (``"tool"``, a link name).
+    relative_to : {"platform", "world"}
+        The frame its orientation is measured in.
+    representation : {"rpy", "error"}
+        Roll–pitch–yaw angles, or the orientation error ``Log(R_dᵀ R)``.
     """
 
     frame: str = "tool"
