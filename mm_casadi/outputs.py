@@ -704,8 +704,8 @@ def part_kinematics(robot, kin: ArmKinematics, part):
             F, idx = w_sym, _axes(part.axes, "xyz")
         return PartKinematics(ca.vertcat(*[F[i] for i in idx]), w_sym, w, J, a)
     if isinstance(part, ToolAngle):
-        if part.frame not in kin.names and part.frame != "tool":
-            return None
+        if part.angle not in ("yaw", "pitch") or (part.frame not in kin.names and part.frame != "tool"):
+            return None  # roll needs the whole frame, not its x axis: by AD
         w_sym = ca.SX.sym("u", 3)
         link, _, R = kin.frame(part.frame)
         u = R[:, 0]
