@@ -87,7 +87,7 @@ def scenario_reference() -> str:
     try:
         for path in sorted((ROOT / "examples").glob("*.toml")) + [ROOT / "mm_casadi" / "data" / "paper.toml"]:
             document, _ = read_document(path)
-            resolve_document(document, path.parent)
+            resolve_document(document, path.resolve().parent)  # examples/ links to packaged files
     finally:
         reader.Table.raw = original
 
