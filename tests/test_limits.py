@@ -36,7 +36,7 @@ def test_a_torque_beyond_the_files_effort_is_refused_naming_the_actuator():
     robot, controller, paper = paper_with_urdf_arm((THETA2_LIMIT, THETA2_LIMIT.replace('effort="100"', 'effort="5"')))
     assert controller.policy.torque_limits == (np.inf, np.inf, np.inf, 5.0, 100.0)
     assert controller.policy.on_torque_limit == "refuse"
-    with pytest.raises(mm.TorqueLimitError, match=r"t = 0 s: \|f_theta2\| = 1\d\.\d+ > 5") as caught:
+    with pytest.raises(mm.TorqueLimitError, match=r"t = 0 s: \|f_theta2\| = 1\d\.\d+ N > 5 N") as caught:
         run(robot, controller, paper)
     assert caught.value.actuator == "f_theta2" and caught.value.limit == 5.0
 
