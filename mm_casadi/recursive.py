@@ -33,8 +33,10 @@ __all__ = ["ArmKinematics", "inverse_dynamics", "mass_matrix", "supports", "Part
 
 
 def supports(arm) -> bool:
-    """Whether the recursive route can walk ``arm`` (a chain of :class:`~mm_casadi.arms.Joint`)."""
-    return hasattr(arm, "joints") and hasattr(arm, "mount_R")
+    """Whether the recursive route can walk ``arm`` (a chain of :class:`~mm_casadi.arms.Joint`
+    whose bodies are its links': an arm that adds bodies of its own, e.g. a payload, is not)."""
+    from .arms.serial import SerialArm
+    return isinstance(arm, SerialArm)
 
 
 def _clean(matrix) -> ca.DM:
@@ -104,14 +106,15 @@ def _sparsest_offset(R0: np.ndarray, axis: np.ndarray):
 
 
 def _links(arm) -> list:
-    links = []
+    links, masses = [], dict(getattr(arm, "masses", ()))  # declared masses (with_parameters) win
     for j in arm.joints:
         I = j.inertial
         R0, offset = np.asarray(j.origin_R, float), 0.0
         if j.type == "revolute":
             R0, offset = _sparsest_offset(R0, np.asarray(j.axis, float))
         links.append(_Link(_clean(j.origin_xyz), _clean(R0), np.asarray(j.axis, float), _clean(j.axis),
-                           j.type == "revolute", I.mass, _clean(I.com), _clean(I.inertia), offset))
+                           j.type == "revolute", masses.get(j.link, I.mass), _clean(I.com), _clean(I.inertia),
+                           offset))
     return links
 
 

@@ -257,8 +257,8 @@ def test_chosen_gains_keep_the_margin_bound_epsilon_along_the_simulated_transien
     scenario, bound = mm.paper_scenario(), 0.232
     gains = opt.choose_gains(outputs, scenario.trajectory, scenario.q0, scenario.z0, opt.TORQUE_LIMITS,
                              epsilon=[1e-3, bound])
-    controller = mm.DecouplingController(scenario.robot, outputs, gains.Kp, gains.Kd)
-    run = mm.simulate(scenario.robot, controller, scenario.trajectory, 4.0, scenario.q0, scenario.z0)
+    controller = mm.DecouplingController(outputs.robot, outputs, gains.Kp, gains.Kd)
+    run = mm.simulate(outputs.robot, controller, scenario.trajectory, 4.0, scenario.q0, scenario.z0)
     arm = np.abs(outputs.margins(run.q)["arm"])
     assert run.completed and arm.min() >= bound * (1 - 1e-3)
     assert arm[0] > bound and arm.min() < bound * (1 + 1e-3)  # the bound is what holds the dip
