@@ -103,9 +103,23 @@ def gallery_robots() -> dict:
     for label, attr in (("arm6", "six_axis_scenario"), ("arm7", "seven_axis_scenario"),
                         ("mm7", "mobile_manipulator_scenario")):
         factory = getattr(gallery, attr, None)
-        if callable(factory):
+        if callable(factory) and label in GALLERY_JOINTS:
             found[label] = factory
     return found
+
+
+#: The joint coordinates that complete the gallery robots' y2 (after tool point, yaw and pitch):
+#: the issue's output kind, declared here so that the gallery's own task outputs may change.
+GALLERY_JOINTS = {"arm6": ("wrist_3_joint",), "arm7": ("arm_3_joint", "arm_7_joint"),
+                  "mm7": ("arm_3_joint", "arm_7_joint")}
+
+
+def gallery_spec(label: str):
+    """The scale table's outputs for a gallery robot (tool (X, Y); tool point, yaw, pitch, joints)."""
+    from mm_casadi.outputs import JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint
+    return OutputSpec("scale", (WorldPoint("tool", axes="XY"),),
+                      (PlatformPoint("tool"), ToolAngle("yaw"), ToolAngle("pitch"),
+                       JointCoordinates(GALLERY_JOINTS[label])))
 
 
 def make_robot(label: str):
@@ -115,9 +129,8 @@ def make_robot(label: str):
     if label.startswith("dh"):
         arm = dh_family_arm(int(label[2:]))
         return f"s_{label}", UnicyclePlatform(**UnicyclePlatform.default_parameters()), arm, 9.81, family_spec(arm)
-    scenario = gallery_robots()[label]()
-    robot = scenario.robot
-    return robot.name, robot.platform, robot.arm, robot.gravity, scenario.controller.outputs.spec
+    robot = gallery_robots()[label]().robot
+    return robot.name, robot.platform, robot.arm, robot.gravity, gallery_spec(label)
 
 
 # --------------------------------------------------------------------------- one measurement

@@ -45,15 +45,18 @@ def _unit_row(row) -> int | None:
 
 
 def lu_solve(A: ca.SX, b: ca.SX):
-    """``(A⁻¹ b, det A)`` for a square SX matrix, by LU with partial pivoting.
+    """``(A⁻¹ b, det A)`` for a square SX matrix, by Gaussian elimination with pivoting.
 
     Rows with a single constant entry (the rows of joint-coordinate outputs) are eliminated
     first and exactly (a static choice: they need no division and no search). The rest is
-    Gaussian elimination where, at every column, the row of largest ``|pivot|`` among the
-    structurally non-zero candidates is selected by ``if_else`` (a symbolic graph has no runtime
-    branches: the comparisons and the row swaps are part of it), so the solve is as stable as
-    LAPACK's ``getrf`` at every state, not only where a fixed order happens to work. The
-    determinant is the product of the pivots with the permutation's sign.
+    Gaussian elimination where, at every column, each structurally non-zero candidate row whose
+    entry is larger in magnitude than the pivot's is *added* to the pivot row, with the sign
+    that makes the magnitudes add (``top + copysign(s, top·other) · other``, ``s ∈ {0, 1}`` from
+    one comparison; a symbolic graph has no runtime branches). The pivot then ends at least as
+    large as every candidate, so every multiplier is at most 1 in magnitude as with LAPACK's
+    partial pivoting (``getrf``), at every state; a row addition leaves the determinant
+    unchanged, and costs two operations per entry where a conditional swap of two rows costs
+    six. The determinant is the product of the pivots (with the sign of the static swaps).
     """
     n = A.shape[0]
     rows = [[A[i, j] for j in range(n)] for i in range(n)]
@@ -82,7 +85,6 @@ def lu_solve(A: ca.SX, b: ca.SX):
             break
     k = len(live_r)
     M = [[rows[i][c] for c in live_c] + [rhs[i]] for i in live_r]
-    flip = ca.SX(1)
     for col in range(k):
         candidates = [r for r in range(col, k) if not M[r][col].is_zero()]
         if not candidates:
@@ -92,15 +94,12 @@ def lu_solve(A: ca.SX, b: ca.SX):
             M[col], M[first] = M[first], M[col]
             sign = -sign
             candidates = [col if r == first else r for r in candidates]
-        for r in candidates[1:]:
-            swap = ca.fabs(M[r][col]) > ca.fabs(M[col][col])
+        for r in candidates[1:]:  # add a larger candidate to the pivot row, magnitudes adding
+            top, other = M[col][col], M[r][col]
+            s = ca.copysign(ca.fabs(top) < ca.fabs(other), top * other)
             for c in range(col, k + 1):
-                top, other = M[col][c], M[r][c]
-                if top.is_zero() and other.is_zero():
-                    continue
-                M[col][c] = ca.if_else(swap, other, top)
-                M[r][c] = ca.if_else(swap, top, other)
-            flip = ca.if_else(swap, -flip, flip)
+                if not M[r][c].is_zero():
+                    M[col][c] = M[col][c] + s * M[r][c]
         pivot = M[col][col]
         det = det * pivot
         inv = 1 / pivot
@@ -120,4 +119,4 @@ def lu_solve(A: ca.SX, b: ca.SX):
         sol[r] = acc / M[r][r]
     for j, col in enumerate(live_c):
         x[col] = sol[j]
-    return ca.vertcat(*x), sign * flip * det
+    return ca.vertcat(*x), sign * det
