@@ -176,6 +176,21 @@ def test_lu_solve_and_its_determinant_against_numpy(n, rng):
         np.testing.assert_allclose(d0, np.linalg.det(A), rtol=1e-9)
 
 
+def test_lu_solve_pivots_where_elimination_in_order_loses_the_answer():
+    """A tiny leading pivot of either sign: in order, 1/1e-17 wipes out the other rows (an error of
+    order 1); with the pivot row grown by row additions every multiplier is at most 1."""
+    A_s, b_s = ca.SX.sym("A", 4, 4), ca.SX.sym("b", 4)
+    f = ca.Function("lu", [A_s, b_s], rc.lu_solve(A_s, b_s))
+    rng = np.random.default_rng(7)
+    for tiny in (1e-17, -1e-17):
+        A, b = rng.normal(size=(4, 4)), rng.normal(size=4)
+        A[0, 0] = tiny
+        A[1:, 0] = [-0.5, 2.0, -3.0]  # candidates of both signs: the magnitudes must add
+        x0, d0 = (np.asarray(v).ravel() for v in f(A, b))
+        np.testing.assert_allclose(x0, np.linalg.solve(A, b), rtol=1e-12)
+        np.testing.assert_allclose(d0, np.linalg.det(A), rtol=1e-12)
+
+
 def test_lu_solve_eliminates_unit_rows_exactly_and_keeps_the_sign():
     A_s = ca.SX.sym("A", 4, 4)
     A = ca.SX(A_s)
