@@ -334,8 +334,8 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
 
     - ``"lagrangian"``: ``τ`` by AD of the Lagrangian, ``Q*`` as the Hessian of ``T(q, G_f z)``;
     - ``"recursive"``: ``τ`` by Newton–Euler on the moving platform
-      (:func:`mm_casadi.recursive.inverse_dynamics`), ``Q*`` by one velocity-free pass per
-      column, solved by LDLᵀ; ``M``, ``C``, ``C*``, ``C_K`` (analysis) built when first asked for.
+      (:func:`mm_casadi.recursive.inverse_dynamics`), ``Q*`` by composite rigid bodies
+      (:func:`mm_casadi.recursive.mass_matrix`), solved by LDLᵀ; ``M``, ``C``, ``C*``, ``C_K`` (analysis) built when first asked for.
     - ``"auto"`` (default): the recursive route for a :class:`~mm_casadi.arms.SerialArm` when
       its graph is the smaller, else the Lagrangian one. The Lagrangian graph is built to
       compare only while its kinetic energy alone is smaller than the whole recursive graph

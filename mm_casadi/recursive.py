@@ -16,8 +16,8 @@ Luh–Walker–Paul form, one 3-vector recursion per link), so every part grows 
   joint coordinates — outputs in the world compose the platform's pose with these;
 - :func:`lu_solve`: one LU per block with partial pivoting by ``if_else`` (exact unit rows of joint
   outputs eliminated first), whose pivots give the block's determinant;
-- :func:`mass_matrix`: the projected inertia ``Q* = G_fᵀ M G_f`` by one velocity-free, gravity-free
-  pass per column (Walker–Orin).
+- :func:`mass_matrix`: the projected inertia ``Q* = G_fᵀ M G_f`` by composite rigid bodies
+  (Walker–Orin's third method, the CRBA).
 """
 from __future__ import annotations
 
@@ -225,13 +225,103 @@ def inverse_dynamics(platform, arm, gravity: float, q: ca.SX, qdot, qddot) -> ca
     return ca.substitute(tau + ca.vertcat(tau_m, tau_r), ca.vertcat(qdot, qddot), ca.densify(ca.vertcat(*given)))
 
 
+def _symmetric(entry) -> ca.SX:
+    """The symmetric 3×3 SX whose upper entries are ``entry(a, b)``, ``a ≤ b`` (each built once:
+    CSE does not see that ``X[0, 1]`` and ``X[1, 0]`` of a product are the same number)."""
+    S = ca.SX.zeros(3, 3)
+    for a in range(3):
+        for b in range(a, 3):
+            S[a, b] = S[b, a] = entry(a, b)
+    return S
+
+
+def _spatial(mass: float, com, inertia):
+    """``(m, h, I_O)`` of a body about its frame's origin, in its axes: mass, first moment
+    ``h = m c`` and ``I_O = I_c + m (|c|² E − c cᵀ)`` (constants)."""
+    c = np.asarray(com, float).ravel()
+    I = np.asarray(inertia, float) + mass * (c @ c * np.eye(3) - np.outer(c, c))
+    return mass, _clean(mass * c), _clean(I)
+
+
+def _moved(body, p, R):
+    """``(m, h, I_O)`` of a body given in a child frame, in its parent's axes about the parent's
+    origin, the child posed at ``(p, R)``: ``h' = R h + m p``, ``I' = R I Rᵀ + m(|p|² E − p pᵀ)
+    + 2 (h_R·p) E − p h_Rᵀ − h_R pᵀ`` with ``h_R = R h``."""
+    m, h, I = body
+    p, R = ca.SX(p), ca.SX(R)
+    h_R = ca.mtimes(R, h)
+    RI = ca.mtimes(R, I)
+    hp, pp = ca.dot(h_R, p), ca.dot(p, p)
+
+    def entry(a, b):
+        e = ca.dot(RI[a, :].T, R[b, :].T) - m * p[a] * p[b] - p[a] * h_R[b] - h_R[a] * p[b]
+        return e + m * pp + 2 * hp if a == b else e
+    return m, h_R + m * p, _symmetric(entry)
+
+
+def _added(a, b):
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
+def _momentum(body, v, omega):
+    """Linear and angular momentum (about the origin) of ``body`` = ``(m, h, I_O)`` moving with
+    origin velocity ``v`` and angular velocity ``omega``: ``(m v + ω × h, I_O ω + h × v)``."""
+    m, h, I = body
+    return m * v + _cross(omega, h), ca.mtimes(I, omega) + _cross(h, v)
+
+
 def mass_matrix(platform, arm, q: ca.SX, G_f: ca.SX) -> ca.SX:
-    """``Q* = G_fᵀ M G_f``, column k the gravity-free, velocity-free ``G_fᵀ τ(q, 0, G_f e_k)``."""
+    """``Q* = G_fᵀ M G_f`` by the composite-rigid-body algorithm (Walker–Orin's method 3).
+
+    The composite inertia of links ``i…`` in link ``i``'s axes (one move per link, tip to base);
+    column ``i``'s force, the composite's momentum for a unit rate of joint ``i``, carried down
+    the chain: row ``j < i`` is joint ``j``'s component of it, the platform's rows its power
+    along the base frame's motion per auxiliary velocity ``B_0 = J_0 G`` (6 × m). The platform's
+    own bodies (chassis, wheels) by the Hessian of their kinetic energy in ``z``.
+    """
+    n = len(platform.coordinate_names)
     nq, nz = G_f.shape
-    zero = ca.SX.zeros(nq)
-    columns = [ca.mtimes(G_f.T, inverse_dynamics(platform, arm, 0.0, q, zero, G_f[:, k])) for k in range(nz)]
-    Q = ca.horzcat(*columns)
-    return 0.5 * (Q + Q.T)
+    m = nz - (nq - n)
+    q_r = q[n:]
+    links = _links(arm)
+    p = len(links)
+    rel = [link.relative(q_r[i]) for i, link in enumerate(links)]
+    composite = [None] * p
+    for i in reversed(range(p)):
+        own = _spatial(links[i].mass, links[i].com, links[i].inertia)
+        composite[i] = own if i + 1 == p else _added(own, _moved(composite[i + 1], *rel[i + 1]))
+    Q = ca.SX.zeros(nz, nz)
+    base_forces = []
+    for i, link in enumerate(links):
+        mass, h, I = composite[i]
+        e = link.e
+        f, nt = (_cross(e, h), ca.mtimes(I, e)) if link.revolute else (mass * e, _cross(h, e))
+        Q[m + i, m + i] = ca.dot(e, nt) if link.revolute else ca.dot(e, f)
+        for j in reversed(range(-1, i)):  # carried to frame j (−1: the arm's base frame)
+            p_j, R_j = rel[j + 1]
+            f = ca.mtimes(R_j, f)
+            nt = ca.mtimes(R_j, nt) + _cross(p_j, f)
+            if j >= 0:
+                e_j = links[j].e
+                Q[m + i, m + j] = Q[m + j, m + i] = ca.dot(e_j, nt) if links[j].revolute else ca.dot(e_j, f)
+        base_forces.append((f, nt))
+    fixed = _base_inertial(arm)  # the arm's fixed base links, in the base frame
+    base = _added(_moved(composite[0], *rel[0]), _spatial(fixed.mass, fixed.com, fixed.inertia))
+    qdot = ca.SX.sym("qdot", nq)
+    v0, omega0, _, _ = _platform_frame_motion(platform, q, qdot, ca.SX.zeros(nq), _clean(arm.mount_xyz),
+                                              _clean(arm.mount_R), 0.0)
+    B0 = ca.mtimes(ca.jacobian(ca.vertcat(v0, omega0), qdot)[:, :n], G_f[:n, :m])
+    columns = [(B0[:3, k], B0[3:, k]) for k in range(m)]
+    for k, (v_k, w_k) in enumerate(columns):
+        for i, (f, nt) in enumerate(base_forces):
+            Q[k, m + i] = Q[m + i, k] = ca.dot(v_k, f) + ca.dot(w_k, nt)
+        P_k, L_k = _momentum(base, v_k, w_k)
+        for j in range(k + 1):
+            Q[j, k] = Q[k, j] = ca.dot(columns[j][0], P_k) + ca.dot(columns[j][1], L_k)
+    z = ca.SX.sym("z", nz)
+    T = kinetic_energy(platform.bodies(q[:n]), q, qdot)
+    Q_bodies = ca.hessian(ca.substitute(T, qdot, ca.mtimes(G_f, z)), z)[0]
+    return Q + ca.substitute(Q_bodies, z, ca.SX.zeros(nz))
 
 
 # --- kinematics of the outputs -----------------------------------------------------------------
