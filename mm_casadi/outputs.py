@@ -573,8 +573,9 @@ def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=N
         raise OutputSpecificationError(f"outputs {spec.name!r}: y2 must depend on the arm joints q_r only")
     q, z = robot.q, robot.z
     if getattr(robot, "route", "lagrangian") == "recursive":  # geometric Jacobians, one acceleration pass
-        y, Phi, Phi_dot_z = output_kinematics(robot, y1_parts + y2_parts, z)
+        y, Phi, Phi_dot_z, part_margins = output_kinematics(robot, y1_parts + y2_parts, z)
     else:
+        part_margins = [None] * (len(y1_parts) + len(y2_parts))
         y = ca.vertcat(y1_expr, y2_expr)
         Phi = ca.densify(ca.mtimes(ca.jacobian(y, q), robot.G_f))  # dense: C callers pass plain arrays
         Phi_dot_z = None
@@ -601,7 +602,8 @@ def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=N
     for cname, expr, unit, meaning, threshold in robot.platform.input_regularity_margins(robot.q_m):
         conditions.append(Condition(cname, unit, meaning, threshold))  # B* invertible (e.g. a castor)
         margins.append(expr)
-    angles = [x.angle_and_margin(robot)[1] for x in (*y1_parts, *y2_parts)
+    angles = [x.angle_and_margin(robot)[1] if margin is None else margin  # the recursion's frames where it has them
+              for x, margin in zip((*y1_parts, *y2_parts), part_margins)
               if isinstance(x, ToolAngle) or isinstance(x, ToolOrientation) and x.representation == "rpy"]
     if angles:
         conditions.append(Condition("representation", "rad", "angle between the x axis of a frame whose "
@@ -677,9 +679,12 @@ def yamamoto_yun_outputs(robot: MobileManipulator, q_r_ref) -> OutputMap:
 
 # --- Φ and its drift by the recursion (the recursive route) ------------------------------------
 
-def _angle_of(angle: str, u: ca.SX) -> ca.SX:
-    horizontal = ca.sqrt(u[0] ** 2 + u[1] ** 2)
-    return ca.atan2(u[1], u[0]) if angle == "yaw" else ca.atan2(u[2], horizontal)
+def _angle_of(angle: str, u: ca.SX):
+    """``(yaw or pitch of the axis u, the representation margin π/2 − |pitch|)``: the margin is
+    :func:`_rpy_margin`'s angle to the vertical, written through the pitch so that the two share
+    their operations."""
+    pitch = ca.atan2(u[2], ca.sqrt(u[0] ** 2 + u[1] ** 2))
+    return (ca.atan2(u[1], u[0]) if angle == "yaw" else pitch), np.pi / 2 - ca.fabs(pitch)
 
 
 def part_kinematics(robot, kin: ArmKinematics, part):
@@ -712,10 +717,10 @@ def part_kinematics(robot, kin: ArmKinematics, part):
         J, a = kin.direction(link, u)
         if part.relative_to == "world":
             chain = robot.platform.frame(q_m)[1]
-            F = _angle_of(part.angle, ca.mtimes(rotation_matrix(chain), w_sym))
+            F, margin = _angle_of(part.angle, ca.mtimes(rotation_matrix(chain), w_sym))
         else:
-            F = _angle_of(part.angle, w_sym)
-        return PartKinematics(F, w_sym, u, J, a)
+            F, margin = _angle_of(part.angle, w_sym)
+        return PartKinematics(F, w_sym, u, J, a, margin)
     if isinstance(part, JointCoordinates):
         names = tuple(part.names or robot.arm.joint_names)
         idx = [robot.arm.joint_names.index(n) for n in names]
@@ -729,7 +734,8 @@ def part_kinematics(robot, kin: ArmKinematics, part):
 
 
 def output_kinematics(robot, parts, z: ca.SX):
-    """``(y, Φ, Φ̇ z)`` of output ``parts`` by the recursion (parts it does not know: by AD).
+    """``(y, Φ, Φ̇ z, margins)`` of output ``parts`` by the recursion (parts it does not know: by
+    AD); ``margins``: per part, its representation margin from the recursion's frames, or None.
 
     Each part is ``y = F(q_m, w)``: ``Φ = [F_qm G, F_w J_w]`` and the drift
     ``ÿ|_{ż=0} = F_qm Ġ η + F_w ẅ + Ẋᵀ ∇²F Ẋ`` with ``Ẋ = (G η, J_w q̇_r)``, by AD of the small
@@ -743,9 +749,10 @@ def output_kinematics(robot, parts, z: ca.SX):
     kin = ArmKinematics(robot.arm, robot.q_r, qd_r)
     qd_m = ca.mtimes(G, eta)
     qdd_m = ca.jtimes(qd_m, q_m, qd_m)  # Ġ η: the platform's acceleration at ż = 0
-    ys, Phis, drifts = [], [], []
+    ys, Phis, drifts, margins = [], [], [], []
     for part in parts:
         k = part_kinematics(robot, kin, part)
+        margins.append(None if k is None or k.margin is None else ca.substitute(k.margin, k.w_sym, k.w))
         if k is None:  # any other part (heading, expressions): AD of its expression
             e = part.resolve(robot)[0]
             Phi_e = ca.mtimes(ca.jacobian(e, robot.q), robot.G_f)
@@ -767,4 +774,4 @@ def output_kinematics(robot, parts, z: ca.SX):
         ys.append(y_part)
         Phis.append(Phi_part)
         drifts.append(drift)
-    return ca.vertcat(*ys), ca.densify(ca.vertcat(*Phis)), ca.vertcat(*drifts)
+    return ca.vertcat(*ys), ca.densify(ca.vertcat(*Phis)), ca.vertcat(*drifts), margins

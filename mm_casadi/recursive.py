@@ -400,10 +400,12 @@ class ArmKinematics:
 @dataclass(frozen=True, eq=False)
 class PartKinematics:
     """One output part as ``y = F(q_m, w)`` of a local quantity ``w(q_r)`` with ``ẇ = J_w q̇_r`` and
-    ``ẅ`` at ``q̈_r = 0`` (``w_sym`` is the symbol ``F`` is written in)."""
+    ``ẅ`` at ``q̈_r = 0`` (``w_sym`` is the symbol ``F`` is written in); ``margin``: the part's
+    representation margin in the same symbols (angles of a frame's axis), or None."""
 
     F: ca.SX
     w_sym: ca.SX
     w: ca.SX
     J_w: ca.SX
     a_w: ca.SX
+    margin: ca.SX | None = None
