@@ -225,9 +225,9 @@ def measure_one(label: str, route: str, cfg: dict) -> dict:
 
     name, platform, arm, gravity, spec = make_robot(label)
     res = {"robot": label, "route": route, "joints": len(arm.joint_names)}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     robot = build_model(name, platform, arm, gravity, route=route)
-    res["build_model_s"] = time.perf_counter() - t0
+    res["build_model_s"], res["build_model_cpu_s"] = time.perf_counter() - t0, time.process_time() - c0
     res["route_record"] = robot.route_sizes
     t0 = time.perf_counter()
     out = output_map(robot, spec)
@@ -260,14 +260,17 @@ def measure_one(label: str, route: str, cfg: dict) -> dict:
             y0 = np.asarray(out.functions["y"](q0)).ravel()
             traj = DesiredTrajectory(t, ca.vertcat(*[y0[i] + 0.01 * ca.sin(t + i) for i in range(out.ny)]),
                                      f"{name}_desired")
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             generated = codegen.generate(controller, traj, tmp / "gen")
-            res["generate_s"] = time.perf_counter() - t0
+            res["generate_s"], generate_cpu = time.perf_counter() - t0, time.process_time() - c0
             res["model_c_kb"] = (tmp / "gen" / f"{name}.c").stat().st_size / 1024
-            t0 = time.perf_counter()
+            res["generated_ops"] = {key: int((f if f.is_a("SXFunction") else f.expand()).n_instructions())
+                                    for key, f in generated.functions.items()}  # SX operations per C function
+            t0, c0 = time.perf_counter(), _children_cpu()
             directory = codegen.build(generated, tmp / "build")
-            res["compile_s"] = time.perf_counter() - t0
+            res["compile_s"], compile_cpu = time.perf_counter() - t0, _children_cpu() - c0
             res["generate_compile_s"] = res["generate_s"] + res["compile_s"]
+            res["generate_compile_cpu_s"] = generate_cpu + compile_cpu  # what a quiet machine's wall clock shows
             cc = CompiledController(controller, traj, codegen.load(directory))
             yd = np.asarray(out.functions["y"](q0)).ravel()
             args = (q0, z0, yd + 0.01, 0.1 * np.ones(out.ny), 0.1 * np.ones(out.ny))
@@ -277,7 +280,14 @@ def measure_one(label: str, route: str, cfg: dict) -> dict:
             batch = [np.tile(a, (N, 1)) for a in args]
             res["batch_row_ns"] = min(_timed(lambda: cc.torque_batch(*batch), 1) for _ in range(cfg["rounds"])) / N * 1e9
     res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    res["load_average"] = os.getloadavg()[0]
     return res
+
+
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes (the compiler)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _timed(fn, number) -> float:
@@ -323,7 +333,15 @@ def check_targets(rows: list) -> list:
         for key, goal in goals.items():
             value = rec.get("instructions_per_law" if key == "instructions" else key)
             verdict = "n/a" if value is None else ("met" if value <= goal else "**missed**")
-            lines.append(f"- {label} {key}: {_fmt(value)} (target ≤ {goal:g}) — {verdict}")
+            cpu = rec.get(key.replace("_s", "_cpu_s")) if key.endswith("_s") else None
+            note = "" if cpu is None else (f"; CPU {_fmt(cpu)} s (load average {rec.get('load_average', 0):.1f}"
+                                           f" on {os.cpu_count()} cores: CPU ≤ target "
+                                           f"{'holds' if cpu <= goal else 'fails too'})")
+            lines.append(f"- {label} {key}: {_fmt(value)} (target ≤ {goal:g}) — {verdict}{note}")
+            if verdict == "**missed**" and key == "generate_compile_s" and rec.get("generated_ops"):
+                lines.append("  floor by part (SX operations of each generated C function; the closed loop "
+                             "is law + plant in one graph): " + ", ".join(
+                                 f"{k} {v:,}" for k, v in rec["generated_ops"].items()))
             if key == "instructions" and rec.get("pinocchio", {}).get("ns_per_law"):
                 peer = rec["pinocchio"]
                 lines.append(f"  Pinocchio C++ law: {_fmt(peer.get('instructions_per_law'))} instructions, "
@@ -386,9 +404,9 @@ def markdown(res: dict) -> str:
 def config(quick: bool) -> dict:
     if quick:
         return dict(family=(2, 3, 5, 6, 7, 9), lagrangian_max=7, ns_n=20_000, rounds=3, callgrind_n=(200, 400),
-                    compile_controller=True, peer_robots=("dh7", "arm6", "arm7"))
+                    compile_controller=True, peer_robots=("dh7", "arm6", "arm7"), timeout_s=900.0)
     return dict(family=tuple(range(2, 10)), lagrangian_max=9, ns_n=200_000, rounds=5, callgrind_n=(1000, 2000),
-                compile_controller=True, peer_robots=("dh6", "dh7", "arm6", "arm7"))
+                compile_controller=True, peer_robots=("dh6", "dh7", "arm6", "arm7"), timeout_s=1200.0)
 
 
 def _peer(cfg: dict, work: Path) -> dict:
@@ -414,9 +432,11 @@ def run(cfg: dict, out_path: Path | None = None) -> dict:
             if route == "lagrangian" and label.startswith("dh") and int(label[2:]) > cfg["lagrangian_max"]:
                 continue
             cmd = [sys.executable, __file__, "--one", label, route, "--cfg", json.dumps(cfg)]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
             try:
+                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=cfg.get("timeout_s"))
                 row = json.loads(proc.stdout.strip().splitlines()[-1])
+            except subprocess.TimeoutExpired:
+                row = {"robot": label, "route": route, "error": f"not finished in {cfg['timeout_s']:g} s"}
             except (IndexError, json.JSONDecodeError):
                 row = {"robot": label, "route": route, "error": (proc.stderr or "no output").strip().splitlines()[-1]}
             rows.append(row)
