@@ -18,6 +18,12 @@ static const int STRICT[RTR_UNICYCLE_NP] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1};
 static const char* const NAMES[RTR_UNICYCLE_NP] = {"Kp_X", "Kp_Y", "Kp_x_p", "Kp_y_p", "Kp_z_p", "Kd_X", "Kd_Y", "Kd_x_p", "Kd_y_p", "Kd_z_p", "threshold_platform", "threshold_arm"};
 static const char* const CONDITIONS[RTR_UNICYCLE_NCOND] = {"platform", "arm"};
 
+#define MM_QP 0
+#define MM_QP_SPLIT 0
+#define QP_BRANCH(u) 0
+static int at_limit(const double* u) { (void)u; return 0; }
+
+
 /* The status of margins m against the thresholds in p: the first condition below its own. */
 static int regular(const double* m, const double* p) {
   for (int i = 0; i < RTR_UNICYCLE_NCOND; ++i)
@@ -38,6 +44,7 @@ const char* rtr_unicycle_status_string(int status) {
     case 6: return "EVAL_FAILED: a generated function failed";
     case 7: return "BAD_PARAMETER: an entry of p is not finite or out of its bounds";
     case 9: return "INTEGRATION_FAILED: the adaptive step became too small or max_steps was reached";
+    case 10: return "LIMITED: success with torque limits active: u is the torque QP's solution, on a limit";
     default: return "unknown status";
   }
 }
@@ -101,7 +108,11 @@ static int law(const double* q, const double* z, const double* yd, const double*
   casadi_real w[rtr_unicycle_law_SZ_W + 1];
   arg[0] = q; arg[1] = z; arg[2] = yd; arg[3] = yd_dot; arg[4] = yd_ddot; arg[5] = p;
   res[0] = u; res[1] = m;
-  return rtr_unicycle_law(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
+  if (rtr_unicycle_law(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+#if MM_QP_SPLIT
+  if (exceeds(u)) return torque_qp(q, p, u); /* the decoupled torque is beyond a limit */
+#endif
+  return RTR_UNICYCLE_OK;
 }
 
 #if defined(__GNUC__) && defined(__x86_64__) && defined(__GLIBC__) && !defined(MM_NO_SIMD)
@@ -905,7 +916,7 @@ int rtr_unicycle_control(const double* q, const double* z, const double* yd, con
   if ((status = regular(m, p)) != RTR_UNICYCLE_OK) return status;
   if (!mm_rt_all_finite(u_local, RTR_UNICYCLE_NZ)) return RTR_UNICYCLE_NONFINITE_OUTPUT;
   memcpy(u, u_local, sizeof u_local);
-  return RTR_UNICYCLE_OK;
+  return at_limit(u_local) ? RTR_UNICYCLE_LIMITED : RTR_UNICYCLE_OK;
 }
 
 int rtr_unicycle_control_packed(const double* in, const double* p, double* out) {
@@ -916,13 +927,13 @@ int rtr_unicycle_control_packed(const double* in, const double* p, double* out) 
                         out + RTR_UNICYCLE_NZ);
 }
 
-/* Row i of a law batch through the checked scalar call; U's row is NaN when not OK. */
+/* Row i of a law batch through the checked scalar call; U's row is NaN when not OK (or LIMITED). */
 static int law_row(long i, const double* Q, const double* Z, const double* YD, const double* YD_DOT,
                    const double* YD_DDOT, const double* P, long p_stride, double* U, double* margins) {
   const long y = i * RTR_UNICYCLE_NY;
   int status = rtr_unicycle_control(Q + i * RTR_UNICYCLE_NQ, Z + i * RTR_UNICYCLE_NZ, YD + y, YD_DOT + y, YD_DDOT + y,
                               P + i * p_stride, U + i * RTR_UNICYCLE_NZ, margins ? margins + i * RTR_UNICYCLE_NCOND : NULL);
-  if (status != RTR_UNICYCLE_OK)
+  if (status != RTR_UNICYCLE_OK && status != RTR_UNICYCLE_LIMITED)
     for (int k = 0; k < RTR_UNICYCLE_NZ; ++k) U[i * RTR_UNICYCLE_NZ + k] = NAN;
   return status;
 }
@@ -951,18 +962,20 @@ long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const doub
         const long k = i + r;
         const double* p = P + k * p_stride;
         if (finite && p_ok && (p_stride == 0 || parameters_ok(p)) && regular(m4 + r * RTR_UNICYCLE_NCOND, p) == RTR_UNICYCLE_OK
-            && mm_rt_all_finite(u4 + r * RTR_UNICYCLE_NZ, RTR_UNICYCLE_NZ)) {
+            && mm_rt_all_finite(u4 + r * RTR_UNICYCLE_NZ, RTR_UNICYCLE_NZ) && !QP_BRANCH(u4 + r * RTR_UNICYCLE_NZ)) {
           memcpy(U + k * RTR_UNICYCLE_NZ, u4 + r * RTR_UNICYCLE_NZ, RTR_UNICYCLE_NZ * sizeof(double));
           if (margins) memcpy(margins + k * RTR_UNICYCLE_NCOND, m4 + r * RTR_UNICYCLE_NCOND, RTR_UNICYCLE_NCOND * sizeof(double));
           status[k] = RTR_UNICYCLE_OK;
-        } else if ((status[k] = law_row(k, Q, Z, YD, YD_DOT, YD_DDOT, P, p_stride, U, margins)) != RTR_UNICYCLE_OK) {
+        } else if ((status[k] = law_row(k, Q, Z, YD, YD_DOT, YD_DDOT, P, p_stride, U, margins)) != RTR_UNICYCLE_OK
+                   && status[k] != RTR_UNICYCLE_LIMITED) {
           ++failed;
         }
       }
     }
 #endif
   for (; i < n; ++i)
-    if ((status[i] = law_row(i, Q, Z, YD, YD_DOT, YD_DDOT, P, p_stride, U, margins)) != RTR_UNICYCLE_OK) ++failed;
+    if ((status[i] = law_row(i, Q, Z, YD, YD_DOT, YD_DDOT, P, p_stride, U, margins)) != RTR_UNICYCLE_OK
+        && status[i] != RTR_UNICYCLE_LIMITED) ++failed;
   return failed;
 }
 
@@ -1187,7 +1200,20 @@ static int closed_loop_rhs(const void* context, double t, const double* x, doubl
   for (int k = 0; k < RTR_UNICYCLE_NT; ++k) arg[3 + k] = terms + k * RTR_UNICYCLE_NY;
   arg[3 + RTR_UNICYCLE_NT] = (const double*)context;
   res[0] = xdot; res[1] = xdot + RTR_UNICYCLE_NQ; res[2] = xdot + RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ;
+#if MM_QP_SPLIT
+  double u[RTR_UNICYCLE_NZ];
+  res[3] = u; /* the decoupled torque; beyond a limit, the plant again under the QP's */
+  if (rtr_unicycle_closed_loop(arg, res, iw, w, 0)) return RTR_UNICYCLE_EVAL_FAILED;
+  if (exceeds(u)) {
+    struct held c;
+    if ((status = torque_qp(x, (const double*)context, u)) != RTR_UNICYCLE_OK) return status;
+    c.u = u; c.p = (const double*)context;
+    return held_rhs(&c, t, x, xdot);
+  }
+  return RTR_UNICYCLE_OK;
+#else
   return rtr_unicycle_closed_loop(arg, res, iw, w, 0) ? RTR_UNICYCLE_EVAL_FAILED : RTR_UNICYCLE_OK;
+#endif
 }
 
 int rtr_unicycle_rhs(double t, const double* x, const double* p, double* xdot) {
@@ -1226,7 +1252,7 @@ static int sample(const double* x, double t, const double* B, int delay, double 
   }
   if ((status = desired(t_eval, terms))) return status;
   status = rtr_unicycle_control_state(x_eval, x_eval + RTR_UNICYCLE_NQ, x_eval + RTR_UNICYCLE_NQ + RTR_UNICYCLE_NZ, terms, p, u, xi_dot, m);
-  return status == RTR_UNICYCLE_NONFINITE_INPUT ? RTR_UNICYCLE_NONFINITE_OUTPUT : status;
+  return status == RTR_UNICYCLE_NONFINITE_INPUT ? RTR_UNICYCLE_NONFINITE_OUTPUT : status == RTR_UNICYCLE_LIMITED ? RTR_UNICYCLE_OK : status;
 }
 
 int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, long substeps, int delay,
@@ -1234,7 +1260,7 @@ int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, 
                     double* U, double* margins, long* n_rows, double* t_stop, double* stop_margins) {
   double x[RTR_UNICYCLE_NX], u[RTR_UNICYCLE_NZ], m[RTR_UNICYCLE_NCOND], m_previous[RTR_UNICYCLE_NCOND];
   double B[(RTR_UNICYCLE_MAX_DELAY + 1) * RTR_UNICYCLE_NZ], xi_dot[RTR_UNICYCLE_NXI + 1] = {0};
-  int status = RTR_UNICYCLE_OK;
+  int status = RTR_UNICYCLE_OK, limited = 0;
   long rows = 0, k;
   if (!x0 || !p || !XT || !n_rows || !t_stop || !(dt > 0) || !isfinite(dt) || n_steps < 0
       || substeps < 0 || decimation < 1 || delay < 0 || delay > RTR_UNICYCLE_MAX_DELAY
@@ -1283,6 +1309,7 @@ int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, 
       memcpy(XT + rows * (RTR_UNICYCLE_NX + 1), x, sizeof x);
       XT[rows * (RTR_UNICYCLE_NX + 1) + RTR_UNICYCLE_NX] = t;
       if (U) memcpy(U + rows * RTR_UNICYCLE_NZ, u, sizeof u);
+      limited |= at_limit(u);
       if (margins) memcpy(margins + rows * RTR_UNICYCLE_NCOND, m, sizeof m);
       *n_rows = ++rows;
     }
@@ -1292,19 +1319,22 @@ int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, 
   }
   *t_stop = t0 + k * dt;
   if (stop_margins && status != RTR_UNICYCLE_OK) memcpy(stop_margins, m, sizeof m);
-  return status;
+  return status == RTR_UNICYCLE_OK && limited ? RTR_UNICYCLE_LIMITED : status;
 }
 
 /* ----------------------------------------------------------------- adaptive integration */
 
-/* A row of the output: state x at t, the law's input there (when U) and the margins m. */
+/* A row of the output: state x at t, the law's input there (when U, or with torque limits:
+ * *limited is set when it is on one) and the margins m. */
 static int write_row(long row, double t, const double* x, const double* p, const double* m, double* XT,
-                     double* U, double* margins) {
+                     double* U, double* margins, int* limited) {
   int status;
-  if (U) {
-    double terms[RTR_UNICYCLE_NT * RTR_UNICYCLE_NY], m_law[RTR_UNICYCLE_NCOND], xi_dot[RTR_UNICYCLE_NXI + 1];
+  if (U || MM_QP) {
+    double terms[RTR_UNICYCLE_NT * RTR_UNICYCLE_NY], m_law[RTR_UNICYCLE_NCOND], xi_dot[RTR_UNICYCLE_NXI + 1], u[RTR_UNICYCLE_NZ];
+    double* u_row = U ? U + row * RTR_UNICYCLE_NZ : u;
     if ((status = desired(t, terms))) return status;
-    if ((status = law_x(x, terms, p, U + row * RTR_UNICYCLE_NZ, xi_dot, m_law))) return status;
+    if ((status = law_x(x, terms, p, u_row, xi_dot, m_law))) return status;
+    *limited |= at_limit(u_row);
   }
   memcpy(XT + row * (RTR_UNICYCLE_NX + 1), x, RTR_UNICYCLE_NX * sizeof(double));
   XT[row * (RTR_UNICYCLE_NX + 1) + RTR_UNICYCLE_NX] = t;
@@ -1321,7 +1351,7 @@ int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long 
   double m[RTR_UNICYCLE_NCOND], m_previous[RTR_UNICYCLE_NCOND], t = t0, h_abs = 0;
   const double t_end = t0 + n_out * dt;
   long rows = 0, nfev = 0, steps = 0, rejected = 0;
-  int status;
+  int status, limited = 0;
   if (!x0 || !p || !XT || !n_rows || !t_stop || !(dt > 0) || !isfinite(dt) || n_out < 0
       || !(rtol > 0) || !isfinite(rtol) || !(atol > 0) || !isfinite(atol) || max_steps < 1
       || capacity < n_out + 1)
@@ -1331,7 +1361,7 @@ int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long 
   if ((status = rtr_unicycle_check_parameters(p, NULL)) != RTR_UNICYCLE_OK) return status;
   if (!mm_rt_all_finite(x0, RTR_UNICYCLE_NX) || !isfinite(t0)) return RTR_UNICYCLE_NONFINITE_INPUT;
   memcpy(y, x0, sizeof y);
-  if ((status = conditions(y, m)) || (status = regular(m, p)) || (status = write_row(0, t0, y, p, m, XT, U, margins)))
+  if ((status = conditions(y, m)) || (status = regular(m, p)) || (status = write_row(0, t0, y, p, m, XT, U, margins, &limited)))
     goto done;
   *n_rows = rows = 1;
   memcpy(m_previous, m, sizeof m);
@@ -1384,7 +1414,7 @@ int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long 
           t = t_row;
           goto done;
         }
-        if ((status = write_row(rows, t_row, x_out, p, m_row, XT, U, margins))) { t = t_row; goto done; }
+        if ((status = write_row(rows, t_row, x_out, p, m_row, XT, U, margins, &limited))) { t = t_row; goto done; }
         *n_rows = rows + 1;
       }
     }
@@ -1400,6 +1430,6 @@ done:
     stats[2] = rejected;
   }
   if (stop_margins && status != RTR_UNICYCLE_OK) memcpy(stop_margins, m, sizeof m);
-  return status;
+  return status == RTR_UNICYCLE_OK && limited ? RTR_UNICYCLE_LIMITED : status;
 }
 

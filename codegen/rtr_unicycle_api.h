@@ -28,6 +28,8 @@
  *   p[10] threshold_platform = 0.02 [m], > 0
  *   p[11] threshold_arm = 0.01 [m], > 0
  *
+ *   Torque limits: none in the C (the status is never LIMITED).
+ *
  * The regularity policy: the law is refused with SINGULAR where a margin's magnitude is below its
  * threshold (the p entries threshold_*); rtr_unicycle_singular_condition says which. Margins, in order:
  *   0 platform [m]: distance x_p + d of the output point from the wheel axle (it must stay on one
@@ -64,6 +66,7 @@ extern "C" {
 #define RTR_UNICYCLE_EVAL_FAILED 6  /* a generated function failed */
 #define RTR_UNICYCLE_BAD_PARAMETER 7  /* an entry of p is not finite or out of its bounds */
 #define RTR_UNICYCLE_INTEGRATION_FAILED 9  /* the adaptive step became too small or max_steps was reached */
+#define RTR_UNICYCLE_LIMITED 10  /* success with torque limits active: u is the torque QP's solution, on a limit */
 #define RTR_UNICYCLE_SINGULAR_PHI_M RTR_UNICYCLE_SINGULAR  /* interface version 1's name */
 #define RTR_UNICYCLE_SINGULAR_PHI_R RTR_UNICYCLE_SINGULAR  /* interface version 1's name */
 #define RTR_UNICYCLE_SINGULAR_OTHER RTR_UNICYCLE_SINGULAR  /* interface version 1's name */
@@ -93,15 +96,16 @@ int rtr_unicycle_dimensions(long* dims, int n);
 
 /* The law at x = (q, z, xi) for the trajectory terms (NT × NY: the desired outputs and their
  * derivatives, yd first) and p: u (NZ) and xi_dot (NXI, the rate of the law's own state; not
- * written when NXI = 0, and xi may be anything then) only when the status is OK; margins (NCOND)
- * when not NULL and p is valid. Every law has it. */
+ * written when NXI = 0, and xi may be anything then) only when the status is OK or LIMITED;
+ * margins (NCOND) when not NULL and p is valid. Every law has it. */
 int rtr_unicycle_control_state(const double* q, const double* z, const double* xi, const double* terms,
                          const double* p, double* u, double* xi_dot, double* margins);
 
 /* ---- the static law (NXI = 0, terms yd, yd_dot, yd_ddot) */
 
 /* u = law (14)+(18)+(19) at (q, z) for the desired yd, yd_dot, yd_ddot (NY each) and p.
- * Writes u (NZ) only when the status is OK; margins (NCOND) when not NULL and p is valid. */
+ * Writes u (NZ) only when the status is OK or LIMITED (the torque QP's limits active at u);
+ * margins (NCOND) when not NULL and p is valid. */
 int rtr_unicycle_control(const double* q, const double* z, const double* yd, const double* yd_dot,
                    const double* yd_ddot, const double* p, double* u, double* margins);
 
@@ -110,8 +114,8 @@ int rtr_unicycle_control(const double* q, const double* z, const double* yd, con
 int rtr_unicycle_control_packed(const double* in, const double* p, double* out);
 
 /* The same for n rows; row i uses the parameters P + i * p_stride (p_stride = 0: one vector
- * for all, NP: one row each). status[i] per row; U rows that are not OK are set to NaN.
- * Returns the number of rows whose status is not OK, or -BAD_ARGUMENT. */
+ * for all, NP: one row each). status[i] per row; U rows that are not OK or LIMITED are set to NaN.
+ * Returns the number of rows whose status is neither OK nor LIMITED, or -BAD_ARGUMENT. */
 long rtr_unicycle_law_batch(long n, const double* Q, const double* Z, const double* YD,
                       const double* YD_DOT, const double* YD_DDOT, const double* P,
                       long p_stride, double* U, double* margins, int* status);
@@ -158,7 +162,8 @@ int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_D
  * or changed sign since the previous step (that entry set to 0), or the first sample whose law
  * is refused: *n_rows rows are then written (all regular),
  * *t_stop is that time and stop_margins (NCOND, when not NULL) the failing margins; the status
- * says why (OK and *t_stop = t0 + n_steps dt when it ran through). Nothing is allocated. */
+ * says why (OK and *t_stop = t0 + n_steps dt when it ran through; LIMITED instead of OK when
+ * the torque QP's limits were active at a row). Nothing is allocated. */
 int rtr_unicycle_simulate(const double* x0, double t0, double dt, long n_steps, long substeps, int delay,
                     double predictor, long decimation, const double* p, long capacity, double* XT,
                     double* U, double* margins, long* n_rows, double* t_stop, double* stop_margins);
@@ -173,6 +178,8 @@ int rtr_unicycle_rhs(double t, const double* x, const double* p, double* xdot);
  * rtr_unicycle_simulate; capacity >= n_out + 1). Regularity is checked at every step's end (margins
  * below the thresholds or changed in sign) and at every row; stops as rtr_unicycle_simulate does, or
  * with INTEGRATION_FAILED when the step falls below 10 ulp of t or after max_steps steps.
+ * The law switches where a torque limit becomes active: the error control shortens the steps
+ * there (the right-hand side is continuous, its derivative is not).
  * stats (3, when not NULL): right-hand-side evaluations, accepted and rejected steps. */
 int rtr_unicycle_simulate_adaptive(const double* x0, double t0, double dt, long n_out, double rtol, double atol,
                              long max_steps, const double* p, long capacity, double* XT, double* U,

@@ -7,7 +7,7 @@ from importlib import resources
 
 from .errors import LibraryError
 
-__all__ = ["API_VERSION", "STATUS", "STATUS_CODES", "STATUS_ALIASES", "STATUS_NAMES", "status_name", "status_strings", "render", "template", "status_defines", "bind", "bind_sizes"]
+__all__ = ["API_VERSION", "SUCCESS", "STATUS", "STATUS_CODES", "STATUS_ALIASES", "STATUS_NAMES", "status_name", "status_strings", "render", "template", "status_defines", "bind", "bind_sizes"]
 
 #: Version of the C interface (``<MODEL>_API_VERSION``): 2 has one SINGULAR status (the failing
 #: condition by index and name through ``<model>_singular_condition``/``<model>_condition_name``),
@@ -24,7 +24,10 @@ STATUS_CODES = {
     "EVAL_FAILED": (6, "a generated function failed"),
     "BAD_PARAMETER": (7, "an entry of p is not finite or out of its bounds"),
     "INTEGRATION_FAILED": (9, "the adaptive step became too small or max_steps was reached"),
+    "LIMITED": (10, "success with torque limits active: u is the torque QP's solution, on a limit"),
 }
+#: Statuses after which every output is written (LIMITED: success, with the torque QP's limits active).
+SUCCESS = (0, 10)
 #: Names of interface version 1, kept as aliases (2 and 8 are no longer returned).
 STATUS_ALIASES = {"SINGULAR_PHI_M": "SINGULAR", "SINGULAR_PHI_R": "SINGULAR", "SINGULAR_OTHER": "SINGULAR"}
 #: Every status name (aliases included) -> its code.

@@ -96,7 +96,7 @@ def _digest(contents: dict) -> str:
 def _functions(controller, trajectory, parametric: bool):
     robot, out = controller.robot, controller.outputs
     name = robot.name
-    parameters, law, forward = runtime_functions(controller, parametric)
+    parameters, law, forward, qp_matrix = runtime_functions(controller, parametric, split_qp=True)
     q, z, xi = ca.SX.sym("q", robot.nq), ca.SX.sym("z", robot.nz), ca.SX.sym("xi", controller.n_state)
     terms = [ca.SX.sym(term.name, term.size) for term in controller.trajectory_terms]
     p = ca.SX.sym("p", parameters.size)
@@ -107,14 +107,17 @@ def _functions(controller, trajectory, parametric: bool):
         else:
             (u, _), xi_dot = law(q, z, *terms, p), ca.SX(0, 1)
         # law and plant in one graph (cse shares their sin/cos): the right-hand side of a
-        # continuous closed loop x = (q, z, ξ), evaluated at every RK4 stage
-        closed_loop = ca.Function(f"{name}_closed_loop", [q, z, xi, *terms, p], [*forward(q, z, u, p), xi_dot],
+        # continuous closed loop x = (q, z, ξ), evaluated at every RK4 stage; with the split QP
+        # also the decoupled torque, which the C redoes through the QP where it is beyond a limit
+        extra = ([u], ["u_des"]) if qp_matrix is not None else ([], [])
+        closed_loop = ca.Function(f"{name}_closed_loop", [q, z, xi, *terms, p],
+                                  [*forward(q, z, u, p), xi_dot, *extra[0]],
                                   ["q", "z", "xi", *(t.name for t in controller.trajectory_terms), "p"],
-                                  ["qdot", "zdot", "xi_dot"], {"cse": True})
+                                  ["qdot", "zdot", "xi_dot", *extra[1]], {"cse": True})
         desired = controller.reference(trajectory)
     functions = {"law": law, "forward": forward, "closed_loop": closed_loop, "conditions": out.functions["conditions"],
                  "margins": out.functions["margins"], "dets": out.functions["dets"], "y": out.functions["y"],
-                 "desired": desired}
+                 "desired": desired, "qp_matrix": qp_matrix}
     functions = {key: f for key, f in functions.items() if f is not None}
     return parameters, {key: _named(f, f"{name}_{key}") for key, f in functions.items()}
 
@@ -171,6 +174,8 @@ def _probe(controller, law, parameters: RuntimeParameters, thresholds) -> dict:
         terms = {term.name: rng.normal(size=term.size) for term in controller.trajectory_terms}
         outs = law(q, z, *([xi] if n_state else []), *terms.values(), parameters.defaults)
         u, margins = (np.asarray(v, dtype=float).ravel() for v in (outs[0], outs[-1]))
+        if getattr(controller, "decoupled_law", None) is not None:  # the split QP: the C applies it
+            u = np.asarray(controller.torque_qp(q, u)[0], dtype=float).ravel()
         if np.all(np.abs(margins) >= 10 * thresholds) and np.all(np.isfinite(u)):
             return {"q": q.tolist(), "z": z.tolist(), "xi": xi.tolist(), **{k: v.tolist() for k, v in terms.items()},
                     "u": u.tolist(), "margins": margins.tolist()}
@@ -223,6 +228,63 @@ def _comment_lines(lines, width: int = 100) -> str:
     return "\n".join(out)
 
 
+def _limits_section(interface: dict) -> tuple:
+    """The C of the torque limits (``@limits@``) and its line in the header (``@limits_doc@``):
+    ``LIMITS``, ``exceeds`` and ``at_limit``, and with the split QP of a static law
+    (``qp_matrix``) the branch ``torque_qp``; constants 0 without ``"qp"``."""
+    name, nz = interface["model"], interface["dimensions"]["nz"]
+    policy, N = interface["regularity_policy"], name.upper()
+    split = "qp_matrix" in interface["functions"]
+    if policy["on_torque_limit"] != "qp":
+        return ("#define MM_QP 0\n#define MM_QP_SPLIT 0\n#define QP_BRANCH(u) 0\n"
+                "static int at_limit(const double* u) { (void)u; return 0; }\n",
+                "none in the C (the status is never LIMITED).")
+    limits = ", ".join(repr(float(v)) for v in policy["torque_limits"])
+    c = f"""#define MM_QP 1
+#define MM_QP_SPLIT {int(split)}  /* the QP a branch of this file (else inside the generated law) */
+#define QP_BRANCH(u) {"exceeds(u)" if split else "0"}  /* the law's torque u goes through torque_qp */
+static const double LIMITS[{N}_NZ] = {{{limits}}};
+
+/* 1 when an actuator is beyond its limit (NaN is not). */
+static int exceeds(const double* u) {{
+  int over = 0;
+  for (int i = 0; i < {N}_NZ; ++i) over |= fabs(u[i]) > LIMITS[i];
+  return over;
+}}
+
+/* 1 when an actuator is on its limit: the QP puts every active limit exactly there. */
+static int at_limit(const double* u) {{
+  int on = 0;
+  for (int i = 0; i < {N}_NZ; ++i) on |= fabs(u[i]) >= LIMITS[i];
+  return on;
+}}
+"""
+    if split:
+        c += f"""
+/* The torque QP in place of the decoupled torque u (beyond a limit): M = W K at q (NY x NZ),
+ * then the active set of mm_runtime.c ({nz + 3} iterations at most; at the cap the last feasible
+ * iterate). */
+static int torque_qp(const double* q, const double* p, double* u) {{
+  const casadi_real* arg[{name}_qp_matrix_SZ_ARG];
+  casadi_real* res[{name}_qp_matrix_SZ_RES];
+  casadi_int iw[{name}_qp_matrix_SZ_IW + 1];
+  casadi_real w[{name}_qp_matrix_SZ_W + 1];
+  double M[{N}_NY * {N}_NZ], u_des[{N}_NZ], lower[{N}_NZ];
+  double work[{N}_NY * {N}_NZ + {N}_NZ * {N}_NZ + 6 * {N}_NZ + 2 * {N}_NY];
+  arg[0] = q; arg[1] = p; res[0] = M;
+  if ({name}_qp_matrix(arg, res, iw, w, 0)) return {N}_EVAL_FAILED;
+  for (int i = 0; i < {N}_NZ; ++i) {{ u_des[i] = u[i]; lower[i] = -LIMITS[i]; }}
+  mm_rt_box_qp({N}_NY, {N}_NZ, M, u_des, lower, LIMITS, {nz + 3}, u, NULL, work);
+  return {N}_OK;
+}}
+"""
+    doc = (f"|u_i| <= ({limits}) by the torque QP (on_torque_limit = \"qp\", priority "
+           f"{policy['qp_priority']}); a call whose u is on a limit returns LIMITED (a success: every "
+           "output written)" + (", and the QP is evaluated only where the decoupled torque exceeds a limit."
+                                if split else "."))
+    return c, doc
+
+
 def _template_values(interface: dict) -> dict:
     name, dims, signals = interface["model"], interface["dimensions"], interface["signals"]
     P = RuntimeParameters.from_dict(interface["parameters"])
@@ -247,6 +309,7 @@ def _template_values(interface: dict) -> dict:
     conditions = [(f"{i} {n} [{u}]:", meaning.split(), "")
                   for i, (n, u, meaning) in enumerate(zip(margins["names"], margins["units"], margins["meanings"]))]
     c_list = lambda values: ", ".join(values)  # noqa: E731
+    limits_c, limits_doc = _limits_section(interface)
     return {"name": name, "NAME": name.upper(), "version": interface["mm_casadi_version"],
             "casadi_version": interface["casadi_version"], "variant": interface["variant"],
             "trajectory": interface["trajectory"], "nq": dims["nq"], "nz": dims["nz"], "ny": dims["ny"],
@@ -262,7 +325,9 @@ def _template_values(interface: dict) -> dict:
             "defaults": c_list(repr(float(v)) for v in P.defaults),
             "lower": c_list("-INFINITY" if not np.isfinite(v) else repr(float(v)) for v in P.lower),
             "strict": c_list(str(int(s)) for s in P.strict),
-            "parameter_names": c_list(f'"{n}"' for n in P.names)}
+            "parameter_names": c_list(f'"{n}"' for n in P.names),
+            **dict(zip(("limits", "limits_doc"), (limits_c, _comment_lines([("Torque limits:", limits_doc.split(), "")])))),
+            }
 
 
 def generate(controller, trajectory, out_dir, parametric: bool = False) -> GeneratedCode:
@@ -579,6 +644,6 @@ def probe_law(library: Library, probe: dict, p) -> tuple:
     status = library.functions["control_state"](*(a.ctypes.data_as(dp) for a in args), p.ctypes.data_as(dp),
                                                 u.ctypes.data_as(dp), xi_dot.ctypes.data_as(dp),
                                                 margins.ctypes.data_as(dp))
-    if status != c_api.STATUS["OK"]:
+    if status not in c_api.SUCCESS:
         raise LibraryError(f"{library.name}: the law refused the manifest's probe state (status {status})")
     return u, margins

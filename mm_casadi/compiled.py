@@ -15,7 +15,7 @@ import numpy as np
 
 from . import codegen, fastcall
 from .backends import register_backend
-from .c_api import STATUS
+from .c_api import STATUS, SUCCESS, status_name
 from .compiled_margins import CompiledMargins
 from .compiled_simulation import CompiledSimulation
 from .compiled_status import StatusMapping, _ptr
@@ -254,18 +254,30 @@ class CompiledController(StatusMapping, CompiledMargins, CompiledSimulation):
             np.concatenate((q, z, yd, yd_dot, yd_ddot), out=packed)
         except (TypeError, ValueError):
             return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
-        if control(packed_address, self._p.ctypes.data, out_address):
+        if control(packed_address, self._p.ctypes.data, out_address) not in SUCCESS:
             return self._torque_checked(q, z, yd, yd_dot, yd_ddot)
         return self._apply_limits(out[:self.nz].copy())
 
     def _torque_checked(self, q, z, yd, yd_dot, yd_ddot) -> np.ndarray:
+        return self.torque_with_status(q, z, yd, yd_dot, yd_ddot)[0]
+
+    def torque_with_status(self, q, z, yd, yd_dot, yd_ddot) -> tuple:
+        """``(u, status)`` for one state: :meth:`torque` and the C status's name, ``"OK"``, or
+        ``"LIMITED"`` where the torque QP's limits are active at ``u`` (``on_torque_limit="qp"``).
+
+        Raises
+        ------
+        As :meth:`torque` for the other statuses.
+        """
+        if self.n_state:
+            raise LibraryError(f"{self.name}: a law with a state of its own: torque(q, z, xi, *terms)")
         args = [as_vector("q", q, self.nq), as_vector("z", z, self.nz), as_vector("yd", yd, self.ny),
                 as_vector("yd_dot", yd_dot, self.ny), as_vector("yd_ddot", yd_ddot, self.ny)]
         u, margins = np.empty(self.nz), np.empty(self.ncond)
         status = self._f["control"](*(_ptr(a) for a in args), _ptr(self._p), _ptr(u), _ptr(margins))
-        if status != STATUS["OK"]:
+        if status not in SUCCESS:
             self._raise(status, margins)
-        return self._apply_limits(u)
+        return self._apply_limits(u), status_name(status)
 
     def _torque_state(self, q, z, xi, *terms) -> tuple:
         """``(u, ξ̇)`` of a law with a state of its own (as ``ExtendedController.torque``: the
@@ -278,11 +290,11 @@ class CompiledController(StatusMapping, CompiledMargins, CompiledSimulation):
         u, xi_dot, margins = np.empty(self.nz), np.empty(self.n_state + 1), np.empty(self.ncond)
         status = self._f["control_state"](*(_ptr(a) for a in args), _ptr(self._p), _ptr(u), _ptr(xi_dot),
                                           _ptr(margins))
-        if status != STATUS["OK"]:
+        if status not in SUCCESS:
             self._raise(status, margins)
         return self._apply_limits(u), xi_dot[:self.n_state]
 
-    def torque_batch(self, Q, Z, YD, YD_DOT, YD_DDOT, P=None) -> np.ndarray:
+    def torque_batch(self, Q, Z, YD, YD_DOT, YD_DDOT, P=None, return_limited: bool = False):
         """``U`` (N, nz) for N states in one C call; inputs are arrays with N rows.
 
         Parameters
@@ -290,6 +302,9 @@ class CompiledController(StatusMapping, CompiledMargins, CompiledSimulation):
         P : array_like, optional
             Runtime parameters: one vector (np,) for all rows, or one row per state (N, np)
             (e.g. a Monte Carlo study of payloads through one library). :attr:`p` by default.
+        return_limited : bool
+            Also return ``limited`` (N,) bool: the rows whose C status is LIMITED (the torque
+            QP's limits active at that row's ``u``).
 
         Raises
         ------
@@ -315,12 +330,13 @@ class CompiledController(StatusMapping, CompiledMargins, CompiledSimulation):
         if failed < 0:
             raise LibraryError(f"{self.name}: law_batch refused its arguments (status {-failed})")
         if failed:
-            row = int(np.flatnonzero(status)[0])
+            row = int(np.flatnonzero(~np.isin(status, SUCCESS))[0])
             if status[row] == STATUS["NONFINITE_INPUT"]:
                 for k, v, c in named:
                     as_batch(k, v, c, n)  # raises, naming the argument, row and column
             self._raise(int(status[row]), margins[row], P[row] if stride else P, row=row)
-        return self._apply_limits(U)
+        U = self._apply_limits(U)
+        return (U, status == STATUS["LIMITED"]) if return_limited else U
 
 _COMPILED = weakref.WeakKeyDictionary()  # controller -> {trajectory: CompiledController}
 

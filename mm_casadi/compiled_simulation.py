@@ -141,6 +141,8 @@ class CompiledSimulation:
                                          _ptr(self._p), rows, _ptr(XT), _ptr(U), _ptr(M), ctypes.byref(n_rows),
                                          ctypes.byref(t_stop), _ptr(stop_margins))
             counts = {"rhs_evaluations": 4 * round((t_stop.value - t0) / h)}
+        counts["limits_active"] = status == STATUS["LIMITED"]  # the torque QP's limits at a row
+        status = STATUS["OK"] if status == STATUS["LIMITED"] else status
         if stats is not None:
             stats.update(counts)
         k, t_event, event = n_rows.value, t_stop.value, None

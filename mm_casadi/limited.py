@@ -6,10 +6,11 @@ For a fixed state the law (14)+(18) is affine in the outer-loop command, ``u = �
 
     min ‖W (ζ − ζ_des)‖²  s.t.  u_min ≤ u ≤ u_max,
 
-a box QP in ``u`` with Hessian ``H = Kᵀ W² K`` (always feasible; clipping is the special case
-``H = I``). It is solved by a primal active-set method written as one SX graph with a fixed
-number of iterations (:func:`box_qp`): code-generatable like the rest of the law, no heap, the
-same operations in Python and C. It starts from the clipped ``u_des`` with the clipped actuators
+a box QP in ``u`` with Hessian ``MᵀM``, ``M = W K`` (always feasible; clipping is the special
+case ``M = I``). It is solved by a primal active-set method with least-squares steps (never
+forming ``MᵀM``), written as one SX graph with a fixed number of iterations (:func:`box_qp`)
+for Python, and as the same iterations with real branches in C (``mm_rt_box_qp``), called only
+where the decoupled torque is beyond a limit. It starts from the clipped ``u_des`` with the clipped actuators
 active, so every iterate is feasible: at the iteration cap the result is the last feasible
 iterate (``converged = 0``). Where ``u_des`` is within the limits the result is ``u_des`` itself,
 bit for bit. Priorities between outputs are weights: ``priority="arm"`` multiplies the platform
@@ -40,19 +41,46 @@ def _one_hot_extreme(values, eligible, largest: bool):
     return ca.vertcat(*hot), best
 
 
-def box_qp(H, u_des, lower, upper, max_iter: int):
-    """``argmin ½ (u − u_des)ᵀ H (u − u_des)`` s.t. ``lower ≤ u ≤ upper``, as SX expressions.
+def _free_least_squares(M, free, b):
+    """``d`` minimising ``‖M_F d_F − b‖`` over the free entries ``F`` (``d = 0`` elsewhere), by
+    modified Gram–Schmidt on the free columns of ``M`` with ``b`` orthogonalised alongside
+    (Björck: backward stable for least squares, and the condition number of ``M``, not of
+    ``MᵀM``). A fixed column is the zero vector with ``r_jj = 1``, so it takes no part."""
+    m, n = M.shape
+    A = [M[:, j] * free[j] for j in range(n)]
+    R = [[None] * n for _ in range(n)]
+    c = [None] * n
+    for j in range(n):
+        norm = ca.sqrt(ca.sumsqr(A[j]))
+        R[j][j] = ca.if_else(free[j], norm, 1)
+        qj = A[j] / R[j][j]
+        for k in range(j + 1, n):
+            R[j][k] = ca.dot(qj, A[k])
+            A[k] = A[k] - R[j][k] * qj
+        c[j] = ca.dot(qj, b)
+        b = b - c[j] * qj
+    d = [None] * n
+    for j in reversed(range(n)):
+        d[j] = (c[j] - sum((R[j][k] * d[k] for k in range(j + 1, n)), ca.SX(0))) / R[j][j]
+    return ca.vertcat(*d)
 
-    A primal active-set method from ``clip(u_des)``: each iteration solves the equality-constrained
-    problem on the free actuators (``H`` restricted to them, LDLᵀ), steps towards its solution up to
-    the first blocking limit (which becomes active), or, at the solution, releases the active limit
-    whose multiplier has the wrong sign (the largest). Iterates stay feasible; once optimal they
-    stay put.
+
+def box_qp(M, u_des, lower, upper, max_iter: int):
+    """``argmin ½ ‖M (u − u_des)‖²`` s.t. ``lower ≤ u ≤ upper``, as SX expressions.
+
+    A primal active-set method from ``clip(u_des)``: each iteration solves the least-squares
+    problem on the free actuators (:func:`_free_least_squares`, the fixed ones at their limits),
+    steps towards its solution up to the first blocking limit (which becomes active), or, at the
+    solution, releases the active limit whose multiplier has the wrong sign (the largest). Iterates
+    stay feasible; once optimal they stay put. ``MᵀM`` is never formed: with priority weights
+    (ratio 1e-4) its condition number would be ~1e13, that of ``M`` ~1e5. The generated C runs
+    the same iterations with real branches (``mm_rt_box_qp`` in ``mm_runtime.c``), only where
+    ``u_des`` is beyond a limit.
 
     Parameters
     ----------
-    H : casadi.SX, (n, n)
-        Symmetric positive definite.
+    M : casadi.SX, (m, n)
+        Full column rank (``m ≥ n``).
     u_des : casadi.SX, (n,)
     lower, upper : array_like or casadi.SX, (n,)
         ``lower < upper``.
@@ -73,12 +101,12 @@ def box_qp(H, u_des, lower, upper, max_iter: int):
     u = ca.fmin(ca.fmax(u_des, lower), upper)
     lo, up = u_des < lower, u_des > upper
     done = ca.SX(0)
-    scale = ca.mmax(ca.fabs(ca.diag(H)))
+    n = u_des.numel()
+    scale = ca.mmax(ca.vertcat(*(ca.sumsqr(M[:, j]) for j in range(n))))
     for _ in range(max_iter):
         free = 1 - lo - up
         d_fixed = (1 - free) * (u - u_des)
-        H_free = ca.diag(free) @ H @ ca.diag(free) + ca.diag(1 - free)
-        d_free = spd_solve(H_free, -free * (H @ d_fixed))
+        d_free = _free_least_squares(M, free, -ca.mtimes(M, d_fixed))
         target = free * (u_des + d_free) + (1 - free) * u
         p = target - u
         ratio = ca.if_else(p > 0, (upper - u) / p, ca.if_else(p < 0, (lower - u) / p, np.inf))
@@ -89,7 +117,7 @@ def box_qp(H, u_des, lower, upper, max_iter: int):
         stepped = hit * ca.if_else(p > 0, upper, lower) + (1 - hit) * stepped
         lo_b, up_b = lo + hit * (p < 0), up + hit * (p > 0)
         # not blocked: at the free optimum; release the worst wrong-signed multiplier
-        g = H @ (target - u_des)  # the gradient; at an upper limit optimal needs g ≤ 0, at a lower g ≥ 0
+        g = ca.mtimes(M.T, ca.mtimes(M, target - u_des))  # the gradient; at an upper limit optimal needs g ≤ 0
         wrong = up * g - lo * g
         tol = 1e-12 * scale * (1 + ca.mmax(ca.fabs(target - u_des)))
         release, worst = _one_hot_extreme(wrong, lo + up, largest=True)
@@ -129,20 +157,18 @@ def sensitivity(robot, outputs) -> ca.SX:
 
 
 def limit_torque(robot, outputs, policy, u_des, max_iter: int | None = None):
-    """The torque-limited law's SX expressions of ``(robot.q, u_des)``: ``(u, n_active, converged, H)``.
+    """The torque-limited law's SX expressions of ``(robot.q, u_des)``: ``(u, n_active, converged, M)``.
 
-    ``H = Kᵀ W² K`` with :func:`sensitivity` ``K`` and :func:`qp_weights` ``W``; the limits are
-    ``±policy.torque_limits``; ``max_iter`` defaults to :func:`max_iterations`.
+    ``M = W K`` with :func:`sensitivity` ``K`` and :func:`qp_weights` ``W`` (the QP's Hessian is
+    ``MᵀM``); the limits are ``±policy.torque_limits``; ``max_iter`` defaults to :func:`max_iterations`.
     """
     limits = policy.limits(robot.nz)
     if limits is None:
         raise ValueError("on_torque_limit='qp' needs torque_limits in the policy")
-    WK = ca.diag(ca.DM(qp_weights(outputs, policy))) @ sensitivity(robot, outputs)
-    H = WK.T @ WK
-    H = 0.5 * (H + H.T)
+    M = ca.diag(ca.DM(qp_weights(outputs, policy))) @ sensitivity(robot, outputs)
     max_iter = max_iterations(robot.nz) if max_iter is None else int(max_iter)
-    u, n_active, converged = box_qp(H, u_des, -limits, limits, max_iter)
-    return u, n_active, converged, H
+    u, n_active, converged = box_qp(M, u_des, -limits, limits, max_iter)
+    return u, n_active, converged, M
 
 
 def max_iterations(n: int) -> int:

@@ -271,7 +271,7 @@ def _parametric_robot(robot):
     return dataclasses.replace(free, expr=expr, dynamics=free.dynamics.mapped(bind)), declared
 
 
-def runtime_functions(controller, parametric: bool = False):
+def runtime_functions(controller, parametric: bool = False, split_qp: bool = False):
     """The parameter layout and the two Functions of generated code that depend on ``p``.
 
     Parameters
@@ -279,6 +279,9 @@ def runtime_functions(controller, parametric: bool = False):
     controller : ControlLaw
         Its :attr:`~mm_casadi.laws.ControlLaw.symbolic_law` is compiled, its gains and
         thresholds become entries of ``p``.
+    split_qp : bool
+        For a static law with the torque QP (``torque_qp``): compile its ``decoupled_law`` (the
+        torque before the QP) and return a fourth Function, the QP's matrix, for the C branch.
 
     Returns
     -------
@@ -289,6 +292,9 @@ def runtime_functions(controller, parametric: bool = False):
         declares, e.g. ``yd … yd_dddot``); ``margins`` one per condition.
     forward : casadi.Function
         ``(q, z, u, p) -> (qdot, zdot)``: the model's forward dynamics.
+    qp_matrix : casadi.Function or None
+        Only with ``split_qp``: ``(q, p) -> M`` (NY × NZ, the QP's Hessian is ``MᵀM``) of
+        :func:`mm_casadi.limited.limit_torque`, None for a law without the split QP.
     """
     robot, outputs = controller.robot, controller.outputs
     conditions, thresholds = controller.conditions, controller.thresholds
@@ -317,7 +323,9 @@ def runtime_functions(controller, parametric: bool = False):
     p = ca.SX.sym("p", parameters.size)
     n0 = robot.n_platform
     q_model = ca.vertcat(q[:n0], p[:n_model], q[n0:]) if parametric else q
-    u_law, xi_dot, margins = law_controller.symbolic_law(q_model, z, xi, *terms, *(p[parameters.gain(g)] for g in gains))
+    split = split_qp and getattr(law_controller, "decoupled_law", None) is not None
+    symbolic = law_controller.decoupled_law if split else law_controller.symbolic_law
+    u_law, xi_dot, margins = symbolic(q_model, z, xi, *terms, *(p[parameters.gain(g)] for g in gains))
     term_names = [term.name for term in controller.trajectory_terms]
     if n_state:
         ins, in_names, outs, out_names = [q, z, xi], ["q", "z", "xi"], [u_law, xi_dot, margins], ["u", "xi_dot", "margins"]
@@ -330,4 +338,10 @@ def runtime_functions(controller, parametric: bool = False):
         qdot = ca.vertcat(qdot[:n0], qdot[n0 + n_model:])
     forward = ca.Function(f"{robot.name}_forward", [q, z, u, p], [qdot, zdot], ["q", "z", "u", "p"],
                           ["qdot", "zdot"], {"cse": True})
-    return parameters, law, forward
+    if not split_qp:
+        return parameters, law, forward
+    qp_matrix = None
+    if split:
+        M = law_controller.torque_qp(q_model, ca.SX.zeros(nz))[3]
+        qp_matrix = ca.Function(f"{robot.name}_qp_matrix", [q, p], [ca.densify(M)], ["q", "p"], ["M"], {"cse": True})
+    return parameters, law, forward, qp_matrix

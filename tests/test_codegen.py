@@ -782,7 +782,7 @@ def test_every_status_maps_to_a_typed_error_naming_the_model(compiled, scenario)
                 "NONFINITE_OUTPUT": (mm.NonFiniteResultError, "non-finite torque"),
                 "BAD_ARGUMENT": (mm.LibraryError, "BAD_ARGUMENT"), "EVAL_FAILED": (mm.LibraryError, "EVAL_FAILED"),
                 "INTEGRATION_FAILED": (mm.LibraryError, "INTEGRATION_FAILED")}
-    assert set(expected) == set(mm.c_api.STATUS_CODES) - {"OK"}
+    assert set(expected) == set(mm.c_api.STATUS_CODES) - {"OK", "LIMITED"}  # LIMITED: a success
     for key, (error, words) in expected.items():
         with pytest.raises(error, match=words) as caught:
             compiled._raise(code[key], margins)

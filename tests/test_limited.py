@@ -259,3 +259,27 @@ def test_a_scenario_file_selects_the_qp_and_its_priority():
     doc["policy"]["qp_priority"] = "wheels"
     with pytest.raises(mm.ScenarioFileError, match="qp_priority"):
         load_document(doc)
+
+
+@pytest.mark.slow
+def test_the_c_api_says_limited_where_the_qp_put_a_limit_active(compiled_arm_first, arm_first, samples, paper):
+    """LIMITED (a success: u written) exactly on the rows where the QP's n_active > 0; OK elsewhere;
+    the compiled simulations report it beside their result."""
+    Q, Z, D, U_plain = samples
+    U, limited = compiled_arm_first.torque_batch(Q, Z, *D, return_limited=True)
+    n_active = np.asarray(arm_first.torque_qp.map(Q.shape[0])(Q.T, U_plain.T)[1]).ravel()
+    np.testing.assert_array_equal(limited, n_active > 0)
+    assert limited.sum() >= 1000 and (~limited).sum() >= 100
+    k, j = int(np.argmax(limited)), int(np.argmin(limited))
+    assert compiled_arm_first.torque_with_status(Q[k], Z[k], *D[:, k])[1] == "LIMITED"
+    assert compiled_arm_first.torque_with_status(Q[j], Z[j], *D[:, j])[1] == "OK"
+    f = compiled_arm_first.library.functions
+    assert f["status_string"](mm.c_api.STATUS["LIMITED"]).decode().startswith("LIMITED: success")
+    for method, kw in (("rk4", {}), ("dop853", dict(rtol=1e-8, atol=1e-8))):
+        stats = {}
+        r = compiled_arm_first.simulate(paper.q0, paper.z0, 0.3, 1e-3, method=method, stats=stats, **kw)
+        assert r.completed and stats["limits_active"]  # the paper's start asks 3.6× the wheel limit
+        assert np.all(np.abs(r.u) <= LIMITS) and np.any(np.abs(r.u) == LIMITS)
+        late = {}  # from 0.3 s on (the limits released before 0.2 s): OK
+        r = compiled_arm_first.simulate(r.q[-1], r.z[-1], 0.05, 1e-3, t0=r.t[-1], method=method, stats=late, **kw)
+        assert r.completed and not late["limits_active"] and np.all(np.abs(r.u) < LIMITS)

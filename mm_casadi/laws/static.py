@@ -61,11 +61,16 @@ class DecouplingController(ControlLaw):
         The same law as printed, ``u = (B*)⁻¹[C* z + D* + Q* v]``, ``v = Φ⁻¹(−Φ̇ z + ζ)``, for
         analysis and as a cross-check of :attr:`law_with_gains` (without torque limits).
     torque_qp : casadi.Function or None
-        With ``policy.on_torque_limit == "qp"``: ``(q, u_des) -> (u, n_active, converged, H)``,
+        With ``policy.on_torque_limit == "qp"``: ``(q, u_des) -> (u, n_active, converged, M)``,
         the box QP of :mod:`mm_casadi.limited` that :attr:`law_with_gains`, :attr:`law` and
-        :attr:`symbolic_law` apply to the decoupled torque ``u_des`` (one SX graph, compiled
-        with the law); ``n_active`` limits active at ``u`` (0: the law is (14)+(18)+(19)
-        exactly), ``converged`` 0 at the iteration cap (``u`` still within the limits).
+        :attr:`symbolic_law` apply to the decoupled torque ``u_des`` (one SX graph);
+        ``n_active`` limits active at ``u`` (0: the law is (14)+(18)+(19) exactly),
+        ``converged`` 0 at the iteration cap (``u`` still within the limits), ``M = W K`` the
+        QP's matrix (Hessian ``MᵀM``).
+    decoupled_law : casadi.Function or None
+        With ``"qp"``: :attr:`symbolic_law` without the QP (the decoupled torque ``u_des``). The
+        generated C evaluates it, and the QP (``mm_rt_box_qp`` on :attr:`torque_qp`'s ``M``) only
+        where ``u_des`` is beyond a limit: a real branch.
     """
 
     robot: object
@@ -79,6 +84,7 @@ class DecouplingController(ControlLaw):
     law_matrix_form: ca.Function = field(init=False, repr=False)
     symbolic_law: ca.Function = field(init=False, repr=False)
     torque_qp: ca.Function | None = field(init=False, repr=False, default=None)
+    decoupled_law: ca.Function | None = field(init=False, repr=False, default=None)
 
     parameter_names = ("Kp", "Kd")
     error_order = 2
@@ -125,16 +131,20 @@ class DecouplingController(ControlLaw):
         u = robot.dynamics.inverse(q, z, v)  # (14), inverse-dynamics form
         ins, names = [q, z, yd, yd_dot, yd_ddot], ["q", "z", "yd", "yd_dot", "yd_ddot"]
         name = f"{robot.name}_law"
+        xi = ca.SX.sym("xi", 0)
         if self.policy.on_torque_limit == "qp":  # the box QP nearest ζ_des, u_des itself where feasible
+            set_("decoupled_law", ca.Function(
+                f"{name}_decoupled", [q, z, xi, yd, yd_dot, yd_ddot, Kp, Kd],
+                [u, ca.SX(0, 1), ca.densify(out.condition_margins)], ["q", "z", "xi"] + names[2:] + ["Kp", "Kd"],
+                ["u", "xi_dot", "margins"], {"cse": True}))
             u_des = ca.SX.sym("u_des", robot.nz)
-            u_qp, n_active, converged, H = limit_torque(robot, out, self.policy, u_des)
-            set_("torque_qp", ca.Function(f"{robot.name}_torque_qp", [q, u_des], [u_qp, n_active, converged, H],
-                                          ["q", "u_des"], ["u", "n_active", "converged", "H"], {"cse": True}))
+            u_qp, n_active, converged, M = limit_torque(robot, out, self.policy, u_des)
+            set_("torque_qp", ca.Function(f"{robot.name}_torque_qp", [q, u_des], [u_qp, n_active, converged, M],
+                                          ["q", "u_des"], ["u", "n_active", "converged", "M"], {"cse": True}))
             u = self.torque_qp(q, u)[0]
         set_("law_with_gains", ca.Function(
             name, ins + [Kp, Kd], [u, ca.densify(out.condition_margins)], names + ["Kp", "Kd"],
             ["u", "margins"], {"cse": True}))
-        xi = ca.SX.sym("xi", 0)
         set_("symbolic_law", ca.Function(
             f"{name}_p", [q, z, xi, yd, yd_dot, yd_ddot, Kp, Kd], [u, ca.SX(0, 1), ca.densify(out.condition_margins)],
             ["q", "z", "xi"] + names[2:] + ["Kp", "Kd"], ["u", "xi_dot", "margins"], {"cse": True}))

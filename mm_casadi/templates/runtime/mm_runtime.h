@@ -1,5 +1,6 @@
 /* mm_runtime.h — the model-independent C of mm_casadi's generated controllers: finiteness checks,
- * a one-sided Jacobi SVD, classical RK4 and DOP853 (Dormand–Prince 8(5,3) with dense output).
+ * a one-sided Jacobi SVD, classical RK4, DOP853 (Dormand–Prince 8(5,3) with dense output) and
+ * the torque box QP's active set.
  * Copied verbatim beside every generated model and compiled into its library (its symbols are
  * hidden there, so two model libraries in one process do not interpose each other's); a C
  * consumer builds it with the model's sources (CMakeLists.txt and c_build/Makefile do).
@@ -44,6 +45,15 @@ MM_RT_API int mm_rt_dop853_dense(mm_rt_rhs f, const void* context, double t, con
                                  const double* y_new, double h, int n, double* K, double* F, double* work);
 /* The interpolant at the fraction s of the step: out = y + sum_k F_k (Horner in s and 1 - s). */
 MM_RT_API void mm_rt_dop853_eval(const double* F, const double* y, double s, int n, double* out);
+
+/* The torque QP of mm_casadi.limited.box_qp: argmin 1/2 |M (u - u_des)|^2 subject to
+ * lower <= u <= upper (M m x n column-major, full column rank), by the same primal active set
+ * from clip(u_des) with least-squares steps on the free columns (modified Gram-Schmidt) and real
+ * branches. Returns 1 when the KKT conditions hold at u, 0 at the cap max_iter (u still within
+ * the limits); *n_active (when not NULL) the number of limits active at u.
+ * work: m n + n n + 6 n + 2 m doubles. */
+MM_RT_API int mm_rt_box_qp(int m, int n, const double* M, const double* u_des, const double* lower,
+                           const double* upper, int max_iter, double* u, int* n_active, double* work);
 
 #ifdef __cplusplus
 }
