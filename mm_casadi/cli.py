@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .backends import backend_names
+
 __all__ = ["main", "build_parser"]
 
 DESCRIPTION = "Input-output decoupling control of the paper's mobile manipulator (an RTR arm on a unicycle)."
@@ -282,9 +284,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--ki", type=_gains, default=None, metavar="GAIN",
                      help="K_i [1/s^3]: integral action on every output error, 0 < K_i < K_d K_p (default: "
                           "the scenario's, none; 300 removes the 20 %% mass-mismatch offset of z_p)")
-    sim.add_argument("--method", choices=("cvodes", "rk4"), default=None,
-                     help="integrator: cvodes (variable-step BDF, tolerances 1e-12) or rk4 (fixed "
-                          "step --dt) (default: the scenario's; the paper's cvodes)")
+    sim.add_argument("--method", choices=backend_names(), default=None,
+                     help="integrator, a registered backend: cvodes (variable-step BDF, tolerances 1e-12), "
+                          "rk4 (fixed step --dt), or the law compiled to C: dop853, compiled_rk4 "
+                          "(default: the scenario's; the paper's cvodes)")
     sim.add_argument("--dt", type=_positive, default=None, metavar="SECONDS",
                      help="sample time of the outputs and step of rk4 [s] (default: the scenario's; "
                           "the paper's 0.001)")

@@ -155,6 +155,28 @@ def test_plant_overrides_make_the_plant_and_leave_the_model():
     np.testing.assert_array_equal(run.simulate().e, expected.e)
 
 
+def test_run_method_choices_are_the_registered_backends(monkeypatch):
+    """``run.method`` is any backend of the registry (a backend registered here is a choice and is
+    the one that runs); an unknown one is refused naming the registered ones."""
+    from mm_casadi import backends
+
+    assert {"cvodes", "rk4", "dop853", "compiled_rk4"} <= set(backends.backend_names())
+    seen = []
+
+    class Probe:
+        def simulate(self, run):
+            seen.append((run.method, run.t_final))
+            return "probe"
+
+    monkeypatch.setitem(backends._BACKENDS, "probe", Probe())
+    doc = paper_document()
+    doc["run"] = {"t_final": 0.5, "method": "probe", "preflight": False}
+    assert load_document(doc).simulate() == "probe" and seen == [("probe", 0.5)]
+    doc["run"]["method"] = "euler"
+    with pytest.raises(mm.ScenarioFileError, match=r"run.method: .*must be one of.*'dop853'.*'probe'"):
+        load_document(doc)
+
+
 def test_torque_limits_come_from_the_policy_table():
     doc = paper_document()
     doc["run"] = {"t_final": 0.5, "method": "rk4"}

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..backends import backend_names
 from ..errors import ScenarioFileError
 from ..margins import QP_PRIORITIES, TORQUE_LIMIT_POLICIES
 from ..registry import ARMS, LAWS, OUTPUT_PARTS, PLATFORMS
@@ -216,7 +217,7 @@ def _initial(t: Table):
 
 def _run(t: Table):
     t.number("t_final", 10.0, positive=True)
-    t.string("method", "cvodes", choices=("cvodes", "rk4"))
+    t.string("method", "cvodes", choices=backend_names())  # the registered integrators (mm_casadi.backends)
     t.number("dt", 1e-3, positive=True)
     t.number("rtol", 1e-12, positive=True)
     t.number("atol", 1e-12, positive=True)
