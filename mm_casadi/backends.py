@@ -29,7 +29,9 @@ class Run:
 
     ``x0`` is ``(q0, z0, ξ0)``; ``noise_std`` the standard deviations on ``(q, z)`` or None;
     ``n_steps`` steps of ``h`` [s] (the RK4 or hold step), every ``decimation``-th an output
-    sample (every ``dt``).
+    sample (every ``dt``). One mode of a hybrid law's run (:mod:`mm_casadi.hybrid`) starts at
+    ``t0`` [s] and ends at the first sample where ``guard`` is met: ``guard(X, times)`` gives,
+    for states ``X`` (nx + n_state, N), the index of the first such column or None.
     """
 
     plant: object
@@ -50,6 +52,8 @@ class Run:
     noise_std: np.ndarray | None
     seed: int
     preflight: bool
+    t0: float = 0.0
+    guard: object = None
 
     @property
     def nx(self) -> int:
@@ -70,8 +74,11 @@ class Run:
 class Backend(Protocol):
     """An integrator of the closed loop: ``simulate(run) -> SimulationResult``.
 
-    It refuses (``ValueError`` naming what) the parts of a :class:`Run` it does not support.
+    It refuses (``ValueError`` naming what) the parts of a :class:`Run` it does not support;
+    ``hybrid`` says whether it runs the modes of a hybrid law (a run's ``t0`` and ``guard``).
     """
+
+    hybrid: bool
 
     def simulate(self, run: Run):
         ...

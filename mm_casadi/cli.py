@@ -106,7 +106,9 @@ def _simulate(args) -> int:
                            "ki": ("controller.Ki", "--ki"), "method": ("run.method", "--method"),
                            "torque_scale": ("policy.torque_scale", "--torque-scale"),
                            "on_torque_limit": ("policy.on_torque_limit", "--on-torque-limit")},
-                    {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
+                    ({"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
+                    | ({"controller.type": ("startup", "--from-rest"), "initial.z": (None, "--from-rest")}
+                       if args.from_rest else {}))
     _check_steps(args, run)
     scenario, result = run.scenario, run.simulate()
     out = args.out
@@ -298,6 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a torque beyond its limit stops the run (refuse), is clipped (saturate) or "
                           "the law's QP keeps the outputs' accelerations nearest (qp) (default: the "
                           "scenario's, refuse)")
+    sim.add_argument("--from-rest", action="store_true",
+                     help="start at rest (z = 0) under the hybrid start-up law (controller type \"startup\": "
+                          "a car-like platform's start-up law, then the extended law with the scenario's gains)")
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--no-preflight", action="store_true",
                      help="skip the pre-flight of the task and of the closed-form transient")

@@ -364,7 +364,10 @@ def compile_controller(controller, trajectory=None, build_dir=None, parametric: 
 
 class _CompiledBackend:
     """``simulate(..., method="dop853" | "compiled_rk4")``: the law compiled to C
-    (:func:`compiled_for`) and its closed loop integrated there (:meth:`CompiledController.simulate`)."""
+    (:func:`compiled_for`) and its closed loop integrated there (:meth:`CompiledController.simulate`).
+    Hybrid laws are refused (the C API has no modes): :class:`~mm_casadi.errors.HybridLawError`."""
+
+    hybrid = False
 
     def __init__(self, method: str):
         self.method = method

@@ -37,7 +37,9 @@ def _advance_rk4(ode, dt, k):
 class CasadiBackend:
     """CasADi's ``"cvodes"`` (tolerances ``rtol``/``atol``, output every ``dt``) or ``"rk4"``
     (step ``dt``) on the closed loop's SX graph; a :class:`~mm_casadi.loops.Sampled` loop by
-    :func:`~mm_casadi.sampled.simulate_sampled`."""
+    :func:`~mm_casadi.sampled.simulate_sampled`. Runs the modes of hybrid laws (continuous loops)."""
+
+    hybrid = True
 
     def __init__(self, integrator: str):
         self.integrator = integrator
@@ -54,7 +56,7 @@ def simulate_continuous(run, integrator: str):
     plant, controller, trajectory, dt, n_steps = run.plant, run.law, run.trajectory, run.dt, run.n_steps
     if run.noise_std is not None and integrator != "rk4":
         raise ValueError("noise_std needs method='rk4': the noise is a sampled, piecewise-constant signal")
-    x0, nx = run.x0, run.x0.size
+    x0, nx, t0 = run.x0, run.x0.size, run.t0
     noise = run.noise(n_steps + 1)
     rules = StopRules(plant, controller)
     loop = closed_loop(plant, controller, trajectory, rules.input_bounds(run.u_max))
@@ -91,14 +93,16 @@ def simulate_continuous(run, integrator: str):
 
     def first_event(X, times, previous, x_previous):
         """Index and event of the first sample of ``X`` that ends the run (:class:`StopRules`),
-        or, with RK4, of a fixed step that did not resolve the motion."""
+        or, with RK4, of a fixed step that did not resolve the motion, or past the sample where
+        a hybrid law's guard is met (the switching sample is kept)."""
         stops = [stop for stop in (rules.first(X, times, previous),
-                                   unresolved_step(X, times, x_previous) if integrator == "rk4" else None) if stop]
+                                   unresolved_step(X, times, x_previous) if integrator == "rk4" else None,
+                                   run.guard(X, times) if run.guard else None) if stop]
         return min(stops, key=lambda stop: stop[0]) if stops else None
 
     def integrate(k):
         """The next ``k`` samples; on an integrator failure, the samples before it and the event."""
-        x_start, t_start = states[-1][:, -1], dt * done
+        x_start, t_start = states[-1][:, -1], t0 + dt * done
         try:
             return advance(k)(x_start, t_start, noise[done:done + k].T), None
         except RuntimeError:
@@ -114,7 +118,7 @@ def simulate_continuous(run, integrator: str):
                 X = np.array(samples).T.reshape(nx, -1)
             else:
                 X = np.empty((nx, 0))
-            return X, failure_event(controller, plant, dt * (done + X.shape[1] + 1),
+            return X, failure_event(controller, plant, t0 + dt * (done + X.shape[1] + 1),
                                     rules.margins((X[:, -1] if X.shape[1] else x_start)[:, None])[0], exc)
 
     start = rules.check_start(x0)
@@ -124,7 +128,7 @@ def simulate_continuous(run, integrator: str):
     while done < n_steps and event is None:
         k = min(run.chunk, n_steps - done)
         X, event = integrate(k)
-        hit = first_event(X, dt * np.arange(done + 1, done + X.shape[1] + 1), previous,
+        hit = first_event(X, t0 + dt * np.arange(done + 1, done + X.shape[1] + 1), previous,
                           states[-1][:, -1]) if X.shape[1] else None
         if hit:
             i, event = hit
@@ -134,7 +138,7 @@ def simulate_continuous(run, integrator: str):
         if X.shape[1]:
             previous = rules.margins(X[:, -1:])[0]
     X = np.hstack(states).T
-    t = dt * np.arange(X.shape[0])
+    t = t0 + dt * np.arange(X.shape[0])
     u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[:t.size].T)[1]).T
     torque = rules.first_torque(u.T, t)
     if torque is not None:

@@ -5,7 +5,7 @@ from pathlib import Path
 __all__ = ["MMCasadiError", "SingularConfigurationError", "UnreachableTargetError",
            "NonFiniteResultError", "LibraryError", "TorqueLimitError", "StructurallySingularError", "ModelError",
            "OutputSpecificationError", "SteeringLimitError", "ScenarioFileError", "OptimizationError",
-           "UnreachableStartError", "InverseKinematicsError", "JointLimitError", "install_hint"]
+           "UnreachableStartError", "InverseKinematicsError", "JointLimitError", "HybridLawError", "install_hint"]
 
 
 class MMCasadiError(Exception):
@@ -97,6 +97,11 @@ class InverseKinematicsError(MMCasadiError, ValueError):
 
 class NonFiniteResultError(MMCasadiError, ValueError):
     """Finite inputs gave a NaN or Inf result (e.g. values so large that the law overflows)."""
+
+
+class HybridLawError(MMCasadiError, ValueError):
+    """A hybrid law (modes and switches) in a run that cannot switch modes: a compiled backend
+    or a sampled loop, or a mode's law whose state does not fit the hybrid law's."""
 
 
 class LibraryError(MMCasadiError, RuntimeError):

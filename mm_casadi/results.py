@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import re
@@ -14,7 +15,7 @@ import numpy as np
 from .error_dynamics import closed_form_error
 from .errors import SingularConfigurationError
 
-__all__ = ["SimulationResult", "SingularityEvent", "strict_json", "result_from_states"]
+__all__ = ["SimulationResult", "SingularityEvent", "Switch", "strict_json", "result_from_states"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +54,23 @@ class SingularityEvent:
 
 
 @dataclass(frozen=True, eq=False)
+class Switch:
+    """A mode switch of a hybrid law's run: at ``time`` [s] from ``source`` to ``target``; the
+    inputs the two modes' laws give at the switching state (``u_before``, ``u_after``)."""
+
+    time: float
+    source: str
+    target: str
+    u_before: tuple
+    u_after: tuple
+
+    @property
+    def torque_jump(self) -> np.ndarray:
+        """``u_after − u_before`` [N m, N]: the inputs' change at the switch."""
+        return np.subtract(self.u_after, self.u_before)
+
+
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
     """A closed-loop response sampled on ``t`` (N samples), python-control style.
 
@@ -88,6 +106,13 @@ class SimulationResult:
         Names of the outputs (``X, Y, x_p, …``) and inputs (``tau_R, …``).
     y_units, u_units : tuple of str
         Their units (``m``, ``rad``; ``N m``, ``N``).
+    modes : tuple of str
+        The modes of a hybrid law (``()`` otherwise).
+    mode : numpy.ndarray (N,) of int or None
+        The index into ``modes`` of the mode active at each sample.
+    switches : tuple of Switch
+        Each switch of the run (the switching sample is the target mode's first, with its reset
+        ξ and its law's input).
 
     Save and read back with :meth:`save` / :meth:`load`: ``.npz`` keeps everything, ``.csv``
     (:meth:`to_csv`, the documented columns) keeps the sampled signals but not the rates,
@@ -117,6 +142,9 @@ class SimulationResult:
     u_labels: tuple = ()
     y_units: tuple = ()
     u_units: tuple = ()
+    modes: tuple = ()
+    mode: np.ndarray | None = None
+    switches: tuple = ()
 
     @classmethod
     def assemble(cls, plant, t, X, y, y_dot, yd, yd_dot, u, det_Phi_m, det_Phi_r, method,
@@ -134,6 +162,31 @@ class SimulationResult:
     @property
     def completed(self) -> bool:
         return self.event is None
+
+    @property
+    def t_switch(self) -> tuple:
+        """The times of the hybrid law's switches [s] (``()`` for a law that does not switch)."""
+        return tuple(switch.time for switch in self.switches)
+
+    def in_mode(self, mode: str) -> "SimulationResult":
+        """The samples in ``mode`` of a hybrid law's run (one contiguous stretch), as a result of
+        its own (e.g. for the closed form of the mode's law from its first sample).
+
+        Raises
+        ------
+        ValueError
+            A mode the run's law does not have, or one it never entered.
+        """
+        if mode not in self.modes:
+            raise ValueError(f"no mode {mode!r} in this result (modes: {', '.join(self.modes) or 'none'})")
+        rows = np.flatnonzero(self.mode == self.modes.index(mode))
+        if not rows.size:
+            raise ValueError(f"the run never entered mode {mode!r}")
+        cut = slice(rows[0], rows[-1] + 1)
+        arrays = {k: getattr(self, k)[cut] for k in (*_ARRAYS, "mode")}
+        state = None if self.controller_state is None else self.controller_state[cut]
+        event = self.event if rows[-1] == self.t.size - 1 else None
+        return dataclasses.replace(self, **arrays, controller_state=state, event=event)
 
     @property
     def output_labels(self) -> tuple:
@@ -180,7 +233,8 @@ class SimulationResult:
         failure, say) is ``None``. ``t_reached`` is the last sample's time; the lists follow
         ``output_labels`` and ``input_labels``. ``closed_form`` (N, ny), when given, is the
         law's own closed form (:meth:`~mm_casadi.laws.ControlLaw.closed_form`) instead of the
-        second-order one with ``Kp``, ``Kd``.
+        second-order one with ``Kp``, ``Kd``; where it is NaN (a hybrid law's start-up mode has
+        none) the deviation is not counted. A hybrid law's run adds ``modes`` and ``switches``.
         """
         closed_form = self.closed_form(Kp, Kd) if closed_form is None else np.asarray(closed_form, float)
         theta = self.q[:, self.q_names.index("theta")] if "theta" in self.q_names else None
@@ -195,12 +249,12 @@ class SimulationResult:
             "input_units": list(self.input_units),
             "final_abs_error": np.abs(self.e[-1]).tolist(),
             "max_abs_error": np.abs(self.e).max(axis=0).tolist(),
-            "max_deviation_from_closed_form": float(np.abs(self.e - closed_form).max()),
+            "max_deviation_from_closed_form": _nanmax(np.abs(self.e - closed_form)),
             "min_abs_det_Phi_m": float(np.abs(self.det_Phi_m).min()),
             "min_abs_det_Phi_r": float(np.abs(self.det_Phi_r).min()),
             "heading_range": None if theta is None else [float(theta.min()), float(theta.max())],
             "max_abs_u": np.abs(self.u).max(axis=0).tolist(),
-        })
+        } | ({"modes": list(self.modes), "switches": [asdict(sw) for sw in self.switches]} if self.modes else {}))
 
     def csv_header(self) -> list:
         ny = self.y.shape[1]
@@ -234,7 +288,8 @@ class SimulationResult:
             return self.to_csv(path)
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         text = {k: json.dumps(list(getattr(self, k))) for k in _NAMES}
-        meta = {"method": self.method, "event": None if self.event is None else asdict(self.event)}
+        meta = {"method": self.method, "event": None if self.event is None else asdict(self.event),
+                "modes": list(self.modes), "switches": [asdict(sw) for sw in self.switches]}
         # (meta is internal: json's NaN extension keeps an integrator failure's NaN margin)
         gains = {k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None}
         np.savez_compressed(path, **arrays, **gains, **{k: np.array(v) for k, v in text.items()},
@@ -262,7 +317,12 @@ class SimulationResult:
 _ARRAYS = ("t", "q", "z", "y", "yd", "e", "y_dot", "yd_dot", "e_dot", "u", "det_Phi_m", "det_Phi_r")
 _NAMES = ("q_names", "z_names", "y_labels", "u_labels", "y_units", "u_units")
 
-_OPTIONAL = ("Kp", "Kd", "controller_state")
+_OPTIONAL = ("Kp", "Kd", "controller_state", "mode")
+
+
+def _nanmax(values) -> float:
+    """The largest finite-or-not entry of ``values`` ignoring NaN (NaN when all are)."""
+    return float(np.nanmax(values)) if not np.all(np.isnan(values)) else float("nan")
 
 
 def _suffix(path) -> str:
@@ -291,7 +351,9 @@ def _load_npz(cls, path) -> SimulationResult:
         names = {k: tuple(json.loads(str(data[k]))) for k in _NAMES if k in data.files}
         event = meta["event"]
         return cls(**{k: data[k] for k in _ARRAYS}, **names, **gains, method=meta["method"],
-                   event=None if event is None else SingularityEvent(**event))
+                   event=None if event is None else SingularityEvent(**event), modes=tuple(meta.get("modes", ())),
+                   switches=tuple(Switch(**{k: tuple(v) if isinstance(v, list) else v for k, v in sw.items()})
+                                  for sw in meta.get("switches", ())))
 
 
 def _load_csv(cls, path) -> SimulationResult:

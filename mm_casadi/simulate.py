@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backends import Run, available_memory, backend
+from .backends import Run, available_memory, backend, backend_names
+from .errors import HybridLawError
+from .hybrid import simulate_hybrid
 from .loops import Continuous, Sampled, closed_loop, rk4_step
 from .results import SimulationResult, result_from_states
 from .validation import as_gains, as_positive, as_vector
@@ -67,7 +69,9 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     Returns
     -------
     SimulationResult
-        ``u`` is the input actually applied (after noise and saturation, or the policy's
+        A hybrid law (:attr:`~mm_casadi.laws.ControlLaw.transitions`) runs its modes in turn
+        in this one call (:func:`~mm_casadi.hybrid.simulate_hybrid`): the result carries the
+        mode per sample and the switch times. ``u`` is the input actually applied (after noise and saturation, or the policy's
         torque limits). Stops early, with ``event`` set, at the first sample where a margin of
         the controller's regularity policy falls below its threshold or changes sign (a
         singular set crossed between samples), where the integrator fails (attributed to the
@@ -84,7 +88,7 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     """
     run = check_run(plant, controller, trajectory, t_final, q0, z0, method, dt, rtol, atol, chunk, u_max,
                     noise_std, seed, preflight, state0, control_period, delay, predictor, loop, max_output_bytes)
-    return backend(method).simulate(run)
+    return simulate_hybrid(run) if controller.hybrid else backend(method).simulate(run)
 
 
 def check_run(plant, controller, trajectory, t_final, q0, z0, method="cvodes", dt=1e-3, rtol=1e-12, atol=1e-12,
@@ -114,9 +118,13 @@ def check_run(plant, controller, trajectory, t_final, q0, z0, method="cvodes", d
         raise ValueError(f"trajectory has {trajectory.ny} outputs, controller expects {controller.outputs.ny}")
     if (plant.nq, plant.nz) != (controller.robot.nq, controller.robot.nz):
         raise ValueError("plant and controller model have different state sizes")
-    if controller.hybrid:
-        raise ValueError(f"{type(controller).__name__} is a hybrid law (modes {', '.join(controller.modes)}): "
-                         "its mode switches are not simulated yet")
+    if controller.hybrid and not backend(method).hybrid:
+        raise HybridLawError(f"{type(controller).__name__} is a hybrid law (modes {', '.join(controller.modes)}): "
+                             f"method={method!r} does not switch modes (the C API has none); use one of "
+                             f"{', '.join(repr(n) for n in backend_names() if backend(n).hybrid)}")
+    if controller.hybrid and isinstance(loop, Sampled):
+        raise HybridLawError(f"{type(controller).__name__} is a hybrid law: its modes switch in continuous "
+                             "loops only (no control_period)")
     x0 = np.concatenate([as_vector("q0", q0, plant.nq), as_vector("z0", z0, plant.nz),
                          controller.initial_state(state0)])
     u_max = None if u_max is None else as_gains("u_max", u_max, plant.nz)

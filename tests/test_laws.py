@@ -185,12 +185,25 @@ class _Hybrid(mm.DecouplingController):
         return (mm.Transition("start", "tracking", ca.Function("guard", [q, z, xi, t], [0.5 - t])),)
 
 
-def test_a_hybrid_law_is_declared_and_refused_by_the_engine_until_it_switches_modes():
+@pytest.mark.slow
+def test_a_hybrid_law_runs_its_modes_in_one_call_and_the_compiled_backends_refuse_it():
+    """Two modes with the same law, switching at t = 0.5 s: one call gives the plain run's states
+    and inputs (RK4 takes the same steps), the mode per sample and the switch; dop853 refuses."""
     s = mm.paper_scenario()
     law = _Hybrid(s.robot, s.controller.outputs, 100.0, 100.0)
     assert law.hybrid and not s.controller.hybrid
-    with pytest.raises(ValueError, match="hybrid law .*start, tracking.*not simulated yet"):
-        mm.simulate(s.robot, law, s.trajectory, 1.0, s.q0, s.z0)
+    run = mm.simulate(s.robot, law, s.trajectory, 1.0, s.q0, s.z0, method="rk4", dt=1e-3)
+    plain = mm.simulate(s.robot, s.controller, s.trajectory, 1.0, s.q0, s.z0, method="rk4", dt=1e-3)
+    assert run.completed and run.modes == ("start", "tracking") and run.t_switch == pytest.approx((0.5,))
+    assert run.t.size == plain.t.size and np.all(run.mode == (run.t >= 0.5 - 1e-12))
+    np.testing.assert_allclose(run.q, plain.q, atol=1e-12)
+    np.testing.assert_allclose(run.u, plain.u, rtol=1e-10, atol=1e-9)
+    assert np.abs(run.switches[0].torque_jump).max() < 1e-9  # same law on both sides
+    np.testing.assert_array_equal(run.in_mode("tracking").t, run.t[run.mode == 1])
+    with pytest.raises(mm.errors.HybridLawError, match="hybrid law .*start, tracking.*does not switch modes"):
+        mm.simulate(s.robot, law, s.trajectory, 1.0, s.q0, s.z0, method="dop853")
+    with pytest.raises(mm.errors.HybridLawError, match="continuous loops only"):
+        mm.simulate(s.robot, law, s.trajectory, 1.0, s.q0, s.z0, method="rk4", control_period=0.01)
 
 
 def test_a_law_declares_trajectory_terms_that_are_not_output_values():

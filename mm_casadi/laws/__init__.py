@@ -6,9 +6,9 @@ from .base import OUTPUT_TERMS, RK4_STABILITY, ControlLaw, TrajectoryTerm, Trans
 from .static import DecouplingController  # registered first: the scenario files' default law
 from .extended import ExtendedController, desired_derivatives, extended_system  # noqa: I001
 from .integral import IntegralController, integral_error
-from .startup import StartFromRest, start_from_rest, startup_outputs, startup_reference
+from .startup import StartupLaw, reference_pose, start_from_rest, startup_outputs, startup_reference
 
 __all__ = ["ControlLaw", "TrajectoryTerm", "Transition", "OUTPUT_TERMS", "RK4_STABILITY",
            "DecouplingController", "ExtendedController", "extended_system", "desired_derivatives",
            "IntegralController", "integral_error",
-           "StartFromRest", "start_from_rest", "startup_outputs", "startup_reference"]
+           "StartupLaw", "start_from_rest", "reference_pose", "startup_outputs", "startup_reference"]

@@ -55,9 +55,10 @@ class TrajectoryTerm:
 class Transition:
     """A switch of a hybrid law from mode ``source`` to ``target``.
 
-    ``guard`` is a Function ``(q, z, xi, t) -> g`` (scalar); the switch happens where ``g``
-    becomes ≤ 0. ``reset`` ``(q, z, xi) -> xi`` sets the law's state at the switch (None:
-    ``ξ`` is kept).
+    ``guard`` is a Function ``(q, z, xi, t) -> g`` (scalar); the switch happens at the first
+    output sample where ``g ≤ 0`` (resolution ``dt``, as the stop rules). ``reset``
+    ``(q, z, xi, u) -> xi`` sets the law's state at the switch from the switching state and the
+    input ``u`` the source mode applied there (None: ``ξ`` is kept).
     """
 
     source: str
@@ -219,6 +220,26 @@ class ControlLaw(abc.ABC):
     def hybrid(self) -> bool:
         """Whether the law switches between modes (:attr:`transitions`)."""
         return bool(self.transitions)
+
+    def mode_law(self, mode: str, trajectory, q0) -> tuple:
+        """``(law, trajectory)``: the (not hybrid) law active in ``mode`` and the trajectory it
+        tracks, for a run of ``trajectory`` from ``q0``; the engine runs the modes in turn.
+
+        A mode's law has the hybrid law's ``n_state`` or none (then ``ξ`` is held in that mode).
+        A law that is not hybrid is its only mode: ``(self, trajectory)``.
+
+        Raises
+        ------
+        KeyError
+            No mode of that name.
+        """
+        if mode not in self.modes:
+            raise KeyError(f"{type(self).__name__}: no mode {mode!r} (modes: {', '.join(self.modes)})")
+        return self, trajectory
+
+    def check_switch(self, transition, t: float, q, z, xi, trajectory, t_final: float) -> None:
+        """The pre-flight of the target mode from the switching state (at time ``t`` [s]): typed
+        errors before the run continues. By default nothing is checked."""
 
     def feedback(self, q, z, xi, t, trajectory) -> tuple:
         """``(u, ξ̇, margins)`` at time ``t`` along ``trajectory`` with the law's parameters

@@ -14,34 +14,34 @@ platform block of Φ in ``(v, β̇)`` has ``det Φ_m = ℓ / cos β``: a static 
 Its reference is the steerable pre-flight's reference pose (``θ_d``, ``β_d`` along the task,
 :func:`~mm_casadi.steerable_preflight`), through ``P_d = (X_d, Y_d) − R(θ_d)(x_pd, y_pd) +
 L(cos θ_d, sin θ_d) + ℓ(cos(θ_d + β_d), sin(θ_d + β_d))``, as a quintic spline. The run starts at
-rest on the reference pose. At the first sample with ``v ≥ v_switch`` (> the extended law's
-``v_min``: hysteresis) the extended law takes over with its integrators set to the current
-accelerations ``ż`` of the integrated channels (``v̇``, ``q̈_r``, from the forward dynamics under
-the start-up torque): those channels are continuous. The steering acceleration is not an integrated
-channel: the extended law commands its own ``β̈``, so ``τ_steer`` (and through ``Q*`` the other
-torques) jumps; :class:`StartFromRest` reports the jump. After the switch every error follows the
-extended law's third-order closed form from the switching state, as long as ``v`` stays above
-``v_min`` (a run that slows below it stops there with the ``"speed"`` event: no switch back).
+rest. :class:`StartupLaw` is the hybrid law (modes ``"startup"``, ``"tracking"``) that
+:func:`~mm_casadi.simulate` runs in one call: at the first sample with ``v ≥ v_switch`` (> the
+extended law's ``v_min``: hysteresis) the extended law takes over with its integrators set to the
+current accelerations ``ż`` of the integrated channels (``v̇``, ``q̈_r``, from the forward dynamics
+under the start-up torque): those channels are continuous. The steering acceleration is not an
+integrated channel: the extended law commands its own ``β̈``, so ``τ_steer`` (and through ``Q*`` the
+other torques) jumps; the result's :attr:`~mm_casadi.results.SimulationResult.switches` report the
+jump. At the switch the extended law's third-order closed-form transient from the switching state is
+pre-flown (:meth:`StartupLaw.check_switch`: ``v`` must stay above ``v_min`` along it, else the run
+is refused there); after the switch every error follows that closed form (no switch back).
 """
 from __future__ import annotations
 
-import dataclasses
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from ..error_dynamics import third_order_error
 from ..outputs import Expression, OutputMap, PlatformPoint, output_map
-from ..trajectories import DesiredTrajectory
-from ..validation import as_positive
-from .extended import desired_derivatives
+from ..registry import LAWS
+from ..validation import as_positive, as_vector
+from .base import ControlLaw, Transition
+from .extended import ExtendedController
 from .static import DecouplingController
 
-__all__ = ["startup_outputs", "startup_reference", "start_from_rest", "StartFromRest"]
-
-#: The sampled arrays of a SimulationResult (cut at the switch).
-_SAMPLED = ("t", "q", "z", "y", "yd", "e", "y_dot", "yd_dot", "e_dot", "u", "det_Phi_m", "det_Phi_r")
+__all__ = ["startup_outputs", "startup_reference", "start_from_rest", "reference_pose", "StartupLaw"]
 
 
 def _require_car(robot):
@@ -81,44 +81,175 @@ def startup_reference(extended, trajectory, t_final: float, ell: float, theta0: 
     return spline_trajectory(t, np.column_stack([P, yd[:, 2:]]), f"{trajectory.name}_startup"), report
 
 
-@dataclass(frozen=True)
-class StartFromRest:
-    """A run from rest: the start-up phase, the switch, the extended law's phase.
+@LAWS.register("startup")
+@dataclass(frozen=True, eq=False)
+class StartupLaw(ControlLaw):
+    """Start from rest for a car-like platform: a hybrid law, the start-up static law (mode
+    ``"startup"``, regular at ``v = 0``) then the extended law (mode ``"tracking"``).
+
+    Parameters
+    ----------
+    robot, outputs, K0, K1, K2, policy, v_min
+        The extended law's (:class:`~mm_casadi.laws.ExtendedController`): outputs ``(X, Y, x_p,
+        y_p, z_p)`` on a car-like platform, gains [1/s³], [1/s²], [1/s].
+    ell : float
+        Distance of the start-up point ahead of the steering axis [m].
+    v_switch : float
+        Speed of the switch [m/s], above the extended law's ``v_min`` (hysteresis).
+    Kp_startup, Kd_startup : float or array_like
+        Gains of the start-up law [1/s², 1/s].
+    startup_horizon : float
+        Horizon of the start-up reference [s] (its steerable pre-flight); the switch is meant
+        to come well before it.
 
     Attributes
     ----------
-    startup, tracking : SimulationResult
-        The start-up law's run up to the switch (its own outputs ``P``, ``x_p``, …) and the extended
-        law's from the switch (time from the switch; its trajectory is ``trajectory`` shifted by
-        ``t_switch``, :attr:`shifted`).
-    t_switch : float
-        Time of the switch [s] (first sample with ``v ≥ v_switch``).
-    xi0 : numpy.ndarray
-        The extended law's integrators at the switch (``ż`` of the integrated channels).
-    u_before, u_after : numpy.ndarray
-        The start-up and the extended law's torques at the switching state; their difference is
-        the torque jump (mostly ``τ_steer``: the two laws' ``β̈`` differ).
-    shifted : DesiredTrajectory
+    extended, startup : ControlLaw
+        The two modes' laws; ``outputs``, ``thresholds``, ``symbolic_law`` and ``n_state`` are
+        the extended law's (what the result reports on every sample).
+
+    Raises
+    ------
+    ValueError
+        ``v_switch`` not above ``v_min``; a platform that is not car-like; the extended law's refusals.
     """
 
-    startup: object
-    tracking: object
-    t_switch: float
-    xi0: np.ndarray
-    u_before: np.ndarray
-    u_after: np.ndarray
-    shifted: DesiredTrajectory
+    robot: object
+    outputs: OutputMap
+    K0: np.ndarray
+    K1: np.ndarray
+    K2: np.ndarray
+    policy: object = None
+    v_min: float | None = None
+    ell: float = 0.3
+    v_switch: float = 0.3
+    Kp_startup: object = 4.0
+    Kd_startup: object = 4.0
+    startup_horizon: float = 5.0
+    extended: ExtendedController = field(init=False, repr=False)
+    startup: DecouplingController = field(init=False, repr=False)
+    thresholds: np.ndarray = field(init=False, repr=False)
+    symbolic_law: ca.Function = field(init=False, repr=False)
+
+    parameter_names = ("K0", "K1", "K2")
+    error_order = 3
+    scenario_options = (("v_min", "v_min"), ("ell", "ell"), ("v_switch", "v_switch"),
+                        ("Kp_startup", "Kp_startup"), ("Kd_startup", "Kd_startup"))
+    modes = ("startup", "tracking")
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
+        _require_car(self.robot)
+        extended = ExtendedController(self.robot, self.outputs, self.K0, self.K1, self.K2, self.policy, self.v_min)
+        v_min, v_switch = extended.threshold("speed"), as_positive("v_switch", self.v_switch)
+        if not v_switch > v_min:
+            raise ValueError(f"v_switch = {v_switch:g} m/s must be above the extended law's v_min = {v_min:g} m/s "
+                             "(the hysteresis between the two laws)")
+        set_("startup_horizon", as_positive("startup_horizon", self.startup_horizon))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", category=UserWarning)  # the start-up gains' overshoot warning, if any
+            startup = DecouplingController(self.robot, startup_outputs(self.robot, self.ell), self.Kp_startup,
+                                           self.Kd_startup, extended.policy)
+        for name, value in (("extended", extended), ("startup", startup), ("outputs", extended.outputs),
+                            ("policy", extended.policy), ("thresholds", extended.thresholds),
+                            ("symbolic_law", extended.symbolic_law), ("K0", extended.K0), ("K1", extended.K1),
+                            ("K2", extended.K2), ("v_switch", v_switch), ("_references", {})):
+            set_(name, value)
+        set_("transitions", (self._switch(),))
 
     @property
-    def torque_jump(self) -> np.ndarray:
-        """``u_after − u_before`` at the switch [N m, N]."""
-        return self.u_after - self.u_before
+    def n_state(self) -> int:
+        """The extended law's integrators (held at ξ(0) during the start-up)."""
+        return self.extended.n_state
+
+    @property
+    def state_names(self) -> tuple:
+        return self.extended.state_names
+
+    def _switch(self) -> Transition:
+        """The switch start-up → tracking: guard ``v_switch − v``, reset ``ξ = ż`` of the
+        integrated channels under the start-up torque ``u`` (forward dynamics)."""
+        robot = self.robot
+        q, z, xi, t, u = (ca.SX.sym(n, k) for n, k in (("q", robot.nq), ("z", robot.nz), ("xi", self.n_state),
+                                                       ("t", 1), ("u", robot.nz)))
+        guard = ca.Function("startup_guard", [q, z, xi, t], [self.v_switch - z[0]], ["q", "z", "xi", "t"], ["g"])
+        zdot = robot.dynamics.forward(q, z, u)[1]
+        reset = ca.Function("startup_reset", [q, z, xi, u], [ca.vertcat(*[zdot[k] for k in self.extended.integrated])],
+                            ["q", "z", "xi", "u"], ["xi_reset"])
+        return Transition("startup", "tracking", guard, reset)
+
+    def mode_law(self, mode, trajectory, q0) -> tuple:
+        """The start-up law on its reference (:func:`startup_reference` from the heading and arm
+        joints of ``q0``, over ``startup_horizon``), or the extended law on ``trajectory``."""
+        super().mode_law(mode, trajectory, q0)
+        if mode == "tracking":
+            return self.extended, trajectory
+        q0 = as_vector("q0", q0, self.robot.nq)
+        key = (id(trajectory), q0.tobytes())
+        if key not in self._references:
+            self._references.clear()
+            self._references[key] = startup_reference(self.extended, trajectory, self.startup_horizon, self.ell,
+                                                      float(q0[2]), q0[self.robot.n_platform:])[0]
+        return self.startup, self._references[key]
+
+    def poles(self) -> np.ndarray:
+        """The tracking mode's poles (the extended law's), (ny, 3) [1/s]."""
+        return self.extended.poles()
+
+    def determinants(self, q, z) -> tuple:
+        return self.extended.determinants(q, z)
+
+    def check_steps(self, method: str, dt: float) -> None:
+        self.extended.check_steps(method, dt)
+        self.startup.check_steps(method, dt)
+
+    def preflight(self, trajectory, t_final, q0, z0=None, method="cvodes", dt=1e-3) -> None:
+        """The steps of both laws, the task along the extended law's conditions from ``q0``
+        (:meth:`ExtendedController.preflight`) and the start-up reference (built here)."""
+        self.check_steps(method, dt)
+        self.extended.preflight(trajectory, t_final, q0, z0, method, dt)
+        self.mode_law("startup", trajectory, q0)
+
+    def check_switch(self, transition, t, q, z, xi, trajectory, t_final) -> None:
+        """Pre-flight of the tracking mode from the switching state: the outputs' path
+        ``y_d + e`` with ``e`` the extended law's third-order closed form from the switch (``e``,
+        ``ė``, ``ë`` there), through :func:`~mm_casadi.steerable_preflight` from the switching
+        heading and arm joints: ``v`` must stay above ``v_min`` (and the other conditions hold).
+
+        Raises
+        ------
+        SingularConfigurationError, SteeringLimitError, UnreachableTargetError
+            The transient after the switch leaves the regular set (times from the switch).
+        """
+        from ..regularity.steerable import steerable_preflight
+        from ..scenario_file.splines import spline_trajectory
+
+        ext, rest = self.extended, t_final - t
+        if rest <= 0:
+            return
+        tau = np.linspace(0.0, rest, max(int(np.ceil(rest / 1e-2)), 2) + 1)
+        yd, yd_dot, yd_ddot = trajectory(t + tau)
+        y, y_dot, y_ddot = (np.asarray(v, float).ravel() for v in ext.derivatives(q, z, xi))
+        e = third_order_error(y - yd[0], y_dot - yd_dot[0], y_ddot - yd_ddot[0], ext.K0, ext.K1, ext.K2, tau)
+        path = spline_trajectory(tau, yd + e, f"{trajectory.name}_after_switch")
+        steerable_preflight(ext, path, rest, theta0=float(q[2]), q_r0=q[self.robot.n_platform:],
+                            raise_on_singular=True)
+
+    def closed_form(self, result, trajectory) -> np.ndarray:
+        """The errors an exact model must show: NaN in the start-up mode (its errors are the
+        start-up outputs'), the extended law's third-order closed form from the switch on."""
+        cf = np.full_like(result.e, np.nan)
+        if result.mode is not None and np.any(result.mode == self.modes.index("tracking")):
+            rows = np.flatnonzero(result.mode == self.modes.index("tracking"))
+            cf[rows] = self.extended.closed_form(result.in_mode("tracking"), trajectory)
+        return cf
 
 
 def start_from_rest(extended, trajectory, t_final: float, ell: float = 0.3, v_switch: float = 0.3,
                     Kp=4.0, Kd=4.0, theta0: float = 0.0, q_r0=None, method: str = "rk4", dt: float = 1e-3,
-                    startup_horizon: float = 5.0) -> StartFromRest:
-    """Run ``extended`` on ``trajectory`` from rest: the start-up law until ``v ≥ v_switch``, then ``extended``.
+                    startup_horizon: float = 5.0):
+    """Run ``extended`` on ``trajectory`` from rest on the reference pose at t = 0: the hybrid
+    :class:`StartupLaw` in one :func:`~mm_casadi.simulate` call.
 
     Parameters
     ----------
@@ -127,59 +258,46 @@ def start_from_rest(extended, trajectory, t_final: float, ell: float = 0.3, v_sw
     trajectory : DesiredTrajectory
     t_final : float
         Horizon of the whole run [s].
-    ell : float
-        Distance of the start-up point ahead of the steering axis [m].
-    v_switch : float
-        Speed of the switch [m/s], above the extended law's ``v_min`` (hysteresis).
-    Kp, Kd : float or array_like
-        Gains of the start-up law.
+    ell, v_switch, Kp, Kd, startup_horizon
+        Of :class:`StartupLaw` (``Kp``, ``Kd``: the start-up gains).
     theta0, q_r0
         Heading and arm joints of the reference pose at t = 0 (as :func:`steerable_preflight`).
     method, dt
-        Integrator of both phases (``simulate``'s).
-    startup_horizon : float
-        Longest start-up phase [s]; a run that has not reached ``v_switch`` by then is refused.
+        The integrator (``simulate``'s).
+
+    Returns
+    -------
+    SimulationResult
+        With ``modes``, ``mode`` per sample and ``switches`` (time, torques before and after).
 
     Raises
     ------
     ValueError
-        ``v_switch`` not above ``v_min``; ``v_switch`` not reached within ``startup_horizon``.
+        ``v_switch`` not above ``v_min``.
     SingularConfigurationError, UnreachableTargetError, SteeringLimitError
-        From the steerable pre-flight of the task.
+        From the steerable pre-flight of the task, or of the transient after the switch.
     """
     from ..simulate import simulate
 
-    v_min = extended.threshold("speed")
-    v_switch = as_positive("v_switch", v_switch)
-    if not v_switch > v_min:
-        raise ValueError(f"v_switch = {v_switch:g} m/s must be above the extended law's v_min = {v_min:g} m/s "
-                         "(the hysteresis between the two laws)")
-    robot = extended.robot
-    reference, report = startup_reference(extended, trajectory, t_final, ell, theta0, q_r0)
-    law = DecouplingController(robot, startup_outputs(robot, ell), Kp, Kd, extended.policy)
+    law = StartupLaw(extended.robot, extended.outputs, extended.K0, extended.K1, extended.K2, extended.policy,
+                     None, ell, v_switch, Kp, Kd, startup_horizon)
+    q0 = reference_pose(law, trajectory, theta0, q_r0)
+    return simulate(law.robot, law, trajectory, t_final, q0, np.zeros(law.robot.nz), method=method, dt=dt)
+
+
+def reference_pose(law, trajectory, theta0: float = 0.0, q_r0=None) -> np.ndarray:
+    """``q0`` on the steerable pre-flight's reference pose at t = 0 (heading ``theta0``, arm
+    joints followed from ``q_r0``): the rest start of :func:`start_from_rest`."""
+    from ..regularity.steerable import steerable_preflight
+
+    robot = law.robot
+    extended = law.extended if isinstance(law, StartupLaw) else law
+    report = steerable_preflight(extended, trajectory, 0.1, theta0=theta0, q_r0=q_r0,
+                                 raise_on_singular=True)
     yd0 = trajectory(np.array([0.0]))[0][0]
     th0, be0 = report.theta[0], report.beta[0]
     rot = np.array([[np.cos(th0), -np.sin(th0)], [np.sin(th0), np.cos(th0)]])
     q0 = np.zeros(robot.nq)
     q0[:2], q0[2], q0[3] = yd0[:2] - rot @ yd0[2:4], th0, be0
     q0[robot.n_platform:] = report.margins.joints[0]
-    horizon = min(as_positive("startup_horizon", startup_horizon), t_final)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", category=UserWarning)  # the start-up gains' overshoot warning, if any
-        first = simulate(robot, law, reference, horizon, q0, np.zeros(robot.nz), method=method, dt=dt,
-                         preflight=False)
-    reached = np.flatnonzero(first.z[:, 0] >= v_switch)
-    if not reached.size:
-        raise ValueError(f"{robot.name}: the start-up law did not reach v_switch = {v_switch:g} m/s within "
-                         f"{horizon:g} s (largest v {first.z[:, 0].max():.3g} m/s)")
-    k = int(reached[0])
-    t_switch, q_s, z_s, u_before = float(first.t[k]), first.q[k], first.z[k], first.u[k]
-    zdot = np.asarray(robot.dynamics.forward(q_s, z_s, u_before)[1]).ravel()
-    xi0 = zdot[list(extended.integrated)]
-    shifted = DesiredTrajectory(trajectory.t, ca.substitute(trajectory.expr, trajectory.t, trajectory.t + t_switch),
-                                f"{trajectory.name}_from_switch")
-    u_after = np.asarray(extended.law(q_s, z_s, xi0, *desired_derivatives(shifted)(0.0))[0], float).ravel()
-    tracking = simulate(robot, extended, shifted, t_final - t_switch, q_s, z_s, method=method, dt=dt,
-                        state0=xi0, preflight=False)
-    startup = dataclasses.replace(first, **{f: getattr(first, f)[:k + 1] for f in _SAMPLED})
-    return StartFromRest(startup, tracking, t_switch, xi0, u_before, u_after, shifted)
+    return q0

@@ -287,10 +287,11 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
     z0 = _vector("initial.z", doc["initial"].get("z"), robot.nz)
     n_state = controller.n_state
     state0 = _vector("initial.controller_state", doc["initial"].get("controller_state"), n_state)
-    start = np.asarray(controller.outputs.functions["conditions"](q0, z0), float).ravel()
-    hit = first_singular(start, controller.thresholds)
+    first = controller.mode_law(controller.modes[0], trajectory, q0)[0]  # a hybrid law starts in its first mode
+    start = np.asarray(first.outputs.functions["conditions"](q0, z0), float).ravel()
+    hit = first_singular(start, first.thresholds)
     if hit is not None:
-        error = controller.singular_error(hit[1], float(start[hit[1]]), 0.0)
+        error = first.singular_error(hit[1], float(start[hit[1]]), 0.0)
         raise ScenarioFileError("initial.z" if error.condition == "speed" else "initial.q",
                                 f"the start is singular: {error}")
     doc["initial"] = {"q": q0.tolist(), "z": z0.tolist(), **({"controller_state": state0.tolist()} if n_state else {})}
