@@ -1,6 +1,6 @@
 """Scale table (issue 20): what the law and the model cost as the arm grows, by route and by part.
 
-    .venv/bin/python benchmarks/scale.py [--quick] [--out benchmarks/scale.json]
+    .venv/bin/python benchmarks/scale.py [--quick] [--out benchmarks/scale.json] [--into benchmarks/results.json]
 
 Robots: the DH family of :func:`mm_casadi.arms.family.dh_family_arm` (n = 2 … 9 joints) on the
 paper's unicycle, and the gallery's vendor-style robots where the package has them; the same
@@ -363,12 +363,21 @@ def _fmt(v) -> str:
     return f"{v:,}" if isinstance(v, int) else str(v)
 
 
+SECTION = "## S. Scale table (issue 20)"
+
+
 def markdown(res: dict) -> str:
     rows = res["rows"]
     cols = ["robot", "route", "joints", *[f"ops.{p}" for p in PARTS], "ops.law", "instructions_per_law",
-            "ns_per_law", "torque_ns", "batch_row_ns", "model_c_kb", "generate_compile_s", "build_model_s",
-            "peak_rss_mb"]
-    L = ["## Scale table (issue 20)", "", "| " + " | ".join(c.replace("ops.", "") for c in cols) + " |",
+            "ns_per_law", "torque_ns", "batch_row_ns", "model_c_kb", "generate_compile_s", "generate_compile_cpu_s",
+            "build_model_s", "build_model_cpu_s", "peak_rss_mb"]
+    loads = [r["load_average"] for r in rows if r.get("load_average") is not None]
+    L = [SECTION, "",
+         "`nice -n 10 .venv/bin/python benchmarks/scale.py --into benchmarks/results.json` (each robot and route in its "
+         "own process). SX operations and callgrind instructions are deterministic; ns and wall-clock seconds "
+         + (f"were taken with the load average at {min(loads):.1f}–{max(loads):.1f} on {os.cpu_count()} cores "
+            "(other processes' work: compare ratios within one run, and the CPU seconds beside the wall clock)"
+            if loads else "depend on the machine's load") + ".", "", "| " + " | ".join(c.replace("ops.", "") for c in cols) + " |",
          "|" + "---|" * len(cols)]
     for r in rows:
         if "error" in r:
@@ -423,31 +432,54 @@ def _peer(cfg: dict, work: Path) -> dict:
 
 def run(cfg: dict, out_path: Path | None = None) -> dict:
     labels = [f"dh{n}" for n in cfg["family"]] + list(gallery_robots())
+    joints = lambda label: int(label[2:]) if label.startswith("dh") else 7  # noqa: E731 (gallery: 6–7 joints)
+    # the recursive route first, then the Lagrangian one from the smallest graph up (its largest
+    # builds take longest: a run cut short still has the table's other rows, written as it goes)
+    jobs = [(label, "recursive") for label in labels] + \
+        [(label, "lagrangian") for label in sorted(labels, key=joints)
+         if not (label.startswith("dh") and joints(label) > cfg["lagrangian_max"])]
     rows = []
     peer_dir = Path(tempfile.mkdtemp(prefix="mm_scale_peer_"))
     peer = _peer(cfg, peer_dir)
     cfg = dict(cfg, peer_exe=peer.get("exe"))
-    for label in labels:
-        for route in ("recursive", "lagrangian"):
-            if route == "lagrangian" and label.startswith("dh") and int(label[2:]) > cfg["lagrangian_max"]:
-                continue
-            cmd = [sys.executable, __file__, "--one", label, route, "--cfg", json.dumps(cfg)]
-            try:
-                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=cfg.get("timeout_s"))
-                row = json.loads(proc.stdout.strip().splitlines()[-1])
-            except subprocess.TimeoutExpired:
-                row = {"robot": label, "route": route, "error": f"not finished in {cfg['timeout_s']:g} s"}
-            except (IndexError, json.JSONDecodeError):
-                row = {"robot": label, "route": route, "error": (proc.stderr or "no output").strip().splitlines()[-1]}
-            rows.append(row)
-            print(json.dumps({k: row.get(k) for k in ("robot", "route", "instructions_per_law", "build_model_s",
-                                                      "generate_compile_s")}), flush=True)
+    res = {}
+    for label, route in jobs:
+        cmd = [sys.executable, __file__, "--one", label, route, "--cfg", json.dumps(cfg)]
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=cfg.get("timeout_s"))
+            row = json.loads(proc.stdout.strip().splitlines()[-1])
+        except subprocess.TimeoutExpired:
+            row = {"robot": label, "route": route, "joints": joints(label),
+                   "error": f"not finished in {cfg['timeout_s']:g} s"}
+        except (IndexError, json.JSONDecodeError):
+            row = {"robot": label, "route": route, "error": (proc.stderr or "no output").strip().splitlines()[-1]}
+        rows.append(row)
+        rows.sort(key=lambda r: (labels.index(r["robot"]), r["route"] != "recursive"))
+        print(json.dumps({k: row.get(k) for k in ("robot", "route", "instructions_per_law", "build_model_s",
+                                                  "generate_compile_s", "error")}), flush=True)
+        res = {"config": cfg, "rows": rows, "growth": fit_growth(rows), "targets": check_targets(rows), "peer": peer}
+        if out_path:
+            out_path.write_text(json.dumps(res, indent=1, default=float) + "\n")
+            out_path.with_suffix(".md").write_text(markdown(res))
     shutil.rmtree(peer_dir, ignore_errors=True)
-    res = {"config": cfg, "rows": rows, "growth": fit_growth(rows), "targets": check_targets(rows), "peer": peer}
-    if out_path:
-        out_path.write_text(json.dumps(res, indent=1, default=float) + "\n")
-        out_path.with_suffix(".md").write_text(markdown(res))
     return res
+
+
+def merge_into(res: dict, results: Path) -> None:
+    """Put the table into the benchmark record as section S (``results.json["S"]`` and the
+    section of ``results.md``), leaving the other sections as they were measured."""
+    record = json.loads(results.read_text())
+    record["S"] = res
+    results.write_text(json.dumps(record, indent=2, default=float) + "\n")
+    md_path = results.with_suffix(".md")
+    md, section = md_path.read_text(), markdown(res)
+    begin = md.find(SECTION)
+    if begin < 0:
+        md = md.rstrip("\n") + "\n\n" + section
+    else:
+        after = md.find("\n## ", begin + len(SECTION))
+        md = md[:begin] + section + ("" if after < 0 else md[after:])
+    md_path.write_text(md)
 
 
 def main(argv=None) -> int:
@@ -456,11 +488,15 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true")
     p.add_argument("--one", nargs=2, metavar=("ROBOT", "ROUTE"), help=argparse.SUPPRESS)
     p.add_argument("--cfg", help=argparse.SUPPRESS)
+    p.add_argument("--into", type=Path, metavar="RESULTS_JSON",
+                   help="also write the table as section S of this record (and of its .md)")
     args = p.parse_args(argv)
     if args.one:
         print(json.dumps(measure_one(*args.one, json.loads(args.cfg)), default=float))
         return 0
     res = run(config(args.quick), args.out)
+    if args.into:
+        merge_into(res, args.into)
     print(markdown(res))
     return 0
 
