@@ -219,6 +219,7 @@ def measure_one(label: str, route: str, cfg: dict) -> dict:
     import mm_casadi as mm
     from mm_casadi import codegen
     from mm_casadi.compiled import CompiledController
+    from mm_casadi.margins import RegularityPolicy
     from mm_casadi.model import build_model
     from mm_casadi.outputs import output_map
     from mm_casadi.trajectories import DesiredTrajectory
@@ -231,7 +232,8 @@ def measure_one(label: str, route: str, cfg: dict) -> dict:
     res["route_record"] = robot.route_sizes
     t0 = time.perf_counter()
     out = output_map(robot, spec)
-    controller = mm.DecouplingController(robot, out, 25.0, 10.0)
+    # no actuator limits: the plain law is measured, and the timing calls never stop at a URDF's effort
+    controller = mm.DecouplingController(robot, out, 25.0, 10.0, policy=RegularityPolicy())
     res["outputs_and_law_s"] = time.perf_counter() - t0
     q, z = robot.q, robot.z
     res["ops"] = {"y": _ops([q], [out.y]), "Phi": _ops([q], [out.Phi]), "drift": _ops([q, z], [out.Phi_dot_z]),
