@@ -50,8 +50,8 @@ MM_RT_API void mm_rt_dop853_eval(const double* F, const double* y, double s, int
  * lower <= u <= upper (M m x n column-major, full column rank), by the same primal active set
  * from clip(u_des) with least-squares steps on the free columns (modified Gram-Schmidt) and real
  * branches. Returns 1 when the KKT conditions hold at u, 0 at the cap max_iter (u still within
- * the limits); *n_active (when not NULL) the number of limits active at u.
- * work: m n + n n + 6 n + 2 m doubles. */
+ * the limits); *n_active (when not NULL) the number of limits active at u. n <= 64.
+ * work: m n + n n + 4 n + 2 m doubles. */
 MM_RT_API int mm_rt_box_qp(int m, int n, const double* M, const double* u_des, const double* lower,
                            const double* upper, int max_iter, double* u, int* n_active, double* work);
 

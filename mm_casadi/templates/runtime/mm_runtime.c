@@ -185,99 +185,98 @@ void mm_rt_dop853_eval(const double* F, const double* y, double s, int n, double
 
 /* ----------------------------------------------------------------- the torque box QP */
 
-/* d minimising |M_F d_F - b| over the free entries F (d = 0 elsewhere): modified Gram-Schmidt on
- * the free columns of the m x n column-major M with b orthogonalised alongside, as
- * mm_casadi.limited._free_least_squares (the same operations on the free columns). b is
- * overwritten; work: A (m n), R (n n). */
-static void free_least_squares(int m, int n, const double* M, const double* free_, double* b, double* d,
-                               double* A, double* R) {
-  memcpy(A, M, (size_t)m * n * sizeof(double));
-  for (int j = 0; j < n; ++j) {
+/* d minimising |M_F d_F - b| over the nf free entries F = idx[0 .. nf) (increasing; d = 0
+ * elsewhere): modified Gram-Schmidt on the free columns of the m x n column-major M with b
+ * orthogonalised alongside, as mm_casadi.limited._free_least_squares (the same operations in the
+ * same order). b is overwritten; work: A (m nf), R (nf nf), c (nf). */
+static void free_least_squares(int m, int n, const double* M, const int* idx, int nf, double* b, double* d,
+                               double* A, double* R, double* c) {
+  for (int j = 0; j < nf; ++j) memcpy(A + j * m, M + idx[j] * m, (size_t)m * sizeof(double));
+  for (int j = 0; j < nf; ++j) {
     double* a = A + j * m;
-    double norm = 0.0, c = 0.0;
-    if (!free_[j]) continue;
+    double norm = 0.0, cj = 0.0;
     for (int i = 0; i < m; ++i) norm += a[i] * a[i];
     norm = sqrt(norm);
-    R[j + j * n] = norm;
+    R[j + j * nf] = norm;
     for (int i = 0; i < m; ++i) a[i] /= norm; /* q_j */
-    for (int k = j + 1; k < n; ++k) {
+    for (int k = j + 1; k < nf; ++k) {
       double* ak = A + k * m;
       double r = 0.0;
-      if (!free_[k]) continue;
       for (int i = 0; i < m; ++i) r += a[i] * ak[i];
-      R[j + k * n] = r;
+      R[j + k * nf] = r;
       for (int i = 0; i < m; ++i) ak[i] -= r * a[i];
     }
-    for (int i = 0; i < m; ++i) c += a[i] * b[i];
-    d[j] = c;
-    for (int i = 0; i < m; ++i) b[i] -= c * a[i];
+    for (int i = 0; i < m; ++i) cj += a[i] * b[i];
+    c[j] = cj;
+    for (int i = 0; i < m; ++i) b[i] -= cj * a[i];
   }
-  for (int j = n - 1; j >= 0; --j) {
+  for (int i = 0; i < n; ++i) d[i] = 0.0;
+  for (int j = nf - 1; j >= 0; --j) {
     double s = 0.0;
-    if (!free_[j]) { d[j] = 0.0; continue; }
-    for (int k = j + 1; k < n; ++k) if (free_[k]) s += R[j + k * n] * d[k];
-    d[j] = (d[j] - s) / R[j + j * n];
+    for (int k = j + 1; k < nf; ++k) s += R[j + k * nf] * d[idx[k]];
+    d[idx[j]] = (c[j] - s) / R[j + j * nf];
   }
 }
 
 int mm_rt_box_qp(int m, int n, const double* M, const double* u_des, const double* lower, const double* upper,
                  int max_iter, double* u, int* n_active, double* work) {
-  double *lo = work, *up = lo + n, *free_ = up + n, *d = free_ + n, *target = d + n, *p = target + n,
-         *b = p + n, *r = b + m, *A = r + m, *R = A + m * n;
+  /* work: state (-1 lower, 1 upper, 0 free) and the free indices as doubles' room, then vectors */
+  double *d = work, *target = d + n, *p = target + n, *b = p + n, *r = b + m, *c = r + m, *A = c + n,
+         *R = A + m * n;
+  int state[64], idx[64];
   double scale = 0.0;
   int done = 0, count = 0;
+  if (n > 64) return 0;
   for (int i = 0; i < n; ++i) {
     double norm = 0.0;
     u[i] = u_des[i] < lower[i] ? lower[i] : (u_des[i] > upper[i] ? upper[i] : u_des[i]);
-    lo[i] = u_des[i] < lower[i];
-    up[i] = u_des[i] > upper[i];
+    state[i] = u_des[i] < lower[i] ? -1 : (u_des[i] > upper[i] ? 1 : 0);
     for (int k = 0; k < m; ++k) norm += M[k + i * m] * M[k + i * m];
     if (norm > scale) scale = norm;
   }
   for (int it = 0; it < max_iter && !done; ++it) {
     double alpha = INFINITY, worst = -INFINITY, step = 0.0;
-    int hit = -1, release = -1;
-    for (int i = 0; i < n; ++i) free_[i] = !(lo[i] || up[i]);
-    for (int k = 0; k < m; ++k) { /* b = -M_A (u_A - u_des_A) */
-      double s = 0.0;
-      for (int j = 0; j < n; ++j) if (!free_[j]) s += M[k + j * m] * (u[j] - u_des[j]);
-      b[k] = -s;
+    int hit = -1, release = -1, nf = 0;
+    for (int k = 0; k < m; ++k) b[k] = 0.0;
+    for (int j = 0; j < n; ++j) {
+      if (!state[j]) { idx[nf++] = j; continue; }
+      for (int k = 0; k < m; ++k) b[k] += M[k + j * m] * (u[j] - u_des[j]); /* M_A (u_A - u_des_A) */
     }
-    free_least_squares(m, n, M, free_, b, d, A, R);
+    for (int k = 0; k < m; ++k) b[k] = -b[k];
+    free_least_squares(m, n, M, idx, nf, b, d, A, R, c);
     for (int i = 0; i < n; ++i) {
-      target[i] = free_[i] ? u_des[i] + d[i] : u[i];
+      target[i] = state[i] ? u[i] : u_des[i] + d[i];
       p[i] = target[i] - u[i];
-      if (!free_[i]) continue;
+      if (state[i]) continue;
       const double ratio = p[i] > 0 ? (upper[i] - u[i]) / p[i] : (p[i] < 0 ? (lower[i] - u[i]) / p[i] : INFINITY);
       if (ratio < alpha) { alpha = ratio; hit = i; }
     }
     if (alpha < 1) { /* step to the first limit, which becomes active exactly at its bound */
       for (int i = 0; i < n; ++i) u[i] += alpha * p[i];
-      if (p[hit] > 0) { u[hit] = upper[hit]; up[hit] = 1; } else { u[hit] = lower[hit]; lo[hit] = 1; }
+      if (p[hit] > 0) { u[hit] = upper[hit]; state[hit] = 1; } else { u[hit] = lower[hit]; state[hit] = -1; }
       continue;
     }
     /* at the free optimum: release the active limit whose multiplier has the wrong sign (the worst) */
-    for (int k = 0; k < m; ++k) { /* r = M (target - u_des) */
-      double s = 0.0;
-      for (int j = 0; j < n; ++j) s += M[k + j * m] * (target[j] - u_des[j]);
-      r[k] = s;
+    for (int k = 0; k < m; ++k) r[k] = 0.0;
+    for (int j = 0; j < n; ++j) { /* r = M (target - u_des) */
+      const double e = target[j] - u_des[j];
+      if (fabs(e) > step) step = fabs(e);
+      for (int k = 0; k < m; ++k) r[k] += M[k + j * m] * e;
     }
     for (int i = 0; i < n; ++i) {
-      const double e = fabs(target[i] - u_des[i]);
       double g = 0.0;
-      if (e > step) step = e;
-      if (!(lo[i] || up[i])) continue;
+      if (!state[i]) continue;
       for (int k = 0; k < m; ++k) g += M[k + i * m] * r[k];
-      const double wrong = up[i] ? g : -g;
+      const double wrong = state[i] > 0 ? g : -g;
       if (wrong > worst) { worst = wrong; release = i; }
     }
     for (int i = 0; i < n; ++i) u[i] = target[i];
     if (worst <= 1e-12 * scale * (1 + step)) done = 1;
-    else lo[release] = up[release] = 0;
+    else state[release] = 0;
   }
   for (int i = 0; i < n; ++i) {
     u[i] = u[i] < lower[i] ? lower[i] : (u[i] > upper[i] ? upper[i] : u[i]);
-    count += lo[i] || up[i];
+    count += state[i] != 0;
   }
   if (n_active) *n_active = count;
   return done;
