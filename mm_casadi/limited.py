@@ -25,7 +25,7 @@ import numpy as np
 
 from .model import spd_solve
 
-__all__ = ["box_qp", "qp_weights", "sensitivity", "limit_torque", "max_iterations", "PRIORITY_RATIO"]
+__all__ = ["box_qp", "qp_weights", "sensitivity", "limit_torque", "lexicographic_qp", "max_iterations", "PRIORITY_RATIO"]
 
 
 def _one_hot_extreme(values, eligible, largest: bool):
@@ -181,3 +181,53 @@ def max_iterations(n: int) -> int:
 
 #: Weight ratio of the outputs without priority (``qp_priority`` "arm" or "platform").
 PRIORITY_RATIO = 1e-4
+
+
+def lexicographic_qp(robot, outputs, policy) -> ca.Function:
+    """The strict priority of ``policy.qp_priority`` solved in two stages: ``(q, u_des) -> u`` (MX).
+
+    With ``d = u − u_des``, ``K_1`` the rows of :func:`sensitivity` of the outputs first
+    (``"arm"``: the arm outputs ``y2``, ``"platform"``: ``y1``) and ``K_2`` the others:
+
+    1. ``d_1 = argmin ‖K_1 d‖²`` s.t. ``u_min − u_des ≤ d ≤ u_max − u_des`` (the first outputs'
+       command as near the decoupled one as the limits allow);
+    2. ``d = argmin ‖K_2 d‖²`` s.t. the same box and ``K_1 d = K_1 d_1`` (the others as near as
+       they can be without moving the first outputs off their optimum).
+
+    Both stages are conic QPs solved by qpOASES (semidefinite Hessians; a CasADi solver
+    Function, so the law is not one SX graph: Python only, integrated by RK4 or a fixed-step
+    method; no C). Where ``u_des`` is within the limits the result is ``u_des`` itself (a branch).
+    The weights ``policy.qp_weights`` scale the rows within each stage.
+    """
+    if policy.qp_priority not in ("arm", "platform"):
+        raise ValueError("qp_solve='lexicographic' needs qp_priority 'arm' or 'platform' (which outputs first)")
+    limits = ca.DM(policy.limits(robot.nz))
+    n, k = robot.nz, outputs.n_platform_outputs
+    W = np.ones(outputs.ny) if policy.qp_weights is None else np.array(policy.qp_weights, dtype=float)
+    K = ca.Function(f"{robot.name}_qp_sensitivity", [robot.q], [ca.diag(ca.DM(W)) @ sensitivity(robot, outputs)])
+    first = list(range(k, outputs.ny)) if policy.qp_priority == "arm" else list(range(k))
+    second = [i for i in range(outputs.ny) if i not in first]
+    options = {"printLevel": "none", "hessian_type": "semidef", "error_on_fail": False}
+    q, u_des = ca.MX.sym("q", robot.nq), ca.MX.sym("u_des", n)
+    Km = K(q)
+    K1, K2 = Km[first, :], Km[second, :]
+    lower, upper = -limits - u_des, limits - u_des
+    stage1 = ca.conic(f"{robot.name}_lexicographic_1", "qpoases",
+                      {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity(0, n)}, options)
+    d1 = stage1(h=K1.T @ K1, g=ca.MX.zeros(n, 1), lbx=lower,
+                ubx=upper)["x"]
+    stage2 = ca.conic(f"{robot.name}_lexicographic_2", "qpoases",
+                      {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(len(first), n)}, options)
+    r1 = K1 @ d1
+    # every optimum of stage 1 has this residual and gradient g1 = K_1ᵀ r1; an actuator with g1 ≠ 0 is
+    # at the same limit in all of them (g1 < 0: upper, > 0: lower): pinned there in stage 2, which
+    # keeps r1 to 1e-9 (the first stage's solver accuracy: stage 2 stays feasible)
+    g1 = K1.T @ r1
+    pin = 1e-9 * ca.sumsqr(K1) * (1 + ca.mmax(ca.fabs(d1)))  # rounding of g1 (0 where stage 1 reaches r1 = 0)
+    lower2, upper2 = ca.if_else(g1 < -pin, upper, lower), ca.if_else(g1 > pin, lower, upper)
+    slack = 1e-9 * (1 + ca.fabs(r1))
+    d = stage2(h=K2.T @ K2, g=ca.MX.zeros(n, 1), a=K1, lba=r1 - slack, uba=r1 + slack, lbx=lower2, ubx=upper2)["x"]
+    u = ca.fmin(ca.fmax(u_des + d, -limits), limits)
+    beyond = ca.mmax(ca.fabs(u_des) - limits) > 0
+    return ca.Function(f"{robot.name}_lexicographic_qp", [q, u_des], [ca.if_else(beyond, u, u_des, True)],
+                       ["q", "u_des"], ["u"])

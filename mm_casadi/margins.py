@@ -16,12 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["Condition", "RegularityPolicy", "singular", "first_singular", "TORQUE_LIMIT_POLICIES",
-           "QP_PRIORITIES"]
+           "QP_PRIORITIES", "QP_SOLVES"]
 
 #: What the law does with a torque beyond a limit (:attr:`RegularityPolicy.on_torque_limit`).
 TORQUE_LIMIT_POLICIES = ("refuse", "saturate", "qp")
 #: Output priorities of the torque QP: none, arm outputs first, platform outputs first.
 QP_PRIORITIES = ("none", "arm", "platform")
+#: How the torque QP meets ``qp_priority``: by weights (one QP, in C too) or strictly (two stages, Python).
+QP_SOLVES = ("weighted", "lexicographic")
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,11 @@ class RegularityPolicy:
         others times :data:`mm_casadi.limited.PRIORITY_RATIO`).
     qp_weights : array_like, optional
         With ``"qp"``: one positive weight per output of ``‖W (ζ − ζ_des)‖²`` (default ones).
+    qp_solve : {"weighted", "lexicographic"}
+        With ``"qp"``: ``"weighted"`` (one QP, the other outputs' weights times
+        :data:`~mm_casadi.limited.PRIORITY_RATIO`; in Python and C) or ``"lexicographic"`` (a
+        strict priority in two stages, :func:`~mm_casadi.limited.lexicographic_qp`; needs
+        ``qp_priority`` "arm" or "platform"; Python only, no C).
     """
 
     platform: float | None = None
@@ -101,6 +108,7 @@ class RegularityPolicy:
     qp_priority: str = "none"
     qp_weights: tuple | None = None
     by_condition: tuple = ()
+    qp_solve: str = "weighted"
 
     def __post_init__(self):
         for name in ("platform", "arm", "representation"):
@@ -122,6 +130,10 @@ class RegularityPolicy:
             raise ValueError("on_torque_limit='qp' needs torque_limits (finite, one per actuator)")
         if self.qp_priority not in QP_PRIORITIES:
             raise ValueError(f"qp_priority must be one of {QP_PRIORITIES}, got {self.qp_priority!r}")
+        if self.qp_solve not in QP_SOLVES:
+            raise ValueError(f"qp_solve must be one of {QP_SOLVES}, got {self.qp_solve!r}")
+        if self.qp_solve == "lexicographic" and self.qp_priority == "none":
+            raise ValueError("qp_solve='lexicographic' needs qp_priority 'arm' or 'platform' (which outputs first)")
         if self.qp_weights is not None:
             weights = np.asarray(self.qp_weights, dtype=float).ravel()
             if weights.size == 0 or not np.all(np.isfinite(weights)) or np.any(weights <= 0):

@@ -1,6 +1,7 @@
 """The torque-aware static law (policy on_torque_limit="qp"): limits, KKT conditions by hand, exactness, paths."""
 import numpy as np
 import pytest
+from scipy.optimize import lsq_linear
 
 import mm_casadi as mm
 from mm_casadi.control import closed_form_error
@@ -283,3 +284,66 @@ def test_the_c_api_says_limited_where_the_qp_put_a_limit_active(compiled_arm_fir
         late = {}  # from 0.3 s on (the limits released before 0.2 s): OK
         r = compiled_arm_first.simulate(r.q[-1], r.z[-1], 0.05, 1e-3, t0=r.t[-1], method=method, stats=late, **kw)
         assert r.completed and not late["limits_active"] and np.all(np.abs(r.u) < LIMITS)
+
+
+# ------------------------------------------------------------------ the lexicographic (two-stage) solve
+
+@pytest.fixture(scope="module")
+def lexicographic(robot):
+    def build(priority):
+        policy = mm.RegularityPolicy(torque_limits=tuple(LIMITS), on_torque_limit="qp", qp_priority=priority,
+                                     qp_solve="lexicographic")
+        return mm.DecouplingController(robot, mm.mazur_outputs(robot), 100.0, 100.0, policy)
+    return {"arm": build("arm"), "platform": build("platform")}
+
+
+@pytest.mark.parametrize("priority", ["arm", "platform"])
+def test_the_lexicographic_stages_are_optimal_in_their_order(lexicographic, samples, priority):
+    """From the definition: stage 1 minimises ‖K_1 (u − u_des)‖ in the box (its KKT conditions by
+    hand); stage 2 minimises ‖K_2 (u − u_des)‖ in the box keeping K_1 (u − u_des) (KKT with the
+    equality's multipliers fitted on the free actuators); the plain law where it is feasible."""
+    controller = lexicographic[priority]
+    Q, Z, D, U_plain = samples
+    over = np.flatnonzero(np.any(np.abs(U_plain) > LIMITS, axis=1))[:150]
+    inside = np.flatnonzero(np.all(np.abs(U_plain) <= LIMITS, axis=1))[:50]
+    np.testing.assert_array_equal(law_rows(controller, Q[inside], Z[inside], *D[:, inside]), U_plain[inside])
+    Q, Z, D, U_plain = Q[over], Z[over], D[:, over], U_plain[over]
+    U = law_rows(controller, Q, Z, *D)
+    assert np.all(np.abs(U) <= LIMITS + 1e-9)
+    _, K = zeta_by_hand(controller, Q, Z, U)
+    first = slice(2, 5) if priority == "arm" else slice(0, 2)
+    second = slice(0, 2) if priority == "arm" else slice(2, 5)
+    for k in range(U.shape[0]):
+        d, K1, K2 = U[k] - U_plain[k], K[k][first], K[k][second]
+        upper, lower = U[k] >= LIMITS * (1 - 1e-7), U[k] <= -LIMITS * (1 - 1e-7)  # qpOASES: to ~1e-8
+        free = ~(upper | lower)
+        scale = np.abs(K[k]).max() ** 2 * np.abs(d).max()
+        g1 = K1.T @ (K1 @ d)  # stage 1: 0 on free actuators, ≤ 0 at an upper limit, ≥ 0 at a lower one
+        assert np.all(np.abs(g1[free]) <= 1e-6 * scale) and np.all(g1[upper] <= 1e-6 * scale) \
+            and np.all(g1[lower] >= -1e-6 * scale), (k, g1)
+        # stage 2: some multipliers μ of K_1 d = K_1 d_1 make h = g2 + K_1ᵀ μ 0 on the free actuators,
+        # ≤ 0 at an upper limit, ≥ 0 at a lower one: the residual of h_free = 0, h_upper + s = 0,
+        # h_lower − s = 0 over μ and s ≥ 0 (a bounded least-squares problem) is 0
+        g2 = K2.T @ (K2 @ d)
+        sign = np.where(upper, 1.0, np.where(lower, -1.0, 0.0))
+        active = np.flatnonzero(sign)
+        A = np.hstack([K1.T, np.eye(5)[:, active] * sign[active]])
+        bounds = (np.r_[np.full(K1.shape[0], -np.inf), np.zeros(active.size)], np.inf)
+        fit = lsq_linear(A, -g2, bounds=bounds, method="bvls")
+        assert np.abs(A @ fit.x + g2).max() <= 1e-6 * scale, (k, A @ fit.x + g2)
+
+
+@pytest.mark.slow
+def test_the_lexicographic_arm_first_closed_loop_and_its_refusals(paper, lexicographic, robot):
+    r = run(paper, lexicographic["arm"], "rk4")
+    assert r.completed and np.all(np.abs(r.u) <= LIMITS + 1e-9)
+    assert np.any(np.abs(r.u[:, :2]) >= LIMITS[:2] * (1 - 1e-12))  # the wheels saturate
+    cf = closed_form_error(r.e[0], r.e_dot[0], 100.0, 100.0, r.t)
+    assert np.abs(r.e[:, 2:] - cf[:, 2:]).max() < 1e-7
+    with pytest.raises(ValueError, match="not one SX graph"):
+        mm.compile_controller(lexicographic["arm"], paper.trajectory)
+    with pytest.raises(ValueError, match="weighted QP"):
+        mm.IntegralController(robot, mm.mazur_outputs(robot), 100.0, 100.0, 300.0,
+                              policy=lexicographic["arm"].policy)
+    with pytest.raises(ValueError, match="needs qp_priority"):
+        mm.RegularityPolicy(torque_limits=tuple(LIMITS), on_torque_limit="qp", qp_solve="lexicographic")

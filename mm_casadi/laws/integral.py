@@ -102,6 +102,9 @@ class IntegralController(ControlLaw):
             raise ValueError(f"outputs {self.outputs.name!r}: an orientation error (ToolOrientation with "
                              "representation='error') is tracked by the static DecouplingController only")
         static = DecouplingController(self.robot, self.outputs, self.Kp, self.Kd, self.policy)
+        if static.final_stage is not None:
+            raise ValueError("qp_solve='lexicographic' is a solver stage after the static law: integral "
+                             "action takes the weighted QP (qp_solve='weighted') only")
         ny = self.outputs.ny
         Ki, _, _ = hurwitz_gains(self.Ki, static.Kp, static.Kd, ny)  # K0 = Ki, K1 = Kp, K2 = Kd
         Ki.flags.writeable = False

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..error_dynamics import OvershootWarning, closed_form_error, error_poles
 from ..errors import NonFiniteResultError, StructurallySingularError
-from ..limited import limit_torque
+from ..limited import lexicographic_qp, limit_torque
 from ..margins import RegularityPolicy
 from ..outputs import OutputMap
 from ..regularity.preflight import preflight_transient
@@ -66,7 +66,11 @@ class DecouplingController(ControlLaw):
         :attr:`symbolic_law` apply to the decoupled torque ``u_des`` (one SX graph);
         ``n_active`` limits active at ``u`` (0: the law is (14)+(18)+(19) exactly),
         ``converged`` 0 at the iteration cap (``u`` still within the limits), ``M = W K`` the
-        QP's matrix (Hessian ``MᵀM``).
+        QP's matrix (Hessian ``MᵀM``). With ``policy.qp_solve == "lexicographic"``:
+        ``(q, u_des) -> u``, the two-stage strict priority
+        (:func:`~mm_casadi.limited.lexicographic_qp`, two qpOASES calls); it is then the law's
+        :attr:`final_stage` (:attr:`law_with_gains` and :attr:`symbolic_law` give the decoupled
+        torque, :attr:`law` is an MX Function with the stage, and no C is generated).
     decoupled_law : casadi.Function or None
         With ``"qp"``: :attr:`symbolic_law` without the QP (the decoupled torque ``u_des``). The
         generated C evaluates it, and the QP (``mm_rt_box_qp`` on :attr:`torque_qp`'s ``M``) only
@@ -132,7 +136,14 @@ class DecouplingController(ControlLaw):
         ins, names = [q, z, yd, yd_dot, yd_ddot], ["q", "z", "yd", "yd_dot", "yd_ddot"]
         name = f"{robot.name}_law"
         xi = ca.SX.sym("xi", 0)
-        if self.policy.on_torque_limit == "qp":  # the box QP nearest ζ_des, u_des itself where feasible
+        lexicographic = self.policy.on_torque_limit == "qp" and self.policy.qp_solve == "lexicographic"
+        if lexicographic:  # two conic QPs after the SX law: a solver stage (Python only)
+            set_("torque_qp", lexicographic_qp(robot, out, self.policy))
+            stage_names = ("u", "q", "z", "xi", "yd", "yd_dot", "yd_ddot", "Kp", "Kd")
+            stage_in = [ca.MX.sym(n, *s.shape) for n, s in zip(stage_names, (u, q, z, ca.SX(0, 1), yd, yd, yd, Kp, Kd))]
+            set_("final_stage", ca.Function(f"{name}_final_stage", stage_in, [self.torque_qp(stage_in[1], stage_in[0])],
+                                            list(stage_names), ["u_limited"]))
+        elif self.policy.on_torque_limit == "qp":  # the box QP nearest ζ_des, u_des itself where feasible
             set_("decoupled_law", ca.Function(
                 f"{name}_decoupled", [q, z, xi, yd, yd_dot, yd_ddot, Kp, Kd],
                 [u, ca.SX(0, 1), ca.densify(out.condition_margins)], ["q", "z", "xi"] + names[2:] + ["Kp", "Kd"],
@@ -150,6 +161,10 @@ class DecouplingController(ControlLaw):
             ["q", "z", "xi"] + names[2:] + ["Kp", "Kd"], ["u", "xi_dot", "margins"], {"cse": True}))
         u_fixed = self.law_with_gains(*ins, ca.DM(self.Kp), ca.DM(self.Kd))[0]
         set_("law", ca.Function(name, ins, [u_fixed], names, ["u"], {"cse": True}))
+        if lexicographic:  # the law with its solver stage, as an MX Function
+            mx = [ca.MX.sym(n, *s.shape) for n, s in zip(names, ins)]
+            decoupled = ca.Function(f"{name}_decoupled", ins, [u_fixed], names, ["u"], {"cse": True})
+            set_("law", ca.Function(name, mx, [self.torque_qp(mx[0], decoupled(*mx))], names, ["u"]))
         d = robot.expr
         v_dense = ca.solve(A if out.references else out.Phi, w)
         u_matrix = ca.solve(d.B_star, ca.mtimes(d.C_star, z) + d.D_star + ca.mtimes(d.Q_star, v_dense))
@@ -205,6 +220,8 @@ class DecouplingController(ControlLaw):
                 as_vector("yd_dot", yd_dot, ny), as_vector("yd_ddot", yd_ddot, ny)]
         u, margins = self.law_with_gains(*args, self.Kp, self.Kd)
         self.check_regular(margins)
+        if self.final_stage is not None:
+            u = self.torque_qp(args[0], u)
         u = np.asarray(u, dtype=float).ravel()
         if not np.all(np.isfinite(u)):
             raise NonFiniteResultError(f"{self.robot.name}: the law gave a non-finite torque {u} "

@@ -255,7 +255,7 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
                                 f"({', '.join(robot.u_names)}), got {len(limits)}")
     with _at("policy"):
         options = dict(platform=pd.get("platform"), arm=pd.get("arm"), representation=pd.get("representation"),
-                       qp_priority=pd["qp_priority"], by_condition=pd.get("thresholds", {}),
+                       qp_priority=pd["qp_priority"], qp_solve=pd["qp_solve"], by_condition=pd.get("thresholds", {}),
                        qp_weights=None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]))
         if limits is None:  # the robot's own (a URDF's effort), widened by torque_scale
             policy = RegularityPolicy.for_robot(robot, pd["torque_scale"], pd["on_torque_limit"], **options)

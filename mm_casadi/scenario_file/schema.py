@@ -9,7 +9,7 @@ import numpy as np
 
 from ..backends import backend_names
 from ..errors import ScenarioFileError
-from ..margins import QP_PRIORITIES, TORQUE_LIMIT_POLICIES
+from ..margins import QP_PRIORITIES, QP_SOLVES, TORQUE_LIMIT_POLICIES
 from ..registry import ARMS, LAWS, OUTPUT_PARTS, PLATFORMS
 from . import types  # noqa: F401  (registers the arm and output-part types)
 from .types import locked_joints
@@ -116,6 +116,7 @@ def _policy(t: Table):
     t.number("torque_scale", 1.0, positive=True)  # widens the limits (given, or the robot's own)
     t.string("on_torque_limit", "refuse", choices=TORQUE_LIMIT_POLICIES)
     t.string("qp_priority", "none", choices=QP_PRIORITIES)
+    t.string("qp_solve", "weighted", choices=QP_SOLVES)
     t.numbers("qp_weights", None, positive=True)
 
 
