@@ -29,7 +29,7 @@ class Run:
 
     ``x0`` is ``(q0, z0, ξ0)``; ``noise_std`` the standard deviations on ``(q, z)`` or None;
     ``n_steps`` steps of ``h`` [s] (the RK4 or hold step), every ``decimation``-th an output
-    sample (every ``dt``). One mode of a hybrid law's run (:mod:`mm_casadi.hybrid`) starts at
+    sample (every ``dt``, or ``output_dt`` when given). One mode of a hybrid law's run (:mod:`mm_casadi.hybrid`) starts at
     ``t0`` [s] and ends at the first sample where ``guard`` is met: ``guard(X, times)`` gives,
     for states ``X`` (nx + n_state, N), the index of the first such column or None.
     """
@@ -54,6 +54,7 @@ class Run:
     preflight: bool
     t0: float = 0.0
     guard: object = None
+    output_dt: float | None = None
 
     @property
     def nx(self) -> int:

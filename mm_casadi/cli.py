@@ -102,7 +102,7 @@ def _simulate(args) -> int:
     from .results import strict_json
 
     run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
-                           "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
+                           "output_dt": ("run.output_dt", "--output-dt"), "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
                            "ki": ("controller.Ki", "--ki"), "method": ("run.method", "--method"),
                            "torque_scale": ("policy.torque_scale", "--torque-scale"),
                            "on_torque_limit": ("policy.on_torque_limit", "--on-torque-limit")},
@@ -293,6 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--dt", type=_positive, default=None, metavar="SECONDS",
                      help="sample time of the outputs and step of rk4 [s] (default: the scenario's; "
                           "the paper's 0.001)")
+    sim.add_argument("--output-dt", type=_positive, default=None, metavar="SECONDS",
+                     help="keep every SECONDS of output only, a multiple of --dt (the integrator still "
+                          "steps --dt): long runs in the memory of their output (default: every --dt)")
     sim.add_argument("--torque-scale", type=_positive, default=None, metavar="FACTOR",
                      help="widen the actuator limits (the scenario's, or the robot's own from a URDF's "
                           "effort) by FACTOR (default: the scenario's, 1)")

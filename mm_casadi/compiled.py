@@ -401,7 +401,8 @@ class _CompiledBackend:
         nq = run.plant.nq
         return compiled_for(law, run.trajectory).simulate(run.x0[:nq], run.x0[nq:run.nx], run.t_final, run.dt,
                                                           method=self.method, rtol=run.rtol, atol=run.atol,
-                                                          state0=run.x0[run.nx:] if law.n_state else None, **sampled)
+                                                          state0=run.x0[run.nx:] if law.n_state else None,
+                                                          output_dt=run.output_dt, **sampled)
 
 
 register_backend("dop853", _CompiledBackend("dop853"))

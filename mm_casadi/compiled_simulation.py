@@ -161,7 +161,9 @@ class CompiledSimulation:
         return self._result(XT[:k, nx], XT[:k, :nx], U[:k], method, event)
 
     def _result(self, t, X, U, method, event):
-        """The :class:`SimulationResult` of sampled states, every quantity evaluated in C."""
+        """The :class:`SimulationResult` of sampled states, every quantity evaluated in C except a
+        law with a state's determinants (of its own ``Φ_ext``, which depend on ``z``): from the
+        controller when one is attached, else the static Φ's of the C margins."""
         n, Q = t.size, np.ascontiguousarray(X[:, :self.nq])
         Z = np.ascontiguousarray(X[:, self.nq:self.nq + self.nz])
         Y, desired = np.empty((n, self.ny)), [np.empty((n, self.ny)) for _ in range(3)]
@@ -170,7 +172,10 @@ class CompiledSimulation:
             if status != STATUS["OK"]:
                 self._raise(status, (np.nan,) * self.ncond)
         margins = self.margins_batch(Q, sigma_min=False, with_Phi=True)
-        y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)
+        y_dot = np.einsum("nij,nj->ni", margins["Phi"], Z)  # ẏ = Φ z: the outputs' Jacobian, for any law
+        det_m, det_r = margins["det_Phi_m"], margins["det_Phi_r"]
+        if self.n_state and self.controller is not None:  # a law with a state: its own determinants (of Φ_ext)
+            det_m, det_r = self.controller.determinants(Q, Z)
         rows = [r + i for r in self.interface["signals"]["y"].get("orientation_rows", []) for i in range(3)]
         if rows and self.controller is not None:  # orientation errors: e, ė (desired 0), as in Python
             e, e_dot, _ = (np.asarray(v).T for v in self.controller.outputs.functions["error"].map(n)(
@@ -180,8 +185,7 @@ class CompiledSimulation:
         signals = self.interface["signals"]
         Kp, Kd = (np.array(self._p[P.kp]), np.array(self._p[P.kd])) if P.gains == ("Kp", "Kd") else (None, None)
         return SimulationResult(t=t, q=Q, z=Z, y=Y, yd=desired[0], e=Y - desired[0], y_dot=y_dot, yd_dot=desired[1],
-                                e_dot=y_dot - desired[1], u=U, det_Phi_m=margins["det_Phi_m"],
-                                det_Phi_r=margins["det_Phi_r"], q_names=tuple(signals["q"]["names"]),
+                                e_dot=y_dot - desired[1], u=U, det_Phi_m=det_m, det_Phi_r=det_r, q_names=tuple(signals["q"]["names"]),
                                 z_names=tuple(signals["z"]["names"]), method=method, event=event,
                                 controller_state=X[:, self.nq + self.nz:] if self.n_state else None, Kp=Kp, Kd=Kd,
                                 y_labels=tuple(signals["y"]["names"]), u_labels=tuple(signals["u"]["names"]),

@@ -102,7 +102,7 @@ def simulate_continuous(run, integrator: str):
 
     def integrate(k):
         """The next ``k`` samples; on an integrator failure, the samples before it and the event."""
-        x_start, t_start = states[-1][:, -1], t0 + dt * done
+        x_start, t_start = x_last, t0 + dt * done
         try:
             return advance(k)(x_start, t_start, noise[done:done + k].T), None
         except RuntimeError:
@@ -124,22 +124,27 @@ def simulate_continuous(run, integrator: str):
     start = rules.check_start(x0)
     if run.preflight:
         rules.preflight(trajectory, run.t_final, x0, integrator, dt)
-    states, event, done, previous = [x0[:, None]], None, 0, start
+    # every step is checked; every run.decimation-th (output_dt) is kept, and the last regular one
+    states, kept, event, done, previous, x_last = [x0[:, None]], [np.zeros(1, int)], None, 0, start, x0
     while done < n_steps and event is None:
         k = min(run.chunk, n_steps - done)
         X, event = integrate(k)
         hit = first_event(X, t0 + dt * np.arange(done + 1, done + X.shape[1] + 1), previous,
-                          states[-1][:, -1]) if X.shape[1] else None
+                          x_last) if X.shape[1] else None
         if hit:
             i, event = hit
             X = X[:, :i]
-        states.append(X)
-        done += X.shape[1]
         if X.shape[1]:
-            previous = rules.margins(X[:, -1:])[0]
-    X = np.hstack(states).T
-    t = t0 + dt * np.arange(X.shape[0])
-    u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[:t.size].T)[1]).T
+            steps = np.arange(done + 1, done + X.shape[1] + 1)
+            keep = steps % run.decimation == 0
+            keep[-1] |= event is not None  # a run that stops ends at its last regular sample
+            states.append(X[:, keep])
+            kept.append(steps[keep])
+            previous, x_last = rules.margins(X[:, -1:])[0], X[:, -1]
+        done += X.shape[1]
+    X, kept = np.hstack(states).T, np.concatenate(kept)
+    t = t0 + dt * kept
+    u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[kept].T)[1]).T
     torque = rules.first_torque(u.T, t)
     if torque is not None:
         i, event = torque

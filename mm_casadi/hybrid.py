@@ -75,6 +75,7 @@ def simulate_hybrid(run):
         xi = result.controller_state if active.n_state else np.repeat(held[None, :], result.t.size, axis=0)
         k = result.t.size - 1 if switching else result.t.size  # the switching sample is the target's
         pieces.append((law.modes.index(mode), result, xi, k))
+        steps = round((result.t[-1] - piece.t0) / run.dt)  # the steps this mode took
         if not switching:
             break
         target = result.event.message
@@ -84,7 +85,7 @@ def simulate_hybrid(run):
             np.asarray(transition.reset(q_s, z_s, xi_s, u_s), float).ravel()
         law.check_switch(transition, float(result.t[-1]), q_s, z_s, xi_new, trajectory, run.t_final)
         switches.append((float(result.t[-1]), mode, target, tuple(float(v) for v in u_s)))
-        done += k
+        done += steps
         x, mode = np.concatenate([q_s, z_s, xi_new]), target
         if done >= run.n_steps:  # switched on the last sample: the target mode holds it alone
             pieces.append((law.modes.index(mode), None, xi_new[None, :], 1))

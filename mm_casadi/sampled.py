@@ -109,7 +109,8 @@ def simulate_sampled(run, integrator: str = "rk4"):
     """
     plant, controller, trajectory, loop = run.plant, run.law, run.trajectory, run.loop
     alpha, delay, chunk = loop.alpha, loop.delay, run.chunk
-    n_periods, substeps, h, decimation = sampling_grid(run.t_final, run.dt, loop.period)
+    n_periods, substeps, h, _ = sampling_grid(run.t_final, run.dt, loop.period)
+    decimation = run.decimation  # steps per kept sample (dt, or output_dt)
     period, n_steps = substeps * h, n_periods * substeps
     nq, nz, nc = plant.nq, plant.nz, controller.n_state
     nx, x0 = nq + nz, run.x0
@@ -140,7 +141,7 @@ def simulate_sampled(run, integrator: str = "rk4"):
     if u_max is not None:
         B = np.clip(B, -u_max[:, None], u_max[:, None])
     x, done, event, previous = x0, 0, None, start
-    states, inputs, chunks = [], [], {}
+    states, inputs, kept, chunks = [], [], [], {}
     total = n_periods + 1  # the last period only contributes its first state, at t_final
     while done < total and event is None:
         k = min(chunk, total - done)
@@ -164,15 +165,19 @@ def simulate_sampled(run, integrator: str = "rk4"):
             i, event = stop
             i = max(i, 1) if done == 0 else i  # the start is kept: it was checked regular
             X, U = X[:, :i], U[:, :i]
-        states.append(X)
-        inputs.append(U)
         if X.shape[1]:
             previous = rules.margins(X[:, -1:])[0]
+        steps = done * substeps + np.arange(X.shape[1])
+        keep = steps % decimation == 0
+        if event is not None and keep.size:  # a run that stops ends at its last regular sample
+            keep[-1] = True
+        states.append(X[:, keep])
+        inputs.append(U[:, keep])
+        kept.append(steps[keep])
         x, B = x_next[:, -1], B_next[:, -B.shape[1]:]
         done += k
-    X, U = np.hstack(states).T, np.hstack(inputs).T
-    keep = np.arange(0, X.shape[0], decimation)
-    return result_from_states(plant, controller, trajectory, h * keep, X[keep], f"sampled_{integrator}", event, U[keep])
+    X, U, kept = np.hstack(states).T, np.hstack(inputs).T, np.concatenate(kept)
+    return result_from_states(plant, controller, trajectory, h * kept, X, f"sampled_{integrator}", event, U)
 
 
 # --------------------------------------------------------------------------- linear analysis

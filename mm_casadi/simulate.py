@@ -17,7 +17,7 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
              dt: float = 1e-3, rtol: float = 1e-12, atol: float = 1e-12,
              chunk: int = 250, u_max=None, noise_std=None, seed=0,
              preflight: bool = True, state0=None, control_period=None, delay: int = 0,
-             predictor=None, loop=None, max_output_bytes=None) -> SimulationResult:
+             predictor=None, loop=None, max_output_bytes=None, output_dt=None) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``trajectory`` from ``(q0, z0)``.
 
     Parameters
@@ -65,6 +65,11 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
     max_output_bytes : int, optional
         Refuse a run whose samples need more memory than this (default: half the memory
         available now), before anything is allocated.
+    output_dt : float, optional
+        Keep every ``output_dt`` [s] only, a whole multiple of ``dt`` (default ``dt``): the
+        integrator still steps ``dt`` and the stop rules see every step, but only the kept
+        samples (and the last regular one of a run that stops) are stored, so a long run
+        needs the memory of its output only.
 
     Returns
     -------
@@ -87,13 +92,14 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         the regular set; the condition and time are named.
     """
     run = check_run(plant, controller, trajectory, t_final, q0, z0, method, dt, rtol, atol, chunk, u_max,
-                    noise_std, seed, preflight, state0, control_period, delay, predictor, loop, max_output_bytes)
+                    noise_std, seed, preflight, state0, control_period, delay, predictor, loop, max_output_bytes,
+                    output_dt)
     return simulate_hybrid(run) if controller.hybrid else backend(method).simulate(run)
 
 
 def check_run(plant, controller, trajectory, t_final, q0, z0, method="cvodes", dt=1e-3, rtol=1e-12, atol=1e-12,
               chunk=250, u_max=None, noise_std=None, seed=0, preflight=True, state0=None, control_period=None,
-              delay=0, predictor=None, loop=None, max_output_bytes=None) -> Run:
+              delay=0, predictor=None, loop=None, max_output_bytes=None, output_dt=None) -> Run:
     """The arguments of :func:`simulate` checked into a :class:`~mm_casadi.backends.Run`.
 
     Raises
@@ -111,6 +117,12 @@ def check_run(plant, controller, trajectory, t_final, q0, z0, method="cvodes", d
     if not isinstance(loop, (Continuous, Sampled)):
         raise ValueError(f"loop must be Continuous() or Sampled(...), got {loop!r}")
     n_steps, h, decimation = loop.grid(t_final, dt)
+    if output_dt is not None:
+        factor = as_positive("output_dt", output_dt) / dt
+        if round(factor) < 1 or abs(factor - round(factor)) > 1e-9 * factor or n_steps % (decimation * round(factor)):
+            raise ValueError(f"output_dt ({output_dt}) must be a whole multiple of dt ({dt}) that divides "
+                             f"t_final ({t_final})")
+        decimation *= round(factor)
     rtol, atol = as_positive("rtol", rtol), as_positive("atol", atol)
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
@@ -134,14 +146,17 @@ def check_run(plant, controller, trajectory, t_final, q0, z0, method="cvodes", d
             else as_vector("noise_std", noise_std, nx)
         if not np.all(np.isfinite(noise_std)) or np.any(noise_std < 0):
             raise ValueError(f"noise_std must be finite and >= 0, got {noise_std!r}")
-    # the samples the run keeps: states (twice, while joined), inputs, noise, and the result's arrays
+    # the samples the run keeps: states (twice, while joined), inputs and the result's arrays, per
+    # output sample; the noise, drawn once per step, for every step
     ny, nz, nc = controller.outputs.ny, plant.nz, controller.n_state
-    rows = n_steps + 1
-    per_row = 8 * (3 * (nx + nc) + 2 * nz + (nx + nc if noise_std is not None else 0) + 10 * ny + ny * nz + 8)
+    rows = n_steps // decimation + 1
+    per_row = 8 * (3 * (nx + nc) + 2 * nz + 10 * ny + ny * nz + 8)
+    needed = rows * per_row + (8 * (n_steps + 1) * (nx + nc) if noise_std is not None else 0)
     limit = available_memory() // 2 if max_output_bytes is None else int(max_output_bytes)
-    if rows * per_row > limit:
-        raise ValueError(f"{plant.name}: t_final = {t_final:g} s in steps of {h:g} s is {rows:,} samples, about "
-                         f"{rows * per_row / 2**30:.3g} GiB, more than the {limit / 2**30:.3g} GiB allowed: "
-                         "take a longer dt or a shorter t_final")
+    if needed > limit:
+        raise ValueError(f"{plant.name}: t_final = {t_final:g} s in steps of {h:g} s keeps {rows:,} samples, about "
+                         f"{needed / 2**30:.3g} GiB, more than the {limit / 2**30:.3g} GiB allowed: "
+                         "take a longer dt or output_dt, or a shorter t_final")
     return Run(plant, controller, trajectory, loop, method, float(t_final), float(dt), h, n_steps, decimation, x0,
-               rtol, atol, int(chunk), u_max, noise_std, seed, bool(preflight))
+               rtol, atol, int(chunk), u_max, noise_std, seed, bool(preflight),
+               output_dt=None if output_dt is None else float(output_dt))

@@ -54,9 +54,13 @@ def test_the_compiled_closed_loops_equal_python(car, compiled):
     python = mm.simulate(car.robot, law, car.trajectory, T, car.q0, car.z0, method="rk4", dt=1e-3)
     c = compiled.simulate(car.q0, car.z0, t_final=T, dt=1e-3)
     assert c.completed and c.method == "compiled_rk4" and c.q.shape == python.q.shape
-    for key in ("q", "z", "controller_state", "u", "e"):
+    for key in ("q", "z", "controller_state", "u", "e", "det_Phi_m", "det_Phi_r"):
         a, b = getattr(c, key), getattr(python, key)
         assert np.abs(a - b).max() <= 1e-9 * max(np.abs(b).max(), 1.0), key
+    # the extended law's det Φ_m,ext = v x_p / (L cos² β) by hand (x_p: the third output), not the static Φ's
+    L = car.robot.platform.L
+    by_hand = c.z[:, 0] * c.y[:, 2] / (L * np.cos(c.q[:, 3]) ** 2)
+    np.testing.assert_allclose(np.abs(c.det_Phi_m), np.abs(by_hand), rtol=1e-9)
     # DOP853: the third-order closed form of the errors (independent of either integrator)
     d = compiled.simulate(car.q0, car.z0, t_final=T, dt=1e-2, method="dop853", rtol=1e-11, atol=1e-11)
     assert d.completed and np.abs(d.e - law.closed_form(d, car.trajectory)).max() < 1e-8

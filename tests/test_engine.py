@@ -1,5 +1,6 @@
 """The simulation engine: one argument check into a Run, the loop as data, integrators as
 registered backends; a run too long for the memory refused before anything is allocated."""
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -111,3 +112,33 @@ def test_compiled_rk4_backend_equals_the_casadi_rk4_backend(scenario):
     assert compiled.method == "compiled_rk4"
     np.testing.assert_allclose(compiled.q, python.q, atol=1e-11)
     np.testing.assert_allclose(compiled.u, python.u, rtol=1e-9, atol=1e-8)
+
+
+@pytest.mark.slow
+def test_output_dt_keeps_every_kth_sample_of_the_same_steps_and_fits_where_dt_would_not():
+    """RK4 and CVODES with output_dt = 10 dt: the kept samples are the full run's every 10th
+    (the same steps; CVODES to its tolerance), continuous and sampled loops; a budget the full
+    output exceeds holds the decimated one; a run that stops keeps its last regular sample."""
+    s = mm.paper_scenario(t_final=0.5)
+    args = (s.robot, s.controller, s.trajectory, 0.5, s.q0, s.z0)
+    for kw in ({"method": "rk4"}, {"method": "cvodes"}, {"method": "rk4", "control_period": 5e-3}):
+        full = mm.simulate(*args, dt=1e-3, **kw)
+        kept = mm.simulate(*args, dt=1e-3, output_dt=1e-2, **kw)
+        assert kept.t.size == 51 and np.allclose(kept.t, full.t[::10], rtol=0, atol=1e-12)
+        for key in ("q", "z", "u", "e"):
+            np.testing.assert_allclose(getattr(kept, key), getattr(full, key)[::10], rtol=1e-9, atol=1e-9,
+                                       err_msg=f"{kw} {key}")
+    with pytest.raises(ValueError, match="samples, about .* more than .* take a longer dt or output_dt"):
+        mm.simulate(*args, method="rk4", dt=1e-3, max_output_bytes=200_000)
+    assert mm.simulate(*args, method="rk4", dt=1e-3, output_dt=1e-2, max_output_bytes=200_000).completed
+    with pytest.raises(ValueError, match="output_dt .* whole multiple of dt"):
+        mm.simulate(*args, method="rk4", dt=1e-3, output_dt=1.5e-3)
+    robot = s.robot
+    t = ca.SX.sym("t")
+    towards_axle = mm.DesiredTrajectory(t, ca.vertcat(0.2 - 0.1 * t, 0.3, 0.2 - 0.1 * t, 0.3, 0.0))
+    full = mm.simulate(robot, s.controller, towards_axle, 2.5, s.q0, np.zeros(5), method="rk4", preflight=False)
+    kept = mm.simulate(robot, s.controller, towards_axle, 2.5, s.q0, np.zeros(5), method="rk4", preflight=False,
+                       output_dt=0.1)
+    assert kept.event.condition == full.event.condition == "platform" and kept.event.time == full.event.time
+    assert kept.t[-1] == full.t[-1] and np.array_equal(kept.q[-1], full.q[-1])  # the last regular sample
+    np.testing.assert_array_equal(kept.q[:-1], full.q[:-1:100][:kept.t.size - 1])

@@ -311,7 +311,8 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
     options = dict(method=rd["method"], dt=rd["dt"], rtol=rd["rtol"], atol=rd["atol"], chunk=rd["chunk"],
                    preflight=rd["preflight"], seed=rd["seed"],
                    noise_std=noise if np.any(np.asarray(noise) > 0) else None,
-                   control_period=rd.get("control_period"), delay=rd["delay"], predictor=rd.get("predictor"))
+                   control_period=rd.get("control_period"), delay=rd["delay"], predictor=rd.get("predictor"),
+                   output_dt=rd.get("output_dt"))
     if n_state:
         options["state0"] = state0
     joints = doc["sweep"].get("joints") or [robot.arm.joint_names[0], robot.arm.joint_names[-1]]

@@ -219,6 +219,7 @@ def _run(t: Table):
     t.number("t_final", 10.0, positive=True)
     t.string("method", "cvodes", choices=backend_names())  # the registered integrators (mm_casadi.backends)
     t.number("dt", 1e-3, positive=True)
+    t.number("output_dt", None, positive=True)  # keep every output_dt [s] only (a multiple of dt)
     t.number("rtol", 1e-12, positive=True)
     t.number("atol", 1e-12, positive=True)
     t.integer("chunk", 250, minimum=1)
