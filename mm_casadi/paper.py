@@ -1,16 +1,16 @@
 """The paper's presets (Section 5): its robot, and its scenario (initial state, gains, horizon, desired outputs)."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .arms import RTRArm
 from .control import DecouplingController
 from .model import MobileManipulator, build_model
-from .outputs import mazur_outputs
 from .parameters import RobotParameters
 from .platforms import UnicyclePlatform
 from .scenario import Scenario
-from .trajectories import paper_trajectory
 
 __all__ = ["PAPER_TORQUE_LIMITS", "paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
 
@@ -97,7 +97,9 @@ PAPER_TORQUE_LIMITS = (300.0, 300.0, 100.0, 50.0, 10.0)
 
 def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, policy=None, **robot_overrides) -> Scenario:
     """Section 5: ``q(0)`` = platform ``(0, 0, 0)``, arm ``(π/2, l3, −π/2)``, ``z(0) = 0``,
-    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``.
+    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``: the packaged
+    scenario file ``mm_casadi/data/paper.toml`` (``examples/paper.toml``), loaded with these
+    arguments as overrides.
 
     Parameters
     ----------
@@ -109,9 +111,31 @@ def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, policy=None, **rob
         The controller's policy (the preset's robot declares no limits;
         ``RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS)`` refuses torques above them).
     **robot_overrides
-        :class:`RobotParameters` fields to change (``a=0.25``, ``m3=0.7``, …).
+        :class:`RobotParameters` fields to change (``a=0.25``, ``m3=0.7``, …), or
+        ``params=RobotParameters(...)``; ``θ2(0)`` follows ``l3``.
+
+    Raises
+    ------
+    TypeError
+        An unknown parameter name.
+    ValueError
+        A non-physical parameter value, or gains that are not positive.
     """
-    robot = paper_robot(**robot_overrides)
-    controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd, policy=policy)
-    q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, np.pi / 2, robot.params.l3, -np.pi / 2])
-    return Scenario(robot, controller, paper_trajectory(), q0, np.zeros(robot.nz), float(t_final))
+    from .scenario_file.files import PAPER_SCENARIO, load_scenario
+
+    given = robot_overrides.pop("params", None)
+    given = given.as_dict() if given is not None else {}
+    params = RobotParameters().replace(**given, **robot_overrides)  # TypeError / ValueError as paper_robot
+    changed = {k: v for k, v in params.as_dict().items() if k in set(given) | set(robot_overrides)}
+    platform = {f for f in UnicyclePlatform.__dataclass_fields__}
+    sections = {k: ("robot.gravity" if k == "g" else f"platform.{k}" if k in platform else f"arm.{k}") for k in changed}
+    gains = {f"controller.{name}": (np.asarray(v, float).tolist() if np.ndim(v) else float(v))
+             for name, v in (("Kp", Kp), ("Kd", Kd))}
+    overrides = {**gains, "run.t_final": float(t_final), **{sections[k]: v for k, v in changed.items()}}
+    if "l3" in changed:  # θ2(0) = l3: the arm starts folded as in Section 5
+        overrides["initial.q"] = [0.0, 0.0, 0.0, 0.0, 0.0, float(np.pi / 2), params.l3, float(-np.pi / 2)]
+    scenario = load_scenario(PAPER_SCENARIO, overrides).scenario
+    if policy is not None:
+        controller = DecouplingController(scenario.robot, scenario.controller.outputs, Kp, Kd, policy=policy)
+        scenario = dataclasses.replace(scenario, controller=controller)
+    return scenario

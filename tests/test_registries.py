@@ -110,3 +110,31 @@ def test_presets_are_written_once_as_packaged_files(name):
         assert s.t_final == 2.0 and np.all(s.controller.Kp == 7.0)
         f = load_scenario(example).scenario
         np.testing.assert_array_equal(getattr(mm, f"{name}_scenario")().q0, f.q0)
+
+
+def test_paper_scenario_is_the_packaged_file_with_its_arguments_as_overrides(rng):
+    """Section 5 written by hand here (y_d = (2t, 0, 0.5, −0.3 cos 2t, 0), K_p = K_d = 100, 10 s,
+    q0 with θ2 = l3), the robot as paper_robot() builds it, overrides through the file's keys."""
+    s = mm.paper_scenario()
+    t = np.linspace(0, 3, 13)
+    np.testing.assert_allclose(s.trajectory(t)[0], np.column_stack([2 * t, 0 * t, 0.5 + 0 * t, -0.3 * np.cos(2 * t),
+                                                                     0 * t]), atol=1e-15)
+    assert s.t_final == 10.0 and np.all(s.controller.Kp == 100.0) and np.all(s.controller.Kd == 100.0)
+    np.testing.assert_array_equal(s.q0, [0, 0, 0, 0, 0, np.pi / 2, 0.2, -np.pi / 2])
+    heavier = mm.paper_scenario(Kp=[1, 2, 3, 4, 5], Kd=9.0, t_final=2.0, l3=0.25, m3=0.7, g=9.5)
+    assert heavier.q0[6] == 0.25 and heavier.t_final == 2.0 and np.all(heavier.controller.Kd == 9.0)
+    np.testing.assert_array_equal(heavier.controller.Kp, [1, 2, 3, 4, 5])
+    for scenario, robot in ((s, mm.paper_robot()), (heavier, mm.paper_robot(l3=0.25, m3=0.7, g=9.5))):
+        q, z = rng.normal(size=8), rng.normal(size=5)
+        for f in ("M", "D", "B"):
+            np.testing.assert_array_equal(np.asarray(getattr(scenario.robot.dynamics, f)(q)),
+                                          np.asarray(getattr(robot.dynamics, f)(q)), err_msg=f)
+        u = rng.normal(size=5)  # gravity and the reduced model through the forward dynamics
+        for a, b in zip(scenario.robot.dynamics.forward(q, z, u), robot.dynamics.forward(q, z, u)):
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-13, atol=1e-13)
+        assert scenario.robot.params == robot.params
+    with pytest.raises(TypeError, match="unknown robot parameter"):
+        mm.paper_scenario(wheelbase=0.5)
+    with pytest.raises(ValueError, match="l3"):
+        mm.paper_scenario(l3=-0.1)
+
