@@ -348,6 +348,14 @@ def compile_controller(controller, trajectory=None, build_dir=None, parametric: 
     parametric : bool
         Make the payload and link masses runtime parameters too (see :func:`codegen.generate`);
         gains and thresholds always are.
+    cc : str
+        The C compiler command (default ``"cc"``).
+    flags : sequence of str
+        Compiler flags (default :data:`codegen.DEFAULT_FLAGS`); part of the build's key.
+
+    Returns
+    -------
+    CompiledController
 
     Raises
     ------

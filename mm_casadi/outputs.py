@@ -49,9 +49,17 @@ def _suffix(frame, offset, name) -> str:
 class WorldPoint:
     """A point of the platform or of an arm frame, in the world frame (a ``y1`` part) [m].
 
-    ``frame`` names an arm frame (``"tool"`` is the end-effector) or ``"platform"``;
-    ``offset`` is the point in that frame [m]; ``axes`` picks components of ``XYZ``; ``name``
-    suffixes the labels (``X_<name>``), by default the frame for points other than the tool.
+    Parameters
+    ----------
+    frame : str
+        An arm frame (``"tool"`` is the end-effector, or a link name) or ``"platform"``.
+    offset : tuple of 3 float
+        The point in that frame [m] (default its origin).
+    axes : str
+        Which world components, distinct letters of ``"XYZ"`` (default ``"XY"``).
+    name : str
+        Suffix of the labels (``X[<name>]``); by default the frame, for points other than the
+        tool's origin.
     """
 
     frame: str = "tool"
@@ -72,7 +80,20 @@ class WorldPoint:
 
 @dataclass(frozen=True)
 class PlatformPoint:
-    """A point of an arm frame in the platform frame X_p Y_p (a ``y2`` part) [m]; as :class:`WorldPoint`."""
+    """A point of an arm frame in the platform frame X_p Y_p (a ``y2`` part) [m]; as :class:`WorldPoint`.
+
+    Parameters
+    ----------
+    frame : str
+        An arm frame (``"tool"`` is the end-effector, or a link name).
+    offset : tuple of 3 float
+        The point in that frame [m] (default its origin).
+    axes : str
+        Which platform-frame components, distinct letters of ``"xyz"`` (default all three).
+    name : str
+        Suffix of the labels (``x_p[<name>]``); by default the frame, for points other than the
+        tool's origin.
+    """
 
     frame: str = "tool"
     offset: tuple = (0.0, 0.0, 0.0)
@@ -132,6 +153,16 @@ class ToolAngle:
     undefined when the x axis is vertical: a singularity of the angle representation, reported
     as the condition ``"representation"`` with margin the angle between the x axis and the
     vertical, ``π/2 − |pitch|`` [rad].
+
+    Parameters
+    ----------
+    angle : {"yaw", "pitch", "roll"}
+        Which angle of the frame.
+    frame : str
+        The arm frame (``"tool"``, a link name).
+    relative_to : {"platform", "world"}
+        The frame the angle is measured in: ``"platform"`` for a ``y2`` part, ``"world"`` for
+        a ``y1`` part.
     """
 
     angle: str = "yaw"
@@ -222,7 +253,13 @@ class ToolOrientation:
 
 @dataclass(frozen=True)
 class JointCoordinates:
-    """Arm joint coordinates (a ``y2`` part; Yamamoto–Yun's ``y2 = q_r``); ``names=None``: all."""
+    """Arm joint coordinates (a ``y2`` part; Yamamoto–Yun's ``y2 = q_r``) [rad or m].
+
+    Parameters
+    ----------
+    names : tuple of str or None
+        The arm joints, by name (``robot.arm.joint_names``); ``None``: all of them, in order.
+    """
 
     names: tuple | None = None
     kind = "joint"
@@ -243,7 +280,18 @@ class JointCoordinates:
 @dataclass(frozen=True)
 class Expression:
     """A user output: ``function(robot) -> SX`` of ``robot.q``, with one label per entry and,
-    optionally, one unit per entry (``"m"``, ``"rad"``, …; ``""`` when not given)."""
+    optionally, one unit per entry (``"m"``, ``"rad"``, …; ``""`` when not given).
+
+    Parameters
+    ----------
+    function : callable
+        ``function(robot) -> casadi.SX``, a column of expressions in ``robot.q`` only (output
+        units).
+    labels : tuple of str
+        One label per entry of the column.
+    units : tuple of str
+        One unit per entry (default: ``""`` for each).
+    """
 
     function: Callable
     labels: tuple
@@ -284,6 +332,20 @@ class OutputSpec:
     the arm's condition is ``|det(S Φ_r)|^(1/k)`` (k revolute joints) with ``S`` scaling each
     angle row (and each revolute joint row) by ``length`` — a rotation by 1 rad moves a point
     ``length`` from its axis by ``length`` — so the margin is a length again, whatever the mix.
+
+    Parameters
+    ----------
+    name : str
+        Name of the choice (labels of the output map, error messages).
+    y1 : tuple
+        Parts of the platform outputs (e.g. :class:`WorldPoint`, :class:`Heading`), as many
+        entries in all as the platform has auxiliary velocities.
+    y2 : tuple
+        Parts of the arm outputs (e.g. :class:`PlatformPoint`, :class:`ToolAngle`,
+        :class:`JointCoordinates`), as many entries as the arm has joints, functions of the
+        arm joints only.
+    length : float
+        The length [m] that scales angle rows in the arm's margin (default 1 m).
     """
 
     name: str
@@ -553,6 +615,21 @@ def output_map(robot: MobileManipulator, spec: OutputSpec | None = None, *, y1=N
     block-triangular. A choice whose Φ is singular at every state is built all the same: its
     :attr:`OutputMap.structure` records why, and the static controller refuses it.
 
+    Parameters
+    ----------
+    robot : MobileManipulator
+        The robot whose coordinates the outputs are functions of.
+    spec : OutputSpec, optional
+        The output choice; if not given, it is made of ``y1``, ``y2`` and ``name``.
+    y1, y2 : part or sequence of parts, optional
+        The platform and arm output parts (as :class:`OutputSpec`'s), when ``spec`` is not given.
+    name : str
+        Name of the choice made of ``y1``, ``y2`` (default ``"custom"``).
+
+    Returns
+    -------
+    OutputMap
+
     Raises
     ------
     OutputSpecificationError
@@ -650,6 +727,15 @@ def mazur_outputs(robot: MobileManipulator) -> OutputMap:
     For any robot whose platform has two inputs and whose arm has three joints. For the RTR
     unicycle ``det Φ_m = −(2/b)[(l2 + l3 cos θ3) cos θ1 + a]`` and
     ``det Φ_r = −l3 sin θ3 (l2 + l3 cos θ3)`` (Section 5).
+
+    Parameters
+    ----------
+    robot : MobileManipulator
+        A robot with a two-input platform and a three-joint arm.
+
+    Returns
+    -------
+    OutputMap
     """
     return output_map(robot, MAZUR)
 
@@ -663,8 +749,14 @@ def yamamoto_yun_outputs(robot: MobileManipulator, q_r_ref) -> OutputMap:
 
     Parameters
     ----------
+    robot : MobileManipulator
+        A robot with a two-input platform.
     q_r_ref : array_like
-        Reference arm configuration (the paper's initial one is ``(π/2, l3, −π/2)``).
+        Reference arm configuration [rad, m] (the paper's initial one is ``(π/2, l3, −π/2)``).
+
+    Returns
+    -------
+    OutputMap
     """
     p = len(robot.arm.joint_names)
     q_r_ref = np.asarray(q_r_ref, dtype=float).ravel()

@@ -38,6 +38,9 @@ def simulate(plant, controller, trajectory, t_final, q0, z0, method: str = "cvod
         noise, saturation or a law state.
     dt : float
         Output sample time [s] (and the RK4 step); noise is sampled and held at this rate.
+    rtol, atol : float
+        Relative and absolute tolerances of the variable-step integrators (``"cvodes"``,
+        ``"dop853"``; default 1e-12 each, in the units of the state).
     chunk : int
         Samples integrated per call between regularity checks.
     u_max : float or array_like (nz), optional

@@ -67,11 +67,6 @@ def documented_parameters(doc: str, sections=("Parameters", "Other Parameters"))
     return names
 
 
-#: Not complete yet (their modules are being reorganised): strict, so that a fix must remove them here.
-UNDOCUMENTED = {"OutputSpec", "WorldPoint", "PlatformPoint", "JointCoordinates", "ToolAngle", "Expression",
-                "output_map", "mazur_outputs", "yamamoto_yun_outputs", "simulate", "compile_controller"}
-
-
 def public_callables():
     for name in mm.__all__:
         value = getattr(mm, name)
@@ -81,9 +76,7 @@ def public_callables():
             yield name, value
 
 
-@pytest.mark.parametrize("name, value", [pytest.param(n, v, marks=pytest.mark.xfail(strict=True, reason="undocumented"))
-                                         if n in UNDOCUMENTED else (n, v) for n, v in public_callables()],
-                         ids=[n for n, _ in public_callables()])
+@pytest.mark.parametrize("name, value", list(public_callables()), ids=[n for n, _ in public_callables()])
 def test_every_public_parameter_is_documented(name, value):
     """Each parameter of a top-level function (or of a class's constructor) has its entry in the
     numpydoc ``Parameters`` section of the docstring (for a class, of its docstring, where a
