@@ -25,11 +25,16 @@ lint: $(TESTS)
 docs: $(VENV)/.installed-docs
 	MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
 
+# pytest-xdist: one worker per core, each test sent to whichever is free (the longest tests take a
+# worker each); WORKERS=0 runs the suite in this process
+WORKERS ?= auto
+PYTEST := MPLBACKEND=Agg $(PY) -m pytest -n $(WORKERS) --dist worksteal
+
 test: lint docs
-	MPLBACKEND=Agg $(PY) -m pytest
+	$(PYTEST)
 
 test-quick: lint
-	MPLBACKEND=Agg $(PY) -m pytest -m "not slow"
+	$(PYTEST) -m "not slow"
 
 run: $(CORE)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out results/paper

@@ -35,20 +35,36 @@ def _positive(text: str) -> float:
     return _number(text, "the value")
 
 
-def _gains(text: str):
+def _values(text: str, what: str = "a gain"):
     """``"100"`` or ``"100,50,20,10,5"`` -> float or list of floats, each finite and > 0."""
-    values = [_number(v, "a gain") for v in text.split(",")]
+    values = [_number(v, what) for v in text.split(",")]
     return values[0] if len(values) == 1 else values
 
 
-def _resolution(text: str) -> int:
+def _gains(text: str):
+    return _values(text, "a gain")
+
+
+def _bounds(text: str):
+    return _values(text, "a bound")
+
+
+def _whole(text: str, what: str = "the resolution") -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"the resolution must be a whole number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"{what} must be a whole number, got {text!r}") from None
     if value < 2:
-        raise argparse.ArgumentTypeError(f"the resolution must be >= 2, got {value}")
+        raise argparse.ArgumentTypeError(f"{what} must be >= 2, got {value}")
     return value
+
+
+def _resolution(text: str) -> int:
+    return _whole(text, "the resolution")
+
+
+def _intervals(text: str) -> int:
+    return _whole(text, "the number of intervals")
 
 
 def _output_directory(text: str) -> Path:
@@ -209,16 +225,28 @@ _SCENARIO_HELP = ("scenario file (TOML or JSON; default: the paper's, examples/p
 
 
 def _plan(args) -> int:
-    from .optimize import DEMOS, run_demo
+    from .optimize import DEMOS, plan_scenario, run_demo
     from .optimize.figures import plan_figure
 
     out = args.out
     status = 0
-    tasks = DEMOS if args.task == "all" else (args.task,)
-    for k, name in enumerate(tasks, 1):
+    options = {k: v for k, v in (("nodes", args.nodes), ("knots", args.knots)) if v is not None}
+    if args.scenario is not None:
+        if args.task is not None:
+            raise ValueError("--task names a demonstration; with --scenario the scenario's own task is planned")
+        scenario = _scenario(args, {"t_final": ("run.t_final", "--t-final")}).scenario
+        name = Path(args.scenario).stem
+        tasks = {name: lambda: plan_scenario(scenario, args.epsilon, name=name, **options)}
+    else:
+        if args.t_final is not None:
+            raise ValueError("--t-final applies to --scenario (each demonstration has its own horizon)")
+        chosen = DEMOS if args.task in (None, "all") else (args.task,)
+        tasks = {n: (lambda n=n: run_demo(n, **options) if args.epsilon is None
+                     else run_demo(n, epsilon=args.epsilon, **options)) for n in chosen}
+    for k, (name, plan) in enumerate(tasks.items(), 1):
         print(f"{name} ({k}/{len(tasks)}): planning the free outputs and the start (IPOPT), then simulating "
               "the naive and the planned reference ...", flush=True)
-        run = run_demo(name)
+        run = plan()
         t = run.planned.t[::10]
         yd, yd_dot, _ = run.plan.trajectory(t)
         ny = yd.shape[1]  # columns named as trajectory.csv names them
@@ -330,12 +358,24 @@ def build_parser() -> argparse.ArgumentParser:
                   "error and posture figures and DIR/gallery.json.")
     _figure_options(gal)
 
-    pln = command("plan", _plan, "plan the free outputs and start of the demonstration tasks (IPOPT)",
-                  "Plan y2_d(t) and the start of the demonstration tasks (backward segment, U-turn, the "
-                  "paper's run on a = -0.2 m) and simulate the naive and the planned references: "
-                  "DIR/plan_<task>.csv, .json, .png.")
-    pln.add_argument("--task", choices=("all", "backward", "u_turn", "paper_a_minus"), default="all",
-                     help="which task (default: %(default)s)")
+    pln = command("plan", _plan, "plan the free outputs and start of a scenario or the demonstration tasks (IPOPT)",
+                  "Plan y2_d(t) and the start of a scenario's task (--scenario: its y1_d kept, its y2_d "
+                  "the nominal) or of the demonstration tasks (backward segment, U-turn, the paper's run "
+                  "on a = -0.2 m), and simulate the naive and the planned references: "
+                  "DIR/plan_<task>.csv, .json, .png (<task>: the scenario file's name without suffix).",
+                  "; plans its robot, outputs and controller")
+    pln.add_argument("--task", choices=("all", "backward", "u_turn", "paper_a_minus"), default=None,
+                     help="which demonstration, without --scenario (default: all)")
+    pln.add_argument("--t-final", type=_positive, default=None, metavar="SECONDS",
+                     help="horizon [s] of the scenario's task (default: the scenario's)")
+    pln.add_argument("--epsilon", type=_bounds, default=None, metavar="BOUND",
+                     help="lower bounds on the regularity margins, one value or one per condition "
+                          "comma-separated, in the conditions' units (default: the scenario's thresholds; "
+                          "for the demonstrations 0.03,0.15 m)")
+    pln.add_argument("--nodes", type=_intervals, default=None, metavar="N",
+                     help="collocation intervals of the plan, >= 2 (default: 40)")
+    pln.add_argument("--knots", type=_intervals, default=None, metavar="N",
+                     help="spline intervals of y2_d, >= 2 (default: 16)")
     return parser
 
 

@@ -107,46 +107,45 @@ def test_error_response_is_the_closed_form_including_critical_damping():
         np.testing.assert_allclose(ours, ref, atol=1e-9)
 
 
-def _transient(robot, outputs, scenario, Kp, Kd, t_final=4.0, tol=1e-3):
-    """Simulated: completed, overshoot per output, settling time (|e_i| <= tol after it), peak |u|/u_max."""
-    controller = mm.DecouplingController(robot, outputs, Kp, Kd)
-    r = mm.simulate(robot, controller, scenario.trajectory, t_final, scenario.q0, scenario.z0)
-    e0 = r.e[0]
-    overshoot = [bool(np.any(np.sign(e0[i]) * r.e[:, i] < -1e-9)) for i in range(outputs.ny) if e0[i] != 0]
+def _transient(compiled, scenario, Kp, Kd, t_final=4.0, tol=1e-3):
+    """Simulated (the paper's law in C with these gains, DOP853): completed, overshoot per output,
+    settling time (|e_i| <= tol after it), peak |u|/u_max."""
+    r = compiled.with_parameters(Kp=Kp, Kd=Kd).simulate(scenario.q0, scenario.z0, t_final, dt=1e-3,
+                                                        method="dop853", rtol=1e-12, atol=1e-12)
+    e0, ny = r.e[0], r.e.shape[1]
+    overshoot = [bool(np.any(np.sign(e0[i]) * r.e[:, i] < -1e-9)) for i in range(ny) if e0[i] != 0]
     late = np.abs(r.e) > tol
     settle = max((r.t[min(np.nonzero(late[:, i])[0][-1] + 1, r.t.size - 1)] if late[:, i].any() else 0.0)
-                 for i in range(outputs.ny))
+                 for i in range(ny))
     return r.completed, any(overshoot), settle, (np.abs(r.u) / opt.TORQUE_LIMITS).max()
 
 
 @pytest.mark.slow
-def test_chosen_gains_meet_the_limits_without_overshoot_and_beat_uniform_critical_damping():
-    scenario = mm.paper_scenario()
-    robot, outputs = scenario.robot, scenario.controller.outputs
+def test_chosen_gains_meet_the_limits_without_overshoot_and_beat_uniform_critical_damping(paper, compiled):
+    scenario, outputs = paper, paper.controller.outputs
     gains = opt.choose_gains(outputs, scenario.trajectory, scenario.q0, scenario.z0, opt.TORQUE_LIMITS)
-    completed, overshoot, settle, peak = _transient(robot, outputs, scenario, gains.Kp, gains.Kd)
+    completed, overshoot, settle, peak = _transient(compiled, scenario, gains.Kp, gains.Kd)
     assert completed and not overshoot and peak <= 1.0
     # the fastest uniform K_p = k², K_d = 2k meeting the same limits in simulation (bisection)
-    meets = lambda k: (lambda r: r[0] and r[3] <= 1.0)(_transient(robot, outputs, scenario, k * k, 2 * k))  # noqa: E731
+    meets = lambda k: (lambda r: r[0] and r[3] <= 1.0)(_transient(compiled, scenario, k * k, 2 * k))  # noqa: E731
     lo, hi = 2.0, 10.0
     assert meets(lo) and not meets(hi)
     while hi - lo > 0.02:
         lo, hi = ((lo + hi) / 2, hi) if meets((lo + hi) / 2) else (lo, (lo + hi) / 2)
-    baseline = _transient(robot, outputs, scenario, lo * lo, 2 * lo)[2]
+    baseline = _transient(compiled, scenario, lo * lo, 2 * lo)[2]
     assert settle <= baseline
     assert settle == pytest.approx(gains.settling_time, abs=0.01)  # the plan's own figure holds
 
 
 @pytest.mark.slow
-def test_chosen_start_beats_every_enumerated_branch_and_heading(robot, outputs):
+def test_chosen_start_beats_every_enumerated_branch_and_heading(robot, outputs, compiled):
     traj, t_final, wheels = mm.paper_trajectory(), 3.0, [0, 1]
     choice = opt.choose_start(outputs, traj, t_final, opt.TORQUE_LIMITS, actuators=wheels)
     np.testing.assert_allclose(outputs.functions["y"](choice.q0).full().ravel(), traj(0.0)[0], atol=1e-9)
-    controller = mm.DecouplingController(robot, outputs, 100, 100)
 
-    def peak(q0):  # the criterion measured in simulation from an error-free start
-        z0 = np.linalg.solve(np.asarray(outputs.functions["Phi"](q0)), traj(0.0)[1])
-        r = mm.simulate(robot, controller, traj, t_final, q0, z0, dt=1e-2)
+    def peak(q0):  # the criterion measured in simulation from an error-free start: the paper's law
+        z0 = np.linalg.solve(np.asarray(outputs.functions["Phi"](q0)), traj(0.0)[1])  # (K = 100) in C
+        r = compiled.simulate(q0, z0, t_final, dt=1e-2, method="dop853", rtol=1e-12, atol=1e-12)
         assert r.completed and np.abs(r.e).max() < 1e-8
         return (np.abs(r.u[:, wheels]) / opt.TORQUE_LIMITS[wheels]).max()
 
@@ -214,7 +213,8 @@ def test_cli_plan_writes_the_plan_and_its_figure(tmp_path, capsys):
 
     from mm_casadi.cli import main
 
-    assert main(["plan", "--out", str(tmp_path), "--task", "u_turn"]) == 0
+    # a coarser plan than the demo's (20 nodes, 8 spline intervals): the same claims, a quarter of the work
+    assert main(["plan", "--out", str(tmp_path), "--task", "u_turn", "--nodes", "20", "--knots", "8"]) == 0
     summary = json.loads((tmp_path / "plan_u_turn.json").read_text())
     assert summary["planned_completed"] and summary["naive_event"]["condition"] == "platform"
     assert summary["planned_min_platform_margin"] >= opt.EPSILON[0]
@@ -249,6 +249,28 @@ def test_gains_for_an_output_on_target_with_a_rate_error_settle_past_its_peak(ou
     assert peak > tol  # z_p's rate error does leave the band: its settling is not trivial
 
 
+@pytest.mark.parametrize("e0, e_dot0", [(5e-4, 0.2), (-5e-4, -0.2), (0.0, 0.2), (0.3, -1.2), (-8e-4, 0.005)])
+def test_settling_conditions_hold_exactly_where_the_closed_form_stays_in_the_band(e0, e_dot0):
+    """Where :func:`settling_conditions` hold at ``T``, the closed form ``ë + K_d ė + K_p e = 0``
+    stays within ``tol`` for every later time; at ``T = 0`` they fail for an error that starts
+    inside the band and first leaves it (``e0 ė0 > 0``, or ``e0 = 0``): the band alone admits it."""
+    tol, Kp, Kd = 1e-3, 64.0, 16.0  # λ1 = λ2 = 8
+    assert e0 * e_dot0 + 8.0 * e0**2 >= 0  # no overshoot from these starts (choose_gains' constraint)
+    t = np.linspace(0.0, 3.0, 3001)
+    e = mm.closed_form_error([e0], [e_dot0], Kp, Kd, t)[:, 0]
+    e_dot = np.gradient(e, t)
+    e_dot[0] = e_dot0
+    holds = np.array([all(lhs <= rhs for lhs, rhs in opt.settling_conditions(a, b, e0, e_dot0, tol))
+                      for a, b in zip(e, e_dot)])
+    in_band_for_good = np.flip(np.logical_and.accumulate(np.flip(np.abs(e) <= tol)))
+    assert np.all(in_band_for_good[holds])  # sufficient: settled for good where they hold
+    assert holds[-1] and holds[in_band_for_good].mean() > 0.99  # and hardly stricter than that
+    band_alone = abs(e0) <= tol  # e(0)² ≤ tol²: settled at T = 0 by the band alone
+    assert holds[0] == (band_alone and e0 * e_dot0 < 0)
+    if band_alone and not holds[0]:
+        assert np.abs(e).max() > tol  # rightly: the error does leave the band later
+
+
 @pytest.mark.slow
 def test_chosen_gains_keep_the_margin_bound_epsilon_along_the_simulated_transient(outputs):
     """With ε = 1 mm the paper's start dips the arm margin to 0.220 m (at t ≈ 0.1 s) from 0.245 m;
@@ -262,3 +284,41 @@ def test_chosen_gains_keep_the_margin_bound_epsilon_along_the_simulated_transien
     arm = np.abs(outputs.margins(run.q)["arm"])
     assert run.completed and arm.min() >= bound * (1 - 1e-3)
     assert arm[0] > bound and arm.min() < bound * (1 + 1e-3)  # the bound is what holds the dip
+
+
+@pytest.mark.slow
+def test_cli_plans_the_task_of_a_scenario_file_on_its_own_robot(tmp_path, capsys):
+    """``mm-casadi plan --scenario``: the elbow-arm gallery robot (DH rows in the file), its y1_d
+    kept, its y2_d replanned, the start on the plan; refusals name what is wrong."""
+    import json
+    from pathlib import Path
+
+    from mm_casadi.cli import main
+    from mm_casadi.scenario_file import load_scenario
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "rrr_unicycle.toml"
+    short = ["--t-final", "2", "--nodes", "10", "--knots", "4"]
+    assert main(["plan", "--scenario", str(path), "--out", str(tmp_path), *short]) == 0
+    assert "rrr_unicycle (1/1): planning" in capsys.readouterr().out
+    scenario = load_scenario(path).scenario  # the file's own task, read here
+    outputs = scenario.controller.outputs
+    thresholds = [scenario.controller.threshold(c) for c in outputs.condition_names]  # platform, arm
+    data = np.genfromtxt(tmp_path / "plan_rrr_unicycle.csv", delimiter=",", names=True)
+    assert data["t"][-1] == pytest.approx(2.0)
+    yd = scenario.trajectory(data["t"])[0]
+    np.testing.assert_allclose(np.c_[data["yd1"], data["yd2"]], yd[:, :2], atol=1e-12)  # the world task
+    summary = json.loads((tmp_path / "plan_rrr_unicycle.json").read_text())
+    q0 = np.array(summary["q0"])
+    y0 = outputs.functions["y"](q0).full().ravel()  # the start is on the plan's y_d(0)
+    np.testing.assert_allclose(y0, [data[f"yd{k}"][0] for k in range(1, 6)], atol=1e-9)
+    assert summary["epsilon"] == dict(zip(outputs.condition_names, thresholds))  # the file's thresholds
+    assert summary["planned_completed"] and summary["planned_max_abs_error"] < 1e-8
+    assert summary["planned_min_platform_margin"] >= thresholds[0]
+    assert summary["planned_min_arm_margin"] >= thresholds[1]
+    assert (tmp_path / "plan_rrr_unicycle.png").stat().st_size > 10_000
+
+    assert main(["plan", "--scenario", str(path), "--task", "u_turn", "--out", str(tmp_path)]) == 2
+    assert "with --scenario the scenario's own task is planned" in capsys.readouterr().err
+    omni = path.parent / "omni.toml"  # no zero dynamics: nothing for the planner to steer
+    assert main(["plan", "--scenario", str(omni), "--out", str(tmp_path), *short]) == 2
+    assert "perfect tracking leaves 0 internal coordinates" in capsys.readouterr().err

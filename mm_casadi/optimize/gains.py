@@ -12,7 +12,7 @@ from ..validation import as_positive, as_vector
 from .solver import solve
 from .tracking import PerfectTracking
 
-__all__ = ["GainChoice", "error_response", "choose_gains"]
+__all__ = ["GainChoice", "error_response", "settling_conditions", "choose_gains"]
 
 #: The torque limits hold at the nodes with this factor, so that they hold between them too.
 TORQUE_GUARD = 0.95
@@ -28,6 +28,26 @@ def error_response(e0, e_dot0, lam1, lam2, t):
     x = (lam2 - lam1) * t
     phi = ca.if_else(ca.fabs(x) < 1e-6, 1 - x / 2 + x**2 / 6, (1 - ca.exp(-x)) / ca.if_else(x == 0, 1, x))
     return e0 * ca.exp(-lam2 * t) + (e_dot0 + lam2 * e0) * t * ca.exp(-lam1 * t) * phi
+
+
+def settling_conditions(e_T, e_dot_T, e0: float, e_dot0: float, tol: float):
+    """``(band, past_peak)``: the two ``(lhs, rhs)`` pairs, ``lhs ≤ rhs`` each, under which an error
+    of the closed form (no overshoot) is settled for good at ``T``: ``|e(T)| ≤ tol`` and ``|e|`` no
+    longer growing, ``e(T) ė(T) ≤ 0``; for an output that starts on target (``e0 = 0``) with a
+    rate error ``ė0``, past the peak of ``|e|``: ``ė0 ė(T) ≤ 0``. The band alone holds at
+    ``T = 0`` whenever ``|e0| ≤ tol``, also for an error that first leaves the band.
+
+    Parameters
+    ----------
+    e_T, e_dot_T : casadi.SX or float
+        ``e(T)`` [output unit] and ``ė(T)`` [output unit/s].
+    e0, e_dot0 : float
+        The initial error and its rate.
+    tol : float
+        Half-width of the settling band [output unit].
+    """
+    band = (e_T**2, tol**2)
+    return band, ((e_T * e_dot_T, 0) if e0 != 0 else (e_dot0 * e_dot_T, 0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,12 +146,11 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
             opti.subject_to(T_i[i] == 0)
             continue
         e_T, e_dot_T = (term[i] for term in E(T_i[i], lam1, lam2)[:2])
-        opti.subject_to(e_T**2 <= tol**2)
+        band, past_peak = settling_conditions(e_T, e_dot_T, e0[i], e_dot0[i], tol)
+        opti.subject_to(band[0] <= band[1])
         if e0[i] != 0:
             opti.subject_to(e0[i] * e_dot0[i] + lam2[i] * e0[i] ** 2 >= 0)  # no overshoot
-            opti.subject_to(e_T * e_dot_T <= 0)  # |e| no longer growing at T_i: settled for good
-        else:  # starts on target with a rate error: settled only past the peak of |e|
-            opti.subject_to(e_dot0[i] * e_dot_T <= 0)
+        opti.subject_to(past_peak[0] <= past_peak[1])  # settled for good, not before the peak
         opti.subject_to(opti.bounded(0, T_i[i], horizon))
     opti.subject_to(T >= T_i)
     opti.minimize(T + 0.01 * ca.sum1(T_i))

@@ -144,7 +144,7 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
     epsilon : float or array_like
         Lower bound on each margin's magnitude (units of the margins).
     u_max : array_like (nz), optional
-        Per-actuator limits [N m, N].
+        Per-actuator limits [N m, N] (``inf``: unlimited).
     joint_limits : (array_like, array_like), optional
         Lower and upper bounds of the arm joints (nan for none).
     max_rate : float or None
@@ -182,7 +182,7 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
     w_nodes, w_dot, w_ddot = task.world(t_nodes)
     w_dot_stages = task.world(t_stages)[1]
     nominal = task.nominal(t_nodes)[0]
-    lower, upper = np.asarray(task.lower, float), np.asarray(task.upper, float)
+    lower, upper = np.asarray(task.lower, float), np.asarray(task.upper, float)  # ±inf: unbounded
     inputs, margins = tracking.inputs.map(nodes + 1), tracking.margins.map(nodes + 1)
     rates, kept = tracking.rates.map(nodes + 1), list(tracking.kept)
     quad = np.full(nodes + 1, h / T)
@@ -216,8 +216,10 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
         opti.set_value(bound, GUARD * epsilon)
         for values in (M, M_mid):
             opti.subject_to(ca.vec(ca.DM(signs) * values - bound) >= 0)  # columns broadcast
-        opti.subject_to(opti.bounded(ca.vec(ca.repmat(ca.DM(lower).T, nodes + 1, 1)), ca.vec(y2),
-                                     ca.vec(ca.repmat(ca.DM(upper).T, nodes + 1, 1))))
+        box = np.flatnonzero(np.repeat(np.isfinite(lower) & np.isfinite(upper), nodes + 1))  # finite ones only
+        if box.size:  # (a scenario's task has none)
+            opti.subject_to(opti.bounded(ca.vec(ca.repmat(ca.DM(lower).T, nodes + 1, 1))[box], ca.vec(y2)[box],
+                                         ca.vec(ca.repmat(ca.DM(upper).T, nodes + 1, 1))[box]))
         if joint_limits is not None:
             lo, hi = (np.asarray(v, float) for v in joint_limits)
             for j, i in enumerate(range(robot.n_platform, robot.nq)):
@@ -226,10 +228,12 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
                 if np.isfinite(hi[j]):
                     opti.subject_to(Q[i, :] <= hi[j])
         U = inputs(Q, Y_dot, ca.vertcat(ca.DM(w_ddot.T), y2_ddot.T))[2]
-        scale = np.ones(robot.nz) if u_max is None else np.asarray(u_max, float)
-        if u_max is not None:
-            limit = ca.vec(ca.repmat(ca.DM(scale), 1, nodes + 1))
-            opti.subject_to(opti.bounded(-limit, ca.vec(U), limit))
+        limited = np.zeros(robot.nz, bool) if u_max is None else np.isfinite(np.asarray(u_max, float))
+        scale = np.where(limited, np.asarray(u_max if u_max is not None else 1.0, float), 1.0)
+        if limited.any():  # unlimited actuators (inf) are left free
+            rows = np.flatnonzero(np.tile(limited, nodes + 1))
+            limit = ca.vec(ca.repmat(ca.DM(scale), 1, nodes + 1))[rows]
+            opti.subject_to(opti.bounded(-limit, ca.vec(U)[rows], limit))
         cost = (w_nominal * ca.dot(ca.DM(quad), ca.sum2((y2 - ca.DM(nominal)) ** 2))
                 + w_motion * ca.dot(ca.DM(quad), ca.sum2(y2_ddot ** 2))
                 + w_torque * ca.dot(ca.DM(quad), ca.sum1((U / ca.DM(scale)) ** 2).T))

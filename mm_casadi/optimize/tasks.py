@@ -1,4 +1,5 @@
-"""Tasks on which the naive free outputs are singular: a backward segment, a U-turn, the paper's run with a = −0.2 m."""
+"""Tasks on which the naive free outputs are singular: a backward segment, a U-turn, the paper's run with
+a = −0.2 m; and the task of any scenario (its own robot, outputs and y_d), planned and simulated alike."""
 from __future__ import annotations
 
 import casadi as ca
@@ -16,7 +17,7 @@ from .plan import Plan, Task, plan_free_outputs
 from .start import start_configurations
 
 __all__ = ["TORQUE_LIMITS", "EPSILON", "backward_task", "u_turn_task", "paper_task", "demo",
-           "DEMOS", "DemoRun", "run_demo"]
+           "DEMOS", "DemoRun", "run_demo", "scenario_task", "plan_scenario"]
 
 #: Names accepted by :func:`demo` and :func:`run_demo`.
 DEMOS = ("backward", "u_turn", "paper_a_minus")
@@ -126,8 +127,77 @@ def run_demo(name: str, **options) -> DemoRun:
         z0 = np.linalg.solve(np.asarray(outputs.functions["Phi"](q0)), naive(0.0)[1])
     else:
         q0, z0 = task.naive_q0, np.zeros(robot.nz)
-    naive_run = simulate(robot, controller, naive, task.t_final, q0, z0, preflight=False)  # to see it stop
-    plan = plan_free_outputs(outputs, task, options.pop("epsilon", EPSILON),
-                             u_max=options.pop("u_max", TORQUE_LIMITS), **options)
+    return _plan_and_run(robot, controller, task, q0, z0, options.pop("epsilon", EPSILON),
+                         options.pop("u_max", TORQUE_LIMITS), options)
+
+
+def _plan_and_run(robot, controller, task, q0, z0, epsilon, u_max, options) -> DemoRun:
+    """The plan, the naive run from ``(q0, z0)`` (no pre-flight: to see where it stops), and the
+    planned run from the plan's start (after the pre-flight)."""
+    plan = plan_free_outputs(controller.outputs, task, epsilon, u_max=u_max, **options)
+    naive_run = simulate(robot, controller, task.naive(), task.t_final, q0, z0, preflight=False)
     planned = simulate(robot, controller, plan.trajectory, task.t_final, plan.q0, plan.z0)
     return DemoRun(robot, task, plan, naive_run, planned)
+
+
+def scenario_task(scenario, name: str = "scenario") -> Task:
+    """The task of a :class:`~mm_casadi.scenario.Scenario`: its ``y1_d`` as the world task, its
+    ``y2_d`` as the nominal (the designer's wish), no bounds on ``y2_d``, and the guess ``y2(q0)``
+    of its start (regular and reachable where the scenario's start is).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Robot, controller (its output map), desired trajectory, start and horizon [s].
+    name : str
+        The task's name (file names of ``mm-casadi plan``).
+
+    Returns
+    -------
+    Task
+    """
+    outputs, yd = scenario.controller.outputs, scenario.trajectory
+    m, p = outputs.n_platform_outputs, outputs.ny - outputs.n_platform_outputs
+    if p == 0:
+        raise ValueError(f"{name}: the outputs {outputs.labels} leave no free (arm) output to plan")
+    world = DesiredTrajectory(yd.t, yd.expr[:m], f"{name}_world")
+    nominal = DesiredTrajectory(yd.t, yd.expr[m:], f"{name}_nominal")
+    guess = np.asarray(outputs.functions["y"](scenario.q0)).ravel()[m:]
+    return Task(name, world, nominal, scenario.t_final, np.full(p, -np.inf), np.full(p, np.inf), guess,
+                naive_q0=np.asarray(scenario.q0, float))
+
+
+def plan_scenario(scenario, epsilon=None, u_max=None, name: str = "scenario", **options) -> DemoRun:
+    """Plan the free outputs and the start of a scenario's task (:func:`scenario_task`) for its
+    own robot and controller, and simulate the naive (the scenario's own run, from its start) and
+    the planned reference.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    epsilon : float or array_like, optional
+        Bounds on the margins (one per condition of the output map, in its units); default the
+        controller's thresholds.
+    u_max : array_like (nz), optional
+        Actuator limits [N m, N]; default the controller's policy's (``inf`` entries unbounded).
+    name : str
+        The task's name.
+    **options
+        Passed to :func:`~mm_casadi.optimize.plan_free_outputs` (``nodes``, ``knots``, ...);
+        the start's heading is guessed at the scenario's.
+
+    Returns
+    -------
+    DemoRun
+    """
+    robot, controller = scenario.robot, scenario.controller
+    task = scenario_task(scenario, name)
+    if epsilon is None:
+        epsilon = [controller.threshold(c) for c in controller.outputs.condition_names]
+    if u_max is None and controller.policy.torque_limits is not None:
+        u_max = controller.policy.torque_limits
+    heading = robot.platform.heading_index
+    if heading is not None and "start_guess" not in options:
+        options["start_guess"] = {robot.q_names[heading]: float(scenario.q0[heading])}
+    return _plan_and_run(robot, controller, task, task.naive_q0, np.asarray(scenario.z0, float), epsilon,
+                         u_max, options)
