@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .backends import backend_names
+
 __all__ = ["main", "build_parser"]
 
 DESCRIPTION = "Input-output decoupling control of the paper's mobile manipulator (an RTR arm on a unicycle)."
@@ -116,11 +118,13 @@ def _simulate(args) -> int:
     from .results import strict_json
 
     run = _scenario(args, {"t_final": ("run.t_final", "--t-final"), "dt": ("run.dt", "--dt"),
-                           "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
+                           "output_dt": ("run.output_dt", "--output-dt"), "kp": ("controller.Kp", "--kp"), "kd": ("controller.Kd", "--kd"),
                            "ki": ("controller.Ki", "--ki"), "method": ("run.method", "--method"),
                            "torque_scale": ("policy.torque_scale", "--torque-scale"),
                            "on_torque_limit": ("policy.on_torque_limit", "--on-torque-limit")},
-                    {"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
+                    ({"run.preflight": (False, "--no-preflight")} if args.no_preflight else {})
+                    | ({"controller.type": ("startup", "--from-rest"), "initial.z": (None, "--from-rest")}
+                       if args.from_rest else {}))
     _check_steps(args, run)
     scenario, result = run.scenario, run.simulate()
     out = args.out
@@ -310,12 +314,16 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--ki", type=_gains, default=None, metavar="GAIN",
                      help="K_i [1/s^3]: integral action on every output error, 0 < K_i < K_d K_p (default: "
                           "the scenario's, none; 300 removes the 20 %% mass-mismatch offset of z_p)")
-    sim.add_argument("--method", choices=("cvodes", "rk4"), default=None,
-                     help="integrator: cvodes (variable-step BDF, tolerances 1e-12) or rk4 (fixed "
-                          "step --dt) (default: the scenario's; the paper's cvodes)")
+    sim.add_argument("--method", choices=backend_names(), default=None,
+                     help="integrator, a registered backend: cvodes (variable-step BDF, tolerances 1e-12), "
+                          "rk4 (fixed step --dt), or the law compiled to C: dop853, compiled_rk4 "
+                          "(default: the scenario's; the paper's cvodes)")
     sim.add_argument("--dt", type=_positive, default=None, metavar="SECONDS",
                      help="sample time of the outputs and step of rk4 [s] (default: the scenario's; "
                           "the paper's 0.001)")
+    sim.add_argument("--output-dt", type=_positive, default=None, metavar="SECONDS",
+                     help="keep every SECONDS of output only, a multiple of --dt (the integrator still "
+                          "steps --dt): long runs in the memory of their output (default: every --dt)")
     sim.add_argument("--torque-scale", type=_positive, default=None, metavar="FACTOR",
                      help="widen the actuator limits (the scenario's, or the robot's own from a URDF's "
                           "effort) by FACTOR (default: the scenario's, 1)")
@@ -323,6 +331,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a torque beyond its limit stops the run (refuse), is clipped (saturate) or "
                           "the law's QP keeps the outputs' accelerations nearest (qp) (default: the "
                           "scenario's, refuse)")
+    sim.add_argument("--from-rest", action="store_true",
+                     help="start at rest (z = 0) under the hybrid start-up law (controller type \"startup\": "
+                          "a car-like platform's start-up law, then the extended law with the scenario's gains)")
     sim.add_argument("--no-figures", action="store_true", help="skip the figures")
     sim.add_argument("--no-preflight", action="store_true",
                      help="skip the pre-flight of the task and of the closed-form transient")
