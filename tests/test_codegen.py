@@ -158,6 +158,7 @@ def test_a_payload_at_run_time_equals_regenerating_with_it(parametric, scenario,
                                .torque_batch(Q, Z, YD, YD_DOT, YD_DDOT), want) <= 1e-12
 
 
+@pytest.mark.slow
 def test_payload_statics_by_hand(parametric, scenario):
     """At rest on the desired output (no acceleration asked), f_2 carries the weights of links 2
     and 3 and the payload, τ_3 their moments about the θ3 axis: g (m3 l3/2 + m_L (l3 + x_L)) cos θ3
@@ -172,6 +173,7 @@ def test_payload_statics_by_hand(parametric, scenario):
     assert u[4] == pytest.approx(g * (P.m3 * P.l3 / 2 + m_L * (P.l3 + x_L)) * np.cos(theta3), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_a_parameter_row_per_state(parametric, scenario, rng):
     """A Monte Carlo over payloads through one library: row i with its own p equals one call each."""
     Q, Z, YD, YD_DOT, YD_DDOT = regular_batch(rng, scenario.controller, 60)
@@ -326,6 +328,7 @@ def test_compiled_and_python_sampled_loops_agree(compiled, scenario, delay, pred
     np.testing.assert_allclose(coarse.q, python.q, rtol=0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_compiled_sampled_divergence_is_an_event_like_python(compiled, scenario):
     s = mm.paper_scenario(t_final=2.0)
     python = s.run(method="rk4", dt=1e-3, control_period=1e-2, delay=1)
@@ -468,6 +471,7 @@ def test_edited_manifest_is_refused(compiled, tmp_path):
             mm.CompiledController.from_build(copy)
 
 
+@pytest.mark.slow
 def test_swapped_truncated_and_foreign_libraries_are_refused(compiled, parametric, tmp_path):
     copy, manifest = _copy(compiled, tmp_path)
     library = copy / manifest["library"]
@@ -608,6 +612,7 @@ def test_plain_c_sampled_loop_prints_the_python_final_errors(c_build):
     assert (c_build / "librtr_unicycle.so").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_plain_c_example_refuses_bad_arguments(c_build):
     for args in (["--bench", "-5"], ["--bench", "0"], ["--bench", "12x"], ["--bench"], ["--frobnicate"],
                  ["--period", "0"], ["--period", "0.0015"], ["--delay", "-1"], ["--t-final", "nan"], ["extra"]):
@@ -752,6 +757,7 @@ def test_one_singular_status_names_its_condition(compiled, scenario):
         compiled.torque(q, *args)
 
 
+@pytest.mark.slow
 def test_plain_c_example_prints_its_usage_on_help(c_build):
     for flag in ("--help", "-h"):
         run = subprocess.run([str(c_build / "example"), flag], capture_output=True, text=True)

@@ -111,6 +111,7 @@ def test_holding_torques_equal_statics_by_virtual_work(scenario):
         np.testing.assert_allclose(u[:m], 0.0, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_the_run_stays_regular_and_its_pre_flight_agrees(scenario, run):
     report = preflight(scenario.controller.outputs, scenario.trajectory, scenario.t_final,
                        q_r0=scenario.q0[scenario.robot.n_platform:])
@@ -157,6 +158,7 @@ def test_rrr_arm_margin_is_its_lever_arm_closed_form():
         assert abs(float(out.functions["conditions"](q, np.zeros(5))[1])) == pytest.approx(abs(want) ** (1 / 3), rel=1e-9)
 
 
+@pytest.mark.slow
 def test_sweeps_pre_flight_and_zero_dynamics_work_for_the_rrr_robot():
     s = mm.rrr_unicycle_scenario()
     out = s.controller.outputs

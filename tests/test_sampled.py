@@ -35,15 +35,18 @@ def test_zero_order_hold_converges_at_first_order(runs, scenario):
     assert continuous < 1e-3 * runs[1e-4, 0, None]  # the hold, not the integrator, makes the deviation
 
 
+@pytest.mark.slow
 def test_one_sample_of_delay_triples_the_deviation(runs):
     assert 2.8 < runs[1e-3, 1, None] / runs[1e-3, 0, None] < 3.2  # measured 3.0
 
 
+@pytest.mark.slow
 def test_a_mid_interval_predictor_recovers_at_short_periods(runs):
     assert runs[1e-4, 0, None] / runs[1e-4, 0, "mid"] > 50   # measured 100
     assert runs[1e-3, 0, None] / runs[1e-3, 0, "mid"] > 8    # measured 10
 
 
+@pytest.mark.slow
 def test_the_input_is_held_over_each_period(scenario):
     result = scenario.run(method="rk4", dt=1e-3, control_period=5e-3)
     U = result.u[:-1].reshape(-1, 5, 5)  # 400 periods of 5 output samples

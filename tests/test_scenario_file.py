@@ -77,6 +77,7 @@ def test_each_example_runs_and_obeys_its_closed_form(name):
             assert "error dynamics" in ax.get_legend().get_texts()[1].get_text()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(GALLERY))
 def test_gallery_examples_are_the_gallery_robots_and_tasks(name):
     s, g = load_scenario(EXAMPLES / f"{name}.toml").scenario, GALLERY[name]()
@@ -177,6 +178,7 @@ def test_run_method_choices_are_the_registered_backends(monkeypatch):
         load_document(doc)
 
 
+@pytest.mark.slow
 def test_torque_limits_come_from_the_policy_table():
     doc = paper_document()
     doc["run"] = {"t_final": 0.5, "method": "rk4"}
@@ -193,6 +195,7 @@ def test_torque_limits_come_from_the_policy_table():
         load_document(doc)
 
 
+@pytest.mark.slow
 def test_sampled_data_control_from_the_run_table():
     doc = paper_document()
     doc["run"] = {"t_final": 0.5, "method": "rk4", "control_period": 0.005, "delay": 1}
@@ -208,6 +211,7 @@ def test_sampled_data_control_from_the_run_table():
         load_document(doc)
 
 
+@pytest.mark.slow
 def test_command_line_options_override_the_file(tmp_path):
     assert main(["simulate", "--scenario", str(EXAMPLES / "rrr_unicycle.toml"), "--out", str(tmp_path),
                  "--kp", "16", "--kd", "8", "--t-final", "1", "--method", "rk4", "--no-figures"]) == 0
@@ -220,6 +224,7 @@ def test_command_line_options_override_the_file(tmp_path):
     assert data.size == 1001 and summary["max_deviation_from_closed_form"] < 1e-8 and np.abs(e0).max() > 1e-3
 
 
+@pytest.mark.slow
 def test_json_files_are_read_like_toml(tmp_path):
     (tmp_path / "paper.json").write_text(json.dumps(paper_document()))
     for name in ("paper.json", str(EXAMPLES / "paper.toml")):

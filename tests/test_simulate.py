@@ -47,6 +47,7 @@ def test_other_gains_and_trajectory_follow_closed_form(Kp, Kd):
     assert np.abs(result.e - result.closed_form()).max() < 1e-8  # the result knows its gains
 
 
+@pytest.mark.slow
 def test_rk4_agrees_with_cvodes(paper_run):
     rk4 = mm.paper_scenario(t_final=2.0).run(method="rk4", dt=1e-3)
     n = rk4.t.size
@@ -54,6 +55,7 @@ def test_rk4_agrees_with_cvodes(paper_run):
     assert closed_form_deviation(rk4, 100, 100) < 1e-7
 
 
+@pytest.mark.slow
 def test_heading_obeys_zero_dynamics_identity(paper_run):
     """θ̇ = (−sin θ Ẋ + cos θ Ẏ − ẏ_p)/x_p holds at every sample of any motion."""
     b = mm.paper_robot().params.b
@@ -62,6 +64,7 @@ def test_heading_obeys_zero_dynamics_identity(paper_run):
     np.testing.assert_allclose(dtheta, (-np.sin(theta) * Xd + np.cos(theta) * Yd - yp_dot) / xp, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_heading_on_the_trajectory_is_the_zero_dynamics_solution():
     """Start exactly on y_d: then θ(t) solves θ̇ = (−2 sin θ − ẏ_pd)/x_pd, integrated apart."""
     scenario = mm.paper_scenario(t_final=4.0)
@@ -103,6 +106,7 @@ def test_singular_motion_stops_with_event_and_partial_result():
         assert np.all(np.isfinite(array)) and array.shape[0] == result.t.size
 
 
+@pytest.mark.slow
 def test_model_mismatch_breaks_the_closed_form_but_stays_bounded():
     scenario = mm.paper_scenario(t_final=5.0)
     plant = mm.paper_robot(m_p=24.0, m3=0.6, I_p=0.72)
@@ -302,6 +306,7 @@ def test_rk4_stops_at_the_last_regular_sample_when_a_step_jumps_a_singularity():
     assert np.abs(result.e - result.closed_form(1.0, 0.1)).max() < 1e-4  # still the decoupled law's errors
 
 
+@pytest.mark.slow
 def test_fast_linear_modes_are_not_mistaken_for_unresolved_steps():
     """Stiff but resolved error dynamics (poles at −500 with dt = 1 ms, RK4 stable) run to the end."""
     result = mm.paper_scenario(Kp=250_000.0, Kd=1000.0, t_final=0.2).run(method="rk4")
