@@ -15,8 +15,9 @@ active, so every iterate is feasible: at the iteration cap the result is the las
 iterate (``converged = 0``). Where ``u_des`` is within the limits the result is ``u_des`` itself,
 bit for bit. Priorities between outputs are weights: ``priority="arm"`` multiplies the platform
 outputs' weights by :data:`PRIORITY_RATIO` (1e-4, so ``1e-8`` in the cost), which approaches the
-lexicographic solution (arm outputs first) to ``O(ratio²)`` (measured: the arm's command deviates
-1e-8 times the platform's).
+lexicographic solution (arm outputs first) roughly (the arm's command deviates 1e-8 times the
+platform's; the second-priority cost can be several times the strict optimum's). The strict priority
+is :func:`lexicographic_qp` (two stages, Python only).
 """
 from __future__ import annotations
 

@@ -347,3 +347,18 @@ def test_the_lexicographic_arm_first_closed_loop_and_its_refusals(paper, lexicog
                               policy=lexicographic["arm"].policy)
     with pytest.raises(ValueError, match="needs qp_priority"):
         mm.RegularityPolicy(torque_limits=tuple(LIMITS), on_torque_limit="qp", qp_solve="lexicographic")
+
+
+@pytest.mark.slow
+def test_integral_action_with_the_qp_in_c(paper, robot, build_dir):
+    """The integral law with the weighted QP compiled (its state ξ in the C loop): the compiled RK4 run
+    equals Python's, within the limits, and reports them active."""
+    policy = mm.RegularityPolicy(torque_limits=tuple(LIMITS), on_torque_limit="qp", qp_priority="arm")
+    law = mm.IntegralController(robot, mm.mazur_outputs(robot), 100.0, 100.0, 300.0, policy=policy)
+    cc = mm.compile_controller(law, paper.trajectory, build_dir=build_dir)
+    stats = {}
+    c = cc.simulate(paper.q0, paper.z0, 0.1, 1e-3, stats=stats)
+    python = run(paper, law, "rk4")
+    assert c.completed and stats["limits_active"]
+    assert np.all(np.abs(c.u) <= LIMITS) and np.any(np.abs(c.u[:, :2]) == LIMITS[:2])
+    np.testing.assert_allclose(c.e, python.e, rtol=0, atol=1e-9)
