@@ -1176,6 +1176,12 @@ static int desired(double t, double* terms) {
   return desired_terms(t, each);
 }
 
+int rtr_unicycle_desired_terms(double t, double* terms) {
+  if (!terms) return RTR_UNICYCLE_BAD_ARGUMENT;
+  if (!isfinite(t)) return RTR_UNICYCLE_NONFINITE_INPUT;
+  return desired(t, terms);
+}
+
 int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT) {
   if (n < 0 || (n > 0 && (!t || !YD || !YD_DOT || !YD_DDOT))) return RTR_UNICYCLE_BAD_ARGUMENT;
   for (long i = 0; i < n; ++i) {

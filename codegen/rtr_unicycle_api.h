@@ -149,6 +149,10 @@ int rtr_unicycle_plant_step(const double* x, const double* u, const double* p, d
 /* The compiled desired trajectory "paper_desired" at n times: YD, YD_DOT, YD_DDOT are n × NY. */
 int rtr_unicycle_desired_batch(long n, const double* t, double* YD, double* YD_DOT, double* YD_DDOT);
 
+/* The law's trajectory terms at t (NT × NY: yd, yd_dot, ..., as rtr_unicycle_control_state takes them;
+ * the jerk too for a law with a state). NONFINITE_INPUT for a non-finite t. */
+int rtr_unicycle_desired_terms(double t, double* terms);
+
 /* Closed loop along the compiled trajectory from x0 at t0: n_steps RK4 steps of dt [s] on the
  * exact grid t0 + k dt. substeps = 0: the law is evaluated at every RK4 stage (continuous).
  * substeps > 0: sampled-data control, the law once per period of substeps steps from the state

@@ -93,6 +93,7 @@ _SIGNATURES = {
     "outputs": (ctypes.c_int, [_dp, _dp]),
     "outputs_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp]),
     "desired_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp]),
+    "desired_terms": (ctypes.c_int, [ctypes.c_double, _dp]),
     "plant_step": (ctypes.c_int, [_dp, _dp, _dp, ctypes.c_double, _dp]),
     "simulate": (ctypes.c_int, [_dp, ctypes.c_double, ctypes.c_double, ctypes.c_long, ctypes.c_long,
                                 ctypes.c_int, ctypes.c_double, ctypes.c_long, _dp, ctypes.c_long, _dp, _dp,
@@ -107,7 +108,7 @@ _SIGNATURES = {
 
 
 #: Entry points that follow the compiled trajectory (absent from code generated without one).
-TRAJECTORY_FUNCTIONS = ("desired_batch", "rhs", "simulate", "simulate_adaptive")
+TRAJECTORY_FUNCTIONS = ("desired_batch", "desired_terms", "rhs", "simulate", "simulate_adaptive")
 #: Entry points of a static law only (a law with a state of its own has ``control_state``).
 STATIC_FUNCTIONS = ("control", "control_packed", "law_batch")
 

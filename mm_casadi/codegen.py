@@ -366,7 +366,8 @@ def generate(controller, trajectory, out_dir, parametric: bool = False) -> Gener
                                        {**vectorised, "conditions": (f"{name}_conditions", True),
                                         "dets": (f"{name}_dets", True)})
     kind = "state" if controller.n_state else "static"  # the law's own part of the API
-    absent = "/* Generated without a trajectory: no desired_batch, rhs, simulate or simulate_adaptive. */\n"
+    absent = ("/* Generated without a trajectory: no desired_batch, desired_terms, rhs, simulate or "
+              "simulate_adaptive. */\n")
     for ext in ("h", "c"):  # the trajectory's part of the API, or a line saying it is absent
         values["trajectory_api"] = absent if trajectory is None else \
             c_api.render(c_api.template(f"api_trajectory.{ext}.in"), values)
