@@ -234,7 +234,7 @@ def _plan(args) -> int:
 
     out = args.out
     status = 0
-    options = {k: v for k, v in (("nodes", args.nodes), ("knots", args.knots)) if v is not None}
+    options = {k: v for k, v in (("nodes", args.nodes), ("knots", args.knots)) if v is not None} | {"progress": True}
     if args.scenario is not None:
         if args.task is not None:
             raise ValueError("--task names a demonstration; with --scenario the scenario's own task is planned")

@@ -9,7 +9,9 @@ import os
 import secrets
 import shutil
 import subprocess
+import sys
 import tempfile
+import time
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +24,7 @@ from .errors import LibraryError
 from .runtime import RuntimeParameters, runtime_functions
 
 __all__ = ["GeneratedCode", "Library", "generate", "build", "verify", "load", "build_key",
-           "DEFAULT_FLAGS", "STRICT_FLAGS", "MAX_DELAY", "default_build_dir"]
+           "DEFAULT_FLAGS", "STRICT_FLAGS", "MAX_DELAY", "ANNOUNCE_C_BYTES", "default_build_dir"]
 
 #: Compiler flags of :func:`build`. None changes a result: -fno-math-errno lets gcc pair sin
 #: and cos into sincos; -flto inlines the generated functions into the API's loops, where their
@@ -32,6 +34,10 @@ __all__ = ["GeneratedCode", "Library", "generate", "build", "verify", "load", "b
 DEFAULT_FLAGS = ("-O3", "-fPIC", "-shared", "-Wall", "-fno-math-errno", "-flto", "-fno-semantic-interposition")
 #: :data:`DEFAULT_FLAGS` with warnings as errors, as the test suite builds.
 STRICT_FLAGS = DEFAULT_FLAGS + ("-Werror",)
+#: A build whose C sources exceed this many bytes is announced on stderr before it compiles and
+#: timed after (the paper's law, ~0.13 MB, compiles in a few seconds; a 7-joint arm's, ~0.4 MB,
+#: takes tens of seconds at -O3 -flto).
+ANNOUNCE_C_BYTES = 250_000
 #: Largest computation delay [samples] of ``<model>_simulate`` (its input buffer is on the stack).
 MAX_DELAY = 32
 #: The model-independent C (integrators, Jacobi SVD, finiteness checks) written beside every
@@ -437,8 +443,17 @@ def build(generated: GeneratedCode, build_dir=None, cc: str = "cc", flags=DEFAUL
         for f in generated.files:
             shutil.copy2(generated.directory / f, staging / f)
         library = staging / f"lib{generated.name}-{secrets.token_hex(6)}.so"
-        command = [cc, *flags, "-o", str(library), *[str(staging / f) for f in generated.files if f.endswith(".c")], "-lm"]
+        sources = [staging / f for f in generated.files if f.endswith(".c")]
+        command = [cc, *flags, "-o", str(library), *map(str, sources), "-lm"]
+        size = sum(f.stat().st_size for f in sources)
+        if size > ANNOUNCE_C_BYTES:  # a long silent compile otherwise
+            print(f"mm_casadi: compiling {generated.name} ({size / 1e6:.2f} MB of C, {cc} {' '.join(flags)}): "
+                  "large laws take tens of seconds ...", file=sys.stderr, flush=True)
+        started = time.monotonic()
         run = subprocess.run(command, capture_output=True, text=True)
+        if size > ANNOUNCE_C_BYTES and run.returncode == 0:
+            print(f"mm_casadi: compiled {generated.name} in {time.monotonic() - started:.1f} s", file=sys.stderr,
+                  flush=True)
         if run.returncode != 0:
             raise LibraryError(f"{generated.name}: compiling failed ({' '.join(command)}):\n{run.stderr[-4000:]}")
         manifest = {"interface": generated.interface, "key": key, "casadi_version": ca.__version__,

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+from tqdm import tqdm
 
 from .backends import register_backend
 from .loops import Sampled, closed_loop, rk4_step
@@ -10,10 +11,13 @@ from .results import result_from_states
 from .sampled import simulate_sampled
 from .stops import StopRules, failure_event
 
-__all__ = ["CasadiBackend"]
+__all__ = ["CasadiBackend", "PROGRESS_STEPS"]
 
 #: A fixed step is unresolved when it misses the Euler prediction by this many Euler increments.
 _UNRESOLVED = 100.0
+#: Runs of at least this many samples draw a progress bar on stderr (the paper's 10 s at 1 ms:
+#: 10,000, none; RK4 at 10 µs: 1,000,000).
+PROGRESS_STEPS = 100_000
 
 
 def _advance_cvodes(ode, dt, k, rtol, atol):
@@ -126,7 +130,10 @@ def simulate_continuous(run, integrator: str):
         rules.preflight(trajectory, run.t_final, x0, integrator, dt)
     # every step is checked; every run.decimation-th (output_dt) is kept, and the last regular one
     states, kept, event, done, previous, x_last = [x0[:, None]], [np.zeros(1, int)], None, 0, start, x0
+    bar = tqdm(total=n_steps, desc=f"simulate ({integrator}, dt = {dt:g} s)", unit="step", unit_scale=True,
+               disable=n_steps < PROGRESS_STEPS, leave=False)
     while done < n_steps and event is None:
+        bar.update(done - bar.n)
         k = min(run.chunk, n_steps - done)
         X, event = integrate(k)
         hit = first_event(X, t0 + dt * np.arange(done + 1, done + X.shape[1] + 1), previous,
@@ -142,6 +149,7 @@ def simulate_continuous(run, integrator: str):
             kept.append(steps[keep])
             previous, x_last = rules.margins(X[:, -1:])[0], X[:, -1]
         done += X.shape[1]
+    bar.close()
     X, kept = np.hstack(states).T, np.concatenate(kept)
     t = t0 + dt * kept
     u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[kept].T)[1]).T

@@ -159,13 +159,14 @@ def test_chosen_start_beats_every_enumerated_branch_and_heading(robot, outputs, 
 
 
 @pytest.mark.slow
-def test_ipopt_failure_raises_with_the_status(outputs, monkeypatch):
+def test_ipopt_failure_raises_with_the_status(outputs, monkeypatch, capsys):
     monkeypatch.setitem(opt.IPOPT_OPTIONS, "max_iter", 150)  # fail fast: the task is infeasible
     task = opt.backward_task(t_final=2.0)
     weak = opt.TORQUE_LIMITS * [1, 1, 1, 0.5, 1]  # 10 N cannot hold the arm's 14.7 N weight
     with pytest.raises(mm.OptimizationError) as info:
         opt.plan_free_outputs(outputs, task, opt.EPSILON, u_max=weak, nodes=8, knots=4,
                               fixed={"theta": 0.0})
+    assert "IPOPT" not in capsys.readouterr().err  # the library is silent unless asked (progress=True)
     err = info.value
     assert err.problem == "plan" and err.status != "Solve_Succeeded" and err.status in str(err)
     assert err.status in ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility",
@@ -226,8 +227,10 @@ def test_cli_plan_writes_the_plan_and_its_figure(tmp_path, capsys):
     assert set(data.dtype.names) & set(mm.paper_scenario(t_final=0.01).run(method="rk4").csv_header()) >= {
         "t", "yd1", "yd5"}  # the same names as trajectory.csv's
     assert (tmp_path / "plan_u_turn.png").stat().st_size > 10_000
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out
     assert out.index("u_turn (1/1): planning") < out.index("u_turn: naive stops")  # announced before the work
+    assert "plan u_turn, branch 1/2" in captured.err and "IPOPT iterations" in captured.err  # progress
 
 
 @pytest.mark.slow

@@ -123,7 +123,7 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
                       nodes: int = 40, knots: int = 16, substeps: int = 3,
                       w_nominal: float = 1.0, w_motion: float = 1e-2, w_torque: float = 0.0,
                       max_rate: float | None = 1.0, fixed: dict | None = None,
-                      start_guess: dict | None = None) -> Plan:
+                      start_guess: dict | None = None, progress: bool = False) -> Plan:
     """Choose ``y2_d(t)`` and the start so that perfect tracking stays regular and within limits.
 
     Consistent multiple shooting (:meth:`PerfectTracking.shoot`) of the perfect-tracking motion ``q̇ = G_f Φ⁻¹ ẏ_d(t)``
@@ -154,6 +154,8 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
         chosen by the optimiser.
     start_guess : dict, optional
         Initial guesses of free start coordinates, by name (default heading 0).
+    progress : bool
+        Count the IPOPT iterations of each branch on a progress bar on stderr.
 
     Returns
     -------
@@ -194,7 +196,8 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
     starts = start_configurations(outputs, y0_guess, {k: v for k, v in start.items()
                                                       if k not in (fixed or {})} | (fixed or {}))
     best, costs, last_error = None, [], None
-    for q_start in starts:
+    for branch, q_start in enumerate(starts, 1):
+        label = f"plan {task.name}, branch {branch}/{len(starts)}" if progress else None
         Q_guess = tracking.integrate(guess_traj, q_start, t_nodes, substeps)
         signs = np.sign(np.asarray(tracking.margins(q_start)).ravel())
         opti = ca.Opti()
@@ -241,7 +244,7 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
         opti.set_initial(C, spline.fit(t_nodes, np.tile(task.guess, (nodes + 1, 1))))
         opti.set_initial(X, Q_guess[:, kept].T)
         try:
-            sol = solve(opti, "plan", robot.name)
+            sol = solve(opti, "plan", robot.name, progress=label)
             for _ in range(REFINEMENTS):  # verify on a fine grid; tighten where the spline dips
                 q0 = tracking.embed(np.asarray(sol.value(X))[:, :1].T)[0]
                 worst = _worst_margins(tracking, task, spline, sol.value(C), q0, signs, T) / epsilon
@@ -249,7 +252,7 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
                     break
                 opti.set_value(bound, sol.value(bound) / np.minimum(worst, 1) * 1.01)
                 opti.set_initial(sol.value_variables())
-                sol = solve(opti, "plan", robot.name)
+                sol = solve(opti, "plan", robot.name, progress=label and f"{label}, refined")
             else:
                 raise OptimizationError("plan", "Verification_Failed", f"margins/ε on a 10 ms grid: "
                                         f"{np.round(worst, 4).tolist()}", robot.name)

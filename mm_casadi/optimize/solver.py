@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import casadi as ca
+from tqdm import tqdm
 
 from ..errors import OptimizationError
 
@@ -11,8 +12,22 @@ __all__ = ["IPOPT_OPTIONS", "solve"]
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8}
 
 
-def solve(opti: ca.Opti, problem: str, model: str = "", ipopt: dict | None = None):
+def solve(opti: ca.Opti, problem: str, model: str = "", ipopt: dict | None = None,
+          progress: str | None = None):
     """Solve ``opti`` with IPOPT; return the solution, or raise with IPOPT's return status.
+
+    Parameters
+    ----------
+    opti : casadi.Opti
+        The formulated problem.
+    problem : str
+        Its name in errors (``"plan"``, ``"gains"``, ...).
+    model : str
+        The robot's name in errors.
+    ipopt : dict, optional
+        IPOPT options over :data:`IPOPT_OPTIONS`.
+    progress : str, optional
+        Count IPOPT's iterations on a progress bar on stderr with this label (default: silent).
 
     Raises
     ------
@@ -22,6 +37,9 @@ def solve(opti: ca.Opti, problem: str, model: str = "", ipopt: dict | None = Non
     """
     opti.solver("ipopt", {"print_time": False, "expand": True},
                 IPOPT_OPTIONS | (ipopt or {}))
+    bar = tqdm(desc=progress, unit=" IPOPT iterations", leave=False) if progress else None
+    if bar is not None:
+        opti.callback(lambda i: bar.update(1))
     try:
         solution = opti.solve()
     except RuntimeError as exc:  # Opti raises on any unsuccessful return
@@ -29,4 +47,8 @@ def solve(opti: ca.Opti, problem: str, model: str = "", ipopt: dict | None = Non
         raise OptimizationError(problem, stats.get("return_status", "unknown"),
                                 f"after {stats.get('iter_count', '?')} iterations; "
                                 + str(exc).strip().splitlines()[-1][:200], model) from None
+    finally:
+        if bar is not None:
+            opti.callback()
+            bar.close()
     return solution
