@@ -15,11 +15,26 @@ from .trajectories import paper_trajectory
 __all__ = ["PAPER_TORQUE_LIMITS", "paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
 
 
-def paper_robot(**overrides) -> MobileManipulator:
+#: Actuator limits of the paper preset ``(τ_R, τ_L, τ_1, f_2, τ_3)`` [N m, N m, N m, N, N m] — ours,
+#: the paper gives none — above the peaks of its own scenario (K_p = K_d = 100, 10 s, CVODES):
+#: |τ_R| 217.6, |τ_L| 190.9, |τ_1| 54.55 N m, |f_2| 18.20 N, |τ_3| 0.530 N m (the start's transient;
+#: measured by ``np.abs(simulate(...).u).max(axis=0)``, tests/test_limits.py). :func:`paper_robot`
+#: declares them (its ``actuator_limits``), so a controller given no policy refuses torques above them
+#: (:meth:`RegularityPolicy.for_robot`): a runaway such as the 2.8e4 N on the prismatic joint of a
+#: singular RK4 run stops with a ``torque_limit`` event at 50 N. ``paper_robot(actuator_limits=None)``
+#: is the unlimited robot; ``mm_casadi/data/paper.toml`` (``make run``) carries them in ``[policy]``.
+PAPER_TORQUE_LIMITS = (300.0, 300.0, 100.0, 50.0, 10.0)
+
+
+def paper_robot(actuator_limits=PAPER_TORQUE_LIMITS, **overrides) -> MobileManipulator:
     """The paper's robot (Section 5): an RTR arm on a unicycle, named ``rtr_unicycle``.
 
     Parameters
     ----------
+    actuator_limits : sequence of 5 float or None
+        ``|u_i|`` limits of ``(τ_R, τ_L, τ_1, f_2, τ_3)`` [N m, N m, N m, N, N m] the robot declares
+        (:attr:`MobileManipulator.actuator_limits`; a controller given no policy refuses torques
+        above them); default :data:`PAPER_TORQUE_LIMITS`, None: unlimited.
     **overrides
         Any :class:`RobotParameters` field by name, e.g. ``paper_robot(a=0.25, l2=0.35)``;
         a single ``params=RobotParameters(...)`` is accepted too.
@@ -34,8 +49,14 @@ def paper_robot(**overrides) -> MobileManipulator:
     params = overrides.pop("params", None) or RobotParameters()
     params = params.replace(**overrides) if overrides else params
     P = params
-    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd)
-    arm = RTRArm(a=P.a, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3)
+    limits = np.full(5, np.inf) if actuator_limits is None else np.asarray(actuator_limits, dtype=float).ravel()
+    if limits.shape != (5,) or not np.all(limits > 0):  # NaN fails too
+        raise ValueError(f"paper_robot: actuator_limits must be 5 values > 0 (tau_R, tau_L, tau_1, f_2, tau_3; "
+                         f"inf: unlimited) or None, got {actuator_limits!r}")
+    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd,
+                                effort_limits=tuple(limits[:2]))
+    arm = RTRArm(a=P.a, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3,
+                 effort_limits=tuple(limits[2:]))
     return build_model("rtr_unicycle", platform, arm, P.g, params)
 
 
@@ -86,13 +107,6 @@ def rtr_urdf(params: RobotParameters | None = None) -> str:
             + "</robot>\n")
 
 
-#: Actuator limits of the paper preset ``(τ_R, τ_L, τ_1, f_2, τ_3)`` [N m, N m, N m, N, N m] — ours,
-#: the paper gives none — above the peaks of its own scenario (K_p = K_d = 100, 10 s, CVODES):
-#: |τ_R| 217.6, |τ_L| 190.9, |τ_1| 54.55 N m, |f_2| 18.20 N, |τ_3| 0.530 N m (the start's transient;
-#: measured by ``np.abs(simulate(...).u).max(axis=0)``, tests/test_limits.py). With them a runaway such
-#: as the 2.8e4 N on the prismatic joint of a singular RK4 run is stopped at 50 N with an event. Not on
-#: by default yet: ``paper_scenario(policy=RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS))``.
-PAPER_TORQUE_LIMITS = (300.0, 300.0, 100.0, 50.0, 10.0)
 
 
 def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, policy=None, **robot_overrides) -> Scenario:
@@ -106,10 +120,11 @@ def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, policy=None, **rob
     t_final : float
         Duration [s].
     policy : RegularityPolicy, optional
-        The controller's policy (the preset's robot declares no limits;
-        ``RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS)`` refuses torques above them).
+        The controller's policy (default: the robot's own, :data:`PAPER_TORQUE_LIMITS` refused;
+        ``actuator_limits=None`` among the overrides for none).
     **robot_overrides
-        :class:`RobotParameters` fields to change (``a=0.25``, ``m3=0.7``, …).
+        :class:`RobotParameters` fields to change (``a=0.25``, ``m3=0.7``, …), or ``actuator_limits``
+        (:func:`paper_robot`).
     """
     robot = paper_robot(**robot_overrides)
     controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd, policy=policy)

@@ -25,13 +25,16 @@ needs_pinned_casadi = pytest.mark.skipif(
 
 @pytest.fixture(scope="session")
 def robot():
-    return mm.paper_robot()
+    """The paper's robot without its actuator limits (tests evaluate its law at random states)."""
+    return mm.paper_robot(actuator_limits=None)
 
 
 @pytest.fixture(scope="session")
 def paper():
-    """The paper's Section 5 scenario (shared: tests must not mutate it)."""
-    return mm.paper_scenario()
+    """The paper's Section 5 scenario without the preset's actuator limits (shared: tests must not
+    mutate it): the compiled closed loops and the law's fast path take a law without refused limits;
+    the limits' own tests are in tests/test_limits.py."""
+    return mm.paper_scenario(actuator_limits=None)
 
 
 @pytest.fixture(scope="session")

@@ -70,7 +70,8 @@ def test_cli_refuses_bad_values_at_parse_time_naming_the_option(tmp_path, capsys
 
 def test_cli_warnings_read_as_messages_not_source_lines(tmp_path, capsys):
     assert main(["simulate", "--out", str(tmp_path), "--kp", "100", "--kd", "10", "--t-final", "0.1",
-                 "--no-figures"]) == 0  # complex error poles: overshoot, warned about
+                 "--torque-scale", "10", "--no-figures"]) == 0  # complex error poles: overshoot, warned about
+    # (|f_2| passes the preset's 50 N at 0.094 s and 100 N at 0.1 s: the limits widened)
     err = capsys.readouterr().err
     assert "mm-casadi simulate: warning: " in err and "overshoot" in err
     assert ".py:" not in err and "Warning:" not in err

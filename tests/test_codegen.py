@@ -327,7 +327,7 @@ def test_compiled_and_python_sampled_loops_agree(compiled, scenario, delay, pred
 
 
 def test_compiled_sampled_divergence_is_an_event_like_python(compiled, scenario):
-    s = mm.paper_scenario(t_final=2.0)
+    s = mm.paper_scenario(t_final=2.0, actuator_limits=None)  # the compiled loop: no refused limits
     python = s.run(method="rk4", dt=1e-3, control_period=1e-2, delay=1)
     c = compiled.simulate(s.q0, s.z0, t_final=2.0, control_period=1e-2, delay=1)
     assert not c.completed and c.event.condition == python.event.condition
@@ -510,10 +510,10 @@ def test_wrong_sizes_are_refused_at_load(scenario, tmp_path):
 
 
 def test_mismatched_controller_and_library_are_refused(compiled, scenario, build_dir):
-    other = mm.paper_scenario(a=0.25)
+    other = mm.paper_scenario(a=0.25, actuator_limits=None)  # the library's (unlimited) policy, other a
     with pytest.raises(mm.LibraryError, match="differs from the controller's at the probe state"):
         mm.CompiledController(other.controller, other.trajectory, compiled.library)
-    robot = mm.paper_robot()
+    robot = mm.paper_robot(actuator_limits=None)
     yy = mm.DecouplingController(robot, mm.yamamoto_yun_outputs(robot, [np.pi / 2, 0.2, -np.pi / 2]), 100, 100)
     with pytest.raises(mm.LibraryError, match="differ in y"):
         mm.CompiledController(yy, scenario.trajectory, compiled.library)
@@ -573,8 +573,9 @@ def test_concurrent_processes_building_one_key_all_succeed(tmp_path):
 
 
 @needs_pinned_casadi
-def test_committed_codegen_is_current(scenario, tmp_path):
-    generated = codegen.generate(scenario.controller, scenario.trajectory, tmp_path)
+def test_committed_codegen_is_current(tmp_path):
+    preset = mm.paper_scenario()  # what `make codegen` generates: the preset with its actuator limits
+    generated = codegen.generate(preset.controller, preset.trajectory, tmp_path)
     assert "CMakeLists.txt" in generated.files and "rtr_unicycle_interface.json" in generated.files
     for name in generated.files:
         committed = SRC / name

@@ -13,7 +13,7 @@ def num(x):
 
 @pytest.fixture(scope="module")
 def controller():
-    robot = mm.paper_robot()
+    robot = mm.paper_robot(actuator_limits=None)  # the law at random states: torques of any size
     return mm.DecouplingController(robot, mm.mazur_outputs(robot), Kp=[100, 50, 20, 10, 5], Kd=[100, 20, 9, 7, 3])
 
 

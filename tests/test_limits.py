@@ -17,7 +17,7 @@ def paper_with_urdf_arm(*edits, policy=None):
     for old, new in edits:
         assert old in text
         text = text.replace(old, new)
-    paper = mm.paper_scenario()
+    paper = mm.paper_scenario(actuator_limits=None)  # the file's limits only (not the preset's)
     arm = mm.SerialArm.from_urdf(text, mount=(0.2, 0.0, 0.0))
     robot = mm.build_model("rtr_limits", paper.robot.platform, arm, 9.81)
     if callable(policy):
@@ -80,19 +80,50 @@ def test_a_joint_beyond_its_position_limit_stops_the_run():
 
 @pytest.mark.slow
 def test_the_paper_preset_limits_are_above_its_own_peaks():
-    """The paper's run under the preset's limits: the whole 10 s completes, with every actuator's
-    peak below its limit (the peaks stated in paper.PAPER_TORQUE_LIMITS' comment)."""
-    paper = mm.paper_scenario(policy=mm.RegularityPolicy(torque_limits=mm.paper.PAPER_TORQUE_LIMITS))
+    """The paper's run under the preset's default limits (refused): the whole 10 s completes on
+    its closed form, with every actuator's peak below its limit (the peaks stated in
+    paper.PAPER_TORQUE_LIMITS' comment)."""
+    paper = mm.paper_scenario()
+    assert paper.controller.policy.torque_limits == mm.paper.PAPER_TORQUE_LIMITS
+    assert paper.controller.policy.on_torque_limit == "refuse"
     result = paper.run()
-    assert result.completed
+    assert result.completed and np.abs(result.e - result.closed_form()).max() < 1e-9
     peaks = np.abs(result.u).max(axis=0)
     np.testing.assert_allclose(peaks, [217.6, 190.9, 54.55, 18.20, 0.530], rtol=2e-3)
     assert np.all(peaks < np.array(mm.paper.PAPER_TORQUE_LIMITS) / 1.3)
 
 
+@pytest.mark.slow
+def test_the_paper_presets_limits_stop_the_singular_rk4_runaway_naming_the_actuator():
+    """Weak gains (K_p = 1, K_d = 0.1) drive θ3 into 0; without limits the RK4 run keeps rows with
+    2.83e4 N on the 1 kg prismatic link before the arm stop. The preset's limits stop it at the
+    first sample above 50 N, naming f_2, its value and the time; no kept row is beyond a limit."""
+    unlimited = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0, actuator_limits=None).run(method="rk4", preflight=False)
+    assert unlimited.event.condition == "arm" and np.abs(unlimited.u[:, 3]).max() > 1e4
+    result = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0).run(method="rk4", preflight=False)
+    event = result.event
+    assert event.condition == "torque_limit" and event.time < unlimited.event.time
+    assert event.message.startswith(f"rtr_unicycle: torque limit at t = {event.time:g} s: |f_2| = ")
+    assert event.message.endswith(" N > 50 N") and abs(event.margin) > 50
+    assert np.all(np.abs(result.u) <= np.array(mm.paper.PAPER_TORQUE_LIMITS))
+
+
+def test_the_paper_scenario_file_carries_the_presets_limits():
+    """``make run``'s file (mm_casadi/data/paper.toml) refuses the same limits as the Python preset."""
+    from mm_casadi.scenario_file import load_scenario
+
+    run = load_scenario()
+    assert run.scenario.controller.policy.torque_limits == mm.paper.PAPER_TORQUE_LIMITS
+    assert run.scenario.controller.policy.on_torque_limit == "refuse"
+
+
 def test_policy_for_robot_reads_the_robots_limits():
     paper = mm.paper_robot()
-    assert mm.RegularityPolicy.for_robot(paper).torque_limits is None  # the paper's robot declares none
+    assert mm.RegularityPolicy.for_robot(paper).torque_limits == mm.paper.PAPER_TORQUE_LIMITS  # the preset's
+    assert mm.RegularityPolicy.for_robot(paper, scale=2).torque_limits == tuple(2 * np.array(mm.paper.PAPER_TORQUE_LIMITS))
+    assert mm.RegularityPolicy.for_robot(mm.paper_robot(actuator_limits=None)).torque_limits is None
+    with pytest.raises(ValueError, match="actuator_limits must be 5 values > 0"):
+        mm.paper_robot(actuator_limits=(1.0, 2.0))
     with pytest.raises(ValueError, match="scale must be a finite number > 0"):
         mm.RegularityPolicy.for_robot(paper, scale=0.0)
     with pytest.raises(ValueError, match="torque_limits must be > 0"):

@@ -293,8 +293,8 @@ def test_overflowing_inputs_raise_instead_of_returning_nan():
 def test_rk4_stops_at_the_last_regular_sample_when_a_step_jumps_a_singularity():
     """Weak gains drive θ3 into 0; one fixed RK4 step then leaps 7.6 rad and lands on a regular
     value. The run must stop before that step, name the arm condition, and keep no garbage."""
-    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
-    result = scenario.run(method="rk4", preflight=False)
+    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0, actuator_limits=None)  # the preset's limits
+    result = scenario.run(method="rk4", preflight=False)  # stop it earlier (test_limits.py)
     assert result.event.condition == "arm" and "did not resolve" in result.event.message
     assert result.event.time == pytest.approx(result.t[-1] + 1e-3)
     steps = np.abs(np.diff(result.q, axis=0)).max()
@@ -304,7 +304,7 @@ def test_rk4_stops_at_the_last_regular_sample_when_a_step_jumps_a_singularity():
 
 def test_fast_linear_modes_are_not_mistaken_for_unresolved_steps():
     """Stiff but resolved error dynamics (poles at −500 with dt = 1 ms, RK4 stable) run to the end."""
-    result = mm.paper_scenario(Kp=250_000.0, Kd=1000.0, t_final=0.2).run(method="rk4")
+    result = mm.paper_scenario(Kp=250_000.0, Kd=1000.0, t_final=0.2, actuator_limits=None).run(method="rk4")
     assert result.completed
 
 

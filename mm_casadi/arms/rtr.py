@@ -28,6 +28,8 @@ class RTRArm(Arm):
         Base offset and link lengths [m].
     m1, I1, m2, I2, m3, I3 : float
         Link masses [kg] and inertias [kg m^2] (see :class:`RobotParameters`).
+    effort_limits : tuple of 3 float
+        ``|τ_1|, |f_2|, |τ_3|`` limits [N m, N, N m] (inf: unlimited, the default).
     """
 
     a: float
@@ -39,11 +41,18 @@ class RTRArm(Arm):
     I2: float
     m3: float
     I3: float
+    effort_limits: tuple = (np.inf, np.inf, np.inf)
 
     joint_names = ("theta1", "theta2", "theta3")
     joint_types = ("revolute", "prismatic", "revolute")
     input_names = ("tau_1", "f_2", "tau_3")
     parameter_names = ("m1", "m2", "m3")
+
+    def __post_init__(self):
+        value = np.asarray(self.effort_limits, dtype=float)
+        if value.shape != (3,) or not np.all(value > 0):
+            raise ValueError(f"RTRArm.effort_limits must be three values > 0 (inf: unlimited), got {self.effort_limits!r}")
+        object.__setattr__(self, "effort_limits", tuple(float(v) for v in value))
 
     def frames(self, q_r):
         theta1, theta2, theta3 = q_r[0], q_r[1], q_r[2]

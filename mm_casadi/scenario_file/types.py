@@ -42,7 +42,8 @@ def _vector3(t: Table, name):
 def _read_rtr(t: Table, base_dir: Path):
     P = RobotParameters()
     for f in dataclasses.fields(RTRArm):
-        t.number(f.name, getattr(P, f.name))
+        if hasattr(P, f.name):  # the geometry and masses (limits: [policy] torque_limits)
+            t.number(f.name, getattr(P, f.name))
 
 
 def _read_mount(t: Table):
@@ -97,7 +98,7 @@ def _read_urdf(t: Table, base_dir: Path):
     locked_joints(t)
 
 
-ARMS.register("rtr", TableType(_read_rtr, lambda d, robot=None: RTRArm(**{f.name: d[f.name] for f in dataclasses.fields(RTRArm)})))
+ARMS.register("rtr", TableType(_read_rtr, lambda d, robot=None: RTRArm(**{f.name: d[f.name] for f in dataclasses.fields(RTRArm) if f.name in d})))
 ARMS.register("dh", TableType(_read_dh, lambda d, robot=None: SerialArm.from_dh(
     d["joints"], mount=d["mount"], mount_rpy=d["mount_rpy"], tool=d["tool"])))
 ARMS.register("urdf", TableType(_read_urdf, lambda d, robot=None: SerialArm.from_urdf(
