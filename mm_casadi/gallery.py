@@ -13,9 +13,10 @@ import casadi as ca
 import numpy as np
 
 from .arms import SerialArm
+from .bodies import rotation_matrix
 from .control import DecouplingController
 from .model import build_model
-from .outputs import JointCoordinates, OutputSpec, PlatformPoint, ToolAngle, WorldPoint, output_map
+from .outputs import JointCoordinates, OutputSpec, PlatformPoint, ToolOrientation, WorldPoint, output_map
 from .parameters import RobotParameters
 from .platforms import UnicyclePlatform
 from .trajectories import DesiredTrajectory
@@ -25,7 +26,7 @@ from .scenario_file.files import load_scenario
 
 __all__ = ["rrr_dh_rows", "rrr_unicycle_scenario", "urdf_offset_scenario", "omni_scenario",
            "gallery_scenarios", "preset_file", "RTR_URDF", "GALLERY_URDFS", "six_axis_scenario",
-           "seven_axis_scenario", "mobile_manipulator_scenario", "urdf_task_scenario"]
+           "seven_axis_scenario", "mobile_manipulator_scenario", "urdf_task_scenario", "full_pose_spec"]
 
 #: The paper's RTR arm as a URDF file shipped with the package (``paper.rtr_urdf()`` writes it).
 RTR_URDF = resources.files("mm_casadi") / "data" / "rtr_arm.urdf"
@@ -98,14 +99,27 @@ def omni_scenario(Kp=None, Kd=None, t_final=None) -> Scenario:
 def urdf_task_scenario(robot, q0, spec: OutputSpec, Kp=25.0, Kd=10.0, t_final: float = 4.0,
                        speed: float = 0.15, wave: float = 0.03) -> Scenario:
     """A task around the start ``q0`` for any robot: the tool's world (X, Y) starts 3 cm off and
-    moves forward at ``speed`` [m/s] along a gentle S; every ``y2`` entry starts on its value at
-    ``q0`` and waves by ``wave`` (m or rad) at its own frequency. Critically damped by default."""
+    moves forward at ``speed`` [m/s] along a gentle S; every other ``y2`` entry starts on its value
+    at ``q0`` and waves by ``wave`` (m or rad) at its own frequency. An orientation-error output
+    (``ToolOrientation(representation="error")``) follows ``R_d(t) = R(q0) Rz(a(t)) Ry(b(t))``
+    with ``a = 0.04 + wave sin 0.9t``, ``b = −0.03 + wave sin 1.2t`` [rad]: it starts 0.05 rad off
+    the start's orientation. Critically damped by default."""
     outputs = output_map(robot, spec)
     y0 = np.asarray(outputs.functions["y"](q0)).ravel()
     t = ca.SX.sym("t")
+    if len(outputs.references) > 1:
+        raise ValueError(f"urdf_task_scenario: one orientation-error output at most, {spec.name!r} has "
+                         f"{len(outputs.references)}")
+    orientation_rows = {r + i for r, _ in outputs.references for i in range(3)}
     entries = [y0[0] - 0.03 + speed * t, y0[1] + 0.02 + 0.05 * ca.sin(0.5 * t)]
-    entries += [y0[k] + wave * ca.sin((0.7 + 0.3 * k) * t) for k in range(2, outputs.ny)]
-    trajectory = DesiredTrajectory(t, ca.vertcat(*entries), f"{robot.name}_desired")
+    entries += [y0[k] + wave * ca.sin((0.7 + 0.3 * k) * t) for k in range(2, outputs.ny) if k not in orientation_rows]
+    orientation, row = None, None
+    if outputs.references:
+        row, R = outputs.references[0]
+        R0 = ca.DM(np.asarray(ca.Function("R0", [robot.q], [R])(q0)))
+        turn = ((("z", 0.04 + wave * ca.sin(0.9 * t)), ("y", -0.03 + wave * ca.sin(1.2 * t))))
+        orientation = ca.mtimes(R0, rotation_matrix(turn))
+    trajectory = DesiredTrajectory(t, ca.vertcat(*entries), f"{robot.name}_desired", orientation, row)
     return Scenario(robot, DecouplingController(robot, outputs, Kp, Kd), trajectory, np.asarray(q0, float),
                     np.zeros(robot.nz), float(t_final))
 
@@ -119,35 +133,43 @@ def _arm_on_unicycle(name, path, tip, locked, mount):
 
 def six_axis_scenario(**task) -> Scenario:
     """The gallery's 6-joint arm (``six_axis_arm.urdf``, gripper locked half open) on the paper's
-    unicycle, mounted 0.15 m ahead of the mass centre: y1 the tool's world (X, Y), y2 the tool's
-    position in the platform frame, its yaw and pitch and ``wrist_3_joint`` (position + yaw + pitch
-    is five: the sixth output, the roll about the tool axis, is here the last joint)."""
+    unicycle, mounted 0.15 m ahead of the mass centre, tracking the tool's full pose: y1 the tool's
+    world (X, Y), y2 its position in the platform frame [m] and its orientation error
+    ``e = Log(R_dᵀ R)`` [rad] (:func:`full_pose_spec`): six outputs for six joints."""
     robot = _arm_on_unicycle("six_axis_unicycle", GALLERY_URDFS["six_axis_arm"], "gripper_tcp",
                              {"finger_left_joint": 0.02}, (0.15, 0.0, 0.2))
-    q0 = np.r_[np.zeros(5), 0.53, -0.78, 1.44, -2.22, -0.67, -0.13]  # arm margin 0.14 (a sampled best)
-    spec = OutputSpec("six_axis_task", (WorldPoint("tool", axes="XY"),),
-                      (PlatformPoint("tool"), ToolAngle("yaw"), ToolAngle("pitch"), JointCoordinates(("wrist_3_joint",))))
-    return urdf_task_scenario(robot, q0, spec, **task)
+    q0 = np.r_[np.zeros(5), 0.53, -0.78, 1.44, -2.22, -0.67, -0.13]  # arm margin 0.65 m with the full pose
+    return urdf_task_scenario(robot, q0, full_pose_spec("six_axis_task"), **task)
+
+
+def full_pose_spec(name: str, free_joints=()) -> OutputSpec:
+    """The full-pose output choice of the gallery's arms: y1 the tool's world (X, Y); y2 its
+    position in the platform frame [m], its orientation error ``Log(R_dᵀ R)`` [rad] (free of
+    representation singularities near ``R_d``), then ``free_joints`` [rad]: a 7-joint arm needs a
+    seventh output the pose does not fix. On the gallery's 7-joint arms that is ``arm_3_joint``,
+    the upper-arm rotation (a spherical shoulder and wrist: the pose fixes the elbow flexion
+    ``arm_4_joint``, which as an output is structurally singular)."""
+    y2 = (PlatformPoint("tool"), ToolOrientation(representation="error"))
+    return OutputSpec(name, (WorldPoint("tool", axes="XY"),), y2 + ((JointCoordinates(tuple(free_joints)),)
+                                                                    if free_joints else ()))
 
 
 def seven_axis_scenario(**task) -> Scenario:
-    """The gallery's 7-joint arm (``seven_axis_arm.urdf``, hand locked) on the paper's unicycle:
-    y2 the hand's TCP position, its yaw and pitch, ``arm_3_joint`` (the upper-arm rotation, which the
-    pose leaves free on this spherical-shoulder arm) and ``arm_7_joint`` (the flange roll)."""
+    """The gallery's 7-joint arm (``seven_axis_arm.urdf``, hand locked) on the paper's unicycle,
+    tracking the hand TCP's full pose plus ``arm_3_joint`` (the upper-arm rotation, which the pose
+    leaves free on this spherical-shoulder arm; :func:`full_pose_spec`)."""
     robot = _arm_on_unicycle("seven_axis_unicycle", GALLERY_URDFS["seven_axis_arm"], "hand_tcp",
                              {"hand_finger_joint1": 0.02}, (0.15, 0.0, 0.2))
     q0 = np.r_[np.zeros(5), SEVEN_AXIS_START]
     return urdf_task_scenario(robot, q0, _seven_axis_spec("seven_axis_task"), **task)
 
 
-#: The 7-joint arms' start (arm margin 0.13, pitch margin 0.68: a sampled best within the limits).
+#: The 7-joint arms' start (a sampled best within the limits of the earlier position + yaw/pitch task).
 SEVEN_AXIS_START = (1.12, 0.5, 0.25, -1.72, 1.94, 3.03, 1.27)
 
 
 def _seven_axis_spec(name):
-    return OutputSpec(name, (WorldPoint("tool", axes="XY"),),
-                      (PlatformPoint("tool"), ToolAngle("yaw"), ToolAngle("pitch"),
-                       JointCoordinates(("arm_3_joint", "arm_7_joint"))))
+    return full_pose_spec(name, ("arm_3_joint",))
 
 
 #: The whole robot's locked joints in its gallery scenario: torso lift at 0.15 m, head level, hand half open.

@@ -347,7 +347,7 @@ def test_compiled_simulation_refuses_a_singular_start(compiled, scenario):
 @pytest.mark.slow
 def test_compiled_simulation_stops_at_singularity(build_dir):
     import casadi as ca
-    scenario = mm.paper_scenario()
+    scenario = mm.paper_scenario(actuator_limits=None)  # the compiled loop: no refused limits
     t = ca.SX.sym("t")
     towards_axle = mm.DesiredTrajectory(t, ca.vertcat(0.2 - 0.1 * t, 0.3, 0.2 - 0.1 * t, 0.3, 0.0))
     compiled = mm.compile_controller(scenario.controller, towards_axle, build_dir=build_dir)

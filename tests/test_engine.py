@@ -10,7 +10,7 @@ from mm_casadi.cli import main
 
 @pytest.fixture(scope="module")
 def scenario():
-    return mm.paper_scenario(t_final=0.1)
+    return mm.paper_scenario(t_final=0.1, actuator_limits=None)  # the compiled backends: no refused limits
 
 
 class _Recorder:

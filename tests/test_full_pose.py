@@ -436,3 +436,23 @@ def test_a_figure_failure_keeps_the_csv_and_summary(tmp_path, capsys, monkeypatc
     assert (tmp_path / "trajectory.csv").stat().st_size > 1000 and (tmp_path / "summary.json").is_file()
     err = capsys.readouterr().err
     assert "the figures failed (RuntimeError: no display of this kind)" in err and "Traceback" not in err
+
+
+# --- the gallery's URDF robots: full pose -------------------------------------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset, ny", [("six_axis_scenario", 8), ("seven_axis_scenario", 9)])
+def test_gallery_urdf_arms_track_their_full_pose_on_the_closed_form(preset, ny):
+    """The gallery's 6- and 7-joint URDF arms on the unicycle track the tool position and
+    orientation error (plus arm_3_joint on the 7-joint arm), the orientation starting 0.05 rad
+    off: ë + K_d ė + K_p e = 0 holds to 1e-8 (measured 4.6e-12 over 0.5 s, RK4 at 2 ms)."""
+    pytest.importorskip("yourdfpy")
+    from mm_casadi import gallery
+
+    s = getattr(gallery, preset)(t_final=0.5)
+    out = s.controller.outputs
+    assert out.ny == ny and out.units[5:8] == ("rad",) * 3 and [r for r, _ in out.references] == [5]
+    assert out.labels[-1] == ("arm_3_joint" if ny == 9 else "e_z[tool]")
+    run = s.run(method="rk4", dt=2e-3)
+    assert run.completed and np.abs(run.e[0, 5:8]).max() > 0.03  # the orientation starts off
+    np.testing.assert_allclose(run.e, run.closed_form(), atol=1e-8)

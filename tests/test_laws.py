@@ -23,12 +23,12 @@ def _circle():
 
 
 def _static():
-    s = mm.paper_scenario()
+    s = mm.paper_scenario(actuator_limits=None)  # the law at perturbed states: torques of any size
     return s.controller, s.trajectory, s.q0, s.z0, None
 
 
 def _integral():
-    s = mm.paper_scenario()
+    s = mm.paper_scenario(actuator_limits=None)
     law = IntegralLaw(s.robot, s.controller.outputs, 200.0, 300.0, 30.0)
     return law, s.trajectory, s.q0, s.z0, np.full(law.n_state, 0.01)
 

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import mm_casadi as mm
+from mm_casadi.regularity.preflight import preflight_transient
 
 pytest.importorskip("yourdfpy")
 
@@ -55,10 +56,19 @@ def test_widened_or_saturated_limits_run():
 
 
 @pytest.mark.slow
-def test_a_speed_beyond_the_files_velocity_stops_the_run_with_an_event():
-    # theta3 follows z_p's transient: about 1 rad/s within 0.2 s; the edited file allows 0.3 rad/s
+def test_a_speed_beyond_the_files_velocity_is_refused_up_front_and_stops_the_run_with_an_event():
+    # theta3 follows the start's transient: about 0.53 rad/s at 2 ms; the edited file allows 0.3 rad/s
     robot, controller, paper = paper_with_urdf_arm((THETA3_LIMIT, THETA3_LIMIT.replace('velocity="10"', 'velocity="0.3"')))
-    result = run(robot, controller, paper)
+    with pytest.raises(mm.JointLimitError, match=r"velocity limit at t = 0\.0\d+ s: \|dtheta3/dt\| = 0\.3\d* rad/s "
+                       r"> 0\.3 rad/s") as caught:
+        run(robot, controller, paper)  # the pre-flight: the desired trajectory's joints need it at 0.06 s
+    assert caught.value.joint == "theta3" and caught.value.condition == "velocity_limit"
+    report = preflight_transient(controller, paper.trajectory, 0.6, paper.q0, paper.z0)
+    v = report.violation  # the closed-form transient needs it already at 1.1 ms
+    assert v.condition == "velocity_limit" and 5e-4 < v.time < 2e-3 and abs(v.value) == pytest.approx(0.3, rel=0.05)
+    with pytest.raises(mm.JointLimitError, match="theta3"):
+        report.raise_if_singular()
+    result = run(robot, controller, paper, preflight=False)
     event = result.event
     assert not result.completed and event.condition == "velocity_limit"
     assert "theta3" in event.message and "rad/s > 0.3 rad/s" in event.message
@@ -67,11 +77,26 @@ def test_a_speed_beyond_the_files_velocity_stops_the_run_with_an_event():
 
 
 @pytest.mark.slow
+def test_the_preflights_joint_rates_are_the_runs():
+    """The pre-flight's q̇_r (finite differences of the joints solving the closed-form transient)
+    equal the simulated joint rates (the dynamics integrated, exact model) on the run's samples."""
+    robot, controller, paper = paper_with_urdf_arm()
+    report = preflight_transient(controller, paper.trajectory, 0.6, paper.q0, paper.z0)
+    result = run(robot, controller, paper)
+    assert report.regular and result.completed
+    for k in range(3):  # measured: 2.0e-4, 6.6e-4, 5.1e-4 of each joint's peak rate
+        predicted = np.interp(result.t, report.t, report.joint_rates[:, k])
+        assert np.abs(predicted - result.z[:, 2 + k]).max() < 3e-3 * np.abs(result.z[:, 2 + k]).max()
+
+
+@pytest.mark.slow
 def test_a_joint_beyond_its_position_limit_stops_the_run():
     # theta2 starts at l3 = 0.2 m and sinks towards 0.064 m in the paper's run; the edited file stops it at 0.15
     robot, controller, paper = paper_with_urdf_arm((THETA2_LIMIT, THETA2_LIMIT.replace('lower="-0.5"', 'lower="0.15"')))
-    with pytest.raises(mm.UnreachableTargetError, match="out of the arm's reach at t = 1.1"):
-        run(robot, controller, paper, 2.0)  # the pre-flight's inverse kinematics within the limits
+    with pytest.raises(mm.JointLimitError, match=r"position limit at t = 1\.12\d* s: theta2 = 0\.149\d* m outside "
+                       r"\[0\.15, 0\.5\] m") as caught:
+        run(robot, controller, paper, 2.0)  # the pre-flight: reachable, but only below the limit
+    assert caught.value.joint == "theta2" and caught.value.condition == "position_limit"
     result = run(robot, controller, paper, 2.0, preflight=False)
     assert result.event.condition == "position_limit" and "theta2" in result.event.message
     assert " m outside [0.15, 0.5] m" in result.event.message

@@ -98,7 +98,8 @@ def test_the_largest_stable_period_bounds_the_nonlinear_loop():
     stable = s.run(method="rk4", dt=1e-3, control_period=8e-3, delay=1)
     assert stable.completed and np.abs(stable.e[-1]).max() < 0.05
     unstable = s.run(method="rk4", dt=1e-3, control_period=1.2e-2, delay=1)
-    assert not unstable.completed and unstable.event.condition in ("platform", "arm", "integrator_failure")
+    # (the preset's torque limits stop the divergence first: |tau_R| = 378 N m > 300 N m at 0.036 s)
+    assert not unstable.completed and unstable.event.condition in ("platform", "arm", "integrator_failure", "torque_limit")
     assert np.all(np.isfinite(unstable.q)) and unstable.t[-1] < 3.0
 
 

@@ -258,7 +258,7 @@ def test_integrator_failure_keeps_every_good_sample():
     """Weak gains let the arm run into θ3 = 0 between samples; CVODES fails there. The result
     keeps all samples before the failure, whatever the chunk size, names the singular condition
     it ran into and keeps the solver's whole message."""
-    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
+    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0, actuator_limits=None)  # (limits: test_limits.py)
     with pytest.warns(mm.OvershootWarning), pytest.raises(mm.UnreachableTargetError) as info:
         scenario.run()  # the closed-form transient pre-flight sees it coming
     assert 2.2 < info.value.time < 2.25
@@ -318,8 +318,9 @@ def test_gains_whose_transient_overshoots_out_of_reach_are_refused_up_front():
         with pytest.raises(mm.UnreachableTargetError) as info:
             scenario.run()
     assert 2.5e-3 < info.value.time < 3.5e-3
-    critically_damped = mm.paper_scenario(Kp=1e4, Kd=200.0, t_final=0.5)
-    assert critically_damped.run().completed  # no overshoot: the same start is fine
+    critically_damped = mm.paper_scenario(Kp=1e4, Kd=200.0, t_final=0.5, actuator_limits=None)
+    assert critically_damped.run().completed  # no overshoot: the same start is fine (with 2444 N m on tau_R:
+    # above the preset's motors, so without their limits)
 
 
 def test_rk4_step_is_checked_against_the_error_poles():

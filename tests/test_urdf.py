@@ -272,13 +272,19 @@ def test_whole_robot_end_to_end_from_a_scenario_file(tmp_path):
     from mm_casadi.scenario_file import load_scenario
 
     out = tmp_path / "run"
-    # --no-figures until joint names such as arm_3_joint render in the figures (issue 19, item 4)
-    assert main(["simulate", "--scenario", EXAMPLE, "--out", str(out), "--t-final", "0.2", "--no-figures"]) == 0
+    assert main(["simulate", "--scenario", EXAMPLE, "--out", str(out), "--t-final", "0.2"]) == 0  # with figures
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] is True
-    assert summary["max_deviation_from_closed_form"] < 1e-6  # RK4 at 2 ms on the critically damped errors
+    assert summary["max_deviation_from_closed_form"] < 1e-8  # RK4 at 2 ms on the critically damped errors
+    assert any(p.suffix == ".png" for p in out.iterdir())
     scenario = load_scenario(EXAMPLE).scenario
     robot, controller = scenario.robot, scenario.controller
+    # the full pose: the file's task is the Python preset's (its numbers written to 6 and 12 digits)
+    assert controller.outputs.labels[5:] == ("e_x[tool]", "e_y[tool]", "e_z[tool]", "arm_3_joint")
+    preset = mm.gallery.mobile_manipulator_scenario()
+    for t in (0.0, 0.37, 1.0):
+        for mine, theirs in zip(scenario.trajectory(t), preset.trajectory(t)):
+            np.testing.assert_allclose(mine, theirs, atol=2e-6)
     assert robot.nq == 12 and controller.policy.torque_limits == (12.0, 12.0, 87, 87, 87, 87, 12, 12, 12)
     compiled = mm.compile_controller(controller, scenario.trajectory, build_dir=tmp_path / "build")
     f, dp = compiled.library.functions, ctypes.POINTER(ctypes.c_double)

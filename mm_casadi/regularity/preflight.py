@@ -7,13 +7,13 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from ..error_dynamics import closed_form_error, error_poles
-from ..errors import NonFiniteResultError, SingularConfigurationError, UnreachableTargetError
+from ..errors import JointLimitError, NonFiniteResultError, SingularConfigurationError, UnreachableTargetError
 from ..margins import RegularityPolicy, singular
 from ..outputs import OutputMap
 from ..trajectories import DesiredTrajectory
 from ..validation import as_positive, as_vector
 from .chunks import _chunk_margins, _scatter
-from .ik import arm_start, closed_form_available, track_arm_outputs
+from .ik import _equations, _solve, arm_start, closed_form_available, track_arm_outputs
 from .results import MARGINS
 from .sweeps import _configurations, _middle, _sample_times
 
@@ -21,9 +21,10 @@ __all__ = ["PreflightReport", "Violation", "preflight", "preflight_transient"]
 
 
 class Violation(NamedTuple):
-    """First place where a trajectory is not regular: ``condition`` (``"unreachable"`` or a
-    regularity condition such as ``"platform"``, ``"arm"``), ``time`` [s] and the margin
-    ``value`` there (0 for a sign change between two samples, NaN when unreachable)."""
+    """First place where a trajectory is not regular: ``condition`` (``"unreachable"``,
+    ``"velocity_limit"`` or a regularity condition such as ``"platform"``, ``"arm"``), ``time``
+    [s] and the margin ``value`` there (0 for a sign change between two samples, NaN when
+    unreachable, the joint's rate [rad/s or m/s] beyond its speed limit)."""
 
     condition: str
     time: float
@@ -77,7 +78,11 @@ class PreflightReport:
         The arm outputs' errors the joints solve for (``y2 = y2_d + errors``; for an
         orientation error ``e = errors``): the closed-form transient, or zero.
     outputs : OutputMap, optional
-        The output map checked (to diagnose an unreachable sample).
+        The output map checked (to diagnose an unreachable sample, and for the joints' limits).
+    joint_rates : numpy.ndarray, shape (N, p), optional
+        ``q̇_r`` along the solution [rad/s or m/s]: second-order finite differences of
+        :attr:`joints` on the samples ``t`` (NaN next to an unreachable sample), checked against
+        the arm's speed limits (a URDF's ``velocity``).
     """
 
     t: np.ndarray
@@ -93,6 +98,7 @@ class PreflightReport:
     model: str = ""
     errors: np.ndarray | None = None
     outputs: OutputMap | None = None
+    joint_rates: np.ndarray | None = None
 
     def __repr__(self):
         v = self.violation
@@ -131,6 +137,10 @@ class PreflightReport:
         found = []
         if not self.reachable.all():
             found.append(Violation("unreachable", float(self.t[np.argmin(self.reachable)]), np.nan))
+        speeding = self._speeding()
+        if speeding is not None:
+            i, k = speeding
+            found.append(Violation("velocity_limit", float(self.t[i]), float(self.joint_rates[i, k])))
         for name, d in self.margins.items():
             crossing = first_crossing(self.t, d, self.thresholds[name], self.reachable)
             if crossing is not None:
@@ -141,24 +151,78 @@ class PreflightReport:
     def regular(self) -> bool:
         return self.violation is None
 
+    def _speeding(self):
+        """``(sample, joint)`` of the first joint rate beyond the arm's speed limit, or None."""
+        if self.joint_rates is None or self.outputs is None:
+            return None
+        limits = np.asarray(self.outputs.robot.arm.velocity_limits, dtype=float)
+        with np.errstate(invalid="ignore"):
+            over = np.abs(self.joint_rates) > limits
+        if not over.any():
+            return None
+        i = int(np.argmax(over.any(axis=1)))
+        return i, int(np.argmax(np.where(over[i], np.abs(self.joint_rates[i]) / limits, -1.0)))
+
+    def _joint_limit_error(self, condition: str, k: int, value: float, time: float) -> JointLimitError:
+        arm = self.outputs.robot.arm
+        unit = "rad" if arm.joint_types[k] == "revolute" else "m"
+        if condition == "velocity_limit":
+            return JointLimitError(condition, arm.joint_names[k], value, float(arm.velocity_limits[k]),
+                                   f"{unit}/s", time, self.model)
+        return JointLimitError(condition, arm.joint_names[k], value, tuple(float(v) for v in arm.joint_limits[k]),
+                               unit, time, self.model)
+
+    def _check_position_limits(self, i: int, near) -> None:
+        """At the first unreachable sample ``i``: solve the arm outputs again without the joint
+        limits (from ``near``, else the middle of the ranges); a solution beyond a limit means
+        the limit, not the reach, ends the task.
+
+        Raises
+        ------
+        JointLimitError
+            ``"position_limit"``, naming the joint (the one furthest beyond its range), the
+            value it would need and the time.
+        """
+        arm = self.outputs.robot.arm
+        limits = np.asarray(arm.joint_limits, dtype=float)
+        seed = np.array([_middle(lim) for lim in limits]) if near is None else np.asarray(near, dtype=float)
+        free = np.tile([-np.inf, np.inf], (len(seed), 1))
+        errors = np.zeros_like(self.targets[i:i + 1]) if self.errors is None else self.errors[i:i + 1]
+        q, converged, *_ = _solve(_equations(self.outputs), seed[None], self.targets[i:i + 1], errors, free)
+        if not converged[0]:
+            return
+        width = np.where(np.isfinite(limits[:, 1] - limits[:, 0]), limits[:, 1] - limits[:, 0], 1.0)
+        beyond = np.maximum(limits[:, 0] - q[0], q[0] - limits[:, 1]) / np.maximum(width, 1e-300)
+        k = int(np.argmax(beyond))
+        if beyond[k] > 0:
+            raise self._joint_limit_error("position_limit", k, float(q[0, k]), float(self.t[i]))
+
     def raise_if_singular(self) -> None:
         """Raise on the earliest :attr:`violation`, if any.
 
         Raises
         ------
+        JointLimitError
+            An arm joint would leave its position limits (``"position_limit"``: the outputs are
+            reachable beyond them) or exceed its speed limit (``"velocity_limit"``), naming the
+            joint, the value and the time.
         UnreachableTargetError
-            The target leaves the arm's reach or limits (``condition = "unreachable"``).
+            The target leaves the arm's reach (``condition = "unreachable"``).
         SingularConfigurationError
             A margin falls below its threshold or changes sign (the condition is named).
         """
         v = self.violation
         if v is None:
             return
+        if v.condition == "velocity_limit":
+            i, k = self._speeding()
+            raise self._joint_limit_error("velocity_limit", k, float(self.joint_rates[i, k]), v.time)
         if v.condition == "unreachable":
             i = int(np.argmin(self.reachable))
-            if self.outputs is not None:  # why: out of reach, a singular output choice, or no convergence
+            if self.outputs is not None:  # why: a joint limit, out of reach, a singular output choice, or no convergence
                 before = np.flatnonzero(self.reachable[:i])
                 near = self.joints[before[-1]] if before.size else None
+                self._check_position_limits(i, near)
                 arm_start(self.outputs, self.targets[i], near=near, time=float(self.t[i]),
                           errors=None if self.errors is None else self.errors[i])
             raise UnreachableTargetError(v.time, self.targets[i], self.model)
@@ -181,9 +245,12 @@ def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
     equations warm-started from ``q_r0`` (the start's arm joints, so its branch is followed)
     for any arm and any ``y2``; without ``q_r0``, by the arm's closed form on ``branch`` where
     it has one (the RTR's, for ``y2 = (x_p, y_p, z_p)``), directly when ``y2`` are the joints,
-    else by Newton from the middle of the joint ranges. Joint limits count as the reach. The
-    platform pose does not enter the margins of world-point outputs (verified per output map),
-    so it is set to zero.
+    else by Newton from the middle of the joint ranges. Joint limits count as the reach (a target
+    reachable only beyond them is raised as the joint's ``position_limit``), and the joints'
+    rates along the solution (finite differences on the samples) are checked against the arm's
+    speed limits (``velocity_limit``; the wheels' speeds depend on the platform's motion, which
+    the pre-flight does not solve: the simulation stops on them). The platform pose does not
+    enter the margins of world-point outputs (verified per output map), so it is set to zero.
 
     Parameters
     ----------
@@ -215,6 +282,8 @@ def preflight(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: float,
     SingularConfigurationError
         With ``raise_on_singular``: a margin (named by ``condition``) vanishes or falls below
         its threshold; ``time`` is when it first does.
+    JointLimitError
+        With ``raise_on_singular``: an arm joint beyond its position or speed limit (named).
     UnreachableTargetError
         With ``raise_on_singular``: the target leaves the reach (a ``ValueError``,
         ``condition = "unreachable"``).
@@ -266,7 +335,7 @@ def preflight_transient(controller, trajectory: DesiredTrajectory, t_final: floa
 
     Raises
     ------
-    SingularConfigurationError, UnreachableTargetError
+    SingularConfigurationError, JointLimitError, UnreachableTargetError
         With ``raise_on_singular``, as :func:`preflight`.
     """
     outputs, robot = controller.outputs, controller.robot
@@ -277,7 +346,11 @@ def preflight_transient(controller, trajectory: DesiredTrajectory, t_final: floa
     t_final = as_positive("t_final", t_final)
     t = _sample_times(t_final, as_positive("dt", dt))
     if 0.02 / fastest < t_final:
-        t = np.union1d(t, np.geomspace(0.02 / fastest, t_final, 400))
+        fast = np.geomspace(0.02 / fastest, t_final, 400)
+        # not within dt/1000 of a grid sample: the joint rates are differences of the solved joints
+        i = np.clip(np.searchsorted(t, fast), 1, t.size - 1)
+        fast = fast[np.minimum(np.abs(fast - t[i - 1]), np.abs(fast - t[i])) > 1e-3 * (t[1] - t[0])]
+        t = np.union1d(t, fast)
     yd, yd_dot, yd_ddot = trajectory(t)
     _check_finite_trajectory(outputs.labels, t, (yd, yd_dot, yd_ddot))
     e0, e_dot0, _ = (np.asarray(v, float).ravel() for v in outputs.functions["error"](q0, z0, yd[0], yd_dot[0]))
@@ -328,9 +401,10 @@ def _check_targets(outputs, t, targets, policy, q_r0, branch, raise_on_singular,
         margin_values["orientation"] = np.min([np.pi - np.linalg.norm(errors[:, r], axis=1) for r in rows], axis=0)
         conditions = conditions + outputs.reference_conditions
         thresholds["orientation"] = float(policy.thresholds(outputs.reference_conditions)[0])
+    rates = np.gradient(joints, t, axis=0, edge_order=2 if t.size > 2 else 1) if t.size > 1 else None
     report = PreflightReport(t=t, targets=targets, joints=joints, reachable=reachable, margins=margin_values,
                              thresholds=thresholds, conditions=conditions, model=robot.name, errors=errors,
-                             outputs=outputs, **{name: values[name] for name in MARGINS})
+                             outputs=outputs, joint_rates=rates, **{name: values[name] for name in MARGINS})
     if raise_on_singular:
         report.raise_if_singular()
     return report
