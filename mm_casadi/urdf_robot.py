@@ -35,9 +35,9 @@ from .arms.serial import SerialArm
 from .arms.urdf import UrdfTree
 from .errors import ModelError
 from .model import MobileManipulator, build_model
-from .platforms import UnicyclePlatform
+from .platforms import OmniPlatform, UnicyclePlatform
 
-__all__ = ["robot_from_urdf", "platform_from_urdf", "UrdfPlatform", "LATERAL_TOLERANCE"]
+__all__ = ["robot_from_urdf", "platform_from_urdf", "UrdfPlatform", "LATERAL_TOLERANCE", "URDF_PLATFORMS"]
 
 #: Largest lateral offset of the platform's mass centre from the centre line the import accepts [m].
 LATERAL_TOLERANCE = 1e-3
@@ -96,8 +96,161 @@ def _first_moving(tree: UrdfTree, base: str, tip: str):
     raise ModelError(f"URDF {tree.name!r}: no moving joint between {base!r} and {tip!r}")
 
 
+class _Wheel:
+    """A declared wheel joint: its joint, the wheel frame in the base link's frame at zero angle
+    (``xyz``, ``R``), its spin axis there, its lumped inertial and its link's cylinder radius."""
+
+    def __init__(self, tree: UrdfTree, base: str, name: str, role: str = "wheel", through=()):
+        joint = tree.joints.get(name)
+        if joint is None:
+            raise ModelError(f"URDF {tree.name!r}: {role} joint {name!r} not found (joints: {sorted(tree.joints)})")
+        if joint.type != "continuous":
+            raise ModelError(f"URDF {tree.name!r}: {role} joint {name!r} is {joint.type}, not a continuous joint")
+        if name in tree.locked:
+            raise ModelError(f"URDF {tree.name!r}: {role} joint {name!r} cannot be locked")
+        self.joint, self.name = joint, name
+        self.xyz, self.R = tree.placement(base, joint.child, through={name, *through})
+        self.axis = self.R @ tree.axis_of(joint)
+        self.inertial = tree.lumped(joint.child, context=f" (the {role} of {name!r})")
+        spin = tree.axis_of(joint)
+        offset = self.inertial.com - spin * np.dot(self.inertial.com, spin)
+        if np.linalg.norm(offset) > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: the mass centre of {role} {name!r} is "
+                             f"{np.linalg.norm(offset):.3g} m off its axis")
+        self.radius = _cylinder_radius(tree.links[joint.child])
+        self.effort, self.velocity = tree.limit_of(joint, "effort"), tree.limit_of(joint, "velocity")
+
+    def inertia_in(self, R_frame: np.ndarray) -> np.ndarray:
+        """The wheel's inertia about its centre in the axes ``R_frame`` (given in the base link's frame)."""
+        return R_frame.T @ self.R @ self.inertial.inertia @ self.R.T @ R_frame
+
+
+def _one_radius(tree, wheels, overrides, key="r"):
+    """The common radius of ``wheels`` from their cylinders (or ``overrides[key]``)."""
+    if key in overrides:
+        return overrides[key]
+    radii = [w.radius for w in wheels]
+    if any(r is None for r in radii) or max(radii) - min(radii) > _GEOMETRY_TOLERANCE:
+        named = ", ".join(f"{w.name!r}: {r}" for w, r in zip(wheels, radii))
+        raise ModelError(f"URDF {tree.name!r}: wheel radii from the wheel links' cylinders are {named}: "
+                         f"pass {key}= (one radius for these wheels)")
+    return radii[0]
+
+
+def _one_mass(tree, wheels, what="the platform takes one"):
+    masses = [w.inertial.mass for w in wheels]
+    if max(masses) - min(masses) > _GEOMETRY_TOLERANCE:
+        named = ", ".join(f"{w.name!r} {m:g} kg" for w, m in zip(wheels, masses))
+        raise ModelError(f"URDF {tree.name!r}: wheels of different masses ({named}): {what}")
+    return masses[0]
+
+
+def _centred(tree, body_com, origin, R_frame, model):
+    """Refuse a merged mass centre off the platform frame's origin in the plane (above
+    :data:`LATERAL_TOLERANCE`): ``model`` has its mass centre there."""
+    offset = (R_frame.T @ (body_com - origin))[:2]
+    if np.linalg.norm(offset) > LATERAL_TOLERANCE:
+        raise ModelError(f"URDF {tree.name!r}: the platform's mass centre is {np.round(offset, 4)} m off "
+                         f"{model} (tolerance {LATERAL_TOLERANCE:g} m): the model has no such offset; move the "
+                         "mass or lock the branch that carries it differently")
+
+
+def _unicycle(tree, base, wheels, steering, body, overrides):
+    """Differential drive (2, 0): wheels (right, left) on one axis along the base's y."""
+    right, left = wheels
+    for w in wheels:
+        if abs(abs(w.axis[1]) - 1.0) > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: wheel joint {w.name!r} turns about {np.round(w.axis, 6)} "
+                             f"in {base!r}'s frame, not about its y axis: wheels of a unicycle share one axis")
+    p_R, p_L = right.xyz, left.xyz
+    if abs(p_R[0] - p_L[0]) > _GEOMETRY_TOLERANCE or abs(p_R[2] - p_L[2]) > _GEOMETRY_TOLERANCE:
+        raise ModelError(f"URDF {tree.name!r}: wheels {right.name!r} at {np.round(p_R, 6)} and {left.name!r} at "
+                         f"{np.round(p_L, 6)} are not on one axis (x and z differ): not a unicycle")
+    if not p_R[1] < p_L[1]:
+        raise ModelError(f"URDF {tree.name!r}: wheels=({right.name!r}, {left.name!r}) must be (right, left): "
+                         f"{right.name!r} is at y = {p_R[1]:g} m, {left.name!r} at y = {p_L[1]:g} m")
+    r = _one_radius(tree, wheels, overrides)
+    m_w = _one_mass(tree, wheels, "the unicycle takes one")
+    axle = 0.5 * (p_R + p_L)
+    if abs(body.com[1] - axle[1]) > LATERAL_TOLERANCE:
+        raise ModelError(f"URDF {tree.name!r}: the platform's mass centre is {body.com[1] - axle[1]:.4g} m off "
+                         f"the centre line between the wheels (tolerance {LATERAL_TOLERANCE:g} m): the "
+                         "differential-drive model has no lateral offset; move the mass or lock the branch that "
+                         "carries it differently")
+    origin, R_frame = np.array([body.com[0], axle[1], axle[2]]), np.eye(3)
+    inertias = [w.inertia_in(R_frame) for w in wheels]  # platform-aligned axes
+    in_platform = body.moved(-origin, R_frame)
+    parameters = dict(b=float(0.5 * (p_L[1] - p_R[1])), r=r, m_p=in_platform.mass,
+                      I_p=float(in_platform.inertia[2, 2]), m_w=m_w, I_w=float(inertias[0][1, 1]),
+                      I_wd=float(inertias[0][0, 0]), d=float(body.com[0] - axle[0]),
+                      wheel_signs=tuple(float(np.sign(w.axis[1])) for w in wheels), wheel_inertia=tuple(inertias),
+                      effort_limits=tuple(w.effort for w in wheels), velocity_limits=tuple(w.velocity for w in wheels))
+    return UnicyclePlatform, parameters, origin, R_frame
+
+
+def _omni(tree, base, wheels, steering, body, overrides):
+    """Three Swedish wheels (3, 0), in the order given counter-clockwise at 120° about their centre,
+    each turning about its inward radial axis: :class:`OmniPlatform`. The platform frame's x axis
+    is at −90° from the first wheel (the class puts wheel 1 on its +y axis)."""
+    P = np.array([w.xyz for w in wheels])
+    if np.ptp(P[:, 2]) > _GEOMETRY_TOLERANCE:
+        raise ModelError(f"URDF {tree.name!r}: omni wheels {', '.join(repr(w.name) for w in wheels)} are at heights "
+                         f"{np.round(P[:, 2], 6)} m: the omni class has them in one plane")
+    centre = P.mean(axis=0)
+    radial = P[:, :2] - centre[:2]
+    R_w = np.linalg.norm(radial, axis=1)
+    angles = np.arctan2(radial[:, 1], radial[:, 0])
+    psi = angles[0] - np.pi / 2
+    for k, w in enumerate(wheels):
+        expected = psi + np.pi / 2 + 2 * np.pi * k / 3
+        off = (angles[k] - expected + np.pi) % (2 * np.pi) - np.pi
+        if abs(R_w[k] - R_w[0]) > _GEOMETRY_TOLERANCE or abs(off) * R_w[0] > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: omni wheel {w.name!r} is at {R_w[k]:.6g} m, "
+                             f"{np.degrees(angles[k]):.4g}° about the wheels' centre; the omni class needs the wheels "
+                             f"in the order given counter-clockwise at 120° on one circle ({R_w[0]:.6g} m, "
+                             f"{np.degrees(expected):.4g}° here)")
+    for k, w in enumerate(wheels):
+        inward = -np.r_[radial[k] / R_w[k], 0.0]
+        if np.linalg.norm(w.axis - inward) > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: omni wheel joint {w.name!r} turns about {np.round(w.axis, 6)} in "
+                             f"{base!r}'s frame, not about its inward radial axis {np.round(inward, 6)} (the omni "
+                             "class's φ_i and τ_i; a mirrored axis is not supported for this class)")
+    origin = np.array([centre[0], centre[1], centre[2]])
+    R_frame = _rot_z(psi)
+    _centred(tree, body.com, origin, R_frame, "the centre of the omni wheels")
+    m_w = _one_mass(tree, wheels, "the omni class takes one")
+    r = _one_radius(tree, wheels, overrides)
+    I = [w.inertia_in(R_frame @ _rot_z(np.pi / 2 + 2 * np.pi * k / 3 + np.pi)) for k, w in enumerate(wheels)]
+    for w, Ik in zip(wheels, I):  # spin about x (inward), diametral about y and z
+        if abs(Ik[1, 1] - Ik[2, 2]) > _GEOMETRY_TOLERANCE or np.abs(Ik - np.diag(np.diag(Ik))).max() > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: the inertia of omni wheel {w.name!r} is not symmetric about its "
+                             f"spin axis (in its axes: {np.round(Ik, 9).tolist()} kg m^2)")
+        if np.abs(Ik - I[0]).max() > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: omni wheels {wheels[0].name!r} and {w.name!r} have different "
+                             "inertias: the omni class takes one")
+    in_platform = body.moved(-R_frame.T @ origin, R_frame.T)
+    parameters = dict(R_w=float(R_w[0]), r=r, m_p=in_platform.mass, I_p=float(in_platform.inertia[2, 2]), m_w=m_w,
+                      I_w=float(I[0][0, 0]), I_wd=float(I[0][1, 1]),
+                      effort_limits=tuple(w.effort for w in wheels), velocity_limits=tuple(w.velocity for w in wheels))
+    return OmniPlatform, parameters, origin, R_frame
+
+
+def _rot_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+#: The platform classes a URDF can be read as: ``(reader, wheel roles, steering roles)``.
+_CLASSES = {
+    "unicycle": (_unicycle, ("right", "left"), ()),
+    "omni": (_omni, ("wheel 1", "wheel 2", "wheel 3"), ()),
+}
+#: ``{platform: (wheel roles, steering roles)}``: what ``robot_from_urdf(platform=...)`` takes.
+URDF_PLATFORMS = {name: (roles, steering) for name, (_, roles, steering) in _CLASSES.items()}
+
+
 def platform_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link: str | None = None,
-                       base_link: str | None = None, locked=None, casters=None,
+                       base_link: str | None = None, locked=None, casters=None, steering=None,
                        **platform_overrides) -> UrdfPlatform:
     """The platform of a whole mobile manipulator's URDF (see the module's notes).
 
@@ -105,10 +258,13 @@ def platform_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link
     ----------
     source : str or path
         URDF file path or XML text.
-    platform : {"unicycle"}
-        The platform class (a differential drive of class (2, 0)).
-    wheels : (str, str)
-        The right and the left wheel joints (``continuous``).
+    platform : {"unicycle", "omni", "car_like"}
+        The platform class: a differential drive (2, 0), three Swedish wheels (3, 0), or a
+        car (1, 1) with Ackermann front steering.
+    wheels : sequence of str
+        The wheel joints (``continuous``): ``(right, left)`` for ``"unicycle"``; the three wheels
+        counter-clockwise for ``"omni"``; ``(rear right, rear left, front right, front left)``
+        for ``"car_like"``.
     tip_link : str
         The arm's tool link (the platform body stops at the arm's first moving joint).
     base_link : str, optional
@@ -117,6 +273,8 @@ def platform_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link
         ``{joint: value}`` [rad or m] held fixed (torso, head, gripper; mimic joints follow).
     casters : sequence of str, optional
         Passive caster joints, locked at 0 and merged (default: moving joints named "caster").
+    steering : (str, str), optional
+        ``"car_like"``: the front right and front left steering joints (revolute, vertical).
     **platform_overrides
         Platform parameters that replace the file's (e.g. ``r=`` when the wheel link has no
         cylinder).
@@ -125,14 +283,22 @@ def platform_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link
     ------
     ModelError
         Naming the joint: an unknown platform class, a wheel that is not a continuous joint
-        on the base, wheels not on one axis, a wheel whose mass centre is off its axis, a
-        radius the file does not give, a mass centre off the centre line, or an unlocked branch.
+        on the base, wheels not where the class has them (one axis; 120° on a circle), a wheel
+        axis other than the class's, a wheel whose mass centre is off its axis, a radius the
+        file does not give, a mass centre off the platform's reference, or an unlocked branch.
     """
-    if platform != "unicycle":
-        raise ModelError(f"robot_from_urdf: platform {platform!r} is not supported from a URDF yet "
-                         "(supported: 'unicycle'); build it in Python and use SerialArm.from_urdf for the arm")
-    if wheels is None or len(wheels) != 2:
-        raise ModelError(f"robot_from_urdf: platform 'unicycle' needs wheels=(right joint, left joint), got {wheels!r}")
+    if platform not in _CLASSES:
+        raise ModelError(f"robot_from_urdf: platform {platform!r} is not supported from a URDF "
+                         f"(supported: {', '.join(map(repr, _CLASSES))}); build it in Python and use "
+                         "SerialArm.from_urdf for the arm")
+    reader, roles, steering_roles = _CLASSES[platform]
+    if wheels is None or len(wheels) != len(roles):
+        raise ModelError(f"robot_from_urdf: platform {platform!r} needs wheels=({', '.join(roles)}) joints, got {wheels!r}")
+    if steering_roles and (steering is None or len(steering) != len(steering_roles)):
+        raise ModelError(f"robot_from_urdf: platform {platform!r} needs steering=({', '.join(steering_roles)}) "
+                         f"joints, got {steering!r}")
+    if not steering_roles and steering:
+        raise ModelError(f"robot_from_urdf: platform {platform!r} has no steering joints, got steering={steering!r}")
     if tip_link is None:
         raise ModelError("robot_from_urdf: pass tip_link= (the arm's tool link)")
     probe = UrdfTree(source)
@@ -146,62 +312,15 @@ def platform_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link
     base = base_link or tree.root
     if base not in tree.links:
         raise ModelError(f"URDF {tree.name!r}: base_link {base!r} not found (links: {sorted(tree.links)})")
-
-    wheel_frames = []
-    for name in wheels:
-        joint = tree.joints.get(name)
-        if joint is None:
-            raise ModelError(f"URDF {tree.name!r}: wheel joint {name!r} not found (joints: {sorted(tree.joints)})")
-        if joint.type != "continuous":
-            raise ModelError(f"URDF {tree.name!r}: wheel joint {name!r} is {joint.type}, not a continuous joint")
-        if name in tree.locked:
-            raise ModelError(f"URDF {tree.name!r}: wheel joint {name!r} cannot be locked")
-        xyz, R = tree.placement(base, joint.child, through={name})  # the wheel frame at zero angle
-        wheel_frames.append((joint, xyz, R, R @ tree.axis_of(joint)))
-    (right, p_R, R_R, a_R), (left, p_L, R_L, a_L) = wheel_frames
-    for joint, _, _, axis in wheel_frames:
-        if abs(abs(axis[1]) - 1.0) > _GEOMETRY_TOLERANCE:
-            raise ModelError(f"URDF {tree.name!r}: wheel joint {joint.name!r} turns about {np.round(axis, 6)} "
-                             f"in {base!r}'s frame, not about its y axis: wheels of a unicycle share one axis")
-    if abs(p_R[0] - p_L[0]) > _GEOMETRY_TOLERANCE or abs(p_R[2] - p_L[2]) > _GEOMETRY_TOLERANCE:
-        raise ModelError(f"URDF {tree.name!r}: wheels {right.name!r} at {np.round(p_R, 6)} and {left.name!r} at "
-                         f"{np.round(p_L, 6)} are not on one axis (x and z differ): not a unicycle")
-    if not p_R[1] < p_L[1]:
-        raise ModelError(f"URDF {tree.name!r}: wheels=({right.name!r}, {left.name!r}) must be (right, left): "
-                         f"{right.name!r} is at y = {p_R[1]:g} m, {left.name!r} at y = {p_L[1]:g} m")
-    signs = tuple(float(np.sign(axis[1])) for _, _, _, axis in wheel_frames)
-
-    wheel_inertials, radii = [], []
-    for joint, _, R, _ in wheel_frames:
-        inertial = tree.lumped(joint.child, context=f" (the wheel of {joint.name!r})")
-        spin = tree.axis_of(joint)
-        offset = inertial.com - spin * np.dot(inertial.com, spin)
-        if np.linalg.norm(offset) > _GEOMETRY_TOLERANCE:
-            raise ModelError(f"URDF {tree.name!r}: the mass centre of wheel {joint.name!r} is "
-                             f"{np.linalg.norm(offset):.3g} m off its axis")
-        wheel_inertials.append((inertial.mass, R @ inertial.inertia @ R.T))  # platform-aligned axes
-        radii.append(_cylinder_radius(tree.links[joint.child]))
-    if "r" not in platform_overrides:
-        if any(r is None for r in radii) or abs(radii[0] - radii[1]) > _GEOMETRY_TOLERANCE:
-            named = ", ".join(f"{j.name!r}: {r}" for (j, *_), r in zip(wheel_frames, radii))
-            raise ModelError(f"URDF {tree.name!r}: wheel radii from the wheel links' cylinders are {named}: "
-                             "pass r= (one radius for both wheels)")
-    if abs(wheel_inertials[0][0] - wheel_inertials[1][0]) > _GEOMETRY_TOLERANCE:
-        raise ModelError(f"URDF {tree.name!r}: wheels {right.name!r} and {left.name!r} have different masses "
-                         f"({wheel_inertials[0][0]:g}, {wheel_inertials[1][0]:g} kg): the unicycle takes one")
+    steers = tuple(_steering_joint(tree, base, name, role) for name, role in zip(steering or (), steering_roles))
+    parts = tuple(_Wheel(tree, base, name, through=tuple(j.name for j in steers)) for name in wheels)
 
     first = _first_moving(tree, base, tip_link)
     arm_base = first.parent
-    skip = frozenset({right.name, left.name, first.name})
+    skip = frozenset({*wheels, *(j.name for j in steers), first.name})
     body = tree.lumped(base, skip, context=f" (on the platform {base!r})")
-    axle = 0.5 * (p_R + p_L)
-    if abs(body.com[1] - axle[1]) > LATERAL_TOLERANCE:
-        raise ModelError(f"URDF {tree.name!r}: the platform's mass centre is {body.com[1] - axle[1]:.4g} m off "
-                         f"the centre line between the wheels (tolerance {LATERAL_TOLERANCE:g} m): the "
-                         "differential-drive model has no lateral offset; move the mass or lock the branch that "
-                         "carries it differently")
-    origin = np.array([body.com[0], axle[1], axle[2]])  # platform frame in the base link's frame
-    in_platform = body.moved(-origin, np.eye(3))
+    cls, parameters, origin, R_frame = reader(tree, base, parts, steers, body, platform_overrides)
+    in_platform = body.moved(-R_frame.T @ origin, R_frame.T)
     arm_xyz, arm_R = tree.placement(base, arm_base)
     neglected = {}
     for name in casters:
@@ -211,25 +330,29 @@ def platform_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link
         c = part.com  # the joint's frame is the child link's: the axis passes through its origin
         about_origin = part.inertia + part.mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
         neglected[name] = float(axis @ about_origin @ axis)
-    parameters = dict(b=float(0.5 * (p_L[1] - p_R[1])), r=radii[0], m_p=in_platform.mass,
-                      I_p=float(in_platform.inertia[2, 2]), m_w=wheel_inertials[0][0],
-                      I_w=float(wheel_inertials[0][1][1, 1]), I_wd=float(wheel_inertials[0][1][0, 0]),
-                      d=float(body.com[0] - axle[0]), wheel_signs=signs,
-                      wheel_inertia=(wheel_inertials[0][1], wheel_inertials[1][1]),
-                      effort_limits=tuple(tree.limit_of(j, "effort") for j in (right, left)),
-                      velocity_limits=tuple(tree.limit_of(j, "velocity") for j in (right, left)))
     parameters.update(platform_overrides)
     try:
-        built = UnicyclePlatform(**parameters)
+        built = cls(**parameters)
     except (TypeError, ValueError) as exc:
-        raise ModelError(f"URDF {tree.name!r}: platform 'unicycle': {exc}") from None
-    return UrdfPlatform(built, tree, base, arm_base, arm_xyz - origin, arm_R, in_platform,
-                        (right.name, left.name), tuple(casters), neglected)
+        raise ModelError(f"URDF {tree.name!r}: platform {platform!r}: {exc}") from None
+    return UrdfPlatform(built, tree, base, arm_base, R_frame.T @ (arm_xyz - origin), R_frame.T @ arm_R, in_platform,
+                        tuple(wheels), tuple(casters), neglected)
+
+
+def _steering_joint(tree, base, name, role):
+    joint = tree.joints.get(name)
+    if joint is None:
+        raise ModelError(f"URDF {tree.name!r}: {role} joint {name!r} not found (joints: {sorted(tree.joints)})")
+    if joint.type not in ("revolute", "continuous"):
+        raise ModelError(f"URDF {tree.name!r}: {role} joint {name!r} is {joint.type}, not a revolute joint")
+    if name in tree.locked:
+        raise ModelError(f"URDF {tree.name!r}: {role} joint {name!r} cannot be locked")
+    return joint
 
 
 def robot_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link: str | None = None,
                     base_link: str | None = None, locked=None, name: str | None = None, casters=None,
-                    gravity: float = 9.81, **platform_overrides) -> MobileManipulator:
+                    gravity: float = 9.81, steering=None, **platform_overrides) -> MobileManipulator:
     """A whole mobile manipulator from one URDF: the declared platform class, its wheels, the arm.
 
     See :func:`platform_from_urdf` for the platform (and the module's notes for what is merged
@@ -240,10 +363,10 @@ def robot_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link: s
     ----------
     source : str or path
         URDF file path or XML text.
-    platform : {"unicycle"}
+    platform : {"unicycle", "omni", "car_like"}
         The platform class (a URDF cannot say which rolling constraints hold).
-    wheels : (str, str)
-        The right and the left wheel joints (``continuous``).
+    wheels : sequence of str
+        The wheel joints (``continuous``), as :func:`platform_from_urdf` orders them.
     tip_link : str
         The arm's tool link.
     base_link : str, optional
@@ -256,14 +379,17 @@ def robot_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link: s
         Passive caster joints, locked at 0 and merged (default: moving joints named "caster").
     gravity : float
         [m/s^2].
+    steering : (str, str), optional
+        ``"car_like"``: the front right and front left steering joints.
     **platform_overrides
         Platform parameters that replace the file's (e.g. ``r=``).
 
     Returns
     -------
     MobileManipulator
-        Inputs ``u = (τ_R, τ_L, arm joints)`` on the wheel and arm joints as the file declares
-        them; ``actuator_limits`` from their ``effort``.
+        Inputs: the platform class's (``(τ_R, τ_L)`` on the wheel joints as the file declares them;
+        the omni's three wheel torques; the car's drive and steering torques), then the arm joints';
+        ``actuator_limits`` from the joints' ``effort``.
 
     Raises
     ------
@@ -271,7 +397,7 @@ def robot_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link: s
         As :func:`platform_from_urdf`; a wheel whose inertia is not symmetric about its spin axis
         (the model's invariant-coordinate check), named by its joint.
     """
-    part = platform_from_urdf(source, platform, wheels, tip_link, base_link, locked, casters,
+    part = platform_from_urdf(source, platform, wheels, tip_link, base_link, locked, casters, steering,
                               **platform_overrides)
     joints, tool_xyz, tool_R, _ = SerialArm._chain(part.tree, part.arm_base, tip_link)
     arm = SerialArm(tuple(joints), tool_xyz=tool_xyz, tool_R=tool_R, mount_xyz=part.mount_xyz,
@@ -281,7 +407,8 @@ def robot_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link: s
         return build_model(model_name, part.platform, arm, gravity)
     except ModelError as exc:
         if "invariant" in str(exc):
-            for k, coordinate in enumerate(("phi_R", "phi_L")):
+            spins = [c for c in part.platform.coordinate_names if c.startswith("phi")]
+            for k, coordinate in enumerate(spins[:len(part.wheel_joints)]):
                 if repr(coordinate) in str(exc):
                     raise ModelError(f"URDF {part.tree.name!r}: the inertia of wheel {part.wheel_joints[k]!r} is "
                                      "not symmetric about its spin axis: the dynamics depend on the wheel angle "

@@ -171,7 +171,9 @@ def test_bad_wheel_declarations_are_refused_by_name(edit, match):
 def test_wheels_are_declared_right_then_left_and_the_class_is_known():
     with pytest.raises(mm.ModelError, match=r"must be \(right, left\)"):
         mm.urdf_robot.platform_from_urdf(WHOLE, wheels=WHEELS[::-1], tip_link="hand_tcp", locked=WHOLE_LOCKED)
-    with pytest.raises(mm.ModelError, match="platform 'omni' is not supported"):
+    with pytest.raises(mm.ModelError, match="platform 'mecanum' is not supported from a URDF"):
+        mm.urdf_robot.platform_from_urdf(WHOLE, platform="mecanum", wheels=WHEELS, tip_link="hand_tcp")
+    with pytest.raises(mm.ModelError, match=r"'omni' needs wheels=\(wheel 1, wheel 2, wheel 3\)"):
         mm.urdf_robot.platform_from_urdf(WHOLE, platform="omni", wheels=WHEELS, tip_link="hand_tcp")
     with pytest.raises(mm.ModelError, match="'head_1_joint' \\(revolute\\), 'head_2_joint'"):
         mm.urdf_robot.platform_from_urdf(WHOLE, wheels=WHEELS, tip_link="hand_tcp", locked={"torso_lift_joint": 0.1,

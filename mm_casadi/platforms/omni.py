@@ -35,6 +35,8 @@ class OmniPlatform(Platform):
         Chassis mass [kg] and yaw inertia [kg m^2].
     m_w, I_w, I_wd : float
         Wheel mass [kg], spin and diametral inertia [kg m^2] (rollers lumped into the wheel).
+    effort_limits, velocity_limits : tuple of float
+        Per wheel: ``|τ_i| ≤ effort`` [N m], ``|φ̇_i| ≤ velocity`` [rad/s] (inf: unlimited).
     """
 
     R_w: float = 0.2
@@ -44,6 +46,8 @@ class OmniPlatform(Platform):
     m_w: float = 0.6
     I_w: float = 0.00075
     I_wd: float = 0.0004
+    effort_limits: tuple = (np.inf, np.inf, np.inf)
+    velocity_limits: tuple = (np.inf, np.inf, np.inf)
 
     coordinate_names = ("x", "y", "theta", "phi_1", "phi_2", "phi_3")
     auxiliary_names = ("v_x", "v_y", "omega")
@@ -57,6 +61,11 @@ class OmniPlatform(Platform):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"OmniPlatform.{name} must be finite and > 0, got {value!r}")
+        for key in ("effort_limits", "velocity_limits"):
+            value = np.asarray(getattr(self, key), dtype=float)
+            if value.shape != (3,) or not np.all(value > 0):
+                raise ValueError(f"OmniPlatform.{key} must be three values > 0 (inf: unlimited), got {value!r}")
+            object.__setattr__(self, key, tuple(float(v) for v in value))
 
     @property
     def wheel_angles(self) -> np.ndarray:

@@ -243,7 +243,8 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
         r = doc["robot"]
         with _at("robot"):
             robot = robot_from_urdf(r["urdf"], r["platform"], r["wheels"], r["tip_link"], r.get("base_link"),
-                                    r["locked"], name, r.get("casters"), gravity, **r["platform_overrides"])
+                                    r["locked"], name, r.get("casters"), gravity, r.get("steering"),
+                                    **r["platform_overrides"])
     else:
         robot = _robot(name, doc["platform"], doc["arm"], gravity)
     with _at("outputs"):

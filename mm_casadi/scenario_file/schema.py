@@ -48,10 +48,16 @@ def _whole_urdf(t: Table, base_dir: Path):
     if not path.is_file():
         raise t.error("urdf", f"no URDF file {str(path)!r}")
     t.keep("urdf", str(path))
-    t.string("platform", "unicycle", choices=("unicycle",))
-    wheels = t.strings("wheels")
-    if len(wheels) != 2:
-        raise t.error("wheels", f"needs the right and the left wheel joints, got {wheels!r}")
+    from ..urdf_robot import URDF_PLATFORMS
+
+    platform = t.string("platform", "unicycle", choices=tuple(URDF_PLATFORMS))
+    wheels, steering = t.strings("wheels"), t.strings("steering", None)
+    roles, steering_roles = URDF_PLATFORMS[platform]
+    if len(wheels) != len(roles):
+        raise t.error("wheels", f"needs the {', '.join(roles)} wheel joints, got {wheels!r}")
+    if len(steering or ()) != len(steering_roles):
+        raise t.error("steering", f"needs the {', '.join(steering_roles) or 'no'} steering joints for {platform!r}, "
+                      f"got {steering!r}")
     t.string("tip_link")
     t.string("base_link", None)
     t.strings("casters", None)
