@@ -35,7 +35,7 @@ from .arms.serial import SerialArm
 from .arms.urdf import UrdfTree
 from .errors import ModelError
 from .model import MobileManipulator, build_model
-from .platforms import OmniPlatform, UnicyclePlatform
+from .platforms import CarLikePlatform, OmniPlatform, UnicyclePlatform
 
 __all__ = ["robot_from_urdf", "platform_from_urdf", "UrdfPlatform", "LATERAL_TOLERANCE", "URDF_PLATFORMS"]
 
@@ -235,6 +235,95 @@ def _omni(tree, base, wheels, steering, body, overrides):
     return OmniPlatform, parameters, origin, R_frame
 
 
+def _car_like(tree, base, wheels, steering, body, overrides):
+    """Car (1, 1): rear wheels (right, left) on one axle, front wheels (right, left) on knuckles
+    whose steering joints turn about the vertical through the wheel centres; every wheel turning
+    about the base's +y at zero steering: :class:`CarLikePlatform`. The platform frame is at the
+    rear-axle midpoint with the base link's axes."""
+    rear_right, rear_left, front_right, front_left = wheels
+    for joint, wheel in zip(steering, (front_right, front_left)):
+        xyz, _ = tree.placement(base, joint.child, through={joint.name})
+        if np.linalg.norm((wheel.xyz - xyz)[:2]) > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: steering joint {joint.name!r} turns about a vertical "
+                             f"{np.linalg.norm((wheel.xyz - xyz)[:2]):.3g} m from the centre of wheel {wheel.name!r}: "
+                             "the car-like class steers each front wheel about its centre")
+    for w in wheels:
+        if np.linalg.norm(w.axis - np.array([0.0, 1.0, 0.0])) > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: car wheel joint {w.name!r} turns about {np.round(w.axis, 6)} in "
+                             f"{base!r}'s frame at zero steering, not about its +y axis (the car-like class's φ; "
+                             "a mirrored axis is not supported for this class)")
+    for (right, left), what in (((rear_right, rear_left), "rear"), ((front_right, front_left), "front")):
+        if abs(right.xyz[0] - left.xyz[0]) > _GEOMETRY_TOLERANCE or abs(right.xyz[2] - left.xyz[2]) > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: {what} wheels {right.name!r} at {np.round(right.xyz, 6)} and "
+                             f"{left.name!r} at {np.round(left.xyz, 6)} are not on one axle (x and z differ)")
+        if not right.xyz[1] < left.xyz[1]:
+            raise ModelError(f"URDF {tree.name!r}: {what} wheels ({right.name!r}, {left.name!r}) must be (right, left): "
+                             f"{right.name!r} is at y = {right.xyz[1]:g} m, {left.name!r} at y = {left.xyz[1]:g} m")
+    rear = 0.5 * (rear_right.xyz + rear_left.xyz)
+    front = 0.5 * (front_right.xyz + front_left.xyz)
+    if abs(front[1] - rear[1]) > _GEOMETRY_TOLERANCE or not front[0] > rear[0]:
+        raise ModelError(f"URDF {tree.name!r}: the front axle's midpoint {np.round(front, 6)} is not ahead of the rear "
+                         f"axle's {np.round(rear, 6)} on its centre line")
+    L = float(front[0] - rear[0])
+    knuckles, stops = [], []
+    for joint, wheel in zip(steering, (front_right, front_left)):
+        xyz, R = tree.placement(base, joint.child, through={joint.name})
+        axis = R @ tree.axis_of(joint)
+        if np.linalg.norm(axis - np.array([0.0, 0.0, 1.0])) > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: steering joint {joint.name!r} turns about {np.round(axis, 6)} in "
+                             f"{base!r}'s frame, not about its +z axis")
+        knuckle = tree.lumped(joint.child, frozenset({wheel.name}), context=f" (the knuckle of {joint.name!r})")
+        com = xyz + R @ knuckle.com
+        if np.linalg.norm((com - xyz)[:2]) > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: the knuckle of steering joint {joint.name!r} has its mass centre "
+                             f"{np.linalg.norm((com - xyz)[:2]):.3g} m off the steering axis")
+        knuckles.append((knuckle.mass, float((R @ knuckle.inertia @ R.T)[2, 2])))
+        lower, upper = tree.position_limits(joint)
+        stops.append((joint, lower, upper, tree.limit_of(joint, "effort"), tree.limit_of(joint, "velocity")))
+    if abs(knuckles[0][0] - knuckles[1][0]) > _GEOMETRY_TOLERANCE or abs(knuckles[0][1] - knuckles[1][1]) > _GEOMETRY_TOLERANCE:
+        raise ModelError(f"URDF {tree.name!r}: knuckles of {steering[0].name!r} and {steering[1].name!r} differ "
+                         f"(mass, yaw inertia {knuckles[0]} and {knuckles[1]}): the car-like class takes one")
+    b_f = float(0.5 * (front_left.xyz[1] - front_right.xyz[1]))
+    # the virtual β that takes each front wheel to its stop: tan β = L tan β_i / (L ± b_f tan β_i)
+    # (the inner wheel turns further); the smaller over both directions and both joints
+    betas = []
+    for (joint, lower, upper, _, _), sign in zip(stops, (-1.0, 1.0)):  # right, left
+        for limit, inner in ((upper, sign > 0), (-lower, sign < 0)):
+            if np.isfinite(limit) and limit > 0:
+                t = np.tan(min(limit, np.pi / 2 - 1e-9))
+                betas.append(float(np.arctan(L * t / (L + b_f * t)) if inner else np.arctan(L * t / (L - b_f * t))
+                                   if L > b_f * t else np.pi / 2))
+    origin, R_frame = rear, np.eye(3)
+    _centred(tree, np.array([rear[0], body.com[1], rear[2]]), origin, R_frame, "the centre line")
+    in_platform = body.moved(-origin, R_frame)
+    inertias = []
+    for group in ((rear_right, rear_left), (front_right, front_left)):
+        I = [w.inertia_in(np.eye(3)) for w in group]
+        for w, Ik in zip(group, I):
+            if abs(Ik[0, 0] - Ik[2, 2]) > _GEOMETRY_TOLERANCE or np.abs(Ik - np.diag(np.diag(Ik))).max() > _GEOMETRY_TOLERANCE:
+                raise ModelError(f"URDF {tree.name!r}: the inertia of car wheel {w.name!r} is not symmetric about its "
+                                 f"spin axis (in {base!r}'s axes: {np.round(Ik, 9).tolist()} kg m^2)")
+            if np.abs(Ik - I[0]).max() > _GEOMETRY_TOLERANCE:
+                raise ModelError(f"URDF {tree.name!r}: car wheels {group[0].name!r} and {w.name!r} have different "
+                                 "inertias: the car-like class takes one per axle")
+        inertias.append(I[0])
+    efforts = [w.effort for w in (rear_right, rear_left)]
+    parameters = dict(L=L, b=float(0.5 * (rear_left.xyz[1] - rear_right.xyz[1])), b_f=b_f,
+                      r=_one_radius(tree, (rear_right, rear_left), overrides, "r"),
+                      r_f=_one_radius(tree, (front_right, front_left), overrides, "r_f"),
+                      m_c=in_platform.mass, I_c=float(in_platform.inertia[2, 2]), d_c=float(in_platform.com[0]),
+                      m_w=_one_mass(tree, (rear_right, rear_left), "the car-like class takes one per axle"),
+                      I_w=float(inertias[0][1, 1]), I_wd=float(inertias[0][0, 0]),
+                      m_f=_one_mass(tree, (front_right, front_left), "the car-like class takes one per axle"),
+                      I_f=float(inertias[1][1, 1]), I_fd=float(inertias[1][0, 0]),
+                      m_k=float(knuckles[0][0]), I_k=float(knuckles[0][1]),
+                      effort_limits=(2.0 * min(efforts), stops[0][3] + stops[1][3]),
+                      velocity_limits=(min(w.velocity for w in (rear_right, rear_left)), min(stops[0][4], stops[1][4])))
+    if betas:
+        parameters["beta_max"] = min(betas)
+    return CarLikePlatform, parameters, origin, R_frame
+
+
 def _rot_z(angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -244,6 +333,7 @@ def _rot_z(angle: float) -> np.ndarray:
 _CLASSES = {
     "unicycle": (_unicycle, ("right", "left"), ()),
     "omni": (_omni, ("wheel 1", "wheel 2", "wheel 3"), ()),
+    "car_like": (_car_like, ("rear right", "rear left", "front right", "front left"), ("front right", "front left")),
 }
 #: ``{platform: (wheel roles, steering roles)}``: what ``robot_from_urdf(platform=...)`` takes.
 URDF_PLATFORMS = {name: (roles, steering) for name, (_, roles, steering) in _CLASSES.items()}
@@ -312,7 +402,7 @@ def platform_from_urdf(source, platform: str = "unicycle", wheels=None, tip_link
     base = base_link or tree.root
     if base not in tree.links:
         raise ModelError(f"URDF {tree.name!r}: base_link {base!r} not found (links: {sorted(tree.links)})")
-    steers = tuple(_steering_joint(tree, base, name, role) for name, role in zip(steering or (), steering_roles))
+    steers = tuple(_steering_joint(tree, base, name, f"{role} steering") for name, role in zip(steering or (), steering_roles))
     parts = tuple(_Wheel(tree, base, name, through=tuple(j.name for j in steers)) for name in wheels)
 
     first = _first_moving(tree, base, tip_link)

@@ -144,3 +144,111 @@ def test_bad_omni_declarations_are_refused_naming_the_joint(edit, match):
         mm.urdf_robot.platform_from_urdf(text.replace(*edit, 1), platform="omni", wheels=OMNI_WHEELS, tip_link="tool0")
     with pytest.raises(mm.ModelError, match=r"needs wheels=\(wheel 1, wheel 2, wheel 3\)"):
         mm.urdf_robot.platform_from_urdf(text, platform="omni", wheels=OMNI_WHEELS[:2], tip_link="tool0")
+
+
+# --- car-like (1, 1) ----------------------------------------------------------------------------
+
+CAR_WHEELS = ("rear_right_wheel_joint", "rear_left_wheel_joint", "front_right_wheel_joint", "front_left_wheel_joint")
+CAR_STEERING = ("front_right_steering_joint", "front_left_steering_joint")
+#: Wheelbase 0.5 m, half tracks 0.2 (rear) and 0.21 m (front), radii 0.08 and 0.07 m, steering stops ±0.7 rad.
+CAR_L, CAR_B, CAR_BF, CAR_R, CAR_RF, CAR_STOP = 0.5, 0.2, 0.21, 0.08, 0.07, 0.7
+
+
+def car_urdf() -> str:
+    """A vendor-style car-like base: rear wheels on the chassis, front wheels on steering knuckles
+    (revolute about the vertical through each wheel centre, ±0.7 rad), a sensor mast, an arm mount
+    0.3 m ahead of the rear axle, the two-joint arm; meshes by ``package://``."""
+    steer = f'    <limit lower="-{CAR_STOP}" upper="{CAR_STOP}" effort="5" velocity="2"/>\n'
+    spin = '    <limit effort="{}" velocity="40"/>\n'
+    text = ('<?xml version="1.0"?>\n<robot name="car_manipulator">\n'
+            + _link("base_link", 20.0, (0.25, 0, 0.15), (0.3, 0.5, 0.8))
+            + _link("mast_link", 1.0, (0, 0, 0.1), (0.004, 0.004, 0.001))
+            + _joint("mast_joint", "fixed", "base_link", "mast_link", (0.4, 0, 0.3))
+            + _link("arm_mount", 0.5, inertia=(0.001, 0.001, 0.001))
+            + _joint("arm_mount_joint", "fixed", "base_link", "arm_mount", (0.3, 0, 0.25)))
+    for side, y in (("right", -CAR_B), ("left", CAR_B)):
+        text += _link(f"rear_{side}_wheel", 1.0, inertia=(0.0016, 0.0032, 0.0016), geometry=_wheel_geometry(CAR_R))
+        text += _joint(f"rear_{side}_wheel_joint", "continuous", "base_link", f"rear_{side}_wheel", (0.0, y, CAR_R),
+                       axis="0 1 0", limit=spin.format(10))
+    for side, y in (("right", -CAR_BF), ("left", CAR_BF)):
+        text += _link(f"front_{side}_knuckle", 0.3, inertia=(0.001, 0.001, 0.0015))
+        text += _joint(f"front_{side}_steering_joint", "revolute", "base_link", f"front_{side}_knuckle",
+                       (CAR_L, y, CAR_R), axis="0 0 1", limit=steer)
+        text += _link(f"front_{side}_wheel", 0.8, inertia=(0.0013, 0.0026, 0.0013), geometry=_wheel_geometry(CAR_RF))
+        text += _joint(f"front_{side}_wheel_joint", "continuous", f"front_{side}_knuckle", f"front_{side}_wheel",
+                       (0.0, 0.0, CAR_RF - CAR_R), axis="0 1 0", limit=spin.format(10))
+    return text + _two_joint_arm("arm_mount") + "</robot>\n"
+
+
+def _car_part(text=None, **kw):
+    return mm.urdf_robot.platform_from_urdf(text or car_urdf(), platform="car_like", wheels=CAR_WHEELS,
+                                            steering=CAR_STEERING, tip_link="tool0", **kw)
+
+
+def test_car_base_from_its_urdf_equals_the_sums_written_here():
+    part = _car_part()
+    p = part.platform
+    assert isinstance(p, mm.CarLikePlatform)
+    assert (p.L, p.b, p.b_f, p.r, p.r_f) == pytest.approx((CAR_L, CAR_B, CAR_BF, CAR_R, CAR_RF), rel=1e-12)
+    # chassis 20 kg at (0.25, 0, 0.15), mast 1 kg at (0.4, 0, 0.4), arm mount 0.5 kg at (0.3, 0, 0.25)
+    m_c = 21.5
+    d_c = (20 * 0.25 + 1 * 0.4 + 0.5 * 0.3) / m_c
+    I_c = 0.8 + 20 * (0.25 - d_c) ** 2 + 0.001 + 1 * (0.4 - d_c) ** 2 + 0.001 + 0.5 * (0.3 - d_c) ** 2
+    assert (p.m_c, p.d_c, p.I_c) == pytest.approx((m_c, d_c, I_c), rel=1e-12)
+    assert (p.m_w, p.I_w, p.I_wd, p.m_f, p.I_f, p.I_fd, p.m_k, p.I_k) == pytest.approx(
+        (1.0, 0.0032, 0.0016, 0.8, 0.0026, 0.0013, 0.3, 0.0015), rel=1e-12)
+    # the stop: the inner front wheel reaches its 0.7 rad there (Ackermann), the outer stays inside
+    inner_right, inner_left = (float(a) for a in p.wheel_steering_angles(-p.beta_max)), \
+        (float(a) for a in p.wheel_steering_angles(p.beta_max))
+    assert max(abs(a) for a in inner_left) == pytest.approx(CAR_STOP, rel=1e-12)
+    assert max(abs(a) for a in inner_right) == pytest.approx(CAR_STOP, rel=1e-12)
+    # drive: half the torque on each rear wheel (10 N m each); steering at β = 0: the two joints' 5 N m
+    assert p.effort_limits == (20.0, 10.0) and p.velocity_limits == (40.0, 2.0)
+    np.testing.assert_allclose(part.mount_xyz, [0.3, 0.0, 0.25 - CAR_R], atol=1e-15)  # from the rear-axle midpoint
+
+
+def test_car_robot_rolls_as_its_files_wheels_do():
+    """Each wheel's rim speed ``r φ̇`` equals its centre's velocity along its heading, from the
+    file's wheel positions: the rear wheels at (0, ±b), the front ones at (L, ±b_f) steered by β_i."""
+    robot = mm.robot_from_urdf(car_urdf(), platform="car_like", wheels=CAR_WHEELS, steering=CAR_STEERING,
+                               tip_link="tool0")
+    assert robot.u_names[:2] == ("tau_drive", "tau_steer")
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q = rng.uniform(-1, 1, robot.nq)
+        q[3] = rng.uniform(-0.5, 0.5)
+        v = rng.normal()
+        qdot = np.asarray(robot.dynamics.G(q)).dot(np.r_[v, rng.normal(size=robot.nz - 1)])
+        omega = v * np.tan(q[3]) / CAR_L
+        centre = lambda x, y: np.array([v - omega * y, omega * x])  # noqa: E731 (platform axes)
+        assert qdot[4] * CAR_R == pytest.approx(centre(0, -CAR_B)[0], rel=1e-12)
+        assert qdot[5] * CAR_R == pytest.approx(centre(0, CAR_B)[0], rel=1e-12)
+        steered = [float(a) for a in robot.platform.wheel_steering_angles(q[3])]
+        for k, y, beta_i in ((6, -CAR_BF, steered[0]), (7, CAR_BF, steered[1])):
+            c = centre(CAR_L, y)  # rolls along the steered wheel's heading, no lateral slip (Ackermann)
+            assert np.sin(beta_i) * c[0] - np.cos(beta_i) * c[1] == pytest.approx(0.0, abs=1e-12)
+            assert qdot[k] * CAR_RF == pytest.approx(np.linalg.norm(c) * np.sign(v), rel=1e-10)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (('name="front_left_steering_joint" type="revolute"', 'name="front_left_steering_joint" type="prismatic"'),
+     "front left steering joint 'front_left_steering_joint' is prismatic, not a revolute joint"),
+    (('name="rear_left_wheel_joint" type="continuous"', 'name="rear_left_wheel_joint" type="fixed"'),
+     "wheel joint 'rear_left_wheel_joint' is fixed, not a continuous joint"),
+    (('<origin xyz="0.0 0.0 -0.009999999999999995"', '<origin xyz="0.03 0.0 -0.009999999999999995"'),
+     "steering joint 'front_right_steering_joint' turns about a vertical 0.03 m from the centre of wheel"),
+    (('<origin xyz="0.4 0 0.3"', '<origin xyz="0.4 0.1 0.3"'), "mass centre is .* m off the centre line"),
+])
+def test_bad_car_declarations_are_refused_naming_the_joint(edit, match):
+    text = car_urdf()
+    assert edit[0] in text, edit[0]
+    with pytest.raises(mm.ModelError, match=match):
+        _car_part(text.replace(*edit, 1))
+
+
+def test_car_needs_its_steering_joints_and_the_others_none():
+    with pytest.raises(mm.ModelError, match=r"'car_like' needs steering=\(front right, front left\)"):
+        mm.urdf_robot.platform_from_urdf(car_urdf(), platform="car_like", wheels=CAR_WHEELS, tip_link="tool0")
+    with pytest.raises(mm.ModelError, match="'omni' has no steering joints"):
+        mm.urdf_robot.platform_from_urdf(omni_urdf(), platform="omni", wheels=OMNI_WHEELS, steering=CAR_STEERING,
+                                         tip_link="tool0")

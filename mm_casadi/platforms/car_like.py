@@ -62,6 +62,9 @@ class CarLikePlatform(Platform):
         the wheel about a kingpin through the wheel centre): mass [kg], yaw inertia [kg m^2].
     beta_max : float
         Steering stop [rad], ``0 < beta_max < π/2`` with ``tan beta_max < L / b_f``.
+    effort_limits, velocity_limits : tuple of 2 float
+        ``|τ_drive|, |τ_steer|`` limits [N m] and ``|v / r|`` [rad/s], ``|β̇|`` [rad/s] limits of the
+        drive's and the steering's speeds (inf: unlimited, the default).
     """
 
     L: float = 0.5
@@ -81,6 +84,8 @@ class CarLikePlatform(Platform):
     m_k: float = 0.3
     I_k: float = 0.0015
     beta_max: float = 0.6
+    effort_limits: tuple = (np.inf, np.inf)
+    velocity_limits: tuple = (np.inf, np.inf)
 
     coordinate_names = ("x", "y", "theta", "beta", "phi_RR", "phi_RL", "phi_FR", "phi_FL")
     auxiliary_names = ("v", "dbeta")
@@ -90,7 +95,14 @@ class CarLikePlatform(Platform):
     mobility_class = (1, 1)  # (degree of mobility, degree of steerability)
 
     def __post_init__(self):
+        for key in ("effort_limits", "velocity_limits"):
+            value = np.asarray(getattr(self, key), dtype=float)
+            if value.shape != (2,) or not np.all(value > 0):
+                raise ValueError(f"CarLikePlatform.{key} must be two values > 0 (inf: unlimited), got {value!r}")
+            object.__setattr__(self, key, tuple(float(v) for v in value))
         for f in fields(self):
+            if f.name in ("effort_limits", "velocity_limits"):
+                continue
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
                     or not math.isfinite(float(value)):
