@@ -62,7 +62,7 @@ def main():
     ap.add_argument("--rows", type=int, default=20000)
     ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args()
-    s = mm.paper_scenario()
+    s = mm.paper_scenario(actuator_limits=None)  # "plain": the law without limits (the fast path)
     plain = s.controller
     qp = mm.DecouplingController(s.robot, s.controller.outputs, 100.0, 100.0,
                                  mm.RegularityPolicy(torque_limits=LIMITS, on_torque_limit="qp", qp_priority="arm"))

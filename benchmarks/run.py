@@ -1653,7 +1653,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="mm_casadi_bench_") as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
-        s = mm.paper_scenario()
+        s = mm.paper_scenario(actuator_limits=None)  # the law without refused limits: the C fast paths
         res["setup"] = {"paper_scenario_s": time.perf_counter() - t0}
         t0 = time.perf_counter()
         cc = mm.compile_controller(s.controller, s.trajectory, build_dir=tmp / "build")
