@@ -86,7 +86,7 @@ def robots() -> dict:
     """``{label: (scenario, limits)}``: the paper's robot and the 7-joint gallery robot."""
     seven = seven_axis_scenario()
     whole = mobile_manipulator_scenario().robot.actuator_limits  # 12 N m wheels, the arm's URDF efforts
-    return {"paper": (mm.paper_scenario(), PAPER_LIMITS), "seven_axis": (seven, tuple(float(v) for v in whole))}
+    return {"paper": (mm.paper_scenario(actuator_limits=None), PAPER_LIMITS), "seven_axis": (seven, tuple(float(v) for v in whole))}
 
 
 def states(controller, limits, n, seed, active):
@@ -190,35 +190,12 @@ def main():
     ap.add_argument("--rows", type=int, default=200)
     ap.add_argument("--batch-rows", type=int, default=20000)
     args = ap.parse_args()
-<<<<<<< HEAD
-    s = mm.paper_scenario(actuator_limits=None)  # "plain": the law without limits (the fast path)
-    plain = s.controller
-    qp = mm.DecouplingController(s.robot, s.controller.outputs, 100.0, 100.0,
-                                 mm.RegularityPolicy(torque_limits=LIMITS, on_torque_limit="qp", qp_priority="arm"))
-    libs = {"plain": mm.compile_controller(plain, s.trajectory), "qp": mm.compile_controller(qp, s.trajectory)}
-    result = {"sx_operations": {"plain": plain.law.n_instructions(), "qp": qp.law.n_instructions()},
-              "rows": args.rows}
-    for case in ("inactive", "active"):
-        X = states(plain, args.rows, 1 if case == "active" else 2, case == "active")
-        for name, cc in libs.items():
-            b, med = best(lambda: cc.torque_batch(*X), 1, args.repeat)
-            one = [x[0] for x in X]
-            b1, med1 = best(lambda: cc.torque(*one), 2000, args.repeat)
-            result[f"{name}_{case}"] = {"ns_per_row": 1e9 * b / args.rows, "ns_per_row_median": 1e9 * med / args.rows,
-                                        "ns_per_torque_call": 1e9 * b1, "ns_per_torque_call_median": 1e9 * med1}
-    for case in ("inactive", "active"):
-        ratio = result[f"qp_{case}"]["ns_per_row"] / result[f"plain_{case}"]["ns_per_row"]
-        result[f"ratio_{case}"] = ratio
-    result["target_active_ratio"] = 3.0
-    args.out.write_text(json.dumps(result, indent=2))
-=======
     result = {"target_active_ratio": 3.0, "casadi": ca.__version__}
     with tempfile.TemporaryDirectory() as tmp:
         for label, (scenario, limits) in robots().items():
             result[label] = measure(label, scenario, limits, args.rows,
                                     args.batch_rows if label == "paper" else 0, Path(tmp) / label)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
->>>>>>> main
     print(json.dumps(result, indent=2))
 
 
