@@ -86,7 +86,7 @@ def robots() -> dict:
     """``{label: (scenario, limits)}``: the paper's robot and the 7-joint gallery robot."""
     seven = seven_axis_scenario()
     whole = mobile_manipulator_scenario().robot.actuator_limits  # 12 N m wheels, the arm's URDF efforts
-    return {"paper": (mm.paper_scenario(), PAPER_LIMITS), "seven_axis": (seven, tuple(float(v) for v in whole))}
+    return {"paper": (mm.paper_scenario(actuator_limits=None), PAPER_LIMITS), "seven_axis": (seven, tuple(float(v) for v in whole))}
 
 
 def states(controller, limits, n, seed, active):

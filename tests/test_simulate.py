@@ -262,7 +262,7 @@ def test_integrator_failure_keeps_every_good_sample():
     """Weak gains let the arm run into θ3 = 0 between samples; CVODES fails there. The result
     keeps all samples before the failure, whatever the chunk size, names the singular condition
     it ran into and keeps the solver's whole message."""
-    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
+    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0, actuator_limits=None)  # (limits: test_limits.py)
     with pytest.warns(mm.OvershootWarning), pytest.raises(mm.UnreachableTargetError) as info:
         scenario.run()  # the closed-form transient pre-flight sees it coming
     assert 2.2 < info.value.time < 2.25
@@ -297,8 +297,8 @@ def test_overflowing_inputs_raise_instead_of_returning_nan():
 def test_rk4_stops_at_the_last_regular_sample_when_a_step_jumps_a_singularity():
     """Weak gains drive θ3 into 0; one fixed RK4 step then leaps 7.6 rad and lands on a regular
     value. The run must stop before that step, name the arm condition, and keep no garbage."""
-    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
-    result = scenario.run(method="rk4", preflight=False)
+    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0, actuator_limits=None)  # the preset's limits
+    result = scenario.run(method="rk4", preflight=False)  # stop it earlier (test_limits.py)
     assert result.event.condition == "arm" and "did not resolve" in result.event.message
     assert result.event.time == pytest.approx(result.t[-1] + 1e-3)
     steps = np.abs(np.diff(result.q, axis=0)).max()
@@ -309,7 +309,7 @@ def test_rk4_stops_at_the_last_regular_sample_when_a_step_jumps_a_singularity():
 @pytest.mark.slow
 def test_fast_linear_modes_are_not_mistaken_for_unresolved_steps():
     """Stiff but resolved error dynamics (poles at −500 with dt = 1 ms, RK4 stable) run to the end."""
-    result = mm.paper_scenario(Kp=250_000.0, Kd=1000.0, t_final=0.2).run(method="rk4")
+    result = mm.paper_scenario(Kp=250_000.0, Kd=1000.0, t_final=0.2, actuator_limits=None).run(method="rk4")
     assert result.completed
 
 
@@ -323,8 +323,9 @@ def test_gains_whose_transient_overshoots_out_of_reach_are_refused_up_front():
         with pytest.raises(mm.UnreachableTargetError) as info:
             scenario.run()
     assert 2.5e-3 < info.value.time < 3.5e-3
-    critically_damped = mm.paper_scenario(Kp=1e4, Kd=200.0, t_final=0.5)
-    assert critically_damped.run().completed  # no overshoot: the same start is fine
+    critically_damped = mm.paper_scenario(Kp=1e4, Kd=200.0, t_final=0.5, actuator_limits=None)
+    assert critically_damped.run().completed  # no overshoot: the same start is fine (with 2444 N m on tau_R:
+    # above the preset's motors, so without their limits)
 
 
 def test_rk4_step_is_checked_against_the_error_poles():
