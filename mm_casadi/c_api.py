@@ -1,4 +1,5 @@
-"""The hand-written C API over the CasADi-generated code: its templates, status codes and ctypes signatures."""
+"""The hand-written C API over the CasADi-generated code: its templates, status codes and ctypes signatures
+(parsed from the header templates' prototypes: one description of the interface)."""
 from __future__ import annotations
 
 import ctypes
@@ -7,7 +8,7 @@ from importlib import resources
 
 from .errors import LibraryError
 
-__all__ = ["API_VERSION", "SUCCESS", "STATUS", "STATUS_CODES", "STATUS_ALIASES", "STATUS_NAMES", "status_name", "status_strings", "render", "template", "status_defines", "bind", "bind_sizes"]
+__all__ = ["API_VERSION", "SUCCESS", "STATUS", "STATUS_CODES", "STATUS_ALIASES", "STATUS_NAMES", "status_name", "status_strings", "render", "template", "status_defines", "bind", "bind_sizes", "prototypes"]
 
 #: Version of the C interface (``<MODEL>_API_VERSION``): 2 has one SINGULAR status (the failing
 #: condition by index and name through ``<model>_singular_condition``/``<model>_condition_name``),
@@ -72,39 +73,39 @@ _dp = ctypes.POINTER(ctypes.c_double)
 _ip = ctypes.POINTER(ctypes.c_int)
 _lp = ctypes.POINTER(ctypes.c_long)
 
-_SIGNATURES = {
-    "api_version": (ctypes.c_int, []),
-    "status_string": (ctypes.c_char_p, [ctypes.c_int]),
-    "condition_name": (ctypes.c_char_p, [ctypes.c_int]),
-    "singular_condition": (ctypes.c_int, [_dp, _dp]),
-    "default_parameters": (None, [_dp]),
-    "parameter_name": (ctypes.c_char_p, [ctypes.c_int]),
-    "check_parameters": (ctypes.c_int, [_dp, _ip]),
-    "dimensions": (ctypes.c_int, [_lp, ctypes.c_int]),
-    "control": (ctypes.c_int, [_dp] * 8),
-    "control_state": (ctypes.c_int, [_dp] * 8),
-    # addresses as plain integers: the fast path of CompiledController.torque
-    "control_packed": (ctypes.c_int, [ctypes.c_void_p] * 3),
-    "law_batch": (ctypes.c_long, [ctypes.c_long] + [_dp] * 6 + [ctypes.c_long, _dp, _dp, _ip]),
-    "conditions_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp]),
-    "conditions_at_rest_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp]),
-    "dets_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp]),
-    "margins_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp, _dp]),
-    "outputs": (ctypes.c_int, [_dp, _dp]),
-    "outputs_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp]),
-    "desired_batch": (ctypes.c_int, [ctypes.c_long, _dp, _dp, _dp, _dp]),
-    "desired_terms": (ctypes.c_int, [ctypes.c_double, _dp]),
-    "plant_step": (ctypes.c_int, [_dp, _dp, _dp, ctypes.c_double, _dp]),
-    "simulate": (ctypes.c_int, [_dp, ctypes.c_double, ctypes.c_double, ctypes.c_long, ctypes.c_long,
-                                ctypes.c_int, ctypes.c_double, ctypes.c_long, _dp, ctypes.c_long, _dp, _dp,
-                                _dp, _lp, _dp, _dp]),
-    "rhs": (ctypes.c_int, [ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]),
-    "simulate_adaptive": (ctypes.c_int, [_dp, ctypes.c_double, ctypes.c_double, ctypes.c_long, ctypes.c_double,
-                                         ctypes.c_double, ctypes.c_long, _dp, ctypes.c_long, _dp, _dp, _dp, _lp,
-                                         _dp, _dp, _lp]),
-    "casadi_int_size": (ctypes.c_int, []),
-    "casadi_real_size": (ctypes.c_int, []),
-}
+#: The ctypes type of each C type the header's prototypes use.
+_CTYPES = {"void": None, "int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double,
+           "const char*": ctypes.c_char_p, "double*": _dp, "const double*": _dp, "int*": _ip, "long*": _lp}
+#: The header templates that declare the API (the one description of its prototypes).
+HEADER_TEMPLATES = ("api.h.in", "api_static.h.in", "api_state.h.in", "api_trajectory.h.in")
+#: Entry points whose pointers ctypes passes as plain addresses (``c_void_p``): the fast paths.
+_ADDRESSES = ("control_packed", "rhs")
+_PROTOTYPE = re.compile(r"^((?:const )?\w+\*?) @name@_(\w+)\(([^)]*)\);", re.M)
+
+
+def prototypes() -> dict:
+    """``{key: (C return type, [C argument types])}`` of every ``<model>_<key>`` the header
+    templates declare (:data:`HEADER_TEMPLATES`), parsed from their text."""
+    found = {}
+    for name in HEADER_TEMPLATES:
+        for ret, key, args in _PROTOTYPE.findall(template(name)):
+            kinds = [] if args.strip() in ("", "void") else \
+                [re.sub(r"\s+(?=\*)|\s*\w+$", "", " ".join(a.split())) for a in args.split(",")]
+            found[key] = (ret, kinds)
+    return found
+
+
+def _signatures() -> dict:
+    """``{key: (restype, argtypes)}`` for ctypes, from :func:`prototypes` (the header is the one
+    description; :data:`_ADDRESSES` take addresses), and CasADi's two size queries."""
+    signatures = {}
+    for key, (ret, args) in prototypes().items():
+        argtypes = [ctypes.c_void_p if key in _ADDRESSES and t.endswith("*") else _CTYPES[t] for t in args]
+        signatures[key] = (_CTYPES[ret], argtypes)
+    return signatures | {"casadi_int_size": (ctypes.c_int, []), "casadi_real_size": (ctypes.c_int, [])}
+
+
+_SIGNATURES = _signatures()
 
 
 #: Entry points that follow the compiled trajectory (absent from code generated without one).

@@ -743,9 +743,24 @@ def _kind(ctype):
     return ctype.__name__
 
 
+def test_the_ctypes_signatures_are_parsed_from_the_header_templates():
+    """One description: the templates' prototypes (multi-line ones too) give restype and argtypes;
+    the fast paths take addresses."""
+    protos = mm.c_api.prototypes()
+    assert protos["desired_terms"] == ("int", ["double", "double*"])
+    assert protos["status_string"] == ("const char*", ["int"]) and protos["default_parameters"] == ("void", ["double*"])
+    assert len(protos["simulate"][1]) == 16 and protos["simulate"][1][:3] == ["const double*", "double", "double"]
+    sig = mm.c_api._SIGNATURES
+    assert sig["law_batch"][0] is ctypes.c_long and sig["plant_step"][1][3] is ctypes.c_double
+    assert sig["control_packed"][1] == [ctypes.c_void_p] * 3 and sig["rhs"][1][0] is ctypes.c_double
+    assert set(sig) == set(protos) | {"casadi_int_size", "casadi_real_size"}
+
+
 def test_the_header_prototypes_agree_with_the_ctypes_signatures():
-    # every entry point bound through ctypes is declared in the header (or CasADi's) with the same
-    # return type and argument types, and every function the header declares is bound
+    # the ctypes signatures are parsed from the header templates (c_api.prototypes); here the
+    # rendered header, read with another parser: every entry point bound through ctypes is declared
+    # in it (or CasADi's) with the same return type and argument types, and every function it
+    # declares is bound
     import re
     text = (SRC / "rtr_unicycle_api.h").read_text() + (SRC / "rtr_unicycle.h").read_text()
     prototypes = {}
