@@ -364,6 +364,14 @@ def compile_controller(controller, trajectory=None, build_dir=None, parametric: 
     parametric : bool
         Make the payload and link masses runtime parameters too (see :func:`codegen.generate`);
         gains and thresholds always are.
+    cc : str
+        The C compiler command (default ``"cc"``).
+    flags : sequence of str
+        Compiler flags (default :data:`codegen.DEFAULT_FLAGS`); part of the build's key.
+
+    Returns
+    -------
+    CompiledController
 
     Raises
     ------
@@ -401,7 +409,8 @@ class _CompiledBackend:
         nq = run.plant.nq
         return compiled_for(law, run.trajectory).simulate(run.x0[:nq], run.x0[nq:run.nx], run.t_final, run.dt,
                                                           method=self.method, rtol=run.rtol, atol=run.atol,
-                                                          state0=run.x0[run.nx:] if law.n_state else None, **sampled)
+                                                          state0=run.x0[run.nx:] if law.n_state else None,
+                                                          output_dt=run.output_dt, **sampled)
 
 
 register_backend("dop853", _CompiledBackend("dop853"))

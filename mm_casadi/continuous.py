@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+from tqdm import tqdm
 
 from .backends import register_backend
 from .loops import Sampled, closed_loop, rk4_step
@@ -10,10 +11,13 @@ from .results import result_from_states
 from .sampled import simulate_sampled
 from .stops import StopRules, failure_event
 
-__all__ = ["CasadiBackend"]
+__all__ = ["CasadiBackend", "PROGRESS_STEPS"]
 
 #: A fixed step is unresolved when it misses the Euler prediction by this many Euler increments.
 _UNRESOLVED = 100.0
+#: Runs of at least this many samples draw a progress bar on stderr (the paper's 10 s at 1 ms:
+#: 10,000, none; RK4 at 10 µs: 1,000,000).
+PROGRESS_STEPS = 100_000
 
 
 def _advance_cvodes(ode, dt, k, rtol, atol):
@@ -102,7 +106,7 @@ def simulate_continuous(run, integrator: str):
 
     def integrate(k):
         """The next ``k`` samples; on an integrator failure, the samples before it and the event."""
-        x_start, t_start = states[-1][:, -1], t0 + dt * done
+        x_start, t_start = x_last, t0 + dt * done
         try:
             return advance(k)(x_start, t_start, noise[done:done + k].T), None
         except RuntimeError:
@@ -124,22 +128,31 @@ def simulate_continuous(run, integrator: str):
     start = rules.check_start(x0)
     if run.preflight:
         rules.preflight(trajectory, run.t_final, x0, integrator, dt)
-    states, event, done, previous = [x0[:, None]], None, 0, start
+    # every step is checked; every run.decimation-th (output_dt) is kept, and the last regular one
+    states, kept, event, done, previous, x_last = [x0[:, None]], [np.zeros(1, int)], None, 0, start, x0
+    bar = tqdm(total=n_steps, desc=f"simulate ({integrator}, dt = {dt:g} s)", unit="step", unit_scale=True,
+               disable=n_steps < PROGRESS_STEPS, leave=False)
     while done < n_steps and event is None:
+        bar.update(done - bar.n)
         k = min(run.chunk, n_steps - done)
         X, event = integrate(k)
         hit = first_event(X, t0 + dt * np.arange(done + 1, done + X.shape[1] + 1), previous,
-                          states[-1][:, -1]) if X.shape[1] else None
+                          x_last) if X.shape[1] else None
         if hit:
             i, event = hit
             X = X[:, :i]
-        states.append(X)
-        done += X.shape[1]
         if X.shape[1]:
-            previous = rules.margins(X[:, -1:])[0]
-    X = np.hstack(states).T
-    t = t0 + dt * np.arange(X.shape[0])
-    u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[:t.size].T)[1]).T
+            steps = np.arange(done + 1, done + X.shape[1] + 1)
+            keep = steps % run.decimation == 0
+            keep[-1] |= event is not None  # a run that stops ends at its last regular sample
+            states.append(X[:, keep])
+            kept.append(steps[keep])
+            previous, x_last = rules.margins(X[:, -1:])[0], X[:, -1]
+        done += X.shape[1]
+    bar.close()
+    X, kept = np.hstack(states).T, np.concatenate(kept)
+    t = t0 + dt * kept
+    u = np.asarray(loop.map(t.size)(t[None, :], X.T, noise[kept].T)[1]).T
     torque = rules.first_torque(u.T, t)
     if torque is not None:
         i, event = torque

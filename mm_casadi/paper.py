@@ -1,25 +1,50 @@
 """The paper's presets (Section 5): its robot, and its scenario (initial state, gains, horizon, desired outputs)."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .arms import RTRArm
 from .control import DecouplingController
+from .margins import RegularityPolicy
 from .model import MobileManipulator, build_model
-from .outputs import mazur_outputs
 from .parameters import RobotParameters
 from .platforms import UnicyclePlatform
 from .scenario import Scenario
-from .trajectories import paper_trajectory
 
 __all__ = ["PAPER_TORQUE_LIMITS", "paper_robot", "paper_scenario", "rtr_dh_rows", "rtr_urdf"]
 
 
-def paper_robot(**overrides) -> MobileManipulator:
+#: Actuator limits of the paper preset ``(τ_R, τ_L, τ_1, f_2, τ_3)`` [N m, N m, N m, N, N m] — ours,
+#: the paper gives none — above the peaks of its own scenario (K_p = K_d = 100, 10 s, CVODES):
+#: |τ_R| 217.6, |τ_L| 190.9, |τ_1| 54.55 N m, |f_2| 18.20 N, |τ_3| 0.530 N m (the start's transient;
+#: measured by ``np.abs(simulate(...).u).max(axis=0)``, tests/test_limits.py). :func:`paper_robot`
+#: declares them (its ``actuator_limits``), so a controller given no policy refuses torques above them
+#: (:meth:`RegularityPolicy.for_robot`): a runaway such as the 2.8e4 N on the prismatic joint of a
+#: singular RK4 run stops with a ``torque_limit`` event at 50 N. ``paper_robot(actuator_limits=None)``
+#: is the unlimited robot; ``mm_casadi/data/paper.toml`` (``make run``) carries them in ``[policy]``.
+PAPER_TORQUE_LIMITS = (300.0, 300.0, 100.0, 50.0, 10.0)
+
+
+def _actuator_limits(given) -> np.ndarray:
+    """``(5,)`` limits [N m, N m, N m, N, N m] of ``given`` (None: all inf)."""
+    limits = np.full(5, np.inf) if given is None else np.asarray(given, dtype=float).ravel()
+    if limits.shape != (5,) or not np.all(limits > 0):  # NaN fails too
+        raise ValueError(f"paper_robot: actuator_limits must be 5 values > 0 (tau_R, tau_L, tau_1, f_2, tau_3; "
+                         f"inf: unlimited) or None, got {given!r}")
+    return limits
+
+
+def paper_robot(actuator_limits=PAPER_TORQUE_LIMITS, **overrides) -> MobileManipulator:
     """The paper's robot (Section 5): an RTR arm on a unicycle, named ``rtr_unicycle``.
 
     Parameters
     ----------
+    actuator_limits : sequence of 5 float or None
+        ``|u_i|`` limits of ``(τ_R, τ_L, τ_1, f_2, τ_3)`` [N m, N m, N m, N, N m] the robot declares
+        (:attr:`MobileManipulator.actuator_limits`; a controller given no policy refuses torques
+        above them); default :data:`PAPER_TORQUE_LIMITS`, None: unlimited.
     **overrides
         Any :class:`RobotParameters` field by name, e.g. ``paper_robot(a=0.25, l2=0.35)``;
         a single ``params=RobotParameters(...)`` is accepted too.
@@ -34,8 +59,11 @@ def paper_robot(**overrides) -> MobileManipulator:
     params = overrides.pop("params", None) or RobotParameters()
     params = params.replace(**overrides) if overrides else params
     P = params
-    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd)
-    arm = RTRArm(a=P.a, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3)
+    limits = _actuator_limits(actuator_limits)
+    platform = UnicyclePlatform(b=P.b, r=P.r, m_p=P.m_p, I_p=P.I_p, m_w=P.m_w, I_w=P.I_w, I_wd=P.I_wd,
+                                effort_limits=tuple(limits[:2]))
+    arm = RTRArm(a=P.a, l2=P.l2, l3=P.l3, m1=P.m1, I1=P.I1, m2=P.m2, I2=P.I2, m3=P.m3, I3=P.I3,
+                 effort_limits=tuple(limits[2:]))
     return build_model("rtr_unicycle", platform, arm, P.g, params)
 
 
@@ -86,18 +114,13 @@ def rtr_urdf(params: RobotParameters | None = None) -> str:
             + "</robot>\n")
 
 
-#: Actuator limits of the paper preset ``(τ_R, τ_L, τ_1, f_2, τ_3)`` [N m, N m, N m, N, N m] — ours,
-#: the paper gives none — above the peaks of its own scenario (K_p = K_d = 100, 10 s, CVODES):
-#: |τ_R| 217.6, |τ_L| 190.9, |τ_1| 54.55 N m, |f_2| 18.20 N, |τ_3| 0.530 N m (the start's transient;
-#: measured by ``np.abs(simulate(...).u).max(axis=0)``, tests/test_limits.py). With them a runaway such
-#: as the 2.8e4 N on the prismatic joint of a singular RK4 run is stopped at 50 N with an event. Not on
-#: by default yet: ``paper_scenario(policy=RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS))``.
-PAPER_TORQUE_LIMITS = (300.0, 300.0, 100.0, 50.0, 10.0)
 
 
 def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, policy=None, **robot_overrides) -> Scenario:
     """Section 5: ``q(0)`` = platform ``(0, 0, 0)``, arm ``(π/2, l3, −π/2)``, ``z(0) = 0``,
-    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``.
+    ``K_p = K_d = 100``, ``T = 10 s``, ``y_d(t) = (2t, 0, 0.5, −0.3 cos 2t, 0)``: the packaged
+    scenario file ``mm_casadi/data/paper.toml`` (``examples/paper.toml``), loaded with these
+    arguments as overrides.
 
     Parameters
     ----------
@@ -106,12 +129,39 @@ def paper_scenario(Kp=100.0, Kd=100.0, t_final: float = 10.0, policy=None, **rob
     t_final : float
         Duration [s].
     policy : RegularityPolicy, optional
-        The controller's policy (the preset's robot declares no limits;
-        ``RegularityPolicy(torque_limits=PAPER_TORQUE_LIMITS)`` refuses torques above them).
+        The controller's policy (default: the robot's own, :data:`PAPER_TORQUE_LIMITS` refused;
+        ``actuator_limits=None`` among the overrides for none).
     **robot_overrides
-        :class:`RobotParameters` fields to change (``a=0.25``, ``m3=0.7``, …).
+        :class:`RobotParameters` fields to change (``a=0.25``, ``m3=0.7``, …), or
+        ``params=RobotParameters(...)``; ``θ2(0)`` follows ``l3``; ``actuator_limits`` as in
+        :func:`paper_robot` (refused by the law unless ``policy`` is given; None: no limits).
+
+    Raises
+    ------
+    TypeError
+        An unknown parameter name.
+    ValueError
+        A non-physical parameter value, or gains that are not positive.
     """
-    robot = paper_robot(**robot_overrides)
-    controller = DecouplingController(robot, mazur_outputs(robot), Kp, Kd, policy=policy)
-    q0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, np.pi / 2, robot.params.l3, -np.pi / 2])
-    return Scenario(robot, controller, paper_trajectory(), q0, np.zeros(robot.nz), float(t_final))
+    from .scenario_file.files import PAPER_SCENARIO, load_scenario
+
+    limits = robot_overrides.pop("actuator_limits", PAPER_TORQUE_LIMITS)
+    finite = _actuator_limits(limits)
+    given = robot_overrides.pop("params", None)
+    given = given.as_dict() if given is not None else {}
+    params = RobotParameters().replace(**given, **robot_overrides)  # TypeError / ValueError as paper_robot
+    changed = {k: v for k, v in params.as_dict().items() if k in set(given) | set(robot_overrides)}
+    platform = {f for f in UnicyclePlatform.__dataclass_fields__}
+    sections = {k: ("robot.gravity" if k == "g" else f"platform.{k}" if k in platform else f"arm.{k}") for k in changed}
+    gains = {f"controller.{name}": (np.asarray(v, float).tolist() if np.ndim(v) else float(v))
+             for name, v in (("Kp", Kp), ("Kd", Kd))}
+    overrides = {**gains, "run.t_final": float(t_final), **{sections[k]: v for k, v in changed.items()}}
+    if policy is None and not np.array_equal(finite, PAPER_TORQUE_LIMITS):  # the file refuses the preset's
+        policy = RegularityPolicy(torque_limits=tuple(finite)) if np.isfinite(finite).any() else RegularityPolicy()
+    if "l3" in changed:  # θ2(0) = l3: the arm starts folded as in Section 5
+        overrides["initial.q"] = [0.0, 0.0, 0.0, 0.0, 0.0, float(np.pi / 2), params.l3, float(-np.pi / 2)]
+    scenario = load_scenario(PAPER_SCENARIO, overrides).scenario
+    if policy is not None:
+        controller = DecouplingController(scenario.robot, scenario.controller.outputs, Kp, Kd, policy=policy)
+        scenario = dataclasses.replace(scenario, controller=controller)
+    return scenario

@@ -243,7 +243,8 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
         r = doc["robot"]
         with _at("robot"):
             robot = robot_from_urdf(r["urdf"], r["platform"], r["wheels"], r["tip_link"], r.get("base_link"),
-                                    r["locked"], name, r.get("casters"), gravity, **r["platform_overrides"])
+                                    r["locked"], name, r.get("casters"), gravity, r.get("steering"),
+                                    **r["platform_overrides"])
     else:
         robot = _robot(name, doc["platform"], doc["arm"], gravity)
     with _at("outputs"):
@@ -255,7 +256,7 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
                                 f"({', '.join(robot.u_names)}), got {len(limits)}")
     with _at("policy"):
         options = dict(platform=pd.get("platform"), arm=pd.get("arm"), representation=pd.get("representation"),
-                       qp_priority=pd["qp_priority"], by_condition=pd.get("thresholds", {}),
+                       qp_priority=pd["qp_priority"], qp_solve=pd["qp_solve"], by_condition=pd.get("thresholds", {}),
                        qp_weights=None if pd.get("qp_weights") is None else tuple(pd["qp_weights"]))
         if limits is None:  # the robot's own (a URDF's effort), widened by torque_scale
             policy = RegularityPolicy.for_robot(robot, pd["torque_scale"], pd["on_torque_limit"], **options)
@@ -311,7 +312,8 @@ def build_run(document: dict, source: str = "") -> ScenarioRun:
     options = dict(method=rd["method"], dt=rd["dt"], rtol=rd["rtol"], atol=rd["atol"], chunk=rd["chunk"],
                    preflight=rd["preflight"], seed=rd["seed"],
                    noise_std=noise if np.any(np.asarray(noise) > 0) else None,
-                   control_period=rd.get("control_period"), delay=rd["delay"], predictor=rd.get("predictor"))
+                   control_period=rd.get("control_period"), delay=rd["delay"], predictor=rd.get("predictor"),
+                   output_dt=rd.get("output_dt"))
     if n_state:
         options["state0"] = state0
     joints = doc["sweep"].get("joints") or [robot.arm.joint_names[0], robot.arm.joint_names[-1]]

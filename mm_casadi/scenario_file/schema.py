@@ -9,7 +9,7 @@ import numpy as np
 
 from ..backends import backend_names
 from ..errors import ScenarioFileError
-from ..margins import QP_PRIORITIES, TORQUE_LIMIT_POLICIES
+from ..margins import QP_PRIORITIES, QP_SOLVES, TORQUE_LIMIT_POLICIES
 from ..registry import ARMS, LAWS, OUTPUT_PARTS, PLATFORMS
 from . import types  # noqa: F401  (registers the arm and output-part types)
 from .types import locked_joints
@@ -49,10 +49,16 @@ def _whole_urdf(t: Table, base_dir: Path):
     if not path.is_file():
         raise t.error("urdf", f"no URDF file {str(path)!r}")
     t.keep("urdf", str(path))
-    t.string("platform", "unicycle", choices=("unicycle",))
-    wheels = t.strings("wheels")
-    if len(wheels) != 2:
-        raise t.error("wheels", f"needs the right and the left wheel joints, got {wheels!r}")
+    from ..urdf_robot import URDF_PLATFORMS
+
+    platform = t.string("platform", "unicycle", choices=tuple(URDF_PLATFORMS))
+    wheels, steering = t.strings("wheels"), t.strings("steering", None)
+    roles, steering_roles = URDF_PLATFORMS[platform]
+    if len(wheels) != len(roles):
+        raise t.error("wheels", f"needs the {', '.join(roles)} wheel joints, got {wheels!r}")
+    if len(steering or ()) != len(steering_roles):
+        raise t.error("steering", f"needs the {', '.join(steering_roles) or 'no'} steering joints for {platform!r}, "
+                      f"got {steering!r}")
     t.string("tip_link")
     t.string("base_link", None)
     t.strings("casters", None)
@@ -116,6 +122,7 @@ def _policy(t: Table):
     t.number("torque_scale", 1.0, positive=True)  # widens the limits (given, or the robot's own)
     t.string("on_torque_limit", "refuse", choices=TORQUE_LIMIT_POLICIES)
     t.string("qp_priority", "none", choices=QP_PRIORITIES)
+    t.string("qp_solve", "weighted", choices=QP_SOLVES)
     t.numbers("qp_weights", None, positive=True)
 
 
@@ -219,6 +226,7 @@ def _run(t: Table):
     t.number("t_final", 10.0, positive=True)
     t.string("method", "cvodes", choices=backend_names())  # the registered integrators (mm_casadi.backends)
     t.number("dt", 1e-3, positive=True)
+    t.number("output_dt", None, positive=True)  # keep every output_dt [s] only (a multiple of dt)
     t.number("rtol", 1e-12, positive=True)
     t.number("atol", 1e-12, positive=True)
     t.integer("chunk", 250, minimum=1)
