@@ -73,8 +73,9 @@ def test_cubic_spline_reproduces_a_cubic_and_its_derivatives():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["backward", "u_turn", "paper_a_minus"])
-def test_plan_is_regular_in_simulation_where_the_naive_reference_stops(name):
+@pytest.mark.parametrize("name, grid", [("backward", {"nodes": 20, "knots": 8}),  # coarser: 58 -> 17 s CPU
+                                        ("u_turn", {}), ("paper_a_minus", {})])  # the demos' own grid
+def test_plan_is_regular_in_simulation_where_the_naive_reference_stops(name, grid):
     robot, task = opt.demo(name)
     outputs = mm.mazur_outputs(robot)
     controller = mm.DecouplingController(robot, outputs, 100, 100)
@@ -87,7 +88,7 @@ def test_plan_is_regular_in_simulation_where_the_naive_reference_stops(name):
         mm.simulate(robot, controller, naive, task.t_final, q0, z0)  # the pre-flight refuses it
     assert not mm.simulate(robot, controller, naive, task.t_final, q0, z0, preflight=False).completed
 
-    plan = opt.plan_free_outputs(outputs, task, opt.EPSILON, u_max=opt.TORQUE_LIMITS)
+    plan = opt.plan_free_outputs(outputs, task, opt.EPSILON, u_max=opt.TORQUE_LIMITS, **grid)
     result = mm.simulate(robot, controller, plan.trajectory, task.t_final, plan.q0, plan.z0)
     assert result.completed
     margins = outputs.margins(result.q)  # the policy's margins [m] along the simulated motion

@@ -125,7 +125,8 @@ def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=
                                  {internal or PerfectTracking(outputs).internal: 0.0})[branch]
     target = ca.SX.sym("target", targets.shape[1])
     residual = ca.Function("residual", [qr, ca.vertcat(p, target)], [y2(qr, p) - target])
-    newton = ca.rootfinder("ik", "newton", residual, {"abstol": 1e-12, "error_on_fail": False})
+    newton = ca.rootfinder("ik", "newton", residual, {"abstol": 1e-12, "error_on_fail": False,
+                                                      "max_iter": 50})  # a continuation step needs a few
     guess = [first[n0:]]
     for tk in targets[1:]:
         guess.append(np.asarray(newton(guess[-1], np.r_[p0, tk])).ravel())
@@ -159,13 +160,14 @@ def choose_design(factory: Callable, outputs: OutputMap, bounds, targets, scale=
     J_of = ca.Function("J_of", [Qm, pm], [soft_min(ca.horzcat(*[
         ca.DM(signs) * margins(Qm[:, j], pm) for j in range(len(targets))]), sharpness)])
 
+    newton_all, y2_all = newton.map(len(targets)), y2.map(len(targets))  # every target in one call
+
     def measure(v):
         """J at design ``v`` by continuation of the joints from the optimum (stays on the branch)."""
         Q = joints.copy()
         for pv in np.linspace(best, float(v), 2 + int(abs(float(v) - best) / (0.01 * (hi - lo)))):
-            Q = np.column_stack([np.asarray(newton(Q[:, j], np.r_[pv, tk])).ravel()
-                                 for j, tk in enumerate(targets)])
-        miss = max(np.abs(np.asarray(y2(Q[:, j], v)).ravel() - tk).max() for j, tk in enumerate(targets))
+            Q = np.asarray(newton_all(Q, np.vstack([np.full((1, len(targets)), pv), targets.T])))
+        miss = np.abs(np.asarray(y2_all(Q, float(v))) - targets.T).max()
         return float(J_of(Q, v)) if np.isfinite(miss) and miss < 1e-9 else float("nan")
 
     return DesignChoice(value=best, objective=value, worst=hard, gradient=g, curvature=H,
