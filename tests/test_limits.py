@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import mm_casadi as mm
+from mm_casadi.regularity.preflight import preflight_transient
 
 pytest.importorskip("yourdfpy")
 
@@ -17,7 +18,7 @@ def paper_with_urdf_arm(*edits, policy=None):
     for old, new in edits:
         assert old in text
         text = text.replace(old, new)
-    paper = mm.paper_scenario()
+    paper = mm.paper_scenario(actuator_limits=None)  # the file's limits only (not the preset's)
     arm = mm.SerialArm.from_urdf(text, mount=(0.2, 0.0, 0.0))
     robot = mm.build_model("rtr_limits", paper.robot.platform, arm, 9.81)
     if callable(policy):
@@ -55,10 +56,19 @@ def test_widened_or_saturated_limits_run():
 
 
 @pytest.mark.slow
-def test_a_speed_beyond_the_files_velocity_stops_the_run_with_an_event():
-    # theta3 follows z_p's transient: about 1 rad/s within 0.2 s; the edited file allows 0.3 rad/s
+def test_a_speed_beyond_the_files_velocity_is_refused_up_front_and_stops_the_run_with_an_event():
+    # theta3 follows the start's transient: about 0.53 rad/s at 2 ms; the edited file allows 0.3 rad/s
     robot, controller, paper = paper_with_urdf_arm((THETA3_LIMIT, THETA3_LIMIT.replace('velocity="10"', 'velocity="0.3"')))
-    result = run(robot, controller, paper)
+    with pytest.raises(mm.JointLimitError, match=r"velocity limit at t = 0\.0\d+ s: \|dtheta3/dt\| = 0\.3\d* rad/s "
+                       r"> 0\.3 rad/s") as caught:
+        run(robot, controller, paper)  # the pre-flight: the desired trajectory's joints need it at 0.06 s
+    assert caught.value.joint == "theta3" and caught.value.condition == "velocity_limit"
+    report = preflight_transient(controller, paper.trajectory, 0.6, paper.q0, paper.z0)
+    v = report.violation  # the closed-form transient needs it already at 1.1 ms
+    assert v.condition == "velocity_limit" and 5e-4 < v.time < 2e-3 and abs(v.value) == pytest.approx(0.3, rel=0.05)
+    with pytest.raises(mm.JointLimitError, match="theta3"):
+        report.raise_if_singular()
+    result = run(robot, controller, paper, preflight=False)
     event = result.event
     assert not result.completed and event.condition == "velocity_limit"
     assert "theta3" in event.message and "rad/s > 0.3 rad/s" in event.message
@@ -67,11 +77,26 @@ def test_a_speed_beyond_the_files_velocity_stops_the_run_with_an_event():
 
 
 @pytest.mark.slow
+def test_the_preflights_joint_rates_are_the_runs():
+    """The pre-flight's q̇_r (finite differences of the joints solving the closed-form transient)
+    equal the simulated joint rates (the dynamics integrated, exact model) on the run's samples."""
+    robot, controller, paper = paper_with_urdf_arm()
+    report = preflight_transient(controller, paper.trajectory, 0.6, paper.q0, paper.z0)
+    result = run(robot, controller, paper)
+    assert report.regular and result.completed
+    for k in range(3):  # measured: 2.0e-4, 6.6e-4, 5.1e-4 of each joint's peak rate
+        predicted = np.interp(result.t, report.t, report.joint_rates[:, k])
+        assert np.abs(predicted - result.z[:, 2 + k]).max() < 3e-3 * np.abs(result.z[:, 2 + k]).max()
+
+
+@pytest.mark.slow
 def test_a_joint_beyond_its_position_limit_stops_the_run():
     # theta2 starts at l3 = 0.2 m and sinks towards 0.064 m in the paper's run; the edited file stops it at 0.15
     robot, controller, paper = paper_with_urdf_arm((THETA2_LIMIT, THETA2_LIMIT.replace('lower="-0.5"', 'lower="0.15"')))
-    with pytest.raises(mm.UnreachableTargetError, match="out of the arm's reach at t = 1.1"):
-        run(robot, controller, paper, 2.0)  # the pre-flight's inverse kinematics within the limits
+    with pytest.raises(mm.JointLimitError, match=r"position limit at t = 1\.12\d* s: theta2 = 0\.149\d* m outside "
+                       r"\[0\.15, 0\.5\] m") as caught:
+        run(robot, controller, paper, 2.0)  # the pre-flight: reachable, but only below the limit
+    assert caught.value.joint == "theta2" and caught.value.condition == "position_limit"
     result = run(robot, controller, paper, 2.0, preflight=False)
     assert result.event.condition == "position_limit" and "theta2" in result.event.message
     assert " m outside [0.15, 0.5] m" in result.event.message
@@ -80,19 +105,50 @@ def test_a_joint_beyond_its_position_limit_stops_the_run():
 
 @pytest.mark.slow
 def test_the_paper_preset_limits_are_above_its_own_peaks():
-    """The paper's run under the preset's limits: the whole 10 s completes, with every actuator's
-    peak below its limit (the peaks stated in paper.PAPER_TORQUE_LIMITS' comment)."""
-    paper = mm.paper_scenario(policy=mm.RegularityPolicy(torque_limits=mm.paper.PAPER_TORQUE_LIMITS))
+    """The paper's run under the preset's default limits (refused): the whole 10 s completes on
+    its closed form, with every actuator's peak below its limit (the peaks stated in
+    paper.PAPER_TORQUE_LIMITS' comment)."""
+    paper = mm.paper_scenario()
+    assert paper.controller.policy.torque_limits == mm.paper.PAPER_TORQUE_LIMITS
+    assert paper.controller.policy.on_torque_limit == "refuse"
     result = paper.run()
-    assert result.completed
+    assert result.completed and np.abs(result.e - result.closed_form()).max() < 1e-9
     peaks = np.abs(result.u).max(axis=0)
     np.testing.assert_allclose(peaks, [217.6, 190.9, 54.55, 18.20, 0.530], rtol=2e-3)
     assert np.all(peaks < np.array(mm.paper.PAPER_TORQUE_LIMITS) / 1.3)
 
 
+@pytest.mark.slow
+def test_the_paper_presets_limits_stop_the_singular_rk4_runaway_naming_the_actuator():
+    """Weak gains (K_p = 1, K_d = 0.1) drive θ3 into 0; without limits the RK4 run keeps rows with
+    2.83e4 N on the 1 kg prismatic link before the arm stop. The preset's limits stop it at the
+    first sample above 50 N, naming f_2, its value and the time; no kept row is beyond a limit."""
+    unlimited = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0, actuator_limits=None).run(method="rk4", preflight=False)
+    assert unlimited.event.condition == "arm" and np.abs(unlimited.u[:, 3]).max() > 1e4
+    result = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0).run(method="rk4", preflight=False)
+    event = result.event
+    assert event.condition == "torque_limit" and event.time < unlimited.event.time
+    assert event.message.startswith(f"rtr_unicycle: torque limit at t = {event.time:g} s: |f_2| = ")
+    assert event.message.endswith(" N > 50 N") and abs(event.margin) > 50
+    assert np.all(np.abs(result.u) <= np.array(mm.paper.PAPER_TORQUE_LIMITS))
+
+
+def test_the_paper_scenario_file_carries_the_presets_limits():
+    """``make run``'s file (mm_casadi/data/paper.toml) refuses the same limits as the Python preset."""
+    from mm_casadi.scenario_file import load_scenario
+
+    run = load_scenario()
+    assert run.scenario.controller.policy.torque_limits == mm.paper.PAPER_TORQUE_LIMITS
+    assert run.scenario.controller.policy.on_torque_limit == "refuse"
+
+
 def test_policy_for_robot_reads_the_robots_limits():
     paper = mm.paper_robot()
-    assert mm.RegularityPolicy.for_robot(paper).torque_limits is None  # the paper's robot declares none
+    assert mm.RegularityPolicy.for_robot(paper).torque_limits == mm.paper.PAPER_TORQUE_LIMITS  # the preset's
+    assert mm.RegularityPolicy.for_robot(paper, scale=2).torque_limits == tuple(2 * np.array(mm.paper.PAPER_TORQUE_LIMITS))
+    assert mm.RegularityPolicy.for_robot(mm.paper_robot(actuator_limits=None)).torque_limits is None
+    with pytest.raises(ValueError, match="actuator_limits must be 5 values > 0"):
+        mm.paper_robot(actuator_limits=(1.0, 2.0))
     with pytest.raises(ValueError, match="scale must be a finite number > 0"):
         mm.RegularityPolicy.for_robot(paper, scale=0.0)
     with pytest.raises(ValueError, match="torque_limits must be > 0"):
