@@ -319,7 +319,7 @@ ROUTES = ("auto", "lagrangian", "recursive")
 
 def _size(expressions, inputs) -> int:
     """SX operations of ``expressions`` after common-subexpression elimination."""
-    return int(ca.Function("size", inputs, expressions, {"cse": True}).n_instructions())
+    return int(ca.Function("size", inputs, expressions, {"cse": True, "allow_free": True}).n_instructions())
 
 
 def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
@@ -356,7 +356,8 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
         Symbols the bodies hold instead of numbers (runtime parameters, e.g. a payload mass)
         with nominal values: the model is verified at those, and its Functions keep the
         symbols free (bind them, e.g. by ``ca.substitute``, before evaluating numerically).
-        Such models take the Lagrangian route.
+        Either route takes them (the recursive one for link masses and payloads of a
+        :class:`~mm_casadi.arms.SerialArm`).
     params : RobotParameters, optional
         The paper's parameter set, kept on the model for reports (None for other robots).
     route : {"auto", "lagrangian", "recursive"}
@@ -378,10 +379,10 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
         raise ValueError(f"{name}: gravity must be a finite number >= 0 [m/s^2], got {gravity!r}")
     if route not in ROUTES:
         raise ValueError(f"route must be one of {ROUTES}, got {route!r}")
-    walkable = rc.supports(arm) and not parameters
+    walkable = rc.supports(arm)
     if route == "recursive" and not walkable:
-        raise ModelError(f"{name}: the recursive route needs a SerialArm with numeric inertials, got "
-                         f"{type(arm).__name__}{' with symbolic parameters' if parameters else ''}")
+        raise ModelError(f"{name}: the recursive route needs a SerialArm (with or without a payload), got "
+                         f"{type(arm).__name__}")
     n, p = len(platform.coordinate_names), len(arm.joint_names)
     m = len(platform.auxiliary_names)
     q = ca.SX.sym("q", n + p)
@@ -442,8 +443,7 @@ def build_model(name: str, platform: Platform, arm: Arm, gravity: float,
     else:
         chosen = "recursive" if route == "recursive" else "lagrangian"
         sizes["reason"] = (f"route={route!r}" if route != "auto"
-                           else f"{type(arm).__name__}{' with parameters' if parameters else ''}: "
-                                "the recursion needs a SerialArm with numeric inertials")
+                           else f"{type(arm).__name__}: the recursion needs a SerialArm")
 
     if chosen == "recursive":
         u_inverse = u_rec

@@ -21,7 +21,7 @@ Luh–Walker–Paul form, one 3-vector recursion per link), so every part grows 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -33,10 +33,27 @@ __all__ = ["ArmKinematics", "inverse_dynamics", "mass_matrix", "supports", "Part
 
 
 def supports(arm) -> bool:
-    """Whether the recursive route can walk ``arm`` (a chain of :class:`~mm_casadi.arms.Joint`
-    whose bodies are its links': an arm that adds bodies of its own, e.g. a payload, is not)."""
+    """Whether the recursive route can walk ``arm``: a :class:`~mm_casadi.arms.SerialArm`, with
+    or without payloads (:class:`~mm_casadi.runtime.PayloadArm`); masses may be symbols."""
     from .arms.serial import SerialArm
-    return isinstance(arm, SerialArm)
+    return isinstance(_unwrapped(arm)[0], SerialArm)
+
+
+def _unwrapped(arm):
+    """``(the chain, [(mass, position in the tool frame) of each payload it carries]``)."""
+    from .runtime import PayloadArm
+    payloads = []
+    while isinstance(arm, PayloadArm):
+        payloads.append((arm.mass, arm.position))
+        arm = arm.arm
+    return arm, payloads
+
+
+def _numeric(value) -> bool:
+    """True for numbers and arrays of them (DM included); False for anything holding a symbol."""
+    if isinstance(value, (tuple, list)):
+        return all(_numeric(v) for v in value)
+    return not (isinstance(value, ca.SX) and not value.is_constant())
 
 
 def _clean(matrix) -> ca.DM:
@@ -106,6 +123,9 @@ def _sparsest_offset(R0: np.ndarray, axis: np.ndarray):
 
 
 def _links(arm) -> list:
+    """The arm's links with their declared masses (``with_parameters``: numbers or symbols), a
+    payload merged into the last link's inertial."""
+    arm, payloads = _unwrapped(arm)
     links, masses = [], dict(getattr(arm, "masses", ()))  # declared masses (with_parameters) win
     for j in arm.joints:
         I = j.inertial
@@ -115,7 +135,31 @@ def _links(arm) -> list:
         links.append(_Link(_clean(j.origin_xyz), _clean(R0), np.asarray(j.axis, float), _clean(j.axis),
                            j.type == "revolute", masses.get(j.link, I.mass), _clean(I.com), _clean(I.inertia),
                            offset))
+    for mass, position in payloads:
+        if _numeric(mass) and float(mass) == 0:
+            continue  # no payload: no term in any graph
+        at = ca.DM(arm.tool_xyz) + ca.mtimes(ca.DM(arm.tool_R), ca.vertcat(*position))  # in the last link's frame
+        links[-1] = _with_point_mass(links[-1], mass, at)
     return links
+
+
+def _with_point_mass(link, m_p, c_p):
+    """``link`` with a point mass ``m_p`` at ``c_p`` (link axes) merged into its inertial: total
+    mass ``M``, mass centre ``c' = (m c + m_p c_p) / M``, inertia about it ``I_c + m S(c − c') +
+    m_p S(c_p − c')`` with ``S(r) = |r|² E − r rᵀ`` (numbers stay numbers)."""
+    m, c, I = link.mass, link.com, link.inertia
+    if _numeric((m, m_p, c_p)):
+        m, m_p = float(m), float(m_p)
+        c, c_p, I = (np.asarray(x, float) for x in (c, c_p, I))
+        M = m + m_p
+        cm = (m * c.ravel() + m_p * c_p.ravel()) / M
+        S = lambda r: r @ r * np.eye(3) - np.outer(r, r)  # noqa: E731
+        return replace(link, mass=M, com=_clean(cm), inertia=_clean(I + m * S(c.ravel() - cm) + m_p * S(c_p.ravel() - cm)))
+    c, c_p = ca.SX(c), ca.SX(c_p)
+    M = m + m_p
+    cm = (m * c + m_p * c_p) / M
+    S = lambda r: ca.dot(r, r) * ca.SX.eye(3) - ca.mtimes(r, r.T)  # noqa: E731
+    return replace(link, mass=M, com=cm, inertia=ca.SX(I) + m * S(c - cm) + m_p * S(c_p - cm))
 
 
 def _base_inertial(arm):
@@ -235,12 +279,15 @@ def _symmetric(entry) -> ca.SX:
     return S
 
 
-def _spatial(mass: float, com, inertia):
+def _spatial(mass, com, inertia):
     """``(m, h, I_O)`` of a body about its frame's origin, in its axes: mass, first moment
-    ``h = m c`` and ``I_O = I_c + m (|c|² E − c cᵀ)`` (constants)."""
-    c = np.asarray(com, float).ravel()
-    I = np.asarray(inertia, float) + mass * (c @ c * np.eye(3) - np.outer(c, c))
-    return mass, _clean(mass * c), _clean(I)
+    ``h = m c`` and ``I_O = I_c + m (|c|² E − c cᵀ)`` (numbers, or SX where a mass is a symbol)."""
+    if _numeric((mass, com, inertia)):
+        mass, c = float(mass), np.asarray(com, float).ravel()
+        I = np.asarray(inertia, float) + mass * (c @ c * np.eye(3) - np.outer(c, c))
+        return mass, _clean(mass * c), _clean(I)
+    c = ca.SX(com)
+    return mass, mass * c, ca.SX(inertia) + mass * (ca.dot(c, c) * ca.SX.eye(3) - ca.mtimes(c, c.T))
 
 
 def _moved(body, p, R):

@@ -92,6 +92,30 @@ def test_both_routes_agree_on_Q_star_D_star_inverse_and_forward(odd_pair, rng):
 
 
 @pytest.mark.slow
+def test_payloads_and_symbolic_link_masses_agree_between_routes():
+    """Parametric builds on the recursive route: a payload of numbers, and link and payload
+    masses and position as symbols (runtime parameters), give the Lagrangian's Q* and inverse
+    dynamics at random states and at parameter values away from the nominal ones."""
+    from mm_casadi.runtime import PayloadArm
+    m2, mp, px = ca.SX.sym("m2"), ca.SX.sym("mp"), ca.SX.sym("px")
+    P = ca.vertcat(m2, mp, px)
+    cases = {"numbers": (PayloadArm(odd_arm(), 0.7, (0.05, -0.02, 0.03)), ()),
+             "symbols": (PayloadArm(odd_arm().with_parameters(mass_l2=m2), mp, (px, -0.02, 0.03)),
+                         ((m2, 1.5), (mp, 0.5), (px, 0.05)))}
+    for key, (arm, parameters) in cases.items():
+        assert rc.supports(arm)
+        robots = {route: build_model("p", unicycle(), arm, G, parameters=parameters, route=route)
+                  for route in ("recursive", "lagrangian")}
+        assert robots["recursive"].route == "recursive"
+        fns = {route: ca.Function("f", [r.q, r.z, r.u, P], [r.expr.Q_star, r.dynamics.inverse(r.q, r.z, r.u)])
+               for route, r in robots.items()}  # u stands for ż here
+        for (q0, z0, w0), p0 in zip(states(robots["lagrangian"], 3), ([1.5, 0.5, 0.05], [0.4, 2.0, -0.3], [3.0, 1.0, 0.2])):
+            a, b = ([np.asarray(x).ravel() for x in fns[route](q0, z0, w0, p0)] for route in ("recursive", "lagrangian"))
+            for x, y, what in zip(a, b, ("Q_star", "inverse")):
+                np.testing.assert_allclose(x, y, rtol=0, atol=1e-10 * max(1.0, np.abs(y).max()), err_msg=f"{key} {what}")
+
+
+@pytest.mark.slow
 def test_the_recursive_route_builds_the_lagrangian_matrices_only_when_asked(odd_pair):
     rec, lag = odd_pair
     assert "M" not in vars(rec.dynamics) and "M" in dir(rec.dynamics)
