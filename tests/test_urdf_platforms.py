@@ -252,3 +252,42 @@ def test_car_needs_its_steering_joints_and_the_others_none():
     with pytest.raises(mm.ModelError, match="'omni' has no steering joints"):
         mm.urdf_robot.platform_from_urdf(omni_urdf(), platform="omni", wheels=OMNI_WHEELS, steering=CAR_STEERING,
                                          tip_link="tool0")
+
+
+def test_scenario_files_read_the_other_classes_from_a_urdf(tmp_path):
+    """``[robot] urdf = …, platform = "omni"`` builds the omni robot with the file's limits refused;
+    a car-like robot without its ``steering`` joints is refused at that key."""
+    from mm_casadi.scenario_file import load_scenario
+
+    (tmp_path / "omni.urdf").write_text(omni_urdf())
+    (tmp_path / "car.urdf").write_text(car_urdf())
+    text = '''name = "omni_urdf"
+[robot]
+name = "omni_urdf"
+urdf = "omni.urdf"
+platform = "omni"
+wheels = ["wheel_1_joint", "wheel_2_joint", "wheel_3_joint"]
+tip_link = "tool0"
+[outputs]
+name = "omni_task"
+y1 = [{ type = "world_point", axes = "XY" }, { type = "heading" }]
+y2 = [{ type = "joint_coordinates" }]
+[controller]
+Kp = 25.0
+Kd = 10.0
+[trajectory]
+name = "drive"
+y = ["0.1*t", "0", "0.2*t", "0.3", "0.4"]
+[initial]
+q = [0, 0, 0, 0, 0, 0, 0.3, 0.4]
+z = [0, 0, 0, 0, 0]
+'''
+    (tmp_path / "omni.toml").write_text(text)
+    run = load_scenario(tmp_path / "omni.toml")
+    assert isinstance(run.scenario.robot.platform, mm.OmniPlatform)
+    assert run.scenario.controller.policy.torque_limits == (8.0, 8.0, 8.0, 40.0, 20.0)
+    car = text.replace('platform = "omni"', 'platform = "car_like"').replace('"omni.urdf"', '"car.urdf"').replace(
+        '["wheel_1_joint", "wheel_2_joint", "wheel_3_joint"]', "[" + ", ".join(f'"{w}"' for w in CAR_WHEELS) + "]")
+    (tmp_path / "car.toml").write_text(car)
+    with pytest.raises(mm.ScenarioFileError, match="robot.steering.*front right, front left steering joints"):
+        load_scenario(tmp_path / "car.toml")
