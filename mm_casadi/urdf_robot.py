@@ -145,6 +145,21 @@ def _one_mass(tree, wheels, what="the platform takes one"):
     return masses[0]
 
 
+def _one_inertia(tree, wheels, tensors, spin: int, kind: str, axes: str) -> np.ndarray:
+    """The common inertia of ``wheels`` (``tensors`` about their centres in axes where the spin axis
+    is axis ``spin``): refused unless diagonal there, symmetric about the spin axis and equal."""
+    other = [k for k in range(3) if k != spin]
+    for w, I in zip(wheels, tensors):
+        if abs(I[other[0], other[0]] - I[other[1], other[1]]) > _GEOMETRY_TOLERANCE \
+                or np.abs(I - np.diag(np.diag(I))).max() > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: the inertia of {kind} wheel {w.name!r} is not symmetric about its "
+                             f"spin axis (in {axes}: {np.round(I, 9).tolist()} kg m^2)")
+        if np.abs(I - tensors[0]).max() > _GEOMETRY_TOLERANCE:
+            raise ModelError(f"URDF {tree.name!r}: {kind} wheels {wheels[0].name!r} and {w.name!r} have different "
+                             f"inertias: the {kind} class takes one{' per axle' if kind == 'car' else ''}")
+    return tensors[0]
+
+
 def _centred(tree, body_com, origin, R_frame, model):
     """Refuse a merged mass centre off the platform frame's origin in the plane (above
     :data:`LATERAL_TOLERANCE`): ``model`` has its mass centre there."""
@@ -220,17 +235,11 @@ def _omni(tree, base, wheels, steering, body, overrides):
     _centred(tree, body.com, origin, R_frame, "the centre of the omni wheels")
     m_w = _one_mass(tree, wheels, "the omni class takes one")
     r = _one_radius(tree, wheels, overrides)
-    I = [w.inertia_in(R_frame @ _rot_z(np.pi / 2 + 2 * np.pi * k / 3 + np.pi)) for k, w in enumerate(wheels)]
-    for w, Ik in zip(wheels, I):  # spin about x (inward), diametral about y and z
-        if abs(Ik[1, 1] - Ik[2, 2]) > _GEOMETRY_TOLERANCE or np.abs(Ik - np.diag(np.diag(Ik))).max() > _GEOMETRY_TOLERANCE:
-            raise ModelError(f"URDF {tree.name!r}: the inertia of omni wheel {w.name!r} is not symmetric about its "
-                             f"spin axis (in its axes: {np.round(Ik, 9).tolist()} kg m^2)")
-        if np.abs(Ik - I[0]).max() > _GEOMETRY_TOLERANCE:
-            raise ModelError(f"URDF {tree.name!r}: omni wheels {wheels[0].name!r} and {w.name!r} have different "
-                             "inertias: the omni class takes one")
+    I0 = _one_inertia(tree, wheels, [w.inertia_in(R_frame @ _rot_z(np.pi / 2 + 2 * np.pi * k / 3 + np.pi))
+                                     for k, w in enumerate(wheels)], 0, "omni", "its axes")  # spin about x (inward)
     in_platform = body.moved(-R_frame.T @ origin, R_frame.T)
     parameters = dict(R_w=float(R_w[0]), r=r, m_p=in_platform.mass, I_p=float(in_platform.inertia[2, 2]), m_w=m_w,
-                      I_w=float(I[0][0, 0]), I_wd=float(I[0][1, 1]),
+                      I_w=float(I0[0, 0]), I_wd=float(I0[1, 1]),
                       effort_limits=tuple(w.effort for w in wheels), velocity_limits=tuple(w.velocity for w in wheels))
     return OmniPlatform, parameters, origin, R_frame
 
@@ -296,17 +305,8 @@ def _car_like(tree, base, wheels, steering, body, overrides):
     origin, R_frame = rear, np.eye(3)
     _centred(tree, np.array([rear[0], body.com[1], rear[2]]), origin, R_frame, "the centre line")
     in_platform = body.moved(-origin, R_frame)
-    inertias = []
-    for group in ((rear_right, rear_left), (front_right, front_left)):
-        I = [w.inertia_in(np.eye(3)) for w in group]
-        for w, Ik in zip(group, I):
-            if abs(Ik[0, 0] - Ik[2, 2]) > _GEOMETRY_TOLERANCE or np.abs(Ik - np.diag(np.diag(Ik))).max() > _GEOMETRY_TOLERANCE:
-                raise ModelError(f"URDF {tree.name!r}: the inertia of car wheel {w.name!r} is not symmetric about its "
-                                 f"spin axis (in {base!r}'s axes: {np.round(Ik, 9).tolist()} kg m^2)")
-            if np.abs(Ik - I[0]).max() > _GEOMETRY_TOLERANCE:
-                raise ModelError(f"URDF {tree.name!r}: car wheels {group[0].name!r} and {w.name!r} have different "
-                                 "inertias: the car-like class takes one per axle")
-        inertias.append(I[0])
+    inertias = [_one_inertia(tree, group, [w.inertia_in(np.eye(3)) for w in group], 1, "car", f"{base!r}'s axes")
+                for group in ((rear_right, rear_left), (front_right, front_left))]  # spin about y
     efforts = [w.effort for w in (rear_right, rear_left)]
     parameters = dict(L=L, b=float(0.5 * (rear_left.xyz[1] - rear_right.xyz[1])), b_f=b_f,
                       r=_one_radius(tree, (rear_right, rear_left), overrides, "r"),
