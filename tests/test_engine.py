@@ -142,3 +142,12 @@ def test_output_dt_keeps_every_kth_sample_of_the_same_steps_and_fits_where_dt_wo
     assert kept.event.condition == full.event.condition == "platform" and kept.event.time == full.event.time
     assert kept.t[-1] == full.t[-1] and np.array_equal(kept.q[-1], full.q[-1])  # the last regular sample
     np.testing.assert_array_equal(kept.q[:-1], full.q[:-1:100][:kept.t.size - 1])
+
+
+@pytest.mark.slow
+def test_the_cli_takes_output_dt(tmp_path):
+    """`--output-dt 0.01` with `--dt 0.001`: the CSV holds every 10th sample of the run."""
+    assert main(["simulate", "--out", str(tmp_path), "--t-final", "0.2", "--method", "rk4", "--output-dt", "0.01",
+                 "--no-figures"]) == 0
+    t = np.loadtxt(tmp_path / "trajectory.csv", delimiter=",", skiprows=1, usecols=0)
+    np.testing.assert_allclose(t, np.arange(21) * 0.01, atol=1e-12)
