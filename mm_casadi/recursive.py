@@ -40,10 +40,11 @@ def supports(arm) -> bool:
 
 
 def _unwrapped(arm):
-    """``(the chain, [(mass, position in the tool frame) of each payload it carries]``)."""
-    from .runtime import PayloadArm
+    """``(the chain, [(mass, position in the tool frame) of each payload it carries]``): an arm
+    carrying a payload (:class:`~mm_casadi.runtime.PayloadArm`, not imported here: the runtime
+    builds models) holds the carried arm, the mass and the position as its fields."""
     payloads = []
-    while isinstance(arm, PayloadArm):
+    while {"arm", "mass", "position"} <= set(getattr(arm, "__dict__", ())):
         payloads.append((arm.mass, arm.position))
         arm = arm.arm
     return arm, payloads
