@@ -137,6 +137,7 @@ def test_simulate_refuses_a_singular_start():
     assert info.value.condition == "arm" and info.value.time == 0.0
 
 
+@pytest.mark.slow
 def test_csv_has_the_documented_header_and_the_data(paper_run, tmp_path):
     path = tmp_path / "trajectory.csv"
     paper_run.to_csv(path)
