@@ -196,8 +196,8 @@ def lexicographic_qp(robot, outputs, policy) -> ca.Function:
        they can be without moving the first outputs off their optimum).
 
     Both stages are conic QPs solved by qpOASES (semidefinite Hessians; a CasADi solver
-    Function, so the law is not one SX graph: Python only, integrated by RK4 or a fixed-step
-    method; no C). Where ``u_des`` is within the limits the result is ``u_des`` itself (a branch).
+    Function, so the law is not one SX graph: Python only, integrated by RK4 or CVODES, which
+    differentiates the stages; no C). Where ``u_des`` is within the limits the result is ``u_des`` itself (a branch).
     The weights ``policy.qp_weights`` scale the rows within each stage.
     """
     if policy.qp_priority not in ("arm", "platform"):

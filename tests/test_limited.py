@@ -340,6 +340,11 @@ def test_the_lexicographic_arm_first_closed_loop_and_its_refusals(paper, lexicog
     assert np.any(np.abs(r.u[:, :2]) >= LIMITS[:2] * (1 - 1e-12))  # the wheels saturate
     cf = closed_form_error(r.e[0], r.e_dot[0], 100.0, 100.0, r.t)
     assert np.abs(r.e[:, 2:] - cf[:, 2:]).max() < 1e-7
+    c = run(paper, lexicographic["arm"], "cvodes", t_final=0.05, rtol=1e-10, atol=1e-10)  # through the solver stage
+    assert c.completed and np.all(np.abs(c.u) <= LIMITS + 1e-9)
+    cf = closed_form_error(c.e[0], c.e_dot[0], 100.0, 100.0, c.t)
+    assert np.abs(c.e[:, 2:] - cf[:, 2:]).max() < 1e-9  # measured 2.5e-13
+    assert np.abs(c.e - r.e[:c.t.size]).max() < 1e-5  # RK4 at 1 ms: 8e-7
     with pytest.raises(ValueError, match="not one SX graph"):
         mm.compile_controller(lexicographic["arm"], paper.trajectory)
     with pytest.raises(ValueError, match="weighted QP"):
