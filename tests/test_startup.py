@@ -44,6 +44,7 @@ def test_the_startup_law_is_a_hybrid_control_law_with_a_guard_on_v_and_a_reset_t
     (switch,) = law.transitions
     q, z, u = np.r_[np.zeros(8), -0.4, 0.2, -1.7], np.r_[0.25, 0.1, 0.0, 0.2, -0.1], np.r_[3.0, 0.1, 0.2, 14.0, 0.0]
     assert float(switch.guard(q, z, np.zeros(4), 0.0)) == pytest.approx(0.05)  # v_switch − v
+    assert float(switch.guard(q, z, np.zeros(4), 5.5)) == pytest.approx(-0.5)  # past startup_horizon = 5 s
     zdot = np.asarray(robot.dynamics.forward(q, z, u)[1]).ravel()  # the integrated channels' accelerations
     np.testing.assert_allclose(np.asarray(switch.reset(q, z, np.zeros(4), u)).ravel(),
                                zdot[list(law.extended.integrated)], rtol=1e-12)
@@ -71,6 +72,19 @@ def test_from_rest_the_car_switches_and_follows_the_extended_closed_form(extende
     zdot = np.asarray(extended.robot.dynamics.forward(run.q[k], run.z[k], switch.u_before)[1]).ravel()
     np.testing.assert_allclose(run.controller_state[k], zdot[list(extended.integrated)], rtol=1e-10)
     assert np.all(run.controller_state[:k] == 0.0)  # held during the start-up
+
+
+@pytest.mark.slow
+def test_the_startup_ends_at_its_horizon_whatever_the_speed(robot, circle):
+    """startup_horizon = 0.1 s (v_switch is reached at 0.16 s): the switch comes at 0.1 s with
+    v below v_switch (above v_min: the extended law takes over and follows its closed form)."""
+    law = StartupLaw(robot, mm.mazur_outputs(robot), 24.0, 26.0, 9.0, v_switch=0.3, startup_horizon=0.1)
+    q0 = reference_pose(law, circle, 0.0, [-0.4, 0.2, -1.7])
+    run = mm.simulate(robot, law, circle, 1.0, q0, np.zeros(robot.nz), method="rk4")
+    (switch,) = run.switches
+    tracking = run.in_mode("tracking")
+    assert switch.time == pytest.approx(0.1) and 0.05 < tracking.z[0, 0] < 0.3 and run.completed
+    assert np.abs(tracking.e - law.extended.closed_form(tracking, circle)).max() < 1e-8
 
 
 @pytest.mark.slow

@@ -99,8 +99,9 @@ class StartupLaw(ControlLaw):
     Kp_startup, Kd_startup : float or array_like
         Gains of the start-up law [1/s², 1/s].
     startup_horizon : float
-        Horizon of the start-up reference [s] (its steerable pre-flight); the switch is meant
-        to come well before it.
+        Horizon of the start-up reference [s] (its steerable pre-flight): the switch comes at
+        the latest then, whatever ``v`` (the post-switch pre-flight refuses a transient that
+        would not keep ``v`` above ``v_min``).
 
     Attributes
     ----------
@@ -167,12 +168,14 @@ class StartupLaw(ControlLaw):
         return self.extended.state_names
 
     def _switch(self) -> Transition:
-        """The switch start-up → tracking: guard ``v_switch − v``, reset ``ξ = ż`` of the
-        integrated channels under the start-up torque ``u`` (forward dynamics)."""
+        """The switch start-up → tracking: guard ``min(v_switch − v, startup_horizon − t)`` (at
+        the latest when the start-up reference ends), reset ``ξ = ż`` of the integrated channels
+        under the start-up torque ``u`` (forward dynamics)."""
         robot = self.robot
         q, z, xi, t, u = (ca.SX.sym(n, k) for n, k in (("q", robot.nq), ("z", robot.nz), ("xi", self.n_state),
                                                        ("t", 1), ("u", robot.nz)))
-        guard = ca.Function("startup_guard", [q, z, xi, t], [self.v_switch - z[0]], ["q", "z", "xi", "t"], ["g"])
+        g = ca.fmin(self.v_switch - z[0], self.startup_horizon - t)
+        guard = ca.Function("startup_guard", [q, z, xi, t], [g], ["q", "z", "xi", "t"], ["g"])
         zdot = robot.dynamics.forward(q, z, u)[1]
         reset = ca.Function("startup_reset", [q, z, xi, u], [ca.vertcat(*[zdot[k] for k in self.extended.integrated])],
                             ["q", "z", "xi", "u"], ["xi_reset"])
