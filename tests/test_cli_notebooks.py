@@ -104,7 +104,8 @@ def test_cli_checks_the_output_directory_before_any_work(tmp_path, capsys, monke
 
 
 @pytest.mark.slow
-def test_cli_help_version_and_python_dash_m(capsys):
+def test_cli_help_version_and_python_dash_m(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")  # argparse wraps at hyphens ("variable-\nstep") on narrow terminals
     assert main(["--help"]) == 0
     top = capsys.readouterr().out
     assert "``" not in top and ":func:" not in top and "simulate" in top and "sweep" in top
