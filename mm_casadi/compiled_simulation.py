@@ -11,6 +11,7 @@ from .c_api import STATUS
 from .compiled_status import _ptr
 from .margins import first_singular
 from .results import SimulationResult, SingularityEvent
+from .stops import first_torque_over
 from .loops import _alpha, _delay, sampling_grid
 from .validation import as_positive, as_steps, as_vector
 
@@ -118,10 +119,10 @@ class CompiledSimulation:
             raise ValueError(f"{self.name}: the requested output has {rows:,} rows, about "
                              f"{rows * per_row / 2**30:.3g} GiB with its post-processing, more than the "
                              f"{limit / 2**30:.3g} GiB allowed: pass output_dt to keep fewer rows")
-        if self._clipped:
-            raise ValueError(f"{self.name}: the compiled closed loop applies torque limits only with "
-                             f"on_torque_limit='qp' (not {self._on_limit!r}); simulate this controller with "
-                             "mm_casadi.simulate")
+        if self._clipped and self._on_limit != "refuse":
+            raise ValueError(f"{self.name}: the compiled closed loop applies torque limits with "
+                             f"on_torque_limit='qp' or 'refuse' (not {self._on_limit!r}); simulate this "
+                             "controller with mm_casadi.simulate")
         start = self.conditions_batch(x0[None, :])[0]  # the law's first check, at (q0, z0)
         thresholds = self._p[self.parameters.thresholds]
         hit = first_singular(start, thresholds)
@@ -157,6 +158,10 @@ class CompiledSimulation:
                                      f"steps (step below 10 ulp of t, or max_steps = {max_steps:,} reached)")
         elif status != STATUS["OK"]:
             self._raise(status, stop_margins)
+        if self._clipped:  # "refuse": checked at the kept rows, as the Python loops check theirs
+            torque = first_torque_over(U[:k].T, XT[:k, nx], self._limits, self.u_names, self.u_units, self.name)
+            if torque is not None:
+                k, event = max(torque[0], 1), torque[1]
         method = f"compiled_{method}" if control_period is None else "compiled_sampled_rk4"
         return self._result(XT[:k, nx], XT[:k, :nx], U[:k], method, event)
 

@@ -17,7 +17,7 @@ from .errors import JointLimitError, TorqueLimitError
 from .margins import first_singular
 from .results import SingularityEvent
 
-__all__ = ["StopRules", "failure_event"]
+__all__ = ["StopRules", "failure_event", "first_torque_over"]
 
 def failure_event(controller, plant, t_fail, margins, exc) -> SingularityEvent:
     """An integrator failure, attributed to the condition nearest its threshold when one is
@@ -174,14 +174,28 @@ class StopRules:
         TorqueLimitError
             When it is the start (``times[0] == 0``): the run is refused, as a singular start is.
         """
-        limits = self.refused_torque
-        over = np.abs(U) > limits[:, None] if limits is not None else np.zeros(U.shape, dtype=bool)
-        if not over.any():
+        if self.refused_torque is None:
             return None
-        i = int(np.argmax(over.any(axis=0)))
-        a = int(np.argmax(over[:, i]))
-        error = TorqueLimitError(self.plant.u_names[a], float(U[a, i]), float(limits[a]), float(times[i]),
-                                 self.plant.name, self.plant.u_units[a])
-        if times[i] == 0:
-            raise error
-        return i, SingularityEvent("torque_limit", float(times[i]), float(U[a, i]), str(error))
+        return first_torque_over(U, times, self.refused_torque, self.plant.u_names, self.plant.u_units,
+                                 self.plant.name)
+
+
+def first_torque_over(U, times, limits, names, units, model: str = ""):
+    """``(index, event)`` of the first column of ``U`` (nz, N) with an actuator beyond its refused
+    limit (``limits``, nz, in N m or N), or None; the one check of ``on_torque_limit="refuse"`` at
+    the samples of a run, in Python and after a compiled one.
+
+    Raises
+    ------
+    TorqueLimitError
+        When it is the start (``times[0] == 0``): the run is refused, as a singular start is.
+    """
+    over = np.abs(U) > np.asarray(limits, dtype=float)[:, None]
+    if not over.any():
+        return None
+    i = int(np.argmax(over.any(axis=0)))
+    a = int(np.argmax(over[:, i]))
+    error = TorqueLimitError(names[a], float(U[a, i]), float(limits[a]), float(times[i]), model, units[a])
+    if times[i] == 0:
+        raise error
+    return i, SingularityEvent("torque_limit", float(times[i]), float(U[a, i]), str(error))

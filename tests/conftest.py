@@ -32,7 +32,7 @@ def robot():
 @pytest.fixture(scope="session")
 def paper():
     """The paper's Section 5 scenario without the preset's actuator limits (shared: tests must not
-    mutate it): the compiled closed loops and the law's fast path take a law without refused limits;
+    mutate it): the law's fast path (METH_FASTCALL) takes a law without refused limits;
     the limits' own tests are in tests/test_limits.py."""
     return mm.paper_scenario(actuator_limits=None)
 

@@ -160,3 +160,25 @@ def test_joint_limit_errors_name_joint_value_limit_and_unit():
     assert str(error) == "rtr: velocity limit at t = 0.25 s: |dtheta3/dt| = 0.41 rad/s > 0.3 rad/s"
     error = mm.JointLimitError("position_limit", "theta2", 0.149, (0.15, 0.5), "m", 1.5)
     assert str(error) == "position limit at t = 1.5 s: theta2 = 0.149 m outside [0.15, 0.5] m"
+
+
+@pytest.mark.slow
+def test_the_compiled_loop_refuses_the_presets_limits_as_the_python_loop_does(tmp_path):
+    """The paper preset carries refused limits: the compiled closed loops run it, and stop where the
+    Python RK4 loop stops — the runaway above ends at the same sample, on the same actuator, with no
+    kept row beyond a limit; the paper's own run under its limits is the unlimited one."""
+    scenario = mm.paper_scenario(Kp=1.0, Kd=0.1, t_final=3.0)
+    python = scenario.run(method="rk4", preflight=False)
+    cc = mm.compile_controller(scenario.controller, scenario.trajectory, build_dir=tmp_path)
+    c = cc.simulate(scenario.q0, scenario.z0, t_final=3.0, dt=1e-3)
+    assert c.event.condition == "torque_limit" and c.event.message == python.event.message
+    assert c.t[-1] == python.t[-1] and np.all(np.abs(c.u) <= np.array(mm.paper.PAPER_TORQUE_LIMITS))
+    np.testing.assert_allclose(c.q, python.q, rtol=0, atol=1e-9)
+    paper = mm.paper_scenario()
+    run = mm.compile_controller(paper.controller, paper.trajectory, build_dir=tmp_path).simulate(
+        paper.q0, paper.z0, t_final=2.0, method="dop853", rtol=1e-12, atol=1e-12)
+    assert run.event is None and np.max(np.abs(run.u) / np.array(mm.paper.PAPER_TORQUE_LIMITS)) < 1
+    with pytest.raises(mm.errors.TorqueLimitError, match=r"\|tau_R\| = "):
+        tight = mm.paper_scenario(actuator_limits=(1.0, 1.0, 1.0, 1.0, 1.0))
+        mm.compile_controller(tight.controller, tight.trajectory, build_dir=tmp_path).simulate(
+            tight.q0, tight.z0, t_final=0.1)
