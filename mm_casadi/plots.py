@@ -42,18 +42,20 @@ def error_figure(result, index: int, Kp=None, Kd=None, label: str | None = None,
     name = plain_text(result.output_labels[index])
     base_unit = plain_text(result.output_units[index] or "-")
     ref = (result.closed_form(Kp, Kd) if closed_form is None else np.asarray(closed_form))[:, index]
-    decade = _decade(np.r_[result.e[:, index], ref])
+    defined = np.isfinite(ref)  # a hybrid law's closed form starts at its switch (start from rest)
+    decade = _decade(np.r_[result.e[:, index], ref[defined]])
     scale = 10.0 ** decade
     ax.plot(result.t, result.e[:, index] / scale, lw=2.2, label="simulated")
     ax.plot(result.t, ref / scale, "--", color="k", lw=1.0,
             label=r"closed form of $\ddot e + K_d \dot e + K_p e = 0$" if closed_form is None
             else "closed form of the law's error dynamics")
     ax.ticklabel_format(axis="y", style="plain", useOffset=False)
-    deviation = np.abs(result.e[:, index] - ref).max()
+    deviation = np.abs(result.e[defined, index] - ref[defined]).max() if defined.any() else np.nan
+    since = f" from t = {result.t[defined][0]:.3g} s" if defined.any() and not defined.all() else ""
     unit = f"$10^{{{decade}}}$ {base_unit}" if decade else base_unit
     ax.set(xlabel="t [s]", ylabel=f"$e$ of {name} [{unit}]",
            title=f"Tracking error of {name}" + (f" ({plain_text(label)})" if label else "")
-           + f"\nmax |sim − closed form| = {deviation:.1e} {base_unit}")
+           + f"\nmax |sim − closed form|{since} = {deviation:.1e} {base_unit}")
     ax.title.set_fontsize(9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)

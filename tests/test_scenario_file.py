@@ -63,8 +63,15 @@ def test_each_example_runs_and_obeys_its_closed_form(name):
     run = load_scenario(EXAMPLES / f"{name}.toml", {"run.t_final": 3.0})
     result = run.simulate()
     assert result.completed and result.t[-1] == pytest.approx(3.0)
-    # exact model: every error obeys the law's closed-form dynamics (2nd or 3rd order)
-    assert np.abs(result.e - run.closed_form(result)).max() < 1e-9
+    # exact model: every error obeys the law's closed-form dynamics (2nd or 3rd order); a hybrid
+    # law's (start from rest) from its switch on, the start-up mode having none
+    closed_form = run.closed_form(result)
+    defined = ~np.isnan(closed_form).any(axis=1)
+    if result.modes:
+        assert result.switches and np.array_equal(defined, result.t >= result.switches[-1].time)
+    else:
+        assert defined.all()
+    assert np.abs(result.e - closed_form)[defined].max() < 1e-9
     assert np.abs(result.e[0]).max() > 1e-3  # a real transient, not a start on the reference
     if not hasattr(run.scenario.controller, "Kp"):  # the extended law: error plots against its 3rd-order form
         figures = run.figures(result)
@@ -74,6 +81,7 @@ def test_each_example_runs_and_obeys_its_closed_form(name):
         for key in errors:
             ax = figures[key].axes[0]
             assert float(ax.get_title().rsplit("= ", 1)[1].split()[0]) < 1e-9  # max |sim − closed form| [m]
+            assert ("closed form| from t = " in ax.get_title()) == bool(result.modes)  # since the switch
             assert "error dynamics" in ax.get_legend().get_texts()[1].get_text()
 
 
