@@ -174,15 +174,18 @@ def steerable_preflight(controller, trajectory, t_final: float, theta0: float = 
     """
     outputs, robot = controller.outputs, controller.robot
     platform = robot.platform
-    if hasattr(platform, "steering_for_twist"):
-        return _three_input_preflight(controller, trajectory, t_final, dt, beta_max, q_r0, branch,
-                                      raise_on_singular, gamma0)
-    if outputs.labels != ("X", "Y", "x_p", "y_p", "z_p") or not hasattr(platform, "L"):
+    three_input = hasattr(platform, "steering_for_twist")
+    if three_input and outputs.labels != ("X", "Y", "theta", "x_p", "y_p", "z_p"):
+        raise ValueError(f"steerable_preflight on {type(platform).__name__} needs the outputs (X, Y, theta, "
+                         f"x_p, y_p, z_p), got {outputs.labels}")
+    if not three_input and (outputs.labels != ("X", "Y", "x_p", "y_p", "z_p") or not hasattr(platform, "L")):
         raise ValueError(f"steerable_preflight needs a car-like platform and the outputs (X, Y, x_p, "
                          f"y_p, z_p), got {type(platform).__name__} and {outputs.labels}")
     t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
     beta_max = as_positive("beta_max", platform.beta_max if beta_max is None else beta_max)
     arm = preflight(outputs, trajectory, t_final, dt, controller.policy, q_r0, branch)
+    if three_input:
+        return _three_input_preflight(controller, trajectory, arm, beta_max, raise_on_singular, gamma0)
     t = arm.t
     n, x_p = t.size, trajectory(t)[0][:, 2]
     crossing = first_crossing(t, x_p, 1e-12)
@@ -265,16 +268,10 @@ def _three_input_motion(trajectory, platform) -> ca.Function:
                        ["t"], ["theta", "u", "w", "omega", "v", "beta", "beta_dot"])
 
 
-def _three_input_preflight(controller, trajectory, t_final, dt, beta_max, q_r0, branch, raise_on_singular,
-                           gamma0):
-    outputs, robot = controller.outputs, controller.robot
+def _three_input_preflight(controller, trajectory, arm, beta_max, raise_on_singular, gamma0):
+    """The three-input branch of :func:`steerable_preflight`, after the arm's pre-flight ``arm``."""
+    robot = controller.robot
     platform = robot.platform
-    if outputs.labels != ("X", "Y", "theta", "x_p", "y_p", "z_p"):
-        raise ValueError(f"steerable_preflight on {type(platform).__name__} needs the outputs (X, Y, theta, "
-                         f"x_p, y_p, z_p), got {outputs.labels}")
-    t_final, dt = as_positive("t_final", t_final), as_positive("dt", dt)
-    beta_max = as_positive("beta_max", platform.beta_max if beta_max is None else beta_max)
-    arm = preflight(outputs, trajectory, t_final, dt, controller.policy, q_r0, branch)
     t = arm.t
     motion = _three_input_motion(trajectory, platform)
     theta, u, w, omega, v, beta, beta_dot = (np.asarray(a, float) for a in motion.map(t.size)(t[None, :]))
