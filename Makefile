@@ -39,11 +39,13 @@ test-quick: lint
 run: $(CORE)
 	MPLBACKEND=Agg $(VENV)/bin/mm-casadi simulate --out results/paper
 
-# executes the notebooks in place, storing their outputs (what a reader browsing them sees)
+# executes the notebooks in place, storing their outputs (what a reader browsing them sees); cell
+# tags stay (the tests run a light variant after the cell tagged "parameters")
 notebooks: $(VENV)/.installed-notebooks
 	MPLBACKEND=module://matplotlib_inline.backend_inline $(VENV)/bin/jupyter nbconvert --to notebook --execute --inplace \
 		--ExecutePreprocessor.record_timing=False --ClearMetadataPreprocessor.enabled=True \
-		--ClearMetadataPreprocessor.clear_notebook_metadata=False notebooks/*.ipynb
+		--ClearMetadataPreprocessor.clear_notebook_metadata=False \
+		--ClearMetadataPreprocessor.preserve_cell_metadata_mask=tags notebooks/*.ipynb
 	$(VENV)/bin/jupyter nbconvert --to notebook --inplace --coalesce-streams notebooks/*.ipynb  # prints split by timing
 
 readme-figures: $(VENV)/.installed-urdf  # the gallery reads a URDF

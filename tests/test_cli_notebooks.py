@@ -184,9 +184,13 @@ def images(cell) -> int:
 
 
 #: Notebooks executed in a light variant: this code runs after their cell tagged "parameters"
-#: (papermill's convention). The heavy solves they show are slow tests of their own
-#: (test_optimize: every demo's plan, the chosen gains and start, the design).
-LIGHT = {"optimisation.ipynb": "DEMOS, HEADINGS, GRID = (), 2, 5"}
+#: (papermill's convention): fewer tasks, shorter horizons, coarser grids. The full runs' claims
+#: are slow tests of their own (test_optimize: every demo's plan, the chosen gains and start, the
+#: design; test_limited, test_robustness, test_gallery: the policies, the mismatches, the robots).
+LIGHT = {"optimisation.ipynb": "DEMOS, HEADINGS, GRID = (), 2, 5",
+         "limits.ipynb": "T_PAPER, T_WHOLE, T_MISMATCH, T_REST = 0.4, 0.25, 1.0, 0.5",
+         "robot_gallery.ipynb": "HORIZON, PLANE, ANGLES = 0.5, (15, 13), 19",
+         "robustness.ipynb": "T_FINAL = 1.0"}
 
 
 @pytest.mark.slow
@@ -207,8 +211,9 @@ def test_notebook_executes(name, monkeypatch):
     code = [(old, new) for old, new in zip(stored.cells, nb.cells) if new.cell_type == "code"]
     assert not [o for _, c in code for o in c.outputs if o.output_type == "error"]
     for old, new in code:  # stored executed: every cell that shows something has it stored
-        if name in LIGHT:  # fewer tasks: the stored (full) run must show something in every cell
-            assert old.outputs or "parameters" in old.metadata.get("tags", []), old.source[:60]
+        assert old.execution_count is not None, old.source[:60]
+        if name in LIGHT:  # fewer tasks: what the light run shows, the stored (full) run shows too
+            assert old.outputs or not new.outputs, old.source[:60]
             continue
         assert bool(old.outputs) == bool(new.outputs) and images(old) == images(new), old.source[:60]
     if name == "paper_reproduction.ipynb":  # each figure once, in its own section
