@@ -109,6 +109,38 @@ def test_error_response_is_the_closed_form_including_critical_damping():
         np.testing.assert_allclose(ours, ref, atol=1e-9)
 
 
+def test_error_response_hessian_in_the_roots_is_exact_near_critical_damping():
+    """IPOPT differentiates ``e`` twice in ``(λ1, λ2)``; near ``λ1 = λ2`` the quotient
+    ``(1 − e^{−x})/x`` cancels in its derivatives (a switch to its series at ``|x| < 1e-6`` was off
+    by 8x at ``x = 2e-6`` and 1 % at ``2e-5``). Truth: central differences of the closed form in
+    60-digit decimals."""
+    from decimal import Decimal, localcontext
+
+    import casadi as ca
+
+    def e_decimal(l1, l2, t, e0=Decimal("0.3"), e_dot0=Decimal("-1.2")):
+        x = (l2 - l1) * t
+        return e0 * (-l2 * t).exp() + (e_dot0 + l2 * e0) * t * (-l1 * t).exp() * (1 - (-x).exp()) / x
+
+    lam = ca.SX.sym("lam", 2)
+    hessian = ca.Function("H", [lam], [ca.hessian(opt.error_response(0.3, -1.2, lam[0], lam[1], 0.4), lam)[0]])
+    h = Decimal("1e-15")
+    with localcontext() as context:
+        context.prec = 60
+        for x in (2e-6, 2e-5, 1e-3, 0.049, 0.051, 0.3, 2.0):  # x = (λ2 − λ1) t, both sides of the switch
+            at = [Decimal(3.0), Decimal(3.0 + x / 0.4)]
+            reference = np.zeros((2, 2))
+            for i in range(2):
+                for j in range(2):
+                    def f(di, dj, i=i, j=j):
+                        p = list(at)
+                        p[i] += di
+                        p[j] += dj
+                        return e_decimal(p[0], p[1], Decimal(0.4))
+                    reference[i, j] = float((f(h, h) - f(h, -h) - f(-h, h) + f(-h, -h)) / (4 * h * h))
+            np.testing.assert_allclose(np.asarray(hessian([float(a) for a in at])), reference, rtol=0, atol=1e-14)
+
+
 def _transient(compiled, scenario, Kp, Kd, t_final=4.0, tol=1e-3):
     """Simulated (the paper's law in C with these gains, DOP853): completed, overshoot per output,
     settling time (|e_i| <= tol after it), peak |u|/u_max."""

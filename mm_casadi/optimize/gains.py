@@ -1,6 +1,7 @@
 """Gain selection: fastest settling with no overshoot, torque limits and margins along the closed-form transient."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -26,7 +27,12 @@ def error_response(e0, e_dot0, lam1, lam2, t):
     ``λ1 = λ2`` (``K_p = λ1 λ2``, ``K_d = λ1 + λ2``).
     """
     x = (lam2 - lam1) * t
-    phi = ca.if_else(ca.fabs(x) < 1e-6, 1 - x / 2 + x**2 / 6, (1 - ca.exp(-x)) / ca.if_else(x == 0, 1, x))
+    # φ's Taylor series below |x| = 0.05 (terms to x⁸: truncation < 1e-18): the quotient's
+    # derivatives cancel like eps/|x|^(k+1), and near critical damping IPOPT's Hessian would be noise
+    series = 1.0 / math.factorial(9)
+    for k in range(7, -1, -1):  # Horner: Σ_{k ≤ 8} (−x)^k / (k + 1)!
+        series = 1.0 / math.factorial(k + 1) - x * series
+    phi = ca.if_else(ca.fabs(x) < 0.05, series, (1 - ca.exp(-x)) / ca.if_else(ca.fabs(x) < 0.05, 1, x))
     return e0 * ca.exp(-lam2 * t) + (e_dot0 + lam2 * e0) * t * ca.exp(-lam1 * t) * phi
 
 
@@ -37,6 +43,11 @@ def settling_conditions(e_T, e_dot_T, e0: float, e_dot0: float, tol: float):
     rate error ``ė0``, past the peak of ``|e|``: ``ė0 ė(T) ≤ 0``. The band alone holds at
     ``T = 0`` whenever ``|e0| ≤ tol``, also for an error that first leaves the band.
 
+    Both are in units of the band, ``((e/tol)², 1)`` and ``(e ė/tol², 0)`` (``(sign(ė0) ė/tol, 0)``
+    for ``e0 = 0``) [1, 1/s], so that an NLP sees them of order one. As ``e² ≤ tol²`` (values
+    ``~tol² = 1e-6``) IPOPT's absolute tolerance (1e-8) let ``|e(T)|`` exceed ``tol`` by 0.5 %, and
+    its multipliers reached 6e4 on the paper's start: :func:`choose_gains` crawled (605 iterations).
+
     Parameters
     ----------
     e_T, e_dot_T : casadi.SX or float
@@ -46,8 +57,8 @@ def settling_conditions(e_T, e_dot_T, e0: float, e_dot0: float, tol: float):
     tol : float
         Half-width of the settling band [output unit].
     """
-    band = (e_T**2, tol**2)
-    return band, ((e_T * e_dot_T, 0) if e0 != 0 else (e_dot0 * e_dot_T, 0))
+    band = ((e_T / tol) ** 2, 1)
+    return band, ((e_T / tol * e_dot_T / tol, 0) if e0 != 0 else (np.sign(e_dot0) * e_dot_T / tol, 0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,8 +132,13 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
     Yd_dot_stages = trajectory(t_stages)[1]
 
     opti = ca.Opti()
-    lam1, lam2 = opti.variable(ny), opti.variable(ny)
-    T_i, T = opti.variable(ny), opti.variable()
+    # decision variables for the outputs that move only: the others' λ1 = λ2 = guess are constants
+    # (as variables pinned by equalities, λ1 ≤ λ2 was active beside them: degenerate multipliers)
+    free = np.flatnonzero(moving)
+    l1_free, l2_free, T_i = opti.variable(free.size), opti.variable(free.size), opti.variable(free.size)
+    T = opti.variable()
+    lam1, lam2 = (ca.vertcat(*[v[list(free).index(i)] if moving[i] else ca.MX(guess) for i in range(ny)])
+                  for v in (l1_free, l2_free))
     X = opti.variable(len(kept), nodes + 1)
     Q = tracking.embed(X)
     E_n, Ed_n, Edd_n = E.map(nodes + 1)(ca.DM(t_nodes).T, lam1, lam2)
@@ -137,30 +153,25 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
     signs = np.sign(np.asarray(tracking.margins(q0)).ravel())
     eps = np.broadcast_to(np.asarray(epsilon, float), signs.shape)
     opti.subject_to(ca.vec(ca.DM(signs) * tracking.margins.map(nodes + 1)(Q) - ca.DM(eps)) >= 0)
-    opti.subject_to(opti.bounded(0.05, lam1, lam2))
-    opti.subject_to(lam2 <= lam_max)
-    for i in range(ny):
-        if not moving[i]:
-            opti.subject_to(lam1[i] == guess)
-            opti.subject_to(lam2[i] == guess)
-            opti.subject_to(T_i[i] == 0)
-            continue
-        e_T, e_dot_T = (term[i] for term in E(T_i[i], lam1, lam2)[:2])
+    opti.subject_to(opti.bounded(0.05, l1_free, l2_free))
+    opti.subject_to(l2_free <= lam_max)
+    for j, i in enumerate(free):
+        e_T, e_dot_T = (term[i] for term in E(T_i[j], lam1, lam2)[:2])
         band, past_peak = settling_conditions(e_T, e_dot_T, e0[i], e_dot0[i], tol)
         opti.subject_to(band[0] <= band[1])
         if e0[i] != 0:
             opti.subject_to(e0[i] * e_dot0[i] + lam2[i] * e0[i] ** 2 >= 0)  # no overshoot
         opti.subject_to(past_peak[0] <= past_peak[1])  # settled for good, not before the peak
-        opti.subject_to(opti.bounded(0, T_i[i], horizon))
-    opti.subject_to(T >= T_i)
+        opti.subject_to(opti.bounded(0, T_i[j], horizon))
+    opti.subject_to(T >= (T_i if free.size else 0))
     opti.minimize(T + 0.01 * ca.sum1(T_i))
     # initial guess: critically damped at `guess`, fast enough on the outputs that need it
     lam2_guess = np.maximum(guess, np.where(moving & (e0 != 0), -e_dot0 / np.where(e0 == 0, 1, e0), 0) * 1.1)
-    lam1_guess = np.where(moving, guess, guess)
     lam2_guess = np.where(moving, lam2_guess, guess)
-    opti.set_initial(lam1, lam1_guess)
-    opti.set_initial(lam2, lam2_guess)
-    opti.set_initial(T_i, np.where(moving, min(horizon, 10.0 / guess), 0.0))
+    lam1_guess = np.full(ny, guess)
+    opti.set_initial(l1_free, lam1_guess[free])
+    opti.set_initial(l2_free, lam2_guess[free])
+    opti.set_initial(T_i, min(horizon, 10.0 / guess))
     opti.set_initial(T, min(horizon, 10.0 / guess))
     guess_traj = DesiredTrajectory(t, ca.substitute(trajectory.expr, trajectory.t, t)
                                    + ca.substitute(e, ca.vertcat(l1, l2), ca.DM(np.r_[lam1_guess, lam2_guess])),
