@@ -141,8 +141,11 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
                   for v in (l1_free, l2_free))
     X = opti.variable(len(kept), nodes + 1)
     Q = tracking.embed(X)
-    E_n, Ed_n, Edd_n = E.map(nodes + 1)(ca.DM(t_nodes).T, lam1, lam2)
-    Ed_s = E.map(t_stages.size)(ca.DM(t_stages).T, lam1, lam2)[1]
+    # the transient once at every distinct time (each interval's first and last stage are nodes)
+    times, where = np.unique(np.r_[t_nodes, t_stages], return_inverse=True)
+    E_all = E.map(times.size)(ca.DM(times).T, lam1, lam2)
+    E_n, Ed_n, Edd_n = (term[:, list(where[:nodes + 1])] for term in E_all)
+    Ed_s = E_all[1][:, list(where[nodes + 1:])]
     Y_dot, Y_ddot = ca.DM(Yd_dot.T) + Ed_n, ca.DM(Yd_ddot.T) + Edd_n
     stages = ca.DM(Yd_dot_stages.T) + Ed_s
     tracking.shoot(opti, X, ca.DM(Yd.T) + E_n, np.diff(t_nodes), stages, substeps)
