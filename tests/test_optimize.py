@@ -157,7 +157,8 @@ def _transient(compiled, scenario, Kp, Kd, t_final=4.0, tol=1e-3):
 @pytest.mark.slow
 def test_chosen_gains_meet_the_limits_without_overshoot_and_beat_uniform_critical_damping(paper, compiled):
     scenario, outputs = paper, paper.controller.outputs
-    gains = opt.choose_gains(outputs, scenario.trajectory, scenario.q0, scenario.z0, opt.TORQUE_LIMITS)
+    # 40 nodes (60 by default): the same claims, measured peak |u|/u_max 0.964, settling to 1e-3 s
+    gains = opt.choose_gains(outputs, scenario.trajectory, scenario.q0, scenario.z0, opt.TORQUE_LIMITS, nodes=40)
     completed, overshoot, settle, peak = _transient(compiled, scenario, gains.Kp, gains.Kd)
     assert completed and not overshoot and peak <= 1.0
     # the fastest uniform K_p = k², K_d = 2k meeting the same limits in simulation (bisection)
@@ -279,9 +280,9 @@ def test_gains_for_an_output_on_target_with_a_rate_error_settle_past_its_peak(ou
     e0 = outputs.functions["y"](q0).full().ravel() - traj(0.0)[0]
     e_dot0 = outputs.functions["Phi"](q0).full() @ z0 - traj(0.0)[1]
     assert e0[4] == 0 and e_dot0[4] == pytest.approx(0.2)
-    gains = opt.choose_gains(outputs, traj, q0, z0, opt.TORQUE_LIMITS, tol=tol)
+    gains = opt.choose_gains(outputs, traj, q0, z0, opt.TORQUE_LIMITS, tol=tol, nodes=40)
     e = mm.closed_form_error(e0, e_dot0, gains.Kp, gains.Kd, gains.settling_time + np.linspace(0.0, 4.0, 2001))
-    assert gains.settling_time > 0 and np.abs(e).max() <= tol * 1.02  # IPOPT meets e(T)² ≤ tol² to 1 %
+    assert gains.settling_time > 0 and np.abs(e).max() <= tol * (1 + 1e-6)  # measured 5e-8 over (1 % as e² ≤ tol²)
     peak = np.abs(mm.closed_form_error(e0, e_dot0, gains.Kp, gains.Kd, np.linspace(0, 4, 4001))[:, 4]).max()
     assert peak > tol  # z_p's rate error does leave the band: its settling is not trivial
 
@@ -315,7 +316,7 @@ def test_chosen_gains_keep_the_margin_bound_epsilon_along_the_simulated_transien
     (between the collocation nodes to 0.1 %)."""
     scenario, bound = mm.paper_scenario(), 0.232
     gains = opt.choose_gains(outputs, scenario.trajectory, scenario.q0, scenario.z0, opt.TORQUE_LIMITS,
-                             epsilon=[1e-3, bound])
+                             epsilon=[1e-3, bound], nodes=40)  # simulated: 4e-5 below the bound (30 nodes: 1.3e-3)
     controller = mm.DecouplingController(outputs.robot, outputs, gains.Kp, gains.Kd)
     run = mm.simulate(outputs.robot, controller, scenario.trajectory, 4.0, scenario.q0, scenario.z0)
     arm = np.abs(outputs.margins(run.q)["arm"])
