@@ -7,10 +7,11 @@ PY := $(VENV)/bin/python
 .PHONY: install lint docs test test-quick run readme-figures notebooks bench c-example codegen clean
 
 # $(VENV)/.installed-<extras> records an install of .[<extras>] ("core" = no extras), with the
-# exact versions of constraints.txt (the CasADi that generated codegen/)
+# exact versions of constraints.txt (the CasADi that generated codegen/); --no-compile: Python
+# compiles what is imported when it is imported (byte-compiling every installed file took 20 s)
 $(VENV)/.installed-%: pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet -c constraints.txt -e ".$(if $(filter core,$*),,[$*])"
+	$(PY) -m pip install --quiet --no-compile -c constraints.txt -e ".$(if $(filter core,$*),,[$*])"
 	touch $@
 
 CORE := $(VENV)/.installed-core
@@ -18,19 +19,25 @@ TESTS := $(VENV)/.installed-test,cluster
 
 install: $(VENV)/.installed-test,bench,cluster,docs,notebooks,urdf
 
-lint: $(TESTS)
-	$(VENV)/bin/ruff check mm_casadi tests benchmarks docs/hooks.py
-
+RUFF := $(VENV)/bin/ruff check mm_casadi tests benchmarks docs/hooks.py
 # the documentation site, strict: a broken link, reference or docstring section fails the build
+MKDOCS := MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+
+lint: $(TESTS)
+	$(RUFF)
+
 docs: $(VENV)/.installed-docs
-	MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+	$(MKDOCS)
 
 # pytest-xdist: one worker per core, each test sent to whichever is free (the longest tests take a
 # worker each); WORKERS=0 runs the suite in this process
 WORKERS ?= auto
 PYTEST := MPLBACKEND=Agg $(PY) -m pytest -n $(WORKERS) --dist worksteal
 
-test: lint docs
+# lint, the strict docs build and the whole suite, from one install of what they need
+test: $(VENV)/.installed-test,cluster,docs
+	$(RUFF)
+	$(MKDOCS)
 	$(PYTEST)
 
 test-quick: lint
