@@ -199,13 +199,13 @@ def _gallery(args) -> int:
     from . import plots
     from .gallery import gallery_scenarios
 
-    runs = {name: (s, s.run()) for name, s in gallery_scenarios().items()}
+    runs = {name: (s, s.run()) for name, s in gallery_scenarios(args.t_final).items()}
     out = args.out
     saved = plots.save_figures(plots.gallery_figures(runs), out, args.dpi, args.format)
     rows = {}
     for name, (s, r) in runs.items():
         deviation = float(np.abs(r.e - s.closed_form(r)).max())
-        rows[name] = {"completed": r.completed,
+        rows[name] = {"completed": r.completed, "t_final": s.t_final, "t_reached": float(r.t[-1]),
                       "max_deviation_from_closed_form": deviation if math.isfinite(deviation) else None,
                       "outputs": list(s.controller.outputs.labels),
                       "conditions": {c.name: f"{c.meaning} [{c.unit or '-'}]" for c in s.controller.outputs.conditions}}
@@ -367,6 +367,8 @@ def build_parser() -> argparse.ArgumentParser:
     gal = command("gallery", _gallery, "run the gallery robots (other platforms and arms): figures, gallery.json",
                   "Simulate every robot of the gallery (other platforms and arms) and write their "
                   "error and posture figures and DIR/gallery.json.")
+    gal.add_argument("--t-final", type=_positive, default=None, metavar="SECONDS",
+                     help="every robot's horizon [s] (default: each its own, the paper's 10 s)")
     _figure_options(gal)
 
     pln = command("plan", _plan, "plan the free outputs and start of a scenario or the demonstration tasks (IPOPT)",

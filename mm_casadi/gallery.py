@@ -187,9 +187,16 @@ def mobile_manipulator_scenario(**task) -> Scenario:
     return urdf_task_scenario(robot, q0, _seven_axis_spec("mobile_manipulator_task"), **task)
 
 
-def gallery_scenarios() -> dict:
-    """The gallery's scenarios by name (the paper's first)."""
+def gallery_scenarios(t_final: float | None = None) -> dict:
+    """The gallery's scenarios by name (the paper's first).
+
+    Parameters
+    ----------
+    t_final : float, optional
+        Every scenario's horizon [s] (default: each its own, the paper's 10 s).
+    """
     from .paper import paper_scenario
 
-    return {"paper": paper_scenario(), "rrr_unicycle": rrr_unicycle_scenario(),
-            "urdf_offset": urdf_offset_scenario(), "omni": omni_scenario()}
+    paper = paper_scenario() if t_final is None else paper_scenario(t_final=t_final)
+    return {"paper": paper, "rrr_unicycle": rrr_unicycle_scenario(t_final=t_final),
+            "urdf_offset": urdf_offset_scenario(t_final=t_final), "omni": omni_scenario(t_final=t_final)}

@@ -326,9 +326,10 @@ def test_cli_gallery_writes_figures_and_summary(tmp_path, capsys):
 
     from mm_casadi.cli import main
 
-    assert main(["gallery", "--out", str(tmp_path)]) == 0
+    assert main(["gallery", "--out", str(tmp_path), "--t-final", "0.5"]) == 0  # the whole runs: above
     summary = json.loads((tmp_path / "gallery.json").read_text())
     assert set(summary) == set(SCENARIOS)
+    assert all(row["t_final"] == row["t_reached"] == 0.5 for row in summary.values())
     assert all(row["completed"] and row["max_deviation_from_closed_form"] < 1e-9 for row in summary.values())
     assert (tmp_path / "gallery_postures.png").stat().st_size > 10_000
     assert "omni" in capsys.readouterr().out

@@ -351,6 +351,34 @@ def test_preflight_names_arm_singularity_and_loss_of_reach(mazur):
         preflight(mazur, trajectory(lambda t: t, 0, 0.5, 0), 1.0)
 
 
+@pytest.mark.slow
+def test_a_raising_preflight_solves_nothing_beyond_the_first_unreachable_sample(mazur, monkeypatch):
+    """Warm-started from the start's joints (the tracked route), a check that raises stops at the
+    first unreachable sample: the same error as the whole report's, and no target beyond it
+    solved (each unreachable sample costs a whole damped-Newton solve: the naive start of the
+    optimisation demo paper_a_minus waited 27 s for its error at t = 0)."""
+    from mm_casadi.regularity import ik
+
+    leaving = trajectory(lambda t: t, 0, lambda t: 0.5005 + 0.1 * t, 0, 0)  # out of reach at t = 2 s
+    q_r0 = mazur.robot.arm.inverse_kinematics([0.5005, 0.0, 0.0])[0].ravel()
+    solved = []
+    solve = ik._solve
+
+    def recording(f, q, yd, *args, **kwargs):
+        solved.append(np.asarray(yd)[:, 0].max())  # the farthest x_p asked for
+        return solve(f, q, yd, *args, **kwargs)
+    monkeypatch.setattr(ik, "_solve", recording)
+    whole = preflight(mazur, leaving, 4.0, dt=0.05, q_r0=q_r0)
+    assert not whole.reachable.all() and max(solved) == pytest.approx(0.9005)
+    with pytest.raises(UnreachableTargetError) as expected:
+        whole.raise_if_singular()
+    solved.clear()
+    with pytest.raises(UnreachableTargetError) as info:
+        preflight(mazur, leaving, 4.0, dt=0.05, q_r0=q_r0, raise_on_singular=True)
+    assert str(info.value) == str(expected.value) and info.value.time == pytest.approx(2.0, abs=1e-9)
+    assert max(solved) == pytest.approx(0.7005, abs=1e-12)  # the first unreachable target, no farther
+
+
 # --- zero dynamics -------------------------------------------------------------------
 
 def rk4_heading(rate, theta0, t):

@@ -38,14 +38,16 @@ def write(path: Path, document: dict) -> Path:
 @pytest.mark.slow
 def test_paper_file_reproduces_the_default_run_exactly(tmp_path):
     """The file run, the default command and the Python preset (what `make run` ran before
-    scenario files) give the same CSV to the last digit and the same summary numbers."""
-    preset = mm.paper_scenario()
+    scenario files) give the same CSV to the last digit and the same summary numbers (over 2 s of
+    the paper's 10: the same horizon everywhere is the file's and the preset's default)."""
+    assert load_scenario(EXAMPLES / "paper.toml").scenario.t_final == mm.paper_scenario().t_final == 10.0
+    preset = mm.paper_scenario(t_final=2.0)
     result = preset.run(method="cvodes", dt=1e-3)
     result.to_csv(tmp_path / "preset.csv")
     today = result.summary(preset.controller.Kp, preset.controller.Kd)
     assert main(["simulate", "--scenario", str(EXAMPLES / "paper.toml"), "--out", str(tmp_path / "file"),
-                 "--no-figures"]) == 0
-    assert main(["simulate", "--out", str(tmp_path / "default"), "--no-figures"]) == 0
+                 "--no-figures", "--t-final", "2"]) == 0
+    assert main(["simulate", "--out", str(tmp_path / "default"), "--no-figures", "--t-final", "2"]) == 0
     for run in ("file", "default"):
         assert (tmp_path / run / "trajectory.csv").read_bytes() == (tmp_path / "preset.csv").read_bytes()
         summary = json.loads((tmp_path / run / "summary.json").read_text())

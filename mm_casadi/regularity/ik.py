@@ -143,15 +143,19 @@ def solve_arm_outputs(outputs: OutputMap, targets, seed, tool: bool = False, err
     return joints, ok
 
 
-def track_arm_outputs(outputs: OutputMap, targets, q_r0, continuation: int = 50, errors=None) -> tuple:
+def track_arm_outputs(outputs: OutputMap, targets, q_r0, continuation: int = 50, errors=None,
+                      stop_at_unreachable: bool = False) -> tuple:
     """Joints following ``targets`` (N, p) sample by sample, each solve started from the
     previous solution and the first from ``q_r0``: the branch of ``q_r0`` is kept.
 
     Returns ``(joints (N, p), reachable (N,))``; after an unreachable sample the next solve
-    starts again from the last reachable solution. When ``q_r0`` does not solve the first target
-    (the run starts off the trajectory), the first solve follows the straight line between
-    ``q_r0``'s own errors and the first target's in ``continuation`` steps, so that it stays on
-    ``q_r0``'s branch. ``errors`` as in :func:`solve_arm_outputs`.
+    starts again from the last reachable solution, or, with ``stop_at_unreachable``, the
+    samples after it are left unsolved (unreachable, NaN): all that a check which stops at the
+    earliest violation needs (each unreachable sample costs a full damped-Newton solve). When
+    ``q_r0`` does not solve the first target (the run starts off the trajectory), the first
+    solve follows the straight line between ``q_r0``'s own errors and the first target's in
+    ``continuation`` steps, so that it stays on ``q_r0``'s branch. ``errors`` as in
+    :func:`solve_arm_outputs`.
     """
     targets, errors = _targets(outputs, targets, errors, False)
     f, limits = _equations(outputs), _limits(outputs)
@@ -168,6 +172,8 @@ def track_arm_outputs(outputs: OutputMap, targets, q_r0, continuation: int = 50,
         ok[i] = converged[0]
         if ok[i]:
             joints[i] = current = candidate[0]
+        elif stop_at_unreachable:
+            break
     return joints, ok
 
 

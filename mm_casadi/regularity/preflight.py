@@ -375,7 +375,7 @@ def _check_targets(outputs, t, targets, policy, q_r0, branch, raise_on_singular,
         raise ValueError("the output targets are not finite (gains so large that the transient overflows?)")
     if q_r0 is not None:
         joints, reachable = track_arm_outputs(outputs, targets, as_vector("q_r0", q_r0, len(robot.arm.joint_names)),
-                                              errors=errors)
+                                              errors=errors, stop_at_unreachable=raise_on_singular)
     elif plain and closed_form_available(outputs):
         joints, reachable = robot.arm.inverse_kinematics(values_r, branch=branch)
     elif plain and outputs.labels[k:] == tuple(robot.arm.joint_names):
@@ -386,7 +386,8 @@ def _check_targets(outputs, t, targets, policy, q_r0, branch, raise_on_singular,
             start = arm_start(outputs, targets[0], near=middle, errors=errors[0], time=float(t[0]))
         except ValueError:
             start = middle
-        joints, reachable = track_arm_outputs(outputs, targets, start, errors=errors)
+        joints, reachable = track_arm_outputs(outputs, targets, start, errors=errors,
+                                              stop_at_unreachable=raise_on_singular)
     limits = robot.arm.joint_limits
     reachable = reachable & np.all((joints >= limits[:, 0]) & (joints <= limits[:, 1]), axis=1)
     joints = np.where(reachable[:, None], joints, np.nan)
