@@ -190,7 +190,8 @@ def images(cell) -> int:
 LIGHT = {"optimisation.ipynb": "DEMOS, HEADINGS, GRID = (), 2, 5",
          "limits.ipynb": "T_PAPER, T_WHOLE, T_MISMATCH, T_REST = 0.4, 0.25, 1.0, 0.5",
          "robot_gallery.ipynb": "HORIZON, PLANE, ANGLES = 0.5, (15, 13), 19",
-         "robustness.ipynb": "T_FINAL = 1.0"}
+         "robustness.ipynb": "T_FINAL = 1.0",
+         "steerable_platforms.ipynb": 'OVERRIDES = {"run.t_final": 1.0}'}
 
 
 @pytest.mark.slow

@@ -48,7 +48,9 @@ def test_wheel_radius_mismatch_is_tolerated(scenario):
 
 
 @pytest.mark.slow
-def test_zero_noise_is_no_noise_and_noise_is_reproducible(scenario, nominal):
+def test_zero_noise_is_no_noise_and_noise_is_reproducible():
+    scenario = mm.paper_scenario(t_final=1.0)
+    nominal = scenario.run(method="rk4")
     quiet = scenario.run(method="rk4", noise_std=0.0)
     np.testing.assert_array_equal(quiet.q, nominal.q)
     a = scenario.run(method="rk4", noise_std=1e-3, seed=7)
@@ -56,7 +58,7 @@ def test_zero_noise_is_no_noise_and_noise_is_reproducible(scenario, nominal):
     c = scenario.run(method="rk4", noise_std=1e-3, seed=8)
     np.testing.assert_array_equal(a.q, b.q)
     assert np.abs(a.q - c.q).max() > 0
-    assert 5e-5 < deviation(a) < 5e-4  # noise shows, the loop stays near the closed form (1.6e-4)
+    assert 5e-5 < deviation(a) < 5e-4  # noise shows, the loop stays near the closed form (1.1e-4 in 1 s, 1.6e-4 in 5)
     assert np.abs(a.u - nominal.u).max() > 0.1  # the recorded u is the noisy one applied
 
 
