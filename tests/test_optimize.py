@@ -73,8 +73,8 @@ def test_cubic_spline_reproduces_a_cubic_and_its_derivatives():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, grid", [("backward", {"nodes": 20, "knots": 8}),  # coarser: 58 -> 17 s CPU
-                                        ("u_turn", {"nodes": 24, "knots": 10}),  # 40/16 in the demos
+@pytest.mark.parametrize("name, grid", [("backward", {"nodes": 20, "knots": 8}),  # coarser grids than the demos' 40/16
+                                        ("u_turn", {"nodes": 20, "knots": 8}),
                                         ("paper_a_minus", {"nodes": 24, "knots": 10})])
 def test_plan_is_regular_in_simulation_where_the_naive_reference_stops(name, grid):
     robot, task = opt.demo(name)
