@@ -109,6 +109,21 @@ def test_error_response_is_the_closed_form_including_critical_damping():
         np.testing.assert_allclose(ours, ref, atol=1e-9)
 
 
+def test_error_response_rates_solve_the_error_dynamics_from_the_start():
+    """``rates=True``: ``(e, ė, ë)`` in closed form satisfy ``ë + K_d ė + K_p e = 0``, start at
+    ``(e0, ė0)``, and are the derivatives of ``e`` (central differences)."""
+    t, h = np.linspace(0, 2, 9), 1e-5
+    for lam1, lam2 in ((2.0, 7.0), (3.0, 3.0), (3.0, 3.0 + 1e-9)):
+        e, e_dot, e_ddot = (np.array([float(v) for v in vals]) for vals in zip(
+            *[opt.error_response(0.3, -1.2, lam1, lam2, s, rates=True) for s in t]))
+        np.testing.assert_allclose(e_ddot + (lam1 + lam2) * e_dot + lam1 * lam2 * e, 0, atol=1e-12)
+        assert (e[0], e_dot[0]) == pytest.approx((0.3, -1.2), abs=1e-15)
+        difference = lambda k, s: (float(opt.error_response(0.3, -1.2, lam1, lam2, s + h, rates=True)[k])  # noqa: E731
+                                   - float(opt.error_response(0.3, -1.2, lam1, lam2, s - h, rates=True)[k])) / (2 * h)
+        np.testing.assert_allclose(e_dot[1:], [difference(0, s) for s in t[1:]], atol=1e-8)
+        np.testing.assert_allclose(e_ddot[1:], [difference(1, s) for s in t[1:]], atol=1e-7)
+
+
 def test_error_response_hessian_in_the_roots_is_exact_near_critical_damping():
     """IPOPT differentiates ``e`` twice in ``(λ1, λ2)``; near ``λ1 = λ2`` the quotient
     ``(1 − e^{−x})/x`` cancels in its derivatives (a switch to its series at ``|x| < 1e-6`` was off

@@ -19,12 +19,14 @@ __all__ = ["GainChoice", "error_response", "settling_conditions", "choose_gains"
 TORQUE_GUARD = 0.95
 
 
-def error_response(e0, e_dot0, lam1, lam2, t):
+def error_response(e0, e_dot0, lam1, lam2, t, rates: bool = False):
     """``e(t)`` of ``ë + K_d ė + K_p e = 0`` with real roots ``−λ1 ≥ −λ2`` (SX or numbers).
 
-    ``e = e0 e^{−λ2 t} + (ė0 + λ2 e0) t e^{−λ1 t} φ((λ2 − λ1) t)``, ``φ(x) = (1 − e^{−x})/x``,
-    which is the usual ``c1 e^{s1 t} + c2 e^{s2 t}`` and stays smooth at critical damping
-    ``λ1 = λ2`` (``K_p = λ1 λ2``, ``K_d = λ1 + λ2``).
+    ``e = e0 e^{−λ2 t} + (ė0 + λ2 e0) g``, ``g = t e^{−λ1 t} φ((λ2 − λ1) t)``,
+    ``φ(x) = (1 − e^{−x})/x``, which is the usual ``c1 e^{s1 t} + c2 e^{s2 t}`` and stays smooth
+    at critical damping ``λ1 = λ2`` (``K_p = λ1 λ2``, ``K_d = λ1 + λ2``). With ``rates``, the
+    tuple ``(e, ė, ë)`` [output unit, /s, /s²] in closed form, from the same two terms
+    (``ġ = e^{−λ2 t} − λ1 g``): no derivative of φ, a fraction of the symbolic ``d/dt``'s graph.
     """
     x = (lam2 - lam1) * t
     # φ's Taylor series below |x| = 0.05 (terms to x⁸: truncation < 1e-18): the quotient's
@@ -33,7 +35,11 @@ def error_response(e0, e_dot0, lam1, lam2, t):
     for k in range(7, -1, -1):  # Horner: Σ_{k ≤ 8} (−x)^k / (k + 1)!
         series = 1.0 / math.factorial(k + 1) - x * series
     phi = ca.if_else(ca.fabs(x) < 0.05, series, (1 - ca.exp(-x)) / ca.if_else(ca.fabs(x) < 0.05, 1, x))
-    return e0 * ca.exp(-lam2 * t) + (e_dot0 + lam2 * e0) * t * ca.exp(-lam1 * t) * phi
+    a, g, b = ca.exp(-lam2 * t), t * ca.exp(-lam1 * t) * phi, e_dot0 + lam2 * e0
+    e = e0 * a + b * g
+    if not rates:
+        return e
+    return e, -lam2 * e0 * a + b * (a - lam1 * g), lam2**2 * e0 * a - b * ((lam1 + lam2) * a - lam1**2 * g)
 
 
 def settling_conditions(e_T, e_dot_T, e0: float, e_dot0: float, tol: float):
@@ -125,9 +131,9 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
 
     t = ca.SX.sym("t")
     l1, l2 = ca.SX.sym("l1", ny), ca.SX.sym("l2", ny)
-    e = ca.vertcat(*[error_response(e0[i], e_dot0[i], l1[i], l2[i], t) for i in range(ny)])
-    e_dot = ca.jacobian(e, t)
-    E = ca.Function("error", [t, l1, l2], [e, e_dot, ca.jacobian(e_dot, t)])
+    e, e_dot, e_ddot = (ca.vertcat(*terms) for terms in zip(
+        *[error_response(e0[i], e_dot0[i], l1[i], l2[i], t, rates=True) for i in range(ny)]))
+    E = ca.Function("error", [t, l1, l2], [e, e_dot, e_ddot])
     Yd, Yd_dot, Yd_ddot = trajectory(t_nodes)
     Yd_dot_stages = trajectory(t_stages)[1]
 
