@@ -302,6 +302,23 @@ def test_gains_for_an_output_on_target_with_a_rate_error_settle_past_its_peak(ou
     assert peak > tol  # z_p's rate error does leave the band: its settling is not trivial
 
 
+@pytest.mark.slow
+def test_gains_from_an_error_free_start_keep_the_guess_and_settle_at_once(outputs):
+    """``y_d`` through the start's own ``y(q0)`` and ``ẏ(q0, z0)``: ``e0 = ė0 = 0`` exactly, so
+    no output has gains to choose (they keep ``guess``) and the planned settling time is 0."""
+    import casadi as ca
+
+    scenario = mm.paper_scenario()
+    y0 = outputs.functions["y"](scenario.q0).full().ravel()
+    y_dot0 = (outputs.functions["Phi"](scenario.q0).full() @ scenario.z0).ravel()
+    t = ca.SX.sym("t")
+    traj = mm.DesiredTrajectory(t, ca.DM(y0) + ca.DM(y_dot0) * t, "straight")
+    gains = opt.choose_gains(outputs, traj, scenario.q0, scenario.z0, opt.TORQUE_LIMITS, nodes=8, guess=3.0)
+    np.testing.assert_allclose(gains.Kp, 9.0)
+    np.testing.assert_allclose(gains.Kd, 6.0)
+    assert gains.settling_time == pytest.approx(0.0, abs=1e-8)
+
+
 @pytest.mark.parametrize("e0, e_dot0", [(5e-4, 0.2), (-5e-4, -0.2), (0.0, 0.2), (0.3, -1.2), (-8e-4, 0.005)])
 def test_settling_conditions_hold_exactly_where_the_closed_form_stays_in_the_band(e0, e_dot0):
     """Where :func:`settling_conditions` hold at ``T``, the closed form ``ë + K_d ė + K_p e = 0``

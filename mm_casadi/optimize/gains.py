@@ -155,15 +155,19 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
     Y_dot, Y_ddot = ca.DM(Yd_dot.T) + Ed_n, ca.DM(Yd_ddot.T) + Edd_n
     stages = ca.DM(Yd_dot_stages.T) + Ed_s
     tracking.shoot(opti, X, ca.DM(Yd.T) + E_n, np.diff(t_nodes), stages, substeps)
-    opti.subject_to(X[:, 0] == ca.DM(q0[kept]))
+    # the start: its heading; y(X_0) = Y_0 = y(q0) fixes the rest (all of X_0 pinned, those five
+    # equalities were redundant: no degrees of freedom left for an error-free start)
+    xi = kept.index(robot.q_names.index(tracking.internal))
+    opti.subject_to(X[xi, 0] == q0[kept[xi]])
     U = tracking.inputs.map(nodes + 1)(Q, Y_dot, Y_ddot)[2]
     limit = ca.vec(ca.repmat(ca.DM(TORQUE_GUARD * u_max), 1, nodes + 1))
     opti.subject_to(opti.bounded(-limit, ca.vec(U), limit))
     signs = np.sign(np.asarray(tracking.margins(q0)).ravel())
     eps = np.broadcast_to(np.asarray(epsilon, float), signs.shape)
     opti.subject_to(ca.vec(ca.DM(signs) * tracking.margins.map(nodes + 1)(Q) - ca.DM(eps)) >= 0)
-    opti.subject_to(opti.bounded(0.05, l1_free, l2_free))
-    opti.subject_to(l2_free <= lam_max)
+    if free.size:  # (an error-free start leaves nothing to choose)
+        opti.subject_to(opti.bounded(0.05, l1_free, l2_free))
+        opti.subject_to(l2_free <= lam_max)
     for j, i in enumerate(free):
         e_T, e_dot_T = (term[i] for term in E(T_i[j], lam1, lam2)[:2])
         band, past_peak = settling_conditions(e_T, e_dot_T, e0[i], e_dot0[i], tol)
@@ -180,8 +184,13 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
     lam1_guess = np.full(ny, guess)
     opti.set_initial(l1_free, lam1_guess[free])
     opti.set_initial(l2_free, lam2_guess[free])
-    opti.set_initial(T_i, min(horizon, 10.0 / guess))
-    opti.set_initial(T, min(horizon, 10.0 / guess))
+    # each output's settling time under the guess (the band met for good on a fine grid)
+    fine = np.linspace(0, horizon, 2001)
+    e_guess = np.abs(np.asarray(E.map(fine.size)(ca.DM(fine).T, lam1_guess, lam2_guess)[0]))[free]
+    late = e_guess > tol
+    T_guess = np.array([fine[min(np.flatnonzero(r)[-1] + 1, fine.size - 1)] if r.any() else 0.0 for r in late])
+    opti.set_initial(T_i, T_guess)
+    opti.set_initial(T, T_guess.max(initial=0.0))
     guess_traj = DesiredTrajectory(t, ca.substitute(trajectory.expr, trajectory.t, t)
                                    + ca.substitute(e, ca.vertcat(l1, l2), ca.DM(np.r_[lam1_guess, lam2_guess])),
                                    "gains_guess")
