@@ -303,14 +303,16 @@ def test_gains_for_an_output_on_target_with_a_rate_error_settle_past_its_peak(ou
 
 
 @pytest.mark.slow
-def test_gains_from_an_error_free_start_keep_the_guess_and_settle_at_once(outputs):
-    """``y_d`` through the start's own ``y(q0)`` and ``ẏ(q0, z0)``: ``e0 = ė0 = 0`` exactly, so
-    no output has gains to choose (they keep ``guess``) and the planned settling time is 0."""
+@pytest.mark.parametrize("rounding", [0.0, 1e-15])
+def test_gains_from_an_error_free_start_keep_the_guess_and_settle_at_once(outputs, rounding):
+    """``y_d`` through the start's own ``y(q0)`` and ``ẏ(q0, z0)``: ``e0 = ė0 = 0`` exactly, or to
+    the rounding an inverse-kinematics start leaves (1e-15), so no output has gains to choose
+    (they keep ``guess``) and the planned settling time is 0."""
     import casadi as ca
 
     scenario = mm.paper_scenario()
-    y0 = outputs.functions["y"](scenario.q0).full().ravel()
-    y_dot0 = (outputs.functions["Phi"](scenario.q0).full() @ scenario.z0).ravel()
+    y0 = outputs.functions["y"](scenario.q0).full().ravel() + rounding * np.array([1, -1, 1, -1, 1])
+    y_dot0 = (outputs.functions["Phi"](scenario.q0).full() @ scenario.z0).ravel() - rounding
     t = ca.SX.sym("t")
     traj = mm.DesiredTrajectory(t, ca.DM(y0) + ca.DM(y_dot0) * t, "straight")
     gains = opt.choose_gains(outputs, traj, scenario.q0, scenario.z0, opt.TORQUE_LIMITS, nodes=8, guess=3.0)

@@ -17,6 +17,8 @@ __all__ = ["GainChoice", "error_response", "settling_conditions", "choose_gains"
 
 #: The torque limits hold at the nodes with this factor, so that they hold between them too.
 TORQUE_GUARD = 0.95
+#: Initial errors (and rates) below this fraction of the settling band count as zero.
+ROUNDING = 1e-9
 
 
 def error_response(e0, e_dot0, lam1, lam2, t, rates: bool = False):
@@ -107,7 +109,8 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
     ``−c2/c1 ≤ 1`` with ``c1 = (ė0 − s2 e0)/(s1 − s2)``, ``c2 = e0 − c1``: ``e`` does not cross
     zero iff ``c1 e0 ≥ 0``; nothing to cross for ``e0 = 0``); ``|u| ≤ TORQUE_GUARD · u_max`` and ``sign · margins ≥ ε`` at the nodes (squared time
     spacing over ``horizon``, dense where the transient is fast); ``λ1 ≤ λ2 ≤ lam_max``.
-    Outputs that start on target keep the initial guess ``λ1 = λ2 = guess``.
+    Outputs that start on target keep the initial guess ``λ1 = λ2 = guess`` (errors and rates
+    below ``ROUNDING · tol`` [output unit, output unit/s] count as zero).
 
     Raises
     ------
@@ -124,6 +127,9 @@ def choose_gains(outputs: OutputMap, trajectory: DesiredTrajectory, q0, z0, u_ma
     yd0, yd_dot0, _ = trajectory(0.0)
     e0 = np.asarray(outputs.functions["y"](q0)).ravel() - yd0
     e_dot0 = np.asarray(outputs.functions["Phi"](q0)).dot(z0) - yd_dot0
+    # rounding is no error: a start put on target by inverse kinematics leaves |e0| ~ 1e-16,
+    # whose "settling" would ask for arbitrary gains
+    e0, e_dot0 = (np.where(np.abs(v) <= ROUNDING * tol, 0.0, v) for v in (e0, e_dot0))
     moving = np.abs(e0) + np.abs(e_dot0) > 0
     t_nodes = horizon * np.linspace(0, 1, nodes + 1) ** 2
     t_stages = (t_nodes[:-1, None] + np.diff(t_nodes)[:, None]
