@@ -359,19 +359,26 @@ def test_chosen_gains_keep_the_margin_bound_epsilon_along_the_simulated_transien
 
 
 @pytest.mark.slow
-def test_cli_plans_the_task_of_a_scenario_file_on_its_own_robot(tmp_path, capsys):
+def test_cli_plans_the_task_of_a_scenario_file_on_its_own_robot(tmp_path, capsys, monkeypatch):
     """``mm-casadi plan --scenario``: the elbow-arm gallery robot (DH rows in the file), its y1_d
-    kept, its y2_d replanned, the start on the plan; refusals name what is wrong."""
+    kept, its y2_d replanned, the start on the plan; refusals name what is wrong. Its four
+    inverse-kinematics branches share one NLP: IPOPT is set up once (each set-up rebuilt the
+    expanded derivatives, 20 -> 8 s for this plan)."""
     import json
     from pathlib import Path
+
+    import casadi as ca
 
     from mm_casadi.cli import main
     from mm_casadi.scenario_file import load_scenario
 
+    set_ups, solver = [], ca.Opti.solver
+    monkeypatch.setattr(ca.Opti, "solver", lambda self, *a: set_ups.append(a[0]) or solver(self, *a))
     path = Path(__file__).resolve().parent.parent / "examples" / "rrr_unicycle.toml"
     short = ["--t-final", "2", "--nodes", "10", "--knots", "4"]
     assert main(["plan", "--scenario", str(path), "--out", str(tmp_path), *short]) == 0
     assert "rrr_unicycle (1/1): planning" in capsys.readouterr().out
+    assert set_ups == ["ipopt"]  # one set-up for the four branches
     scenario = load_scenario(path).scenario  # the file's own task, read here
     outputs = scenario.controller.outputs
     thresholds = [scenario.controller.threshold(c) for c in outputs.condition_names]  # platform, arm

@@ -195,59 +195,64 @@ def plan_free_outputs(outputs: OutputMap, task: Task, epsilon, u_max=None, joint
     start = {tracking.internal: 0.0} | (start_guess or {})
     starts = start_configurations(outputs, y0_guess, {k: v for k, v in start.items()
                                                       if k not in (fixed or {})} | (fixed or {}))
+    # one NLP for every branch (only the margins' signs and the guess differ): CasADi builds
+    # its expanded derivatives once, not once per branch
+    opti = ca.Opti()
+    signs = opti.parameter(k_margins)
+    C = opti.variable(spline.size, p)
+    X = opti.variable(len(kept), nodes + 1)
+    Q = tracking.embed(X)
+    y2, y2_dot, y2_ddot = ca.mtimes(B, C), ca.mtimes(dB, C), ca.mtimes(ddB, C)
+    Y_dot = ca.vertcat(ca.DM(w_dot.T), y2_dot.T)
+    Y_dot_stages = ca.vertcat(ca.DM(w_dot_stages.T), ca.mtimes(dB_stages, C).T)
+    X_mid = tracking.shoot(opti, X, ca.vertcat(ca.DM(w_nodes.T), y2.T), np.full(nodes, h),
+                           Y_dot_stages, substeps)
+    for name in (fixed or {}):
+        opti.subject_to(Q[robot.q_names.index(name), 0] == fixed[name])
+    M = margins(Q)
+    M_mid = tracking.margins.map(nodes * substeps)(tracking.embed(X_mid))  # between nodes too
+    if max_rate is not None:
+        opti.subject_to(ca.vec(rates(Q, Y_dot)[1]) <= max_rate)
+    bound = opti.parameter(k_margins)
+    for values in (M, M_mid):
+        opti.subject_to(ca.vec(signs * values - bound) >= 0)  # columns broadcast
+    box = np.flatnonzero(np.repeat(np.isfinite(lower) & np.isfinite(upper), nodes + 1))  # finite ones only
+    if box.size:  # (a scenario's task has none)
+        opti.subject_to(opti.bounded(ca.vec(ca.repmat(ca.DM(lower).T, nodes + 1, 1))[box], ca.vec(y2)[box],
+                                     ca.vec(ca.repmat(ca.DM(upper).T, nodes + 1, 1))[box]))
+    if joint_limits is not None:
+        lo, hi = (np.asarray(v, float) for v in joint_limits)
+        for j, i in enumerate(range(robot.n_platform, robot.nq)):
+            if np.isfinite(lo[j]):
+                opti.subject_to(Q[i, :] >= lo[j])
+            if np.isfinite(hi[j]):
+                opti.subject_to(Q[i, :] <= hi[j])
+    U = inputs(Q, Y_dot, ca.vertcat(ca.DM(w_ddot.T), y2_ddot.T))[2]
+    limited = np.zeros(robot.nz, bool) if u_max is None else np.isfinite(np.asarray(u_max, float))
+    scale = np.where(limited, np.asarray(u_max if u_max is not None else 1.0, float), 1.0)
+    if limited.any():  # unlimited actuators (inf) are left free
+        rows = np.flatnonzero(np.tile(limited, nodes + 1))
+        limit = ca.vec(ca.repmat(ca.DM(scale), 1, nodes + 1))[rows]
+        opti.subject_to(opti.bounded(-limit, ca.vec(U)[rows], limit))
+    cost = (w_nominal * ca.dot(ca.DM(quad), ca.sum2((y2 - ca.DM(nominal)) ** 2))
+            + w_motion * ca.dot(ca.DM(quad), ca.sum2(y2_ddot ** 2))
+            + w_torque * ca.dot(ca.DM(quad), ca.sum1((U / ca.DM(scale)) ** 2).T))
+    opti.minimize(cost)
     best, costs, last_error = None, [], None
     for branch, q_start in enumerate(starts, 1):
         label = f"plan {task.name}, branch {branch}/{len(starts)}" if progress else None
         Q_guess = tracking.integrate(guess_traj, q_start, t_nodes, substeps)
-        signs = np.sign(np.asarray(tracking.margins(q_start)).ravel())
-        opti = ca.Opti()
-        C = opti.variable(spline.size, p)
-        X = opti.variable(len(kept), nodes + 1)
-        Q = tracking.embed(X)
-        y2, y2_dot, y2_ddot = ca.mtimes(B, C), ca.mtimes(dB, C), ca.mtimes(ddB, C)
-        Y_dot = ca.vertcat(ca.DM(w_dot.T), y2_dot.T)
-        Y_dot_stages = ca.vertcat(ca.DM(w_dot_stages.T), ca.mtimes(dB_stages, C).T)
-        X_mid = tracking.shoot(opti, X, ca.vertcat(ca.DM(w_nodes.T), y2.T), np.full(nodes, h),
-                               Y_dot_stages, substeps)
-        for name in (fixed or {}):
-            opti.subject_to(Q[robot.q_names.index(name), 0] == fixed[name])
-        M = margins(Q)
-        M_mid = tracking.margins.map(nodes * substeps)(tracking.embed(X_mid))  # between nodes too
-        if max_rate is not None:
-            opti.subject_to(ca.vec(rates(Q, Y_dot)[1]) <= max_rate)
-        bound = opti.parameter(k_margins)
+        branch_signs = np.sign(np.asarray(tracking.margins(q_start)).ravel())
+        opti.set_value(signs, branch_signs)
         opti.set_value(bound, GUARD * epsilon)
-        for values in (M, M_mid):
-            opti.subject_to(ca.vec(ca.DM(signs) * values - bound) >= 0)  # columns broadcast
-        box = np.flatnonzero(np.repeat(np.isfinite(lower) & np.isfinite(upper), nodes + 1))  # finite ones only
-        if box.size:  # (a scenario's task has none)
-            opti.subject_to(opti.bounded(ca.vec(ca.repmat(ca.DM(lower).T, nodes + 1, 1))[box], ca.vec(y2)[box],
-                                         ca.vec(ca.repmat(ca.DM(upper).T, nodes + 1, 1))[box]))
-        if joint_limits is not None:
-            lo, hi = (np.asarray(v, float) for v in joint_limits)
-            for j, i in enumerate(range(robot.n_platform, robot.nq)):
-                if np.isfinite(lo[j]):
-                    opti.subject_to(Q[i, :] >= lo[j])
-                if np.isfinite(hi[j]):
-                    opti.subject_to(Q[i, :] <= hi[j])
-        U = inputs(Q, Y_dot, ca.vertcat(ca.DM(w_ddot.T), y2_ddot.T))[2]
-        limited = np.zeros(robot.nz, bool) if u_max is None else np.isfinite(np.asarray(u_max, float))
-        scale = np.where(limited, np.asarray(u_max if u_max is not None else 1.0, float), 1.0)
-        if limited.any():  # unlimited actuators (inf) are left free
-            rows = np.flatnonzero(np.tile(limited, nodes + 1))
-            limit = ca.vec(ca.repmat(ca.DM(scale), 1, nodes + 1))[rows]
-            opti.subject_to(opti.bounded(-limit, ca.vec(U)[rows], limit))
-        cost = (w_nominal * ca.dot(ca.DM(quad), ca.sum2((y2 - ca.DM(nominal)) ** 2))
-                + w_motion * ca.dot(ca.DM(quad), ca.sum2(y2_ddot ** 2))
-                + w_torque * ca.dot(ca.DM(quad), ca.sum1((U / ca.DM(scale)) ** 2).T))
-        opti.minimize(cost)
         opti.set_initial(C, spline.fit(t_nodes, np.tile(task.guess, (nodes + 1, 1))))
         opti.set_initial(X, Q_guess[:, kept].T)
+        opti.set_initial(opti.lam_g, 0.0)  # no warm start from the previous branch
         try:
             sol = solve(opti, "plan", robot.name, progress=label)
             for _ in range(REFINEMENTS):  # verify on a fine grid; tighten where the spline dips
                 q0 = tracking.embed(np.asarray(sol.value(X))[:, :1].T)[0]
-                worst = _worst_margins(tracking, task, spline, sol.value(C), q0, signs, T) / epsilon
+                worst = _worst_margins(tracking, task, spline, sol.value(C), q0, branch_signs, T) / epsilon
                 if np.all(worst >= 1):
                     break
                 opti.set_value(bound, sol.value(bound) / np.minimum(worst, 1) * 1.01)

@@ -1,6 +1,8 @@
 """IPOPT through ``casadi.Opti``, quiet, with failures raised as :class:`OptimizationError`."""
 from __future__ import annotations
 
+import weakref
+
 import casadi as ca
 from tqdm import tqdm
 
@@ -10,6 +12,9 @@ __all__ = ["IPOPT_OPTIONS", "solve"]
 
 #: Options every formulation of :mod:`mm_casadi.optimize` passes to IPOPT (quiet, exact Hessian).
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": 1000, "tol": 1e-8}
+#: The IPOPT options each problem was set up with: a re-solve (another branch, a refinement)
+#: reuses its solver (the expanded Hessian took seconds to build each time).
+_CONFIGURED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def solve(opti: ca.Opti, problem: str, model: str = "", ipopt: dict | None = None,
@@ -35,8 +40,10 @@ def solve(opti: ca.Opti, problem: str, model: str = "", ipopt: dict | None = Non
         IPOPT did not report success (infeasible, diverging, iteration limit, evaluation
         errors); ``status`` is its return status.
     """
-    opti.solver("ipopt", {"print_time": False, "expand": True},
-                IPOPT_OPTIONS | (ipopt or {}))
+    options = IPOPT_OPTIONS | (ipopt or {})
+    if _CONFIGURED.get(opti) != options:  # configuring again rebuilds the expanded derivatives
+        opti.solver("ipopt", {"print_time": False, "expand": True}, options)
+        _CONFIGURED[opti] = options
     bar = tqdm(desc=progress, unit=" IPOPT iterations", leave=False) if progress else None
     if bar is not None:
         opti.callback(lambda i: bar.update(1))
