@@ -198,23 +198,27 @@ def choose_start(outputs: OutputMap, trajectory: DesiredTrajectory, t_final: flo
     Y, Y_dot, Y_ddot = trajectory(t_nodes)
     Y_dot_stages = trajectory(t_stages)[1]
     inputs, margins = tracking.inputs.map(nodes + 1), tracking.margins.map(nodes + 1)
+    # one NLP for every branch and heading guess (only the margins' signs and the guess differ):
+    # IPOPT's expanded derivatives are built once
+    opti = ca.Opti()
+    X = opti.variable(len(kept), nodes + 1)
+    s = opti.variable()
+    signs = opti.parameter(len(tracking.margin_names))
+    Q = tracking.embed(X)
+    tracking.shoot(opti, X, ca.DM(Y.T), np.full(nodes, h), ca.DM(Y_dot_stages.T), substeps)
+    opti.subject_to(ca.vec(signs * margins(Q) - epsilon) >= 0)
+    U = (inputs(Q, ca.DM(Y_dot.T), ca.DM(Y_ddot.T))[2] / ca.DM(u_max))[selected, :]
+    opti.subject_to(opti.bounded(-s, ca.vec(U), s))
+    opti.minimize(s)
     best, tried, last_error = None, [], None
     for b, q_branch in enumerate(branches):
-        signs = np.sign(np.asarray(tracking.margins(q_branch)).ravel())
+        opti.set_value(signs, np.sign(np.asarray(tracking.margins(q_branch)).ravel()))
         for theta_guess in guesses:
             q_guess = start_configurations(outputs, yd0[0], {internal: theta_guess})
             q_guess = q_guess[np.argmin(np.abs(q_guess[:, robot.n_platform:] - q_branch[robot.n_platform:]).sum(1))]
             Q_guess = tracking.integrate(trajectory, q_guess, t_nodes, substeps)
-            opti = ca.Opti()
-            X = opti.variable(len(kept), nodes + 1)
-            s = opti.variable()
-            Q = tracking.embed(X)
-            tracking.shoot(opti, X, ca.DM(Y.T), np.full(nodes, h), ca.DM(Y_dot_stages.T), substeps)
-            opti.subject_to(ca.vec(ca.DM(signs) * margins(Q) - epsilon) >= 0)
-            U = (inputs(Q, ca.DM(Y_dot.T), ca.DM(Y_ddot.T))[2] / ca.DM(u_max))[selected, :]
-            opti.subject_to(opti.bounded(-s, ca.vec(U), s))
-            opti.minimize(s)
             opti.set_initial(X, Q_guess[:, kept].T)
+            opti.set_initial(opti.lam_g, 0.0)  # no warm start from the previous guess
             U_guess = np.asarray(inputs(Q_guess.T, Y_dot.T, Y_ddot.T)[2]) / u_max[:, None]
             opti.set_initial(s, float(np.abs(U_guess[selected]).max()))
             try:
