@@ -188,9 +188,14 @@ def test_chosen_gains_meet_the_limits_without_overshoot_and_beat_uniform_critica
 
 
 @pytest.mark.slow
-def test_chosen_start_beats_every_enumerated_branch_and_heading(robot, outputs, compiled):
+def test_chosen_start_beats_every_enumerated_branch_and_heading(robot, outputs, compiled, monkeypatch):
+    import casadi as ca
+
+    set_ups, solver = [], ca.Opti.solver
+    monkeypatch.setattr(ca.Opti, "solver", lambda self, *a: set_ups.append(a[0]) or solver(self, *a))
     traj, t_final, wheels = mm.paper_trajectory(), 3.0, [0, 1]
     choice = opt.choose_start(outputs, traj, t_final, opt.TORQUE_LIMITS, actuators=wheels)
+    assert len(choice.tried) == 4 and set_ups == ["ipopt"]  # two branches × two headings, one NLP
     np.testing.assert_allclose(outputs.functions["y"](choice.q0).full().ravel(), traj(0.0)[0], atol=1e-9)
 
     def peak(q0):  # the criterion measured in simulation from an error-free start: the paper's law
