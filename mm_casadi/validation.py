@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["as_vector", "as_batch", "as_gains", "as_positive", "as_steps"]
+__all__ = ["as_vector", "as_batch", "as_gains", "as_positive", "as_limits", "as_steps"]
 
 
 def _as_float_array(name: str, value) -> np.ndarray:
@@ -62,6 +62,15 @@ def as_positive(name: str, value) -> float:
     if array.ndim != 0 or not np.isfinite(array) or array <= 0:
         raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     return float(array)
+
+
+def as_limits(name: str, value, size: int) -> tuple:
+    """``size`` actuator or speed limits, each > 0 (inf: unlimited; NaN refused), as a tuple of floats."""
+    array = _as_float_array(name, value)
+    if array.shape != (size,) or not np.all(array > 0):
+        count = {2: "two", 3: "three"}.get(size, str(size))
+        raise ValueError(f"{name} must be {count} values > 0 (inf: unlimited), got {value!r}")
+    return tuple(float(v) for v in array)
 
 
 def as_steps(t_final, dt) -> tuple:

@@ -1,4 +1,6 @@
 """Model: constraints, Properties 1–2, energy, holding torques, inertia vs an independent closed form."""
+import re
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -251,3 +253,22 @@ def test_parameter_types_and_gravity():
     with pytest.raises(ValueError, match="g"):
         mm.RobotParameters(g=-9.81)
     assert mm.RobotParameters(g=0.0).g == 0.0
+
+
+UNICYCLE = dict(b=0.5, r=0.1, m_p=10.0, I_p=1.0, m_w=1.0, I_w=0.01, I_wd=0.005)
+RTR = dict(a=0.1, l2=0.3, l3=0.2, m1=1.0, I1=0.1, m2=1.0, I2=0.1, m3=1.0, I3=0.1)
+
+
+@pytest.mark.parametrize("make, key, size", [
+    (lambda v: mm.UnicyclePlatform(**UNICYCLE, effort_limits=v), "UnicyclePlatform.effort_limits", 2),
+    (lambda v: mm.UnicyclePlatform(**UNICYCLE, velocity_limits=v), "UnicyclePlatform.velocity_limits", 2),
+    (lambda v: mm.CarLikePlatform(effort_limits=v), "CarLikePlatform.effort_limits", 2),
+    (lambda v: mm.OmniPlatform(velocity_limits=v), "OmniPlatform.velocity_limits", 3),
+    (lambda v: mm.RTRArm(**RTR, effort_limits=v), "RTRArm.effort_limits", 3),
+])
+def test_limits_are_positive_per_actuator_inf_unlimited_and_refused_by_name(make, key, size):
+    kept = make([2.5] + [np.inf] * (size - 1))
+    assert getattr(kept, key.split(".")[1]) == (2.5,) + (np.inf,) * (size - 1)
+    for bad in ([1.0] * (size + 1), [1.0] * (size - 1) + [0.0], [np.nan] * size, [-1.0] * size, "12"):
+        with pytest.raises(ValueError, match=re.escape(key)):
+            make(bad)

@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 
 from ..bodies import RigidBody, rotation_matrix
+from ..validation import as_limits
 from .base import Arm
 
 __all__ = ["RTRArm"]
@@ -49,10 +50,7 @@ class RTRArm(Arm):
     parameter_names = ("m1", "m2", "m3")
 
     def __post_init__(self):
-        value = np.asarray(self.effort_limits, dtype=float)
-        if value.shape != (3,) or not np.all(value > 0):
-            raise ValueError(f"RTRArm.effort_limits must be three values > 0 (inf: unlimited), got {self.effort_limits!r}")
-        object.__setattr__(self, "effort_limits", tuple(float(v) for v in value))
+        object.__setattr__(self, "effort_limits", as_limits("RTRArm.effort_limits", self.effort_limits, 3))
 
     def frames(self, q_r):
         theta1, theta2, theta3 = q_r[0], q_r[1], q_r[2]

@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 
 from ..bodies import RigidBody, rot_z
+from ..validation import as_limits
 from .base import Platform
 
 __all__ = ["CarLikePlatform"]
@@ -96,10 +97,7 @@ class CarLikePlatform(Platform):
 
     def __post_init__(self):
         for key in ("effort_limits", "velocity_limits"):
-            value = np.asarray(getattr(self, key), dtype=float)
-            if value.shape != (2,) or not np.all(value > 0):
-                raise ValueError(f"CarLikePlatform.{key} must be two values > 0 (inf: unlimited), got {value!r}")
-            object.__setattr__(self, key, tuple(float(v) for v in value))
+            object.__setattr__(self, key, as_limits(f"CarLikePlatform.{key}", getattr(self, key), 2))
         for f in fields(self):
             if f.name in ("effort_limits", "velocity_limits"):
                 continue

@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 
 from ..bodies import RigidBody, rot_z
+from ..validation import as_limits
 from .base import Platform
 
 __all__ = ["OmniPlatform"]
@@ -62,10 +63,7 @@ class OmniPlatform(Platform):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"OmniPlatform.{name} must be finite and > 0, got {value!r}")
         for key in ("effort_limits", "velocity_limits"):
-            value = np.asarray(getattr(self, key), dtype=float)
-            if value.shape != (3,) or not np.all(value > 0):
-                raise ValueError(f"OmniPlatform.{key} must be three values > 0 (inf: unlimited), got {value!r}")
-            object.__setattr__(self, key, tuple(float(v) for v in value))
+            object.__setattr__(self, key, as_limits(f"OmniPlatform.{key}", getattr(self, key), 3))
 
     @property
     def wheel_angles(self) -> np.ndarray:

@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 
 from ..bodies import RigidBody, rot_z
+from ..validation import as_limits
 from .base import Platform
 
 __all__ = ["UnicyclePlatform"]
@@ -78,10 +79,7 @@ class UnicyclePlatform(Platform):
             raise ValueError(f"UnicyclePlatform.wheel_signs must be two of +1/-1, got {self.wheel_signs!r}")
         object.__setattr__(self, "wheel_signs", tuple(float(s) for s in self.wheel_signs))
         for key in ("effort_limits", "velocity_limits"):
-            value = np.asarray(getattr(self, key), dtype=float)
-            if value.shape != (2,) or not np.all(value > 0):
-                raise ValueError(f"UnicyclePlatform.{key} must be two values > 0 (inf: unlimited), got {value!r}")
-            object.__setattr__(self, key, tuple(float(v) for v in value))
+            object.__setattr__(self, key, as_limits(f"UnicyclePlatform.{key}", getattr(self, key), 2))
         if self.wheel_inertia is not None:
             tensors = tuple(np.asarray(I, dtype=float) for I in self.wheel_inertia)
             if len(tensors) != 2 or any(I.shape != (3, 3) or not np.allclose(I, I.T) for I in tensors):
